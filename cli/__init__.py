@@ -1,0 +1,35 @@
+"""Command-line interface ``mcepm``: one sub-command group per part of the toolkit."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from mcepm.cli import theory_commands
+from mcepm.common.provenance import package_version
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The top-level parser with every sub-command registered."""
+    parser = argparse.ArgumentParser(
+        prog="mcepm",
+        description="Mohr-Coulomb elasto-plastic model: analytic theory, reference simulation and "
+                    "validation (Karimi & Barrat).")
+    parser.add_argument("--version", action="version", version=f"mcepm {package_version()}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    theory_commands.register(commands)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``mcepm`` console script; returns the process exit status."""
+    parser = build_parser()
+    arguments = parser.parse_args(argv)
+    try:
+        return int(arguments.handler(arguments) or 0)
+    except ValueError as error:  # invalid user input, already phrased for the user
+        print(f"mcepm: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,9 +1,10 @@
 """Analytic theory of Karimi & Barrat: Oseen tensor, Eshelby fields, yield perturbation, angles.
 
-Public numeric API (angles in degrees at this boundary, radians inside):
-:func:`eshelby_far_field`, :func:`yield_perturbation`, and (see :mod:`mcepm.theory.angles`)
-:func:`theta_max`, :func:`theta_sh`, :func:`theta_mc`.
+Symbolic derivations live in the submodules (``oseen``, ``eshelby_fourier``, ``fourier_inverse``,
+``far_field``, ``yield_function``, ``slip_line``, ``angles``, chained in ``derivation``). The public
+numeric API below is fast numpy; angles are in degrees at this boundary and radians inside.
 """
+from mcepm.theory.angles import theta_max, theta_mc, theta_sh
 from mcepm.theory.far_field_numeric import eshelby_far_field, yield_perturbation
 
-__all__ = ["eshelby_far_field", "yield_perturbation"]
+__all__ = ["eshelby_far_field", "yield_perturbation", "theta_max", "theta_sh", "theta_mc"]

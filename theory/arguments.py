@@ -25,11 +25,13 @@ def require_positive(name: str, value) -> float:
     return number
 
 
-def phi_radians(phi_deg, name: str = "phi_deg", upper: float = 90.0) -> float:
-    """Friction angle in degrees (``0 <= phi < upper``) converted to radians."""
+def phi_radians(phi_deg, name: str = "phi_deg", *, include_90: bool = False) -> float:
+    """Friction angle in degrees, ``0 <= phi < 90`` (``<= 90`` with ``include_90``), in radians."""
     value = require_finite(name, phi_deg)
-    if not 0.0 <= value < upper:
-        raise ValueError(f"{name} must lie in [0, {upper:g}) degrees, got {phi_deg!r}")
+    inside = 0.0 <= value <= 90.0 if include_90 else 0.0 <= value < 90.0
+    if not inside:
+        bracket = "]" if include_90 else ")"
+        raise ValueError(f"{name} must lie in [0, 90{bracket} degrees, got {phi_deg!r}")
     return math.radians(value)
 
 

@@ -14,6 +14,8 @@ form (eq:lameAlter1, eq:lameAlter2).
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import sympy as sp
 
 from mcepm.theory.symbols import K, lam, mu, q, q_x, q_y, theta_q
@@ -37,6 +39,7 @@ def hooke_q(strain: sp.Matrix) -> sp.Matrix:
     return lam * strain.trace() * sp.eye(2) + 2 * mu * strain
 
 
+@lru_cache(maxsize=None)
 def inverse_oseen_from_force_balance() -> sp.Matrix:
     """eq:forceBalanceQ -> eq:lame: the operator ``O^{-1}`` with ``O^{-1} u = f``.
 
@@ -63,6 +66,7 @@ def to_polar(expr):
     return sp.simplify(sp.trigsimp(sp.sympify(expr).subs(sub)))
 
 
+@lru_cache(maxsize=None)
 def oseen_tensor() -> sp.Matrix:
     """Symbolic inverse of :func:`inverse_oseen_from_force_balance`, with ``lam = K - mu``, polar ``q``.
 

@@ -33,8 +33,8 @@ r = sp.Symbol("r", positive=True)
 theta = sp.Symbol("theta", real=True)
 
 # Transformation amplitudes and orientation.
-eps_star = sp.Symbol("epsilon^*", real=True)
-eps_v = sp.Symbol("epsilon_v^*", real=True)
+eps_star = sp.Symbol("epsilon_*", real=True)
+eps_v = sp.Symbol("epsilon_v", real=True)
 area = sp.Symbol("a^2", positive=True)
 psi = sp.Symbol("psi", real=True)
 

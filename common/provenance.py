@@ -1,0 +1,59 @@
+"""Provenance of every result file: package version, git revision, time, host, parameters, seed."""
+from __future__ import annotations
+
+import datetime
+import json
+import platform
+import subprocess
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+
+def package_version() -> str:
+    """Installed version of the ``mcepm`` distribution, or ``"unknown"``."""
+    try:
+        return version("mcepm")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def _is_mcepm_checkout(folder: Path) -> bool:
+    pyproject = folder / "pyproject.toml"
+    return pyproject.is_file() and 'name = "mcepm"' in pyproject.read_text(errors="replace")
+
+
+def git_revision() -> str:
+    """Commit of the mcepm checkout the code runs from (``+dirty`` if modified), or ``"unknown"``.
+
+    Looks in the folder of this module (editable installs) and then the current folder (a
+    non-editable install run from its checkout, as CI does); only a checkout of mcepm counts.
+    """
+    for start in (Path(__file__).resolve().parent, Path.cwd()):
+        try:
+            top = subprocess.run(["git", "rev-parse", "--show-toplevel"], cwd=start, text=True,
+                                 capture_output=True, timeout=10, check=True).stdout.strip()
+            if not _is_mcepm_checkout(Path(top)):
+                continue
+            commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=top, text=True,
+                                    capture_output=True, timeout=10, check=True).stdout.strip()
+            dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=top,
+                                   text=True, capture_output=True, timeout=10, check=True).stdout
+        except (OSError, subprocess.SubprocessError):
+            continue
+        return commit + ("+dirty" if dirty.strip() else "")
+    return "unknown"
+
+
+def provenance(parameters: dict | None = None, seed: int | None = None) -> dict[str, str]:
+    """A flat record of strings for file metadata (HDF5 attributes, PDF/PNG metadata, JSON).
+
+    ``parameters`` is stored as sorted JSON; ``seed`` as a decimal string (``"none"`` if absent).
+    """
+    return {
+        "mcepm_version": package_version(),
+        "git_revision": git_revision(),
+        "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "python": platform.python_version(),
+        "parameters": json.dumps(parameters or {}, sort_keys=True, default=str),
+        "seed": "none" if seed is None else str(int(seed)),
+    }

@@ -1,0 +1,58 @@
+"""Shared figure style and the one way figures are saved (PDF + PNG, atomic, with provenance)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # figures are files, never windows
+import matplotlib.pyplot as plt  # noqa: E402  (backend must be chosen first)
+
+from mcepm.common import atomic_output_path, provenance  # noqa: E402
+
+#: rcParams shared by every paper figure (single-column PRE width is 8.6 cm).
+STYLE = {
+    "font.size": 8,
+    "axes.titlesize": 8,
+    "axes.labelsize": 8,
+    "legend.fontsize": 7,
+    "xtick.labelsize": 7,
+    "ytick.labelsize": 7,
+    "figure.dpi": 150,
+    "savefig.dpi": 300,
+    "savefig.bbox": "tight",
+    "image.cmap": "RdBu_r",  # the paper: red = increase, blue = decrease
+}
+COLUMN_WIDTH_IN = 8.6 / 2.54
+
+
+def new_figure(ncols: int = 1, nrows: int = 1, *, width_in: float = 2 * COLUMN_WIDTH_IN,
+               aspect: float = 1.0):
+    """A figure with ``nrows x ncols`` axes in the shared style; returns ``(figure, axes)``."""
+    with plt.rc_context(STYLE):
+        figure, axes = plt.subplots(nrows, ncols, figsize=(width_in, width_in * aspect * nrows / ncols),
+                                    squeeze=False)
+    return figure, axes
+
+
+def save_figure(figure, out_dir: str | Path, name: str, parameters: dict) -> list[Path]:
+    """Write ``name.pdf`` and ``name.png`` into ``out_dir`` atomically, with provenance metadata.
+
+    The PDF carries the provenance record in its ``Subject``/``Keywords``; the PNG as text chunks.
+    Returns the written paths. The figure is closed afterwards.
+    """
+    record = provenance(parameters)
+    written = []
+    for suffix in ("pdf", "png"):
+        path = Path(out_dir) / f"{name}.{suffix}"
+        if suffix == "pdf":
+            metadata = {"Title": name, "Subject": record["parameters"],
+                        "Keywords": "; ".join(f"{k}={v}" for k, v in record.items() if k != "parameters"),
+                        "Creator": f"mcepm {record['mcepm_version']}"}
+        else:
+            metadata = {"Title": name, **record}
+        with plt.rc_context(STYLE), atomic_output_path(path) as temporary:
+            figure.savefig(temporary, format=suffix, metadata=metadata)
+        written.append(path)
+    plt.close(figure)
+    return written

@@ -1,0 +1,62 @@
+"""Atomic output, provenance records, and the Fig. 1 script (runs end to end on a tmp folder)."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from mcepm.common import atomic_output_path, provenance
+from mcepm.paper_figs import fig1_far_fields
+from mcepm.theory import theta_max
+
+
+def test_atomic_output_leaves_nothing_when_the_writer_fails(tmp_path):
+    target = tmp_path / "result.txt"
+    with pytest.raises(RuntimeError):
+        with atomic_output_path(target) as temporary:
+            temporary.write_text("half")
+            raise RuntimeError("killed mid-write")
+    assert not target.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_atomic_output_replaces_existing_file_only_on_success(tmp_path):
+    target = tmp_path / "result.txt"
+    target.write_text("old")
+    with atomic_output_path(target) as temporary:
+        assert temporary.suffix == ".txt" and temporary != target
+        temporary.write_text("new")
+        assert target.read_text() == "old"
+    assert target.read_text() == "new"
+
+
+def test_provenance_record_is_complete():
+    record = provenance({"phi_deg": 65.0}, seed=7)
+    assert set(record) == {"mcepm_version", "git_revision", "created_utc", "python", "parameters", "seed"}
+    assert json.loads(record["parameters"]) == {"phi_deg": 65.0}
+    assert record["seed"] == "7" and record["git_revision"]
+
+
+def test_fig1_maps_follow_the_theory():
+    parameters = dict(fig1_far_fields.PARAMETERS, pixels=201)
+    maps = fig1_far_fields.far_field_maps(parameters)
+    assert maps["dfy"].shape == (201, 201)
+    # Along the theta_max ray the yield perturbation is larger than at neighbouring angles.
+    radius = 0.5
+    angles = np.radians(theta_max(parameters["phi_deg"]) + np.array([-10.0, 0.0, 10.0]))
+    axis = maps["x"]
+    picks = [maps["dfy"][np.argmin(abs(axis - radius * np.sin(a))), np.argmin(abs(axis - radius * np.cos(a)))]
+             for a in angles]
+    assert picks[1] > picks[0] and picks[1] > picks[2]
+
+
+def test_fig1_script_writes_pdf_and_png_with_provenance(tmp_path):
+    written = fig1_far_fields.main(["--out", str(tmp_path)])
+    assert sorted(p.name for p in written) == ["fig1_far_fields.pdf", "fig1_far_fields.png"]
+    for path in written:
+        assert path.stat().st_size > 10_000
+    png = Image.open(tmp_path / "fig1_far_fields.png")
+    assert png.info["mcepm_version"] and json.loads(png.info["parameters"])["phi_deg"] == 65.0
+    assert (tmp_path / "fig1_far_fields.pdf").read_bytes().startswith(b"%PDF")

@@ -1,0 +1,28 @@
+"""The distribution is installed as one ``mcepm`` namespace assembled from the root folders."""
+from __future__ import annotations
+
+import importlib
+import tomllib
+from importlib.metadata import distribution
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_no_mcepm_folder_at_the_root_shadows_the_installed_package():
+    assert not (ROOT / "mcepm").exists()
+
+
+@pytest.mark.parametrize("name", ["mcepm.theory", "mcepm.sim", "mcepm.validation", "mcepm.cli",
+                                  "mcepm.paper_figs"])
+def test_subpackages_import_from_the_installed_distribution(name):
+    module = importlib.import_module(name)
+    assert module.__name__ == name
+
+
+def test_installed_version_matches_pyproject():
+    declared = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+    assert distribution("mcepm").version == declared
+

@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from mcepm.cli import theory_commands
+from mcepm.cli import run_command, theory_commands
 from mcepm.common.provenance import package_version
 
 
@@ -17,6 +17,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"mcepm {package_version()}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     theory_commands.register(commands)
+    run_command.register(commands)
     return parser
 
 
@@ -30,6 +31,3 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mcepm: error: {error}", file=sys.stderr)
         return 2
 
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

@@ -92,9 +92,19 @@ class ElasticProblem:
             raise ValueError(f"u must have shape ({self.n_dofs},), got {u.shape}")
         return u
 
-    def _load(self, eigen_voigt):
-        return self._strain_matrix_t @ self.moduli.hooke(eigen_voigt, self.areas).ravel()
+    def load_from_voigt(self, eigen_voigt):
+        """Load vector ``f = sum_e A_e B_e^T C eps_eig_e`` of component-major Voigt eigenstrains.
 
+        Parameters
+        ----------
+        eigen_voigt : ndarray, shape ``(3, n_el)``
+            ``[e_xx, e_yy, 2 e_xy]`` per element.
+
+        Returns
+        -------
+        ndarray, shape ``(2 n_nodes,)``
+        """
+        return self._strain_matrix_t @ self.moduli.hooke(eigen_voigt, self.areas).ravel()
 
     @staticmethod
     def _macro_voigt(E):
@@ -103,7 +113,20 @@ class ElasticProblem:
             raise ValueError(f"E must have shape (2, 2), got {E.shape}")
         return strain_to_voigt(E)
 
-    def _stress(self, macro_voigt, u, eigen_voigt):
+    def stress_from_voigt(self, macro_voigt, u, eigen_voigt):
+        """Element stresses ``C : (E + grad u_e - eps_eig_e)`` from Voigt inputs.
+
+        Parameters
+        ----------
+        macro_voigt : ndarray, shape ``(3,)``
+            Macroscopic strain ``[E_xx, E_yy, 2 E_xy]``.
+        u : ndarray, shape ``(2 n_nodes,)``
+        eigen_voigt : ndarray, shape ``(3, n_el)``
+
+        Returns
+        -------
+        ndarray, shape ``(3, n_el)``
+        """
         elastic = self.element_strain(u)
         elastic -= eigen_voigt
         elastic += macro_voigt[:, None]
@@ -121,7 +144,7 @@ class ElasticProblem:
         -------
         ndarray, shape ``(2 n_nodes,)``
         """
-        return self._load(self._eigenstrain_voigt(eps_eig))
+        return self.load_from_voigt(self._eigenstrain_voigt(eps_eig))
 
     def solve_load(self, load):
         """Periodic fluctuation for a given load vector (one back-substitution), e.g. a load that a
@@ -157,7 +180,7 @@ class ElasticProblem:
         u : ndarray, shape ``(2 n_nodes,)``
             Interleaved nodal fluctuation, zero at the pinned node 0.
         """
-        return self.solve_load(self._load(self._eigenstrain_voigt(eps_eig)))
+        return self.solve_load(self.load_from_voigt(self._eigenstrain_voigt(eps_eig)))
 
     def element_strain(self, u):
         """Voigt strain of the fluctuation in every element.
@@ -191,7 +214,7 @@ class ElasticProblem:
             Component-major Voigt stresses ``[s_xx, s_yy, s_xy]``; see
             :func:`mcepm.sim.constitutive.pressure_and_shear` for ``(p, sigma, sigma_xy)``.
         """
-        return self._stress(self._macro_voigt(E), u, self._eigenstrain_voigt(eps_eig))
+        return self.stress_from_voigt(self._macro_voigt(E), u, self._eigenstrain_voigt(eps_eig))
 
     def equilibrium_state(self, E, eps_eig):
         """Fluctuation and element stresses in one call (:meth:`solve_fluctuation` followed by
@@ -209,8 +232,8 @@ class ElasticProblem:
         """
         macro_voigt = self._macro_voigt(E)
         eigen_voigt = self._eigenstrain_voigt(eps_eig)
-        u = self.solve_load(self._load(eigen_voigt))
-        return u, self._stress(macro_voigt, u, eigen_voigt)
+        u = self.solve_load(self.load_from_voigt(eigen_voigt))
+        return u, self.stress_from_voigt(macro_voigt, u, eigen_voigt)
 
     def equilibrium_residual(self, u, eps_eig):
         """Relative residual ``||K u - f|| / ||f||`` of the full periodic system (inf if ``f = 0``

@@ -1,0 +1,95 @@
+"""The run loop shared by both protocols: avalanches, loading, snapshots, checkpoints.
+
+``quasistatic``: with no plastic element, load exactly to the next yield (:func:`strain_to_next_yield`)
+and trigger that element; relax the avalanche by synchronous sub-steps at fixed strain until no
+element is plastic. ``overdamped``: the same, except that while elements are plastic the strain keeps
+growing at ``strain_rate`` (per ``tau_pl``) during every sub-step; with no plastic element the run
+jumps to the next yield (time advances by the elastic loading time). Snapshots are taken exactly at
+the requested strains when they fall in an elastic jump, else after the sub-step that crosses them.
+"""
+from __future__ import annotations
+
+import time as wallclock
+from typing import Callable
+
+import numpy as np
+
+from mcepm.sim.dynamics import activate, load, relax_substep, strain_to_next_yield
+from mcepm.sim.model import Model, ModelState
+from mcepm.sim.records import RunRecorder
+
+Checkpoint = Callable[[ModelState, np.random.Generator, RunRecorder], None]
+Progress = Callable[[ModelState, RunRecorder], None]
+
+
+def _pending_snapshots(model: Model, recorder: RunRecorder) -> list[float]:
+    requested = model.parameters.output.snapshot_strains
+    return list(requested[len(recorder.snapshots):])
+
+
+def _elastic_jump(model, state, recorder, pending, target):
+    """Load elastically to ``target``, taking the snapshots that lie on the way exactly."""
+    while pending and pending[0] <= target:
+        state = load(model, state, pending.pop(0) - state.strain)
+        recorder.record_snapshot(state)
+    return load(model, state, target - state.strain)
+
+
+def advance(model: Model, state: ModelState, rng: np.random.Generator, recorder: RunRecorder, *,
+            checkpoint: Checkpoint | None = None, progress: Progress | None = None,
+            progress_every: int = 200) -> ModelState:
+    """Run from ``state`` to ``loading.strain_max``; returns the final state.
+
+    ``checkpoint(state, rng, recorder)`` is called between steps every
+    ``output.checkpoint_seconds`` of wall time (it must not modify its arguments);
+    ``progress(state, recorder)`` every ``progress_every`` steps.
+    """
+    parameters = model.parameters
+    dynamics = parameters.dynamics
+    strain_max = parameters.loading.strain_max
+    overdamped = dynamics.protocol == "overdamped"
+    pending = _pending_snapshots(model, recorder)
+    last_checkpoint = wallclock.monotonic()
+    steps = 0
+    if not recorder.rows:
+        recorder.record_stress(model, state)
+    while True:
+        if not state.active.any():
+            if state.strain >= strain_max:
+                break
+            increment, element = strain_to_next_yield(model, state)
+            target = min(state.strain + increment, strain_max)
+            elapsed = (target - state.strain) / dynamics.strain_rate if overdamped else 0.0
+            state = _elastic_jump(model, state, recorder, pending, target).replace(
+                time=state.time + elapsed)
+            if target >= strain_max and increment > strain_max - (target - increment):
+                recorder.record_stress(model, state)
+                break
+            state = activate(model, state, np.array([element]), rng)
+            state = state.replace(avalanche=state.avalanche + 1)
+            recorder.record_avalanche(state, element)
+            recorder.record_stress(model, state)
+        else:
+            if overdamped:
+                state = load(model, state, min(dynamics.strain_rate * dynamics.dt,
+                                               strain_max - state.strain))
+            state, record = relax_substep(model, state, rng)
+            recorder.record_substep(model, state, record)
+            if pending and state.strain >= pending[0]:
+                pending.pop(0)
+                recorder.record_snapshot(state)
+            if recorder.substeps_in_current_avalanche(state) > dynamics.max_substeps_per_avalanche:
+                raise RuntimeError(
+                    f"avalanche started at strain {recorder.avalanches[-1][1]:.6g} did not end after "
+                    f"{dynamics.max_substeps_per_avalanche} sub-steps "
+                    f"({int(state.active.sum())} elements still plastic)")
+            if overdamped and state.strain >= strain_max:
+                break
+        steps += 1
+        if progress is not None and steps % progress_every == 0:
+            progress(state, recorder)
+        if checkpoint is not None and (wallclock.monotonic() - last_checkpoint
+                                       >= parameters.output.checkpoint_seconds):
+            checkpoint(state, rng, recorder)
+            last_checkpoint = wallclock.monotonic()
+    return state

@@ -1,0 +1,164 @@
+"""The static context of a run (mesh, factorised elasticity, loading path) and the frozen state.
+
+:class:`Model` holds everything that does not change during a run; :class:`ModelState` everything
+that does. Step functions in :mod:`mcepm.sim.dynamics` map ``(model, state, rng) -> state``.
+
+Loading: the macroscopic strain is ``E(eps) = -(p / 2K) I + eps * R(beta) (e1 e1 - e2 e2) R(beta)^T``
+(confining pressure ``p`` from the volumetric part; area-preserving axial shear ``eps`` along the
+loading axes rotated by ``beta`` from the box axes). A uniform eigenstrain produces no fluctuation,
+so changing ``eps`` shifts every element stress by the same ``C : dE`` without a solve.
+Macroscopic stresses are reported in the loading frame: ``sigma_load + i sigma_xy_load =
+(sigma + i sigma_xy) exp(-2 i beta)``; ``p`` is frame independent.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from mcepm.sim.constitutive import ElasticModuli
+from mcepm.sim.elasticity import ElasticProblem
+from mcepm.sim.mesh import PeriodicMesh, build_periodic_mesh
+from mcepm.sim.parameters import RunParameters
+from mcepm.sim.response import StressResponse
+
+
+@dataclass(frozen=True, eq=False)
+class Model:
+    """Static context: parameters, mesh, factorised elasticity and the loading path.
+
+    Attributes
+    ----------
+    parameters : RunParameters
+    mesh : PeriodicMesh
+    problem : ElasticProblem
+    response : StressResponse
+    areas : ndarray ``(n_el,)``; total_area : float
+    macro_base : ndarray ``(3,)``
+        Voigt macroscopic strain at ``eps = 0`` (the confinement).
+    macro_direction : ndarray ``(3,)``
+        Voigt ``dE/d eps`` (traceless, unit axial shear along the loading axes).
+    stress_per_strain : ndarray ``(3,)``
+        Uniform Voigt stress change per unit ``eps`` (``C : dE/d eps``).
+    """
+
+    parameters: RunParameters
+    mesh: PeriodicMesh
+    problem: ElasticProblem
+    response: StressResponse
+    areas: np.ndarray
+    total_area: float
+    macro_base: np.ndarray
+    macro_direction: np.ndarray
+    stress_per_strain: np.ndarray
+
+    @property
+    def n_el(self) -> int:
+        """Number of elements (the blocks of the model)."""
+        return self.mesh.n_el
+
+    def macro_strain(self, strain: float) -> np.ndarray:
+        """Voigt macroscopic strain ``E(eps)``, shape ``(3,)``."""
+        return self.macro_base + strain * self.macro_direction
+
+    def exact_stress(self, strain: float, eigenstrain: np.ndarray) -> np.ndarray:
+        """Element stresses ``(3, n_el)`` by a full solve for Voigt eigenstrains ``(3, n_el)``."""
+        u = self.problem.solve_load(self.problem.load_from_voigt(eigenstrain))
+        return self.problem.stress_from_voigt(self.macro_strain(strain), u, eigenstrain)
+
+    def macroscopic_stress(self, stress: np.ndarray) -> tuple[float, float, float]:
+        """Area-weighted mean ``(sigma, p, sigma_xy)`` in the loading frame."""
+        mean = stress @ self.areas / self.total_area
+        pressure = -0.5 * (mean[0] + mean[1])
+        sigma, sigma_xy = 0.5 * (mean[0] - mean[1]), mean[2]
+        beta = self.parameters.loading.beta
+        cos_b, sin_b = np.cos(2 * beta), np.sin(2 * beta)
+        return (float(cos_b * sigma + sin_b * sigma_xy), float(pressure),
+                float(-sin_b * sigma + cos_b * sigma_xy))
+
+
+def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
+    """Mesh (from a generator seeded by ``parameters.seed``), factorise, and set the loading path."""
+    mesh_rng = np.random.default_rng([parameters.seed, 0])
+    mesh_parameters = parameters.mesh
+    mesh = build_periodic_mesh(mesh_parameters.n, lx=mesh_parameters.lx, ly=mesh_parameters.ly,
+                               rng=mesh_rng, smoothing_sweeps=mesh_parameters.smoothing_sweeps)
+    material = parameters.material
+    moduli = ElasticModuli(mu=material.mu, K=material.K)
+    problem = ElasticProblem(mesh, moduli, backend=backend)
+    response = StressResponse(problem, volumetric=material.dilatancy > 0,
+                              cache_bytes=parameters.dynamics.cache_megabytes * 2**20)
+    beta = parameters.loading.beta
+    volumetric = -parameters.loading.pressure / (2.0 * material.K)
+    base = np.array([volumetric, volumetric, 0.0])
+    direction = np.array([np.cos(2 * beta), -np.cos(2 * beta), 2.0 * np.sin(2 * beta)])
+    areas = mesh.areas()
+    return Model(parameters, mesh, problem, response, areas, float(areas.sum()), base, direction,
+                 moduli.hooke(direction[:, None])[:, 0])
+
+
+@dataclass(frozen=True, eq=False)
+class ModelState:
+    """Everything that evolves during a run (arrays are never modified in place).
+
+    Attributes
+    ----------
+    strain, time : float
+        Macroscopic shear strain ``eps`` and time in units of ``tau_pl``.
+    substep, avalanche : int
+        Synchronous relaxation sub-steps and triggered avalanches so far.
+    eigenstrain, stress : ndarray ``(3, n_el)``
+        Voigt eigenstrain ``[e_xx, e_yy, 2 e_xy]`` (preparation + plastic) and stress
+        ``[s_xx, s_yy, s_xy]`` of every element.
+    cohesion : ndarray ``(n_el,)``
+    active : bool ndarray ``(n_el,)``
+        Elements currently in a plastic event.
+    tau_yield, tau_final : ndarray ``(n_el,)``
+        ``tau_m`` at the start of the current event and its target (meaningful where ``active``).
+    tension : bool ndarray ``(n_el,)``
+        The current event started with ``p < 0`` (meaningful where ``active``).
+    plastic_strain : ndarray ``(n_el,)``
+        Accumulated ``sum |d eps_p|``.
+    event_count : int ndarray ``(n_el,)``
+        Completed events per element.
+    """
+
+    strain: float
+    time: float
+    substep: int
+    avalanche: int
+    eigenstrain: np.ndarray
+    stress: np.ndarray
+    cohesion: np.ndarray
+    active: np.ndarray
+    tau_yield: np.ndarray
+    tau_final: np.ndarray
+    tension: np.ndarray
+    plastic_strain: np.ndarray
+    event_count: np.ndarray
+
+    ARRAYS = ("eigenstrain", "stress", "cohesion", "active", "tau_yield", "tau_final", "tension",
+              "plastic_strain", "event_count")
+    SCALARS = ("strain", "time", "substep", "avalanche")
+
+    def replace(self, **changes) -> "ModelState":
+        """A new state with some fields changed."""
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict:
+        """Plain dict of all fields (for checkpoints)."""
+        return {name: getattr(self, name) for name in self.SCALARS + self.ARRAYS}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "ModelState":
+        """Inverse of :meth:`as_dict` (types restored)."""
+        scalars = {"strain": float(data["strain"]), "time": float(data["time"]),
+                   "substep": int(data["substep"]), "avalanche": int(data["avalanche"])}
+        arrays = {name: np.array(data[name]) for name in cls.ARRAYS}
+        return cls(**scalars, **arrays)
+
+    def equal(self, other: "ModelState") -> bool:
+        """Bit-for-bit equality of every field."""
+        return all(getattr(self, n) == getattr(other, n) for n in self.SCALARS) and all(
+            np.array_equal(getattr(self, n), getattr(other, n)) for n in self.ARRAYS)

@@ -1,0 +1,129 @@
+"""HDF5 run files (h5py): parameters + provenance, mesh, records, snapshots, final state.
+
+Layout (``FORMAT_VERSION = 1``)::
+
+    /                  attrs: provenance (mcepm_version, git_revision, created_utc, python,
+                       parameters (JSON), seed), status ("complete" | "checkpoint"), format_version
+    /mesh              nodes (n_nodes, 2), triangles (n_el, 3), shifts (n_el, 3, 2), centroids
+                       (n_el, 2), areas (n_el,); attrs lx, ly and the mesh quality report
+    /records           stress-strain columns, event log and avalanches (see mcepm.sim.records)
+    /snapshots/000000  stress (3, n_el), eigenstrain (3, n_el), cohesion, active, plastic_strain,
+                       event_count (n_el,); attr strain
+    /state             every ModelState field; attr rng_state (JSON of the bit generator state)
+
+Files are written to a temporary file and renamed: a reader never sees a half-written file.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from mcepm.common import atomic_output_path, provenance
+from mcepm.sim.mesh_checks import mesh_quality
+from mcepm.sim.model import Model, ModelState
+from mcepm.sim.parameters import RunParameters
+from mcepm.sim.records import SNAPSHOT_FIELDS, RunRecorder
+
+FORMAT_VERSION = 1
+_COMPRESSION = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
+
+
+def _dataset(group, name, values):
+    values = np.asarray(values)
+    options = _COMPRESSION if values.size > 4096 else {}
+    group.create_dataset(name, data=values, **options)
+
+
+def write_run(path: str | Path, model: Model, state: ModelState, rng: np.random.Generator,
+              recorder: RunRecorder, *, status: str) -> Path:
+    """Write one run file atomically; ``status`` is ``"complete"`` or ``"checkpoint"``."""
+    if status not in ("complete", "checkpoint"):
+        raise ValueError(f"status must be 'complete' or 'checkpoint', got {status!r}")
+    parameters = model.parameters
+    with atomic_output_path(path) as temporary, h5py.File(temporary, "w") as handle:
+        handle.attrs.update(provenance(parameters.to_dict(), parameters.seed))
+        handle.attrs["status"] = status
+        handle.attrs["format_version"] = FORMAT_VERSION
+        mesh_group = handle.create_group("mesh")
+        mesh = model.mesh
+        for name, values in (("nodes", mesh.nodes), ("triangles", mesh.triangles),
+                             ("shifts", mesh.shifts), ("centroids", mesh.centroids()),
+                             ("areas", model.areas)):
+            _dataset(mesh_group, name, values)
+        mesh_group.attrs.update({"lx": mesh.lx, "ly": mesh.ly,
+                                 **{k: v for k, v in dataclasses.asdict(mesh_quality(mesh)).items()}})
+        records = handle.create_group("records")
+        for name, values in recorder.to_arrays().items():
+            _dataset(records, name, values)
+        snapshots = handle.create_group("snapshots")
+        for index, snapshot in enumerate(recorder.snapshots):
+            group = snapshots.create_group(f"{index:06d}")
+            group.attrs["strain"] = float(snapshot["strain"])
+            for name in SNAPSHOT_FIELDS:
+                _dataset(group, name, snapshot[name])
+        state_group = handle.create_group("state")
+        for name, value in state.as_dict().items():
+            if name in ModelState.SCALARS:
+                state_group.attrs[name] = value
+            else:
+                _dataset(state_group, name, value)
+        state_group.attrs["rng_state"] = json.dumps(rng.bit_generator.state)
+    return Path(path)
+
+
+@dataclass(frozen=True)
+class RunFile:
+    """Contents of a run file. ``records``: dict of arrays; ``snapshots``: list of dicts."""
+
+    parameters: RunParameters
+    attributes: dict
+    mesh: dict
+    records: dict
+    snapshots: list
+    state: ModelState
+    rng_state: dict
+
+    @property
+    def complete(self) -> bool:
+        """Whether the run reached ``strain_max`` (not a checkpoint)."""
+        return self.attributes.get("status") == "complete"
+
+
+def read_run(path: str | Path) -> RunFile:
+    """Read a run file written by :func:`write_run`; ValueError if it is not one."""
+    try:
+        handle = h5py.File(path, "r")
+    except OSError as error:
+        raise ValueError(f"{path}: not a readable HDF5 run file ({error})") from None
+    with handle:
+        attributes = {key: (value.item() if hasattr(value, "item") else value)
+                      for key, value in handle.attrs.items()}
+        if attributes.get("format_version") != FORMAT_VERSION:
+            raise ValueError(f"{path}: unsupported run file format {attributes.get('format_version')!r}")
+        parameters = RunParameters.from_dict(json.loads(attributes["parameters"]))
+        mesh = {name: handle["mesh"][name][()] for name in handle["mesh"]}
+        mesh.update({key: value for key, value in handle["mesh"].attrs.items()})
+        records = {name: handle["records"][name][()] for name in handle["records"]}
+        snapshots = []
+        for key in sorted(handle["snapshots"]):
+            group = handle["snapshots"][key]
+            snapshots.append({"strain": np.float64(group.attrs["strain"]),
+                              **{name: group[name][()] for name in SNAPSHOT_FIELDS}})
+        state_group = handle["state"]
+        state_data = {name: state_group[name][()] for name in ModelState.ARRAYS}
+        state_data.update({name: state_group.attrs[name] for name in ModelState.SCALARS})
+        rng_state = json.loads(state_group.attrs["rng_state"])
+    return RunFile(parameters, attributes, mesh, records, snapshots, ModelState.from_dict(state_data),
+                   rng_state)
+
+
+def restore_generator(rng_state: dict) -> np.random.Generator:
+    """A Generator whose bit generator is in ``rng_state`` (as stored by :func:`write_run`)."""
+    bit_generator = getattr(np.random, rng_state["bit_generator"])()
+    bit_generator.state = rng_state
+    return np.random.Generator(bit_generator)

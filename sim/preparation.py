@@ -1,0 +1,44 @@
+"""Preparation of the initial state: random stresses around ``-p I`` by random eigenstrains.
+
+Rule (ours; the paper says only "random stresses assigned to each block followed by an equilibration
+within a purely elastic framework"): every element draws Gaussian eigenstrain components
+``e_xx, e_yy, e_xy`` of standard deviation ``stress_spread / (2 mu)``; their area-weighted mean is
+removed (so the macroscopic stress is exactly the confinement ``-p I``); the field is equilibrated
+by one solve. Elements at or above yield (``f_y >= 0``) have their eigenstrain halved, and the
+procedure repeats until no element is at yield: no plastic event happens during preparation.
+Cohesions are drawn first, then the eigenstrains, from the run's generator.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from mcepm.sim.material import draw_cohesion, yield_function
+from mcepm.sim.model import Model, ModelState
+
+MAX_HALVINGS = 60
+
+
+def prepare(model: Model, rng: np.random.Generator) -> ModelState:
+    """Equilibrated, sub-yield initial :class:`ModelState` at zero shear strain."""
+    parameters = model.parameters
+    material = parameters.material
+    n_el = model.n_el
+    cohesion = draw_cohesion(rng, n_el, material)
+    eigenstrain = rng.normal(0.0, parameters.preparation.stress_spread / (2.0 * material.mu),
+                             size=(3, n_el))
+    eigenstrain[2] *= 2.0  # Voigt engineering shear 2 e_xy
+    for _ in range(MAX_HALVINGS):
+        eigenstrain -= (eigenstrain @ model.areas / model.total_area)[:, None]
+        stress = model.exact_stress(0.0, eigenstrain)
+        at_yield = yield_function(stress, cohesion, material) >= 0.0
+        if not at_yield.any():
+            break
+        eigenstrain[:, at_yield] *= 0.5
+    else:
+        raise RuntimeError(f"preparation: {int(at_yield.sum())} elements still at yield after "
+                           f"{MAX_HALVINGS} halvings; reduce preparation.stress_spread")
+    zeros = np.zeros(n_el)
+    return ModelState(strain=0.0, time=0.0, substep=0, avalanche=0, eigenstrain=eigenstrain,
+                      stress=stress, cohesion=cohesion, active=np.zeros(n_el, dtype=bool),
+                      tau_yield=zeros, tau_final=zeros, tension=np.zeros(n_el, dtype=bool),
+                      plastic_strain=zeros, event_count=np.zeros(n_el, dtype=np.int64))

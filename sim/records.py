@@ -1,0 +1,92 @@
+"""In-memory records of a run: stress-strain curve, event log, avalanches, snapshots.
+
+All records grow by appending; :meth:`RunRecorder.to_arrays` gives plain numpy arrays (what the HDF5
+writer stores) and :meth:`RunRecorder.from_arrays` rebuilds a recorder from them (checkpoint/resume).
+
+* stress-strain, one row per recorded instant (after every sub-step and at every avalanche trigger):
+  ``substep, strain, time, sigma, p, sigma_xy, n_active`` (macroscopic, loading frame).
+* event log, one entry per (sub-step, plastic element): ``event_substep, event_strain,
+  event_element, event_d_eps_p, event_tension`` (flat arrays, sorted by sub-step).
+* avalanches: ``avalanche_substep`` (sub-step count when it was triggered), ``avalanche_strain``,
+  ``avalanche_element`` (the triggering element).
+* snapshots: full element fields at requested strains.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from mcepm.sim.dynamics import SubstepRecord
+from mcepm.sim.model import Model, ModelState
+
+STRESS_STRAIN_COLUMNS = ("substep", "strain", "time", "sigma", "p", "sigma_xy", "n_active")
+EVENT_FIELDS = ("event_substep", "event_strain", "event_element", "event_d_eps_p", "event_tension")
+EVENT_DTYPES = (np.int64, np.float64, np.int32, np.float64, bool)
+AVALANCHE_FIELDS = ("avalanche_substep", "avalanche_strain", "avalanche_element")
+SNAPSHOT_FIELDS = ("stress", "eigenstrain", "cohesion", "active", "plastic_strain", "event_count")
+
+
+class RunRecorder:
+    """Accumulates the records of one run (see the module docstring for the fields)."""
+
+    def __init__(self):
+        self.rows: list[tuple] = []
+        self.events: dict[str, list[np.ndarray]] = {name: [] for name in EVENT_FIELDS}
+        self.avalanches: list[tuple[int, float, int]] = []
+        self.snapshots: list[dict[str, np.ndarray]] = []
+
+    def record_stress(self, model: Model, state: ModelState) -> None:
+        """Append the macroscopic stress of ``state``."""
+        sigma, pressure, sigma_xy = model.macroscopic_stress(state.stress)
+        self.rows.append((state.substep, state.strain, state.time, sigma, pressure, sigma_xy,
+                          int(state.active.sum())))
+
+    def record_substep(self, model: Model, state: ModelState, record: SubstepRecord) -> None:
+        """Append one sub-step: its plastic increments and the stress after it."""
+        k = record.elements.size
+        for name, values in zip(EVENT_FIELDS, (np.full(k, state.substep), np.full(k, state.strain),
+                                               record.elements, record.d_eps_p, record.tension)):
+            self.events[name].append(np.asarray(values))
+        self.record_stress(model, state)
+
+    def record_avalanche(self, state: ModelState, element: int) -> None:
+        """Append the trigger of an avalanche (called after the triggering element is activated)."""
+        self.avalanches.append((state.substep, state.strain, element))
+
+    def record_snapshot(self, state: ModelState) -> None:
+        """Append the element fields of ``state`` (copies are not needed: states are immutable)."""
+        self.snapshots.append({"strain": np.float64(state.strain),
+                               **{name: getattr(state, name) for name in SNAPSHOT_FIELDS}})
+
+    def substeps_in_current_avalanche(self, state: ModelState) -> int:
+        """Sub-steps since the last avalanche trigger."""
+        return state.substep - (self.avalanches[-1][0] if self.avalanches else 0)
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """Flat dict of arrays: stress-strain columns, event fields and avalanche fields."""
+        table = np.array(self.rows, dtype=np.float64).reshape(-1, len(STRESS_STRAIN_COLUMNS))
+        arrays = {name: table[:, i] for i, name in enumerate(STRESS_STRAIN_COLUMNS)}
+        arrays["substep"] = arrays["substep"].astype(np.int64)
+        arrays["n_active"] = arrays["n_active"].astype(np.int64)
+        for name, dtype in zip(EVENT_FIELDS, EVENT_DTYPES):
+            parts = self.events[name]
+            arrays[name] = np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype)
+        avalanche = np.array(self.avalanches, dtype=np.float64).reshape(-1, 3)
+        arrays["avalanche_substep"] = avalanche[:, 0].astype(np.int64)
+        arrays["avalanche_strain"] = avalanche[:, 1]
+        arrays["avalanche_element"] = avalanche[:, 2].astype(np.int64)
+        return arrays
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray],
+                    snapshots: list[dict[str, np.ndarray]]) -> "RunRecorder":
+        """Rebuild a recorder from :meth:`to_arrays` output and a snapshot list."""
+        recorder = cls()
+        columns = [arrays[name] for name in STRESS_STRAIN_COLUMNS]
+        recorder.rows = [(int(s), float(e), float(t), float(a), float(b), float(c), int(n))
+                         for s, e, t, a, b, c, n in zip(*columns)]
+        for name, dtype in zip(EVENT_FIELDS, EVENT_DTYPES):
+            recorder.events[name] = [np.asarray(arrays[name], dtype=dtype)]
+        recorder.avalanches = [(int(s), float(e), int(el)) for s, e, el in zip(
+            arrays["avalanche_substep"], arrays["avalanche_strain"], arrays["avalanche_element"])]
+        recorder.snapshots = list(snapshots)
+        return recorder

@@ -1,0 +1,64 @@
+"""Run a simulation to an HDF5 file, with periodic checkpoints and bit-identical resume.
+
+``run_simulation(parameters, out)`` writes ``out`` (status "complete") when the run reaches
+``strain_max``. While it runs, a checkpoint ``<out stem>.checkpoint.h5`` is rewritten atomically
+every ``output.checkpoint_seconds``; it is removed when the run completes. ``resume=True`` continues
+from that checkpoint (it must have been made with the same parameters): the final file is then
+bit-identical, in every dataset, to an uninterrupted run with the same seed (only the provenance
+time stamp differs). Random numbers come from ``numpy.random.default_rng([seed, 1])``; the mesh from
+``default_rng([seed, 0])``.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from mcepm.sim.driver import Checkpoint, Progress, advance
+from mcepm.sim.model import build_model
+from mcepm.sim.output import read_run, restore_generator, write_run
+from mcepm.sim.parameters import RunParameters
+from mcepm.sim.preparation import prepare
+from mcepm.sim.records import RunRecorder
+
+
+def checkpoint_path(out: str | Path) -> Path:
+    """The checkpoint file that belongs to output ``out``."""
+    out = Path(out)
+    return out.with_name(f"{out.stem}.checkpoint.h5")
+
+
+def run_simulation(parameters: RunParameters, out: str | Path, *, resume: bool = False,
+                   progress: Progress | None = None, backend: str = "auto",
+                   on_checkpoint: Checkpoint | None = None) -> Path:
+    """Run to ``loading.strain_max`` and write ``out``; see the module docstring.
+
+    ``on_checkpoint(state, rng, recorder)`` is called after each checkpoint is written (tests use it
+    to interrupt a run).
+    """
+    out = Path(out)
+    if out.suffix != ".h5":
+        raise ValueError(f"out must be an .h5 file name, got {str(out)!r}")
+    saved = checkpoint_path(out)
+    model = build_model(parameters, backend=backend)
+    if resume and saved.exists():
+        stored = read_run(saved)
+        if stored.parameters != parameters:
+            raise ValueError(f"{saved} was made with other parameters; run without --resume or "
+                             "delete the checkpoint")
+        state, rng = stored.state, restore_generator(stored.rng_state)
+        recorder = RunRecorder.from_arrays(stored.records, stored.snapshots)
+    else:
+        rng = np.random.default_rng([parameters.seed, 1])
+        state = prepare(model, rng)
+        recorder = RunRecorder()
+
+    def checkpoint(current_state, current_rng, current_recorder):
+        write_run(saved, model, current_state, current_rng, current_recorder, status="checkpoint")
+        if on_checkpoint is not None:
+            on_checkpoint(current_state, current_rng, current_recorder)
+
+    state = advance(model, state, rng, recorder, checkpoint=checkpoint, progress=progress)
+    write_run(out, model, state, rng, recorder, status="complete")
+    saved.unlink(missing_ok=True)
+    return out

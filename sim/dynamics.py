@@ -35,13 +35,14 @@ from mcepm.sim.model import Model, ModelState
 @dataclass(frozen=True)
 class SubstepRecord:
     """What one relaxation sub-step did: elements ``(k,)`` with plastic increments ``d_eps_p (k,)``
-    and whether each one's event is a tension event ``(k,)``; newly started and ended events."""
+    and whether each one's event is a tension event ``(k,)``; the elements whose events ended
+    ``(m,)`` and started ``(j,)`` at the end of the sub-step."""
 
     elements: np.ndarray
     d_eps_p: np.ndarray
     tension: np.ndarray
-    started: int
-    ended: int
+    started: np.ndarray
+    ended: np.ndarray
 
 
 def yield_margin(model: Model, state: ModelState) -> np.ndarray:
@@ -138,4 +139,4 @@ def relax_substep(model: Model, state: ModelState,
     margin = tau_m - strength(pressure, cohesion, parameters.material)
     started = np.flatnonzero(~active & (margin >= 0.0))
     state = activate(model, state, started, rng)
-    return state, SubstepRecord(elements, d_eps_p, record_tension, int(started.size), int(ended.size))
+    return state, SubstepRecord(elements, d_eps_p, record_tension, started, ended)

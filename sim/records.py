@@ -7,6 +7,9 @@ writer stores) and :meth:`RunRecorder.from_arrays` rebuilds a recorder from them
   ``substep, strain, time, sigma, p, sigma_xy, n_active`` (macroscopic, loading frame).
 * event log, one entry per (sub-step, plastic element): ``event_substep, event_strain,
   event_element, event_d_eps_p, event_tension`` (flat arrays, sorted by sub-step).
+* event starts, one entry per started event: ``start_substep`` (sub-step count when it started; the
+  trigger of an avalanche starts at the count before the avalanche's first sub-step),
+  ``start_strain``, ``start_element``, ``start_tension`` (started with ``p < 0``).
 * avalanches: ``avalanche_substep`` (sub-step count when it was triggered), ``avalanche_strain``,
   ``avalanche_element`` (the triggering element).
 * snapshots: full element fields at requested strains.
@@ -21,6 +24,8 @@ from mcepm.sim.model import Model, ModelState
 STRESS_STRAIN_COLUMNS = ("substep", "strain", "time", "sigma", "p", "sigma_xy", "n_active")
 EVENT_FIELDS = ("event_substep", "event_strain", "event_element", "event_d_eps_p", "event_tension")
 EVENT_DTYPES = (np.int64, np.float64, np.int32, np.float64, bool)
+START_FIELDS = ("start_substep", "start_strain", "start_element", "start_tension")
+START_DTYPES = (np.int64, np.float64, np.int32, bool)
 AVALANCHE_FIELDS = ("avalanche_substep", "avalanche_strain", "avalanche_element")
 SNAPSHOT_FIELDS = ("stress", "eigenstrain", "cohesion", "active", "plastic_strain", "event_count")
 
@@ -31,6 +36,7 @@ class RunRecorder:
     def __init__(self):
         self.rows: list[tuple] = []
         self.events: dict[str, list[np.ndarray]] = {name: [] for name in EVENT_FIELDS}
+        self.starts: dict[str, list[np.ndarray]] = {name: [] for name in START_FIELDS}
         self.avalanches: list[tuple[int, float, int]] = []
         self.snapshots: list[dict[str, np.ndarray]] = []
 
@@ -46,11 +52,19 @@ class RunRecorder:
         for name, values in zip(EVENT_FIELDS, (np.full(k, state.substep), np.full(k, state.strain),
                                                record.elements, record.d_eps_p, record.tension)):
             self.events[name].append(np.asarray(values))
+        self._record_starts(state, record.started)
         self.record_stress(model, state)
+
+    def _record_starts(self, state: ModelState, elements: np.ndarray) -> None:
+        k = elements.size
+        for name, values in zip(START_FIELDS, (np.full(k, state.substep), np.full(k, state.strain),
+                                               elements, state.tension[elements])):
+            self.starts[name].append(np.asarray(values))
 
     def record_avalanche(self, state: ModelState, element: int) -> None:
         """Append the trigger of an avalanche (called after the triggering element is activated)."""
         self.avalanches.append((state.substep, state.strain, element))
+        self._record_starts(state, np.array([element]))
 
     def record_snapshot(self, state: ModelState) -> None:
         """Append the element fields of ``state`` (copies are not needed: states are immutable)."""
@@ -67,9 +81,11 @@ class RunRecorder:
         arrays = {name: table[:, i] for i, name in enumerate(STRESS_STRAIN_COLUMNS)}
         arrays["substep"] = arrays["substep"].astype(np.int64)
         arrays["n_active"] = arrays["n_active"].astype(np.int64)
-        for name, dtype in zip(EVENT_FIELDS, EVENT_DTYPES):
-            parts = self.events[name]
-            arrays[name] = np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype)
+        for log, fields, dtypes in ((self.events, EVENT_FIELDS, EVENT_DTYPES),
+                                    (self.starts, START_FIELDS, START_DTYPES)):
+            for name, dtype in zip(fields, dtypes):
+                parts = log[name]
+                arrays[name] = np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype)
         avalanche = np.array(self.avalanches, dtype=np.float64).reshape(-1, 3)
         arrays["avalanche_substep"] = avalanche[:, 0].astype(np.int64)
         arrays["avalanche_strain"] = avalanche[:, 1]
@@ -86,6 +102,8 @@ class RunRecorder:
                          for s, e, t, a, b, c, n in zip(*columns)]
         for name, dtype in zip(EVENT_FIELDS, EVENT_DTYPES):
             recorder.events[name] = [np.asarray(arrays[name], dtype=dtype)]
+        for name, dtype in zip(START_FIELDS, START_DTYPES):
+            recorder.starts[name] = [np.asarray(arrays[name], dtype=dtype)]
         recorder.avalanches = [(int(s), float(e), int(el)) for s, e, el in zip(
             arrays["avalanche_substep"], arrays["avalanche_strain"], arrays["avalanche_element"])]
         recorder.snapshots = list(snapshots)

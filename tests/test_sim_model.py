@@ -239,3 +239,17 @@ def test_snapshots_at_requested_strains():
     assert len(strains) == 2
     assert strains[0] == pytest.approx(0.5)  # in the elastic range: exact
     assert strains[1] >= 3.5 - 1e-12
+
+
+def test_event_starts_are_logged_once_per_event():
+    parameters = SMALL.replace(loading__strain_max=4.0)
+    _, state, recorder = _run(parameters)
+    arrays = recorder.to_arrays()
+    # Every started event has ended (quasistatic run ends with no plastic element) and been counted.
+    assert arrays["start_element"].size == state.event_count.sum()
+    np.testing.assert_array_equal(np.bincount(arrays["start_element"], minlength=state.event_count.size),
+                                  state.event_count)
+    # Avalanche triggers are starts at the trigger's strain.
+    triggers = set(zip(arrays["avalanche_substep"].tolist(), arrays["avalanche_element"].tolist()))
+    starts = set(zip(arrays["start_substep"].tolist(), arrays["start_element"].tolist()))
+    assert triggers <= starts

@@ -1,4 +1,5 @@
-"""``mcepm run``: one simulation to an HDF5 file, with a progress bar and ``--resume``."""
+"""``mcepm run`` (one simulation to an HDF5 file, progress bar, ``--resume``) and ``mcepm export``
+(a run's snapshots to VTK/XDMF for ParaView, its active sites to extended XYZ for OVITO)."""
 from __future__ import annotations
 
 import argparse
@@ -23,6 +24,16 @@ def register(commands) -> None:
     run.add_argument("--resume", action="store_true", help="continue from the checkpoint of --out")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(handler=run_command)
+
+    export = commands.add_parser("export", help="export snapshots (VTK/XDMF) or active sites (XYZ)")
+    export.add_argument("run_file", type=Path, help="a run file written by mcepm run")
+    export.add_argument("--out", type=Path, required=True,
+                        help="output: .vtu/.vtk/.xdmf (a snapshot) or .xyz (active sites)")
+    export.add_argument("--snapshot", type=int, default=-1,
+                        help="snapshot index for VTK/XDMF (default: the final state)")
+    export.add_argument("--strain-bin", type=float, default=None,
+                        help="XYZ: width of the strain bins of one frame each (default: 0.05 eps_y)")
+    export.set_defaults(handler=export_command)
 
 
 _OVERRIDES = {"pressure": "loading__pressure", "phi": "material__phi_deg",
@@ -66,4 +77,38 @@ def run_command(arguments: argparse.Namespace) -> int:
     finally:
         bar.close()
     print(out)
+    return 0
+
+
+def export_command(arguments: argparse.Namespace) -> int:
+    """Write one snapshot (or the final state) as VTK/XDMF, or the event starts as XYZ frames."""
+    import numpy as np
+
+    from mcepm.sim.export import (VTK_SUFFIXES, active_site_frames, export_metadata,
+                                  snapshot_fields, write_extxyz, write_mesh_fields)
+    from mcepm.sim.output import read_run
+    from mcepm.sim.parameters import nominal_yield_strain
+
+    run = read_run(arguments.run_file)
+    suffix = arguments.out.suffix
+    if suffix == ".xyz":
+        eps_y = nominal_yield_strain(run.parameters.material, run.parameters.loading)
+        width = arguments.strain_bin if arguments.strain_bin is not None else 0.05 * eps_y
+        if not width > 0:
+            raise ValueError(f"--strain-bin must be > 0, got {width!r}")
+        bins = np.arange(0.0, run.parameters.loading.strain_max + width, width)
+        write_extxyz(arguments.out, active_site_frames(run, strain_bins=bins),
+                     box=(run.mesh["lx"], run.mesh["ly"]), metadata=export_metadata(run))
+    elif suffix in VTK_SUFFIXES:
+        if arguments.snapshot == -1:
+            snapshot = {"strain": run.state.strain, **run.state.as_dict()}
+        elif 0 <= arguments.snapshot < len(run.snapshots):
+            snapshot = run.snapshots[arguments.snapshot]
+        else:
+            raise ValueError(f"--snapshot must be -1 (final state) or in [0, {len(run.snapshots)}), "
+                             f"got {arguments.snapshot}")
+        write_mesh_fields(arguments.out, run.mesh, snapshot_fields(snapshot))
+    else:
+        raise ValueError(f"--out must end in .xyz or one of {VTK_SUFFIXES}, got {arguments.out.name!r}")
+    print(arguments.out)
     return 0

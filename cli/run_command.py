@@ -70,7 +70,8 @@ def run_command(arguments: argparse.Namespace) -> int:
 
     def progress(state, recorder):
         bar.update(round(state.strain / eps_y, 3) - bar.n)
-        bar.set_postfix(avalanches=state.avalanche, substeps=state.substep, refresh=False)
+        bar.set_postfix(avalanches=state.avalanche, events=int(state.event_count.sum()),
+                        substeps=state.substep, refresh=False)
 
     try:
         out = run_simulation(parameters, arguments.out, resume=arguments.resume, progress=progress)

@@ -58,11 +58,12 @@ def advance(model: Model, state: ModelState, rng: np.random.Generator, recorder:
             if state.strain >= strain_max:
                 break
             increment, element = strain_to_next_yield(model, state)
-            target = min(state.strain + increment, strain_max)
+            reaches_end = state.strain + increment >= strain_max
+            target = strain_max if reaches_end else state.strain + increment
             elapsed = (target - state.strain) / dynamics.strain_rate if overdamped else 0.0
             state = _elastic_jump(model, state, recorder, pending, target).replace(
                 time=state.time + elapsed)
-            if target >= strain_max and increment > strain_max - (target - increment):
+            if reaches_end:
                 recorder.record_stress(model, state)
                 break
             state = activate(model, state, np.array([element]), rng)

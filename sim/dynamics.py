@@ -123,9 +123,9 @@ def relax_substep(model: Model, state: ModelState,
     plastic_strain = state.plastic_strain.copy()
     plastic_strain[elements] += d_eps_p
     pressure, _, _, tau_m = stress_invariants(stress)
-    finished = state.active & (tau_m <= state.tau_final + dynamics.relaxation_tolerance
-                               * (state.tau_yield - state.tau_final))
-    ended = np.flatnonzero(finished)
+    tau_final = state.tau_final[elements]
+    threshold = tau_final + dynamics.relaxation_tolerance * (state.tau_yield[elements] - tau_final)
+    ended = elements[tau_m[elements] <= threshold]
     cohesion, active, event_count = state.cohesion, state.active, state.event_count
     if ended.size:
         cohesion, active, event_count = cohesion.copy(), active.copy(), event_count.copy()

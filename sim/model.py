@@ -84,6 +84,10 @@ def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
     mesh_parameters = parameters.mesh
     mesh = build_periodic_mesh(mesh_parameters.n, lx=mesh_parameters.lx, ly=mesh_parameters.ly,
                                rng=mesh_rng, smoothing_sweeps=mesh_parameters.smoothing_sweeps)
+    probes = parameters.output.probe_elements
+    if probes and max(probes) >= mesh.n_el:
+        raise ValueError(f"output.probe_elements must lie in [0, {mesh.n_el}) for this mesh, "
+                         f"got {max(probes)}")
     material = parameters.material
     moduli = ElasticModuli(mu=material.mu, K=material.K)
     problem = ElasticProblem(mesh, moduli, backend=backend)

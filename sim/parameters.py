@@ -139,7 +139,11 @@ class DynamicsParameters:
     of an element shrinks its stress gap by the factor ``1 - k dt``, ``k`` ~ 0.5-0.75 its
     self-response in units of ``2 mu``). Measured (quick preset, 3 seeds): dt = 0.25, 0.5 and 1.0 give
     peaks 6.44, 6.45, 6.44 and residual stresses 6.01, 6.00, 6.03 (mean curve difference 0.6%), so the
-    quasi-static results do not depend on it; dt = 1 needs 2.3x fewer sub-steps than 0.5. An event ends when ``tau_m <= tau_final + relaxation_tolerance (tau_yield -
+    quasi-static results do not depend on it; dt = 1 needs 2.3x fewer sub-steps than 0.5.
+    ``strain_rate`` (overdamped only): rates 4e-4, 2e-4, 1e-4, 5e-5 per tau_pl give mean curves within
+    0.6-0.9% (of the peak) of the quasi-static curve and of each other (n = 24, 2 seeds,
+    ``benchmarks/bench_rate.py``); point-wise differences of 3-4% come from the timing of single
+    stress drops and do not shrink with the rate. An event ends when ``tau_m <= tau_final + relaxation_tolerance (tau_yield -
     tau_final)``. ``resolve_interval`` sub-steps between exact re-solves of the whole stress field;
     increments of at most ``incremental_max_active`` elements use cached response columns (memory
     bounded by ``cache_megabytes``); ``max_substeps_per_avalanche`` guards against runaway avalanches.
@@ -184,14 +188,19 @@ class PreparationParameters:
 
 @dataclass(frozen=True)
 class OutputParameters:
-    """What a run records: snapshots at the given strains, checkpoints every ``checkpoint_seconds``."""
+    """What a run records: snapshots at the given strains, the stress history of ``probe_elements``
+    (element ids; checked against the mesh size when the model is built) at every recorded instant,
+    and checkpoints every ``checkpoint_seconds``."""
 
     snapshot_strains: tuple = ()
+    probe_elements: tuple = ()
     checkpoint_seconds: float = 60.0
 
     def __post_init__(self):
         strains = tuple(_real("output", "snapshot_strains", s, 0.0) for s in self.snapshot_strains)
         _set(self, "snapshot_strains", tuple(sorted(strains)))
+        _set(self, "probe_elements",
+             tuple(_integer("output", "probe_elements", e, 0) for e in self.probe_elements))
         _set(self, "checkpoint_seconds", _real("output", "checkpoint_seconds", self.checkpoint_seconds,
                                                0.0, low_open=True))
 
@@ -238,8 +247,9 @@ class RunParameters:
             extra = set(values) - allowed
             if extra:
                 raise ValueError(f"unknown parameters {sorted(extra)} in [{name}]; allowed: {sorted(allowed)}")
-            if name == "output" and "snapshot_strains" in values:
-                values["snapshot_strains"] = tuple(values["snapshot_strains"])
+            for key in ("snapshot_strains", "probe_elements"):
+                if name == "output" and key in values:
+                    values[key] = tuple(values[key])
             sections[name] = kind(**values)
         return cls(**sections, seed=data.get("seed", 0))
 

@@ -12,6 +12,8 @@ writer stores) and :meth:`RunRecorder.from_arrays` rebuilds a recorder from them
   ``start_strain``, ``start_element``, ``start_tension`` (started with ``p < 0``).
 * avalanches: ``avalanche_substep`` (sub-step count when it was triggered), ``avalanche_strain``,
   ``avalanche_element`` (the triggering element).
+* probes: ``probe_stress`` ``(n_rows, 3, n_probes)``, the Voigt stress of ``output.probe_elements``
+  at every stress-strain row (e.g. one element's stress trajectory, paper Fig. 2).
 * snapshots: full element fields at requested strains.
 """
 from __future__ import annotations
@@ -39,12 +41,16 @@ class RunRecorder:
         self.starts: dict[str, list[np.ndarray]] = {name: [] for name in START_FIELDS}
         self.avalanches: list[tuple[int, float, int]] = []
         self.snapshots: list[dict[str, np.ndarray]] = []
+        self.probe_stress: list[np.ndarray] = []
 
     def record_stress(self, model: Model, state: ModelState) -> None:
         """Append the macroscopic stress of ``state``."""
         sigma, pressure, sigma_xy = model.macroscopic_stress(state.stress)
         self.rows.append((state.substep, state.strain, state.time, sigma, pressure, sigma_xy,
                           int(state.active.sum())))
+        probes = model.parameters.output.probe_elements
+        if probes:
+            self.probe_stress.append(state.stress[:, list(probes)])
 
     def record_substep(self, model: Model, state: ModelState, record: SubstepRecord) -> None:
         """Append one sub-step: its plastic increments and the stress after it."""
@@ -90,6 +96,8 @@ class RunRecorder:
         arrays["avalanche_substep"] = avalanche[:, 0].astype(np.int64)
         arrays["avalanche_strain"] = avalanche[:, 1]
         arrays["avalanche_element"] = avalanche[:, 2].astype(np.int64)
+        if self.probe_stress:
+            arrays["probe_stress"] = np.stack(self.probe_stress)
         return arrays
 
     @classmethod
@@ -107,4 +115,6 @@ class RunRecorder:
         recorder.avalanches = [(int(s), float(e), int(el)) for s, e, el in zip(
             arrays["avalanche_substep"], arrays["avalanche_strain"], arrays["avalanche_element"])]
         recorder.snapshots = list(snapshots)
+        if "probe_stress" in arrays:
+            recorder.probe_stress = list(arrays["probe_stress"])
         return recorder

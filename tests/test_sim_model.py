@@ -253,3 +253,13 @@ def test_event_starts_are_logged_once_per_event():
     triggers = set(zip(arrays["avalanche_substep"].tolist(), arrays["avalanche_element"].tolist()))
     starts = set(zip(arrays["start_substep"].tolist(), arrays["start_element"].tolist()))
     assert triggers <= starts
+
+
+def test_probe_elements_record_their_stress_history():
+    parameters = SMALL.replace(loading__strain_max=3.0, output__probe_elements=(0, 17))
+    model, state, recorder = _run(parameters)
+    arrays = recorder.to_arrays()
+    assert arrays["probe_stress"].shape == (arrays["strain"].size, 3, 2)
+    np.testing.assert_array_equal(arrays["probe_stress"][-1], state.stress[:, [0, 17]])
+    with pytest.raises(ValueError, match="output.probe_elements"):
+        build_model(SMALL.replace(output__probe_elements=(10_000,)))

@@ -10,13 +10,15 @@ time stamp differs). Random numbers come from ``numpy.random.default_rng([seed, 
 """
 from __future__ import annotations
 
+import hashlib
+import json
 from pathlib import Path
 
 import numpy as np
 
 from mcepm.sim.driver import Checkpoint, Progress, advance
 from mcepm.sim.model import build_model
-from mcepm.sim.output import read_run, restore_generator, write_run
+from mcepm.sim.output import FORMAT_VERSION, read_run, restore_generator, write_run
 from mcepm.sim.parameters import RunParameters
 from mcepm.sim.preparation import prepare
 from mcepm.sim.records import RunRecorder
@@ -62,3 +64,27 @@ def run_simulation(parameters: RunParameters, out: str | Path, *, resume: bool =
     write_run(out, model, state, rng, recorder, status="complete")
     saved.unlink(missing_ok=True)
     return out
+
+
+def parameters_hash(parameters: RunParameters) -> str:
+    """Content hash (16 hex digits) of the parameters and the run-file format version."""
+    text = json.dumps({"format_version": FORMAT_VERSION, "parameters": parameters.to_dict()},
+                      sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def cached_run(parameters: RunParameters, cache_dir: str | Path, *,
+               progress: Progress | None = None) -> Path:
+    """Path of the complete run file for ``parameters`` in ``cache_dir``, simulating only if absent.
+
+    Files are named ``run-<parameters_hash>.h5``; an interrupted simulation resumes from its
+    checkpoint. A file whose stored parameters differ from ``parameters`` (a hash collision or a
+    hand-edited file) raises ValueError rather than being reused.
+    """
+    out = Path(cache_dir) / f"run-{parameters_hash(parameters)}.h5"
+    if out.exists():
+        stored = read_run(out)
+        if stored.parameters != parameters or not stored.complete:
+            raise ValueError(f"{out} does not hold a complete run of the requested parameters")
+        return out
+    return run_simulation(parameters, out, resume=True, progress=progress)

@@ -15,7 +15,7 @@ import pytest
 from mcepm.cli import main
 from mcepm.sim.output import read_run
 from mcepm.sim.parameters import MeshParameters, RunParameters
-from mcepm.sim.runner import checkpoint_path, run_simulation
+from mcepm.sim.runner import cached_run, checkpoint_path, parameters_hash, run_simulation
 
 PARAMETERS = RunParameters(mesh=MeshParameters(n=12), seed=5).replace(
     loading__strain_max=5.0, output__snapshot_strains=(1.0, 4.5))
@@ -148,3 +148,13 @@ def test_read_run_rejects_other_files(tmp_path):
     path.write_bytes(b"not hdf5")
     with pytest.raises(ValueError, match="not a readable HDF5 run file"):
         read_run(path)
+
+
+def test_cached_run_simulates_once_and_keys_on_the_parameters(tmp_path):
+    parameters = RunParameters(mesh=MeshParameters(n=10), seed=2).replace(loading__strain_max=2.0)
+    first = cached_run(parameters, tmp_path)
+    modified = first.stat().st_mtime_ns
+    assert cached_run(parameters, tmp_path) == first and first.stat().st_mtime_ns == modified
+    other = cached_run(parameters.replace(seed=3), tmp_path)
+    assert other != first and parameters_hash(parameters) in first.name
+    assert read_run(other).parameters.seed == 3

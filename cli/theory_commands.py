@@ -65,6 +65,7 @@ def run_angles(arguments: argparse.Namespace) -> int:
     print(f"phi = {table['phi_deg']:g} deg, dilatancy eps_v*/(2 eps*) = {table['dilatancy']:g}")
     print(f"  theta_max = {table['theta_max_deg']:.2f} deg   (correlation peak, eq:thetaMaxDilt)")
     print(f"  theta_sh  = {table['theta_sh_deg']:.2f} deg   (slip-line band, eq:thetaSHDilt)")
+    hint = "" if arguments.phi_r is not None else "; --phi-r sets the macroscopic angle"
     print(f"  theta_MC  = {table['theta_mc_deg']:.2f} deg   (45 + phi_r/2 with phi_r = "
-          f"{table['phi_r_deg']:g} deg)")
+          f"{table['phi_r_deg']:g} deg{hint})")
     return 0

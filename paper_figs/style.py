@@ -26,6 +26,27 @@ STYLE = {
 COLUMN_WIDTH_IN = 8.6 / 2.54
 
 
+def styled():
+    """Context in which every artist is created with the shared style (use around drawing code:
+    font sizes are fixed when a text is created, not when the figure is saved)."""
+    return plt.rc_context(STYLE)
+
+
+def panel_label(axis, text: str, x: float = 0.02, y: float = 0.97, **kwargs):
+    """The paper's panel label: white bold text on a black box, at axes fraction ``(x, y)``."""
+    options = {"transform": axis.transAxes, "ha": "left", "va": "top", "color": "white",
+               "fontweight": "bold", "fontsize": 7,
+               "bbox": {"facecolor": "black", "pad": 1.2, "lw": 0}, "zorder": 10}
+    options.update(kwargs)
+    return axis.text(x, y, text, **options)
+
+
+def new_canvas(width_in: float = 2 * COLUMN_WIDTH_IN, height_in: float = COLUMN_WIDTH_IN):
+    """An empty figure in the shared style (lay it out with ``figure.add_gridspec``)."""
+    with styled():
+        return plt.figure(figsize=(width_in, height_in))
+
+
 def new_figure(ncols: int = 1, nrows: int = 1, *, width_in: float = 2 * COLUMN_WIDTH_IN,
                aspect: float = 1.0):
     """A figure with ``nrows x ncols`` axes in the shared style; returns ``(figure, axes)``."""

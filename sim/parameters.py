@@ -154,8 +154,8 @@ class DynamicsParameters:
     strain_rate: float = 1e-4
     relaxation_tolerance: float = 0.01
     resolve_interval: int = 500
-    incremental_max_active: int = 24
-    cache_megabytes: float = 1024.0
+    incremental_max_active: int = 48
+    cache_megabytes: float = 2048.0
     max_substeps_per_avalanche: int = 200_000
 
     def __post_init__(self):

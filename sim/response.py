@@ -26,6 +26,8 @@ from collections import OrderedDict
 
 import numpy as np
 
+from scipy import sparse as sp_sparse
+
 from mcepm.sim.assembly import shape_function_gradients
 from mcepm.sim.elasticity import ElasticProblem
 
@@ -55,12 +57,38 @@ class StressResponse:
         self.column_solves = 0
         self._gradients = shape_function_gradients(problem.mesh)  # (n_el, 3 vertices, 2)
         self._mode_stress = problem.moduli.hooke(self.modes.T)  # (3, n_modes): C : mode
+        # (C (x) I) B: fluctuation dofs -> component-major Voigt element stresses, one sparse product.
+        voigt = problem.moduli.voigt_matrix()
+        self._stress_matrix = (sp_sparse.kron(sp_sparse.csr_matrix(voigt), sp_sparse.identity(n_el))
+                               @ problem.strain_matrix).tocsr()
 
-    def full(self, delta_eig):
-        """Stress change ``(3, n_el)`` of increments ``delta_eig`` ``(3, n_el)`` by one solve."""
+    def _element_loads(self, elements, stresses):
+        """Nodal loads ``(n_dofs, m)`` of element stresses ``(3, k, m)`` (``f = A_e B_e^T s_e``)."""
         problem = self.problem
-        u = problem.solve_load(problem.load_from_voigt(delta_eig))
-        return problem.stress_from_voigt(np.zeros(3), u, delta_eig)
+        gradient = self._gradients[elements]  # (k, 3, 2)
+        weighted = stresses * problem.areas[elements][None, :, None]  # (3, k, m)
+        s_xx, s_yy, s_xy = (component[:, None, :] for component in weighted)  # (k, 1, m)
+        g_x, g_y = gradient[..., :1], gradient[..., 1:]  # (k, 3, 1)
+        nodes = problem.mesh.triangles[elements].ravel()  # (3k,)
+        loads = np.zeros((problem.n_dofs, stresses.shape[2]))
+        np.add.at(loads, 2 * nodes, (g_x * s_xx + g_y * s_xy).reshape(-1, stresses.shape[2]))
+        np.add.at(loads, 2 * nodes + 1, (g_y * s_yy + g_x * s_xy).reshape(-1, stresses.shape[2]))
+        return loads
+
+    def _solve(self, loads):
+        problem = self.problem
+        displacements = np.zeros_like(loads)
+        displacements[problem.free_dofs] = problem.factor.solve(loads[problem.free_dofs])
+        return displacements
+
+    def full(self, elements, delta_eig_elements):
+        """Stress change ``(3, n_el)`` of increments ``(3, k)`` on ``elements`` by one solve."""
+        elements = np.asarray(elements, dtype=np.int64)
+        eigen_stress = self.problem.moduli.hooke(np.asarray(delta_eig_elements, dtype=float))
+        u = self._solve(self._element_loads(elements, eigen_stress[:, :, None]))[:, 0]
+        stress = (self._stress_matrix @ u).reshape(3, -1)
+        stress[:, elements] -= eigen_stress
+        return stress
 
     def column(self, element: int):
         """Response column of ``element``: float32 ``(n_modes, 3, n_el)``, stress change per unit mode."""
@@ -68,23 +96,12 @@ class StressResponse:
         if cached is not None:
             self._columns.move_to_end(element)
             return cached
-        problem = self.problem
-        n_el, n_modes = problem.mesh.n_el, self.modes.shape[0]
-        # Load of a unit mode in one element: f = A_e B_e^T (C : mode), 6 non-zero dofs.
-        gradient = self._gradients[element]
-        nodes = problem.mesh.triangles[element]
-        stress = self._mode_stress * problem.areas[element]
-        loads = np.zeros((problem.n_dofs, n_modes))
-        np.add.at(loads, (2 * nodes, slice(None)),
-                  gradient[:, :1] * stress[0] + gradient[:, 1:] * stress[2])
-        np.add.at(loads, (2 * nodes + 1, slice(None)),
-                  gradient[:, 1:] * stress[1] + gradient[:, :1] * stress[2])
-        displacements = np.zeros((problem.n_dofs, n_modes))
-        displacements[problem.free_dofs] = problem.factor.solve(loads[problem.free_dofs])
-        strains = problem.strain_matrix @ displacements  # (3 n_el, n_modes)
+        n_el, n_modes = self.problem.mesh.n_el, self.modes.shape[0]
+        loads = self._element_loads(np.array([element]), self._mode_stress[:, None, :])
+        stresses = self._stress_matrix @ self._solve(loads)  # (3 n_el, n_modes)
         columns = np.empty((n_modes, 3, n_el), dtype=np.float32)
         for mode in range(n_modes):
-            response = problem.moduli.hooke(strains[:, mode].reshape(3, n_el))
+            response = stresses[:, mode].reshape(3, n_el)
             response[:, element] -= self._mode_stress[:, mode]
             columns[mode] = response
         self.column_solves += 1
@@ -125,6 +142,4 @@ class StressResponse:
             return np.zeros((3, self.problem.mesh.n_el))
         if elements.size <= max_sparse:
             return self.sparse(elements, delta_eig_elements)
-        delta = np.zeros((3, self.problem.mesh.n_el))
-        delta[:, elements] = delta_eig_elements
-        return self.full(delta)
+        return self.full(elements, delta_eig_elements)

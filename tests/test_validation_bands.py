@@ -20,7 +20,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mcepm.validation.bootstrap import bootstrap_ci
-from mcepm.validation.correlation import angular_profile, average_maps, density_correlation
+from mcepm.validation.angular import angular_profile
+from mcepm.validation.correlation import average_maps, density_correlation
 from mcepm.validation.density import NearestElementMap, activity_density
 from mcepm.validation.peak_fit import fit_two_peaks
 from strategies_validation import (

@@ -40,7 +40,6 @@ from mcepm.validation._checks import (
     positive_float,
 )
 from mcepm.validation.density import density_fluctuation
-from mcepm.validation.errors import FitFailedError
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,0 +1,114 @@
+"""Paper Fig. 2: the Mohr-Coulomb envelope in the (p, tau_m) plane with one element's stress history.
+
+Envelope lines ``tau_m = p sin(phi) + c cos(phi)`` for a few cohesions ``c`` (the cohesion of an
+element is redrawn, exponentially with mean ``c_bar``, after each of its events), and our tension
+branch ``tau_m = c cos(phi)`` for ``p < 0`` (friction dropped; the paper is silent on tension).
+Red: the simulated stress trajectory ``(p, tau_m)`` of one element (probe) of a quick-size run at
+``p = 8 c_bar``, ``phi = 65 deg``; white dots: its states at the start of each of its events (yield
+points), so each dot lies on the envelope of the cohesion it had then. The element is chosen
+deterministically: the one with the most events among those that never yielded in tension, in the
+same run without probes (:func:`mcepm.paper_figs.reduce.most_active_element`). Only its first
+``MAX_YIELDS`` events are drawn (the trajectory up to the next one), to keep the sketch readable.
+
+Run ``python -m mcepm.paper_figs.fig2_mohr_coulomb --out DIR [--preset quick] [--cache DIR]``.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import numpy as np
+
+from mcepm.paper_figs import data, reduce
+from mcepm.paper_figs.style import COLUMN_WIDTH_IN, new_canvas, save_figure, styled
+from mcepm.sim.material import stress_invariants
+from mcepm.sim.output import read_run
+
+NAME = "fig2_mohr_coulomb"
+COHESIONS = (0.5, 1.0, 2.0)  # in units of c_bar
+MAX_YIELDS = 8
+
+
+def trajectory(preset: str, cache=None, *, workers: int = 2) -> dict:
+    """Choose the element, run the probe run, and return its trajectory and yield points."""
+    selection = data.load_runs([data.fig2_selection_parameters(preset)], cache, workers=workers)[0]
+    records = selection.records
+    n_elements = selection.mesh["centroids"].shape[0]
+    element = reduce.most_active_element(records["start_element"], records["start_tension"], n_elements)
+    path = data.ensure_runs([data.fig2_probe_parameters(preset, (element,))], cache, workers=1)[0]
+    run = read_run(path)
+    records = run.records
+    p, _, _, tau_m = stress_invariants(records["probe_stress"][:, :, 0].T)
+    rows = reduce.yield_rows(records["substep"], records["start_substep"], records["start_element"],
+                             element)
+    shown = rows[:MAX_YIELDS]
+    end = rows[MAX_YIELDS] if rows.size > MAX_YIELDS else p.size
+    scale = run.parameters.material.cohesion_mean
+    return {"element": element, "n_events": int(rows.size), "p": p[:end] / scale,
+            "tau_m": tau_m[:end] / scale, "yield_p": p[shown] / scale, "yield_tau": tau_m[shown] / scale,
+            "yield_strain": records["strain"][shown], "phi_deg": run.parameters.material.phi_deg,
+            "parameters": run.parameters}
+
+
+def draw(track: dict):
+    """The figure (one panel); returns the matplotlib figure."""
+    phi = math.radians(track["phi_deg"])
+    with styled():
+        figure = new_canvas(COLUMN_WIDTH_IN, 0.8 * COLUMN_WIDTH_IN)
+        axis = figure.add_subplot()
+        p_max = 1.1 * max(track["p"].max(), 1.0)
+        p_min = min(-0.15 * p_max, 1.1 * track["p"].min())
+        pressures = np.linspace(0.0, p_max, 2)
+        for index, c in enumerate(COHESIONS):
+            style = {"color": "0.35", "lw": 0.9, "ls": "-" if c == 1.0 else "--"}
+            axis.plot(pressures, pressures * math.sin(phi) + c * math.cos(phi), **style,
+                      label=rf"$\tau_m = p\,\sin\phi + c\,\cos\phi$, $c/\bar c = {c:g}$"
+                      if index == 0 else rf"$c/\bar c = {c:g}$")
+            axis.plot([p_min, 0.0], [c * math.cos(phi)] * 2, color="0.35", lw=0.9, ls=":")
+        axis.plot([], [], color="0.35", lw=0.9, ls=":", label=r"tension branch $\tau_m = c\cos\phi$")
+        axis.axvline(0.0, color="0.7", lw=0.5)
+        axis.plot(track["p"], track["tau_m"], color="red", lw=0.8, label=f"element {track['element']}")
+        axis.plot(track["p"][0], track["tau_m"][0], "s", color="red", ms=3.5)
+        axis.plot(track["yield_p"], track["yield_tau"], "o", mfc="white", mec="black", mew=0.7, ms=4.5,
+                  zorder=5, label="yield points (event starts)")
+        axis.set_xlim(p_min, p_max)
+        axis.set_ylim(0.0, 1.1 * max(track["tau_m"].max(),
+                                     p_max * math.sin(phi) + COHESIONS[0] * math.cos(phi)))
+        axis.set_xlabel(r"$p/\bar c$")
+        axis.set_ylabel(r"$\tau_m/\bar c$")
+        axis.set_title(rf"Mohr–Coulomb envelope, $\phi={track['phi_deg']:g}^\circ$; "
+                       f"first {track['yield_p'].size} of {track['n_events']} events", fontsize=7)
+        axis.legend(loc="upper left", fontsize=5.5, frameon=False)
+    return figure
+
+
+def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> dict:
+    """Make the figure; returns ``{"files": [...], "numbers": {...}}`` for the summary."""
+    track = trajectory(preset, cache, workers=workers)
+    parameters = track["parameters"]
+    files = save_figure(draw(track), out_dir, NAME,
+                        {"preset": preset, "run": parameters.to_dict(), "element": track["element"],
+                         "max_yields": MAX_YIELDS})
+    numbers = {"element": track["element"], "n_events_of_element": track["n_events"],
+               "yield_points_shown": int(track["yield_p"].size),
+               "yield_p_over_c": [round(float(v), 4) for v in track["yield_p"]],
+               "yield_tau_m_over_c": [round(float(v), 4) for v in track["yield_tau"]],
+               "mesh_n": parameters.mesh.n, "seed": parameters.seed}
+    return {"files": [str(f) for f in files], "numbers": numbers}
+
+
+def main(argv: list[str] | None = None) -> list[Path]:
+    """Command line: make ``fig2_mohr_coulomb.{pdf,png}`` in ``--out``; returns the written paths."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("figures"), help="output folder")
+    parser.add_argument("--preset", choices=data.PRESETS, default="quick")
+    parser.add_argument("--cache", type=Path, default=None, help="run cache folder")
+    arguments = parser.parse_args(argv)
+    result = produce(arguments.out, preset=arguments.preset, cache=arguments.cache)
+    return [Path(f) for f in result["files"]]
+
+
+if __name__ == "__main__":
+    for written in main():
+        print(written)

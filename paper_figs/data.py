@@ -124,10 +124,16 @@ def fig2_probe_parameters(preset: str, elements: tuple[int, ...]) -> RunParamete
     return fig2_selection_parameters(preset).replace(output__probe_elements=tuple(int(e) for e in elements))
 
 
-def required_runs(preset: str) -> list[RunParameters]:
-    """Every run the figures of ``preset`` need up front (the Fig. 2 probe run is made later)."""
-    runs = [*fig3_parameters(preset), *(p for group in fig6_parameters(preset).values() for p in group),
-            fig2_selection_parameters(preset)]
+def required_runs(preset: str, figures=("fig2", "fig3", "fig6")) -> list[RunParameters]:
+    """Every run the given figures of ``preset`` need up front, without duplicates (the Fig. 2
+    probe run is made later, once its element is chosen)."""
+    runs = []
+    if "fig2" in figures:
+        runs.append(fig2_selection_parameters(preset))
+    if "fig3" in figures:
+        runs += fig3_parameters(preset)
+    if "fig6" in figures:
+        runs += [p for group in fig6_parameters(preset).values() for p in group]
     unique: dict[str, RunParameters] = {}
     for parameters in runs:
         unique.setdefault(parameters_hash(parameters), parameters)
@@ -195,3 +201,11 @@ def fig6_runs(preset: str, cache=None, *, workers: int = 2) -> dict[float, list[
         out[pressure] = flat[start:start + len(group)]
         start += len(group)
     return out
+
+
+def run_provenance(runs: list[RunFile]) -> dict:
+    """Compact provenance of the runs behind a figure: the first run's parameters, every run's
+    cache hash and seed (the full parameters of each run are in its own HDF5 file)."""
+    return {"run": runs[0].parameters.to_dict(),
+            "run_hashes": [parameters_hash(r.parameters) for r in runs],
+            "seeds": [r.parameters.seed for r in runs]}

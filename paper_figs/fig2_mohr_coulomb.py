@@ -27,6 +27,7 @@ from mcepm.sim.output import read_run
 
 NAME = "fig2_mohr_coulomb"
 COHESIONS = (0.5, 1.0, 2.0)  # in units of c_bar
+LINE_STYLES = ("--", "-", "-.")
 MAX_YIELDS = 8
 
 
@@ -48,6 +49,7 @@ def trajectory(preset: str, cache=None, *, workers: int = 2) -> dict:
     return {"element": element, "n_events": int(rows.size), "p": p[:end] / scale,
             "tau_m": tau_m[:end] / scale, "yield_p": p[shown] / scale, "yield_tau": tau_m[shown] / scale,
             "yield_strain": records["strain"][shown], "phi_deg": run.parameters.material.phi_deg,
+            "p0": run.parameters.loading.pressure / scale,
             "parameters": run.parameters}
 
 
@@ -58,17 +60,23 @@ def draw(track: dict):
         figure = new_canvas(COLUMN_WIDTH_IN, 0.8 * COLUMN_WIDTH_IN)
         axis = figure.add_subplot()
         p_max = 1.1 * max(track["p"].max(), 1.0)
-        p_min = min(-0.15 * p_max, 1.1 * track["p"].min())
+        p_min = min(-0.22 * p_max, 1.1 * track["p"].min())
         pressures = np.linspace(0.0, p_max, 2)
-        for index, c in enumerate(COHESIONS):
-            style = {"color": "0.35", "lw": 0.9, "ls": "-" if c == 1.0 else "--"}
-            axis.plot(pressures, pressures * math.sin(phi) + c * math.cos(phi), **style,
-                      label=rf"$\tau_m = p\,\sin\phi + c\,\cos\phi$, $c/\bar c = {c:g}$"
-                      if index == 0 else rf"$c/\bar c = {c:g}$")
-            axis.plot([p_min, 0.0], [c * math.cos(phi)] * 2, color="0.35", lw=0.9, ls=":")
-        axis.plot([], [], color="0.35", lw=0.9, ls=":", label=r"tension branch $\tau_m = c\cos\phi$")
+        for c, line in zip(COHESIONS, LINE_STYLES):
+            axis.plot(pressures, pressures * math.sin(phi) + c * math.cos(phi), color="0.3", lw=0.9,
+                      ls=line, label=rf"$c = {c:g}\,\bar c$")
+            axis.plot([p_min, 0.0], [c * math.cos(phi)] * 2, color="0.3", lw=0.9, ls=line)
+        axis.text(0.5 * p_min, 1.25 * COHESIONS[-1] * math.cos(phi), "tension\nbranch", fontsize=5.5,
+                  ha="center", va="bottom", color="0.3")
+        anchor = 0.08 * p_max
+        axis.text(anchor, anchor * math.sin(phi) + 1.5 * COHESIONS[-1] * math.cos(phi),
+                  r"$\tau_m = p\,\sin\phi + c\,\cos\phi$", rotation=math.degrees(math.atan(math.sin(phi))),
+                  transform_rotates_text=True, rotation_mode="anchor", fontsize=6, color="0.3",
+                  ha="left", va="bottom")
         axis.axvline(0.0, color="0.7", lw=0.5)
-        axis.plot(track["p"], track["tau_m"], color="red", lw=0.8, label=f"element {track['element']}")
+        axis.plot(track["p"], track["tau_m"], color="red", lw=0.8,
+                  label=f"element {track['element']} (first {track['yield_p'].size} of "
+                  f"{track['n_events']} events)")
         axis.plot(track["p"][0], track["tau_m"][0], "s", color="red", ms=3.5)
         axis.plot(track["yield_p"], track["yield_tau"], "o", mfc="white", mec="black", mew=0.7, ms=4.5,
                   zorder=5, label="yield points (event starts)")
@@ -77,8 +85,8 @@ def draw(track: dict):
                                      p_max * math.sin(phi) + COHESIONS[0] * math.cos(phi)))
         axis.set_xlabel(r"$p/\bar c$")
         axis.set_ylabel(r"$\tau_m/\bar c$")
-        axis.set_title(rf"Mohr–Coulomb envelope, $\phi={track['phi_deg']:g}^\circ$; "
-                       f"first {track['yield_p'].size} of {track['n_events']} events", fontsize=7)
+        axis.set_title(rf"$\phi={track['phi_deg']:g}^\circ$, $p_0 = {track['p0']:g}\,\bar c$",
+                       fontsize=7, loc="right")
         axis.legend(loc="upper left", fontsize=5.5, frameon=False)
     return figure
 

@@ -66,10 +66,27 @@ def run_simulation(parameters: RunParameters, out: str | Path, *, resume: bool =
     return out
 
 
+#: Bumped whenever a change to the model code changes results; part of every cache key, so cached
+#: runs made by an older model are never reused.
+MODEL_REVISION = 1
+
+#: Settings that change neither the physics nor a single bit of the results (the response-column
+#: cache only changes speed; checkpoints only when state is saved): left out of cache keys.
+_SPEED_ONLY = (("dynamics", "cache_megabytes"), ("output", "checkpoint_seconds"))
+
+
+def _result_defining(parameters: RunParameters) -> dict:
+    data = parameters.to_dict()
+    for section, name in _SPEED_ONLY:
+        data[section].pop(name)
+    return data
+
+
 def parameters_hash(parameters: RunParameters) -> str:
-    """Content hash (16 hex digits) of the parameters and the run-file format version."""
-    text = json.dumps({"format_version": FORMAT_VERSION, "parameters": parameters.to_dict()},
-                      sort_keys=True, default=str)
+    """Content hash (16 hex digits) of everything that defines a run's results: the parameters
+    (less speed-only settings), the run-file format and :data:`MODEL_REVISION`."""
+    text = json.dumps({"format_version": FORMAT_VERSION, "model_revision": MODEL_REVISION,
+                       "parameters": _result_defining(parameters)}, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -78,13 +95,13 @@ def cached_run(parameters: RunParameters, cache_dir: str | Path, *,
     """Path of the complete run file for ``parameters`` in ``cache_dir``, simulating only if absent.
 
     Files are named ``run-<parameters_hash>.h5``; an interrupted simulation resumes from its
-    checkpoint. A file whose stored parameters differ from ``parameters`` (a hash collision or a
-    hand-edited file) raises ValueError rather than being reused.
+    checkpoint. A file whose stored parameters do not define the same results (a hash collision or
+    a hand-edited file) raises ValueError rather than being reused.
     """
     out = Path(cache_dir) / f"run-{parameters_hash(parameters)}.h5"
     if out.exists():
         stored = read_run(out)
-        if stored.parameters != parameters or not stored.complete:
+        if _result_defining(stored.parameters) != _result_defining(parameters) or not stored.complete:
             raise ValueError(f"{out} does not hold a complete run of the requested parameters")
         return out
     return run_simulation(parameters, out, resume=True, progress=progress)

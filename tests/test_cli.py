@@ -65,3 +65,16 @@ def test_console_script_is_installed():
     completed = subprocess.run([executable, "theory", "angles", "--phi", "65", "--json"],
                                capture_output=True, text=True, check=True, timeout=120)
     assert round(json.loads(completed.stdout)["theta_sh_deg"], 2) == 58.47
+
+
+def test_figures_command_writes_the_tiny_preset(tmp_path, capsys):
+    out, cache = tmp_path / "figures", tmp_path / "cache"
+    assert main(["figures", "--preset", "tiny", "--only", "fig1", "--out", str(out),
+                 "--cache", str(cache), "--workers", "1"]) == 0
+    assert (out / "fig1_far_fields.png").stat().st_size > 10_000
+    assert (out / "summary.json").exists()
+
+
+def test_figures_command_rejects_zero_workers(tmp_path, capsys):
+    assert main(["figures", "--preset", "tiny", "--out", str(tmp_path), "--workers", "0"]) == 2
+    assert "--workers must be >= 1" in capsys.readouterr().err

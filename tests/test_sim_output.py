@@ -158,3 +158,6 @@ def test_cached_run_simulates_once_and_keys_on_the_parameters(tmp_path):
     other = cached_run(parameters.replace(seed=3), tmp_path)
     assert other != first and parameters_hash(parameters) in first.name
     assert read_run(other).parameters.seed == 3
+    # Speed-only settings do not change the key; settings that change the bits do.
+    assert cached_run(parameters.replace(dynamics__cache_megabytes=10.0), tmp_path) == first
+    assert parameters_hash(parameters.replace(dynamics__incremental_max_active=0)) != parameters_hash(parameters)

@@ -88,7 +88,8 @@ def run_geometry(run) -> RunGeometry:
     box = (float(mesh["lx"]), float(mesh["ly"]))
     centroids = np.mod(np.asarray(mesh["centroids"], dtype=float), box)
     return RunGeometry(centroids=centroids, areas=np.asarray(mesh["areas"], dtype=float), box=box,
-                       n=int(run.parameters.mesh.n), beta_deg=float(run.parameters.loading.beta_deg))
+                       n=int(run.parameters.mesh.n),
+                       beta_deg=float(run.parameters.loading.beta_deg))
 
 
 def measured_yield_strain(run) -> float:

@@ -105,7 +105,8 @@ def annulus_points(
     return theta, values[sel] * (r[sel] / rmax) ** power
 
 
-def binned_profile(theta: np.ndarray, values: np.ndarray, n_bins: int) -> tuple[np.ndarray, np.ndarray]:
+def binned_profile(theta: np.ndarray, values: np.ndarray,
+                   n_bins: int) -> tuple[np.ndarray, np.ndarray]:
     """Bin folded angles (rad, ``[0, pi)``) into ``n_bins`` centred bins and average the values.
 
     Bin ``k`` holds ``theta`` in ``[k w - w/2, k w + w/2)`` modulo 180 deg, ``w = 180 / n_bins``

@@ -5,8 +5,8 @@ transformation, ``delta f_y ~ f(theta) / r^2`` with ``f = -(cos 4 theta + s cos 
 ``s = sin(phi) + d`` (``d`` the dilatancy ratio ``eps_v / (2 eps*)``). A measured correlation map
 is not exactly this field; two ideal shapes bracket what an activity correlation can look like:
 
-* the **signed** lobe ``f / r^2`` (activity responding linearly to ``delta f_y``, suppressed where it
-  is negative -- what a connected correlation of a linear response would show), and
+* the **signed** lobe ``f / r^2`` (activity responding linearly to ``delta f_y``, suppressed where
+  it is negative -- what a connected correlation of a linear response would show), and
 * its **positive part** ``max(f, 0) / r^2`` (activity triggered only where ``delta f_y > 0``).
 
 :func:`lobe_bias` applies an estimator to both shapes on the analysis grid and annulus and returns

@@ -257,3 +257,25 @@ def average_maps(maps: Sequence[CorrelationMap]) -> CorrelationMap:
     weights = np.array([m.n_samples for m in maps], dtype=float)
     values = np.tensordot(weights, np.stack([m.values for m in maps]), axes=1) / weights.sum()
     return CorrelationMap(values=values, x=first.x, y=first.y, n_samples=int(weights.sum()))
+
+
+def crop_map(corr: CorrelationMap, r_max: float) -> CorrelationMap:
+    """The central part of a centred map that still holds every lag with ``|x|, |y| <= r_max``.
+
+    The cropped axes stay centred lag axes (``x[m // 2] = 0``, half extent ``>= r_max``), so
+    annulus reductions with ``r < r_max`` give the same result on the cropped map. A map already
+    smaller than that is returned unchanged.
+    """
+    limit = positive_float("r_max", r_max)
+    keep = []
+    for axis in (corr.x, corr.y):
+        n = axis.size
+        step = float(axis[1] - axis[0])
+        k = int(np.ceil(limit / step)) + 1
+        if 2 * k >= n:
+            keep.append(slice(0, n))
+        else:
+            keep.append(slice(n // 2 - k, n // 2 + k))
+    sx, sy = keep
+    return CorrelationMap(values=corr.values[sy, sx], x=corr.x[sx], y=corr.y[sy],
+                          n_samples=corr.n_samples)

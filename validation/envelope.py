@@ -74,20 +74,25 @@ class EnvelopeResult:
 
 
 def envelope_with_ci(pressures: Sequence[float], sigma_r: Sequence[float],
-                     rng: np.random.Generator, *, n_boot: int = 1000,
-                     level: float = 0.9) -> EnvelopeResult:
-    """:func:`fit_envelope` plus stratified bootstrap intervals (>= 2 samples per pressure)."""
+                     rng: np.random.Generator, *, groups: Sequence | None = None,
+                     n_boot: int = 1000, level: float = 0.9) -> EnvelopeResult:
+    """:func:`fit_envelope` plus stratified bootstrap intervals.
+
+    ``groups`` (default: the pressures themselves) are the bootstrap strata, >= 2 samples each;
+    pass the nominal confining pressures when ``pressures`` are measured values that differ
+    slightly from run to run.
+    """
     from mcepm.theory import theta_mc
 
     p = finite_array("pressures", pressures, 1)
     s = finite_array("sigma_r", sigma_r, 1)
     fit = fit_envelope(p, s)
     items = list(zip(p.tolist(), s.tolist()))
-    groups = p.tolist()
+    strata = p.tolist() if groups is None else list(groups)
 
     def make(stat):
         return bootstrap_ci(items, stat, np.random.default_rng(rng.integers(2**63)),
-                            n_boot=n_boot, level=level, groups=groups)
+                            n_boot=n_boot, level=level, groups=strata)
 
     def phi_of(sample):
         return fit_envelope([a for a, _ in sample], [b for _, b in sample]).phi_r_deg

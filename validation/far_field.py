@@ -198,7 +198,8 @@ def single_inclusion_check(n: int = 80, *, seed: int = 0, n_sources: int = 8,
         psis.append(math.degrees(psi))
         pressure.append(amps["pressure"])
         shear.append(amps["shear"])
-    return FarFieldCheck(ring_starts_h=tuple(float(r) for r in ring_starts_h), width_h=float(width_h),
+    return FarFieldCheck(ring_starts_h=tuple(float(r) for r in ring_starts_h),
+                         width_h=float(width_h),
                          pressure=np.array(pressure), shear=np.array(shear),
                          sources=np.array(sources), psi_deg=np.array(psis), kind=kind,
                          n=int(round(math.sqrt(mesh.lx * mesh.ly) / mesh.h)))

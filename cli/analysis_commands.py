@@ -1,0 +1,168 @@
+"""``mcepm analyze`` (observables of run files) and ``mcepm validate`` (the acceptance suite)."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def register(commands) -> None:
+    """Add the ``analyze`` and ``validate`` commands to the top-level sub-parsers."""
+    analyze = commands.add_parser(
+        "analyze", help="observables of run files: stress-strain, theta_max, theta_sh, envelope")
+    analyze.add_argument("runs", nargs="+", type=Path, metavar="RUN.h5", help="run files")
+    analyze.add_argument("--json", type=Path, help="write the rows and per-run summaries as JSON")
+    analyze.add_argument("--n-boot", type=int, default=400,
+                         help="bootstrap resamples (default 400)")
+    analyze.add_argument("--seed", type=int, default=0, help="seed of the bootstrap")
+    analyze.set_defaults(handler=run_analyze)
+
+    validate = commands.add_parser(
+        "validate", help="run the validation suite (simulations cached in --workdir)")
+    validate.add_argument("--preset", choices=("quick", "paper"), default="quick")
+    validate.add_argument("--json", type=Path, help="write the table as JSON")
+    validate.add_argument("--workdir", type=Path, default=None,
+                          help="folder of cached run files (default ./mcepm-validate-<preset>)")
+    validate.add_argument("--workers", type=int, default=2, help="parallel simulations (default 2)")
+    validate.add_argument("--only", default=None,
+                          help="comma-separated row families (far_field, theta_max_phi65, "
+                               "theta_max_phi30, theta_max_phi0, theta_max_phi65_dilatancy0.2, "
+                               "theta_sh_phi65, theta_sh_phi65_dilatancy0.2, stress_strain, "
+                               "envelope)")
+    validate.add_argument("--samples", type=int, default=None,
+                          help="override the samples per beta (and per envelope pressure)")
+    validate.add_argument("--betas", default=None,
+                          help="override the loading angles, comma-separated degrees")
+    validate.add_argument("--n", type=int, default=None, help="override the mesh resolution")
+    validate.set_defaults(handler=run_validate)
+
+
+def _case_key(case: dict) -> str:
+    key = f"phi{case['phi_deg']:g}"
+    if case["dilatancy"]:
+        key += f"_dilatancy{case['dilatancy']:g}"
+    return key
+
+
+def analyze_runs(paths, *, n_boot: int = 400, seed: int = 0):
+    """Rows and per-run summaries of run files (grouped by physical case; beta values pooled)."""
+    import numpy as np
+
+    from mcepm.sim.output import read_run
+    from mcepm.validation.observables import AnalysisSettings, analyse_run
+    from mcepm.validation.suite import (
+        Case, SuitePreset, envelope_rows, stress_strain_rows, theta_max_rows, theta_sh_rows)
+
+    settings = AnalysisSettings()
+    analyses = []
+    for path in paths:
+        run = read_run(path)
+        if not run.complete:
+            status = run.attributes.get("status")
+            raise ValueError(f"{path}: not a complete run (status {status!r})")
+        analyses.append(analyse_run(run, settings, label=Path(path).name))
+    rng = np.random.default_rng([seed, 13])
+    groups: dict = {}
+    for a in analyses:
+        c = a.case
+        box = a.geometry.box
+        groups.setdefault((c["phi_deg"], c["dilatancy"], c["pressure"], c["n"], box), []).append(a)
+    preset = SuitePreset(name="analyze", n=0, prepeak_betas=(), prepeak_samples=0,
+                         prepeak_strain_frac=0.0, postpeak_betas=(), postpeak_samples=0,
+                         postpeak_strain_frac=0.0, n_boot=n_boot)
+    rows = []
+    for (phi, dil, pressure, n, _), members in groups.items():
+        key = _case_key({"phi_deg": phi, "dilatancy": dil})
+        suffix = f"_p{pressure:g}_n{n}"
+        case = Case(key, phi, dil)
+        if any(k[0] == tuple(settings.window_frac) for a in members for k in a.c_maps):
+            rows += theta_max_rows(case, members, preset, settings, rng,
+                                   name=f"theta_max_{key}{suffix}")
+        if any(c >= settings.late_min_frac for a in members for c in a.s_maps):
+            rows += theta_sh_rows(case, members, preset, settings, rng,
+                                  name=f"theta_sh_{key}{suffix}")
+        for row in stress_strain_rows(members, rng, pressure):
+            row.name = f"{row.name}_{key}_n{n}"
+            row.paper = None
+            rows.append(row)
+    envelopes: dict = {}
+    for (phi, dil, pressure, n, box), members in groups.items():
+        envelopes.setdefault((phi, dil, n, box), []).extend(members)
+    for (phi, dil, n, _), members in envelopes.items():
+        if len({a.summary.pressure for a in members}) >= 2:
+            for row in envelope_rows(members, rng, n_boot):
+                row.name = f"{row.name}_{_case_key({'phi_deg': phi, 'dilatancy': dil})}_n{n}"
+                rows.append(row)
+    window = tuple(settings.window_frac)
+    summaries = [{"run": a.label, "beta_deg": a.beta_deg, "seed": a.parameters["seed"], **a.case,
+                  **a.summary.as_dict(), "persistence": a.persistence,
+                  "prepeak_window_events": a.c_counts.get(window, (0, 0, 0, 0))[2]}
+                 for a in analyses]
+    return rows, summaries
+
+
+def run_analyze(arguments: argparse.Namespace) -> int:
+    """Print the per-run summaries and the table; optionally write JSON."""
+    from mcepm.validation.report import format_table, write_json
+
+    rows, summaries = analyze_runs(arguments.runs, n_boot=arguments.n_boot, seed=arguments.seed)
+    print("run  beta  seed  sigma_peak  eps_y  eps_peak/eps_y  sigma_r  persistence")
+    for s in summaries:
+        persistence = "-" if s["persistence"] is None else f"{s['persistence']:.3f}"
+        print(f"{s['run']}  {s['beta_deg']:g}  {s['seed']}  {s['sigma_peak']:.4g}  "
+              f"{s['eps_y']:.4g}  {s['peak_strain_over_eps_y']:.3g}  {s['sigma_r']:.4g}  "
+              f"{persistence}")
+    print()
+    print(format_table(rows))
+    if arguments.json is not None:
+        write_json(arguments.json, rows, parameters={"runs": [str(p) for p in arguments.runs]},
+                   seed=arguments.seed, extra={"runs": summaries})
+        print(f"wrote {arguments.json}")
+    return 0
+
+
+def run_validate(arguments: argparse.Namespace) -> int:
+    """Run the suite, print the table and the runtime; exit 1 if any check FAILED."""
+    import dataclasses
+
+    from mcepm.validation.report import format_table, write_json
+    from mcepm.validation.suite import PRESETS, run_suite
+
+    preset = PRESETS[arguments.preset]
+    changes = {}
+    if arguments.samples is not None:
+        if arguments.samples < 1:
+            raise ValueError(f"--samples must be >= 1, got {arguments.samples}")
+        changes.update(prepeak_samples=arguments.samples, postpeak_samples=arguments.samples,
+                       envelope_samples=max(arguments.samples, 2))
+    if arguments.betas is not None:
+        try:
+            betas = tuple(float(b) for b in arguments.betas.split(",") if b.strip())
+        except ValueError:
+            raise ValueError(f"--betas must be comma-separated numbers, got {arguments.betas!r}") \
+                from None
+        changes.update(prepeak_betas=betas, postpeak_betas=betas)
+    if arguments.n is not None:
+        changes.update(n=arguments.n)
+    preset = preset.replace(**changes)
+    only = None if arguments.only is None else arguments.only.split(",")
+    workdir = arguments.workdir or Path(f"mcepm-validate-{preset.name}")
+    result = run_suite(preset, workdir, workers=arguments.workers, only=only)
+    print(format_table(result.rows))
+    print()
+    print(f"preset {preset.name}: {result.n_runs} runs, {result.runtime_s:.0f} s wall "
+          f"({arguments.workers} worker(s)), work folder {workdir}")
+    for error in result.errors:
+        print(f"run failed: {error}", file=sys.stderr)
+    if arguments.json is not None:
+        write_json(arguments.json, result.rows, parameters=dataclasses.asdict(preset),
+                   seed=preset.seed, extra={"preset": dataclasses.asdict(preset),
+                                            "runtime_s": result.runtime_s,
+                                            "n_runs": result.n_runs, "run_errors": result.errors,
+                                            "only": only})
+        print(f"wrote {arguments.json}")
+    failed = [row.name for row in result.rows if row.passed is False]
+    if failed:
+        print(f"FAILED checks: {', '.join(failed)}")
+        return 1
+    return 0

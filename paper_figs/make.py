@@ -1,0 +1,106 @@
+"""Regenerate the paper's figures with one command and write ``summary.json`` of the numbers shown.
+
+``python -m mcepm.paper_figs.make --preset quick|paper --out DIR [--cache DIR] [--only fig3 ...]
+[--workers 2]`` first simulates every missing run the selected figures need (all of them together,
+``--workers`` processes, content-hashed cache, see :mod:`mcepm.paper_figs.data`), then runs each
+figure script and writes ``DIR/summary.json`` atomically::
+
+    {"provenance": {...}, "preset": ..., "paper": {the paper's values},
+     "key_numbers": {flat: sigma_y, eps_y, peak strain, residual, phi_r, c_r, theta_MC, ...},
+     "figures": {"fig3": {"files": [...], "numbers": {...}}, ...}}
+
+With ``--only``, the entries of the other figures are kept from an existing ``summary.json`` of the
+same preset (so partial re-plots do not drop numbers). ``tiny`` is a test-size preset.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from mcepm.common import atomic_output_path, provenance
+from mcepm.paper_figs import data, fig1_far_fields, fig2_mohr_coulomb, fig3_stress_strain, fig6_envelope
+from mcepm.theory import theta_max, theta_sh
+
+#: Figure key -> module with ``produce(out_dir, *, preset, cache, workers) -> {"files", "numbers"}``.
+FIGURES = {"fig1": fig1_far_fields, "fig2": fig2_mohr_coulomb, "fig3": fig3_stress_strain,
+           "fig6": fig6_envelope}
+SUMMARY = "summary.json"
+
+
+def key_numbers(figures: dict, phi_deg: float = 65.0) -> dict:
+    """The flat headline numbers (what the README quotes next to the paper's)."""
+    out = {"theta_max_theory_deg": round(theta_max(phi_deg), 3),
+           "theta_sh_theory_deg": round(theta_sh(phi_deg), 3)}
+    fig3 = figures.get("fig3", {}).get("numbers")
+    if fig3:
+        peaks = fig3["peak_stress_over_c"]
+        out.update({"sigma_y_over_c": fig3["sigma_y_over_c"], "eps_y": fig3["eps_y"],
+                    "peak_stress_over_c_min": min(peaks), "peak_stress_over_c_max": max(peaks),
+                    "peak_strain_over_eps_y_mean": round(sum(fig3["peak_strain_over_eps_y"]) / len(peaks), 4),
+                    "residual_stress_over_c_p8_mean":
+                        round(sum(fig3["residual_stress_over_c"]) / len(peaks), 4)})
+    fig6 = figures.get("fig6", {}).get("numbers")
+    if fig6:
+        out.update({"phi_r_deg": fig6["phi_r_deg"], "c_r_over_c": fig6["c_r_over_c"],
+                    "theta_mc_deg": fig6["theta_mc_deg"], "peak_fit_phi_deg": fig6["peak_fit_phi_deg"],
+                    "sigma_r_over_c_by_p": {p: v["sigma_r_over_c_mean"]
+                                            for p, v in fig6["pressures"].items()},
+                    "sigma_y_over_c_by_p": {p: v["sigma_y_over_c"] for p, v in fig6["pressures"].items()}})
+    return out
+
+
+def write_summary(path: Path, preset: str, figures: dict, settings: dict) -> Path:
+    """Write the summary atomically (see the module docstring)."""
+    summary = {"provenance": provenance(settings), "preset": preset, "paper": data.PAPER_VALUES,
+               "key_numbers": key_numbers(figures), "figures": figures}
+    with atomic_output_path(path) as temporary:
+        temporary.write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n")
+    return path
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """Command line (see the module docstring); returns the summary's ``figures`` entries."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--preset", choices=data.PRESETS, default="quick",
+                        help="sample set: quick (minutes), paper (hours), tiny (tests)")
+    parser.add_argument("--out", type=Path, default=Path("figures"), help="output folder")
+    parser.add_argument("--cache", type=Path, default=None,
+                        help=f"run cache folder (default $MCEPM_CACHE or {data.DEFAULT_CACHE})")
+    parser.add_argument("--only", nargs="+", choices=sorted(FIGURES), default=None,
+                        help="make only these figures")
+    parser.add_argument("--workers", type=int, default=2, help="simulation processes")
+    arguments = parser.parse_args(argv)
+    selected = arguments.only or list(FIGURES)
+    cache = data.cache_dir(arguments.cache)
+    out = arguments.out
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    data.ensure_runs(data.required_runs(arguments.preset, selected), cache, workers=arguments.workers)
+    figures = {}
+    summary_path = out / SUMMARY
+    if arguments.only and summary_path.exists():
+        try:
+            previous = json.loads(summary_path.read_text())
+        except (OSError, ValueError):
+            previous = {}
+        if previous.get("preset") == arguments.preset:
+            figures.update(previous.get("figures", {}))
+    for key in selected:
+        began = time.perf_counter()
+        figures[key] = FIGURES[key].produce(out, preset=arguments.preset, cache=cache,
+                                            workers=arguments.workers)
+        print(f"[mcepm figures] {key}: {', '.join(Path(f).name for f in figures[key]['files'])} "
+              f"({time.perf_counter() - began:.1f} s)", file=sys.stderr, flush=True)
+    figures = {key: figures[key] for key in FIGURES if key in figures}
+    write_summary(summary_path, arguments.preset, figures,
+                  {"preset": arguments.preset, "figures": selected, "cache": str(cache)})
+    print(f"[mcepm figures] wrote {summary_path} ({time.perf_counter() - started:.0f} s in all)",
+          file=sys.stderr, flush=True)
+    return figures
+
+
+if __name__ == "__main__":
+    main()

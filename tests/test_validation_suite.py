@@ -1,0 +1,96 @@
+"""Planning of the validation suite, estimator biases on ideal lobes, degenerate-input guards."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from mcepm.sim.parameters import nominal_yield_strain
+from mcepm.validation.bias import lobe_bias, lobe_theta_max_deg
+from mcepm.validation.observables import AnalysisSettings, analyse_run, theta_max_measurement
+from mcepm.validation.suite import FAMILIES, PRESETS, plan_runs, selected_families
+from strategies_validation import examples
+from synthetic_runs import lattice_mesh, make_run
+
+
+def test_quick_plan_covers_every_group_once():
+    quick = PRESETS["quick"]
+    specs = plan_runs(quick)
+    assert len(specs) == 4 * 4 * 2 + 2 * 3 * 2 + 3 * 3
+    keys = [(s.parameters.to_dict().__repr__()) for s in specs]
+    assert len(set(keys)) == len(keys)  # no duplicate parameter set
+    groups = {s.group for s in specs}
+    assert groups == {"prepeak:phi65", "prepeak:phi30", "prepeak:phi0",
+                      "prepeak:phi65_dilatancy0.2", "postpeak:phi65",
+                      "postpeak:phi65_dilatancy0.2", "envelope:p4", "envelope:p12",
+                      "envelope:p16"}
+    for spec in specs:
+        p = spec.parameters
+        assert p.mesh.n == quick.n
+        frac = quick.prepeak_strain_frac if spec.group.startswith("prepeak") \
+            else quick.postpeak_strain_frac
+        assert p.loading.strain_max == pytest.approx(frac * nominal_yield_strain(p.material,
+                                                                                 p.loading))
+        if spec.group == "prepeak:phi0":
+            assert p.preparation.stress_spread == 0.0 and p.material.phi_deg == 0.0
+
+
+def test_only_selects_the_groups_a_family_needs():
+    specs = plan_runs(PRESETS["quick"], ["theta_max_phi65"])
+    assert {s.group for s in specs} == {"prepeak:phi65"} and len(specs) == 8
+    assert sorted({s.parameters.loading.beta_deg for s in specs}) == [0.0, 15.0, 30.0, 45.0]
+    assert len({s.parameters.seed for s in specs}) == 8
+    assert plan_runs(PRESETS["quick"], ["far_field"]) == []
+    assert selected_families(None) == list(FAMILIES)
+    with pytest.raises(ValueError, match="^only"):
+        selected_families(["nope"])
+
+
+@examples(15)
+@given(s=st.floats(0.0, 1.2))
+def test_harmonic_estimator_is_exact_on_the_signed_lobe_and_low_on_its_positive_part(s):
+    bias = lobe_bias((96, 96), (1.0, 1.0), s, 4 / 24, 0.25)
+    assert abs(bias.signed) < 1e-6
+    assert -3.6 <= bias.positive <= 1e-6  # 0 at s = 0 (symmetric lobe), -3.3 deg at sin 65
+    assert bias.low == pytest.approx(min(bias.signed, bias.positive))
+    assert lobe_theta_max_deg(s) == pytest.approx(math.degrees(0.5 * math.acos(-s / 4)))
+
+
+def test_gaussian_estimator_is_high_on_the_positive_lobe():
+    bias = lobe_bias((96, 96), (1.0, 1.0), math.sin(math.radians(65)), 4 / 24, 0.25,
+                     estimator="gaussian")
+    assert bias.positive == pytest.approx(1.4, abs=0.2)
+
+
+def test_a_pair_free_window_is_not_fitted():
+    # one event per bin: the lag-0 map has no pair at r > 0 and must not give an angle
+    mesh = lattice_mesh(16, np.random.default_rng(0))
+    strains = 0.25 + 1e-3 * (np.arange(300) + 0.5)
+    elements = np.random.default_rng(1).integers(0, mesh["areas"].size, 300)
+    run = make_run(mesh, 16, 0.0, (strains, elements, np.zeros(300, bool)), 1.0, 1.5)
+    settings = AnalysisSettings(lags=(0,), extra_windows=(), far_r_min_h=2.0)
+    m = theta_max_measurement([analyse_run(run, settings)], np.random.default_rng(0),
+                              settings=settings, n_boot=0)
+    assert m.estimate is None and "pairs" in m.details["reason"]
+
+
+def test_average_structure_map_refuses_mixed_frames():
+    from mcepm.validation.observables import average_structure_map
+
+    mesh = lattice_mesh(16, np.random.default_rng(0))
+    rng = np.random.default_rng(2)
+    runs = []
+    for beta in (0.0, 0.0, 30.0):
+        el = rng.integers(0, mesh["areas"].size, 50)
+        runs.append(analyse_run(make_run(mesh, 16, beta, (np.full(50, 2.5), el, np.zeros(50, bool)),
+                                         1.0, 3.0), AnalysisSettings(extra_windows=())))
+    m = average_structure_map(runs[:2], 2.5)
+    assert m.n_samples == 2
+    with pytest.raises(ValueError, match="beta"):
+        average_structure_map(runs, 2.5)
+    with pytest.raises(ValueError, match="^centre"):
+        average_structure_map(runs[:2], 1.2)

@@ -1,0 +1,143 @@
+"""Rows of the validation table, their pass/fail rules, text table and JSON output.
+
+A row compares one measured observable with the theory and/or the paper:
+
+``name, theory, measured, ci_low, ci_high, paper, tolerance, passed`` (+ ``note``, ``details``)
+
+* ``theory`` -- the value predicted by :mod:`mcepm.theory` (``None`` where the theory predicts
+  nothing, e.g. the macroscopic friction angle ``phi_r``).
+* ``measured``, ``ci_low``, ``ci_high`` -- estimate and 90% bootstrap interval over realisations
+  (``None`` where the estimator failed or too few realisations exist).
+* ``paper`` -- the value the paper reports (``None`` where it reports none).
+* ``tolerance`` -- the allowed deviation, fixed in code (see :mod:`mcepm.validation.suite`).
+* ``passed`` -- ``True``/``False`` for a check against the theory; ``None`` when there is no
+  pass/fail criterion (rows compared only with the paper, whose model details -- preparation,
+  stress drops, time integration -- differ from ours, so agreement is reported, not asserted) or
+  when the check is *inconclusive*: the estimator failed, or the 90% interval is wider than the
+  tolerance (the sample cannot resolve it; the note says which).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+ROW_KEYS = ("name", "theory", "measured", "ci_low", "ci_high", "paper", "tolerance", "passed")
+
+
+@dataclass
+class Row:
+    """One line of the validation table (see the module docstring)."""
+
+    name: str
+    theory: float | None
+    measured: float | None
+    ci_low: float | None = None
+    ci_high: float | None = None
+    paper: float | None = None
+    tolerance: float | None = None
+    passed: bool | None = None
+    note: str = ""
+    details: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        return _jsonable(asdict(self))
+
+
+def _jsonable(value):
+    """Plain JSON types: numpy scalars/arrays converted, NaN/inf to None, tuple keys to strings."""
+    if isinstance(value, dict):
+        return {str(k) if not isinstance(k, str) else k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        return v if math.isfinite(v) else None
+    return value
+
+
+def check_within(theory: float, measured: float | None, ci: tuple, tolerance: float, *,
+                 bias_low: float = 0.0, bias_high: float = 0.0) -> tuple[bool | None, str]:
+    """Pass/fail of ``measured`` against ``theory``: pass iff
+    ``theory + bias_low - tolerance <= measured <= theory + bias_high + tolerance``.
+
+    ``bias_low <= bias_high`` bracket a known estimator bias (systematic); ``tolerance`` is the
+    statistical allowance. Inconclusive (``None``) if there is no estimate or its interval is
+    missing or has a half-width above ``tolerance``. Returns ``(passed, note)``.
+    """
+    lo = theory + bias_low - tolerance
+    hi = theory + bias_high + tolerance
+    band = f"acceptance band [{lo:.3g}, {hi:.3g}]"
+    if measured is None:
+        return None, f"inconclusive: estimator failed; {band}"
+    ci_low, ci_high = ci
+    if ci_low is None or ci_high is None:
+        return None, f"inconclusive: no bootstrap interval (too few realisations); {band}"
+    half = 0.5 * (ci_high - ci_low)
+    if half > tolerance:
+        verdict = "inside" if lo <= measured <= hi else "outside"
+        return None, (f"inconclusive: 90% CI half-width {half:.3g} exceeds the tolerance "
+                      f"{tolerance:g} (estimate {verdict} the {band})")
+    return bool(lo <= measured <= hi), band
+
+
+def _fmt(value, digits: int = 4) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return str(value)
+    return f"{value:.{digits}g}"
+
+
+def format_table(rows: Sequence[Row]) -> str:
+    """Fixed-width text table of the rows (notes below the table, numbered)."""
+    header = ("name", "theory", "measured", "90% CI", "paper", "tol", "passed")
+    lines = []
+    body = []
+    notes = []
+    for row in rows:
+        ci = "-" if row.ci_low is None else f"[{_fmt(row.ci_low)}, {_fmt(row.ci_high)}]"
+        passed = {True: "PASS", False: "FAIL", None: "-"}[row.passed]
+        mark = ""
+        if row.note:
+            notes.append(row.note)
+            mark = f" ({len(notes)})"
+        body.append((row.name, _fmt(row.theory), _fmt(row.measured), ci, _fmt(row.paper),
+                     _fmt(row.tolerance, 3), passed + mark))
+    widths = [max(len(str(r[i])) for r in [header] + body) for i in range(len(header))]
+    fmt = "  ".join(f"{{:<{w}}}" for w in widths)
+    lines.append(fmt.format(*header))
+    lines.append("  ".join("-" * w for w in widths))
+    lines.extend(fmt.format(*r) for r in body)
+    if notes:
+        lines.append("")
+        lines.extend(f"({i}) {n}" for i, n in enumerate(notes, 1))
+    return "\n".join(lines)
+
+
+def write_json(path: str | Path, rows: Sequence[Row], *, parameters: dict | None = None,
+               seed: int | None = None, extra: dict | None = None) -> Path:
+    """Write ``{"provenance": ..., "rows": [...], ...extra}`` atomically; returns the path."""
+    from mcepm.common import atomic_output_path, provenance
+
+    document = {"provenance": provenance(parameters, seed), "rows": [r.as_dict() for r in rows]}
+    if extra:
+        document.update(_jsonable(extra))
+    out = Path(path)
+    with atomic_output_path(out) as temporary:
+        temporary.write_text(json.dumps(document, indent=2, sort_keys=False) + "\n")
+    return out
+
+
+__all__ = ["ROW_KEYS", "Row", "check_within", "format_table", "write_json"]

@@ -61,9 +61,8 @@ def write_summary(path: Path, preset: str, figures: dict, settings: dict) -> Pat
     return path
 
 
-def main(argv: list[str] | None = None) -> dict:
-    """Command line (see the module docstring); returns the summary's ``figures`` entries."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``make`` (shared with the ``mcepm figures`` command)."""
     parser.add_argument("--preset", choices=data.PRESETS, default="quick",
                         help="sample set: quick (minutes), paper (hours), tiny (tests)")
     parser.add_argument("--out", type=Path, default=Path("figures"), help="output folder")
@@ -71,8 +70,20 @@ def main(argv: list[str] | None = None) -> dict:
                         help=f"run cache folder (default $MCEPM_CACHE or {data.DEFAULT_CACHE})")
     parser.add_argument("--only", nargs="+", choices=sorted(FIGURES), default=None,
                         help="make only these figures")
-    parser.add_argument("--workers", type=int, default=2, help="simulation processes")
-    arguments = parser.parse_args(argv)
+    parser.add_argument("--workers", type=int, default=2, help="simulation processes (>= 1)")
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """Command line (see the module docstring); returns the summary's ``figures`` entries."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    return make(parser.parse_args(argv))
+
+
+def make(arguments: argparse.Namespace) -> dict:
+    """Make the selected figures and the summary for parsed :func:`add_arguments` options."""
+    if arguments.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {arguments.workers}")
     selected = arguments.only or list(FIGURES)
     cache = data.cache_dir(arguments.cache)
     out = arguments.out

@@ -5,7 +5,11 @@ within a purely elastic framework"): every element draws Gaussian eigenstrain co
 ``e_xx, e_yy, e_xy`` of standard deviation ``stress_spread / (2 mu)``; their area-weighted mean is
 removed (so the macroscopic stress is exactly the confinement ``-p I``); the field is equilibrated
 by one solve. Elements at or above yield (``f_y >= 0``) have their eigenstrain halved, and the
-procedure repeats until no element is at yield: no plastic event happens during preparation.
+procedure repeats until no element is at yield: no plastic event happens during preparation. If
+offenders remain after :data:`LOCAL_HALVINGS` rounds (an element weaker than the stress its
+neighbours impose, e.g. at phi = 0 where the strength is only ``c cos(phi)``), the whole field is
+halved instead, which always terminates for ``p >= 0`` (the homogeneous state ``-p I`` is below
+yield). Runs that needed no global halving are unchanged by this fallback.
 Cohesions are drawn first, then the eigenstrains, from the run's generator.
 """
 from __future__ import annotations
@@ -15,7 +19,8 @@ import numpy as np
 from mcepm.sim.material import draw_cohesion, yield_function
 from mcepm.sim.model import Model, ModelState
 
-MAX_HALVINGS = 60
+LOCAL_HALVINGS = 20
+MAX_HALVINGS = 80
 
 
 def prepare(model: Model, rng: np.random.Generator) -> ModelState:
@@ -27,13 +32,16 @@ def prepare(model: Model, rng: np.random.Generator) -> ModelState:
     eigenstrain = rng.normal(0.0, parameters.preparation.stress_spread / (2.0 * material.mu),
                              size=(3, n_el))
     eigenstrain[2] *= 2.0  # Voigt engineering shear 2 e_xy
-    for _ in range(MAX_HALVINGS):
+    for round_index in range(MAX_HALVINGS):
         eigenstrain -= (eigenstrain @ model.areas / model.total_area)[:, None]
         stress = model.exact_stress(0.0, eigenstrain)
         at_yield = yield_function(stress, cohesion, material) >= 0.0
         if not at_yield.any():
             break
-        eigenstrain[:, at_yield] *= 0.5
+        if round_index < LOCAL_HALVINGS:
+            eigenstrain[:, at_yield] *= 0.5
+        else:
+            eigenstrain *= 0.5
     else:
         raise RuntimeError(f"preparation: {int(at_yield.sum())} elements still at yield after "
                            f"{MAX_HALVINGS} halvings; reduce preparation.stress_spread")

@@ -68,7 +68,7 @@ def run_simulation(parameters: RunParameters, out: str | Path, *, resume: bool =
 
 #: Bumped whenever a change to the model code changes results; part of every cache key, so cached
 #: runs made by an older model are never reused.
-MODEL_REVISION = 1
+MODEL_REVISION = 2  # 2: preparation falls back to global halving
 
 #: Settings that change neither the physics nor a single bit of the results (the response-column
 #: cache only changes speed; checkpoints only when state is saved): left out of cache keys.

@@ -263,3 +263,13 @@ def test_probe_elements_record_their_stress_history():
     np.testing.assert_array_equal(arrays["probe_stress"][-1], state.stress[:, [0, 17]])
     with pytest.raises(ValueError, match="output.probe_elements"):
         build_model(SMALL.replace(output__probe_elements=(10_000,)))
+
+
+def test_frictionless_preparation_falls_back_to_global_halving():
+    # phi = 0: strength is only c, weaker than the neighbours' random stresses for many elements;
+    # local halving alone cannot reach a sub-yield state, the global fallback must.
+    parameters = SMALL.replace(material__phi_deg=0.0, preparation__stress_spread=1.0)
+    model = build_model(parameters)
+    state = prepare(model, np.random.default_rng(0))
+    assert np.all(yield_margin(model, state) < 0)
+    assert np.std(stress_invariants(state.stress)[1]) > 0  # still a disordered initial state

@@ -10,7 +10,7 @@ from mcepm.sim.constitutive import ElasticModuli, pressure_and_shear, strain_to_
 from mcepm.sim.elasticity import ElasticProblem
 from mcepm.sim.linear_solver import FactorizedSPD, cholespy_available, resolve_backend
 from mcepm.sim.mesh import build_periodic_mesh
-from mcepm.theory import eshelby_far_field
+from mcepm.validation.far_field import periodic_far_field
 
 MODULI = ElasticModuli(mu=1.0, K=2.0)
 MACRO_STRAIN = np.array([[2e-3, 7e-4], [7e-4, -1e-3]])
@@ -225,16 +225,6 @@ RING_EDGES_H = np.arange(8.0, 20.5, 2.0)  # rings [8h, 10h), ..., [18h, 20h)
 IMAGE_RANGE = 4  # periodic images summed over |i|, |j| <= 4 boxes (converged to < 1e-4)
 
 
-def _periodic_far_field(dx, dy, mesh, psi, area):
-    """Exact infinite-medium far field summed over the periodic images of the source."""
-    total = np.zeros((3,) + dx.shape)
-    for i in range(-IMAGE_RANGE, IMAGE_RANGE + 1):
-        for j in range(-IMAGE_RANGE, IMAGE_RANGE + 1):
-            total += eshelby_far_field(dx + i * mesh.lx, dy + j * mesh.ly, mu=MODULI.mu,
-                                       K=MODULI.K, eps_star=1.0, area=area, psi=psi)
-    return total
-
-
 def _ring_amplitudes(measured, theory, radius_h):
     """Least-squares ``a`` of ``measured ~ a * theory + b`` on each ring, shape (3, n_rings)."""
     amplitudes = np.empty((3, len(RING_EDGES_H) - 1))
@@ -278,7 +268,8 @@ def test_single_element_eigenstrain_matches_exact_eshelby_far_field(problem_80, 
     radius_h = np.hypot(offset[:, 0], offset[:, 1]) / mesh.h
     sampled = (radius_h >= RING_EDGES_H[0]) & (radius_h < RING_EDGES_H[-1])
     measured = np.array(pressure_and_shear(stress[:, sampled]))
-    theory = _periodic_far_field(offset[sampled, 0], offset[sampled, 1], mesh, psi,
-                                 problem_80.areas[source])
+    theory = periodic_far_field(offset[sampled, 0], offset[sampled, 1], mesh.box, mu=MODULI.mu,
+                                K=MODULI.K, area=problem_80.areas[source], psi=psi,
+                                images=IMAGE_RANGE)
     amplitudes = _ring_amplitudes(measured, theory, radius_h[sampled])
     assert np.all(np.abs(amplitudes - 1.0) < 0.03), np.round(amplitudes, 4)

@@ -23,6 +23,7 @@ Fig. 2 is a sketch of one element's history). Nothing runs at import.
 """
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 import time
@@ -209,3 +210,17 @@ def run_provenance(runs: list[RunFile]) -> dict:
     return {"run": runs[0].parameters.to_dict(),
             "run_hashes": [parameters_hash(r.parameters) for r in runs],
             "seeds": [r.parameters.seed for r in runs]}
+
+
+def script_main(produce, description: str, argv: list[str] | None = None) -> list[Path]:
+    """The command line shared by the simulation-based figure scripts: ``--out``, ``--preset``,
+    ``--cache``, ``--workers``; calls ``produce`` and returns the written paths."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--out", type=Path, default=Path("figures"), help="output folder")
+    parser.add_argument("--preset", choices=PRESETS, default="quick")
+    parser.add_argument("--cache", type=Path, default=None, help="run cache folder")
+    parser.add_argument("--workers", type=int, default=2, help="simulation processes")
+    arguments = parser.parse_args(argv)
+    result = produce(arguments.out, preset=arguments.preset, cache=arguments.cache,
+                     workers=arguments.workers)
+    return [Path(f) for f in result["files"]]

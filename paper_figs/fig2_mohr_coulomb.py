@@ -14,7 +14,6 @@ Run ``python -m mcepm.paper_figs.fig2_mohr_coulomb --out DIR [--preset quick] [-
 """
 from __future__ import annotations
 
-import argparse
 import math
 from pathlib import Path
 
@@ -108,13 +107,7 @@ def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> 
 
 def main(argv: list[str] | None = None) -> list[Path]:
     """Command line: make ``fig2_mohr_coulomb.{pdf,png}`` in ``--out``; returns the written paths."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path("figures"), help="output folder")
-    parser.add_argument("--preset", choices=data.PRESETS, default="quick")
-    parser.add_argument("--cache", type=Path, default=None, help="run cache folder")
-    arguments = parser.parse_args(argv)
-    result = produce(arguments.out, preset=arguments.preset, cache=arguments.cache)
-    return [Path(f) for f in result["files"]]
+    return data.script_main(produce, __doc__.splitlines()[0], argv)
 
 
 if __name__ == "__main__":

@@ -17,7 +17,6 @@ Run ``python -m mcepm.paper_figs.fig6_envelope --out DIR [--preset quick|paper] 
 """
 from __future__ import annotations
 
-import argparse
 import math
 from pathlib import Path
 
@@ -150,15 +149,7 @@ def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> 
 
 def main(argv: list[str] | None = None) -> list[Path]:
     """Command line: make ``fig6_envelope.{pdf,png}`` in ``--out``; returns the written paths."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path("figures"), help="output folder")
-    parser.add_argument("--preset", choices=data.PRESETS, default="quick")
-    parser.add_argument("--cache", type=Path, default=None, help="run cache folder")
-    parser.add_argument("--workers", type=int, default=2, help="simulation processes")
-    arguments = parser.parse_args(argv)
-    result = produce(arguments.out, preset=arguments.preset, cache=arguments.cache,
-                     workers=arguments.workers)
-    return [Path(f) for f in result["files"]]
+    return data.script_main(produce, __doc__.splitlines()[0], argv)
 
 
 if __name__ == "__main__":

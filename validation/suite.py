@@ -205,26 +205,19 @@ def plan_runs(preset: SuitePreset, only: Sequence[str] | None = None) -> list[Ru
     groups = {g for fam in selected_families(only) for g in FAMILIES[fam]}
     base = _base_parameters(preset)
     specs: list[RunSpec] = []
-    for case in PREPEAK_CASES:
-        if f"prepeak:{case.key}" not in groups:
-            continue
-        params = _with_strain(base.replace(**case.changes()), preset.prepeak_strain_frac)
-        seed = preset.seed
-        for beta in preset.prepeak_betas:
-            for _ in range(preset.prepeak_samples):
-                specs.append(RunSpec(f"prepeak:{case.key}",
-                                     params.replace(loading__beta_deg=beta, seed=seed)))
-                seed += 1
-    for case in POSTPEAK_CASES:
-        if f"postpeak:{case.key}" not in groups:
-            continue
-        params = _with_strain(base.replace(**case.changes()), preset.postpeak_strain_frac)
-        seed = preset.seed
-        for beta in preset.postpeak_betas:
-            for _ in range(preset.postpeak_samples):
-                specs.append(RunSpec(f"postpeak:{case.key}",
-                                     params.replace(loading__beta_deg=beta, seed=seed)))
-                seed += 1
+    for stage, cases, strain_frac, betas, samples in (
+            ("prepeak", PREPEAK_CASES, preset.prepeak_strain_frac, preset.prepeak_betas,
+             preset.prepeak_samples),
+            ("postpeak", POSTPEAK_CASES, preset.postpeak_strain_frac, preset.postpeak_betas,
+             preset.postpeak_samples)):
+        for case in cases:
+            group = f"{stage}:{case.key}"
+            if group not in groups:
+                continue
+            params = _with_strain(base.replace(**case.changes()), strain_frac)
+            seeds = iter(range(preset.seed, preset.seed + len(betas) * samples))
+            specs.extend(RunSpec(group, params.replace(loading__beta_deg=beta, seed=next(seeds)))
+                         for beta in betas for _ in range(samples))
     if "envelope" in groups:
         for pressure in preset.envelope_pressures:
             params = _with_strain(base.replace(loading__pressure=pressure, material__phi_deg=65.0),

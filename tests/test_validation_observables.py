@@ -20,12 +20,12 @@ from mcepm.validation.correlation import crop_map, density_correlation, two_time
 from mcepm.validation.density import NearestElementMap, activity_density
 from mcepm.validation.observables import (
     AnalysisSettings,
-    _two_time_maps,
     analyse_run,
     theta_max_measurement,
     theta_sh_measurement,
     theta_sh_versus_strain,
 )
+from mcepm.validation.two_time import two_time_maps
 from strategies_validation import BandGeometry, band_activity
 from synthetic_runs import eshelby_lobe_starts, lattice_mesh, make_run
 
@@ -42,7 +42,7 @@ def test_accumulated_two_time_maps_equal_the_direct_correlation():
     dense = (rng.random((12, geom.n_el)) < 0.05).astype(float)
     dense[[3, 4, 9]] = 0.0  # empty bins count in the strain average
     n_window = 9
-    maps = _two_time_maps(geom, emap, sparse.csr_matrix(dense), n_window, (0, 1, 3))
+    maps = two_time_maps(geom, emap, sparse.csr_matrix(dense), n_window, (0, 1, 3))
     fields = np.stack([activity_density(emap, row, geom.areas) for row in dense])
     for lag in (0, 1, 3):
         early, late = fields[:n_window], fields[lag:n_window + lag]

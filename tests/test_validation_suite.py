@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mcepm.sim.parameters import nominal_yield_strain
+from mcepm.sim.parameters import RunParameters, nominal_yield_strain
 from mcepm.validation.bias import lobe_bias, lobe_theta_max_deg
 from mcepm.validation.observables import AnalysisSettings, analyse_run, theta_max_measurement
 from mcepm.validation.suite import FAMILIES, PRESETS, plan_runs, selected_families
@@ -35,8 +35,9 @@ def test_quick_plan_covers_every_group_once():
             else quick.postpeak_strain_frac
         assert p.loading.strain_max == pytest.approx(frac * nominal_yield_strain(p.material,
                                                                                  p.loading))
-        if spec.group == "prepeak:phi0":
-            assert p.preparation.stress_spread == 0.0 and p.material.phi_deg == 0.0
+        if spec.group == "prepeak:phi0":  # the default preparation works at phi = 0
+            assert p.material.phi_deg == 0.0
+            assert p.preparation.stress_spread == RunParameters().preparation.stress_spread
 
 
 def test_only_selects_the_groups_a_family_needs():

@@ -1,0 +1,162 @@
+"""What the acceptance suite simulates: physical cases, presets (sizes), row families, run plans.
+
+Run groups (all at ``p = 8`` unless stated, local friction ``phi``, dilatancy ``d``)
+-----------------------------------------------------------------------------------
+* ``prepeak:<case>`` -- runs to ``prepeak_strain_frac`` nominal ``eps_y`` (past the measured yield
+  strain), for ``C(r, d_eps)`` and ``theta_max``. Cases ``phi65``, ``phi30``, ``phi0``,
+  ``phi65_dilatancy0.2``.
+* ``postpeak:<case>`` -- runs to ``postpeak_strain_frac`` nominal ``eps_y``, for ``S(r)``,
+  ``theta_sh``, the band persistence and the stress-strain rows; cases ``phi65`` and
+  ``phi65_dilatancy0.2``.
+* ``envelope:p<P>`` -- ``phi = 65``, ``beta = 0``, pressures ``envelope_pressures``, runs as long as
+  the post-peak ones; with the ``postpeak:phi65`` runs (``p = 8``) they give the failure envelope.
+
+Every group with an angle observable spreads its runs over several loading angles ``beta``
+(the periodic box only admits band directions ``atan(k ly / (m lx))``) and angles are reduced in
+the loading frame. Seeds: ``preset.seed + k`` for the ``k``-th run of a group.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Case:
+    """A physical case of the suite: its key (row-name suffix), local friction, dilatancy."""
+
+    key: str
+    phi_deg: float
+    dilatancy: float = 0.0
+
+    def changes(self) -> dict:
+        """``RunParameters.replace`` keywords of the case."""
+        return {"material__phi_deg": self.phi_deg, "material__dilatancy": self.dilatancy}
+
+
+PREPEAK_CASES = (
+    Case("phi65", 65.0),
+    Case("phi30", 30.0),
+    Case("phi0", 0.0),
+    Case("phi65_dilatancy0.2", 65.0, 0.2),
+)
+POSTPEAK_CASES = (Case("phi65", 65.0), Case("phi65_dilatancy0.2", 65.0, 0.2))
+
+
+@dataclass(frozen=True)
+class SuitePreset:
+    """Sizes of a validation run (see :data:`PRESETS` for the reasons behind each choice)."""
+
+    name: str
+    n: int
+    prepeak_betas: tuple[float, ...]
+    prepeak_samples: int
+    prepeak_strain_frac: float
+    postpeak_betas: tuple[float, ...]
+    postpeak_samples: int
+    postpeak_strain_frac: float
+    envelope_pressures: tuple[float, ...] = (4.0, 12.0, 16.0)
+    envelope_samples: int = 3
+    pressure: float = 8.0
+    far_field_n: int = 80
+    far_field_sources: int = 8
+    n_boot: int = 400
+    seed: int = 0
+
+    def replace(self, **changes) -> "SuitePreset":
+        return dataclasses.replace(self, **changes)
+
+
+PRESETS = {
+    # quick: about 50 runs at n = 32, ~4 min of CPU (2-3 s per pre-peak run, ~7 s per post-peak run
+    # on one core), i.e. 2-3 min on 2 cores. n = 32 is the smallest mesh whose far-field annulus
+    # [4h, L/4] still spans a factor 2 in r; four beta values x 2 samples give 8 runs (~3000 events
+    # in the pre-peak window) per theta_max case, enough for a ~+-2 deg interval at phi = 65; three
+    # beta values x 2 samples after the peak (beta = 0, 15, 30 deg favour different box directions
+    # near 58-63 deg); 3 samples per extra pressure for the envelope (the bootstrap needs >= 2).
+    # 3 nominal eps_y (about 3.5 measured) reaches the band regime the paper shows at 2.5-3.7.
+    "quick": SuitePreset(name="quick", n=32, prepeak_betas=(0.0, 15.0, 30.0, 45.0),
+                         prepeak_samples=2, prepeak_strain_frac=1.5,
+                         postpeak_betas=(0.0, 15.0, 30.0), postpeak_samples=2,
+                         postpeak_strain_frac=3.0, envelope_samples=3, n_boot=400),
+    # paper: the paper's n = 80 and 16 samples per pressure, to 4 eps_y; hours of CPU.
+    "paper": SuitePreset(name="paper", n=80, prepeak_betas=(0.0, 15.0, 30.0, 45.0),
+                         prepeak_samples=4, prepeak_strain_frac=1.5,
+                         postpeak_betas=(0.0, 10.0, 20.0, 30.0), postpeak_samples=4,
+                         postpeak_strain_frac=4.0, envelope_samples=16, n_boot=1000),
+}
+
+#: Row families selectable with ``only`` and the run groups each needs.
+FAMILIES = {
+    "far_field": (),
+    **{f"theta_max_{c.key}": (f"prepeak:{c.key}",) for c in PREPEAK_CASES},
+    **{f"theta_sh_{c.key}": (f"postpeak:{c.key}",) for c in POSTPEAK_CASES},
+    "stress_strain": ("postpeak:phi65",),
+    "envelope": ("postpeak:phi65", "envelope"),
+}
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One planned run: its group and parameters."""
+
+    group: str
+    parameters: object  # RunParameters
+
+
+def _base_parameters(preset: SuitePreset):
+    from mcepm.sim.parameters import RunParameters
+
+    return RunParameters().replace(mesh__n=preset.n, loading__pressure=preset.pressure)
+
+
+def _with_strain(parameters, frac: float):
+    from mcepm.sim.parameters import nominal_yield_strain
+
+    eps_y = nominal_yield_strain(parameters.material, parameters.loading)
+    return parameters.replace(loading__strain_max=frac * eps_y)
+
+
+def selected_families(only: Sequence[str] | None) -> list[str]:
+    """Validated family names (all if ``only`` is None)."""
+    if only is None:
+        return list(FAMILIES)
+    names = [name.strip() for name in only if name.strip()]
+    unknown = [name for name in names if name not in FAMILIES]
+    if unknown:
+        raise ValueError(f"only: unknown row families {unknown}; choose from {sorted(FAMILIES)}")
+    return names
+
+
+def plan_runs(preset: SuitePreset, only: Sequence[str] | None = None) -> list[RunSpec]:
+    """The runs the selected families need (each parameter set once)."""
+    groups = {g for fam in selected_families(only) for g in FAMILIES[fam]}
+    base = _base_parameters(preset)
+    specs: list[RunSpec] = []
+    for stage, cases, strain_frac, betas, samples in (
+            ("prepeak", PREPEAK_CASES, preset.prepeak_strain_frac, preset.prepeak_betas,
+             preset.prepeak_samples),
+            ("postpeak", POSTPEAK_CASES, preset.postpeak_strain_frac, preset.postpeak_betas,
+             preset.postpeak_samples)):
+        for case in cases:
+            group = f"{stage}:{case.key}"
+            if group not in groups:
+                continue
+            params = _with_strain(base.replace(**case.changes()), strain_frac)
+            seeds = iter(range(preset.seed, preset.seed + len(betas) * samples))
+            specs.extend(RunSpec(group, params.replace(loading__beta_deg=beta, seed=next(seeds)))
+                         for beta in betas for _ in range(samples))
+    if "envelope" in groups:
+        for pressure in preset.envelope_pressures:
+            params = _with_strain(base.replace(loading__pressure=pressure, material__phi_deg=65.0),
+                                  preset.postpeak_strain_frac)
+            for k in range(preset.envelope_samples):
+                specs.append(RunSpec(f"envelope:p{pressure:g}",
+                                     params.replace(seed=preset.seed + k)))
+    return specs
+
+
+__all__ = ["Case", "FAMILIES", "POSTPEAK_CASES", "PREPEAK_CASES", "PRESETS", "RunSpec",
+           "SuitePreset", "plan_runs", "selected_families"]

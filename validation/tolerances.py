@@ -1,0 +1,42 @@
+"""Tolerances of the acceptance suite and the paper's values it is shown next to.
+
+Fixed before any result was looked at; the reason is next to each constant. A check passes iff
+the estimate lies in ``[theory + bias_low - tol, theory + bias_high + tol]``
+(:func:`mcepm.validation.report.check_within`).
+"""
+
+#: Ring amplitude of the FEM single-inclusion field vs the exact far field (ratio, theory 1).
+#: The P1 solution's errors at r >= 8h are the source element's finite size and shape (higher
+#: multipoles, relative size ~(h/r)^2 <= 1.6% at 8h) and the piecewise-constant sampling of a field
+#: varying on the scale r, averaged over hundreds of elements per ring; 3% is twice that bound (the
+#: same criterion as tests/test_sim_elasticity.py).
+FAR_FIELD_TOLERANCE = 0.03
+
+#: theta_max (degrees): the issue's +-2 deg is the statistical allowance. The systematic part is the
+#: known bias of the harmonic kmax = 2 estimator on an Eshelby lobe, bracketed by the two ideal
+#: shapes (signed lobe: 0; positive part: -3.3 deg at phi = 65, -2.2 deg at phi = 30, 0 at
+#: phi = 0), computed for each row on its own grid and annulus by
+#: :func:`mcepm.validation.bias.lobe_bias` and added as [bias_low, bias_high].
+THETA_MAX_TOLERANCE_DEG = 2.0
+
+#: theta_sh (degrees): the issue's +-3 deg (statistics and the beta-average of box-quantised band
+#: directions). The two-Gaussian fit itself is unbiased on synthetic bands to < 0.3 deg
+#: (tests/test_validation_bands.py), so no bias bracket is added.
+THETA_SH_TOLERANCE_DEG = 3.0
+
+#: A late-activity persistence (Pearson correlation of two consecutive 0.5 eps_y windows) whose
+#: 90% interval lies above this value is called a permanent band: a third of the variance of the
+#: late activity map is then shared across windows, where uncorrelated activity gives ~0. It is a
+#: description, not a check (the paper reports permanent bands without a number).
+PERSISTENCE_THRESHOLD = 0.3
+
+#: The paper's values (Karimi & Barrat): theta_max fit "centred around 52 deg" (Fig. 5b);
+#: theta_sh lines at 59 deg in Fig. 3c and "theta_MC = 65 deg off from theta_sh by about 6 deg";
+#: phi_r = 40 deg, c_r = 0.5 c, theta_MC = 65 deg (Sec. 4.2); sigma_y ~ 8 c at p = 8 and a peak
+#: "around eps ~ eps_y" (Sec. 4).
+PAPER = {"theta_max_phi65": 52.0, "theta_sh_phi65": 59.0, "phi_r": 40.0, "c_r": 0.5,
+         "theta_mc": 65.0, "sigma_y_p8": 8.0, "peak_strain_p8": 1.0}
+
+
+__all__ = ["FAR_FIELD_TOLERANCE", "PAPER", "PERSISTENCE_THRESHOLD", "THETA_MAX_TOLERANCE_DEG",
+           "THETA_SH_TOLERANCE_DEG"]

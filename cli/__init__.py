@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from mcepm.cli import analysis_commands, figures_command, run_command, theory_commands
+from mcepm.cli import analysis_commands, figures_command, run_command, sweep_command, theory_commands
 from mcepm.common.provenance import package_version
 
 
@@ -18,6 +18,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     theory_commands.register(commands)
     run_command.register(commands)
+    sweep_command.register(commands)
     analysis_commands.register(commands)
     figures_command.register(commands)
     return parser

@@ -16,7 +16,7 @@ def test_no_mcepm_folder_at_the_root_shadows_the_installed_package():
 
 
 @pytest.mark.parametrize("name", ["mcepm.theory", "mcepm.sim", "mcepm.validation", "mcepm.cli",
-                                  "mcepm.paper_figs"])
+                                  "mcepm.paper_figs", "mcepm.sweep"])
 def test_subpackages_import_from_the_installed_distribution(name):
     module = importlib.import_module(name)
     assert module.__name__ == name

@@ -17,23 +17,54 @@ paper     n = 80, 3 samples, to 4     n = 80, 16 samples each, to 4    n = 32, s
 tiny      n = 10, 1 sample, to 1.5    n = 10, 1 sample, p = 4, 8, to 2 n = 10, seed 0, to 1.5
 ========  ==========================  ===============================  =====================
 
+Correlation figures (all ``p = 8``):
+
+* **Fig. 4** (``S(r)`` maps, box frame = loading frame): the ``p = 8`` samples of Fig. 6
+  (``beta = 0``; quick 3, paper 16 -- the paper's count).
+* **Fig. 5** (``theta_sh``, beta-averaged): ``phi = 65``, to 4 nominal ``eps_y`` (the post-peak
+  runs of the validation suite stop at 3, short of the paper's ``3.7 eps_y``), loading angles
+  ``fig5_betas`` x ``fig5_samples`` with seeds numbered beta-major from 0 as in the suite; the
+  ``beta = 0`` runs are the first Fig. 3 / Fig. 6 samples (shared). quick: ``beta = 0, 15, 30``
+  x 2 (4 new runs); paper: ``0, 10, 20, 30`` x 4 at n = 80; tiny: ``0, 30`` x 1.
+* **Fig. 7 and Fig. 8** use the validation suite's own runs
+  (:func:`mcepm.validation.suite.plan_runs` of its ``quick``/``paper`` preset, families
+  ``theta_max_*`` and ``theta_sh_*``): the same parameters, hence the same cache files, as
+  ``mcepm validate --workdir <this cache>``. ``tiny`` is a cut-down suite preset (n = 10, one
+  loading angle, one sample) for the tests.
+
 Samples are seeds ``0 .. k-1``; the same seeds are used at every pressure (the same mesh and
 disorder under different confinement). The Fig. 2 run is a quick-size run in every set (the paper's
 Fig. 2 is a sketch of one element's history). Nothing runs at import.
+
+Correlation analyses (:func:`mcepm.validation.observables.analyse_run`) are made in this process
+and memoised per run and settings, so figures sharing runs reduce them once per ``make``.
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
-import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from mcepm.sim.output import RunFile, read_run
 from mcepm.sim.parameters import RunParameters, nominal_yield_strain
-from mcepm.sim.runner import cached_run, parameters_hash
+from mcepm.sim.runner import parameters_hash
+from mcepm.validation.observables import AnalysisSettings
+from mcepm.validation.suite import (
+    POSTPEAK_CASES,
+    PREPEAK_CASES,
+    PRESETS as SUITE_PRESETS,
+    RunSpec,
+    SuitePreset,
+    execute,
+    plan_runs,
+    theta_max_rows,
+    theta_sh_rows,
+)
 
 #: Default run cache; ``--cache DIR`` (or the ``MCEPM_CACHE`` environment variable) overrides it.
 DEFAULT_CACHE = Path("~/.cache/mcepm/runs")
@@ -42,6 +73,17 @@ DEFAULT_CACHE = Path("~/.cache/mcepm/runs")
 PAPER_VALUES = {"sigma_y_over_c": 8.0, "peak_strain_over_eps_y": 1.0, "phi_r_deg": 40.0,
                 "c_r_over_c": 0.5, "theta_mc_deg": 65.0, "theta_sh_measured_deg": 59.0,
                 "theta_max_measured_deg": 52.0}
+
+#: The analysis settings of every correlation figure: the validation suite's defaults.
+ANALYSIS = AnalysisSettings()
+#: The same, but keeping the ``S(r)`` maps uncropped (the full ``L x L`` lag range of Fig. 4) and
+#: only the lag-0 C map (the figures using these settings show ``S`` only). The ``S(theta)``
+#: reductions still use :data:`ANALYSIS` (annulus ``3 h <= r < L/4``): on an uncropped map they
+#: give exactly what they give on the suite's cropped one.
+FULL_MAPS = dataclasses.replace(ANALYSIS, s_r_max_l=0.5, lags=(0,), extra_windows=())
+#: The suite's row families the figures use (theta_max per pre-peak case, theta_sh per post-peak).
+ANGLE_FAMILIES = tuple([f"theta_max_{c.key}" for c in PREPEAK_CASES]
+                       + [f"theta_sh_{c.key}" for c in POSTPEAK_CASES])
 
 
 @dataclass(frozen=True)
@@ -58,6 +100,8 @@ class SampleSet:
     fig6_strain: float
     fig2_n: int
     fig2_strain: float
+    fig5_betas: tuple[float, ...] = (0.0, 15.0, 30.0)
+    fig5_samples: int = 2
     phi_deg: float = 65.0
     fig3_pressure: float = 8.0
 
@@ -65,14 +109,21 @@ class SampleSet:
 SAMPLE_SETS = {
     "quick": SampleSet("quick", fig3_n=32, fig3_samples=3, fig3_strain=4.0,
                        fig6_n=32, fig6_samples=3, fig6_pressures=(4.0, 8.0, 12.0, 16.0), fig6_strain=4.0,
-                       fig2_n=32, fig2_strain=4.0),
+                       fig2_n=32, fig2_strain=4.0, fig5_betas=(0.0, 15.0, 30.0), fig5_samples=2),
     "paper": SampleSet("paper", fig3_n=80, fig3_samples=3, fig3_strain=4.0,
                        fig6_n=80, fig6_samples=16, fig6_pressures=(4.0, 8.0, 12.0, 16.0),
-                       fig6_strain=4.0, fig2_n=32, fig2_strain=4.0),
+                       fig6_strain=4.0, fig2_n=32, fig2_strain=4.0,
+                       fig5_betas=(0.0, 10.0, 20.0, 30.0), fig5_samples=4),
     "tiny": SampleSet("tiny", fig3_n=10, fig3_samples=1, fig3_strain=1.5,
                       fig6_n=10, fig6_samples=1, fig6_pressures=(4.0, 8.0), fig6_strain=2.0,
-                      fig2_n=10, fig2_strain=1.5),
+                      fig2_n=10, fig2_strain=1.5, fig5_betas=(0.0, 30.0), fig5_samples=1),
 }
+
+#: The validation-suite preset behind Figs. 7 and 8 of each sample set (``tiny``: test size).
+SUITE_PRESET_NAMES = {"quick": "quick", "paper": "paper"}
+TINY_SUITE = SUITE_PRESETS["quick"].replace(
+    name="tiny", n=10, prepeak_betas=(0.0,), prepeak_samples=1, postpeak_betas=(0.0,),
+    postpeak_samples=1, postpeak_strain_frac=2.0, n_boot=20)
 PRESETS = tuple(SAMPLE_SETS)
 
 
@@ -125,7 +176,43 @@ def fig2_probe_parameters(preset: str, elements: tuple[int, ...]) -> RunParamete
     return fig2_selection_parameters(preset).replace(output__probe_elements=tuple(int(e) for e in elements))
 
 
-def required_runs(preset: str, figures=("fig2", "fig3", "fig6")) -> list[RunParameters]:
+def fig4_parameters(preset: str) -> list[RunParameters]:
+    """The Fig. 4 samples: the ``p = 8`` samples of Fig. 6 (``beta = 0``, ``phi = 65``)."""
+    s = sample_set(preset)
+    return fig6_parameters(preset)[s.fig3_pressure]
+
+
+def fig5_parameters(preset: str) -> list[RunParameters]:
+    """The Fig. 5 samples: ``fig5_samples`` per loading angle of ``fig5_betas`` (``p = 8``,
+    ``phi = 65``, to ``fig3_strain`` nominal eps_y), seeds numbered beta-major from 0 (the suite's
+    layout); the ``beta = 0`` ones are the first Fig. 3 samples."""
+    s = sample_set(preset)
+    seeds = iter(range(len(s.fig5_betas) * s.fig5_samples))
+    return [run_parameters(s.fig3_n, s.fig3_pressure, next(seeds), s.fig3_strain, s.phi_deg)
+            .replace(loading__beta_deg=float(beta))
+            for beta in s.fig5_betas for _ in range(s.fig5_samples)]
+
+
+def suite_preset(preset: str) -> SuitePreset:
+    """The validation-suite preset whose runs Figs. 7 and 8 use (see the module docstring)."""
+    sample_set(preset)  # validates the name
+    if preset in SUITE_PRESET_NAMES:
+        return SUITE_PRESETS[SUITE_PRESET_NAMES[preset]]
+    return TINY_SUITE
+
+
+def suite_specs(preset: str, groups: tuple[str, ...] | None = None) -> list[RunSpec]:
+    """The suite's planned runs of the angle families (:data:`ANGLE_FAMILIES`); only those of the
+    run ``groups`` (e.g. ``("prepeak:phi65",)``) if given."""
+    specs = plan_runs(suite_preset(preset), list(ANGLE_FAMILIES))
+    return [spec for spec in specs if groups is None or spec.group in groups]
+
+
+#: Figure keys of the simulation-based figures, in order.
+SIMULATED_FIGURES = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig8")
+
+
+def required_runs(preset: str, figures=SIMULATED_FIGURES) -> list[RunParameters]:
     """Every run the given figures of ``preset`` need up front, without duplicates (the Fig. 2
     probe run is made later, once its element is chosen)."""
     runs = []
@@ -133,53 +220,39 @@ def required_runs(preset: str, figures=("fig2", "fig3", "fig6")) -> list[RunPara
         runs.append(fig2_selection_parameters(preset))
     if "fig3" in figures:
         runs += fig3_parameters(preset)
+    if "fig4" in figures:
+        runs += fig4_parameters(preset)
+    if "fig5" in figures:
+        runs += fig5_parameters(preset)
     if "fig6" in figures:
         runs += [p for group in fig6_parameters(preset).values() for p in group]
+    if "fig7" in figures:
+        runs += [spec.parameters for spec in suite_specs(preset, ("prepeak:phi65",))]
+    if "fig8" in figures:
+        runs += [spec.parameters for spec in suite_specs(preset)]
     unique: dict[str, RunParameters] = {}
     for parameters in runs:
         unique.setdefault(parameters_hash(parameters), parameters)
     return list(unique.values())
 
 
-def _describe(parameters: RunParameters) -> str:
-    return (f"n={parameters.mesh.n} p={parameters.loading.pressure:g} seed={parameters.seed} "
-            f"strain_max={parameters.loading.strain_max:.3g}")
-
-
-def _simulate(parameters: RunParameters, cache: Path) -> str:
-    return str(cached_run(parameters, cache))
-
-
 def ensure_runs(parameters: list[RunParameters], cache: str | os.PathLike | None = None, *,
                 workers: int = 2, log=sys.stderr) -> list[Path]:
-    """Paths of the run files of ``parameters`` (in order), simulating the missing ones with up to
-    ``workers`` processes (``workers <= 1``: in this process). Duplicates are simulated once."""
+    """Paths of the run files of ``parameters`` (in order), simulating the missing ones on the Dask
+    sweep runner (:func:`mcepm.sweep.run_sweep`: a local cluster of ``workers`` processes;
+    ``workers <= 1``: in this process). Duplicates are simulated once; a failed run raises
+    :class:`mcepm.sweep.SweepError` naming it, after the others have finished."""
+    from mcepm.sweep import run_sweep
+
     folder = cache_dir(cache)
-    folder.mkdir(parents=True, exist_ok=True)
-    keys = [parameters_hash(p) for p in parameters]
-    missing = {}
-    for key, p in zip(keys, parameters):
-        if not (folder / f"run-{key}.h5").exists():
-            missing.setdefault(key, p)
-    if missing and log is not None:
-        print(f"[mcepm figures] simulating {len(missing)} run(s) into {folder} "
-              f"({max(1, min(workers, len(missing)))} worker(s))", file=log, flush=True)
-    start = time.perf_counter()
-    if len(missing) > 1 and workers > 1:
-        with ProcessPoolExecutor(max_workers=min(workers, len(missing))) as pool:
-            futures = {key: pool.submit(_simulate, p, folder) for key, p in missing.items()}
-            for key, future in futures.items():
-                future.result()
-                if log is not None:
-                    print(f"  done {_describe(missing[key])} ({time.perf_counter() - start:.0f} s)",
-                          file=log, flush=True)
-    else:
-        for p in missing.values():
-            _simulate(p, folder)
-            if log is not None:
-                print(f"  done {_describe(p)} ({time.perf_counter() - start:.0f} s)", file=log,
-                      flush=True)
-    return [cached_run(p, folder) for p in parameters]
+    inline = workers <= 1
+    emit = None if log is None else (lambda line: print(f"[mcepm figures] {line}", file=log,
+                                                        flush=True))
+    result = run_sweep(parameters, folder, scheduler="inline" if inline else None,
+                       workers=None if inline else workers, progress=False,
+                       log=emit or (lambda line: None), description={"paper_figs_runs":
+                                                                      len(parameters)})
+    return result.raise_for_failures().paths
 
 
 def load_runs(parameters: list[RunParameters], cache: str | os.PathLike | None = None, *,
@@ -201,6 +274,79 @@ def fig6_runs(preset: str, cache=None, *, workers: int = 2) -> dict[float, list[
     for pressure, group in groups.items():
         out[pressure] = flat[start:start + len(group)]
         start += len(group)
+    return out
+
+
+_ANALYSES: dict = {}
+
+
+def analyse(parameters: list[RunParameters], cache=None, *, settings: AnalysisSettings = ANALYSIS,
+            workers: int = 2) -> list:
+    """:class:`mcepm.validation.observables.RunAnalysis` of each run (simulated first if missing),
+    reduced by :func:`mcepm.validation.suite.execute` (on ``workers`` processes) and memoised per
+    ``(cache, run hash, settings)``."""
+    folder = cache_dir(cache)
+    keys = [(str(folder.resolve()), parameters_hash(p), settings) for p in parameters]
+    missing = {key: p for key, p in zip(keys, parameters) if key not in _ANALYSES}
+    if missing:
+        specs = [RunSpec(str(index), p) for index, p in enumerate(missing.values())]
+        groups, errors = execute(specs, folder, workers=workers, settings=settings)
+        if errors:
+            raise RuntimeError(f"analysis failed: {errors}")
+        for key, index in zip(missing, range(len(specs))):
+            _ANALYSES[key] = groups[str(index)][0]
+    return [_ANALYSES[key] for key in keys]
+
+
+def fig4_analyses(preset: str, cache=None, *, workers: int = 2) -> list:
+    """The Fig. 4 samples, analysed with :data:`FULL_MAPS` (uncropped ``S(r)`` maps)."""
+    return analyse(fig4_parameters(preset), cache, settings=FULL_MAPS, workers=workers)
+
+
+def fig5_analyses(preset: str, cache=None, *, workers: int = 2) -> list:
+    """The Fig. 5 samples (all loading angles), analysed with the suite's :data:`ANALYSIS` (maps
+    cropped to ``L/4``: the bootstrap of ``S(theta)`` is faster on them)."""
+    return analyse(fig5_parameters(preset), cache, settings=ANALYSIS, workers=workers)
+
+
+def suite_analyses(preset: str, cache=None, *, workers: int = 2) -> dict[str, list]:
+    """The suite runs of the angle families, analysed with the suite's settings: run group
+    (``"prepeak:phi65"``, ``"postpeak:phi65"``, ...) -> list of RunAnalysis."""
+    specs = suite_specs(preset)
+    analyses = analyse([spec.parameters for spec in specs], cache, settings=ANALYSIS,
+                       workers=workers)
+    out: dict[str, list] = {}
+    for spec, analysis in zip(specs, analyses):
+        out.setdefault(spec.group, []).append(analysis)
+    return out
+
+
+_ROWS: dict = {}
+
+
+def suite_angle_rows(preset: str, cache=None, *, workers: int = 2) -> dict:
+    """The validation suite's angle rows (:func:`mcepm.validation.suite.theta_max_rows`,
+    :func:`~mcepm.validation.suite.theta_sh_rows`) on :func:`suite_analyses`: case key ->
+    ``{"case", "theta_max": [Row, ...]}`` for the pre-peak cases and ``{"theta_sh": [Row, ...]}``
+    for the post-peak ones (merged per case key). The estimates are those of ``mcepm validate``
+    (same runs, settings and code); the bootstrap intervals use their own random stream
+    (``default_rng([seed, 11, k])`` for the k-th case). Memoised per ``(preset, cache)``."""
+    key = (preset, str(cache_dir(cache).resolve()))
+    if key in _ROWS:
+        return _ROWS[key]
+    suite = suite_preset(preset)
+    groups = suite_analyses(preset, cache, workers=workers)
+    out: dict = {}
+    k = 0
+    for stage, cases, rows_of in (("prepeak", PREPEAK_CASES, theta_max_rows),
+                                  ("postpeak", POSTPEAK_CASES, theta_sh_rows)):
+        for case in cases:
+            rng = np.random.default_rng([suite.seed, 11, k])
+            k += 1
+            rows = rows_of(case, groups.get(f"{stage}:{case.key}", []), suite, ANALYSIS, rng)
+            entry = out.setdefault(case.key, {"case": case})
+            entry["theta_max" if stage == "prepeak" else "theta_sh"] = rows
+    _ROWS[key] = out
     return out
 
 

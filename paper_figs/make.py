@@ -2,8 +2,8 @@
 
 ``python -m mcepm.paper_figs.make --preset quick|paper --out DIR [--cache DIR] [--only fig3 ...]
 [--workers 2]`` first simulates every missing run the selected figures need (all of them together,
-``--workers`` processes, content-hashed cache, see :mod:`mcepm.paper_figs.data`), then runs each
-figure script and writes ``DIR/summary.json`` atomically::
+on ``--workers`` Dask worker processes via :func:`mcepm.sweep.run_sweep`, content-hashed cache,
+see :mod:`mcepm.paper_figs.data`), then runs each figure script and writes ``DIR/summary.json`` atomically::
 
     {"provenance": {...}, "preset": ..., "paper": {the paper's values},
      "key_numbers": {flat: sigma_y, eps_y, peak strain, residual, phi_r, c_r, theta_MC, ...},
@@ -21,12 +21,15 @@ import time
 from pathlib import Path
 
 from mcepm.common import atomic_output_path, provenance
-from mcepm.paper_figs import data, fig1_far_fields, fig2_mohr_coulomb, fig3_stress_strain, fig6_envelope
+from mcepm.paper_figs import (data, fig1_far_fields, fig2_mohr_coulomb, fig3_stress_strain,
+                               fig4_structure_maps, fig5_theta_sh, fig6_envelope, fig7_two_time,
+                               fig8_angles_vs_friction)
 from mcepm.theory import theta_max, theta_sh
 
 #: Figure key -> module with ``produce(out_dir, *, preset, cache, workers) -> {"files", "numbers"}``.
 FIGURES = {"fig1": fig1_far_fields, "fig2": fig2_mohr_coulomb, "fig3": fig3_stress_strain,
-           "fig6": fig6_envelope}
+           "fig4": fig4_structure_maps, "fig5": fig5_theta_sh, "fig6": fig6_envelope,
+           "fig7": fig7_two_time, "fig8": fig8_angles_vs_friction}
 SUMMARY = "summary.json"
 
 
@@ -49,6 +52,33 @@ def key_numbers(figures: dict, phi_deg: float = 65.0) -> dict:
                     "sigma_r_over_c_by_p": {p: v["sigma_r_over_c_mean"]
                                             for p, v in fig6["pressures"].items()},
                     "sigma_y_over_c_by_p": {p: v["sigma_y_over_c"] for p, v in fig6["pressures"].items()}})
+    fig4 = figures.get("fig4", {}).get("numbers")
+    if fig4:
+        out["theta_sh_beta0_by_strain_deg"] = fig4["theta_sh_beta0_deg"]
+    fig5 = figures.get("fig5", {}).get("numbers")
+    if fig5:
+        late = fig5["theta_sh_late"]
+        out.update({"theta_sh_late_deg": late["estimate_deg"], "theta_sh_late_ci90_deg": late["ci90_deg"],
+                    "theta_sh_by_strain_deg": {c: w["estimate_deg"]
+                                               for c, w in fig5["theta_sh_by_window"].items()}})
+    fig7 = figures.get("fig7", {}).get("numbers")
+    if fig7:
+        estimators = fig7["estimators"]
+        for suffix, label in (("", "far_field"), ("_far_gauss", "far_field_gauss"),
+                              ("_paper_estimator", "paper_estimator"),
+                              ("_first_generation", "first_generation")):
+            row = estimators.get(f"theta_max_{fig7['case']}{suffix}")
+            if row is not None:
+                out[f"theta_max_{label}_deg"] = (None if row["estimate_deg"] is None
+                                                 else round(row["estimate_deg"], 3))
+                if suffix == "":
+                    out["theta_max_far_field_ci90_deg"] = [None if v is None else round(v, 3)
+                                                           for v in row["ci90_deg"]]
+    fig8 = figures.get("fig8", {}).get("numbers")
+    if fig8:
+        out["angles_vs_phi_deg"] = {name: {"theory": p["theory_deg"], "measured": p["measured_deg"],
+                                           "ci90": p["ci90_deg"]}
+                                    for name, p in fig8["points"].items()}
     return out
 
 

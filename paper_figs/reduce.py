@@ -69,3 +69,155 @@ def active_sites(run, strain: float, half_width: float) -> np.ndarray:
     if not half_width > 0:
         raise ValueError(f"half_width must be > 0, got {half_width}")
     return np.flatnonzero(start_activity(run, strain - half_width, strain + half_width) > 0)
+
+
+# ------------------------------------------------------------------------------------------------
+# Correlation figures (Figs. 4, 5, 7, 8): display reductions of the maps that
+# ``mcepm.validation.observables.analyse_run`` makes. The angles themselves are measured by the
+# validation estimators; these helpers only prepare what is drawn (and are checked against them).
+
+
+def by_beta(analyses) -> dict[float, list]:
+    """Analyses (anything with ``beta_deg``) grouped by loading angle, in increasing ``beta``."""
+    groups: dict[float, list] = {}
+    for analysis in analyses:
+        groups.setdefault(round(float(analysis.beta_deg), 9), []).append(analysis)
+    return dict(sorted(groups.items()))
+
+
+def loading_frame_map(values, x, y, beta_deg: float, half_width: float,
+                      pixels: int) -> tuple[np.ndarray, np.ndarray]:
+    """A centred box-frame map resampled (bilinear) on the square loading-frame grid
+    ``|u|, |v| <= half_width`` (``pixels`` x ``pixels``), for display.
+
+    The loading frame's x axis (extension) points ``beta_deg`` from the box x axis, so the
+    loading-frame point ``(u, v)`` is the box point ``(u cos b - v sin b, u sin b + v cos b)``.
+    Points outside the map are NaN. Returns ``(u, image)`` with ``image[iv, iu]`` at ``(u[iu], u[iv])``.
+    """
+    from scipy.ndimage import map_coordinates
+
+    values, x, y = np.asarray(values, float), np.asarray(x, float), np.asarray(y, float)
+    if values.shape != (y.size, x.size):
+        raise ValueError(f"values must have shape (ny, nx) = ({y.size}, {x.size}), got {values.shape}")
+    if not half_width > 0 or int(pixels) < 2:
+        raise ValueError("need half_width > 0 and pixels >= 2")
+    u = np.linspace(-half_width, half_width, int(pixels))
+    gu, gv = np.meshgrid(u, u)
+    b = np.radians(beta_deg)
+    bx = gu * np.cos(b) - gv * np.sin(b)
+    by = gu * np.sin(b) + gv * np.cos(b)
+    ix = (bx - x[0]) / (x[1] - x[0])
+    iy = (by - y[0]) / (y[1] - y[0])
+    image = map_coordinates(values, [iy, ix], order=1, mode="constant", cval=np.nan)
+    return u, image
+
+
+def symmetric_limit(values, x, y, r_min: float, percentile: float = 99.5) -> float:
+    """Colour limit of a diverging scale for a centred map: the ``percentile`` of ``|values|``
+    over the lags with ``r >= r_min`` (the zero-lag variance spike would swamp the scale)."""
+    values = np.asarray(values, float)
+    gx, gy = np.meshgrid(np.asarray(x, float), np.asarray(y, float))
+    outer = np.abs(values[np.hypot(gx, gy) >= r_min])
+    outer = outer[np.isfinite(outer)]
+    if outer.size == 0:
+        raise ValueError(f"no finite map value at r >= {r_min}")
+    limit = float(np.percentile(outer, percentile))
+    return limit if limit > 0 else 1.0
+
+
+def wrapped_gaussians(theta_deg, background: float, peaks) -> np.ndarray:
+    """``background + sum_peaks a exp(-(theta - c - 180 n)^2 / (2 w^2))`` summed over the images
+    ``n = -2 .. 2``: the curve of a :mod:`mcepm.validation.peak_fit` fit, for drawing.
+    ``peaks``: ``(amplitude, centre_deg, width_deg)`` triples (or objects with ``amplitude``,
+    ``center_deg``, ``width_deg``)."""
+    theta = np.asarray(theta_deg, dtype=float)
+    out = np.full(theta.shape, float(background))
+    for peak in peaks:
+        if hasattr(peak, "center_deg"):
+            peak = (peak.amplitude, peak.center_deg, peak.width_deg)
+        a, c, w = (float(v) for v in peak)
+        d = theta[..., None] - c - 180.0 * np.arange(-2, 3)
+        out = out + a * np.exp(-0.5 * (d / w) ** 2).sum(axis=-1)
+    return out
+
+
+def harmonic_series(theta_deg, coefficients) -> np.ndarray:
+    """``a0 + sum_k [a_k cos 2k theta + b_k sin 2k theta]`` for ``coefficients = [a0, a_1, b_1,
+    ...]`` (:class:`mcepm.validation.angular.HarmonicAngle`), for drawing."""
+    t = np.radians(np.asarray(theta_deg, dtype=float))
+    c = np.asarray(coefficients, dtype=float)
+    if c.ndim != 1 or c.size < 3 or c.size % 2 == 0:
+        raise ValueError(f"coefficients must have shape (2 kmax + 1,), got {c.shape}")
+    out = np.full(t.shape, c[0])
+    for k in range(1, (c.size - 1) // 2 + 1):
+        out = out + c[2 * k - 1] * np.cos(2 * k * t) + c[2 * k] * np.sin(2 * k * t)
+    return out
+
+
+def _beta_maps(analyses, key, kind: str) -> dict:
+    from mcepm.validation.correlation import average_maps
+
+    usable = [a for a in analyses if key in a.c_maps]
+    if not usable:
+        raise ValueError(f"no analysis has the C map {key}")
+    return {beta: average_maps([a.c_maps[key][kind] for a in group])
+            for beta, group in by_beta(usable).items()}
+
+
+def c_profile(analyses, key, kind: str, r_min: float, r_max: float, *, radial_power: float = 0.0,
+              bins=(36, 24, 12)) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Beta-averaged, loading-frame, mirror-symmetrised ``C(theta)`` of the ``kind`` (``"raw"`` or
+    ``"connected"``) C maps ``key = (window, lag)``: per beta the run average map, its annulus
+    profile in the loading frame (:func:`mcepm.validation.angular.angular_profile` with
+    ``frame_deg = beta``), the mean over betas, symmetrised -- the profile that
+    :func:`mcepm.validation.observables.theta_max_measurement` fits for its Gaussian estimators
+    (same fallback to fewer bins when an annulus leaves a bin empty). Returns
+    ``(theta_deg, profile, {beta: symmetrised profile})``."""
+    from mcepm.validation.angular import angular_profile, symmetrised_profile
+
+    maps = _beta_maps(analyses, key, kind)
+    for n_bins in bins:
+        try:
+            profiles = {beta: angular_profile(m.values, m.x, m.y, r_min, r_max, n_bins,
+                                              radial_power=radial_power, frame_deg=beta)
+                        for beta, m in maps.items()}
+            break
+        except ValueError:
+            continue
+    else:
+        raise ValueError(f"annulus [{r_min}, {r_max}) too small for any of the bins {bins}")
+    theta = next(iter(profiles.values()))[0]
+    mean = np.mean([p for _, p in profiles.values()], axis=0)
+    return theta, symmetrised_profile(theta, mean), {
+        beta: symmetrised_profile(theta, p) for beta, (_, p) in profiles.items()}
+
+
+def pooled_harmonic_fit(analyses, key, kind: str, r_min: float, r_max: float, *,
+                        radial_power: float = 2.0, kmax: int = 2):
+    """The far-field harmonic fit of :func:`mcepm.validation.observables.theta_max_measurement`
+    (``estimator="far_field"``) on all the analyses: the annulus points of each beta's run-average
+    map in the loading frame, pooled, fitted by :func:`mcepm.validation.angular.harmonic_fit`.
+    Returns its :class:`~mcepm.validation.angular.HarmonicAngle` (coefficients for drawing)."""
+    from mcepm.validation.angular import annulus_points, harmonic_fit
+
+    thetas, values = [], []
+    for beta, m in _beta_maps(analyses, key, kind).items():
+        t, v = annulus_points(m.values, m.x, m.y, r_min, r_max, radial_power, frame_deg=beta)
+        thetas.append(t)
+        values.append(v)
+    return harmonic_fit(np.concatenate(thetas), np.concatenate(values), kmax)
+
+
+def zero_lag(analyses, centre: float) -> float:
+    """``S(0)`` (the density variance) of the S window ``centre``, averaged like
+    :func:`mcepm.validation.observables.structure_profile` averages ``S(theta)``: the
+    ``n_samples``-weighted run average per loading angle, then the mean over loading angles."""
+    per_beta = []
+    for group in by_beta([a for a in analyses if centre in a.s_maps]).values():
+        maps = [a.s_maps[centre] for a in group]
+        weights = np.array([m.n_samples for m in maps], dtype=float)
+        values = np.array([m.values[m.y.size // 2, m.x.size // 2] for m in maps])
+        per_beta.append(float(np.dot(weights, values) / weights.sum()))
+    if not per_beta:
+        raise ValueError(f"no analysis has an S map at {centre} eps_y")
+    return float(np.mean(per_beta))

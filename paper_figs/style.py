@@ -8,6 +8,8 @@ import matplotlib
 matplotlib.use("Agg")  # figures are files, never windows
 import matplotlib.pyplot as plt  # noqa: E402  (backend must be chosen first)
 
+import numpy as np  # noqa: E402
+
 from mcepm.common import atomic_output_path, provenance  # noqa: E402
 
 #: rcParams shared by every paper figure (single-column PRE width is 8.6 cm).
@@ -77,3 +79,15 @@ def save_figure(figure, out_dir: str | Path, name: str, parameters: dict) -> lis
         written.append(path)
     plt.close(figure)
     return written
+
+
+def angle_lines(axis, angle_deg: float, reach: float, *, mirror: bool = True, **kwargs) -> None:
+    """Lines through the origin of a loading-frame map at ``angle_deg`` from its x axis (the
+    extension axis), and at ``180 - angle_deg`` with ``mirror``; ``reach`` is the half length."""
+    options = {"color": "black", "lw": 0.7}
+    options.update(kwargs)
+    for angle in (angle_deg, 180.0 - angle_deg) if mirror else (angle_deg,):
+        t = np.radians(angle)
+        axis.plot([-reach * np.cos(t), reach * np.cos(t)], [-reach * np.sin(t), reach * np.sin(t)],
+                  **options)
+        options.pop("label", None)

@@ -10,12 +10,18 @@ import json
 import pytest
 from PIL import Image
 
-from mcepm.paper_figs import data, fig2_mohr_coulomb, make
+from mcepm.paper_figs import data, fig2_mohr_coulomb, fig8_angles_vs_friction, make
+from mcepm.sim.runner import parameters_hash
 
-FIGURE_NAMES = ("fig1_far_fields", "fig2_mohr_coulomb", "fig3_stress_strain", "fig6_envelope")
+FIGURE_NAMES = ("fig1_far_fields", "fig2_mohr_coulomb", "fig3_stress_strain", "fig4_structure_maps",
+                "fig5_theta_sh", "fig6_envelope", "fig7_two_time", "fig8_angles_vs_friction")
+FIGURE_KEYS = ["fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig8"]
 KEY_NUMBERS = ("sigma_y_over_c", "eps_y", "peak_strain_over_eps_y_mean", "residual_stress_over_c_p8_mean",
                "phi_r_deg", "c_r_over_c", "theta_mc_deg", "theta_max_theory_deg", "theta_sh_theory_deg",
-               "sigma_r_over_c_by_p", "sigma_y_over_c_by_p")
+               "sigma_r_over_c_by_p", "sigma_y_over_c_by_p", "theta_sh_beta0_by_strain_deg",
+               "theta_sh_late_deg", "theta_sh_late_ci90_deg", "theta_sh_by_strain_deg",
+               "theta_max_far_field_deg", "theta_max_far_field_ci90_deg", "theta_max_far_field_gauss_deg",
+               "theta_max_paper_estimator_deg", "theta_max_first_generation_deg", "angles_vs_phi_deg")
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +34,7 @@ def pipeline(tmp_path_factory):
 
 def test_every_figure_is_written_with_provenance(pipeline):
     out, _, figures = pipeline
-    assert sorted(figures) == ["fig1", "fig2", "fig3", "fig6"]
+    assert sorted(figures) == FIGURE_KEYS
     for name in FIGURE_NAMES:
         pdf, png = out / f"{name}.pdf", out / f"{name}.png"
         assert pdf.stat().st_size > 5_000 and png.stat().st_size > 5_000
@@ -56,23 +62,48 @@ def test_summary_holds_the_key_numbers(pipeline):
                                                              abs=1e-3)
     for entry in summary["figures"].values():
         assert all(str(out) in f for f in entry["files"])
+    fig4 = summary["figures"]["fig4"]["numbers"]
+    assert set(fig4["maps"]) == {"1.4", "2.5", "3.7"} and fig4["betas_deg"] == [0.0]
+    fig5 = summary["figures"]["fig5"]["numbers"]
+    assert fig5["betas_deg"] == list(data.sample_set("tiny").fig5_betas)
+    assert set(fig5["profile_fits"]) == {"1.4", "1.6", "2.5", "3.7"}
+    fig7 = summary["figures"]["fig7"]["numbers"]
+    assert "theta_max_phi65" in fig7["estimators"] and fig7["window_over_eps_y"] == [0.25, 1.0]
+    fig8 = summary["figures"]["fig8"]["numbers"]
+    assert set(fig8["points"]) == {"theta_max_phi65", "theta_max_phi30", "theta_max_phi0",
+                                   "theta_max_phi65_dilatancy0.2", "theta_sh_phi65",
+                                   "theta_sh_phi65_dilatancy0.2"}
+    assert fig8["points"]["theta_sh_phi65"]["theory_deg"] == pytest.approx(58.473, abs=1e-3)
+    assert fig8["points"]["theta_max_phi65_dilatancy0.2"]["theory_deg"] == pytest.approx(53.028, abs=1e-3)
 
 
 def test_replotting_reuses_the_cache_and_keeps_other_entries(pipeline):
     out, cache, _ = pipeline
-    runs_before = sorted(p.name for p in cache.iterdir())
+    runs_before = sorted(p.name for p in cache.glob("run-*.h5"))
     assert len(runs_before) == len(data.required_runs("tiny")) + 1  # + the Fig. 2 probe run
     before = (out / "fig3_stress_strain.png").stat().st_mtime_ns
     make.main(["--preset", "tiny", "--out", str(out), "--cache", str(cache), "--only", "fig3"])
-    assert sorted(p.name for p in cache.iterdir()) == runs_before
+    assert sorted(p.name for p in cache.glob("run-*.h5")) == runs_before
     assert (out / "fig3_stress_strain.png").stat().st_mtime_ns >= before
     summary = json.loads((out / "summary.json").read_text())
-    assert sorted(summary["figures"]) == ["fig1", "fig2", "fig3", "fig6"]
+    assert sorted(summary["figures"]) == FIGURE_KEYS
+
+
+def test_the_angle_figures_use_the_validation_suites_runs(pipeline):
+    _, cache, _ = pipeline
+    files = {p.name for p in cache.glob("run-*.h5")}
+    suite_runs = data.suite_specs("tiny")
+    assert len(suite_runs) == 6  # 4 pre-peak cases + 2 post-peak cases, one beta, one sample
+    assert all(f"run-{parameters_hash(spec.parameters)}.h5" in files for spec in suite_runs)
 
 
 def test_a_script_runs_alone_from_the_cache(pipeline, tmp_path):
     _, cache, _ = pipeline
-    runs_before = sorted(p.name for p in cache.iterdir())
+    runs_before = sorted(p.name for p in cache.glob("run-*.h5"))
     written = fig2_mohr_coulomb.main(["--preset", "tiny", "--out", str(tmp_path), "--cache", str(cache)])
     assert sorted(p.name for p in written) == ["fig2_mohr_coulomb.pdf", "fig2_mohr_coulomb.png"]
-    assert sorted(p.name for p in cache.iterdir()) == runs_before
+    written = fig8_angles_vs_friction.main(["--preset", "tiny", "--out", str(tmp_path), "--cache",
+                                            str(cache)])
+    assert sorted(p.name for p in written) == ["fig8_angles_vs_friction.pdf", "fig8_angles_vs_friction.png"]
+    assert all(p.stat().st_size > 5_000 for p in written)
+    assert sorted(p.name for p in cache.glob("run-*.h5")) == runs_before

@@ -1,0 +1,209 @@
+"""Extra figure (not in the paper): measured theta_max and theta_sh against (a) the local friction
+angle phi and (b) the dilatancy d = eps_v*/(2 eps*) at phi = 65 deg, over the theory's curves.
+
+Theory (:func:`mcepm.theory.theta_max`, :func:`mcepm.theory.theta_sh`): ``cos 2 theta_max =
+-(sin phi + d)/4`` and ``cos 2 theta_sh = -(sin phi + d)/2``. The measurements are the validation
+suite's rows on the suite's own runs (:func:`mcepm.paper_figs.data.suite_angle_rows`; the same
+cache files as ``mcepm validate``): ``theta_max`` is the far-field harmonic estimator of the
+pre-peak ``C(r, d_eps < 5e-4 eps_y)`` (the suite's pass/fail estimator; cases phi = 0, 30, 65 and
+phi = 65 with d = 0.2), ``theta_sh`` the two-Gaussian fit of the late ``S(theta)`` (windows
+``>= 2 eps_y``; cases phi = 65 with d = 0 and 0.2). Angles are in the loading frame (from the
+extension axis), averaged over the loading angles ``beta`` of each case.
+
+Filled symbols with bars: the beta-averaged estimate and its 90 % bootstrap interval over runs
+(stratified by beta); open symbols: the estimate from each beta's runs alone (spread by up to a
+few degrees in x for legibility; the periodic box quantises band directions at one beta, which
+is why theta_sh needs the beta average); grey bars: theory plus the harmonic estimator's bias
+bracket on ideal Eshelby lobes (:func:`mcepm.validation.bias.lobe_bias`, the suite's systematic
+allowance); stars: the paper's measured 52 and 59 deg at phi = 65. A case whose beta-averaged
+estimator failed is drawn with its per-beta values only and marked "failed".
+
+Run ``python -m mcepm.paper_figs.fig8_angles_vs_friction --out DIR [--preset quick|paper]``.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.lines import Line2D
+
+from mcepm.paper_figs import data
+from mcepm.paper_figs.style import COLUMN_WIDTH_IN, new_canvas, panel_label, save_figure, styled
+from mcepm.sim.runner import parameters_hash
+from mcepm.theory import theta_max, theta_sh
+
+NAME = "fig8_angles_vs_friction"
+COLORS = {"theta_max": "C0", "theta_sh": "C3"}
+MARKERS = {"theta_max": "o", "theta_sh": "s"}
+DILATANCY_MAX = 0.5
+JITTER = {"phi": 1.6, "dilatancy": 0.012}  # x offset between per-beta symbols
+
+
+def _point(row, case, kind: str) -> dict:
+    details = row.details or {}
+    bias = details.get("estimator_bias_deg") or {}
+    values = [v for v in bias.values() if v is not None]
+    return {"kind": kind, "row": row.name, "phi_deg": case.phi_deg, "dilatancy": case.dilatancy,
+            "theory": row.theory, "estimate": row.measured, "ci": (row.ci_low, row.ci_high),
+            "passed": row.passed, "tolerance": row.tolerance,
+            "per_beta": {float(b): v for b, v in (details.get("per_beta") or {}).items()},
+            "n_runs": details.get("n_runs"),
+            "bias": (min(values), max(values)) if values else None}
+
+
+def reduce_rows(rows_by_case: dict) -> dict:
+    """The measured points (primary estimator rows) and the other estimators' values."""
+    points, others, bands = [], {}, {}
+    for key, entry in rows_by_case.items():
+        case = entry["case"]
+        for kind in ("theta_max", "theta_sh"):
+            rows = entry.get(kind, [])
+            primary = f"{kind}_{key}"
+            for row in rows:
+                if row.name == primary:
+                    points.append(_point(row, case, kind))
+                elif row.name.startswith(primary + "_"):
+                    others[row.name] = {"estimate": row.measured, "ci90": [row.ci_low, row.ci_high],
+                                        "theory": row.theory}
+                elif row.name.startswith("permanent_band"):
+                    bands[row.name] = {"persistence": row.measured, "ci90": [row.ci_low, row.ci_high],
+                                       "band_formed": (row.details or {}).get("band_formed")}
+    return {"points": points, "others": others, "bands": bands}
+
+
+def _draw_points(axis, points, x_of, jitter: float) -> None:
+    for point in points:
+        kind, x = point["kind"], x_of(point)
+        color = COLORS[kind]
+        betas = sorted(point["per_beta"])
+        offsets = (np.arange(len(betas)) - 0.5 * (len(betas) - 1)) * jitter
+        for offset, beta in zip(offsets, betas):
+            value = point["per_beta"][beta]
+            if value is not None:
+                axis.plot(x + offset, value, MARKERS[kind], ms=2.6, mfc="none", mew=0.6,
+                          color=color, alpha=0.8)
+        if point["bias"] is not None:
+            low, high = point["theory"] + point["bias"][0], point["theory"] + point["bias"][1]
+            axis.plot([x, x], [low, high], "-", color="0.6", lw=3.0, alpha=0.6, solid_capstyle="butt",
+                      zorder=1)
+        if point["estimate"] is None:
+            axis.annotate("failed", (x, point["theory"]), xytext=(3, -8), textcoords="offset points",
+                          fontsize=5.5, color=color)
+            continue
+        lo, hi = point["ci"]
+        yerr = None if lo is None else [[point["estimate"] - lo], [hi - point["estimate"]]]
+        axis.errorbar(x, point["estimate"], yerr=yerr, fmt=MARKERS[kind], color=color, ms=3.8,
+                      capsize=2, lw=0.9, mec="black", mew=0.4, zorder=5)
+
+
+def draw(reduced: dict):
+    """(a) versus phi at d = 0, (b) versus d at phi = 65."""
+    points = reduced["points"]
+    with styled():
+        figure = new_canvas(2 * COLUMN_WIDTH_IN, 0.85 * COLUMN_WIDTH_IN)
+        grid = figure.add_gridspec(1, 2, wspace=0.22, left=0.07, right=0.98, bottom=0.15, top=0.9)
+        friction, dilatancy = figure.add_subplot(grid[0]), figure.add_subplot(grid[1])
+        phi = np.linspace(0.0, 90.0, 181)
+        friction.plot(phi, [theta_max(p) for p in phi], color=COLORS["theta_max"], lw=0.9,
+                      label=r"theory $\theta_{\rm max}$: $\cos 2\theta = -\sin\phi/4$")
+        friction.plot(phi, [theta_sh(p) for p in phi], color=COLORS["theta_sh"], lw=0.9,
+                      label=r"theory $\theta_{\rm sh}$: $\cos 2\theta = -\sin\phi/2$")
+        _draw_points(friction, [p for p in points if p["dilatancy"] == 0.0],
+                     lambda p: p["phi_deg"], JITTER["phi"])
+        friction.set_xlim(-3.0, 92.0)
+        friction.set_ylim(40.0, 75.0)
+        friction.set_xlabel(r"local friction angle $\phi$ (deg), $d = 0$")
+        friction.set_ylabel(r"angle from the extension axis (deg)")
+        panel_label(friction, "(a)")
+
+        d = np.linspace(0.0, DILATANCY_MAX, 101)
+        dilatancy.plot(d, [theta_max(65.0, v) for v in d], color=COLORS["theta_max"], lw=0.9)
+        dilatancy.plot(d, [theta_sh(65.0, v) for v in d], color=COLORS["theta_sh"], lw=0.9)
+        _draw_points(dilatancy, [p for p in points if p["phi_deg"] == 65.0],
+                     lambda p: p["dilatancy"], JITTER["dilatancy"])
+        dilatancy.set_xlim(-0.03, DILATANCY_MAX + 0.02)
+        dilatancy.set_ylim(40.0, 75.0)
+        dilatancy.set_xlabel(r"dilatancy $d = \epsilon_v^*/2\epsilon^*$, $\phi = 65^\circ$")
+        panel_label(dilatancy, "(b)")
+        for axis, x in ((friction, 65.0), (dilatancy, 0.0)):
+            axis.plot([x, x], [data.PAPER_VALUES["theta_max_measured_deg"],
+                               data.PAPER_VALUES["theta_sh_measured_deg"]],
+                      "*", color="black", ms=5, mfc="gold", mew=0.4, zorder=6)
+        theory_handles, theory_labels = friction.get_legend_handles_labels()
+        symbols = [
+            Line2D([], [], marker=MARKERS["theta_max"], color=COLORS["theta_max"], mec="black",
+                   mew=0.4, ms=3.8, lw=0.9, label=r"$\theta_{\rm max}$ measured, 90% CI"),
+            Line2D([], [], marker=MARKERS["theta_sh"], color=COLORS["theta_sh"], mec="black",
+                   mew=0.4, ms=3.8, lw=0.9, label=r"$\theta_{\rm sh}$ measured, 90% CI"),
+            Line2D([], [], marker="o", ls="none", mfc="none", color="0.3", ms=2.6, mew=0.6,
+                   label=r"one loading angle $\beta$ alone"),
+            Line2D([], [], color="0.6", lw=3.0, alpha=0.6, label="theory + estimator bias bracket"),
+            Line2D([], [], marker="*", ls="none", color="black", mfc="gold", ms=5, mew=0.4,
+                   label="paper (measured)")]
+        friction.legend(theory_handles, theory_labels, loc="upper left", fontsize=5.3, frameon=False,
+                        bbox_to_anchor=(0.08, 1.0))
+        dilatancy.legend(handles=symbols, loc="upper left", fontsize=5.3, frameon=False, ncol=2,
+                         columnspacing=0.8, bbox_to_anchor=(0.08, 1.0))
+        n = reduced.get("mesh_n")
+        figure.suptitle(rf"validation-suite runs ({reduced['suite_preset']} preset, n = {n}, "
+                        rf"$p = 8\,\bar c$), angles $\beta$-averaged in the loading frame",
+                        fontsize=7, y=0.985)
+    return figure
+
+
+def _rounded(value, digits: int = 3):
+    return None if value is None else round(float(value), digits)
+
+
+def numbers(reduced: dict) -> dict:
+    """The angle-vs-phi points (degrees) next to the theory and the paper."""
+    points = {}
+    for p in reduced["points"]:
+        points[p["row"]] = {
+            "phi_deg": p["phi_deg"], "dilatancy": p["dilatancy"], "theory_deg": _rounded(p["theory"]),
+            "measured_deg": _rounded(p["estimate"]), "ci90_deg": [_rounded(v) for v in p["ci"]],
+            "measured_minus_theory_deg": (None if p["estimate"] is None
+                                          else _rounded(p["estimate"] - p["theory"])),
+            "per_beta_deg": {f"{b:g}": _rounded(v) for b, v in sorted(p["per_beta"].items())},
+            "estimator_bias_bracket_deg": None if p["bias"] is None else [_rounded(v) for v in p["bias"]],
+            "suite_passed": p["passed"], "suite_tolerance_deg": p["tolerance"]}
+    return {"suite_preset": reduced["suite_preset"], "mesh_n": reduced.get("mesh_n"),
+            "points": points,
+            "other_estimators": {k: {"estimate_deg": _rounded(v["estimate"]),
+                                     "ci90": [_rounded(c) for c in v["ci90"]],
+                                     "theory_deg": _rounded(v["theory"])}
+                                 for k, v in sorted(reduced["others"].items())},
+            "permanent_band": {k: {"persistence": _rounded(v["persistence"]),
+                                   "ci90": [_rounded(c) for c in v["ci90"]],
+                                   "band_formed": v["band_formed"]}
+                               for k, v in sorted(reduced["bands"].items())},
+            "paper_deg": {"theta_max_phi65": data.PAPER_VALUES["theta_max_measured_deg"],
+                          "theta_sh_phi65": data.PAPER_VALUES["theta_sh_measured_deg"]},
+            "estimators": {"theta_max": "far-field harmonic kmax = 2 fit of connected lag-0 C, "
+                                        "r^2-weighted, 4h <= r < L/4, window [0.25, 1] eps_y",
+                           "theta_sh": "two-Gaussian fit (45-135 deg) of mirror-symmetrised "
+                                       "S(theta), 3h <= r < L/4, windows >= 2 eps_y"}}
+
+
+def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> dict:
+    """Make the figure; returns ``{"files": [...], "numbers": {...}}`` for the summary."""
+    rows = data.suite_angle_rows(preset, cache, workers=workers)
+    reduced = reduce_rows(rows)
+    suite = data.suite_preset(preset)
+    reduced.update(suite_preset=suite.name, mesh_n=suite.n)
+    files = save_figure(draw(reduced), out_dir, NAME,
+                        {"preset": preset, "suite_preset": suite.name, "suite_n": suite.n,
+                         "families": list(data.ANGLE_FAMILIES),
+                         "run_hashes": [parameters_hash(spec.parameters)
+                                        for spec in data.suite_specs(preset)]})
+    return {"files": [str(f) for f in files], "numbers": numbers(reduced)}
+
+
+def main(argv: list[str] | None = None) -> list[Path]:
+    """Command line: make ``fig8_angles_vs_friction.{pdf,png}`` in ``--out``; returns the paths."""
+    return data.script_main(produce, __doc__.splitlines()[0], argv)
+
+
+if __name__ == "__main__":
+    for written in main():
+        print(written)

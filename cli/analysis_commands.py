@@ -22,7 +22,8 @@ def register(commands) -> None:
     validate.add_argument("--preset", choices=("quick", "paper"), default="quick")
     validate.add_argument("--json", type=Path, help="write the table as JSON")
     validate.add_argument("--workdir", type=Path, default=None,
-                          help="folder of cached run files (default ./mcepm-validate-<preset>)")
+                          help="folder of cached run files (default: the run cache shared with "
+                               "mcepm figures, $MCEPM_CACHE or ~/.cache/mcepm/runs)")
     validate.add_argument("--workers", type=int, default=2, help="parallel simulations (default 2)")
     validate.add_argument("--only", default=None,
                           help="comma-separated row families (far_field, theta_max_phi65, "
@@ -125,6 +126,7 @@ def run_validate(arguments: argparse.Namespace) -> int:
     """Run the suite, print the table and the runtime; exit 1 if any check FAILED."""
     import dataclasses
 
+    from mcepm.common.cache import run_cache_dir
     from mcepm.validation.report import format_table, write_json
     from mcepm.validation.suite import PRESETS, run_suite
 
@@ -146,7 +148,7 @@ def run_validate(arguments: argparse.Namespace) -> int:
         changes.update(n=arguments.n)
     preset = preset.replace(**changes)
     only = None if arguments.only is None else arguments.only.split(",")
-    workdir = arguments.workdir or Path(f"mcepm-validate-{preset.name}")
+    workdir = run_cache_dir(arguments.workdir)
     result = run_suite(preset, workdir, workers=arguments.workers, only=only)
     print(format_table(result.rows))
     print()

@@ -50,6 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mcepm.common.cache import run_cache_dir
 from mcepm.sim.output import RunFile, read_run
 from mcepm.sim.parameters import RunParameters, nominal_yield_strain
 from mcepm.sim.runner import parameters_hash
@@ -67,7 +68,6 @@ from mcepm.validation.suite import (
 )
 
 #: Default run cache; ``--cache DIR`` (or the ``MCEPM_CACHE`` environment variable) overrides it.
-DEFAULT_CACHE = Path("~/.cache/mcepm/runs")
 
 #: The paper's numbers quoted next to ours (Sec. 4 and the captions).
 PAPER_VALUES = {"sigma_y_over_c": 8.0, "peak_strain_over_eps_y": 1.0, "phi_r_deg": 40.0,
@@ -136,9 +136,9 @@ def sample_set(preset: str) -> SampleSet:
 
 
 def cache_dir(path: str | os.PathLike | None = None) -> Path:
-    """The run cache: ``path`` if given, else ``$MCEPM_CACHE``, else ``~/.cache/mcepm/runs``."""
-    chosen = path if path is not None else os.environ.get("MCEPM_CACHE", DEFAULT_CACHE)
-    return Path(chosen).expanduser()
+    """The run cache: ``path`` if given, else ``$MCEPM_CACHE``, else ``~/.cache/mcepm/runs``
+    (:func:`mcepm.common.cache.run_cache_dir`, shared with ``mcepm validate``)."""
+    return run_cache_dir(path)
 
 
 def run_parameters(n: int, pressure: float, seed: int, strain_nominal: float,

@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 from mcepm.common import atomic_output_path, provenance
+from mcepm.common.cache import DEFAULT_CACHE
 from mcepm.paper_figs import (data, fig1_far_fields, fig2_mohr_coulomb, fig3_stress_strain,
                                fig4_structure_maps, fig5_theta_sh, fig6_envelope, fig7_two_time,
                                fig8_angles_vs_friction)
@@ -97,7 +98,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="sample set: quick (minutes), paper (hours), tiny (tests)")
     parser.add_argument("--out", type=Path, default=Path("figures"), help="output folder")
     parser.add_argument("--cache", type=Path, default=None,
-                        help=f"run cache folder (default $MCEPM_CACHE or {data.DEFAULT_CACHE})")
+                        help=f"run cache folder (default $MCEPM_CACHE or {DEFAULT_CACHE})")
     parser.add_argument("--only", nargs="+", choices=sorted(FIGURES), default=None,
                         help="make only these figures")
     parser.add_argument("--workers", type=int, default=2, help="simulation processes (>= 1)")

@@ -7,6 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from mcepm.common.cache import DEFAULT_CACHE
 from mcepm.paper_figs import data, fig6_envelope, reduce
 from mcepm.sim.parameters import RunParameters
 from mcepm.sim.runner import parameters_hash
@@ -104,7 +105,7 @@ def test_sample_sets_follow_the_paper_counts_and_share_runs():
 
 def test_cache_folder_precedence(tmp_path, monkeypatch):
     monkeypatch.delenv("MCEPM_CACHE", raising=False)
-    assert data.cache_dir() == data.DEFAULT_CACHE.expanduser()
+    assert data.cache_dir() == DEFAULT_CACHE.expanduser()
     monkeypatch.setenv("MCEPM_CACHE", str(tmp_path / "env"))
     assert data.cache_dir() == tmp_path / "env"
     assert data.cache_dir(tmp_path / "arg") == tmp_path / "arg"

@@ -58,12 +58,18 @@ class SuiteResult:
     errors: list
 
 
-def run_suite(preset: str | SuitePreset = "quick", workdir: str | Path = "mcepm-validate", *,
+def run_suite(preset: str | SuitePreset = "quick", workdir: str | Path | None = None, *,
               workers: int = 2, only: Sequence[str] | None = None,
               settings: AnalysisSettings = AnalysisSettings(),
               log: Callable[[str], None] | None = None) -> SuiteResult:
-    """Plan, run (cached), analyse and tabulate; see the module docstring."""
+    """Plan, run (cached), analyse and tabulate; see the module docstring.
+
+    ``workdir``: folder of the run files (default: the shared run cache,
+    :func:`mcepm.common.cache.run_cache_dir`)."""
+    from mcepm.common.cache import run_cache_dir
+
     start = time.monotonic()
+    workdir = run_cache_dir(workdir)
     if isinstance(preset, str):
         if preset not in PRESETS:
             raise ValueError(f"preset must be one of {sorted(PRESETS)}, got {preset!r}")

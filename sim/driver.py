@@ -14,8 +14,9 @@ from typing import Callable
 
 import numpy as np
 
-from mcepm.sim.dynamics import activate, load, relax_substep, strain_to_next_yield
-from mcepm.sim.model import Model, ModelState
+from mcepm.sim.dynamics import (activate_in_place, load_in_place, relax_in_place,
+                                strain_to_next_yield)
+from mcepm.sim.model import Model, ModelState, WorkingState
 from mcepm.sim.records import RunRecorder
 
 Checkpoint = Callable[[ModelState, np.random.Generator, RunRecorder], None]
@@ -27,12 +28,12 @@ def _pending_snapshots(model: Model, recorder: RunRecorder) -> list[float]:
     return list(requested[len(recorder.snapshots):])
 
 
-def _elastic_jump(model, state, recorder, pending, target):
-    """Load elastically to ``target``, taking the snapshots that lie on the way exactly."""
+def _elastic_jump(model, work, recorder, pending, target):
+    """Load ``work`` elastically to ``target``, taking the snapshots that lie on the way exactly."""
     while pending and pending[0] <= target:
-        state = load(model, state, pending.pop(0) - state.strain)
-        recorder.record_snapshot(state)
-    return load(model, state, target - state.strain)
+        load_in_place(model, work, pending.pop(0) - work.strain)
+        recorder.record_snapshot(work.freeze())
+    load_in_place(model, work, target - work.strain)
 
 
 def advance(model: Model, state: ModelState, rng: np.random.Generator, recorder: RunRecorder, *,
@@ -42,7 +43,8 @@ def advance(model: Model, state: ModelState, rng: np.random.Generator, recorder:
 
     ``checkpoint(state, rng, recorder)`` is called between steps every
     ``output.checkpoint_seconds`` of wall time (it must not modify its arguments);
-    ``progress(state, recorder)`` every ``progress_every`` steps.
+    ``progress(state, recorder)`` every ``progress_every`` steps. The loop advances a
+    :class:`WorkingState` copy of ``state`` in place; callbacks and snapshots get frozen copies.
     """
     parameters = model.parameters
     dynamics = parameters.dynamics
@@ -51,46 +53,47 @@ def advance(model: Model, state: ModelState, rng: np.random.Generator, recorder:
     pending = _pending_snapshots(model, recorder)
     last_checkpoint = wallclock.monotonic()
     steps = 0
+    work = WorkingState(state)
     if not recorder.rows:
-        recorder.record_stress(model, state)
+        recorder.record_stress(model, work)
     while True:
-        if not state.active.any():
-            if state.strain >= strain_max:
+        if not work.active.any():
+            if work.strain >= strain_max:
                 break
-            increment, element = strain_to_next_yield(model, state)
-            reaches_end = state.strain + increment >= strain_max
-            target = strain_max if reaches_end else state.strain + increment
-            elapsed = (target - state.strain) / dynamics.strain_rate if overdamped else 0.0
-            state = _elastic_jump(model, state, recorder, pending, target).replace(
-                time=state.time + elapsed)
+            increment, element = strain_to_next_yield(model, work)
+            reaches_end = work.strain + increment >= strain_max
+            target = strain_max if reaches_end else work.strain + increment
+            elapsed = (target - work.strain) / dynamics.strain_rate if overdamped else 0.0
+            _elastic_jump(model, work, recorder, pending, target)
+            work.time = work.time + elapsed
             if reaches_end:
-                recorder.record_stress(model, state)
+                recorder.record_stress(model, work)
                 break
-            state = activate(model, state, np.array([element]), rng)
-            state = state.replace(avalanche=state.avalanche + 1)
-            recorder.record_avalanche(state, element)
-            recorder.record_stress(model, state)
+            activate_in_place(model, work, np.array([element]), rng)
+            work.avalanche += 1
+            recorder.record_avalanche(work, element)
+            recorder.record_stress(model, work)
         else:
             if overdamped:
-                state = load(model, state, min(dynamics.strain_rate * dynamics.dt,
-                                               strain_max - state.strain))
-            state, record = relax_substep(model, state, rng)
-            recorder.record_substep(model, state, record)
-            if pending and state.strain >= pending[0]:
+                load_in_place(model, work, min(dynamics.strain_rate * dynamics.dt,
+                                               strain_max - work.strain))
+            record = relax_in_place(model, work, rng)
+            recorder.record_substep(model, work, record)
+            if pending and work.strain >= pending[0]:
                 pending.pop(0)
-                recorder.record_snapshot(state)
-            if recorder.substeps_in_current_avalanche(state) > dynamics.max_substeps_per_avalanche:
+                recorder.record_snapshot(work.freeze())
+            if recorder.substeps_in_current_avalanche(work) > dynamics.max_substeps_per_avalanche:
                 raise RuntimeError(
                     f"avalanche started at strain {recorder.avalanches[-1][1]:.6g} did not end after "
                     f"{dynamics.max_substeps_per_avalanche} sub-steps "
-                    f"({int(state.active.sum())} elements still plastic)")
-            if overdamped and state.strain >= strain_max:
+                    f"({int(work.active.sum())} elements still plastic)")
+            if overdamped and work.strain >= strain_max:
                 break
         steps += 1
         if progress is not None and steps % progress_every == 0:
-            progress(state, recorder)
+            progress(work.freeze(), recorder)
         if checkpoint is not None and (wallclock.monotonic() - last_checkpoint
                                        >= parameters.output.checkpoint_seconds):
-            checkpoint(state, rng, recorder)
+            checkpoint(work.freeze(), rng, recorder)
             last_checkpoint = wallclock.monotonic()
-    return state
+    return work.freeze(copy=False)

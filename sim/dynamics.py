@@ -1,4 +1,7 @@
-"""Pure step functions of the elasto-plastic dynamics: ``(model, state[, rng]) -> state``.
+"""Step functions of the elasto-plastic dynamics: pure ``(model, state[, rng]) -> state`` and the
+``*_in_place`` versions that the run loop applies to a :class:`~mcepm.sim.model.WorkingState` (the
+same arithmetic; the pure ones copy the state first). The per-element loops are in
+:mod:`mcepm.sim.kernels`.
 
 **Plastic event** (paper, "Simulation Details"; rules where the paper is silent are ours). An element
 with ``f_y >= 0`` turns plastic: it records ``tau_yield = tau_m`` and its target
@@ -28,8 +31,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mcepm.sim import kernels
 from mcepm.sim.material import draw_cohesion, draw_stress_drop, strength, stress_invariants
-from mcepm.sim.model import Model, ModelState
+from mcepm.sim.model import Model, ModelState, WorkingState
 
 
 @dataclass(frozen=True)
@@ -45,98 +49,110 @@ class SubstepRecord:
     ended: np.ndarray
 
 
-def yield_margin(model: Model, state: ModelState) -> np.ndarray:
+def yield_margin(model: Model, state: ModelState | WorkingState) -> np.ndarray:
     """``f_y = tau_m - S`` of every element, shape ``(n_el,)``."""
     pressure, _, _, tau_m = stress_invariants(state.stress)
     return tau_m - strength(pressure, state.cohesion, model.parameters.material)
 
 
-def strain_to_next_yield(model: Model, state: ModelState) -> tuple[float, int]:
+def _friction(model: Model) -> tuple[float, float]:
+    phi = model.parameters.material.phi
+    return float(np.sin(phi)), float(np.cos(phi))
+
+
+def strain_to_next_yield(model: Model, state: ModelState | WorkingState) -> tuple[float, int]:
     """Smallest strain increment ``x >= 0`` that brings an elastic element to ``f_y = 0``, and that
     element. Uses the stable root ``x = -C / (B + sqrt(B^2 - A C))`` of ``A x^2 + 2 B x + C = 0``
     with ``A = |d tau/d eps|^2``, ``B = tau . d tau/d eps``, ``C = tau_m^2 - S^2 (< 0 below yield)``.
     """
-    pressure, sigma, sigma_xy, tau_m = stress_invariants(state.stress)
     rate = model.stress_per_strain
-    d_sigma, d_sigma_xy = 0.5 * (rate[0] - rate[1]), rate[2]
-    a = d_sigma * d_sigma + d_sigma_xy * d_sigma_xy
-    b = sigma * d_sigma + sigma_xy * d_sigma_xy
-    c = tau_m * tau_m - strength(pressure, state.cohesion, model.parameters.material) ** 2
-    increment = np.where(c < 0.0, -c / (b + np.sqrt(np.maximum(b * b - a * c, 0.0))), 0.0)
-    increment = np.where(state.active, np.inf, increment)
-    element = int(np.argmin(increment))
-    return float(increment[element]), element
+    return kernels.strain_to_next_yield(state.stress, state.cohesion, state.active,
+                                        0.5 * (rate[0] - rate[1]), rate[2], *_friction(model))
+
+
+def load_in_place(model: Model, work: WorkingState, d_strain: float) -> None:
+    """Advance the macroscopic shear strain of ``work`` by ``d_strain`` (uniform stress shift)."""
+    work.stress += d_strain * model.stress_per_strain[:, None]
+    work.strain = work.strain + d_strain
+
+
+def activate_in_place(model: Model, work: WorkingState, elements: np.ndarray,
+                      rng: np.random.Generator) -> None:
+    """Start events in ``elements`` (sorted ``(k,)``): record ``tau_yield``, draw ``delta``."""
+    if elements.size == 0:
+        return
+    pressure, _, _, tau_m = stress_invariants(work.stress[:, elements])
+    delta = draw_stress_drop(rng, elements.size, model.parameters.material)
+    work.active[elements] = True
+    work.tau_yield[elements] = tau_m
+    work.tau_final[elements] = (1.0 - delta) * tau_m
+    work.tension[elements] = pressure < 0.0
+
+
+def plastic_increment(model: Model, state: ModelState | WorkingState, elements: np.ndarray):
+    """Voigt eigenstrain increments ``(3, k)`` and ``d eps_p (k,)`` of one sub-step of ``elements``."""
+    parameters = model.parameters
+    return kernels.plastic_increment(state.stress, elements, state.tau_final, parameters.dynamics.dt,
+                                     2.0 * parameters.material.mu, parameters.material.dilatancy)
+
+
+def relax_in_place(model: Model, work: WorkingState, rng: np.random.Generator) -> SubstepRecord:
+    """One synchronous sub-step at fixed macroscopic strain: plastic increments of every active
+    element, equilibrium, end of finished events (new cohesion), start of new events.
+
+    The yield function of every element is evaluated once, in the pass that adds the stress change
+    (:func:`mcepm.sim.kernels.shift_stress`), with the cohesions before this sub-step; only the
+    elements whose events end here draw a new cohesion, so only they are evaluated again."""
+    parameters = model.parameters
+    dynamics, material = parameters.dynamics, parameters.material
+    sin_phi, cos_phi = _friction(model)
+    elements = np.flatnonzero(work.active)
+    increment, d_eps_p = plastic_increment(model, work, elements)
+    kernels.add_increments(work.eigenstrain, work.plastic_strain, elements, increment, d_eps_p)
+    work.substep += 1
+    if work.substep % dynamics.resolve_interval == 0:
+        work.stress = model.exact_stress(work.strain, work.eigenstrain)
+        started = kernels.yield_candidates(work.stress, work.cohesion, work.active, sin_phi, cos_phi)
+    else:
+        change = model.response.apply(elements, increment, max_sparse=dynamics.incremental_max_active)
+        started = kernels.shift_stress(work.stress, change, work.cohesion, work.active,
+                                       sin_phi, cos_phi)
+    ended = kernels.ended_events(work.stress, elements, work.tau_final, work.tau_yield,
+                                 dynamics.relaxation_tolerance)
+    if ended.size:
+        work.cohesion[ended] = draw_cohesion(rng, ended.size, material)
+        work.active[ended] = False
+        work.event_count[ended] += 1
+        pressure, _, _, tau_ended = stress_invariants(work.stress[:, ended])
+        again = ended[tau_ended - strength(pressure, work.cohesion[ended], material) >= 0.0]
+        if again.size:
+            started = np.sort(np.concatenate([started, again]))
+    record_tension = work.tension[elements]
+    work.time = work.time + dynamics.dt
+    activate_in_place(model, work, started, rng)
+    return SubstepRecord(elements, d_eps_p, record_tension, started, ended)
 
 
 def load(model: Model, state: ModelState, d_strain: float) -> ModelState:
-    """Advance the macroscopic shear strain by ``d_strain`` (uniform stress shift, no solve)."""
-    stress = state.stress + d_strain * model.stress_per_strain[:, None]
-    return state.replace(strain=state.strain + d_strain, stress=stress)
+    """Pure :func:`load_in_place`: a new state at strain ``state.strain + d_strain``."""
+    work = WorkingState(state)
+    load_in_place(model, work, d_strain)
+    return work.freeze(copy=False)
 
 
 def activate(model: Model, state: ModelState, elements: np.ndarray,
              rng: np.random.Generator) -> ModelState:
-    """Start events in ``elements`` (sorted ``(k,)``): record ``tau_yield``, draw ``delta``."""
+    """Pure :func:`activate_in_place`."""
     if elements.size == 0:
         return state
-    pressure, _, _, tau_m = stress_invariants(state.stress[:, elements])
-    delta = draw_stress_drop(rng, elements.size, model.parameters.material)
-    active, tau_yield, tau_final, tension = (state.active.copy(), state.tau_yield.copy(),
-                                             state.tau_final.copy(), state.tension.copy())
-    active[elements] = True
-    tau_yield[elements] = tau_m
-    tau_final[elements] = (1.0 - delta) * tau_m
-    tension[elements] = pressure < 0.0
-    return state.replace(active=active, tau_yield=tau_yield, tau_final=tau_final, tension=tension)
-
-
-def plastic_increment(model: Model, state: ModelState, elements: np.ndarray):
-    """Voigt eigenstrain increments ``(3, k)`` and ``d eps_p (k,)`` of one sub-step of ``elements``."""
-    parameters = model.parameters
-    _, sigma, sigma_xy, tau_m = stress_invariants(state.stress[:, elements])
-    gap = np.maximum(tau_m - state.tau_final[elements], 0.0)
-    d_eps_p = gap * parameters.dynamics.dt / (2.0 * parameters.material.mu)
-    safe_tau = np.where(tau_m > 0.0, tau_m, 1.0)
-    cos_2w, sin_2w = sigma / safe_tau, sigma_xy / safe_tau
-    half_volumetric = parameters.material.dilatancy * d_eps_p  # eps_v / 2 = d |d eps_p|
-    increment = np.stack([d_eps_p * cos_2w + half_volumetric, -d_eps_p * cos_2w + half_volumetric,
-                          2.0 * d_eps_p * sin_2w])
-    return increment, d_eps_p
+    work = WorkingState(state)
+    activate_in_place(model, work, elements, rng)
+    return work.freeze(copy=False)
 
 
 def relax_substep(model: Model, state: ModelState,
                   rng: np.random.Generator) -> tuple[ModelState, SubstepRecord]:
-    """One synchronous sub-step at fixed macroscopic strain: plastic increments of every active
-    element, equilibrium, end of finished events (new cohesion), start of new events."""
-    parameters = model.parameters
-    dynamics = parameters.dynamics
-    elements = np.flatnonzero(state.active)
-    increment, d_eps_p = plastic_increment(model, state, elements)
-    eigenstrain = state.eigenstrain.copy()
-    eigenstrain[:, elements] += increment
-    substep = state.substep + 1
-    if substep % dynamics.resolve_interval == 0:
-        stress = model.exact_stress(state.strain, eigenstrain)
-    else:
-        stress = state.stress + model.response.apply(elements, increment,
-                                                      max_sparse=dynamics.incremental_max_active)
-    plastic_strain = state.plastic_strain.copy()
-    plastic_strain[elements] += d_eps_p
-    pressure, _, _, tau_m = stress_invariants(stress)
-    tau_final = state.tau_final[elements]
-    threshold = tau_final + dynamics.relaxation_tolerance * (state.tau_yield[elements] - tau_final)
-    ended = elements[tau_m[elements] <= threshold]
-    cohesion, active, event_count = state.cohesion, state.active, state.event_count
-    if ended.size:
-        cohesion, active, event_count = cohesion.copy(), active.copy(), event_count.copy()
-        cohesion[ended] = draw_cohesion(rng, ended.size, parameters.material)
-        active[ended] = False
-        event_count[ended] += 1
-    record_tension = state.tension[elements]
-    state = state.replace(time=state.time + dynamics.dt, substep=substep, eigenstrain=eigenstrain,
-                          stress=stress, cohesion=cohesion, active=active,
-                          plastic_strain=plastic_strain, event_count=event_count)
-    margin = tau_m - strength(pressure, cohesion, parameters.material)
-    started = np.flatnonzero(~active & (margin >= 0.0))
-    state = activate(model, state, started, rng)
-    return state, SubstepRecord(elements, d_eps_p, record_tension, started, ended)
+    """Pure :func:`relax_in_place`: the state after one sub-step, and what the sub-step did."""
+    work = WorkingState(state)
+    record = relax_in_place(model, work, rng)
+    return work.freeze(copy=False), record

@@ -166,3 +166,25 @@ class ModelState:
         """Bit-for-bit equality of every field."""
         return all(getattr(self, n) == getattr(other, n) for n in self.SCALARS) and all(
             np.array_equal(getattr(self, n), getattr(other, n)) for n in self.ARRAYS)
+
+
+class WorkingState:
+    """A mutable copy of a :class:`ModelState` (the same fields, arrays owned by it) that the run
+    loop advances in place (:mod:`mcepm.sim.dynamics`' ``*_in_place`` functions), so a sub-step
+    copies no field; :meth:`freeze` gives an immutable :class:`ModelState` again."""
+
+    __slots__ = ModelState.SCALARS + ModelState.ARRAYS
+
+    def __init__(self, state: ModelState):
+        for name in ModelState.SCALARS:
+            setattr(self, name, getattr(state, name))
+        for name in ModelState.ARRAYS:
+            setattr(self, name, getattr(state, name).copy())
+
+    def freeze(self, *, copy: bool = True) -> ModelState:
+        """A :class:`ModelState` of the current values; ``copy=False`` hands over the arrays
+        (this object must not be advanced afterwards)."""
+        arrays = {name: getattr(self, name) for name in ModelState.ARRAYS}
+        if copy:
+            arrays = {name: value.copy() for name, value in arrays.items()}
+        return ModelState(**{name: getattr(self, name) for name in ModelState.SCALARS}, **arrays)

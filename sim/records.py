@@ -47,7 +47,7 @@ class RunRecorder:
         """Append the macroscopic stress of ``state``."""
         sigma, pressure, sigma_xy = model.macroscopic_stress(state.stress)
         self.rows.append((state.substep, state.strain, state.time, sigma, pressure, sigma_xy,
-                          int(state.active.sum())))
+                          int(np.count_nonzero(state.active))))
         probes = model.parameters.output.probe_elements
         if probes:
             self.probe_stress.append(state.stress[:, list(probes)])

@@ -8,10 +8,11 @@ result up to rounding (tested):
   changed elements;
 * :meth:`StressResponse.sparse` -- a sum over the changed elements of precomputed *response
   columns* (the stress change everywhere per unit eigenstrain mode of that element, one
-  multi-right-hand-side solve each, computed on first use and kept in a bounded LRU cache). For
-  ``k`` changed elements this costs O(k n_el) instead of a solve. Columns are stored and summed in
-  float32 (memory bandwidth is the cost), so this path carries a relative rounding error ~1e-7 per
-  increment; drivers bound its accumulation by periodic exact re-solves.
+  multi-right-hand-side solve each, computed on first use and kept in a bounded LRU
+  :class:`~mcepm.sim.columns.ColumnStore`). For ``k`` changed elements this costs O(k n_el)
+  instead of a solve. Columns are stored and summed in float32 (memory bandwidth is the cost;
+  :func:`mcepm.sim.kernels.sum_columns` reads each once), so this path carries a relative rounding
+  error ~1e-7 per increment; drivers bound its accumulation by periodic exact re-solves.
 
 Modes of an element's eigenstrain: ``dev = [1, -1, 0]`` (axial shear ``e_xx = -e_yy``),
 ``shear = [0, 0, 1]`` (engineering shear ``2 e_xy``) and, when the model has dilatancy,
@@ -22,13 +23,12 @@ checkpoint/resume.
 """
 from __future__ import annotations
 
-from collections import OrderedDict
-
 import numpy as np
-
 from scipy import sparse as sp_sparse
 
+from mcepm.sim import kernels
 from mcepm.sim.assembly import shape_function_gradients
+from mcepm.sim.columns import ColumnStore
 from mcepm.sim.elasticity import ElasticProblem
 
 _DEVIATORIC_MODES = np.array([[1.0, -1.0, 0.0], [0.0, 0.0, 1.0]])
@@ -53,7 +53,7 @@ class StressResponse:
         n_el = problem.mesh.n_el
         self.column_bytes = self.modes.shape[0] * 3 * n_el * 4  # float32
         self.max_columns = int(cache_bytes // self.column_bytes)
-        self._columns: OrderedDict[int, np.ndarray] = OrderedDict()
+        self._store = ColumnStore(min(self.max_columns, n_el), self.modes.shape[0], 3 * n_el, n_el)
         self.column_solves = 0
         self._gradients = shape_function_gradients(problem.mesh)  # (n_el, 3 vertices, 2)
         self._mode_stress = problem.moduli.hooke(self.modes.T)  # (3, n_modes): C : mode
@@ -61,6 +61,7 @@ class StressResponse:
         voigt = problem.moduli.voigt_matrix()
         self._stress_matrix = (sp_sparse.kron(sp_sparse.csr_matrix(voigt), sp_sparse.identity(n_el))
                                @ problem.strain_matrix).tocsr()
+        self._row_stride = kernels.row_stride(self._stress_matrix)
 
     def _element_loads(self, elements, stresses):
         """Nodal loads ``(n_dofs, m)`` of element stresses ``(3, k, m)`` (``f = A_e B_e^T s_e``)."""
@@ -90,26 +91,49 @@ class StressResponse:
         stress[:, elements] -= eigen_stress
         return stress
 
-    def column(self, element: int):
-        """Response column of ``element``: float32 ``(n_modes, 3, n_el)``, stress change per unit mode."""
-        cached = self._columns.get(element)
-        if cached is not None:
-            self._columns.move_to_end(element)
-            return cached
-        n_el, n_modes = self.problem.mesh.n_el, self.modes.shape[0]
+    def _compute_column(self, element: int, out: np.ndarray) -> np.ndarray:
+        """Fill ``out`` float32 ``(n_modes, 3 n_el)`` with the response column of ``element`` (one
+        ``n_modes``-right-hand-side solve; always this shape, so a recomputed column is identical)."""
         loads = self._element_loads(np.array([element]), self._mode_stress[:, None, :])
-        stresses = self._stress_matrix @ self._solve(loads)  # (3 n_el, n_modes)
-        columns = np.empty((n_modes, 3, n_el), dtype=np.float32)
-        for mode in range(n_modes):
-            response = stresses[:, mode].reshape(3, n_el)
-            response[:, element] -= self._mode_stress[:, mode]
-            columns[mode] = response
+        displacements = self._solve(loads)  # (n_dofs, n_modes)
+        kernels.column_stress(self._stress_matrix, self._row_stride, displacements, element,
+                              self._mode_stress, out)
         self.column_solves += 1
-        if self.max_columns > 0:
-            self._columns[element] = columns
-            while len(self._columns) > self.max_columns:
-                self._columns.popitem(last=False)
-        return columns
+        return out
+
+    def _stored_columns(self, elements: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(slab, slots)``: a float32 slab ``(s, n_modes, 3 n_el)`` and slots ``(k,)`` holding the
+        columns of ``elements`` ``(k,)``, computing (and storing) the missing ones in order."""
+        store, n_modes, size = self._store, self.modes.shape[0], 3 * self.problem.mesh.n_el
+        if elements.size <= store.capacity:
+            slots = store.lookup(elements)
+            if slots is not None:
+                return store.slab, slots
+            slots = np.empty(elements.size, dtype=np.int64)
+            for index, element in enumerate(elements.tolist()):
+                slot = store.slot(element)
+                if slot < 0:
+                    slot = store.insert(element)
+                    self._compute_column(element, store.slab[slot])
+                slots[index] = slot
+            return store.slab, slots
+        # More columns than the store holds: gather this call's columns in a scratch slab.
+        slab = np.empty((elements.size, n_modes, size), dtype=np.float32)
+        for index, element in enumerate(elements.tolist()):
+            slot = store.slot(element) if store.capacity else -1
+            if slot >= 0:
+                slab[index] = store.slab[slot]
+                continue
+            self._compute_column(element, slab[index])
+            if store.capacity:
+                store.slab[store.insert(element)] = slab[index]
+        return slab, np.arange(elements.size, dtype=np.int64)
+
+    def column(self, element: int) -> np.ndarray:
+        """Response column of ``element``: float32 ``(n_modes, 3, n_el)``, stress change per unit
+        mode (a copy; computed and stored if missing)."""
+        slab, slots = self._stored_columns(np.array([element], dtype=np.int64))
+        return slab[slots[0]].reshape(self.modes.shape[0], 3, self.problem.mesh.n_el).copy()
 
     def mode_coefficients(self, delta_eig_elements):
         """Mode coefficients ``(n_modes, k)`` of Voigt increments ``(3, k)`` of ``k`` elements."""
@@ -122,21 +146,19 @@ class StressResponse:
         return np.array(coefficients)
 
     def sparse(self, elements, delta_eig_elements):
-        """Stress change ``(3, n_el)`` of increments ``(3, k)`` on ``elements`` ``(k,)``, from columns."""
+        """Stress change float32 ``(3, n_el)`` of increments ``(3, k)`` on ``elements`` ``(k,)``,
+        from columns: ``sum_i sum_mode c[mode, i] column_i[mode]`` in float32, in that order."""
         coefficients = self.mode_coefficients(np.asarray(delta_eig_elements, dtype=float))
         coefficients = coefficients.astype(np.float32)
-        total = np.zeros((3, self.problem.mesh.n_el), dtype=np.float32)
-        scratch = np.empty_like(total)
-        for index, element in enumerate(np.asarray(elements, dtype=np.int64)):
-            columns = self.column(int(element))
-            for mode in range(coefficients.shape[0]):
-                np.multiply(columns[mode], coefficients[mode, index], out=scratch)
-                total += scratch
-        return total.astype(np.float64)
+        slab, slots = self._stored_columns(np.asarray(elements, dtype=np.int64))
+        n_el = self.problem.mesh.n_el
+        total = kernels.sum_columns(slab, slots, coefficients, np.empty(3 * n_el, dtype=np.float32))
+        return total.reshape(3, n_el)
 
     def apply(self, elements, delta_eig_elements, *, max_sparse: int):
-        """Stress change of increments on ``elements``: :meth:`sparse` if ``k <= max_sparse`` else
-        :meth:`full`. The choice depends only on ``k``, never on the cache contents."""
+        """Stress change ``(3, n_el)`` of increments on ``elements``: :meth:`sparse` (float32) if
+        ``k <= max_sparse`` else :meth:`full` (float64); add it to a float64 stress (the float32 to
+        float64 conversion is exact). The choice depends only on ``k``, never on the cache."""
         elements = np.asarray(elements, dtype=np.int64)
         if elements.size == 0:
             return np.zeros((3, self.problem.mesh.n_el))

@@ -36,8 +36,9 @@ Samples are seeds ``0 .. k-1``; the same seeds are used at every pressure (the s
 disorder under different confinement). The Fig. 2 run is a quick-size run in every set (the paper's
 Fig. 2 is a sketch of one element's history). Nothing runs at import.
 
-Correlation analyses (:func:`mcepm.validation.observables.analyse_run`) are made in this process
-and memoised per run and settings, so figures sharing runs reduce them once per ``make``.
+Correlation analyses (:func:`mcepm.validation.observables.analyse_run`) are made on the sweep
+runner's workers (:func:`mcepm.validation.suite.execute`) and memoised in this process per run and
+settings, so figures sharing runs reduce them once per ``make``.
 """
 from __future__ import annotations
 
@@ -47,8 +48,6 @@ import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-
-import numpy as np
 
 from mcepm.common.cache import run_cache_dir
 from mcepm.sim.output import RunFile, read_run
@@ -62,12 +61,11 @@ from mcepm.validation.suite import (
     RunSpec,
     SuitePreset,
     execute,
+    family_rng,
     plan_runs,
     theta_max_rows,
     theta_sh_rows,
 )
-
-#: Default run cache; ``--cache DIR`` (or the ``MCEPM_CACHE`` environment variable) overrides it.
 
 #: The paper's numbers quoted next to ours (Sec. 4 and the captions).
 PAPER_VALUES = {"sigma_y_over_c": 8.0, "peak_strain_over_eps_y": 1.0, "phi_r_deg": 40.0,
@@ -329,20 +327,18 @@ def suite_angle_rows(preset: str, cache=None, *, workers: int = 2) -> dict:
     :func:`~mcepm.validation.suite.theta_sh_rows`) on :func:`suite_analyses`: case key ->
     ``{"case", "theta_max": [Row, ...]}`` for the pre-peak cases and ``{"theta_sh": [Row, ...]}``
     for the post-peak ones (merged per case key). The estimates are those of ``mcepm validate``
-    (same runs, settings and code); the bootstrap intervals use their own random stream
-    (``default_rng([seed, 11, k])`` for the k-th case). Memoised per ``(preset, cache)``."""
+    (same runs, settings, code and bootstrap streams, :func:`mcepm.validation.suite.family_rng`).
+    Memoised per ``(preset, cache)``."""
     key = (preset, str(cache_dir(cache).resolve()))
     if key in _ROWS:
         return _ROWS[key]
     suite = suite_preset(preset)
     groups = suite_analyses(preset, cache, workers=workers)
     out: dict = {}
-    k = 0
-    for stage, cases, rows_of in (("prepeak", PREPEAK_CASES, theta_max_rows),
-                                  ("postpeak", POSTPEAK_CASES, theta_sh_rows)):
+    for stage, cases, rows_of, prefix in (("prepeak", PREPEAK_CASES, theta_max_rows, "theta_max"),
+                                          ("postpeak", POSTPEAK_CASES, theta_sh_rows, "theta_sh")):
         for case in cases:
-            rng = np.random.default_rng([suite.seed, 11, k])
-            k += 1
+            rng = family_rng(suite, f"{prefix}_{case.key}")
             rows = rows_of(case, groups.get(f"{stage}:{case.key}", []), suite, ANALYSIS, rng)
             entry = out.setdefault(case.key, {"case": case})
             entry["theta_max" if stage == "prepeak" else "theta_sh"] = rows

@@ -53,8 +53,16 @@ def select(name: str) -> None:
     implementation = name
 
 
-select("numba" if kernels_numba is not None and os.environ.get("MCEPM_KERNELS") != "numpy"
-       else "numpy")
+def _from_environment() -> str:
+    """``$MCEPM_KERNELS`` (``numba`` or ``numpy``); unset: numba when it can be imported."""
+    requested = os.environ.get("MCEPM_KERNELS", "").strip()
+    if requested and requested not in IMPLEMENTATIONS:
+        raise ValueError(f"MCEPM_KERNELS must be one of {IMPLEMENTATIONS} (or unset), "
+                         f"got {requested!r}")
+    return requested or ("numba" if kernels_numba is not None else "numpy")
+
+
+select(_from_environment())
 
 
 def sum_columns(slab, slots, coefficients, out):

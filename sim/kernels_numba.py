@@ -13,7 +13,10 @@ import numpy as np
 #: Entries of the output summed together in :func:`sum_columns` (fits the L1 cache in float32).
 BLOCK = 2048
 
-_jit = numba.njit(cache=True, nogil=True)
+#: ``error_model="numpy"``: a division by zero gives inf/nan as in the numpy twins (numba's default
+#: "python" model raises ZeroDivisionError, e.g. for an element one float step below its strength
+#: whose stress rate points away from yield: its next-yield strain is +inf).
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 @_jit

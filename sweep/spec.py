@@ -246,6 +246,12 @@ def spec_from_dict(data: dict, folder: str | Path = ".") -> SweepSpec:
     if not isinstance(points, list) or not all(isinstance(p, dict) for p in points):
         raise SpecError("list must be an array of tables: [[list]] blocks of 'section.name = value'")
     points = [_flatten(f"[[list]] #{i + 1}", p) for i, p in enumerate(points)]
+    set_anywhere = set(overrides) | set(grid) | {name for point in points for name in point}
+    if data.get("strain_unit") == "eps_y" and "loading.strain_max" not in set_anywhere:
+        # the base's strain_max is absolute (a preset's or a config's): scaling it by eps_y would
+        # silently run ~eps_y times longer than meant
+        raise SpecError('strain_unit = "eps_y" needs loading.strain_max in [base], [grid] or '
+                        "[[list]] (in units of eps_y); the base parameters' value is absolute")
     out = data.get("out")
     if out is not None and not isinstance(out, str):
         raise SpecError(f"out must be a folder name (string), got {out!r}")

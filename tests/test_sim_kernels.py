@@ -105,6 +105,29 @@ def test_strain_to_next_yield_is_bit_identical_including_ties_and_all_active():
 
 
 @needs_numba
+def test_next_yield_is_infinite_not_an_error_when_the_denominator_rounds_to_zero():
+    # an element one float step below its strength whose stress rate points straight away from
+    # yield: b + sqrt(b^2 - a c) rounds to 0 for some of them; the numpy twin gives +inf (never
+    # yields along this path) and the numba kernel must too, not raise ZeroDivisionError
+    rng = np.random.default_rng(0)
+    hits = 0
+    for _ in range(2000):
+        pressure, cohesion = rng.uniform(1.0, 10.0), rng.exponential(1.0)
+        tau = np.nextafter(SIN_PHI * pressure + COS_PHI * cohesion, 0.0)
+        angle = rng.uniform(0.0, 2.0 * np.pi)
+        sigma, sigma_xy = tau * np.cos(angle), tau * np.sin(angle)
+        arguments = (np.array([[sigma - pressure], [-sigma - pressure], [sigma_xy]]),
+                     np.array([cohesion]), np.zeros(1, dtype=bool), -np.cos(angle),
+                     -np.sin(angle), SIN_PHI, COS_PHI)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            expected = kernels_numpy.strain_to_next_yield(*arguments)
+        if np.isinf(expected[0]):
+            hits += 1
+            assert kernels_numba.strain_to_next_yield(*arguments) == expected == (np.inf, 0)
+    assert hits >= 3  # the case was exercised
+
+
+@needs_numba
 @pytest.mark.parametrize("volumetric", [False, True])
 def test_column_stress_is_bit_identical(volumetric):
     parameters = RunParameters(mesh=MeshParameters(n=12), seed=2)

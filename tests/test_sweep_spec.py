@@ -92,6 +92,8 @@ def test_the_example_spec_is_valid():
     ({"preset": "quick", "config": "x.toml"}, ["either preset or config"]),
     ({"config": "missing.toml"}, ["no such run TOML file"]),
     ({"strain_unit": "percent"}, ["strain_unit must be one of", "'eps_y'"]),
+    ({"strain_unit": "eps_y", "preset": "quick"}, ['strain_unit = "eps_y" needs',
+                                                   "loading.strain_max"]),
     ({"base": {"mesh": {"n": 2}}}, ["[base]", "mesh.n must be an integer >= 8"]),
     ({"grid": {"material": {"phi_deg": [30.0]}}, "list": [{"material.phi_deg": 20.0}]},
      ["also a grid parameter"]),

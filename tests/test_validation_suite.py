@@ -95,3 +95,19 @@ def test_average_structure_map_refuses_mixed_frames():
         average_structure_map(runs, 2.5)
     with pytest.raises(ValueError, match="^centre"):
         average_structure_map(runs[:2], 1.2)
+
+
+def test_each_row_family_has_its_own_bootstrap_stream():
+    from mcepm.validation.suite import family_rng
+
+    quick = PRESETS["quick"]
+    draws = {family: family_rng(quick, family).integers(2**62, size=4).tolist()
+             for family in FAMILIES}
+    assert len({tuple(d) for d in draws.values()}) == len(FAMILIES)  # streams differ
+    # the stream of a family does not depend on which families are selected or drawn first
+    assert family_rng(quick, "theta_sh_phi65").integers(2**62, size=4).tolist() == \
+        draws["theta_sh_phi65"]
+    assert family_rng(quick.replace(seed=1), "far_field").integers(2**62, size=4).tolist() != \
+        draws["far_field"]
+    with pytest.raises(ValueError, match="unknown row family"):
+        family_rng(quick, "theta_max_phi45")

@@ -119,6 +119,17 @@ def _with_strain(parameters, frac: float):
     return parameters.replace(loading__strain_max=frac * eps_y)
 
 
+def family_rng(preset: SuitePreset, family: str):
+    """The bootstrap random stream of one row family: ``default_rng([seed, 11, k])`` with ``k`` the
+    family's position in :data:`FAMILIES`, so a row's interval does not depend on which other
+    families were selected (``--only``) and the figures reproduce the suite's intervals."""
+    import numpy as np
+
+    if family not in FAMILIES:
+        raise ValueError(f"family: unknown row family {family!r}; choose from {sorted(FAMILIES)}")
+    return np.random.default_rng([preset.seed, 11, list(FAMILIES).index(family)])
+
+
 def selected_families(only: Sequence[str] | None) -> list[str]:
     """Validated family names (all if ``only`` is None)."""
     if only is None:
@@ -159,4 +170,4 @@ def plan_runs(preset: SuitePreset, only: Sequence[str] | None = None) -> list[Ru
 
 
 __all__ = ["Case", "FAMILIES", "POSTPEAK_CASES", "PREPEAK_CASES", "PRESETS", "RunSpec",
-           "SuitePreset", "plan_runs", "selected_families"]
+           "SuitePreset", "family_rng", "plan_runs", "selected_families"]

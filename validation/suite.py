@@ -20,8 +20,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from mcepm.validation.execute import execute
 from mcepm.validation.plan import (
     FAMILIES,
@@ -31,6 +29,7 @@ from mcepm.validation.plan import (
     Case,
     RunSpec,
     SuitePreset,
+    family_rng,
     plan_runs,
     selected_families,
 )
@@ -80,25 +79,27 @@ def run_suite(preset: str | SuitePreset = "quick", workdir: str | Path | None = 
     log(f"mcepm validate: preset {preset.name}, {len(specs)} runs (n = {preset.n}), "
         f"work folder {workdir}, {workers} worker(s)")
     groups, errors = execute(specs, workdir, workers=workers, settings=settings, log=log)
-    rng = np.random.default_rng([preset.seed, 11])
     rows: list[Row] = []
     if "far_field" in families:
-        rows += far_field_rows(preset, rng)
+        rows += far_field_rows(preset, family_rng(preset, "far_field"))
     for case in PREPEAK_CASES:
-        if f"theta_max_{case.key}" in families:
+        family = f"theta_max_{case.key}"
+        if family in families:
             runs = groups.get(f"prepeak:{case.key}", [])
-            rows += theta_max_rows(case, runs, preset, settings, rng)
+            rows += theta_max_rows(case, runs, preset, settings, family_rng(preset, family))
     for case in POSTPEAK_CASES:
-        if f"theta_sh_{case.key}" in families:
+        family = f"theta_sh_{case.key}"
+        if family in families:
             runs = groups.get(f"postpeak:{case.key}", [])
-            rows += theta_sh_rows(case, runs, preset, settings, rng)
+            rows += theta_sh_rows(case, runs, preset, settings, family_rng(preset, family))
     if "stress_strain" in families:
-        rows += stress_strain_rows(groups.get("postpeak:phi65", []), rng, preset.pressure)
+        rows += stress_strain_rows(groups.get("postpeak:phi65", []),
+                                   family_rng(preset, "stress_strain"), preset.pressure)
     if "envelope" in families:
         env = list(groups.get("postpeak:phi65", []))
         for pressure in preset.envelope_pressures:
             env += groups.get(f"envelope:p{pressure:g}", [])
-        rows += envelope_rows(env, rng, preset.n_boot)
+        rows += envelope_rows(env, family_rng(preset, "envelope"), preset.n_boot)
     return SuiteResult(rows=rows, preset=preset, runtime_s=time.monotonic() - start,
                        n_runs=len(specs), errors=errors)
 
@@ -120,6 +121,7 @@ __all__ = [
     "THETA_SH_TOLERANCE_DEG",
     "envelope_rows",
     "execute",
+    "family_rng",
     "far_field_rows",
     "plan_runs",
     "run_suite",

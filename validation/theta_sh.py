@@ -23,7 +23,8 @@ def average_structure_map(analyses: Sequence[RunAnalysis], centre: float) -> Cor
     """Realisation average of the ``S(r)`` maps of the window ``centre`` (paper Figs. 4-5).
 
     Maps are in the box frame, so all runs must share one loading angle ``beta``; runs without that
-    window are skipped. The map is cropped to ``|x|, |y| <= L/4`` (see :func:`analyse_run`)."""
+    window are skipped. The maps are as :func:`analyse_run` kept them (cropped to the largest
+    annulus radius of its settings, ``L/4`` by default)."""
     maps = [a.s_maps[centre] for a in analyses if centre in a.s_maps]
     if not maps:
         raise ValueError(f"centre: no run has an S map at {centre} eps_y")

@@ -1,0 +1,68 @@
+"""Bit-level regression of whole small runs against the code before the kernels (no theory here).
+
+Refactors of ``sim/`` that are meant to keep every trajectory (kernels, in-place state, caches)
+must reproduce these digests exactly. Floating-point results depend on the numerical libraries,
+so the check runs only with the library versions the digests were made with (recorded next to
+them, with their source, in ``tests/data/sim_regression.json``); with other versions it is skipped
+and says so. If a change is *meant* to alter trajectories, bump ``MODEL_REVISION`` in
+``sim/runner.py`` and regenerate the digests, stating the new source.
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib.metadata
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from mcepm.sim.parameters import MeshParameters, RunParameters
+from mcepm.sim.runner import run_simulation
+
+DATA = json.loads((Path(__file__).parent / "data" / "sim_regression.json").read_text())
+
+CASES = {
+    "quasistatic_n12": RunParameters(mesh=MeshParameters(n=12), seed=3).replace(
+        loading__strain_max=6.0),
+    "overdamped_n10": RunParameters(mesh=MeshParameters(n=10), seed=1).replace(
+        loading__strain_max=3.0, dynamics__protocol="overdamped"),
+    "dilatant_n12": RunParameters(mesh=MeshParameters(n=12), seed=5).replace(
+        loading__strain_max=6.0, material__dilatancy=0.2, material__phi_deg=30.0),
+}
+
+
+def run_digest(path: Path) -> str:
+    """SHA-256 over name, dtype and bytes of every dataset of ``records`` and ``state``."""
+    digest = hashlib.sha256()
+    with h5py.File(path, "r") as handle:
+        for group in ("records", "state"):
+            for name in sorted(handle[group]):
+                item = handle[group][name]
+                if isinstance(item, h5py.Dataset):
+                    array = np.ascontiguousarray(item[()])
+                    digest.update(name.encode())
+                    digest.update(str(array.dtype).encode())
+                    digest.update(array.tobytes())
+    return digest.hexdigest()
+
+
+def _versions_differ() -> list[str]:
+    return [f"{name} {importlib.metadata.version(name)} (digests made with {version})"
+            for name, version in DATA["libraries"].items()
+            if importlib.metadata.version(name) != version]
+
+
+def test_the_cases_are_the_recorded_ones():
+    assert set(CASES) == set(DATA["digests"])
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_small_runs_reproduce_the_recorded_trajectories_bit_for_bit(case, tmp_path):
+    differ = _versions_differ()
+    if differ:
+        pytest.skip("numerical libraries differ from the regression data's: " + ", ".join(differ))
+    path = tmp_path / f"{case}.h5"
+    run_simulation(CASES[case], path)
+    assert run_digest(path) == DATA["digests"][case]

@@ -78,11 +78,11 @@ def active_sites(run, strain: float, half_width: float) -> np.ndarray:
 
 
 def by_beta(analyses) -> dict[float, list]:
-    """Analyses (anything with ``beta_deg``) grouped by loading angle, in increasing ``beta``."""
-    groups: dict[float, list] = {}
-    for analysis in analyses:
-        groups.setdefault(round(float(analysis.beta_deg), 9), []).append(analysis)
-    return dict(sorted(groups.items()))
+    """Analyses (anything with ``beta_deg``) grouped by loading angle, in increasing ``beta``
+    (:func:`mcepm.validation.estimates.group_by_beta`)."""
+    from mcepm.validation.estimates import group_by_beta
+
+    return group_by_beta(analyses, lambda analysis: analysis.beta_deg)
 
 
 def loading_frame_map(values, x, y, beta_deg: float, half_width: float,
@@ -173,23 +173,10 @@ def c_profile(analyses, key, kind: str, r_min: float, r_max: float, *, radial_po
     :func:`mcepm.validation.observables.theta_max_measurement` fits for its Gaussian estimators
     (same fallback to fewer bins when an annulus leaves a bin empty). Returns
     ``(theta_deg, profile, {beta: symmetrised profile})``."""
-    from mcepm.validation.angular import angular_profile, symmetrised_profile
+    from mcepm.validation.theta_max import beta_profile
 
-    maps = _beta_maps(analyses, key, kind)
-    for n_bins in bins:
-        try:
-            profiles = {beta: angular_profile(m.values, m.x, m.y, r_min, r_max, n_bins,
-                                              radial_power=radial_power, frame_deg=beta)
-                        for beta, m in maps.items()}
-            break
-        except ValueError:
-            continue
-    else:
-        raise ValueError(f"annulus [{r_min}, {r_max}) too small for any of the bins {bins}")
-    theta = next(iter(profiles.values()))[0]
-    mean = np.mean([p for _, p in profiles.values()], axis=0)
-    return theta, symmetrised_profile(theta, mean), {
-        beta: symmetrised_profile(theta, p) for beta, (_, p) in profiles.items()}
+    return beta_profile(_beta_maps(analyses, key, kind), r_min, r_max, radial_power=radial_power,
+                        bins=bins)
 
 
 def pooled_harmonic_fit(analyses, key, kind: str, r_min: float, r_max: float, *,
@@ -198,14 +185,10 @@ def pooled_harmonic_fit(analyses, key, kind: str, r_min: float, r_max: float, *,
     (``estimator="far_field"``) on all the analyses: the annulus points of each beta's run-average
     map in the loading frame, pooled, fitted by :func:`mcepm.validation.angular.harmonic_fit`.
     Returns its :class:`~mcepm.validation.angular.HarmonicAngle` (coefficients for drawing)."""
-    from mcepm.validation.angular import annulus_points, harmonic_fit
+    from mcepm.validation.theta_max import pooled_harmonic
 
-    thetas, values = [], []
-    for beta, m in _beta_maps(analyses, key, kind).items():
-        t, v = annulus_points(m.values, m.x, m.y, r_min, r_max, radial_power, frame_deg=beta)
-        thetas.append(t)
-        values.append(v)
-    return harmonic_fit(np.concatenate(thetas), np.concatenate(values), kmax)
+    return pooled_harmonic(_beta_maps(analyses, key, kind), r_min, r_max,
+                           radial_power=radial_power, kmax=kmax)
 
 
 def zero_lag(analyses, centre: float) -> float:

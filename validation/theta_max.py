@@ -28,6 +28,43 @@ def _c_key(settings: AnalysisSettings, window, lag):
     return (tuple(window if window is not None else settings.window_frac), int(lag))
 
 
+def beta_profile(maps: dict, r_min: float, r_max: float, *, radial_power: float = 0.0,
+                 bins: Sequence[int] = (36, 24, 12)) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Mirror-symmetrised loading-frame ``C(theta)`` of per-beta maps ``{beta: CorrelationMap}``:
+    each map's annulus profile on ``[r_min, r_max)`` in its loading frame (``frame_deg = beta``),
+    weighted by ``r**radial_power``, the mean over betas, symmetrised. The first of ``bins`` that
+    leaves no bin empty is used. Returns ``(theta_deg, profile, {beta: symmetrised profile})``;
+    :class:`FitFailedError` if no binning works."""
+    for n_bins in bins:
+        try:
+            profiles = {beta: angular_profile(m.values, m.x, m.y, r_min, r_max, n_bins,
+                                              radial_power=radial_power, frame_deg=beta)
+                        for beta, m in maps.items()}
+            break
+        except ValueError:
+            continue
+    else:
+        raise FitFailedError("annulus too small for any profile binning")
+    theta = next(iter(profiles.values()))[0]
+    mean = np.mean([prof for _, prof in profiles.values()], axis=0)
+    return theta, symmetrised_profile(theta, mean), {
+        beta: symmetrised_profile(theta, prof) for beta, (_, prof) in profiles.items()}
+
+
+def pooled_harmonic(maps: dict, r_min: float, r_max: float, *, radial_power: float = 2.0,
+                    kmax: int = 2):
+    """The far-field harmonic fit: the annulus points ``[r_min, r_max)`` of each per-beta map
+    ``{beta: CorrelationMap}`` in its loading frame, weighted by ``r**radial_power``, pooled and
+    fitted by :func:`mcepm.validation.angular.harmonic_fit` (returns its ``HarmonicAngle``)."""
+    thetas, values = [], []
+    for beta, m in maps.items():
+        angles, weighted = annulus_points(m.values, m.x, m.y, r_min, r_max, radial_power,
+                                          frame_deg=beta)
+        thetas.append(angles)
+        values.append(weighted)
+    return harmonic_fit(np.concatenate(thetas), np.concatenate(values), kmax)
+
+
 def theta_max_measurement(analyses: Sequence[RunAnalysis], rng: np.random.Generator, *,
                           settings: AnalysisSettings = AnalysisSettings(),
                           estimator: str = "far_field", lag: int = 0, window=None,
@@ -71,40 +108,19 @@ def theta_max_measurement(analyses: Sequence[RunAnalysis], rng: np.random.Genera
         groups = group_by_beta(sample, lambda it: it[0])
         return {beta: average_maps([it[1] for it in group]) for beta, group in groups.items()}
 
-    def profile(maps):
+    def statistic(sample):
+        maps = per_beta_maps(sample)
+        if estimator in ("far_field", "first_generation"):
+            return pooled_harmonic(maps, settings.far_r_min_h * h, settings.far_r_max_l * l_min,
+                                   radial_power=settings.far_radial_power,
+                                   kmax=settings.kmax).theta_sym_deg
         if estimator == "far_field_gauss":
             r_min, r_max, power = settings.far_r_min_h * h, settings.far_r_max_l * l_min, \
                 settings.far_radial_power
         else:
             r_min, r_max, power = settings.paper_r_min_h * h, settings.paper_r_max_l * l_min, 0.0
-        profiles = []
-        for n_bins in (settings.c_bins, 24, 12):
-            try:
-                profiles = [angular_profile(m.values, m.x, m.y, r_min, r_max, n_bins,
-                                            radial_power=power, frame_deg=beta)
-                            for beta, m in maps.items()]
-                break
-            except ValueError:
-                continue
-        if not profiles:
-            raise FitFailedError("annulus too small for any profile binning")
-        theta = profiles[0][0]
-        mean = np.mean([p for _, p in profiles], axis=0)
-        return theta, symmetrised_profile(theta, mean)
-
-    def statistic(sample):
-        maps = per_beta_maps(sample)
-        if estimator in ("far_field", "first_generation"):
-            thetas, values = [], []
-            for beta, m in maps.items():
-                t, v = annulus_points(m.values, m.x, m.y, settings.far_r_min_h * h,
-                                      settings.far_r_max_l * l_min, settings.far_radial_power,
-                                      frame_deg=beta)
-                thetas.append(t)
-                values.append(v)
-            return harmonic_fit(np.concatenate(thetas), np.concatenate(values),
-                                settings.kmax).theta_sym_deg
-        theta, prof = profile(maps)
+        theta, prof, _ = beta_profile(maps, r_min, r_max, radial_power=power,
+                                      bins=(settings.c_bins, 24, 12))
         return fit_single_peak(theta, prof, window_deg=(0.0, 90.0)).peak.center_deg
 
     estimate = value_or_none(statistic, items)
@@ -137,4 +153,4 @@ def theta_max_measurement(analyses: Sequence[RunAnalysis], rng: np.random.Genera
     return AngleMeasurement(estimate, boot, per_beta, len(usable), details)
 
 
-__all__ = ["theta_max_measurement"]
+__all__ = ["beta_profile", "pooled_harmonic", "theta_max_measurement"]

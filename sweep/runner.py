@@ -15,7 +15,8 @@ interrupted run resumes from its checkpoint ``run-<hash>.checkpoint.h5`` (rewrit
   within the sweep; a later sweep of the same folder tries it again unless ``retry_failed=False``);
   the other runs go on;
 * "done" means the complete run file exists: the index (:mod:`mcepm.sweep.index`) is written after
-  the file, and every status is re-derived from the files when a sweep starts.
+  the file (at most every ``INDEX_INTERVAL_S`` while runs finish, and when the sweep ends, also
+  after an interruption), and every status is re-derived from the files when a sweep starts.
 
 Where runs execute: ``client`` (an existing ``distributed.Client``), else ``scheduler``: ``"local"``
 (default: a ``LocalCluster`` of ``workers`` single-threaded worker processes, ``workers`` default
@@ -48,6 +49,9 @@ from mcepm.sim.parameters import RunParameters
 from mcepm.sim.runner import cached_run, checkpoint_path, parameters_hash
 from mcepm.sweep.index import IndexEntry, index_path, read_index, utc_now, write_index
 
+#: The index is rewritten at most this often while runs finish (it holds every run's entry, so
+#: writing it after each run would cost O(runs^2)), and always when the sweep ends.
+INDEX_INTERVAL_S = 2.0
 LOCAL = "local"
 INLINE = "inline"
 _CANCELLED = (asyncio.CancelledError, concurrent.futures.CancelledError)
@@ -206,6 +210,7 @@ class _Sweep:
                 self.entries[key] = entry
                 self.todo.append(key)
         self.store()
+        self._stored_at = time.monotonic()
         finished = len(runs) - len(self.todo)
         self.bar = tqdm(total=len(runs), initial=finished, unit="run", desc="sweep",
                         disable=not progress, file=sys.stderr, dynamic_ncols=True)
@@ -244,7 +249,9 @@ class _Sweep:
                              error=result["error"] or run_error, seconds=result["seconds"],
                              value=result["value"])
         self.outcomes[key] = outcome
-        self.store()
+        if time.monotonic() - self._stored_at >= INDEX_INTERVAL_S:
+            self.store()
+            self._stored_at = time.monotonic()
         self._postfix()
         if not cached:
             self.bar.update(1)
@@ -256,7 +263,11 @@ class _Sweep:
                 self.log(f"[FAILED] {label}: {outcome.error}")
 
     def close(self):
-        self.bar.close()
+        """Write the index (always: the last results may be newer than the last write)."""
+        try:
+            self.store()
+        finally:
+            self.bar.close()
 
 
 def _connect(client, scheduler, workers, processes):

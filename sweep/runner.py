@@ -15,8 +15,9 @@ interrupted run resumes from its checkpoint ``run-<hash>.checkpoint.h5`` (rewrit
   within the sweep; a later sweep of the same folder tries it again unless ``retry_failed=False``);
   the other runs go on;
 * "done" means the complete run file exists: the index (:mod:`mcepm.sweep.index`) is written after
-  the file (at most every ``INDEX_INTERVAL_S`` while runs finish, and when the sweep ends, also
-  after an interruption), and every status is re-derived from the files when a sweep starts.
+  the file (at most every ``INDEX_INTERVAL_S`` while runs finish, and when the sweep ends or is
+  stopped by Ctrl-C; a killed sweep may leave it behind), and every status is re-derived from the
+  files when a sweep starts.
 
 Where runs execute: ``client`` (an existing ``distributed.Client``), else ``scheduler``: ``"local"``
 (default: a ``LocalCluster`` of ``workers`` single-threaded worker processes, ``workers`` default

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from mcepm.cli import analysis_commands, figures_command, run_command, sweep_command, theory_commands
@@ -31,6 +32,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(arguments.handler(arguments) or 0)
     except ValueError as error:  # invalid user input, already phrased for the user
+        if os.environ.get("MCEPM_TRACEBACK") == "1":  # a ValueError from deep inside: show where
+            raise
         print(f"mcepm: error: {error}", file=sys.stderr)
         return 2
 

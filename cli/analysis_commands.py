@@ -28,8 +28,8 @@ def register(commands) -> None:
     validate.add_argument("--only", default=None,
                           help="comma-separated row families (far_field, theta_max_phi65, "
                                "theta_max_phi30, theta_max_phi0, theta_max_phi65_dilatancy0.2, "
-                               "theta_sh_phi65, theta_sh_phi65_dilatancy0.2, stress_strain, "
-                               "envelope)")
+                               "theta_sh_phi65, theta_sh_phi65_dilatancy0.2, theta_sh_phi30, "
+                               "stress_strain, envelope)")
     validate.add_argument("--samples", type=int, default=None,
                           help="override the samples per beta (and per envelope pressure)")
     validate.add_argument("--betas", default=None,

@@ -72,7 +72,7 @@ def test_summary_holds_the_key_numbers(pipeline):
     fig8 = summary["figures"]["fig8"]["numbers"]
     assert set(fig8["points"]) == {"theta_max_phi65", "theta_max_phi30", "theta_max_phi0",
                                    "theta_max_phi65_dilatancy0.2", "theta_sh_phi65",
-                                   "theta_sh_phi65_dilatancy0.2"}
+                                   "theta_sh_phi65_dilatancy0.2", "theta_sh_phi30"}
     assert fig8["points"]["theta_sh_phi65"]["theory_deg"] == pytest.approx(58.473, abs=1e-3)
     assert fig8["points"]["theta_max_phi65_dilatancy0.2"]["theory_deg"] == pytest.approx(53.028, abs=1e-3)
 
@@ -93,7 +93,7 @@ def test_the_angle_figures_use_the_validation_suites_runs(pipeline):
     _, cache, _ = pipeline
     files = {p.name for p in cache.glob("run-*.h5")}
     suite_runs = data.suite_specs("tiny")
-    assert len(suite_runs) == 6  # 4 pre-peak cases + 2 post-peak cases, one beta, one sample
+    assert len(suite_runs) == 7  # 4 pre-peak cases + 3 post-peak cases, one beta, one sample
     assert all(f"run-{parameters_hash(spec.parameters)}.h5" in files for spec in suite_runs)
 
 

@@ -20,13 +20,14 @@ from synthetic_runs import lattice_mesh, make_run
 def test_quick_plan_covers_every_group_once():
     quick = PRESETS["quick"]
     specs = plan_runs(quick)
-    assert len(specs) == 4 * 4 * 2 + 2 * 3 * 2 + 3 * 3
+    assert len(specs) == 4 * 4 * 2 + 3 * 3 * 2 + 3 * 3
     keys = [(s.parameters.to_dict().__repr__()) for s in specs]
     assert len(set(keys)) == len(keys)  # no duplicate parameter set
     groups = {s.group for s in specs}
     assert groups == {"prepeak:phi65", "prepeak:phi30", "prepeak:phi0",
                       "prepeak:phi65_dilatancy0.2", "postpeak:phi65",
-                      "postpeak:phi65_dilatancy0.2", "envelope:p4", "envelope:p12",
+                      "postpeak:phi65_dilatancy0.2", "postpeak:phi30", "envelope:p4",
+                      "envelope:p12",
                       "envelope:p16"}
     for spec in specs:
         p = spec.parameters

@@ -6,8 +6,8 @@ Run groups (all at ``p = 8`` unless stated, local friction ``phi``, dilatancy ``
   strain), for ``C(r, d_eps)`` and ``theta_max``. Cases ``phi65``, ``phi30``, ``phi0``,
   ``phi65_dilatancy0.2``.
 * ``postpeak:<case>`` -- runs to ``postpeak_strain_frac`` nominal ``eps_y``, for ``S(r)``,
-  ``theta_sh``, the band persistence and the stress-strain rows; cases ``phi65`` and
-  ``phi65_dilatancy0.2``.
+  ``theta_sh``, the band persistence and the stress-strain rows; cases ``phi65``,
+  ``phi65_dilatancy0.2`` and ``phi30``.
 * ``envelope:p<P>`` -- ``phi = 65``, ``beta = 0``, pressures ``envelope_pressures``, runs as long as
   the post-peak ones; with the ``postpeak:phi65`` runs (``p = 8``) they give the failure envelope.
 
@@ -42,7 +42,10 @@ PREPEAK_CASES = (
     Case("phi0", 0.0),
     Case("phi65_dilatancy0.2", 65.0, 0.2),
 )
-POSTPEAK_CASES = (Case("phi65", 65.0), Case("phi65_dilatancy0.2", 65.0, 0.2))
+#: Post-peak cases. ``phi30`` (added in session 2, before any phi = 30 post-peak run was made) gives
+#: theta_sh a second friction angle (theory 52.24 deg), with the phi = 65 tolerance and reasons.
+POSTPEAK_CASES = (Case("phi65", 65.0), Case("phi65_dilatancy0.2", 65.0, 0.2),
+                  Case("phi30", 30.0))
 
 
 @dataclass(frozen=True)

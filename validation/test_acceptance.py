@@ -33,7 +33,7 @@ CHEAP_ROWS = tuple(f"far_field_{c}_{r}h" for c in ("pressure", "shear") for r in
 #: The rows the issue requires of the quick preset (the other families' checks).
 HEAVY_ROWS = (
     "theta_max_phi30", "theta_max_phi0", "theta_max_phi65_dilatancy0.2", "theta_sh_phi65",
-    "theta_sh_phi65_dilatancy0.2", "phi_r", "c_r", "theta_mc", "sigma_y_p8", "peak_strain_p8",
+    "theta_sh_phi65_dilatancy0.2", "theta_sh_phi30", "phi_r", "c_r", "theta_mc", "sigma_y_p8", "peak_strain_p8",
 )
 
 

@@ -127,8 +127,8 @@ def test_correlation_figure_runs_share_the_figure_and_suite_runs():
     suite = plan_runs(PRESETS["quick"], list(data.ANGLE_FAMILIES))
     assert [parameters_hash(s.parameters) for s in data.suite_specs("quick")] == \
         [parameters_hash(s.parameters) for s in suite]
-    assert len(suite) == 44 and quick.fig5_samples == 2
-    assert len(data.required_runs("quick")) == 12 + 4 + 44  # 4 new Fig. 5 runs at beta = 15, 30
+    assert len(suite) == 50 and quick.fig5_samples == 2  # 4 x 8 pre-peak + 3 x 6 post-peak
+    assert len(data.required_runs("quick")) == 12 + 4 + 50  # 4 new Fig. 5 runs at beta = 15, 30
     assert {s.group for s in data.suite_specs("quick", ("prepeak:phi65",))} == {"prepeak:phi65"}
     assert data.suite_preset("paper") is PRESETS["paper"]
     assert data.suite_preset("tiny").n == 10

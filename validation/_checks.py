@@ -1,7 +1,10 @@
 """Input checks shared by the validation modules.
 
 Every helper raises ``ValueError`` whose message starts with the parameter name and states the
-allowed range, so a caller can tell at once which argument was wrong.
+allowed range, so a caller can tell at once which argument was wrong. ``finite_float`` and
+``positive_float`` repeat :mod:`mcepm.theory.arguments` on purpose: importing that module runs
+``mcepm.theory``'s ``__init__``, which loads sympy (~0.4 s in every analysis worker), and nothing
+else in ``mcepm.validation`` needs it at import.
 """
 
 from __future__ import annotations

@@ -96,7 +96,7 @@ def test_resume_refuses_other_parameters(tmp_path):
 def test_killed_process_resumes_to_the_same_result(tmp_path):
     config = tmp_path / "run.toml"
     config.write_text("seed = 6\n[mesh]\nn = 16\n[loading]\nstrain_max = 14.0\n"
-                      "[output]\ncheckpoint_seconds = 0.2\n")
+                      "[output]\ncheckpoint_seconds = 0.1\n")
     reference = tmp_path / "reference.h5"
     assert main(["run", "--config", str(config), "--out", str(reference), "--quiet"]) == 0
     out = tmp_path / "killed.h5"

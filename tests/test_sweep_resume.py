@@ -1,6 +1,11 @@
 """Kill a sweep with SIGKILL mid-way, restart it: every run finishes, none that was done is
 recomputed, interrupted runs resume from their checkpoints, and every file is bit-identical to the
-same run made alone."""
+same run made alone.
+
+The kill is deterministic: the sweep process sends itself SIGKILL right after a checkpoint file is
+written once two runs are done (``write_run`` is wrapped in the child). An earlier version raced a
+poll-and-SIGSTOP loop against runs of a fraction of a second and lost on a fast CI machine, where
+the whole sweep finished between two polls."""
 from __future__ import annotations
 
 import hashlib
@@ -19,9 +24,9 @@ from mcepm.sim.runner import checkpoint_path, run_simulation
 from mcepm.sweep import read_index, run_sweep
 from mcepm.sweep.runner import run_file_name, sweep_status
 
-BASE = RunParameters().replace(mesh__n=8, output__checkpoint_seconds=0.05)
+BASE = RunParameters().replace(mesh__n=8, output__checkpoint_seconds=0.02)
 EPS_Y = nominal_yield_strain(BASE.material, BASE.loading)
-#: Six runs of about half a second each, checkpointed every 0.05 s.
+#: Six runs of 0.2-0.7 s each (CI machine), checkpointed every 0.02 s: each writes several.
 RUNS = [BASE.replace(loading__strain_max=2.0 * EPS_Y, loading__pressure=pressure, seed=seed)
         for pressure in (4.0, 8.0) for seed in (0, 1, 2)]
 
@@ -29,26 +34,25 @@ RUNS = [BASE.replace(loading__strain_max=2.0 * EPS_Y, loading__pressure=pressure
 #: commit and dirty flag, which other work in the checkout may change meanwhile).
 _PROVENANCE_STAMPS = ("created_utc", "git_revision")
 
+#: The sweep, run in a child process that kills itself (SIGKILL: no clean-up of any kind) just
+#: after a checkpoint is written once at least two runs have finished.
 SCRIPT = """
-import sys
+import os, signal, sys
+from pathlib import Path
+import mcepm.sim.runner as runner
 from mcepm.sim.parameters import RunParameters
 from mcepm.sweep import run_sweep
+folder = Path(sys.argv[1])
+write_run = runner.write_run
+def write_run_then_die(path, *args, status, **kwargs):
+    out = write_run(path, *args, status=status, **kwargs)
+    if status == "checkpoint" and len(list(folder.glob("run-*[0-9a-f].h5"))) >= 2:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return out
+runner.write_run = write_run_then_die
 runs = [RunParameters.from_dict(d) for d in __import__("json").loads(sys.argv[2])]
-run_sweep(runs, sys.argv[1], workers=1, processes=False, progress=False, log=print)
+run_sweep(runs, folder, workers=1, processes=False, progress=False, log=print)
 """
-
-
-def stopped_mid_run(pid, folder):
-    """Freeze the sweep (SIGSTOP) and keep it frozen if a run is in progress with a checkpoint;
-    otherwise let it go on (SIGCONT) and return False."""
-    os.killpg(pid, signal.SIGSTOP)
-    while open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0] not in "Tt":
-        time.sleep(0.001)
-    if any(not checkpoint.with_name(checkpoint.name.replace(".checkpoint", "")).exists()
-           for checkpoint in folder.glob("run-*.checkpoint.h5")):
-        return True
-    os.killpg(pid, signal.SIGCONT)
-    return False
 
 
 def digest(path):
@@ -71,23 +75,19 @@ def test_a_killed_sweep_restarted_finishes_without_recomputing(tmp_path):
     process = subprocess.Popen([sys.executable, "-c", SCRIPT, str(folder), payload],
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                start_new_session=True)
-    deadline = time.monotonic() + 90
+    deadline = time.monotonic() + 120
     try:
         while time.monotonic() < deadline and process.poll() is None:
-            try:
-                done = [e for e in read_index(folder).values() if e.status == "done"]
-            except ValueError:  # the index is written atomically: never half-written
+            try:  # the index is written atomically: a reader never sees it half-written
+                read_index(folder)
+            except ValueError:
                 raise AssertionError("a half-written index was visible") from None
-            if len(done) >= 2 and list(folder.glob("*.checkpoint.h5")) and stopped_mid_run(
-                    process.pid, folder):
-                break
-            time.sleep(0.02)
-        assert process.poll() is None, process.communicate()[0].decode()
+            time.sleep(0.005)
     finally:
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
-        process.wait(timeout=30)
-    assert process.returncode == -signal.SIGKILL
+        output = process.communicate(timeout=30)[0].decode()
+    assert process.returncode == -signal.SIGKILL, output
 
     finished = {p.name: (p.stat().st_mtime_ns, digest(p)) for p in folder.glob("run-*[0-9a-f].h5")}
     statuses = {row["key"]: row["status"] for row in sweep_status(RUNS, folder)}
@@ -95,7 +95,7 @@ def test_a_killed_sweep_restarted_finishes_without_recomputing(tmp_path):
     assert list(statuses.values()).count("done") == len(finished)
     interrupted = [p for p in RUNS if run_file_name(p) not in finished
                    and checkpoint_path(folder / run_file_name(p)).exists()]
-    assert len(interrupted) == list(statuses.values()).count("interrupted") >= 1  # see stopped_mid_run
+    assert len(interrupted) == list(statuses.values()).count("interrupted") == 1  # see SCRIPT
 
     result = run_sweep(RUNS, folder, workers=1, processes=False, progress=False)
     assert result.ok

@@ -35,6 +35,12 @@ def register(commands) -> None:
     validate.add_argument("--betas", default=None,
                           help="override the loading angles, comma-separated degrees")
     validate.add_argument("--n", type=int, default=None, help="override the mesh resolution")
+    validate.add_argument("--set", action="append", default=[], metavar="SECTION.NAME=VALUE",
+                          dest="overrides",
+                          help="change a model parameter of every simulated run, e.g. "
+                               "material.stress_drop=0.5 (repeatable; VALUE is a TOML value or a "
+                               "bare word); not the plan's own size, pressure, loading angle, "
+                               "strain, friction, dilatancy or seed")
     validate.set_defaults(handler=run_validate)
 
 
@@ -122,6 +128,24 @@ def run_analyze(arguments: argparse.Namespace) -> int:
     return 0
 
 
+def parse_assignment(text: str) -> tuple[str, object]:
+    """``"section.name=VALUE"`` -> ``("section.name", value)``: VALUE read as a TOML value
+    (``0.5``, ``true``, ``[1, 2]``, ``"x"``), else kept as the bare string (``overdamped``)."""
+    import tomllib
+
+    name, equals, value_text = text.partition("=")
+    name, value_text = name.strip(), value_text.strip()
+    if not equals or not name or not value_text:
+        raise ValueError(f"--set expects SECTION.NAME=VALUE, got {text!r}")
+    try:
+        value = tomllib.loads(f"value = {value_text}")["value"]
+    except tomllib.TOMLDecodeError:
+        value = value_text
+    if isinstance(value, list):
+        value = tuple(value)
+    return name, value
+
+
 def run_validate(arguments: argparse.Namespace) -> int:
     """Run the suite, print the table and the runtime; exit 1 if any check FAILED."""
     import dataclasses
@@ -146,6 +170,8 @@ def run_validate(arguments: argparse.Namespace) -> int:
         changes.update(prepeak_betas=betas, postpeak_betas=betas)
     if arguments.n is not None:
         changes.update(n=arguments.n)
+    if arguments.overrides:
+        changes.update(overrides=tuple(parse_assignment(text) for text in arguments.overrides))
     preset = preset.replace(**changes)
     only = None if arguments.only is None else arguments.only.split(",")
     workdir = run_cache_dir(arguments.workdir)
@@ -154,6 +180,8 @@ def run_validate(arguments: argparse.Namespace) -> int:
     print()
     print(f"preset {preset.name}: {result.n_runs} runs, {result.runtime_s:.0f} s wall "
           f"({arguments.workers} worker(s)), work folder {workdir}")
+    if preset.overrides:
+        print("overrides: " + ", ".join(f"{name} = {value!r}" for name, value in preset.overrides))
     for error in result.errors:
         print(f"run failed: {error}", file=sys.stderr)
     if arguments.json is not None:

@@ -9,6 +9,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from mcepm.cli import main
+from mcepm.cli.analysis_commands import parse_assignment
 from mcepm.sim.parameters import RunParameters, nominal_yield_strain
 from mcepm.validation.bias import lobe_bias, lobe_theta_max_deg
 from mcepm.validation.observables import AnalysisSettings, analyse_run, theta_max_measurement
@@ -50,6 +52,38 @@ def test_only_selects_the_groups_a_family_needs():
     assert selected_families(None) == list(FAMILIES)
     with pytest.raises(ValueError, match="^only"):
         selected_families(["nope"])
+
+
+def test_overrides_change_every_run_and_only_what_they_name():
+    quick = PRESETS["quick"]
+    changed = quick.replace(overrides=(("material.stress_drop", 0.5), ("dynamics.dt", 0.5)))
+    before, after = plan_runs(quick), plan_runs(changed)
+    assert len(before) == len(after)
+    for old, new in zip(before, after):
+        assert new.group == old.group
+        assert (new.parameters.material.stress_drop, new.parameters.dynamics.dt) == (0.5, 0.5)
+        assert new.parameters.replace(material__stress_drop=0.3, dynamics__dt=1.0) == old.parameters
+    # the strain scale follows an overridden cohesion: strain_max stays 3 nominal eps_y
+    softer = plan_runs(quick.replace(overrides=(("material.cohesion_mean", 0.5),)),
+                       ["theta_sh_phi65"])
+    p = softer[0].parameters
+    assert p.loading.strain_max == pytest.approx(
+        quick.postpeak_strain_frac * nominal_yield_strain(p.material, p.loading))
+
+
+@pytest.mark.parametrize("overrides, fragment", [
+    ((("material.phi_deg", 30.0),), "set by the validation plan"),
+    ((("seed", 3),), "set by the validation plan"),
+    ((("mesh.n", 16),), "set by the validation plan"),
+    ((("material.stress_dro", 0.5),), "allowed in \\[material\\]"),
+    ((("elastic.K", 2.0),), "section one of"),
+    ((("material.stress_drop", 7.0),), "material.stress_drop must lie in"),
+    ((("material.stress_drop", 0.5), ("material.stress_drop", 0.4)), "given twice"),
+    (("material.stress_drop",), "pairs"),
+])
+def test_bad_overrides_are_refused_with_the_parameter_named(overrides, fragment):
+    with pytest.raises(ValueError, match=fragment):
+        PRESETS["quick"].replace(overrides=overrides)
 
 
 @examples(15)
@@ -112,3 +146,26 @@ def test_each_row_family_has_its_own_bootstrap_stream():
         draws["far_field"]
     with pytest.raises(ValueError, match="unknown row family"):
         family_rng(quick, "theta_max_phi45")
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("material.stress_drop=0.5", ("material.stress_drop", 0.5)),
+    (" dynamics.dt = 0.25 ", ("dynamics.dt", 0.25)),
+    ("dynamics.protocol=overdamped", ("dynamics.protocol", "overdamped")),
+    ('dynamics.protocol="overdamped"', ("dynamics.protocol", "overdamped")),
+    ("output.snapshot_strains=[1.0, 2.5]", ("output.snapshot_strains", (1.0, 2.5))),
+])
+def test_set_values_are_read_as_toml_or_bare_words(text, expected):
+    assert parse_assignment(text) == expected
+
+
+@pytest.mark.parametrize("arguments, fragment", [
+    (["--set", "material.phi_deg=30"], "material.phi_deg' is set by the validation plan"),
+    (["--set", "material.stress_drop=1.5"], "material.stress_drop must lie in"),
+    (["--set", "stress_drop"], "--set expects SECTION.NAME=VALUE"),
+])
+def test_cli_validate_refuses_bad_overrides_before_any_run(tmp_path, capsys, arguments, fragment):
+    assert main(["validate", "--only", "theta_sh_phi65", "--workdir", str(tmp_path / "runs"),
+                 *arguments]) == 2
+    assert fragment in capsys.readouterr().err
+    assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())

@@ -14,6 +14,13 @@ Run groups (all at ``p = 8`` unless stated, local friction ``phi``, dilatancy ``
 Every group with an angle observable spreads its runs over several loading angles ``beta``
 (the periodic box only admits band directions ``atan(k ly / (m lx))``) and angles are reduced in
 the loading frame. Seeds: ``preset.seed + k`` for the ``k``-th run of a group.
+
+``SuitePreset.overrides`` (``mcepm validate --set section.name=value``) changes a model rule of every
+simulated group, e.g. the stress drop ``material.stress_drop`` or the sub-step ``dynamics.dt``, to
+measure whether a row depends on a choice the paper leaves open. Parameters the plan sets itself
+(:data:`PLAN_OWNED`: size, pressure, loading angle, strain, friction, dilatancy, seed) cannot be
+overridden, since the rows compare them with their theory. The far-field rows are elastic checks
+at ``K/mu = 2`` and ignore the overrides.
 """
 
 from __future__ import annotations
@@ -48,9 +55,17 @@ POSTPEAK_CASES = (Case("phi65", 65.0), Case("phi65_dilatancy0.2", 65.0, 0.2),
                   Case("phi30", 30.0))
 
 
+#: Run parameters set by the plan (``section.name``); ``SuitePreset.overrides`` refuses them.
+PLAN_OWNED = ("mesh.n", "loading.pressure", "loading.beta_deg", "loading.strain_max",
+              "material.phi_deg", "material.dilatancy", "seed")
+
+
 @dataclass(frozen=True)
 class SuitePreset:
-    """Sizes of a validation run (see :data:`PRESETS` for the reasons behind each choice)."""
+    """Sizes of a validation run (see :data:`PRESETS` for the reasons behind each choice).
+
+    ``overrides``: ``(("section.name", value), ...)`` applied to every simulated run (see the
+    module docstring); validated here, so a bad name or value fails before any run starts."""
 
     name: str
     n: int
@@ -67,6 +82,11 @@ class SuitePreset:
     far_field_sources: int = 8
     n_boot: int = 400
     seed: int = 0
+    overrides: tuple[tuple[str, object], ...] = ()
+
+    def __post_init__(self):
+        if self.overrides:
+            object.__setattr__(self, "overrides", _checked_overrides(self.overrides))
 
     def replace(self, **changes) -> "SuitePreset":
         return dataclasses.replace(self, **changes)
@@ -109,10 +129,40 @@ class RunSpec:
     parameters: object  # RunParameters
 
 
+def _checked_overrides(overrides) -> tuple[tuple[str, object], ...]:
+    """``overrides`` as a tuple of ``(name, value)`` pairs, or ValueError naming the bad entry."""
+    from mcepm.sim.parameters import RunParameters
+    from mcepm.sweep.spec import SpecError, _check_name
+
+    try:
+        pairs = tuple((name, value) for name, value in overrides)
+    except (TypeError, ValueError):
+        raise ValueError(f"overrides must be (name, value) pairs, got {overrides!r}") from None
+    names = [name for name, _ in pairs]
+    for name in names:
+        if name in PLAN_OWNED:
+            raise ValueError(f"overrides: {name!r} is set by the validation plan and cannot be "
+                             f"overridden (plan-owned: {', '.join(PLAN_OWNED)}); use --n, "
+                             "--betas or --samples for the sizes")
+        try:
+            _check_name("overrides", name)
+        except SpecError as error:
+            raise ValueError(str(error)) from None
+    if len(set(names)) != len(names):
+        raise ValueError(f"overrides: a parameter is given twice: {names}")
+    RunParameters().replace(**_changes(pairs))  # the parameter dataclasses validate the values
+    return pairs
+
+
+def _changes(overrides) -> dict:
+    return {name.replace(".", "__"): value for name, value in overrides}
+
+
 def _base_parameters(preset: SuitePreset):
     from mcepm.sim.parameters import RunParameters
 
-    return RunParameters().replace(mesh__n=preset.n, loading__pressure=preset.pressure)
+    return RunParameters().replace(mesh__n=preset.n, loading__pressure=preset.pressure,
+                                   **_changes(preset.overrides))
 
 
 def _with_strain(parameters, frac: float):
@@ -172,5 +222,5 @@ def plan_runs(preset: SuitePreset, only: Sequence[str] | None = None) -> list[Ru
     return specs
 
 
-__all__ = ["Case", "FAMILIES", "POSTPEAK_CASES", "PREPEAK_CASES", "PRESETS", "RunSpec",
-           "SuitePreset", "family_rng", "plan_runs", "selected_families"]
+__all__ = ["Case", "FAMILIES", "PLAN_OWNED", "POSTPEAK_CASES", "PREPEAK_CASES", "PRESETS",
+           "RunSpec", "SuitePreset", "family_rng", "plan_runs", "selected_families"]

@@ -41,6 +41,9 @@ def register(commands) -> None:
                                "material.stress_drop=0.5 (repeatable; VALUE is a TOML value or a "
                                "bare word); not the plan's own size, pressure, loading angle, "
                                "strain, friction, dilatancy or seed")
+    validate.add_argument("--exclude-tension", action="store_true",
+                          help="leave events that start at p < 0 out of the activity maps (the "
+                               "sim's tension rule; default: all events count)")
     validate.set_defaults(handler=run_validate)
 
 
@@ -152,7 +155,7 @@ def run_validate(arguments: argparse.Namespace) -> int:
 
     from mcepm.common.cache import run_cache_dir
     from mcepm.validation.report import format_table, write_json
-    from mcepm.validation.suite import PRESETS, run_suite
+    from mcepm.validation.suite import PRESETS, AnalysisSettings, run_suite
 
     preset = PRESETS[arguments.preset]
     changes = {}
@@ -175,7 +178,8 @@ def run_validate(arguments: argparse.Namespace) -> int:
     preset = preset.replace(**changes)
     only = None if arguments.only is None else arguments.only.split(",")
     workdir = run_cache_dir(arguments.workdir)
-    result = run_suite(preset, workdir, workers=arguments.workers, only=only)
+    settings = AnalysisSettings(exclude_tension=arguments.exclude_tension)
+    result = run_suite(preset, workdir, workers=arguments.workers, only=only, settings=settings)
     print(format_table(result.rows))
     print()
     print(f"preset {preset.name}: {result.n_runs} runs, {result.runtime_s:.0f} s wall "
@@ -189,7 +193,8 @@ def run_validate(arguments: argparse.Namespace) -> int:
                    seed=preset.seed, extra={"preset": dataclasses.asdict(preset),
                                             "runtime_s": result.runtime_s,
                                             "n_runs": result.n_runs, "run_errors": result.errors,
-                                            "only": only})
+                                            "only": only,
+                                            "analysis": dataclasses.asdict(settings)})
         print(f"wrote {arguments.json}")
     failed = [row.name for row in result.rows if row.passed is False]
     if failed:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -11,6 +12,7 @@ from hypothesis import strategies as st
 
 from mcepm.cli import main
 from mcepm.cli.analysis_commands import parse_assignment
+from mcepm.sim.output import read_run
 from mcepm.sim.parameters import RunParameters, nominal_yield_strain
 from mcepm.validation.bias import lobe_bias, lobe_theta_max_deg
 from mcepm.validation.observables import AnalysisSettings, analyse_run, theta_max_measurement
@@ -169,3 +171,15 @@ def test_cli_validate_refuses_bad_overrides_before_any_run(tmp_path, capsys, arg
                  *arguments]) == 2
     assert fragment in capsys.readouterr().err
     assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
+
+
+def test_cli_validate_applies_overrides_and_records_them_with_the_analysis(tmp_path):
+    out, runs = tmp_path / "table.json", tmp_path / "runs"
+    assert main(["validate", "--only", "theta_sh_phi65", "--n", "16", "--samples", "1",
+                 "--betas", "0", "--set", "material.stress_drop=0.5", "--exclude-tension",
+                 "--workdir", str(runs), "--json", str(out)]) == 0  # one run: inconclusive, no FAIL
+    table = json.loads(out.read_text())
+    assert table["preset"]["overrides"] == [["material.stress_drop", 0.5]]
+    assert table["analysis"]["exclude_tension"] is True
+    (run_file,) = runs.glob("run-*[0-9a-f].h5")
+    assert read_run(run_file).parameters.material.stress_drop == 0.5

@@ -169,6 +169,42 @@ def theta_sh_rows(case: Case, analyses: Sequence[RunAnalysis], preset: SuitePres
                               f"{PERSISTENCE_THRESHOLD:g}); the paper reports permanent "
                               "bands at phi = 65"),
                         details={"per_run": values, "band_formed": formed}))
+    rows += _band_flow_rows(name, theory, analyses, settings, rng)
+    return rows
+
+
+def _band_flow_rows(name: str, theory: float, analyses: Sequence[RunAnalysis],
+                    settings: AnalysisSettings, rng: np.random.Generator) -> list[Row]:
+    """``<name>_plastic_field`` (the runs' box-quantised final bands) and
+    ``band_flow_rotation_<case>`` (psi), reported without a criterion (see
+    :mod:`mcepm.validation.band_flow`); intervals: bootstrap over runs."""
+    banded = [a for a in analyses if a.band is not None]
+    if not banded:
+        return []
+    angles = [a.band.angle_deg for a in banded]
+    per_run = [{"beta": a.beta_deg, "mode": list(a.band.mode), "angle": a.band.angle_deg,
+                "mirrored": a.band.mirrored, "power_fraction": a.band.power_fraction,
+                "psi": a.flow_rotation_deg} for a in banded]
+    mean, boot = mean_with_ci(angles, rng)
+    ci = (boot.ci_low, boot.ci_high) if boot is not None else (None, None)
+    rows = [Row(f"{name}_plastic_field", theory, mean, *ci, paper=None, tolerance=None,
+                passed=None,
+                note=("direction of the dominant Fourier mode (|k| <= "
+                      f"{settings.band_k_max} box wavenumbers) of each "
+                      "run's final plastic-strain field, folded to [0, 90] deg: a closed-band "
+                      "direction of the box by construction; reported, no criterion"),
+                details={"per_run": per_run})]
+    psis = [a.flow_rotation_deg for a in banded]
+    mean_psi, boot = mean_with_ci(psis, rng)
+    ci = (boot.ci_low, boot.ci_high) if boot is not None else (None, None)
+    rows.append(Row(name.replace("theta_sh", "band_flow_rotation", 1), 0.0, mean_psi, *ci,
+                    paper=None, tolerance=None, passed=None,
+                    note=("rotation psi of the deviatoric eigenstrain of the "
+                          f"{settings.flow_top_fraction:.0%} most-strained elements from the "
+                          "loading axes, towards the band (> 0); eq:thetaSH assumes aligned "
+                          "transformations (psi = 0); theta_sh + psi = "
+                          f"{theory + mean_psi:.2f} deg; reported, no criterion"),
+                    details={"per_run": psis}))
     return rows
 
 

@@ -22,6 +22,7 @@ from mcepm.validation.activity import (
     start_activity,
     uniform_bins,
 )
+from mcepm.validation.band_flow import BandMode, band_direction, flow_rotation
 from mcepm.validation.correlation import CorrelationMap, crop_map, density_correlation
 from mcepm.validation.density import NearestElementMap, activity_density
 from mcepm.validation.stress_strain import StressStrainSummary, stress_strain_summary
@@ -59,6 +60,11 @@ class AnalysisSettings:
     persistence_window_frac: float = 0.5
     residual_fraction: float = 0.25
     extra_windows: tuple[tuple[float, float], ...] = ((0.25, 0.7),)
+    # the final band and the flow rotation in it (mcepm.validation.band_flow), runs that reach
+    # late_min_frac eps_y
+    band_grid: int = 128
+    band_k_max: int = 4
+    flow_top_fraction: float = 0.1
 
 
 @dataclass(eq=False)
@@ -89,6 +95,10 @@ class RunAnalysis:
     first_generation : CorrelationMap or None
         Trigger -> first-generation map of the avalanches triggered in ``window_frac`` (see the
         module docstring); ``first_generation_counts`` = (avalanches used, events).
+    band : BandMode or None
+        The box-quantised band of the final plastic-strain field, and ``flow_rotation_deg`` the
+        rotation ``psi`` of the flow in it (:mod:`mcepm.validation.band_flow`); None for runs
+        that end before ``late_min_frac`` eps_y.
     """
 
     label: str
@@ -103,6 +113,8 @@ class RunAnalysis:
     persistence: float | None = None
     first_generation: CorrelationMap | None = None
     first_generation_counts: tuple[int, int] = (0, 0)
+    band: BandMode | None = None
+    flow_rotation_deg: float | None = None
 
     @property
     def beta_deg(self) -> float:
@@ -190,6 +202,15 @@ def analyse_run(run, settings: AnalysisSettings = AnalysisSettings(), *, label: 
         a, b = fields
         if np.std(a) > 0 and np.std(b) > 0:
             result.persistence = float(np.corrcoef(a, b)[0, 1])
+    state = getattr(run, "state", None)  # synthetic test runs have event records only
+    if (state is not None and eps_end >= settings.late_min_frac * eps_y
+            and np.std(state.plastic_strain) > 0):
+        result.band = band_direction(state.plastic_strain, geometry.centroids, geometry.box,
+                                     geometry.beta_deg, grid=settings.band_grid,
+                                     k_max=settings.band_k_max)
+        result.flow_rotation_deg = flow_rotation(state.eigenstrain, state.plastic_strain,
+                                                 geometry.beta_deg, result.band,
+                                                 top_fraction=settings.flow_top_fraction)
     return result
 
 

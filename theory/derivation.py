@@ -1,7 +1,8 @@
 """The derivation chain printed by ``mcepm theory derive``: each step's result and its checks.
 
 Steps follow the paper: Oseen tensor (appendix) -> q-space Eshelby fields -> real-space far fields
-(exact 1/pi) -> yield-function perturbation -> slip-line response -> theta_max, theta_sh, theta_MC.
+(exact 1/pi) -> yield-function perturbation -> slip-line response -> theta_max, theta_sh, theta_MC,
+and our extension beyond the paper: theta_sh of a line of transformations misaligned by psi.
 """
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from typing import Callable
 import sympy as sp
 
 from mcepm.theory import angles, eshelby_fourier, far_field, fourier_inverse, oseen, slip_line
-from mcepm.theory import yield_function
+from mcepm.theory import misaligned_band, yield_function
 from mcepm.theory.symbols import psi
 
 
@@ -98,10 +99,18 @@ def _angles_step() -> DerivationStep:
         angles.check_angles())
 
 
+def _misaligned_band_step() -> DerivationStep:
+    return DerivationStep(
+        "Beyond the paper: slip line of transformations rotated by psi, aligned background "
+        "(theory/misaligned_band.py)",
+        {"delta f_y(alpha) / (A a^2)": misaligned_band.misaligned_line_profile()},
+        misaligned_band.check_misaligned_band())
+
+
 #: Step builders in the order of the derivation.
 STEPS: tuple[Callable[[], DerivationStep], ...] = (
     _oseen_step, _fourier_fields_step, _inverse_transform_step, _far_field_step, _yield_step,
-    _slip_line_step, _angles_step)
+    _slip_line_step, _angles_step, _misaligned_band_step)
 
 
 def derivation_chain() -> list[DerivationStep]:

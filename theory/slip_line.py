@@ -44,13 +44,14 @@ def line_source_fourier() -> dict[str, sp.Expr]:
 
 
 @lru_cache(maxsize=None)
-def line_response() -> tuple[sp.Expr, sp.Expr, sp.Expr]:
+def line_response(shear_axis=0) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
     """Line amplitudes ``(dp, dsigma, dsigma_xy)`` of a line of shear plus dilation transformations.
 
-    ``G(theta_q = alpha + pi/2)`` summed over the axis-aligned shear and the dilation kernels; per
-    unit source strength ``area`` (eq:pressSigma).
+    ``G(theta_q = alpha + pi/2)`` summed over the shear kernels (axis ``shear_axis``; the paper's
+    aligned line is ``0``) and the dilation kernels; per unit source strength ``area``
+    (eq:pressSigma).
     """
-    kernels = [s + v for s, v in zip(shear_fields_q(0), dilation_fields_q())]
+    kernels = [s + v for s, v in zip(shear_fields_q(shear_axis), dilation_fields_q())]
     return tuple(sp.simplify(g.subs(theta_q, alpha + sp.pi / 2)) for g in kernels)
 
 

@@ -169,15 +169,19 @@ def theta_sh_rows(case: Case, analyses: Sequence[RunAnalysis], preset: SuitePres
                               f"{PERSISTENCE_THRESHOLD:g}); the paper reports permanent "
                               "bands at phi = 65"),
                         details={"per_run": values, "band_formed": formed}))
-    rows += _band_flow_rows(name, theory, analyses, settings, rng)
+    rows += _band_flow_rows(name, case, rows[0], analyses, settings, rng)
     return rows
 
 
-def _band_flow_rows(name: str, theory: float, analyses: Sequence[RunAnalysis],
+def _band_flow_rows(name: str, case: Case, measured: Row, analyses: Sequence[RunAnalysis],
                     settings: AnalysisSettings, rng: np.random.Generator) -> list[Row]:
-    """``<name>_plastic_field`` (the runs' box-quantised final bands) and
-    ``band_flow_rotation_<case>`` (psi), reported without a criterion (see
-    :mod:`mcepm.validation.band_flow`); intervals: bootstrap over runs."""
+    """``<name>_plastic_field`` (the runs' box-quantised final bands), ``band_flow_rotation_<case>``
+    (psi; see :mod:`mcepm.validation.band_flow`) and ``<name>_vs_misaligned_theory`` (the measured
+    theta_sh against :func:`mcepm.theory.misaligned_band.theta_sh_misaligned` at the measured psi),
+    all reported without a criterion; intervals: bootstrap over runs."""
+    from mcepm.theory.misaligned_band import theta_sh_misaligned
+
+    theory = measured.theory
     banded = [a for a in analyses if a.band is not None]
     if not banded:
         return []
@@ -196,15 +200,28 @@ def _band_flow_rows(name: str, theory: float, analyses: Sequence[RunAnalysis],
                 details={"per_run": per_run})]
     psis = [a.flow_rotation_deg for a in banded]
     mean_psi, boot = mean_with_ci(psis, rng)
-    ci = (boot.ci_low, boot.ci_high) if boot is not None else (None, None)
-    rows.append(Row(name.replace("theta_sh", "band_flow_rotation", 1), 0.0, mean_psi, *ci,
+    psi_ci = (boot.ci_low, boot.ci_high) if boot is not None else (None, None)
+    rows.append(Row(name.replace("theta_sh", "band_flow_rotation", 1), 0.0, mean_psi, *psi_ci,
                     paper=None, tolerance=None, passed=None,
                     note=("rotation psi of the deviatoric eigenstrain of the "
                           f"{settings.flow_top_fraction:.0%} most-strained elements from the "
                           "loading axes, towards the band (> 0); eq:thetaSH assumes aligned "
-                          "transformations (psi = 0); theta_sh + psi = "
-                          f"{theory + mean_psi:.2f} deg; reported, no criterion"),
+                          "transformations (psi = 0); reported, no criterion"),
                     details={"per_run": psis}))
+    if measured.measured is None or abs(mean_psi) > 45.0:
+        return rows
+    predicted = theta_sh_misaligned(case.phi_deg, mean_psi, case.dilatancy)
+    span = ([theta_sh_misaligned(case.phi_deg, v, case.dilatancy) for v in psi_ci]
+            if None not in psi_ci and max(abs(v) for v in psi_ci) <= 45.0 else None)
+    span_text = "" if span is None else f" ({span[0]:.2f}-{span[1]:.2f} over psi's interval)"
+    rows.append(Row(f"{name}_vs_misaligned_theory", predicted, measured.measured,
+                    measured.ci_low, measured.ci_high, paper=None, tolerance=None, passed=None,
+                    note=("the theta_sh estimate against eq:thetaSH extended to a line of "
+                          f"transformations rotated by the measured psi = {mean_psi:.2f} deg in an "
+                          f"aligned background (theory/misaligned_band.py){span_text}; a "
+                          "hypothesis formed after the data were seen: reported, no criterion"),
+                    details={"psi": mean_psi, "psi_ci90": list(psi_ci),
+                             "theory_over_psi_ci90": span}))
     return rows
 
 

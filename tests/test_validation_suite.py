@@ -179,6 +179,12 @@ def test_cli_validate_applies_overrides_and_records_them_with_the_analysis(tmp_p
                  "--betas", "0", "--set", "material.stress_drop=0.5", "--exclude-tension",
                  "--workdir", str(runs), "--json", str(out)]) == 0  # one run: inconclusive, no FAIL
     table = json.loads(out.read_text())
+    rows = {row["name"]: row for row in table["rows"]}
+    # the final band and its flow rotation are reduced from the run's state (one run: no interval)
+    (band,) = rows["theta_sh_phi65_plastic_field"]["details"]["per_run"]
+    assert 0.0 <= band["angle"] <= 90.0 and band["mode"] != [0, 0]
+    assert math.isfinite(rows["band_flow_rotation_phi65"]["measured"])
+    assert rows["band_flow_rotation_phi65"]["measured"] == band["psi"]
     assert table["preset"]["overrides"] == [["material.stress_drop", 0.5]]
     assert table["analysis"]["exclude_tension"] is True
     (run_file,) = runs.glob("run-*[0-9a-f].h5")

@@ -15,8 +15,11 @@ Filled symbols with bars: the beta-averaged estimate and its 90 % bootstrap inte
 few degrees in x for legibility; the periodic box quantises band directions at one beta, which
 is why theta_sh needs the beta average); grey bars: theory plus the harmonic estimator's bias
 bracket on ideal Eshelby lobes (:func:`mcepm.validation.bias.lobe_bias`, the suite's systematic
-allowance); stars: the paper's measured 52 and 59 deg at phi = 65. A case whose beta-averaged
-estimator failed is drawn with its per-beta values only and marked "failed".
+allowance); stars: the paper's measured 52 and 59 deg at phi = 65; open diamonds: the slip line
+of transformations rotated by the flow rotation psi measured in the same runs' bands
+(:func:`mcepm.theory.misaligned_band.theta_sh_misaligned`, beyond the paper; rows
+``theta_sh_*_vs_misaligned_theory``). A case whose beta-averaged estimator failed is drawn with
+its per-beta values only and marked "failed".
 
 Run ``python -m mcepm.paper_figs.fig8_angles_vs_friction --out DIR [--preset quick|paper]``.
 """
@@ -96,9 +99,19 @@ def _draw_points(axis, points, x_of, jitter: float) -> None:
                       capsize=2, lw=0.9, mec="black", mew=0.4, zorder=5)
 
 
+def _draw_misaligned(axis, points, others, x_of) -> None:
+    """Open diamonds at theta_sh of the slip line rotated by each case's measured psi."""
+    for point in points:
+        row = others.get(f"{point['row']}_vs_misaligned_theory")
+        if point["kind"] == "theta_sh" and row is not None and row["theory"] is not None:
+            axis.plot(x_of(point), row["theory"], "D", ms=3.4, mfc="none", mew=0.7,
+                      color=COLORS["theta_sh"], zorder=6)
+
+
 def draw(reduced: dict):
     """(a) versus phi at d = 0, (b) versus d at phi = 65."""
     points = reduced["points"]
+    others = reduced.get("others", {})
     with styled():
         figure = new_canvas(2 * COLUMN_WIDTH_IN, 0.85 * COLUMN_WIDTH_IN)
         grid = figure.add_gridspec(1, 2, wspace=0.22, left=0.07, right=0.98, bottom=0.15, top=0.9)
@@ -110,6 +123,8 @@ def draw(reduced: dict):
                       label=r"theory $\theta_{\rm sh}$: $\cos 2\theta = -\sin\phi/2$")
         _draw_points(friction, [p for p in points if p["dilatancy"] == 0.0],
                      lambda p: p["phi_deg"], JITTER["phi"])
+        _draw_misaligned(friction, [p for p in points if p["dilatancy"] == 0.0], others,
+                         lambda p: p["phi_deg"])
         friction.set_xlim(-3.0, 92.0)
         friction.set_ylim(40.0, 75.0)
         friction.set_xlabel(r"local friction angle $\phi$ (deg), $d = 0$")
@@ -121,6 +136,8 @@ def draw(reduced: dict):
         dilatancy.plot(d, [theta_sh(65.0, v) for v in d], color=COLORS["theta_sh"], lw=0.9)
         _draw_points(dilatancy, [p for p in points if p["phi_deg"] == 65.0],
                      lambda p: p["dilatancy"], JITTER["dilatancy"])
+        _draw_misaligned(dilatancy, [p for p in points if p["phi_deg"] == 65.0], others,
+                         lambda p: p["dilatancy"])
         dilatancy.set_xlim(-0.03, DILATANCY_MAX + 0.02)
         dilatancy.set_ylim(40.0, 75.0)
         dilatancy.set_xlabel(r"dilatancy $d = \epsilon_v^*/2\epsilon^*$, $\phi = 65^\circ$")
@@ -139,7 +156,9 @@ def draw(reduced: dict):
                    label=r"one loading angle $\beta$ alone"),
             Line2D([], [], color="0.6", lw=3.0, alpha=0.6, label="theory + estimator bias bracket"),
             Line2D([], [], marker="*", ls="none", color="black", mfc="gold", ms=5, mew=0.4,
-                   label="paper (measured)")]
+                   label="paper (measured)"),
+            Line2D([], [], marker="D", ls="none", mfc="none", color=COLORS["theta_sh"], ms=3.4,
+                   mew=0.7, label=r"slip line rotated by measured $\psi$")]
         friction.legend(theory_handles, theory_labels, loc="upper left", fontsize=5.3, frameon=False,
                         bbox_to_anchor=(0.08, 1.0))
         dilatancy.legend(handles=symbols, loc="upper left", fontsize=5.3, frameon=False, ncol=2,

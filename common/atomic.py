@@ -1,4 +1,10 @@
-"""Atomic output: a result file either exists complete or not at all."""
+"""Atomic output: a result file either exists complete or not at all.
+
+The temporary file comes from :func:`tempfile.mkstemp`, which creates it with mode ``0o600``;
+before the rename it gets the mode an ordinary ``open(path, "w")`` would have given it
+(``0o666`` less the process umask), so result files on shared file systems stay readable by
+whoever the umask allows.
+"""
 from __future__ import annotations
 
 import contextlib
@@ -6,6 +12,21 @@ import os
 import tempfile
 from pathlib import Path
 from typing import Iterator
+
+
+def _umask() -> int:
+    """The process umask, read without changing it where the OS allows (``/proc`` on Linux):
+    ``os.umask`` can only be read by setting it, which races with other threads creating files."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 @contextlib.contextmanager
@@ -25,6 +46,7 @@ def atomic_output_path(path: str | os.PathLike) -> Iterator[Path]:
     temporary_path = Path(temporary)
     try:
         yield temporary_path
+        os.chmod(temporary_path, 0o666 & ~_umask())
         os.replace(temporary_path, destination)
     finally:
         if temporary_path.exists():

@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import json
+import os
+import stat
 
 import numpy as np
 import pytest
@@ -30,6 +32,19 @@ def test_atomic_output_replaces_existing_file_only_on_success(tmp_path):
         temporary.write_text("new")
         assert target.read_text() == "old"
     assert target.read_text() == "new"
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077, 0o002])
+def test_atomic_output_gets_the_mode_of_an_ordinary_file(tmp_path, umask):
+    previous = os.umask(umask)
+    try:
+        with atomic_output_path(tmp_path / "result.txt") as temporary:
+            temporary.write_text("new")
+        (tmp_path / "ordinary.txt").write_text("new")
+    finally:
+        os.umask(previous)
+    mode = stat.S_IMODE((tmp_path / "result.txt").stat().st_mode)
+    assert mode == 0o666 & ~umask == stat.S_IMODE((tmp_path / "ordinary.txt").stat().st_mode)
 
 
 def test_provenance_record_is_complete():

@@ -65,7 +65,7 @@ def reduce_rows(rows_by_case: dict) -> dict:
             for row in rows:
                 if row.name == primary:
                     points.append(_point(row, case, kind))
-                elif row.name.startswith(primary + "_"):
+                elif row.name.startswith((primary + "_", "band_flow_rotation")):
                     others[row.name] = {"estimate": row.measured, "ci90": [row.ci_low, row.ci_high],
                                         "theory": row.theory}
                 elif row.name.startswith("permanent_band"):
@@ -99,12 +99,13 @@ def _draw_points(axis, points, x_of, jitter: float) -> None:
                       capsize=2, lw=0.9, mec="black", mew=0.4, zorder=5)
 
 
-def _draw_misaligned(axis, points, others, x_of) -> None:
-    """Open diamonds at theta_sh of the slip line rotated by each case's measured psi."""
+def _draw_misaligned(axis, points, others, x_of, offset: float) -> None:
+    """Open diamonds at theta_sh of the slip line rotated by each case's measured psi, ``offset``
+    to the right of the estimate's error bar."""
     for point in points:
         row = others.get(f"{point['row']}_vs_misaligned_theory")
         if point["kind"] == "theta_sh" and row is not None and row["theory"] is not None:
-            axis.plot(x_of(point), row["theory"], "D", ms=3.4, mfc="none", mew=0.7,
+            axis.plot(x_of(point) + offset, row["theory"], "D", ms=3.4, mfc="none", mew=0.7,
                       color=COLORS["theta_sh"], zorder=6)
 
 
@@ -124,7 +125,7 @@ def draw(reduced: dict):
         _draw_points(friction, [p for p in points if p["dilatancy"] == 0.0],
                      lambda p: p["phi_deg"], JITTER["phi"])
         _draw_misaligned(friction, [p for p in points if p["dilatancy"] == 0.0], others,
-                         lambda p: p["phi_deg"])
+                         lambda p: p["phi_deg"], 2.5 * JITTER["phi"])
         friction.set_xlim(-3.0, 92.0)
         friction.set_ylim(40.0, 75.0)
         friction.set_xlabel(r"local friction angle $\phi$ (deg), $d = 0$")
@@ -137,7 +138,7 @@ def draw(reduced: dict):
         _draw_points(dilatancy, [p for p in points if p["phi_deg"] == 65.0],
                      lambda p: p["dilatancy"], JITTER["dilatancy"])
         _draw_misaligned(dilatancy, [p for p in points if p["phi_deg"] == 65.0], others,
-                         lambda p: p["dilatancy"])
+                         lambda p: p["dilatancy"], 2.5 * JITTER["dilatancy"])
         dilatancy.set_xlim(-0.03, DILATANCY_MAX + 0.02)
         dilatancy.set_ylim(40.0, 75.0)
         dilatancy.set_xlabel(r"dilatancy $d = \epsilon_v^*/2\epsilon^*$, $\phi = 65^\circ$")

@@ -47,6 +47,7 @@ write_run = runner.write_run
 def write_run_then_die(path, *args, status, **kwargs):
     out = write_run(path, *args, status=status, **kwargs)
     if status == "checkpoint" and len(list(folder.glob("run-*[0-9a-f].h5"))) >= 2:
+        print("self-kill after a checkpoint", flush=True)
         os.kill(os.getpid(), signal.SIGKILL)
     return out
 runner.write_run = write_run_then_die
@@ -88,6 +89,7 @@ def test_a_killed_sweep_restarted_finishes_without_recomputing(tmp_path):
             os.killpg(process.pid, signal.SIGKILL)
         output = process.communicate(timeout=30)[0].decode()
     assert process.returncode == -signal.SIGKILL, output
+    assert "self-kill after a checkpoint" in output, output  # not the deadline's kill
 
     finished = {p.name: (p.stat().st_mtime_ns, digest(p)) for p in folder.glob("run-*[0-9a-f].h5")}
     statuses = {row["key"]: row["status"] for row in sweep_status(RUNS, folder)}

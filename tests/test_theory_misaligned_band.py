@@ -12,7 +12,9 @@ from hypothesis import strategies as st
 
 import strategies as st_theory
 from mcepm.theory import theta_sh
-from mcepm.theory.misaligned_band import misaligned_line_profile, theta_sh_misaligned
+from mcepm.theory.misaligned_band import (
+    misaligned_line_profile, misaligned_profile_closed_form, misaligned_profile_value,
+    theta_sh_misaligned)
 from mcepm.theory.symbols import K, alpha, dilatancy, mu, phi, psi
 
 _PROFILE = sp.lambdify((alpha, psi, phi, dilatancy),
@@ -64,3 +66,30 @@ def test_bad_input_names_the_parameter(arguments, fragment):
 def test_without_friction_the_band_turns_by_half_psi(psi_deg):
     # phi = 0, d = 0: the profile is -cos(4 alpha - 2 psi)/2, maximal at 4 alpha - 2 psi = pi
     assert theta_sh_misaligned(0.0, psi_deg) == pytest.approx(45.0 + psi_deg / 2, abs=1e-9)
+
+
+def test_the_continued_branch_is_local_and_the_mirror_branch_wins_for_positive_psi():
+    # documented in the module docstring ("Which maximum"): phi = 65, psi = 6.45
+    local = theta_sh_misaligned(65.0, 6.45)
+    mirror = 180.0 - theta_sh_misaligned(65.0, -6.45)
+    assert local == pytest.approx(62.502, abs=1e-3) and mirror == pytest.approx(125.609, abs=1e-3)
+    value_local = misaligned_profile_value(65.0, 6.45, local)
+    value_mirror = misaligned_profile_value(65.0, 6.45, mirror)
+    value_aligned = misaligned_profile_value(65.0, 0.0, theta_sh(65.0))
+    assert value_local == pytest.approx(0.6126, abs=1e-4)
+    assert value_mirror == pytest.approx(0.7943, abs=1e-4)
+    assert value_local < value_aligned < value_mirror
+    grid = np.linspace(0.0, 180.0, 180001)
+    values = [misaligned_profile_value(65.0, 6.45, a) for a in grid[::100]]
+    assert grid[::100][int(np.argmax(values))] == pytest.approx(mirror, abs=0.1)
+
+
+@settings(max_examples=30, deadline=None)
+@given(phi_deg=st.floats(0.0, 90.0), psi_deg=st.floats(-20.0, 20.0), alpha_deg=st.floats(0, 180),
+       d=st.floats(-0.2, 0.2))
+def test_value_twin_equals_the_sympy_closed_form(phi_deg, psi_deg, alpha_deg, d):
+    expected = float(misaligned_profile_closed_form().subs(
+        {alpha: math.radians(alpha_deg), psi: math.radians(psi_deg), phi: math.radians(phi_deg),
+         dilatancy: d}))
+    assert misaligned_profile_value(phi_deg, psi_deg, alpha_deg, d) == pytest.approx(expected,
+                                                                                    abs=1e-12)

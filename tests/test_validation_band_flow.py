@@ -11,6 +11,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from mcepm.sim.kernels_numpy import plastic_increment
+from mcepm.theory import theta_sh
+from mcepm.theory.misaligned_band import theta_sh_misaligned
 from mcepm.validation.band_flow import band_direction, flow_rotation
 from strategies_validation import examples
 
@@ -85,7 +88,47 @@ def test_bad_inputs_name_the_parameter():
         band_direction(np.ones_like(eps_p), points, (1.0, 1.0), 0.0)
     with pytest.raises(ValueError, match="grid must be"):
         band_direction(eps_p, points, (1.0, 1.0), 0.0, grid=4)
+    with pytest.raises(ValueError, match="k_max must be an integer >= 1"):
+        band_direction(eps_p, points, (1.0, 1.0), 0.0, k_max=0.5)
+    assert band_direction(eps_p, points, (1.0, 1.0), 0.0, grid=np.int64(16)).angle_deg == \
+        pytest.approx(band.angle_deg)
     with pytest.raises(ValueError, match="eigenstrain must have shape"):
         flow_rotation(eigen[:2], eps_p, 0.0, band)
     with pytest.raises(ValueError, match="top_fraction must lie in"):
         flow_rotation(eigen, eps_p, 0.0, band, top_fraction=0.0)
+
+
+def _eigenstrain_from_sim_flow(eps_p, axis_deg):
+    """Eigenstrain ``(3, n)`` made by the simulation's own plastic rule
+    (:func:`mcepm.sim.kernels_numpy.plastic_increment`) from stresses whose deviatoric axis is at
+    ``axis_deg`` from the box x axis, scaled per element by ``eps_p``."""
+    n = eps_p.size
+    two_w = 2 * math.radians(axis_deg)
+    tau = 2.0
+    stress = np.stack([np.full(n, -8.0 + tau * math.cos(two_w)),
+                       np.full(n, -8.0 - tau * math.cos(two_w)), np.full(n, tau * math.sin(two_w))])
+    increment, d_eps_p = plastic_increment(stress, np.arange(n), np.zeros(n), 1.0, 2.0, 0.0)
+    return increment / d_eps_p * eps_p
+
+
+@pytest.mark.parametrize("normal, expected_angle, expected_mirrored, flow_offset", [
+    # box (1, 0.8), beta = 20: a band along (lx, ly) points atan(0.8) = 38.66 deg from the box x
+    # axis, 18.66 deg in the loading frame; one along (lx, -ly) is at -38.66 -> 121.34 deg in the
+    # loading frame, the mirror image of 58.66 deg. "Towards the band" is +psi for the first and
+    # -psi (clockwise) for the second.
+    ((1, -1), math.degrees(math.atan(0.8)) - 20.0, False, +1.0),
+    ((1, 1), 180.0 - (180.0 - math.degrees(math.atan(0.8)) - 20.0), True, -1.0),
+])
+def test_hand_computed_bands_and_the_sims_own_flow(normal, expected_angle, expected_mirrored,
+                                                   flow_offset):
+    box, beta, psi = (1.0, 0.8), 20.0, 6.0
+    points, eps_p, _ = _band_state(normal, box, beta, 0.0)
+    eigen = _eigenstrain_from_sim_flow(eps_p, beta + flow_offset * psi)
+    band = band_direction(eps_p, points, box, beta)
+    assert band.angle_deg == pytest.approx(expected_angle, abs=1e-9)
+    assert band.mirrored is expected_mirrored
+    measured = flow_rotation(eigen, eps_p, beta, band)
+    assert measured == pytest.approx(psi, abs=1e-9)
+    # the measured psi enters the theory with the same sense: rotation towards the band raises
+    # the continued slip-line optimum above eq:thetaSH
+    assert theta_sh_misaligned(65.0, measured) > theta_sh(65.0)

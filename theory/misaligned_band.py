@@ -14,11 +14,22 @@ linearised, stays aligned (``omega = 0``):
 * Its ``alpha``-dependent part is ``-cos(4 alpha - 2 psi)/2 - sin(phi) cos(2 alpha - 2 psi)
   - d cos(2 alpha)`` (checked by :func:`check_misaligned_band`): the shear part rotates with the
   source, the isotropic dilation does not.
-* :func:`theta_sh_misaligned` (numeric twin) maximises it over ``alpha``. At ``psi = 0`` it is
-  eq:thetaSHDilt; if the background rotated with the line (``omega = psi``) the whole problem would
-  rotate and the optimum would be ``theta_sh + psi`` exactly (also checked). With an aligned
-  background the optimum moves by less than ``psi``: the ``cos 4`` term, which prefers
-  ``4 alpha - 2 psi = pi``, holds it back.
+* :func:`theta_sh_misaligned` (numeric twin) follows the *local* maximum of it near
+  eq:thetaSHDilt from ``psi = 0`` to ``psi``. If the background rotated with the line
+  (``omega = psi``) the whole problem would rotate and the optimum would be ``theta_sh + psi``
+  exactly (also checked). With an aligned background the local optimum moves by less than ``psi``:
+  the ``cos 4`` term, which prefers ``4 alpha - 2 psi = pi``, holds it back.
+
+**Which maximum.** For ``psi != 0`` the two mirror branches are no longer equal:
+:func:`misaligned_profile_value` of the continued branch near ``theta_sh`` *decreases* with
+``psi > 0`` while the mirror branch near ``180 deg - theta_sh`` rises, and becomes the global
+maximum over ``alpha`` (``phi = 65``, ``psi = 6.45``: 0.613 at 62.50 deg against 0.794 at
+125.61 deg, 0.705 for both at ``psi = 0``). Transformations imposed at ``psi > 0`` would thus
+favour the mirror band, whose flow is rotated *away* from it. In the simulation the rotation is
+not imposed: it is measured inside an existing band, rotated towards that band (the band's own
+shear turns the local stress), so the statement used here is one of self-consistency: a band
+whose flow is turned by ``psi`` towards it sits at a stationary, locally optimal direction
+``theta_sh_misaligned(phi, psi)``. It is not a prediction of which band forms.
 """
 from __future__ import annotations
 
@@ -78,9 +89,22 @@ def check_misaligned_band() -> dict[str, bool]:
     }
 
 
+def misaligned_profile_value(phi_deg, psi_deg, alpha_deg, dilatancy=0.0) -> float:
+    """The closed form of :func:`misaligned_line_profile` (its ``alpha``-dependent part) at the
+    line direction ``alpha_deg``; degrees in, a number out (numeric twin)."""
+    phi_value = phi_radians(phi_deg, include_90=True)
+    psi_value = math.radians(require_finite("psi_deg", psi_deg))
+    a = math.radians(require_finite("alpha_deg", alpha_deg))
+    d = require_finite("dilatancy", dilatancy)
+    return (-0.5 * math.cos(4 * a - 2 * psi_value)
+            - math.sin(phi_value) * math.cos(2 * a - 2 * psi_value) - d * math.cos(2 * a))
+
+
 def theta_sh_misaligned(phi_deg, psi_deg, dilatancy=0.0) -> float:
-    """Slip-line angle in degrees (from the background's extension axis) that maximises the closed
-    form of :func:`misaligned_line_profile`; ``psi_deg`` in [-45, 45], the transformations' axis.
+    """Slip-line angle in degrees (from the background's extension axis) of the local maximum of
+    the closed form of :func:`misaligned_line_profile` continued from eq:thetaSHDilt at
+    ``psi = 0`` (see "Which maximum" in the module docstring: for ``psi > 0`` the global maximum is
+    the mirror branch); ``psi_deg`` in [-45, 45], the transformations' axis.
 
     ``phi_deg`` in [0, 90]; ``dilatancy = eps_v*/(2 eps*)`` with ``|sin(phi) + d| < 2`` (one
     interior maximum at ``psi = 0``, eq:thetaSHDilt). The maximum is followed from ``psi = 0``
@@ -123,4 +147,4 @@ def theta_sh_misaligned(phi_deg, psi_deg, dilatancy=0.0) -> float:
 
 
 __all__ = ["check_misaligned_band", "misaligned_line_profile", "misaligned_profile_closed_form",
-           "theta_sh_misaligned"]
+           "misaligned_profile_value", "theta_sh_misaligned"]

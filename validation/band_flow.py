@@ -5,10 +5,11 @@ Two per-run numbers that the S(theta) estimator of ``theta_sh`` cannot give:
 * **Band direction** (:func:`band_direction`): the accumulated plastic strain ``eps_p`` of the
   final state, put on a regular ``grid x grid`` raster of the box (cell mean of the element
   values; empty cells get the field's mean), Fourier transformed; the dominant mode among the
-  wave vectors ``k = 2 pi (i / lx, j / ly)`` with ``0 < |(i, j)| <= k_max`` is the band's
-  normal, so the band runs along ``k`` rotated by 90 deg. In a periodic box this direction is one
-  of the closed-band directions ``atan(j ly / (i lx))`` by construction: it is the box-quantised
-  band of the run, not a free estimate. Angles are returned in the loading frame (from the
+  wave vectors ``k = 2 pi (i / lx, j / ly)`` with integer index norm ``0 < |(i, j)| <= k_max``
+  (for ``lx != ly`` this is not a bound on the physical ``|k|``) is the band's normal, so the band
+  runs along ``k`` rotated by 90 deg, i.e. along the closed-band vector ``(-j lx, i ly)``: it is
+  the box-quantised band of the run, not a free estimate. Of tied modes the first in FFT order
+  wins. Angles are returned in the loading frame (from the
   extension axis, which points ``beta`` from the box x axis), folded into ``[0, 90]`` deg; a band
   in ``(90, 180)`` is the mirror image and is reported as ``180 - angle`` with ``mirrored=True``.
 * **Flow rotation** ``psi`` (:func:`flow_rotation`): the orientation of the deviatoric eigenstrain
@@ -16,7 +17,9 @@ Two per-run numbers that the S(theta) estimator of ``theta_sh`` cannot give:
   axes, as the ``|dev|``-weighted circular mean of the doubled angles,
   ``psi = 1/2 arg sum_e w_e exp(i (2 w_e - 2 beta))`` with ``tan 2w_e = e_xy / ((e_xx - e_yy)/2)``;
   its sign is flipped for a mirrored band, so ``psi > 0`` means the flow in the band is rotated
-  from the loading's extension axis *towards* the band direction. The theory of ``theta_sh``
+  from the loading's extension axis *towards* the band direction. The top elements are taken from
+  the whole box: a second band of the other orientation would enter with the opposite sign and
+  pull ``psi`` towards 0. The theory of ``theta_sh``
   (eq:thetaSH) assumes transformations aligned with the loading (``psi = 0``); a line of
   transformations rotated by ``psi`` in a background rotated alike has its slip-line optimum at
   ``theta_sh + psi``. The final eigenstrain includes the preparation eigenstrain (standard
@@ -30,6 +33,7 @@ Array conventions: ``centroids (n_el, 2)`` in ``[0, lx) x [0, ly)``; ``plastic_s
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,6 +62,16 @@ def _check_field(name: str, values: np.ndarray, n_el: int) -> np.ndarray:
     return values
 
 
+def _integer(name: str, value, low: int) -> int:
+    try:
+        number = operator.index(value)
+    except TypeError:
+        number = None
+    if number is None or isinstance(value, bool) or number < low:
+        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+    return number
+
+
 def band_direction(plastic_strain, centroids, box: tuple[float, float], beta_deg: float, *,
                    grid: int = 128, k_max: int = 4) -> BandMode:
     """The box-quantised band of a final plastic-strain field (see the module docstring)."""
@@ -65,10 +79,8 @@ def band_direction(plastic_strain, centroids, box: tuple[float, float], beta_deg
     if centroids.ndim != 2 or centroids.shape[1] != 2:
         raise ValueError(f"centroids must have shape (n_el, 2), got {centroids.shape}")
     field = _check_field("plastic_strain", plastic_strain, centroids.shape[0])
-    if not (isinstance(grid, int) and grid >= 2 * k_max + 2):
-        raise ValueError(f"grid must be an integer >= 2 k_max + 2 = {2 * k_max + 2}, got {grid!r}")
-    if not (isinstance(k_max, int) and k_max >= 1):
-        raise ValueError(f"k_max must be an integer >= 1, got {k_max!r}")
+    k_max = _integer("k_max", k_max, 1)
+    grid = _integer("grid", grid, 2 * k_max + 2)
     lx, ly = (float(b) for b in box)
     if np.std(field) == 0.0:
         raise ValueError("plastic_strain is uniform: no band to find")
@@ -90,7 +102,8 @@ def band_direction(plastic_strain, centroids, box: tuple[float, float], beta_deg
     angle = (normal_deg + 90.0 - beta_deg) % 180.0
     mirrored = angle > 90.0
     # the mode and its conjugate (-i, -j) carry the same power: both belong to the band
-    fraction = 2.0 * power[best] / power[window].sum()
+    total_power = float(power[window].sum())
+    fraction = 2.0 * power[best] / total_power if total_power > 0.0 else 0.0
     return BandMode(mode=mode, angle_deg=180.0 - angle if mirrored else angle, mirrored=mirrored,
                     power_fraction=float(min(fraction, 1.0)))
 

@@ -134,8 +134,9 @@ def _checked_overrides(overrides) -> tuple[tuple[str, object], ...]:
     from mcepm.sim.parameters import RunParameters
     from mcepm.sweep.spec import SpecError, _check_name
 
-    try:
-        pairs = tuple((name, value) for name, value in overrides)
+    try:  # lists (TOML arrays, Python callers) become tuples: the preset stays hashable
+        pairs = tuple((name, tuple(value) if isinstance(value, list) else value)
+                      for name, value in overrides)
     except (TypeError, ValueError):
         raise ValueError(f"overrides must be (name, value) pairs, got {overrides!r}") from None
     names = [name for name, _ in pairs]

@@ -205,20 +205,30 @@ def _band_flow_rows(name: str, case: Case, measured: Row, analyses: Sequence[Run
                     paper=None, tolerance=None, passed=None,
                     note=("rotation psi of the deviatoric eigenstrain of the "
                           f"{settings.flow_top_fraction:.0%} most-strained elements from the "
-                          "loading axes, towards the band (> 0); eq:thetaSH assumes aligned "
+                          "loading axes, towards the band (> 0), from the final state (all events, "
+                          "with or without --exclude-tension); eq:thetaSH assumes aligned "
                           "transformations (psi = 0); reported, no criterion"),
                     details={"per_run": psis}))
-    if measured.measured is None or abs(mean_psi) > 45.0:
+    if measured.measured is None:
         return rows
-    predicted = theta_sh_misaligned(case.phi_deg, mean_psi, case.dilatancy)
-    span = ([theta_sh_misaligned(case.phi_deg, v, case.dilatancy) for v in psi_ci]
-            if None not in psi_ci and max(abs(v) for v in psi_ci) <= 45.0 else None)
+    try:
+        predicted = theta_sh_misaligned(case.phi_deg, mean_psi, case.dilatancy)
+        span = [theta_sh_misaligned(case.phi_deg, v, case.dilatancy) for v in psi_ci] \
+            if None not in psi_ci else None
+    except (ValueError, ArithmeticError) as error:  # |psi| > 45, or the branch is lost (phi ~ 90)
+        rows.append(Row(f"{name}_vs_misaligned_theory", None, measured.measured, measured.ci_low,
+                        measured.ci_high, paper=None, tolerance=None, passed=None,
+                        note=f"rotated slip line not evaluated at psi = {mean_psi:.2f}: {error}",
+                        details={"psi": mean_psi, "psi_ci90": list(psi_ci)}))
+        return rows
     span_text = "" if span is None else f" ({span[0]:.2f}-{span[1]:.2f} over psi's interval)"
     rows.append(Row(f"{name}_vs_misaligned_theory", predicted, measured.measured,
                     measured.ci_low, measured.ci_high, paper=None, tolerance=None, passed=None,
                     note=("the theta_sh estimate against eq:thetaSH extended to a line of "
                           f"transformations rotated by the measured psi = {mean_psi:.2f} deg in an "
-                          f"aligned background (theory/misaligned_band.py){span_text}; a "
+                          "aligned background, local optimum continued from psi = 0 (a "
+                          "self-consistency statement, not which band forms: for imposed psi > 0 "
+                          f"the mirror band wins; theory/misaligned_band.py){span_text}; a "
                           "hypothesis formed after the data were seen: reported, no criterion"),
                     details={"psi": mean_psi, "psi_ci90": list(psi_ci),
                              "theory_over_psi_ci90": span}))

@@ -35,6 +35,9 @@ def register(commands) -> None:
     validate.add_argument("--betas", default=None,
                           help="override the loading angles, comma-separated degrees")
     validate.add_argument("--n", type=int, default=None, help="override the mesh resolution")
+    validate.add_argument("--seed", type=int, default=None,
+                          help="first seed of every run group and the bootstrap's seed (default 0): "
+                               "a fresh seed repeats the suite on new samples")
     validate.add_argument("--set", action="append", default=[], metavar="SECTION.NAME=VALUE",
                           dest="overrides",
                           help="change a model parameter of every simulated run, e.g. "
@@ -173,6 +176,10 @@ def run_validate(arguments: argparse.Namespace) -> int:
         changes.update(prepeak_betas=betas, postpeak_betas=betas)
     if arguments.n is not None:
         changes.update(n=arguments.n)
+    if arguments.seed is not None:
+        if arguments.seed < 0:
+            raise ValueError(f"--seed must be >= 0, got {arguments.seed}")
+        changes.update(seed=arguments.seed)
     if arguments.overrides:
         changes.update(overrides=tuple(parse_assignment(text) for text in arguments.overrides))
     preset = preset.replace(**changes)

@@ -56,6 +56,15 @@ def test_only_selects_the_groups_a_family_needs():
         selected_families(["nope"])
 
 
+def test_a_fresh_seed_gives_new_samples_of_the_same_plan():
+    quick = PRESETS["quick"]
+    before, after = plan_runs(quick), plan_runs(quick.replace(seed=100))
+    assert [s.group for s in before] == [s.group for s in after]
+    for old, new in zip(before, after):
+        assert new.parameters.seed == old.parameters.seed + 100
+        assert new.parameters.replace(seed=old.parameters.seed) == old.parameters
+
+
 def test_overrides_change_every_run_and_only_what_they_name():
     quick = PRESETS["quick"]
     changed = quick.replace(overrides=(("material.stress_drop", 0.5), ("dynamics.dt", 0.5)))
@@ -165,6 +174,7 @@ def test_set_values_are_read_as_toml_or_bare_words(text, expected):
     (["--set", "material.phi_deg=30"], "material.phi_deg' is set by the validation plan"),
     (["--set", "material.stress_drop=1.5"], "material.stress_drop must lie in"),
     (["--set", "stress_drop"], "--set expects SECTION.NAME=VALUE"),
+    (["--seed", "-1"], "--seed must be >= 0"),
 ])
 def test_cli_validate_refuses_bad_overrides_before_any_run(tmp_path, capsys, arguments, fragment):
     assert main(["validate", "--only", "theta_sh_phi65", "--workdir", str(tmp_path / "runs"),

@@ -12,11 +12,12 @@ from mcepm.validation.errors import FitFailedError
 
 def test_percentile_interval_covers_the_mean_at_the_nominal_rate():
     # 200 independent data sets of n = 40 normal draws; 90% percentile interval of the mean.
-    # That interval is ~ mean +- 1.645 s sqrt((n-1)/n) / sqrt(n), whose exact coverage is
-    # P(|t_(n-1)| <= 1.645 sqrt((n-1)/n)) = 0.887 (the known small-sample undercoverage). The
-    # count of covering intervals is binomial(200, 0.887): accept 3 sd either side.
+    # Resamples of n - 1 draws make that interval ~ mean +- 1.645 s / sqrt(n) (s the unbiased
+    # standard deviation), whose exact coverage is P(|t_(n-1)| <= 1.645) = 0.893 (with n draws it
+    # would be P(|t| <= 1.645 sqrt((n-1)/n)) = 0.887). The count of covering intervals is
+    # binomial(200, 0.893): accept 3 sd either side.
     n, reps = 40, 200
-    p = 2.0 * stats.t.cdf(1.6449 * np.sqrt((n - 1) / n), n - 1) - 1.0
+    p = 2.0 * stats.t.cdf(1.6449, n - 1) - 1.0
     band = 3.0 * np.sqrt(reps * p * (1.0 - p))
     rng = np.random.default_rng(2024)
     covered = 0
@@ -28,12 +29,13 @@ def test_percentile_interval_covers_the_mean_at_the_nominal_rate():
 
 
 def test_interval_width_matches_the_standard_error():
-    # for the mean of n normal draws the 90% interval half-width approaches 1.645 s / sqrt(n)
+    # for the mean of n normal draws the 90% interval half-width approaches 1.645 s / sqrt(n), s
+    # unbiased: resamples of n - 1 draws have variance sigma_hat^2 / (n - 1) = s^2 / n
     rng = np.random.default_rng(5)
     data = rng.normal(0.0, 1.0, 400)
     res = bootstrap_ci(list(data), np.mean, rng, n_boot=4000, level=0.9)
     half_width = 0.5 * (res.ci_high - res.ci_low)
-    expected = 1.6449 * data.std() / np.sqrt(data.size)
+    expected = 1.6449 * data.std(ddof=1) / np.sqrt(data.size)
     # Monte-Carlo error of a 5%/95% quantile from 4000 replicates is ~3% of the half-width
     assert half_width == pytest.approx(expected, rel=0.1)
     assert res.estimate == pytest.approx(data.mean())
@@ -41,8 +43,9 @@ def test_interval_width_matches_the_standard_error():
 
 
 def test_grouped_resampling_keeps_every_group_size():
-    # with groups, each resample holds exactly as many items of each group as the data do, so a
-    # statistic counting group "a" is constant; without groups it varies
+    # with groups, each resample holds n_h - 1 items of each group of n_h (see the module
+    # docstring), so a statistic counting group "a" (5 items) is 4 on every resample; without
+    # groups it varies
     items = [("a", 1.0)] * 3 + [("b", 2.0)] * 5 + [("a", 1.5)] * 2
     labels = [label for label, _ in items]
 
@@ -50,9 +53,9 @@ def test_grouped_resampling_keeps_every_group_size():
         return sum(label == "a" for label, _ in sample)
 
     grouped = bootstrap_ci(items, count_a, np.random.default_rng(0), n_boot=200, groups=labels)
-    assert grouped.estimate == grouped.ci_low == grouped.ci_high == 5
+    assert grouped.estimate == 5 and grouped.ci_low == grouped.ci_high == 4
     free = bootstrap_ci(items, count_a, np.random.default_rng(0), n_boot=200)
-    assert free.ci_low < 5 < free.ci_high
+    assert free.ci_low < 4.5 < free.ci_high
 
 
 def test_grouped_statistic_receives_groups_in_order_of_first_appearance():
@@ -65,14 +68,15 @@ def test_grouped_statistic_receives_groups_in_order_of_first_appearance():
         return 0.0
 
     bootstrap_ci(items, record, np.random.default_rng(1), n_boot=5, groups=labels)
-    assert all(order == ["b", "b", "a", "a", "a"] for order in seen)
+    assert seen[0] == ["b", "b", "a", "a", "a"]  # the estimate, on the full set
+    assert all(order == ["b", "a", "a"] for order in seen[1:])  # n_h - 1 per group
 
 
 def test_failed_fits_are_counted_and_excluded():
     calls = {"failed": 0}
 
     def fragile(sample):
-        if 0 not in sample:  # fails on the resamples that miss item 0 (about (1 - 1/n)^n)
+        if 0 not in sample:  # fails on the resamples that miss item 0 ((1 - 1/n)^(n - 1))
             calls["failed"] += 1
             raise FitFailedError("no peak")
         return float(np.mean(sample))
@@ -80,8 +84,8 @@ def test_failed_fits_are_counted_and_excluded():
     rng = np.random.default_rng(3)
     res = bootstrap_ci(list(range(20)), fragile, rng, n_boot=500, max_failed_fraction=0.5)
     assert res.n_failed_fits == calls["failed"]
-    # binomial(500, (19/20)^20 = 0.358): 179 +- 10.7; accept 3 sd either side
-    assert 147 <= res.n_failed_fits <= 211
+    # resamples of 19 draws: binomial(500, (19/20)^19 = 0.377): 189 +- 10.8; accept 3 sd either side
+    assert 156 <= res.n_failed_fits <= 221
     with pytest.raises(FitFailedError, match="failed on"):
         bootstrap_ci(list(range(20)), fragile, rng, n_boot=500, max_failed_fraction=0.2)
 

@@ -8,9 +8,17 @@ per-realisation correlation maps of the resample
 which the fit fails (:class:`~mcepm.validation.errors.FitFailedError`) is counted in
 ``n_failed_fits`` and left out of the percentiles.
 
-With ``groups`` (e.g. the loading angle beta of each run), each group is resampled separately with
-its own size kept, so every resample holds the same number of runs of each group (a stratified
-bootstrap).
+With ``groups`` (e.g. the loading angle beta of each run), each group is resampled separately,
+so every resample holds the same number of runs of each group (a stratified bootstrap).
+
+**Resample size ``n_h - 1``.** Each group of ``n_h`` realisations is resampled with ``n_h - 1``
+draws (the rescaled bootstrap of McCarthy & Snowden 1985 / Rao & Wu 1988 with ``m_h = n_h - 1``),
+not ``n_h``: the bootstrap variance of a mean from ``n_h`` draws is ``(n_h - 1)/n_h`` times the
+unbiased one, which halves it for the quick preset's two runs per loading angle. Measured on
+normal samples (400 trials each, 90 % intervals of the mean, session 3): with ``n_h`` draws the
+coverage was 0.62 (3 groups of 2), 0.82 (4 of 4), 0.88 (4 of 8); see
+``tests/test_validation_bootstrap_coverage.py`` for the coverage with ``n_h - 1`` draws. Very
+small groups still undercover somewhat (percentile intervals ignore the t correction).
 """
 
 from __future__ import annotations
@@ -157,7 +165,7 @@ def bootstrap_ci(
     replicates = []
     failed = 0
     for _ in range(n):
-        idx = np.concatenate([rng.choice(s, size=s.size, replace=True) for s in strata])
+        idx = np.concatenate([rng.choice(s, size=s.size - 1, replace=True) for s in strata])
         try:
             replicates.append(evaluate([items[i] for i in idx]))
         except FitFailedError:

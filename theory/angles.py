@@ -22,11 +22,8 @@ import sympy as sp
 from mcepm.theory.arguments import phi_radians, require_finite
 from mcepm.theory.eshelby_fourier import trig_equal
 from mcepm.theory.fourier_inverse import harmonic_coefficients
-from mcepm.theory.slip_line import line_response
-from mcepm.theory.symbols import (
-    alpha, area, dilatancy, eps_star, eps_v, phi, r, shear_amplitude, theta)
-from mcepm.theory.yield_function import (
-    _dp, _dsigma, _dsigma_xy, far_field_yield_perturbation, yield_perturbation_linear)
+from mcepm.theory.symbols import alpha, area, dilatancy, eps_star, phi, r, shear_amplitude, theta
+from mcepm.theory.yield_function import far_field_yield_perturbation, slip_line_yield_perturbation
 
 _s = sp.Symbol("s", real=True)  # s = sin(phi) + d
 _eta = sp.Symbol("eta", real=True)
@@ -51,10 +48,7 @@ def yield_angular_profile() -> sp.Expr:
 @lru_cache(maxsize=None)
 def slip_line_profile() -> sp.Expr:
     """``delta f_y(alpha)`` inside a slip line (aligned background) divided by ``A a^2``, in ``s``."""
-    dp_line, dsigma_line, dsigma_xy_line = (
-        e.subs(eps_v, 2 * dilatancy * eps_star) for e in line_response())
-    linear = yield_perturbation_linear(0)
-    delta_f = linear.subs({_dp: dp_line, _dsigma: dsigma_line, _dsigma_xy: dsigma_xy_line})
+    delta_f = slip_line_yield_perturbation(0, 0)
     profile = _with_s(sp.expand(delta_f / (shear_amplitude * area)))
     if profile.has(area, eps_star):
         raise ArithmeticError(f"slip-line delta f_y does not scale with A a^2: {profile}")

@@ -10,7 +10,9 @@ linearised, stays aligned (``omega = 0``):
 * :func:`misaligned_line_profile` derives ``delta f_y(alpha) / (A a^2)`` from the q-space kernels of
   the rotated shear (:func:`mcepm.theory.eshelby_fourier.shear_fields_q` at ``psi``) plus the
   dilation, on the line ``theta_q = alpha + pi/2`` (:func:`mcepm.theory.slip_line.line_response`),
-  through :func:`mcepm.theory.yield_function.yield_perturbation_linear` at ``omega = 0``.
+  through the linearised yield function at ``omega = 0``
+  (:func:`mcepm.theory.yield_function.slip_line_yield_perturbation`, shared with eq:thetaSH's
+  :func:`mcepm.theory.angles.slip_line_profile`).
 * Its ``alpha``-dependent part is ``-cos(4 alpha - 2 psi)/2 - sin(phi) cos(2 alpha - 2 psi)
   - d cos(2 alpha)`` (checked by :func:`check_misaligned_band`): the shear part rotates with the
   source, the isotropic dilation does not.
@@ -42,17 +44,13 @@ from scipy.optimize import brentq
 
 from mcepm.theory.arguments import phi_radians, require_finite
 from mcepm.theory.eshelby_fourier import trig_equal
-from mcepm.theory.slip_line import line_response
 from mcepm.theory.symbols import (
-    alpha, area, dilatancy, eps_star, eps_v, phi, psi, shear_amplitude)
-from mcepm.theory.yield_function import _dp, _dsigma, _dsigma_xy, yield_perturbation_linear
+    alpha, area, dilatancy, eps_star, phi, psi, shear_amplitude)
+from mcepm.theory.yield_function import slip_line_yield_perturbation
 
 
 def _profile(shear_axis, background_axis) -> sp.Expr:
-    dp_line, dsigma_line, dsigma_xy_line = (
-        e.subs(eps_v, 2 * dilatancy * eps_star) for e in line_response(shear_axis))
-    linear = yield_perturbation_linear(background_axis)
-    delta_f = linear.subs({_dp: dp_line, _dsigma: dsigma_line, _dsigma_xy: dsigma_xy_line})
+    delta_f = slip_line_yield_perturbation(background_axis, shear_axis)
     profile = sp.expand(sp.simplify(delta_f / (shear_amplitude * area)))
     if profile.has(area, eps_star):
         raise ArithmeticError(f"slip-line delta f_y does not scale with A a^2: {profile}")

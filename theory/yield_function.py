@@ -16,6 +16,7 @@ import sympy as sp
 
 from mcepm.theory.eshelby_fourier import trig_equal
 from mcepm.theory.far_field import dilation_far_field, shear_far_field
+from mcepm.theory.slip_line import line_response
 from mcepm.theory.symbols import (
     area, cohesion, dilatancy, eps_star, eps_v, omega, p, phi, psi, r, shear_amplitude, sigma,
     sigma_xy, tau_background, theta)
@@ -49,6 +50,16 @@ def far_field_yield_perturbation(background_axis=omega, shear_axis=psi) -> sp.Ex
     total = [(s + v).subs(eps_v, 2 * dilatancy * eps_star) for s, v in zip(shear, dilation)]
     linear = yield_perturbation_linear(background_axis)
     return sp.simplify(linear.subs({_dp: total[0], _dsigma: total[1], _dsigma_xy: total[2]}))
+
+
+@lru_cache(maxsize=None)
+def slip_line_yield_perturbation(background_axis=0, shear_axis=0) -> sp.Expr:
+    """``delta f_y(alpha)`` inside a slip line of shear (axis ``shear_axis``) plus dilation
+    ``eps_v = 2 d eps_star`` transformations (:func:`mcepm.theory.slip_line.line_response`), in a
+    background of axis ``background_axis``; the paper's aligned case is ``(0, 0)``."""
+    line = [e.subs(eps_v, 2 * dilatancy * eps_star) for e in line_response(shear_axis)]
+    linear = yield_perturbation_linear(background_axis)
+    return linear.subs({_dp: line[0], _dsigma: line[1], _dsigma_xy: line[2]})
 
 
 def far_field_yield_perturbation_closed_form() -> sp.Expr:

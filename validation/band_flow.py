@@ -33,10 +33,11 @@ Array conventions: ``centroids (n_el, 2)`` in ``[0, lx) x [0, ly)``; ``plastic_s
 from __future__ import annotations
 
 import math
-import operator
 from dataclasses import dataclass
 
 import numpy as np
+
+from mcepm.validation._checks import box_lengths, int_at_least
 
 
 @dataclass(frozen=True)
@@ -62,16 +63,6 @@ def _check_field(name: str, values: np.ndarray, n_el: int) -> np.ndarray:
     return values
 
 
-def _integer(name: str, value, low: int) -> int:
-    try:
-        number = operator.index(value)
-    except TypeError:
-        number = None
-    if number is None or isinstance(value, bool) or number < low:
-        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
-    return number
-
-
 def band_direction(plastic_strain, centroids, box: tuple[float, float], beta_deg: float, *,
                    grid: int = 128, k_max: int = 4) -> BandMode:
     """The box-quantised band of a final plastic-strain field (see the module docstring)."""
@@ -79,9 +70,9 @@ def band_direction(plastic_strain, centroids, box: tuple[float, float], beta_deg
     if centroids.ndim != 2 or centroids.shape[1] != 2:
         raise ValueError(f"centroids must have shape (n_el, 2), got {centroids.shape}")
     field = _check_field("plastic_strain", plastic_strain, centroids.shape[0])
-    k_max = _integer("k_max", k_max, 1)
-    grid = _integer("grid", grid, 2 * k_max + 2)
-    lx, ly = (float(b) for b in box)
+    k_max = int_at_least("k_max", k_max, 1)
+    grid = int_at_least("grid", grid, 2 * k_max + 2)
+    lx, ly = box_lengths("box", box)
     if np.std(field) == 0.0:
         raise ValueError("plastic_strain is uniform: no band to find")
     ix = np.floor(centroids[:, 0] / lx * grid).astype(int) % grid

@@ -82,5 +82,10 @@ def mean_with_ci(values: Sequence[float], rng: np.random.Generator, *, n_boot: i
     return mean, bootstrap_ci(vals, lambda s: float(np.mean(s)), rng, n_boot=n_boot, level=level)
 
 
-__all__ = ["AngleMeasurement", "group_by_beta", "mean_with_ci", "stratified_bootstrap",
-           "value_or_none"]
+def interval(result: BootstrapResult | None) -> tuple[float | None, float | None]:
+    """``(ci_low, ci_high)`` of a bootstrap result, ``(None, None)`` without one."""
+    return (result.ci_low, result.ci_high) if result is not None else (None, None)
+
+
+__all__ = ["AngleMeasurement", "group_by_beta", "interval", "mean_with_ci",
+           "stratified_bootstrap", "value_or_none"]

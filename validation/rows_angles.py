@@ -8,7 +8,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from mcepm.validation.estimates import mean_with_ci
+from mcepm.validation.estimates import interval, mean_with_ci
 from mcepm.validation.plan import Case, SuitePreset
 from mcepm.validation.report import Row, check_within
 from mcepm.validation.run_analysis import AnalysisSettings, RunAnalysis
@@ -160,7 +160,7 @@ def theta_sh_rows(case: Case, analyses: Sequence[RunAnalysis], preset: SuitePres
     values = [a.persistence for a in analyses if a.persistence is not None]
     if values:
         mean, boot = mean_with_ci(values, rng)
-        ci = (boot.ci_low, boot.ci_high) if boot is not None else (None, None)
+        ci = interval(boot)
         formed = None if ci[0] is None else bool(ci[0] > PERSISTENCE_THRESHOLD)
         verdict = {True: "yes", False: "no", None: "undetermined (no interval)"}[formed]
         rows.append(Row(band_name, None, mean, *ci, paper=None, tolerance=None, passed=None,
@@ -190,7 +190,7 @@ def _band_flow_rows(name: str, case: Case, measured: Row, analyses: Sequence[Run
                 "mirrored": a.band.mirrored, "power_fraction": a.band.power_fraction,
                 "psi": a.flow_rotation_deg} for a in banded]
     mean, boot = mean_with_ci(angles, rng)
-    ci = (boot.ci_low, boot.ci_high) if boot is not None else (None, None)
+    ci = interval(boot)
     rows = [Row(f"{name}_plastic_field", theory, mean, *ci, paper=None, tolerance=None,
                 passed=None,
                 note=("direction of the dominant Fourier mode (|k| <= "
@@ -200,7 +200,7 @@ def _band_flow_rows(name: str, case: Case, measured: Row, analyses: Sequence[Run
                 details={"per_run": per_run})]
     psis = [a.flow_rotation_deg for a in banded]
     mean_psi, boot = mean_with_ci(psis, rng)
-    psi_ci = (boot.ci_low, boot.ci_high) if boot is not None else (None, None)
+    psi_ci = interval(boot)
     rows.append(Row(name.replace("theta_sh", "band_flow_rotation", 1), 0.0, mean_psi, *psi_ci,
                     paper=None, tolerance=None, passed=None,
                     note=("rotation psi of the deviatoric eigenstrain of the "

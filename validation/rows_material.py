@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from mcepm.validation.estimates import mean_with_ci
+from mcepm.validation.estimates import interval, mean_with_ci
 from mcepm.validation.plan import SuitePreset
 from mcepm.validation.report import Row
 from mcepm.validation.run_analysis import RunAnalysis
@@ -65,7 +65,7 @@ def stress_strain_rows(analyses: Sequence[RunAnalysis], rng: np.random.Generator
     ):
         values = [getattr(a.summary, key) for a in analyses]
         mean, boot = mean_with_ci(values, rng)
-        ci = (boot.ci_low, boot.ci_high) if boot is not None else (None, None)
+        ci = interval(boot)
         rows.append(Row(name, None, mean, *ci, paper=PAPER.get(name), passed=None, note=note,
                         details={"per_run": values, "n_runs": len(values)}))
     return rows

@@ -47,6 +47,9 @@ def register(commands) -> None:
     validate.add_argument("--exclude-tension", action="store_true",
                           help="leave events that start at p < 0 out of the activity maps (the "
                                "sim's tension rule; default: all events count)")
+    validate.add_argument("--register", type=Path, default=None, metavar="TOML",
+                          help="register of known deviations (default: the packaged "
+                               "validation/expected.toml)")
     validate.set_defaults(handler=run_validate)
 
 
@@ -153,10 +156,12 @@ def parse_assignment(text: str) -> tuple[str, object]:
 
 
 def run_validate(arguments: argparse.Namespace) -> int:
-    """Run the suite, print the table and the runtime; exit 1 if any check FAILED."""
+    """Run the suite, print the table and the runtime; exit 0 iff every row has its registered
+    verdict (:mod:`mcepm.validation.expected`), 1 if one differs, 2 if a run failed."""
     import dataclasses
 
     from mcepm.common.cache import run_cache_dir
+    from mcepm.validation.expected import load_register
     from mcepm.validation.report import format_table, write_json
     from mcepm.validation.suite import PRESETS, AnalysisSettings, run_suite
 
@@ -183,11 +188,13 @@ def run_validate(arguments: argparse.Namespace) -> int:
     if arguments.overrides:
         changes.update(overrides=tuple(parse_assignment(text) for text in arguments.overrides))
     preset = preset.replace(**changes)
+    register = load_register(arguments.register)  # a bad register fails before any run
     only = None if arguments.only is None else arguments.only.split(",")
     workdir = run_cache_dir(arguments.workdir)
     settings = AnalysisSettings(exclude_tension=arguments.exclude_tension)
     result = run_suite(preset, workdir, workers=arguments.workers, only=only, settings=settings)
-    print(format_table(result.rows))
+    assessment = result.assessment(register)
+    print(format_table(result.rows, assessment))
     print()
     print(f"preset {preset.name}: {result.n_runs} runs, {result.runtime_s:.0f} s wall "
           f"({arguments.workers} worker(s)), work folder {workdir}")
@@ -201,10 +208,17 @@ def run_validate(arguments: argparse.Namespace) -> int:
                                             "runtime_s": result.runtime_s,
                                             "n_runs": result.n_runs, "run_errors": result.errors,
                                             "only": only,
-                                            "analysis": dataclasses.asdict(settings)})
+                                            "analysis": dataclasses.asdict(settings),
+                                            "exit_status": assessment.exit_status,
+                                            "verdicts": {o.name: {"verdict": o.verdict,
+                                                                  "expected": o.expected}
+                                                         for o in assessment.outcomes}})
         print(f"wrote {arguments.json}")
-    failed = [row.name for row in result.rows if row.passed is False]
-    if failed:
-        print(f"FAILED checks: {', '.join(failed)}")
-        return 1
-    return 0
+    summary = assessment.summary()
+    if summary:
+        print(summary)
+    status = assessment.exit_status
+    print({0: "every row has its registered verdict (validation/expected.toml)",
+           1: "a verdict differs from the register (validation/expected.toml): see UNEXPECTED",
+           2: "runs failed: the table is incomplete"}[status])
+    return status

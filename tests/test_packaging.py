@@ -26,3 +26,9 @@ def test_installed_version_matches_pyproject():
     declared = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
     assert distribution("mcepm").version == declared
 
+
+
+def test_the_register_of_known_deviations_ships_with_the_package():
+    from importlib import resources
+
+    assert resources.files("mcepm.validation").joinpath("expected.toml").is_file()

@@ -67,3 +67,31 @@ def test_validate_far_field_only_prints_and_writes_the_table(tmp_path, capsys):
 def test_validate_rejects_unknown_families(capsys):
     assert main(["validate", "--only", "theta_max_phi99"]) == 2
     assert "unknown row families" in capsys.readouterr().err
+
+
+def test_validate_exit_status_follows_the_register(tmp_path, capsys):
+    # The far-field rows pass; registering one of them as a known FAIL makes its PASS unexpected.
+    register = tmp_path / "expected.toml"
+    register.write_text('[far_field_pressure_8h]\nverdict = "FAIL"\nreason = "test entry"\n'
+                        'study = "none"\npresets = ["quick"]\n')
+    arguments = ["validate", "--preset", "quick", "--only", "far_field", "--workers", "1",
+                 "--workdir", str(tmp_path / "work")]
+    assert main(arguments + ["--register", str(register)]) == 1
+    text = capsys.readouterr().out
+    assert "PASS (unexpected)" in text
+    assert "UNEXPECTED: far_field_pressure_8h: PASS (unexpected: FAIL expected)" in text
+    # the same entry for another preset does not apply to quick
+    register.write_text(register.read_text().replace('["quick"]', '["paper"]'))
+    assert main(arguments + ["--register", str(register)]) == 0
+    assert "every row has its registered verdict" in capsys.readouterr().out
+
+
+def test_validate_rejects_a_malformed_register_before_any_run(tmp_path, capsys):
+    register = tmp_path / "expected.toml"
+    register.write_text('[theta_sh_phi65]\nverdict = "MAYBE"\nreason = "x"\nstudy = "y"\n'
+                        'presets = ["quick"]\n')
+    assert main(["validate", "--register", str(register), "--workdir",
+                 str(tmp_path / "work")]) == 2
+    err = capsys.readouterr().err
+    assert "verdict must be one of ('FAIL', 'INCONCLUSIVE')" in err
+    assert not (tmp_path / "work").exists() or not any((tmp_path / "work").iterdir())

@@ -187,8 +187,11 @@ def test_cli_validate_applies_overrides_and_records_them_with_the_analysis(tmp_p
     out, runs = tmp_path / "table.json", tmp_path / "runs"
     assert main(["validate", "--only", "theta_sh_phi65", "--n", "16", "--samples", "1",
                  "--betas", "0", "--set", "material.stress_drop=0.5", "--exclude-tension",
-                 "--workdir", str(runs), "--json", str(out)]) == 0  # one run: inconclusive, no FAIL
+                 "--workdir", str(runs), "--json", str(out)]) == 1
     table = json.loads(out.read_text())
+    # one run gives no interval: INCONCLUSIVE where the register knows a FAIL, hence exit 1
+    assert table["verdicts"]["theta_sh_phi65"] == {"verdict": "INCONCLUSIVE", "expected": "FAIL"}
+    assert table["exit_status"] == 1
     rows = {row["name"]: row for row in table["rows"]}
     # the final band and its flow rotation are reduced from the run's state (one run: no interval)
     (band,) = rows["theta_sh_phi65_plastic_field"]["details"]["per_run"]

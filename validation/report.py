@@ -10,6 +10,10 @@ A row compares one measured observable with the theory and/or the paper:
   (``None`` where the estimator failed or too few realisations exist).
 * ``paper`` -- the value the paper reports (``None`` where it reports none).
 * ``tolerance`` -- the allowed deviation, fixed in code (see :mod:`mcepm.validation.suite`).
+* ``check`` -- whether the row is a pass/fail check (its verdict is ``PASS``, ``FAIL`` or
+  ``INCONCLUSIVE``; set for every row with ``passed`` not None); rows without a criterion are
+  ``REPORTED`` (:attr:`Row.verdict`, and the
+  register of known deviations in :mod:`mcepm.validation.expected`).
 * ``passed`` -- ``True``/``False`` for a check against the theory; ``None`` when there is no
   pass/fail criterion (rows compared only with the paper, whose model details -- preparation,
   stress drops, time integration -- differ from ours, so agreement is reported, not asserted) or
@@ -27,7 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-ROW_KEYS = ("name", "theory", "measured", "ci_low", "ci_high", "paper", "tolerance", "passed")
+ROW_KEYS = ("name", "theory", "measured", "ci_low", "ci_high", "paper", "tolerance", "passed",
+            "check")
 
 
 @dataclass
@@ -44,6 +49,18 @@ class Row:
     passed: bool | None = None
     note: str = ""
     details: dict = field(default_factory=dict)
+    check: bool = False
+
+    def __post_init__(self):
+        if self.passed is not None:  # a row with a pass/fail answer is a check
+            self.check = True
+
+    @property
+    def verdict(self) -> str:
+        """``PASS``/``FAIL``/``INCONCLUSIVE`` of a check row, ``REPORTED`` of any other row."""
+        if not self.check:
+            return "REPORTED"
+        return {True: "PASS", False: "FAIL", None: "INCONCLUSIVE"}[self.passed]
 
     def as_dict(self) -> dict:
         return _jsonable(asdict(self))
@@ -100,15 +117,23 @@ def _fmt(value, digits: int = 4) -> str:
     return f"{value:.{digits}g}"
 
 
-def format_table(rows: Sequence[Row]) -> str:
-    """Fixed-width text table of the rows (notes below the table, numbered)."""
+def format_table(rows: Sequence[Row], assessment=None) -> str:
+    """Fixed-width text table of the rows (notes below the table, numbered).
+
+    With an :class:`~mcepm.validation.expected.Assessment`, a verdict registered as known is
+    marked ``FAIL (known)`` and an unexpected one ``PASS (unexpected)``; the verdict itself is
+    unchanged."""
+    marks = {} if assessment is None else {
+        o.name: " (known)" if o.matches else " (unexpected)"
+        for o in assessment.outcomes if o.known is not None or not o.matches}
     header = ("name", "theory", "measured", "90% CI", "paper", "tol", "passed")
     lines = []
     body = []
     notes = []
     for row in rows:
         ci = "-" if row.ci_low is None else f"[{_fmt(row.ci_low)}, {_fmt(row.ci_high)}]"
-        passed = {True: "PASS", False: "FAIL", None: "-"}[row.passed]
+        passed = {"PASS": "PASS", "FAIL": "FAIL", "INCONCLUSIVE": "INCONCLUSIVE",
+                  "REPORTED": "-"}[row.verdict] + marks.get(row.name, "")
         mark = ""
         if row.note:
             notes.append(row.note)

@@ -48,7 +48,7 @@ def theta_max_rows(case: Case, analyses: Sequence[RunAnalysis], preset: SuitePre
     s = math.sin(math.radians(case.phi_deg)) + case.dilatancy
     if not analyses:
         return [Row(name, theory, None, note="no run available", passed=None,
-                    tolerance=THETA_MAX_TOLERANCE_DEG)]
+                    tolerance=THETA_MAX_TOLERANCE_DEG, check=True)]
     geom = analyses[0].geometry
     shape = geom.element_map(settings.cells_per_h).shape
     h, l_min = geom.h, min(geom.box)
@@ -71,7 +71,7 @@ def theta_max_rows(case: Case, analyses: Sequence[RunAnalysis], preset: SuitePre
                    estimator_bias_deg={"signed_lobe": bias.signed, "positive_lobe": bias.positive},
                    theta_by_delta_eps_frac=by_lag, case=dataclasses.asdict(case))
     rows = [Row(name, theory, far.estimate, *_ci(far), paper=PAPER.get(name),
-                tolerance=THETA_MAX_TOLERANCE_DEG, passed=passed,
+                tolerance=THETA_MAX_TOLERANCE_DEG, passed=passed, check=True,
                 note=("far-field harmonic kmax=2 fit of connected C(r, d_eps < "
                       f"{settings.bin_width_frac:g} eps_y) on [{settings.far_r_min_h:g}h, "
                       f"L/{1 / settings.far_r_max_l:g}), "
@@ -144,12 +144,13 @@ def theta_sh_rows(case: Case, analyses: Sequence[RunAnalysis], preset: SuitePres
     band_name = name.replace("theta_sh", "permanent_band", 1)
     theory = theta_sh(case.phi_deg, case.dilatancy)
     if not analyses:
-        return [Row(name, theory, None, note="no run available", tolerance=THETA_SH_TOLERANCE_DEG)]
+        return [Row(name, theory, None, note="no run available", tolerance=THETA_SH_TOLERANCE_DEG,
+                    check=True)]
     m = theta_sh_measurement(analyses, rng, settings=settings, n_boot=preset.n_boot)
     passed, band = check_within(theory, m.estimate, _ci(m), THETA_SH_TOLERANCE_DEG)
     versus = theta_sh_versus_strain(analyses, settings=settings)
     rows = [Row(name, theory, m.estimate, *_ci(m), paper=PAPER.get(name),
-                tolerance=THETA_SH_TOLERANCE_DEG, passed=passed,
+                tolerance=THETA_SH_TOLERANCE_DEG, passed=passed, check=True,
                 note=("two-Gaussian fit (45-135 deg) of mirror-symmetrised, beta-averaged "
                       f"S(theta) on [{settings.s_r_min_h:g}h, L/{1 / settings.s_r_max_l:g}), "
                       "windows "

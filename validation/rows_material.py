@@ -40,7 +40,7 @@ def far_field_rows(preset: SuitePreset, rng: np.random.Generator) -> list[Row]:
                 rows.append(Row(
                     name=name, theory=1.0, measured=measured, ci_low=boot.ci_low,
                     ci_high=boot.ci_high, paper=None, tolerance=FAR_FIELD_TOLERANCE,
-                    passed=bool(abs(measured - 1.0) <= FAR_FIELD_TOLERANCE),
+                    passed=bool(abs(measured - 1.0) <= FAR_FIELD_TOLERANCE), check=True,
                     note=(f"FEM/exact amplitude of {component} on ring "
                           f"[{r0:g}, {r0 + check.width_h:g})h, {kind} source, n = {check.n}, "
                           f"{values.size} source elements, periodic-image sum"),

@@ -6,6 +6,10 @@
 (:mod:`mcepm.validation.rows_angles`, :mod:`mcepm.validation.rows_material`) with the tolerances
 of :mod:`mcepm.validation.tolerances`. Both presets use the same code; they differ only in sizes.
 
+Rows whose verdict is known not to be PASS are listed in ``validation/expected.toml``
+(:mod:`mcepm.validation.expected`); :meth:`SuiteResult.assessment` holds the rows against that
+register and gives the exit status of ``mcepm validate``.
+
 A check passes iff the estimate lies in ``[theory + bias_low - tol, theory + bias_high + tol]``;
 it is *inconclusive* (``passed = None``) when the 90% bootstrap interval is wider than ``+- tol``
 or the estimator failed. This module is the public entry point of the suite: it gathers the public
@@ -21,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mcepm.validation.execute import execute
+from mcepm.validation.expected import Assessment, Register, assess
 from mcepm.validation.plan import (
     FAMILIES,
     POSTPEAK_CASES,
@@ -55,6 +60,10 @@ class SuiteResult:
     runtime_s: float
     n_runs: int
     errors: list
+
+    def assessment(self, register: Register | None = None) -> Assessment:
+        """The rows against the register of known deviations (default: the packaged one)."""
+        return assess(self.rows, self.preset.name, register, run_errors=len(self.errors))
 
 
 def run_suite(preset: str | SuitePreset = "quick", workdir: str | Path | None = None, *,
@@ -106,6 +115,7 @@ def run_suite(preset: str | SuitePreset = "quick", workdir: str | Path | None = 
 
 __all__ = [
     "AnalysisSettings",
+    "Assessment",
     "Case",
     "FAMILIES",
     "FAR_FIELD_TOLERANCE",

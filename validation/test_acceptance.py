@@ -11,10 +11,12 @@ Collected from the source tree (``testpaths`` holds ``validation``) and from an 
   validation`` (minutes; the runs are cached in ``$MCEPM_VALIDATION_WORKDIR`` when it is set).
   ``mcepm validate --preset quick`` prints the same rows as a table.
 
-A row passes unless the suite says ``passed is False``; an inconclusive row (``passed is None``:
-interval wider than the tolerance, or an estimator that failed) is reported by pytest as skipped
-with the suite's note, never as a pass. Rows without a theory value (the paper's numbers only) are
-checked for being measured.
+Each check row must have the verdict the register of known deviations
+(``validation/expected.toml``, :mod:`mcepm.validation.expected`) gives it for the quick preset:
+PASS unless listed. A listed row that has its registered verdict is an ``xfail`` with the register's
+reason; any other verdict fails the test (strict, as pytest's strict xfail): an unexpected FAIL or
+INCONCLUSIVE, and an unexpected PASS of a listed row. Rows without a criterion are checked for
+being measured.
 """
 
 from __future__ import annotations
@@ -23,8 +25,11 @@ import os
 
 import pytest
 
+from mcepm.validation.expected import load_register
 from mcepm.validation.report import ROW_KEYS
 from mcepm.validation.suite import run_suite
+
+REGISTER = load_register()
 
 CHEAP_FAMILIES = ("far_field", "theta_max_phi65")
 CHEAP_ROWS = tuple(f"far_field_{c}_{r}h" for c in ("pressure", "shear") for r in (8, 12, 16)) \
@@ -49,14 +54,17 @@ def _heavy_requested(config) -> bool:
 
 def _check(row) -> None:
     assert set(ROW_KEYS) <= set(row.as_dict())
-    if row.theory is None:
+    if not row.check:
         assert row.measured is not None, f"{row.name}: not measured ({row.note})"
         return
-    if row.passed is None:
-        pytest.skip(f"{row.name} inconclusive: measured {row.measured}, theory {row.theory:.2f}; "
-                    f"{row.note}")
-    assert row.passed, (f"{row.name}: measured {row.measured} [{row.ci_low}, {row.ci_high}] vs "
-                        f"theory {row.theory} +- {row.tolerance}; {row.note}")
+    expected = REGISTER.expected(row, "quick")
+    known = REGISTER.deviation(row.name, "quick")
+    description = (f"{row.name}: {row.verdict}, measured {row.measured} "
+                   f"[{row.ci_low}, {row.ci_high}] vs theory {row.theory} +- {row.tolerance}; "
+                   f"{row.note}")
+    assert row.verdict == expected, f"expected {expected} (validation/expected.toml); {description}"
+    if known is not None:
+        pytest.xfail(f"known {known.verdict}: {known.reason} ({known.study}); {description}")
 
 
 @pytest.fixture(scope="module")

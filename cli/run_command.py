@@ -19,7 +19,14 @@ def register(commands) -> None:
     run.add_argument("--n", type=int, help="mesh resolution: h = L/n, about 2 n^2 elements")
     run.add_argument("--beta", type=float, help="loading-axis angle relative to the box, degrees")
     run.add_argument("--protocol", choices=("overdamped", "quasistatic"))
-    run.add_argument("--strain-max", type=float, help="final shear strain (absolute)")
+    run.add_argument("--geometry", choices=("periodic", "biaxial"), default=None,
+                     help="periodic cell (default) or the biaxial test's sample between platens "
+                          "under a confining membrane")
+    run.add_argument("--aspect", type=float, help="biaxial: sample height / width (default 2)")
+    run.add_argument("--platens", choices=("frictionless", "rough"), default=None,
+                     help="biaxial: platen contact (default frictionless)")
+    run.add_argument("--strain-max", type=float,
+                     help="final shear strain, or axial shortening of a biaxial sample (absolute)")
     run.add_argument("--out", type=Path, required=True, help="output HDF5 file (.h5)")
     run.add_argument("--resume", action="store_true", help="continue from the checkpoint of --out")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -38,7 +45,8 @@ def register(commands) -> None:
 
 _OVERRIDES = {"pressure": "loading__pressure", "phi": "material__phi_deg",
               "dilatancy": "material__dilatancy", "n": "mesh__n", "beta": "loading__beta_deg",
-              "protocol": "dynamics__protocol", "strain_max": "loading__strain_max"}
+              "protocol": "dynamics__protocol", "strain_max": "loading__strain_max",
+              "aspect": "mesh__aspect", "platens": "loading__platens"}
 
 
 def parameters_from_arguments(arguments: argparse.Namespace):
@@ -47,9 +55,15 @@ def parameters_from_arguments(arguments: argparse.Namespace):
 
     if arguments.config is not None and arguments.preset is not None:
         raise ValueError("give either --config or --preset, not both")
-    base = load_toml(arguments.config) if arguments.config is not None else preset(arguments.preset or "quick")
-    changes = {key: getattr(arguments, name) for name, key in _OVERRIDES.items()
-               if getattr(arguments, name) is not None}
+    geometry = getattr(arguments, "geometry", None)
+    if arguments.config is not None:
+        base = load_toml(arguments.config)
+        if geometry is not None and geometry != base.mesh.geometry:
+            base = base.replace(mesh__geometry=geometry)
+    else:  # a preset has sizes for each geometry
+        base = preset(arguments.preset or "quick", geometry or "periodic")
+    changes = {key: getattr(arguments, name, None) for name, key in _OVERRIDES.items()
+               if getattr(arguments, name, None) is not None}
     if arguments.seed is not None:
         changes["seed"] = arguments.seed
     return base.replace(**changes)
@@ -63,7 +77,8 @@ def run_command(arguments: argparse.Namespace) -> int:
     from mcepm.sim.runner import run_simulation
 
     parameters = parameters_from_arguments(arguments)
-    eps_y = nominal_yield_strain(parameters.material, parameters.loading)
+    eps_y = nominal_yield_strain(parameters.material, parameters.loading,
+                                 parameters.mesh.geometry)
     total = parameters.loading.strain_max / eps_y
     bar = tqdm(total=round(total, 3), unit="eps_y", disable=arguments.quiet,
                bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} eps_y [{elapsed}<{remaining}{postfix}]")
@@ -93,7 +108,8 @@ def export_command(arguments: argparse.Namespace) -> int:
     run = read_run(arguments.run_file)
     suffix = arguments.out.suffix
     if suffix == ".xyz":
-        eps_y = nominal_yield_strain(run.parameters.material, run.parameters.loading)
+        eps_y = nominal_yield_strain(run.parameters.material, run.parameters.loading,
+                                     run.parameters.mesh.geometry)
         width = arguments.strain_bin if arguments.strain_bin is not None else 0.05 * eps_y
         if not width > 0:
             raise ValueError(f"--strain-bin must be > 0, got {width!r}")

@@ -1,4 +1,5 @@
-"""P1 finite-element operators on a periodic mesh: strain-displacement matrix and stiffness.
+"""P1 finite-element operators on a periodic mesh (or a rectangle, whose image shifts are all zero):
+strain-displacement matrix and stiffness.
 
 Degrees of freedom
 ------------------
@@ -25,11 +26,15 @@ from skfem.models.elasticity import linear_elasticity
 
 from mcepm.sim.constitutive import ElasticModuli
 from mcepm.sim.mesh import PeriodicMesh
+from mcepm.sim.mesh_rectangle import RectangleMesh
+
+#: The meshes these operators accept (a rectangle is a mesh without periodic images).
+MESH_TYPES = (PeriodicMesh, RectangleMesh)
 
 
 def _require(mesh, moduli=None):
-    if not isinstance(mesh, PeriodicMesh):
-        raise TypeError(f"mesh must be a PeriodicMesh, got {type(mesh).__name__}")
+    if not isinstance(mesh, MESH_TYPES):
+        raise TypeError(f"mesh must be a PeriodicMesh or RectangleMesh, got {type(mesh).__name__}")
     if moduli is not None and not isinstance(moduli, ElasticModuli):
         raise TypeError(f"moduli must be an ElasticModuli, got {type(moduli).__name__}")
 

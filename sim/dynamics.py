@@ -34,6 +34,7 @@ import numpy as np
 from mcepm.sim import kernels
 from mcepm.sim.material import draw_cohesion, draw_stress_drop, strength, stress_invariants
 from mcepm.sim.model import Model, ModelState, WorkingState
+from mcepm.sim.next_yield import strain_to_next_yield_general
 
 
 @dataclass(frozen=True)
@@ -62,17 +63,22 @@ def _friction(model: Model) -> tuple[float, float]:
 
 def strain_to_next_yield(model: Model, state: ModelState | WorkingState) -> tuple[float, int]:
     """Smallest strain increment ``x >= 0`` that brings an elastic element to ``f_y = 0``, and that
-    element. Uses the stable root ``x = -C / (B + sqrt(B^2 - A C))`` of ``A x^2 + 2 B x + C = 0``
+    element. Biaxial sample: :func:`mcepm.sim.next_yield.strain_to_next_yield_general` (the
+    pressure changes along the path). Periodic cell: the stable root ``x = -C / (B + sqrt(B^2 - A C))`` of ``A x^2 + 2 B x + C = 0``
     with ``A = |d tau/d eps|^2``, ``B = tau . d tau/d eps``, ``C = tau_m^2 - S^2 (< 0 below yield)``.
     """
+    if model.biaxial:  # the loading raises the pressure: the strength moves too
+        return strain_to_next_yield_general(state.stress, state.cohesion, state.active,
+                                            model.loading_rate, *_friction(model))
     rate = model.stress_per_strain
     return kernels.strain_to_next_yield(state.stress, state.cohesion, state.active,
                                         0.5 * (rate[0] - rate[1]), rate[2], *_friction(model))
 
 
 def load_in_place(model: Model, work: WorkingState, d_strain: float) -> None:
-    """Advance the macroscopic shear strain of ``work`` by ``d_strain`` (uniform stress shift)."""
-    work.stress += d_strain * model.stress_per_strain[:, None]
+    """Advance the macroscopic strain of ``work`` by ``d_strain`` (a stress shift, uniform except
+    between rough platens)."""
+    work.stress += d_strain * model.loading_rate
     work.strain = work.strain + d_strain
 
 

@@ -11,6 +11,11 @@ Rigid translations, the only null space of the periodic ``K``, are removed by pi
 ``f`` sums to zero per component, the pin carries no reaction and the full system ``K u = f`` holds.
 Stresses do not depend on the pin.
 
+A sample with boundaries (:class:`~mcepm.sim.mesh_rectangle.RectangleMesh`) is solved with the
+homogeneous Dirichlet conditions ``u[fixed_dofs] = 0`` of :mod:`mcepm.sim.boundary` instead (its
+other edges traction-free for the fluctuation); the constrained dofs then carry reactions (the
+platen forces), so there only the free rows of ``K u = f`` hold.
+
 Array conventions are those of :mod:`mcepm.sim.constitutive` (component-major Voigt arrays of shape
 ``(3, n_el)``: strain ``[e_xx, e_yy, 2 e_xy]``, stress ``[s_xx, s_yy, s_xy]``) and
 :mod:`mcepm.sim.assembly` (fluctuation dofs interleaved by node, shape ``(2 n_nodes,)``).
@@ -22,6 +27,7 @@ import numpy as np
 from mcepm.sim.assembly import stiffness_matrix, strain_displacement_matrix
 from mcepm.sim.constitutive import ElasticModuli, strain_to_voigt
 from mcepm.sim.linear_solver import FactorizedSPD
+from mcepm.sim.assembly import MESH_TYPES
 from mcepm.sim.mesh import PeriodicMesh
 
 
@@ -45,21 +51,38 @@ class ElasticProblem:
         ``B``: fluctuation dofs to component-major Voigt element strains.
     stiffness : scipy.sparse.csr_matrix, shape ``(2 n_nodes, 2 n_nodes)``
         Periodic stiffness ``K`` (scikit-fem assembly), singular (translations).
-    free_dofs : slice
-        The unpinned dofs ``2, 3, ..., 2 n_nodes - 1`` (node 0 is pinned).
+    fixed_dofs : ndarray of int64 or None
+        Dofs held at zero (a sample with boundaries); None for the periodic cell (node 0 pinned).
+    free_dofs : slice or ndarray of int64
+        The unpinned dofs ``2, 3, ..., 2 n_nodes - 1`` (periodic: node 0 is pinned), else the
+        sorted complement of ``fixed_dofs``.
     factor : FactorizedSPD
         Factorisation of ``stiffness[free_dofs, free_dofs]``.
     backend : str
         Concrete factorisation backend.
     """
 
-    free_dofs = slice(2, None)
-
-    def __init__(self, mesh, moduli=ElasticModuli(), *, backend="auto"):
-        if not isinstance(mesh, PeriodicMesh):
-            raise TypeError(f"mesh must be a PeriodicMesh, got {type(mesh).__name__}")
+    def __init__(self, mesh, moduli=ElasticModuli(), *, backend="auto", fixed_dofs=None):
+        if not isinstance(mesh, MESH_TYPES):
+            raise TypeError(f"mesh must be a PeriodicMesh or RectangleMesh, got "
+                            f"{type(mesh).__name__}")
         if not isinstance(moduli, ElasticModuli):
             raise TypeError(f"moduli must be an ElasticModuli, got {type(moduli).__name__}")
+        if (fixed_dofs is None) != isinstance(mesh, PeriodicMesh):
+            raise ValueError("fixed_dofs: give them for a sample with boundaries, and only there "
+                             "(the periodic cell pins node 0 itself)")
+        if fixed_dofs is None:
+            self.fixed_dofs = None
+            self.free_dofs = slice(2, None)
+        else:
+            fixed = np.unique(np.asarray(fixed_dofs, dtype=np.int64))
+            if fixed.size == 0 or fixed[0] < 0 or fixed[-1] >= 2 * mesh.n_nodes:
+                raise ValueError(f"fixed_dofs must be non-empty dof ids in [0, {2 * mesh.n_nodes})")
+            fixed.setflags(write=False)
+            self.fixed_dofs = fixed
+            free = np.setdiff1d(np.arange(2 * mesh.n_nodes), fixed)
+            free.setflags(write=False)
+            self.free_dofs = free
         self.mesh = mesh
         self.moduli = moduli
         self.areas = mesh.areas()
@@ -67,7 +90,8 @@ class ElasticProblem:
         self.strain_matrix = strain_displacement_matrix(mesh)
         self._strain_matrix_t = self.strain_matrix.T.tocsr()
         self.stiffness = stiffness_matrix(mesh, moduli)
-        self.factor = FactorizedSPD(self.stiffness[self.free_dofs, self.free_dofs], backend)
+        self.factor = FactorizedSPD(self.stiffness[self.free_dofs][:, self.free_dofs].tocsr(),
+                                    backend)
 
     @property
     def backend(self):
@@ -118,8 +142,9 @@ class ElasticProblem:
 
         Parameters
         ----------
-        macro_voigt : ndarray, shape ``(3,)``
-            Macroscopic strain ``[E_xx, E_yy, 2 E_xy]``.
+        macro_voigt : ndarray, shape ``(3,)`` or ``(3, n_el)``
+            Macroscopic strain ``[E_xx, E_yy, 2 E_xy]``, uniform or per element (the loading
+            field of rough platens).
         u : ndarray, shape ``(2 n_nodes,)``
         eigen_voigt : ndarray, shape ``(3, n_el)``
 
@@ -129,7 +154,7 @@ class ElasticProblem:
         """
         elastic = self.element_strain(u)
         elastic -= eigen_voigt
-        elastic += macro_voigt[:, None]
+        elastic += macro_voigt[:, None] if macro_voigt.ndim == 1 else macro_voigt
         return self.moduli.hooke(elastic)
 
     def eigenstrain_load(self, eps_eig):
@@ -159,7 +184,7 @@ class ElasticProblem:
         Returns
         -------
         u : ndarray, shape ``(2 n_nodes,)``
-            Interleaved nodal fluctuation, zero at the pinned node 0.
+            Interleaved nodal fluctuation, zero at the pinned node 0 (or the fixed dofs).
         """
         load = np.asarray(load, dtype=float)
         if load.shape != (self.n_dofs,):
@@ -178,7 +203,7 @@ class ElasticProblem:
         Returns
         -------
         u : ndarray, shape ``(2 n_nodes,)``
-            Interleaved nodal fluctuation, zero at the pinned node 0.
+            Interleaved nodal fluctuation, zero at the pinned node 0 (or the fixed dofs).
         """
         return self.solve_load(self.load_from_voigt(self._eigenstrain_voigt(eps_eig)))
 
@@ -236,8 +261,9 @@ class ElasticProblem:
         return u, self.stress_from_voigt(macro_voigt, u, eigen_voigt)
 
     def equilibrium_residual(self, u, eps_eig):
-        """Relative residual ``||K u - f|| / ||f||`` of the full periodic system (inf if ``f = 0``
-        and ``K u != 0``, 0 if both vanish).
+        """Relative residual ``||K u - f|| / ||f||`` over the free dofs (all of them for the
+        periodic cell; the fixed ones carry reactions) (inf if ``f = 0`` and ``K u != 0``, 0 if
+        both vanish).
 
         Parameters
         ----------
@@ -249,8 +275,9 @@ class ElasticProblem:
         float
         """
         load = self.eigenstrain_load(eps_eig)
-        residual = float(np.linalg.norm(self.stiffness @ self._fluctuation(u) - load))
-        scale = float(np.linalg.norm(load))
+        rows = slice(None) if self.fixed_dofs is None else self.free_dofs
+        residual = float(np.linalg.norm((self.stiffness @ self._fluctuation(u) - load)[rows]))
+        scale = float(np.linalg.norm(load[rows]))
         if scale == 0.0:
             return 0.0 if residual == 0.0 else float("inf")
         return residual / scale

@@ -3,12 +3,19 @@
 :class:`Model` holds everything that does not change during a run; :class:`ModelState` everything
 that does. Step functions in :mod:`mcepm.sim.dynamics` map ``(model, state, rng) -> state``.
 
-Loading: the macroscopic strain is ``E(eps) = -(p / 2K) I + eps * R(beta) (e1 e1 - e2 e2) R(beta)^T``
-(confining pressure ``p`` from the volumetric part; area-preserving axial shear ``eps`` along the
-loading axes rotated by ``beta`` from the box axes). A uniform eigenstrain produces no fluctuation,
-so changing ``eps`` shifts every element stress by the same ``C : dE`` without a solve.
-Macroscopic stresses are reported in the loading frame: ``sigma_load + i sigma_xy_load =
-(sigma + i sigma_xy) exp(-2 i beta)``; ``p`` is frame independent.
+Loading of the periodic cell: the macroscopic strain is ``E(eps) = -(p / 2K) I + eps * R(beta)
+(e1 e1 - e2 e2) R(beta)^T`` (confining pressure ``p`` from the volumetric part; area-preserving
+axial shear ``eps`` along the loading axes rotated by ``beta`` from the box axes). A uniform
+eigenstrain produces no fluctuation, so changing ``eps`` shifts every element stress by the same
+``C : dE`` without a solve. Macroscopic stresses are reported in the loading frame:
+``sigma_load + i sigma_xy_load = (sigma + i sigma_xy) exp(-2 i beta)``; ``p`` is frame independent.
+
+Loading of the biaxial sample (``mesh.geometry = "biaxial"``, :mod:`mcepm.sim.boundary`): ``eps``
+is the axial shortening ``eps_a`` and ``E(eps) = -(p / 2K) I + eps D`` with the uniaxial strain
+``D`` (frictionless platens, uniform) or the element field ``D + B w_1`` (rough platens); again no
+solve per step. With the extension axis x (lateral) and the compression axis y, the reported
+``sigma`` is ``q = (sigma_1 - sigma_3)/2`` and ``p`` is ``s = (sigma_1 + sigma_3)/2`` (compression
+positive); :meth:`Model.biaxial_record` adds ``eps_v``, ``sigma_1`` and ``sigma_3``.
 """
 from __future__ import annotations
 
@@ -17,9 +24,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mcepm.sim import boundary
 from mcepm.sim.constitutive import ElasticModuli
 from mcepm.sim.elasticity import ElasticProblem
 from mcepm.sim.mesh import PeriodicMesh, build_periodic_mesh
+from mcepm.sim.mesh_rectangle import RectangleMesh, build_rectangle_mesh
 from mcepm.sim.parameters import RunParameters
 from mcepm.sim.response import StressResponse
 
@@ -31,20 +40,21 @@ class Model:
     Attributes
     ----------
     parameters : RunParameters
-    mesh : PeriodicMesh
+    mesh : PeriodicMesh or RectangleMesh
     problem : ElasticProblem
     response : StressResponse
     areas : ndarray ``(n_el,)``; total_area : float
     macro_base : ndarray ``(3,)``
         Voigt macroscopic strain at ``eps = 0`` (the confinement).
-    macro_direction : ndarray ``(3,)``
-        Voigt ``dE/d eps`` (traceless, unit axial shear along the loading axes).
-    stress_per_strain : ndarray ``(3,)``
-        Uniform Voigt stress change per unit ``eps`` (``C : dE/d eps``).
+    macro_direction : ndarray ``(3,)`` or ``(3, n_el)``
+        Voigt ``dE/d eps``: traceless unit axial shear along the loading axes (periodic), the
+        uniaxial strain ``D`` (biaxial, frictionless platens) or its field (rough platens).
+    stress_per_strain : ndarray ``(3,)`` or ``(3, n_el)``
+        Voigt stress change per unit ``eps`` (``C : dE/d eps``), uniform or per element.
     """
 
     parameters: RunParameters
-    mesh: PeriodicMesh
+    mesh: PeriodicMesh | RectangleMesh
     problem: ElasticProblem
     response: StressResponse
     areas: np.ndarray
@@ -58,9 +68,34 @@ class Model:
         """Number of elements (the blocks of the model)."""
         return self.mesh.n_el
 
+    @property
+    def biaxial(self) -> bool:
+        """Whether the sample is the biaxial test's (platens and membrane) or the periodic cell."""
+        return self.parameters.mesh.geometry == "biaxial"
+
+    @property
+    def loading_rate(self) -> np.ndarray:
+        """:attr:`stress_per_strain` shaped to add to a stress ``(3, n_el)``: ``(3, 1)`` or
+        ``(3, n_el)``."""
+        rate = self.stress_per_strain
+        return rate[:, None] if rate.ndim == 1 else rate
+
+    def biaxial_record(self, stress: np.ndarray, eigenstrain: np.ndarray) -> tuple:
+        """``(eps_v, sigma_1, sigma_3)`` of a biaxial sample: the area change from the confined
+        reference (> 0 dilation), and the axial and lateral mean stresses (compression positive;
+        ``sigma_1`` is the platen force per unit width, ``sigma_3 = p`` by equilibrium)."""
+        mean = stress @ self.areas / self.total_area
+        eps_v = boundary.macroscopic_volumetric_strain(stress, eigenstrain, self.areas,
+                                                       self.problem.moduli,
+                                                       self.parameters.loading.pressure)
+        return eps_v, float(-mean[1]), float(-mean[0])
+
     def macro_strain(self, strain: float) -> np.ndarray:
-        """Voigt macroscopic strain ``E(eps)``, shape ``(3,)``."""
-        return self.macro_base + strain * self.macro_direction
+        """Voigt macroscopic strain ``E(eps)``, shape ``(3,)`` (or ``(3, n_el)``, rough platens)."""
+        direction = self.macro_direction
+        if direction.ndim == 1:
+            return self.macro_base + strain * direction
+        return self.macro_base[:, None] + strain * direction
 
     def exact_stress(self, strain: float, eigenstrain: np.ndarray) -> np.ndarray:
         """Element stresses ``(3, n_el)`` by a full solve for Voigt eigenstrains ``(3, n_el)``."""
@@ -82,24 +117,37 @@ def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
     """Mesh (from a generator seeded by ``parameters.seed``), factorise, and set the loading path."""
     mesh_rng = np.random.default_rng([parameters.seed, 0])
     mesh_parameters = parameters.mesh
-    mesh = build_periodic_mesh(mesh_parameters.n, lx=mesh_parameters.lx, ly=mesh_parameters.ly,
-                               rng=mesh_rng, smoothing_sweeps=mesh_parameters.smoothing_sweeps)
+    material = parameters.material
+    moduli = ElasticModuli(mu=material.mu, K=material.K)
+    if mesh_parameters.geometry == "biaxial":
+        mesh = build_rectangle_mesh(mesh_parameters.n, lx=mesh_parameters.lx,
+                                    ly=mesh_parameters.height, rng=mesh_rng,
+                                    smoothing_sweeps=mesh_parameters.smoothing_sweeps)
+        platens = parameters.loading.platen_mode()
+        problem = ElasticProblem(mesh, moduli, backend=backend,
+                                 fixed_dofs=boundary.fixed_dofs(mesh, platens))
+        direction = boundary.uniaxial_direction(moduli) if platens == "frictionless" \
+            else boundary.rough_loading_strain(problem)
+    else:
+        mesh = build_periodic_mesh(mesh_parameters.n, lx=mesh_parameters.lx,
+                                   ly=mesh_parameters.ly, rng=mesh_rng,
+                                   smoothing_sweeps=mesh_parameters.smoothing_sweeps)
+        problem = ElasticProblem(mesh, moduli, backend=backend)
+        beta = parameters.loading.beta
+        direction = np.array([np.cos(2 * beta), -np.cos(2 * beta), 2.0 * np.sin(2 * beta)])
     probes = parameters.output.probe_elements
     if probes and max(probes) >= mesh.n_el:
         raise ValueError(f"output.probe_elements must lie in [0, {mesh.n_el}) for this mesh, "
                          f"got {max(probes)}")
-    material = parameters.material
-    moduli = ElasticModuli(mu=material.mu, K=material.K)
-    problem = ElasticProblem(mesh, moduli, backend=backend)
     response = StressResponse(problem, volumetric=material.dilatancy > 0,
                               cache_bytes=parameters.dynamics.cache_megabytes * 2**20)
-    beta = parameters.loading.beta
     volumetric = -parameters.loading.pressure / (2.0 * material.K)
     base = np.array([volumetric, volumetric, 0.0])
-    direction = np.array([np.cos(2 * beta), -np.cos(2 * beta), 2.0 * np.sin(2 * beta)])
+    stress_per_strain = moduli.hooke(direction[:, None])[:, 0] if direction.ndim == 1 \
+        else moduli.hooke(direction)
     areas = mesh.areas()
     return Model(parameters, mesh, problem, response, areas, float(areas.sum()), base, direction,
-                 moduli.hooke(direction[:, None])[:, 0])
+                 stress_per_strain)
 
 
 @dataclass(frozen=True, eq=False)

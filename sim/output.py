@@ -5,7 +5,9 @@ Layout (``FORMAT_VERSION = 1``)::
     /                  attrs: provenance (mcepm_version, git_revision, created_utc, python,
                        parameters (JSON), seed), status ("complete" | "checkpoint"), format_version
     /mesh              nodes (n_nodes, 2), triangles (n_el, 3), shifts (n_el, 3, 2), centroids
-                       (n_el, 2), areas (n_el,); attrs lx, ly and the mesh quality report
+                       (n_el, 2), areas (n_el,); a biaxial sample also boundary_bottom,
+                       boundary_top, boundary_left, boundary_right (node ids along each side);
+                       attrs lx, ly, geometry and the mesh quality report
     /records           stress-strain columns, event log and avalanches (see mcepm.sim.records)
     /snapshots/000000  stress (3, n_el), eigenstrain (3, n_el), cohesion, active, plastic_strain,
                        event_count (n_el,); attr strain
@@ -56,7 +58,10 @@ def write_run(path: str | Path, model: Model, state: ModelState, rng: np.random.
                              ("areas", model.areas)):
             _dataset(mesh_group, name, values)
         mesh_group.attrs.update({"lx": mesh.lx, "ly": mesh.ly,
+                                 "geometry": parameters.mesh.geometry,
                                  **{k: v for k, v in dataclasses.asdict(mesh_quality(mesh)).items()}})
+        for side, nodes in getattr(mesh, "boundary", {}).items():
+            _dataset(mesh_group, f"boundary_{side}", nodes)
         records = handle.create_group("records")
         for name, values in recorder.to_arrays().items():
             _dataset(records, name, values)

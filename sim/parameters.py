@@ -17,6 +17,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 PROTOCOLS = ("quasistatic", "overdamped")
+GEOMETRIES = ("periodic", "biaxial")
+PLATENS = ("frictionless", "rough")
+#: H/W of the biaxial sample when ``mesh.aspect`` is not set (Desrues-type samples, design notes).
+DEFAULT_ASPECT = 2.0
 
 
 def _real(owner: str, name: str, value, low=None, high=None, *, low_open=False, high_open=False):
@@ -48,18 +52,45 @@ def _set(instance, name, value):
 
 @dataclass(frozen=True)
 class MeshParameters:
-    """Periodic ``lx x ly`` cell meshed with about ``2 n^2`` P1 triangles (``h = sqrt(lx ly)/n``)."""
+    """The sample and its irregular P1 mesh.
+
+    ``geometry = "periodic"`` (default, the paper's): an ``lx x ly`` periodic cell with about
+    ``2 n^2`` triangles (``h = sqrt(lx ly)/n``). ``geometry = "biaxial"``: the plane-strain sample of
+    a biaxial test (:mod:`mcepm.sim.boundary`), ``W = lx`` wide and ``H = aspect W`` tall
+    (``aspect`` default :data:`DEFAULT_ASPECT`), ``n`` cells across ``W`` (``h = W / n``); ``ly`` is
+    the periodic cell's and must keep its default there, and ``aspect`` is the biaxial sample's.
+    """
 
     n: int = 80
     lx: float = 1.0
     ly: float = 1.0
     smoothing_sweeps: int = 20
+    geometry: str = "periodic"
+    aspect: float | None = None
 
     def __post_init__(self):
         _set(self, "n", _integer("mesh", "n", self.n, 8))
         _set(self, "lx", _real("mesh", "lx", self.lx, 0.0, low_open=True))
         _set(self, "ly", _real("mesh", "ly", self.ly, 0.0, low_open=True))
         _set(self, "smoothing_sweeps", _integer("mesh", "smoothing_sweeps", self.smoothing_sweeps, 0))
+        if self.geometry not in GEOMETRIES:
+            raise ValueError(f"mesh.geometry must be one of {GEOMETRIES}, got {self.geometry!r}")
+        if self.aspect is not None:
+            _set(self, "aspect", _real("mesh", "aspect", self.aspect, 0.0, low_open=True))
+        if self.geometry == "periodic" and self.aspect is not None:
+            raise ValueError("mesh.aspect is the biaxial sample's H/W; it needs "
+                             "mesh.geometry = 'biaxial' (the periodic cell uses mesh.lx, mesh.ly)")
+        if self.geometry == "biaxial" and self.ly != 1.0:
+            raise ValueError(f"mesh.ly is the periodic cell's height; the biaxial sample is "
+                             f"mesh.lx wide and mesh.aspect x mesh.lx tall (got mesh.ly = "
+                             f"{self.ly!r})")
+
+    @property
+    def height(self) -> float:
+        """The sample height: ``ly`` (periodic) or ``aspect lx`` (biaxial)."""
+        if self.geometry == "periodic":
+            return self.ly
+        return (DEFAULT_ASPECT if self.aspect is None else self.aspect) * self.lx
 
 
 @dataclass(frozen=True)
@@ -105,7 +136,14 @@ class MaterialParameters:
 
 @dataclass(frozen=True)
 class LoadingParameters:
-    """Confinement and area-preserving axial shear ``E = eps R(beta)(e1 e1 - e2 e2)R(beta)^T``.
+    """Confinement and loading.
+
+    Periodic cell: area-preserving axial shear ``E = eps R(beta)(e1 e1 - e2 e2)R(beta)^T``.
+    Biaxial sample: ``strain_max`` is the final axial shortening ``eps_a`` of the platens, the
+    sides carry the constant confining traction ``-pressure n``; ``platens`` is
+    ``"frictionless"`` (default) or ``"rough"`` and is refused for the periodic cell, as are
+    ``beta_deg != 0`` and ``pressure < 0`` for the biaxial sample (its loading axis is the box's
+    y axis; a membrane cannot pull).
 
     ``pressure`` (units of ``cohesion_mean``) is set by the imposed volumetric strain
     ``-pressure/(2K) I``; the area stays constant afterwards. ``beta_deg`` rotates the loading axes
@@ -117,11 +155,18 @@ class LoadingParameters:
     pressure: float = 8.0
     beta_deg: float = 0.0
     strain_max: float = 16.0
+    platens: str | None = None
 
     def __post_init__(self):
         _set(self, "pressure", _real("loading", "pressure", self.pressure))
         _set(self, "beta_deg", _real("loading", "beta_deg", self.beta_deg, -90.0, 90.0))
         _set(self, "strain_max", _real("loading", "strain_max", self.strain_max, 0.0, low_open=True))
+        if self.platens is not None and self.platens not in PLATENS:
+            raise ValueError(f"loading.platens must be one of {PLATENS}, got {self.platens!r}")
+
+    def platen_mode(self) -> str:
+        """The platens of a biaxial sample: ``platens`` or ``"frictionless"`` when not set."""
+        return self.platens or "frictionless"
 
     @property
     def beta(self) -> float:
@@ -227,6 +272,17 @@ class RunParameters:
             if not isinstance(getattr(self, name), kind):
                 raise ValueError(f"{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
         _set(self, "seed", _integer("run", "seed", self.seed, 0))
+        loading = self.loading
+        if self.mesh.geometry == "periodic" and loading.platens is not None:
+            raise ValueError("loading.platens applies to mesh.geometry = 'biaxial' only; the "
+                             "periodic cell has no platens")
+        if self.mesh.geometry == "biaxial":
+            if loading.beta_deg != 0.0:
+                raise ValueError(f"loading.beta_deg must be 0 for mesh.geometry = 'biaxial' (the "
+                                 f"platens fix the loading axis), got {loading.beta_deg!r}")
+            if loading.pressure < 0.0:
+                raise ValueError(f"loading.pressure must lie in [0, inf) for mesh.geometry = "
+                                 f"'biaxial' (a membrane cannot pull), got {loading.pressure!r}")
 
     def to_dict(self) -> dict:
         """Nested plain dict (TOML/JSON-able) of all parameters."""
@@ -275,23 +331,44 @@ def load_toml(path: str | Path) -> RunParameters:
     return RunParameters.from_dict(data)
 
 
-def nominal_yield_strain(material: MaterialParameters, loading: LoadingParameters) -> float:
-    """``eps_y`` estimate ``(p sin(phi) + c_mean cos(phi)) / (2 mu)`` used to scale presets.
+def nominal_yield_strain(material: MaterialParameters, loading: LoadingParameters,
+                         geometry: str = "periodic") -> float:
+    """The strain unit ``eps_y`` of presets, sweeps (``strain_unit = "eps_y"``) and progress bars.
 
-    The paper's ``eps_y = sigma_y/(2 mu)`` uses the *measured* strength; this local-strength estimate
-    is only a unit for presets and progress display.
+    Periodic cell: ``(p sin(phi) + c_mean cos(phi)) / (2 mu)``, the shear strain at which a uniform
+    sample of mean cohesion yields (the paper's ``eps_y = sigma_y/(2 mu)`` uses the *measured*
+    strength; this local-strength estimate is only a unit). Biaxial sample: the axial shortening
+    at which a uniform sample of mean cohesion yields, ``2 q_y / E'`` with
+    ``q_y = (p sin(phi) + c_mean cos(phi)) / (1 - sin(phi))`` (the mean stress ``s = p + q``
+    rises with the deviator ``q``) and ``E' = 4 K mu / (K + mu)``; measured peaks lie near
+    ``0.6`` of it (disorder: weak elements yield first).
     """
+    if geometry not in GEOMETRIES:
+        raise ValueError(f"geometry must be one of {GEOMETRIES}, got {geometry!r}")
     strength = loading.pressure * math.sin(material.phi) + material.cohesion_mean * math.cos(material.phi)
-    return max(strength, material.cohesion_mean * math.cos(material.phi)) / (2.0 * material.mu)
+    strength = max(strength, material.cohesion_mean * math.cos(material.phi))
+    if geometry == "periodic":
+        return strength / (2.0 * material.mu)
+    young = 4.0 * material.K * material.mu / (material.K + material.mu)
+    return 2.0 * strength / (1.0 - math.sin(material.phi)) / young
 
 
-def preset(name: str) -> RunParameters:
-    """Named presets: ``quick`` (n = 32, < 1 min on 2 cores, still shows a peak and softening at
-    p = 8, phi = 65) and ``paper`` (the paper's n = 80, to 4 eps_y)."""
-    base = RunParameters()
-    eps_y = nominal_yield_strain(base.material, base.loading)
-    if name == "quick":
-        return base.replace(mesh__n=32, loading__strain_max=3.0 * eps_y)
-    if name == "paper":
-        return base.replace(mesh__n=80, loading__strain_max=4.0 * eps_y)
-    raise ValueError(f"preset must be one of ('quick', 'paper'), got {name!r}")
+#: Preset sizes, in units of :func:`nominal_yield_strain`: ``name -> geometry -> (n, strain_max)``.
+#: Periodic ``quick``: n = 32, < 1 min on 2 cores, a peak and softening at p = 8, phi = 65;
+#: ``paper``: the paper's n = 80, to 4 eps_y. Biaxial (1 x 2 sample, ``n`` across the width):
+#: ``quick`` n = 24 (2 x 24 x 48 elements, about the periodic quick's count) to 1.5 eps_y (the peak
+#: is near 0.6 eps_y, a band has formed by 1.2); ``paper`` n = 64 to 2 eps_y.
+PRESET_SIZES = {"quick": {"periodic": (32, 3.0), "biaxial": (24, 1.5)},
+                "paper": {"periodic": (80, 4.0), "biaxial": (64, 2.0)}}
+
+
+def preset(name: str, geometry: str = "periodic") -> RunParameters:
+    """Named presets :data:`PRESET_SIZES` (``quick``, ``paper``) of either geometry."""
+    if name not in PRESET_SIZES:
+        raise ValueError(f"preset must be one of {tuple(PRESET_SIZES)}, got {name!r}")
+    if geometry not in GEOMETRIES:
+        raise ValueError(f"geometry must be one of {GEOMETRIES}, got {geometry!r}")
+    n, strain_frac = PRESET_SIZES[name][geometry]
+    base = RunParameters().replace(mesh__geometry=geometry)
+    eps_y = nominal_yield_strain(base.material, base.loading, geometry)
+    return base.replace(mesh__n=n, loading__strain_max=strain_frac * eps_y)

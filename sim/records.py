@@ -12,6 +12,10 @@ writer stores) and :meth:`RunRecorder.from_arrays` rebuilds a recorder from them
   ``start_strain``, ``start_element``, ``start_tension`` (started with ``p < 0``).
 * avalanches: ``avalanche_substep`` (sub-step count when it was triggered), ``avalanche_strain``,
   ``avalanche_element`` (the triggering element).
+* biaxial sample only (:attr:`Model.biaxial`), one entry per stress-strain row: ``eps_v``
+  (area change from the confined reference, > 0 dilation), ``sigma_1`` (platen force per unit
+  width) and ``sigma_3`` (lateral mean stress, ``= p`` by equilibrium), compression positive;
+  ``strain`` is then the axial shortening ``eps_a``, ``sigma`` is ``q`` and ``p`` is ``s``.
 * probes: ``probe_stress`` ``(n_rows, 3, n_probes)``, the Voigt stress of ``output.probe_elements``
   at every stress-strain row (e.g. one element's stress trajectory, paper Fig. 2).
 * snapshots: full element fields at requested strains.
@@ -29,6 +33,7 @@ EVENT_DTYPES = (np.int64, np.float64, np.int32, np.float64, bool)
 START_FIELDS = ("start_substep", "start_strain", "start_element", "start_tension")
 START_DTYPES = (np.int64, np.float64, np.int32, bool)
 AVALANCHE_FIELDS = ("avalanche_substep", "avalanche_strain", "avalanche_element")
+BIAXIAL_COLUMNS = ("eps_v", "sigma_1", "sigma_3")
 SNAPSHOT_FIELDS = ("stress", "eigenstrain", "cohesion", "active", "plastic_strain", "event_count")
 
 
@@ -42,6 +47,7 @@ class RunRecorder:
         self.avalanches: list[tuple[int, float, int]] = []
         self.snapshots: list[dict[str, np.ndarray]] = []
         self.probe_stress: list[np.ndarray] = []
+        self.biaxial_rows: list[tuple[float, float, float]] = []
 
     def record_stress(self, model: Model, state: ModelState) -> None:
         """Append the macroscopic stress of ``state``."""
@@ -51,6 +57,8 @@ class RunRecorder:
         probes = model.parameters.output.probe_elements
         if probes:
             self.probe_stress.append(state.stress[:, list(probes)])
+        if model.biaxial:
+            self.biaxial_rows.append(model.biaxial_record(state.stress, state.eigenstrain))
 
     def record_substep(self, model: Model, state: ModelState, record: SubstepRecord) -> None:
         """Append one sub-step: its plastic increments and the stress after it."""
@@ -98,6 +106,9 @@ class RunRecorder:
         arrays["avalanche_element"] = avalanche[:, 2].astype(np.int64)
         if self.probe_stress:
             arrays["probe_stress"] = np.stack(self.probe_stress)
+        if self.biaxial_rows:
+            extra = np.array(self.biaxial_rows, dtype=np.float64).reshape(-1, len(BIAXIAL_COLUMNS))
+            arrays.update({name: extra[:, i] for i, name in enumerate(BIAXIAL_COLUMNS)})
         return arrays
 
     @classmethod
@@ -117,4 +128,7 @@ class RunRecorder:
         recorder.snapshots = list(snapshots)
         if "probe_stress" in arrays:
             recorder.probe_stress = list(arrays["probe_stress"])
+        if BIAXIAL_COLUMNS[0] in arrays:
+            recorder.biaxial_rows = [(float(a), float(b), float(c)) for a, b, c in
+                                     zip(*(arrays[name] for name in BIAXIAL_COLUMNS))]
         return recorder

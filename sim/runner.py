@@ -75,10 +75,19 @@ MODEL_REVISION = 2  # 2: preparation falls back to global halving
 _SPEED_ONLY = (("dynamics", "cache_megabytes"), ("output", "checkpoint_seconds"))
 
 
+#: Parameters added after the first cache keys were made, with the value that reproduces the
+#: earlier model: left out of the key while they have it, so earlier cached runs stay valid.
+_ADDED_WITH_DEFAULT = ((("mesh", "geometry"), "periodic"), (("mesh", "aspect"), None),
+                       (("loading", "platens"), None))
+
+
 def _result_defining(parameters: RunParameters) -> dict:
     data = parameters.to_dict()
     for section, name in _SPEED_ONLY:
         data[section].pop(name)
+    for (section, name), default in _ADDED_WITH_DEFAULT:
+        if data[section][name] == default:
+            data[section].pop(name)
     return data
 
 

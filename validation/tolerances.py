@@ -24,6 +24,21 @@ THETA_MAX_TOLERANCE_DEG = 2.0
 #: (tests/test_validation_bands.py), so no bias bracket is added.
 THETA_SH_TOLERANCE_DEG = 3.0
 
+#: Biaxial rows (``theta_sh_biaxial_*``, ``theta_max_biaxial_phi65``), fixed in session 4 before any
+#: biaxial angle was computed: the same allowances as the periodic rows. theta_sh: +-3 deg, the
+#: statistics of a handful of samples (no box quantisation here, but several bands of both
+#: orientations per sample, and reflections at frictionless platens); theta_max: +-2 deg plus the
+#: harmonic estimator's lobe-bias bracket on the window's own grid and annulus.
+THETA_SH_BIAXIAL_TOLERANCE_DEG = THETA_SH_TOLERANCE_DEG
+THETA_MAX_BIAXIAL_TOLERANCE_DEG = THETA_MAX_TOLERANCE_DEG
+
+#: Width, in element sizes h, of the boundary layer left out of every biaxial measurement. Why
+#: 4 h: elements within about 2 h of a side are the mesh's boundary layer (their self-response and
+#: stress are set by the platen or membrane condition, not the bulk), and the estimators' annuli
+#: start at 3-4 h, so with a 4 h margin every counted event sits at least 4 h inside. Changeable
+#: (``AnalysisSettings.window_margin_h``) to show whether a row depends on it.
+BIAXIAL_MARGIN_H = 4.0
+
 #: A late-activity persistence (Pearson correlation of two consecutive 0.5 eps_y windows) whose
 #: 90% interval lies above this value is called a permanent band: a third of the variance of the
 #: late activity map is then shared across windows, where uncorrelated activity gives ~0. It is a
@@ -38,5 +53,6 @@ PAPER = {"theta_max_phi65": 52.0, "theta_sh_phi65": 59.0, "phi_r": 40.0, "c_r": 
          "theta_mc": 65.0, "sigma_y_p8": 8.0, "peak_strain_p8": 1.0}
 
 
-__all__ = ["FAR_FIELD_TOLERANCE", "PAPER", "PERSISTENCE_THRESHOLD", "THETA_MAX_TOLERANCE_DEG",
-           "THETA_SH_TOLERANCE_DEG"]
+__all__ = ["BIAXIAL_MARGIN_H", "FAR_FIELD_TOLERANCE", "PAPER", "PERSISTENCE_THRESHOLD",
+           "THETA_MAX_BIAXIAL_TOLERANCE_DEG", "THETA_MAX_TOLERANCE_DEG",
+           "THETA_SH_BIAXIAL_TOLERANCE_DEG", "THETA_SH_TOLERANCE_DEG"]

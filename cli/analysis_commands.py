@@ -29,12 +29,16 @@ def register(commands) -> None:
                           help="comma-separated row families (far_field, theta_max_phi65, "
                                "theta_max_phi30, theta_max_phi0, theta_max_phi65_dilatancy0.2, "
                                "theta_sh_phi65, theta_sh_phi65_dilatancy0.2, theta_sh_phi30, "
-                               "stress_strain, envelope)")
+                               "stress_strain, envelope; opt-in: theta_sh_biaxial_phi65, "
+                               "theta_sh_biaxial_phi30, theta_max_biaxial_phi65, phi_r_biaxial, "
+                               "or 'biaxial' for all four)")
     validate.add_argument("--samples", type=int, default=None,
                           help="override the samples per beta (and per envelope pressure)")
     validate.add_argument("--betas", default=None,
                           help="override the loading angles, comma-separated degrees")
     validate.add_argument("--n", type=int, default=None, help="override the mesh resolution")
+    validate.add_argument("--biaxial-n", type=int, default=None,
+                          help="override the biaxial sample's resolution (elements across W)")
     validate.add_argument("--seed", type=int, default=None,
                           help="first seed of every run group and the bootstrap's seed (default 0): "
                                "a fresh seed repeats the suite on new samples")
@@ -171,7 +175,9 @@ def run_validate(arguments: argparse.Namespace) -> int:
         if arguments.samples < 1:
             raise ValueError(f"--samples must be >= 1, got {arguments.samples}")
         changes.update(prepeak_samples=arguments.samples, postpeak_samples=arguments.samples,
-                       envelope_samples=max(arguments.samples, 2))
+                       envelope_samples=max(arguments.samples, 2),
+                       biaxial_samples=arguments.samples,
+                       biaxial_envelope_samples=max(arguments.samples // 2, 2))
     if arguments.betas is not None:
         try:
             betas = tuple(float(b) for b in arguments.betas.split(",") if b.strip())
@@ -181,6 +187,8 @@ def run_validate(arguments: argparse.Namespace) -> int:
         changes.update(prepeak_betas=betas, postpeak_betas=betas)
     if arguments.n is not None:
         changes.update(n=arguments.n)
+    if arguments.biaxial_n is not None:
+        changes.update(biaxial_n=arguments.biaxial_n)
     if arguments.seed is not None:
         if arguments.seed < 0:
             raise ValueError(f"--seed must be >= 0, got {arguments.seed}")

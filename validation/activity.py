@@ -56,6 +56,9 @@ class RunGeometry:
         Mesh resolution parameter (``h = sqrt(lx ly) / n``).
     beta_deg : float
         Loading angle: the extension axis points ``beta_deg`` from the box x axis.
+    spacing : float or None
+        The element size where it is not ``sqrt(lx ly) / n``: a biaxial sample's measurement
+        window (``box`` is then the window, :mod:`mcepm.validation.window`).
     """
 
     centroids: np.ndarray
@@ -63,6 +66,7 @@ class RunGeometry:
     box: tuple[float, float]
     n: int
     beta_deg: float
+    spacing: float | None = None
 
     @property
     def n_el(self) -> int:
@@ -70,7 +74,9 @@ class RunGeometry:
 
     @property
     def h(self) -> float:
-        """Mesh spacing ``sqrt(lx ly) / n``."""
+        """Mesh spacing ``sqrt(lx ly) / n`` (or ``spacing`` when set)."""
+        if self.spacing is not None:
+            return self.spacing
         return math.sqrt(self.box[0] * self.box[1]) / self.n
 
     def element_map(self, cells_per_h: int = 4) -> NearestElementMap:
@@ -92,19 +98,31 @@ def run_geometry(run) -> RunGeometry:
                        beta_deg=float(run.parameters.loading.beta_deg))
 
 
+def strain_of_stress(parameters, stress: float) -> float:
+    """The elastic loading strain of a macroscopic shear stress: ``sigma / (2 mu)`` in the periodic
+    cell, ``2 q / E'`` (axial shortening, ``E' = 4 K mu / (K + mu)``) in a biaxial sample."""
+    material = parameters.material
+    if parameters.mesh.geometry == "biaxial":
+        young = 4.0 * material.K * material.mu / (material.K + material.mu)
+        return 2.0 * float(stress) / young
+    return float(stress) / (2.0 * material.mu)
+
+
 def measured_yield_strain(run) -> float:
-    """``eps_y = max(sigma) / (2 mu)`` of the run's stress-strain record (see module docstring)."""
+    """``eps_y = max(sigma) / (2 mu)`` of the run's stress-strain record (see module docstring);
+    for a biaxial sample ``2 max(q) / E'`` (:func:`strain_of_stress`)."""
     sigma = np.asarray(run.records["sigma"], dtype=float)
     if sigma.size == 0 or not np.max(sigma) > 0.0:
         raise ValueError("run: the stress-strain record has no positive shear stress")
-    return float(np.max(sigma)) / (2.0 * run.parameters.material.mu)
+    return strain_of_stress(run.parameters, float(np.max(sigma)))
 
 
 def nominal_yield_strain(run) -> float:
     """The a-priori ``eps_y`` of :func:`mcepm.sim.parameters.nominal_yield_strain`."""
     from mcepm.sim.parameters import nominal_yield_strain as nominal
 
-    return float(nominal(run.parameters.material, run.parameters.loading))
+    return float(nominal(run.parameters.material, run.parameters.loading,
+                         run.parameters.mesh.geometry))
 
 
 def _starts(run, exclude_tension: bool) -> tuple[np.ndarray, np.ndarray]:

@@ -10,6 +10,11 @@ Run groups (all at ``p = 8`` unless stated, local friction ``phi``, dilatancy ``
   ``phi65_dilatancy0.2`` and ``phi30``.
 * ``envelope:p<P>`` -- ``phi = 65``, ``beta = 0``, pressures ``envelope_pressures``, runs as long as
   the post-peak ones; with the ``postpeak:phi65`` runs (``p = 8``) they give the failure envelope.
+* ``biaxial:<case>`` (opt-in families, :data:`BIAXIAL_FAMILIES`) -- the biaxial test's 1 x 2 sample
+  (frictionless platens, ``biaxial_n`` across), ``biaxial_samples`` runs to
+  ``biaxial_strain_frac`` nominal biaxial ``eps_y``; cases ``phi65``, ``phi30``; with
+  ``biaxial_envelope:p<P>`` (``phi = 65``) the biaxial envelope. No loading angle: the band
+  direction is free.
 
 Every group with an angle observable spreads its runs over several loading angles ``beta``
 (the periodic box only admits band directions ``atan(k ly / (m lx))``) and angles are reduced in
@@ -55,9 +60,14 @@ POSTPEAK_CASES = (Case("phi65", 65.0), Case("phi65_dilatancy0.2", 65.0, 0.2),
                   Case("phi30", 30.0))
 
 
+#: Cases of the biaxial test (``biaxial:<case>``: p = 8, runs through the peak into the residual
+#: regime; they give theta_sh, the final band, theta_max before the peak, and with
+#: ``biaxial_envelope:p<P>`` the envelope).
+BIAXIAL_CASES = (Case("phi65", 65.0), Case("phi30", 30.0))
+
 #: Run parameters set by the plan (``section.name``); ``SuitePreset.overrides`` refuses them.
 PLAN_OWNED = ("mesh.n", "loading.pressure", "loading.beta_deg", "loading.strain_max",
-              "material.phi_deg", "material.dilatancy", "seed")
+              "material.phi_deg", "material.dilatancy", "seed", "mesh.geometry")
 
 
 @dataclass(frozen=True)
@@ -83,10 +93,23 @@ class SuitePreset:
     n_boot: int = 400
     seed: int = 0
     overrides: tuple[tuple[str, object], ...] = ()
+    # the biaxial families (opt-in: ``only``): sample width resolution, samples per case, final
+    # axial strain in nominal biaxial eps_y (mcepm.sim.parameters.nominal_yield_strain), samples
+    # per extra envelope pressure
+    biaxial_n: int = 24
+    biaxial_samples: int = 4
+    biaxial_strain_frac: float = 1.5
+    biaxial_envelope_samples: int = 2
 
     def __post_init__(self):
         if self.overrides:
             object.__setattr__(self, "overrides", _checked_overrides(self.overrides))
+        for name, low in (("biaxial_n", 8), ("biaxial_samples", 1), ("biaxial_envelope_samples", 1)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+        if not self.biaxial_strain_frac > 0:
+            raise ValueError(f"biaxial_strain_frac must be > 0, got {self.biaxial_strain_frac!r}")
 
     def replace(self, **changes) -> "SuitePreset":
         return dataclasses.replace(self, **changes)
@@ -104,11 +127,13 @@ PRESETS = {
                          prepeak_samples=2, prepeak_strain_frac=1.5,
                          postpeak_betas=(0.0, 15.0, 30.0), postpeak_samples=2,
                          postpeak_strain_frac=3.0, envelope_samples=3, n_boot=400),
-    # paper: the paper's n = 80 and 16 samples per pressure, to 4 eps_y; hours of CPU.
+    # paper: the paper's n = 80 and 16 samples per pressure, to 4 eps_y; hours of CPU. Biaxial:
+    # n = 80 across the 1 x 2 sample's width (h = L/80 as in the paper's cell), 8 samples.
     "paper": SuitePreset(name="paper", n=80, prepeak_betas=(0.0, 15.0, 30.0, 45.0),
                          prepeak_samples=4, prepeak_strain_frac=1.5,
                          postpeak_betas=(0.0, 10.0, 20.0, 30.0), postpeak_samples=4,
-                         postpeak_strain_frac=4.0, envelope_samples=16, n_boot=1000),
+                         postpeak_strain_frac=4.0, envelope_samples=16, n_boot=1000,
+                         biaxial_n=80, biaxial_samples=8, biaxial_envelope_samples=4),
 }
 
 #: Row families selectable with ``only`` and the run groups each needs.
@@ -118,7 +143,17 @@ FAMILIES = {
     **{f"theta_sh_{c.key}": (f"postpeak:{c.key}",) for c in POSTPEAK_CASES},
     "stress_strain": ("postpeak:phi65",),
     "envelope": ("postpeak:phi65", "envelope"),
+    # the biaxial test (opt-in; names fixed by issue 10)
+    "theta_sh_biaxial_phi65": ("biaxial:phi65",),
+    "theta_sh_biaxial_phi30": ("biaxial:phi30",),
+    "theta_max_biaxial_phi65": ("biaxial:phi65",),
+    "phi_r_biaxial": ("biaxial:phi65", "biaxial_envelope"),
 }
+#: Families run when none are named: the periodic cell's suite. The biaxial ones are selected
+#: with ``only`` (``"biaxial"`` names all four).
+BIAXIAL_FAMILIES = ("theta_sh_biaxial_phi65", "theta_sh_biaxial_phi30", "theta_max_biaxial_phi65",
+                    "phi_r_biaxial")
+DEFAULT_FAMILIES = tuple(name for name in FAMILIES if name not in BIAXIAL_FAMILIES)
 
 
 @dataclass(frozen=True)
@@ -166,6 +201,21 @@ def _base_parameters(preset: SuitePreset):
                                    **_changes(preset.overrides))
 
 
+def _base_biaxial(preset: SuitePreset):
+    from mcepm.sim.parameters import RunParameters
+
+    return RunParameters().replace(mesh__geometry="biaxial", mesh__n=preset.biaxial_n,
+                                   loading__pressure=preset.pressure,
+                                   **_changes(preset.overrides))
+
+
+def _with_biaxial_strain(parameters, frac: float):
+    from mcepm.sim.parameters import nominal_yield_strain
+
+    eps_y = nominal_yield_strain(parameters.material, parameters.loading, "biaxial")
+    return parameters.replace(loading__strain_max=frac * eps_y)
+
+
 def _with_strain(parameters, frac: float):
     from mcepm.sim.parameters import nominal_yield_strain
 
@@ -185,10 +235,13 @@ def family_rng(preset: SuitePreset, family: str):
 
 
 def selected_families(only: Sequence[str] | None) -> list[str]:
-    """Validated family names (all if ``only`` is None)."""
+    """Validated family names (:data:`DEFAULT_FAMILIES` if ``only`` is None; ``"biaxial"`` stands
+    for :data:`BIAXIAL_FAMILIES`)."""
     if only is None:
-        return list(FAMILIES)
+        return list(DEFAULT_FAMILIES)
     names = [name.strip() for name in only if name.strip()]
+    names = list(dict.fromkeys(n for name in names
+                               for n in (BIAXIAL_FAMILIES if name == "biaxial" else (name,))))
     unknown = [name for name in names if name not in FAMILIES]
     if unknown:
         raise ValueError(f"only: unknown row families {unknown}; choose from {sorted(FAMILIES)}")
@@ -213,6 +266,21 @@ def plan_runs(preset: SuitePreset, only: Sequence[str] | None = None) -> list[Ru
             seeds = iter(range(preset.seed, preset.seed + len(betas) * samples))
             specs.extend(RunSpec(group, params.replace(loading__beta_deg=beta, seed=next(seeds)))
                          for beta in betas for _ in range(samples))
+    biaxial = _base_biaxial(preset)
+    for case in BIAXIAL_CASES:
+        if f"biaxial:{case.key}" in groups:
+            params = _with_biaxial_strain(biaxial.replace(**case.changes()),
+                                          preset.biaxial_strain_frac)
+            specs.extend(RunSpec(f"biaxial:{case.key}", params.replace(seed=preset.seed + k))
+                         for k in range(preset.biaxial_samples))
+    if "biaxial_envelope" in groups:
+        for pressure in preset.envelope_pressures:
+            params = _with_biaxial_strain(biaxial.replace(loading__pressure=pressure,
+                                                          material__phi_deg=65.0),
+                                          preset.biaxial_strain_frac)
+            specs.extend(RunSpec(f"biaxial_envelope:p{pressure:g}",
+                                 params.replace(seed=preset.seed + k))
+                         for k in range(preset.biaxial_envelope_samples))
     if "envelope" in groups:
         for pressure in preset.envelope_pressures:
             params = _with_strain(base.replace(loading__pressure=pressure, material__phi_deg=65.0),
@@ -223,5 +291,6 @@ def plan_runs(preset: SuitePreset, only: Sequence[str] | None = None) -> list[Ru
     return specs
 
 
-__all__ = ["Case", "FAMILIES", "PLAN_OWNED", "POSTPEAK_CASES", "PREPEAK_CASES", "PRESETS",
+__all__ = ["BIAXIAL_CASES", "BIAXIAL_FAMILIES", "Case", "DEFAULT_FAMILIES", "FAMILIES",
+           "PLAN_OWNED", "POSTPEAK_CASES", "PREPEAK_CASES", "PRESETS",
            "RunSpec", "SuitePreset", "family_rng", "plan_runs", "selected_families"]

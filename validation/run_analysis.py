@@ -26,6 +26,7 @@ from mcepm.validation.band_flow import BandMode, band_direction, flow_rotation
 from mcepm.validation.correlation import CorrelationMap, crop_map, density_correlation
 from mcepm.validation.density import NearestElementMap, activity_density
 from mcepm.validation.stress_strain import StressStrainSummary, stress_strain_summary
+from mcepm.validation.tolerances import BIAXIAL_MARGIN_H
 from mcepm.validation.two_time import first_generation_map, two_time_maps
 
 
@@ -65,6 +66,20 @@ class AnalysisSettings:
     band_grid: int = 128
     band_k_max: int = 4
     flow_top_fraction: float = 0.1
+    # a biaxial sample (mcepm.validation.biaxial_analysis): the boundary layer left out, in h, and
+    # the outer radius of every annulus as a fraction of the window's shorter side (the window of
+    # a 1 x 2 sample is narrow: a quarter of it would leave only a few h; with the window's own
+    # overlap normalisation the lags up to half the window are unbiased, with >= 50 % overlap)
+    window_margin_h: float = BIAXIAL_MARGIN_H
+    window_r_max_frac: float = 0.5
+
+    def for_window(self) -> "AnalysisSettings":
+        """These settings with every annulus out to ``window_r_max_frac`` of the window (what the
+        estimators use on biaxial runs)."""
+        import dataclasses
+
+        return dataclasses.replace(self, far_r_max_l=self.window_r_max_frac,
+                                   s_r_max_l=self.window_r_max_frac)
 
 
 @dataclass(eq=False)
@@ -99,6 +114,9 @@ class RunAnalysis:
         The box-quantised band of the final plastic-strain field, and ``flow_rotation_deg`` the
         rotation ``psi`` of the flow in it (:mod:`mcepm.validation.band_flow`); None for runs
         that end before ``late_min_frac`` eps_y.
+    band_angle_deg : float or None
+        Biaxial runs: the direction of the final bands in the window
+        (:func:`mcepm.validation.biaxial_analysis.band_angle`).
     """
 
     label: str
@@ -115,6 +133,7 @@ class RunAnalysis:
     first_generation_counts: tuple[int, int] = (0, 0)
     band: BandMode | None = None
     flow_rotation_deg: float | None = None
+    band_angle_deg: float | None = None
 
     @property
     def beta_deg(self) -> float:
@@ -143,7 +162,12 @@ def _smoothed(field_: np.ndarray, box: tuple[float, float], sigma: float) -> np.
 
 def analyse_run(run, settings: AnalysisSettings = AnalysisSettings(), *, label: str = "",
                 element_map: NearestElementMap | None = None) -> RunAnalysis:
-    """Reduce one :class:`mcepm.sim.output.RunFile` (see the module docstring)."""
+    """Reduce one :class:`mcepm.sim.output.RunFile` (see the module docstring); a biaxial run is
+    reduced in its window by :func:`mcepm.validation.biaxial_analysis.analyse_biaxial_run`."""
+    if run.parameters.mesh.geometry == "biaxial":
+        from mcepm.validation.biaxial_analysis import analyse_biaxial_run
+
+        return analyse_biaxial_run(run, settings, label=label)
     geometry = run_geometry(run)
     emap = element_map if element_map is not None else geometry.element_map(settings.cells_per_h)
     eps_y = measured_yield_strain(run)

@@ -26,6 +26,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from mcepm.validation._checks import finite_array, finite_float
+from mcepm.validation.activity import strain_of_stress
 
 
 def strain_average(strain: np.ndarray, values: np.ndarray, lo: float, hi: float) -> float:
@@ -66,6 +67,7 @@ class StressStrainSummary:
     mean cohesion, strains absolute."""
 
     sigma_peak: float
+    p_peak: float
     strain_peak: float
     eps_y: float
     peak_strain_over_eps_y: float
@@ -88,14 +90,14 @@ def stress_strain_summary(run, residual_fraction: float = 0.25) -> StressStrainS
     strain = np.asarray(records["strain"], dtype=float)
     sigma = np.asarray(records["sigma"], dtype=float)
     pressure = np.asarray(records["p"], dtype=float)
-    mu = run.parameters.material.mu
     i = int(np.argmax(sigma))
     eps_max = float(strain[-1])
     lo = (1.0 - f) * eps_max
     sigma_peak = float(sigma[i])
-    eps_y = sigma_peak / (2.0 * mu)
+    eps_y = strain_of_stress(run.parameters, sigma_peak)
     return StressStrainSummary(
         sigma_peak=sigma_peak,
+        p_peak=float(pressure[i]),
         strain_peak=float(strain[i]),
         eps_y=eps_y,
         peak_strain_over_eps_y=float(strain[i]) / eps_y,

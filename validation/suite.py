@@ -27,6 +27,7 @@ from pathlib import Path
 from mcepm.validation.execute import execute
 from mcepm.validation.expected import Assessment, Register, assess
 from mcepm.validation.plan import (
+    BIAXIAL_CASES,
     FAMILIES,
     POSTPEAK_CASES,
     PREPEAK_CASES,
@@ -40,6 +41,11 @@ from mcepm.validation.plan import (
 )
 from mcepm.validation.report import Row
 from mcepm.validation.rows_angles import theta_max_rows, theta_sh_rows
+from mcepm.validation.rows_biaxial import (
+    envelope_biaxial_rows,
+    theta_max_biaxial_rows,
+    theta_sh_biaxial_rows,
+)
 from mcepm.validation.rows_material import envelope_rows, far_field_rows, stress_strain_rows
 from mcepm.validation.run_analysis import AnalysisSettings
 from mcepm.validation.tolerances import (
@@ -85,7 +91,8 @@ def run_suite(preset: str | SuitePreset = "quick", workdir: str | Path | None = 
     families = selected_families(only)
     specs = plan_runs(preset, families)
     log = log or (lambda message: print(message, file=sys.stderr, flush=True))
-    log(f"mcepm validate: preset {preset.name}, {len(specs)} runs (n = {preset.n}), "
+    log(f"mcepm validate: preset {preset.name}, {len(specs)} runs (n = {preset.n}; biaxial "
+        f"n = {preset.biaxial_n}), "
         f"work folder {workdir}, {workers} worker(s)")
     groups, errors = execute(specs, workdir, workers=workers, settings=settings, log=log)
     rows: list[Row] = []
@@ -104,6 +111,7 @@ def run_suite(preset: str | SuitePreset = "quick", workdir: str | Path | None = 
     if "stress_strain" in families:
         rows += stress_strain_rows(groups.get("postpeak:phi65", []),
                                    family_rng(preset, "stress_strain"), preset.pressure)
+    rows += _biaxial_rows(families, groups, preset, settings)
     if "envelope" in families:
         env = list(groups.get("postpeak:phi65", []))
         for pressure in preset.envelope_pressures:
@@ -111,6 +119,31 @@ def run_suite(preset: str | SuitePreset = "quick", workdir: str | Path | None = 
         rows += envelope_rows(env, family_rng(preset, "envelope"), preset.n_boot)
     return SuiteResult(rows=rows, preset=preset, runtime_s=time.monotonic() - start,
                        n_runs=len(specs), errors=errors)
+
+
+def _biaxial_rows(families, groups, preset, settings) -> list[Row]:
+    """The opt-in biaxial rows (:data:`mcepm.validation.plan.BIAXIAL_FAMILIES`): the envelope
+    first, so that the phi = 65 theta_sh row shows its Coulomb angle."""
+    rows: list[Row] = []
+    phi_r = None
+    if "phi_r_biaxial" in families:
+        runs = list(groups.get("biaxial:phi65", []))
+        for pressure in preset.envelope_pressures:
+            runs += groups.get(f"biaxial_envelope:p{pressure:g}", [])
+        envelope = envelope_biaxial_rows(runs, family_rng(preset, "phi_r_biaxial"), preset.n_boot)
+        rows += envelope
+        phi_r = envelope[0].measured
+    for case in BIAXIAL_CASES:
+        family = f"theta_sh_biaxial_{case.key}"
+        if family in families:
+            rows += theta_sh_biaxial_rows(case, groups.get(f"biaxial:{case.key}", []), preset,
+                                          settings, family_rng(preset, family),
+                                          phi_r_deg=phi_r if case.key == "phi65" else None)
+    if "theta_max_biaxial_phi65" in families:
+        case = next(c for c in BIAXIAL_CASES if c.key == "phi65")
+        rows += theta_max_biaxial_rows(case, groups.get("biaxial:phi65", []), preset, settings,
+                                       family_rng(preset, "theta_max_biaxial_phi65"))
+    return rows
 
 
 __all__ = [

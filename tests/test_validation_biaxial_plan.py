@@ -1,0 +1,61 @@
+"""The biaxial families of the acceptance suite: opt-in selection, planned runs, preset checks."""
+
+from __future__ import annotations
+
+import pytest
+
+from mcepm.validation.plan import (
+    BIAXIAL_FAMILIES,
+    DEFAULT_FAMILIES,
+    FAMILIES,
+    PRESETS,
+    family_rng,
+    plan_runs,
+    selected_families,
+)
+
+
+def test_biaxial_families_are_opt_in_and_named_by_one_word():
+    assert set(BIAXIAL_FAMILIES) <= set(FAMILIES)
+    assert not set(BIAXIAL_FAMILIES) & set(selected_families(None))
+    assert selected_families(["biaxial"]) == list(BIAXIAL_FAMILIES)
+    assert selected_families(["theta_sh_biaxial_phi30", "biaxial"])[0] == "theta_sh_biaxial_phi30"
+    # the periodic families keep their positions, hence their bootstrap streams
+    assert list(FAMILIES)[:len(DEFAULT_FAMILIES)] == list(DEFAULT_FAMILIES)
+    assert family_rng(PRESETS["quick"], "envelope").random() == family_rng(
+        PRESETS["quick"], "envelope").random()
+
+
+def test_biaxial_runs_of_the_quick_plan():
+    preset = PRESETS["quick"]
+    specs = plan_runs(preset, ["biaxial"])
+    groups = {}
+    for spec in specs:
+        groups.setdefault(spec.group, []).append(spec.parameters)
+    assert len(groups["biaxial:phi65"]) == len(groups["biaxial:phi30"]) == preset.biaxial_samples
+    for pressure in preset.envelope_pressures:
+        runs = groups[f"biaxial_envelope:p{pressure:g}"]
+        assert len(runs) == preset.biaxial_envelope_samples
+        assert all(p.loading.pressure == pressure for p in runs)
+    for parameters in (p for runs in groups.values() for p in runs):
+        assert parameters.mesh.geometry == "biaxial" and parameters.mesh.n == preset.biaxial_n
+        assert parameters.loading.beta_deg == 0.0
+    phi30 = groups["biaxial:phi30"][0]
+    assert phi30.material.phi_deg == 30.0
+    # seeds differ within a group
+    assert len({p.seed for p in groups["biaxial:phi65"]}) == preset.biaxial_samples
+
+
+@pytest.mark.parametrize("changes, fragment", [
+    ({"biaxial_n": 4}, "biaxial_n must be an integer >= 8"),
+    ({"biaxial_samples": 0}, "biaxial_samples must be an integer >= 1"),
+    ({"biaxial_strain_frac": 0.0}, "biaxial_strain_frac must be > 0"),
+])
+def test_bad_biaxial_sizes_are_refused(changes, fragment):
+    with pytest.raises(ValueError, match=fragment):
+        PRESETS["quick"].replace(**changes)
+
+
+def test_the_geometry_is_the_plan_s_own():
+    with pytest.raises(ValueError, match="set by the validation plan"):
+        PRESETS["quick"].replace(overrides=(("mesh.geometry", "biaxial"),))

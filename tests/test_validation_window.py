@@ -1,0 +1,105 @@
+"""Measuring in a sample with edges: the window, correlations without wrap, the band direction,
+and the reduction of a real biaxial run."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mcepm.sim.mesh_rectangle import build_rectangle_mesh
+from mcepm.validation.biaxial_analysis import band_angle
+from mcepm.validation.window import MeasurementWindow, window_correlation
+
+
+def _window(n=32, margin_h=4.0, cells_per_h=2):
+    mesh = build_rectangle_mesh(n, lx=1.0, ly=2.0, rng=np.random.default_rng(0),
+                                smoothing_sweeps=3)
+    window = MeasurementWindow.build(mesh.centroids(), (1.0, 2.0), mesh.h,
+                                     margin=margin_h * mesh.h, cells_per_h=cells_per_h)
+    return mesh, window
+
+
+def test_window_leaves_out_the_boundary_layer():
+    mesh, window = _window()
+    x0, y0, x1, y1 = window.bounds
+    assert (x0, y0) == pytest.approx((4 * mesh.h, 4 * mesh.h))
+    assert (x1, y1) == pytest.approx((1 - 4 * mesh.h, 2 - 4 * mesh.h))
+    c = mesh.centroids()
+    assert np.array_equal(window.inside, (c[:, 0] >= x0) & (c[:, 0] < x1) & (c[:, 1] >= y0)
+                          & (c[:, 1] < y1))
+    rho = window.density(np.where(window.inside, 5.0, 99.0), mesh.areas())
+    assert not np.any(rho == 99.0 / mesh.areas().max())  # outside elements never contribute
+    with pytest.raises(ValueError, match="margin must lie in"):
+        MeasurementWindow.build(c, (1.0, 2.0), mesh.h, margin=0.6)
+
+
+def test_correlation_equals_the_direct_sum_over_the_window_pairs():
+    _, window = _window(n=12)
+    rng = np.random.default_rng(1)
+    a = rng.normal(size=window.shape)
+    b = rng.normal(size=window.shape)
+    cmap = window_correlation(window, a, b, connected=False)
+    ny, nx = window.shape
+    for lag_y, lag_x in ((0, 0), (1, 2), (-3, 1), (5, -4), (ny - 2, 0)):
+        rows = slice(max(0, -lag_y), min(ny, ny - lag_y))
+        cols = slice(max(0, -lag_x), min(nx, nx - lag_x))
+        shifted = b[rows.start + lag_y:rows.stop + lag_y, cols.start + lag_x:cols.stop + lag_x]
+        expected = np.mean(a[rows, cols] * shifted)
+        assert cmap.values[ny + lag_y, nx + lag_x] == pytest.approx(expected, abs=1e-12)
+    dx, dy = window.cell
+    assert cmap.x[nx + 2] == pytest.approx(2 * dx) and cmap.y[ny - 3] == pytest.approx(-3 * dy)
+
+
+def test_connected_correlation_of_a_uniform_field_vanishes():
+    _, window = _window(n=12)
+    cmap = window_correlation(window, np.full(window.shape, 3.0))
+    assert np.max(np.abs(cmap.values)) < 1e-12
+
+
+@pytest.mark.parametrize("angle", [55.0, 62.0, 118.0])
+def test_band_direction_of_a_straight_band_in_the_window(angle):
+    mesh, window = _window(n=48, cells_per_h=2)
+    c = mesh.centroids() - (0.5, 1.0)
+    normal = np.array([-math.sin(math.radians(angle)), math.cos(math.radians(angle))])
+    distance = c @ normal
+    plastic = np.exp(-0.5 * (distance / (2.5 * mesh.h)) ** 2) * (1.0 + 0.3 * (c[:, 1] > 0))
+    measured = band_angle(window, plastic, mesh.areas(), r_min_h=3.0, r_max_frac=0.5, bins=72)
+    folded = angle if angle <= 90 else 180.0 - angle
+    assert measured == pytest.approx(folded, abs=1.5)
+
+
+@pytest.fixture(scope="module")
+def brittle_biaxial_run(tmp_path_factory):
+    from mcepm.sim.output import read_run
+    from mcepm.sim.parameters import preset
+    from mcepm.sim.runner import run_simulation
+
+    from mcepm.sim.parameters import nominal_yield_strain
+
+    base = preset("quick", "biaxial")
+    eps_y = nominal_yield_strain(base.material, base.loading, "biaxial")
+    # through the peak (near 0.5 nominal eps_y) into the first strain windows after it
+    parameters = base.replace(mesh__n=20, mesh__smoothing_sweeps=5, loading__strain_max=0.8 * eps_y,
+                              dynamics__cache_megabytes=64.0)
+    return read_run(run_simulation(parameters, tmp_path_factory.mktemp("bx") / "run.h5"))
+
+
+def test_a_biaxial_run_is_reduced_in_its_window(brittle_biaxial_run):
+    from mcepm.validation.run_analysis import AnalysisSettings, analyse_run
+
+    analysis = analyse_run(brittle_biaxial_run)
+    settings = AnalysisSettings()
+    h = 1.0 / 20
+    assert analysis.geometry.box == pytest.approx((1 - 8 * h, 2 - 8 * h))
+    assert analysis.geometry.h == pytest.approx(h) and analysis.beta_deg == 0.0
+    assert analysis.eps_y == pytest.approx(
+        2 * brittle_biaxial_run.records["sigma"].max() / (8.0 / 3.0))
+    assert analysis.s_maps and all(c >= 0 for c in analysis.s_counts.values())
+    # brittle failure: no event starts before the avalanche that makes the peak
+    records = brittle_biaxial_run.records
+    peak = records["strain"][np.argmax(records["sigma"])]
+    assert np.all(records["start_strain"] >= peak)
+    assert analysis.c_counts[tuple(settings.window_frac)][2] == 0
+    assert analysis.band_angle_deg is None or 45.0 <= analysis.band_angle_deg <= 90.0

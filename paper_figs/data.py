@@ -121,7 +121,8 @@ SAMPLE_SETS = {
 SUITE_PRESET_NAMES = {"quick": "quick", "paper": "paper"}
 TINY_SUITE = SUITE_PRESETS["quick"].replace(
     name="tiny", n=10, prepeak_betas=(0.0,), prepeak_samples=1, postpeak_betas=(0.0,),
-    postpeak_samples=1, postpeak_strain_frac=2.0, n_boot=20)
+    postpeak_samples=1, postpeak_strain_frac=2.0, n_boot=20, biaxial_n=12, biaxial_samples=2,
+    biaxial_envelope_samples=2, biaxial_strain_frac=1.0)
 PRESETS = tuple(SAMPLE_SETS)
 
 
@@ -228,6 +229,10 @@ def required_runs(preset: str, figures=SIMULATED_FIGURES) -> list[RunParameters]
         runs += [spec.parameters for spec in suite_specs(preset, ("prepeak:phi65",))]
     if "fig8" in figures:
         runs += [spec.parameters for spec in suite_specs(preset)]
+    if "fig9" in figures:
+        from mcepm.paper_figs import fig9_biaxial
+
+        runs += fig9_biaxial.required_runs(preset)
     unique: dict[str, RunParameters] = {}
     for parameters in runs:
         unique.setdefault(parameters_hash(parameters), parameters)

@@ -24,13 +24,16 @@ from mcepm.common import atomic_output_path, provenance
 from mcepm.common.cache import DEFAULT_CACHE
 from mcepm.paper_figs import (data, fig1_far_fields, fig2_mohr_coulomb, fig3_stress_strain,
                                fig4_structure_maps, fig5_theta_sh, fig6_envelope, fig7_two_time,
-                               fig8_angles_vs_friction)
+                               fig8_angles_vs_friction, fig9_biaxial)
 from mcepm.theory import theta_max, theta_sh
 
 #: Figure key -> module with ``produce(out_dir, *, preset, cache, workers) -> {"files", "numbers"}``.
 FIGURES = {"fig1": fig1_far_fields, "fig2": fig2_mohr_coulomb, "fig3": fig3_stress_strain,
            "fig4": fig4_structure_maps, "fig5": fig5_theta_sh, "fig6": fig6_envelope,
-           "fig7": fig7_two_time, "fig8": fig8_angles_vs_friction}
+           "fig7": fig7_two_time, "fig8": fig8_angles_vs_friction, "fig9": fig9_biaxial}
+#: Made when no ``--only`` is given: the paper's figures and Fig. 8. Fig. 9 (the biaxial test,
+#: beyond the paper, minutes of extra runs) is made with ``--only fig9``.
+DEFAULT_FIGURES = ("fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig8")
 SUMMARY = "summary.json"
 
 
@@ -100,7 +103,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cache", type=Path, default=None,
                         help=f"run cache folder (default $MCEPM_CACHE or {DEFAULT_CACHE})")
     parser.add_argument("--only", nargs="+", choices=sorted(FIGURES), default=None,
-                        help="make only these figures")
+                        help="make only these figures (default: fig1-fig8; fig9, the biaxial "
+                             "test, only when named)")
     parser.add_argument("--workers", type=int, default=2, help="simulation processes (>= 1)")
 
 
@@ -115,7 +119,7 @@ def make(arguments: argparse.Namespace) -> dict:
     """Make the selected figures and the summary for parsed :func:`add_arguments` options."""
     if arguments.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {arguments.workers}")
-    selected = arguments.only or list(FIGURES)
+    selected = arguments.only or list(DEFAULT_FIGURES)
     cache = data.cache_dir(arguments.cache)
     out = arguments.out
     out.mkdir(parents=True, exist_ok=True)

@@ -107,3 +107,17 @@ def test_a_script_runs_alone_from_the_cache(pipeline, tmp_path):
     assert sorted(p.name for p in written) == ["fig8_angles_vs_friction.pdf", "fig8_angles_vs_friction.png"]
     assert all(p.stat().st_size > 5_000 for p in written)
     assert sorted(p.name for p in cache.glob("run-*.h5")) == runs_before
+
+
+def test_fig9_is_opt_in_and_draws_the_biaxial_test(pipeline):
+    out, cache, figures = pipeline
+    assert "fig9" not in figures and not (out / "fig9_biaxial.png").exists()
+    result = make.main(["--preset", "tiny", "--out", str(out), "--cache", str(cache),
+                        "--workers", "1", "--only", "fig9"])
+    numbers = result["fig9"]["numbers"]
+    assert (out / "fig9_biaxial.png").is_file() and (out / "fig9_biaxial.pdf").is_file()
+    assert numbers["theta_sh_theory_deg"] == pytest.approx(58.47, abs=0.01)
+    assert numbers["roscoe_deg"] == 45.0
+    assert len(numbers["band_angles_deg"]) == data.suite_preset("tiny").biaxial_samples
+    summary = json.loads((out / "summary.json").read_text())
+    assert "fig9" in summary["figures"] and "fig3" in summary["figures"]  # other entries kept

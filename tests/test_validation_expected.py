@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from mcepm.validation.expected import KnownDeviation, Register, assess, load_register
-from mcepm.validation.plan import FAMILIES, POSTPEAK_CASES, PREPEAK_CASES, PRESETS
+from mcepm.validation.plan import BIAXIAL_CASES, FAMILIES, POSTPEAK_CASES, PREPEAK_CASES, PRESETS
 from mcepm.validation.report import Row, format_table
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -30,7 +30,8 @@ REGISTER = Register((KnownDeviation("known_fail", "FAIL", "a known excess", "stu
 def test_packaged_register_names_real_check_rows_presets_and_studies():
     register = load_register()
     check_rows = {f"theta_max_{c.key}" for c in PREPEAK_CASES} | {
-        f"theta_sh_{c.key}" for c in POSTPEAK_CASES}
+        f"theta_sh_{c.key}" for c in POSTPEAK_CASES} | {
+        f"theta_sh_biaxial_{c.key}" for c in BIAXIAL_CASES} | {"theta_max_biaxial_phi65"}
     assert register.entries, "the register is expected to list the theta_sh_phi65 excess"
     for entry in register.entries:
         assert entry.row in check_rows, entry.row

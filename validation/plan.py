@@ -64,6 +64,12 @@ POSTPEAK_CASES = (Case("phi65", 65.0), Case("phi65_dilatancy0.2", 65.0, 0.2),
 #: regime; they give theta_sh, the final band, theta_max before the peak, and with
 #: ``biaxial_envelope:p<P>`` the envelope).
 BIAXIAL_CASES = (Case("phi65", 65.0), Case("phi30", 30.0))
+#: Final strain of each biaxial case in units of ``SuitePreset.biaxial_strain_frac`` nominal eps_y:
+#: the nominal unit over-estimates the measured yield strain by a friction-dependent factor (the
+#: peak is at about 0.44 nominal eps_y at phi = 65 and 0.75 at phi = 30, first quick runs), so
+#: phi = 30 runs go 1.8 times further to reach the late S(r) windows (>= 2 measured eps_y) too:
+#: about 3.4 (phi = 65) and 3.6 (phi = 30) measured eps_y at the quick preset.
+BIAXIAL_STRAIN_SCALE = {"phi65": 1.0, "phi30": 1.8}
 
 #: Run parameters set by the plan (``section.name``); ``SuitePreset.overrides`` refuses them.
 PLAN_OWNED = ("mesh.n", "loading.pressure", "loading.beta_deg", "loading.strain_max",
@@ -270,7 +276,8 @@ def plan_runs(preset: SuitePreset, only: Sequence[str] | None = None) -> list[Ru
     for case in BIAXIAL_CASES:
         if f"biaxial:{case.key}" in groups:
             params = _with_biaxial_strain(biaxial.replace(**case.changes()),
-                                          preset.biaxial_strain_frac)
+                                          preset.biaxial_strain_frac
+                                          * BIAXIAL_STRAIN_SCALE[case.key])
             specs.extend(RunSpec(f"biaxial:{case.key}", params.replace(seed=preset.seed + k))
                          for k in range(preset.biaxial_samples))
     if "biaxial_envelope" in groups:

@@ -91,3 +91,45 @@ def test_standard_error_from_interval():
 def test_bad_input_names_the_argument(sizes, values, errors, match):
     with pytest.raises(ValueError, match=match):
         fit_inverse_n(sizes, values, errors)
+
+
+def _table(path, n, measured, low, high):
+    import json
+
+    path.write_text(json.dumps({"preset": {"n": n}, "rows": [
+        {"name": "theta_sh_phi65", "measured": measured, "ci_low": low, "ci_high": high,
+         "details": {"per_beta": {"0.0": measured}}}]}))
+    return path
+
+
+def test_study_report_reads_the_suite_tables_and_applies_the_registered_rule(tmp_path):
+    from mcepm.validation.finite_size import main, study_report
+
+    truth, slope = 58.5, 100.0
+    paths = [_table(tmp_path / f"n{n}.json", n, truth + slope / n, truth + slope / n - 0.8,
+                    truth + slope / n + 0.8) for n in (80, 32, 48, 64)]
+    report = study_report(paths, 58.47)
+    assert [s["n"] for s in report["sizes"]] == [32, 48, 64, 80]
+    assert report["inverse_n"]["theta_inf"] == pytest.approx(truth)
+    assert report["adequate"] and report["slope_resolved"]
+    assert report["verdict"] == "consistent" and report["basis"] == "1/n extrapolation"
+    # an inadequate 1/n fit falls back on the largest size, as registered
+    zigzag = [_table(tmp_path / f"z{n}.json", n, 60.0 + (3.0 if n % 32 else -3.0), 0, 0)
+              for n in (32, 48, 64, 80)]
+    for path, (n, value) in zip(zigzag, ((32, 57.0), (48, 63.0), (64, 57.0), (80, 63.0))):
+        _table(path, n, value, value - 0.3, value + 0.3)
+    report = study_report(zigzag, 58.47)
+    assert not report["adequate"] and report["verdict"] == "above"
+    assert report["basis"] == "largest size (n = 80), not extrapolated"
+    assert main([str(p) for p in paths] + ["--json", str(tmp_path / "r.json")]) == 0
+    assert (tmp_path / "r.json").is_file()
+
+
+def test_a_table_without_the_row_is_named(tmp_path):
+    from mcepm.validation.finite_size import read_suite_rows
+
+    path = _table(tmp_path / "t.json", 32, None, None, None)
+    with pytest.raises(ValueError, match="t.json: row 'theta_sh_phi65' has no estimate"):
+        read_suite_rows([path])
+    with pytest.raises(ValueError, match="no row 'theta_sh_biaxial'"):
+        read_suite_rows([path], "theta_sh_biaxial")

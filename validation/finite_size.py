@@ -144,5 +144,95 @@ def verdict(fit: ExtrapolationFit, theory: float, *, z: float = Z90) -> str:
     return "above" if low > theory else "below"
 
 
-__all__ = ["ExtrapolationFit", "Z90", "fit_constant", "fit_inverse_n",
-           "standard_error_from_interval", "verdict"]
+def read_suite_rows(paths, row: str = "theta_sh_phi65") -> list[dict]:
+    """``[{"n", "estimate", "ci", "se", "per_beta", "path"}]`` of ``row`` in the JSON tables written
+    by ``mcepm validate --json`` (one per size), sorted by ``n``; a file without the row, without
+    an estimate or without an interval raises ValueError naming it."""
+    import json
+    from pathlib import Path
+
+    out = []
+    for path in paths:
+        try:
+            document = json.loads(Path(path).read_text())
+        except (OSError, ValueError) as error:
+            raise ValueError(f"{path}: not a readable mcepm validate JSON table ({error})") from None
+        rows = {r["name"]: r for r in document.get("rows", [])}
+        if row not in rows:
+            raise ValueError(f"{path}: no row {row!r}")
+        entry = rows[row]
+        if entry["measured"] is None or entry["ci_low"] is None or entry["ci_high"] is None:
+            raise ValueError(f"{path}: row {row!r} has no estimate with an interval")
+        out.append({"n": int(document["preset"]["n"]), "estimate": float(entry["measured"]),
+                    "ci": (float(entry["ci_low"]), float(entry["ci_high"])),
+                    "se": standard_error_from_interval(entry["ci_low"], entry["ci_high"]),
+                    "per_beta": entry["details"].get("per_beta"), "path": str(path)})
+    return sorted(out, key=lambda item: item["n"])
+
+
+def study_report(paths, theory: float, row: str = "theta_sh_phi65") -> dict:
+    """The pre-registered reading (``validation/studies/finite_size_theta_sh.md``) of the tables
+    ``paths``: per size, both fits, the adequacy of the 1/n fit and the verdict."""
+    sizes = read_suite_rows(paths, row)
+    n = [s["n"] for s in sizes]
+    values = [s["estimate"] for s in sizes]
+    errors = [s["se"] for s in sizes]
+    inverse = fit_inverse_n(n, values, errors)
+    constant = fit_constant(n, values, errors)
+    adequate = inverse.p_value >= 0.05
+    if adequate:
+        reading, basis = verdict(inverse, theory), "1/n extrapolation"
+    else:
+        largest = sizes[-1]
+        low, high = largest["ci"]
+        reading = "consistent" if low <= theory <= high else ("above" if low > theory else "below")
+        basis = f"largest size (n = {largest['n']}), not extrapolated"
+    return {"row": row, "theory": theory, "sizes": sizes, "inverse_n": inverse.as_dict(),
+            "constant": constant.as_dict(), "slope_resolved": inverse.slope_resolved(),
+            "adequate": adequate, "verdict": reading, "basis": basis}
+
+
+def main(argv=None) -> int:
+    """``python -m mcepm.validation.finite_size TABLE.json ... [--theory DEG] [--row NAME]``:
+    print the study's table and verdict."""
+    import argparse
+    import json
+
+    from mcepm.theory import theta_sh
+
+    parser = argparse.ArgumentParser(description="finite-size extrapolation of a suite row")
+    parser.add_argument("tables", nargs="+", help="mcepm validate --json outputs, one per size")
+    parser.add_argument("--row", default="theta_sh_phi65")
+    parser.add_argument("--theory", type=float, default=None,
+                        help="value to compare with (default: eq:thetaSH at phi = 65)")
+    parser.add_argument("--json", default=None, help="also write the report as JSON")
+    arguments = parser.parse_args(argv)
+    theory = theta_sh(65.0) if arguments.theory is None else arguments.theory
+    report = study_report(arguments.tables, theory, arguments.row)
+    print("   n  estimate  90% CI            se")
+    for size in report["sizes"]:
+        print(f"{size['n']:4d}  {size['estimate']:8.3f}  [{size['ci'][0]:.3f}, {size['ci'][1]:.3f}]"
+              f"  {size['se']:.3f}")
+    for key in ("inverse_n", "constant"):
+        fit = report[key]
+        print(f"{key:9s}: theta_inf = {fit['theta_inf']:.3f} +- {fit['theta_inf_se']:.3f} "
+              f"(90% [{fit['theta_inf_ci90'][0]:.3f}, {fit['theta_inf_ci90'][1]:.3f}]), "
+              f"slope {fit['slope']:.2f} +- {fit['slope_se']:.2f}, chi2 {fit['chi2']:.2f} / "
+              f"{fit['dof']} dof, p = {fit['p_value']:.3f}")
+    print(f"slope resolved: {report['slope_resolved']}; 1/n fit adequate: {report['adequate']}")
+    print(f"verdict against {theory:.2f}: {report['verdict']} ({report['basis']})")
+    if arguments.json:
+        from mcepm.common import atomic_output_path
+        from pathlib import Path
+
+        with atomic_output_path(Path(arguments.json)) as temporary:
+            temporary.write_text(json.dumps(report, indent=2) + "\n")
+    return 0
+
+
+__all__ = ["ExtrapolationFit", "Z90", "fit_constant", "fit_inverse_n", "main", "read_suite_rows",
+           "standard_error_from_interval", "study_report", "verdict"]
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

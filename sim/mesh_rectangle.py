@@ -7,8 +7,9 @@ jittered by up to :data:`JITTER` of a cell in both directions, edge points along
 corners stay; Delaunay triangulation of the (convex) point set; then ``smoothing_sweeps`` times:
 every interior node moves to the area-weighted mean of the circumcentres of its triangles
 (optimal-Delaunay smoothing), clamped to stay a quarter cell inside the rectangle; every edge node
-slides along its side to the same mean's coordinate along the side (kept within a cell of its grid
-place, so the order along the side is kept); corners stay; then the points are re-triangulated.
+slides along its side to the same mean's coordinate along the side (kept within 0.75 cell of its
+grid place and inside the side); corners stay; then the points are re-triangulated. The side sets
+are sorted along their sides at the end.
 Every side stays a straight line of nodes.
 
 Node ids of each side are stored sorted along the side (``bottom``, ``top``: by x; ``left``,

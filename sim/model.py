@@ -83,7 +83,9 @@ class Model:
     def biaxial_record(self, stress: np.ndarray, eigenstrain: np.ndarray) -> tuple:
         """``(eps_v, sigma_1, sigma_3)`` of a biaxial sample: the area change from the confined
         reference (> 0 dilation), and the axial and lateral mean stresses (compression positive;
-        ``sigma_1`` is the platen force per unit width, ``sigma_3 = p`` by equilibrium)."""
+        ``sigma_1`` is the platen force per unit width, ``sigma_3`` the mean lateral stress:
+        ``= p`` by equilibrium between frictionless platens; rough platens carry shear, which moves
+        it off p)."""
         mean = stress @ self.areas / self.total_area
         eps_v = boundary.macroscopic_volumetric_strain(stress, eigenstrain, self.areas,
                                                        self.problem.moduli,

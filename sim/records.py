@@ -14,7 +14,8 @@ writer stores) and :meth:`RunRecorder.from_arrays` rebuilds a recorder from them
   ``avalanche_element`` (the triggering element).
 * biaxial sample only (:attr:`Model.biaxial`), one entry per stress-strain row: ``eps_v``
   (area change from the confined reference, > 0 dilation), ``sigma_1`` (platen force per unit
-  width) and ``sigma_3`` (lateral mean stress, ``= p`` by equilibrium), compression positive;
+  width) and ``sigma_3`` (lateral mean stress, ``= p`` by equilibrium between frictionless
+  platens; rough platens' shear moves it off p), compression positive;
   ``strain`` is then the axial shortening ``eps_a``, ``sigma`` is ``q`` and ``p`` is ``s``.
 * probes: ``probe_stress`` ``(n_rows, 3, n_probes)``, the Voigt stress of ``output.probe_elements``
   at every stress-strain row (e.g. one element's stress trajectory, paper Fig. 2).

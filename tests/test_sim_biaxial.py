@@ -161,6 +161,10 @@ def test_a_periodic_run_keeps_its_cache_key():
     data = _result_defining(RunParameters())
     assert "geometry" not in data["mesh"] and "platens" not in data["loading"]
     assert _result_defining(_biaxial())["mesh"]["geometry"] == "biaxial"
+    # an unset aspect or platen mode and its explicit default are one run
+    assert _result_defining(_biaxial()) == _result_defining(
+        _biaxial(mesh__aspect=2.0, loading__platens="frictionless"))
+    assert _result_defining(_biaxial()) != _result_defining(_biaxial(loading__platens="rough"))
     assert math.isfinite(RunParameters().mesh.height)
 
 

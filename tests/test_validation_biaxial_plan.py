@@ -59,3 +59,11 @@ def test_bad_biaxial_sizes_are_refused(changes, fragment):
 def test_the_geometry_is_the_plan_s_own():
     with pytest.raises(ValueError, match="set by the validation plan"):
         PRESETS["quick"].replace(overrides=(("mesh.geometry", "biaxial"),))
+
+
+def test_a_periodic_plan_ignores_what_only_a_biaxial_one_would_refuse():
+    preset = PRESETS["quick"].replace(overrides=(("mesh.ly", 2.0),))
+    specs = plan_runs(preset, ["theta_sh_phi65"])
+    assert specs and all(s.parameters.mesh.ly == 2.0 for s in specs)
+    with pytest.raises(ValueError, match="mesh.ly is the periodic cell's height"):
+        plan_runs(preset, ["biaxial"])

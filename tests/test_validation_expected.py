@@ -95,6 +95,8 @@ def test_failed_runs_exit_two():
     ('[r]\nverdict = "FAIL"\nreason = "x"\nstudy = "s"\n', "exactly the keys"),
     ('[r]\nverdict = "FAIL"\n reason = \n', "not valid TOML"),
     ('r = 1\n', "must be a table"),
+    ('[r]\nverdict = "FAIL"\nreason = "x"\nstudy = "s"\npresets = "quick"\n', "list of preset"),
+    ('[r]\nverdict = "FAIL"\nreason = "x"\nstudy = "s"\npresets = 3\n', "list of preset"),
 ])
 def test_malformed_register_files_name_the_entry(tmp_path, text, match):
     path = tmp_path / "expected.toml"

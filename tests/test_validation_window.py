@@ -29,10 +29,19 @@ def test_window_leaves_out_the_boundary_layer():
     c = mesh.centroids()
     assert np.array_equal(window.inside, (c[:, 0] >= x0) & (c[:, 0] < x1) & (c[:, 1] >= y0)
                           & (c[:, 1] < y1))
-    rho = window.density(np.where(window.inside, 5.0, 99.0), mesh.areas())
-    assert not np.any(rho == 99.0 / mesh.areas().max())  # outside elements never contribute
-    with pytest.raises(ValueError, match="margin must lie in"):
-        MeasurementWindow.build(c, (1.0, 2.0), mesh.h, margin=0.6)
+    # every cell takes its nearest element's value (no zero stripes at the window's edges)
+    values = np.arange(mesh.n_el, dtype=float) + 1.0
+    rho = window.density(values * mesh.areas(), mesh.areas())
+    np.testing.assert_allclose(rho, values[window.index])
+    assert np.all(rho > 0)
+    nearest_outside = ~window.inside[window.index]
+    assert nearest_outside.mean() < 0.05  # only along the edges, within a cell
+    for bad, match in ((0.6, "margin must lie in"), (None, "margin must lie in"),
+                       (-0.1, "margin must lie in")):
+        with pytest.raises(ValueError, match=match):
+            MeasurementWindow.build(c, (1.0, 2.0), mesh.h, margin=bad)
+    with pytest.raises(ValueError, match="sample must be"):
+        MeasurementWindow.build(c, (1.0,), mesh.h, margin=0.1)
 
 
 def test_correlation_equals_the_direct_sum_over_the_window_pairs():
@@ -50,6 +59,13 @@ def test_correlation_equals_the_direct_sum_over_the_window_pairs():
         assert cmap.values[ny + lag_y, nx + lag_x] == pytest.approx(expected, abs=1e-12)
     dx, dy = window.cell
     assert cmap.x[nx + 2] == pytest.approx(2 * dx) and cmap.y[ny - 3] == pytest.approx(-3 * dy)
+
+
+def test_correlation_stacks_must_match():
+    _, window = _window(n=12)
+    a = np.zeros((2,) + window.shape)
+    with pytest.raises(ValueError, match="same shape"):
+        window_correlation(window, a, a[:1])
 
 
 def test_connected_correlation_of_a_uniform_field_vanishes():

@@ -83,6 +83,10 @@ class RunGeometry:
         """Nearest-element map on a grid of about ``cells_per_h`` cells per mesh spacing (the same
         shape for every run of the same mesh size, so maps of different runs can be averaged)."""
         k = int_at_least("cells_per_h", cells_per_h, 1)
+        if self.spacing is not None:  # a window: the raster of mcepm.validation.window
+            shape = (max(round(k * self.box[1] / self.spacing), 2),
+                     max(round(k * self.box[0] / self.spacing), 2))
+            return NearestElementMap.build(self.centroids, self.box, shape)
         shape = (round(k * self.n * self.box[1] / math.sqrt(self.box[0] * self.box[1])),
                  round(k * self.n * self.box[0] / math.sqrt(self.box[0] * self.box[1])))
         return NearestElementMap.build(self.centroids, self.box, shape)

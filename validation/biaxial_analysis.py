@@ -18,7 +18,8 @@ without wrap; the two-Gaussian fit of its symmetrised angular profile on ``[3 h,
 Several bands of both orientations (X or V pairs) give the two mirror peaks of one fit.
 
 ``C(r, d_eps)`` is taken before the peak: the strain window of the settings, cut at the peak
-strain (the avalanche that makes the peak starts there and is excluded).
+strain (the avalanche that makes the peak starts there and is excluded from the lag-0 map that the
+theta_max row fits; the late bins of lags m > 0, reported in its details, may reach past it).
 """
 
 from __future__ import annotations

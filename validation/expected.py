@@ -93,8 +93,12 @@ def load_register(path: str | Path | None = None) -> Register:
         if set(fields) != allowed:
             raise ValueError(f"register: {source}: [{row}] must have exactly the keys "
                              f"{sorted(allowed)}, got {sorted(fields)}")
+        presets = fields["presets"]
+        if not isinstance(presets, list) or not all(isinstance(p, str) for p in presets):
+            raise ValueError(f"register: {source}: [{row}] presets must be a list of preset "
+                             f"names, got {presets!r}")
         entries.append(KnownDeviation(row, fields["verdict"], fields["reason"], fields["study"],
-                                      tuple(fields["presets"])))
+                                      tuple(presets)))
     return Register(tuple(entries))
 
 

@@ -272,7 +272,7 @@ def plan_runs(preset: SuitePreset, only: Sequence[str] | None = None) -> list[Ru
             seeds = iter(range(preset.seed, preset.seed + len(betas) * samples))
             specs.extend(RunSpec(group, params.replace(loading__beta_deg=beta, seed=next(seeds)))
                          for beta in betas for _ in range(samples))
-    biaxial = _base_biaxial(preset)
+    biaxial = _base_biaxial(preset) if any(g.startswith("biaxial") for g in groups) else None
     for case in BIAXIAL_CASES:
         if f"biaxial:{case.key}" in groups:
             params = _with_biaxial_strain(biaxial.replace(**case.changes()),

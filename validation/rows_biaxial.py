@@ -70,13 +70,14 @@ def theta_sh_biaxial_rows(case: Case, analyses: Sequence[RunAnalysis], preset: S
     roscoe = None if psi is None else 45.0 + psi / 2.0
     roscoe_text = "n/a (dilatant: psi not measured)" if roscoe is None else f"{roscoe:.2f}"
     window = analyses[0].geometry.box
+    platens = analyses[0].parameters["loading"].get("platens") or "frictionless"
     details = dict(m.details, n_runs=m.n_runs, case=dataclasses.asdict(case),
                    coulomb_deg=coulomb, coulomb_phi_deg=phi_r_deg, coulomb_source=source,
                    roscoe_deg=roscoe, window=list(window),
                    margin_h=settings.window_margin_h)
     rows = [Row(name, theory, m.estimate, *_ci(m), tolerance=THETA_SH_BIAXIAL_TOLERANCE_DEG,
                 passed=passed, check=True,
-                note=(f"biaxial sample (frictionless platens), window = sample less "
+                note=(f"biaxial sample ({platens} platens), window = sample less "
                       f"{settings.window_margin_h:g} h ({window[0]:.3g} x {window[1]:.3g}); "
                       "S(theta) without wrap on [{:g}h, {:g} x window), ".format(
                           settings.s_r_min_h, settings.window_r_max_frac)

@@ -7,8 +7,8 @@ A biaxial sample (``mesh.geometry = "biaxial"``) is not periodic, so its maps ar
 * :class:`MeasurementWindow` -- the window ``[x0, x1) x [y0, y1)``, the elements whose centroids
   lie in it, and a regular raster of it (cells of about ``h / cells_per_h``); every cell takes the
   element whose centroid is nearest (no periodic image), like the periodic
-  :class:`~mcepm.validation.density.NearestElementMap`. Activity of elements outside the window
-  is dropped.
+  :class:`~mcepm.validation.density.NearestElementMap`; events are counted for the elements
+  inside.
 * :func:`window_correlation` -- ``C(r) = sum_r' a(r') b(r' + r) / N(r)`` with both fields
   zero-padded to twice the window (no wrap) and ``N(r)`` the number of cell pairs at lag ``r``
   that both lie in the window (the window's own overlap count); ``connected`` subtracts each
@@ -64,10 +64,13 @@ class MeasurementWindow:
         ``h / cells_per_h``.
         """
         points = finite_array("centroids", centroids, 2)
+        if len(sample) != 2:
+            raise ValueError(f"sample must be (width, height), got {sample!r}")
         width, height = (positive_float("sample width", sample[0]),
                          positive_float("sample height", sample[1]))
         h = positive_float("h", h)
-        if not margin >= 0.0 or 2 * margin >= min(width, height):
+        if isinstance(margin, bool) or not isinstance(margin, (int, float)) \
+                or not margin >= 0.0 or 2 * margin >= min(width, height):
             raise ValueError(f"margin must lie in [0, {min(width, height) / 2:g}) for a "
                              f"{width:g} x {height:g} sample, got {margin!r}")
         k = int_at_least("cells_per_h", cells_per_h, 1)
@@ -101,9 +104,12 @@ class MeasurementWindow:
         return (self.size[0] / nx, self.size[1] / ny)
 
     def density(self, activity: np.ndarray, areas: np.ndarray) -> np.ndarray:
-        """``activity[e] / areas[e]`` of each cell's element, 0 for elements outside the window;
-        ``activity, areas (n_el,)`` -> ``(ny, nx)``."""
-        per_area = np.where(self.inside, np.asarray(activity, dtype=float) / areas, 0.0)
+        """``activity[e] / areas[e]`` of each cell's nearest element; ``activity, areas (n_el,)``
+        -> ``(ny, nx)``. Every cell lies in the window; near its edge the nearest element may have
+        its centroid just outside (less than a cell away), and then gives the cell its value: the
+        field is sampled on the window, not masked (a mask would put false zero stripes along the
+        window's edges). Event counts use :attr:`inside`."""
+        per_area = np.asarray(activity, dtype=float) / areas
         return per_area[self.index]
 
     def lag_axes(self) -> tuple[np.ndarray, np.ndarray]:
@@ -147,6 +153,8 @@ def window_correlation(window: MeasurementWindow, early: np.ndarray, late: np.nd
     field's window mean first."""
     a = np.asarray(early, dtype=float).reshape((-1,) + window.shape)
     b = a if late is None else np.asarray(late, dtype=float).reshape((-1,) + window.shape)
+    if a.shape != b.shape:
+        raise ValueError(f"early and late must have the same shape, got {a.shape} and {b.shape}")
     if connected:
         a = a - a.mean(axis=(1, 2), keepdims=True)
         b = b - b.mean(axis=(1, 2), keepdims=True)

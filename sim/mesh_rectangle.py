@@ -27,7 +27,7 @@ from scipy.spatial import Delaunay
 
 from mcepm.sim.mesh import _circumcentres, _read_only, signed_areas
 
-#: Largest jitter of a grid point, in cells (interior points in x and y, edge points along the edge).
+#: Largest jitter of a grid point, in cells (interior points in x and y, edge points along it).
 JITTER = 0.4
 #: Interior nodes are kept at least this many cells inside the rectangle by the smoothing.
 _INSIDE_MARGIN = 0.25

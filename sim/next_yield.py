@@ -11,7 +11,8 @@ stress rates ``(d sigma, d sigma_xy, d p)`` per unit strain ``x``:
 
 ``S`` is affine on each side of ``p = 0`` and never below ``c cos(phi) > 0``, so on a piece where
 ``S = S_a + x S_r`` the first crossing of ``|tau| = S`` is the first positive root of
-``q(x) = |tau|^2 - S^2 = A x^2 + 2 B x + C`` with ``A = |r|^2 - S_r^2``, ``B = tau_0 . r - S_a S_r``,
+``q(x) = |tau|^2 - S^2 = A x^2 + 2 B x + C`` with ``A = |r|^2 - S_r^2``,
+``B = tau_0 . r - S_a S_r``,
 ``C = tau_0^2 - S_a^2 < 0``. Whatever the sign of ``A``, that root is ``-C / (B + sqrt(B^2 - A C))``
 when ``B^2 >= A C`` and the denominator is positive, and there is none otherwise (for ``A > 0``
 this is the stable root of the periodic kernel; for ``A < 0`` it is the smaller of two positive

@@ -1,4 +1,4 @@
-"""The finite-size extrapolation estimator: exact data, coverage on simulated errors, input checks."""
+"""The finite-size extrapolation estimator: exact data, coverage on simulated errors, inputs."""
 
 from __future__ import annotations
 

@@ -168,8 +168,8 @@ def analyse_biaxial_run(run, settings: AnalysisSettings = AnalysisSettings(), *,
         result.s_counts[centre] = n_events
         if n_events == 0:
             continue
-        result.s_maps[centre] = crop_map(window_correlation(window, window.density(activity, areas)),
-                                         crop)
+        density = window.density(activity, areas)
+        result.s_maps[centre] = crop_map(window_correlation(window, density), crop)
     state = getattr(run, "state", None)
     if (state is not None and eps_end >= settings.late_min_frac * eps_y
             and np.std(state.plastic_strain[window.inside]) > 0):

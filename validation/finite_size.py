@@ -156,7 +156,8 @@ def read_suite_rows(paths, row: str = "theta_sh_phi65") -> list[dict]:
         try:
             document = json.loads(Path(path).read_text())
         except (OSError, ValueError) as error:
-            raise ValueError(f"{path}: not a readable mcepm validate JSON table ({error})") from None
+            raise ValueError(f"{path}: not a readable mcepm validate JSON table "
+                             f"({error})") from None
         rows = {r["name"]: r for r in document.get("rows", [])}
         if row not in rows:
             raise ValueError(f"{path}: no row {row!r}")

@@ -27,6 +27,7 @@ import numpy as np
 from mcepm.sim import boundary
 from mcepm.sim.constitutive import ElasticModuli
 from mcepm.sim.elasticity import ElasticProblem
+from mcepm.sim.memory import column_cache_bytes
 from mcepm.sim.mesh import PeriodicMesh, build_periodic_mesh
 from mcepm.sim.mesh_rectangle import RectangleMesh, build_rectangle_mesh
 from mcepm.sim.parameters import RunParameters
@@ -141,8 +142,10 @@ def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
     if probes and max(probes) >= mesh.n_el:
         raise ValueError(f"output.probe_elements must lie in [0, {mesh.n_el}) for this mesh, "
                          f"got {max(probes)}")
-    response = StressResponse(problem, volumetric=material.dilatancy > 0,
-                              cache_bytes=parameters.dynamics.cache_megabytes * 2**20)
+    volumetric_modes = material.dilatancy > 0
+    column_bytes = (3 if volumetric_modes else 2) * 3 * mesh.n_el * 4  # float32 columns
+    cache_bytes = column_cache_bytes(parameters.dynamics.cache_megabytes, column_bytes, mesh.n_el)
+    response = StressResponse(problem, volumetric=volumetric_modes, cache_bytes=cache_bytes)
     volumetric = -parameters.loading.pressure / (2.0 * material.K)
     base = np.array([volumetric, volumetric, 0.0])
     stress_per_strain = moduli.hooke(direction[:, None])[:, 0] if direction.ndim == 1 \

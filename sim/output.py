@@ -3,7 +3,8 @@
 Layout (``FORMAT_VERSION = 1``)::
 
     /                  attrs: provenance (mcepm_version, git_revision, created_utc, python,
-                       parameters (JSON), seed), status ("complete" | "checkpoint"), format_version
+                       parameters (JSON), seed), status ("complete" | "checkpoint"), format_version,
+                       cache_columns and cache_bytes (the response-column cache it ran with)
     /mesh              nodes (n_nodes, 2), triangles (n_el, 3), shifts (n_el, 3, 2), centroids
                        (n_el, 2), areas (n_el,); a biaxial sample also boundary_bottom,
                        boundary_top, boundary_left, boundary_right (node ids along each side);
@@ -51,6 +52,10 @@ def write_run(path: str | Path, model: Model, state: ModelState, rng: np.random.
         handle.attrs.update(provenance(parameters.to_dict(), parameters.seed))
         handle.attrs["status"] = status
         handle.attrs["format_version"] = FORMAT_VERSION
+        response = model.response  # the column cache this run had (speed only, never results)
+        handle.attrs["cache_columns"] = int(response.max_columns if response.max_columns
+                                            < model.n_el else model.n_el)
+        handle.attrs["cache_bytes"] = int(handle.attrs["cache_columns"] * response.column_bytes)
         mesh_group = handle.create_group("mesh")
         mesh = model.mesh
         for name, values in (("nodes", mesh.nodes), ("triangles", mesh.triangles),

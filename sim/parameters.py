@@ -191,7 +191,8 @@ class DynamicsParameters:
     stress drops and do not shrink with the rate. An event ends when ``tau_m <= tau_final + relaxation_tolerance (tau_yield -
     tau_final)``. ``resolve_interval`` sub-steps between exact re-solves of the whole stress field;
     increments of at most ``incremental_max_active`` elements use cached response columns (memory
-    bounded by ``cache_megabytes``); ``max_substeps_per_avalanche`` guards against runaway avalanches.
+    bounded by ``cache_megabytes``: unset = sized from the memory available when the run starts,
+    :mod:`mcepm.sim.memory`); ``max_substeps_per_avalanche`` guards against runaway avalanches.
     """
 
     protocol: str = "quasistatic"
@@ -200,7 +201,7 @@ class DynamicsParameters:
     relaxation_tolerance: float = 0.01
     resolve_interval: int = 500
     incremental_max_active: int = 48
-    cache_megabytes: float = 2048.0
+    cache_megabytes: float | None = None
     max_substeps_per_avalanche: int = 200_000
 
     def __post_init__(self):
@@ -213,7 +214,9 @@ class DynamicsParameters:
         _set(self, "resolve_interval", _integer("dynamics", "resolve_interval", self.resolve_interval, 1))
         _set(self, "incremental_max_active",
              _integer("dynamics", "incremental_max_active", self.incremental_max_active, 0))
-        _set(self, "cache_megabytes", _real("dynamics", "cache_megabytes", self.cache_megabytes, 0.0))
+        if self.cache_megabytes is not None:
+            _set(self, "cache_megabytes", _real("dynamics", "cache_megabytes",
+                                                self.cache_megabytes, 0.0))
         _set(self, "max_substeps_per_avalanche",
              _integer("dynamics", "max_substeps_per_avalanche", self.max_substeps_per_avalanche, 1))
 

@@ -8,8 +8,9 @@ results (every column is computed the same way whether cached or not).
 * ``dynamics.cache_megabytes`` unset (``None``, the default): the cache holds every column if they
   fit in :data:`AUTO_FRACTION` of the memory available when the run starts, else as many as fit
   there; "available" is the least of the machine's available memory, the cgroup limit of a batch
-  job and the memory limit of the Dask worker the run is on (:func:`available_memory_bytes`). The fraction leaves room for a second run started beside it (a sweep on two workers) and
-  for the factorisation and records.
+  job and the memory limit of the Dask worker the run is on (:func:`available_memory_bytes`).
+  The fraction leaves room for a second run started beside it (a sweep on two workers) and for
+  the factorisation and records.
 * set: that many megabytes at most (never more than all columns); a cache that would exceed the
   available memory is refused with an error naming the parameter, before any work.
 

@@ -55,6 +55,7 @@ class StressResponse:
         self.max_columns = int(cache_bytes // self.column_bytes)
         self._store = ColumnStore(min(self.max_columns, n_el), self.modes.shape[0], 3 * n_el, n_el)
         self.column_solves = 0
+        self.column_uses = 0  # columns read by sparse(): hit rate = 1 - column_solves / column_uses
         self._gradients = shape_function_gradients(problem.mesh)  # (n_el, 3 vertices, 2)
         self._mode_stress = problem.moduli.hooke(self.modes.T)  # (3, n_modes): C : mode
         # (C (x) I) B: fluctuation dofs -> component-major Voigt element stresses, one sparse product.
@@ -105,6 +106,7 @@ class StressResponse:
         """``(slab, slots)``: a float32 slab ``(s, n_modes, 3 n_el)`` and slots ``(k,)`` holding the
         columns of ``elements`` ``(k,)``, computing (and storing) the missing ones in order."""
         store, n_modes, size = self._store, self.modes.shape[0], 3 * self.problem.mesh.n_el
+        self.column_uses += int(elements.size)
         if elements.size <= store.capacity:
             slots = store.lookup(elements)
             if slots is not None:

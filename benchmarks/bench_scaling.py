@@ -1,0 +1,99 @@
+"""Scaling of the paper protocol with the mesh size (issue 11): n = 32, 48, 64, 80, 112, 160.
+
+Each size runs in its own process (so its peak RSS is its own): the paper preset (p = 8,
+phi = 65, quasi-static) to ``--strain-max`` nominal eps_y, with the default column cache (sized
+from the memory available, ``mcepm.sim.memory``). Printed per size: elements, wall time of the run
+(build and preparation apart), sub-steps, column solves, column uses and the cache hit rate
+(1 - solves / uses), cache capacity (columns and as a share of all), peak RSS, and the load
+average; then the exponent of run time against element count (least squares on log-log) over
+the sizes run. Targets (issue 11): n = 160 to 4 eps_y in <= 15 min with peak RSS <= 12 GiB;
+n = 320 (``--with-320``) in <= 6 h with <= 20 GiB.
+
+Usage: python benchmarks/bench_scaling.py [--sizes 32 48 64] [--strain-max 4] [--with-320]
+       [--json out.json]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+DEFAULT_SIZES = (32, 48, 64, 80, 112, 160)
+
+
+def single(n: int, strain_max: float) -> dict:
+    """One size in this process: the measurements of the module docstring."""
+    from mcepm.sim.driver import advance
+    from mcepm.sim.model import build_model
+    from mcepm.sim.parameters import nominal_yield_strain, preset
+    from mcepm.sim.preparation import prepare
+    from mcepm.sim.records import RunRecorder
+
+    parameters = preset("paper")
+    eps_y = nominal_yield_strain(parameters.material, parameters.loading)
+    parameters = parameters.replace(mesh__n=n, loading__strain_max=strain_max * eps_y)
+    start = time.perf_counter()
+    model = build_model(parameters)
+    rng = np.random.default_rng([parameters.seed, 1])
+    state = prepare(model, rng)
+    prepared = time.perf_counter()
+    load = os.getloadavg()[0]
+    state = advance(model, state, rng, RunRecorder())
+    finished = time.perf_counter()
+    response = model.response
+    capacity = min(response.max_columns, model.n_el)
+    return {"n": n, "elements": model.n_el, "build_and_prepare_s": prepared - start,
+            "run_s": finished - prepared, "substeps": state.substep,
+            "column_solves": response.column_solves, "column_uses": response.column_uses,
+            "hit_rate": (1.0 - response.column_solves / response.column_uses
+                         if response.column_uses else None),
+            "cache_columns": capacity, "cache_share": capacity / model.n_el,
+            "peak_rss_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
+            "load_before": load, "load_after": os.getloadavg()[0]}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", type=int, nargs="+", default=list(DEFAULT_SIZES))
+    parser.add_argument("--strain-max", type=float, default=4.0, help="units of nominal eps_y")
+    parser.add_argument("--with-320", action="store_true", help="also n = 320 (hours)")
+    parser.add_argument("--json", default=None, help="write the table as JSON")
+    parser.add_argument("--single", type=int, default=None, help=argparse.SUPPRESS)
+    arguments = parser.parse_args(argv)
+    if arguments.single is not None:
+        print(json.dumps(single(arguments.single, arguments.strain_max)))
+        return 0
+    sizes = list(arguments.sizes) + ([320] if arguments.with_320 else [])
+    rows = []
+    print(f"{'n':>4} {'elements':>8} {'run s':>9} {'sub-steps':>10} {'solves':>8} {'hit':>6} "
+          f"{'cache':>12} {'RSS GiB':>8} {'load':>9}")
+    for n in sizes:
+        output = subprocess.run([sys.executable, __file__, "--single", str(n), "--strain-max",
+                                 str(arguments.strain_max)], capture_output=True, text=True,
+                                check=True).stdout
+        row = json.loads(output.strip().splitlines()[-1])
+        rows.append(row)
+        hit = "-" if row["hit_rate"] is None else f"{row['hit_rate']:.3f}"
+        print(f"{n:4d} {row['elements']:8d} {row['run_s']:9.1f} {row['substeps']:10d} "
+              f"{row['column_solves']:8d} {hit:>6} "
+              f"{row['cache_columns']:6d} ({row['cache_share']:.0%}) {row['peak_rss_gib']:8.2f} "
+              f"{row['load_before']:4.1f}/{row['load_after']:4.1f}", flush=True)
+    if len(rows) >= 2:
+        elements = np.log([r["elements"] for r in rows])
+        times = np.log([r["run_s"] for r in rows])
+        exponent = float(np.polyfit(elements, times, 1)[0])
+        print(f"run time ~ elements^{exponent:.2f} over n = {sizes}")
+    if arguments.json:
+        with open(arguments.json, "w", encoding="utf-8") as handle:
+            json.dump({"rows": rows, "strain_max_eps_y": arguments.strain_max}, handle, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -36,4 +36,11 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"mcepm: error: {error}", file=sys.stderr)
         return 2
+    except OSError as error:  # a read or write failed (disk full, quota, permissions, I/O error)
+        if os.environ.get("MCEPM_TRACEBACK") == "1":
+            raise
+        where = f" {error.filename}" if getattr(error, "filename", None) else ""
+        print(f"mcepm: error: cannot read or write{where}: {error.strerror or error}",
+              file=sys.stderr)
+        return 1
 

@@ -56,16 +56,15 @@ def parameters_from_arguments(arguments: argparse.Namespace):
     if arguments.config is not None and arguments.preset is not None:
         raise ValueError("give either --config or --preset, not both")
     geometry = getattr(arguments, "geometry", None)
-    if arguments.config is not None:
-        base = load_toml(arguments.config)
-        if geometry is not None and geometry != base.mesh.geometry:
-            base = base.replace(mesh__geometry=geometry)
-    else:  # a preset has sizes for each geometry
-        base = preset(arguments.preset or "quick", geometry or "periodic")
     changes = {key: getattr(arguments, name, None) for name, key in _OVERRIDES.items()
                if getattr(arguments, name, None) is not None}
     if arguments.seed is not None:
         changes["seed"] = arguments.seed
+    if arguments.config is None:  # a preset: sizes per geometry, length in eps_y of the changes
+        return preset(arguments.preset or "quick", geometry or "periodic", **changes)
+    base = load_toml(arguments.config)
+    if geometry is not None and geometry != base.mesh.geometry:
+        base = base.replace(mesh__geometry=geometry)
     return base.replace(**changes)
 
 

@@ -51,3 +51,34 @@ def atomic_output_path(path: str | os.PathLike) -> Iterator[Path]:
     finally:
         if temporary_path.exists():
             temporary_path.unlink()
+
+
+def check_writable(path: str | os.PathLike, *, name: str = "out") -> Path:
+    """Make sure a result can be written to ``path`` before any work: its folder is created if
+    missing and a temporary file is created and removed there. ValueError naming ``name``, the
+    path and the cause otherwise (``path`` itself is never touched)."""
+    destination = Path(path)
+    if destination.is_dir():
+        raise ValueError(f"{name}: {destination} is a folder; give a file name")
+    try:
+        destination.parent.mkdir(parents=True, exist_ok=True)
+        handle, probe = tempfile.mkstemp(prefix=f".{destination.stem}.probe.",
+                                         dir=destination.parent)
+        os.close(handle)
+        os.unlink(probe)
+    except OSError as error:
+        raise ValueError(f"{name}: cannot write {destination} ({error.strerror or error})") \
+            from None
+    return destination
+
+
+def move_aside(path: str | os.PathLike) -> Path:
+    """Rename an unusable result file to ``<name>.corrupt-<UTC timestamp>`` (kept for inspection,
+    never reused); returns the new path."""
+    import datetime
+
+    source = Path(path)
+    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%S%fZ")
+    target = source.with_name(f"{source.name}.corrupt-{stamp}")
+    os.replace(source, target)
+    return target

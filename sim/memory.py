@@ -93,4 +93,32 @@ def column_cache_bytes(requested_megabytes: float | None, column_bytes: int, n_c
     return requested
 
 
-__all__ = ["AUTO_FRACTION", "available_memory_bytes", "column_cache_bytes"]
+#: Memory of a model without its column cache, per element: mesh, P1 operators, stiffness, the
+#: Cholesky factor and the state, plus the transient arrays of building them (measured: 175 MB peak
+#: RSS at n = 80, 12 800 elements, 123 MB of it the imports; 4 kB per element, rounded up).
+MODEL_BYTES_PER_ELEMENT = 5 * 1024
+
+
+def element_count(parameters) -> int:
+    """About how many elements the mesh of ``parameters`` (RunParameters) will have."""
+    mesh = parameters.mesh
+    if mesh.geometry == "biaxial":
+        return 2 * mesh.n * max(round(mesh.height / (mesh.lx / mesh.n)), 1)
+    return 2 * mesh.n * mesh.n
+
+
+def check_model_fits(parameters, *, available: int | None = None) -> int:
+    """The estimated bytes of a model of ``parameters`` without its cache; ValueError naming
+    ``mesh.n`` when that exceeds the available memory (before anything is allocated)."""
+    needed = element_count(parameters) * MODEL_BYTES_PER_ELEMENT
+    available = available_memory_bytes() if available is None else available
+    if available is not None and needed > available:
+        raise ValueError(
+            f"mesh.n = {parameters.mesh.n} gives about {element_count(parameters):,} elements, "
+            f"which need about {needed / 2**30:.1f} GiB (mesh, factorisation, state) of the "
+            f"{available / 2**30:.1f} GiB this machine has available; lower mesh.n")
+    return needed
+
+
+__all__ = ["AUTO_FRACTION", "MODEL_BYTES_PER_ELEMENT", "available_memory_bytes", "check_model_fits",
+           "column_cache_bytes", "element_count"]

@@ -27,7 +27,7 @@ import numpy as np
 from mcepm.sim import boundary
 from mcepm.sim.constitutive import ElasticModuli
 from mcepm.sim.elasticity import ElasticProblem
-from mcepm.sim.memory import column_cache_bytes
+from mcepm.sim.memory import check_model_fits, column_cache_bytes
 from mcepm.sim.mesh import PeriodicMesh, build_periodic_mesh
 from mcepm.sim.mesh_rectangle import RectangleMesh, build_rectangle_mesh
 from mcepm.sim.parameters import RunParameters
@@ -117,7 +117,9 @@ class Model:
 
 
 def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
-    """Mesh (from a generator seeded by ``parameters.seed``), factorise, and set the loading path."""
+    """Mesh (from a generator seeded by ``parameters.seed``), factorise, and set the loading path.
+    A model that cannot fit the machine's memory is refused first (:mod:`mcepm.sim.memory`)."""
+    check_model_fits(parameters)
     mesh_rng = np.random.default_rng([parameters.seed, 0])
     mesh_parameters = parameters.mesh
     material = parameters.material

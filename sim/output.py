@@ -44,9 +44,19 @@ def _dataset(group, name, values):
 
 def write_run(path: str | Path, model: Model, state: ModelState, rng: np.random.Generator,
               recorder: RunRecorder, *, status: str) -> Path:
-    """Write one run file atomically; ``status`` is ``"complete"`` or ``"checkpoint"``."""
+    """Write one run file atomically; ``status`` is ``"complete"`` or ``"checkpoint"``. A write that
+    fails (disk full, quota, I/O error) raises OSError naming ``path``, leaves no temporary file
+    and leaves any earlier file at ``path`` (the last good checkpoint) as it was."""
     if status not in ("complete", "checkpoint"):
         raise ValueError(f"status must be 'complete' or 'checkpoint', got {status!r}")
+    try:
+        _write(path, model, state, rng, recorder, status)
+    except OSError as error:  # disk full, quota, I/O error: name the file, not the temporary one
+        raise OSError(error.errno, error.strerror or str(error), str(path)) from None
+    return Path(path)
+
+
+def _write(path, model, state, rng, recorder, status) -> None:
     parameters = model.parameters
     with atomic_output_path(path) as temporary, h5py.File(temporary, "w") as handle:
         handle.attrs.update(provenance(parameters.to_dict(), parameters.seed))
@@ -83,7 +93,6 @@ def write_run(path: str | Path, model: Model, state: ModelState, rng: np.random.
             else:
                 _dataset(state_group, name, value)
         state_group.attrs["rng_state"] = json.dumps(rng.bit_generator.state)
-    return Path(path)
 
 
 @dataclass(frozen=True)

@@ -145,7 +145,10 @@ class LoadingParameters:
     ``beta_deg != 0`` and ``pressure < 0`` for the biaxial sample (its loading axis is the box's
     y axis; a membrane cannot pull).
 
-    ``pressure`` (units of ``cohesion_mean``) is set by the imposed volumetric strain
+    ``pressure`` (units of ``cohesion_mean``, ``>= 0``: a confining pressure; ``p = 0`` is an
+    unconfined sample whose strength is the cohesion alone, and a negative, pulling, confinement
+    is refused, since the model's tension rule is a cut-off for local tension inside a confined
+    sample, not a material law for a sample under tension) is set by the imposed volumetric strain
     ``-pressure/(2K) I``; the area stays constant afterwards. ``beta_deg`` rotates the loading axes
     relative to the box (0 = the paper: x extends, y is the most compressive axis). ``strain_max`` is
     the final shear strain ``eps`` (absolute; ``eps_y = sigma_y/(2 mu)`` is about 4 with the default
@@ -158,7 +161,7 @@ class LoadingParameters:
     platens: str | None = None
 
     def __post_init__(self):
-        _set(self, "pressure", _real("loading", "pressure", self.pressure))
+        _set(self, "pressure", _real("loading", "pressure", self.pressure, 0.0))
         _set(self, "beta_deg", _real("loading", "beta_deg", self.beta_deg, -90.0, 90.0))
         _set(self, "strain_max", _real("loading", "strain_max", self.strain_max, 0.0, low_open=True))
         if self.platens is not None and self.platens not in PLATENS:
@@ -325,12 +328,21 @@ class RunParameters:
 
 
 def load_toml(path: str | Path) -> RunParameters:
-    """Read :class:`RunParameters` from a TOML file (missing keys keep their defaults)."""
-    with open(path, "rb") as handle:
-        try:
+    """Read :class:`RunParameters` from a TOML file (missing keys keep their defaults); a file that
+    does not exist, cannot be read or is not TOML raises ValueError naming it."""
+    try:
+        with open(path, "rb") as handle:
             data = tomllib.load(handle)
-        except tomllib.TOMLDecodeError as error:
-            raise ValueError(f"{path}: not valid TOML ({error})") from None
+    except FileNotFoundError:
+        raise ValueError(f"config file {path} does not exist") from None
+    except IsADirectoryError:
+        raise ValueError(f"config file {path} is a folder, not a TOML file") from None
+    except PermissionError:
+        raise ValueError(f"config file {path} cannot be read (permission denied)") from None
+    except tomllib.TOMLDecodeError as error:
+        raise ValueError(f"{path}: not valid TOML ({error})") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not valid TOML (not UTF-8 text)") from None
     return RunParameters.from_dict(data)
 
 
@@ -365,13 +377,21 @@ PRESET_SIZES = {"quick": {"periodic": (32, 3.0), "biaxial": (24, 1.5)},
                 "paper": {"periodic": (80, 4.0), "biaxial": (64, 2.0)}}
 
 
-def preset(name: str, geometry: str = "periodic") -> RunParameters:
-    """Named presets :data:`PRESET_SIZES` (``quick``, ``paper``) of either geometry."""
+def preset(name: str, geometry: str = "periodic", **changes) -> RunParameters:
+    """Named presets :data:`PRESET_SIZES` (``quick``, ``paper``) of either geometry, with
+    ``changes`` (``RunParameters.replace`` keywords, e.g. ``loading__pressure=4``) applied first.
+
+    A preset's length is in units of :func:`nominal_yield_strain`, so it follows changes of the
+    pressure, friction or moduli (``quick`` at p = 2 still runs to 3 eps_y of p = 2); an explicit
+    ``loading__strain_max`` wins.
+    """
     if name not in PRESET_SIZES:
         raise ValueError(f"preset must be one of {tuple(PRESET_SIZES)}, got {name!r}")
     if geometry not in GEOMETRIES:
         raise ValueError(f"geometry must be one of {GEOMETRIES}, got {geometry!r}")
     n, strain_frac = PRESET_SIZES[name][geometry]
-    base = RunParameters().replace(mesh__geometry=geometry)
+    base = RunParameters().replace(mesh__geometry=geometry, mesh__n=n).replace(**changes)
+    if "loading__strain_max" in changes:
+        return base
     eps_y = nominal_yield_strain(base.material, base.loading, geometry)
-    return base.replace(mesh__n=n, loading__strain_max=strain_frac * eps_y)
+    return base.replace(loading__strain_max=strain_frac * eps_y)

@@ -12,10 +12,12 @@ from __future__ import annotations
 
 import hashlib
 import json
+import warnings
 from pathlib import Path
 
 import numpy as np
 
+from mcepm.common.atomic import check_writable, move_aside
 from mcepm.sim.driver import Checkpoint, Progress, advance
 from mcepm.sim.model import build_model
 from mcepm.sim.output import FORMAT_VERSION, read_run, restore_generator, write_run
@@ -41,10 +43,18 @@ def run_simulation(parameters: RunParameters, out: str | Path, *, resume: bool =
     out = Path(out)
     if out.suffix != ".h5":
         raise ValueError(f"out must be an .h5 file name, got {str(out)!r}")
+    check_writable(out)  # before any work, not after the whole run
     saved = checkpoint_path(out)
     model = build_model(parameters, backend=backend)
     if resume and saved.exists():
-        stored = read_run(saved)
+        try:
+            stored = read_run(saved)
+        except ValueError as error:  # a checkpoint cut short by a crash: start again
+            moved = move_aside(saved)
+            warnings.warn(f"{saved}: unreadable checkpoint moved to {moved.name} ({error}); "
+                          "the run starts from the beginning", stacklevel=2)
+            return run_simulation(parameters, out, resume=False, progress=progress,
+                                  backend=backend, on_checkpoint=on_checkpoint)
         if stored.parameters != parameters:
             raise ValueError(f"{saved} was made with other parameters; run without --resume or "
                              "delete the checkpoint")
@@ -107,13 +117,22 @@ def cached_run(parameters: RunParameters, cache_dir: str | Path, *,
     """Path of the complete run file for ``parameters`` in ``cache_dir``, simulating only if absent.
 
     Files are named ``run-<parameters_hash>.h5``; an interrupted simulation resumes from its
-    checkpoint. A file whose stored parameters do not define the same results (a hash collision or
-    a hand-edited file) raises ValueError rather than being reused.
+    checkpoint. A file that cannot be read (truncated, foreign, half-synced) or whose stored
+    parameters do not define the same results (a hash collision, a hand-edited file) is never
+    reused: it is moved aside to ``*.corrupt-<timestamp>`` (a warning says so) and the run is
+    recomputed.
     """
     out = Path(cache_dir) / f"run-{parameters_hash(parameters)}.h5"
     if out.exists():
-        stored = read_run(out)
-        if _result_defining(stored.parameters) != _result_defining(parameters) or not stored.complete:
-            raise ValueError(f"{out} does not hold a complete run of the requested parameters")
-        return out
+        try:
+            stored = read_run(out)
+            usable = (_result_defining(stored.parameters) == _result_defining(parameters)
+                      and stored.complete)
+            reason = "not a complete run of the requested parameters"
+        except ValueError as error:  # truncated, foreign or half-synced
+            usable, reason = False, str(error)
+        if usable:
+            return out
+        moved = move_aside(out)
+        warnings.warn(f"{out}: {reason}; moved to {moved.name} and recomputed", stacklevel=2)
     return run_simulation(parameters, out, resume=True, progress=progress)

@@ -82,6 +82,14 @@ def test_presets():
     assert paper.loading.strain_max == pytest.approx(4 * eps_y)
     with pytest.raises(ValueError, match="preset"):
         preset("huge")
+    # a preset's length follows the pressure it is run at, in nominal eps_y
+    low = preset("quick", loading__pressure=2.0)
+    assert low.loading.strain_max == pytest.approx(
+        3 * nominal_yield_strain(low.material, low.loading))
+    assert preset("quick", loading__strain_max=5.0).loading.strain_max == 5.0
+    assert preset("quick", "biaxial").mesh.geometry == "biaxial"
+    with pytest.raises(ValueError, match=r"loading.pressure must lie in \[0, inf\]"):
+        preset("quick", loading__pressure=-1.0)
 
 
 def test_tension_rule_keeps_strength_positive_and_continuous():
@@ -216,13 +224,15 @@ def test_sparse_and_full_response_paths_agree():
 
 
 def test_avalanches_terminate_in_tension():
-    # Confinement in tension everywhere: the tension rule keeps every strength >= c cos(phi) > 0.
-    parameters = SMALL.replace(loading__pressure=-3.0, loading__strain_max=2.0,
-                               preparation__stress_spread=0.0,
+    # An unconfined sample (p = 0) with a wide preparation spread: about half the elements are in
+    # local tension, where the tension rule keeps every strength >= c cos(phi) > 0. (A negative,
+    # pulling, confinement is refused by the parameters.)
+    parameters = SMALL.replace(loading__pressure=0.0, loading__strain_max=2.0,
+                               preparation__stress_spread=3.0,
                                dynamics__max_substeps_per_avalanche=20_000)
     model, state, recorder = _run(parameters)
     arrays = recorder.to_arrays()
-    assert state.avalanche > 0 and arrays["event_tension"].all()
+    assert state.avalanche > 0 and arrays["event_tension"].mean() > 0.2
     assert not state.active.any()
 
 

@@ -163,7 +163,7 @@ def test_an_interrupted_run_resumes_from_its_checkpoint(client, tmp_path, monkey
     assert_same_run(out, reference)
 
 
-def test_half_written_or_foreign_files_are_never_reported_done(tmp_path, alone):
+def test_half_written_or_foreign_files_are_never_reported_done_but_recomputed(tmp_path, alone):
     # A checkpoint renamed to the final name (status "checkpoint"): not complete, so not done.
     parameters = RUNS[2]
     out = tmp_path / run_file_name(parameters)
@@ -174,10 +174,17 @@ def test_half_written_or_foreign_files_are_never_reported_done(tmp_path, alone):
     truncated.write_bytes(alone[parameters_hash(RUNS[3])].read_bytes()[:5000])
     assert not is_complete(out, parameters_hash(parameters))
     assert not is_complete(truncated, parameters_hash(RUNS[3]))
-    result = run_sweep([parameters, RUNS[3]], tmp_path, scheduler="inline", progress=False)
-    assert [o.status for o in result.outcomes] == ["failed", "failed"]
-    assert "does not hold a complete run" in result.outcomes[0].error
-    assert [e.status for e in read_index(tmp_path).values()] == ["failed", "failed"]
+    # Neither is reused nor a permanent failure: both are moved aside and recomputed (issue 13).
+    with pytest.warns(UserWarning, match="recomputed"):
+        result = run_sweep([parameters, RUNS[3]], tmp_path, scheduler="inline", progress=False)
+    assert [o.status for o in result.outcomes] == ["done", "done"]
+    assert [e.status for e in read_index(tmp_path).values()] == ["done", "done"]
+    assert len(list(tmp_path.glob("*.corrupt-*"))) == 2
+    for run in (parameters, RUNS[3]):
+        key = parameters_hash(run)
+        assert is_complete(tmp_path / run_file_name(run), key)
+        with h5py.File(tmp_path / run_file_name(run)) as new, h5py.File(alone[key]) as reference:
+            assert np.array_equal(new["records/sigma"][()], reference["records/sigma"][()])
 
 
 def test_an_index_that_says_done_without_the_file_is_corrected(tmp_path):

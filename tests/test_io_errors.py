@@ -1,0 +1,131 @@
+"""Bad files and paths end in one clear line before any work; unusable result files are moved
+aside and recomputed, never reused and never a permanent failure."""
+
+from __future__ import annotations
+
+import os
+import time
+
+import pytest
+
+from mcepm.cli import main
+from mcepm.sim.parameters import RunParameters
+from mcepm.sim.runner import cached_run, parameters_hash
+
+TINY = RunParameters().replace(mesh__n=8, loading__strain_max=2.0)
+
+
+def _one_line(capsys) -> str:
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("mcepm: error: ") and "\n" not in err and "Traceback" not in err, err
+    return err
+
+
+def test_a_missing_or_unreadable_config_file(tmp_path, capsys):
+    assert main(["run", "--config", str(tmp_path / "missing.toml"), "--out",
+                 str(tmp_path / "r.h5")]) == 2
+    line = _one_line(capsys)
+    assert "config file" in line and "missing.toml does not exist" in line
+    assert main(["run", "--config", str(tmp_path), "--out", str(tmp_path / "r.h5")]) == 2
+    assert "is a folder" in _one_line(capsys)
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(b"\xff\xfe\x00")
+    assert main(["run", "--config", str(binary), "--out", str(tmp_path / "r.h5")]) == 2
+    assert "not valid TOML" in _one_line(capsys)
+
+
+def test_an_unwritable_output_is_refused_before_the_run(tmp_path, capsys):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    started = time.monotonic()
+    assert main(["run", "--n", "8", "--out", str(blocker / "sub" / "r.h5"), "--quiet"]) == 2
+    assert time.monotonic() - started < 5.0  # refused up front, no simulation
+    line = _one_line(capsys)
+    assert "out: cannot write" in line and "r.h5" in line
+    assert main(["run", "--n", "8", "--out", str(tmp_path), "--quiet"]) == 2
+    assert "out must be an .h5 file name" in _one_line(capsys)
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root can write into a read-only folder")
+def test_a_read_only_folder_is_refused(tmp_path, capsys):
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    folder.chmod(0o500)
+    try:
+        assert main(["run", "--n", "8", "--out", str(folder / "r.h5"), "--quiet"]) == 2
+        assert "out: cannot write" in _one_line(capsys)
+    finally:
+        folder.chmod(0o700)
+
+
+def test_a_mesh_too_large_for_the_machine_is_refused_with_its_estimate(tmp_path, capsys):
+    assert main(["run", "--n", "100000", "--out", str(tmp_path / "r.h5"), "--quiet"]) == 2
+    line = _one_line(capsys)
+    assert "mesh.n = 100000" in line and "GiB" in line and "lower mesh.n" in line
+    assert not (tmp_path / "r.h5").exists()
+
+
+def test_a_negative_confinement_is_refused(tmp_path, capsys):
+    assert main(["run", "--pressure", "-1", "--out", str(tmp_path / "r.h5"), "--quiet"]) == 2
+    assert "loading.pressure must lie in [0, inf]" in _one_line(capsys)
+
+
+def test_a_preset_follows_the_pressure_it_is_run_at(tmp_path):
+    from mcepm.sim.output import read_run
+    from mcepm.sim.parameters import nominal_yield_strain
+
+    out = tmp_path / "r.h5"
+    assert main(["run", "--n", "8", "--pressure", "2", "--out", str(out), "--quiet"]) == 0
+    parameters = read_run(out).parameters
+    eps_y = nominal_yield_strain(parameters.material, parameters.loading)
+    assert parameters.loading.strain_max == pytest.approx(3.0 * eps_y)
+
+
+@pytest.mark.parametrize("damage", ["truncated", "foreign"])
+def test_an_unusable_cached_run_is_moved_aside_and_recomputed(tmp_path, damage):
+    first = cached_run(TINY, tmp_path)
+    if damage == "truncated":
+        data = first.read_bytes()
+        first.write_bytes(data[: len(data) // 3])
+    else:
+        first.write_text("not a run file")
+    with pytest.warns(UserWarning, match="moved to .*corrupt-.* and recomputed"):
+        again = cached_run(TINY, tmp_path)
+    assert again == first
+    from mcepm.sim.output import read_run
+
+    assert read_run(again).complete
+    moved = list(tmp_path.glob(f"run-{parameters_hash(TINY)}.h5.corrupt-*"))
+    assert len(moved) == 1
+    # the second call reuses the recomputed file without a warning
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert cached_run(TINY, tmp_path) == first
+
+
+def test_a_truncated_run_in_a_sweep_folder_is_recomputed(tmp_path):
+    from mcepm.sweep import run_sweep
+
+    result = run_sweep([TINY], tmp_path, scheduler="inline", progress=False)
+    (path,) = result.raise_for_failures().paths
+    path.write_bytes(path.read_bytes()[:1000])
+    with pytest.warns(UserWarning, match="recomputed"):
+        again = run_sweep([TINY], tmp_path, scheduler="inline", progress=False)
+    assert again.raise_for_failures().paths == [path]
+    assert list(tmp_path.glob("*.corrupt-*"))
+
+
+def test_a_failed_write_is_one_line_naming_the_file(tmp_path, capsys, monkeypatch):
+    import h5py
+
+    def full_disk(*args, **kwargs):
+        raise OSError(28, "No space left on device", str(args[0]))
+
+    monkeypatch.setattr(h5py, "File", full_disk)
+    out = tmp_path / "r.h5"
+    assert main(["run", "--n", "8", "--strain-max", "0.5", "--out", str(out), "--quiet"]) == 1
+    line = _one_line(capsys)
+    assert "No space left on device" in line and "r.h5" in line
+    assert not out.exists() and not list(tmp_path.glob(".r.*"))  # no temporary file left

@@ -1,4 +1,4 @@
-"""``mcepm theory derive`` and ``mcepm theory angles``."""
+"""``mcepm theory derive``, ``mcepm theory angles`` and ``mcepm theory infer``."""
 from __future__ import annotations
 
 import argparse
@@ -23,6 +23,22 @@ def register(commands) -> None:
                         help="macroscopic friction angle for theta_MC, degrees (default: --phi)")
     angles.add_argument("--json", action="store_true", help="print one JSON object")
     angles.set_defaults(handler=run_angles)
+
+    infer = actions.add_parser(
+        "infer", help="s = sin(phi) + d (and phi or d) from measured theta_max and/or theta_sh")
+    for name, label in (("theta-max", "theta_max"), ("theta-sh", "theta_sh")):
+        infer.add_argument(f"--{name}", type=float, default=None, help=f"measured {label}, degrees")
+        infer.add_argument(f"--{name}-se", type=float, default=None,
+                           help=f"standard error of {label}, degrees")
+        infer.add_argument(f"--{name}-interval", type=float, nargs=2, default=None,
+                           metavar=("LOW", "HIGH"),
+                           help=f"90%% interval of {label} instead of its standard error")
+    which = infer.add_mutually_exclusive_group()
+    which.add_argument("--dilatancy", type=float, default=None, help="known d: infer phi")
+    which.add_argument("--phi", type=float, default=None, help="known phi (degrees): infer d")
+    infer.add_argument("--level", type=float, default=0.9, help="interval level (default 0.9)")
+    infer.add_argument("--json", action="store_true", help="print one JSON object")
+    infer.set_defaults(handler=run_infer)
 
 
 def run_derive(arguments: argparse.Namespace) -> int:
@@ -68,4 +84,41 @@ def run_angles(arguments: argparse.Namespace) -> int:
     hint = "" if arguments.phi_r is not None else "; --phi-r sets the macroscopic angle"
     print(f"  theta_MC  = {table['theta_mc_deg']:.2f} deg   (45 + phi_r/2 with phi_r = "
           f"{table['phi_r_deg']:g} deg{hint})")
+    return 0
+
+
+def run_infer(arguments: argparse.Namespace) -> int:
+    """Print what the measured angles say about the local friction (exit 0; bad input exits 2)."""
+    from mcepm.theory.inverse import infer_friction
+
+    result = infer_friction(arguments.theta_max, arguments.theta_sh,
+                            theta_max_se=arguments.theta_max_se,
+                            theta_sh_se=arguments.theta_sh_se,
+                            theta_max_interval=arguments.theta_max_interval,
+                            theta_sh_interval=arguments.theta_sh_interval,
+                            dilatancy=arguments.dilatancy, phi=arguments.phi,
+                            level=arguments.level)
+    if arguments.json:
+        print(json.dumps(result.as_dict()))
+        return 0
+    level = f"{result.level:.0%}"
+
+    def line(label, estimate, unit=""):
+        if estimate is None:
+            return
+        low, high = estimate.interval
+        print(f"  {label:<34} {estimate.value:8.4f}{unit}  {level} [{low:.4f}, {high:.4f}]")
+
+    print("s = sin(phi) + d from cos 2theta_max = -s/4 and cos 2theta_sh = -s/2:")
+    line("s from theta_max", result.s_from_theta_max)
+    line("s from theta_sh", result.s_from_theta_sh)
+    line("s (combined)", result.s)
+    if result.consistency is not None:
+        verdict = "consistent" if result.consistent else "INCONSISTENT"
+        line("cos 2theta_sh - 2 cos 2theta_max", result.consistency)
+        print(f"  {'':<34} theory 0: {verdict}")
+    line("phi (given d)", result.phi_deg, " deg")
+    line("d (given phi)", result.dilatancy)
+    for note in result.notes:
+        print(f"  note: {note}")
     return 0

@@ -51,6 +51,7 @@ def test_derive_prints_the_chain_and_passes(capsys):
     assert main(["theory", "derive"]) == 0
     output = capsys.readouterr().out
     assert "Oseen tensor" in output and "theta_MC" in output
+    assert "cos2theta_sh_equals_2cos2theta_max_for_every_phi_and_d" in output
     assert "[FAILED]" not in output and output.rstrip().endswith("All symbolic checks passed.")
 
 

@@ -5,7 +5,7 @@ import pytest
 import sympy as sp
 
 from mcepm.theory import angles, eshelby_fourier, far_field, fourier_inverse, oseen, slip_line
-from mcepm.theory import misaligned_band, yield_function
+from mcepm.theory import inverse, misaligned_band, yield_function
 from mcepm.theory.symbols import K, mu, q, theta, theta_q
 
 CHECKS = {
@@ -16,6 +16,7 @@ CHECKS = {
     "yield_function": yield_function.check_yield_function,
     "slip_line": slip_line.check_slip_line,
     "angles": angles.check_angles,
+    "inverse": inverse.check_inverse,
     "misaligned_band": misaligned_band.check_misaligned_band,
 }
 

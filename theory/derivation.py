@@ -12,7 +12,7 @@ from typing import Callable
 import sympy as sp
 
 from mcepm.theory import angles, eshelby_fourier, far_field, fourier_inverse, oseen, slip_line
-from mcepm.theory import misaligned_band, yield_function
+from mcepm.theory import inverse, misaligned_band, yield_function
 from mcepm.theory.symbols import psi
 
 
@@ -107,10 +107,19 @@ def _misaligned_band_step() -> DerivationStep:
         misaligned_band.check_misaligned_band())
 
 
+def _inverse_step() -> DerivationStep:
+    results = inverse.derive_inverse()
+    return DerivationStep(
+        "The inverse problem: s = sin(phi) + d from the angles, and cos 2theta_sh = 2 cos "
+        "2theta_max for every phi and d (eq:thetaMaxDilt, eq:thetaSHDilt; theory/inverse.py)",
+        {name.replace("_", " "): expression for name, expression in results.items()},
+        inverse.check_inverse())
+
+
 #: Step builders in the order of the derivation.
 STEPS: tuple[Callable[[], DerivationStep], ...] = (
     _oseen_step, _fourier_fields_step, _inverse_transform_step, _far_field_step, _yield_step,
-    _slip_line_step, _angles_step, _misaligned_band_step)
+    _slip_line_step, _angles_step, _inverse_step, _misaligned_band_step)
 
 
 def derivation_chain() -> list[DerivationStep]:

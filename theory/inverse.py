@@ -16,14 +16,15 @@ consistency identity and the error-propagation derivatives (a step of ``mcepm th
 
 Numeric side: :func:`infer_friction` (degrees at this boundary). Each angle is a value with a
 standard error (or a 90 % interval, read as ``se = width / (2 x 1.645)``); ``s`` from each angle
-carries the delta-method error ``se_s = |ds/dtheta| se_theta`` (``ds/dtheta_max = 8 sin 2theta_max``,
+carries the delta-method error ``se_s = |ds/dtheta| se_theta``
+(``ds/dtheta_max = 8 sin 2theta_max``,
 ``ds/dtheta_sh = 4 sin 2theta_sh``, theta in radians), the two are combined by inverse-variance
 weights, and the consistency statistic ``D = cos 2theta_sh - 2 cos 2theta_max = (s_max - s_sh)/2``
 has ``se_D = sqrt(se_max^2 + se_sh^2)/2``. Intervals are normal at ``level``; those of ``phi`` and
 ``d`` map the interval of ``s`` through the (monotone) relations. :func:`monte_carlo_inference`
 samples the angles to check the analytic intervals.
 
-Domain: ``s`` in ``[0, 2)`` (``phi`` in ``[0, 90)``, ``d >= 0``, ``s < 2`` for a slip line to exist):
+Domain: ``s`` in ``[0, 2)`` (``phi`` in ``[0, 90)``, ``d >= 0``, ``s < 2`` for a slip line):
 ``theta_max`` in ``[45, 60)`` and ``theta_sh`` in ``[45, 90)`` degrees; other angles are refused
 with the allowed range in the error.
 """
@@ -180,7 +181,8 @@ def infer_friction(theta_max=None, theta_sh=None, *, theta_max_se=None, theta_sh
     if measured_max is None and measured_sh is None:
         raise ValueError("give theta_max and/or theta_sh (degrees)")
     if dilatancy is not None and phi is not None:
-        raise ValueError("give dilatancy or phi, not both (s = sin(phi) + d fixes one by the other)")
+        raise ValueError("give dilatancy or phi, not both (s = sin(phi) + d fixes one by the "
+                         "other)")
     parts = {}
     if measured_max is not None:
         theta, se = measured_max

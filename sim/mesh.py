@@ -84,8 +84,37 @@ def signed_areas(corners):
     return 0.5 * (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
 
 
+class TriangleMeshGeometry:
+    """What every triangle mesh of the package has, from ``nodes (n_nodes, 2)``, ``triangles
+    (n_el, 3)``, ``shifts (n_el, 3, 2)`` (periodic images; all zero without periodicity) and the
+    box ``lx, ly``: the box, the counts, the vertex positions and the signed areas."""
+
+    @property
+    def box(self):
+        """ndarray, shape ``(2,)``: ``(lx, ly)``."""
+        return np.array([self.lx, self.ly])
+
+    @property
+    def n_nodes(self):
+        """int: number of nodes."""
+        return len(self.nodes)
+
+    @property
+    def n_el(self):
+        """int: number of triangles."""
+        return len(self.triangles)
+
+    def vertex_positions(self):
+        """Unwrapped vertex positions, ndarray of shape ``(n_el, 3, 2)``."""
+        return self.nodes[self.triangles] + self.shifts * self.box
+
+    def areas(self):
+        """Signed element areas (positive: counter-clockwise), ndarray of shape ``(n_el,)``."""
+        return signed_areas(self.vertex_positions())
+
+
 @dataclass(frozen=True, eq=False)
-class PeriodicMesh:
+class PeriodicMesh(TriangleMeshGeometry):
     """Conforming periodic triangulation of the ``lx x ly`` cell.
 
     Attributes
@@ -131,36 +160,13 @@ class PeriodicMesh:
             object.__setattr__(self, name, value)
 
     @property
-    def box(self):
-        """ndarray, shape ``(2,)``: ``(lx, ly)``."""
-        return np.array([self.lx, self.ly])
-
-    @property
-    def n_nodes(self):
-        """int: number of periodic nodes."""
-        return len(self.nodes)
-
-    @property
-    def n_el(self):
-        """int: number of triangles."""
-        return len(self.triangles)
-
-    @property
     def h(self):
         """float: mean node spacing ``sqrt(lx ly / n_nodes)`` (``L / n`` for the built meshes)."""
         return math.sqrt(self.lx * self.ly / self.n_nodes)
 
-    def vertex_positions(self):
-        """Unwrapped vertex positions, ndarray of shape ``(n_el, 3, 2)``."""
-        return self.nodes[self.triangles] + self.shifts * self.box
-
     def centroids(self):
         """Element centroids wrapped into the box, ndarray of shape ``(n_el, 2)``."""
         return wrap_into_box(self.vertex_positions().mean(axis=1), self.box)
-
-    def areas(self):
-        """Signed element areas (positive: counter-clockwise), ndarray of shape ``(n_el,)``."""
-        return signed_areas(self.vertex_positions())
 
 
 def grid_shape(n, lx, ly):

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import Delaunay
 
-from mcepm.sim.mesh import _circumcentres, _read_only, signed_areas
+from mcepm.sim.mesh import TriangleMeshGeometry, _circumcentres, _read_only, signed_areas
 
 #: Largest jitter of a grid point, in cells (interior points in x and y, edge points along it).
 JITTER = 0.4
@@ -36,7 +36,7 @@ SIDES = ("bottom", "top", "left", "right")
 
 
 @dataclass(frozen=True, eq=False)
-class RectangleMesh:
+class RectangleMesh(TriangleMeshGeometry):
     """Conforming triangulation of ``[0, lx] x [0, ly]`` with named boundary node sets.
 
     Attributes
@@ -75,34 +75,13 @@ class RectangleMesh:
                                                                 dtype=np.int64)))
 
     @property
-    def box(self):
-        """ndarray, shape ``(2,)``: ``(W, H)``."""
-        return np.array([self.lx, self.ly])
-
-    @property
-    def n_nodes(self):
-        return len(self.nodes)
-
-    @property
-    def n_el(self):
-        return len(self.triangles)
-
-    @property
     def h(self):
         """float: the nominal element size ``W / n``."""
         return self.lx / self.n
 
-    def vertex_positions(self):
-        """Vertex positions, ndarray of shape ``(n_el, 3, 2)``."""
-        return self.nodes[self.triangles]
-
     def centroids(self):
         """Element centroids, ndarray of shape ``(n_el, 2)``."""
         return self.vertex_positions().mean(axis=1)
-
-    def areas(self):
-        """Signed element areas (positive: counter-clockwise), shape ``(n_el,)``."""
-        return signed_areas(self.vertex_positions())
 
     def boundary_edges(self, side: str) -> np.ndarray:
         """Consecutive node pairs ``(k, 2)`` along ``side`` (the element edges on it)."""

@@ -141,9 +141,8 @@ class LoadingParameters:
     Periodic cell: area-preserving axial shear ``E = eps R(beta)(e1 e1 - e2 e2)R(beta)^T``.
     Biaxial sample: ``strain_max`` is the final axial shortening ``eps_a`` of the platens, the
     sides carry the constant confining traction ``-pressure n``; ``platens`` is
-    ``"frictionless"`` (default) or ``"rough"`` and is refused for the periodic cell, as are
-    ``beta_deg != 0`` and ``pressure < 0`` for the biaxial sample (its loading axis is the box's
-    y axis; a membrane cannot pull).
+    ``"frictionless"`` (default) or ``"rough"`` and is refused for the periodic cell, as is
+    ``beta_deg != 0`` for the biaxial sample (its loading axis is the box's y axis).
 
     ``pressure`` (units of ``cohesion_mean``, ``>= 0``: a confining pressure; ``p = 0`` is an
     unconfined sample whose strength is the cohesion alone, and a negative, pulling, confinement
@@ -286,9 +285,6 @@ class RunParameters:
             if loading.beta_deg != 0.0:
                 raise ValueError(f"loading.beta_deg must be 0 for mesh.geometry = 'biaxial' (the "
                                  f"platens fix the loading axis), got {loading.beta_deg!r}")
-            if loading.pressure < 0.0:
-                raise ValueError(f"loading.pressure must lie in [0, inf) for mesh.geometry = "
-                                 f"'biaxial' (a membrane cannot pull), got {loading.pressure!r}")
 
     def to_dict(self) -> dict:
         """Nested plain dict (TOML/JSON-able) of all parameters."""

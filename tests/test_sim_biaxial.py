@@ -146,7 +146,7 @@ def test_single_element_field_in_a_large_sample_matches_the_exact_far_field():
     ({"loading__platens": "rough"}, "loading.platens applies to mesh.geometry = 'biaxial' only"),
     ({"mesh__geometry": "biaxial", "loading__platens": "glued"}, "loading.platens must be one of"),
     ({"mesh__geometry": "biaxial", "loading__beta_deg": 15.0}, "loading.beta_deg must be 0"),
-    ({"mesh__geometry": "biaxial", "loading__pressure": -1.0}, "a membrane cannot pull"),
+    ({"mesh__geometry": "biaxial", "loading__pressure": -1.0}, "loading.pressure must lie in [0"),
 ])
 def test_every_invalid_geometry_value_is_one_clear_error(changes, fragment):
     with pytest.raises(ValueError) as error:

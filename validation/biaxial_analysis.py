@@ -26,18 +26,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from mcepm.validation.activity import (
-    RunGeometry,
-    binned_start_activity,
-    measured_yield_strain,
-    start_activity,
-    uniform_bins,
-)
+from mcepm.validation.activity import RunGeometry, measured_yield_strain, start_activity
 from mcepm.validation.angular import angular_profile, symmetrised_profile
 from mcepm.validation.correlation import crop_map
 from mcepm.validation.errors import FitFailedError
 from mcepm.validation.peak_fit import fit_two_peaks
-from mcepm.validation.run_analysis import AnalysisSettings, RunAnalysis
+from mcepm.validation.run_analysis import AnalysisSettings, RunAnalysis, window_bins
 from mcepm.validation.stress_strain import stress_strain_summary
 from mcepm.validation.window import (
     MeasurementWindow,
@@ -136,18 +130,15 @@ def analyse_biaxial_run(run, settings: AnalysisSettings = AnalysisSettings(), *,
     windows = [tuple(settings.window_frac)] + [tuple(w) for w in settings.extra_windows]
     for strain_window in dict.fromkeys(windows):
         lo, hi = strain_window[0] * eps_y, strain_window[1] * eps_y
-        width = settings.bin_width_frac * eps_y
         if hi > eps_end:
             continue
         # before the peak means before the avalanche that makes it: in a brittle sample that is
         # the first, system-spanning one, which starts exactly at the peak strain
         hi = min(hi, summary.strain_peak * (1.0 - 1e-9))
-        if hi - lo < width:
+        if hi - lo < settings.bin_width_frac * eps_y:
             result.c_counts[strain_window] = (0, 0, 0, 0)
             continue
-        n_window = uniform_bins(lo, hi, width).size - 1
-        edges = lo + width * np.arange(n_window + max(settings.lags) + 1)
-        counts = binned_start_activity(run, edges, exclude_tension=settings.exclude_tension)
+        n_window, counts = window_bins(run, settings, eps_y, lo, hi)
         per_bin = np.asarray(counts[:n_window][:, window.inside].sum(axis=1)).ravel()
         n_events = int(per_bin.sum())
         result.c_counts[strain_window] = (n_window, int(np.sum(per_bin > 0)), n_events,

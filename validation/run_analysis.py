@@ -160,6 +160,16 @@ def _smoothed(field_: np.ndarray, box: tuple[float, float], sigma: float) -> np.
     return np.fft.irfft2(np.fft.rfft2(field_) * kernel, s=(ny, nx))
 
 
+def window_bins(run, settings: AnalysisSettings, eps_y: float, lo: float, hi: float):
+    """``(n_window, counts)``: the number of whole bins of width ``bin_width_frac eps_y`` in
+    ``[lo, hi]`` and the sparse event-start counts ``(n_window + max(lags), n_el)`` of those bins
+    and of the ``max(lags)`` bins after them (the late ends of the lagged pairs)."""
+    width = settings.bin_width_frac * eps_y
+    n_window = uniform_bins(lo, hi, width).size - 1
+    edges = lo + width * np.arange(n_window + max(settings.lags) + 1)
+    return n_window, binned_start_activity(run, edges, exclude_tension=settings.exclude_tension)
+
+
 def analyse_run(run, settings: AnalysisSettings = AnalysisSettings(), *, label: str = "",
                 element_map: NearestElementMap | None = None) -> RunAnalysis:
     """Reduce one :class:`mcepm.sim.output.RunFile` (see the module docstring); a biaxial run is
@@ -180,13 +190,9 @@ def analyse_run(run, settings: AnalysisSettings = AnalysisSettings(), *, label: 
     windows = [tuple(settings.window_frac)] + [tuple(w) for w in settings.extra_windows]
     for window in dict.fromkeys(windows):
         lo, hi = window[0] * eps_y, window[1] * eps_y
-        width = settings.bin_width_frac * eps_y
         if hi > eps_end:
             continue
-        edges_window = uniform_bins(lo, hi, width)
-        n_window = edges_window.size - 1
-        edges = lo + width * np.arange(n_window + max(settings.lags) + 1)
-        counts = binned_start_activity(run, edges, exclude_tension=settings.exclude_tension)
+        n_window, counts = window_bins(run, settings, eps_y, lo, hi)
         window_counts = counts[:n_window]
         per_bin = np.asarray(window_counts.sum(axis=1)).ravel()
         n_events = int(per_bin.sum())

@@ -183,6 +183,17 @@ def grid_shape(n, lx, ly):
     return nx, ny
 
 
+def check_builder_arguments(n, smoothing_sweeps, rng, min_cells: int) -> None:
+    """The checks every mesh builder makes of its ``n``, ``smoothing_sweeps`` and ``rng``."""
+    if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < min_cells:
+        raise ValueError(f"n must be an integer >= {min_cells}, got {n!r}")
+    if isinstance(smoothing_sweeps, bool) or not isinstance(smoothing_sweeps, numbers.Integral) \
+            or smoothing_sweeps < 0:
+        raise ValueError(f"smoothing_sweeps must be an integer >= 0, got {smoothing_sweeps!r}")
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+
+
 def build_periodic_mesh(n, *, lx=1.0, ly=1.0, rng, smoothing_sweeps=20):
     """Build an irregular periodic triangular mesh with about ``2 n^2`` elements.
 
@@ -203,13 +214,7 @@ def build_periodic_mesh(n, *, lx=1.0, ly=1.0, rng, smoothing_sweeps=20):
     -------
     PeriodicMesh
     """
-    if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < MIN_CELLS:
-        raise ValueError(f"n must be an integer >= {MIN_CELLS}, got {n!r}")
-    if isinstance(smoothing_sweeps, bool) or not isinstance(smoothing_sweeps, numbers.Integral) \
-            or smoothing_sweeps < 0:
-        raise ValueError(f"smoothing_sweeps must be an integer >= 0, got {smoothing_sweeps!r}")
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    check_builder_arguments(n, smoothing_sweeps, rng, MIN_CELLS)
     lx = _positive_length("lx", lx)
     ly = _positive_length("ly", ly)
     nx, ny = grid_shape(int(n), lx, ly)

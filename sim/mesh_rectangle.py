@@ -19,13 +19,19 @@ images), so every operator written for :class:`~mcepm.sim.mesh.PeriodicMesh` app
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial import Delaunay
 
-from mcepm.sim.mesh import TriangleMeshGeometry, _circumcentres, _read_only, signed_areas
+from mcepm.sim.mesh import (
+    TriangleMeshGeometry,
+    _circumcentres,
+    _positive_length,
+    _read_only,
+    check_builder_arguments,
+    signed_areas,
+)
 
 #: Largest jitter of a grid point, in cells (interior points in x and y, edge points along it).
 JITTER = 0.4
@@ -89,13 +95,6 @@ class RectangleMesh(TriangleMeshGeometry):
         return np.column_stack([ids[:-1], ids[1:]])
 
 
-def _positive(name, value):
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) \
-            or value <= 0:
-        raise ValueError(f"{name} must be a finite real number > 0, got {value!r}")
-    return float(value)
-
-
 def build_rectangle_mesh(n, *, lx=1.0, ly=2.0, rng, smoothing_sweeps=20) -> RectangleMesh:
     """Irregular mesh of the ``lx x ly`` rectangle with ``n`` cells across ``lx`` (see module).
 
@@ -107,14 +106,8 @@ def build_rectangle_mesh(n, *, lx=1.0, ly=2.0, rng, smoothing_sweeps=20) -> Rect
         Source of the jitter; the same state gives a bit-identical mesh.
     smoothing_sweeps : int, >= 0
     """
-    if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < MIN_CELLS:
-        raise ValueError(f"n must be an integer >= {MIN_CELLS}, got {n!r}")
-    if isinstance(smoothing_sweeps, bool) or not isinstance(smoothing_sweeps, numbers.Integral) \
-            or smoothing_sweeps < 0:
-        raise ValueError(f"smoothing_sweeps must be an integer >= 0, got {smoothing_sweeps!r}")
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-    lx, ly = _positive("lx", lx), _positive("ly", ly)
+    check_builder_arguments(n, smoothing_sweeps, rng, MIN_CELLS)
+    lx, ly = _positive_length("lx", lx), _positive_length("ly", ly)
     nx, ny = int(n), round(ly / (lx / n))
     if ny < MIN_CELLS:
         raise ValueError(f"n = {n} with lx = {lx}, ly = {ly} gives {ny} cells up; need >= "

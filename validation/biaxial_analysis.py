@@ -26,13 +26,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from mcepm.validation.activity import RunGeometry, measured_yield_strain, start_activity
+from mcepm.validation.activity import RunGeometry, start_activity
 from mcepm.validation.angular import angular_profile, symmetrised_profile
 from mcepm.validation.correlation import crop_map
 from mcepm.validation.errors import FitFailedError
 from mcepm.validation.peak_fit import fit_two_peaks
-from mcepm.validation.run_analysis import AnalysisSettings, RunAnalysis, window_bins
-from mcepm.validation.stress_strain import stress_strain_summary
+from mcepm.validation.run_analysis import (
+    AnalysisSettings,
+    RunAnalysis,
+    start_analysis,
+    window_bins,
+)
 from mcepm.validation.window import (
     MeasurementWindow,
     high_pass,
@@ -121,14 +125,10 @@ def analyse_biaxial_run(run, settings: AnalysisSettings = AnalysisSettings(), *,
     window = measurement_window(run, settings)
     geometry = _window_geometry(run, window)
     areas = np.asarray(run.mesh["areas"], dtype=float)
-    eps_y = measured_yield_strain(run)
-    summary = stress_strain_summary(run, settings.residual_fraction)
-    result = RunAnalysis(label=label, parameters=run.parameters.to_dict(), geometry=geometry,
-                         summary=summary, eps_y=eps_y)
+    result, crop, windows = start_analysis(run, settings, geometry, label)
+    eps_y, summary = result.eps_y, result.summary
     eps_end = summary.strain_max
-    crop = max(settings.far_r_max_l, settings.paper_r_max_l, settings.s_r_max_l) * min(window.size)
-    windows = [tuple(settings.window_frac)] + [tuple(w) for w in settings.extra_windows]
-    for strain_window in dict.fromkeys(windows):
+    for strain_window in windows:
         lo, hi = strain_window[0] * eps_y, strain_window[1] * eps_y
         if hi > eps_end:
             continue

@@ -160,6 +160,18 @@ def _smoothed(field_: np.ndarray, box: tuple[float, float], sigma: float) -> np.
     return np.fft.irfft2(np.fft.rfft2(field_) * kernel, s=(ny, nx))
 
 
+def start_analysis(run, settings: AnalysisSettings, geometry: RunGeometry, label: str):
+    """``(result, crop, windows)``: the :class:`RunAnalysis` with the run's summary and measured
+    ``eps_y`` (no maps yet), the radius out to which maps are kept (the largest annulus: memory,
+    many runs are held at once) and the strain windows of ``C(r, d_eps)`` in order."""
+    summary = stress_strain_summary(run, settings.residual_fraction)
+    result = RunAnalysis(label=label, parameters=run.parameters.to_dict(), geometry=geometry,
+                         summary=summary, eps_y=measured_yield_strain(run))
+    crop = max(settings.far_r_max_l, settings.paper_r_max_l, settings.s_r_max_l) * min(geometry.box)
+    windows = [tuple(settings.window_frac)] + [tuple(w) for w in settings.extra_windows]
+    return result, crop, list(dict.fromkeys(windows))
+
+
 def window_bins(run, settings: AnalysisSettings, eps_y: float, lo: float, hi: float):
     """``(n_window, counts)``: the number of whole bins of width ``bin_width_frac eps_y`` in
     ``[lo, hi]`` and the sparse event-start counts ``(n_window + max(lags), n_el)`` of those bins
@@ -180,15 +192,9 @@ def analyse_run(run, settings: AnalysisSettings = AnalysisSettings(), *, label: 
         return analyse_biaxial_run(run, settings, label=label)
     geometry = run_geometry(run)
     emap = element_map if element_map is not None else geometry.element_map(settings.cells_per_h)
-    eps_y = measured_yield_strain(run)
-    summary = stress_strain_summary(run, settings.residual_fraction)
-    result = RunAnalysis(label=label, parameters=run.parameters.to_dict(), geometry=geometry,
-                         summary=summary, eps_y=eps_y)
-    eps_end = summary.strain_max
-    # maps are kept only out to the largest annulus radius (memory: many runs are held at once)
-    crop = max(settings.far_r_max_l, settings.paper_r_max_l, settings.s_r_max_l) * min(geometry.box)
-    windows = [tuple(settings.window_frac)] + [tuple(w) for w in settings.extra_windows]
-    for window in dict.fromkeys(windows):
+    result, crop, windows = start_analysis(run, settings, geometry, label)
+    eps_y, eps_end = result.eps_y, result.summary.strain_max
+    for window in windows:
         lo, hi = window[0] * eps_y, window[1] * eps_y
         if hi > eps_end:
             continue

@@ -38,12 +38,15 @@ def test_build_model_refuses_a_cache_larger_than_the_machine(monkeypatch):
     from mcepm.sim import memory
     from mcepm.sim.model import build_model
 
-    monkeypatch.setattr(memory, "available_memory_bytes", lambda: 8 * MB)
-    parameters = RunParameters().replace(mesh__n=32, dynamics__cache_megabytes=1024.0)  # 50 MB
+    # n = 32: the model needs about 10 MB, all its columns 50 MB; the machine "has" 32 MB
+    monkeypatch.setattr(memory, "available_memory_bytes", lambda: 32 * MB)
+    parameters = RunParameters().replace(mesh__n=32, dynamics__cache_megabytes=1024.0)
     with pytest.raises(ValueError, match="dynamics.cache_megabytes = 1024"):
         build_model(parameters)
     model = build_model(parameters.replace(dynamics__cache_megabytes=None))
-    assert model.response.max_columns * model.response.column_bytes <= AUTO_FRACTION * 8 * MB
+    assert model.response.max_columns * model.response.column_bytes <= AUTO_FRACTION * 32 * MB
+    with pytest.raises(ValueError, match="mesh.n = 64 gives about 8,192 elements"):
+        build_model(parameters.replace(mesh__n=64))  # 40 MB of model
 
 
 def test_the_run_file_records_its_cache(tmp_path):

@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import time
 
+import numpy as np
 import pytest
 
 from mcepm.cli import main
@@ -129,3 +130,18 @@ def test_a_failed_write_is_one_line_naming_the_file(tmp_path, capsys, monkeypatc
     line = _one_line(capsys)
     assert "No space left on device" in line and "r.h5" in line
     assert not out.exists() and not list(tmp_path.glob(".r.*"))  # no temporary file left
+
+
+def test_a_cut_short_checkpoint_is_moved_aside_and_the_run_starts_again(tmp_path):
+    from mcepm.sim.output import read_run
+    from mcepm.sim.runner import checkpoint_path, run_simulation
+
+    out = tmp_path / "r.h5"
+    checkpoint_path(out).write_bytes(b"\x89HDF\r\n\x1a\n cut short")
+    with pytest.warns(UserWarning, match="unreadable checkpoint moved to .*corrupt-"):
+        run_simulation(TINY, out, resume=True)
+    assert read_run(out).complete
+    (moved,) = tmp_path.glob("*.corrupt-*")
+    assert moved.name.startswith(checkpoint_path(out).name)
+    reference = run_simulation(TINY, tmp_path / "reference.h5")
+    assert np.array_equal(read_run(out).records["sigma"], read_run(reference).records["sigma"])

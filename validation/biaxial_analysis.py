@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mcepm.validation.activity import RunGeometry, start_activity
+from mcepm.validation.activity import RunGeometry
 from mcepm.validation.angular import angular_profile, symmetrised_profile
 from mcepm.validation.correlation import crop_map
 from mcepm.validation.errors import FitFailedError
@@ -35,6 +35,7 @@ from mcepm.validation.run_analysis import (
     AnalysisSettings,
     RunAnalysis,
     start_analysis,
+    structure_windows,
     window_bins,
 )
 from mcepm.validation.window import (
@@ -149,12 +150,7 @@ def analyse_biaxial_run(run, settings: AnalysisSettings = AnalysisSettings(), *,
         for m, pair in _two_time_maps(window, counts, n_window, lags, areas).items():
             result.c_maps[(strain_window, m)] = {kind: crop_map(cmap, crop)
                                                  for kind, cmap in pair.items()}
-    half = 0.5 * settings.s_width_frac
-    for centre in settings.s_centres_frac:
-        lo, hi = (centre - half) * eps_y, (centre + half) * eps_y
-        if hi > eps_end * (1.0 + 1e-12) or lo < 0.0:
-            continue
-        activity = start_activity(run, lo, hi, exclude_tension=settings.exclude_tension)
+    for centre, activity in structure_windows(run, settings, eps_y, eps_end):
         n_events = int(activity[window.inside].sum())
         result.s_counts[centre] = n_events
         if n_events == 0:

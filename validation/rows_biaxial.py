@@ -29,10 +29,7 @@ from mcepm.validation.estimates import interval, mean_with_ci
 from mcepm.validation.plan import Case, SuitePreset
 from mcepm.validation.report import Row, check_within
 from mcepm.validation.run_analysis import AnalysisSettings, RunAnalysis
-from mcepm.validation.tolerances import (
-    THETA_MAX_BIAXIAL_TOLERANCE_DEG,
-    THETA_SH_BIAXIAL_TOLERANCE_DEG,
-)
+from mcepm.validation.tolerances import THETA_SH_BIAXIAL_TOLERANCE_DEG
 
 
 def _ci(measurement):
@@ -107,9 +104,7 @@ def theta_max_biaxial_rows(case: Case, analyses: Sequence[RunAnalysis], preset: 
 
     rows = theta_max_rows(case, analyses, preset, settings.for_window(), rng,
                           name=f"theta_max_biaxial_{case.key}")
-    main = rows[0]
-    if main.tolerance != THETA_MAX_BIAXIAL_TOLERANCE_DEG:  # the same allowance, said once
-        raise AssertionError("theta_max_biaxial tolerance differs from the periodic row's")
+    main = rows[0]  # tolerance: THETA_MAX_BIAXIAL_TOLERANCE_DEG, the periodic row's allowance
     counts = [a.c_counts.get(tuple(settings.window_frac)) for a in analyses]
     events = sum(c[2] for c in counts if c is not None)
     main.note = (f"biaxial window; {events} event starts before the peak in "

@@ -172,6 +172,17 @@ def start_analysis(run, settings: AnalysisSettings, geometry: RunGeometry, label
     return result, crop, list(dict.fromkeys(windows))
 
 
+def structure_windows(run, settings: AnalysisSettings, eps_y: float, eps_end: float):
+    """``(centre, activity (n_el,))`` of each S(r) strain window ``centre +- s_width_frac / 2``
+    (units of ``eps_y``) that lies inside the run, in the order of ``s_centres_frac``."""
+    half = 0.5 * settings.s_width_frac
+    for centre in settings.s_centres_frac:
+        lo, hi = (centre - half) * eps_y, (centre + half) * eps_y
+        if hi > eps_end * (1.0 + 1e-12) or lo < 0.0:
+            continue
+        yield centre, start_activity(run, lo, hi, exclude_tension=settings.exclude_tension)
+
+
 def window_bins(run, settings: AnalysisSettings, eps_y: float, lo: float, hi: float):
     """``(n_window, counts)``: the number of whole bins of width ``bin_width_frac eps_y`` in
     ``[lo, hi]`` and the sparse event-start counts ``(n_window + max(lags), n_el)`` of those bins
@@ -216,12 +227,7 @@ def analyse_run(run, settings: AnalysisSettings = AnalysisSettings(), *, label: 
                                                 settings.exclude_tension)
     result.first_generation = None if fg_map is None else crop_map(fg_map, crop)
     result.first_generation_counts = (n_aval, n_fg)
-    half = 0.5 * settings.s_width_frac
-    for centre in settings.s_centres_frac:
-        lo, hi = (centre - half) * eps_y, (centre + half) * eps_y
-        if hi > eps_end * (1.0 + 1e-12) or lo < 0.0:
-            continue
-        act = start_activity(run, lo, hi, exclude_tension=settings.exclude_tension)
+    for centre, act in structure_windows(run, settings, eps_y, eps_end):
         n_events = int(act.sum())
         result.s_counts[centre] = n_events
         if n_events == 0:

@@ -133,3 +133,46 @@ def test_a_table_without_the_row_is_named(tmp_path):
         read_suite_rows([path])
     with pytest.raises(ValueError, match="no row 'theta_sh_biaxial'"):
         read_suite_rows([path], "theta_sh_biaxial")
+
+
+def _biaxial_table(path, n, measured, low, high):
+    import json
+
+    path.write_text(json.dumps({"preset": {"n": 32, "biaxial_n": n}, "rows": [
+        {"name": "theta_sh_biaxial_phi65", "measured": measured, "ci_low": low, "ci_high": high,
+         "details": {}}]}))
+    return path
+
+
+def test_two_size_report_reads_the_larger_size_and_the_difference(tmp_path):
+    from mcepm.validation.finite_size import main, two_size_report
+
+    small = _biaxial_table(tmp_path / "b24.json", 24, 59.8, 57.3, 62.5)
+    large = _biaxial_table(tmp_path / "b48.json", 48, 61.0, 59.0, 63.0)
+    report = two_size_report([large, small], 58.47)
+    assert [s["n"] for s in report["sizes"]] == [24, 48]  # the size is biaxial_n, not n
+    assert report["verdict"] == "above" and report["small_reading"] == "consistent"
+    se_small, se_large = 5.2 / (2 * 1.6448536269514722), 4.0 / (2 * 1.6448536269514722)
+    assert report["difference"] == pytest.approx(1.2)
+    assert report["difference_se"] == pytest.approx(np.hypot(se_small, se_large))
+    assert not report["difference_resolved"]
+    far = _biaxial_table(tmp_path / "far.json", 48, 66.0, 65.5, 66.5)
+    resolved = two_size_report([small, far], 58.47)
+    assert resolved["difference_resolved"] and resolved["verdict"] == "above"
+    below = _biaxial_table(tmp_path / "below.json", 48, 55.0, 54.0, 56.0)
+    assert two_size_report([small, below], 58.47)["verdict"] == "below"
+    assert main([str(small), str(large), "--two-sizes", "--json", str(tmp_path / "r.json")]) == 0
+    assert (tmp_path / "r.json").is_file()
+
+
+def test_two_size_report_needs_two_different_sizes(tmp_path):
+    from mcepm.validation.finite_size import read_suite_rows, two_size_report
+
+    one = _biaxial_table(tmp_path / "a.json", 24, 59.8, 57.3, 62.5)
+    again = _biaxial_table(tmp_path / "b.json", 24, 60.0, 58.0, 62.0)
+    with pytest.raises(ValueError, match="exactly two different sizes"):
+        two_size_report([one, again], 58.47)
+    with pytest.raises(ValueError, match="exactly two different sizes"):
+        two_size_report([one], 58.47)
+    with pytest.raises(ValueError, match="no size 'width'"):
+        read_suite_rows([one], "theta_sh_biaxial_phi65", size_key="width")

@@ -144,10 +144,11 @@ def verdict(fit: ExtrapolationFit, theory: float, *, z: float = Z90) -> str:
     return "above" if low > theory else "below"
 
 
-def read_suite_rows(paths, row: str = "theta_sh_phi65") -> list[dict]:
+def read_suite_rows(paths, row: str = "theta_sh_phi65", *, size_key: str = "n") -> list[dict]:
     """``[{"n", "estimate", "ci", "se", "per_beta", "path"}]`` of ``row`` in the JSON tables written
-    by ``mcepm validate --json`` (one per size), sorted by ``n``; a file without the row, without
-    an estimate or without an interval raises ValueError naming it."""
+    by ``mcepm validate --json`` (one per size), sorted by ``n``, the size being the suite preset's
+    ``size_key`` (``"n"``, or ``"biaxial_n"`` for the biaxial rows); a file without the row,
+    without an estimate or without an interval raises ValueError naming it."""
     import json
     from pathlib import Path
 
@@ -164,7 +165,9 @@ def read_suite_rows(paths, row: str = "theta_sh_phi65") -> list[dict]:
         entry = rows[row]
         if entry["measured"] is None or entry["ci_low"] is None or entry["ci_high"] is None:
             raise ValueError(f"{path}: row {row!r} has no estimate with an interval")
-        out.append({"n": int(document["preset"]["n"]), "estimate": float(entry["measured"]),
+        if size_key not in document.get("preset", {}):
+            raise ValueError(f"{path}: the table's preset has no size {size_key!r}")
+        out.append({"n": int(document["preset"][size_key]), "estimate": float(entry["measured"]),
                     "ci": (float(entry["ci_low"]), float(entry["ci_high"])),
                     "se": standard_error_from_interval(entry["ci_low"], entry["ci_high"]),
                     "per_beta": entry["details"].get("per_beta"), "path": str(path)})
@@ -186,18 +189,47 @@ def study_report(paths, theory: float, row: str = "theta_sh_phi65") -> dict:
     else:
         largest = sizes[-1]
         low, high = largest["ci"]
-        reading = "consistent" if low <= theory <= high else ("above" if low > theory else "below")
+        reading = interval_reading(low, high, theory)
         basis = f"largest size (n = {largest['n']}), not extrapolated"
     return {"row": row, "theory": theory, "sizes": sizes, "inverse_n": inverse.as_dict(),
             "constant": constant.as_dict(), "slope_resolved": inverse.slope_resolved(),
             "adequate": adequate, "verdict": reading, "basis": basis}
 
 
+def interval_reading(low: float, high: float, theory: float) -> str:
+    """``"consistent"`` if ``[low, high]`` contains ``theory``, else ``"above"`` / ``"below"``."""
+    if low <= theory <= high:
+        return "consistent"
+    return "above" if low > theory else "below"
+
+
+def two_size_report(paths, theory: float, row: str = "theta_sh_biaxial_phi65", *,
+                    size_key: str = "biaxial_n", z: float = Z90) -> dict:
+    """The pre-registered reading of two sizes (``validation/studies/biaxial_theta_sh.md``): the
+    verdict of the larger size's 90 % interval against ``theory`` (:func:`interval_reading`), the
+    same reading at the smaller size, and the size difference ``d = theta_large - theta_small``
+    with ``se_d = sqrt(se_small^2 + se_large^2)``, *resolved* when ``|d| > z se_d``. Two sizes
+    fix no extrapolation law, so none is fitted: a resolved difference means the verdict is
+    size-dependent and needs a third size."""
+    sizes = read_suite_rows(paths, row, size_key=size_key)
+    if len(sizes) != 2 or sizes[0]["n"] == sizes[1]["n"]:
+        raise ValueError(f"two_size_report needs tables of exactly two different sizes, got "
+                         f"{[s['n'] for s in sizes]}")
+    small, large = sizes
+    difference = large["estimate"] - small["estimate"]
+    difference_se = math.hypot(small["se"], large["se"])
+    return {"row": row, "theory": theory, "sizes": sizes,
+            "small_reading": interval_reading(*small["ci"], theory),
+            "verdict": interval_reading(*large["ci"], theory),
+            "basis": f"largest size (n = {large['n']}), 90 % interval",
+            "difference": difference, "difference_se": difference_se,
+            "difference_resolved": bool(abs(difference) > z * difference_se)}
+
+
 def main(argv=None) -> int:
     """``python -m mcepm.validation.finite_size TABLE.json ... [--theory DEG] [--row NAME]``:
     print the study's table and verdict."""
     import argparse
-    import json
 
     from mcepm.theory import theta_sh
 
@@ -207,8 +239,23 @@ def main(argv=None) -> int:
     parser.add_argument("--theory", type=float, default=None,
                         help="value to compare with (default: eq:thetaSH at phi = 65)")
     parser.add_argument("--json", default=None, help="also write the report as JSON")
+    parser.add_argument("--two-sizes", action="store_true",
+                        help="the two-size reading of the biaxial study (row "
+                             "theta_sh_biaxial_phi65 and size biaxial_n unless --row is given)")
     arguments = parser.parse_args(argv)
     theory = theta_sh(65.0) if arguments.theory is None else arguments.theory
+    if arguments.two_sizes:
+        row = "theta_sh_biaxial_phi65" if arguments.row == "theta_sh_phi65" else arguments.row
+        report = two_size_report(arguments.tables, theory, row)
+        for size in report["sizes"]:
+            print(f"{size['n']:4d}  {size['estimate']:8.3f}  [{size['ci'][0]:.3f}, "
+                  f"{size['ci'][1]:.3f}]  {size['se']:.3f}")
+        print(f"difference {report['difference']:.3f} +- {report['difference_se']:.3f} "
+              f"(resolved: {report['difference_resolved']}); smaller size: "
+              f"{report['small_reading']}")
+        print(f"verdict against {theory:.2f}: {report['verdict']} ({report['basis']})")
+        _write_report(report, arguments.json)
+        return 0
     report = study_report(arguments.tables, theory, arguments.row)
     print("   n  estimate  90% CI            se")
     for size in report["sizes"]:
@@ -222,17 +269,35 @@ def main(argv=None) -> int:
               f"{fit['dof']} dof, p = {fit['p_value']:.3f}")
     print(f"slope resolved: {report['slope_resolved']}; 1/n fit adequate: {report['adequate']}")
     print(f"verdict against {theory:.2f}: {report['verdict']} ({report['basis']})")
-    if arguments.json:
-        from mcepm.common import atomic_output_path
-        from pathlib import Path
-
-        with atomic_output_path(Path(arguments.json)) as temporary:
-            temporary.write_text(json.dumps(report, indent=2) + "\n")
+    _write_report(report, arguments.json)
     return 0
 
 
-__all__ = ["ExtrapolationFit", "Z90", "fit_constant", "fit_inverse_n", "main", "read_suite_rows",
-           "standard_error_from_interval", "study_report", "verdict"]
+def _write_report(report: dict, path) -> None:
+    if not path:
+        return
+    import json
+    from pathlib import Path
+
+    from mcepm.common import atomic_output_path
+
+    with atomic_output_path(Path(path)) as temporary:
+        temporary.write_text(json.dumps(report, indent=2) + "\n")
+
+
+__all__ = [
+    "Z90",
+    "ExtrapolationFit",
+    "fit_constant",
+    "fit_inverse_n",
+    "interval_reading",
+    "main",
+    "read_suite_rows",
+    "standard_error_from_interval",
+    "study_report",
+    "two_size_report",
+    "verdict",
+]
 
 
 if __name__ == "__main__":

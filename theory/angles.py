@@ -22,6 +22,7 @@ import sympy as sp
 from mcepm.theory.arguments import phi_radians, require_finite
 from mcepm.theory.eshelby_fourier import trig_equal
 from mcepm.theory.fourier_inverse import harmonic_coefficients
+from mcepm.theory.memo import derived_once
 from mcepm.theory.symbols import alpha, area, dilatancy, eps_star, phi, r, shear_amplitude, theta
 from mcepm.theory.yield_function import far_field_yield_perturbation, slip_line_yield_perturbation
 
@@ -145,6 +146,7 @@ def derive_theta_mc() -> dict[str, sp.Expr]:
     }
 
 
+@derived_once
 def check_angles() -> dict[str, bool]:
     """Closed forms, maxima and small-phi series of theta_max, theta_sh and theta_MC."""
     t_max, t_sh, t_mc = derive_theta_max(), derive_theta_sh(), derive_theta_mc()

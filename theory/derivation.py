@@ -13,6 +13,7 @@ import sympy as sp
 
 from mcepm.theory import angles, eshelby_fourier, far_field, fourier_inverse, oseen, slip_line
 from mcepm.theory import inverse, misaligned_band, yield_function
+from mcepm.theory.memo import derived_once
 from mcepm.theory.symbols import psi
 
 
@@ -122,8 +123,11 @@ STEPS: tuple[Callable[[], DerivationStep], ...] = (
     _slip_line_step, _angles_step, _inverse_step, _misaligned_band_step)
 
 
+@derived_once
 def derivation_chain() -> list[DerivationStep]:
-    """Run every step of the derivation (tens of seconds of sympy) and return them in order."""
+    """Run every step of the derivation (tens of seconds of sympy, once per process: later calls
+    get a copy of the list, e.g. ``mcepm theory derive --latex`` after a plain ``derive``) and
+    return them in order."""
     return [build() for build in STEPS]
 
 

@@ -20,6 +20,7 @@ from functools import lru_cache
 
 import sympy as sp
 
+from mcepm.theory.memo import derived_once
 from mcepm.theory.oseen import hooke_q, oseen_tensor, strain_q
 from mcepm.theory.symbols import K, area, eps_star, eps_v, lam, mu, psi, q, q_x, q_y, theta_q
 
@@ -106,6 +107,7 @@ def trig_equal(a, b) -> bool:
     return sp.simplify(sp.trigsimp(difference)) == 0
 
 
+@derived_once
 def check_eshelby_fourier() -> dict[str, bool]:
     """Symbolic checks: derived q-space fields equal the appendix, rotation covariance holds."""
     p_shear, s_shear, sxy_shear = shear_fields_q(0)

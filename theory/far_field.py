@@ -23,6 +23,7 @@ import sympy as sp
 
 from mcepm.theory.eshelby_fourier import dilation_fields_q, shear_fields_q, trig_equal
 from mcepm.theory.fourier_inverse import far_field_from_q
+from mcepm.theory.memo import derived_once
 from mcepm.theory.symbols import K, area, eps_v, mu, psi, r, shear_amplitude, theta
 
 
@@ -57,6 +58,7 @@ def paper_far_field() -> tuple[sp.Expr, sp.Expr, sp.Expr]:
     return (scale * sp.cos(2 * theta), -scale * sp.cos(4 * theta), -scale * sp.sin(4 * theta))
 
 
+@derived_once
 def check_far_field() -> dict[str, bool]:
     """Derived fields equal the closed forms; the paper's form is the derived one times ``pi``."""
     derived_shear = shear_far_field(psi)

@@ -26,6 +26,7 @@ from functools import lru_cache
 
 import sympy as sp
 
+from mcepm.theory.memo import derived_once
 from mcepm.theory.symbols import r, theta, theta_q
 
 _t = sp.Symbol("t", positive=True)
@@ -116,6 +117,7 @@ def far_field_from_q(expr) -> sp.Expr:
     return sp.simplify(sp.trigsimp(sp.expand_complex(sp.expand(result)).rewrite(sp.cos)))
 
 
+@derived_once
 def check_fourier_inverse() -> dict[str, bool]:
     """Symbolic checks: ``e^{i n theta_q} -> n i^n e^{i n theta}/(2 pi r^2)`` for n = 0..4, and the two
     harmonics used by the Eshelby fields (``cos 2theta_q -> -cos 2theta/(pi r^2)``,

@@ -38,6 +38,7 @@ import numpy as np
 import sympy as sp
 
 from mcepm.theory import angles
+from mcepm.theory.memo import derived_once
 
 _s = sp.Symbol("s", real=True)
 _cos_max, _cos_sh = sp.symbols("c_max c_sh", real=True)
@@ -67,6 +68,7 @@ def derive_inverse() -> dict[str, sp.Expr]:
     }
 
 
+@derived_once
 def check_inverse() -> dict[str, bool]:
     """The inversion is exact (round trip), the consistency identity holds for every ``s`` (so for
     every ``phi`` and ``d``), and the derivatives are the ones the numeric twin uses."""

@@ -44,6 +44,7 @@ from scipy.optimize import brentq
 
 from mcepm.theory.arguments import phi_radians, require_finite
 from mcepm.theory.eshelby_fourier import trig_equal
+from mcepm.theory.memo import derived_once
 from mcepm.theory.symbols import (
     alpha, area, dilatancy, eps_star, phi, psi, shear_amplitude)
 from mcepm.theory.yield_function import slip_line_yield_perturbation
@@ -71,6 +72,7 @@ def misaligned_profile_closed_form() -> sp.Expr:
             - dilatancy * sp.cos(2 * alpha))
 
 
+@derived_once
 def check_misaligned_band() -> dict[str, bool]:
     """The derived profile equals the closed form up to an ``alpha``-independent term; it is the
     aligned profile at ``psi = 0``; a background rotated with the line rotates the profile."""

@@ -18,6 +18,7 @@ from functools import lru_cache
 
 import sympy as sp
 
+from mcepm.theory.memo import derived_once
 from mcepm.theory.symbols import K, lam, mu, q, q_x, q_y, theta_q
 
 _u_x, _u_y = sp.symbols("u_x u_y")
@@ -87,6 +88,7 @@ def is_zero_matrix(matrix: sp.Matrix) -> bool:
     return all(sp.simplify(sp.trigsimp(sp.expand(e))) == 0 for e in matrix)
 
 
+@derived_once
 def check_oseen() -> dict[str, bool]:
     """Symbolic checks of the Oseen derivation; every value must be True.
 

@@ -19,6 +19,7 @@ from functools import lru_cache
 import sympy as sp
 
 from mcepm.theory.eshelby_fourier import dilation_fields_q, shear_fields_q, trig_equal
+from mcepm.theory.memo import derived_once
 from mcepm.theory.symbols import K, alpha, area, eps_star, eps_v, mu, shear_amplitude, theta_q
 
 _s = sp.Symbol("s", real=True)
@@ -61,6 +62,7 @@ def paper_line_response() -> tuple[sp.Expr, sp.Expr]:
             (2 * mu * eps_star - shear_amplitude * (1 + sp.cos(4 * alpha)) / 2) * area)
 
 
+@derived_once
 def check_slip_line() -> dict[str, bool]:
     """Line FT is ``2 pi delta``; the kernels are pi-periodic; shear part equals eq:pressSigma;
     the dilation part adds ``-mu eps_v cos 2alpha/(1 + mu/K)`` to ``dsigma``."""

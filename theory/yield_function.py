@@ -16,6 +16,7 @@ import sympy as sp
 
 from mcepm.theory.eshelby_fourier import trig_equal
 from mcepm.theory.far_field import dilation_far_field, shear_far_field
+from mcepm.theory.memo import derived_once
 from mcepm.theory.slip_line import line_response
 from mcepm.theory.symbols import (
     area, cohesion, dilatancy, eps_star, eps_v, omega, p, phi, psi, r, shear_amplitude, sigma,
@@ -68,6 +69,7 @@ def far_field_yield_perturbation_closed_form() -> sp.Expr:
         sp.cos(4 * theta) + (sp.sin(phi) + dilatancy) * sp.cos(2 * theta))
 
 
+@derived_once
 def check_yield_function() -> dict[str, bool]:
     """Symbolic checks of the linearisation and of the far-field ``delta f_y``."""
     aligned_linear = yield_perturbation_linear(0)

@@ -56,27 +56,41 @@ def write_run(path: str | Path, model: Model, state: ModelState, rng: np.random.
     return Path(path)
 
 
-def _write(path, model, state, rng, recorder, status) -> None:
+def run_attributes(model: Model, status: str) -> dict:
+    """The root attributes of a run file of ``model``: provenance, status, format version and the
+    column cache it ran with (speed only, never results)."""
     parameters = model.parameters
+    response = model.response
+    columns = int(response.max_columns if response.max_columns < model.n_el else model.n_el)
+    return {**provenance(parameters.to_dict(), parameters.seed), "status": status,
+            "format_version": FORMAT_VERSION, "cache_columns": columns,
+            "cache_bytes": int(columns * response.column_bytes)}
+
+
+def mesh_arrays(model: Model) -> dict:
+    """The ``/mesh`` group of a run file of ``model``: arrays (nodes ``(n_nodes, 2)``, triangles
+    ``(n_el, 3)``, shifts ``(n_el, 3, 2)``, centroids ``(n_el, 2)``, areas ``(n_el,)``, the biaxial
+    sample's ``boundary_<side>`` node ids) and scalars (lx, ly, geometry, the mesh quality report)."""
+    mesh = model.mesh
+    arrays = {"nodes": mesh.nodes, "triangles": mesh.triangles, "shifts": mesh.shifts,
+              "centroids": mesh.centroids(), "areas": model.areas}
+    arrays.update({f"boundary_{side}": nodes for side, nodes in getattr(mesh, "boundary", {}).items()})
+    scalars = {"lx": mesh.lx, "ly": mesh.ly, "geometry": model.parameters.mesh.geometry,
+               **dataclasses.asdict(mesh_quality(mesh))}
+    return {"arrays": arrays, "scalars": scalars}
+
+
+def _write(path, model, state, rng, recorder, status) -> None:
     with atomic_output_path(path) as temporary, h5py.File(temporary, "w") as handle:
-        handle.attrs.update(provenance(parameters.to_dict(), parameters.seed))
-        handle.attrs["status"] = status
-        handle.attrs["format_version"] = FORMAT_VERSION
-        response = model.response  # the column cache this run had (speed only, never results)
-        handle.attrs["cache_columns"] = int(response.max_columns if response.max_columns
-                                            < model.n_el else model.n_el)
-        handle.attrs["cache_bytes"] = int(handle.attrs["cache_columns"] * response.column_bytes)
+        handle.attrs.update(run_attributes(model, status))
         mesh_group = handle.create_group("mesh")
-        mesh = model.mesh
-        for name, values in (("nodes", mesh.nodes), ("triangles", mesh.triangles),
-                             ("shifts", mesh.shifts), ("centroids", mesh.centroids()),
-                             ("areas", model.areas)):
-            _dataset(mesh_group, name, values)
-        mesh_group.attrs.update({"lx": mesh.lx, "ly": mesh.ly,
-                                 "geometry": parameters.mesh.geometry,
-                                 **{k: v for k, v in dataclasses.asdict(mesh_quality(mesh)).items()}})
-        for side, nodes in getattr(mesh, "boundary", {}).items():
-            _dataset(mesh_group, f"boundary_{side}", nodes)
+        mesh = mesh_arrays(model)
+        for name in ("nodes", "triangles", "shifts", "centroids", "areas"):
+            _dataset(mesh_group, name, mesh["arrays"][name])
+        mesh_group.attrs.update(mesh["scalars"])
+        for name, values in mesh["arrays"].items():
+            if name.startswith("boundary_"):
+                _dataset(mesh_group, name, values)
         records = handle.create_group("records")
         for name, values in recorder.to_arrays().items():
             _dataset(records, name, values)

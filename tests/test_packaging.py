@@ -1,4 +1,5 @@
-"""The distribution is installed as one ``mcepm`` namespace assembled from the root folders."""
+"""The distribution is installed as one ``mcepm`` package (its API in ``api/``) assembled from the root
+folders."""
 from __future__ import annotations
 
 import importlib
@@ -32,3 +33,12 @@ def test_the_register_of_known_deviations_ships_with_the_package():
     from importlib import resources
 
     assert resources.files("mcepm.validation").joinpath("expected.toml").is_file()
+
+
+def test_the_top_level_package_is_the_notebook_api():
+    import mcepm
+
+    declared = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+    assert mcepm.__version__ == declared
+    assert {"preset", "run", "load", "Run"} <= set(mcepm.__all__)
+    assert callable(mcepm.run) and mcepm.Run.__module__ == "mcepm.runs"

@@ -1,0 +1,29 @@
+"""mcepm: Mohr-Coulomb elasto-plastic model of a granular solid, its theory and its validation.
+
+The notebook entry points (everything else is in the sub-packages ``mcepm.theory``, ``mcepm.sim``,
+``mcepm.validation``, ``mcepm.paper_figs``, ``mcepm.sweep``)::
+
+    import mcepm
+    parameters = mcepm.preset("quick", n=24, phi_deg=30)   # RunParameters, validated
+    run = mcepm.run(parameters)                              # in memory (or out="run.h5")
+    run.stress_strain["sigma"], run.events["event_element"], run.snapshot(0.01)["stress"]
+    again = mcepm.load("run.h5")                             # a run file, as a Run
+
+* :func:`preset` -- the one registry of run presets (:data:`mcepm.sim.parameters.PRESET_SIZES`)
+  with overrides by bare field name;
+* :func:`run` -- simulate; the same bits as ``mcepm run`` for the same parameters;
+* :func:`load` -- read a run file; :class:`Run` -- what both return.
+"""
+from __future__ import annotations
+
+from importlib import metadata as _metadata
+
+from mcepm.presets import PRESET_NAMES, preset
+from mcepm.runs import Run, load, run
+
+try:
+    __version__ = _metadata.version("mcepm")
+except _metadata.PackageNotFoundError:  # pragma: no cover - running from an uninstalled tree
+    __version__ = "0+unknown"
+
+__all__ = ["PRESET_NAMES", "Run", "__version__", "load", "preset", "run"]

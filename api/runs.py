@@ -1,0 +1,216 @@
+"""A run as one typed object: :func:`run` simulates, :func:`load` reads a run file, both give a
+:class:`Run`.
+
+:func:`run` with ``out=None`` keeps everything in memory; with ``out`` it writes the run file
+exactly as ``mcepm run --out`` does (:func:`mcepm.sim.runner.run_simulation`: atomic write,
+checkpoints, provenance) and reads it back. Either way the random streams are the runner's
+(mesh from ``default_rng([seed, 0])``, dynamics from ``default_rng([seed, 1])``), so the records
+are the same bits as the CLI's for the same parameters (tested).
+"""
+from __future__ import annotations
+
+import types
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mcepm.sim.model import ModelState
+from mcepm.sim.parameters import RunParameters
+from mcepm.sim.records import (
+    AVALANCHE_FIELDS,
+    BIAXIAL_COLUMNS,
+    EVENT_FIELDS,
+    START_FIELDS,
+    STRESS_STRAIN_COLUMNS,
+)
+
+
+def _read_only(arrays: dict) -> types.MappingProxyType:
+    frozen = {}
+    for name, value in arrays.items():
+        value = np.asarray(value)
+        if value.flags.writeable:
+            value = value.copy()
+            value.flags.writeable = False
+        frozen[name] = value
+    return types.MappingProxyType(frozen)
+
+
+@dataclass(frozen=True, eq=False)
+class Run:
+    """One simulation: its parameters, records, snapshots, final state, mesh and provenance.
+
+    Attributes
+    ----------
+    parameters : RunParameters
+    records : mapping of str to read-only ndarray
+        Every record of :mod:`mcepm.sim.records` (as stored in ``/records`` of a run file); the
+        views :attr:`stress_strain`, :attr:`events`, :attr:`starts`, :attr:`avalanches` group them.
+    snapshots : tuple of dict
+        Element fields at ``output.snapshot_strains``: ``strain`` (float), ``stress`` and
+        ``eigenstrain`` ``(3, n_el)`` (Voigt ``[xx, yy, xy]``, engineering ``2 e_xy`` for the
+        eigenstrain), ``cohesion``, ``active``, ``plastic_strain``, ``event_count`` ``(n_el,)``.
+    state : ModelState
+        The final state (``strain`` = ``loading.strain_max``).
+    mesh : mapping
+        ``nodes (n_nodes, 2)``, ``triangles (n_el, 3)``, ``shifts (n_el, 3, 2)`` (periodic images),
+        ``centroids (n_el, 2)``, ``areas (n_el,)``, biaxial ``boundary_<side>`` node ids, and the
+        scalars ``lx``, ``ly``, ``geometry`` and the mesh quality report.
+    provenance : mapping
+        The run file's root attributes: package version, git revision, creation time, Python,
+        parameters (JSON), seed, status, format version, the column cache it ran with.
+    path : Path or None
+        The run file, or None for a run kept in memory.
+    """
+
+    parameters: RunParameters
+    records: types.MappingProxyType
+    snapshots: tuple
+    state: ModelState
+    mesh: types.MappingProxyType
+    provenance: types.MappingProxyType
+    path: Path | None = None
+
+    def _columns(self, names) -> dict:
+        return {name: self.records[name] for name in names if name in self.records}
+
+    @property
+    def stress_strain(self) -> dict:
+        """Macroscopic curve, one row per recorded instant, each ``(n_rows,)``: ``substep, strain,
+        time, sigma, p, sigma_xy, n_active`` (loading frame; stresses compression-positive ``p``,
+        ``sigma = (s_xx - s_yy)/2``), and for the biaxial sample ``eps_v, sigma_1, sigma_3``
+        (there ``strain`` is the axial shortening, ``sigma`` is q and ``p`` is s)."""
+        return self._columns(STRESS_STRAIN_COLUMNS + BIAXIAL_COLUMNS)
+
+    @property
+    def events(self) -> dict:
+        """Plastic increments, one entry per (sub-step, plastic element), each ``(n_events,)``:
+        ``event_substep, event_strain, event_element, event_d_eps_p, event_tension``."""
+        return self._columns(EVENT_FIELDS)
+
+    @property
+    def starts(self) -> dict:
+        """Started events, each ``(n_starts,)``: ``start_substep, start_strain, start_element,
+        start_tension``."""
+        return self._columns(START_FIELDS)
+
+    @property
+    def avalanches(self) -> dict:
+        """Avalanche triggers, each ``(n_avalanches,)``: ``avalanche_substep, avalanche_strain,
+        avalanche_element``."""
+        return self._columns(AVALANCHE_FIELDS)
+
+    @property
+    def n_el(self) -> int:
+        """Number of elements."""
+        return int(self.mesh["triangles"].shape[0])
+
+    @property
+    def snapshot_strains(self) -> np.ndarray:
+        """Strains of the snapshots, ``(n_snapshots,)``."""
+        return np.array([float(s["strain"]) for s in self.snapshots])
+
+    def snapshot(self, strain: float, *, tolerance: float | None = None) -> dict:
+        """The snapshot nearest ``strain`` (a dict as in :attr:`snapshots`). ``tolerance``: refuse
+        one farther than this from ``strain`` (default: half the spacing of the snapshots, or any
+        distance when there is one). ValueError if the run has none or none is close enough."""
+        strains = self.snapshot_strains
+        if strains.size == 0:
+            raise ValueError("this run has no snapshots: set output.snapshot_strains before running")
+        if not np.isfinite(strain):
+            raise ValueError(f"strain must be finite, got {strain!r}")
+        index = int(np.argmin(np.abs(strains - strain)))
+        if tolerance is None:
+            tolerance = 0.5 * float(np.min(np.diff(np.sort(strains)))) if strains.size > 1 \
+                else np.inf
+        if abs(strains[index] - strain) > tolerance:
+            raise ValueError(f"no snapshot within {tolerance:.3g} of strain {strain:.6g}; the run "
+                             f"has snapshots at {np.array2string(strains, precision=4)}")
+        return self.snapshots[index]
+
+    def __repr__(self) -> str:
+        where = str(self.path) if self.path is not None else "in memory"
+        return (f"Run({self.parameters.mesh.geometry}, n = {self.parameters.mesh.n}, "
+                f"{self.n_el} elements, seed {self.parameters.seed}, "
+                f"{self.records['substep'].size} rows, {len(self.snapshots)} snapshots, {where})")
+
+
+def _from_parts(parameters, records, snapshots, state, mesh, attributes, path) -> Run:
+    snapshots = tuple(types.MappingProxyType(dict(_read_only(
+        {k: v for k, v in s.items() if k != "strain"}), strain=float(s["strain"])))
+        for s in snapshots)
+    return Run(parameters, _read_only(records), snapshots, state,
+               types.MappingProxyType(dict(mesh)), types.MappingProxyType(dict(attributes)),
+               path)
+
+
+def load(path: str | Path) -> Run:
+    """The run in the run file ``path`` (complete or a checkpoint: see ``provenance["status"]``).
+    ValueError naming ``path`` when it does not exist, is a folder or is not a run file."""
+    from mcepm.sim.output import read_run
+
+    path = Path(path)
+    if not path.exists():
+        raise ValueError(f"run file {path} does not exist")
+    if path.is_dir():
+        raise ValueError(f"{path} is a folder, not a run file")
+    stored = read_run(path)
+    return _from_parts(stored.parameters, stored.records, stored.snapshots, stored.state,
+                       stored.mesh, stored.attributes, path)
+
+
+def run(parameters: RunParameters, out: str | Path | None = None, *,
+        progress: bool = False) -> Run:
+    """Simulate ``parameters`` (e.g. from :func:`mcepm.preset`) to ``loading.strain_max``.
+
+    ``out=None``: in memory, nothing written. ``out="x.h5"``: the run file is written as by
+    ``mcepm run --out x.h5`` (refused before any work if it cannot be written) and the returned
+    run is read back from it. ``progress``: a progress bar on stderr.
+    """
+    from mcepm.sim.driver import advance
+    from mcepm.sim.model import build_model
+    from mcepm.sim.output import mesh_arrays, run_attributes
+    from mcepm.sim.preparation import prepare
+    from mcepm.sim.records import RunRecorder
+    from mcepm.sim.runner import run_simulation
+
+    if not isinstance(parameters, RunParameters):
+        raise TypeError(f"parameters must be RunParameters (e.g. mcepm.preset('quick')), got "
+                        f"{type(parameters).__name__}")
+    callback = _progress_bar(parameters) if progress else None
+    try:
+        if out is not None:
+            return load(run_simulation(parameters, out, progress=callback))
+        model = build_model(parameters)
+        rng = np.random.default_rng([parameters.seed, 1])
+        state = prepare(model, rng)
+        recorder = RunRecorder()
+        state = advance(model, state, rng, recorder, progress=callback)
+        mesh = mesh_arrays(model)
+        return _from_parts(parameters, recorder.to_arrays(), recorder.snapshots, state,
+                           {**mesh["arrays"], **mesh["scalars"]},
+                           run_attributes(model, "complete"), None)
+    finally:
+        if callback is not None:
+            callback.close()
+
+
+class _progress_bar:
+    """A tqdm bar over the strain, as the CLI's (a ``Progress`` callback of the run loop)."""
+
+    def __init__(self, parameters: RunParameters):
+        from tqdm import tqdm
+
+        self._end = parameters.loading.strain_max
+        self._bar = tqdm(total=1000, unit="permille", desc="strain", leave=False)
+
+    def __call__(self, state, recorder) -> None:
+        done = int(1000 * min(state.strain / self._end, 1.0)) if self._end > 0 else 1000
+        self._bar.update(max(done - self._bar.n, 0))
+
+    def close(self) -> None:
+        self._bar.close()
+
+
+__all__ = ["Run", "load", "run"]

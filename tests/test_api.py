@@ -1,0 +1,109 @@
+"""The notebook API (``import mcepm``): presets by bare name, runs in memory or on disk with the
+CLI's bits, run files loaded as typed runs, clear errors for bad names, paths and strains."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import mcepm
+from mcepm.sim.output import read_run
+from mcepm.sim.parameters import preset as sim_preset
+from mcepm.sim.runner import run_simulation
+
+
+def _small(**changes):
+    """A run of a few seconds: n = 8, to 1.5 nominal eps_y (3.84 at p = 8) with two snapshots."""
+    return mcepm.preset("quick", n=8, **changes).replace(
+        loading__strain_max=5.8, output__snapshot_strains=(2.0, 4.0))
+
+
+def test_bare_names_are_the_section_parameters():
+    assert mcepm.preset("quick", n=16, phi_deg=30, pressure=4.0, seed=3) == sim_preset(
+        "quick", mesh__n=16, material__phi_deg=30, loading__pressure=4.0, seed=3)
+    assert mcepm.preset("paper", "biaxial", aspect=3.0) == sim_preset("paper", "biaxial",
+                                                                      mesh__aspect=3.0)
+    assert mcepm.preset(n=20, material__dilatancy=0.1).material.dilatancy == 0.1
+    assert mcepm.PRESET_NAMES == ("quick", "paper")
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda: mcepm.preset("huge"), "preset must be one of"),
+    (lambda: mcepm.preset("quick", "sphere"), "geometry must be one of"),
+    (lambda: mcepm.preset("quick", friction=0.3), "unknown parameter 'friction'; allowed: seed,"),
+    (lambda: mcepm.preset("quick", pressure=-1.0), "pressure"),
+])
+def test_bad_preset_arguments_name_themselves(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+def test_a_run_in_memory_has_the_bits_of_the_cli_run_file(tmp_path):
+    parameters = _small()
+    in_memory = mcepm.run(parameters)
+    stored = read_run(run_simulation(parameters, tmp_path / "cli.h5"))
+    assert in_memory.path is None and set(in_memory.records) == set(stored.records)
+    for name, values in stored.records.items():
+        assert np.array_equal(in_memory.records[name], values), name
+    assert in_memory.state.equal(stored.state)
+    assert len(in_memory.snapshots) == 2
+    for mine, theirs in zip(in_memory.snapshots, stored.snapshots):
+        assert mine["strain"] == theirs["strain"]
+        assert all(np.array_equal(mine[k], theirs[k]) for k in theirs if k != "strain")
+    for name in ("nodes", "triangles", "areas", "centroids"):
+        assert np.array_equal(in_memory.mesh[name], stored.mesh[name])
+    assert {"git_revision", "mcepm_version", "parameters", "seed"} <= set(in_memory.provenance)
+    on_disk = mcepm.run(parameters, tmp_path / "api.h5")
+    assert on_disk.path == tmp_path / "api.h5" and on_disk.provenance["status"] == "complete"
+    assert np.array_equal(on_disk.records["sigma"], in_memory.records["sigma"])
+    loaded = mcepm.load(tmp_path / "cli.h5")
+    assert np.array_equal(loaded.stress_strain["sigma"], in_memory.stress_strain["sigma"])
+    assert loaded.parameters == parameters
+
+
+def test_views_shapes_and_read_only_records():
+    run = mcepm.run(_small())
+    curve, events = run.stress_strain, run.events
+    rows = curve["strain"].shape[0]
+    assert set(curve) == {"substep", "strain", "time", "sigma", "p", "sigma_xy", "n_active"}
+    assert all(values.shape == (rows,) for values in curve.values())
+    assert set(events) == {"event_substep", "event_strain", "event_element", "event_d_eps_p",
+                           "event_tension"}
+    assert events["event_element"].max() < run.n_el == 128
+    assert set(run.avalanches) == {"avalanche_substep", "avalanche_strain", "avalanche_element"}
+    assert run.starts["start_element"].size >= run.avalanches["avalanche_element"].size
+    with pytest.raises(ValueError):
+        run.records["sigma"][0] = 1.0  # read-only: a notebook cannot corrupt a run by accident
+    with pytest.raises(TypeError):
+        run.records["sigma"] = np.zeros(rows)
+    assert "in memory" in repr(run) and "128 elements" in repr(run)
+
+
+def test_snapshot_by_strain_and_its_errors():
+    run = mcepm.run(_small())
+    np.testing.assert_array_equal(run.snapshot_strains, [2.0, 4.0])
+    snapshot = run.snapshot(2.1)
+    assert snapshot["strain"] == 2.0 and snapshot["stress"].shape == (3, run.n_el)
+    assert run.snapshot(3.9)["strain"] == 4.0
+    with pytest.raises(ValueError, match="no snapshot within 1 of strain 5.5"):
+        run.snapshot(5.5)
+    assert run.snapshot(5.5, tolerance=2.0)["strain"] == 4.0
+    with pytest.raises(ValueError, match="strain must be finite"):
+        run.snapshot(float("nan"))
+    bare = mcepm.run(_small().replace(output__snapshot_strains=()))
+    with pytest.raises(ValueError, match="no snapshots"):
+        bare.snapshot(2.0)
+
+
+def test_load_and_run_refuse_bad_paths_and_arguments(tmp_path):
+    with pytest.raises(ValueError, match="missing.h5 does not exist"):
+        mcepm.load(tmp_path / "missing.h5")
+    with pytest.raises(ValueError, match="is a folder"):
+        mcepm.load(tmp_path)
+    junk = tmp_path / "junk.h5"
+    junk.write_text("not hdf5")
+    with pytest.raises(ValueError, match="junk.h5: not a readable HDF5 run file"):
+        mcepm.load(junk)
+    with pytest.raises(TypeError, match="mcepm.preset"):
+        mcepm.run("quick")
+    with pytest.raises(ValueError, match="must be an .h5 file"):
+        mcepm.run(_small(), tmp_path / "run.txt")

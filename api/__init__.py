@@ -8,16 +8,20 @@ The notebook entry points (everything else is in the sub-packages ``mcepm.theory
     run = mcepm.run(parameters)                              # in memory (or out="run.h5")
     run.stress_strain["sigma"], run.events["event_element"], run.snapshot(0.01)["stress"]
     again = mcepm.load("run.h5")                             # a run file, as a Run
+    analysis = mcepm.analyse([run, again])                   # theta_max, theta_sh, envelope
+    analysis.cases[0].theta_sh.measured, print(analysis.table())
 
 * :func:`preset` -- the one registry of run presets (:data:`mcepm.sim.parameters.PRESET_SIZES`)
   with overrides by bare field name;
 * :func:`run` -- simulate; the same bits as ``mcepm run`` for the same parameters;
-* :func:`load` -- read a run file; :class:`Run` -- what both return.
+* :func:`load` -- read a run file; :class:`Run` -- what both return;
+* :func:`analyse` -- typed measurements of runs (:class:`mcepm.validation.analysis.Analysis`).
 """
 from __future__ import annotations
 
 from importlib import metadata as _metadata
 
+from mcepm.analyses import analyse
 from mcepm.presets import PRESET_NAMES, preset
 from mcepm.runs import Run, load, run
 
@@ -26,4 +30,4 @@ try:
 except _metadata.PackageNotFoundError:  # pragma: no cover - running from an uninstalled tree
     __version__ = "0+unknown"
 
-__all__ = ["PRESET_NAMES", "Run", "__version__", "load", "preset", "run"]
+__all__ = ["PRESET_NAMES", "Run", "__version__", "analyse", "load", "preset", "run"]

@@ -57,68 +57,12 @@ def register(commands) -> None:
     validate.set_defaults(handler=run_validate)
 
 
-def _case_key(case: dict) -> str:
-    key = f"phi{case['phi_deg']:g}"
-    if case["dilatancy"]:
-        key += f"_dilatancy{case['dilatancy']:g}"
-    return key
-
-
 def analyze_runs(paths, *, n_boot: int = 400, seed: int = 0):
-    """Rows and per-run summaries of run files (grouped by physical case; beta values pooled)."""
-    import numpy as np
+    """Rows and per-run summaries of run files (:func:`mcepm.validation.analysis.analyse_runs`)."""
+    from mcepm.validation.analysis import analyse_runs
 
-    from mcepm.sim.output import read_run
-    from mcepm.validation.observables import AnalysisSettings, analyse_run
-    from mcepm.validation.suite import (
-        Case, SuitePreset, envelope_rows, stress_strain_rows, theta_max_rows, theta_sh_rows)
-
-    settings = AnalysisSettings()
-    analyses = []
-    for path in paths:
-        run = read_run(path)
-        if not run.complete:
-            status = run.attributes.get("status")
-            raise ValueError(f"{path}: not a complete run (status {status!r})")
-        analyses.append(analyse_run(run, settings, label=Path(path).name))
-    rng = np.random.default_rng([seed, 13])
-    groups: dict = {}
-    for a in analyses:
-        c = a.case
-        box = a.geometry.box
-        groups.setdefault((c["phi_deg"], c["dilatancy"], c["pressure"], c["n"], box), []).append(a)
-    preset = SuitePreset(name="analyze", n=0, prepeak_betas=(), prepeak_samples=0,
-                         prepeak_strain_frac=0.0, postpeak_betas=(), postpeak_samples=0,
-                         postpeak_strain_frac=0.0, n_boot=n_boot)
-    rows = []
-    for (phi, dil, pressure, n, _), members in groups.items():
-        key = _case_key({"phi_deg": phi, "dilatancy": dil})
-        suffix = f"_p{pressure:g}_n{n}"
-        case = Case(key, phi, dil)
-        if any(k[0] == tuple(settings.window_frac) for a in members for k in a.c_maps):
-            rows += theta_max_rows(case, members, preset, settings, rng,
-                                   name=f"theta_max_{key}{suffix}")
-        if any(c >= settings.late_min_frac for a in members for c in a.s_maps):
-            rows += theta_sh_rows(case, members, preset, settings, rng,
-                                  name=f"theta_sh_{key}{suffix}")
-        for row in stress_strain_rows(members, rng, pressure):
-            row.name = f"{row.name}_{key}_n{n}"
-            row.paper = None
-            rows.append(row)
-    envelopes: dict = {}
-    for (phi, dil, pressure, n, box), members in groups.items():
-        envelopes.setdefault((phi, dil, n, box), []).extend(members)
-    for (phi, dil, n, _), members in envelopes.items():
-        if len({a.summary.pressure for a in members}) >= 2:
-            for row in envelope_rows(members, rng, n_boot):
-                row.name = f"{row.name}_{_case_key({'phi_deg': phi, 'dilatancy': dil})}_n{n}"
-                rows.append(row)
-    window = tuple(settings.window_frac)
-    summaries = [{"run": a.label, "beta_deg": a.beta_deg, "seed": a.parameters["seed"], **a.case,
-                  **a.summary.as_dict(), "persistence": a.persistence,
-                  "prepeak_window_events": a.c_counts.get(window, (0, 0, 0, 0))[2]}
-                 for a in analyses]
-    return rows, summaries
+    analysis = analyse_runs(list(paths), n_boot=n_boot, seed=seed)
+    return list(analysis.rows), list(analysis.summaries)
 
 
 def run_analyze(arguments: argparse.Namespace) -> int:

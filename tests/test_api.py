@@ -107,3 +107,48 @@ def test_load_and_run_refuse_bad_paths_and_arguments(tmp_path):
         mcepm.run("quick")
     with pytest.raises(ValueError, match="must be an .h5 file"):
         mcepm.run(_small(), tmp_path / "run.txt")
+
+
+def test_analyse_runs_in_memory_or_on_disk_alike_and_typed(tmp_path):
+    parameters = mcepm.preset("quick", n=16)
+    runs = [mcepm.run(parameters.replace(seed=seed, loading__beta_deg=beta),
+                      tmp_path / f"run{seed}.h5") for seed, beta in ((0, 0.0), (1, 15.0))]
+    from_files = mcepm.analyse([tmp_path / "run0.h5", tmp_path / "run1.h5"], n_boot=50)
+    in_memory = mcepm.analyse([mcepm.run(r.parameters) for r in runs], n_boot=50)
+    assert [r.name for r in from_files.rows] == [r.name for r in in_memory.rows]
+    for mine, theirs in zip(in_memory.rows, from_files.rows):
+        assert (mine.measured, mine.ci_low, mine.ci_high) == (theirs.measured, theirs.ci_low,
+                                                              theirs.ci_high), mine.name
+    (case,) = from_files.cases  # one case: phi = 65, p = 8, n = 16, both loading angles pooled
+    assert (case.phi_deg, case.pressure, case.n, case.runs) == (65.0, 8.0, 16,
+                                                                ("run0.h5", "run1.h5"))
+    assert case.theta_sh.name == "theta_sh_phi65_p8_n16" and case.theta_sh.theory == \
+        pytest.approx(58.47, abs=0.01)
+    assert case.theta_max.name == "theta_max_phi65_p8_n16"
+    assert case.rows[0] is case.theta_max and from_files.envelopes == ()  # one pressure only
+    assert [s["run"] for s in from_files.summaries] == ["run0.h5", "run1.h5"]
+    assert "theta_sh_phi65_p8_n16" in from_files.table()
+
+
+def test_analyse_refuses_what_is_not_a_run(tmp_path):
+    with pytest.raises(ValueError, match="at least one run"):
+        mcepm.analyse([])
+    with pytest.raises(ValueError, match="gone.h5 does not exist"):
+        mcepm.analyse([tmp_path / "gone.h5"])
+    with pytest.raises(TypeError, match="run files or mcepm.Run objects, got int"):
+        mcepm.analyse([3])
+    with pytest.raises(ValueError, match="n_boot must be >= 1"):
+        mcepm.analyse([tmp_path / "gone.h5"], n_boot=0)
+
+
+def test_to_frame_names_its_optional_dependency():
+    from mcepm.validation.analysis import Analysis
+
+    empty = Analysis((), (), ())
+    try:
+        import pandas  # noqa: F401
+    except ImportError:
+        with pytest.raises(ImportError, match="pip install pandas"):
+            empty.to_frame()
+    else:
+        assert len(empty.to_frame()) == 0

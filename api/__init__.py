@@ -15,7 +15,9 @@ The notebook entry points (everything else is in the sub-packages ``mcepm.theory
   with overrides by bare field name;
 * :func:`run` -- simulate; the same bits as ``mcepm run`` for the same parameters;
 * :func:`load` -- read a run file; :class:`Run` -- what both return;
-* :func:`analyse` -- typed measurements of runs (:class:`mcepm.validation.analysis.Analysis`).
+* :func:`analyse` -- typed measurements of runs (:class:`mcepm.validation.analysis.Analysis`);
+* :func:`validate` -- the acceptance suite, a :class:`Report` (``.rows``, ``.table()``,
+  ``.to_frame()``, ``.exit_status``), as ``mcepm validate``.
 """
 from __future__ import annotations
 
@@ -24,10 +26,12 @@ from importlib import metadata as _metadata
 from mcepm.analyses import analyse
 from mcepm.presets import PRESET_NAMES, preset
 from mcepm.runs import Run, load, run
+from mcepm.validation.validate import Report, validate
 
 try:
     __version__ = _metadata.version("mcepm")
 except _metadata.PackageNotFoundError:  # pragma: no cover - running from an uninstalled tree
     __version__ = "0+unknown"
 
-__all__ = ["PRESET_NAMES", "Run", "__version__", "analyse", "load", "preset", "run"]
+__all__ = ["PRESET_NAMES", "Report", "Run", "__version__", "analyse", "load", "preset", "run",
+           "validate"]

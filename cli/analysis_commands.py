@@ -105,66 +105,44 @@ def parse_assignment(text: str) -> tuple[str, object]:
 
 def run_validate(arguments: argparse.Namespace) -> int:
     """Run the suite, print the table and the runtime; exit 0 iff every row has its registered
-    verdict (:mod:`mcepm.validation.expected`), 1 if one differs, 2 if a run failed."""
+    verdict (:mod:`mcepm.validation.expected`), 1 if one differs, 2 if a run failed. A thin layer
+    over :func:`mcepm.validation.validate.validate` (``mcepm.validate``)."""
     import dataclasses
 
-    from mcepm.common.cache import run_cache_dir
     from mcepm.validation.expected import load_register
-    from mcepm.validation.report import format_table, write_json
-    from mcepm.validation.suite import PRESETS, AnalysisSettings, run_suite
+    from mcepm.validation.report import write_json
+    from mcepm.validation.validate import suite_preset, validate
 
-    preset = PRESETS[arguments.preset]
-    changes = {}
-    if arguments.samples is not None:
-        if arguments.samples < 1:
-            raise ValueError(f"--samples must be >= 1, got {arguments.samples}")
-        changes.update(prepeak_samples=arguments.samples, postpeak_samples=arguments.samples,
-                       envelope_samples=max(arguments.samples, 2),
-                       biaxial_samples=arguments.samples,
-                       biaxial_envelope_samples=max(arguments.samples // 2, 2))
+    betas = None
     if arguments.betas is not None:
         try:
             betas = tuple(float(b) for b in arguments.betas.split(",") if b.strip())
         except ValueError:
             raise ValueError(f"--betas must be comma-separated numbers, got {arguments.betas!r}") \
                 from None
-        changes.update(prepeak_betas=betas, postpeak_betas=betas)
-    if arguments.n is not None:
-        changes.update(n=arguments.n)
-    if arguments.biaxial_n is not None:
-        changes.update(biaxial_n=arguments.biaxial_n)
-    if arguments.seed is not None:
-        if arguments.seed < 0:
-            raise ValueError(f"--seed must be >= 0, got {arguments.seed}")
-        changes.update(seed=arguments.seed)
-    if arguments.overrides:
-        changes.update(overrides=tuple(parse_assignment(text) for text in arguments.overrides))
-    preset = preset.replace(**changes)
+    for flag, value in (("--samples", arguments.samples), ("--seed", arguments.seed)):
+        low = 1 if flag == "--samples" else 0
+        if value is not None and value < low:
+            raise ValueError(f"{flag} must be >= {low}, got {value}")
+    overrides = tuple(parse_assignment(text) for text in arguments.overrides or ())
+    preset = suite_preset(arguments.preset, samples=arguments.samples, betas=betas, n=arguments.n,
+                          biaxial_n=arguments.biaxial_n, seed=arguments.seed, overrides=overrides)
     register = load_register(arguments.register)  # a bad register fails before any run
     only = None if arguments.only is None else arguments.only.split(",")
-    workdir = run_cache_dir(arguments.workdir)
-    settings = AnalysisSettings(exclude_tension=arguments.exclude_tension)
-    result = run_suite(preset, workdir, workers=arguments.workers, only=only, settings=settings)
-    assessment = result.assessment(register)
-    print(format_table(result.rows, assessment))
+    report = validate(preset, only=only, workdir=arguments.workdir, workers=arguments.workers,
+                      register=register, exclude_tension=arguments.exclude_tension)
+    assessment = report.assessment
+    print(report.table())
     print()
-    print(f"preset {preset.name}: {result.n_runs} runs, {result.runtime_s:.0f} s wall "
-          f"({arguments.workers} worker(s)), work folder {workdir}")
+    print(f"preset {preset.name}: {report.n_runs} runs, {report.runtime_s:.0f} s wall "
+          f"({arguments.workers} worker(s)), work folder {report.workdir}")
     if preset.overrides:
         print("overrides: " + ", ".join(f"{name} = {value!r}" for name, value in preset.overrides))
-    for error in result.errors:
+    for error in report.errors:
         print(f"run failed: {error}", file=sys.stderr)
     if arguments.json is not None:
-        write_json(arguments.json, result.rows, parameters=dataclasses.asdict(preset),
-                   seed=preset.seed, extra={"preset": dataclasses.asdict(preset),
-                                            "runtime_s": result.runtime_s,
-                                            "n_runs": result.n_runs, "run_errors": result.errors,
-                                            "only": only,
-                                            "analysis": dataclasses.asdict(settings),
-                                            "exit_status": assessment.exit_status,
-                                            "verdicts": {o.name: {"verdict": o.verdict,
-                                                                  "expected": o.expected}
-                                                         for o in assessment.outcomes}})
+        write_json(arguments.json, list(report.rows), parameters=dataclasses.asdict(preset),
+                   seed=preset.seed, extra=report.json_extra())
         print(f"wrote {arguments.json}")
     summary = assessment.summary()
     if summary:

@@ -152,3 +152,29 @@ def test_to_frame_names_its_optional_dependency():
             empty.to_frame()
     else:
         assert len(empty.to_frame()) == 0
+
+
+def test_validate_reports_rows_verdicts_and_the_cli_exit_status(tmp_path):
+    report = mcepm.validate("quick", only=["theta_sh_phi65"], n=16, samples=1, betas=[0],
+                            workdir=tmp_path / "runs", workers=1)
+    # one run gives no interval: INCONCLUSIVE where the register knows a FAIL (as the CLI says)
+    assert report.verdicts["theta_sh_phi65"] == {"verdict": "INCONCLUSIVE", "expected": "FAIL"}
+    assert report.exit_status == 1 and report.n_runs == 1 and report.errors == ()
+    assert report.preset.n == 16 and report.preset.postpeak_betas == (0.0,)
+    assert report.only == ("theta_sh_phi65",) and "theta_sh_phi65" in report.table()
+    assert {"preset", "verdicts", "exit_status"} <= set(report.json_extra())
+    assert [r.name for r in report.rows][0] == "theta_sh_phi65"
+
+
+@pytest.mark.parametrize("changes, match", [
+    ({"samples": 0}, "samples must be >= 1"),
+    ({"seed": -2}, "seed must be >= 0"),
+])
+def test_validate_names_a_bad_knob_before_any_run(tmp_path, changes, match):
+    with pytest.raises(ValueError, match=match):
+        mcepm.validate("quick", workdir=tmp_path, **changes)
+    with pytest.raises(ValueError, match="preset must be one of"):
+        mcepm.validate("huge", workdir=tmp_path)
+    with pytest.raises(ValueError, match="register: .*nothing.toml does not exist"):
+        mcepm.validate("quick", workdir=tmp_path, register=tmp_path / "nothing.toml")
+    assert not any(tmp_path.iterdir())  # nothing was run

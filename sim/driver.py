@@ -17,6 +17,7 @@ import numpy as np
 from mcepm.sim.dynamics import (activate_in_place, load_in_place, relax_in_place,
                                 strain_to_next_yield)
 from mcepm.sim.model import Model, ModelState, WorkingState
+from mcepm.sim.prefetch import prefetch_enabled
 from mcepm.sim.records import RunRecorder
 
 Checkpoint = Callable[[ModelState, np.random.Generator, RunRecorder], None]
@@ -45,17 +46,30 @@ def advance(model: Model, state: ModelState, rng: np.random.Generator, recorder:
     ``output.checkpoint_seconds`` of wall time (it must not modify its arguments);
     ``progress(state, recorder)`` every ``progress_every`` steps. The loop advances a
     :class:`WorkingState` copy of ``state`` in place; callbacks and snapshots get frozen copies.
+    While it runs, response columns may be prefetched on another core
+    (``dynamics.prefetch_columns``, :mod:`mcepm.sim.prefetch`; speed only).
     """
+    pending = _pending_snapshots(model, recorder)
+    work = WorkingState(state)
+    if not recorder.rows:
+        recorder.record_stress(model, work)
+    if prefetch_enabled(model.parameters.dynamics.prefetch_columns):
+        model.response.start_prefetch()
+    try:
+        _loop(model, work, rng, recorder, pending, checkpoint, progress, progress_every)
+    finally:
+        model.response.stop_prefetch()
+    return work.freeze(copy=False)
+
+
+def _loop(model, work, rng, recorder, pending, checkpoint, progress, progress_every) -> None:
+    """The body of :func:`advance` (advances ``work`` in place)."""
     parameters = model.parameters
     dynamics = parameters.dynamics
     strain_max = parameters.loading.strain_max
     overdamped = dynamics.protocol == "overdamped"
-    pending = _pending_snapshots(model, recorder)
     last_checkpoint = wallclock.monotonic()
     steps = 0
-    work = WorkingState(state)
-    if not recorder.rows:
-        recorder.record_stress(model, work)
     while True:
         if not work.active.any():
             if work.strain >= strain_max:
@@ -96,4 +110,3 @@ def advance(model: Model, state: ModelState, rng: np.random.Generator, recorder:
                                        >= parameters.output.checkpoint_seconds):
             checkpoint(work.freeze(), rng, recorder)
             last_checkpoint = wallclock.monotonic()
-    return work.freeze(copy=False)

@@ -93,6 +93,7 @@ def activate_in_place(model: Model, work: WorkingState, elements: np.ndarray,
     work.tau_yield[elements] = tau_m
     work.tau_final[elements] = (1.0 - delta) * tau_m
     work.tension[elements] = pressure < 0.0
+    model.response.anticipate(elements)  # their neighbours are likely next (speed only)
 
 
 def plastic_increment(model: Model, state: ModelState | WorkingState, elements: np.ndarray):

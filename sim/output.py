@@ -4,7 +4,8 @@ Layout (``FORMAT_VERSION = 1``)::
 
     /                  attrs: provenance (mcepm_version, git_revision, created_utc, python,
                        parameters (JSON), seed), status ("complete" | "checkpoint"), format_version,
-                       cache_columns and cache_bytes (the response-column cache it ran with)
+                       cache_columns and cache_bytes (the response-column cache it ran with),
+                       column_prefetches (columns computed ahead by the prefetch thread)
     /mesh              nodes (n_nodes, 2), triangles (n_el, 3), shifts (n_el, 3, 2), centroids
                        (n_el, 2), areas (n_el,); a biaxial sample also boundary_bottom,
                        boundary_top, boundary_left, boundary_right (node ids along each side);
@@ -64,7 +65,8 @@ def run_attributes(model: Model, status: str) -> dict:
     columns = int(response.max_columns if response.max_columns < model.n_el else model.n_el)
     return {**provenance(parameters.to_dict(), parameters.seed), "status": status,
             "format_version": FORMAT_VERSION, "cache_columns": columns,
-            "cache_bytes": int(columns * response.column_bytes)}
+            "cache_bytes": int(columns * response.column_bytes),
+            "column_prefetches": int(response.column_prefetches)}
 
 
 def mesh_arrays(model: Model) -> dict:

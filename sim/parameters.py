@@ -195,6 +195,9 @@ class DynamicsParameters:
     increments of at most ``incremental_max_active`` elements use cached response columns (memory
     bounded by ``cache_megabytes``: unset = sized from the memory available when the run starts,
     :mod:`mcepm.sim.memory`); ``max_substeps_per_avalanche`` guards against runaway avalanches.
+    ``prefetch_columns``: compute the response columns of the neighbours of newly plastic elements
+    in a background thread while the run goes on (:mod:`mcepm.sim.prefetch`; unset = when this
+    process may use at least 2 CPUs). Like ``cache_megabytes`` it changes speed, never a result.
     """
 
     protocol: str = "quasistatic"
@@ -205,6 +208,7 @@ class DynamicsParameters:
     incremental_max_active: int = 48
     cache_megabytes: float | None = None
     max_substeps_per_avalanche: int = 200_000
+    prefetch_columns: bool | None = None
 
     def __post_init__(self):
         if self.protocol not in PROTOCOLS:
@@ -221,6 +225,9 @@ class DynamicsParameters:
                                                 self.cache_megabytes, 0.0))
         _set(self, "max_substeps_per_avalanche",
              _integer("dynamics", "max_substeps_per_avalanche", self.max_substeps_per_avalanche, 1))
+        if self.prefetch_columns not in (None, True, False):
+            raise ValueError(f"dynamics.prefetch_columns must be true, false or unset, got "
+                             f"{self.prefetch_columns!r}")
 
 
 @dataclass(frozen=True)

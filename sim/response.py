@@ -23,6 +23,8 @@ checkpoint/resume.
 """
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 from scipy import sparse as sp_sparse
 
@@ -54,6 +56,8 @@ class StressResponse:
         self.column_bytes = self.modes.shape[0] * 3 * n_el * 4  # float32
         self.max_columns = int(cache_bytes // self.column_bytes)
         self._store = ColumnStore(min(self.max_columns, n_el), self.modes.shape[0], 3 * n_el, n_el)
+        self.lock = threading.Lock()  # store look-ups and insertions (the prefetch thread's too)
+        self._prefetcher = None
         self.column_solves = 0
         self.column_uses = 0  # columns read by sparse(): hit rate = 1 - column_solves / column_uses
         self._gradients = shape_function_gradients(problem.mesh)  # (n_el, 3 vertices, 2)
@@ -77,10 +81,16 @@ class StressResponse:
         np.add.at(loads, 2 * nodes + 1, (g_y * s_yy + g_x * s_xy).reshape(-1, stresses.shape[2]))
         return loads
 
-    def _solve(self, loads):
+    @property
+    def store(self) -> ColumnStore:
+        """The column cache (look it up or change it only under :attr:`lock`)."""
+        return self._store
+
+    def _solve(self, loads, factor=None):
         problem = self.problem
+        factor = problem.factor if factor is None else factor
         displacements = np.zeros_like(loads)
-        displacements[problem.free_dofs] = problem.factor.solve(loads[problem.free_dofs])
+        displacements[problem.free_dofs] = factor.solve(loads[problem.free_dofs])
         return displacements
 
     def full(self, elements, delta_eig_elements):
@@ -92,15 +102,74 @@ class StressResponse:
         stress[:, elements] -= eigen_stress
         return stress
 
-    def _compute_column(self, element: int, out: np.ndarray) -> np.ndarray:
+    def compute_column(self, element: int, out: np.ndarray, *, factor=None) -> np.ndarray:
         """Fill ``out`` float32 ``(n_modes, 3 n_el)`` with the response column of ``element`` (one
-        ``n_modes``-right-hand-side solve; always this shape, so a recomputed column is identical)."""
+        ``n_modes``-right-hand-side solve; always this shape, so a recomputed column is identical).
+        ``factor``: another factorisation of the same matrix (a prefetch thread's own; its solves
+        are bit-identical), else the problem's. Counts in :attr:`column_solves` only without it."""
         loads = self._element_loads(np.array([element]), self._mode_stress[:, None, :])
-        displacements = self._solve(loads)  # (n_dofs, n_modes)
+        displacements = self._solve(loads, factor)  # (n_dofs, n_modes)
         kernels.column_stress(self._stress_matrix, self._row_stride, displacements, element,
                               self._mode_stress, out)
-        self.column_solves += 1
+        if factor is None:
+            self.column_solves += 1
         return out
+
+    # -- prefetching (mcepm.sim.prefetch) -------------------------------------------------------
+
+    def start_prefetch(self) -> None:
+        """Start computing the columns of the neighbours of new events in a background thread
+        (:class:`~mcepm.sim.prefetch.ColumnPrefetcher`; built on first use: a second
+        factorisation and the element adjacency). Nothing to do when every column is stored."""
+        from mcepm.sim.linear_solver import FactorizedSPD
+        from mcepm.sim.prefetch import ColumnPrefetcher, node_neighbours
+
+        if self._store.capacity == 0 or len(self._store) >= self._store.capacity:
+            return
+        if self._prefetcher is None:
+            problem = self.problem
+            matrix = problem.stiffness[problem.free_dofs][:, problem.free_dofs].tocsr()
+            factor = FactorizedSPD(matrix, backend=problem.factor.backend)
+            neighbours = node_neighbours(problem.mesh.triangles, problem.mesh.nodes.shape[0])
+            self._prefetcher = ColumnPrefetcher(self, factor, neighbours)
+        self._prefetcher.start()
+
+    def stop_prefetch(self) -> None:
+        """Stop the prefetch thread (if any); the columns it stored stay."""
+        if self._prefetcher is not None:
+            self._prefetcher.stop()
+
+    @property
+    def column_prefetches(self) -> int:
+        """Columns stored by the prefetch thread so far."""
+        return 0 if self._prefetcher is None else self._prefetcher.computed
+
+    def anticipate(self, elements: np.ndarray) -> None:
+        """Elements ``(k,)`` just started events: queue their neighbours' columns (if prefetching)."""
+        if self._prefetcher is not None:
+            self._prefetcher.anticipate(elements)
+
+    def _slot_of(self, element: int) -> int:
+        """The slot of ``element``'s column (marked used), computing and storing it if missing;
+        waits for the prefetch thread if it is computing that very column."""
+        store = self._store
+        with self.lock:
+            slot = store.slot(element)
+            prefetcher = self._prefetcher
+            pending = prefetcher.done if (prefetcher is not None
+                                          and prefetcher.in_flight == element) else None
+        if slot >= 0:
+            return slot
+        if pending is not None:
+            pending.wait()
+            with self.lock:
+                slot = store.slot(element)
+            if slot >= 0:
+                return slot
+        with self.lock:
+            slot = store.insert(element)
+        self.compute_column(element, store.slab[slot])
+        return slot
 
     def _stored_columns(self, elements: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(slab, slots)``: a float32 slab ``(s, n_modes, 3 n_el)`` and slots ``(k,)`` holding the
@@ -108,27 +177,26 @@ class StressResponse:
         store, n_modes, size = self._store, self.modes.shape[0], 3 * self.problem.mesh.n_el
         self.column_uses += int(elements.size)
         if elements.size <= store.capacity:
-            slots = store.lookup(elements)
+            with self.lock:
+                slots = store.lookup(elements)
             if slots is not None:
                 return store.slab, slots
             slots = np.empty(elements.size, dtype=np.int64)
             for index, element in enumerate(elements.tolist()):
-                slot = store.slot(element)
-                if slot < 0:
-                    slot = store.insert(element)
-                    self._compute_column(element, store.slab[slot])
-                slots[index] = slot
+                slots[index] = self._slot_of(element)
             return store.slab, slots
         # More columns than the store holds: gather this call's columns in a scratch slab.
         slab = np.empty((elements.size, n_modes, size), dtype=np.float32)
         for index, element in enumerate(elements.tolist()):
-            slot = store.slot(element) if store.capacity else -1
+            with self.lock:
+                slot = store.slot(element) if store.capacity else -1
             if slot >= 0:
                 slab[index] = store.slab[slot]
                 continue
-            self._compute_column(element, slab[index])
+            self.compute_column(element, slab[index])
             if store.capacity:
-                store.slab[store.insert(element)] = slab[index]
+                with self.lock:
+                    store.slab[store.insert(element)] = slab[index]
         return slab, np.arange(elements.size, dtype=np.int64)
 
     def column(self, element: int) -> np.ndarray:

@@ -81,8 +81,10 @@ def run_simulation(parameters: RunParameters, out: str | Path, *, resume: bool =
 MODEL_REVISION = 2  # 2: preparation falls back to global halving
 
 #: Settings that change neither the physics nor a single bit of the results (the response-column
-#: cache only changes speed; checkpoints only when state is saved): left out of cache keys.
-_SPEED_ONLY = (("dynamics", "cache_megabytes"), ("output", "checkpoint_seconds"))
+#: cache and its prefetching only change speed; checkpoints only when state is saved): left out of
+#: cache keys.
+_SPEED_ONLY = (("dynamics", "cache_megabytes"), ("dynamics", "prefetch_columns"),
+               ("output", "checkpoint_seconds"))
 
 
 #: Parameters added after the first cache keys were made, with the value that reproduces the

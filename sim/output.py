@@ -5,7 +5,8 @@ Layout (``FORMAT_VERSION = 1``)::
     /                  attrs: provenance (mcepm_version, git_revision, created_utc, python,
                        parameters (JSON), seed), status ("complete" | "checkpoint"), format_version,
                        cache_columns and cache_bytes (the response-column cache it ran with),
-                       column_prefetches (columns computed ahead by the prefetch thread)
+                       column_prefetch (whether columns were prefetched on a second core; how
+                       many depends on timing, so it is not recorded)
     /mesh              nodes (n_nodes, 2), triangles (n_el, 3), shifts (n_el, 3, 2), centroids
                        (n_el, 2), areas (n_el,); a biaxial sample also boundary_bottom,
                        boundary_top, boundary_left, boundary_right (node ids along each side);
@@ -31,6 +32,7 @@ from mcepm.common import atomic_output_path, provenance
 from mcepm.sim.mesh_checks import mesh_quality
 from mcepm.sim.model import Model, ModelState
 from mcepm.sim.parameters import RunParameters
+from mcepm.sim.prefetch import prefetch_enabled
 from mcepm.sim.records import SNAPSHOT_FIELDS, RunRecorder
 
 FORMAT_VERSION = 1
@@ -66,7 +68,7 @@ def run_attributes(model: Model, status: str) -> dict:
     return {**provenance(parameters.to_dict(), parameters.seed), "status": status,
             "format_version": FORMAT_VERSION, "cache_columns": columns,
             "cache_bytes": int(columns * response.column_bytes),
-            "column_prefetches": int(response.column_prefetches)}
+            "column_prefetch": bool(prefetch_enabled(parameters.dynamics.prefetch_columns))}
 
 
 def mesh_arrays(model: Model) -> dict:

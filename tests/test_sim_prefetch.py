@@ -55,7 +55,8 @@ def test_a_run_has_the_same_bits_with_and_without_prefetching():
     base = mcepm.preset("quick", n=12).replace(loading__strain_max=6.0)
     with_prefetch = mcepm.run(base.replace(dynamics__prefetch_columns=True))
     without = mcepm.run(base.replace(dynamics__prefetch_columns=False))
-    assert without.provenance["column_prefetches"] == 0
+    assert not without.provenance["column_prefetch"]
+    assert with_prefetch.provenance["column_prefetch"]
     assert with_prefetch.state.equal(without.state)
     for name, values in without.records.items():
         assert np.array_equal(with_prefetch.records[name], values), name

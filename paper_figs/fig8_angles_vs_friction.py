@@ -21,6 +21,13 @@ of transformations rotated by the flow rotation psi measured in the same runs' b
 ``theta_sh_*_vs_misaligned_theory``). A case whose beta-averaged estimator failed is drawn with
 its per-beta values only and marked "failed".
 
+Panel (c), theta_sh at phi = 65 against the inverse resolution 1/n: the pre-registered studies'
+tables as shipped with the package (``validation/studies/finite_size_theta_sh/`` and
+``biaxial_theta_sh/``, read by :func:`finite_size_points`): the periodic cell's beta-averaged
+theta_sh at each size with its 90 % interval, its weighted 1/n extrapolation with the interval of
+theta_inf at 1/n = 0 (:func:`mcepm.validation.finite_size.study_report`), and the biaxial sample's
+theta_sh at its two sizes (``n`` = elements across the sample width), against eq:thetaSH.
+
 Run ``python -m mcepm.paper_figs.fig8_angles_vs_friction --out DIR [--preset quick|paper]``.
 """
 from __future__ import annotations
@@ -109,14 +116,74 @@ def _draw_misaligned(axis, points, others, x_of, offset: float) -> None:
                       color=COLORS["theta_sh"], zorder=6)
 
 
+def finite_size_points() -> dict | None:
+    """Panel (c)'s data: ``{"periodic": study_report(...), "biaxial": two_size_report(...)}``
+    from the study tables shipped with the package, or None when they are missing (an install
+    without them draws panels (a) and (b) only)."""
+    from importlib import resources
+
+    from mcepm.validation.finite_size import study_report, two_size_report
+
+    studies = resources.files("mcepm.validation").joinpath("studies")
+    periodic = sorted(str(p) for p in studies.joinpath("finite_size_theta_sh").iterdir()
+                      if p.name.startswith("finite_size_theta_sh_n")) \
+        if studies.joinpath("finite_size_theta_sh").is_dir() else []
+    biaxial = sorted(str(p) for p in studies.joinpath("biaxial_theta_sh").iterdir()
+                     if p.name.startswith("biaxial_theta_sh_n")) \
+        if studies.joinpath("biaxial_theta_sh").is_dir() else []
+    if len(periodic) < 2 or len(biaxial) != 2:
+        return None
+    theory = theta_sh(65.0)
+    return {"periodic": study_report(periodic, theory), "biaxial": two_size_report(biaxial, theory)}
+
+
+def _draw_finite_size(axis, finite) -> None:
+    """Panel (c): theta_sh(1/n), periodic and biaxial, with the 1/n extrapolation."""
+    theory = theta_sh(65.0)
+    x_max = 1.0 / 20.0
+    axis.axhline(theory, color=COLORS["theta_sh"], lw=0.9, label=r"eq:thetaSH, $\phi = 65^\circ$")
+    if finite is None:
+        axis.text(0.5, 0.5, "study tables not installed", transform=axis.transAxes, ha="center",
+                  fontsize=6)
+        return
+    periodic, biaxial = finite["periodic"], finite["biaxial"]
+    fit = periodic["inverse_n"]
+    x = np.linspace(0.0, x_max, 50)
+    axis.plot(x, fit["theta_inf"] + fit["slope"] * x, color="0.35", lw=0.7, ls="--",
+              label=r"periodic, $\theta_\infty + a/n$ (weighted)")
+    low, high = fit["theta_inf_ci90"]
+    axis.errorbar([0.0], [fit["theta_inf"]], yerr=[[fit["theta_inf"] - low], [high - fit["theta_inf"]]],
+                  fmt="s", ms=3.4, mfc="white", mec="0.2", ecolor="0.2", elinewidth=0.8,
+                  capsize=1.5, zorder=5, label=r"periodic $\theta_\infty$, 90% CI")
+    for entry, marker, color, label in ((periodic, "s", COLORS["theta_sh"],
+                                         r"periodic cell, $\beta$-averaged"),
+                                        (biaxial, "^", "C2", "biaxial sample (free band)")):
+        sizes = entry["sizes"]
+        inverse = [1.0 / s["n"] for s in sizes]
+        values = [s["estimate"] for s in sizes]
+        errors = [[s["estimate"] - s["ci"][0] for s in sizes],
+                  [s["ci"][1] - s["estimate"] for s in sizes]]
+        axis.errorbar(inverse, values, yerr=errors, fmt=marker, ms=3.6, color=color, mec="black",
+                      mew=0.4, elinewidth=0.8, capsize=1.5, zorder=6, label=label)
+    axis.set_xlim(-0.003, x_max)
+    axis.set_ylim(52.0, 66.0)
+    axis.set_xlabel(r"inverse resolution $1/n = h/W$")
+    axis.set_ylabel(r"$\theta_{\rm sh}$ (deg)")
+    axis.legend(loc="lower center", fontsize=5.0, frameon=False)
+
+
 def draw(reduced: dict):
-    """(a) versus phi at d = 0, (b) versus d at phi = 65."""
+    """(a) versus phi at d = 0, (b) versus d at phi = 65, (c) theta_sh against 1/n."""
     points = reduced["points"]
     others = reduced.get("others", {})
     with styled():
         figure = new_canvas(2 * COLUMN_WIDTH_IN, 0.85 * COLUMN_WIDTH_IN)
-        grid = figure.add_gridspec(1, 2, wspace=0.22, left=0.07, right=0.98, bottom=0.15, top=0.9)
+        grid = figure.add_gridspec(1, 3, wspace=0.3, left=0.06, right=0.99, bottom=0.15, top=0.9,
+                                   width_ratios=(1.0, 1.0, 0.8))
         friction, dilatancy = figure.add_subplot(grid[0]), figure.add_subplot(grid[1])
+        finite = figure.add_subplot(grid[2])
+        _draw_finite_size(finite, reduced.get("finite_size"))
+        panel_label(finite, "(c)")
         phi = np.linspace(0.0, 90.0, 181)
         friction.plot(phi, [theta_max(p) for p in phi], color=COLORS["theta_max"], lw=0.9,
                       label=r"theory $\theta_{\rm max}$: $\cos 2\theta = -\sin\phi/4$")
@@ -162,8 +229,7 @@ def draw(reduced: dict):
                    mew=0.7, label=r"slip line rotated by measured $\psi$")]
         friction.legend(theory_handles, theory_labels, loc="upper left", fontsize=5.3, frameon=False,
                         bbox_to_anchor=(0.08, 1.0))
-        dilatancy.legend(handles=symbols, loc="upper left", fontsize=5.3, frameon=False, ncol=2,
-                         columnspacing=0.8, bbox_to_anchor=(0.08, 1.0))
+        dilatancy.legend(handles=symbols, loc="lower right", fontsize=5.0, frameon=False)
         n = reduced.get("mesh_n")
         figure.suptitle(rf"validation-suite runs ({reduced['suite_preset']} preset, n = {n}, "
                         rf"$p = 8\,\bar c$), angles $\beta$-averaged in the loading frame",
@@ -187,7 +253,20 @@ def numbers(reduced: dict) -> dict:
             "per_beta_deg": {f"{b:g}": _rounded(v) for b, v in sorted(p["per_beta"].items())},
             "estimator_bias_bracket_deg": None if p["bias"] is None else [_rounded(v) for v in p["bias"]],
             "suite_passed": p["passed"], "suite_tolerance_deg": p["tolerance"]}
+    finite = reduced.get("finite_size")
+    finite_numbers = None if finite is None else {
+        "periodic": {"sizes": {s["n"]: [_rounded(s["estimate"])] + [_rounded(v) for v in s["ci"]]
+                               for s in finite["periodic"]["sizes"]},
+                     "theta_inf_deg": _rounded(finite["periodic"]["inverse_n"]["theta_inf"]),
+                     "theta_inf_ci90": [_rounded(v) for v in
+                                        finite["periodic"]["inverse_n"]["theta_inf_ci90"]],
+                     "verdict": finite["periodic"]["verdict"]},
+        "biaxial": {"sizes": {s["n"]: [_rounded(s["estimate"])] + [_rounded(v) for v in s["ci"]]
+                              for s in finite["biaxial"]["sizes"]},
+                    "verdict": finite["biaxial"]["verdict"],
+                    "difference_deg": _rounded(finite["biaxial"]["difference"])}}
     return {"suite_preset": reduced["suite_preset"], "mesh_n": reduced.get("mesh_n"),
+            "finite_size_theta_sh": finite_numbers,
             "points": points,
             "other_estimators": {k: {"estimate_deg": _rounded(v["estimate"]),
                                      "ci90": [_rounded(c) for c in v["ci90"]],
@@ -210,7 +289,7 @@ def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> 
     rows = data.suite_angle_rows(preset, cache, workers=workers)
     reduced = reduce_rows(rows)
     suite = data.suite_preset(preset)
-    reduced.update(suite_preset=suite.name, mesh_n=suite.n)
+    reduced.update(suite_preset=suite.name, mesh_n=suite.n, finite_size=finite_size_points())
     files = save_figure(draw(reduced), out_dir, NAME,
                         {"preset": preset, "suite_preset": suite.name, "suite_n": suite.n,
                          "families": list(data.ANGLE_FAMILIES),

@@ -196,8 +196,9 @@ class DynamicsParameters:
     bounded by ``cache_megabytes``: unset = sized from the memory available when the run starts,
     :mod:`mcepm.sim.memory`); ``max_substeps_per_avalanche`` guards against runaway avalanches.
     ``prefetch_columns``: compute the response columns of the neighbours of newly plastic elements
-    in a background thread while the run goes on (:mod:`mcepm.sim.prefetch`; unset = when this
-    process may use at least 2 CPUs). Like ``cache_megabytes`` it changes speed, never a result.
+    in a background thread while the run goes on (:mod:`mcepm.sim.prefetch`; unset = off: on the
+    2-core benchmark machine it made runs 5-30 % slower). Like ``cache_megabytes`` it changes speed,
+    never a result.
     """
 
     protocol: str = "quasistatic"

@@ -1,7 +1,8 @@
 """Response columns computed ahead of their first use, in a background thread.
 
-A column miss costs the run loop one back-substitution (:meth:`~mcepm.sim.response.StressResponse.compute_column`),
-~40 % of a run's time at n = 80 while the cache fills. Plastic activity spreads from an element to
+A column miss costs the run loop one back-substitution
+(:meth:`~mcepm.sim.response.StressResponse.compute_column`), ~40 % of a run's time at n = 80 to
+2 eps_y while the cache fills (py-spy profile, session 5). Plastic activity spreads from an element to
 its neighbours (the Eshelby kick is strongest next to it), so when events start,
 :class:`ColumnPrefetcher` queues the neighbours (elements sharing a node) that have no column yet
 and computes them on a second core with its own factorisation of the same matrix, while the loop
@@ -15,6 +16,14 @@ evicts), so a slot the loop is reading is never written. Store look-ups and inse
 threads go through the response's lock; the loop waits for a column the prefetcher is computing
 instead of computing it twice. The thread runs at a lower priority (nice + 10, Linux), so workers
 that already fill every core lose little to it.
+
+Measured (``benchmarks/bench_prefetch.py``, 2-core machine, paper protocol to 4 eps_y): the loop's
+own column solves drop from 1 746 / 6 452 / 9 870 to about 220 / 1 529 / 2 848 at n = 32 / 64 / 80,
+but the speed ratio (off / on) is 0.95 / 0.95 / 0.77, i.e. the runs take 5-30 % longer (not
+isolated; the likely cause is the prefetch thread's back-substitutions, about as many again,
+streaming the factor through the memory bandwidth and cache the loop's column sums need). It is
+therefore off unless asked for (``dynamics.prefetch_columns = true``), for machines where a run has idle
+cores and memory bandwidth to spare; it never changes a result.
 """
 from __future__ import annotations
 
@@ -42,14 +51,10 @@ def node_neighbours(triangles: np.ndarray, n_nodes: int) -> tuple[np.ndarray, np
 
 
 def prefetch_enabled(requested: bool | None) -> bool:
-    """``requested``, or when unset whether this process may use at least 2 CPUs."""
-    if requested is not None:
-        return bool(requested)
-    try:
-        cpus = len(os.sched_getaffinity(0))
-    except AttributeError:  # not Linux
-        cpus = os.cpu_count() or 1
-    return cpus >= 2
+    """Whether to prefetch: only when asked (``dynamics.prefetch_columns = true``). Unset means off:
+    on the 2-core machine of ``benchmarks/RESULTS.md`` prefetching avoids 71-88 % of the loop's
+    column solves but makes the run 5-30 % slower (n = 32-80), so it is not a default."""
+    return bool(requested)
 
 
 class ColumnPrefetcher:

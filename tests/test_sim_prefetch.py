@@ -66,7 +66,7 @@ def test_the_setting_is_speed_only_and_validated():
     base = mcepm.preset("quick")
     assert parameters_hash(base) == parameters_hash(base.replace(dynamics__prefetch_columns=True))
     assert prefetch_enabled(True) and not prefetch_enabled(False)
-    assert isinstance(prefetch_enabled(None), bool)
+    assert not prefetch_enabled(None)  # off unless asked for (slower on the benchmark machine)
     with pytest.raises(ValueError, match="dynamics.prefetch_columns must be true, false or unset"):
         mcepm.preset("quick", prefetch_columns="yes")
 

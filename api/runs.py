@@ -178,7 +178,7 @@ def run(parameters: RunParameters, out: str | Path | None = None, *,
     if not isinstance(parameters, RunParameters):
         raise TypeError(f"parameters must be RunParameters (e.g. mcepm.preset('quick')), got "
                         f"{type(parameters).__name__}")
-    callback = _progress_bar(parameters) if progress else None
+    callback = StrainProgress(parameters) if progress else None
     try:
         if out is not None:
             return load(run_simulation(parameters, out, progress=callback))
@@ -196,21 +196,30 @@ def run(parameters: RunParameters, out: str | Path | None = None, *,
             callback.close()
 
 
-class _progress_bar:
-    """A tqdm bar over the strain, as the CLI's (a ``Progress`` callback of the run loop)."""
+class StrainProgress:
+    """A tqdm bar of the run's strain in nominal yield strains, with avalanches, events and
+    sub-steps: a ``Progress`` callback of the run loop (``mcepm run`` and :func:`run` show it).
+    ``disable``: no output (the callback still works); :meth:`close` when the run ends."""
 
-    def __init__(self, parameters: RunParameters):
+    def __init__(self, parameters: RunParameters, *, disable: bool = False):
         from tqdm import tqdm
 
-        self._end = parameters.loading.strain_max
-        self._bar = tqdm(total=1000, unit="permille", desc="strain", leave=False)
+        from mcepm.sim.parameters import nominal_yield_strain
+
+        self._eps_y = nominal_yield_strain(parameters.material, parameters.loading,
+                                           parameters.mesh.geometry)
+        total = parameters.loading.strain_max / self._eps_y
+        self._bar = tqdm(total=round(total, 3), unit="eps_y", disable=disable,
+                         bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} eps_y "
+                                    "[{elapsed}<{remaining}{postfix}]")
 
     def __call__(self, state, recorder) -> None:
-        done = int(1000 * min(state.strain / self._end, 1.0)) if self._end > 0 else 1000
-        self._bar.update(max(done - self._bar.n, 0))
+        self._bar.update(round(state.strain / self._eps_y, 3) - self._bar.n)
+        self._bar.set_postfix(avalanches=state.avalanche, events=int(state.event_count.sum()),
+                              substeps=state.substep, refresh=False)
 
     def close(self) -> None:
         self._bar.close()
 
 
-__all__ = ["Run", "load", "run"]
+__all__ = ["Run", "StrainProgress", "load", "run"]

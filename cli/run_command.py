@@ -70,27 +70,15 @@ def parameters_from_arguments(arguments: argparse.Namespace):
 
 def run_command(arguments: argparse.Namespace) -> int:
     """Run the simulation with a tqdm bar showing strain (in units of the nominal eps_y) and events."""
-    from tqdm import tqdm
-
-    from mcepm.sim.parameters import nominal_yield_strain
+    from mcepm.runs import StrainProgress
     from mcepm.sim.runner import run_simulation
 
     parameters = parameters_from_arguments(arguments)
-    eps_y = nominal_yield_strain(parameters.material, parameters.loading,
-                                 parameters.mesh.geometry)
-    total = parameters.loading.strain_max / eps_y
-    bar = tqdm(total=round(total, 3), unit="eps_y", disable=arguments.quiet,
-               bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} eps_y [{elapsed}<{remaining}{postfix}]")
-
-    def progress(state, recorder):
-        bar.update(round(state.strain / eps_y, 3) - bar.n)
-        bar.set_postfix(avalanches=state.avalanche, events=int(state.event_count.sum()),
-                        substeps=state.substep, refresh=False)
-
+    progress = StrainProgress(parameters, disable=arguments.quiet)
     try:
         out = run_simulation(parameters, arguments.out, resume=arguments.resume, progress=progress)
     finally:
-        bar.close()
+        progress.close()
     print(out)
     return 0
 

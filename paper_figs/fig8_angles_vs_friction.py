@@ -125,12 +125,14 @@ def finite_size_points() -> dict | None:
     from mcepm.validation.finite_size import study_report, two_size_report
 
     studies = resources.files("mcepm.validation").joinpath("studies")
-    periodic = sorted(str(p) for p in studies.joinpath("finite_size_theta_sh").iterdir()
-                      if p.name.startswith("finite_size_theta_sh_n")) \
-        if studies.joinpath("finite_size_theta_sh").is_dir() else []
-    biaxial = sorted(str(p) for p in studies.joinpath("biaxial_theta_sh").iterdir()
-                     if p.name.startswith("biaxial_theta_sh_n")) \
-        if studies.joinpath("biaxial_theta_sh").is_dir() else []
+
+    def tables(study: str) -> list[str]:
+        folder = studies.joinpath(study)
+        if not folder.is_dir():
+            return []
+        return sorted(str(p) for p in folder.iterdir() if p.name.startswith(f"{study}_n"))
+
+    periodic, biaxial = tables("finite_size_theta_sh"), tables("biaxial_theta_sh")
     if len(periodic) < 2 or len(biaxial) != 2:
         return None
     theory = theta_sh(65.0)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mcepm.validation.report import Row, format_table
+from mcepm.validation.report import Row, format_table, rows_frame
 
 
 def _case_key(phi_deg: float, dilatancy: float) -> str:
@@ -105,12 +105,7 @@ class Analysis:
 
     def to_frame(self):
         """The rows as a pandas DataFrame (one row per measurement; pandas must be installed)."""
-        try:
-            import pandas
-        except ImportError:
-            raise ImportError("Analysis.to_frame() needs pandas (pip install pandas); "
-                              "Analysis.rows has the same data") from None
-        return pandas.DataFrame([r.as_dict() for r in self.rows])
+        return rows_frame([r.as_dict() for r in self.rows], "Analysis.to_frame")
 
 
 def _as_run(item):

@@ -84,6 +84,17 @@ def _jsonable(value):
     return value
 
 
+def rows_frame(records: Sequence[dict], owner: str):
+    """A pandas DataFrame of row dicts (``Analysis.to_frame``, ``Report.to_frame``); ImportError
+    naming ``owner`` and the optional dependency when pandas is not installed."""
+    try:
+        import pandas
+    except ImportError:
+        raise ImportError(f"{owner}() needs pandas (pip install pandas); its rows have the same "
+                          "data") from None
+    return pandas.DataFrame(list(records))
+
+
 def check_within(theory: float, measured: float | None, ci: tuple, tolerance: float, *,
                  bias_low: float = 0.0, bias_high: float = 0.0) -> tuple[bool | None, str]:
     """Pass/fail of ``measured`` against ``theory``: pass iff

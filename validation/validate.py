@@ -103,15 +103,12 @@ class Report:
     def to_frame(self):
         """The rows as a pandas DataFrame with ``verdict`` and ``expected`` columns (pandas must
         be installed)."""
-        try:
-            import pandas
-        except ImportError:
-            raise ImportError("Report.to_frame() needs pandas (pip install pandas); Report.rows "
-                              "has the same data") from None
+        from mcepm.validation.report import rows_frame
+
         verdicts = self.verdicts
-        return pandas.DataFrame([{**r.as_dict(), "verdict": verdicts.get(r.name, {}).get(
+        return rows_frame([{**r.as_dict(), "verdict": verdicts.get(r.name, {}).get(
             "verdict", r.verdict), "expected": verdicts.get(r.name, {}).get("expected")}
-            for r in self.rows])
+            for r in self.rows], "Report.to_frame")
 
     def json_extra(self) -> dict:
         """What ``mcepm validate --json`` records next to the rows."""

@@ -117,11 +117,19 @@ def relax_in_place(model: Model, work: WorkingState, rng: np.random.Generator) -
     increment, d_eps_p = plastic_increment(model, work, elements)
     kernels.add_increments(work.eigenstrain, work.plastic_strain, elements, increment, d_eps_p)
     work.substep += 1
+    near_field = model.near_field
     if work.substep % dynamics.resolve_interval == 0:
         work.stress = model.exact_stress(work.strain, work.eigenstrain)
+        if near_field is not None:
+            work.far_pending[:] = 0.0  # the exact re-solve applied them
         started = kernels.yield_candidates(work.stress, work.cohesion, work.active, sin_phi, cos_phi)
     else:
-        change = model.response.apply(elements, increment, max_sparse=dynamics.incremental_max_active)
+        if near_field is None:
+            change = model.response.apply(elements, increment,
+                                          max_sparse=dynamics.incremental_max_active)
+        else:
+            change = near_field.apply(elements, increment, pending=work.far_pending,
+                                      max_sparse=dynamics.incremental_max_active)
         started = kernels.shift_stress(work.stress, change, work.cohesion, work.active,
                                        sin_phi, cos_phi)
     ended = kernels.ended_events(work.stress, elements, work.tau_final, work.tau_yield,
@@ -134,6 +142,13 @@ def relax_in_place(model: Model, work: WorkingState, rng: np.random.Generator) -
         again = ended[tau_ended - strength(pressure, work.cohesion[ended], material) >= 0.0]
         if again.size:
             started = np.sort(np.concatenate([started, again]))
+    if near_field is not None and (work.substep % near_field.interval == 0
+                                   or (started.size == 0 and not work.active.any())):
+        far = near_field.flush(work.far_pending)  # due, or the avalanche would end without it
+        if far is not None:
+            more = kernels.shift_stress(work.stress, far, work.cohesion, work.active,
+                                        sin_phi, cos_phi)
+            started = np.union1d(started, more)
     record_tension = work.tension[elements]
     work.time = work.time + dynamics.dt
     activate_in_place(model, work, started, rng)

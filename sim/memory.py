@@ -107,18 +107,38 @@ def element_count(parameters) -> int:
     return 2 * mesh.n * mesh.n
 
 
+def near_field_bytes(parameters) -> float:
+    """Estimated bytes of the ``near_field`` backend's stored near fields
+    (:mod:`mcepm.sim.near_field`): per element the ``2 pi R^2`` elements within ``R = near_radius
+    h`` (two triangles per ``h^2``; 10 % margin; at most all of them), each ``3 n_modes`` float32
+    values and one int32 index; 0 for the exact model."""
+    dynamics = parameters.dynamics
+    if dynamics.response_backend != "near_field":
+        return 0.0
+    elements = element_count(parameters)
+    n_modes = 3 if parameters.material.dilatancy > 0 else 2
+    pairs = min(1.1 * 2 * 3.141592653589793 * dynamics.near_radius**2, elements)
+    return elements * pairs * (12 * n_modes + 4)
+
+
 def check_model_fits(parameters, *, available: int | None = None) -> int:
     """The estimated bytes of a model of ``parameters`` without its cache; ValueError naming
-    ``mesh.n`` when that exceeds the available memory (before anything is allocated)."""
-    needed = element_count(parameters) * MODEL_BYTES_PER_ELEMENT
+    ``mesh.n`` (and ``dynamics.near_radius`` with the near_field backend) when that exceeds the
+    available memory (before anything is allocated)."""
+    elements = element_count(parameters)
+    near = near_field_bytes(parameters)
+    needed = int(elements * MODEL_BYTES_PER_ELEMENT + near)
     available = available_memory_bytes() if available is None else available
     if available is not None and needed > available:
+        near_text = (f", of which {near / 2**30:.1f} GiB are the near fields within "
+                     f"dynamics.near_radius = {parameters.dynamics.near_radius:g}" if near else "")
         raise ValueError(
-            f"mesh.n = {parameters.mesh.n} gives about {element_count(parameters):,} elements, "
-            f"which need about {needed / 2**30:.1f} GiB (mesh, factorisation, state) of the "
-            f"{available / 2**30:.1f} GiB this machine has available; lower mesh.n")
+            f"mesh.n = {parameters.mesh.n} gives about {elements:,} elements, "
+            f"which need about {needed / 2**30:.1f} GiB (mesh, factorisation, state{near_text}) "
+            f"of the {available / 2**30:.1f} GiB this machine has available; lower mesh.n"
+            + (" or dynamics.near_radius" if near else ""))
     return needed
 
 
 __all__ = ["AUTO_FRACTION", "MODEL_BYTES_PER_ELEMENT", "available_memory_bytes", "check_model_fits",
-           "column_cache_bytes", "element_count"]
+           "column_cache_bytes", "element_count", "near_field_bytes"]

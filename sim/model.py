@@ -30,6 +30,7 @@ from mcepm.sim.elasticity import ElasticProblem
 from mcepm.sim.memory import check_model_fits, column_cache_bytes
 from mcepm.sim.mesh import PeriodicMesh, build_periodic_mesh
 from mcepm.sim.mesh_rectangle import RectangleMesh, build_rectangle_mesh
+from mcepm.sim.near_field import NearFieldResponse
 from mcepm.sim.parameters import RunParameters
 from mcepm.sim.response import StressResponse
 
@@ -52,6 +53,9 @@ class Model:
         uniaxial strain ``D`` (biaxial, frictionless platens) or its field (rough platens).
     stress_per_strain : ndarray ``(3,)`` or ``(3, n_el)``
         Voigt stress change per unit ``eps`` (``C : dE/d eps``), uniform or per element.
+    near_field : NearFieldResponse or None
+        The ``near_field`` backend's operator (:mod:`mcepm.sim.near_field`); None for the exact
+        model (``dynamics.response_backend = "exact"``).
     """
 
     parameters: RunParameters
@@ -63,6 +67,7 @@ class Model:
     macro_base: np.ndarray
     macro_direction: np.ndarray
     stress_per_strain: np.ndarray
+    near_field: NearFieldResponse | None = None
 
     @property
     def n_el(self) -> int:
@@ -146,15 +151,20 @@ def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
                          f"got {max(probes)}")
     volumetric_modes = material.dilatancy > 0
     column_bytes = (3 if volumetric_modes else 2) * 3 * mesh.n_el * 4  # float32 columns
-    cache_bytes = column_cache_bytes(parameters.dynamics.cache_megabytes, column_bytes, mesh.n_el)
+    dynamics = parameters.dynamics
+    near = dynamics.response_backend == "near_field"
+    cache_bytes = 0.0 if near else column_cache_bytes(dynamics.cache_megabytes, column_bytes,
+                                                       mesh.n_el)
     response = StressResponse(problem, volumetric=volumetric_modes, cache_bytes=cache_bytes)
+    near_field = NearFieldResponse(response, radius=dynamics.near_radius * mesh.h,
+                                   interval=dynamics.far_field_interval) if near else None
     volumetric = -parameters.loading.pressure / (2.0 * material.K)
     base = np.array([volumetric, volumetric, 0.0])
     stress_per_strain = moduli.hooke(direction[:, None])[:, 0] if direction.ndim == 1 \
         else moduli.hooke(direction)
     areas = mesh.areas()
     return Model(parameters, mesh, problem, response, areas, float(areas.sum()), base, direction,
-                 stress_per_strain)
+                 stress_per_strain, near_field)
 
 
 @dataclass(frozen=True, eq=False)
@@ -181,6 +191,10 @@ class ModelState:
         Accumulated ``sum |d eps_p|``.
     event_count : int ndarray ``(n_el,)``
         Completed events per element.
+    far_pending : ndarray ``(3, n_el)`` or None
+        ``near_field`` backend only: the Voigt eigenstrain increments whose far field has not been
+        applied yet (:mod:`mcepm.sim.near_field`); None for the exact model (and then absent from
+        :meth:`as_dict` and from run files, which stay as they were).
     """
 
     strain: float
@@ -196,6 +210,7 @@ class ModelState:
     tension: np.ndarray
     plastic_strain: np.ndarray
     event_count: np.ndarray
+    far_pending: np.ndarray | None = None
 
     ARRAYS = ("eigenstrain", "stress", "cohesion", "active", "tau_yield", "tau_final", "tension",
               "plastic_strain", "event_count")
@@ -206,8 +221,11 @@ class ModelState:
         return dataclasses.replace(self, **changes)
 
     def as_dict(self) -> dict:
-        """Plain dict of all fields (for checkpoints)."""
-        return {name: getattr(self, name) for name in self.SCALARS + self.ARRAYS}
+        """Plain dict of all fields (for checkpoints); ``far_pending`` only when it is set."""
+        data = {name: getattr(self, name) for name in self.SCALARS + self.ARRAYS}
+        if self.far_pending is not None:
+            data["far_pending"] = self.far_pending
+        return data
 
     @classmethod
     def from_dict(cls, data: dict) -> "ModelState":
@@ -215,12 +233,17 @@ class ModelState:
         scalars = {"strain": float(data["strain"]), "time": float(data["time"]),
                    "substep": int(data["substep"]), "avalanche": int(data["avalanche"])}
         arrays = {name: np.array(data[name]) for name in cls.ARRAYS}
-        return cls(**scalars, **arrays)
+        pending = data.get("far_pending")
+        return cls(**scalars, **arrays,
+                   far_pending=None if pending is None else np.array(pending, dtype=float))
 
     def equal(self, other: "ModelState") -> bool:
         """Bit-for-bit equality of every field."""
+        if (self.far_pending is None) != (other.far_pending is None):
+            return False
         return all(getattr(self, n) == getattr(other, n) for n in self.SCALARS) and all(
-            np.array_equal(getattr(self, n), getattr(other, n)) for n in self.ARRAYS)
+            np.array_equal(getattr(self, n), getattr(other, n)) for n in self.ARRAYS) and (
+            self.far_pending is None or np.array_equal(self.far_pending, other.far_pending))
 
 
 class WorkingState:
@@ -228,18 +251,21 @@ class WorkingState:
     loop advances in place (:mod:`mcepm.sim.dynamics`' ``*_in_place`` functions), so a sub-step
     copies no field; :meth:`freeze` gives an immutable :class:`ModelState` again."""
 
-    __slots__ = ModelState.SCALARS + ModelState.ARRAYS
+    __slots__ = ModelState.SCALARS + ModelState.ARRAYS + ("far_pending",)
 
     def __init__(self, state: ModelState):
         for name in ModelState.SCALARS:
             setattr(self, name, getattr(state, name))
         for name in ModelState.ARRAYS:
             setattr(self, name, getattr(state, name).copy())
+        self.far_pending = None if state.far_pending is None else state.far_pending.copy()
 
     def freeze(self, *, copy: bool = True) -> ModelState:
         """A :class:`ModelState` of the current values; ``copy=False`` hands over the arrays
         (this object must not be advanced afterwards)."""
         arrays = {name: getattr(self, name) for name in ModelState.ARRAYS}
+        arrays["far_pending"] = self.far_pending
         if copy:
-            arrays = {name: value.copy() for name, value in arrays.items()}
+            arrays = {name: None if value is None else value.copy()
+                      for name, value in arrays.items()}
         return ModelState(**{name: getattr(self, name) for name in ModelState.SCALARS}, **arrays)

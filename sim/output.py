@@ -60,15 +60,18 @@ def write_run(path: str | Path, model: Model, state: ModelState, rng: np.random.
 
 
 def run_attributes(model: Model, status: str) -> dict:
-    """The root attributes of a run file of ``model``: provenance, status, format version and the
-    column cache it ran with (speed only, never results)."""
+    """The root attributes of a run file of ``model``: provenance, status, format version, the
+    column cache it ran with (speed only, never results) and the stress-response backend
+    (``exact`` or the named approximation ``near_field``, with its stored near fields' bytes)."""
     parameters = model.parameters
     response = model.response
     columns = int(response.max_columns if response.max_columns < model.n_el else model.n_el)
     return {**provenance(parameters.to_dict(), parameters.seed), "status": status,
             "format_version": FORMAT_VERSION, "cache_columns": columns,
             "cache_bytes": int(columns * response.column_bytes),
-            "column_prefetch": bool(prefetch_enabled(parameters.dynamics.prefetch_columns))}
+            "column_prefetch": bool(prefetch_enabled(parameters.dynamics.prefetch_columns)),
+            "response_backend": parameters.dynamics.response_backend,
+            "near_field_bytes": 0 if model.near_field is None else model.near_field.nbytes}
 
 
 def mesh_arrays(model: Model) -> dict:
@@ -153,6 +156,8 @@ def read_run(path: str | Path) -> RunFile:
                               **{name: group[name][()] for name in SNAPSHOT_FIELDS}})
         state_group = handle["state"]
         state_data = {name: state_group[name][()] for name in ModelState.ARRAYS}
+        if "far_pending" in state_group:  # the near_field backend's deferred increments
+            state_data["far_pending"] = state_group["far_pending"][()]
         state_data.update({name: state_group.attrs[name] for name in ModelState.SCALARS})
         rng_state = json.loads(state_group.attrs["rng_state"])
     return RunFile(parameters, attributes, mesh, records, snapshots, ModelState.from_dict(state_data),

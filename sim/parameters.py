@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 PROTOCOLS = ("quasistatic", "overdamped")
+#: Stress-response backends (:class:`DynamicsParameters`): the exact model and the named approximation.
+RESPONSE_BACKENDS = ("exact", "near_field")
 GEOMETRIES = ("periodic", "biaxial")
 PLATENS = ("frictionless", "rough")
 #: H/W of the biaxial sample when ``mesh.aspect`` is not set (Desrues-type samples, design notes).
@@ -199,6 +201,11 @@ class DynamicsParameters:
     in a background thread while the run goes on (:mod:`mcepm.sim.prefetch`; unset = off: on the
     2-core benchmark machine it made runs 5-30 % slower). Like ``cache_megabytes`` it changes speed,
     never a result.
+    ``response_backend``: ``"exact"`` (default: every sub-step adds the exact stress change at every
+    element) or the named approximation ``"near_field"`` (:mod:`mcepm.sim.near_field`): the change
+    within ``near_radius`` mesh spacings of each increment every sub-step, the rest exactly but up
+    to ``far_field_interval - 1`` sub-steps late (and always before an avalanche ends). Both
+    change results (interval 1 is the exact model to rounding) and are recorded in the run file.
     """
 
     protocol: str = "quasistatic"
@@ -210,8 +217,17 @@ class DynamicsParameters:
     cache_megabytes: float | None = None
     max_substeps_per_avalanche: int = 200_000
     prefetch_columns: bool | None = None
+    response_backend: str = "exact"
+    near_radius: float = 8.0
+    far_field_interval: int = 16
 
     def __post_init__(self):
+        if self.response_backend not in RESPONSE_BACKENDS:
+            raise ValueError(f"dynamics.response_backend must be one of {RESPONSE_BACKENDS}, got "
+                             f"{self.response_backend!r}")
+        _set(self, "near_radius", _real("dynamics", "near_radius", self.near_radius, 1.0))
+        _set(self, "far_field_interval",
+             _integer("dynamics", "far_field_interval", self.far_field_interval, 1))
         if self.protocol not in PROTOCOLS:
             raise ValueError(f"dynamics.protocol must be one of {PROTOCOLS}, got {self.protocol!r}")
         _set(self, "dt", _real("dynamics", "dt", self.dt, 0.0, 1.0, low_open=True))

@@ -49,4 +49,5 @@ def prepare(model: Model, rng: np.random.Generator) -> ModelState:
     return ModelState(strain=0.0, time=0.0, substep=0, avalanche=0, eigenstrain=eigenstrain,
                       stress=stress, cohesion=cohesion, active=np.zeros(n_el, dtype=bool),
                       tau_yield=zeros, tau_final=zeros, tension=np.zeros(n_el, dtype=bool),
-                      plastic_strain=zeros, event_count=np.zeros(n_el, dtype=np.int64))
+                      plastic_strain=zeros, event_count=np.zeros(n_el, dtype=np.int64),
+                      far_pending=None if model.near_field is None else np.zeros((3, n_el)))

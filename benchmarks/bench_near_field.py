@@ -1,0 +1,77 @@
+"""The named approximate backend ``near_field`` (issue 11) against the exact model: wall time.
+
+The paper protocol (p = 8, phi = 65) at each ``--n`` to ``--strain-max`` nominal eps_y, the two
+backends one after the other in this one process (ratios compare like with like on a noisy
+machine). Printed per run: wall time of the loop, sub-steps, column solves (exact model: cache
+misses; near_field: one per element that ever yielded), far-field flushes, the memory of the stored
+columns (exact: the cache's slab; near_field: the near fields) and the process's peak RSS so far.
+``--exact-max-n``: sizes above it run the near_field backend only (the exact model takes hours
+there; its time is then the issue's projection, not a measurement).
+
+Usage: python benchmarks/bench_near_field.py [--n 48 80 112 160] [--strain-max 4]
+       [--exact-max-n 80] [--radius 8] [--interval 16]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import time
+
+import numpy as np
+
+from mcepm.sim.driver import advance
+from mcepm.sim.model import build_model
+from mcepm.sim.parameters import nominal_yield_strain, preset
+from mcepm.sim.preparation import prepare
+from mcepm.sim.records import RunRecorder
+
+
+def timed(parameters) -> dict:
+    model = build_model(parameters)
+    rng = np.random.default_rng([parameters.seed, 1])
+    state = prepare(model, rng)
+    recorder = RunRecorder()
+    start = time.perf_counter()
+    state = advance(model, state, rng, recorder)
+    seconds = time.perf_counter() - start
+    near = model.near_field
+    stored = near.nbytes if near is not None else model.response.store.slab.nbytes
+    return {"seconds": seconds, "substeps": int(state.substep),
+            "solves": model.response.column_solves,
+            "flushes": near.flushes if near is not None else 0, "stored_gib": stored / 2**30,
+            "rss_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20}
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", type=int, nargs="+", default=[48, 80, 112, 160])
+    parser.add_argument("--strain-max", type=float, default=4.0, help="units of nominal eps_y")
+    parser.add_argument("--exact-max-n", type=int, default=80)
+    parser.add_argument("--radius", type=float, default=8.0, help="near_radius, mesh spacings")
+    parser.add_argument("--interval", type=int, default=16, help="far_field_interval, sub-steps")
+    arguments = parser.parse_args(argv)
+    print(f"load average {' '.join(f'{v:.2f}' for v in os.getloadavg())}; "
+          f"CPUs {len(os.sched_getaffinity(0))}")
+    print("   n  backend       run s  sub-steps  col solves  flushes  stored GiB  peak RSS GiB")
+    for n in arguments.n:
+        base = preset("paper", mesh__n=n)
+        eps_y = nominal_yield_strain(base.material, base.loading)
+        base = base.replace(loading__strain_max=arguments.strain_max * eps_y)
+        backends = ["exact", "near_field"] if n <= arguments.exact_max_n else ["near_field"]
+        seconds = {}
+        for backend in backends:
+            parameters = base.replace(dynamics__response_backend=backend,
+                                      dynamics__near_radius=arguments.radius,
+                                      dynamics__far_field_interval=arguments.interval)
+            row = timed(parameters)
+            seconds[backend] = row["seconds"]
+            print(f"{n:4d}  {backend:10s} {row['seconds']:8.1f}  {row['substeps']:9d}"
+                  f"  {row['solves']:10d}  {row['flushes']:7d}  {row['stored_gib']:10.2f}"
+                  f"  {row['rss_gib']:12.2f}", flush=True)
+        if len(seconds) == 2:
+            print(f"n = {n}: exact / near_field = {seconds['exact'] / seconds['near_field']:.2f}")
+
+
+if __name__ == "__main__":
+    main()

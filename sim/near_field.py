@@ -1,0 +1,173 @@
+"""The named approximate backend ``near_field``: exact near fields every sub-step, the far field
+applied exactly but late (issue 11).
+
+The exact model (:class:`mcepm.sim.response.StressResponse`) adds, in every sub-step, the stress
+change of the active elements' eigenstrain increments at *every* element, from cached response
+columns of ``3 n_modes n_el`` floats each; past n = 80 those columns no longer fit in memory and
+nearly every sub-step falls back to a back-substitution. This backend splits each increment's
+stress change at the radius ``R = near_radius h`` around its element:
+
+* **near** (elements whose centroid lies within ``R`` of the source's, nearest periodic image;
+  the source included): added in the sub-step, from the finite-element response column restricted
+  to those elements, computed once per element by one solve and stored (about ``2 pi R^2 / h^2``
+  elements per column: ~400 at R = 8h, 0.8 % of a column at n = 160);
+* **far** (everything else): the increments are accumulated in the state (``far_pending``, Voigt
+  ``(3, n_el)``) and applied by one exact back-substitution of their sum less their near part
+  (:meth:`NearFieldResponse.flush`) every ``far_field_interval`` sub-steps and whenever an
+  avalanche would otherwise end, so that every elastic loading step starts from the exact stress
+  field. A sub-step with more than ``incremental_max_active`` active elements is solved exactly as
+  a whole (nothing is deferred), and the periodic exact re-solves of the state (every
+  ``resolve_interval`` sub-steps) clear what is pending.
+
+So the only approximation is time: an element at ``r > R`` feels an increment up to
+``far_field_interval - 1`` sub-steps late (an elastic signal of finite speed ``R / interval`` per
+``tau_pl``, where the exact model's is infinite). With ``far_field_interval = 1`` every sub-step's
+change is the exact one up to rounding (tested; the exact model sums its columns in float32, this
+one in float64, so trajectories of the chaotic avalanche dynamics still part after a while).
+Nothing in the construction is periodic: it serves the biaxial sample too.
+How much the lag changes the stress-strain curve, theta_max and theta_sh is measured, not assumed
+(``benchmarks/bench_near_field.py``).
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from mcepm.sim.mesh import PeriodicMesh
+from mcepm.sim.response import StressResponse
+
+try:
+    import numba
+except ImportError:  # the numpy twin gives the same results
+    numba = None
+
+
+def _scatter_near_numpy(offsets, indices, values, sources, coefficients, out):
+    """``out[:, j] += sum_mode c[mode, a] values[p, mode, :]`` over the near pairs ``p`` of every
+    source ``a`` in order (float64 accumulation of the float32 values, modes summed in order)."""
+    n_modes = values.shape[1]
+    for a, source in enumerate(sources.tolist()):
+        pairs = slice(offsets[source], offsets[source + 1])
+        block = values[pairs].astype(np.float64)  # (m, n_modes, 3)
+        contribution = 0.0 + coefficients[0, a] * block[:, 0, :]
+        for mode in range(1, n_modes):
+            contribution = contribution + coefficients[mode, a] * block[:, mode, :]
+        out[:, indices[pairs]] += contribution.T
+    return out
+
+
+if numba is not None:
+    @numba.njit(cache=True, nogil=True)
+    def _scatter_near_numba(offsets, indices, values, sources, coefficients, out):
+        n_modes = values.shape[1]
+        for a in range(sources.size):
+            source = sources[a]
+            for p in range(offsets[source], offsets[source + 1]):
+                j = indices[p]
+                for component in range(3):
+                    acc = 0.0 + coefficients[0, a] * np.float64(values[p, 0, component])
+                    for mode in range(1, n_modes):
+                        acc = acc + coefficients[mode, a] * np.float64(values[p, mode, component])
+                    out[component, j] += acc
+        return out
+
+
+def scatter_near(offsets, indices, values, sources, coefficients, out):
+    """Add the near fields of ``sources`` ``(k,)`` with mode ``coefficients`` ``(n_modes, k)``
+    (float64) to ``out`` ``(3, n_el)`` float64, in place; numba when the kernels use it (the same
+    IEEE operations in the same order as the numpy twin)."""
+    from mcepm.sim import kernels
+
+    if numba is not None and kernels.implementation == "numba":
+        return _scatter_near_numba(offsets, indices, values, sources, coefficients, out)
+    return _scatter_near_numpy(offsets, indices, values, sources, coefficients, out)
+
+
+def near_pairs(mesh, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """CSR lists of the elements within ``radius`` of each element (centroid distance, nearest
+    periodic image on a :class:`PeriodicMesh`, the element itself included, sorted):
+    ``(offsets (n_el + 1,) int64, indices (pairs,) int32)``."""
+    centroids = mesh.centroids()
+    if isinstance(mesh, PeriodicMesh):
+        box = np.array([mesh.lx, mesh.ly])
+        tree = cKDTree(np.mod(centroids, box), boxsize=box)
+    else:
+        tree = cKDTree(centroids)
+    lists = tree.query_ball_point(centroids, r=radius, return_sorted=True)
+    counts = np.fromiter((len(items) for items in lists), dtype=np.int64, count=len(lists))
+    offsets = np.concatenate([[0], np.cumsum(counts)])
+    indices = np.fromiter((j for items in lists for j in items), dtype=np.int32,
+                          count=int(offsets[-1]))
+    return offsets, indices
+
+
+class NearFieldResponse:
+    """The ``near_field`` backend's stress response (see the module docstring).
+
+    Parameters
+    ----------
+    exact : StressResponse
+        The exact operator: its solves make the columns and the far-field flushes.
+    radius : float
+        ``R`` in length units (``near_radius * h``).
+    interval : int
+        Sub-steps between far-field flushes (``far_field_interval``).
+    """
+
+    def __init__(self, exact: StressResponse, *, radius: float, interval: int):
+        self.exact = exact
+        self.interval = int(interval)
+        self.radius = float(radius)
+        mesh = exact.problem.mesh
+        self.offsets, self.indices = near_pairs(mesh, self.radius)
+        n_modes = exact.modes.shape[0]
+        self.values = np.zeros((self.indices.size, n_modes, 3), dtype=np.float32)
+        self.computed = np.zeros(mesh.n_el, dtype=bool)
+        self._scratch = np.empty((n_modes, 3 * mesh.n_el), dtype=np.float32)
+        self.flushes = 0
+
+    @property
+    def nbytes(self) -> int:
+        """Memory of the stored near fields and their index lists."""
+        return int(self.values.nbytes + self.indices.nbytes + self.offsets.nbytes)
+
+    def _ensure(self, sources: np.ndarray) -> None:
+        n_el = self.exact.problem.mesh.n_el
+        for source in sources[~self.computed[sources]].tolist():
+            column = self.exact.compute_column(source, self._scratch).reshape(-1, 3, n_el)
+            pairs = slice(self.offsets[source], self.offsets[source + 1])
+            self.values[pairs] = column[:, :, self.indices[pairs]].transpose(2, 0, 1)
+            self.computed[source] = True
+
+    def near_change(self, elements: np.ndarray, increments: np.ndarray) -> np.ndarray:
+        """Near part ``(3, n_el)`` float64 of the stress change of Voigt ``increments`` ``(3, k)``
+        on ``elements`` ``(k,)`` (columns computed on first use)."""
+        elements = np.asarray(elements, dtype=np.int64)
+        coefficients = self.exact.mode_coefficients(np.asarray(increments, dtype=float))
+        self._ensure(elements)
+        out = np.zeros((3, self.exact.problem.mesh.n_el))
+        return scatter_near(self.offsets, self.indices, self.values, elements,
+                            np.ascontiguousarray(coefficients), out)
+
+    def apply(self, elements, increments, *, max_sparse: int, pending: np.ndarray) -> np.ndarray:
+        """Stress change ``(3, n_el)`` to add now: the exact change by one solve when ``k >
+        max_sparse`` (nothing deferred), else the near part, the increments being added to
+        ``pending`` ``(3, n_el)`` (in place) for the next :meth:`flush`."""
+        elements = np.asarray(elements, dtype=np.int64)
+        if elements.size == 0:
+            return np.zeros((3, self.exact.problem.mesh.n_el))
+        if elements.size > max_sparse:
+            return self.exact.full(elements, increments)
+        pending[:, elements] += increments
+        return self.near_change(elements, increments)
+
+    def flush(self, pending: np.ndarray) -> np.ndarray | None:
+        """The far part ``(3, n_el)`` of the increments in ``pending`` (exact change by one solve
+        less their near part), clearing ``pending`` in place; None when nothing is pending."""
+        elements = np.flatnonzero(np.any(pending != 0.0, axis=0))
+        if elements.size == 0:
+            return None
+        increments = pending[:, elements].copy()
+        pending[:] = 0.0
+        self.flushes += 1
+        return self.exact.full(elements, increments) - self.near_change(elements, increments)

@@ -1,0 +1,176 @@
+"""The named approximate backend ``near_field`` (mcepm.sim.near_field): its operator equals the
+exact one (near now + far at the flush), its neighbour lists, its invariants in a run (the exact
+stress at every avalanche end), bit-identical resume, and the parameters that select it."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mcepm.sim import kernels
+from mcepm.sim.driver import advance
+from mcepm.sim.model import build_model
+from mcepm.sim.near_field import (_scatter_near_numpy, near_pairs, scatter_near)
+from mcepm.sim.output import read_run
+from mcepm.sim.parameters import (DynamicsParameters, MeshParameters, RunParameters,
+                                  nominal_yield_strain, preset)
+from mcepm.sim.preparation import prepare
+from mcepm.sim.records import RunRecorder
+from mcepm.sim.runner import parameters_hash, run_simulation
+
+NEAR = dict(dynamics__response_backend="near_field")
+
+
+@pytest.fixture(scope="module")
+def model_24():
+    return build_model(RunParameters(mesh=MeshParameters(n=24), seed=3).replace(**NEAR))
+
+
+def test_near_now_plus_far_at_the_flush_is_the_exact_change(model_24):
+    """For random increments on k <= incremental_max_active elements, the near part applied now
+    plus the far part of the flush equals the exact operator's change (one solve) to the float32
+    rounding of the stored near fields (relative 1e-6 of the largest change)."""
+    near_field, exact = model_24.near_field, model_24.response
+    rng = np.random.default_rng(0)
+    for k in (1, 5, 30):
+        elements = np.sort(rng.choice(model_24.n_el, k, replace=False))
+        increments = rng.normal(0, 1e-3, (3, k))
+        increments[1] = -increments[0]  # deviatoric (no dilatancy modes in this model)
+        pending = np.zeros((3, model_24.n_el))
+        now = near_field.apply(elements, increments, max_sparse=48, pending=pending)
+        assert np.array_equal(pending[:, elements], increments)
+        later = near_field.flush(pending)
+        assert not pending.any() and near_field.flush(pending) is None
+        expected = exact.full(elements, increments)
+        scale = np.abs(expected).max()
+        assert np.abs(now + later - expected).max() < 1e-6 * scale
+        outside = np.ones(model_24.n_el, dtype=bool)
+        for element in elements:
+            outside[near_field.indices[near_field.offsets[element]:near_field.offsets[element + 1]]] \
+                = False
+        assert not now[:, outside].any()  # nothing beyond R before the flush
+
+
+def test_more_active_elements_than_the_sparse_limit_are_solved_exactly_at_once(model_24):
+    rng = np.random.default_rng(1)
+    elements = np.sort(rng.choice(model_24.n_el, 60, replace=False))
+    increments = rng.normal(0, 1e-3, (3, 60))
+    increments[1] = -increments[0]
+    pending = np.zeros((3, model_24.n_el))
+    change = model_24.near_field.apply(elements, increments, max_sparse=48, pending=pending)
+    assert not pending.any()
+    assert np.array_equal(change, model_24.response.full(elements, increments))
+
+
+def test_near_pairs_are_the_elements_within_the_radius_by_nearest_image(model_24):
+    mesh = model_24.mesh
+    radius = 5.0 * mesh.h
+    offsets, indices = near_pairs(mesh, radius)
+    centroids = mesh.centroids()
+    for element in (0, 17, mesh.n_el - 1):
+        offset = centroids - centroids[element]
+        offset -= np.round(offset / mesh.box) * mesh.box
+        expected = np.flatnonzero(np.hypot(offset[:, 0], offset[:, 1]) <= radius)
+        assert np.array_equal(indices[offsets[element]:offsets[element + 1]], expected)
+
+
+def test_near_pairs_of_the_biaxial_sample_do_not_wrap():
+    model = build_model(preset("quick", mesh__geometry="biaxial", mesh__n=8).replace(**NEAR))
+    mesh = model.mesh
+    offsets, indices = near_pairs(mesh, 3.0 * mesh.h)
+    centroids = mesh.centroids()
+    corner = int(np.argmin(centroids.sum(axis=1)))
+    distance = np.hypot(*(centroids - centroids[corner]).T)
+    assert np.array_equal(indices[offsets[corner]:offsets[corner + 1]],
+                          np.flatnonzero(distance <= 3.0 * mesh.h))
+
+
+@pytest.mark.skipif(kernels.kernels_numba is None, reason="numba not installed")
+def test_numba_scatter_is_bit_identical_to_its_numpy_twin(model_24):
+    near_field = model_24.near_field
+    rng = np.random.default_rng(2)
+    sources = np.sort(rng.choice(model_24.n_el, 12, replace=False))
+    near_field.near_change(sources, np.zeros((3, 12)))  # fills their near fields
+    coefficients = rng.normal(0, 1, (2, 12))
+    args = (near_field.offsets, near_field.indices, near_field.values, sources, coefficients)
+    compiled = scatter_near(*args, np.zeros((3, model_24.n_el)))
+    assert np.array_equal(compiled, _scatter_near_numpy(*args, np.zeros((3, model_24.n_el))))
+
+
+def _run(parameters):
+    model = build_model(parameters)
+    rng = np.random.default_rng([parameters.seed, 1])
+    state = prepare(model, rng)
+    recorder = RunRecorder()
+    return model, advance(model, state, rng, recorder), recorder
+
+
+@pytest.mark.parametrize("interval", [1, 16])
+def test_the_stress_is_exact_whenever_an_avalanche_has_ended(interval):
+    """With no element plastic (the run's end, after its last avalanche) nothing is pending and the
+    stress is the exact solution for the eigenstrains, to the float32 rounding of the increments
+    added since the last exact re-solve (relative 1e-5)."""
+    base = preset("quick", mesh__n=16, seed=4)
+    eps_y = nominal_yield_strain(base.material, base.loading)
+    parameters = base.replace(loading__strain_max=2.0 * eps_y,
+                              dynamics__far_field_interval=interval, **NEAR)
+    model, state, recorder = _run(parameters)
+    assert recorder.avalanches and not state.active.any() and not state.far_pending.any()
+    exact = model.exact_stress(state.strain, state.eigenstrain)
+    assert np.abs(state.stress - exact).max() < 1e-5 * np.abs(exact).max()
+    assert model.near_field.flushes > 0
+
+
+def test_resume_with_the_near_field_backend_is_bit_identical(tmp_path):
+    base = preset("quick", mesh__n=12, seed=5)
+    parameters = base.replace(loading__strain_max=2.0 * nominal_yield_strain(base.material,
+                                                                             base.loading),
+                              output__checkpoint_seconds=0.01, **NEAR)
+    reference = tmp_path / "reference.h5"
+    run_simulation(parameters, reference)
+    count = {"n": 0}
+
+    class Interrupted(Exception):
+        pass
+
+    def interrupt(state, *_):
+        count["n"] += 1
+        if count["n"] == 3:
+            assert state.far_pending is not None
+            raise Interrupted
+
+    out = tmp_path / "run.h5"
+    with pytest.raises(Interrupted):
+        run_simulation(parameters, out, on_checkpoint=interrupt)
+    run_simulation(parameters, out, resume=True)
+    resumed, uninterrupted = read_run(out), read_run(reference)
+    assert resumed.state.equal(uninterrupted.state)
+    for name, values in uninterrupted.records.items():
+        assert np.array_equal(resumed.records[name], values), name
+    assert resumed.state.far_pending is not None
+
+
+def test_backend_parameters_are_checked_and_exact_cache_keys_unchanged():
+    for kwargs, name in ((dict(response_backend="fft"), "response_backend"),
+                         (dict(near_radius=0.5), "near_radius"),
+                         (dict(far_field_interval=0), "far_field_interval")):
+        with pytest.raises(ValueError, match=name):
+            DynamicsParameters(**kwargs)
+    # Keys of exact runs made before the backend existed (computed with 3fb8afa's code): the
+    # backend's options do not enter them, so cached exact runs stay valid.
+    assert parameters_hash(preset("quick")) == "5b5396d4c5f5973f"
+    assert parameters_hash(preset("paper", mesh__n=48)) == "d38b61fb89b25f51"
+    assert parameters_hash(preset("quick", dynamics__near_radius=4.0)) == "5b5396d4c5f5973f"
+    near = parameters_hash(preset("quick", **NEAR))
+    assert near != "5b5396d4c5f5973f"
+    assert parameters_hash(preset("quick", dynamics__far_field_interval=4, **NEAR)) != near
+
+
+def test_a_near_field_that_cannot_fit_is_refused_naming_its_parameters():
+    from mcepm.sim.memory import check_model_fits, near_field_bytes
+
+    parameters = preset("paper", mesh__n=160, dynamics__response_backend="near_field",
+                        dynamics__near_radius=150.0)
+    assert near_field_bytes(preset("paper", mesh__n=160)) == 0.0
+    assert near_field_bytes(parameters) == pytest.approx(51_200**2 * 28)  # capped: all pairs
+    with pytest.raises(ValueError, match="dynamics.near_radius"):
+        check_model_fits(parameters, available=8 * 2**30)

@@ -25,6 +25,10 @@ def register(commands) -> None:
     run.add_argument("--aspect", type=float, help="biaxial: sample height / width (default 2)")
     run.add_argument("--platens", choices=("frictionless", "rough"), default=None,
                      help="biaxial: platen contact (default frictionless)")
+    run.add_argument("--backend", choices=("exact", "near_field"), default=None,
+                     help="stress response: exact (default) or the named approximation near_field "
+                          "(exact within dynamics.near_radius mesh spacings, the far field up to "
+                          "dynamics.far_field_interval - 1 sub-steps late; mcepm.sim.near_field)")
     run.add_argument("--strain-max", type=float,
                      help="final shear strain, or axial shortening of a biaxial sample (absolute)")
     run.add_argument("--out", type=Path, required=True, help="output HDF5 file (.h5)")
@@ -46,7 +50,8 @@ def register(commands) -> None:
 _OVERRIDES = {"pressure": "loading__pressure", "phi": "material__phi_deg",
               "dilatancy": "material__dilatancy", "n": "mesh__n", "beta": "loading__beta_deg",
               "protocol": "dynamics__protocol", "strain_max": "loading__strain_max",
-              "aspect": "mesh__aspect", "platens": "loading__platens"}
+              "aspect": "mesh__aspect", "platens": "loading__platens",
+              "backend": "dynamics__response_backend"}
 
 
 def parameters_from_arguments(arguments: argparse.Namespace):

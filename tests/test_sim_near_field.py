@@ -174,3 +174,20 @@ def test_a_near_field_that_cannot_fit_is_refused_naming_its_parameters():
     assert near_field_bytes(parameters) == pytest.approx(51_200**2 * 28)  # capped: all pairs
     with pytest.raises(ValueError, match="dynamics.near_radius"):
         check_model_fits(parameters, available=8 * 2**30)
+
+
+def test_cli_runs_the_biaxial_sample_with_the_near_field_backend_and_records_it(tmp_path):
+    """The backend needs nothing periodic: a biaxial run through ``mcepm run --backend``; the run
+    file names the backend (parameters and root attribute) and its state carries the pending
+    far field, empty after the last avalanche."""
+    from mcepm.cli import main
+
+    out = tmp_path / "b.h5"
+    assert main(["run", "--geometry", "biaxial", "--n", "8", "--backend", "near_field",
+                 "--out", str(out), "--quiet"]) == 0
+    run = read_run(out)
+    assert run.parameters.dynamics.response_backend == "near_field"
+    assert run.attributes["response_backend"] == "near_field"
+    assert run.attributes["near_field_bytes"] > 0
+    assert run.state.far_pending is not None and not run.state.far_pending.any()
+    assert run.records["avalanche_element"].size > 0

@@ -153,11 +153,11 @@ def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
     column_bytes = (3 if volumetric_modes else 2) * 3 * mesh.n_el * 4  # float32 columns
     dynamics = parameters.dynamics
     near = dynamics.response_backend == "near_field"
-    cache_bytes = 0.0 if near else column_cache_bytes(dynamics.cache_megabytes, column_bytes,
-                                                       mesh.n_el)
+    cache_bytes = column_cache_bytes(dynamics.cache_megabytes, column_bytes, mesh.n_el)
     response = StressResponse(problem, volumetric=volumetric_modes, cache_bytes=cache_bytes)
     near_field = NearFieldResponse(response, radius=dynamics.near_radius * mesh.h,
-                                   interval=dynamics.far_field_interval) if near else None
+                                   interval=dynamics.far_field_interval,
+                                   max_sparse=dynamics.incremental_max_active) if near else None
     volumetric = -parameters.loading.pressure / (2.0 * material.K)
     base = np.array([volumetric, volumetric, 0.0])
     stress_per_strain = moduli.hooke(direction[:, None])[:, 0] if direction.ndim == 1 \

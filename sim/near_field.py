@@ -13,7 +13,8 @@ stress change at the radius ``R = near_radius h`` around its element:
   elements per column: ~400 at R = 8h, 0.8 % of a column at n = 160);
 * **far** (everything else): the increments are accumulated in the state (``far_pending``, Voigt
   ``(3, n_el)``) and applied by one exact back-substitution of their sum less their near part
-  (:meth:`NearFieldResponse.flush`) every ``far_field_interval`` sub-steps and whenever an
+  (:meth:`NearFieldResponse.flush`, from the cached full columns when few elements are pending)
+  every ``far_field_interval`` sub-steps and whenever an
   avalanche would otherwise end, so that every elastic loading step starts from the exact stress
   field. A sub-step with more than ``incremental_max_active`` active elements is solved exactly as
   a whole (nothing is deferred), and the periodic exact re-solves of the state (every
@@ -112,11 +113,16 @@ class NearFieldResponse:
         ``R`` in length units (``near_radius * h``).
     interval : int
         Sub-steps between far-field flushes (``far_field_interval``).
+    max_sparse : int
+        A flush of at most this many pending elements sums their full response columns from the
+        exact operator's cache (float32, as the exact model's sub-steps do; computed on a miss, the
+        same way whatever the cache holds, so results never depend on it); more take one solve.
     """
 
-    def __init__(self, exact: StressResponse, *, radius: float, interval: int):
+    def __init__(self, exact: StressResponse, *, radius: float, interval: int, max_sparse: int):
         self.exact = exact
         self.interval = int(interval)
+        self.max_sparse = int(max_sparse)
         self.radius = float(radius)
         mesh = exact.problem.mesh
         self.offsets, self.indices = near_pairs(mesh, self.radius)
@@ -132,9 +138,13 @@ class NearFieldResponse:
         return int(self.values.nbytes + self.indices.nbytes + self.offsets.nbytes)
 
     def _ensure(self, sources: np.ndarray) -> None:
-        n_el = self.exact.problem.mesh.n_el
+        exact = self.exact
+        n_el = exact.problem.mesh.n_el
         for source in sources[~self.computed[sources]].tolist():
-            column = self.exact.compute_column(source, self._scratch).reshape(-1, 3, n_el)
+            if exact.store.capacity:  # keep the full column for the flushes
+                column = exact.store.slab[exact._slot_of(source)].reshape(-1, 3, n_el)
+            else:
+                column = exact.compute_column(source, self._scratch).reshape(-1, 3, n_el)
             pairs = slice(self.offsets[source], self.offsets[source + 1])
             self.values[pairs] = column[:, :, self.indices[pairs]].transpose(2, 0, 1)
             self.computed[source] = True
@@ -162,12 +172,14 @@ class NearFieldResponse:
         return self.near_change(elements, increments)
 
     def flush(self, pending: np.ndarray) -> np.ndarray | None:
-        """The far part ``(3, n_el)`` of the increments in ``pending`` (exact change by one solve
-        less their near part), clearing ``pending`` in place; None when nothing is pending."""
+        """The far part ``(3, n_el)`` of the increments in ``pending`` (their exact change, from
+        the full columns for at most :attr:`max_sparse` elements or by one solve, less their near
+        part), clearing ``pending`` in place; None when nothing is pending."""
         elements = np.flatnonzero(np.any(pending != 0.0, axis=0))
         if elements.size == 0:
             return None
         increments = pending[:, elements].copy()
         pending[:] = 0.0
         self.flushes += 1
-        return self.exact.full(elements, increments) - self.near_change(elements, increments)
+        total = self.exact.apply(elements, increments, max_sparse=self.max_sparse)
+        return total - self.near_change(elements, increments)

@@ -28,15 +28,17 @@ def model_24():
 def test_near_now_plus_far_at_the_flush_is_the_exact_change(model_24):
     """For random increments on k <= incremental_max_active elements, the near part applied now
     plus the far part of the flush equals the exact operator's change (one solve) to the float32
-    rounding of the stored near fields (relative 1e-6 of the largest change)."""
+    rounding of the stored columns (relative 1e-6 of the largest change); k = 60 > the flush's
+    sparse limit 48 flushes by one solve."""
     near_field, exact = model_24.near_field, model_24.response
     rng = np.random.default_rng(0)
-    for k in (1, 5, 30):
+    assert near_field.max_sparse == 48
+    for k in (1, 5, 30, 60):
         elements = np.sort(rng.choice(model_24.n_el, k, replace=False))
         increments = rng.normal(0, 1e-3, (3, k))
         increments[1] = -increments[0]  # deviatoric (no dilatancy modes in this model)
         pending = np.zeros((3, model_24.n_el))
-        now = near_field.apply(elements, increments, max_sparse=48, pending=pending)
+        now = near_field.apply(elements, increments, max_sparse=100, pending=pending)
         assert np.array_equal(pending[:, elements], increments)
         later = near_field.flush(pending)
         assert not pending.any() and near_field.flush(pending) is None

@@ -128,8 +128,7 @@ def relax_in_place(model: Model, work: WorkingState, rng: np.random.Generator) -
             change = model.response.apply(elements, increment,
                                           max_sparse=dynamics.incremental_max_active)
         else:
-            change = near_field.apply(elements, increment, pending=work.far_pending,
-                                      max_sparse=dynamics.incremental_max_active)
+            change = near_field.apply(elements, increment, pending=work.far_pending)
         started = kernels.shift_stress(work.stress, change, work.cohesion, work.active,
                                        sin_phi, cos_phi)
     ended = kernels.ended_events(work.stress, elements, work.tau_final, work.tau_yield,

@@ -16,8 +16,9 @@ stress change at the radius ``R = near_radius h`` around its element:
   (:meth:`NearFieldResponse.flush`, from the cached full columns when few elements are pending)
   every ``far_field_interval`` sub-steps and whenever an
   avalanche would otherwise end, so that every elastic loading step starts from the exact stress
-  field. A sub-step with more than ``incremental_max_active`` active elements is solved exactly as
-  a whole (nothing is deferred), and the periodic exact re-solves of the state (every
+  field. This holds for any number of active elements: in the large avalanches after the peak,
+  where the exact model solves once per sub-step (more than ``incremental_max_active`` active
+  elements), this backend solves once per flush. The periodic exact re-solves of the state (every
   ``resolve_interval`` sub-steps) clear what is pending.
 
 So the only approximation is time: an element at ``r > R`` feels an increment up to
@@ -159,15 +160,13 @@ class NearFieldResponse:
         return scatter_near(self.offsets, self.indices, self.values, elements,
                             np.ascontiguousarray(coefficients), out)
 
-    def apply(self, elements, increments, *, max_sparse: int, pending: np.ndarray) -> np.ndarray:
-        """Stress change ``(3, n_el)`` to add now: the exact change by one solve when ``k >
-        max_sparse`` (nothing deferred), else the near part, the increments being added to
-        ``pending`` ``(3, n_el)`` (in place) for the next :meth:`flush`."""
+    def apply(self, elements, increments, *, pending: np.ndarray) -> np.ndarray:
+        """Stress change ``(3, n_el)`` to add now: the near part of the increments ``(3, k)`` on
+        ``elements`` ``(k,)``, which are added to ``pending`` ``(3, n_el)`` (in place) for the
+        next :meth:`flush`."""
         elements = np.asarray(elements, dtype=np.int64)
         if elements.size == 0:
             return np.zeros((3, self.exact.problem.mesh.n_el))
-        if elements.size > max_sparse:
-            return self.exact.full(elements, increments)
         pending[:, elements] += increments
         return self.near_change(elements, increments)
 

@@ -38,7 +38,7 @@ def test_near_now_plus_far_at_the_flush_is_the_exact_change(model_24):
         increments = rng.normal(0, 1e-3, (3, k))
         increments[1] = -increments[0]  # deviatoric (no dilatancy modes in this model)
         pending = np.zeros((3, model_24.n_el))
-        now = near_field.apply(elements, increments, max_sparse=100, pending=pending)
+        now = near_field.apply(elements, increments, pending=pending)
         assert np.array_equal(pending[:, elements], increments)
         later = near_field.flush(pending)
         assert not pending.any() and near_field.flush(pending) is None
@@ -52,15 +52,18 @@ def test_near_now_plus_far_at_the_flush_is_the_exact_change(model_24):
         assert not now[:, outside].any()  # nothing beyond R before the flush
 
 
-def test_more_active_elements_than_the_sparse_limit_are_solved_exactly_at_once(model_24):
+def test_a_large_avalanche_is_deferred_too_and_flushed_by_one_solve(model_24):
+    """More active elements than the flush's sparse limit: the near part now, the rest by one
+    solve at the flush; together the exact change."""
     rng = np.random.default_rng(1)
-    elements = np.sort(rng.choice(model_24.n_el, 60, replace=False))
-    increments = rng.normal(0, 1e-3, (3, 60))
+    elements = np.sort(rng.choice(model_24.n_el, 200, replace=False))
+    increments = rng.normal(0, 1e-3, (3, 200))
     increments[1] = -increments[0]
     pending = np.zeros((3, model_24.n_el))
-    change = model_24.near_field.apply(elements, increments, max_sparse=48, pending=pending)
-    assert not pending.any()
-    assert np.array_equal(change, model_24.response.full(elements, increments))
+    now = model_24.near_field.apply(elements, increments, pending=pending)
+    later = model_24.near_field.flush(pending)
+    expected = model_24.response.full(elements, increments)
+    assert np.abs(now + later - expected).max() < 1e-12 * np.abs(expected).max()
 
 
 def test_near_pairs_are_the_elements_within_the_radius_by_nearest_image(model_24):

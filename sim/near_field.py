@@ -38,6 +38,10 @@ from scipy.spatial import cKDTree
 from mcepm.sim.mesh import PeriodicMesh
 from mcepm.sim.response import StressResponse
 
+#: Right-hand sides of every column solve of this backend (four elements' two shear modes; ~1.6x
+#: cheaper per right-hand side than the exact model's single-element solves).
+NEAR_FIELD_BLOCK_RHS = 8
+
 try:
     import numba
 except ImportError:  # the numpy twin gives the same results
@@ -130,7 +134,14 @@ class NearFieldResponse:
         n_modes = exact.modes.shape[0]
         self.values = np.zeros((self.indices.size, n_modes, 3), dtype=np.float32)
         self.computed = np.zeros(mesh.n_el, dtype=bool)
-        self._scratch = np.empty((n_modes, 3 * mesh.n_el), dtype=np.float32)
+        per_block = max(exact.block_rhs // n_modes, 1)
+        self._scratch = np.empty((per_block, n_modes, 3 * mesh.n_el), dtype=np.float32)
+        centroids = mesh.centroids()
+        box = np.array([mesh.lx, mesh.ly]) if isinstance(mesh, PeriodicMesh) else None
+        tree = cKDTree(np.mod(centroids, box) if box is not None else centroids, boxsize=box)
+        neighbours = min(2 * per_block, mesh.n_el)
+        self._nearest = tree.query(centroids if box is None else np.mod(centroids, box),
+                                   k=neighbours)[1].reshape(mesh.n_el, -1)  # self first
         self.flushes = 0
 
     @property
@@ -139,16 +150,28 @@ class NearFieldResponse:
         return int(self.values.nbytes + self.indices.nbytes + self.offsets.nbytes)
 
     def _ensure(self, sources: np.ndarray) -> None:
+        """Compute the near fields of the ``sources`` that lack them, each in a block solve
+        together with its nearest elements that lack theirs (likely to yield soon; the block's
+        bits do not depend on its other columns, so neither do results)."""
         exact = self.exact
         n_el = exact.problem.mesh.n_el
+        per_block = self._scratch.shape[0]
         for source in sources[~self.computed[sources]].tolist():
-            if exact.store.capacity:  # keep the full column for the flushes
-                column = exact.store.slab[exact._slot_of(source)].reshape(-1, 3, n_el)
-            else:
-                column = exact.compute_column(source, self._scratch).reshape(-1, 3, n_el)
-            pairs = slice(self.offsets[source], self.offsets[source + 1])
-            self.values[pairs] = column[:, :, self.indices[pairs]].transpose(2, 0, 1)
-            self.computed[source] = True
+            if self.computed[source]:  # computed with an earlier source's block
+                continue
+            group = [source] + [int(e) for e in self._nearest[source]
+                                if not self.computed[e] and e != source][:per_block - 1]
+            exact.compute_columns(group, list(self._scratch[:len(group)]))
+            for element, column in zip(group, self._scratch[:len(group)]):
+                column = column.reshape(-1, 3, n_el)
+                pairs = slice(self.offsets[element], self.offsets[element + 1])
+                self.values[pairs] = column[:, :, self.indices[pairs]].transpose(2, 0, 1)
+                self.computed[element] = True
+                if exact.store.capacity:  # keep the full column for the flushes
+                    with exact.lock:
+                        if element not in exact.store:
+                            exact.store.slab[exact.store.insert(element)] = column.reshape(
+                                exact.store.slab.shape[1:])
 
     def near_change(self, elements: np.ndarray, increments: np.ndarray) -> np.ndarray:
         """Near part ``(3, n_el)`` float64 of the stress change of Voigt ``increments`` ``(3, k)``

@@ -47,10 +47,19 @@ class StressResponse:
         Whether eigenstrain increments may have a trace (dilatancy); adds the third mode.
     cache_bytes : float
         Memory bound of the column cache (0 disables caching: columns are recomputed each use).
+    block_rhs : int
+        0 (the exact model): a column is one ``n_modes``-right-hand-side solve. ``> 0``: every
+        column is computed in a solve of exactly ``block_rhs`` right-hand sides (zero-padded, or
+        shared with other columns by :meth:`compute_columns`). cholespy's bits for a right-hand side
+        depend on the block size but not on its position or on the other columns of the block
+        (tested), so both ways give the same column; blocks of 8 cost ~1.6x less per right-hand
+        side than the exact model's blocks of 2 (the near_field backend uses them).
     """
 
-    def __init__(self, problem: ElasticProblem, *, volumetric: bool, cache_bytes: float):
+    def __init__(self, problem: ElasticProblem, *, volumetric: bool, cache_bytes: float,
+                 block_rhs: int = 0):
         self.problem = problem
+        self.block_rhs = int(block_rhs)
         self.modes = _ALL_MODES if volumetric else _DEVIATORIC_MODES
         n_el = problem.mesh.n_el
         self.column_bytes = self.modes.shape[0] * 3 * n_el * 4  # float32
@@ -107,6 +116,9 @@ class StressResponse:
         ``n_modes``-right-hand-side solve; always this shape, so a recomputed column is identical).
         ``factor``: another factorisation of the same matrix (a prefetch thread's own; its solves
         are bit-identical), else the problem's. Counts in :attr:`column_solves` only without it."""
+        if self.block_rhs:
+            self.compute_columns([element], [out], factor=factor)
+            return out
         loads = self._element_loads(np.array([element]), self._mode_stress[:, None, :])
         displacements = self._solve(loads, factor)  # (n_dofs, n_modes)
         kernels.column_stress(self._stress_matrix, self._row_stride, displacements, element,
@@ -114,6 +126,27 @@ class StressResponse:
         if factor is None:
             self.column_solves += 1
         return out
+
+    def compute_columns(self, elements, outs, *, factor=None) -> None:
+        """Fill each float32 ``outs[i]`` ``(n_modes, 3 n_el)`` with the response column of
+        ``elements[i]`` by one solve of :attr:`block_rhs` right-hand sides (``len(elements) <=
+        block_rhs // n_modes``; unused ones are zero). ``factor`` as in :meth:`compute_column`;
+        counts one column solve per element without it."""
+        n_modes = self.modes.shape[0]
+        if not self.block_rhs or len(elements) * n_modes > self.block_rhs:
+            raise ValueError(f"compute_columns needs block_rhs >= {len(elements) * n_modes}, "
+                             f"got {self.block_rhs}")
+        loads = np.zeros((self.problem.n_dofs, self.block_rhs))
+        for index, element in enumerate(elements):
+            loads[:, index * n_modes:(index + 1) * n_modes] = self._element_loads(
+                np.array([element]), self._mode_stress[:, None, :])
+        displacements = self._solve(loads, factor)
+        for index, (element, out) in enumerate(zip(elements, outs)):
+            block = np.ascontiguousarray(displacements[:, index * n_modes:(index + 1) * n_modes])
+            kernels.column_stress(self._stress_matrix, self._row_stride, block, int(element),
+                                  self._mode_stress, out)
+        if factor is None:
+            self.column_solves += len(elements)
 
     # -- prefetching (mcepm.sim.prefetch) -------------------------------------------------------
 

@@ -196,3 +196,23 @@ def test_cli_runs_the_biaxial_sample_with_the_near_field_backend_and_records_it(
     assert run.attributes["near_field_bytes"] > 0
     assert run.state.far_pending is not None and not run.state.far_pending.any()
     assert run.records["avalanche_element"].size > 0
+
+
+def test_a_blocked_column_has_the_same_bits_alone_or_with_others(model_24):
+    """The premise of the backend's blocked column solves: at a fixed block size (8 right-hand
+    sides) a column's bits do not depend on its position in the block or on the other columns, so
+    results do not depend on which neighbours happened to be computed with it (nor on resume)."""
+    exact = model_24.response
+    assert exact.block_rhs == 8
+    shape = (2, 3 * model_24.n_el)
+    group = [5, 77, 301, 402]
+    together = [np.empty(shape, np.float32) for _ in group]
+    exact.compute_columns(group, together)
+    reversed_order = [np.empty(shape, np.float32) for _ in group]
+    exact.compute_columns(group[::-1], reversed_order)
+    for index, element in enumerate(group):
+        alone = exact.compute_column(element, np.empty(shape, np.float32))
+        assert np.array_equal(alone, together[index])
+        assert np.array_equal(alone, reversed_order[len(group) - 1 - index])
+    with pytest.raises(ValueError, match="block_rhs"):
+        exact.compute_columns([1, 2, 3, 4, 5], [np.empty(shape, np.float32)] * 5)

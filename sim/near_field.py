@@ -173,6 +173,21 @@ class NearFieldResponse:
                             exact.store.slab[exact.store.insert(element)] = column.reshape(
                                 exact.store.slab.shape[1:])
 
+    def _store_full_columns(self, elements: np.ndarray) -> None:
+        """Compute the full columns of ``elements`` missing from the exact operator's cache in
+        shared blocks (as many per solve as a block holds) and store them, so that the flush's
+        column sum finds them all."""
+        exact = self.exact
+        with exact.lock:  # mark the stored ones used first: the insertions must not evict them
+            missing = [int(e) for e in elements if exact.store.slot(int(e)) < 0]
+        per_block = self._scratch.shape[0]
+        for start in range(0, len(missing), per_block):
+            group = missing[start:start + per_block]
+            exact.compute_columns(group, list(self._scratch[:len(group)]))
+            with exact.lock:
+                for element, column in zip(group, self._scratch[:len(group)]):
+                    exact.store.slab[exact.store.insert(element)] = column
+
     def near_change(self, elements: np.ndarray, increments: np.ndarray) -> np.ndarray:
         """Near part ``(3, n_el)`` float64 of the stress change of Voigt ``increments`` ``(3, k)``
         on ``elements`` ``(k,)`` (columns computed on first use)."""
@@ -203,5 +218,8 @@ class NearFieldResponse:
         increments = pending[:, elements].copy()
         pending[:] = 0.0
         self.flushes += 1
-        total = self.exact.apply(elements, increments, max_sparse=self.max_sparse)
+        exact = self.exact
+        if elements.size <= self.max_sparse and exact.store.capacity >= elements.size:
+            self._store_full_columns(elements)
+        total = exact.apply(elements, increments, max_sparse=self.max_sparse)
         return total - self.near_change(elements, increments)

@@ -109,12 +109,13 @@ def _run(parameters):
     return model, advance(model, state, rng, recorder), recorder
 
 
-@pytest.mark.parametrize("interval", [1, 16])
-def test_the_stress_is_exact_whenever_an_avalanche_has_ended(interval):
+@pytest.mark.parametrize(("interval", "dilatancy"), [(1, 0.0), (16, 0.0), (16, 0.2)])
+def test_the_stress_is_exact_whenever_an_avalanche_has_ended(interval, dilatancy):
     """With no element plastic (the run's end, after its last avalanche) nothing is pending and the
     stress is the exact solution for the eigenstrains, to the float32 rounding of the increments
-    added since the last exact re-solve (relative 1e-5)."""
-    base = preset("quick", mesh__n=16, seed=4)
+    added since the last exact re-solve (relative 1e-5); with dilatancy too (three modes, blocks of
+    two elements)."""
+    base = preset("quick", mesh__n=16, seed=4, material__dilatancy=dilatancy)
     eps_y = nominal_yield_strain(base.material, base.loading)
     parameters = base.replace(loading__strain_max=2.0 * eps_y,
                               dynamics__far_field_interval=interval, **NEAR)

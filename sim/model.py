@@ -30,6 +30,7 @@ from mcepm.sim.elasticity import ElasticProblem
 from mcepm.sim.memory import check_model_fits, column_cache_bytes
 from mcepm.sim.mesh import PeriodicMesh, build_periodic_mesh
 from mcepm.sim.mesh_rectangle import RectangleMesh, build_rectangle_mesh
+from mcepm.sim import near_field as near_field_module
 from mcepm.sim.near_field import NEAR_FIELD_BLOCK_RHS, NearFieldResponse
 from mcepm.sim.parameters import RunParameters
 from mcepm.sim.response import StressResponse
@@ -154,6 +155,8 @@ def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
     dynamics = parameters.dynamics
     near = dynamics.response_backend == "near_field"
     cache_bytes = column_cache_bytes(dynamics.cache_megabytes, column_bytes, mesh.n_el)
+    if near and not near_field_module.sparse_flush_fits(column_bytes, mesh.n_el):
+        cache_bytes = 0.0  # the backend's flushes solve: no full column is ever read again
     response = StressResponse(problem, volumetric=volumetric_modes, cache_bytes=cache_bytes,
                               block_rhs=NEAR_FIELD_BLOCK_RHS if near else 0)
     near_field = NearFieldResponse(response, radius=dynamics.near_radius * mesh.h,

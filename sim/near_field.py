@@ -13,7 +13,8 @@ stress change at the radius ``R = near_radius h`` around its element:
   elements per column: ~400 at R = 8h, 0.8 % of a column at n = 160);
 * **far** (everything else): the increments are accumulated in the state (``far_pending``, Voigt
   ``(3, n_el)``) and applied by one exact back-substitution of their sum less their near part
-  (:meth:`NearFieldResponse.flush`, from the cached full columns when few elements are pending)
+  (:meth:`NearFieldResponse.flush`; from the cached full columns when few elements are pending and
+  all full columns would fit in :data:`SPARSE_FLUSH_BYTES`, else by one solve)
   every ``far_field_interval`` sub-steps and whenever an
   avalanche would otherwise end, so that every elastic loading step starts from the exact stress
   field. This holds for any number of active elements: in the large avalanches after the peak,
@@ -37,6 +38,18 @@ from scipy.spatial import cKDTree
 
 from mcepm.sim.mesh import PeriodicMesh
 from mcepm.sim.response import StressResponse
+
+#: Flushes sum cached full columns only where all of them fit in this many bytes (a function of the
+#: mesh alone, so results never depend on the machine): beyond it most of a flush's columns have
+#: been evicted, and recomputing them costs more than the one solve of a flush by solve (n = 160:
+#: 64-76 % of the run's time went to those recomputations).
+SPARSE_FLUSH_BYTES = 4 * 2**30
+
+def sparse_flush_fits(column_bytes: int, n_el: int) -> bool:
+    """Whether flushes may sum cached full columns: all ``n_el`` columns of ``column_bytes``
+    would fit in :data:`SPARSE_FLUSH_BYTES`."""
+    return column_bytes * n_el <= SPARSE_FLUSH_BYTES
+
 
 #: Right-hand sides of every column solve of this backend (four elements' two shear modes; ~1.6x
 #: cheaper per right-hand side than the exact model's single-element solves).
@@ -121,7 +134,8 @@ class NearFieldResponse:
     max_sparse : int
         A flush of at most this many pending elements sums their full response columns from the
         exact operator's cache (float32, as the exact model's sub-steps do; computed on a miss, the
-        same way whatever the cache holds, so results never depend on it); more take one solve.
+        same way whatever the cache holds, so results never depend on it); more take one solve,
+        and so does every flush of a mesh whose full columns exceed :data:`SPARSE_FLUSH_BYTES`.
     """
 
     def __init__(self, exact: StressResponse, *, radius: float, interval: int, max_sparse: int):
@@ -142,6 +156,7 @@ class NearFieldResponse:
         neighbours = min(2 * per_block, mesh.n_el)
         self._nearest = tree.query(centroids if box is None else np.mod(centroids, box),
                                    k=neighbours)[1].reshape(mesh.n_el, -1)  # self first
+        self.sparse_flush = sparse_flush_fits(exact.column_bytes, mesh.n_el)
         self.flushes = 0
 
     @property
@@ -219,6 +234,8 @@ class NearFieldResponse:
         pending[:] = 0.0
         self.flushes += 1
         exact = self.exact
+        if not self.sparse_flush:
+            return exact.full(elements, increments) - self.near_change(elements, increments)
         if elements.size <= self.max_sparse and exact.store.capacity >= elements.size:
             self._store_full_columns(elements)
         total = exact.apply(elements, increments, max_sparse=self.max_sparse)

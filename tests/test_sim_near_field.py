@@ -217,3 +217,23 @@ def test_a_blocked_column_has_the_same_bits_alone_or_with_others(model_24):
         assert np.array_equal(alone, reversed_order[len(group) - 1 - index])
     with pytest.raises(ValueError, match="block_rhs"):
         exact.compute_columns([1, 2, 3, 4, 5], [np.empty(shape, np.float32)] * 5)
+
+
+def test_a_mesh_too_large_for_its_full_columns_flushes_by_solves(monkeypatch):
+    """Above SPARSE_FLUSH_BYTES of full columns (here forced to 0) the backend keeps no column
+    cache and every flush is one solve; near now plus far at the flush is still the exact change."""
+    from mcepm.sim import near_field as near_field_module
+
+    monkeypatch.setattr(near_field_module, "SPARSE_FLUSH_BYTES", 0)
+    model = build_model(RunParameters(mesh=MeshParameters(n=16), seed=3).replace(**NEAR))
+    near_field = model.near_field
+    assert not near_field.sparse_flush and model.response.store.capacity == 0
+    rng = np.random.default_rng(8)
+    elements = np.sort(rng.choice(model.n_el, 6, replace=False))
+    increments = rng.normal(0, 1e-3, (3, 6))
+    increments[1] = -increments[0]
+    pending = np.zeros((3, model.n_el))
+    now = near_field.apply(elements, increments, pending=pending)
+    later = near_field.flush(pending)
+    expected = model.response.full(elements, increments)
+    assert np.abs(now + later - expected).max() < 1e-12 * np.abs(expected).max()

@@ -40,10 +40,11 @@ from mcepm.sim.mesh import PeriodicMesh
 from mcepm.sim.response import StressResponse
 
 #: Flushes sum cached full columns only where all of them fit in this many bytes (a function of the
-#: mesh alone, so results never depend on the machine): beyond it most of a flush's columns have
-#: been evicted, and recomputing them costs more than the one solve of a flush by solve (n = 160:
-#: 64-76 % of the run's time went to those recomputations).
-SPARSE_FLUSH_BYTES = 4 * 2**30
+#: mesh alone, so results never depend on the machine). Measured (bench_near_field.py, paper
+#: protocol): n = 112 (14 GiB of columns) 305-343 s with column flushes, 420 s with solves;
+#: n = 160 (59 GiB) 1 922 s with column flushes (64-76 % recomputing evicted columns), 1 488 s with
+#: solves.
+SPARSE_FLUSH_BYTES = 16 * 2**30
 
 def sparse_flush_fits(column_bytes: int, n_el: int) -> bool:
     """Whether flushes may sum cached full columns: all ``n_el`` columns of ``column_bytes``

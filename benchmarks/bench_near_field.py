@@ -16,25 +16,14 @@ from __future__ import annotations
 import argparse
 import os
 import resource
-import time
 
-import numpy as np
-
-from mcepm.sim.driver import advance
-from mcepm.sim.model import build_model
 from mcepm.sim.parameters import nominal_yield_strain, preset
-from mcepm.sim.preparation import prepare
-from mcepm.sim.records import RunRecorder
+
+from timing import timed_advance  # benchmarks/timing.py (scripts run from this folder)
 
 
 def timed(parameters) -> dict:
-    model = build_model(parameters)
-    rng = np.random.default_rng([parameters.seed, 1])
-    state = prepare(model, rng)
-    recorder = RunRecorder()
-    start = time.perf_counter()
-    state = advance(model, state, rng, recorder)
-    seconds = time.perf_counter() - start
+    model, state, _, seconds = timed_advance(parameters)
     near = model.near_field
     stored = near.nbytes if near is not None else model.response.store.slab.nbytes
     return {"seconds": seconds, "substeps": int(state.substep),

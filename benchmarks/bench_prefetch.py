@@ -13,25 +13,16 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
-import time
 
 import numpy as np
 
-from mcepm.sim.driver import advance
-from mcepm.sim.model import build_model
 from mcepm.sim.parameters import nominal_yield_strain, preset
-from mcepm.sim.preparation import prepare
-from mcepm.sim.records import RunRecorder
+
+from timing import timed_advance  # benchmarks/timing.py (scripts run from this folder)
 
 
 def timed(parameters):
-    model = build_model(parameters)
-    rng = np.random.default_rng([parameters.seed, 1])
-    state = prepare(model, rng)
-    recorder = RunRecorder()
-    start = time.perf_counter()
-    state = advance(model, state, rng, recorder)
-    seconds = time.perf_counter() - start
+    model, state, recorder, seconds = timed_advance(parameters)
     response = model.response
     return {"seconds": seconds, "solves": response.column_solves,
             "prefetched": response.column_prefetches, "state": state,

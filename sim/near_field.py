@@ -103,16 +103,20 @@ def scatter_near(offsets, indices, values, sources, coefficients, out):
     return _scatter_near_numpy(offsets, indices, values, sources, coefficients, out)
 
 
-def near_pairs(mesh, radius: float) -> tuple[np.ndarray, np.ndarray]:
+def centroid_tree(mesh) -> tuple[cKDTree, np.ndarray]:
+    """A k-d tree of the element centroids ``(n_el, 2)`` (periodic on a :class:`PeriodicMesh`, whose
+    centroids lie in the box) and the centroids themselves."""
+    centroids = mesh.centroids()
+    box = np.array([mesh.lx, mesh.ly]) if isinstance(mesh, PeriodicMesh) else None
+    return cKDTree(centroids, boxsize=box), centroids
+
+
+def near_pairs(mesh, radius: float, tree=None) -> tuple[np.ndarray, np.ndarray]:
     """CSR lists of the elements within ``radius`` of each element (centroid distance, nearest
     periodic image on a :class:`PeriodicMesh`, the element itself included, sorted):
-    ``(offsets (n_el + 1,) int64, indices (pairs,) int32)``."""
-    centroids = mesh.centroids()
-    if isinstance(mesh, PeriodicMesh):
-        box = np.array([mesh.lx, mesh.ly])
-        tree = cKDTree(np.mod(centroids, box), boxsize=box)
-    else:
-        tree = cKDTree(centroids)
+    ``(offsets (n_el + 1,) int64, indices (pairs,) int32)``. ``tree``: :func:`centroid_tree`'s
+    result, if already built."""
+    tree, centroids = centroid_tree(mesh) if tree is None else tree
     lists = tree.query_ball_point(centroids, r=radius, return_sorted=True)
     counts = np.fromiter((len(items) for items in lists), dtype=np.int64, count=len(lists))
     offsets = np.concatenate([[0], np.cumsum(counts)])
@@ -145,18 +149,15 @@ class NearFieldResponse:
         self.max_sparse = int(max_sparse)
         self.radius = float(radius)
         mesh = exact.problem.mesh
-        self.offsets, self.indices = near_pairs(mesh, self.radius)
+        tree = centroid_tree(mesh)
+        self.offsets, self.indices = near_pairs(mesh, self.radius, tree)
         n_modes = exact.modes.shape[0]
         self.values = np.zeros((self.indices.size, n_modes, 3), dtype=np.float32)
         self.computed = np.zeros(mesh.n_el, dtype=bool)
         per_block = max(exact.block_rhs // n_modes, 1)
         self._scratch = np.empty((per_block, n_modes, 3 * mesh.n_el), dtype=np.float32)
-        centroids = mesh.centroids()
-        box = np.array([mesh.lx, mesh.ly]) if isinstance(mesh, PeriodicMesh) else None
-        tree = cKDTree(np.mod(centroids, box) if box is not None else centroids, boxsize=box)
         neighbours = min(2 * per_block, mesh.n_el)
-        self._nearest = tree.query(centroids if box is None else np.mod(centroids, box),
-                                   k=neighbours)[1].reshape(mesh.n_el, -1)  # self first
+        self._nearest = tree[0].query(tree[1], k=neighbours)[1].reshape(mesh.n_el, -1)
         self.sparse_flush = sparse_flush_fits(exact.column_bytes, mesh.n_el)
         self.flushes = 0
 

@@ -20,3 +20,11 @@ angle_rad = st.floats(min_value=-3.2, max_value=3.2, allow_nan=False)
 radius = st.floats(min_value=0.05, max_value=50.0, allow_nan=False)
 amplitude = st.floats(min_value=-2.0, max_value=2.0, allow_nan=False)
 area = st.floats(min_value=1e-3, max_value=10.0, allow_nan=False)
+
+#: A small trigonometric polynomial in two angles: terms ``(coefficient, k1, k2, kind)`` meaning
+#: ``coefficient * f(k1 x) * g(k2 y)`` with ``f, g`` cos or sin by ``kind`` (0-3); coefficients are
+#: small integers (exact arithmetic), harmonics up to 4 in the first angle and 2 in the second.
+trig_polynomial_terms = st.lists(
+    st.tuples(st.integers(-3, 3).filter(bool), st.integers(-4, 4), st.integers(-2, 2),
+              st.integers(0, 3)),
+    min_size=1, max_size=4)

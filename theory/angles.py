@@ -20,8 +20,8 @@ from functools import lru_cache
 import sympy as sp
 
 from mcepm.theory.arguments import phi_radians, require_finite
-from mcepm.theory.eshelby_fourier import trig_equal
 from mcepm.theory.fourier_inverse import harmonic_coefficients
+from mcepm.theory.trig_algebra import angle_symbols, fourier_form, trig_equal
 from mcepm.theory.memo import derived_once
 from mcepm.theory.symbols import alpha, area, dilatancy, eps_star, phi, r, shear_amplitude, theta
 from mcepm.theory.yield_function import far_field_yield_perturbation, slip_line_yield_perturbation
@@ -33,7 +33,9 @@ _p_mean, _tau = sp.symbols("p_m tau", positive=True)
 
 
 def _with_s(expr):
-    return sp.simplify(expr.subs(dilatancy, _s - sp.sin(phi)))
+    """``expr`` with ``d = s - sin(phi)``, in its canonical Fourier form (``phi`` cancels)."""
+    expr = expr.subs(dilatancy, _s - sp.sin(phi))
+    return fourier_form(expr, angle_symbols(expr))
 
 
 @lru_cache(maxsize=None)

@@ -60,7 +60,7 @@ def _inverse_transform_step() -> DerivationStep:
 
 def _far_field_step() -> DerivationStep:
     names = ("dp", "dsigma", "dsigma_xy")
-    results = {f"shear {n}": sp.simplify(sp.fu(e)) for n, e in zip(names, far_field.shear_far_field(psi))}
+    results = {f"shear {n}": e for n, e in zip(names, far_field.shear_far_field(psi))}
     results.update({f"dilation {n}": e for n, e in zip(names, far_field.dilation_far_field())})
     return DerivationStep("Real-space far field r >> a (exact prefactor; the paper drops 1/pi)",
                           results, far_field.check_far_field())
@@ -71,15 +71,14 @@ def _yield_step() -> DerivationStep:
         "Yield-function perturbation delta f_y (eq. for delta f_y)",
         {"delta f_y (linear, background axis omega)": yield_function.yield_perturbation_linear(),
          "delta f_y far field, aligned, with dilation d":
-             sp.simplify(sp.fu(yield_function.far_field_yield_perturbation(0, 0)))},
+             yield_function.far_field_yield_perturbation(0, 0)},
         yield_function.check_yield_function())
 
 
 def _slip_line_step() -> DerivationStep:
     names = ("dp", "dsigma", "dsigma_xy")
     return DerivationStep("Slip-line response (eq:effSource -> eq:pressSigma)",
-                          {f"line {n}": sp.simplify(sp.fu(e))
-                           for n, e in zip(names, slip_line.line_response())},
+                          {f"line {n}": e for n, e in zip(names, slip_line.line_response())},
                           slip_line.check_slip_line())
 
 
@@ -125,7 +124,8 @@ STEPS: tuple[Callable[[], DerivationStep], ...] = (
 
 @derived_once
 def derivation_chain() -> list[DerivationStep]:
-    """Run every step of the derivation (tens of seconds of sympy, once per process: later calls
+    """Run every step of the derivation (seconds of sympy, ``benchmarks/bench_derive.py``; once
+    per process: later calls
     get a copy of the list, e.g. ``mcepm theory derive --latex`` after a plain ``derive``) and
     return them in order."""
     return [build() for build in STEPS]

@@ -22,6 +22,7 @@ import sympy as sp
 
 from mcepm.theory.memo import derived_once
 from mcepm.theory.oseen import hooke_q, oseen_tensor, strain_q
+from mcepm.theory.trig_algebra import angle_symbols, fourier_form, trig_equal
 from mcepm.theory.symbols import K, area, eps_star, eps_v, lam, mu, psi, q, q_x, q_y, theta_q
 
 
@@ -33,7 +34,8 @@ def shear_eigenstrain(angle=psi) -> sp.Matrix:
     -cos 2angle]]``.
     """
     rotation = sp.Matrix([[sp.cos(angle), -sp.sin(angle)], [sp.sin(angle), sp.cos(angle)]])
-    return sp.simplify(eps_star * rotation * sp.diag(1, -1) * rotation.T)
+    return (eps_star * rotation * sp.diag(1, -1) * rotation.T).applyfunc(
+        lambda e: fourier_form(e, angle_symbols(e)))
 
 
 def dilation_eigenstrain() -> sp.Matrix:
@@ -45,12 +47,12 @@ def effective_force_q(eigenstrain: sp.Matrix) -> sp.Matrix:
     """eq:effectiveFourier: ``f_hat_b = -i q_a (C:eps0)_ab area`` in polar ``q`` (2x1)."""
     q_vec = q * sp.Matrix([sp.cos(theta_q), sp.sin(theta_q)])
     stress_of_eigenstrain = hooke_q(eigenstrain).subs(lam, K - mu)
-    return sp.simplify(-sp.I * (q_vec.T * stress_of_eigenstrain).T * area)
+    return -sp.I * (q_vec.T * stress_of_eigenstrain).T * area
 
 
 def displacement_q(eigenstrain: sp.Matrix) -> sp.Matrix:
     """eq:displacement: ``u_hat = O f_hat`` (2x1), with ``O`` from :func:`oseen.oseen_tensor`."""
-    return sp.simplify(oseen_tensor() * effective_force_q(eigenstrain))
+    return (oseen_tensor() * effective_force_q(eigenstrain)).applyfunc(sp.cancel)
 
 
 def stress_invariants(stress: sp.Matrix) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
@@ -61,13 +63,15 @@ def stress_invariants(stress: sp.Matrix) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
 def stress_fields_q(eigenstrain: sp.Matrix) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
     """q-space stress perturbation ``(dp_hat, dsigma_hat, dsigma_xy_hat)`` of ``C:eps(u_hat)``.
 
-    Functions of ``theta_q`` only; the strain ``eps(u)`` is eq:strain with ``q_a = q qhat_a``.
+    Functions of ``theta_q`` only (and of the eigenstrain's angles), in the canonical real Fourier
+    form of :func:`mcepm.theory.trig_algebra.fourier_form`; the strain ``eps(u)`` is eq:strain
+    with ``q_a = q qhat_a``.
     """
     u_hat = displacement_q(eigenstrain)
     cartesian = {q_x: q * sp.cos(theta_q), q_y: q * sp.sin(theta_q)}
     strain = strain_q(u_hat).subs(cartesian)
     stress = hooke_q(strain).subs(lam, K - mu)
-    return tuple(sp.simplify(sp.trigsimp(sp.expand_trig(c))) for c in stress_invariants(stress))
+    return tuple(fourier_form(c, angle_symbols(c)) for c in stress_invariants(stress))
 
 
 @lru_cache(maxsize=None)
@@ -99,12 +103,6 @@ def appendix_dilation_fields_q() -> tuple[sp.Expr, sp.Expr]:
     ``p_bar = -K eps_v area / (1 + mu/K)``, ``sigma_bar = mu eps_v area cos 2theta_q / (1 + mu/K)``.
     """
     return (-K * eps_v * area / (1 + mu / K), mu * eps_v * area * sp.cos(2 * theta_q) / (1 + mu / K))
-
-
-def trig_equal(a, b) -> bool:
-    """True when ``a - b`` simplifies to zero (expanded over multiple angles first)."""
-    difference = sp.expand(sp.expand_trig(sp.sympify(a) - sp.sympify(b)))
-    return sp.simplify(sp.trigsimp(difference)) == 0
 
 
 @derived_once

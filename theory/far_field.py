@@ -21,10 +21,11 @@ from functools import lru_cache
 
 import sympy as sp
 
-from mcepm.theory.eshelby_fourier import dilation_fields_q, shear_fields_q, trig_equal
+from mcepm.theory.eshelby_fourier import dilation_fields_q, shear_fields_q
 from mcepm.theory.fourier_inverse import far_field_from_q
 from mcepm.theory.memo import derived_once
 from mcepm.theory.symbols import K, area, eps_v, mu, psi, r, shear_amplitude, theta
+from mcepm.theory.trig_algebra import trig_equal
 
 
 @lru_cache(maxsize=None)

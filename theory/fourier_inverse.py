@@ -28,10 +28,13 @@ import sympy as sp
 
 from mcepm.theory.memo import derived_once
 from mcepm.theory.symbols import r, theta, theta_q
+from mcepm.theory.trig_algebra import angle_symbols, fourier_form, trig_zero
 
 _t = sp.Symbol("t", positive=True)
 _s = sp.Symbol("s", positive=True)
 _x = sp.Symbol("x", positive=True)
+#: The symbolic order of :func:`bessel_laplace_transform`.
+ORDER = sp.Symbol("nu", integer=True, nonnegative=True)
 
 
 def angular_integral(n: int) -> sp.Expr:
@@ -43,18 +46,35 @@ def angular_integral(n: int) -> sp.Expr:
     """
     total = sp.Integer(0)
     for m in range(-abs(n) - 2, abs(n) + 3):
-        orthogonality = sp.integrate(sp.exp(sp.I * (n + m) * theta_q), (theta_q, 0, 2 * sp.pi))
-        total += sp.I**m * sp.besselj(m, _x) * sp.exp(-sp.I * m * theta) * orthogonality
+        total += (sp.I**m * sp.besselj(m, _x) * sp.exp(-sp.I * m * theta)
+                  * orthogonality_integral(n + m))
     return total
 
 
 @lru_cache(maxsize=None)
+def orthogonality_integral(k: int) -> sp.Expr:
+    """``int_0^{2 pi} e^{i k theta_q} d theta_q`` (``2 pi`` for ``k = 0``, else 0), by sympy."""
+    return sp.integrate(sp.exp(sp.I * k * theta_q), (theta_q, 0, 2 * sp.pi))
+
+
+@lru_cache(maxsize=None)
+def bessel_laplace_transform() -> sp.Expr:
+    """``int_0^oo e^{-s t} J_nu(t) dt`` for an integer order ``nu >= 0`` (sympy's Laplace
+    transform, in the symbol :data:`ORDER`): ``1 / ((s + sqrt(s^2 + 1))^nu sqrt(s^2 + 1))``."""
+    return sp.laplace_transform(sp.besselj(ORDER, _t), _t, _s, noconds=True)
+
+
+@lru_cache(maxsize=None)
 def regularised_hankel(n: int) -> sp.Expr:
-    """Step 2: ``lim_{s->0+} int_0^oo e^{-s t} J_n(t) t dt`` (equals ``n`` for integer ``n >= 0``)."""
+    """Step 2: ``lim_{s->0+} int_0^oo e^{-s t} J_n(t) t dt`` (equals ``n`` for integer ``n >= 0``).
+
+    The Laplace transform of ``t J_n(t)`` is ``-d/ds`` of that of ``J_n`` (derived once for a
+    symbolic order, :func:`bessel_laplace_transform`); the Abel limit ``s -> 0+`` is taken per
+    ``n``."""
     if n < 0:
         raise ValueError(f"order n must be >= 0 (use J_-n = (-1)^n J_n), got {n}")
-    laplace = sp.integrate(sp.exp(-_s * _t) * sp.besselj(n, _t) * _t, (_t, 0, sp.oo), conds="none")
-    return sp.simplify(sp.limit(laplace, _s, 0, "+"))
+    laplace = -sp.diff(bessel_laplace_transform(), _s).subs(ORDER, n)
+    return sp.limit(laplace, _s, 0, "+")
 
 
 @lru_cache(maxsize=None)
@@ -65,10 +85,10 @@ def harmonic_transform(n: int) -> sp.Expr:
     ``c_n J_|n|(q r)`` (step 1), so the result is ``c_n R_|n| / ((2 pi)^2 r^2)`` with ``R`` the
     regularised radial integral of step 2. Returns ``|n| i^|n| e^{i n theta} / (2 pi r^2)`` (``n i^n ...`` for ``n >= 0``), derived.
     """
-    bessel_coefficient = sp.simplify(angular_integral(n) / sp.besselj(abs(n), _x))
+    bessel_coefficient = sp.cancel(angular_integral(n) / sp.besselj(abs(n), _x))
     if bessel_coefficient.has(_x):
         raise ArithmeticError(f"angular integral of harmonic {n} is not proportional to J_{abs(n)}")
-    return sp.simplify(bessel_coefficient * regularised_hankel(abs(n)) / ((2 * sp.pi) ** 2 * r**2))
+    return sp.powsimp(bessel_coefficient * regularised_hankel(abs(n)) / ((2 * sp.pi) ** 2 * r**2))
 
 
 def harmonic_coefficients(expr, variable=theta_q) -> dict[int, sp.Expr]:
@@ -110,11 +130,12 @@ def far_field_from_q(expr) -> sp.Expr:
     """Real-space far field (``r > 0``) of a degree-0 q-space field ``expr(theta_q)``.
 
     Applies :func:`harmonic_transform` to each harmonic; the ``n = 0`` part maps to zero (it is a
-    delta function at the origin). Returns a real trigonometric expression in ``theta`` over ``r^2``.
+    delta function at the origin). Returns a real trigonometric expression in ``theta`` over ``r^2``
+    (the canonical form of :func:`mcepm.theory.trig_algebra.fourier_form`).
     """
     result = sum((c * harmonic_transform(n) for n, c in harmonic_coefficients(expr).items()),
                  sp.Integer(0))
-    return sp.simplify(sp.trigsimp(sp.expand_complex(sp.expand(result)).rewrite(sp.cos)))
+    return fourier_form(result, angle_symbols(result))
 
 
 @derived_once
@@ -123,8 +144,8 @@ def check_fourier_inverse() -> dict[str, bool]:
     harmonics used by the Eshelby fields (``cos 2theta_q -> -cos 2theta/(pi r^2)``,
     ``cos 4theta_q -> 2 cos 4theta/(pi r^2)``)."""
     harmonics = all(
-        sp.simplify(harmonic_transform(n) - n * sp.I**n * sp.exp(sp.I * n * theta) / (2 * sp.pi * r**2))
-        == 0 for n in range(0, 5))
-    cos2 = sp.simplify(far_field_from_q(sp.cos(2 * theta_q)) + sp.cos(2 * theta) / (sp.pi * r**2)) == 0
-    cos4 = sp.simplify(far_field_from_q(sp.cos(4 * theta_q)) - 2 * sp.cos(4 * theta) / (sp.pi * r**2)) == 0
+        trig_zero(harmonic_transform(n) - n * sp.I**n * sp.exp(sp.I * n * theta) / (2 * sp.pi * r**2))
+        for n in range(0, 5))
+    cos2 = trig_zero(far_field_from_q(sp.cos(2 * theta_q)) + sp.cos(2 * theta) / (sp.pi * r**2))
+    cos4 = trig_zero(far_field_from_q(sp.cos(4 * theta_q)) - 2 * sp.cos(4 * theta) / (sp.pi * r**2))
     return {"harmonic_transform_n0_to_n4": harmonics, "cos2_harmonic": cos2, "cos4_harmonic": cos4}

@@ -43,16 +43,17 @@ import sympy as sp
 from scipy.optimize import brentq
 
 from mcepm.theory.arguments import phi_radians, require_finite
-from mcepm.theory.eshelby_fourier import trig_equal
 from mcepm.theory.memo import derived_once
 from mcepm.theory.symbols import (
     alpha, area, dilatancy, eps_star, phi, psi, shear_amplitude)
+from mcepm.theory.trig_algebra import angle_symbols, fourier_form, trig_equal, trig_zero
 from mcepm.theory.yield_function import slip_line_yield_perturbation
 
 
 def _profile(shear_axis, background_axis) -> sp.Expr:
     delta_f = slip_line_yield_perturbation(background_axis, shear_axis)
-    profile = sp.expand(sp.simplify(delta_f / (shear_amplitude * area)))
+    scaled = delta_f / (shear_amplitude * area)
+    profile = fourier_form(scaled, [a for a in angle_symbols(scaled) if a != phi])
     if profile.has(area, eps_star):
         raise ArithmeticError(f"slip-line delta f_y does not scale with A a^2: {profile}")
     return profile
@@ -77,12 +78,11 @@ def check_misaligned_band() -> dict[str, bool]:
     """The derived profile equals the closed form up to an ``alpha``-independent term; it is the
     aligned profile at ``psi = 0``; a background rotated with the line rotates the profile."""
     profile = misaligned_line_profile()
-    difference = sp.simplify(sp.expand_trig(sp.diff(profile - misaligned_profile_closed_form(),
-                                                    alpha)))
+    difference = sp.diff(profile - misaligned_profile_closed_form(), alpha)
     aligned = _profile(0, 0)
     co_rotated = _profile(psi, psi)
     return {
-        "profile_matches_closed_form": difference == 0,
+        "profile_matches_closed_form": trig_zero(difference),
         "psi_zero_is_the_aligned_slip_line": trig_equal(profile.subs(psi, 0), aligned),
         "co_rotated_background_shifts_alpha_by_psi": trig_equal(
             sp.diff(co_rotated, alpha), sp.diff(aligned.subs(alpha, alpha - psi), alpha)),

@@ -20,6 +20,7 @@ import sympy as sp
 
 from mcepm.theory.memo import derived_once
 from mcepm.theory.symbols import K, lam, mu, q, q_x, q_y, theta_q
+from mcepm.theory.trig_algebra import fourier_form, trig_zero
 
 _u_x, _u_y = sp.symbols("u_x u_y")
 
@@ -60,11 +61,12 @@ def inverse_oseen_closed_form() -> sp.Matrix:
 
 
 def to_polar(expr):
-    """Substitute ``q_x = q cos(theta_q)``, ``q_y = q sin(theta_q)`` and simplify (elementwise)."""
+    """Substitute ``q_x = q cos(theta_q)``, ``q_y = q sin(theta_q)``; the canonical Fourier form
+    in ``theta_q`` (:func:`mcepm.theory.trig_algebra.fourier_form`, elementwise)."""
     sub = {q_x: q * sp.cos(theta_q), q_y: q * sp.sin(theta_q)}
     if isinstance(expr, sp.MatrixBase):
-        return expr.subs(sub).applyfunc(lambda e: sp.simplify(sp.trigsimp(e)))
-    return sp.simplify(sp.trigsimp(sp.sympify(expr).subs(sub)))
+        return expr.subs(sub).applyfunc(lambda e: fourier_form(e, (theta_q,)))
+    return fourier_form(sp.sympify(expr).subs(sub), (theta_q,))
 
 
 @lru_cache(maxsize=None)
@@ -84,8 +86,9 @@ def oseen_closed_form() -> sp.Matrix:
 
 
 def is_zero_matrix(matrix: sp.Matrix) -> bool:
-    """True when every entry of ``matrix`` simplifies to zero."""
-    return all(sp.simplify(sp.trigsimp(sp.expand(e))) == 0 for e in matrix)
+    """True when every entry of ``matrix`` is identically zero
+    (:func:`mcepm.theory.trig_algebra.trig_zero`)."""
+    return all(trig_zero(e) for e in matrix)
 
 
 @derived_once

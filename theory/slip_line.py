@@ -18,9 +18,10 @@ from functools import lru_cache
 
 import sympy as sp
 
-from mcepm.theory.eshelby_fourier import dilation_fields_q, shear_fields_q, trig_equal
+from mcepm.theory.eshelby_fourier import dilation_fields_q, shear_fields_q
 from mcepm.theory.memo import derived_once
 from mcepm.theory.symbols import K, alpha, area, eps_star, eps_v, mu, shear_amplitude, theta_q
+from mcepm.theory.trig_algebra import angle_symbols, fourier_form, trig_equal
 
 _s = sp.Symbol("s", real=True)
 _k = sp.Symbol("k", real=True)
@@ -53,7 +54,8 @@ def line_response(shear_axis=0) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
     (eq:pressSigma).
     """
     kernels = [s + v for s, v in zip(shear_fields_q(shear_axis), dilation_fields_q())]
-    return tuple(sp.simplify(g.subs(theta_q, alpha + sp.pi / 2)) for g in kernels)
+    return tuple(fourier_form(e, angle_symbols(e))
+                 for e in (g.subs(theta_q, alpha + sp.pi / 2) for g in kernels))
 
 
 def paper_line_response() -> tuple[sp.Expr, sp.Expr]:
@@ -73,7 +75,7 @@ def check_slip_line() -> dict[str, bool]:
     dp_line, dsigma_line, _ = line_response()
     dp_paper, dsigma_paper = paper_line_response()
     shear_only = {eps_v: 0}
-    dilation_sigma = sp.simplify(dsigma_line - dsigma_line.subs(shear_only))
+    dilation_sigma = dsigma_line - dsigma_line.subs(shear_only)
     return {
         "line_fourier_is_2pi_delta": line_fourier["weight"] == 2 * sp.pi
         and line_fourier["limit_off_zero"] == 0,

@@ -14,10 +14,10 @@ from functools import lru_cache
 
 import sympy as sp
 
-from mcepm.theory.eshelby_fourier import trig_equal
 from mcepm.theory.far_field import dilation_far_field, shear_far_field
 from mcepm.theory.memo import derived_once
 from mcepm.theory.slip_line import line_response
+from mcepm.theory.trig_algebra import angle_symbols, fourier_form, trig_equal, trig_zero
 from mcepm.theory.symbols import (
     area, cohesion, dilatancy, eps_star, eps_v, omega, p, phi, psi, r, shear_amplitude, sigma,
     sigma_xy, tau_background, theta)
@@ -30,6 +30,7 @@ def yield_function(pressure=p, shear=sigma, shear_xy=sigma_xy) -> sp.Expr:
     return sp.sqrt(shear**2 + shear_xy**2) - (pressure * sp.sin(phi) + cohesion * sp.cos(phi))
 
 
+@lru_cache(maxsize=None)
 def yield_perturbation_linear(background_axis=omega) -> sp.Expr:
     """First-order ``delta f_y`` in the symbols ``delta_p, delta_sigma, delta_sigma_xy``.
 
@@ -40,7 +41,7 @@ def yield_perturbation_linear(background_axis=omega) -> sp.Expr:
     f = yield_function()
     gradient = [sp.diff(f, variable).subs(background) for variable in (p, sigma, sigma_xy)]
     linear = gradient[0] * _dp + gradient[1] * _dsigma + gradient[2] * _dsigma_xy
-    return sp.simplify(linear)
+    return fourier_form(linear, angle_symbols(linear))
 
 
 @lru_cache(maxsize=None)
@@ -50,7 +51,8 @@ def far_field_yield_perturbation(background_axis=omega, shear_axis=psi) -> sp.Ex
     dilation = dilation_far_field()
     total = [(s + v).subs(eps_v, 2 * dilatancy * eps_star) for s, v in zip(shear, dilation)]
     linear = yield_perturbation_linear(background_axis)
-    return sp.simplify(linear.subs({_dp: total[0], _dsigma: total[1], _dsigma_xy: total[2]}))
+    field = linear.subs({_dp: total[0], _dsigma: total[1], _dsigma_xy: total[2]})
+    return fourier_form(field, [a for a in angle_symbols(field) if a != phi])  # sin(phi) opaque
 
 
 @lru_cache(maxsize=None)
@@ -77,7 +79,7 @@ def check_yield_function() -> dict[str, bool]:
     aligned = far_field_yield_perturbation(0, 0)
     return {
         "linear_aligned_is_dsigma_minus_sinphi_dp":
-            sp.simplify(aligned_linear - (_dsigma - sp.sin(phi) * _dp)) == 0,
+            trig_zero(aligned_linear - (_dsigma - sp.sin(phi) * _dp)),
         "far_field_aligned_closed_form": trig_equal(aligned, far_field_yield_perturbation_closed_form()),
         "rotated_background_is_rotated_field": trig_equal(rotated, aligned.subs(theta, theta - omega)),
     }

@@ -22,25 +22,45 @@ def _is_mcepm_checkout(folder: Path) -> bool:
     return pyproject.is_file() and 'name = "mcepm"' in pyproject.read_text(errors="replace")
 
 
-def git_revision() -> str:
-    """Commit of the mcepm checkout the code runs from (``+dirty`` if modified), or ``"unknown"``.
+def _checkout_revision(start: Path) -> str | None:
+    """Commit (``+dirty`` if tracked files differ) of the mcepm git checkout containing ``start``,
+    or None when ``start`` is not inside one (or git is missing)."""
+    try:
+        top = subprocess.run(["git", "rev-parse", "--show-toplevel"], cwd=start, text=True,
+                             capture_output=True, timeout=10, check=True).stdout.strip()
+        if not _is_mcepm_checkout(Path(top)):
+            return None
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=top, text=True,
+                                capture_output=True, timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=top,
+                               text=True, capture_output=True, timeout=10, check=True).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return commit + ("+dirty" if dirty.strip() else "")
 
-    Looks in the folder of this module (editable installs) and then the current folder (a
-    non-editable install run from its checkout, as CI does); only a checkout of mcepm counts.
+
+def _recorded_revision() -> str | None:
+    """The commit recorded by the build of an installed copy (``build_revision.txt``, written by
+    ``setup.py``'s build hook), or None."""
+    try:
+        recorded = Path(__file__).with_name("build_revision.txt").read_text().strip()
+    except OSError:
+        return None
+    return recorded if recorded and recorded != "unknown" else None
+
+
+def git_revision() -> str:
+    """Commit of the mcepm code that runs (``+dirty`` if modified), or ``"unknown"``.
+
+    Looks in the folder of this module (editable installs), then at the commit a built copy
+    recorded (a non-editable install, run from anywhere), then in the current folder (an install
+    whose build could not see git, run from its checkout); only a checkout of mcepm counts.
     """
-    for start in (Path(__file__).resolve().parent, Path.cwd()):
-        try:
-            top = subprocess.run(["git", "rev-parse", "--show-toplevel"], cwd=start, text=True,
-                                 capture_output=True, timeout=10, check=True).stdout.strip()
-            if not _is_mcepm_checkout(Path(top)):
-                continue
-            commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=top, text=True,
-                                    capture_output=True, timeout=10, check=True).stdout.strip()
-            dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=top,
-                                   text=True, capture_output=True, timeout=10, check=True).stdout
-        except (OSError, subprocess.SubprocessError):
-            continue
-        return commit + ("+dirty" if dirty.strip() else "")
+    for source in (lambda: _checkout_revision(Path(__file__).resolve().parent),
+                   _recorded_revision, lambda: _checkout_revision(Path.cwd())):
+        revision = source()
+        if revision is not None:
+            return revision
     return "unknown"
 
 

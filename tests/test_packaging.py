@@ -42,3 +42,32 @@ def test_the_top_level_package_is_the_notebook_api():
     assert mcepm.__version__ == declared
     assert {"preset", "run", "load", "Run"} <= set(mcepm.__all__)
     assert callable(mcepm.run) and mcepm.Run.__module__ == "mcepm.runs"
+
+
+def test_a_built_copy_records_the_commit_it_was_built_from(tmp_path):
+    import subprocess
+    import sys
+    import zipfile
+
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, text=True, capture_output=True)
+    if commit.returncode != 0:
+        pytest.skip("not a git checkout")
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps",
+                    "-q", "-w", str(tmp_path), str(ROOT)], check=True, capture_output=True)
+    (wheel,) = tmp_path.glob("mcepm-*.whl")
+    with zipfile.ZipFile(wheel) as archive:
+        recorded = archive.read("mcepm/common/build_revision.txt").decode().strip()
+    assert recorded.removesuffix("+dirty") == commit.stdout.strip()
+
+
+def test_git_revision_prefers_the_checkout_then_the_recorded_build(monkeypatch):
+    import importlib
+
+    provenance = importlib.import_module("mcepm.common.provenance")  # the module, not the function
+    monkeypatch.setattr(provenance, "_checkout_revision", lambda start: None)
+    monkeypatch.setattr(provenance, "_recorded_revision", lambda: "0123abc")
+    assert provenance.git_revision() == "0123abc"
+    monkeypatch.setattr(provenance, "_recorded_revision", lambda: None)
+    assert provenance.git_revision() == "unknown"
+    monkeypatch.setattr(provenance, "_checkout_revision", lambda start: "fedcba9")
+    assert provenance.git_revision() == "fedcba9"

@@ -28,7 +28,8 @@ import sympy as sp
 
 from mcepm.theory.memo import derived_once
 from mcepm.theory.symbols import r, theta, theta_q
-from mcepm.theory.trig_algebra import angle_symbols, fourier_form, trig_zero
+from mcepm.theory.trig_algebra import (
+    angle_symbols, canonical_coefficient, fourier_form, trig_zero)
 
 _t = sp.Symbol("t", positive=True)
 _s = sp.Symbol("s", positive=True)
@@ -101,7 +102,7 @@ def harmonic_coefficients(expr, variable=theta_q) -> dict[int, sp.Expr]:
 
     def to_power_of_z(exponential):
         argument = sp.expand(exponential.args[0])
-        n = sp.simplify(argument.coeff(variable) / sp.I)
+        n = sp.cancel(argument.coeff(variable) / sp.I)
         if not n.is_integer:
             raise ValueError(f"non-integer harmonic {n} of {variable} in {expr}")
         return z**n * sp.exp(sp.expand(argument - sp.I * n * variable))
@@ -120,7 +121,7 @@ def harmonic_coefficients(expr, variable=theta_q) -> dict[int, sp.Expr]:
     ((z_power,), denominator_coefficient), = denominator_poly.terms()
     coefficients = {}
     for (power,), coefficient in sp.Poly(numerator, z).terms():
-        coefficient = sp.simplify(coefficient / denominator_coefficient)
+        coefficient = canonical_coefficient(coefficient / denominator_coefficient)
         if coefficient != 0:
             coefficients[power - z_power] = coefficient
     return coefficients

@@ -2,8 +2,8 @@
 
 Every field of the derivation chain is a trigonometric polynomial in a few angles (``theta``,
 ``theta_q``, ``psi``, ``alpha``, ``omega``) whose coefficients are rational functions of the other
-symbols (moduli, amplitudes, ``sin(phi)``, ...). Substituting ``z_x = exp(i x / L_x)`` for each angle
-``x`` (``L_x`` the common denominator of its multiples) turns such an expression into a rational
+symbols (moduli, amplitudes, ``sin(phi)``, ...). Substituting ``z_x = exp(i x / L_x)`` for each
+angle ``x`` (``L_x`` the common denominator of its multiples) turns such an expression into a rational
 function of the ``z``'s, which polynomial arithmetic handles exactly and fast. Two uses:
 
 * :func:`trig_zero` - is an expression identically zero? ``together`` + ``expand`` of the numerator
@@ -116,8 +116,9 @@ def trig_equal(a, b) -> bool:
     return trig_zero(sp.sympify(a) - sp.sympify(b))
 
 
-def _coefficient(expr: sp.Expr) -> sp.Expr:
-    """A real coefficient in its factored form (``I`` cancelled)."""
+def canonical_coefficient(expr: sp.Expr) -> sp.Expr:
+    """A coefficient (no angle inside) in its cancelled, factored form (``I`` cancelled where
+    it can be)."""
     expr = sp.cancel(sp.expand(expr))
     return sp.factor(expr) if expr != 0 else sp.Integer(0)
 
@@ -133,7 +134,7 @@ def fourier_form(expr, angles) -> sp.Expr:
     angles = tuple(angles)
     expr = sp.sympify(expr)
     if not angles or not expr.has(*angles):
-        return _coefficient(expr)
+        return canonical_coefficient(expr)
     rational, z = _laurent_or_none(expr, angles)
     if rational is None:
         raise ValueError(f"not a trigonometric polynomial in {angles}: {expr}")
@@ -158,15 +159,17 @@ def fourier_form(expr, angles) -> sp.Expr:
         minus = tuple(-component for component in k)
         done |= {k, minus}
         if not any(k):
-            result += _coefficient(terms[k])
+            result += canonical_coefficient(terms[k])
             continue
         if next(component for component in k if component) < 0:
             k, minus = minus, k
         plus_coefficient, minus_coefficient = terms.get(k, 0), terms.get(minus, 0)
         argument = sum(sp.Rational(component, z[x][1]) * x for component, x in zip(k, angles))
-        result += (_coefficient(plus_coefficient + minus_coefficient) * sp.cos(argument)
-                   + _coefficient(sp.I * (plus_coefficient - minus_coefficient)) * sp.sin(argument))
+        cosine = canonical_coefficient(plus_coefficient + minus_coefficient)
+        sine = canonical_coefficient(sp.I * (plus_coefficient - minus_coefficient))
+        result += cosine * sp.cos(argument) + sine * sp.sin(argument)
     return result
 
 
-__all__ = ["angle_symbols", "to_laurent", "trig_zero", "trig_equal", "fourier_form"]
+__all__ = ["angle_symbols", "to_laurent", "trig_zero", "trig_equal", "fourier_form",
+           "canonical_coefficient"]

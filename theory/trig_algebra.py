@@ -3,8 +3,8 @@
 Every field of the derivation chain is a trigonometric polynomial in a few angles (``theta``,
 ``theta_q``, ``psi``, ``alpha``, ``omega``) whose coefficients are rational functions of the other
 symbols (moduli, amplitudes, ``sin(phi)``, ...). Substituting ``z_x = exp(i x / L_x)`` for each
-angle ``x`` (``L_x`` the common denominator of its multiples) turns such an expression into a rational
-function of the ``z``'s, which polynomial arithmetic handles exactly and fast. Two uses:
+angle ``x`` (``L_x`` the common denominator of its multiples) turns such an expression into a
+rational function of the ``z``'s, which polynomial arithmetic handles exactly and fast. Two uses:
 
 * :func:`trig_zero` - is an expression identically zero? ``together`` + ``expand`` of the numerator
   decides it exactly (a polynomial identity). It replaces ``sympy.simplify(a - b) == 0`` in the

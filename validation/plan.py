@@ -154,6 +154,9 @@ FAMILIES = {
     "theta_sh_biaxial_phi30": ("biaxial:phi30",),
     "theta_max_biaxial_phi65": ("biaxial:phi65",),
     "phi_r_biaxial": ("biaxial:phi65", "biaxial_envelope"),
+    # cos 2theta_sh / cos 2theta_max of the post-peak runs (issue 12; no runs of their own). Last,
+    # so that the other families keep their bootstrap streams (family_rng counts positions).
+    **{f"angle_consistency_{key}": (f"postpeak:{key}",) for key in ("phi65", "phi30")},
 }
 #: Families run when none are named: the periodic cell's suite. The biaxial ones are selected
 #: with ``only`` (``"biaxial"`` names all four).

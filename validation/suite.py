@@ -41,6 +41,7 @@ from mcepm.validation.plan import (
 )
 from mcepm.validation.report import Row
 from mcepm.validation.rows_angles import theta_max_rows, theta_sh_rows
+from mcepm.validation.rows_consistency import CONSISTENCY_CASES, angle_consistency_rows
 from mcepm.validation.rows_biaxial import (
     envelope_biaxial_rows,
     theta_max_biaxial_rows,
@@ -108,6 +109,12 @@ def run_suite(preset: str | SuitePreset = "quick", workdir: str | Path | None = 
         if family in families:
             runs = groups.get(f"postpeak:{case.key}", [])
             rows += theta_sh_rows(case, runs, preset, settings, family_rng(preset, family))
+    for case in POSTPEAK_CASES:
+        family = f"angle_consistency_{case.key}"
+        if case.key in CONSISTENCY_CASES and family in families:
+            runs = groups.get(f"postpeak:{case.key}", [])
+            rows += angle_consistency_rows(case, runs, preset, settings,
+                                           family_rng(preset, family))
     if "stress_strain" in families:
         rows += stress_strain_rows(groups.get("postpeak:phi65", []),
                                    family_rng(preset, "stress_strain"), preset.pressure)

@@ -65,6 +65,22 @@ def pooled_harmonic(maps: dict, r_min: float, r_max: float, *, radial_power: flo
     return harmonic_fit(np.concatenate(thetas), np.concatenate(values), kmax)
 
 
+def far_field_theta_max(analyses: Sequence[RunAnalysis],
+                        settings: AnalysisSettings = AnalysisSettings()) -> float:
+    """theta_max (degrees, loading frame) of the far-field harmonic estimator on the connected C
+    maps of the suite's window, the maps averaged per beta: the statistic of
+    :func:`theta_max_measurement` (``estimator="far_field"``) for a sample of runs. Raises
+    FitFailedError where the fit fails, KeyError for a run without the map."""
+    key = _c_key(settings, None, 0)
+    groups = group_by_beta(analyses, lambda a: a.beta_deg)
+    maps = {beta: average_maps([a.c_maps[key]["connected"] for a in group])
+            for beta, group in groups.items()}
+    h, l_min = analyses[0].geometry.h, min(analyses[0].geometry.box)
+    return pooled_harmonic(maps, settings.far_r_min_h * h, settings.far_r_max_l * l_min,
+                           radial_power=settings.far_radial_power,
+                           kmax=settings.kmax).theta_sym_deg
+
+
 def theta_max_measurement(analyses: Sequence[RunAnalysis], rng: np.random.Generator, *,
                           settings: AnalysisSettings = AnalysisSettings(),
                           estimator: str = "far_field", lag: int = 0, window=None,
@@ -153,4 +169,4 @@ def theta_max_measurement(analyses: Sequence[RunAnalysis], rng: np.random.Genera
     return AngleMeasurement(estimate, boot, per_beta, len(usable), details)
 
 
-__all__ = ["beta_profile", "pooled_harmonic", "theta_max_measurement"]
+__all__ = ["beta_profile", "far_field_theta_max", "pooled_harmonic", "theta_max_measurement"]

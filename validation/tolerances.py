@@ -24,6 +24,41 @@ THETA_MAX_TOLERANCE_DEG = 2.0
 #: (tests/test_validation_bands.py), so no bias bracket is added.
 THETA_SH_TOLERANCE_DEG = 3.0
 
+#: Paired-angle consistency (``angle_consistency_*``, issue 12): ``R = cos 2theta_sh /
+#: cos 2theta_max`` against 2. Fixed by rule, before the rows were computed (the component angles
+#: of the quick preset were already in validation/RESULTS.md; the rule has no free parameter): the
+#: statistical allowance is the theta rows' own, THETA_MAX_TOLERANCE_DEG and
+#: THETA_SH_TOLERANCE_DEG, propagated to first order through R at the theory point of the case and
+#: added in quadrature (the two estimates come from different windows of the runs); the known bias
+#: is the theta_max estimator's lobe-bias bracket propagated the same way (theta_sh's estimator has
+#: none). See :func:`angle_consistency_tolerance`.
+ANGLE_CONSISTENCY_THEORY = 2.0
+
+
+def angle_consistency_tolerance(phi_deg: float, dilatancy: float, theta_max_bias_deg: tuple,
+                                ) -> tuple[float, float, float]:
+    """``(tolerance, bias_low, bias_high)`` of ``R`` at the case ``(phi_deg, dilatancy)``, with
+    ``theta_max_bias_deg = (low, high)`` the theta_max estimator's bias bracket (degrees).
+
+    With ``s = sin(phi) + d``, ``c_max = -s/4``, ``c_sh = -s/2``:
+    ``dR/dtheta_max = 2 c_sh sin 2theta_max / c_max^2`` and ``dR/dtheta_sh = -2 sin 2theta_sh /
+    c_max`` (per radian). Raises ValueError where ``s <= 0`` (``theta_max = 45 deg``: no ratio).
+    """
+    import math
+
+    s = math.sin(math.radians(phi_deg)) + dilatancy
+    if not s > 0.0:
+        raise ValueError(f"s = sin(phi) + d must be > 0 for a cosine ratio, got {s:g}")
+    c_max, c_sh = -s / 4.0, -s / 2.0
+    sin_max, sin_sh = math.sqrt(1.0 - c_max**2), math.sqrt(1.0 - c_sh**2)
+    d_theta_max = 2.0 * c_sh * sin_max / c_max**2
+    d_theta_sh = -2.0 * sin_sh / c_max
+    tolerance = math.hypot(d_theta_max * math.radians(THETA_MAX_TOLERANCE_DEG),
+                           d_theta_sh * math.radians(THETA_SH_TOLERANCE_DEG))
+    shifts = [d_theta_max * math.radians(b) for b in theta_max_bias_deg]
+    return tolerance, min(shifts) + 0.0, max(shifts) + 0.0  # + 0.0: no signed zeros
+
+
 #: Biaxial rows (``theta_sh_biaxial_*``, ``theta_max_biaxial_phi65``), fixed in session 4 before any
 #: biaxial angle was computed: the same allowances as the periodic rows. theta_sh: +-3 deg, the
 #: statistics of a handful of samples (no box quantisation here, but several bands of both
@@ -53,6 +88,6 @@ PAPER = {"theta_max_phi65": 52.0, "theta_sh_phi65": 59.0, "phi_r": 40.0, "c_r": 
          "theta_mc": 65.0, "sigma_y_p8": 8.0, "peak_strain_p8": 1.0}
 
 
-__all__ = ["BIAXIAL_MARGIN_H", "FAR_FIELD_TOLERANCE", "PAPER", "PERSISTENCE_THRESHOLD",
+__all__ = ["ANGLE_CONSISTENCY_THEORY", "BIAXIAL_MARGIN_H", "angle_consistency_tolerance", "FAR_FIELD_TOLERANCE", "PAPER", "PERSISTENCE_THRESHOLD",
            "THETA_MAX_BIAXIAL_TOLERANCE_DEG", "THETA_MAX_TOLERANCE_DEG",
            "THETA_SH_BIAXIAL_TOLERANCE_DEG", "THETA_SH_TOLERANCE_DEG"]

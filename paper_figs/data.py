@@ -54,6 +54,7 @@ from mcepm.sim.output import RunFile, read_run
 from mcepm.sim.parameters import RunParameters, nominal_yield_strain
 from mcepm.sim.runner import parameters_hash
 from mcepm.validation.observables import AnalysisSettings
+from mcepm.validation.rows_consistency import CONSISTENCY_CASES, angle_consistency_rows
 from mcepm.validation.suite import (
     POSTPEAK_CASES,
     PREPEAK_CASES,
@@ -330,8 +331,9 @@ _ROWS: dict = {}
 def suite_angle_rows(preset: str, cache=None, *, workers: int = 2) -> dict:
     """The validation suite's angle rows (:func:`mcepm.validation.suite.theta_max_rows`,
     :func:`~mcepm.validation.suite.theta_sh_rows`) on :func:`suite_analyses`: case key ->
-    ``{"case", "theta_max": [Row, ...]}`` for the pre-peak cases and ``{"theta_sh": [Row, ...]}``
-    for the post-peak ones (merged per case key). The estimates are those of ``mcepm validate``
+    ``{"case", "theta_max": [Row, ...]}`` for the pre-peak cases, ``{"theta_sh": [Row, ...]}``
+    for the post-peak ones and ``{"consistency": [Row]}`` (``angle_consistency_<case>``) where the
+    suite has that row (merged per case key). The estimates are those of ``mcepm validate``
     (same runs, settings, code and bootstrap streams, :func:`mcepm.validation.suite.family_rng`).
     Memoised per ``(preset, cache)``."""
     key = (preset, str(cache_dir(cache).resolve()))
@@ -347,6 +349,11 @@ def suite_angle_rows(preset: str, cache=None, *, workers: int = 2) -> dict:
             rows = rows_of(case, groups.get(f"{stage}:{case.key}", []), suite, ANALYSIS, rng)
             entry = out.setdefault(case.key, {"case": case})
             entry["theta_max" if stage == "prepeak" else "theta_sh"] = rows
+    for case in POSTPEAK_CASES:  # cos 2theta_sh / cos 2theta_max of the same post-peak runs
+        if case.key in CONSISTENCY_CASES:
+            rng = family_rng(suite, f"angle_consistency_{case.key}")
+            out[case.key]["consistency"] = angle_consistency_rows(
+                case, groups.get(f"postpeak:{case.key}", []), suite, ANALYSIS, rng)
     _ROWS[key] = out
     return out
 

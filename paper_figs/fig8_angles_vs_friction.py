@@ -28,6 +28,12 @@ theta_sh at each size with its 90 % interval, its weighted 1/n extrapolation wit
 theta_inf at 1/n = 0 (:func:`mcepm.validation.finite_size.study_report`), and the biaxial sample's
 theta_sh at its two sizes (``n`` = elements across the sample width), against eq:thetaSH.
 
+Panel (d), the theory's parameter-free relation ``cos 2theta_sh = 2 cos 2theta_max`` (a line of
+slope 2, whatever phi and d; issue 12): every case with both angles (each angle from its own
+rows' runs, 90 % intervals mapped through cos 2theta; crosses: the case's theory point) and, as
+open diamonds, the paired estimates of the ``angle_consistency_*`` rows (both angles from the same
+post-peak runs).
+
 Run ``python -m mcepm.paper_figs.fig8_angles_vs_friction --out DIR [--preset quick|paper]``.
 """
 from __future__ import annotations
@@ -78,7 +84,15 @@ def reduce_rows(rows_by_case: dict) -> dict:
                 elif row.name.startswith("permanent_band"):
                     bands[row.name] = {"persistence": row.measured, "ci90": [row.ci_low, row.ci_high],
                                        "band_formed": (row.details or {}).get("band_formed")}
-    return {"points": points, "others": others, "bands": bands}
+    consistency = []
+    for key, entry in rows_by_case.items():
+        for row in entry.get("consistency", []):
+            details = row.details or {}
+            consistency.append({"row": row.name, "case": key, "ratio": row.measured,
+                                "ci": (row.ci_low, row.ci_high), "passed": row.passed,
+                                "theta_max_deg": details.get("theta_max_deg"),
+                                "theta_sh_deg": details.get("theta_sh_deg")})
+    return {"points": points, "others": others, "bands": bands, "consistency": consistency}
 
 
 def _draw_points(axis, points, x_of, jitter: float) -> None:
@@ -174,18 +188,77 @@ def _draw_finite_size(axis, finite) -> None:
     axis.legend(loc="lower center", fontsize=5.0, frameon=False)
 
 
+def _cos2(theta_deg):
+    return None if theta_deg is None else float(np.cos(2.0 * np.radians(theta_deg)))
+
+
+def _cosine_error(value, ci):
+    """Error-bar extents ``[[below], [above]]`` of ``value = cos 2theta`` for the interval ``ci``
+    of theta (degrees), or None without one."""
+    if None in ci:
+        return None
+    low, high = sorted(_cos2(theta) for theta in ci)
+    return [[max(value - low, 0.0)], [max(high - value, 0.0)]]
+
+
+def _draw_cosines(axis, points, consistency) -> None:
+    """Panel (d): cos 2theta_sh against cos 2theta_max, every case with both angles (each from
+    its own rows' runs, 90 % intervals mapped through cos 2theta), the paired estimates of the
+    angle_consistency rows (both angles from the same runs), and the theory's line of slope 2."""
+    x = np.linspace(-0.42, 0.02, 2)
+    axis.plot(x, 2.0 * x, color="0.2", lw=0.9, label=r"theory: $\cos 2\theta_{\rm sh} = "
+              r"2\cos 2\theta_{\rm max}$")
+    by_case: dict = {}
+    for point in points:
+        by_case.setdefault((point["phi_deg"], point["dilatancy"]), {})[point["kind"]] = point
+    for (phi, d), pair in sorted(by_case.items()):
+        if "theta_max" not in pair or "theta_sh" not in pair:
+            continue
+        s = np.sin(np.radians(phi)) + d
+        axis.plot(-s / 4.0, -s / 2.0, "x", color="0.35", ms=3.5, mew=0.7, zorder=4)
+        tm, ts = pair["theta_max"], pair["theta_sh"]
+        if tm["estimate"] is None or ts["estimate"] is None:
+            continue
+        cx, cy = _cos2(tm["estimate"]), _cos2(ts["estimate"])
+        xerr, yerr = _cosine_error(cx, tm["ci"]), _cosine_error(cy, ts["ci"])
+        axis.errorbar(cx, cy, xerr=xerr, yerr=yerr, fmt="o", ms=3.2, color="C4", mec="black",
+                      mew=0.4, elinewidth=0.7, capsize=1.2, zorder=5)
+        axis.annotate(rf"$\phi={phi:g}$" + (f", d={d:g}" if d else ""), (cx, cy),
+                      xytext=(3, 3), textcoords="offset points", fontsize=5.0)
+    for entry in consistency:
+        cx, cy = _cos2(entry["theta_max_deg"]), _cos2(entry["theta_sh_deg"])
+        if cx is not None and cy is not None:
+            axis.plot(cx, cy, "D", ms=3.2, mfc="none", mew=0.7, color="C1", zorder=6)
+    axis.set_xlim(-0.42, 0.02)
+    axis.set_ylim(-0.85, 0.04)
+    axis.set_xlabel(r"$\cos 2\theta_{\rm max}$")
+    axis.set_ylabel(r"$\cos 2\theta_{\rm sh}$")
+    handles = [Line2D([], [], color="0.2", lw=0.9, label=r"theory, slope 2"),
+               Line2D([], [], marker="x", ls="none", color="0.35", ms=3.5, label="theory point"),
+               Line2D([], [], marker="o", ls="none", color="C4", mec="black", mew=0.4, ms=3.2,
+                      label="rows' estimates, 90% CI"),
+               Line2D([], [], marker="D", ls="none", mfc="none", color="C1", ms=3.2, mew=0.7,
+                      label="same runs (paired)")]
+    axis.legend(handles=handles, loc="upper left", fontsize=5.0, frameon=False,
+                bbox_to_anchor=(0.0, 0.9))
+
+
 def draw(reduced: dict):
-    """(a) versus phi at d = 0, (b) versus d at phi = 65, (c) theta_sh against 1/n."""
+    """(a) versus phi at d = 0, (b) versus d at phi = 65, (c) theta_sh against 1/n, (d) cos 2theta_sh
+    against cos 2theta_max."""
     points = reduced["points"]
     others = reduced.get("others", {})
     with styled():
-        figure = new_canvas(2 * COLUMN_WIDTH_IN, 0.85 * COLUMN_WIDTH_IN)
-        grid = figure.add_gridspec(1, 3, wspace=0.3, left=0.06, right=0.99, bottom=0.15, top=0.9,
-                                   width_ratios=(1.0, 1.0, 0.8))
+        figure = new_canvas(2.4 * COLUMN_WIDTH_IN, 0.85 * COLUMN_WIDTH_IN)
+        grid = figure.add_gridspec(1, 4, wspace=0.34, left=0.05, right=0.99, bottom=0.15, top=0.9,
+                                   width_ratios=(1.0, 1.0, 0.8, 0.8))
         friction, dilatancy = figure.add_subplot(grid[0]), figure.add_subplot(grid[1])
         finite = figure.add_subplot(grid[2])
         _draw_finite_size(finite, reduced.get("finite_size"))
         panel_label(finite, "(c)")
+        cosines = figure.add_subplot(grid[3])
+        _draw_cosines(cosines, reduced["points"], reduced.get("consistency", []))
+        panel_label(cosines, "(d)")
         phi = np.linspace(0.0, 90.0, 181)
         friction.plot(phi, [theta_max(p) for p in phi], color=COLORS["theta_max"], lw=0.9,
                       label=r"theory $\theta_{\rm max}$: $\cos 2\theta = -\sin\phi/4$")
@@ -270,6 +343,12 @@ def numbers(reduced: dict) -> dict:
     return {"suite_preset": reduced["suite_preset"], "mesh_n": reduced.get("mesh_n"),
             "finite_size_theta_sh": finite_numbers,
             "points": points,
+            "angle_consistency": {c["row"]: {"ratio": _rounded(c["ratio"]),
+                                             "ci90": [_rounded(v) for v in c["ci"]],
+                                             "suite_passed": c["passed"],
+                                             "theta_max_deg": _rounded(c["theta_max_deg"]),
+                                             "theta_sh_deg": _rounded(c["theta_sh_deg"])}
+                                  for c in reduced.get("consistency", [])},
             "other_estimators": {k: {"estimate_deg": _rounded(v["estimate"]),
                                      "ci90": [_rounded(c) for c in v["ci90"]],
                                      "theory_deg": _rounded(v["theory"])}

@@ -277,3 +277,15 @@ def test_zero_lag_averages_runs_per_beta_then_betas():
     assert reduce.zero_lag(analyses, 1.4) == pytest.approx(0.5 * ((1.0 + 12.0) / 4 + 10.0))
     with pytest.raises(ValueError):
         reduce.zero_lag(analyses, 2.5)
+
+
+def test_fig8_cosine_error_bars_enclose_the_mapped_interval():
+    import math
+
+    from mcepm.paper_figs.fig8_angles_vs_friction import _cos2, _cosine_error
+
+    value = _cos2(60.0)
+    (below,), (above,) = _cosine_error(value, (58.0, 63.0))
+    assert value - below == pytest.approx(math.cos(math.radians(126.0)))  # the larger angle
+    assert value + above == pytest.approx(math.cos(math.radians(116.0)))
+    assert _cosine_error(value, (None, None)) is None

@@ -12,6 +12,12 @@ import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # annotations only (the suite's modules load when a suite runs)
+    from mcepm.validation.expected import Assessment
+    from mcepm.validation.plan import SuitePreset
+    from mcepm.validation.run_analysis import AnalysisSettings
 
 
 def suite_preset(name: str = "quick", *, samples: int | None = None,
@@ -74,10 +80,10 @@ class Report:
     """
 
     rows: tuple
-    assessment: object
-    preset: object
+    assessment: Assessment
+    preset: SuitePreset
     only: tuple | None
-    settings: object
+    settings: AnalysisSettings
     runtime_s: float
     n_runs: int
     errors: tuple

@@ -15,13 +15,24 @@ from mcepm.validation.plan import (
 )
 
 
+PUBLISHED_ORDER = [
+    "far_field", "theta_max_phi65", "theta_max_phi30", "theta_max_phi0",
+    "theta_max_phi65_dilatancy0.2", "theta_sh_phi65", "theta_sh_phi65_dilatancy0.2",
+    "theta_sh_phi30", "stress_strain", "envelope", "theta_sh_biaxial_phi65",
+    "theta_sh_biaxial_phi30", "theta_max_biaxial_phi65", "phi_r_biaxial",
+    "angle_consistency_phi65", "angle_consistency_phi30"]
+
+
 def test_biaxial_families_are_opt_in_and_named_by_one_word():
     assert set(BIAXIAL_FAMILIES) <= set(FAMILIES)
     assert not set(BIAXIAL_FAMILIES) & set(selected_families(None))
     assert selected_families(["biaxial"]) == list(BIAXIAL_FAMILIES)
     assert selected_families(["theta_sh_biaxial_phi30", "biaxial"])[0] == "theta_sh_biaxial_phi30"
-    # the periodic families keep their positions, hence their bootstrap streams
-    assert list(FAMILIES)[:len(DEFAULT_FAMILIES)] == list(DEFAULT_FAMILIES)
+    # every family keeps its position, hence its bootstrap stream (family_rng): new families are
+    # appended. The order as published (session 4: periodic, then biaxial; session 7: the
+    # consistency rows):
+    assert list(FAMILIES) == PUBLISHED_ORDER
+    assert set(DEFAULT_FAMILIES) == set(FAMILIES) - set(BIAXIAL_FAMILIES)
     assert family_rng(PRESETS["quick"], "envelope").random() == family_rng(
         PRESETS["quick"], "envelope").random()
 

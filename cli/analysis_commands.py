@@ -29,7 +29,8 @@ def register(commands) -> None:
                           help="comma-separated row families (far_field, theta_max_phi65, "
                                "theta_max_phi30, theta_max_phi0, theta_max_phi65_dilatancy0.2, "
                                "theta_sh_phi65, theta_sh_phi65_dilatancy0.2, theta_sh_phi30, "
-                               "stress_strain, envelope; opt-in: theta_sh_biaxial_phi65, "
+                               "stress_strain, envelope, angle_consistency_phi65, "
+                               "angle_consistency_phi30; opt-in: theta_sh_biaxial_phi65, "
                                "theta_sh_biaxial_phi30, theta_max_biaxial_phi65, phi_r_biaxial, "
                                "or 'biaxial' for all four)")
     validate.add_argument("--samples", type=int, default=None,
@@ -55,6 +56,19 @@ def register(commands) -> None:
                           help="register of known deviations (default: the packaged "
                                "validation/expected.toml)")
     validate.set_defaults(handler=run_validate)
+
+    calibrate = commands.add_parser(
+        "calibrate", help="reduce a calibration sweep to the table of phi_r, c_r, theta_max, "
+                          "theta_sh per local (phi, d)")
+    calibrate.add_argument("spec", type=Path, metavar="SPEC.toml",
+                           help="the sweep spec (e.g. examples/calibration.toml)")
+    calibrate.add_argument("--sweep", type=Path, required=True, metavar="DIR",
+                           help="the sweep's output folder (mcepm sweep SPEC --out DIR)")
+    calibrate.add_argument("--out", type=Path, required=True, metavar="JSON",
+                           help="where to write the table (checked writable before any work)")
+    calibrate.add_argument("--n-boot", type=int, default=400, help="bootstrap resamples")
+    calibrate.add_argument("--seed", type=int, default=0, help="seed of the bootstrap")
+    calibrate.set_defaults(handler=run_calibrate)
 
 
 def analyze_runs(paths, *, n_boot: int = 400, seed: int = 0):
@@ -82,6 +96,34 @@ def run_analyze(arguments: argparse.Namespace) -> int:
         write_json(arguments.json, rows, parameters={"runs": [str(p) for p in arguments.runs]},
                    seed=arguments.seed, extra={"runs": summaries})
         print(f"wrote {arguments.json}")
+    return 0
+
+
+def run_calibrate(arguments: argparse.Namespace) -> int:
+    """Reduce the sweep of ``arguments.spec`` (every run must be there) and write the table."""
+    from mcepm.common.atomic import check_writable
+    from mcepm.validation.calibration import calibrate, sweep_run_files, write_table
+
+    if not arguments.spec.is_file():
+        raise ValueError(f"spec: {arguments.spec} does not exist")
+    check_writable(arguments.out, name="--out")
+    paths, record = sweep_run_files(arguments.spec, arguments.sweep)
+    table = calibrate(paths, n_boot=arguments.n_boot, seed=arguments.seed, provenance=record)
+    print("phi    d     n_runs  phi_r [90%]               c_r [90%]              theta_max  "
+          "theta_sh")
+    for point in table.points:
+        def fmt(value, ci=None, digits=4):
+            if value is None:
+                return "-"
+            text = f"{value:.{digits}g}"
+            if ci is not None and None not in ci:
+                text += f" [{ci[0]:.{digits}g}, {ci[1]:.{digits}g}]"
+            return text
+        print(f"{point.phi_deg:<6g} {point.dilatancy:<5g} {point.n_runs:<7d} "
+              f"{fmt(point.phi_r_deg, point.phi_r_ci):<25s} {fmt(point.c_r, point.c_r_ci, 3):<22s} "
+              f"{fmt(point.theta_max_deg):<10s} {fmt(point.theta_sh_deg)}")
+    write_table(table, arguments.out)
+    print(f"wrote {arguments.out}")
     return 0
 
 

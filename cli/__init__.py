@@ -5,7 +5,8 @@ import argparse
 import os
 import sys
 
-from mcepm.cli import analysis_commands, figures_command, run_command, sweep_command, theory_commands
+from mcepm.cli import (
+    analysis_commands, figures_command, infer_command, run_command, sweep_command, theory_commands)
 from mcepm.common.provenance import package_version
 
 
@@ -22,6 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep_command.register(commands)
     analysis_commands.register(commands)
     figures_command.register(commands)
+    infer_command.register(commands)
     return parser
 
 

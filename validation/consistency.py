@@ -114,7 +114,8 @@ def angle_consistency_measurement(analyses: Sequence[RunAnalysis], rng: np.rando
 
     measurement = paired_ratio_measurement(usable, [a.beta_deg for a in usable], theta_max_of,
                                            theta_sh_of, rng, n_boot=n_boot, level=level)
-    details = {"theta_max_window_frac": list(settings.window_frac), "theta_sh_windows_frac": centres}
+    details = {"theta_max_window_frac": list(settings.window_frac),
+               "theta_sh_windows_frac": centres}
     return ConsistencyMeasurement(measurement.ratio, measurement.bootstrap,
                                   measurement.theta_max_deg, measurement.theta_sh_deg,
                                   measurement.per_beta, measurement.n_runs, details)

@@ -20,7 +20,7 @@ PUBLISHED_ORDER = [
     "theta_max_phi65_dilatancy0.2", "theta_sh_phi65", "theta_sh_phi65_dilatancy0.2",
     "theta_sh_phi30", "stress_strain", "envelope", "theta_sh_biaxial_phi65",
     "theta_sh_biaxial_phi30", "theta_max_biaxial_phi65", "phi_r_biaxial",
-    "angle_consistency_phi65", "angle_consistency_phi30"]
+    "angle_consistency_phi65", "angle_consistency_phi30", "inverse_roundtrip"]
 
 
 def test_biaxial_families_are_opt_in_and_named_by_one_word():

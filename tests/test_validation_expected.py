@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from mcepm.validation.expected import KnownDeviation, Register, assess, load_register
+from mcepm.validation.plan import ROUNDTRIP_CASES
 from mcepm.validation.rows_consistency import CONSISTENCY_CASES
 from mcepm.validation.plan import BIAXIAL_CASES, FAMILIES, POSTPEAK_CASES, PREPEAK_CASES, PRESETS
 from mcepm.validation.report import Row, format_table
@@ -33,7 +34,8 @@ def test_packaged_register_names_real_check_rows_presets_and_studies():
     check_rows = {f"theta_max_{c.key}" for c in PREPEAK_CASES} | {
         f"theta_sh_{c.key}" for c in POSTPEAK_CASES} | {
         f"theta_sh_biaxial_{c.key}" for c in BIAXIAL_CASES} | {"theta_max_biaxial_phi65"} | {
-        f"angle_consistency_{key}" for key in CONSISTENCY_CASES}
+        f"angle_consistency_{key}" for key in CONSISTENCY_CASES} | {
+        f"inverse_roundtrip_{c.key}" for c in ROUNDTRIP_CASES}
     assert register.entries, "the register is expected to list the theta_sh_phi65 excess"
     for entry in register.entries:
         assert entry.row in check_rows, entry.row

@@ -60,6 +60,12 @@ POSTPEAK_CASES = (Case("phi65", 65.0), Case("phi65_dilatancy0.2", 65.0, 0.2),
                   Case("phi30", 30.0))
 
 
+#: Held-out cases of ``inverse_roundtrip`` (issue 12): local (phi, d) that are not points of the
+#: calibration grid (examples/calibration.toml: phi 15-75, d 0, 0.1, 0.2, seeds 600-601); their
+#: runs use the suite's own seeds. Fixed before any of their runs.
+ROUNDTRIP_CASES = (Case("phi40_dilatancy0.05", 40.0, 0.05), Case("phi60_dilatancy0.15", 60.0, 0.15))
+
+
 #: Cases of the biaxial test (``biaxial:<case>``: p = 8, runs through the peak into the residual
 #: regime; they give theta_sh, the final band, theta_max before the peak, and with
 #: ``biaxial_envelope:p<P>`` the envelope).
@@ -157,6 +163,9 @@ FAMILIES = {
     # cos 2theta_sh / cos 2theta_max of the post-peak runs (issue 12; no runs of their own). Last,
     # so that the other families keep their bootstrap streams (family_rng counts positions).
     **{f"angle_consistency_{key}": (f"postpeak:{key}",) for key in ("phi65", "phi30")},
+    # local (phi, d) inferred from the measured angles and phi_r, against the truth (issue 12)
+    "inverse_roundtrip": tuple(f"{stage}:{c.key}" for c in ROUNDTRIP_CASES
+                               for stage in ("roundtrip", "roundtrip_envelope")),
 }
 #: Families run when none are named: the periodic cell's suite. The biaxial ones are selected
 #: with ``only`` (``"biaxial"`` names all four).
@@ -298,9 +307,24 @@ def plan_runs(preset: SuitePreset, only: Sequence[str] | None = None) -> list[Ru
             for k in range(preset.envelope_samples):
                 specs.append(RunSpec(f"envelope:p{pressure:g}",
                                      params.replace(seed=preset.seed + k)))
+    for case in ROUNDTRIP_CASES:  # the post-peak design at p, and the envelope's pressures
+        if f"roundtrip:{case.key}" in groups:
+            params = _with_strain(base.replace(**case.changes()), preset.postpeak_strain_frac)
+            seeds = iter(range(preset.seed, preset.seed + len(preset.postpeak_betas)
+                               * preset.postpeak_samples))
+            specs.extend(RunSpec(f"roundtrip:{case.key}",
+                                 params.replace(loading__beta_deg=beta, seed=next(seeds)))
+                         for beta in preset.postpeak_betas for _ in range(preset.postpeak_samples))
+        if f"roundtrip_envelope:{case.key}" in groups:
+            for pressure in preset.envelope_pressures:
+                params = _with_strain(base.replace(loading__pressure=pressure, **case.changes()),
+                                      preset.postpeak_strain_frac)
+                specs.extend(RunSpec(f"roundtrip_envelope:{case.key}",
+                                     params.replace(seed=preset.seed + k))
+                             for k in range(preset.envelope_samples))
     return specs
 
 
 __all__ = ["BIAXIAL_CASES", "BIAXIAL_FAMILIES", "Case", "DEFAULT_FAMILIES", "FAMILIES",
-           "PLAN_OWNED", "POSTPEAK_CASES", "PREPEAK_CASES", "PRESETS",
+           "PLAN_OWNED", "POSTPEAK_CASES", "PREPEAK_CASES", "PRESETS", "ROUNDTRIP_CASES",
            "RunSpec", "SuitePreset", "family_rng", "plan_runs", "selected_families"]

@@ -32,6 +32,7 @@ from mcepm.validation.plan import (
     POSTPEAK_CASES,
     PREPEAK_CASES,
     PRESETS,
+    ROUNDTRIP_CASES,
     Case,
     RunSpec,
     SuitePreset,
@@ -41,6 +42,7 @@ from mcepm.validation.plan import (
 )
 from mcepm.validation.report import Row
 from mcepm.validation.rows_angles import theta_max_rows, theta_sh_rows
+from mcepm.validation.rows_inverse import inverse_roundtrip_rows
 from mcepm.validation.rows_consistency import CONSISTENCY_CASES, angle_consistency_rows
 from mcepm.validation.rows_biaxial import (
     envelope_biaxial_rows,
@@ -115,6 +117,12 @@ def run_suite(preset: str | SuitePreset = "quick", workdir: str | Path | None = 
             runs = groups.get(f"postpeak:{case.key}", [])
             rows += angle_consistency_rows(case, runs, preset, settings,
                                            family_rng(preset, family))
+    if "inverse_roundtrip" in families:
+        for case in ROUNDTRIP_CASES:
+            rows += inverse_roundtrip_rows(case, groups.get(f"roundtrip:{case.key}", []),
+                                           groups.get(f"roundtrip_envelope:{case.key}", []),
+                                           preset, settings,
+                                           family_rng(preset, "inverse_roundtrip"))
     if "stress_strain" in families:
         rows += stress_strain_rows(groups.get("postpeak:phi65", []),
                                    family_rng(preset, "stress_strain"), preset.pressure)

@@ -59,6 +59,17 @@ def angle_consistency_tolerance(phi_deg: float, dilatancy: float, theta_max_bias
     return tolerance, min(shifts) + 0.0, max(shifts) + 0.0  # + 0.0: no signed zeros
 
 
+#: Inverse round trip (``inverse_roundtrip_*``, issue 12), fixed before any of its runs: the row
+#: passes iff the true local phi lies inside the inferred phi's 90 % interval and the true d inside
+#: the inferred d's (``mcepm infer``'s Monte Carlo intervals, which carry the angles' and phi_r's
+#: bootstrap errors and the calibration table's own); fail otherwise, and also when no (phi, d) of
+#: the calibrated box reproduces the measurements (the truth lies inside the box, so the inversion
+#: has then missed it); inconclusive only when a measurement or its interval is missing. No
+#: further allowance: the intervals are the statistical part, and a bias of the angles (theta_sh's
+#: known excess at large phi in the periodic cell) is what the row is there to show.
+ROUNDTRIP_LEVEL = 0.9
+
+
 #: Biaxial rows (``theta_sh_biaxial_*``, ``theta_max_biaxial_phi65``), fixed in session 4 before any
 #: biaxial angle was computed: the same allowances as the periodic rows. theta_sh: +-3 deg, the
 #: statistics of a handful of samples (no box quantisation here, but several bands of both
@@ -88,6 +99,6 @@ PAPER = {"theta_max_phi65": 52.0, "theta_sh_phi65": 59.0, "phi_r": 40.0, "c_r": 
          "theta_mc": 65.0, "sigma_y_p8": 8.0, "peak_strain_p8": 1.0}
 
 
-__all__ = ["ANGLE_CONSISTENCY_THEORY", "BIAXIAL_MARGIN_H", "angle_consistency_tolerance", "FAR_FIELD_TOLERANCE", "PAPER", "PERSISTENCE_THRESHOLD",
+__all__ = ["ANGLE_CONSISTENCY_THEORY", "ROUNDTRIP_LEVEL", "BIAXIAL_MARGIN_H", "angle_consistency_tolerance", "FAR_FIELD_TOLERANCE", "PAPER", "PERSISTENCE_THRESHOLD",
            "THETA_MAX_BIAXIAL_TOLERANCE_DEG", "THETA_MAX_TOLERANCE_DEG",
            "THETA_SH_BIAXIAL_TOLERANCE_DEG", "THETA_SH_TOLERANCE_DEG"]

@@ -64,7 +64,10 @@ def register(commands) -> None:
     calibrate.add_argument("spec", type=Path, metavar="SPEC.toml",
                            help="the sweep spec (e.g. examples/calibration.toml)")
     calibrate.add_argument("--sweep", type=Path, required=True, metavar="DIR",
-                           help="the sweep's output folder (mcepm sweep SPEC --out DIR)")
+                           help="the sweep's output folder (mcepm sweep SPEC --out DIR); runs "
+                                "missing there are made first (on a local Dask cluster)")
+    calibrate.add_argument("--workers", type=int, default=2,
+                           help="worker processes for missing runs (default 2)")
     calibrate.add_argument("--out", type=Path, required=True, metavar="JSON",
                            help="where to write the table (checked writable before any work)")
     calibrate.add_argument("--n-boot", type=int, default=400, help="bootstrap resamples")
@@ -100,6 +103,26 @@ def run_analyze(arguments: argparse.Namespace) -> int:
     return 0
 
 
+def _complete_sweep(spec: Path, folder: Path, workers: int) -> None:
+    """Make the runs of ``spec`` missing in ``folder`` (as ``mcepm sweep`` would), so that one
+    command regenerates the calibration table; ValueError if any run fails."""
+    from mcepm.sim.runner import parameters_hash
+    from mcepm.sweep import load_spec, run_sweep
+
+    runs = load_spec(spec).runs()
+    missing = [run for run in runs
+               if not (folder / f"run-{parameters_hash(run.parameters)}.h5").is_file()]
+    if not missing:
+        return
+    print(f"mcepm calibrate: {len(missing)} of {len(runs)} runs missing in {folder}: running them",
+          file=sys.stderr)
+    result = run_sweep([r.parameters for r in missing], folder, workers=workers,
+                       labels=[r.varied for r in missing])
+    if not result.ok:
+        raise ValueError(f"{len(result.failed)} calibration runs failed "
+                         f"(see {folder}/index.json); run the command again to retry them")
+
+
 def run_calibrate(arguments: argparse.Namespace) -> int:
     """Reduce the sweep of ``arguments.spec`` (every run must be there) and write the table."""
     from mcepm.common.atomic import check_writable
@@ -108,6 +131,9 @@ def run_calibrate(arguments: argparse.Namespace) -> int:
     if not arguments.spec.is_file():
         raise ValueError(f"spec: {arguments.spec} does not exist")
     check_writable(arguments.out, name="--out")
+    if arguments.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {arguments.workers}")
+    _complete_sweep(arguments.spec, arguments.sweep, arguments.workers)
     paths, record = sweep_run_files(arguments.spec, arguments.sweep)
     table = calibrate(paths, n_boot=arguments.n_boot, seed=arguments.seed, provenance=record)
     print("phi    d     n_runs  phi_r [90%]               c_r [90%]              theta_max  "

@@ -98,3 +98,18 @@ def test_write_table_is_atomic(tmp_path, tiny_sweep):
     write_table(table, target)
     assert load_table(target) == table
     assert [p.name for p in tmp_path.iterdir()] == ["t.json"]  # no temporary left behind
+
+
+def test_mcepm_calibrate_makes_missing_runs_first(tiny_sweep, tmp_path):
+    # one command regenerates the table: copy half the runs, let calibrate make the others
+    import shutil
+
+    spec, runs = tiny_sweep
+    partial = tmp_path / "partial"
+    partial.mkdir()
+    for path in sorted(runs.glob("run-*.h5"))[:6]:
+        shutil.copy(path, partial / path.name)
+    out = tmp_path / "table.json"
+    assert main(["calibrate", str(spec), "--sweep", str(partial), "--out", str(out),
+                 "--n-boot", "20", "--workers", "1"]) == 0
+    assert len(list(partial.glob("run-*.h5"))) == 8 and len(load_table(out).points) == 2

@@ -127,10 +127,13 @@ def _as_run(item):
     return item, label
 
 
-def analyse_runs(runs: Sequence, *, n_boot: int = 400, seed: int = 0, settings=None) -> Analysis:
+def analyse_runs(runs: Sequence, *, n_boot: int = 400, seed: int = 0, settings=None,
+                 angle_pressures: Sequence[float] | None = None) -> Analysis:
     """Measure ``runs`` (paths of complete run files and/or :class:`mcepm.Run` objects, periodic
     cell) by case; bootstrap intervals with ``n_boot`` resamples from ``default_rng([seed, 13])``.
     ``settings``: :class:`~mcepm.validation.observables.AnalysisSettings` (default: the suite's).
+    ``angle_pressures``: measure theta_max and theta_sh only for the cases at these pressures
+    (default: every case; the envelope always uses every run).
     ValueError for an empty list, a missing or incomplete run file; TypeError for other objects."""
     from mcepm.validation.observables import AnalysisSettings, analyse_run
     from mcepm.validation.suite import (
@@ -164,10 +167,11 @@ def analyse_runs(runs: Sequence, *, n_boot: int = 400, seed: int = 0, settings=N
         suffix = f"_p{pressure:g}_n{n}"
         case = Case(key, phi, dilatancy)
         theta_max, theta_sh = [], []
-        if any(k[0] == window for a in members for k in a.c_maps):
+        angles = angle_pressures is None or pressure in angle_pressures
+        if angles and any(k[0] == window for a in members for k in a.c_maps):
             theta_max = theta_max_rows(case, members, preset, settings, rng,
                                        name=f"theta_max_{key}{suffix}")
-        if any(c >= settings.late_min_frac for a in members for c in a.s_maps):
+        if angles and any(c >= settings.late_min_frac for a in members for c in a.s_maps):
             theta_sh = theta_sh_rows(case, members, preset, settings, rng,
                                      name=f"theta_sh_{key}{suffix}")
         curve = []

@@ -84,7 +84,7 @@ def calibrate(runs: Sequence, *, n_boot: int = 400, seed: int = 0,
     from mcepm.common.provenance import git_revision, package_version
     from mcepm.validation.analysis import analyse_runs
 
-    analysis = analyse_runs(runs, n_boot=n_boot, seed=seed)
+    analysis = analyse_runs(runs, n_boot=n_boot, seed=seed, angle_pressures=(ANGLE_PRESSURE,))
     cases = {(c.phi_deg, c.dilatancy): c for c in analysis.cases
              if c.pressure == ANGLE_PRESSURE}
     points = []

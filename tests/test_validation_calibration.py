@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 import mcepm
@@ -113,3 +114,16 @@ def test_mcepm_calibrate_makes_missing_runs_first(tiny_sweep, tmp_path):
     assert main(["calibrate", str(spec), "--sweep", str(partial), "--out", str(out),
                  "--n-boot", "20", "--workers", "1"]) == 0
     assert len(list(partial.glob("run-*.h5"))) == 8 and len(load_table(out).points) == 2
+
+
+def test_the_packaged_table_is_the_complete_calibration_grid():
+    from mcepm.validation.local_inference import PhiRMap
+
+    table = load_table()
+    phi_r_map = PhiRMap.from_table(table)  # a complete (phi, d) grid with phi_r everywhere
+    assert list(phi_r_map.phis) == [15.0, 30.0, 45.0, 55.0, 65.0, 75.0]
+    assert list(phi_r_map.dilatancies) == [0.0, 0.1, 0.2]
+    assert table.provenance["spec"] == "calibration.toml"
+    assert len(table.provenance["run_hashes"]) == 144
+    # the macroscopic friction grows with the local one at every dilatancy
+    assert (np.diff(phi_r_map.values, axis=1) > 0).all()

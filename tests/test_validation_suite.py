@@ -24,7 +24,8 @@ from synthetic_runs import lattice_mesh, make_run
 def test_quick_plan_covers_every_group_once():
     quick = PRESETS["quick"]
     specs = plan_runs(quick)
-    assert len(specs) == 4 * 4 * 2 + 3 * 3 * 2 + 3 * 3
+    # pre-peak, post-peak, envelope, and the two round-trip cases (post-peak design + envelope)
+    assert len(specs) == 4 * 4 * 2 + 3 * 3 * 2 + 3 * 3 + 2 * (3 * 2 + 3 * 3)
     keys = [(s.parameters.to_dict().__repr__()) for s in specs]
     assert len(set(keys)) == len(keys)  # no duplicate parameter set
     groups = {s.group for s in specs}
@@ -32,7 +33,9 @@ def test_quick_plan_covers_every_group_once():
                       "prepeak:phi65_dilatancy0.2", "postpeak:phi65",
                       "postpeak:phi65_dilatancy0.2", "postpeak:phi30", "envelope:p4",
                       "envelope:p12",
-                      "envelope:p16"}
+                      "envelope:p16"} | {f"{stage}:{case}" for case in (
+                          "phi40_dilatancy0.05", "phi60_dilatancy0.15")
+                          for stage in ("roundtrip", "roundtrip_envelope")}
     for spec in specs:
         p = spec.parameters
         assert p.mesh.n == quick.n

@@ -52,10 +52,21 @@ def angular_integral(n: int) -> sp.Expr:
     return total
 
 
+#: An integer harmonic order, the symbol of :func:`orthogonality_integral`'s general result.
+_K = sp.Symbol("k", integer=True)
+
+
 @lru_cache(maxsize=None)
+def _orthogonality_integral_general() -> sp.Expr:
+    """``int_0^{2 pi} e^{i k theta_q} d theta_q`` for a symbolic integer ``k``, by sympy:
+    ``Piecewise((0, k != 0), (2 pi, True))``."""
+    return sp.integrate(sp.exp(sp.I * _K * theta_q), (theta_q, 0, 2 * sp.pi))
+
+
 def orthogonality_integral(k: int) -> sp.Expr:
-    """``int_0^{2 pi} e^{i k theta_q} d theta_q`` (``2 pi`` for ``k = 0``, else 0), by sympy."""
-    return sp.integrate(sp.exp(sp.I * k * theta_q), (theta_q, 0, 2 * sp.pi))
+    """``int_0^{2 pi} e^{i k theta_q} d theta_q`` (``2 pi`` for ``k = 0``, else 0): sympy's
+    integral for a symbolic integer order, evaluated at ``k``."""
+    return _orthogonality_integral_general().subs(_K, int(k))
 
 
 @lru_cache(maxsize=None)

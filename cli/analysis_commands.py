@@ -138,14 +138,15 @@ def run_calibrate(arguments: argparse.Namespace) -> int:
     table = calibrate(paths, n_boot=arguments.n_boot, seed=arguments.seed, provenance=record)
     print("phi    d     n_runs  phi_r [90%]               c_r [90%]              theta_max  "
           "theta_sh")
+    def fmt(value, ci=None, digits=4):
+        if value is None:
+            return "-"
+        text = f"{value:.{digits}g}"
+        if ci is not None and None not in ci:
+            text += f" [{ci[0]:.{digits}g}, {ci[1]:.{digits}g}]"
+        return text
+
     for point in table.points:
-        def fmt(value, ci=None, digits=4):
-            if value is None:
-                return "-"
-            text = f"{value:.{digits}g}"
-            if ci is not None and None not in ci:
-                text += f" [{ci[0]:.{digits}g}, {ci[1]:.{digits}g}]"
-            return text
         print(f"{point.phi_deg:<6g} {point.dilatancy:<5g} {point.n_runs:<7d} "
               f"{fmt(point.phi_r_deg, point.phi_r_ci):<25s} {fmt(point.c_r, point.c_r_ci, 3):<22s} "
               f"{fmt(point.theta_max_deg):<10s} {fmt(point.theta_sh_deg)}")

@@ -67,7 +67,7 @@ def run_infer(arguments: argparse.Namespace) -> int:
     result = infer_local(arguments.phi_r, arguments.phi_r_se, table,
                          np.random.default_rng(arguments.seed), s=s, s_se=s_se or 0.0,
                          dilatancy=arguments.dilatancy,
-                         phi_deg=None if arguments.phi is None else arguments.phi,
+                         phi_deg=arguments.phi,
                          n_draws=arguments.draws)
     notes += list(result.notes)
     if s is not None:

@@ -22,11 +22,11 @@ import numpy as np
 
 from mcepm.validation.bootstrap import BootstrapResult
 from mcepm.validation.errors import FitFailedError
-from mcepm.validation.estimates import group_by_beta, stratified_bootstrap, value_or_none
-from mcepm.validation.peak_fit import fit_two_peaks
+from mcepm.validation.estimates import (
+    group_by_beta, interval, stratified_bootstrap, value_or_none)
 from mcepm.validation.run_analysis import AnalysisSettings, RunAnalysis
 from mcepm.validation.theta_max import far_field_theta_max
-from mcepm.validation.theta_sh import structure_profile
+from mcepm.validation.theta_sh import two_gaussian_theta_sh
 
 
 def cosine_ratio(theta_max_deg: float, theta_sh_deg: float) -> float:
@@ -57,9 +57,7 @@ class ConsistencyMeasurement:
     @property
     def ci(self) -> tuple[float | None, float | None]:
         """The 90 % interval of ``R`` (``(None, None)`` without a bootstrap)."""
-        if self.bootstrap is None:
-            return None, None
-        return self.bootstrap.ci_low, self.bootstrap.ci_high
+        return interval(self.bootstrap)
 
     @property
     def difference(self) -> float | None:
@@ -105,15 +103,10 @@ def angle_consistency_measurement(analyses: Sequence[RunAnalysis], rng: np.rando
         return ConsistencyMeasurement(None, None, None, None, {}, 0,
                                       {"reason": "no run has both a theta_max and a theta_sh map"})
 
-    def theta_max_of(sample):
-        return far_field_theta_max(sample, settings)
-
-    def theta_sh_of(sample):
-        theta, profile, _ = structure_profile(sample, centres, settings=settings)
-        return fit_two_peaks(theta, profile).theta_sh_deg
-
-    measurement = paired_ratio_measurement(usable, [a.beta_deg for a in usable], theta_max_of,
-                                           theta_sh_of, rng, n_boot=n_boot, level=level)
+    measurement = paired_ratio_measurement(
+        usable, [a.beta_deg for a in usable], lambda sample: far_field_theta_max(sample, settings),
+        lambda sample: two_gaussian_theta_sh(sample, centres, settings), rng, n_boot=n_boot,
+        level=level)
     details = {"theta_max_window_frac": list(settings.window_frac),
                "theta_sh_windows_frac": centres}
     return ConsistencyMeasurement(measurement.ratio, measurement.bootstrap,

@@ -56,9 +56,8 @@ class AngleMeasurement:
 
     @property
     def ci(self) -> tuple[float | None, float | None]:
-        if self.bootstrap is None:
-            return None, None
-        return self.bootstrap.ci_low, self.bootstrap.ci_high
+        """``(ci_low, ci_high)``, ``(None, None)`` without a bootstrap (:func:`interval`)."""
+        return interval(self.bootstrap)
 
 
 def value_or_none(fn, *args):

@@ -27,6 +27,13 @@ _Z90 = 1.6448536269514722
 _SCAN = 601  # phi samples of the scan for sign changes along the curve
 
 
+def standard_error(ci) -> float | None:
+    """The standard error of a normal 90 % interval ``(low, high)``: half-width / 1.645; None
+    without an interval."""
+    low, high = ci
+    return None if low is None or high is None else (high - low) / (2.0 * _Z90)
+
+
 @dataclass(frozen=True)
 class PhiRMap:
     """``phi_r`` (degrees) on the grid ``phis (n_phi,)`` x ``dilatancies (n_d,)``:
@@ -50,8 +57,7 @@ class PhiRMap:
                 raise ValueError(f"calibration point phi = {p.phi_deg:g}, d = {p.dilatancy:g} "
                                  "has no phi_r")
             values[i, j] = p.phi_r_deg
-            low, high = p.phi_r_ci
-            se[i, j] = 0.0 if None in (low, high) else (high - low) / (2.0 * _Z90)
+            se[i, j] = standard_error(p.phi_r_ci) or 0.0
         if np.isnan(values).any():
             raise ValueError("the calibration table is not a complete (phi, d) grid")
         if phis.size < 2:
@@ -187,4 +193,4 @@ def infer_local(phi_r_deg: float, phi_r_se: float, table: CalibrationTable,
                           len(central), s, tuple(notes))
 
 
-__all__ = ["LocalInference", "PhiRMap", "infer_local", "solve"]
+__all__ = ["LocalInference", "PhiRMap", "infer_local", "solve", "standard_error"]

@@ -17,14 +17,11 @@ from mcepm.validation.rows_material import envelope_rows
 from mcepm.validation.run_analysis import AnalysisSettings, RunAnalysis
 from mcepm.validation.theta_max import theta_max_measurement
 from mcepm.validation.theta_sh import theta_sh_measurement
+from mcepm.validation.local_inference import standard_error as _se
 from mcepm.validation.tolerances import ROUNDTRIP_LEVEL
 
-_Z = 1.6448536269514722  # the 90 % intervals' half-width in standard errors
-
-
-def _se(ci) -> float | None:
-    low, high = ci
-    return None if low is None or high is None else (high - low) / (2.0 * _Z)
+def _interval_or_none(measurement) -> list | None:
+    return None if measurement.bootstrap is None else list(measurement.ci)
 
 
 def _inconclusive(name: str, case: Case, reason: str, details: dict) -> list[Row]:
@@ -52,12 +49,10 @@ def inverse_roundtrip_rows(case: Case, angle_runs: Sequence[RunAnalysis],
     envelope = {row.name: row for row in envelope_rows(list(angle_runs) + list(envelope_runs),
                                                        rng, preset.n_boot)}
     phi_r = envelope["phi_r"]
-    details.update(theta_max_deg=theta_max.estimate, theta_max_ci=list(theta_max.ci)
-                   if theta_max.bootstrap is not None else None, theta_sh_deg=theta_sh.estimate,
-                   theta_sh_ci=list(theta_sh.ci) if theta_sh.bootstrap is not None else None,
+    details.update(theta_max_deg=theta_max.estimate, theta_max_ci=_interval_or_none(theta_max),
+                   theta_sh_deg=theta_sh.estimate, theta_sh_ci=_interval_or_none(theta_sh),
                    phi_r_deg=phi_r.measured, phi_r_ci=[phi_r.ci_low, phi_r.ci_high])
-    angle_se = {key: (None if m.bootstrap is None else _se(m.ci))
-                for key, m in (("max", theta_max), ("sh", theta_sh))}
+    angle_se = {"max": _se(theta_max.ci), "sh": _se(theta_sh.ci)}
     if theta_max.estimate is None or theta_sh.estimate is None or None in angle_se.values():
         return _inconclusive(name, case, "an angle (or its interval) could not be measured",
                              details)

@@ -65,6 +65,13 @@ def pooled_harmonic(maps: dict, r_min: float, r_max: float, *, radial_power: flo
     return harmonic_fit(np.concatenate(thetas), np.concatenate(values), kmax)
 
 
+def _far_field_theta(maps: dict, h: float, l_min: float, settings: AnalysisSettings) -> float:
+    """The far-field harmonic estimate (degrees) of per-beta averaged C ``maps``."""
+    return pooled_harmonic(maps, settings.far_r_min_h * h, settings.far_r_max_l * l_min,
+                           radial_power=settings.far_radial_power,
+                           kmax=settings.kmax).theta_sym_deg
+
+
 def far_field_theta_max(analyses: Sequence[RunAnalysis],
                         settings: AnalysisSettings = AnalysisSettings()) -> float:
     """theta_max (degrees, loading frame) of the far-field harmonic estimator on the connected C
@@ -75,10 +82,7 @@ def far_field_theta_max(analyses: Sequence[RunAnalysis],
     groups = group_by_beta(analyses, lambda a: a.beta_deg)
     maps = {beta: average_maps([a.c_maps[key]["connected"] for a in group])
             for beta, group in groups.items()}
-    h, l_min = analyses[0].geometry.h, min(analyses[0].geometry.box)
-    return pooled_harmonic(maps, settings.far_r_min_h * h, settings.far_r_max_l * l_min,
-                           radial_power=settings.far_radial_power,
-                           kmax=settings.kmax).theta_sym_deg
+    return _far_field_theta(maps, analyses[0].geometry.h, min(analyses[0].geometry.box), settings)
 
 
 def theta_max_measurement(analyses: Sequence[RunAnalysis], rng: np.random.Generator, *,
@@ -127,9 +131,7 @@ def theta_max_measurement(analyses: Sequence[RunAnalysis], rng: np.random.Genera
     def statistic(sample):
         maps = per_beta_maps(sample)
         if estimator in ("far_field", "first_generation"):
-            return pooled_harmonic(maps, settings.far_r_min_h * h, settings.far_r_max_l * l_min,
-                                   radial_power=settings.far_radial_power,
-                                   kmax=settings.kmax).theta_sym_deg
+            return _far_field_theta(maps, h, l_min, settings)
         if estimator == "far_field_gauss":
             r_min, r_max, power = settings.far_r_min_h * h, settings.far_r_max_l * l_min, \
                 settings.far_radial_power

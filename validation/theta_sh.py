@@ -61,6 +61,15 @@ def _structure_profile(items, settings):
     return theta, mean, per_beta
 
 
+def two_gaussian_theta_sh(analyses: Sequence[RunAnalysis], centres: Sequence[float],
+                          settings: AnalysisSettings = AnalysisSettings()) -> float:
+    """theta_sh (degrees) of the two-Gaussian fit of the beta-averaged S(theta) of the windows
+    ``centres``: the statistic of :func:`theta_sh_measurement` for a sample of runs. Raises
+    FitFailedError where the fit fails."""
+    theta, profile, _ = structure_profile(analyses, centres, settings=settings)
+    return fit_two_peaks(theta, profile).theta_sh_deg
+
+
 def theta_sh_measurement(analyses: Sequence[RunAnalysis], rng: np.random.Generator, *,
                          settings: AnalysisSettings = AnalysisSettings(),
                          centres: Sequence[float] | None = None, n_boot: int = 400,
@@ -76,8 +85,7 @@ def theta_sh_measurement(analyses: Sequence[RunAnalysis], rng: np.random.Generat
     items = list(usable)
 
     def statistic(sample):
-        theta, prof, _ = structure_profile(sample, centres, settings=settings)
-        return fit_two_peaks(theta, prof).theta_sh_deg
+        return two_gaussian_theta_sh(sample, centres, settings)
 
     estimate = value_or_none(statistic, items)
     betas = [round(a.beta_deg, 9) for a in items]
@@ -107,5 +115,5 @@ def theta_sh_versus_strain(analyses: Sequence[RunAnalysis], *,
     return out
 
 
-__all__ = ["average_structure_map", "structure_profile", "theta_sh_measurement",
+__all__ = ["two_gaussian_theta_sh", "average_structure_map", "structure_profile", "theta_sh_measurement",
            "theta_sh_versus_strain"]

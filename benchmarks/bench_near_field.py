@@ -1,4 +1,5 @@
-"""The named approximate backend ``near_field`` (issue 11) against the exact model: wall time.
+"""The named approximate backends (``near_field``, ``continuum_far_field``; issue 11) against the
+exact model: wall time.
 
 The paper protocol (p = 8, phi = 65) at each ``--n`` to ``--strain-max`` nominal eps_y, the two
 backends one after the other in this one process (ratios compare like with like on a noisy
@@ -9,7 +10,7 @@ columns (exact: the cache's slab; near_field: the near fields) and the process's
 there; its time is then the issue's projection, not a measurement).
 
 Usage: python benchmarks/bench_near_field.py [--n 48 80 112 160] [--strain-max 4]
-       [--exact-max-n 80] [--radius 8] [--interval 16]
+       [--exact-max-n 80] [--radius 8] [--interval 16] [--backends near_field continuum_far_field]
 """
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ import argparse
 import os
 import resource
 
-from mcepm.sim.parameters import nominal_yield_strain, preset
+from mcepm.sim.parameters import RESPONSE_BACKENDS, nominal_yield_strain, preset
 
 from timing import timed_advance  # benchmarks/timing.py (scripts run from this folder)
 
@@ -39,6 +40,10 @@ def main(argv=None):
     parser.add_argument("--exact-max-n", type=int, default=80)
     parser.add_argument("--radius", type=float, default=8.0, help="near_radius, mesh spacings")
     parser.add_argument("--interval", type=int, default=16, help="far_field_interval, sub-steps")
+    parser.add_argument("--backends", nargs="+", default=["near_field"],
+                        choices=[b for b in RESPONSE_BACKENDS if b != "exact"],
+                        help="approximate backends to time (after the exact model at n <= "
+                             "--exact-max-n)")
     arguments = parser.parse_args(argv)
     print(f"load average {' '.join(f'{v:.2f}' for v in os.getloadavg())}; "
           f"CPUs {len(os.sched_getaffinity(0))}")
@@ -47,7 +52,7 @@ def main(argv=None):
         base = preset("paper", mesh__n=n)
         eps_y = nominal_yield_strain(base.material, base.loading)
         base = base.replace(loading__strain_max=arguments.strain_max * eps_y)
-        backends = ["exact", "near_field"] if n <= arguments.exact_max_n else ["near_field"]
+        backends = (["exact"] if n <= arguments.exact_max_n else []) + arguments.backends
         seconds = {}
         for backend in backends:
             parameters = base.replace(dynamics__response_backend=backend,
@@ -58,8 +63,9 @@ def main(argv=None):
             print(f"{n:4d}  {backend:10s} {row['seconds']:8.1f}  {row['substeps']:9d}"
                   f"  {row['solves']:10d}  {row['flushes']:7d}  {row['stored_gib']:10.2f}"
                   f"  {row['rss_gib']:12.2f}", flush=True)
-        if len(seconds) == 2:
-            print(f"n = {n}: exact / near_field = {seconds['exact'] / seconds['near_field']:.2f}")
+        for backend in arguments.backends:
+            if "exact" in seconds:
+                print(f"n = {n}: exact / {backend} = {seconds['exact'] / seconds[backend]:.2f}")
 
 
 if __name__ == "__main__":

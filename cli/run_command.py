@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from mcepm.sim.parameters import RESPONSE_BACKENDS
+
 
 def register(commands) -> None:
     """Add the ``run`` command to the top-level sub-parsers."""
@@ -25,10 +27,12 @@ def register(commands) -> None:
     run.add_argument("--aspect", type=float, help="biaxial: sample height / width (default 2)")
     run.add_argument("--platens", choices=("frictionless", "rough"), default=None,
                      help="biaxial: platen contact (default frictionless)")
-    run.add_argument("--backend", choices=("exact", "near_field"), default=None,
-                     help="stress response: exact (default) or the named approximation near_field "
+    run.add_argument("--backend", choices=RESPONSE_BACKENDS, default=None,
+                     help="stress response: exact (default) or a named approximation: near_field "
                           "(exact within dynamics.near_radius mesh spacings, the far field up to "
-                          "dynamics.far_field_interval - 1 sub-steps late; mcepm.sim.near_field)")
+                          "dynamics.far_field_interval - 1 sub-steps late; mcepm.sim.near_field) or "
+                          "continuum_far_field (periodic cell: the late far field from the "
+                          "continuum kernel by FFT; mcepm.sim.far_grid)")
     run.add_argument("--strain-max", type=float,
                      help="final shear strain, or axial shortening of a biaxial sample (absolute)")
     run.add_argument("--out", type=Path, required=True, help="output HDF5 file (.h5)")

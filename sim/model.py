@@ -31,7 +31,9 @@ from mcepm.sim.memory import check_model_fits, column_cache_bytes
 from mcepm.sim.mesh import PeriodicMesh, build_periodic_mesh
 from mcepm.sim.mesh_rectangle import RectangleMesh, build_rectangle_mesh
 from mcepm.sim import near_field as near_field_module
+from mcepm.sim.far_grid import GridFarField
 from mcepm.sim.near_field import NEAR_FIELD_BLOCK_RHS, NearFieldResponse
+from mcepm.sim.periodic_kernel import periodic_eshelby_kernel
 from mcepm.sim.parameters import RunParameters
 from mcepm.sim.response import StressResponse
 
@@ -153,15 +155,22 @@ def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
     volumetric_modes = material.dilatancy > 0
     column_bytes = (3 if volumetric_modes else 2) * 3 * mesh.n_el * 4  # float32 columns
     dynamics = parameters.dynamics
-    near = dynamics.response_backend == "near_field"
+    near = dynamics.response_backend in ("near_field", "continuum_far_field")
+    continuum = dynamics.response_backend == "continuum_far_field"
     cache_bytes = column_cache_bytes(dynamics.cache_megabytes, column_bytes, mesh.n_el)
-    if near and not near_field_module.sparse_flush_fits(column_bytes, mesh.n_el):
-        cache_bytes = 0.0  # the backend's flushes solve: no full column is ever read again
+    if continuum or (near and not near_field_module.sparse_flush_fits(column_bytes, mesh.n_el)):
+        cache_bytes = 0.0  # the backend's flushes solve or use the kernel: no full column is read
     response = StressResponse(problem, volumetric=volumetric_modes, cache_bytes=cache_bytes,
                               block_rhs=NEAR_FIELD_BLOCK_RHS if near else 0)
-    near_field = NearFieldResponse(response, radius=dynamics.near_radius * mesh.h,
-                                   interval=dynamics.far_field_interval,
-                                   max_sparse=dynamics.incremental_max_active) if near else None
+    radius = dynamics.near_radius * mesh.h
+    far_grid = None
+    if continuum:
+        kernel = periodic_eshelby_kernel(moduli, mesh.lx, mesh.ly, volumetric=volumetric_modes)
+        far_grid = GridFarField(kernel, mesh.centroids(), mesh.areas(), radius=radius,
+                                spacing=mesh.h)
+    near_field = NearFieldResponse(response, radius=radius, interval=dynamics.far_field_interval,
+                                   max_sparse=dynamics.incremental_max_active,
+                                   far_grid=far_grid) if near else None
     volumetric = -parameters.loading.pressure / (2.0 * material.K)
     base = np.array([volumetric, volumetric, 0.0])
     stress_per_strain = moduli.hooke(direction[:, None])[:, 0] if direction.ndim == 1 \

@@ -30,12 +30,25 @@ one in float64, so trajectories of the chaotic avalanche dynamics still part aft
 Nothing in the construction is periodic: it serves the biaxial sample too.
 How much the lag changes the stress-strain curve, theta_max and theta_sh is measured, not assumed
 (``benchmarks/bench_near_field.py``).
+
+The second named backend, ``continuum_far_field`` (periodic cell only), is this one with the far
+part of a flush taken from the periodic continuum Eshelby kernel by FFT
+(:class:`mcepm.sim.far_grid.GridFarField`) instead of a back-substitution: the near part is the
+finite-element column times ``1 - w(r)`` and the far part the kernel times ``w(r)``, with the smooth
+hand-over ``w`` of :func:`mcepm.sim.far_grid.taper` between ``R / 2`` and ``R``. Its
+approximation is in space as well as in time: between two exact re-solves of the state (every
+``resolve_interval`` sub-steps, which still use the finite-element operator and so restore the
+exact field) the far field of the increments is the continuum's, without the finite-element
+columns' mesh-scale scatter about it (16-32 % of the field at 4-8 h,
+``benchmarks/bench_far_field.py``). A flush then costs a few FFTs on a grid of the mesh spacing
+(~2.5 ms at n = 160 against ~11 ms for a solve).
 """
 from __future__ import annotations
 
 import numpy as np
 from scipy.spatial import cKDTree
 
+from mcepm.sim.far_grid import GridFarField, taper
 from mcepm.sim.mesh import PeriodicMesh
 from mcepm.sim.response import StressResponse
 
@@ -141,9 +154,14 @@ class NearFieldResponse:
         exact operator's cache (float32, as the exact model's sub-steps do; computed on a miss, the
         same way whatever the cache holds, so results never depend on it); more take one solve,
         and so does every flush of a mesh whose full columns exceed :data:`SPARSE_FLUSH_BYTES`.
+    far_grid : GridFarField or None
+        The ``continuum_far_field`` backend: flushes take the far part from this continuum
+        operator (built with the same ``radius``), and the stored near fields are weighted by
+        ``1 - taper(r)``; None (``near_field``): flushes are exact.
     """
 
-    def __init__(self, exact: StressResponse, *, radius: float, interval: int, max_sparse: int):
+    def __init__(self, exact: StressResponse, *, radius: float, interval: int, max_sparse: int,
+                 far_grid: GridFarField | None = None):
         self.exact = exact
         self.interval = int(interval)
         self.max_sparse = int(max_sparse)
@@ -160,6 +178,20 @@ class NearFieldResponse:
         self._nearest = tree[0].query(tree[1], k=neighbours)[1].reshape(mesh.n_el, -1)
         self.sparse_flush = sparse_flush_fits(exact.column_bytes, mesh.n_el)
         self.flushes = 0
+        self.far_grid = far_grid
+        self._near_weight = None
+        if far_grid is not None:
+            if not np.isclose(far_grid.radius, self.radius, rtol=1e-12):
+                raise ValueError(f"far_grid.radius {far_grid.radius!r} differs from radius "
+                                 f"{self.radius!r}")
+            centroids = tree[1]
+            sources = np.repeat(np.arange(mesh.n_el), np.diff(self.offsets))
+            separation = centroids[self.indices] - centroids[sources]
+            separation -= np.array([mesh.lx, mesh.ly]) * np.round(
+                separation / np.array([mesh.lx, mesh.ly]))
+            #: ``1 - w(r)`` of every near pair ``(pairs,)``, float32 like the stored values
+            self._near_weight = (1.0 - taper(np.hypot(*separation.T), self.radius)).astype(
+                np.float32)
 
     @property
     def nbytes(self) -> int:
@@ -183,6 +215,8 @@ class NearFieldResponse:
                 column = column.reshape(-1, 3, n_el)
                 pairs = slice(self.offsets[element], self.offsets[element + 1])
                 self.values[pairs] = column[:, :, self.indices[pairs]].transpose(2, 0, 1)
+                if self._near_weight is not None:
+                    self.values[pairs] *= self._near_weight[pairs, None, None]
                 self.computed[element] = True
                 if exact.store.capacity:  # keep the full column for the flushes
                     with exact.lock:
@@ -236,6 +270,8 @@ class NearFieldResponse:
         pending[:] = 0.0
         self.flushes += 1
         exact = self.exact
+        if self.far_grid is not None:
+            return self.far_grid.stress(elements, exact.mode_coefficients(increments))
         if not self.sparse_flush:
             return exact.full(elements, increments) - self.near_change(elements, increments)
         if elements.size <= self.max_sparse and exact.store.capacity >= elements.size:

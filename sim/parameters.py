@@ -18,7 +18,7 @@ from pathlib import Path
 
 PROTOCOLS = ("quasistatic", "overdamped")
 #: Stress-response backends (:class:`DynamicsParameters`): the exact model and the named approximation.
-RESPONSE_BACKENDS = ("exact", "near_field")
+RESPONSE_BACKENDS = ("exact", "near_field", "continuum_far_field")
 GEOMETRIES = ("periodic", "biaxial")
 PLATENS = ("frictionless", "rough")
 #: H/W of the biaxial sample when ``mesh.aspect`` is not set (Desrues-type samples, design notes).
@@ -204,8 +204,12 @@ class DynamicsParameters:
     ``response_backend``: ``"exact"`` (default: every sub-step adds the exact stress change at every
     element) or the named approximation ``"near_field"`` (:mod:`mcepm.sim.near_field`): the change
     within ``near_radius`` mesh spacings of each increment every sub-step, the rest exactly but up
-    to ``far_field_interval - 1`` sub-steps late (and always before an avalanche ends). Both
-    change results (interval 1 is the exact model to rounding) and are recorded in the run file.
+    to ``far_field_interval - 1`` sub-steps late (and always before an avalanche ends), or
+    ``"continuum_far_field"`` (periodic cell only): the same, with the late far part taken from the
+    periodic continuum Eshelby kernel by FFT instead of a solve (:mod:`mcepm.sim.far_grid`; the
+    exact re-solves every ``resolve_interval`` sub-steps still restore the finite-element field).
+    Both change results (``near_field`` at interval 1 is the exact model to rounding) and are
+    recorded in the run file.
     """
 
     protocol: str = "quasistatic"
@@ -306,6 +310,10 @@ class RunParameters:
             raise ValueError("loading.platens applies to mesh.geometry = 'biaxial' only; the "
                              "periodic cell has no platens")
         if self.mesh.geometry == "biaxial":
+            if self.dynamics.response_backend == "continuum_far_field":
+                raise ValueError("dynamics.response_backend = 'continuum_far_field' uses the "
+                                 "periodic cell's continuum kernel; for mesh.geometry = 'biaxial' "
+                                 "use 'exact' or 'near_field'")
             if loading.beta_deg != 0.0:
                 raise ValueError(f"loading.beta_deg must be 0 for mesh.geometry = 'biaxial' (the "
                                  f"platens fix the loading axis), got {loading.beta_deg!r}")

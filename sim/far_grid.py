@@ -1,0 +1,179 @@
+"""The far field of eigenstrain increments from the periodic continuum kernel, by FFT on a grid.
+
+Operator of the named approximate backend ``continuum_far_field`` (issue 11,
+:mod:`mcepm.sim.near_field`): beyond a radius the stress change of an element's eigenstrain
+increment is taken from the periodic continuum Eshelby kernel
+(:class:`mcepm.sim.periodic_kernel.PeriodicEshelbyKernel`) instead of the element's
+finite-element response column, so that a far-field flush costs a few FFTs instead of a
+back-substitution.
+
+The hand-over between the finite-element near part and this far part is smooth: with
+``t = (r - r_in) / (R - r_in)`` and the quintic step ``w = 6 t^5 - 15 t^4 + 10 t^3`` (0 for
+``r <= r_in``, 1 for ``r >= R``; ``r_in = R / 2``, :data:`TAPER_START`), the near part is the
+finite-element column times ``1 - w(r)`` and the far part is the kernel times ``w(r)`` (``r``: the
+nearest-image distance between the centroids). The tapered kernel ``w G`` is smooth on the scale
+``R / 2`` and bounded (it vanishes where ``G`` is singular), so it can be sampled on a grid of the
+mesh spacing and applied by FFT:
+
+* the increments' mode coefficients times their element areas are spread on the periodic grid by
+  cloud-in-cell (bilinear) weights of the element centroids;
+* one forward real FFT per mode, a product with the tabulated spectrum of ``w G`` (computed once
+  from the kernel at the grid's separations, nearest image) and one inverse FFT per stress
+  component;
+* the grid field is interpolated at every centroid with the same bilinear weights.
+
+Spreading and interpolation each smooth the field by a tent of one grid spacing ``g``; the
+tabulated spectrum is divided by their transfer function (``compensate``), which leaves an error
+that depends on where the centroids sit in their grid cells: measured against the direct
+evaluation of ``w G`` at the centroids (g = h, R = 8h, n = 64 and 160), 1.0-1.1 % RMS of the field
+on the ring ``[R, 1.25 R)`` and at most 8-9 % of the field's largest value (in the hand-over zone). It is small against what the backend replaces:
+the finite-element columns scatter about the continuum field by 16-32 % of it at ``r = 4h-8h``
+(bench_far_field.py, session 6).
+
+Conventions are the kernel's: Voigt stresses ``[s_xx, s_yy, s_xy]``, tension positive; mode
+coefficients in the basis of :data:`mcepm.sim.periodic_kernel.MODES` (= the modes of
+:mod:`mcepm.sim.response`), per unit eigenstrain.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import fft as scipy_fft
+
+from mcepm.sim.periodic_kernel import PeriodicEshelbyKernel
+
+try:
+    import numba
+except ImportError:  # the numpy twin gives the same results
+    numba = None
+
+
+def _interpolate_numpy(field, corners, weights):
+    """``out[c, j] = sum_corner weights[corner, j] field[c, corners[corner, j]]`` (corners in
+    order), ``(3, n_el)``."""
+    out = weights[0] * np.take(field, corners[0], axis=1)
+    for corner in range(1, 4):
+        out += weights[corner] * np.take(field, corners[corner], axis=1)
+    return out
+
+
+if numba is not None:
+    @numba.njit(cache=True, nogil=True)
+    def _interpolate_numba(field, corners, weights):
+        n_el = corners.shape[1]
+        out = np.empty((field.shape[0], n_el))
+        for j in range(n_el):
+            for c in range(field.shape[0]):
+                acc = weights[0, j] * field[c, corners[0, j]]
+                for corner in range(1, 4):
+                    acc = acc + weights[corner, j] * field[c, corners[corner, j]]
+                out[c, j] = acc
+        return out
+
+
+def interpolate(field, corners, weights):
+    """Bilinear values ``(3, n_el)`` of a grid ``field`` ``(3, g_y g_x)`` at the points of
+    ``corners``/``weights`` ``(4, n_el)``; numba when the kernels use it (same operations in the
+    same order as the numpy twin)."""
+    from mcepm.sim import kernels
+
+    if numba is not None and kernels.implementation == "numba":
+        return _interpolate_numba(field, corners, weights)
+    return _interpolate_numpy(field, corners, weights)
+
+
+#: Start of the hand-over as a fraction of the near radius ``R`` (the kernel's weight is 0 below
+#: ``TAPER_START R`` and 1 beyond ``R``).
+TAPER_START = 0.5
+
+
+def taper(r, radius: float) -> np.ndarray:
+    """Weight ``w(r)`` of the continuum far field (quintic step from 0 at ``TAPER_START radius``
+    to 1 at ``radius``; C2); ``1 - w`` is the finite-element near part's weight."""
+    inner = TAPER_START * radius
+    t = np.clip((np.asarray(r, dtype=float) - inner) / (radius - inner), 0.0, 1.0)
+    return t * t * t * (t * (6.0 * t - 15.0) + 10.0)
+
+
+def _nearest_image(d: np.ndarray, length: float) -> np.ndarray:
+    return d - length * np.round(d / length)
+
+
+class GridFarField:
+    """Far field ``w G`` of eigenstrain increments on a periodic cell, by FFT (module docstring).
+
+    Parameters
+    ----------
+    kernel : PeriodicEshelbyKernel
+        The cell's continuum kernel (its ``n_modes`` must be the model's).
+    centroids : ndarray, shape ``(n_el, 2)``
+        Element centroids, inside the cell ``[0, lx) x [0, ly)``.
+    areas : ndarray, shape ``(n_el,)``
+        Element areas (source strengths per unit eigenstrain).
+    radius : float
+        ``R``: the far field has full weight beyond it (length units).
+    spacing : float
+        Target grid spacing (the grid gets the even point counts closest to it along each side).
+    compensate : bool
+        Divide the kernel's spectrum by the transfer function of spreading and interpolation
+        (``sinc^4`` along each axis), which removes their leading smoothing error: at ``g = h``,
+        ``R = 8h`` the RMS error on the ring ``[R, 1.25 R)`` drops from 2.4 % to 1.0 % of the field
+        (n = 64 and 160, 20 random sources; tests/test_sim_far_grid.py).
+    """
+
+    def __init__(self, kernel: PeriodicEshelbyKernel, centroids: np.ndarray, areas: np.ndarray, *,
+                 radius: float, spacing: float, compensate: bool = True):
+        if not (math.isfinite(radius) and radius > 0.0):
+            raise ValueError(f"radius must be a finite length > 0, got {radius!r}")
+        if not (math.isfinite(spacing) and 0.0 < spacing <= TAPER_START * radius / 2):
+            raise ValueError(f"spacing must lie in (0, {TAPER_START * radius / 2:g}] (a quarter of "
+                             f"the radius: the taper needs two grid points), got {spacing!r}")
+        lx, ly = kernel.lx, kernel.ly
+        self.lx, self.ly, self.radius = lx, ly, float(radius)
+        self.n_modes = kernel.n_modes
+        self.shape = (max(2 * round(ly / spacing / 2), 4), max(2 * round(lx / spacing / 2), 4))
+        g_y, g_x = self.shape
+        x = _nearest_image(np.arange(g_x) * (lx / g_x), lx)
+        y = _nearest_image(np.arange(g_y) * (ly / g_y), ly)
+        grid_x, grid_y = np.meshgrid(x, y)  # (g_y, g_x)
+        weight = taper(np.hypot(grid_x, grid_y), self.radius)
+        tapered = np.zeros((self.n_modes, 3, g_y, g_x))
+        outside = weight > 0.0
+        tapered[..., outside] = weight[outside] * kernel.stress(grid_x[outside], grid_y[outside])
+        #: spectrum of the tapered kernel ``(n_modes, 3, g_y, g_x // 2 + 1)``
+        self.spectrum = scipy_fft.rfft2(tapered, axes=(-2, -1))
+        if compensate:
+            sx = np.sinc(np.fft.rfftfreq(g_x))  # sin(pi k / g) / (pi k / g)
+            sy = np.sinc(np.fft.fftfreq(g_y))
+            self.spectrum /= (sy[:, None] * sx[None, :]) ** 4
+        centroids = np.asarray(centroids, dtype=float)
+        fx = np.mod(centroids[:, 0] / lx, 1.0) * g_x
+        fy = np.mod(centroids[:, 1] / ly, 1.0) * g_y
+        i0, j0 = np.floor(fx).astype(np.int64), np.floor(fy).astype(np.int64)
+        wx, wy = fx - i0, fy - j0
+        i0, j0 = i0 % g_x, j0 % g_y
+        i1, j1 = (i0 + 1) % g_x, (j0 + 1) % g_y
+        #: flat grid indices ``(4, n_el)`` and bilinear weights ``(4, n_el)`` of every centroid
+        self.corners = np.stack([j0 * g_x + i0, j0 * g_x + i1, j1 * g_x + i0, j1 * g_x + i1])
+        self.weights = np.stack([(1 - wx) * (1 - wy), wx * (1 - wy), (1 - wx) * wy, wx * wy])
+        self.areas = np.asarray(areas, dtype=float)
+        self.n_el = self.areas.size
+
+    def stress(self, elements: np.ndarray, coefficients: np.ndarray) -> np.ndarray:
+        """Far-field stress ``(3, n_el)`` at every centroid of the mode ``coefficients``
+        ``(n_modes, k)`` of eigenstrain increments on ``elements`` ``(k,)``."""
+        elements = np.asarray(elements, dtype=np.int64)
+        g_y, g_x = self.shape
+        corners = self.corners[:, elements].ravel()
+        sources = np.empty((self.n_modes, g_y * g_x))
+        strength = self.weights[:, elements] * self.areas[elements]  # (4, k)
+        for mode in range(self.n_modes):
+            sources[mode] = np.bincount(corners, weights=(strength * coefficients[mode]).ravel(),
+                                        minlength=g_y * g_x)
+        source_spectrum = scipy_fft.rfft2(sources.reshape(self.n_modes, g_y, g_x), axes=(-2, -1))
+        field_spectrum = self.spectrum[0] * source_spectrum[0]
+        for mode in range(1, self.n_modes):
+            field_spectrum += self.spectrum[mode] * source_spectrum[mode]
+        field = scipy_fft.irfft2(field_spectrum, s=(g_y, g_x), axes=(-2, -1)).reshape(3, -1)
+        return interpolate(np.ascontiguousarray(field), self.corners, self.weights)

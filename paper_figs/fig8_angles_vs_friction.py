@@ -131,12 +131,12 @@ def _draw_misaligned(axis, points, others, x_of, offset: float) -> None:
 
 
 def finite_size_points() -> dict | None:
-    """Panel (c)'s data: ``{"periodic": study_report(...), "biaxial": two_size_report(...)}``
+    """Panel (c)'s data: ``{"periodic": study_report(...), "biaxial": biaxial_size_report(...)}``
     from the study tables shipped with the package, or None when they are missing (an install
     without them draws panels (a) and (b) only)."""
     from importlib import resources
 
-    from mcepm.validation.finite_size import study_report, two_size_report
+    from mcepm.validation.finite_size import biaxial_size_report, study_report
 
     studies = resources.files("mcepm.validation").joinpath("studies")
 
@@ -147,10 +147,11 @@ def finite_size_points() -> dict | None:
         return sorted(str(p) for p in folder.iterdir() if p.name.startswith(f"{study}_n"))
 
     periodic, biaxial = tables("finite_size_theta_sh"), tables("biaxial_theta_sh")
-    if len(periodic) < 2 or len(biaxial) != 2:
+    if len(periodic) < 2 or len(biaxial) < 2:
         return None
     theory = theta_sh(65.0)
-    return {"periodic": study_report(periodic, theory), "biaxial": two_size_report(biaxial, theory)}
+    return {"periodic": study_report(periodic, theory),
+            "biaxial": biaxial_size_report(biaxial, theory)}
 
 
 def _draw_finite_size(axis, finite) -> None:

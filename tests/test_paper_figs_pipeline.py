@@ -124,18 +124,18 @@ def test_fig9_is_opt_in_and_draws_the_biaxial_test(pipeline):
 
 
 def test_fig8_panel_c_reads_the_shipped_study_tables():
-    from mcepm.validation.finite_size import study_report, two_size_report
+    from mcepm.validation.finite_size import biaxial_size_report, study_report
 
     finite = fig8_angles_vs_friction.finite_size_points()
     assert finite is not None  # the tables ship as package data
     periodic, biaxial = finite["periodic"], finite["biaxial"]
     assert [s["n"] for s in periodic["sizes"]] == sorted(s["n"] for s in periodic["sizes"])
-    assert len(periodic["sizes"]) >= 3 and len(biaxial["sizes"]) == 2
+    assert len(periodic["sizes"]) >= 3 and len(biaxial["sizes"]) >= 2
     # the panel draws the studies' own readings, not numbers of its own
     paths = [s["path"] for s in periodic["sizes"]]
     assert study_report(paths, periodic["theory"])["inverse_n"] == periodic["inverse_n"]
-    assert two_size_report([s["path"] for s in biaxial["sizes"]],
-                           biaxial["theory"])["verdict"] == biaxial["verdict"]
+    assert biaxial_size_report([s["path"] for s in biaxial["sizes"]],
+                               biaxial["theory"])["verdict"] == biaxial["verdict"]
     reduced = {"points": [], "others": {}, "bands": {}, "suite_preset": "tiny", "mesh_n": 10,
                "finite_size": finite}
     summary = fig8_angles_vs_friction.numbers(reduced)["finite_size_theta_sh"]

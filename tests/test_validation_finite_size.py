@@ -176,3 +176,34 @@ def test_two_size_report_needs_two_different_sizes(tmp_path):
         two_size_report([one], 58.47)
     with pytest.raises(ValueError, match="no size 'width'"):
         read_suite_rows([one], "theta_sh_biaxial_phi65", size_key="width")
+
+
+def test_the_biaxial_reading_takes_a_third_size_as_its_amendment_says(tmp_path):
+    """Session-7 amendment of biaxial_theta_sh.md: the verdict from the largest size, d against
+    the next-largest size (resolved if |d| > 1.645 se_d), the largest size's difference from every
+    smaller one reported alike; two sizes give what two_size_report gives."""
+    from mcepm.validation.finite_size import biaxial_size_report, main, two_size_report
+
+    z = 1.6448536269514722
+    small = _biaxial_table(tmp_path / "b24.json", 24, 59.5, 57.97, 61.60)
+    middle = _biaxial_table(tmp_path / "b48.json", 48, 59.63, 58.29, 60.53)
+    large = _biaxial_table(tmp_path / "b80.json", 80, 61.5, 60.9, 62.1)
+    report = biaxial_size_report([large, small, middle], 58.47)
+    assert [s["n"] for s in report["sizes"]] == [24, 48, 80]
+    assert report["readings"] == ["consistent", "consistent", "above"]
+    assert report["verdict"] == "above" and report["small_reading"] == "consistent"
+    se_middle, se_large = (60.53 - 58.29) / (2 * z), 1.2 / (2 * z)
+    assert report["difference"] == pytest.approx(61.5 - 59.63)
+    assert report["difference_se"] == pytest.approx(np.hypot(se_middle, se_large))
+    assert report["difference_resolved"] == (report["difference"] > z * report["difference_se"])
+    assert report["difference_resolved"]
+    against = {d["n"]: d for d in report["differences_from_largest"]}
+    assert against[24]["difference"] == pytest.approx(2.0)
+    assert against[48]["difference"] == pytest.approx(report["difference"])
+    two = two_size_report([small, middle], 58.47)
+    assert two == biaxial_size_report([middle, small], 58.47)
+    with pytest.raises(ValueError, match="exactly two"):
+        two_size_report([small, middle, large], 58.47)
+    with pytest.raises(ValueError, match="at least two different sizes"):
+        biaxial_size_report([small, small], 58.47)
+    assert main([str(small), str(middle), str(large), "--biaxial"]) == 0

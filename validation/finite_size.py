@@ -203,27 +203,54 @@ def interval_reading(low: float, high: float, theory: float) -> str:
     return "above" if low > theory else "below"
 
 
+def biaxial_size_report(paths, theory: float, row: str = "theta_sh_biaxial_phi65", *,
+                        size_key: str = "biaxial_n", z: float = Z90) -> dict:
+    """The pre-registered reading of the biaxial sizes (``validation/studies/biaxial_theta_sh.md``,
+    its plan for two sizes and its session-7 amendment for a third): the verdict of the largest
+    size's 90 % interval against ``theory`` (:func:`interval_reading`), the same reading at every
+    smaller size, and the size difference ``d = theta_largest - theta_next`` (the next-largest
+    size) with ``se_d = sqrt(se_next^2 + se_largest^2)``, *resolved* when ``|d| > z se_d``; the
+    differences of the largest size from every smaller one are reported alike. No extrapolation
+    law is fitted (the plan fixes none): a resolved difference means the verdict is
+    size-dependent.
+
+    Keys: ``row, theory, sizes`` (:func:`read_suite_rows`, by size), ``readings`` (one per size),
+    ``small_reading`` (the next-largest size's), ``verdict``, ``basis``, ``difference``,
+    ``difference_se``, ``difference_resolved``, ``differences_from_largest`` (``[{"n", "difference",
+    "difference_se", "resolved"}]`` per smaller size)."""
+    sizes = read_suite_rows(paths, row, size_key=size_key)
+    distinct = [s["n"] for s in sizes]
+    if len(sizes) < 2 or len(set(distinct)) != len(distinct):
+        raise ValueError(f"the biaxial size reading needs tables of at least two different sizes, "
+                         f"got {distinct}")
+    largest = sizes[-1]
+
+    def compared(other):
+        difference = largest["estimate"] - other["estimate"]
+        difference_se = math.hypot(other["se"], largest["se"])
+        return {"n": other["n"], "difference": difference, "difference_se": difference_se,
+                "resolved": bool(abs(difference) > z * difference_se)}
+
+    differences = [compared(other) for other in sizes[:-1]]
+    nearest = differences[-1]
+    return {"row": row, "theory": theory, "sizes": sizes,
+            "readings": [interval_reading(*s["ci"], theory) for s in sizes],
+            "small_reading": interval_reading(*sizes[-2]["ci"], theory),
+            "verdict": interval_reading(*largest["ci"], theory),
+            "basis": f"largest size (n = {largest['n']}), 90 % interval",
+            "difference": nearest["difference"], "difference_se": nearest["difference_se"],
+            "difference_resolved": nearest["resolved"], "differences_from_largest": differences}
+
+
 def two_size_report(paths, theory: float, row: str = "theta_sh_biaxial_phi65", *,
                     size_key: str = "biaxial_n", z: float = Z90) -> dict:
-    """The pre-registered reading of two sizes (``validation/studies/biaxial_theta_sh.md``): the
-    verdict of the larger size's 90 % interval against ``theory`` (:func:`interval_reading`), the
-    same reading at the smaller size, and the size difference ``d = theta_large - theta_small``
-    with ``se_d = sqrt(se_small^2 + se_large^2)``, *resolved* when ``|d| > z se_d``. Two sizes
-    fix no extrapolation law, so none is fitted: a resolved difference means the verdict is
-    size-dependent and needs a third size."""
+    """:func:`biaxial_size_report` of exactly two sizes (the plan before its amendment): the
+    larger size's verdict and ``d = theta_large - theta_small``; ValueError otherwise."""
     sizes = read_suite_rows(paths, row, size_key=size_key)
     if len(sizes) != 2 or sizes[0]["n"] == sizes[1]["n"]:
         raise ValueError(f"two_size_report needs tables of exactly two different sizes, got "
                          f"{[s['n'] for s in sizes]}")
-    small, large = sizes
-    difference = large["estimate"] - small["estimate"]
-    difference_se = math.hypot(small["se"], large["se"])
-    return {"row": row, "theory": theory, "sizes": sizes,
-            "small_reading": interval_reading(*small["ci"], theory),
-            "verdict": interval_reading(*large["ci"], theory),
-            "basis": f"largest size (n = {large['n']}), 90 % interval",
-            "difference": difference, "difference_se": difference_se,
-            "difference_resolved": bool(abs(difference) > z * difference_se)}
+    return biaxial_size_report(paths, theory, row, size_key=size_key, z=z)
 
 
 def main(argv=None) -> int:
@@ -239,20 +266,21 @@ def main(argv=None) -> int:
     parser.add_argument("--theory", type=float, default=None,
                         help="value to compare with (default: eq:thetaSH at phi = 65)")
     parser.add_argument("--json", default=None, help="also write the report as JSON")
-    parser.add_argument("--two-sizes", action="store_true",
-                        help="the two-size reading of the biaxial study (row "
+    parser.add_argument("--biaxial", "--two-sizes", dest="biaxial", action="store_true",
+                        help="the size reading of the biaxial study, two or more sizes (row "
                              "theta_sh_biaxial_phi65 and size biaxial_n unless --row is given)")
     arguments = parser.parse_args(argv)
     theory = theta_sh(65.0) if arguments.theory is None else arguments.theory
-    if arguments.two_sizes:
+    if arguments.biaxial:
         row = "theta_sh_biaxial_phi65" if arguments.row == "theta_sh_phi65" else arguments.row
-        report = two_size_report(arguments.tables, theory, row)
-        for size in report["sizes"]:
+        report = biaxial_size_report(arguments.tables, theory, row)
+        for size, reading in zip(report["sizes"], report["readings"]):
             print(f"{size['n']:4d}  {size['estimate']:8.3f}  [{size['ci'][0]:.3f}, "
-                  f"{size['ci'][1]:.3f}]  {size['se']:.3f}")
-        print(f"difference {report['difference']:.3f} +- {report['difference_se']:.3f} "
-              f"(resolved: {report['difference_resolved']}); smaller size: "
-              f"{report['small_reading']}")
+                  f"{size['ci'][1]:.3f}]  {size['se']:.3f}  {reading}")
+        for other in report["differences_from_largest"]:
+            print(f"theta({report['sizes'][-1]['n']}) - theta({other['n']}) = "
+                  f"{other['difference']:.3f} +- {other['difference_se']:.3f} "
+                  f"(resolved: {other['resolved']})")
         print(f"verdict against {theory:.2f}: {report['verdict']} ({report['basis']})")
         _write_report(report, arguments.json)
         return 0
@@ -287,6 +315,7 @@ def _write_report(report: dict, path) -> None:
 
 __all__ = [
     "Z90",
+    "biaxial_size_report",
     "ExtrapolationFit",
     "fit_constant",
     "fit_inverse_n",

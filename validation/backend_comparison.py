@@ -1,0 +1,97 @@
+"""The pre-registered reading of a backend comparison (``validation/studies/near_field_backend.md``
+and ``continuum_far_field_backend.md``): does a named approximate backend move a suite row?
+
+For each row, ``D = candidate - reference`` of the two tables' estimates and ``se = sqrt(se_ref^2 +
+se_cand^2)`` from their 90 % intervals (:func:`mcepm.validation.finite_size.standard_error_from_interval`;
+treating the two as independent ignores shared seeds: conservative for "indistinguishable", not
+for "within tolerance"). A row is **indistinguishable** when ``D -+ z se`` contains 0 and **within
+tolerance** when ``|D| + z se`` is below its limit (:data:`LIMITS`: half the suite's tolerance for
+the angle rows, 2 % / 10 % of the reference estimate for the stress rows). The backend is
+**accepted for physics** at the table's size when every row is indistinguishable.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from mcepm.validation.finite_size import Z90, standard_error_from_interval
+
+#: ``row -> (kind, value)``: ``("absolute", deg)`` or ``("relative", fraction of the reference)``.
+LIMITS = {"theta_max_phi65": ("absolute", 1.0), "theta_sh_phi65": ("absolute", 1.5),
+          "sigma_y_p8": ("relative", 0.02), "peak_strain_p8": ("relative", 0.10)}
+
+
+def _rows(path) -> dict:
+    try:
+        document = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as error:
+        raise ValueError(f"{path}: not a readable mcepm validate JSON table ({error})") from None
+    return {row["name"]: row for row in document.get("rows", [])}
+
+
+def compare_backends(reference_path, candidate_path, *, limits: dict | None = None,
+                     z: float = Z90) -> list[dict]:
+    """Per row of ``limits`` (default :data:`LIMITS`): ``{"row", "reference", "candidate", "D",
+    "low", "high", "indistinguishable", "limit", "within_tolerance"}``; a row missing from a
+    table or without an interval raises ValueError naming the file."""
+    limits = LIMITS if limits is None else limits
+    tables = {"reference": _rows(reference_path), "candidate": _rows(candidate_path)}
+    paths = {"reference": reference_path, "candidate": candidate_path}
+    out = []
+    for name, (kind, value) in limits.items():
+        estimates = {}
+        for side, rows in tables.items():
+            row = rows.get(name)
+            if row is None or None in (row["measured"], row["ci_low"], row["ci_high"]):
+                raise ValueError(f"{paths[side]}: row {name!r} has no estimate with an interval")
+            estimates[side] = (float(row["measured"]),
+                               standard_error_from_interval(row["ci_low"], row["ci_high"]))
+        (reference, se_reference), (candidate, se_candidate) = (estimates["reference"],
+                                                                estimates["candidate"])
+        difference = candidate - reference
+        se = math.hypot(se_reference, se_candidate)
+        limit = value if kind == "absolute" else value * abs(reference)
+        out.append({"row": name, "reference": reference, "candidate": candidate, "D": difference,
+                    "low": difference - z * se, "high": difference + z * se,
+                    "indistinguishable": bool(difference - z * se <= 0.0 <= difference + z * se),
+                    "limit": limit, "within_tolerance": bool(abs(difference) + z * se < limit)})
+    return out
+
+
+def accepted(comparison: list[dict]) -> bool:
+    """The criterion: every row indistinguishable."""
+    return all(row["indistinguishable"] for row in comparison)
+
+
+def main(argv=None) -> int:
+    """``python -m mcepm.validation.backend_comparison REFERENCE.json CANDIDATE.json``: print the
+    criterion's table (markdown) and verdict."""
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("reference", help="mcepm validate --json table of the exact model")
+    parser.add_argument("candidate", help="the same command's table with the backend")
+    arguments = parser.parse_args(argv)
+    try:
+        comparison = compare_backends(arguments.reference, arguments.candidate)
+    except ValueError as error:
+        parser.exit(2, f"error: {error}\n")
+    print("| row | reference | candidate | D | 90 % interval of D | indistinguishable "
+          "| within tolerance (limit) |")
+    print("|---|---|---|---|---|---|---|")
+    for row in comparison:
+        print(f"| {row['row']} | {row['reference']:.3f} | {row['candidate']:.3f} | "
+              f"{row['D']:+.3f} | [{row['low']:+.3f}, {row['high']:+.3f}] | "
+              f"{'yes' if row['indistinguishable'] else 'no'} | "
+              f"{'yes' if row['within_tolerance'] else 'no'} ({row['limit']:.3f}) |")
+    print("accepted for physics at this size" if accepted(comparison)
+          else "not accepted: the backend moves a row (reported as measured)")
+    return 0
+
+
+__all__ = ["LIMITS", "accepted", "compare_backends", "main"]
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

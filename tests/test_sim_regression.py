@@ -2,10 +2,14 @@
 
 Refactors of ``sim/`` that are meant to keep every trajectory (kernels, in-place state, caches)
 must reproduce these digests exactly. Floating-point results depend on the numerical libraries,
-so the check runs only with the library versions the digests were made with (recorded next to
-them, with their source, in ``tests/data/sim_regression.json``); with other versions it is skipped
-and says so. If a change is *meant* to alter trajectories, bump ``MODEL_REVISION`` in
-``sim/runner.py`` and regenerate the digests, stating the new source.
+so the bit-level check runs only with the library versions the digests were made with (recorded
+next to them, with their source, in ``tests/data/sim_regression.json``); with other versions it is
+skipped and says so. The second check runs on every install: the same runs' records against the
+stored ones (``tests/data/sim_regression_records.npz``), integer and boolean records exactly,
+floating-point records to a relative 1e-10 of each record's largest value (a change of the
+solver's rounding moved them by at most 1.5e-14 and no discrete record; a changed trajectory moves
+them by O(1) and changes the event lists). If a change is *meant* to alter trajectories, bump
+``MODEL_REVISION`` in ``sim/runner.py`` and regenerate both, stating the new source.
 """
 from __future__ import annotations
 
@@ -22,6 +26,9 @@ from mcepm.sim.parameters import MeshParameters, RunParameters
 from mcepm.sim.runner import run_simulation
 
 DATA = json.loads((Path(__file__).parent / "data" / "sim_regression.json").read_text())
+RECORDS = np.load(Path(__file__).parent / "data" / DATA["records_file"])
+#: Relative tolerance on the floating-point records when the libraries may differ (module docstring).
+RECORDS_RTOL = 1e-10
 
 CASES = {
     "quasistatic_n12": RunParameters(mesh=MeshParameters(n=12), seed=3).replace(
@@ -66,3 +73,21 @@ def test_small_runs_reproduce_the_recorded_trajectories_bit_for_bit(case, tmp_pa
     path = tmp_path / f"{case}.h5"
     run_simulation(CASES[case], path)
     assert run_digest(path) == DATA["digests"][case]
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_small_runs_reproduce_the_recorded_records_on_any_install(case, tmp_path):
+    path = tmp_path / f"{case}.h5"
+    run_simulation(CASES[case], path)
+    stored = {key.split("/", 1)[1]: RECORDS[key] for key in RECORDS.files
+              if key.startswith(f"{case}/")}
+    with h5py.File(path, "r") as handle:
+        assert set(handle["records"]) == set(stored)
+        for name, expected in stored.items():
+            got = handle["records"][name][()]
+            assert got.shape == expected.shape, name
+            if expected.dtype.kind == "f":
+                scale = max(float(np.abs(expected).max()), np.finfo(float).tiny)
+                assert np.abs(got - expected).max() <= RECORDS_RTOL * scale, name
+            else:
+                assert np.array_equal(got, expected), name

@@ -90,6 +90,17 @@ def column_stress(stress_matrix, stride, u, element, mode_stress, out):
     return kernels_numpy.column_stress(stress_matrix, u, element, mode_stress, out)
 
 
+def near_column_values(stress_matrix, stride, u, element, mode_stress, near, values):
+    """:func:`column_stress`'s column of ``element`` at the elements ``near`` ``(k,)`` only, into
+    ``values`` float32 ``(k, n_modes, 3)`` (the near-field layout of :mod:`mcepm.sim.near_field`);
+    the same bits as those entries of the full column, in either implementation."""
+    if implementation == "numba" and stride == kernels_numba.ROW_STRIDE and u.shape[1] in (2, 3):
+        return kernels_numba.near_column_values(stress_matrix.indices, stress_matrix.data, u,
+                                                element, mode_stress, stress_matrix.shape[0] // 3,
+                                                np.asarray(near, dtype=np.int64), values)
+    return kernels_numpy.near_column_values(stress_matrix, u, element, mode_stress, near, values)
+
+
 def shift_stress(stress, change, cohesion, active, sin_phi, cos_phi):
     """Add ``change`` (float32 or float64 ``(3, n_el)``) to ``stress`` (float64 ``(3, n_el)``, in
     place) and return the sorted elements ``(j,)`` not in ``active`` whose yield function

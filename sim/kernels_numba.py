@@ -191,6 +191,24 @@ def column_stress(indices, data, u, element, mode_stress, out):
 
 
 @_jit
+def near_column_values(indices, data, u, element, mode_stress, n_el, near, values):
+    """See :func:`mcepm.sim.kernels_numpy.near_column_values`: the rows of :func:`column_stress`
+    at the elements ``near`` only, each the same sum in the same order."""
+    for p in range(near.size):
+        j = near[p]
+        for component in range(3):
+            row = component * n_el + j
+            for mode in range(u.shape[1]):
+                total = 0.0
+                for entry in range(ROW_STRIDE * row, ROW_STRIDE * row + ROW_STRIDE):
+                    total += data[entry] * u[indices[entry], mode]
+                if j == element:
+                    total = total - mode_stress[component, mode]
+                values[p, mode, component] = np.float32(total)
+    return values
+
+
+@_jit
 def add_increments(eigenstrain, plastic_strain, elements, increment, d_eps_p):
     """See :func:`mcepm.sim.kernels_numpy.add_increments`."""
     for i in range(elements.size):

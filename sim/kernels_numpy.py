@@ -92,6 +92,22 @@ def column_stress(stress_matrix, u, element, mode_stress, out):
     return out
 
 
+def near_column_values(stress_matrix, u, element, mode_stress, near, values):
+    """The entries of :func:`column_stress`'s column at the elements ``near`` ``(k,)`` only, in
+    the near-field layout ``values`` float32 ``(k, n_modes, 3)`` (``values[p, mode, c]`` = row
+    ``c n_el + near[p]``): the same row sums (CSR rows keep their entries' order when sliced) less
+    the eigenstress on the element's own rows, rounded to float32."""
+    n_el = stress_matrix.shape[0] // 3
+    rows = (np.arange(3)[:, None] * n_el + np.asarray(near)[None, :]).ravel()  # (3k,) c-major
+    sub = stress_matrix[rows]
+    own = np.flatnonzero(np.asarray(near) == element)
+    for mode in range(u.shape[1]):
+        response = (sub @ np.ascontiguousarray(u[:, mode])).reshape(3, -1)
+        response[:, own] -= mode_stress[:, mode][:, None]
+        values[:, mode, :] = response.T
+    return values
+
+
 def add_increments(eigenstrain, plastic_strain, elements, increment, d_eps_p):
     """``eigenstrain[:, elements] += increment (3, k)`` and ``plastic_strain[elements] += d_eps_p``
     in place (``elements`` distinct)."""

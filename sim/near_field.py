@@ -210,6 +210,9 @@ class NearFieldResponse:
                 continue
             group = [source] + [int(e) for e in self._nearest[source]
                                 if not self.computed[e] and e != source][:per_block - 1]
+            if not exact.store.capacity:  # no full column is kept: form the near entries only
+                self._compute_near_only(group)
+                continue
             exact.compute_columns(group, list(self._scratch[:len(group)]))
             for element, column in zip(group, self._scratch[:len(group)]):
                 column = column.reshape(-1, 3, n_el)
@@ -223,6 +226,19 @@ class NearFieldResponse:
                         if element not in exact.store:
                             exact.store.slab[exact.store.insert(element)] = column.reshape(
                                 exact.store.slab.shape[1:])
+
+    def _compute_near_only(self, group: list[int]) -> None:
+        """The near fields of ``group`` by one block solve, forming only their near elements'
+        stresses (the same bits as the full columns' entries: ``StressResponse.compute_near_columns``)."""
+        pairs = [slice(self.offsets[e], self.offsets[e + 1]) for e in group]
+        outs = [np.empty((p.stop - p.start, self.values.shape[1], 3), dtype=np.float32)
+                for p in pairs]
+        self.exact.compute_near_columns(group, [self.indices[p] for p in pairs], outs)
+        for element, p, out in zip(group, pairs, outs):
+            if self._near_weight is not None:
+                out *= self._near_weight[p, None, None]
+            self.values[p] = out
+            self.computed[element] = True
 
     def _store_full_columns(self, elements: np.ndarray) -> None:
         """Compute the full columns of ``elements`` missing from the exact operator's cache in

@@ -148,6 +148,26 @@ class StressResponse:
         if factor is None:
             self.column_solves += len(elements)
 
+    def compute_near_columns(self, elements, near_lists, outs) -> None:
+        """The response columns of ``elements`` at their near elements only: ``outs[i]`` float32
+        ``(len(near_lists[i]), n_modes, 3)`` gets the entries of :meth:`compute_columns`' column
+        of ``elements[i]`` at the elements ``near_lists[i]``, with the same bits (one solve of
+        :attr:`block_rhs` right-hand sides; the stresses of the other elements are not formed)."""
+        n_modes = self.modes.shape[0]
+        if not self.block_rhs or len(elements) * n_modes > self.block_rhs:
+            raise ValueError(f"compute_near_columns needs block_rhs >= {len(elements) * n_modes}, "
+                             f"got {self.block_rhs}")
+        loads = np.zeros((self.problem.n_dofs, self.block_rhs))
+        for index, element in enumerate(elements):
+            loads[:, index * n_modes:(index + 1) * n_modes] = self._element_loads(
+                np.array([element]), self._mode_stress[:, None, :])
+        displacements = self._solve(loads)
+        for index, (element, near, out) in enumerate(zip(elements, near_lists, outs)):
+            block = np.ascontiguousarray(displacements[:, index * n_modes:(index + 1) * n_modes])
+            kernels.near_column_values(self._stress_matrix, self._row_stride, block, int(element),
+                                       self._mode_stress, near, out)
+        self.column_solves += len(elements)
+
     # -- prefetching (mcepm.sim.prefetch) -------------------------------------------------------
 
     def start_prefetch(self) -> None:

@@ -237,3 +237,54 @@ def test_a_mesh_too_large_for_its_full_columns_flushes_by_solves(monkeypatch):
     later = near_field.flush(pending)
     expected = model.response.full(elements, increments)
     assert np.abs(now + later - expected).max() < 1e-12 * np.abs(expected).max()
+
+
+@pytest.mark.parametrize("implementation", ["numba", "numpy"])
+def test_near_only_columns_have_the_bits_of_the_full_columns_entries(model_24, implementation):
+    """Meshes whose full columns are never kept (n = 160) form only the near entries of a block's
+    columns; they are those entries of the full columns bit for bit, in either kernel
+    implementation, with and without the continuum backend's weights."""
+    near_field, exact = model_24.near_field, model_24.response
+    group = [7, 100, 101, 555]
+    previous = kernels.implementation
+    try:
+        kernels.select(implementation)
+        full = [np.empty((2, 3 * model_24.n_el), dtype=np.float32) for _ in group]
+        exact.compute_columns(group, full)
+        pairs = [slice(near_field.offsets[e], near_field.offsets[e + 1]) for e in group]
+        near = [np.empty((p.stop - p.start, 2, 3), dtype=np.float32) for p in pairs]
+        exact.compute_near_columns(group, [near_field.indices[p] for p in pairs], near)
+    finally:
+        kernels.select(previous)
+    for column, p, values in zip(full, pairs, near):
+        expected = column.reshape(2, 3, -1)[:, :, near_field.indices[p]].transpose(2, 0, 1)
+        assert np.array_equal(values, expected)
+    with pytest.raises(ValueError, match="block_rhs"):
+        exact.compute_near_columns(list(range(5)), [near_field.indices[:3]] * 5,
+                                   [np.empty((3, 2, 3), dtype=np.float32)] * 5)
+
+
+def test_a_backend_without_a_column_cache_stores_the_same_near_fields(model_24):
+    """The near-only path of ``_ensure`` (no full column kept) gives the stored near fields of
+    the full-column path."""
+    import copy
+
+    def fresh(cached: bool):
+        twin = copy.copy(model_24.near_field)  # model_24 has a column cache: full-column path
+        if not cached:
+            twin.exact = copy.copy(twin.exact)
+            twin.exact._store = type(twin.exact.store)(0, 2, 3 * model_24.n_el, model_24.n_el)
+        twin.values = np.zeros_like(twin.values)
+        twin.computed = np.zeros_like(twin.computed)
+        return twin
+
+    sources = np.array([3, 400, 401])
+    near_field, bare = fresh(True), fresh(False)
+    assert near_field.exact.store.capacity and not bare.exact.store.capacity
+    near_field.near_change(sources, np.zeros((3, 3)))
+    bare.near_change(sources, np.zeros((3, 3)))
+    assert np.array_equal(bare.computed, near_field.computed)
+    for element in np.flatnonzero(bare.computed):
+        pairs = slice(near_field.offsets[element], near_field.offsets[element + 1])
+        assert near_field.computed[element]
+        assert np.array_equal(bare.values[pairs], near_field.values[pairs])

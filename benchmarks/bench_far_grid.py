@@ -1,0 +1,88 @@
+"""The FFT far field of the ``continuum_far_field`` backend (issue 11): accuracy and cost.
+
+For each ``--n``: a periodic mesh (seed 1), the cell's continuum kernel (mu = 1, K = 2, shear
+modes), R = 8 h, and the grid operator ``mcepm.sim.far_grid.GridFarField`` at grid spacing h with
+and without the ``sinc^4`` compensation (and at h/2 with it). Against the direct evaluation of the
+tapered kernel ``w G`` at the centroids, for ``--sources`` random sources one at a time: the RMS
+error on the ring [R, 1.25 R) relative to the field's RMS there (mean over sources), and the
+largest error anywhere relative to the field's largest value (max over sources). Cost: one flush
+of the ``--sources`` sources at once (mean of 20), against one back-substitution of the mesh's
+elasticity problem (the flush of the ``near_field`` backend at this size).
+
+Usage: python benchmarks/bench_far_grid.py [--n 64 160] [--sources 20]
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from mcepm.sim.constitutive import ElasticModuli
+from mcepm.sim.elasticity import ElasticProblem
+from mcepm.sim.far_grid import GridFarField, taper
+from mcepm.sim.mesh import build_periodic_mesh
+from mcepm.sim.periodic_kernel import periodic_eshelby_kernel
+
+
+def direct(kernel, centroids, areas, source, coefficients, radius):
+    """``(field (3, n_el), r (n_el,))`` of one source by direct evaluation of ``w G``."""
+    separation = centroids - centroids[source]
+    separation -= np.round(separation)  # unit cell
+    r = np.hypot(*separation.T)
+    weight = taper(r, radius)
+    field = np.zeros((kernel.n_modes, 3, r.size))
+    outside = weight > 0
+    field[..., outside] = (weight[outside] * areas[source]
+                           * kernel.stress(separation[outside, 0], separation[outside, 1]))
+    return np.einsum("m,mcj->cj", coefficients, field), r
+
+
+def seconds(function, repeats: int = 20) -> float:
+    function()
+    start = time.perf_counter()
+    for _ in range(repeats):
+        function()
+    return (time.perf_counter() - start) / repeats
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", type=int, nargs="+", default=[64, 160])
+    parser.add_argument("--sources", type=int, default=20)
+    arguments = parser.parse_args(argv)
+    moduli = ElasticModuli(mu=1.0, K=2.0)
+    kernel = periodic_eshelby_kernel(moduli, 1.0, 1.0, volumetric=False)
+    print("   n  spacing/h  compensated   grid      ring RMS err  max err   flush ms  solve ms")
+    for n in arguments.n:
+        mesh = build_periodic_mesh(n, rng=np.random.default_rng(1))
+        centroids, areas, h = mesh.centroids(), mesh.areas(), mesh.h
+        radius = 8 * h
+        rng = np.random.default_rng(0)
+        sources = rng.choice(mesh.n_el, arguments.sources, replace=False)
+        coefficients = rng.normal(size=(2, arguments.sources))
+        references = [direct(kernel, centroids, areas, s, coefficients[:, k], radius)
+                      for k, s in enumerate(sources)]
+        problem = ElasticProblem(mesh, moduli)
+        free = problem.free_dofs
+        load = np.random.default_rng(2).normal(size=(problem.n_dofs, 1))[free]
+        solve_s = seconds(lambda: problem.factor.solve(load), 10)
+        for spacing, compensate in ((1.0, False), (1.0, True), (0.5, True)):
+            grid = GridFarField(kernel, centroids, areas, radius=radius, spacing=spacing * h,
+                                compensate=compensate)
+            ring_errors, max_errors = [], []
+            for k, (expected, r) in enumerate(references):
+                got = grid.stress(sources[k:k + 1], coefficients[:, k:k + 1])
+                ring = (r >= radius) & (r < 1.25 * radius)
+                ring_errors.append(np.sqrt(np.mean((got - expected)[:, ring] ** 2))
+                                   / np.sqrt(np.mean(expected[:, ring] ** 2)))
+                max_errors.append(np.abs(got - expected).max() / np.abs(expected).max())
+            flush_s = seconds(lambda: grid.stress(sources, coefficients))
+            print(f"{n:4d}  {spacing:9.1f}  {str(compensate):11s}  {grid.shape[0]:4d}x{grid.shape[1]:<4d}"
+                  f"  {np.mean(ring_errors):12.4f}  {np.max(max_errors):7.4f}  {flush_s * 1e3:8.2f}"
+                  f"  {solve_s * 1e3:8.2f}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -11,11 +11,8 @@ from __future__ import annotations
 
 import dataclasses
 
-from mcepm.sim.parameters import PRESET_SIZES, RunParameters
+from mcepm.sim.parameters import PRESET_NAMES, RunParameters
 from mcepm.sim.parameters import preset as _sim_preset
-
-#: Names of the presets (both geometries each).
-PRESET_NAMES = tuple(PRESET_SIZES)
 
 
 def _field_sections() -> dict[str, str]:

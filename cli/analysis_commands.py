@@ -5,6 +5,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from mcepm.sim.parameters import PRESET_NAMES
+
 
 def register(commands) -> None:
     """Add the ``analyze`` and ``validate`` commands to the top-level sub-parsers."""
@@ -19,7 +21,7 @@ def register(commands) -> None:
 
     validate = commands.add_parser(
         "validate", help="run the validation suite (simulations cached in --workdir)")
-    validate.add_argument("--preset", choices=("quick", "paper"), default="quick")
+    validate.add_argument("--preset", choices=PRESET_NAMES, default="quick")
     validate.add_argument("--json", type=Path, help="write the table as JSON")
     validate.add_argument("--workdir", type=Path, default=None,
                           help="folder of cached run files (default: the run cache shared with "

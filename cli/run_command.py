@@ -5,14 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mcepm.sim.parameters import RESPONSE_BACKENDS
+from mcepm.sim.parameters import PRESET_NAMES, RESPONSE_BACKENDS
 
 
 def register(commands) -> None:
     """Add the ``run`` command to the top-level sub-parsers."""
     run = commands.add_parser("run", help="run one simulation of the FEM Mohr-Coulomb model")
     run.add_argument("--config", type=Path, help="TOML file of parameters (see mcepm.sim.parameters)")
-    run.add_argument("--preset", choices=("quick", "paper"), default=None,
+    run.add_argument("--preset", choices=PRESET_NAMES, default=None,
                      help="base parameters (default: quick unless --config is given)")
     run.add_argument("--pressure", type=float, help="confining pressure p, units of mean cohesion")
     run.add_argument("--phi", type=float, help="local friction angle, degrees [0, 90)")

@@ -51,7 +51,7 @@ from pathlib import Path
 
 from mcepm.common.cache import run_cache_dir
 from mcepm.sim.output import RunFile, read_run
-from mcepm.sim.parameters import RunParameters, nominal_yield_strain
+from mcepm.sim.parameters import RunParameters, nominal_yield_strain, preset_size
 from mcepm.sim.runner import parameters_hash
 from mcepm.validation.observables import AnalysisSettings
 from mcepm.validation.rows_consistency import CONSISTENCY_CASES, angle_consistency_rows
@@ -106,12 +106,16 @@ class SampleSet:
 
 
 SAMPLE_SETS = {
-    "quick": SampleSet("quick", fig3_n=32, fig3_samples=3, fig3_strain=4.0,
-                       fig6_n=32, fig6_samples=3, fig6_pressures=(4.0, 8.0, 12.0, 16.0), fig6_strain=4.0,
-                       fig2_n=32, fig2_strain=4.0, fig5_betas=(0.0, 15.0, 30.0), fig5_samples=2),
-    "paper": SampleSet("paper", fig3_n=80, fig3_samples=3, fig3_strain=4.0,
-                       fig6_n=80, fig6_samples=16, fig6_pressures=(4.0, 8.0, 12.0, 16.0),
-                       fig6_strain=4.0, fig2_n=32, fig2_strain=4.0,
+    # sizes from the run presets (mcepm.sim.parameters.PRESET_SIZES); Fig. 2 at the quick size
+    "quick": SampleSet("quick", fig3_n=preset_size("quick"), fig3_samples=3, fig3_strain=4.0,
+                       fig6_n=preset_size("quick"), fig6_samples=3,
+                       fig6_pressures=(4.0, 8.0, 12.0, 16.0), fig6_strain=4.0,
+                       fig2_n=preset_size("quick"), fig2_strain=4.0, fig5_betas=(0.0, 15.0, 30.0),
+                       fig5_samples=2),
+    "paper": SampleSet("paper", fig3_n=preset_size("paper"), fig3_samples=3, fig3_strain=4.0,
+                       fig6_n=preset_size("paper"), fig6_samples=16,
+                       fig6_pressures=(4.0, 8.0, 12.0, 16.0),
+                       fig6_strain=4.0, fig2_n=preset_size("quick"), fig2_strain=4.0,
                        fig5_betas=(0.0, 10.0, 20.0, 30.0), fig5_samples=4),
     "tiny": SampleSet("tiny", fig3_n=10, fig3_samples=1, fig3_strain=1.5,
                       fig6_n=10, fig6_samples=1, fig6_pressures=(4.0, 8.0), fig6_strain=2.0,

@@ -405,6 +405,21 @@ PRESET_SIZES = {"quick": {"periodic": (32, 3.0), "biaxial": (24, 1.5)},
                 "paper": {"periodic": (80, 4.0), "biaxial": (64, 2.0)}}
 
 
+#: Names of the run presets (the suite plans, figure sample sets and sweeps use the same names).
+PRESET_NAMES = tuple(PRESET_SIZES)
+
+
+def preset_size(name: str, geometry: str = "periodic") -> int:
+    """``mesh.n`` of preset ``name`` for ``geometry`` (:data:`PRESET_SIZES`): the one definition
+    the suite plans (:mod:`mcepm.validation.plan`) and the figure sample sets
+    (:mod:`mcepm.paper_figs.data`) take their sizes from."""
+    if name not in PRESET_SIZES:
+        raise ValueError(f"preset must be one of {PRESET_NAMES}, got {name!r}")
+    if geometry not in GEOMETRIES:
+        raise ValueError(f"geometry must be one of {GEOMETRIES}, got {geometry!r}")
+    return PRESET_SIZES[name][geometry][0]
+
+
 def preset(name: str, geometry: str = "periodic", **changes) -> RunParameters:
     """Named presets :data:`PRESET_SIZES` (``quick``, ``paper``) of either geometry, with
     ``changes`` (``RunParameters.replace`` keywords, e.g. ``loading__pressure=4``) applied first.

@@ -38,10 +38,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from mcepm.sim.parameters import RunParameters, load_toml, nominal_yield_strain, preset
+from mcepm.sim.parameters import PRESET_NAMES, RunParameters, load_toml, nominal_yield_strain, preset
 
 STRAIN_UNITS = ("absolute", "eps_y")
-PRESETS = ("quick", "paper")
+PRESETS = PRESET_NAMES
 _TOP_LEVEL = ("name", "out", "preset", "config", "strain_unit", "seeds", "base", "grid", "list")
 _SECTIONS = tuple(f.name for f in dataclasses.fields(RunParameters) if f.name != "seed")
 

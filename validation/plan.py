@@ -34,6 +34,8 @@ import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from mcepm.sim.parameters import preset_size
+
 
 @dataclass(frozen=True)
 class Case:
@@ -135,13 +137,18 @@ PRESETS = {
     # beta values x 2 samples after the peak (beta = 0, 15, 30 deg favour different box directions
     # near 58-63 deg); 3 samples per extra pressure for the envelope (the bootstrap needs >= 2).
     # 3 nominal eps_y (about 3.5 measured) reaches the band regime the paper shows at 2.5-3.7.
-    "quick": SuitePreset(name="quick", n=32, prepeak_betas=(0.0, 15.0, 30.0, 45.0),
+    # Sizes from the run presets (mcepm.sim.parameters.PRESET_SIZES): n = 32, biaxial n = 24.
+    "quick": SuitePreset(name="quick", n=preset_size("quick"), prepeak_betas=(0.0, 15.0, 30.0, 45.0),
                          prepeak_samples=2, prepeak_strain_frac=1.5,
                          postpeak_betas=(0.0, 15.0, 30.0), postpeak_samples=2,
-                         postpeak_strain_frac=3.0, envelope_samples=3, n_boot=400),
-    # paper: the paper's n = 80 and 16 samples per pressure, to 4 eps_y; hours of CPU. Biaxial:
-    # n = 80 across the 1 x 2 sample's width (h = L/80 as in the paper's cell), 8 samples.
-    "paper": SuitePreset(name="paper", n=80, prepeak_betas=(0.0, 15.0, 30.0, 45.0),
+                         postpeak_strain_frac=3.0, envelope_samples=3, n_boot=400,
+                         biaxial_n=preset_size("quick", "biaxial")),
+    # paper: the paper's n = 80 (the run preset's) and 16 samples per pressure, to 4 eps_y; hours
+    # of CPU. Biaxial: n = 80 across the 1 x 2 sample's width (h = L/80 as in the paper's cell),
+    # 8 samples -- deliberately not the run preset's biaxial n = 64 (an exact single run that
+    # keeps every response column in memory): the suite's N = 80 is the size issue 10 and the
+    # pre-registered biaxial study fix, run with the near_field backend.
+    "paper": SuitePreset(name="paper", n=preset_size("paper"), prepeak_betas=(0.0, 15.0, 30.0, 45.0),
                          prepeak_samples=4, prepeak_strain_frac=1.5,
                          postpeak_betas=(0.0, 10.0, 20.0, 30.0), postpeak_samples=4,
                          postpeak_strain_frac=4.0, envelope_samples=16, n_boot=1000,

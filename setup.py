@@ -6,6 +6,7 @@ tracked files differ from it, ``unknown`` outside a git checkout), so that resul
 installed copy run outside the checkout still name their code
 (:func:`mcepm.common.provenance.git_revision`). Editable installs read git directly.
 """
+
 from __future__ import annotations
 
 import subprocess
@@ -19,14 +20,32 @@ HERE = Path(__file__).resolve().parent
 
 def _revision() -> str:
     try:
-        top = subprocess.run(["git", "rev-parse", "--show-toplevel"], cwd=HERE, text=True,
-                             capture_output=True, timeout=10, check=True).stdout.strip()
+        top = subprocess.run(
+            ["git", "rev-parse", "--show-toplevel"],
+            cwd=HERE,
+            text=True,
+            capture_output=True,
+            timeout=10,
+            check=True,
+        ).stdout.strip()
         if Path(top).resolve() != HERE:
             return "unknown"
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=HERE, text=True,
-                                capture_output=True, timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=HERE,
-                               text=True, capture_output=True, timeout=10, check=True).stdout
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=HERE,
+            text=True,
+            capture_output=True,
+            timeout=10,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=HERE,
+            text=True,
+            capture_output=True,
+            timeout=10,
+            check=True,
+        ).stdout
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return commit + ("+dirty" if dirty.strip() else "")

@@ -19,6 +19,7 @@ The notebook entry points (everything else is in the sub-packages ``mcepm.theory
 * :func:`validate` -- the acceptance suite, a :class:`Report` (``.rows``, ``.table()``,
   ``.to_frame()``, ``.exit_status``), as ``mcepm validate``.
 """
+
 from __future__ import annotations
 
 from importlib import metadata as _metadata
@@ -33,5 +34,14 @@ try:
 except _metadata.PackageNotFoundError:  # pragma: no cover - running from an uninstalled tree
     __version__ = "0+unknown"
 
-__all__ = ["PRESET_NAMES", "Report", "Run", "__version__", "analyse", "load", "preset", "run",
-           "validate"]
+__all__ = [
+    "PRESET_NAMES",
+    "Report",
+    "Run",
+    "__version__",
+    "analyse",
+    "load",
+    "preset",
+    "run",
+    "validate",
+]

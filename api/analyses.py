@@ -1,4 +1,5 @@
 """``mcepm.analyse``: typed measurements of a set of runs (:mod:`mcepm.validation.analysis`)."""
+
 from __future__ import annotations
 
 from collections.abc import Sequence

@@ -7,6 +7,7 @@ keywords: every parameter field name is unique across the sections of
 ``phi_deg=30`` means ``material__phi_deg=30`` (the ``section__name`` spelling is accepted too).
 Angles are in degrees at this edge (``phi_deg``, ``beta_deg``), as in the TOML files and the CLI.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -44,8 +45,9 @@ def preset(name: str = "quick", geometry: str = "periodic", **overrides) -> RunP
         elif key in sections:
             changes[f"{sections[key]}__{key}"] = value
         else:
-            raise ValueError(f"unknown parameter {key!r}; allowed: seed, "
-                             + ", ".join(sorted(sections)))
+            raise ValueError(
+                f"unknown parameter {key!r}; allowed: seed, " + ", ".join(sorted(sections))
+            )
     return _sim_preset(name, geometry, **changes)
 
 

@@ -7,6 +7,7 @@ checkpoints, provenance) and reads it back. Either way the random streams are th
 (mesh from ``default_rng([seed, 0])``, dynamics from ``default_rng([seed, 1])``), so the records
 are the same bits as the CLI's for the same parameters (tested).
 """
+
 from __future__ import annotations
 
 import types
@@ -117,32 +118,50 @@ class Run:
         distance when there is one). ValueError if the run has none or none is close enough."""
         strains = self.snapshot_strains
         if strains.size == 0:
-            raise ValueError("this run has no snapshots: set output.snapshot_strains before running")
+            raise ValueError(
+                "this run has no snapshots: set output.snapshot_strains before running"
+            )
         if not np.isfinite(strain):
             raise ValueError(f"strain must be finite, got {strain!r}")
         index = int(np.argmin(np.abs(strains - strain)))
         if tolerance is None:
-            tolerance = 0.5 * float(np.min(np.diff(np.sort(strains)))) if strains.size > 1 \
-                else np.inf
+            tolerance = (
+                0.5 * float(np.min(np.diff(np.sort(strains)))) if strains.size > 1 else np.inf
+            )
         if abs(strains[index] - strain) > tolerance:
-            raise ValueError(f"no snapshot within {tolerance:.3g} of strain {strain:.6g}; the run "
-                             f"has snapshots at {np.array2string(strains, precision=4)}")
+            raise ValueError(
+                f"no snapshot within {tolerance:.3g} of strain {strain:.6g}; the run "
+                f"has snapshots at {np.array2string(strains, precision=4)}"
+            )
         return self.snapshots[index]
 
     def __repr__(self) -> str:
         where = str(self.path) if self.path is not None else "in memory"
-        return (f"Run({self.parameters.mesh.geometry}, n = {self.parameters.mesh.n}, "
-                f"{self.n_el} elements, seed {self.parameters.seed}, "
-                f"{self.records['substep'].size} rows, {len(self.snapshots)} snapshots, {where})")
+        return (
+            f"Run({self.parameters.mesh.geometry}, n = {self.parameters.mesh.n}, "
+            f"{self.n_el} elements, seed {self.parameters.seed}, "
+            f"{self.records['substep'].size} rows, {len(self.snapshots)} snapshots, {where})"
+        )
 
 
 def _from_parts(parameters, records, snapshots, state, mesh, attributes, path) -> Run:
-    snapshots = tuple(types.MappingProxyType(dict(_read_only(
-        {k: v for k, v in s.items() if k != "strain"}), strain=float(s["strain"])))
-        for s in snapshots)
-    return Run(parameters, _read_only(records), snapshots, state,
-               types.MappingProxyType(dict(mesh)), types.MappingProxyType(dict(attributes)),
-               path)
+    snapshots = tuple(
+        types.MappingProxyType(
+            dict(
+                _read_only({k: v for k, v in s.items() if k != "strain"}), strain=float(s["strain"])
+            )
+        )
+        for s in snapshots
+    )
+    return Run(
+        parameters,
+        _read_only(records),
+        snapshots,
+        state,
+        types.MappingProxyType(dict(mesh)),
+        types.MappingProxyType(dict(attributes)),
+        path,
+    )
 
 
 def load(path: str | Path) -> Run:
@@ -156,12 +175,18 @@ def load(path: str | Path) -> Run:
     if path.is_dir():
         raise ValueError(f"{path} is a folder, not a run file")
     stored = read_run(path)
-    return _from_parts(stored.parameters, stored.records, stored.snapshots, stored.state,
-                       stored.mesh, stored.attributes, path)
+    return _from_parts(
+        stored.parameters,
+        stored.records,
+        stored.snapshots,
+        stored.state,
+        stored.mesh,
+        stored.attributes,
+        path,
+    )
 
 
-def run(parameters: RunParameters, out: str | Path | None = None, *,
-        progress: bool = False) -> Run:
+def run(parameters: RunParameters, out: str | Path | None = None, *, progress: bool = False) -> Run:
     """Simulate ``parameters`` (e.g. from :func:`mcepm.preset`) to ``loading.strain_max``.
 
     ``out=None``: in memory, nothing written. ``out="x.h5"``: the run file is written as by
@@ -176,8 +201,10 @@ def run(parameters: RunParameters, out: str | Path | None = None, *,
     from mcepm.sim.runner import run_simulation
 
     if not isinstance(parameters, RunParameters):
-        raise TypeError(f"parameters must be RunParameters (e.g. mcepm.preset('quick')), got "
-                        f"{type(parameters).__name__}")
+        raise TypeError(
+            f"parameters must be RunParameters (e.g. mcepm.preset('quick')), got "
+            f"{type(parameters).__name__}"
+        )
     callback = StrainProgress(parameters) if progress else None
     try:
         if out is not None:
@@ -188,9 +215,15 @@ def run(parameters: RunParameters, out: str | Path | None = None, *,
         recorder = RunRecorder()
         state = advance(model, state, rng, recorder, progress=callback)
         mesh = mesh_arrays(model)
-        return _from_parts(parameters, recorder.to_arrays(), recorder.snapshots, state,
-                           {**mesh["arrays"], **mesh["scalars"]},
-                           run_attributes(model, "complete"), None)
+        return _from_parts(
+            parameters,
+            recorder.to_arrays(),
+            recorder.snapshots,
+            state,
+            {**mesh["arrays"], **mesh["scalars"]},
+            run_attributes(model, "complete"),
+            None,
+        )
     finally:
         if callback is not None:
             callback.close()
@@ -206,17 +239,25 @@ class StrainProgress:
 
         from mcepm.sim.parameters import nominal_yield_strain
 
-        self._eps_y = nominal_yield_strain(parameters.material, parameters.loading,
-                                           parameters.mesh.geometry)
+        self._eps_y = nominal_yield_strain(
+            parameters.material, parameters.loading, parameters.mesh.geometry
+        )
         total = parameters.loading.strain_max / self._eps_y
-        self._bar = tqdm(total=round(total, 3), unit="eps_y", disable=disable,
-                         bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} eps_y "
-                                    "[{elapsed}<{remaining}{postfix}]")
+        self._bar = tqdm(
+            total=round(total, 3),
+            unit="eps_y",
+            disable=disable,
+            bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} eps_y [{elapsed}<{remaining}{postfix}]",
+        )
 
     def __call__(self, state, recorder) -> None:
         self._bar.update(round(state.strain / self._eps_y, 3) - self._bar.n)
-        self._bar.set_postfix(avalanches=state.avalanche, events=int(state.event_count.sum()),
-                              substeps=state.substep, refresh=False)
+        self._bar.set_postfix(
+            avalanches=state.avalanche,
+            events=int(state.event_count.sum()),
+            substeps=state.substep,
+            refresh=False,
+        )
 
     def close(self) -> None:
         self._bar.close()

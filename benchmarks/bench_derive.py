@@ -6,6 +6,7 @@ checks hold, then the total including the imports.
 
 Usage: python benchmarks/bench_derive.py
 """
+
 from __future__ import annotations
 
 import os
@@ -22,8 +23,11 @@ def main():
     for build in derivation.STEPS:
         begin = time.perf_counter()
         step = build()
-        print(f"{time.perf_counter() - begin:7.2f} s  {'ok  ' if step.passed else 'FAIL'}"
-              f"  {step.title[:72]}", flush=True)
+        print(
+            f"{time.perf_counter() - begin:7.2f} s  {'ok  ' if step.passed else 'FAIL'}"
+            f"  {step.title[:72]}",
+            flush=True,
+        )
     print(f"{time.perf_counter() - start:7.2f} s  total")
 
 

@@ -20,6 +20,7 @@ Printed per ``n`` and ``R`` (columns of both shear modes, all three Voigt compon
 
 Usage: python benchmarks/bench_far_field.py [--n 32 48 64 80] [--sources 16] [--seed 0]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -44,8 +45,10 @@ def measure(n: int, sources: int, rng: np.random.Generator) -> list[dict]:
     tau_y = material.cohesion_mean * math.cos(phi) + pressure * math.sin(phi)
     kernel = periodic_eshelby_kernel(model.problem.moduli, mesh.lx, mesh.ly, volumetric=False)
     centroids = mesh.centroids()
-    rows = {radius: {"max": [], "rms_sq": [], "ring_rms": [], "ring_bias": [], "near": []}
-            for radius in RADII_H}
+    rows = {
+        radius: {"max": [], "rms_sq": [], "ring_rms": [], "ring_bias": [], "near": []}
+        for radius in RADII_H
+    }
     for source in rng.choice(mesh.n_el, sources, replace=False).tolist():
         column = response.column(source).astype(float)  # (2 modes, 3, n_el)
         own_drop = abs(column[0, 0, source] - column[0, 1, source]) / 2
@@ -64,14 +67,22 @@ def measure(n: int, sources: int, rng: np.random.Generator) -> list[dict]:
             row["max"].append(float(np.abs(error).max()) / tau_y)
             row["rms_sq"].append(float(np.mean(error**2)) / tau_y**2)
             row["ring_rms"].append(math.sqrt(float(np.mean(error[:, :, ring] ** 2))) / ring_scale)
-            row["ring_bias"].append(float(np.abs(error[:, :, ring].mean(axis=2)).max())
-                                    / ring_scale)
+            row["ring_bias"].append(
+                float(np.abs(error[:, :, ring].mean(axis=2)).max()) / ring_scale
+            )
             row["near"].append(1.0 - float(far.mean()))
-    return [{"n": n, "radius_h": radius, "max": max(row["max"]),
-             "rms": math.sqrt(float(np.mean(row["rms_sq"]))),
-             "ring_rms": float(np.mean(row["ring_rms"])),
-             "ring_bias": float(np.mean(row["ring_bias"])), "near": float(np.mean(row["near"]))}
-            for radius, row in rows.items()]
+    return [
+        {
+            "n": n,
+            "radius_h": radius,
+            "max": max(row["max"]),
+            "rms": math.sqrt(float(np.mean(row["rms_sq"]))),
+            "ring_rms": float(np.mean(row["ring_rms"])),
+            "ring_bias": float(np.mean(row["ring_bias"])),
+            "near": float(np.mean(row["near"])),
+        }
+        for radius, row in rows.items()
+    ]
 
 
 def main(argv=None):
@@ -81,16 +92,17 @@ def main(argv=None):
     parser.add_argument("--seed", type=int, default=0)
     arguments = parser.parse_args(argv)
     rng = np.random.default_rng(arguments.seed)
-    print("   n  R/h  max err/tau_y  rms err/tau_y  ring rms rel  ring bias rel  near share"
-          "   s")
+    print("   n  R/h  max err/tau_y  rms err/tau_y  ring rms rel  ring bias rel  near share   s")
     for n in arguments.n:
         start = time.perf_counter()
         rows = measure(n, arguments.sources, rng)
         seconds = time.perf_counter() - start
         for row in rows:
-            print(f"{row['n']:4d} {row['radius_h']:4.0f}  {row['max']:13.2e}  {row['rms']:13.2e}"
-                  f"  {row['ring_rms']:12.3f}  {row['ring_bias']:13.3f}  {row['near']:10.4f}"
-                  f"  {seconds:4.0f}")
+            print(
+                f"{row['n']:4d} {row['radius_h']:4.0f}  {row['max']:13.2e}  {row['rms']:13.2e}"
+                f"  {row['ring_rms']:12.3f}  {row['ring_bias']:13.3f}  {row['near']:10.4f}"
+                f"  {seconds:4.0f}"
+            )
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ elasticity problem (the flush of the ``near_field`` backend at this size).
 
 Usage: python benchmarks/bench_far_grid.py [--n 64 160] [--sources 20]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -33,8 +34,11 @@ def direct(kernel, centroids, areas, source, coefficients, radius):
     weight = taper(r, radius)
     field = np.zeros((kernel.n_modes, 3, r.size))
     outside = weight > 0
-    field[..., outside] = (weight[outside] * areas[source]
-                           * kernel.stress(separation[outside, 0], separation[outside, 1]))
+    field[..., outside] = (
+        weight[outside]
+        * areas[source]
+        * kernel.stress(separation[outside, 0], separation[outside, 1])
+    )
     return np.einsum("m,mcj->cj", coefficients, field), r
 
 
@@ -61,26 +65,34 @@ def main(argv=None) -> int:
         rng = np.random.default_rng(0)
         sources = rng.choice(mesh.n_el, arguments.sources, replace=False)
         coefficients = rng.normal(size=(2, arguments.sources))
-        references = [direct(kernel, centroids, areas, s, coefficients[:, k], radius)
-                      for k, s in enumerate(sources)]
+        references = [
+            direct(kernel, centroids, areas, s, coefficients[:, k], radius)
+            for k, s in enumerate(sources)
+        ]
         problem = ElasticProblem(mesh, moduli)
         free = problem.free_dofs
         load = np.random.default_rng(2).normal(size=(problem.n_dofs, 1))[free]
         solve_s = seconds(lambda: problem.factor.solve(load), 10)
         for spacing, compensate in ((1.0, False), (1.0, True), (0.5, True)):
-            grid = GridFarField(kernel, centroids, areas, radius=radius, spacing=spacing * h,
-                                compensate=compensate)
+            grid = GridFarField(
+                kernel, centroids, areas, radius=radius, spacing=spacing * h, compensate=compensate
+            )
             ring_errors, max_errors = [], []
             for k, (expected, r) in enumerate(references):
-                got = grid.stress(sources[k:k + 1], coefficients[:, k:k + 1])
+                got = grid.stress(sources[k : k + 1], coefficients[:, k : k + 1])
                 ring = (r >= radius) & (r < 1.25 * radius)
-                ring_errors.append(np.sqrt(np.mean((got - expected)[:, ring] ** 2))
-                                   / np.sqrt(np.mean(expected[:, ring] ** 2)))
+                ring_errors.append(
+                    np.sqrt(np.mean((got - expected)[:, ring] ** 2))
+                    / np.sqrt(np.mean(expected[:, ring] ** 2))
+                )
                 max_errors.append(np.abs(got - expected).max() / np.abs(expected).max())
             flush_s = seconds(lambda: grid.stress(sources, coefficients))
-            print(f"{n:4d}  {spacing:9.1f}  {str(compensate):11s}  {grid.shape[0]:4d}x{grid.shape[1]:<4d}"
-                  f"  {np.mean(ring_errors):12.4f}  {np.max(max_errors):7.4f}  {flush_s * 1e3:8.2f}"
-                  f"  {solve_s * 1e3:8.2f}", flush=True)
+            print(
+                f"{n:4d}  {spacing:9.1f}  {str(compensate):11s}  {grid.shape[0]:4d}x{grid.shape[1]:<4d}"
+                f"  {np.mean(ring_errors):12.4f}  {np.max(max_errors):7.4f}  {flush_s * 1e3:8.2f}"
+                f"  {solve_s * 1e3:8.2f}",
+                flush=True,
+            )
     return 0
 
 

@@ -8,6 +8,7 @@ sub-step / bare back-substitution <= 1.5). "load" is the eigenstrain load assemb
 ``f = B^T (A C eps_eig)`` that the full sub-step ("step") includes; "step|f" is the same sub-step
 starting from a load vector that a driver keeps up to date incrementally. Not a test.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -59,8 +60,9 @@ def bench(n, backend, rng):
     """Timings in seconds for one resolution ``n``; returns a dict of row values."""
     mesh_s, mesh = _seconds(lambda: build_periodic_mesh(n, rng=rng))
     moduli = ElasticModuli()
-    assembly_s, stiffness = _seconds(lambda: (strain_displacement_matrix(mesh),
-                                              stiffness_matrix(mesh, moduli))[1])
+    assembly_s, stiffness = _seconds(
+        lambda: (strain_displacement_matrix(mesh), stiffness_matrix(mesh, moduli))[1]
+    )
     problem = ElasticProblem(mesh, moduli, backend=backend)
     free = problem.free_dofs
     factor_s = _seconds(lambda: FactorizedSPD(stiffness[free, free], backend))[0]
@@ -73,9 +75,20 @@ def bench(n, backend, rng):
     load_s = _median_seconds(lambda: problem.eigenstrain_load(eps_eig), repeats)
     step_s = _median_seconds(lambda: _sub_step(problem, macro_strain, eps_eig), repeats)
     step_f_s = _median_seconds(
-        lambda: _sub_step_given_load(problem, macro_strain, eps_eig, load), repeats)
-    return dict(n=n, n_el=mesh.n_el, backend=problem.backend, mesh=mesh_s, assembly=assembly_s,
-                factor=factor_s, solve=solve_s, load=load_s, step=step_s, step_f=step_f_s)
+        lambda: _sub_step_given_load(problem, macro_strain, eps_eig, load), repeats
+    )
+    return dict(
+        n=n,
+        n_el=mesh.n_el,
+        backend=problem.backend,
+        mesh=mesh_s,
+        assembly=assembly_s,
+        factor=factor_s,
+        solve=solve_s,
+        load=load_s,
+        step=step_s,
+        step_f=step_f_s,
+    )
 
 
 def main(argv=None):
@@ -85,18 +98,22 @@ def main(argv=None):
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     rng = np.random.default_rng(args.seed)
-    header = (f"{'n':>4} {'n_el':>6} {'backend':>8} {'mesh s':>7} {'assem s':>7} {'fact s':>7} "
-              f"{'solve ms':>8} {'load ms':>7} {'step ms':>7} {'step/solve':>10} "
-              f"{'step|f ms':>9} {'step|f/solve':>12}")
+    header = (
+        f"{'n':>4} {'n_el':>6} {'backend':>8} {'mesh s':>7} {'assem s':>7} {'fact s':>7} "
+        f"{'solve ms':>8} {'load ms':>7} {'step ms':>7} {'step/solve':>10} "
+        f"{'step|f ms':>9} {'step|f/solve':>12}"
+    )
     print(header)
     print("-" * len(header))
     for n in args.sizes:
         row = bench(n, args.backend, rng)
-        print(f"{row['n']:>4} {row['n_el']:>6} {row['backend']:>8} {row['mesh']:>7.3f} "
-              f"{row['assembly']:>7.3f} {row['factor']:>7.3f} {1e3 * row['solve']:>8.3f} "
-              f"{1e3 * row['load']:>7.3f} {1e3 * row['step']:>7.3f} "
-              f"{row['step'] / row['solve']:>10.2f} {1e3 * row['step_f']:>9.3f} "
-              f"{row['step_f'] / row['solve']:>12.2f}")
+        print(
+            f"{row['n']:>4} {row['n_el']:>6} {row['backend']:>8} {row['mesh']:>7.3f} "
+            f"{row['assembly']:>7.3f} {row['factor']:>7.3f} {1e3 * row['solve']:>8.3f} "
+            f"{1e3 * row['load']:>7.3f} {1e3 * row['step']:>7.3f} "
+            f"{row['step'] / row['solve']:>10.2f} {1e3 * row['step_f']:>9.3f} "
+            f"{row['step_f'] / row['solve']:>12.2f}"
+        )
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ records and final states are bit-identical (they must be: prefetching changes sp
 
 Usage: python benchmarks/bench_prefetch.py [--n 32 64 80] [--strain-max 4] [--repeats 2]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -24,9 +25,13 @@ from timing import timed_advance  # benchmarks/timing.py (scripts run from this 
 def timed(parameters):
     model, state, recorder, seconds = timed_advance(parameters)
     response = model.response
-    return {"seconds": seconds, "solves": response.column_solves,
-            "prefetched": response.column_prefetches, "state": state,
-            "arrays": recorder.to_arrays()}
+    return {
+        "seconds": seconds,
+        "solves": response.column_solves,
+        "prefetched": response.column_prefetches,
+        "state": state,
+        "arrays": recorder.to_arrays(),
+    }
 
 
 def main(argv=None):
@@ -35,8 +40,10 @@ def main(argv=None):
     parser.add_argument("--strain-max", type=float, default=4.0, help="units of nominal eps_y")
     parser.add_argument("--repeats", type=int, default=2)
     arguments = parser.parse_args(argv)
-    print(f"load average {' '.join(f'{v:.2f}' for v in os.getloadavg())}; "
-          f"CPUs {len(os.sched_getaffinity(0))}")
+    print(
+        f"load average {' '.join(f'{v:.2f}' for v in os.getloadavg())}; "
+        f"CPUs {len(os.sched_getaffinity(0))}"
+    )
     print("   n  prefetch   run s  loop solves  prefetched")
     for n in arguments.n:
         base = preset("paper", mesh__n=n)
@@ -49,14 +56,20 @@ def main(argv=None):
                 result = timed(base.replace(dynamics__prefetch_columns=enabled))
                 times[enabled].append(result["seconds"])
                 reference.setdefault(enabled, result)
-                print(f"{n:4d}  {str(enabled):8s} {result['seconds']:7.1f}  "
-                      f"{result['solves']:11d}  {result['prefetched']:10d}", flush=True)
+                print(
+                    f"{n:4d}  {str(enabled):8s} {result['seconds']:7.1f}  "
+                    f"{result['solves']:11d}  {result['prefetched']:10d}",
+                    flush=True,
+                )
         off, on = reference[False], reference[True]
         identical = off["state"].equal(on["state"]) and all(
-            np.array_equal(off["arrays"][k], on["arrays"][k]) for k in off["arrays"])
+            np.array_equal(off["arrays"][k], on["arrays"][k]) for k in off["arrays"]
+        )
         ratio = statistics.median(times[False]) / statistics.median(times[True])
-        print(f"n = {n}: median off / on = {ratio:.2f}; records and final state bit-identical: "
-              f"{identical}")
+        print(
+            f"n = {n}: median off / on = {ratio:.2f}; records and final state bit-identical: "
+            f"{identical}"
+        )
     print(f"load average {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 

@@ -8,6 +8,7 @@ default rate is small enough when halving it changes the curve by < 2%.
 
 Usage: python benchmarks/bench_rate.py [--n 24] [--seeds 2] [--rates 4e-4 2e-4 1e-4 5e-5]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -51,10 +52,14 @@ def main(argv=None):
     start = time.perf_counter()
     reference, substeps = mean_curve(base, arguments.seeds, grid)
     peak = reference.max()
-    print(f"n = {arguments.n}, {arguments.seeds} seeds, to {arguments.strain_max} eps_y; "
-          f"quasistatic: peak {peak:.3f}, {substeps:.0f} sub-steps, {time.perf_counter() - start:.1f} s")
-    print(f"{'rate*tau_pl':>12} {'peak':>7} {'substeps':>9} {'time s':>7} {'vs r/2 max':>11} "
-          f"{'vs r/2 mean':>12} {'vs qs max':>10} {'vs qs mean':>11}")
+    print(
+        f"n = {arguments.n}, {arguments.seeds} seeds, to {arguments.strain_max} eps_y; "
+        f"quasistatic: peak {peak:.3f}, {substeps:.0f} sub-steps, {time.perf_counter() - start:.1f} s"
+    )
+    print(
+        f"{'rate*tau_pl':>12} {'peak':>7} {'substeps':>9} {'time s':>7} {'vs r/2 max':>11} "
+        f"{'vs r/2 mean':>12} {'vs qs max':>10} {'vs qs mean':>11}"
+    )
     curves = {}
     for rate in sorted(arguments.rates, reverse=True):
         start = time.perf_counter()
@@ -70,8 +75,10 @@ def main(argv=None):
             half_text = f"{to_half.max():11.4f} {to_half.mean():12.4f}"
         else:
             half_text = f"{'-':>11} {'-':>12}"
-        print(f"{rate:12.2e} {curve.max():7.3f} {substeps:9.0f} {seconds:7.1f} {half_text} "
-              f"{to_qs.max():10.4f} {to_qs.mean():11.4f}")
+        print(
+            f"{rate:12.2e} {curve.max():7.3f} {substeps:9.0f} {seconds:7.1f} {half_text} "
+            f"{to_qs.max():10.4f} {to_qs.mean():11.4f}"
+        )
 
 
 if __name__ == "__main__":

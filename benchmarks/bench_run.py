@@ -12,6 +12,7 @@ records and prints their time ratio. The first run of a fresh checkout includes 
 
 Usage: python benchmarks/bench_run.py [--n 80] [--strain-max 4] [--dt 1.0] [--compare-numpy]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -56,44 +57,67 @@ def timed_run(parameters, implementation):
     recorder = RunRecorder()
     state = advance(model, state, rng, recorder)
     finished = time.perf_counter()
-    return {"model": model, "state": state, "arrays": recorder.to_arrays(),
-            "build": built - start, "prepare": prepared - built, "run": finished - prepared,
-            "load": f"{load_before} before, {_load()} after", "solve": bare_solve_seconds(model)}
+    return {
+        "model": model,
+        "state": state,
+        "arrays": recorder.to_arrays(),
+        "build": built - start,
+        "prepare": prepared - built,
+        "run": finished - prepared,
+        "load": f"{load_before} before, {_load()} after",
+        "solve": bare_solve_seconds(model),
+    }
 
 
 def report(result, arguments, eps_y, implementation):
     model, state, arrays = result["model"], result["state"], result["arrays"]
     substep = result["run"] / max(state.substep, 1)
-    print(f"[{implementation} kernels] n = {arguments.n} ({model.n_el} elements), to "
-          f"{arguments.strain_max} eps_y, dt = {model.parameters.dynamics.dt}; {result['load']}")
+    print(
+        f"[{implementation} kernels] n = {arguments.n} ({model.n_el} elements), to "
+        f"{arguments.strain_max} eps_y, dt = {model.parameters.dynamics.dt}; {result['load']}"
+    )
     print(f"mesh + assembly + factorisation {result['build']:8.2f} s")
     print(f"preparation                     {result['prepare']:8.2f} s")
     print(f"run                             {result['run']:8.2f} s   (target <= 120 s at n = 80)")
-    print(f"sub-steps {state.substep}, avalanches {state.avalanche}, plastic increments "
-          f"{arrays['event_element'].size}, events {arrays['start_element'].size} "
-          f"({arrays['start_tension'].mean():.1%} in tension), column solves "
-          f"{model.response.column_solves}")
-    print(f"mean sub-step {substep * 1e3:.3f} ms, bare back-substitution "
-          f"{result['solve'] * 1e3:.3f} ms, ratio {substep / result['solve']:.2f}")
+    print(
+        f"sub-steps {state.substep}, avalanches {state.avalanche}, plastic increments "
+        f"{arrays['event_element'].size}, events {arrays['start_element'].size} "
+        f"({arrays['start_tension'].mean():.1%} in tension), column solves "
+        f"{model.response.column_solves}"
+    )
+    print(
+        f"mean sub-step {substep * 1e3:.3f} ms, bare back-substitution "
+        f"{result['solve'] * 1e3:.3f} ms, ratio {substep / result['solve']:.2f}"
+    )
     peak = int(np.argmax(arrays["sigma"]))
     tail = arrays["strain"] >= arrays["strain"][-1] - 0.5 * eps_y
-    print(f"peak sigma {arrays['sigma'][peak]:.3f} at eps = {arrays['strain'][peak] / eps_y:.2f} "
-          f"eps_y; residual (last 0.5 eps_y) {arrays['sigma'][tail].mean():.3f}")
+    print(
+        f"peak sigma {arrays['sigma'][peak]:.3f} at eps = {arrays['strain'][peak] / eps_y:.2f} "
+        f"eps_y; residual (last 0.5 eps_y) {arrays['sigma'][tail].mean():.3f}"
+    )
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=80)
     parser.add_argument("--strain-max", type=float, default=4.0, help="units of eps_y (nominal)")
-    parser.add_argument("--dt", type=float, default=None, help="relaxation sub-step (default: model's)")
+    parser.add_argument(
+        "--dt", type=float, default=None, help="relaxation sub-step (default: model's)"
+    )
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--compare-numpy", action="store_true",
-                        help="also run with the numpy kernel twins and compare")
+    parser.add_argument(
+        "--compare-numpy",
+        action="store_true",
+        help="also run with the numpy kernel twins and compare",
+    )
     arguments = parser.parse_args(argv)
     parameters = preset("paper")
     eps_y = nominal_yield_strain(parameters.material, parameters.loading)
-    changes = {"mesh__n": arguments.n, "loading__strain_max": arguments.strain_max * eps_y,
-               "seed": arguments.seed}
+    changes = {
+        "mesh__n": arguments.n,
+        "loading__strain_max": arguments.strain_max * eps_y,
+        "seed": arguments.seed,
+    }
     if arguments.dt is not None:
         changes["dynamics__dt"] = arguments.dt
     parameters = parameters.replace(**changes)
@@ -106,9 +130,12 @@ def main(argv=None):
         kernels.select(default)
         report(reference, arguments, eps_y, "numpy")
         identical = reference["state"].equal(result["state"]) and all(
-            np.array_equal(reference["arrays"][k], result["arrays"][k]) for k in result["arrays"])
-        print(f"numpy / {default} run time {reference['run'] / result['run']:.2f}; records and final "
-              f"state bit-identical: {identical}")
+            np.array_equal(reference["arrays"][k], result["arrays"][k]) for k in result["arrays"]
+        )
+        print(
+            f"numpy / {default} run time {reference['run'] / result['run']:.2f}; records and final "
+            f"state bit-identical: {identical}"
+        )
 
 
 if __name__ == "__main__":

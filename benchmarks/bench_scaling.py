@@ -15,6 +15,7 @@ names the backend of every row, and the fitted exponent is printed per backend.
 Usage: python benchmarks/bench_scaling.py [--sizes 32 48 64] [--strain-max 4] [--with-320]
        [--backend continuum_far_field --exact-max-n 80] [--json out.json]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -40,8 +41,9 @@ def single(n: int, strain_max: float, backend: str = "exact") -> dict:
 
     parameters = preset("paper")
     eps_y = nominal_yield_strain(parameters.material, parameters.loading)
-    parameters = parameters.replace(mesh__n=n, loading__strain_max=strain_max * eps_y,
-                                    dynamics__response_backend=backend)
+    parameters = parameters.replace(
+        mesh__n=n, loading__strain_max=strain_max * eps_y, dynamics__response_backend=backend
+    )
     start = time.perf_counter()
     model = build_model(parameters)
     rng = np.random.default_rng([parameters.seed, 1])
@@ -52,14 +54,24 @@ def single(n: int, strain_max: float, backend: str = "exact") -> dict:
     finished = time.perf_counter()
     response = model.response
     capacity = min(response.max_columns, model.n_el)
-    return {"n": n, "backend": backend, "elements": model.n_el, "build_and_prepare_s": prepared - start,
-            "run_s": finished - prepared, "substeps": state.substep,
-            "column_solves": response.column_solves, "column_uses": response.column_uses,
-            "hit_rate": (1.0 - response.column_solves / response.column_uses
-                         if response.column_uses else None),
-            "cache_columns": capacity, "cache_share": capacity / model.n_el,
-            "peak_rss_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
-            "load_before": load, "load_after": os.getloadavg()[0]}
+    return {
+        "n": n,
+        "backend": backend,
+        "elements": model.n_el,
+        "build_and_prepare_s": prepared - start,
+        "run_s": finished - prepared,
+        "substeps": state.substep,
+        "column_solves": response.column_solves,
+        "column_uses": response.column_uses,
+        "hit_rate": (
+            1.0 - response.column_solves / response.column_uses if response.column_uses else None
+        ),
+        "cache_columns": capacity,
+        "cache_share": capacity / model.n_el,
+        "peak_rss_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
+        "load_before": load,
+        "load_after": os.getloadavg()[0],
+    }
 
 
 def main(argv=None) -> int:
@@ -68,10 +80,15 @@ def main(argv=None) -> int:
     parser.add_argument("--strain-max", type=float, default=4.0, help="units of nominal eps_y")
     parser.add_argument("--with-320", action="store_true", help="also n = 320 (hours)")
     parser.add_argument("--json", default=None, help="write the table as JSON")
-    parser.add_argument("--backend", default="exact",
-                        help="response backend of the sizes above --exact-max-n")
-    parser.add_argument("--exact-max-n", type=int, default=None,
-                        help="largest size run exact when --backend is given (default: none)")
+    parser.add_argument(
+        "--backend", default="exact", help="response backend of the sizes above --exact-max-n"
+    )
+    parser.add_argument(
+        "--exact-max-n",
+        type=int,
+        default=None,
+        help="largest size run exact when --backend is given (default: none)",
+    )
     parser.add_argument("--single", type=int, default=None, help=argparse.SUPPRESS)
     arguments = parser.parse_args(argv)
     if arguments.single is not None:
@@ -84,28 +101,46 @@ def main(argv=None) -> int:
     exact_max = -1 if arguments.exact_max_n is None else arguments.exact_max_n
     sizes = list(arguments.sizes) + ([320] if arguments.with_320 else [])
     rows = []
-    print(f"{'n':>4} {'backend':>19} {'elements':>8} {'run s':>9} {'sub-steps':>10} "
-          f"{'solves':>8} {'hit':>6} {'cache':>12} {'RSS GiB':>8} {'load':>9}")
+    print(
+        f"{'n':>4} {'backend':>19} {'elements':>8} {'run s':>9} {'sub-steps':>10} "
+        f"{'solves':>8} {'hit':>6} {'cache':>12} {'RSS GiB':>8} {'load':>9}"
+    )
     for n in sizes:
         backend = "exact" if n <= exact_max else arguments.backend
-        output = subprocess.run([sys.executable, __file__, "--single", str(n), "--strain-max",
-                                 str(arguments.strain_max), "--backend", backend],
-                                capture_output=True, text=True, check=True).stdout
+        output = subprocess.run(
+            [
+                sys.executable,
+                __file__,
+                "--single",
+                str(n),
+                "--strain-max",
+                str(arguments.strain_max),
+                "--backend",
+                backend,
+            ],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
         row = json.loads(output.strip().splitlines()[-1])
         rows.append(row)
         hit = "-" if row["hit_rate"] is None else f"{row['hit_rate']:.3f}"
-        print(f"{n:4d} {backend:>19} {row['elements']:8d} {row['run_s']:9.1f} {row['substeps']:10d} "
-              f"{row['column_solves']:8d} {hit:>6} "
-              f"{row['cache_columns']:6d} ({row['cache_share']:.0%}) {row['peak_rss_gib']:8.2f} "
-              f"{row['load_before']:4.1f}/{row['load_after']:4.1f}", flush=True)
+        print(
+            f"{n:4d} {backend:>19} {row['elements']:8d} {row['run_s']:9.1f} {row['substeps']:10d} "
+            f"{row['column_solves']:8d} {hit:>6} "
+            f"{row['cache_columns']:6d} ({row['cache_share']:.0%}) {row['peak_rss_gib']:8.2f} "
+            f"{row['load_before']:4.1f}/{row['load_after']:4.1f}",
+            flush=True,
+        )
     for backend in dict.fromkeys(r["backend"] for r in rows):
         same = [r for r in rows if r["backend"] == backend]
         if len(same) >= 2:
             elements = np.log([r["elements"] for r in same])
             times = np.log([r["run_s"] for r in same])
             exponent = float(np.polyfit(elements, times, 1)[0])
-            print(f"{backend}: run time ~ elements^{exponent:.2f} over n = "
-                  f"{[r['n'] for r in same]}")
+            print(
+                f"{backend}: run time ~ elements^{exponent:.2f} over n = {[r['n'] for r in same]}"
+            )
     if arguments.json:
         with open(arguments.json, "w", encoding="utf-8") as handle:
             json.dump({"rows": rows, "strain_max_eps_y": arguments.strain_max}, handle, indent=2)

@@ -10,6 +10,7 @@ the ratio is bounded by the cores actually free.
 
 Usage: python benchmarks/bench_sweep.py [--runs 8] [--n 24] [--strain-max 2] [--workers 2]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -41,16 +42,24 @@ def main(argv=None):
 
     base = preset("quick")
     eps_y = nominal_yield_strain(base.material, base.loading)
-    runs = [base.replace(mesh__n=arguments.n, loading__strain_max=arguments.strain_max * eps_y,
-                         seed=seed) for seed in range(arguments.runs)]
+    runs = [
+        base.replace(
+            mesh__n=arguments.n, loading__strain_max=arguments.strain_max * eps_y, seed=seed
+        )
+        for seed in range(arguments.runs)
+    ]
     with tempfile.TemporaryDirectory() as scratch:
         scratch = Path(scratch)
         start = time.perf_counter()
         serial = run_sweep(runs, scratch / "serial", scheduler="inline", progress=False)
         serial_seconds = time.perf_counter() - start
         start = time.perf_counter()
-        cluster = LocalCluster(n_workers=arguments.workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+        cluster = LocalCluster(
+            n_workers=arguments.workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+        )
         client = Client(cluster)
         client.wait_for_workers(arguments.workers)
         client.run(lambda: importlib.import_module("mcepm.sweep.runner") and None)  # start-up
@@ -65,16 +74,21 @@ def main(argv=None):
         assert serial.ok and swept.ok
         identical = all(
             all(np.array_equal(a[name], b[name]) for name in a)
-            for a, b in ((records(x), records(y)) for x, y in zip(serial.paths, swept.paths)))
+            for a, b in ((records(x), records(y)) for x, y in zip(serial.paths, swept.paths))
+        )
     per_run = serial_seconds / len(runs)
-    print(f"{len(runs)} runs, n = {arguments.n} ({2 * arguments.n**2} elements), to "
-          f"{arguments.strain_max} eps_y; {per_run:.2f} s per run serially")
+    print(
+        f"{len(runs)} runs, n = {arguments.n} ({2 * arguments.n**2} elements), to "
+        f"{arguments.strain_max} eps_y; {per_run:.2f} s per run serially"
+    )
     print(f"serial (inline, 1 process)          {serial_seconds:8.2f} s")
     print(f"local cluster start-up ({arguments.workers} workers)  {startup_seconds:8.2f} s")
     print(f"sweep on {arguments.workers} workers                  {sweep_seconds:8.2f} s")
-    print(f"throughput ratio (serial / sweep)   {serial_seconds / sweep_seconds:8.2f}   "
-          f"(with start-up {serial_seconds / (sweep_seconds + startup_seconds):.2f}; "
-          f"ideal {arguments.workers})")
+    print(
+        f"throughput ratio (serial / sweep)   {serial_seconds / sweep_seconds:8.2f}   "
+        f"(with start-up {serial_seconds / (sweep_seconds + startup_seconds):.2f}; "
+        f"ideal {arguments.workers})"
+    )
     print(f"records bit-identical: {identical}")
 
 

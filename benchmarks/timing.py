@@ -1,4 +1,5 @@
 """The benchmarks' one timed run: build, prepare, advance; only the loop is timed."""
+
 from __future__ import annotations
 
 import time

@@ -1,4 +1,5 @@
 """Command-line interface ``mcepm``: one sub-command group per part of the toolkit."""
+
 from __future__ import annotations
 
 import argparse
@@ -6,7 +7,13 @@ import os
 import sys
 
 from mcepm.cli import (
-    analysis_commands, figures_command, infer_command, run_command, sweep_command, theory_commands)
+    analysis_commands,
+    figures_command,
+    infer_command,
+    run_command,
+    sweep_command,
+    theory_commands,
+)
 from mcepm.common.provenance import package_version
 
 
@@ -15,7 +22,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="mcepm",
         description="Mohr-Coulomb elasto-plastic model: analytic theory, reference simulation and "
-                    "validation (Karimi & Barrat).")
+        "validation (Karimi & Barrat).",
+    )
     parser.add_argument("--version", action="version", version=f"mcepm {package_version()}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     theory_commands.register(commands)
@@ -42,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
         if os.environ.get("MCEPM_TRACEBACK") == "1":
             raise
         where = f" {error.filename}" if getattr(error, "filename", None) else ""
-        print(f"mcepm: error: cannot read or write{where}: {error.strerror or error}",
-              file=sys.stderr)
+        print(
+            f"mcepm: error: cannot read or write{where}: {error.strerror or error}", file=sys.stderr
+        )
         return 1
-

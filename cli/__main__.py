@@ -1,4 +1,5 @@
 """``python -m mcepm.cli`` is the ``mcepm`` console script."""
+
 import sys
 
 from mcepm.cli import main

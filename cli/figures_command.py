@@ -1,4 +1,5 @@
 """``mcepm figures``: regenerate the paper's figures (see :mod:`mcepm.paper_figs.make`)."""
+
 from __future__ import annotations
 
 import argparse

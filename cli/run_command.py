@@ -1,5 +1,6 @@
 """``mcepm run`` (one simulation to an HDF5 file, progress bar, ``--resume``) and ``mcepm export``
 (a run's snapshots to VTK/XDMF for ParaView, its active sites to extended XYZ for OVITO)."""
+
 from __future__ import annotations
 
 import argparse
@@ -11,9 +12,15 @@ from mcepm.sim.parameters import PRESET_NAMES, RESPONSE_BACKENDS
 def register(commands) -> None:
     """Add the ``run`` command to the top-level sub-parsers."""
     run = commands.add_parser("run", help="run one simulation of the FEM Mohr-Coulomb model")
-    run.add_argument("--config", type=Path, help="TOML file of parameters (see mcepm.sim.parameters)")
-    run.add_argument("--preset", choices=PRESET_NAMES, default=None,
-                     help="base parameters (default: quick unless --config is given)")
+    run.add_argument(
+        "--config", type=Path, help="TOML file of parameters (see mcepm.sim.parameters)"
+    )
+    run.add_argument(
+        "--preset",
+        choices=PRESET_NAMES,
+        default=None,
+        help="base parameters (default: quick unless --config is given)",
+    )
     run.add_argument("--pressure", type=float, help="confining pressure p, units of mean cohesion")
     run.add_argument("--phi", type=float, help="local friction angle, degrees [0, 90)")
     run.add_argument("--dilatancy", type=float, help="local dilatancy d (eps_v = 2 d |d eps_p|)")
@@ -21,20 +28,35 @@ def register(commands) -> None:
     run.add_argument("--n", type=int, help="mesh resolution: h = L/n, about 2 n^2 elements")
     run.add_argument("--beta", type=float, help="loading-axis angle relative to the box, degrees")
     run.add_argument("--protocol", choices=("overdamped", "quasistatic"))
-    run.add_argument("--geometry", choices=("periodic", "biaxial"), default=None,
-                     help="periodic cell (default) or the biaxial test's sample between platens "
-                          "under a confining membrane")
+    run.add_argument(
+        "--geometry",
+        choices=("periodic", "biaxial"),
+        default=None,
+        help="periodic cell (default) or the biaxial test's sample between platens "
+        "under a confining membrane",
+    )
     run.add_argument("--aspect", type=float, help="biaxial: sample height / width (default 2)")
-    run.add_argument("--platens", choices=("frictionless", "rough"), default=None,
-                     help="biaxial: platen contact (default frictionless)")
-    run.add_argument("--backend", choices=RESPONSE_BACKENDS, default=None,
-                     help="stress response: exact (default) or a named approximation: near_field "
-                          "(exact within dynamics.near_radius mesh spacings, the far field up to "
-                          "dynamics.far_field_interval - 1 sub-steps late; mcepm.sim.near_field) or "
-                          "continuum_far_field (periodic cell: the late far field from the "
-                          "continuum kernel by FFT; mcepm.sim.far_grid)")
-    run.add_argument("--strain-max", type=float,
-                     help="final shear strain, or axial shortening of a biaxial sample (absolute)")
+    run.add_argument(
+        "--platens",
+        choices=("frictionless", "rough"),
+        default=None,
+        help="biaxial: platen contact (default frictionless)",
+    )
+    run.add_argument(
+        "--backend",
+        choices=RESPONSE_BACKENDS,
+        default=None,
+        help="stress response: exact (default) or a named approximation: near_field "
+        "(exact within dynamics.near_radius mesh spacings, the far field up to "
+        "dynamics.far_field_interval - 1 sub-steps late; mcepm.sim.near_field) or "
+        "continuum_far_field (periodic cell: the late far field from the "
+        "continuum kernel by FFT; mcepm.sim.far_grid)",
+    )
+    run.add_argument(
+        "--strain-max",
+        type=float,
+        help="final shear strain, or axial shortening of a biaxial sample (absolute)",
+    )
     run.add_argument("--out", type=Path, required=True, help="output HDF5 file (.h5)")
     run.add_argument("--resume", action="store_true", help="continue from the checkpoint of --out")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -42,20 +64,39 @@ def register(commands) -> None:
 
     export = commands.add_parser("export", help="export snapshots (VTK/XDMF) or active sites (XYZ)")
     export.add_argument("run_file", type=Path, help="a run file written by mcepm run")
-    export.add_argument("--out", type=Path, required=True,
-                        help="output: .vtu/.vtk/.xdmf (a snapshot) or .xyz (active sites)")
-    export.add_argument("--snapshot", type=int, default=-1,
-                        help="snapshot index for VTK/XDMF (default: the final state)")
-    export.add_argument("--strain-bin", type=float, default=None,
-                        help="XYZ: width of the strain bins of one frame each (default: 0.05 eps_y)")
+    export.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="output: .vtu/.vtk/.xdmf (a snapshot) or .xyz (active sites)",
+    )
+    export.add_argument(
+        "--snapshot",
+        type=int,
+        default=-1,
+        help="snapshot index for VTK/XDMF (default: the final state)",
+    )
+    export.add_argument(
+        "--strain-bin",
+        type=float,
+        default=None,
+        help="XYZ: width of the strain bins of one frame each (default: 0.05 eps_y)",
+    )
     export.set_defaults(handler=export_command)
 
 
-_OVERRIDES = {"pressure": "loading__pressure", "phi": "material__phi_deg",
-              "dilatancy": "material__dilatancy", "n": "mesh__n", "beta": "loading__beta_deg",
-              "protocol": "dynamics__protocol", "strain_max": "loading__strain_max",
-              "aspect": "mesh__aspect", "platens": "loading__platens",
-              "backend": "dynamics__response_backend"}
+_OVERRIDES = {
+    "pressure": "loading__pressure",
+    "phi": "material__phi_deg",
+    "dilatancy": "material__dilatancy",
+    "n": "mesh__n",
+    "beta": "loading__beta_deg",
+    "protocol": "dynamics__protocol",
+    "strain_max": "loading__strain_max",
+    "aspect": "mesh__aspect",
+    "platens": "loading__platens",
+    "backend": "dynamics__response_backend",
+}
 
 
 def parameters_from_arguments(arguments: argparse.Namespace):
@@ -65,8 +106,11 @@ def parameters_from_arguments(arguments: argparse.Namespace):
     if arguments.config is not None and arguments.preset is not None:
         raise ValueError("give either --config or --preset, not both")
     geometry = getattr(arguments, "geometry", None)
-    changes = {key: getattr(arguments, name, None) for name, key in _OVERRIDES.items()
-               if getattr(arguments, name, None) is not None}
+    changes = {
+        key: getattr(arguments, name, None)
+        for name, key in _OVERRIDES.items()
+        if getattr(arguments, name, None) is not None
+    }
     if arguments.seed is not None:
         changes["seed"] = arguments.seed
     if arguments.config is None:  # a preset: sizes per geometry, length in eps_y of the changes
@@ -96,32 +140,47 @@ def export_command(arguments: argparse.Namespace) -> int:
     """Write one snapshot (or the final state) as VTK/XDMF, or the event starts as XYZ frames."""
     import numpy as np
 
-    from mcepm.sim.export import (VTK_SUFFIXES, active_site_frames, export_metadata,
-                                  snapshot_fields, write_extxyz, write_mesh_fields)
+    from mcepm.sim.export import (
+        VTK_SUFFIXES,
+        active_site_frames,
+        export_metadata,
+        snapshot_fields,
+        write_extxyz,
+        write_mesh_fields,
+    )
     from mcepm.sim.output import read_run
     from mcepm.sim.parameters import nominal_yield_strain
 
     run = read_run(arguments.run_file)
     suffix = arguments.out.suffix
     if suffix == ".xyz":
-        eps_y = nominal_yield_strain(run.parameters.material, run.parameters.loading,
-                                     run.parameters.mesh.geometry)
+        eps_y = nominal_yield_strain(
+            run.parameters.material, run.parameters.loading, run.parameters.mesh.geometry
+        )
         width = arguments.strain_bin if arguments.strain_bin is not None else 0.05 * eps_y
         if not width > 0:
             raise ValueError(f"--strain-bin must be > 0, got {width!r}")
         bins = np.arange(0.0, run.parameters.loading.strain_max + width, width)
-        write_extxyz(arguments.out, active_site_frames(run, strain_bins=bins),
-                     box=(run.mesh["lx"], run.mesh["ly"]), metadata=export_metadata(run))
+        write_extxyz(
+            arguments.out,
+            active_site_frames(run, strain_bins=bins),
+            box=(run.mesh["lx"], run.mesh["ly"]),
+            metadata=export_metadata(run),
+        )
     elif suffix in VTK_SUFFIXES:
         if arguments.snapshot == -1:
             snapshot = {"strain": run.state.strain, **run.state.as_dict()}
         elif 0 <= arguments.snapshot < len(run.snapshots):
             snapshot = run.snapshots[arguments.snapshot]
         else:
-            raise ValueError(f"--snapshot must be -1 (final state) or in [0, {len(run.snapshots)}), "
-                             f"got {arguments.snapshot}")
+            raise ValueError(
+                f"--snapshot must be -1 (final state) or in [0, {len(run.snapshots)}), "
+                f"got {arguments.snapshot}"
+            )
         write_mesh_fields(arguments.out, run.mesh, snapshot_fields(snapshot))
     else:
-        raise ValueError(f"--out must end in .xyz or one of {VTK_SUFFIXES}, got {arguments.out.name!r}")
+        raise ValueError(
+            f"--out must end in .xyz or one of {VTK_SUFFIXES}, got {arguments.out.name!r}"
+        )
     print(arguments.out)
     return 0

@@ -1,4 +1,5 @@
 """``mcepm theory derive``, ``mcepm theory angles`` and ``mcepm theory infer``."""
+
 from __future__ import annotations
 
 import argparse
@@ -11,28 +12,48 @@ def register(commands) -> None:
     actions = theory.add_subparsers(dest="theory_command", required=True, metavar="ACTION")
 
     derive = actions.add_parser(
-        "derive", help="print the derivation chain (exit 1 if a symbolic check fails)")
+        "derive", help="print the derivation chain (exit 1 if a symbolic check fails)"
+    )
     derive.add_argument("--latex", action="store_true", help="print LaTeX instead of pretty text")
     derive.set_defaults(handler=run_derive)
 
-    angles = actions.add_parser("angles", help="theta_max, theta_sh and theta_MC for a friction angle")
-    angles.add_argument("--phi", type=float, required=True, help="local friction angle, degrees [0, 90]")
-    angles.add_argument("--dilatancy", type=float, default=0.0,
-                        help="ratio eps_v*/(2 eps*) of volumetric to shear transformation strain")
-    angles.add_argument("--phi-r", type=float, default=None,
-                        help="macroscopic friction angle for theta_MC, degrees (default: --phi)")
+    angles = actions.add_parser(
+        "angles", help="theta_max, theta_sh and theta_MC for a friction angle"
+    )
+    angles.add_argument(
+        "--phi", type=float, required=True, help="local friction angle, degrees [0, 90]"
+    )
+    angles.add_argument(
+        "--dilatancy",
+        type=float,
+        default=0.0,
+        help="ratio eps_v*/(2 eps*) of volumetric to shear transformation strain",
+    )
+    angles.add_argument(
+        "--phi-r",
+        type=float,
+        default=None,
+        help="macroscopic friction angle for theta_MC, degrees (default: --phi)",
+    )
     angles.add_argument("--json", action="store_true", help="print one JSON object")
     angles.set_defaults(handler=run_angles)
 
     infer = actions.add_parser(
-        "infer", help="s = sin(phi) + d (and phi or d) from measured theta_max and/or theta_sh")
+        "infer", help="s = sin(phi) + d (and phi or d) from measured theta_max and/or theta_sh"
+    )
     for name, label in (("theta-max", "theta_max"), ("theta-sh", "theta_sh")):
         infer.add_argument(f"--{name}", type=float, default=None, help=f"measured {label}, degrees")
-        infer.add_argument(f"--{name}-se", type=float, default=None,
-                           help=f"standard error of {label}, degrees")
-        infer.add_argument(f"--{name}-interval", type=float, nargs=2, default=None,
-                           metavar=("LOW", "HIGH"),
-                           help=f"90%% interval of {label} instead of its standard error")
+        infer.add_argument(
+            f"--{name}-se", type=float, default=None, help=f"standard error of {label}, degrees"
+        )
+        infer.add_argument(
+            f"--{name}-interval",
+            type=float,
+            nargs=2,
+            default=None,
+            metavar=("LOW", "HIGH"),
+            help=f"90%% interval of {label} instead of its standard error",
+        )
     which = infer.add_mutually_exclusive_group()
     which.add_argument("--dilatancy", type=float, default=None, help="known d: infer phi")
     which.add_argument("--phi", type=float, default=None, help="known phi (degrees): infer d")
@@ -82,8 +103,10 @@ def run_angles(arguments: argparse.Namespace) -> int:
     print(f"  theta_max = {table['theta_max_deg']:.2f} deg   (correlation peak, eq:thetaMaxDilt)")
     print(f"  theta_sh  = {table['theta_sh_deg']:.2f} deg   (slip-line band, eq:thetaSHDilt)")
     hint = "" if arguments.phi_r is not None else "; --phi-r sets the macroscopic angle"
-    print(f"  theta_MC  = {table['theta_mc_deg']:.2f} deg   (45 + phi_r/2 with phi_r = "
-          f"{table['phi_r_deg']:g} deg{hint})")
+    print(
+        f"  theta_MC  = {table['theta_mc_deg']:.2f} deg   (45 + phi_r/2 with phi_r = "
+        f"{table['phi_r_deg']:g} deg{hint})"
+    )
     return 0
 
 
@@ -91,13 +114,17 @@ def run_infer(arguments: argparse.Namespace) -> int:
     """Print what the measured angles say about the local friction (exit 0; bad input exits 2)."""
     from mcepm.theory.inverse import infer_friction
 
-    result = infer_friction(arguments.theta_max, arguments.theta_sh,
-                            theta_max_se=arguments.theta_max_se,
-                            theta_sh_se=arguments.theta_sh_se,
-                            theta_max_interval=arguments.theta_max_interval,
-                            theta_sh_interval=arguments.theta_sh_interval,
-                            dilatancy=arguments.dilatancy, phi=arguments.phi,
-                            level=arguments.level)
+    result = infer_friction(
+        arguments.theta_max,
+        arguments.theta_sh,
+        theta_max_se=arguments.theta_max_se,
+        theta_sh_se=arguments.theta_sh_se,
+        theta_max_interval=arguments.theta_max_interval,
+        theta_sh_interval=arguments.theta_sh_interval,
+        dilatancy=arguments.dilatancy,
+        phi=arguments.phi,
+        level=arguments.level,
+    )
     if arguments.json:
         print(json.dumps(result.as_dict()))
         return 0

@@ -1,4 +1,5 @@
 """Shared infrastructure of the toolkit: provenance records, atomic file output, the run cache."""
+
 from mcepm.common.atomic import atomic_output_path, check_writable, move_aside
 from mcepm.common.cache import run_cache_dir
 from mcepm.common.provenance import provenance

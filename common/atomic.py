@@ -5,6 +5,7 @@ before the rename it gets the mode an ordinary ``open(path, "w")`` would have gi
 (``0o666`` less the process umask), so result files on shared file systems stay readable by
 whoever the umask allows.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -40,8 +41,9 @@ def atomic_output_path(path: str | os.PathLike) -> Iterator[Path]:
     """
     destination = Path(path)
     destination.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{destination.stem}.", suffix=destination.suffix,
-                                         dir=destination.parent)
+    handle, temporary = tempfile.mkstemp(
+        prefix=f".{destination.stem}.", suffix=destination.suffix, dir=destination.parent
+    )
     os.close(handle)
     temporary_path = Path(temporary)
     try:
@@ -62,13 +64,15 @@ def check_writable(path: str | os.PathLike, *, name: str = "out") -> Path:
         raise ValueError(f"{name}: {destination} is a folder; give a file name")
     try:
         destination.parent.mkdir(parents=True, exist_ok=True)
-        handle, probe = tempfile.mkstemp(prefix=f".{destination.stem}.probe.",
-                                         dir=destination.parent)
+        handle, probe = tempfile.mkstemp(
+            prefix=f".{destination.stem}.probe.", dir=destination.parent
+        )
         os.close(handle)
         os.unlink(probe)
     except OSError as error:
-        raise ValueError(f"{name}: cannot write {destination} ({error.strerror or error})") \
-            from None
+        raise ValueError(
+            f"{name}: cannot write {destination} ({error.strerror or error})"
+        ) from None
     return destination
 
 

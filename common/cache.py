@@ -4,6 +4,7 @@ Run files are named by a content hash of their parameters (:func:`mcepm.sim.runn
 so one folder can hold the runs of every preset and every command: a run made by one is a cache
 hit for the others.
 """
+
 from __future__ import annotations
 
 import os

@@ -1,4 +1,5 @@
 """Provenance of every result file: package version, git revision, time, host, parameters, seed."""
+
 from __future__ import annotations
 
 import datetime
@@ -26,14 +27,32 @@ def _checkout_revision(start: Path) -> str | None:
     """Commit (``+dirty`` if tracked files differ) of the mcepm git checkout containing ``start``,
     or None when ``start`` is not inside one (or git is missing)."""
     try:
-        top = subprocess.run(["git", "rev-parse", "--show-toplevel"], cwd=start, text=True,
-                             capture_output=True, timeout=10, check=True).stdout.strip()
+        top = subprocess.run(
+            ["git", "rev-parse", "--show-toplevel"],
+            cwd=start,
+            text=True,
+            capture_output=True,
+            timeout=10,
+            check=True,
+        ).stdout.strip()
         if not _is_mcepm_checkout(Path(top)):
             return None
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=top, text=True,
-                                capture_output=True, timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=top,
-                               text=True, capture_output=True, timeout=10, check=True).stdout
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=top,
+            text=True,
+            capture_output=True,
+            timeout=10,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=top,
+            text=True,
+            capture_output=True,
+            timeout=10,
+            check=True,
+        ).stdout
     except (OSError, subprocess.SubprocessError):
         return None
     return commit + ("+dirty" if dirty.strip() else "")
@@ -56,8 +75,11 @@ def git_revision() -> str:
     recorded (a non-editable install, run from anywhere), then in the current folder (an install
     whose build could not see git, run from its checkout); only a checkout of mcepm counts.
     """
-    for source in (lambda: _checkout_revision(Path(__file__).resolve().parent),
-                   _recorded_revision, lambda: _checkout_revision(Path.cwd())):
+    for source in (
+        lambda: _checkout_revision(Path(__file__).resolve().parent),
+        _recorded_revision,
+        lambda: _checkout_revision(Path.cwd()),
+    ):
         revision = source()
         if revision is not None:
             return revision

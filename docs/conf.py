@@ -5,6 +5,7 @@ Sphinx rather than MkDocs: the docstrings are numpy style (``sphinx.ext.napoleon
 they are), myst-nb executes the tutorial notebook at every build (so the tutorial cannot rot), and
 the derivation page is generated from the running code by a small extension (``_ext``).
 """
+
 from __future__ import annotations
 
 import sys

@@ -40,6 +40,7 @@ Correlation analyses (:func:`mcepm.validation.observables.analyse_run`) are made
 runner's workers (:func:`mcepm.validation.suite.execute`) and memoised in this process per run and
 settings, so figures sharing runs reduce them once per ``make``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -69,9 +70,15 @@ from mcepm.validation.suite import (
 )
 
 #: The paper's numbers quoted next to ours (Sec. 4 and the captions).
-PAPER_VALUES = {"sigma_y_over_c": 8.0, "peak_strain_over_eps_y": 1.0, "phi_r_deg": 40.0,
-                "c_r_over_c": 0.5, "theta_mc_deg": 65.0, "theta_sh_measured_deg": 59.0,
-                "theta_max_measured_deg": 52.0}
+PAPER_VALUES = {
+    "sigma_y_over_c": 8.0,
+    "peak_strain_over_eps_y": 1.0,
+    "phi_r_deg": 40.0,
+    "c_r_over_c": 0.5,
+    "theta_mc_deg": 65.0,
+    "theta_sh_measured_deg": 59.0,
+    "theta_max_measured_deg": 52.0,
+}
 
 #: The analysis settings of every correlation figure: the validation suite's defaults.
 ANALYSIS = AnalysisSettings()
@@ -81,8 +88,9 @@ ANALYSIS = AnalysisSettings()
 #: give exactly what they give on the suite's cropped one.
 FULL_MAPS = dataclasses.replace(ANALYSIS, s_r_max_l=0.5, lags=(0,), extra_windows=())
 #: The suite's row families the figures use (theta_max per pre-peak case, theta_sh per post-peak).
-ANGLE_FAMILIES = tuple([f"theta_max_{c.key}" for c in PREPEAK_CASES]
-                       + [f"theta_sh_{c.key}" for c in POSTPEAK_CASES])
+ANGLE_FAMILIES = tuple(
+    [f"theta_max_{c.key}" for c in PREPEAK_CASES] + [f"theta_sh_{c.key}" for c in POSTPEAK_CASES]
+)
 
 
 @dataclass(frozen=True)
@@ -107,27 +115,66 @@ class SampleSet:
 
 SAMPLE_SETS = {
     # sizes from the run presets (mcepm.sim.parameters.PRESET_SIZES); Fig. 2 at the quick size
-    "quick": SampleSet("quick", fig3_n=preset_size("quick"), fig3_samples=3, fig3_strain=4.0,
-                       fig6_n=preset_size("quick"), fig6_samples=3,
-                       fig6_pressures=(4.0, 8.0, 12.0, 16.0), fig6_strain=4.0,
-                       fig2_n=preset_size("quick"), fig2_strain=4.0, fig5_betas=(0.0, 15.0, 30.0),
-                       fig5_samples=2),
-    "paper": SampleSet("paper", fig3_n=preset_size("paper"), fig3_samples=3, fig3_strain=4.0,
-                       fig6_n=preset_size("paper"), fig6_samples=16,
-                       fig6_pressures=(4.0, 8.0, 12.0, 16.0),
-                       fig6_strain=4.0, fig2_n=preset_size("quick"), fig2_strain=4.0,
-                       fig5_betas=(0.0, 10.0, 20.0, 30.0), fig5_samples=4),
-    "tiny": SampleSet("tiny", fig3_n=10, fig3_samples=1, fig3_strain=1.5,
-                      fig6_n=10, fig6_samples=1, fig6_pressures=(4.0, 8.0), fig6_strain=2.0,
-                      fig2_n=10, fig2_strain=1.5, fig5_betas=(0.0, 30.0), fig5_samples=1),
+    "quick": SampleSet(
+        "quick",
+        fig3_n=preset_size("quick"),
+        fig3_samples=3,
+        fig3_strain=4.0,
+        fig6_n=preset_size("quick"),
+        fig6_samples=3,
+        fig6_pressures=(4.0, 8.0, 12.0, 16.0),
+        fig6_strain=4.0,
+        fig2_n=preset_size("quick"),
+        fig2_strain=4.0,
+        fig5_betas=(0.0, 15.0, 30.0),
+        fig5_samples=2,
+    ),
+    "paper": SampleSet(
+        "paper",
+        fig3_n=preset_size("paper"),
+        fig3_samples=3,
+        fig3_strain=4.0,
+        fig6_n=preset_size("paper"),
+        fig6_samples=16,
+        fig6_pressures=(4.0, 8.0, 12.0, 16.0),
+        fig6_strain=4.0,
+        fig2_n=preset_size("quick"),
+        fig2_strain=4.0,
+        fig5_betas=(0.0, 10.0, 20.0, 30.0),
+        fig5_samples=4,
+    ),
+    "tiny": SampleSet(
+        "tiny",
+        fig3_n=10,
+        fig3_samples=1,
+        fig3_strain=1.5,
+        fig6_n=10,
+        fig6_samples=1,
+        fig6_pressures=(4.0, 8.0),
+        fig6_strain=2.0,
+        fig2_n=10,
+        fig2_strain=1.5,
+        fig5_betas=(0.0, 30.0),
+        fig5_samples=1,
+    ),
 }
 
 #: The validation-suite preset behind Figs. 7 and 8 of each sample set (``tiny``: test size).
 SUITE_PRESET_NAMES = {"quick": "quick", "paper": "paper"}
 TINY_SUITE = SUITE_PRESETS["quick"].replace(
-    name="tiny", n=10, prepeak_betas=(0.0,), prepeak_samples=1, postpeak_betas=(0.0,),
-    postpeak_samples=1, postpeak_strain_frac=2.0, n_boot=20, biaxial_n=12, biaxial_samples=2,
-    biaxial_envelope_samples=2, biaxial_strain_frac=1.0)
+    name="tiny",
+    n=10,
+    prepeak_betas=(0.0,),
+    prepeak_samples=1,
+    postpeak_betas=(0.0,),
+    postpeak_samples=1,
+    postpeak_strain_frac=2.0,
+    n_boot=20,
+    biaxial_n=12,
+    biaxial_samples=2,
+    biaxial_envelope_samples=2,
+    biaxial_strain_frac=1.0,
+)
 PRESETS = tuple(SAMPLE_SETS)
 
 
@@ -145,12 +192,17 @@ def cache_dir(path: str | os.PathLike | None = None) -> Path:
     return run_cache_dir(path)
 
 
-def run_parameters(n: int, pressure: float, seed: int, strain_nominal: float,
-                   phi_deg: float = 65.0) -> RunParameters:
+def run_parameters(
+    n: int, pressure: float, seed: int, strain_nominal: float, phi_deg: float = 65.0
+) -> RunParameters:
     """Default model parameters with mesh ``n``, ``pressure``, ``seed`` and ``strain_max`` equal to
     ``strain_nominal`` nominal yield strains of that pressure."""
-    base = RunParameters().replace(mesh__n=int(n), loading__pressure=float(pressure),
-                                   material__phi_deg=float(phi_deg), seed=int(seed))
+    base = RunParameters().replace(
+        mesh__n=int(n),
+        loading__pressure=float(pressure),
+        material__phi_deg=float(phi_deg),
+        seed=int(seed),
+    )
     eps_nominal = nominal_yield_strain(base.material, base.loading)
     return base.replace(loading__strain_max=strain_nominal * eps_nominal)
 
@@ -158,15 +210,22 @@ def run_parameters(n: int, pressure: float, seed: int, strain_nominal: float,
 def fig3_parameters(preset: str) -> list[RunParameters]:
     """The Fig. 3 samples (``p = 8``, ``phi = 65``), seeds ``0 .. k-1``."""
     s = sample_set(preset)
-    return [run_parameters(s.fig3_n, s.fig3_pressure, seed, s.fig3_strain, s.phi_deg)
-            for seed in range(s.fig3_samples)]
+    return [
+        run_parameters(s.fig3_n, s.fig3_pressure, seed, s.fig3_strain, s.phi_deg)
+        for seed in range(s.fig3_samples)
+    ]
 
 
 def fig6_parameters(preset: str) -> dict[float, list[RunParameters]]:
     """The Fig. 6 samples: pressure -> list over seeds ``0 .. k-1``."""
     s = sample_set(preset)
-    return {p: [run_parameters(s.fig6_n, p, seed, s.fig6_strain, s.phi_deg)
-                for seed in range(s.fig6_samples)] for p in s.fig6_pressures}
+    return {
+        p: [
+            run_parameters(s.fig6_n, p, seed, s.fig6_strain, s.phi_deg)
+            for seed in range(s.fig6_samples)
+        ]
+        for p in s.fig6_pressures
+    }
 
 
 def fig2_selection_parameters(preset: str) -> RunParameters:
@@ -177,7 +236,9 @@ def fig2_selection_parameters(preset: str) -> RunParameters:
 
 def fig2_probe_parameters(preset: str, elements: tuple[int, ...]) -> RunParameters:
     """The same run recording the stress of ``elements`` (identical dynamics: probes only record)."""
-    return fig2_selection_parameters(preset).replace(output__probe_elements=tuple(int(e) for e in elements))
+    return fig2_selection_parameters(preset).replace(
+        output__probe_elements=tuple(int(e) for e in elements)
+    )
 
 
 def fig4_parameters(preset: str) -> list[RunParameters]:
@@ -192,9 +253,13 @@ def fig5_parameters(preset: str) -> list[RunParameters]:
     layout); the ``beta = 0`` ones are the first Fig. 3 samples."""
     s = sample_set(preset)
     seeds = iter(range(len(s.fig5_betas) * s.fig5_samples))
-    return [run_parameters(s.fig3_n, s.fig3_pressure, next(seeds), s.fig3_strain, s.phi_deg)
-            .replace(loading__beta_deg=float(beta))
-            for beta in s.fig5_betas for _ in range(s.fig5_samples)]
+    return [
+        run_parameters(s.fig3_n, s.fig3_pressure, next(seeds), s.fig3_strain, s.phi_deg).replace(
+            loading__beta_deg=float(beta)
+        )
+        for beta in s.fig5_betas
+        for _ in range(s.fig5_samples)
+    ]
 
 
 def suite_preset(preset: str) -> SuitePreset:
@@ -244,8 +309,13 @@ def required_runs(preset: str, figures=SIMULATED_FIGURES) -> list[RunParameters]
     return list(unique.values())
 
 
-def ensure_runs(parameters: list[RunParameters], cache: str | os.PathLike | None = None, *,
-                workers: int = 2, log=sys.stderr) -> list[Path]:
+def ensure_runs(
+    parameters: list[RunParameters],
+    cache: str | os.PathLike | None = None,
+    *,
+    workers: int = 2,
+    log=sys.stderr,
+) -> list[Path]:
     """Paths of the run files of ``parameters`` (in order), simulating the missing ones on the Dask
     sweep runner (:func:`mcepm.sweep.run_sweep`: a local cluster of ``workers`` processes;
     ``workers <= 1``: in this process). Duplicates are simulated once; a failed run raises
@@ -254,17 +324,26 @@ def ensure_runs(parameters: list[RunParameters], cache: str | os.PathLike | None
 
     folder = cache_dir(cache)
     inline = workers <= 1
-    emit = None if log is None else (lambda line: print(f"[mcepm figures] {line}", file=log,
-                                                        flush=True))
-    result = run_sweep(parameters, folder, scheduler="inline" if inline else None,
-                       workers=None if inline else workers, progress=False,
-                       log=emit or (lambda line: None), description={"paper_figs_runs":
-                                                                      len(parameters)})
+    emit = (
+        None
+        if log is None
+        else (lambda line: print(f"[mcepm figures] {line}", file=log, flush=True))
+    )
+    result = run_sweep(
+        parameters,
+        folder,
+        scheduler="inline" if inline else None,
+        workers=None if inline else workers,
+        progress=False,
+        log=emit or (lambda line: None),
+        description={"paper_figs_runs": len(parameters)},
+    )
     return result.raise_for_failures().paths
 
 
-def load_runs(parameters: list[RunParameters], cache: str | os.PathLike | None = None, *,
-              workers: int = 2) -> list[RunFile]:
+def load_runs(
+    parameters: list[RunParameters], cache: str | os.PathLike | None = None, *, workers: int = 2
+) -> list[RunFile]:
     """:class:`RunFile` of each of ``parameters`` (simulated if missing, see :func:`ensure_runs`)."""
     return [read_run(path) for path in ensure_runs(parameters, cache, workers=workers)]
 
@@ -280,7 +359,7 @@ def fig6_runs(preset: str, cache=None, *, workers: int = 2) -> dict[float, list[
     flat = load_runs([p for group in groups.values() for p in group], cache, workers=workers)
     out, start = {}, 0
     for pressure, group in groups.items():
-        out[pressure] = flat[start:start + len(group)]
+        out[pressure] = flat[start : start + len(group)]
         start += len(group)
     return out
 
@@ -288,8 +367,13 @@ def fig6_runs(preset: str, cache=None, *, workers: int = 2) -> dict[float, list[
 _ANALYSES: dict = {}
 
 
-def analyse(parameters: list[RunParameters], cache=None, *, settings: AnalysisSettings = ANALYSIS,
-            workers: int = 2) -> list:
+def analyse(
+    parameters: list[RunParameters],
+    cache=None,
+    *,
+    settings: AnalysisSettings = ANALYSIS,
+    workers: int = 2,
+) -> list:
     """:class:`mcepm.validation.observables.RunAnalysis` of each run (simulated first if missing),
     reduced by :func:`mcepm.validation.suite.execute` (on ``workers`` processes) and memoised per
     ``(cache, run hash, settings)``."""
@@ -321,8 +405,9 @@ def suite_analyses(preset: str, cache=None, *, workers: int = 2) -> dict[str, li
     """The suite runs of the angle families, analysed with the suite's settings: run group
     (``"prepeak:phi65"``, ``"postpeak:phi65"``, ...) -> list of RunAnalysis."""
     specs = suite_specs(preset)
-    analyses = analyse([spec.parameters for spec in specs], cache, settings=ANALYSIS,
-                       workers=workers)
+    analyses = analyse(
+        [spec.parameters for spec in specs], cache, settings=ANALYSIS, workers=workers
+    )
     out: dict[str, list] = {}
     for spec, analysis in zip(specs, analyses):
         out.setdefault(spec.group, []).append(analysis)
@@ -346,8 +431,10 @@ def suite_angle_rows(preset: str, cache=None, *, workers: int = 2) -> dict:
     suite = suite_preset(preset)
     groups = suite_analyses(preset, cache, workers=workers)
     out: dict = {}
-    for stage, cases, rows_of, prefix in (("prepeak", PREPEAK_CASES, theta_max_rows, "theta_max"),
-                                          ("postpeak", POSTPEAK_CASES, theta_sh_rows, "theta_sh")):
+    for stage, cases, rows_of, prefix in (
+        ("prepeak", PREPEAK_CASES, theta_max_rows, "theta_max"),
+        ("postpeak", POSTPEAK_CASES, theta_sh_rows, "theta_sh"),
+    ):
         for case in cases:
             rng = family_rng(suite, f"{prefix}_{case.key}")
             rows = rows_of(case, groups.get(f"{stage}:{case.key}", []), suite, ANALYSIS, rng)
@@ -357,7 +444,8 @@ def suite_angle_rows(preset: str, cache=None, *, workers: int = 2) -> dict:
         if case.key in CONSISTENCY_CASES:
             rng = family_rng(suite, f"angle_consistency_{case.key}")
             out[case.key]["consistency"] = angle_consistency_rows(
-                case, groups.get(f"postpeak:{case.key}", []), suite, ANALYSIS, rng)
+                case, groups.get(f"postpeak:{case.key}", []), suite, ANALYSIS, rng
+            )
     _ROWS[key] = out
     return out
 
@@ -365,9 +453,11 @@ def suite_angle_rows(preset: str, cache=None, *, workers: int = 2) -> dict:
 def run_provenance(runs: list[RunFile]) -> dict:
     """Compact provenance of the runs behind a figure: the first run's parameters, every run's
     cache hash and seed (the full parameters of each run are in its own HDF5 file)."""
-    return {"run": runs[0].parameters.to_dict(),
-            "run_hashes": [parameters_hash(r.parameters) for r in runs],
-            "seeds": [r.parameters.seed for r in runs]}
+    return {
+        "run": runs[0].parameters.to_dict(),
+        "run_hashes": [parameters_hash(r.parameters) for r in runs],
+        "seeds": [r.parameters.seed for r in runs],
+    }
 
 
 def script_main(produce, description: str, argv: list[str] | None = None) -> list[Path]:
@@ -379,6 +469,7 @@ def script_main(produce, description: str, argv: list[str] | None = None) -> lis
     parser.add_argument("--cache", type=Path, default=None, help="run cache folder")
     parser.add_argument("--workers", type=int, default=2, help="simulation processes")
     arguments = parser.parse_args(argv)
-    result = produce(arguments.out, preset=arguments.preset, cache=arguments.cache,
-                     workers=arguments.workers)
+    result = produce(
+        arguments.out, preset=arguments.preset, cache=arguments.cache, workers=arguments.workers
+    )
     return [Path(f) for f in result["files"]]

@@ -12,6 +12,7 @@ events included); each map is the full periodic box ``L x L``, x the extension a
 
 Run ``python -m mcepm.paper_figs.fig3_stress_strain --out DIR [--preset quick|paper] [--cache DIR]``.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -42,11 +43,21 @@ def reduce_runs(runs) -> dict:
     reached = first.records["strain"][-1] / eps_y
     for target in MAP_STRAINS:
         elements = reduce.active_sites(first, target * eps_y, WINDOW_HALF_WIDTH * eps_y)
-        maps.append({"strain_over_eps_y": target, "reached": bool(target <= reached),
-                     "elements": elements})
-    return {"runs": runs, "summaries": summaries, "peaks": peaks, "sigma_y": sigma_y, "eps_y": eps_y,
-            "scale": scale, "maps": maps, "centroids": np.mod(first.mesh["centroids"], box), "box": box,
-            "n_elements": first.mesh["centroids"].shape[0]}
+        maps.append(
+            {"strain_over_eps_y": target, "reached": bool(target <= reached), "elements": elements}
+        )
+    return {
+        "runs": runs,
+        "summaries": summaries,
+        "peaks": peaks,
+        "sigma_y": sigma_y,
+        "eps_y": eps_y,
+        "scale": scale,
+        "maps": maps,
+        "centroids": np.mod(first.mesh["centroids"], box),
+        "box": box,
+        "n_elements": first.mesh["centroids"].shape[0],
+    }
 
 
 def draw(reduced: dict):
@@ -54,35 +65,71 @@ def draw(reduced: dict):
     eps_y, scale = reduced["eps_y"], reduced["scale"]
     with styled():
         figure = new_canvas(2 * COLUMN_WIDTH_IN, 0.95 * COLUMN_WIDTH_IN)
-        grid = figure.add_gridspec(2, 4, width_ratios=(1.0, 1.0, 0.9, 0.9), wspace=0.08, hspace=0.08,
-                                   left=0.07, right=0.99, bottom=0.14, top=0.97)
+        grid = figure.add_gridspec(
+            2,
+            4,
+            width_ratios=(1.0, 1.0, 0.9, 0.9),
+            wspace=0.08,
+            hspace=0.08,
+            left=0.07,
+            right=0.99,
+            bottom=0.14,
+            top=0.97,
+        )
         curves = figure.add_subplot(grid[:, :2])
         for index, run in enumerate(reduced["runs"]):
             strain, sigma = run.records["strain"], run.records["sigma"]
-            line, = curves.plot(strain / eps_y, sigma / scale, lw=0.4, alpha=0.6)
+            (line,) = curves.plot(strain / eps_y, sigma / scale, lw=0.4, alpha=0.6)
             marks = np.linspace(0.0, strain[-1], GRID_POINTS)
-            curves.plot(marks / eps_y, mean_curve([run], marks)[0] / scale,
-                        MARKERS[index % len(MARKERS)], ms=3, mfc="none", mew=0.7, color=line.get_color(),
-                        label=f"sample {index + 1} (peak {reduced['peaks'][index][0] / scale:.2f})")
+            curves.plot(
+                marks / eps_y,
+                mean_curve([run], marks)[0] / scale,
+                MARKERS[index % len(MARKERS)],
+                ms=3,
+                mfc="none",
+                mew=0.7,
+                color=line.get_color(),
+                label=f"sample {index + 1} (peak {reduced['peaks'][index][0] / scale:.2f})",
+            )
         for letter, item in zip("bcde", reduced["maps"]):
             curves.axvline(item["strain_over_eps_y"], color="0.6", lw=0.5, ls=":")
-            curves.text(item["strain_over_eps_y"], 0.03, f"({letter})",
-                        transform=curves.get_xaxis_transform(), ha="center", fontsize=6, color="0.4",
-                        bbox={"facecolor": "white", "lw": 0, "pad": 0.5})
+            curves.text(
+                item["strain_over_eps_y"],
+                0.03,
+                f"({letter})",
+                transform=curves.get_xaxis_transform(),
+                ha="center",
+                fontsize=6,
+                color="0.4",
+                bbox={"facecolor": "white", "lw": 0, "pad": 0.5},
+            )
         curves.axhline(reduced["sigma_y"] / scale, color="0.3", lw=0.6, ls="--")
-        curves.text(0.98, reduced["sigma_y"] / scale,
-                    rf"$\sigma_y = {reduced['sigma_y'] / scale:.2f}\,\bar c$",
-                    transform=curves.get_yaxis_transform(), ha="right", va="bottom", fontsize=6, color="0.3")
+        curves.text(
+            0.98,
+            reduced["sigma_y"] / scale,
+            rf"$\sigma_y = {reduced['sigma_y'] / scale:.2f}\,\bar c$",
+            transform=curves.get_yaxis_transform(),
+            ha="right",
+            va="bottom",
+            fontsize=6,
+            color="0.3",
+        )
         curves.set_xlim(0.0, None)
         curves.set_ylim(0.0, None)
-        curves.set_xlabel(r"$\epsilon/\epsilon_y$  ($\epsilon_y = \sigma_y/2\mu$, $\sigma_y$ = mean peak)")
+        curves.set_xlabel(
+            r"$\epsilon/\epsilon_y$  ($\epsilon_y = \sigma_y/2\mu$, $\sigma_y$ = mean peak)"
+        )
         curves.set_ylabel(r"$\sigma/\bar c$")
         curves.legend(loc="lower right", fontsize=6, frameon=False, bbox_to_anchor=(1.0, 0.08))
         p0 = reduced["runs"][0].parameters.loading.pressure / scale
         phi = reduced["runs"][0].parameters.material.phi_deg
-        curves.set_title(rf"$p = {p0:g}\,\bar c$, $\phi = {phi:g}^\circ$, "
-                         f"n = {reduced['runs'][0].parameters.mesh.n}; maps (b-e): sample 1, "
-                         rf"$\pm{WINDOW_HALF_WIDTH:g}\,\epsilon_y$", fontsize=7, loc="right")
+        curves.set_title(
+            rf"$p = {p0:g}\,\bar c$, $\phi = {phi:g}^\circ$, "
+            f"n = {reduced['runs'][0].parameters.mesh.n}; maps (b-e): sample 1, "
+            rf"$\pm{WINDOW_HALF_WIDTH:g}\,\epsilon_y$",
+            fontsize=7,
+            loc="right",
+        )
         panel_label(curves, "(a)")
         lx, ly = reduced["box"]
         centroids = reduced["centroids"]
@@ -97,8 +144,16 @@ def draw(reduced: dict):
             axis.set_yticks([])
             panel_label(axis, rf"({letter}) $\epsilon/\epsilon_y = {item['strain_over_eps_y']:g}$")
             if not item["reached"]:
-                axis.text(0.5, 0.5, "not reached", transform=axis.transAxes, ha="center", va="center",
-                          fontsize=6, color="0.4")
+                axis.text(
+                    0.5,
+                    0.5,
+                    "not reached",
+                    transform=axis.transAxes,
+                    ha="center",
+                    va="center",
+                    fontsize=6,
+                    color="0.4",
+                )
     return figure
 
 
@@ -107,30 +162,44 @@ def numbers(reduced: dict) -> dict:
     scale, eps_y = reduced["scale"], reduced["eps_y"]
     runs = reduced["runs"]
     finals = [s.sigma_r / scale for s in reduced["summaries"]]
-    return {"n_samples": len(runs), "mesh_n": runs[0].parameters.mesh.n,
-            "pressure_over_c": runs[0].parameters.loading.pressure / scale,
-            "phi_deg": runs[0].parameters.material.phi_deg,
-            "peak_stress_over_c": [round(p / scale, 4) for p, _ in reduced["peaks"]],
-            "peak_strain_over_eps_y": [round(e / eps_y, 4) for _, e in reduced["peaks"]],
-            "sigma_y_over_c": round(reduced["sigma_y"] / scale, 4), "eps_y": round(eps_y, 4),
-            "strain_max_over_eps_y": round(runs[0].records["strain"][-1] / eps_y, 4),
-            "residual_stress_over_c": [round(v, 4) for v in finals],
-            "residual_range_over_eps_y": [round(v / eps_y, 4)
-                                          for v in reduced["summaries"][0].residual_range],
-            "map_window_half_width_over_eps_y": WINDOW_HALF_WIDTH,
-            "active_sites": {f"{m['strain_over_eps_y']:g}": int(m["elements"].size)
-                             for m in reduced["maps"]},
-            "n_elements": int(reduced["n_elements"])}
+    return {
+        "n_samples": len(runs),
+        "mesh_n": runs[0].parameters.mesh.n,
+        "pressure_over_c": runs[0].parameters.loading.pressure / scale,
+        "phi_deg": runs[0].parameters.material.phi_deg,
+        "peak_stress_over_c": [round(p / scale, 4) for p, _ in reduced["peaks"]],
+        "peak_strain_over_eps_y": [round(e / eps_y, 4) for _, e in reduced["peaks"]],
+        "sigma_y_over_c": round(reduced["sigma_y"] / scale, 4),
+        "eps_y": round(eps_y, 4),
+        "strain_max_over_eps_y": round(runs[0].records["strain"][-1] / eps_y, 4),
+        "residual_stress_over_c": [round(v, 4) for v in finals],
+        "residual_range_over_eps_y": [
+            round(v / eps_y, 4) for v in reduced["summaries"][0].residual_range
+        ],
+        "map_window_half_width_over_eps_y": WINDOW_HALF_WIDTH,
+        "active_sites": {
+            f"{m['strain_over_eps_y']:g}": int(m["elements"].size) for m in reduced["maps"]
+        },
+        "n_elements": int(reduced["n_elements"]),
+    }
 
 
 def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> dict:
     """Make the figure; returns ``{"files": [...], "numbers": {...}}`` for the summary."""
     reduced = reduce_runs(data.fig3_runs(preset, cache, workers=workers))
     summary = numbers(reduced)
-    files = save_figure(draw(reduced), out_dir, NAME,
-                        {"preset": preset, **data.run_provenance(reduced["runs"]),
-                         "map_strains_over_eps_y": MAP_STRAINS, "window_half_width": WINDOW_HALF_WIDTH,
-                         "eps_y": reduced["eps_y"]})
+    files = save_figure(
+        draw(reduced),
+        out_dir,
+        NAME,
+        {
+            "preset": preset,
+            **data.run_provenance(reduced["runs"]),
+            "map_strains_over_eps_y": MAP_STRAINS,
+            "window_half_width": WINDOW_HALF_WIDTH,
+            "eps_y": reduced["eps_y"],
+        },
+    )
     return {"files": [str(f) for f in files], "numbers": summary}
 
 

@@ -17,6 +17,7 @@ quantised; Fig. 5 measures ``theta_sh`` averaged over loading angles.
 
 Run ``python -m mcepm.paper_figs.fig4_structure_maps --out DIR [--preset quick|paper] [--cache DIR]``.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -24,8 +25,14 @@ from pathlib import Path
 import numpy as np
 
 from mcepm.paper_figs import data, reduce
-from mcepm.paper_figs.style import (COLUMN_WIDTH_IN, angle_lines, new_canvas, panel_label,
-                                    save_figure, styled)
+from mcepm.paper_figs.style import (
+    COLUMN_WIDTH_IN,
+    angle_lines,
+    new_canvas,
+    panel_label,
+    save_figure,
+    styled,
+)
 from mcepm.theory import theta_max, theta_sh
 from mcepm.validation.observables import average_structure_map, theta_sh_versus_strain
 
@@ -46,24 +53,41 @@ def reduce_runs(analyses: list) -> dict:
     panels = []
     for centre in MAP_STRAINS:
         holding = [a for a in analyses if centre in a.s_maps]
-        entry = {"strain_over_eps_y": centre, "n_runs": len(holding),
-                 "n_events": int(sum(a.s_counts.get(centre, 0) for a in analyses))}
+        entry = {
+            "strain_over_eps_y": centre,
+            "n_runs": len(holding),
+            "n_events": int(sum(a.s_counts.get(centre, 0) for a in analyses)),
+        }
         if holding:
             m = average_structure_map(analyses, centre)
             zero = float(m.values[m.y.size // 2, m.x.size // 2])
             values = m.values / zero if zero > 0 else m.values
-            entry.update(map=m, values=values, s0=zero,
-                         limit=reduce.symmetric_limit(values, m.x, m.y, COLOUR_R_MIN_H * h,
-                                                      COLOUR_PERCENTILE))
+            entry.update(
+                map=m,
+                values=values,
+                s0=zero,
+                limit=reduce.symmetric_limit(
+                    values, m.x, m.y, COLOUR_R_MIN_H * h, COLOUR_PERCENTILE
+                ),
+            )
         panels.append(entry)
     versus = theta_sh_versus_strain(analyses, settings=data.ANALYSIS)
     phi = first.case["phi_deg"]
     dilatancy = first.case["dilatancy"]
-    return {"analyses": analyses, "panels": panels, "betas": betas, "h": h, "box": first.geometry.box,
-            "phi_deg": phi, "dilatancy": dilatancy, "case": first.case,
-            "theta_sh_theory": theta_sh(phi, dilatancy), "theta_max_theory": theta_max(phi, dilatancy),
-            "theta_sh_beta0": {c: versus.get(c) for c in MAP_STRAINS},
-            "eps_y": [a.eps_y for a in analyses]}
+    return {
+        "analyses": analyses,
+        "panels": panels,
+        "betas": betas,
+        "h": h,
+        "box": first.geometry.box,
+        "phi_deg": phi,
+        "dilatancy": dilatancy,
+        "case": first.case,
+        "theta_sh_theory": theta_sh(phi, dilatancy),
+        "theta_max_theory": theta_max(phi, dilatancy),
+        "theta_sh_beta0": {c: versus.get(c) for c in MAP_STRAINS},
+        "eps_y": [a.eps_y for a in analyses],
+    }
 
 
 def draw(reduced: dict):
@@ -84,64 +108,131 @@ def draw(reduced: dict):
             axis.set_yticks([])
             label = rf"({letter}) $\epsilon/\epsilon_y = {panel['strain_over_eps_y']:g}$"
             if "map" not in panel:
-                axis.text(0.5, 0.5, "not reached", transform=axis.transAxes, ha="center",
-                          va="center", fontsize=7, color="0.4")
+                axis.text(
+                    0.5,
+                    0.5,
+                    "not reached",
+                    transform=axis.transAxes,
+                    ha="center",
+                    va="center",
+                    fontsize=7,
+                    color="0.4",
+                )
                 panel_label(axis, label)
                 continue
             m = panel["map"]
             step_x, step_y = m.x[1] - m.x[0], m.y[1] - m.y[0]
-            extent = [m.x[0] - 0.5 * step_x, m.x[-1] + 0.5 * step_x,
-                      m.y[0] - 0.5 * step_y, m.y[-1] + 0.5 * step_y]
-            axis.imshow(panel["values"], origin="lower", extent=extent, cmap="RdBu_r",
-                        vmin=-panel["limit"], vmax=panel["limit"], interpolation="nearest")
-            angle_lines(axis, reduced["theta_sh_theory"], reach, ls="-", lw=0.7,
-                        label=rf"$\theta_{{\rm sh}} = {reduced['theta_sh_theory']:.1f}^\circ$ (theory)")
-            angle_lines(axis, reduced["theta_max_theory"], reach, ls="-.", lw=0.7,
-                        label=rf"$\theta_{{\rm max}} = {reduced['theta_max_theory']:.1f}^\circ$ (theory)")
+            extent = [
+                m.x[0] - 0.5 * step_x,
+                m.x[-1] + 0.5 * step_x,
+                m.y[0] - 0.5 * step_y,
+                m.y[-1] + 0.5 * step_y,
+            ]
+            axis.imshow(
+                panel["values"],
+                origin="lower",
+                extent=extent,
+                cmap="RdBu_r",
+                vmin=-panel["limit"],
+                vmax=panel["limit"],
+                interpolation="nearest",
+            )
+            angle_lines(
+                axis,
+                reduced["theta_sh_theory"],
+                reach,
+                ls="-",
+                lw=0.7,
+                label=rf"$\theta_{{\rm sh}} = {reduced['theta_sh_theory']:.1f}^\circ$ (theory)",
+            )
+            angle_lines(
+                axis,
+                reduced["theta_max_theory"],
+                reach,
+                ls="-.",
+                lw=0.7,
+                label=rf"$\theta_{{\rm max}} = {reduced['theta_max_theory']:.1f}^\circ$ (theory)",
+            )
             panel_label(axis, label)
-            axis.text(0.98, 0.02, rf"colour $\pm{panel['limit']:.2g}\,S(0)$"
-                      f"\n{panel['n_runs']} runs, {panel['n_events']} events",
-                      transform=axis.transAxes, ha="right", va="bottom", fontsize=5.5,
-                      bbox={"facecolor": "white", "alpha": 0.8, "lw": 0, "pad": 0.8})
+            axis.text(
+                0.98,
+                0.02,
+                rf"colour $\pm{panel['limit']:.2g}\,S(0)$"
+                f"\n{panel['n_runs']} runs, {panel['n_events']} events",
+                transform=axis.transAxes,
+                ha="right",
+                va="bottom",
+                fontsize=5.5,
+                bbox={"facecolor": "white", "alpha": 0.8, "lw": 0, "pad": 0.8},
+            )
             if not handles:
                 handles, labels = axis.get_legend_handles_labels()
-        figure.legend(handles, labels, loc="lower center", ncol=2, frameon=False, fontsize=6.5,
-                      bbox_to_anchor=(0.5, 0.0))
-        figure.suptitle(rf"$S(\vec r)$, $p = {case['pressure']:g}\,\bar c$, "
-                        rf"$\phi = {reduced['phi_deg']:g}^\circ$, n = {case['n']}, "
-                        rf"$\beta = 0$ (x = extension axis), full $L \times L$ lag range",
-                        fontsize=7, y=0.97)
+        figure.legend(
+            handles,
+            labels,
+            loc="lower center",
+            ncol=2,
+            frameon=False,
+            fontsize=6.5,
+            bbox_to_anchor=(0.5, 0.0),
+        )
+        figure.suptitle(
+            rf"$S(\vec r)$, $p = {case['pressure']:g}\,\bar c$, "
+            rf"$\phi = {reduced['phi_deg']:g}^\circ$, n = {case['n']}, "
+            rf"$\beta = 0$ (x = extension axis), full $L \times L$ lag range",
+            fontsize=7,
+            y=0.97,
+        )
     return figure
 
 
 def numbers(reduced: dict) -> dict:
     """The key numbers shown (angles in degrees, loading frame)."""
     eps_y = np.asarray(reduced["eps_y"])
-    return {"mesh_n": reduced["case"]["n"], "n_samples": len(reduced["analyses"]),
-            "betas_deg": reduced["betas"], "phi_deg": reduced["phi_deg"],
-            "window_width_over_eps_y": data.ANALYSIS.s_width_frac,
-            "per_run_eps_y_range": [round(float(eps_y.min()), 4), round(float(eps_y.max()), 4)],
-            "maps": {f"{p['strain_over_eps_y']:g}": {
-                "n_runs": p["n_runs"], "n_events": p["n_events"],
-                "colour_limit_over_s0": round(p["limit"], 4) if "limit" in p else None}
-                for p in reduced["panels"]},
-            "theta_sh_beta0_deg": {f"{c:g}": None if v is None else round(v, 3)
-                                   for c, v in reduced["theta_sh_beta0"].items()},
-            "theta_sh_beta0_note": "two-Gaussian fit of these beta = 0 maps alone (box-quantised "
-                                   "band directions); the beta-averaged value is Fig. 5's",
-            "theta_sh_theory_deg": round(reduced["theta_sh_theory"], 3),
-            "theta_max_theory_deg": round(reduced["theta_max_theory"], 3)}
+    return {
+        "mesh_n": reduced["case"]["n"],
+        "n_samples": len(reduced["analyses"]),
+        "betas_deg": reduced["betas"],
+        "phi_deg": reduced["phi_deg"],
+        "window_width_over_eps_y": data.ANALYSIS.s_width_frac,
+        "per_run_eps_y_range": [round(float(eps_y.min()), 4), round(float(eps_y.max()), 4)],
+        "maps": {
+            f"{p['strain_over_eps_y']:g}": {
+                "n_runs": p["n_runs"],
+                "n_events": p["n_events"],
+                "colour_limit_over_s0": round(p["limit"], 4) if "limit" in p else None,
+            }
+            for p in reduced["panels"]
+        },
+        "theta_sh_beta0_deg": {
+            f"{c:g}": None if v is None else round(v, 3)
+            for c, v in reduced["theta_sh_beta0"].items()
+        },
+        "theta_sh_beta0_note": "two-Gaussian fit of these beta = 0 maps alone (box-quantised "
+        "band directions); the beta-averaged value is Fig. 5's",
+        "theta_sh_theory_deg": round(reduced["theta_sh_theory"], 3),
+        "theta_max_theory_deg": round(reduced["theta_max_theory"], 3),
+    }
 
 
 def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> dict:
     """Make the figure; returns ``{"files": [...], "numbers": {...}}`` for the summary."""
     analyses = data.fig4_analyses(preset, cache, workers=workers)
     reduced = reduce_runs(analyses)
-    files = save_figure(draw(reduced), out_dir, NAME,
-                        {"preset": preset, "map_strains_over_eps_y": MAP_STRAINS,
-                         "run_labels": [a.label for a in analyses],
-                         "settings": {"s_width_frac": data.ANALYSIS.s_width_frac,
-                                      "cells_per_h": data.ANALYSIS.cells_per_h}})
+    files = save_figure(
+        draw(reduced),
+        out_dir,
+        NAME,
+        {
+            "preset": preset,
+            "map_strains_over_eps_y": MAP_STRAINS,
+            "run_labels": [a.label for a in analyses],
+            "settings": {
+                "s_width_frac": data.ANALYSIS.s_width_frac,
+                "cells_per_h": data.ANALYSIS.cells_per_h,
+            },
+        },
+    )
     return {"files": [str(f) for f in files], "numbers": numbers(reduced)}
 
 

@@ -25,6 +25,7 @@ pass/fail estimator). The numbers quoted are the suite's rows
 
 Run ``python -m mcepm.paper_figs.fig7_two_time --out DIR [--preset quick|paper] [--cache DIR]``.
 """
+
 from __future__ import annotations
 
 import textwrap
@@ -33,8 +34,14 @@ from pathlib import Path
 import numpy as np
 
 from mcepm.paper_figs import data, reduce
-from mcepm.paper_figs.style import (COLUMN_WIDTH_IN, angle_lines, new_canvas, panel_label,
-                                    save_figure, styled)
+from mcepm.paper_figs.style import (
+    COLUMN_WIDTH_IN,
+    angle_lines,
+    new_canvas,
+    panel_label,
+    save_figure,
+    styled,
+)
 from mcepm.theory import theta_max
 from mcepm.validation.correlation import average_maps
 from mcepm.validation.peak_fit import fit_single_peak
@@ -54,13 +61,19 @@ def _rounded(value, digits: int = 3):
 def _row_entry(row) -> dict:
     details = row.details or {}
     bias = details.get("estimator_bias_deg")
-    return {"estimate_deg": _rounded(row.measured), "ci90_deg": [_rounded(row.ci_low), _rounded(row.ci_high)],
-            "theory_deg": _rounded(row.theory), "suite_passed": row.passed,
-            "per_beta_deg": {f"{float(b):g}": _rounded(v)
-                             for b, v in (details.get("per_beta") or {}).items()},
-            "n_pairs": details.get("n_pairs"), "n_events": details.get("n_events"),
-            "bias_deg": None if bias is None else {k: _rounded(v) for k, v in bias.items()},
-            "note": row.note}
+    return {
+        "estimate_deg": _rounded(row.measured),
+        "ci90_deg": [_rounded(row.ci_low), _rounded(row.ci_high)],
+        "theory_deg": _rounded(row.theory),
+        "suite_passed": row.passed,
+        "per_beta_deg": {
+            f"{float(b):g}": _rounded(v) for b, v in (details.get("per_beta") or {}).items()
+        },
+        "n_pairs": details.get("n_pairs"),
+        "n_events": details.get("n_events"),
+        "bias_deg": None if bias is None else {k: _rounded(v) for k, v in bias.items()},
+        "note": row.note,
+    }
 
 
 def _profile(analyses, key, kind: str, r_min: float, r_max: float, radial_power: float) -> dict:
@@ -68,8 +81,14 @@ def _profile(analyses, key, kind: str, r_min: float, r_max: float, radial_power:
     out = {"r_range": (r_min, r_max)}
     try:
         out["theta"], out["profile"], _ = reduce.c_profile(
-            analyses, key, kind, r_min, r_max, radial_power=radial_power,
-            bins=(data.ANALYSIS.c_bins, 24, 12))
+            analyses,
+            key,
+            kind,
+            r_min,
+            r_max,
+            radial_power=radial_power,
+            bins=(data.ANALYSIS.c_bins, 24, 12),
+        )
     except ValueError as error:  # an annulus that does not fit this mesh
         out["profile_error"] = str(error)
         return out
@@ -102,24 +121,48 @@ def reduce_runs(analyses: list, rows: list) -> dict:
     image = image / zero if zero > 0 else image
     limit = reduce.symmetric_limit(image, u, u, COLOUR_R_MIN_H * h, COLOUR_PERCENTILE)
     # (b) the paper's estimator, (c) the far-field ones: the profiles their Gaussian fits use
-    paper = _profile(usable, key, "raw", settings.paper_r_min_h * h, settings.paper_r_max_l * l_min,
-                     0.0)
-    far = _profile(usable, key, "connected", settings.far_r_min_h * h, settings.far_r_max_l * l_min,
-                   settings.far_radial_power)
+    paper = _profile(
+        usable, key, "raw", settings.paper_r_min_h * h, settings.paper_r_max_l * l_min, 0.0
+    )
+    far = _profile(
+        usable,
+        key,
+        "connected",
+        settings.far_r_min_h * h,
+        settings.far_r_max_l * l_min,
+        settings.far_radial_power,
+    )
     if "theta" in far:
         try:
-            far["harmonic"] = reduce.pooled_harmonic_fit(usable, key, "connected", *far["r_range"],
-                                                         radial_power=settings.far_radial_power,
-                                                         kmax=settings.kmax)
+            far["harmonic"] = reduce.pooled_harmonic_fit(
+                usable,
+                key,
+                "connected",
+                *far["r_range"],
+                radial_power=settings.far_radial_power,
+                kmax=settings.kmax,
+            )
         except ValueError as error:
             far["harmonic_error"] = str(error)
     by_name = {row.name: row for row in rows}
     case = first.case
-    return {"analyses": usable, "key": key, "u": u, "image": image, "limit": limit, "c0": zero,
-            "h": h, "l_min": l_min, "paper": paper, "far": far, "rows": by_name, "case": case,
-            "betas": sorted({a.beta_deg for a in usable}),
-            "theta_max_theory": theta_max(case["phi_deg"], case["dilatancy"]),
-            "counts": [a.c_counts.get(key[0]) for a in usable]}
+    return {
+        "analyses": usable,
+        "key": key,
+        "u": u,
+        "image": image,
+        "limit": limit,
+        "c0": zero,
+        "h": h,
+        "l_min": l_min,
+        "paper": paper,
+        "far": far,
+        "rows": by_name,
+        "case": case,
+        "betas": sorted({a.beta_deg for a in usable}),
+        "theta_max_theory": theta_max(case["phi_deg"], case["dilatancy"]),
+        "counts": [a.c_counts.get(key[0]) for a in usable],
+    }
 
 
 def _fmt(row) -> str:
@@ -136,16 +179,32 @@ def draw(reduced: dict):
     name = f"theta_max_{CASE}"
     with styled():
         figure = new_canvas(2 * COLUMN_WIDTH_IN, 0.8 * COLUMN_WIDTH_IN)
-        grid = figure.add_gridspec(1, 3, width_ratios=(1.0, 1.0, 1.0), wspace=0.34, left=0.02,
-                                   right=0.98, bottom=0.16, top=0.86)
+        grid = figure.add_gridspec(
+            1,
+            3,
+            width_ratios=(1.0, 1.0, 1.0),
+            wspace=0.34,
+            left=0.02,
+            right=0.98,
+            bottom=0.16,
+            top=0.86,
+        )
         axis = figure.add_subplot(grid[0])
         u = reduced["u"]
         step = u[1] - u[0]
         extent = [u[0] - step / 2, u[-1] + step / 2, u[0] - step / 2, u[-1] + step / 2]
-        axis.imshow(reduced["image"], origin="lower", extent=extent, cmap="RdBu_r",
-                    vmin=-reduced["limit"], vmax=reduced["limit"], interpolation="nearest")
-        angle_lines(axis, mx, u[-1], ls="-.", lw=0.8,
-                    label=rf"theory $\theta_{{\rm max}} = {mx:.1f}^\circ$")
+        axis.imshow(
+            reduced["image"],
+            origin="lower",
+            extent=extent,
+            cmap="RdBu_r",
+            vmin=-reduced["limit"],
+            vmax=reduced["limit"],
+            interpolation="nearest",
+        )
+        angle_lines(
+            axis, mx, u[-1], ls="-.", lw=0.8, label=rf"theory $\theta_{{\rm max}} = {mx:.1f}^\circ$"
+        )
         circle = np.linspace(0.0, 2 * np.pi, 200)
         for radius in (*reduced["paper"]["r_range"][1:], reduced["far"]["r_range"][0]):
             axis.plot(radius * np.cos(circle), radius * np.sin(circle), ":", color="0.3", lw=0.6)
@@ -157,62 +216,123 @@ def draw(reduced: dict):
         for side in axis.spines.values():
             side.set_visible(False)
         panel_label(axis, r"(a) $C(\vec r, \Delta\epsilon < 5{\times}10^{-4}\epsilon_y)$")
-        axis.text(0.5, -0.01, rf"dash-dot: theory $\theta_{{\rm max}} = {mx:.1f}^\circ$; "
-                  rf"circles: $r = L/16$, $4h$" + "\n"
-                  + rf"$r \leq L/4$; colour $\pm{reduced['limit']:.2g}\,C(0)$ (clipped)", transform=axis.transAxes, ha="center", va="top", fontsize=5.5)
+        axis.text(
+            0.5,
+            -0.01,
+            rf"dash-dot: theory $\theta_{{\rm max}} = {mx:.1f}^\circ$; "
+            rf"circles: $r = L/16$, $4h$"
+            + "\n"
+            + rf"$r \leq L/4$; colour $\pm{reduced['limit']:.2g}\,C(0)$ (clipped)",
+            transform=axis.transAxes,
+            ha="center",
+            va="top",
+            fontsize=5.5,
+        )
 
         for letter, cell, profile, title, fit_rows in (
-                ("b", grid[1], reduced["paper"],
-                 r"paper: raw $C$, $h \leq r < L/16$",
-                 [(f"{name}_paper_estimator", "Gaussian fit")]),
-                ("c", grid[2], reduced["far"],
-                 r"far field: connected, $r^2 C$, $4h \leq r < L/4$",
-                 [(f"{name}_far_gauss", "Gaussian fit"), (name, "harmonic fit")])):
+            (
+                "b",
+                grid[1],
+                reduced["paper"],
+                r"paper: raw $C$, $h \leq r < L/16$",
+                [(f"{name}_paper_estimator", "Gaussian fit")],
+            ),
+            (
+                "c",
+                grid[2],
+                reduced["far"],
+                r"far field: connected, $r^2 C$, $4h \leq r < L/4$",
+                [(f"{name}_far_gauss", "Gaussian fit"), (name, "harmonic fit")],
+            ),
+        ):
             ax = figure.add_subplot(cell)
             panel_label(ax, f"({letter})")
             ax.set_title(title, fontsize=6.5)
             if "theta" not in profile:
-                ax.text(0.5, 0.5, "annulus empty\nat this mesh size", transform=ax.transAxes,
-                        ha="center", va="center", fontsize=6, color="0.4")
+                ax.text(
+                    0.5,
+                    0.5,
+                    "annulus empty\nat this mesh size",
+                    transform=ax.transAxes,
+                    ha="center",
+                    va="center",
+                    fontsize=6,
+                    color="0.4",
+                )
                 ax.set_xticks([])
                 ax.set_yticks([])
                 continue
             theta = profile["theta"]
             scale = float(np.max(profile["profile"]))
             scale = scale if scale > 0 else 1.0
-            ax.plot(theta, profile["profile"] / scale, "o", ms=1.8, color="black",
-                    label=r"$C(\theta)$, $\beta$-averaged")
+            ax.plot(
+                theta,
+                profile["profile"] / scale,
+                "o",
+                ms=1.8,
+                color="black",
+                label=r"$C(\theta)$, $\beta$-averaged",
+            )
             fine = np.linspace(0.0, 180.0, 361)
             if "fit" in profile:
                 fit = profile["fit"]
                 window = np.linspace(*fit.window_deg, 200)
-                ax.plot(window, reduce.wrapped_gaussians(window, fit.background, (fit.peak,)) / scale,
-                        "--", color="red", lw=0.8, label="Gaussian fit")
+                ax.plot(
+                    window,
+                    reduce.wrapped_gaussians(window, fit.background, (fit.peak,)) / scale,
+                    "--",
+                    color="red",
+                    lw=0.8,
+                    label="Gaussian fit",
+                )
             if "harmonic" in profile:
-                ax.plot(fine, reduce.harmonic_series(fine, profile["harmonic"].coefficients) / scale,
-                        "-", color="C0", lw=0.8, label=r"harmonic $k_{\max} = 2$")
+                ax.plot(
+                    fine,
+                    reduce.harmonic_series(fine, profile["harmonic"].coefficients) / scale,
+                    "-",
+                    color="C0",
+                    lw=0.8,
+                    label=r"harmonic $k_{\max} = 2$",
+                )
             for angle_deg, label in ((mx, r"theory $\theta_{\rm max}$"), (180.0 - mx, None)):
                 ax.axvline(angle_deg, color="0.4", ls="-.", lw=0.6, label=label)
             text = "\n".join(f"{label}: {_fmt(rows.get(row_name))}" for row_name, label in fit_rows)
             if "fit_error" in profile:
                 reason = profile["fit_error"].replace("fit failed: ", "")
                 text += "\n(fails: " + textwrap.fill(reason, 34) + ")"
-            ax.text(0.5, 0.83, text, transform=ax.transAxes, ha="center", va="top", fontsize=5.2,
-                    bbox={"facecolor": "white", "alpha": 0.85, "lw": 0, "pad": 0.8})
+            ax.text(
+                0.5,
+                0.83,
+                text,
+                transform=ax.transAxes,
+                ha="center",
+                va="top",
+                fontsize=5.2,
+                bbox={"facecolor": "white", "alpha": 0.85, "lw": 0, "pad": 0.8},
+            )
             ax.set_xlim(0.0, 180.0)
             ax.set_xticks([0, 45, 90, 135, 180])
             ax.set_xlabel(r"$\theta$ (deg, from the extension axis)")
             ax.set_ylabel(r"$C(\theta)$ / max $C(\theta)$")
             low, high = ax.get_ylim()
             ax.set_ylim(low, high + 0.6 * (high - low))  # room for the legend and the numbers
-            ax.legend(loc="upper center", fontsize=5.0, frameon=False, ncol=2, handlelength=1.6,
-                      columnspacing=0.8)
+            ax.legend(
+                loc="upper center",
+                fontsize=5.0,
+                frameon=False,
+                ncol=2,
+                handlelength=1.6,
+                columnspacing=0.8,
+            )
         case = reduced["case"]
-        figure.suptitle(rf"$p = {case['pressure']:g}\,\bar c$, $\phi = {case['phi_deg']:g}^\circ$, "
-                        f"n = {case['n']}, {len(reduced['analyses'])} run(s) at "
-                        rf"$\beta$ = {', '.join(f'{b:g}' for b in reduced['betas'])}$^\circ$, "
-                        rf"window $[{reduced['key'][0][0]:g}, {reduced['key'][0][1]:g}]\,\epsilon_y$",
-                        fontsize=7, y=0.98)
+        figure.suptitle(
+            rf"$p = {case['pressure']:g}\,\bar c$, $\phi = {case['phi_deg']:g}^\circ$, "
+            f"n = {case['n']}, {len(reduced['analyses'])} run(s) at "
+            rf"$\beta$ = {', '.join(f'{b:g}' for b in reduced['betas'])}$^\circ$, "
+            rf"window $[{reduced['key'][0][0]:g}, {reduced['key'][0][1]:g}]\,\epsilon_y$",
+            fontsize=7,
+            y=0.98,
+        )
     return figure
 
 
@@ -220,17 +340,24 @@ def numbers(reduced: dict) -> dict:
     """The suite's theta_max rows of the case (degrees, loading frame) and the shown profiles' fits."""
     rows = reduced["rows"]
     counts = [c for c in reduced["counts"] if c is not None]
-    out = {"case": CASE, "mesh_n": reduced["case"]["n"], "n_runs": len(reduced["analyses"]),
-           "betas_deg": reduced["betas"], "window_over_eps_y": list(reduced["key"][0]),
-           "bin_width_over_eps_y": data.ANALYSIS.bin_width_frac,
-           "n_events": int(sum(c[2] for c in counts)), "n_pairs": int(sum(c[3] for c in counts)),
-           "theta_max_theory_deg": round(reduced["theta_max_theory"], 3),
-           "theta_max_paper_deg": data.PAPER_VALUES["theta_max_measured_deg"],
-           "estimators": {name: _row_entry(row) for name, row in rows.items()}}
+    out = {
+        "case": CASE,
+        "mesh_n": reduced["case"]["n"],
+        "n_runs": len(reduced["analyses"]),
+        "betas_deg": reduced["betas"],
+        "window_over_eps_y": list(reduced["key"][0]),
+        "bin_width_over_eps_y": data.ANALYSIS.bin_width_frac,
+        "n_events": int(sum(c[2] for c in counts)),
+        "n_pairs": int(sum(c[3] for c in counts)),
+        "theta_max_theory_deg": round(reduced["theta_max_theory"], 3),
+        "theta_max_paper_deg": data.PAPER_VALUES["theta_max_measured_deg"],
+        "estimators": {name: _row_entry(row) for name, row in rows.items()},
+    }
     for key in ("paper", "far"):
         profile = reduced[key]
-        out[f"{key}_profile_gaussian_deg"] = (round(profile["fit"].peak.center_deg, 3)
-                                              if "fit" in profile else None)
+        out[f"{key}_profile_gaussian_deg"] = (
+            round(profile["fit"].peak.center_deg, 3) if "fit" in profile else None
+        )
         for error in ("fit_error", "profile_error"):
             if error in profile:
                 out[f"{key}_profile_gaussian_error"] = profile[error]
@@ -244,10 +371,19 @@ def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> 
     analyses = data.suite_analyses(preset, cache, workers=workers).get(f"prepeak:{CASE}", [])
     rows = data.suite_angle_rows(preset, cache, workers=workers)[CASE]["theta_max"]
     reduced = reduce_runs(analyses, rows)
-    files = save_figure(draw(reduced), out_dir, NAME,
-                        {"preset": preset, "suite_preset": data.suite_preset(preset).name,
-                         "case": CASE, "window_frac": list(reduced["key"][0]), "lag": LAG,
-                         "run_labels": [a.label for a in reduced["analyses"]]})
+    files = save_figure(
+        draw(reduced),
+        out_dir,
+        NAME,
+        {
+            "preset": preset,
+            "suite_preset": data.suite_preset(preset).name,
+            "case": CASE,
+            "window_frac": list(reduced["key"][0]),
+            "lag": LAG,
+            "run_labels": [a.label for a in reduced["analyses"]],
+        },
+    )
     return {"files": [str(f) for f in files], "numbers": numbers(reduced)}
 
 

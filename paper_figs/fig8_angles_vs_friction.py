@@ -36,6 +36,7 @@ post-peak runs).
 
 Run ``python -m mcepm.paper_figs.fig8_angles_vs_friction --out DIR [--preset quick|paper]``.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -59,12 +60,20 @@ def _point(row, case, kind: str) -> dict:
     details = row.details or {}
     bias = details.get("estimator_bias_deg") or {}
     values = [v for v in bias.values() if v is not None]
-    return {"kind": kind, "row": row.name, "phi_deg": case.phi_deg, "dilatancy": case.dilatancy,
-            "theory": row.theory, "estimate": row.measured, "ci": (row.ci_low, row.ci_high),
-            "passed": row.passed, "tolerance": row.tolerance,
-            "per_beta": {float(b): v for b, v in (details.get("per_beta") or {}).items()},
-            "n_runs": details.get("n_runs"),
-            "bias": (min(values), max(values)) if values else None}
+    return {
+        "kind": kind,
+        "row": row.name,
+        "phi_deg": case.phi_deg,
+        "dilatancy": case.dilatancy,
+        "theory": row.theory,
+        "estimate": row.measured,
+        "ci": (row.ci_low, row.ci_high),
+        "passed": row.passed,
+        "tolerance": row.tolerance,
+        "per_beta": {float(b): v for b, v in (details.get("per_beta") or {}).items()},
+        "n_runs": details.get("n_runs"),
+        "bias": (min(values), max(values)) if values else None,
+    }
 
 
 def reduce_rows(rows_by_case: dict) -> dict:
@@ -79,19 +88,32 @@ def reduce_rows(rows_by_case: dict) -> dict:
                 if row.name == primary:
                     points.append(_point(row, case, kind))
                 elif row.name.startswith((primary + "_", "band_flow_rotation")):
-                    others[row.name] = {"estimate": row.measured, "ci90": [row.ci_low, row.ci_high],
-                                        "theory": row.theory}
+                    others[row.name] = {
+                        "estimate": row.measured,
+                        "ci90": [row.ci_low, row.ci_high],
+                        "theory": row.theory,
+                    }
                 elif row.name.startswith("permanent_band"):
-                    bands[row.name] = {"persistence": row.measured, "ci90": [row.ci_low, row.ci_high],
-                                       "band_formed": (row.details or {}).get("band_formed")}
+                    bands[row.name] = {
+                        "persistence": row.measured,
+                        "ci90": [row.ci_low, row.ci_high],
+                        "band_formed": (row.details or {}).get("band_formed"),
+                    }
     consistency = []
     for key, entry in rows_by_case.items():
         for row in entry.get("consistency", []):
             details = row.details or {}
-            consistency.append({"row": row.name, "case": key, "ratio": row.measured,
-                                "ci": (row.ci_low, row.ci_high), "passed": row.passed,
-                                "theta_max_deg": details.get("theta_max_deg"),
-                                "theta_sh_deg": details.get("theta_sh_deg")})
+            consistency.append(
+                {
+                    "row": row.name,
+                    "case": key,
+                    "ratio": row.measured,
+                    "ci": (row.ci_low, row.ci_high),
+                    "passed": row.passed,
+                    "theta_max_deg": details.get("theta_max_deg"),
+                    "theta_sh_deg": details.get("theta_sh_deg"),
+                }
+            )
     return {"points": points, "others": others, "bands": bands, "consistency": consistency}
 
 
@@ -104,20 +126,53 @@ def _draw_points(axis, points, x_of, jitter: float) -> None:
         for offset, beta in zip(offsets, betas):
             value = point["per_beta"][beta]
             if value is not None:
-                axis.plot(x + offset, value, MARKERS[kind], ms=2.6, mfc="none", mew=0.6,
-                          color=color, alpha=0.8)
+                axis.plot(
+                    x + offset,
+                    value,
+                    MARKERS[kind],
+                    ms=2.6,
+                    mfc="none",
+                    mew=0.6,
+                    color=color,
+                    alpha=0.8,
+                )
         if point["bias"] is not None:
             low, high = point["theory"] + point["bias"][0], point["theory"] + point["bias"][1]
-            axis.plot([x, x], [low, high], "-", color="0.6", lw=3.0, alpha=0.6, solid_capstyle="butt",
-                      zorder=1)
+            axis.plot(
+                [x, x],
+                [low, high],
+                "-",
+                color="0.6",
+                lw=3.0,
+                alpha=0.6,
+                solid_capstyle="butt",
+                zorder=1,
+            )
         if point["estimate"] is None:
-            axis.annotate("failed", (x, point["theory"]), xytext=(3, -8), textcoords="offset points",
-                          fontsize=5.5, color=color)
+            axis.annotate(
+                "failed",
+                (x, point["theory"]),
+                xytext=(3, -8),
+                textcoords="offset points",
+                fontsize=5.5,
+                color=color,
+            )
             continue
         lo, hi = point["ci"]
         yerr = None if lo is None else [[point["estimate"] - lo], [hi - point["estimate"]]]
-        axis.errorbar(x, point["estimate"], yerr=yerr, fmt=MARKERS[kind], color=color, ms=3.8,
-                      capsize=2, lw=0.9, mec="black", mew=0.4, zorder=5)
+        axis.errorbar(
+            x,
+            point["estimate"],
+            yerr=yerr,
+            fmt=MARKERS[kind],
+            color=color,
+            ms=3.8,
+            capsize=2,
+            lw=0.9,
+            mec="black",
+            mew=0.4,
+            zorder=5,
+        )
 
 
 def _draw_misaligned(axis, points, others, x_of, offset: float) -> None:
@@ -126,8 +181,16 @@ def _draw_misaligned(axis, points, others, x_of, offset: float) -> None:
     for point in points:
         row = others.get(f"{point['row']}_vs_misaligned_theory")
         if point["kind"] == "theta_sh" and row is not None and row["theory"] is not None:
-            axis.plot(x_of(point) + offset, row["theory"], "D", ms=3.4, mfc="none", mew=0.7,
-                      color=COLORS["theta_sh"], zorder=6)
+            axis.plot(
+                x_of(point) + offset,
+                row["theory"],
+                "D",
+                ms=3.4,
+                mfc="none",
+                mew=0.7,
+                color=COLORS["theta_sh"],
+                zorder=6,
+            )
 
 
 def finite_size_points() -> dict | None:
@@ -150,8 +213,10 @@ def finite_size_points() -> dict | None:
     if len(periodic) < 2 or len(biaxial) < 2:
         return None
     theory = theta_sh(65.0)
-    return {"periodic": study_report(periodic, theory),
-            "biaxial": biaxial_size_report(biaxial, theory)}
+    return {
+        "periodic": study_report(periodic, theory),
+        "biaxial": biaxial_size_report(biaxial, theory),
+    }
 
 
 def _draw_finite_size(axis, finite) -> None:
@@ -160,28 +225,66 @@ def _draw_finite_size(axis, finite) -> None:
     x_max = 1.0 / 20.0
     axis.axhline(theory, color=COLORS["theta_sh"], lw=0.9, label=r"eq:thetaSH, $\phi = 65^\circ$")
     if finite is None:
-        axis.text(0.5, 0.5, "study tables not installed", transform=axis.transAxes, ha="center",
-                  fontsize=6)
+        axis.text(
+            0.5,
+            0.5,
+            "study tables not installed",
+            transform=axis.transAxes,
+            ha="center",
+            fontsize=6,
+        )
         return
     periodic, biaxial = finite["periodic"], finite["biaxial"]
     fit = periodic["inverse_n"]
     x = np.linspace(0.0, x_max, 50)
-    axis.plot(x, fit["theta_inf"] + fit["slope"] * x, color="0.35", lw=0.7, ls="--",
-              label=r"periodic, $\theta_\infty + a/n$ (weighted)")
+    axis.plot(
+        x,
+        fit["theta_inf"] + fit["slope"] * x,
+        color="0.35",
+        lw=0.7,
+        ls="--",
+        label=r"periodic, $\theta_\infty + a/n$ (weighted)",
+    )
     low, high = fit["theta_inf_ci90"]
-    axis.errorbar([0.0], [fit["theta_inf"]], yerr=[[fit["theta_inf"] - low], [high - fit["theta_inf"]]],
-                  fmt="s", ms=3.4, mfc="white", mec="0.2", ecolor="0.2", elinewidth=0.8,
-                  capsize=1.5, zorder=5, label=r"periodic $\theta_\infty$, 90% CI")
-    for entry, marker, color, label in ((periodic, "s", COLORS["theta_sh"],
-                                         r"periodic cell, $\beta$-averaged"),
-                                        (biaxial, "^", "C2", "biaxial sample (free band)")):
+    axis.errorbar(
+        [0.0],
+        [fit["theta_inf"]],
+        yerr=[[fit["theta_inf"] - low], [high - fit["theta_inf"]]],
+        fmt="s",
+        ms=3.4,
+        mfc="white",
+        mec="0.2",
+        ecolor="0.2",
+        elinewidth=0.8,
+        capsize=1.5,
+        zorder=5,
+        label=r"periodic $\theta_\infty$, 90% CI",
+    )
+    for entry, marker, color, label in (
+        (periodic, "s", COLORS["theta_sh"], r"periodic cell, $\beta$-averaged"),
+        (biaxial, "^", "C2", "biaxial sample (free band)"),
+    ):
         sizes = entry["sizes"]
         inverse = [1.0 / s["n"] for s in sizes]
         values = [s["estimate"] for s in sizes]
-        errors = [[s["estimate"] - s["ci"][0] for s in sizes],
-                  [s["ci"][1] - s["estimate"] for s in sizes]]
-        axis.errorbar(inverse, values, yerr=errors, fmt=marker, ms=3.6, color=color, mec="black",
-                      mew=0.4, elinewidth=0.8, capsize=1.5, zorder=6, label=label)
+        errors = [
+            [s["estimate"] - s["ci"][0] for s in sizes],
+            [s["ci"][1] - s["estimate"] for s in sizes],
+        ]
+        axis.errorbar(
+            inverse,
+            values,
+            yerr=errors,
+            fmt=marker,
+            ms=3.6,
+            color=color,
+            mec="black",
+            mew=0.4,
+            elinewidth=0.8,
+            capsize=1.5,
+            zorder=6,
+            label=label,
+        )
     axis.set_xlim(-0.003, x_max)
     axis.set_ylim(52.0, 66.0)
     axis.set_xlabel(r"inverse resolution $1/n = h/W$")
@@ -207,8 +310,14 @@ def _draw_cosines(axis, points, consistency) -> None:
     its own rows' runs, 90 % intervals mapped through cos 2theta), the paired estimates of the
     angle_consistency rows (both angles from the same runs), and the theory's line of slope 2."""
     x = np.linspace(-0.42, 0.02, 2)
-    axis.plot(x, 2.0 * x, color="0.2", lw=0.9, label=r"theory: $\cos 2\theta_{\rm sh} = "
-              r"2\cos 2\theta_{\rm max}$")
+    axis.plot(
+        x,
+        2.0 * x,
+        color="0.2",
+        lw=0.9,
+        label=r"theory: $\cos 2\theta_{\rm sh} = "
+        r"2\cos 2\theta_{\rm max}$",
+    )
     by_case: dict = {}
     for point in points:
         by_case.setdefault((point["phi_deg"], point["dilatancy"]), {})[point["kind"]] = point
@@ -222,10 +331,27 @@ def _draw_cosines(axis, points, consistency) -> None:
             continue
         cx, cy = _cos2(tm["estimate"]), _cos2(ts["estimate"])
         xerr, yerr = _cosine_error(cx, tm["ci"]), _cosine_error(cy, ts["ci"])
-        axis.errorbar(cx, cy, xerr=xerr, yerr=yerr, fmt="o", ms=3.2, color="C4", mec="black",
-                      mew=0.4, elinewidth=0.7, capsize=1.2, zorder=5)
-        axis.annotate(rf"$\phi={phi:g}$" + (f", d={d:g}" if d else ""), (cx, cy),
-                      xytext=(3, 3), textcoords="offset points", fontsize=5.0)
+        axis.errorbar(
+            cx,
+            cy,
+            xerr=xerr,
+            yerr=yerr,
+            fmt="o",
+            ms=3.2,
+            color="C4",
+            mec="black",
+            mew=0.4,
+            elinewidth=0.7,
+            capsize=1.2,
+            zorder=5,
+        )
+        axis.annotate(
+            rf"$\phi={phi:g}$" + (f", d={d:g}" if d else ""),
+            (cx, cy),
+            xytext=(3, 3),
+            textcoords="offset points",
+            fontsize=5.0,
+        )
     for entry in consistency:
         cx, cy = _cos2(entry["theta_max_deg"]), _cos2(entry["theta_sh_deg"])
         if cx is not None and cy is not None:
@@ -234,14 +360,35 @@ def _draw_cosines(axis, points, consistency) -> None:
     axis.set_ylim(-0.85, 0.04)
     axis.set_xlabel(r"$\cos 2\theta_{\rm max}$")
     axis.set_ylabel(r"$\cos 2\theta_{\rm sh}$")
-    handles = [Line2D([], [], color="0.2", lw=0.9, label=r"theory, slope 2"),
-               Line2D([], [], marker="x", ls="none", color="0.35", ms=3.5, label="theory point"),
-               Line2D([], [], marker="o", ls="none", color="C4", mec="black", mew=0.4, ms=3.2,
-                      label="rows' estimates, 90% CI"),
-               Line2D([], [], marker="D", ls="none", mfc="none", color="C1", ms=3.2, mew=0.7,
-                      label="same runs (paired)")]
-    axis.legend(handles=handles, loc="upper left", fontsize=5.0, frameon=False,
-                bbox_to_anchor=(0.0, 0.9))
+    handles = [
+        Line2D([], [], color="0.2", lw=0.9, label=r"theory, slope 2"),
+        Line2D([], [], marker="x", ls="none", color="0.35", ms=3.5, label="theory point"),
+        Line2D(
+            [],
+            [],
+            marker="o",
+            ls="none",
+            color="C4",
+            mec="black",
+            mew=0.4,
+            ms=3.2,
+            label="rows' estimates, 90% CI",
+        ),
+        Line2D(
+            [],
+            [],
+            marker="D",
+            ls="none",
+            mfc="none",
+            color="C1",
+            ms=3.2,
+            mew=0.7,
+            label="same runs (paired)",
+        ),
+    ]
+    axis.legend(
+        handles=handles, loc="upper left", fontsize=5.0, frameon=False, bbox_to_anchor=(0.0, 0.9)
+    )
 
 
 def draw(reduced: dict):
@@ -251,8 +398,16 @@ def draw(reduced: dict):
     others = reduced.get("others", {})
     with styled():
         figure = new_canvas(2.4 * COLUMN_WIDTH_IN, 0.85 * COLUMN_WIDTH_IN)
-        grid = figure.add_gridspec(1, 4, wspace=0.34, left=0.05, right=0.99, bottom=0.15, top=0.9,
-                                   width_ratios=(1.0, 1.0, 0.8, 0.8))
+        grid = figure.add_gridspec(
+            1,
+            4,
+            wspace=0.34,
+            left=0.05,
+            right=0.99,
+            bottom=0.15,
+            top=0.9,
+            width_ratios=(1.0, 1.0, 0.8, 0.8),
+        )
         friction, dilatancy = figure.add_subplot(grid[0]), figure.add_subplot(grid[1])
         finite = figure.add_subplot(grid[2])
         _draw_finite_size(finite, reduced.get("finite_size"))
@@ -261,14 +416,33 @@ def draw(reduced: dict):
         _draw_cosines(cosines, reduced["points"], reduced.get("consistency", []))
         panel_label(cosines, "(d)")
         phi = np.linspace(0.0, 90.0, 181)
-        friction.plot(phi, [theta_max(p) for p in phi], color=COLORS["theta_max"], lw=0.9,
-                      label=r"theory $\theta_{\rm max}$: $\cos 2\theta = -\sin\phi/4$")
-        friction.plot(phi, [theta_sh(p) for p in phi], color=COLORS["theta_sh"], lw=0.9,
-                      label=r"theory $\theta_{\rm sh}$: $\cos 2\theta = -\sin\phi/2$")
-        _draw_points(friction, [p for p in points if p["dilatancy"] == 0.0],
-                     lambda p: p["phi_deg"], JITTER["phi"])
-        _draw_misaligned(friction, [p for p in points if p["dilatancy"] == 0.0], others,
-                         lambda p: p["phi_deg"], 2.5 * JITTER["phi"])
+        friction.plot(
+            phi,
+            [theta_max(p) for p in phi],
+            color=COLORS["theta_max"],
+            lw=0.9,
+            label=r"theory $\theta_{\rm max}$: $\cos 2\theta = -\sin\phi/4$",
+        )
+        friction.plot(
+            phi,
+            [theta_sh(p) for p in phi],
+            color=COLORS["theta_sh"],
+            lw=0.9,
+            label=r"theory $\theta_{\rm sh}$: $\cos 2\theta = -\sin\phi/2$",
+        )
+        _draw_points(
+            friction,
+            [p for p in points if p["dilatancy"] == 0.0],
+            lambda p: p["phi_deg"],
+            JITTER["phi"],
+        )
+        _draw_misaligned(
+            friction,
+            [p for p in points if p["dilatancy"] == 0.0],
+            others,
+            lambda p: p["phi_deg"],
+            2.5 * JITTER["phi"],
+        )
         friction.set_xlim(-3.0, 92.0)
         friction.set_ylim(40.0, 75.0)
         friction.set_xlabel(r"local friction angle $\phi$ (deg), $d = 0$")
@@ -278,38 +452,112 @@ def draw(reduced: dict):
         d = np.linspace(0.0, DILATANCY_MAX, 101)
         dilatancy.plot(d, [theta_max(65.0, v) for v in d], color=COLORS["theta_max"], lw=0.9)
         dilatancy.plot(d, [theta_sh(65.0, v) for v in d], color=COLORS["theta_sh"], lw=0.9)
-        _draw_points(dilatancy, [p for p in points if p["phi_deg"] == 65.0],
-                     lambda p: p["dilatancy"], JITTER["dilatancy"])
-        _draw_misaligned(dilatancy, [p for p in points if p["phi_deg"] == 65.0], others,
-                         lambda p: p["dilatancy"], 2.5 * JITTER["dilatancy"])
+        _draw_points(
+            dilatancy,
+            [p for p in points if p["phi_deg"] == 65.0],
+            lambda p: p["dilatancy"],
+            JITTER["dilatancy"],
+        )
+        _draw_misaligned(
+            dilatancy,
+            [p for p in points if p["phi_deg"] == 65.0],
+            others,
+            lambda p: p["dilatancy"],
+            2.5 * JITTER["dilatancy"],
+        )
         dilatancy.set_xlim(-0.03, DILATANCY_MAX + 0.02)
         dilatancy.set_ylim(40.0, 75.0)
         dilatancy.set_xlabel(r"dilatancy $d = \epsilon_v^*/2\epsilon^*$, $\phi = 65^\circ$")
         panel_label(dilatancy, "(b)")
         for axis, x in ((friction, 65.0), (dilatancy, 0.0)):
-            axis.plot([x, x], [data.PAPER_VALUES["theta_max_measured_deg"],
-                               data.PAPER_VALUES["theta_sh_measured_deg"]],
-                      "*", color="black", ms=5, mfc="gold", mew=0.4, zorder=6)
+            axis.plot(
+                [x, x],
+                [
+                    data.PAPER_VALUES["theta_max_measured_deg"],
+                    data.PAPER_VALUES["theta_sh_measured_deg"],
+                ],
+                "*",
+                color="black",
+                ms=5,
+                mfc="gold",
+                mew=0.4,
+                zorder=6,
+            )
         theory_handles, theory_labels = friction.get_legend_handles_labels()
         symbols = [
-            Line2D([], [], marker=MARKERS["theta_max"], color=COLORS["theta_max"], mec="black",
-                   mew=0.4, ms=3.8, lw=0.9, label=r"$\theta_{\rm max}$ measured, 90% CI"),
-            Line2D([], [], marker=MARKERS["theta_sh"], color=COLORS["theta_sh"], mec="black",
-                   mew=0.4, ms=3.8, lw=0.9, label=r"$\theta_{\rm sh}$ measured, 90% CI"),
-            Line2D([], [], marker="o", ls="none", mfc="none", color="0.3", ms=2.6, mew=0.6,
-                   label=r"one loading angle $\beta$ alone"),
+            Line2D(
+                [],
+                [],
+                marker=MARKERS["theta_max"],
+                color=COLORS["theta_max"],
+                mec="black",
+                mew=0.4,
+                ms=3.8,
+                lw=0.9,
+                label=r"$\theta_{\rm max}$ measured, 90% CI",
+            ),
+            Line2D(
+                [],
+                [],
+                marker=MARKERS["theta_sh"],
+                color=COLORS["theta_sh"],
+                mec="black",
+                mew=0.4,
+                ms=3.8,
+                lw=0.9,
+                label=r"$\theta_{\rm sh}$ measured, 90% CI",
+            ),
+            Line2D(
+                [],
+                [],
+                marker="o",
+                ls="none",
+                mfc="none",
+                color="0.3",
+                ms=2.6,
+                mew=0.6,
+                label=r"one loading angle $\beta$ alone",
+            ),
             Line2D([], [], color="0.6", lw=3.0, alpha=0.6, label="theory + estimator bias bracket"),
-            Line2D([], [], marker="*", ls="none", color="black", mfc="gold", ms=5, mew=0.4,
-                   label="paper (measured)"),
-            Line2D([], [], marker="D", ls="none", mfc="none", color=COLORS["theta_sh"], ms=3.4,
-                   mew=0.7, label=r"slip line rotated by measured $\psi$")]
-        friction.legend(theory_handles, theory_labels, loc="upper left", fontsize=5.3, frameon=False,
-                        bbox_to_anchor=(0.08, 1.0))
+            Line2D(
+                [],
+                [],
+                marker="*",
+                ls="none",
+                color="black",
+                mfc="gold",
+                ms=5,
+                mew=0.4,
+                label="paper (measured)",
+            ),
+            Line2D(
+                [],
+                [],
+                marker="D",
+                ls="none",
+                mfc="none",
+                color=COLORS["theta_sh"],
+                ms=3.4,
+                mew=0.7,
+                label=r"slip line rotated by measured $\psi$",
+            ),
+        ]
+        friction.legend(
+            theory_handles,
+            theory_labels,
+            loc="upper left",
+            fontsize=5.3,
+            frameon=False,
+            bbox_to_anchor=(0.08, 1.0),
+        )
         dilatancy.legend(handles=symbols, loc="lower right", fontsize=5.0, frameon=False)
         n = reduced.get("mesh_n")
-        figure.suptitle(rf"validation-suite runs ({reduced['suite_preset']} preset, n = {n}, "
-                        rf"$p = 8\,\bar c$), angles $\beta$-averaged in the loading frame",
-                        fontsize=7, y=0.985)
+        figure.suptitle(
+            rf"validation-suite runs ({reduced['suite_preset']} preset, n = {n}, "
+            rf"$p = 8\,\bar c$), angles $\beta$-averaged in the loading frame",
+            fontsize=7,
+            y=0.985,
+        )
     return figure
 
 
@@ -322,48 +570,89 @@ def numbers(reduced: dict) -> dict:
     points = {}
     for p in reduced["points"]:
         points[p["row"]] = {
-            "phi_deg": p["phi_deg"], "dilatancy": p["dilatancy"], "theory_deg": _rounded(p["theory"]),
-            "measured_deg": _rounded(p["estimate"]), "ci90_deg": [_rounded(v) for v in p["ci"]],
-            "measured_minus_theory_deg": (None if p["estimate"] is None
-                                          else _rounded(p["estimate"] - p["theory"])),
+            "phi_deg": p["phi_deg"],
+            "dilatancy": p["dilatancy"],
+            "theory_deg": _rounded(p["theory"]),
+            "measured_deg": _rounded(p["estimate"]),
+            "ci90_deg": [_rounded(v) for v in p["ci"]],
+            "measured_minus_theory_deg": (
+                None if p["estimate"] is None else _rounded(p["estimate"] - p["theory"])
+            ),
             "per_beta_deg": {f"{b:g}": _rounded(v) for b, v in sorted(p["per_beta"].items())},
-            "estimator_bias_bracket_deg": None if p["bias"] is None else [_rounded(v) for v in p["bias"]],
-            "suite_passed": p["passed"], "suite_tolerance_deg": p["tolerance"]}
+            "estimator_bias_bracket_deg": None
+            if p["bias"] is None
+            else [_rounded(v) for v in p["bias"]],
+            "suite_passed": p["passed"],
+            "suite_tolerance_deg": p["tolerance"],
+        }
     finite = reduced.get("finite_size")
-    finite_numbers = None if finite is None else {
-        "periodic": {"sizes": {s["n"]: [_rounded(s["estimate"])] + [_rounded(v) for v in s["ci"]]
-                               for s in finite["periodic"]["sizes"]},
-                     "theta_inf_deg": _rounded(finite["periodic"]["inverse_n"]["theta_inf"]),
-                     "theta_inf_ci90": [_rounded(v) for v in
-                                        finite["periodic"]["inverse_n"]["theta_inf_ci90"]],
-                     "verdict": finite["periodic"]["verdict"]},
-        "biaxial": {"sizes": {s["n"]: [_rounded(s["estimate"])] + [_rounded(v) for v in s["ci"]]
-                              for s in finite["biaxial"]["sizes"]},
-                    "verdict": finite["biaxial"]["verdict"],
-                    "difference_deg": _rounded(finite["biaxial"]["difference"])}}
-    return {"suite_preset": reduced["suite_preset"], "mesh_n": reduced.get("mesh_n"),
-            "finite_size_theta_sh": finite_numbers,
-            "points": points,
-            "angle_consistency": {c["row"]: {"ratio": _rounded(c["ratio"]),
-                                             "ci90": [_rounded(v) for v in c["ci"]],
-                                             "suite_passed": c["passed"],
-                                             "theta_max_deg": _rounded(c["theta_max_deg"]),
-                                             "theta_sh_deg": _rounded(c["theta_sh_deg"])}
-                                  for c in reduced.get("consistency", [])},
-            "other_estimators": {k: {"estimate_deg": _rounded(v["estimate"]),
-                                     "ci90": [_rounded(c) for c in v["ci90"]],
-                                     "theory_deg": _rounded(v["theory"])}
-                                 for k, v in sorted(reduced["others"].items())},
-            "permanent_band": {k: {"persistence": _rounded(v["persistence"]),
-                                   "ci90": [_rounded(c) for c in v["ci90"]],
-                                   "band_formed": v["band_formed"]}
-                               for k, v in sorted(reduced["bands"].items())},
-            "paper_deg": {"theta_max_phi65": data.PAPER_VALUES["theta_max_measured_deg"],
-                          "theta_sh_phi65": data.PAPER_VALUES["theta_sh_measured_deg"]},
-            "estimators": {"theta_max": "far-field harmonic kmax = 2 fit of connected lag-0 C, "
-                                        "r^2-weighted, 4h <= r < L/4, window [0.25, 1] eps_y",
-                           "theta_sh": "two-Gaussian fit (45-135 deg) of mirror-symmetrised "
-                                       "S(theta), 3h <= r < L/4, windows >= 2 eps_y"}}
+    finite_numbers = (
+        None
+        if finite is None
+        else {
+            "periodic": {
+                "sizes": {
+                    s["n"]: [_rounded(s["estimate"])] + [_rounded(v) for v in s["ci"]]
+                    for s in finite["periodic"]["sizes"]
+                },
+                "theta_inf_deg": _rounded(finite["periodic"]["inverse_n"]["theta_inf"]),
+                "theta_inf_ci90": [
+                    _rounded(v) for v in finite["periodic"]["inverse_n"]["theta_inf_ci90"]
+                ],
+                "verdict": finite["periodic"]["verdict"],
+            },
+            "biaxial": {
+                "sizes": {
+                    s["n"]: [_rounded(s["estimate"])] + [_rounded(v) for v in s["ci"]]
+                    for s in finite["biaxial"]["sizes"]
+                },
+                "verdict": finite["biaxial"]["verdict"],
+                "difference_deg": _rounded(finite["biaxial"]["difference"]),
+            },
+        }
+    )
+    return {
+        "suite_preset": reduced["suite_preset"],
+        "mesh_n": reduced.get("mesh_n"),
+        "finite_size_theta_sh": finite_numbers,
+        "points": points,
+        "angle_consistency": {
+            c["row"]: {
+                "ratio": _rounded(c["ratio"]),
+                "ci90": [_rounded(v) for v in c["ci"]],
+                "suite_passed": c["passed"],
+                "theta_max_deg": _rounded(c["theta_max_deg"]),
+                "theta_sh_deg": _rounded(c["theta_sh_deg"]),
+            }
+            for c in reduced.get("consistency", [])
+        },
+        "other_estimators": {
+            k: {
+                "estimate_deg": _rounded(v["estimate"]),
+                "ci90": [_rounded(c) for c in v["ci90"]],
+                "theory_deg": _rounded(v["theory"]),
+            }
+            for k, v in sorted(reduced["others"].items())
+        },
+        "permanent_band": {
+            k: {
+                "persistence": _rounded(v["persistence"]),
+                "ci90": [_rounded(c) for c in v["ci90"]],
+                "band_formed": v["band_formed"],
+            }
+            for k, v in sorted(reduced["bands"].items())
+        },
+        "paper_deg": {
+            "theta_max_phi65": data.PAPER_VALUES["theta_max_measured_deg"],
+            "theta_sh_phi65": data.PAPER_VALUES["theta_sh_measured_deg"],
+        },
+        "estimators": {
+            "theta_max": "far-field harmonic kmax = 2 fit of connected lag-0 C, "
+            "r^2-weighted, 4h <= r < L/4, window [0.25, 1] eps_y",
+            "theta_sh": "two-Gaussian fit (45-135 deg) of mirror-symmetrised "
+            "S(theta), 3h <= r < L/4, windows >= 2 eps_y",
+        },
+    }
 
 
 def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> dict:
@@ -372,11 +661,18 @@ def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> 
     reduced = reduce_rows(rows)
     suite = data.suite_preset(preset)
     reduced.update(suite_preset=suite.name, mesh_n=suite.n, finite_size=finite_size_points())
-    files = save_figure(draw(reduced), out_dir, NAME,
-                        {"preset": preset, "suite_preset": suite.name, "suite_n": suite.n,
-                         "families": list(data.ANGLE_FAMILIES),
-                         "run_hashes": [parameters_hash(spec.parameters)
-                                        for spec in data.suite_specs(preset)]})
+    files = save_figure(
+        draw(reduced),
+        out_dir,
+        NAME,
+        {
+            "preset": preset,
+            "suite_preset": suite.name,
+            "suite_n": suite.n,
+            "families": list(data.ANGLE_FAMILIES),
+            "run_hashes": [parameters_hash(spec.parameters) for spec in data.suite_specs(preset)],
+        },
+    )
     return {"files": [str(f) for f in files], "numbers": numbers(reduced)}
 
 

@@ -15,6 +15,7 @@ Not in the default set of ``mcepm figures`` (its runs take minutes more): ``--on
 
 Run ``python -m mcepm.paper_figs.fig9_biaxial --out DIR [--preset quick|paper] [--cache DIR]``.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -60,33 +61,56 @@ def reduce_runs(preset: str, cache=None, *, workers: int = 2) -> dict:
     maps = []
     for target in MAP_STRAINS:
         elements = reduce.active_sites(first, target * eps_y, WINDOW_HALF_WIDTH * eps_y)
-        maps.append({"strain_over_eps_y": target,
-                     "reached": bool(target * eps_y <= first.records["strain"][-1]),
-                     "elements": elements})
+        maps.append(
+            {
+                "strain_over_eps_y": target,
+                "reached": bool(target * eps_y <= first.records["strain"][-1]),
+                "elements": elements,
+            }
+        )
     window = measurement_window(first, data.ANALYSIS.for_window())
     phi = first.parameters.material.phi_deg
-    return {"runs": runs, "analyses": analyses[:len(main)], "maps": maps, "eps_y": eps_y,
-            "centroids": np.asarray(first.mesh["centroids"]),
-            "sample": (float(first.mesh["lx"]), float(first.mesh["ly"])),
-            "window": window.bounds, "theta_sh": theta_sh(phi),
-            "theta_mc": None if phi_r is None else theta_mc(phi_r), "phi_r": phi_r,
-            "roscoe": 45.0,
-            "band_angles": [a.band_angle_deg for a in analyses[:len(main)]]}
+    return {
+        "runs": runs,
+        "analyses": analyses[: len(main)],
+        "maps": maps,
+        "eps_y": eps_y,
+        "centroids": np.asarray(first.mesh["centroids"]),
+        "sample": (float(first.mesh["lx"]), float(first.mesh["ly"])),
+        "window": window.bounds,
+        "theta_sh": theta_sh(phi),
+        "theta_mc": None if phi_r is None else theta_mc(phi_r),
+        "phi_r": phi_r,
+        "roscoe": 45.0,
+        "band_angles": [a.band_angle_deg for a in analyses[: len(main)]],
+    }
 
 
 def _line(axis, centre, angle_deg, reach, **style):
     t = np.radians(angle_deg)
     for sign in (1.0, -1.0):  # the band and its mirror image about the compression axis
         dx, dy = sign * np.cos(t), np.sin(t)
-        axis.plot([centre[0] - reach * dx, centre[0] + reach * dx],
-                  [centre[1] - reach * dy, centre[1] + reach * dy], **style)
+        axis.plot(
+            [centre[0] - reach * dx, centre[0] + reach * dx],
+            [centre[1] - reach * dy, centre[1] + reach * dy],
+            **style,
+        )
 
 
 def draw(reduced: dict):
     with styled():
         figure = new_canvas(2 * COLUMN_WIDTH_IN, 1.15 * COLUMN_WIDTH_IN)
-        grid = figure.add_gridspec(2, 6, width_ratios=(1, 1, 1, 1, 0.15, 2.2), wspace=0.1,
-                                   hspace=0.45, left=0.03, right=0.98, bottom=0.1, top=0.96)
+        grid = figure.add_gridspec(
+            2,
+            6,
+            width_ratios=(1, 1, 1, 1, 0.15, 2.2),
+            wspace=0.1,
+            hspace=0.45,
+            left=0.03,
+            right=0.98,
+            bottom=0.1,
+            top=0.96,
+        )
         width, height = reduced["sample"]
         x0, y0, x1, y1 = reduced["window"]
         centre = (0.5 * (x0 + x1), 0.5 * (y0 + y1))
@@ -98,8 +122,9 @@ def draw(reduced: dict):
             axis.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], color="0.5", lw=0.5, ls="--")
             _line(axis, centre, reduced["theta_sh"], 0.6 * height, color="tab:blue", lw=0.8)
             if reduced["theta_mc"] is not None:
-                _line(axis, centre, reduced["theta_mc"], 0.6 * height, color="tab:red", lw=0.8,
-                      ls=":")
+                _line(
+                    axis, centre, reduced["theta_mc"], 0.6 * height, color="tab:red", lw=0.8, ls=":"
+                )
             axis.set_xlim(-0.02 * width, 1.02 * width)
             axis.set_ylim(-0.02 * height, 1.02 * height)
             axis.set_aspect("equal")
@@ -112,9 +137,11 @@ def draw(reduced: dict):
         angles = [a for a in reduced["band_angles"] if a is not None]
         if angles:
             bands.plot(angles, np.arange(len(angles)), "ko", ms=3, label="samples")
-        for value, label, style in ((reduced["theta_sh"], "eq:thetaSH", "-"),
-                                    (reduced["theta_mc"], "Coulomb", ":"),
-                                    (reduced["roscoe"], "Roscoe", "--")):
+        for value, label, style in (
+            (reduced["theta_sh"], "eq:thetaSH", "-"),
+            (reduced["theta_mc"], "Coulomb", ":"),
+            (reduced["roscoe"], "Roscoe", "--"),
+        ):
             if value is not None:
                 bands.axvline(value, ls=style, color="0.2", lw=0.8, label=f"{label} {value:.1f}")
         bands.set_xlim(40, 75)
@@ -139,12 +166,21 @@ def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> 
     """Make Fig. 9 in ``out_dir``; returns ``{"files": [...], "numbers": {...}}``."""
     reduced = reduce_runs(preset, cache, workers=workers)
     figure = draw(reduced)
-    numbers = {"theta_sh_theory_deg": reduced["theta_sh"], "theta_mc_deg": reduced["theta_mc"],
-               "phi_r_deg": reduced["phi_r"], "roscoe_deg": reduced["roscoe"],
-               "band_angles_deg": reduced["band_angles"], "eps_y": reduced["eps_y"],
-               "window": list(reduced["window"])}
-    files = save_figure(figure, out_dir, NAME, {"preset": preset, "numbers": numbers,
-                                                **data.run_provenance(reduced["runs"])})
+    numbers = {
+        "theta_sh_theory_deg": reduced["theta_sh"],
+        "theta_mc_deg": reduced["theta_mc"],
+        "phi_r_deg": reduced["phi_r"],
+        "roscoe_deg": reduced["roscoe"],
+        "band_angles_deg": reduced["band_angles"],
+        "eps_y": reduced["eps_y"],
+        "window": list(reduced["window"]),
+    }
+    files = save_figure(
+        figure,
+        out_dir,
+        NAME,
+        {"preset": preset, "numbers": numbers, **data.run_provenance(reduced["runs"])},
+    )
     return {"files": [str(f) for f in files], "numbers": numbers}
 
 

@@ -8,6 +8,7 @@ Conventions (see :mod:`mcepm.sim.records`): the stress-strain table has one row 
 instant with non-decreasing ``substep``; ``start_*`` arrays log every event start (element,
 strain, sub-step, whether ``p < 0``).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -27,8 +28,10 @@ def event_counts(start_element, start_tension, n_elements: int) -> tuple[np.ndar
     """Per element: number of event starts, and of those started in tension (``p < 0``)."""
     start_element = np.asarray(start_element, dtype=np.int64)
     tension = np.asarray(start_tension, dtype=bool)
-    return (np.bincount(start_element, minlength=n_elements),
-            np.bincount(start_element[tension], minlength=n_elements))
+    return (
+        np.bincount(start_element, minlength=n_elements),
+        np.bincount(start_element[tension], minlength=n_elements),
+    )
 
 
 def most_active_element(start_element, start_tension, n_elements: int) -> int:
@@ -85,8 +88,9 @@ def by_beta(analyses) -> dict[float, list]:
     return group_by_beta(analyses, lambda analysis: analysis.beta_deg)
 
 
-def loading_frame_map(values, x, y, beta_deg: float, half_width: float,
-                      pixels: int) -> tuple[np.ndarray, np.ndarray]:
+def loading_frame_map(
+    values, x, y, beta_deg: float, half_width: float, pixels: int
+) -> tuple[np.ndarray, np.ndarray]:
     """A centred box-frame map resampled (bilinear) on the square loading-frame grid
     ``|u|, |v| <= half_width`` (``pixels`` x ``pixels``), for display.
 
@@ -98,7 +102,9 @@ def loading_frame_map(values, x, y, beta_deg: float, half_width: float,
 
     values, x, y = np.asarray(values, float), np.asarray(x, float), np.asarray(y, float)
     if values.shape != (y.size, x.size):
-        raise ValueError(f"values must have shape (ny, nx) = ({y.size}, {x.size}), got {values.shape}")
+        raise ValueError(
+            f"values must have shape (ny, nx) = ({y.size}, {x.size}), got {values.shape}"
+        )
     if not half_width > 0 or int(pixels) < 2:
         raise ValueError("need half_width > 0 and pixels >= 2")
     u = np.linspace(-half_width, half_width, int(pixels))
@@ -160,12 +166,22 @@ def _beta_maps(analyses, key, kind: str) -> dict:
     usable = [a for a in analyses if key in a.c_maps]
     if not usable:
         raise ValueError(f"no analysis has the C map {key}")
-    return {beta: average_maps([a.c_maps[key][kind] for a in group])
-            for beta, group in by_beta(usable).items()}
+    return {
+        beta: average_maps([a.c_maps[key][kind] for a in group])
+        for beta, group in by_beta(usable).items()
+    }
 
 
-def c_profile(analyses, key, kind: str, r_min: float, r_max: float, *, radial_power: float = 0.0,
-              bins=(36, 24, 12)) -> tuple[np.ndarray, np.ndarray, dict]:
+def c_profile(
+    analyses,
+    key,
+    kind: str,
+    r_min: float,
+    r_max: float,
+    *,
+    radial_power: float = 0.0,
+    bins=(36, 24, 12),
+) -> tuple[np.ndarray, np.ndarray, dict]:
     """Beta-averaged, loading-frame, mirror-symmetrised ``C(theta)`` of the ``kind`` (``"raw"`` or
     ``"connected"``) C maps ``key = (window, lag)``: per beta the run average map, its annulus
     profile in the loading frame (:func:`mcepm.validation.angular.angular_profile` with
@@ -175,20 +191,30 @@ def c_profile(analyses, key, kind: str, r_min: float, r_max: float, *, radial_po
     ``(theta_deg, profile, {beta: symmetrised profile})``."""
     from mcepm.validation.theta_max import beta_profile
 
-    return beta_profile(_beta_maps(analyses, key, kind), r_min, r_max, radial_power=radial_power,
-                        bins=bins)
+    return beta_profile(
+        _beta_maps(analyses, key, kind), r_min, r_max, radial_power=radial_power, bins=bins
+    )
 
 
-def pooled_harmonic_fit(analyses, key, kind: str, r_min: float, r_max: float, *,
-                        radial_power: float = 2.0, kmax: int = 2):
+def pooled_harmonic_fit(
+    analyses,
+    key,
+    kind: str,
+    r_min: float,
+    r_max: float,
+    *,
+    radial_power: float = 2.0,
+    kmax: int = 2,
+):
     """The far-field harmonic fit of :func:`mcepm.validation.observables.theta_max_measurement`
     (``estimator="far_field"``) on all the analyses: the annulus points of each beta's run-average
     map in the loading frame, pooled, fitted by :func:`mcepm.validation.angular.harmonic_fit`.
     Returns its :class:`~mcepm.validation.angular.HarmonicAngle` (coefficients for drawing)."""
     from mcepm.validation.theta_max import pooled_harmonic
 
-    return pooled_harmonic(_beta_maps(analyses, key, kind), r_min, r_max,
-                           radial_power=radial_power, kmax=kmax)
+    return pooled_harmonic(
+        _beta_maps(analyses, key, kind), r_min, r_max, radial_power=radial_power, kmax=kmax
+    )
 
 
 def zero_lag(analyses, centre: float) -> float:

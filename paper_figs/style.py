@@ -1,4 +1,5 @@
 """Shared figure style and the one way figures are saved (PDF + PNG, atomic, with provenance)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -36,9 +37,16 @@ def styled():
 
 def panel_label(axis, text: str, x: float = 0.02, y: float = 0.97, **kwargs):
     """The paper's panel label: white bold text on a black box, at axes fraction ``(x, y)``."""
-    options = {"transform": axis.transAxes, "ha": "left", "va": "top", "color": "white",
-               "fontweight": "bold", "fontsize": 7,
-               "bbox": {"facecolor": "black", "pad": 1.2, "lw": 0}, "zorder": 10}
+    options = {
+        "transform": axis.transAxes,
+        "ha": "left",
+        "va": "top",
+        "color": "white",
+        "fontweight": "bold",
+        "fontsize": 7,
+        "bbox": {"facecolor": "black", "pad": 1.2, "lw": 0},
+        "zorder": 10,
+    }
     options.update(kwargs)
     return axis.text(x, y, text, **options)
 
@@ -49,12 +57,14 @@ def new_canvas(width_in: float = 2 * COLUMN_WIDTH_IN, height_in: float = COLUMN_
         return plt.figure(figsize=(width_in, height_in))
 
 
-def new_figure(ncols: int = 1, nrows: int = 1, *, width_in: float = 2 * COLUMN_WIDTH_IN,
-               aspect: float = 1.0):
+def new_figure(
+    ncols: int = 1, nrows: int = 1, *, width_in: float = 2 * COLUMN_WIDTH_IN, aspect: float = 1.0
+):
     """A figure with ``nrows x ncols`` axes in the shared style; returns ``(figure, axes)``."""
     with plt.rc_context(STYLE):
-        figure, axes = plt.subplots(nrows, ncols, figsize=(width_in, width_in * aspect * nrows / ncols),
-                                    squeeze=False)
+        figure, axes = plt.subplots(
+            nrows, ncols, figsize=(width_in, width_in * aspect * nrows / ncols), squeeze=False
+        )
     return figure, axes
 
 
@@ -69,9 +79,12 @@ def save_figure(figure, out_dir: str | Path, name: str, parameters: dict) -> lis
     for suffix in ("pdf", "png"):
         path = Path(out_dir) / f"{name}.{suffix}"
         if suffix == "pdf":
-            metadata = {"Title": name, "Subject": record["parameters"],
-                        "Keywords": "; ".join(f"{k}={v}" for k, v in record.items() if k != "parameters"),
-                        "Creator": f"mcepm {record['mcepm_version']}"}
+            metadata = {
+                "Title": name,
+                "Subject": record["parameters"],
+                "Keywords": "; ".join(f"{k}={v}" for k, v in record.items() if k != "parameters"),
+                "Creator": f"mcepm {record['mcepm_version']}",
+            }
         else:
             metadata = {"Title": name, **record}
         with plt.rc_context(STYLE), atomic_output_path(path) as temporary:
@@ -88,6 +101,9 @@ def angle_lines(axis, angle_deg: float, reach: float, *, mirror: bool = True, **
     options.update(kwargs)
     for angle in (angle_deg, 180.0 - angle_deg) if mirror else (angle_deg,):
         t = np.radians(angle)
-        axis.plot([-reach * np.cos(t), reach * np.cos(t)], [-reach * np.sin(t), reach * np.sin(t)],
-                  **options)
+        axis.plot(
+            [-reach * np.cos(t), reach * np.cos(t)],
+            [-reach * np.sin(t), reach * np.sin(t)],
+            **options,
+        )
         options.pop("label", None)

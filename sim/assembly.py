@@ -17,6 +17,7 @@ Two independent stiffness assemblies are provided:
 * :func:`stiffness_matrix_numpy` is ``B^T diag(A_e C) B`` from the vectorised strain-displacement
   matrix of :func:`strain_displacement_matrix`, used to cross-check the first.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -119,12 +120,15 @@ def stiffness_matrix(mesh, moduli):
     keys, corner_vertex = np.unique(corner_keys, axis=0, return_inverse=True)
     node = keys[:, 0]
     positions = mesh.nodes[node] + keys[:, 1:] * mesh.box
-    unfolded = MeshTri(np.ascontiguousarray(positions.T),
-                       np.ascontiguousarray(corner_vertex.reshape(mesh.n_el, 3).T))
+    unfolded = MeshTri(
+        np.ascontiguousarray(positions.T),
+        np.ascontiguousarray(corner_vertex.reshape(mesh.n_el, 3).T),
+    )
     basis = Basis(unfolded, ElementVector(ElementTriP1()))
     k_unfolded = asm(linear_elasticity(moduli.lam, moduli.mu), basis)
     periodic_dof = 2 * node[None, :] + np.arange(2)[:, None]  # matches basis.nodal_dofs (2, n)
-    fold = sparse.csr_matrix((np.ones(periodic_dof.size),
-                              (basis.nodal_dofs.ravel(), periodic_dof.ravel())),
-                             shape=(basis.N, 2 * mesh.n_nodes))
+    fold = sparse.csr_matrix(
+        (np.ones(periodic_dof.size), (basis.nodal_dofs.ravel(), periodic_dof.ravel())),
+        shape=(basis.N, 2 * mesh.n_nodes),
+    )
     return (fold.T @ k_unfolded @ fold).tocsr()

@@ -26,6 +26,7 @@ field above slips on them; :func:`rough_loading_strain` adds the one solve ``w_1
 the element field ``D + B w_1``: still linear in ``eps_a``, still no solve per step. A uniform
 eigenstrain is *not* stress-free here (the platens hold the height), unlike in the periodic cell.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -92,8 +93,13 @@ def rough_loading_strain(problem) -> np.ndarray:
     return uniaxial_direction(moduli)[:, None] + problem.element_strain(w)
 
 
-def macroscopic_volumetric_strain(stress: np.ndarray, eigenstrain: np.ndarray, areas: np.ndarray,
-                                  moduli: ElasticModuli, pressure: float) -> float:
+def macroscopic_volumetric_strain(
+    stress: np.ndarray,
+    eigenstrain: np.ndarray,
+    areas: np.ndarray,
+    moduli: ElasticModuli,
+    pressure: float,
+) -> float:
     """Area change of the sample relative to the confined reference, ``eps_v`` (> 0 dilation).
 
     The mean total strain is the area-weighted mean of ``C^-1 sigma + eps_eig`` over the elements
@@ -105,5 +111,12 @@ def macroscopic_volumetric_strain(stress: np.ndarray, eigenstrain: np.ndarray, a
     return float(total_trace @ areas / areas.sum() + pressure / moduli.K)
 
 
-__all__ = ["PLATEN_SIDES", "fixed_dofs", "macroscopic_volumetric_strain", "pin_node",
-           "plane_strain_young", "rough_loading_strain", "uniaxial_direction"]
+__all__ = [
+    "PLATEN_SIDES",
+    "fixed_dofs",
+    "macroscopic_volumetric_strain",
+    "pin_node",
+    "plane_strain_young",
+    "rough_loading_strain",
+    "uniaxial_direction",
+]

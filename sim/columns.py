@@ -16,6 +16,7 @@ column's solve. A large slab is therefore pre-faulted by a background thread
 (``madvise(MADV_POPULATE_WRITE)``, Linux >= 5.14; it releases the GIL and silently does nothing
 elsewhere), ahead of the slots' first use.
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -64,8 +65,9 @@ class ColumnStore:
         self._clock = 0
         self._filled = 0
         if self.slab.nbytes > PREFAULT_BYTES and sys.platform.startswith("linux"):
-            threading.Thread(target=_prefault, args=(self.slab,), daemon=True,
-                             name="column-slab-prefault").start()
+            threading.Thread(
+                target=_prefault, args=(self.slab,), daemon=True, name="column-slab-prefault"
+            ).start()
 
     def __len__(self) -> int:
         return self._filled

@@ -10,6 +10,7 @@ Conventions
   ``sigma = (s_xx - s_yy) / 2`` and ``sigma_xy = s_xy``.
 * Hooke's law ``s = lambda tr(e) I + 2 mu e`` with the 2D bulk modulus ``K = lambda + mu``.
 """
+
 from __future__ import annotations
 
 import math
@@ -37,8 +38,12 @@ class ElasticModuli:
     def __post_init__(self):
         for name in ("mu", "K"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, numbers.Real) \
-                    or not math.isfinite(value) or value <= 0:
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, numbers.Real)
+                or not math.isfinite(value)
+                or value <= 0
+            ):
                 raise ValueError(f"{name} must be a finite real number > 0, got {value!r}")
             object.__setattr__(self, name, float(value))
 
@@ -55,9 +60,7 @@ class ElasticModuli:
     def voigt_matrix(self):
         """Stiffness ``C`` mapping Voigt strain to Voigt stress, ndarray of shape ``(3, 3)``."""
         lam, mu = self.lam, self.mu
-        return np.array([[lam + 2.0 * mu, lam, 0.0],
-                         [lam, lam + 2.0 * mu, 0.0],
-                         [0.0, 0.0, mu]])
+        return np.array([[lam + 2.0 * mu, lam, 0.0], [lam, lam + 2.0 * mu, 0.0], [0.0, 0.0, mu]])
 
     def hooke(self, strain, weight=1.0):
         """Voigt stress ``weight * (C : strain)`` (equal to ``weight * (voigt_matrix() @ strain)``).

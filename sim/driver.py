@@ -7,6 +7,7 @@ growing at ``strain_rate`` (per ``tau_pl``) during every sub-step; with no plast
 jumps to the next yield (time advances by the elastic loading time). Snapshots are taken exactly at
 the requested strains when they fall in an elastic jump, else after the sub-step that crosses them.
 """
+
 from __future__ import annotations
 
 import time as wallclock
@@ -14,8 +15,12 @@ from typing import Callable
 
 import numpy as np
 
-from mcepm.sim.dynamics import (activate_in_place, load_in_place, relax_in_place,
-                                strain_to_next_yield)
+from mcepm.sim.dynamics import (
+    activate_in_place,
+    load_in_place,
+    relax_in_place,
+    strain_to_next_yield,
+)
 from mcepm.sim.model import Model, ModelState, WorkingState
 from mcepm.sim.prefetch import prefetch_enabled
 from mcepm.sim.records import RunRecorder
@@ -26,7 +31,7 @@ Progress = Callable[[ModelState, RunRecorder], None]
 
 def _pending_snapshots(model: Model, recorder: RunRecorder) -> list[float]:
     requested = model.parameters.output.snapshot_strains
-    return list(requested[len(recorder.snapshots):])
+    return list(requested[len(recorder.snapshots) :])
 
 
 def _elastic_jump(model, work, recorder, pending, target):
@@ -37,9 +42,16 @@ def _elastic_jump(model, work, recorder, pending, target):
     load_in_place(model, work, target - work.strain)
 
 
-def advance(model: Model, state: ModelState, rng: np.random.Generator, recorder: RunRecorder, *,
-            checkpoint: Checkpoint | None = None, progress: Progress | None = None,
-            progress_every: int = 200) -> ModelState:
+def advance(
+    model: Model,
+    state: ModelState,
+    rng: np.random.Generator,
+    recorder: RunRecorder,
+    *,
+    checkpoint: Checkpoint | None = None,
+    progress: Progress | None = None,
+    progress_every: int = 200,
+) -> ModelState:
     """Run from ``state`` to ``loading.strain_max``; returns the final state.
 
     ``checkpoint(state, rng, recorder)`` is called between steps every
@@ -89,8 +101,9 @@ def _loop(model, work, rng, recorder, pending, checkpoint, progress, progress_ev
             recorder.record_stress(model, work)
         else:
             if overdamped:
-                load_in_place(model, work, min(dynamics.strain_rate * dynamics.dt,
-                                               strain_max - work.strain))
+                load_in_place(
+                    model, work, min(dynamics.strain_rate * dynamics.dt, strain_max - work.strain)
+                )
             record = relax_in_place(model, work, rng)
             recorder.record_substep(model, work, record)
             if pending and work.strain >= pending[0]:
@@ -100,13 +113,15 @@ def _loop(model, work, rng, recorder, pending, checkpoint, progress, progress_ev
                 raise RuntimeError(
                     f"avalanche started at strain {recorder.avalanches[-1][1]:.6g} did not end after "
                     f"{dynamics.max_substeps_per_avalanche} sub-steps "
-                    f"({int(work.active.sum())} elements still plastic)")
+                    f"({int(work.active.sum())} elements still plastic)"
+                )
             if overdamped and work.strain >= strain_max:
                 break
         steps += 1
         if progress is not None and steps % progress_every == 0:
             progress(work.freeze(), recorder)
-        if checkpoint is not None and (wallclock.monotonic() - last_checkpoint
-                                       >= parameters.output.checkpoint_seconds):
+        if checkpoint is not None and (
+            wallclock.monotonic() - last_checkpoint >= parameters.output.checkpoint_seconds
+        ):
             checkpoint(work.freeze(), rng, recorder)
             last_checkpoint = wallclock.monotonic()

@@ -25,6 +25,7 @@ the response is linear, and :func:`strain_to_next_yield` solves, per element, th
 ``|tau(eps + x)|^2 = S^2`` for the smallest ``x >= 0`` (the strength ``S`` does not change: the
 loading is area preserving, so ``p`` is constant).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -68,11 +69,18 @@ def strain_to_next_yield(model: Model, state: ModelState | WorkingState) -> tupl
     with ``A = |d tau/d eps|^2``, ``B = tau . d tau/d eps``, ``C = tau_m^2 - S^2 (< 0 below yield)``.
     """
     if model.biaxial:  # the loading raises the pressure: the strength moves too
-        return strain_to_next_yield_general(state.stress, state.cohesion, state.active,
-                                            model.loading_rate, *_friction(model))
+        return strain_to_next_yield_general(
+            state.stress, state.cohesion, state.active, model.loading_rate, *_friction(model)
+        )
     rate = model.stress_per_strain
-    return kernels.strain_to_next_yield(state.stress, state.cohesion, state.active,
-                                        0.5 * (rate[0] - rate[1]), rate[2], *_friction(model))
+    return kernels.strain_to_next_yield(
+        state.stress,
+        state.cohesion,
+        state.active,
+        0.5 * (rate[0] - rate[1]),
+        rate[2],
+        *_friction(model),
+    )
 
 
 def load_in_place(model: Model, work: WorkingState, d_strain: float) -> None:
@@ -82,8 +90,9 @@ def load_in_place(model: Model, work: WorkingState, d_strain: float) -> None:
     work.strain = work.strain + d_strain
 
 
-def activate_in_place(model: Model, work: WorkingState, elements: np.ndarray,
-                      rng: np.random.Generator) -> None:
+def activate_in_place(
+    model: Model, work: WorkingState, elements: np.ndarray, rng: np.random.Generator
+) -> None:
     """Start events in ``elements`` (sorted ``(k,)``): record ``tau_yield``, draw ``delta``."""
     if elements.size == 0:
         return
@@ -99,8 +108,14 @@ def activate_in_place(model: Model, work: WorkingState, elements: np.ndarray,
 def plastic_increment(model: Model, state: ModelState | WorkingState, elements: np.ndarray):
     """Voigt eigenstrain increments ``(3, k)`` and ``d eps_p (k,)`` of one sub-step of ``elements``."""
     parameters = model.parameters
-    return kernels.plastic_increment(state.stress, elements, state.tau_final, parameters.dynamics.dt,
-                                     2.0 * parameters.material.mu, parameters.material.dilatancy)
+    return kernels.plastic_increment(
+        state.stress,
+        elements,
+        state.tau_final,
+        parameters.dynamics.dt,
+        2.0 * parameters.material.mu,
+        parameters.material.dilatancy,
+    )
 
 
 def relax_in_place(model: Model, work: WorkingState, rng: np.random.Generator) -> SubstepRecord:
@@ -122,17 +137,22 @@ def relax_in_place(model: Model, work: WorkingState, rng: np.random.Generator) -
         work.stress = model.exact_stress(work.strain, work.eigenstrain)
         if near_field is not None:
             work.far_pending[:] = 0.0  # the exact re-solve applied them
-        started = kernels.yield_candidates(work.stress, work.cohesion, work.active, sin_phi, cos_phi)
+        started = kernels.yield_candidates(
+            work.stress, work.cohesion, work.active, sin_phi, cos_phi
+        )
     else:
         if near_field is None:
-            change = model.response.apply(elements, increment,
-                                          max_sparse=dynamics.incremental_max_active)
+            change = model.response.apply(
+                elements, increment, max_sparse=dynamics.incremental_max_active
+            )
         else:
             change = near_field.apply(elements, increment, pending=work.far_pending)
-        started = kernels.shift_stress(work.stress, change, work.cohesion, work.active,
-                                       sin_phi, cos_phi)
-    ended = kernels.ended_events(work.stress, elements, work.tau_final, work.tau_yield,
-                                 dynamics.relaxation_tolerance)
+        started = kernels.shift_stress(
+            work.stress, change, work.cohesion, work.active, sin_phi, cos_phi
+        )
+    ended = kernels.ended_events(
+        work.stress, elements, work.tau_final, work.tau_yield, dynamics.relaxation_tolerance
+    )
     if ended.size:
         work.cohesion[ended] = draw_cohesion(rng, ended.size, material)
         work.active[ended] = False
@@ -141,12 +161,14 @@ def relax_in_place(model: Model, work: WorkingState, rng: np.random.Generator) -
         again = ended[tau_ended - strength(pressure, work.cohesion[ended], material) >= 0.0]
         if again.size:
             started = np.sort(np.concatenate([started, again]))
-    if near_field is not None and (work.substep % near_field.interval == 0
-                                   or (started.size == 0 and not work.active.any())):
+    if near_field is not None and (
+        work.substep % near_field.interval == 0 or (started.size == 0 and not work.active.any())
+    ):
         far = near_field.flush(work.far_pending)  # due, or the avalanche would end without it
         if far is not None:
-            more = kernels.shift_stress(work.stress, far, work.cohesion, work.active,
-                                        sin_phi, cos_phi)
+            more = kernels.shift_stress(
+                work.stress, far, work.cohesion, work.active, sin_phi, cos_phi
+            )
             started = np.union1d(started, more)
     record_tension = work.tension[elements]
     work.time = work.time + dynamics.dt
@@ -161,8 +183,9 @@ def load(model: Model, state: ModelState, d_strain: float) -> ModelState:
     return work.freeze(copy=False)
 
 
-def activate(model: Model, state: ModelState, elements: np.ndarray,
-             rng: np.random.Generator) -> ModelState:
+def activate(
+    model: Model, state: ModelState, elements: np.ndarray, rng: np.random.Generator
+) -> ModelState:
     """Pure :func:`activate_in_place`."""
     if elements.size == 0:
         return state
@@ -171,8 +194,9 @@ def activate(model: Model, state: ModelState, elements: np.ndarray,
     return work.freeze(copy=False)
 
 
-def relax_substep(model: Model, state: ModelState,
-                  rng: np.random.Generator) -> tuple[ModelState, SubstepRecord]:
+def relax_substep(
+    model: Model, state: ModelState, rng: np.random.Generator
+) -> tuple[ModelState, SubstepRecord]:
     """Pure :func:`relax_in_place`: the state after one sub-step, and what the sub-step did."""
     work = WorkingState(state)
     record = relax_in_place(model, work, rng)

@@ -20,6 +20,7 @@ Array conventions are those of :mod:`mcepm.sim.constitutive` (component-major Vo
 ``(3, n_el)``: strain ``[e_xx, e_yy, 2 e_xy]``, stress ``[s_xx, s_yy, s_xy]``) and
 :mod:`mcepm.sim.assembly` (fluctuation dofs interleaved by node, shape ``(2 n_nodes,)``).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -64,13 +65,16 @@ class ElasticProblem:
 
     def __init__(self, mesh, moduli=ElasticModuli(), *, backend="auto", fixed_dofs=None):
         if not isinstance(mesh, MESH_TYPES):
-            raise TypeError(f"mesh must be a PeriodicMesh or RectangleMesh, got "
-                            f"{type(mesh).__name__}")
+            raise TypeError(
+                f"mesh must be a PeriodicMesh or RectangleMesh, got {type(mesh).__name__}"
+            )
         if not isinstance(moduli, ElasticModuli):
             raise TypeError(f"moduli must be an ElasticModuli, got {type(moduli).__name__}")
         if (fixed_dofs is None) != isinstance(mesh, PeriodicMesh):
-            raise ValueError("fixed_dofs: give them for a sample with boundaries, and only there "
-                             "(the periodic cell pins node 0 itself)")
+            raise ValueError(
+                "fixed_dofs: give them for a sample with boundaries, and only there "
+                "(the periodic cell pins node 0 itself)"
+            )
         if fixed_dofs is None:
             self.fixed_dofs = None
             self.free_dofs = slice(2, None)
@@ -90,8 +94,9 @@ class ElasticProblem:
         self.strain_matrix = strain_displacement_matrix(mesh)
         self._strain_matrix_t = self.strain_matrix.T.tocsr()
         self.stiffness = stiffness_matrix(mesh, moduli)
-        self.factor = FactorizedSPD(self.stiffness[self.free_dofs][:, self.free_dofs].tocsr(),
-                                    backend)
+        self.factor = FactorizedSPD(
+            self.stiffness[self.free_dofs][:, self.free_dofs].tocsr(), backend
+        )
 
     @property
     def backend(self):
@@ -106,8 +111,9 @@ class ElasticProblem:
     def _eigenstrain_voigt(self, eps_eig):
         eps_eig = np.asarray(eps_eig, dtype=float)
         if eps_eig.shape != (self.mesh.n_el, 2, 2):
-            raise ValueError(f"eps_eig must have shape ({self.mesh.n_el}, 2, 2), "
-                             f"got {eps_eig.shape}")
+            raise ValueError(
+                f"eps_eig must have shape ({self.mesh.n_el}, 2, 2), got {eps_eig.shape}"
+            )
         return strain_to_voigt(eps_eig)
 
     def _fluctuation(self, u):

@@ -5,6 +5,7 @@ The periodic mesh is written *unfolded*: every triangle gets its own three verti
 ``nodes[triangles] + shifts * (lx, ly)``, so elements that cross the periodic boundary are drawn
 whole (they stick out of the box by less than one element) and per-element fields are cell data.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -29,9 +30,16 @@ def snapshot_fields(snapshot: dict) -> dict[str, np.ndarray]:
     """Per-element fields ``(n_el,)`` of a snapshot: p, sigma, sigma_xy, tau_m, cohesion, active,
     plastic_strain, event_count."""
     pressure, sigma, sigma_xy, tau_m = stress_invariants(snapshot["stress"])
-    return {"p": pressure, "sigma": sigma, "sigma_xy": sigma_xy, "tau_m": tau_m,
-            "cohesion": snapshot["cohesion"], "active": snapshot["active"].astype(np.int8),
-            "plastic_strain": snapshot["plastic_strain"], "event_count": snapshot["event_count"]}
+    return {
+        "p": pressure,
+        "sigma": sigma,
+        "sigma_xy": sigma_xy,
+        "tau_m": tau_m,
+        "cohesion": snapshot["cohesion"],
+        "active": snapshot["active"].astype(np.int8),
+        "plastic_strain": snapshot["plastic_strain"],
+        "event_count": snapshot["event_count"],
+    }
 
 
 def write_mesh_fields(path: str | Path, mesh: dict, fields: dict[str, np.ndarray]) -> Path:
@@ -44,8 +52,11 @@ def write_mesh_fields(path: str | Path, mesh: dict, fields: dict[str, np.ndarray
     points, cells = _unfolded_points(mesh)
     cell_data = {name: [np.asarray(values)] for name, values in fields.items()}
     with atomic_output_path(path) as temporary:
-        meshio.write(temporary, meshio.Mesh(points, [("triangle", cells)], cell_data=cell_data),
-                     file_format="xdmf" if path.suffix == ".xdmf" else None)
+        meshio.write(
+            temporary,
+            meshio.Mesh(points, [("triangle", cells)], cell_data=cell_data),
+            file_format="xdmf" if path.suffix == ".xdmf" else None,
+        )
         if path.suffix == ".xdmf":  # meshio writes heavy data next to the .xdmf: keep its name
             heavy = temporary.with_suffix(".h5")
             if heavy.exists():
@@ -55,8 +66,9 @@ def write_mesh_fields(path: str | Path, mesh: dict, fields: dict[str, np.ndarray
     return path
 
 
-def write_extxyz(path: str | Path, frames: list[dict], *, box: tuple[float, float],
-                 metadata: dict | None = None) -> Path:
+def write_extxyz(
+    path: str | Path, frames: list[dict], *, box: tuple[float, float], metadata: dict | None = None
+) -> Path:
     """Extended XYZ (OVITO): one frame per dict with ``positions (k, 2)``, optional per-site
     ``properties`` (name -> ``(k,)`` real or integer arrays) and ``info`` (name -> scalar).
 
@@ -78,8 +90,10 @@ def write_extxyz(path: str | Path, frames: list[dict], *, box: tuple[float, floa
         info = {**(metadata or {}), **frame.get("info", {})}
         info_text = " ".join(f'{key}="{value}"' for key, value in info.items())
         lines.append(str(len(positions)))
-        lines.append(f'Lattice="{lx} 0.0 0.0 0.0 {ly} 0.0 0.0 0.0 1.0" Properties={":".join(spec)} '
-                     f'pbc="T T F" {info_text}'.rstrip())
+        lines.append(
+            f'Lattice="{lx} 0.0 0.0 0.0 {ly} 0.0 0.0 0.0 1.0" Properties={":".join(spec)} '
+            f'pbc="T T F" {info_text}'.rstrip()
+        )
         for index, (x, y) in enumerate(positions):
             extra = " ".join(f"{column[index]}" for column in columns)
             lines.append(f"E {x:.8f} {y:.8f} 0.0 {extra}".rstrip())
@@ -97,10 +111,16 @@ def active_site_frames(run, *, strain_bins: np.ndarray) -> list[dict]:
     for low, high in zip(strain_bins[:-1], strain_bins[1:]):
         chosen = (records["start_strain"] >= low) & (records["start_strain"] < high)
         elements = records["start_element"][chosen]
-        frames.append({"positions": centroids[elements],
-                       "properties": {"element": elements.astype(np.int64),
-                                      "tension": records["start_tension"][chosen]},
-                       "info": {"strain_low": float(low), "strain_high": float(high)}})
+        frames.append(
+            {
+                "positions": centroids[elements],
+                "properties": {
+                    "element": elements.astype(np.int64),
+                    "tension": records["start_tension"][chosen],
+                },
+                "info": {"strain_low": float(low), "strain_high": float(high)},
+            }
+        )
     return frames
 
 

@@ -34,6 +34,7 @@ Conventions are the kernel's: Voigt stresses ``[s_xx, s_yy, s_xy]``, tension pos
 coefficients in the basis of :data:`mcepm.sim.periodic_kernel.MODES` (= the modes of
 :mod:`mcepm.sim.response`), per unit eigenstrain.
 """
+
 from __future__ import annotations
 
 import math
@@ -59,6 +60,7 @@ def _interpolate_numpy(field, corners, weights):
 
 
 if numba is not None:
+
     @numba.njit(cache=True, nogil=True)
     def _interpolate_numba(field, corners, weights):
         n_el = corners.shape[1]
@@ -122,13 +124,23 @@ class GridFarField:
         (n = 64 and 160, 20 random sources; tests/test_sim_far_grid.py).
     """
 
-    def __init__(self, kernel: PeriodicEshelbyKernel, centroids: np.ndarray, areas: np.ndarray, *,
-                 radius: float, spacing: float, compensate: bool = True):
+    def __init__(
+        self,
+        kernel: PeriodicEshelbyKernel,
+        centroids: np.ndarray,
+        areas: np.ndarray,
+        *,
+        radius: float,
+        spacing: float,
+        compensate: bool = True,
+    ):
         if not (math.isfinite(radius) and radius > 0.0):
             raise ValueError(f"radius must be a finite length > 0, got {radius!r}")
         if not (math.isfinite(spacing) and 0.0 < spacing <= TAPER_START * radius / 2):
-            raise ValueError(f"spacing must lie in (0, {TAPER_START * radius / 2:g}] (a quarter of "
-                             f"the radius: the taper needs two grid points), got {spacing!r}")
+            raise ValueError(
+                f"spacing must lie in (0, {TAPER_START * radius / 2:g}] (a quarter of "
+                f"the radius: the taper needs two grid points), got {spacing!r}"
+            )
         lx, ly = kernel.lx, kernel.ly
         self.lx, self.ly, self.radius = lx, ly, float(radius)
         self.n_modes = kernel.n_modes
@@ -169,8 +181,9 @@ class GridFarField:
         sources = np.empty((self.n_modes, g_y * g_x))
         strength = self.weights[:, elements] * self.areas[elements]  # (4, k)
         for mode in range(self.n_modes):
-            sources[mode] = np.bincount(corners, weights=(strength * coefficients[mode]).ravel(),
-                                        minlength=g_y * g_x)
+            sources[mode] = np.bincount(
+                corners, weights=(strength * coefficients[mode]).ravel(), minlength=g_y * g_x
+            )
         source_spectrum = scipy_fft.rfft2(sources.reshape(self.n_modes, g_y, g_x), axes=(-2, -1))
         field_spectrum = self.spectrum[0] * source_spectrum[0]
         for mode in range(1, self.n_modes):

@@ -21,6 +21,7 @@ Kernels (``n_el`` elements, ``m = 3 n_el`` component-major Voigt entries, ``k`` 
 ``select("numpy")`` switches to the twins (``MCEPM_KERNELS=numpy`` at import does the same); the
 default is ``"numba"`` when numba can be imported.
 """
+
 from __future__ import annotations
 
 import os
@@ -35,8 +36,15 @@ except ImportError:  # numba is optional: the numpy twins give the same results
     kernels_numba = None
 
 IMPLEMENTATIONS = ("numba", "numpy")
-_NAMES = ("sum_columns", "shift_stress", "yield_candidates", "plastic_increment", "add_increments",
-          "ended_events", "strain_to_next_yield")
+_NAMES = (
+    "sum_columns",
+    "shift_stress",
+    "yield_candidates",
+    "plastic_increment",
+    "add_increments",
+    "ended_events",
+    "strain_to_next_yield",
+)
 _active = {}
 implementation = "numpy"
 
@@ -57,8 +65,9 @@ def _from_environment() -> str:
     """``$MCEPM_KERNELS`` (``numba`` or ``numpy``); unset: numba when it can be imported."""
     requested = os.environ.get("MCEPM_KERNELS", "").strip()
     if requested and requested not in IMPLEMENTATIONS:
-        raise ValueError(f"MCEPM_KERNELS must be one of {IMPLEMENTATIONS} (or unset), "
-                         f"got {requested!r}")
+        raise ValueError(
+            f"MCEPM_KERNELS must be one of {IMPLEMENTATIONS} (or unset), got {requested!r}"
+        )
     return requested or ("numba" if kernels_numba is not None else "numpy")
 
 
@@ -85,8 +94,9 @@ def column_stress(stress_matrix, stride, u, element, mode_stress, out):
     matrix ``S``, CSR ``(m, n_dofs)``, ``stride = row_stride(S)``) less ``mode_stress
     (3, n_modes)`` on the element's own rows; returns ``out``."""
     if implementation == "numba" and stride == kernels_numba.ROW_STRIDE and u.shape[1] in (2, 3):
-        return kernels_numba.column_stress(stress_matrix.indices, stress_matrix.data, u, element,
-                                           mode_stress, out)
+        return kernels_numba.column_stress(
+            stress_matrix.indices, stress_matrix.data, u, element, mode_stress, out
+        )
     return kernels_numpy.column_stress(stress_matrix, u, element, mode_stress, out)
 
 
@@ -95,9 +105,16 @@ def near_column_values(stress_matrix, stride, u, element, mode_stress, near, val
     ``values`` float32 ``(k, n_modes, 3)`` (the near-field layout of :mod:`mcepm.sim.near_field`);
     the same bits as those entries of the full column, in either implementation."""
     if implementation == "numba" and stride == kernels_numba.ROW_STRIDE and u.shape[1] in (2, 3):
-        return kernels_numba.near_column_values(stress_matrix.indices, stress_matrix.data, u,
-                                                element, mode_stress, stress_matrix.shape[0] // 3,
-                                                np.asarray(near, dtype=np.int64), values)
+        return kernels_numba.near_column_values(
+            stress_matrix.indices,
+            stress_matrix.data,
+            u,
+            element,
+            mode_stress,
+            stress_matrix.shape[0] // 3,
+            np.asarray(near, dtype=np.int64),
+            values,
+        )
     return kernels_numpy.near_column_values(stress_matrix, u, element, mode_stress, near, values)
 
 
@@ -134,5 +151,6 @@ def ended_events(stress, elements, tau_final, tau_yield, tolerance):
 def strain_to_next_yield(stress, cohesion, active, d_sigma, d_sigma_xy, sin_phi, cos_phi):
     """``(x, element)``: the smallest strain step ``x >= 0`` that brings an element not in
     ``active`` to yield, for the stress rates ``d_sigma, d_sigma_xy`` per unit strain."""
-    return _active["strain_to_next_yield"](stress, cohesion, active, d_sigma, d_sigma_xy,
-                                           sin_phi, cos_phi)
+    return _active["strain_to_next_yield"](
+        stress, cohesion, active, d_sigma, d_sigma_xy, sin_phi, cos_phi
+    )

@@ -5,6 +5,7 @@ Each function performs, per element, exactly the IEEE-754 operations of its twin
 reassociation and no fused multiply-add), loops written so that LLVM can still vectorise them.
 Compiled code is cached on disk (``cache=True``). Shapes as in :mod:`mcepm.sim.kernels_numpy`.
 """
+
 from __future__ import annotations
 
 import numba
@@ -24,11 +25,11 @@ def sum_columns(slab, slots, coefficients, out):
     """See :func:`mcepm.sim.kernels_numpy.sum_columns` (one read of each column, blocked)."""
     out[:] = 0.0
     for start in range(0, out.size, BLOCK):
-        block = out[start:start + BLOCK]
+        block = out[start : start + BLOCK]
         for index in range(slots.size):
             for mode in range(coefficients.shape[0]):
                 coefficient = coefficients[mode, index]
-                column = slab[slots[index], mode, start:start + BLOCK]
+                column = slab[slots[index], mode, start : start + BLOCK]
                 for j in range(block.size):
                     block[j] += coefficient * column[j]
     return out

@@ -4,6 +4,7 @@ These are the model's arithmetic as written for numpy (one array pass per operat
 kernels of :mod:`mcepm.sim.kernels_numba` perform the same IEEE-754 operations in the same order.
 Shapes: ``n_el`` elements, ``m = 3 n_el`` component-major Voigt entries, ``k`` selected elements.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -55,8 +56,13 @@ def plastic_increment(stress, elements, tau_final, dt, two_mu, dilatancy):
     safe_tau = np.where(tau_m > 0.0, tau_m, 1.0)
     cos_2w, sin_2w = sigma / safe_tau, sigma_xy / safe_tau
     half_volumetric = dilatancy * d_eps_p  # eps_v / 2 = d |d eps_p|
-    increment = np.stack([d_eps_p * cos_2w + half_volumetric, -d_eps_p * cos_2w + half_volumetric,
-                          2.0 * d_eps_p * sin_2w])
+    increment = np.stack(
+        [
+            d_eps_p * cos_2w + half_volumetric,
+            -d_eps_p * cos_2w + half_volumetric,
+            2.0 * d_eps_p * sin_2w,
+        ]
+    )
     return increment, d_eps_p
 
 

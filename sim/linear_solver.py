@@ -12,6 +12,7 @@ Backends
 ``"auto"``
     ``"cholespy"`` when it can be imported, else ``"scipy"``.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -53,10 +54,13 @@ class _CholespyFactor:
     def __init__(self, matrix):
         from cholespy import CholeskySolverD, MatrixType
 
-        self._solver = CholeskySolverD(matrix.shape[0], matrix.indptr.astype(np.int32),
-                                       matrix.indices.astype(np.int32),
-                                       np.ascontiguousarray(matrix.data, dtype=np.float64),
-                                       MatrixType.CSR)
+        self._solver = CholeskySolverD(
+            matrix.shape[0],
+            matrix.indptr.astype(np.int32),
+            matrix.indices.astype(np.int32),
+            np.ascontiguousarray(matrix.data, dtype=np.float64),
+            MatrixType.CSR,
+        )
 
     def solve(self, rhs):
         rhs = np.ascontiguousarray(rhs, dtype=np.float64)
@@ -67,8 +71,12 @@ class _CholespyFactor:
 
 class _SuperLUFactor:
     def __init__(self, matrix):
-        self._lu = splu(matrix.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                        options=dict(SymmetricMode=True))
+        self._lu = splu(
+            matrix.tocsc(),
+            permc_spec="MMD_AT_PLUS_A",
+            diag_pivot_thresh=0.0,
+            options=dict(SymmetricMode=True),
+        )
 
     def solve(self, rhs):
         return self._lu.solve(np.asarray(rhs, dtype=np.float64))

@@ -16,6 +16,7 @@ Cohesions are exponential with mean ``cohesion_mean``; an element draws a new co
 event ends (paper: "draws a new c"). Stress drops ``delta`` are uniform in
 ``stress_drop +- stress_drop_spread``.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -53,5 +54,8 @@ def draw_stress_drop(rng: np.random.Generator, size, material: MaterialParameter
     and no consumption of random numbers, when the spread is 0)."""
     if material.stress_drop_spread == 0.0:
         return np.full(size, material.stress_drop)
-    return rng.uniform(material.stress_drop - material.stress_drop_spread,
-                       material.stress_drop + material.stress_drop_spread, size=size)
+    return rng.uniform(
+        material.stress_drop - material.stress_drop_spread,
+        material.stress_drop + material.stress_drop_spread,
+        size=size,
+    )

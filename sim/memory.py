@@ -16,6 +16,7 @@ changes speed, never results (every column is computed the same way whether cach
 
 The chosen size is recorded in the run file (``cache_bytes``, ``cache_columns``).
 """
+
 from __future__ import annotations
 
 import os
@@ -70,8 +71,13 @@ def available_memory_bytes() -> int | None:
     return min(known) if known else None
 
 
-def column_cache_bytes(requested_megabytes: float | None, column_bytes: int, n_columns: int, *,
-                       available: int | None = None) -> int:
+def column_cache_bytes(
+    requested_megabytes: float | None,
+    column_bytes: int,
+    n_columns: int,
+    *,
+    available: int | None = None,
+) -> int:
     """Bytes of the column cache of a run (see the module docstring).
 
     ``column_bytes``: one column; ``n_columns``: how many exist (the elements);
@@ -89,7 +95,8 @@ def column_cache_bytes(requested_megabytes: float | None, column_bytes: int, n_c
             f"dynamics.cache_megabytes = {requested_megabytes:g} gives a response-column cache of "
             f"{requested / 2**20:.0f} MB ({requested // column_bytes} columns of "
             f"{column_bytes / 2**20:.2f} MB), more than the {available / 2**20:.0f} MB this "
-            f"machine has available; lower it, or leave it unset to size the cache automatically")
+            f"machine has available; lower it, or leave it unset to size the cache automatically"
+        )
     return requested
 
 
@@ -130,15 +137,27 @@ def check_model_fits(parameters, *, available: int | None = None) -> int:
     needed = int(elements * MODEL_BYTES_PER_ELEMENT + near)
     available = available_memory_bytes() if available is None else available
     if available is not None and needed > available:
-        near_text = (f", of which {near / 2**30:.1f} GiB are the near fields within "
-                     f"dynamics.near_radius = {parameters.dynamics.near_radius:g}" if near else "")
+        near_text = (
+            f", of which {near / 2**30:.1f} GiB are the near fields within "
+            f"dynamics.near_radius = {parameters.dynamics.near_radius:g}"
+            if near
+            else ""
+        )
         raise ValueError(
             f"mesh.n = {parameters.mesh.n} gives about {elements:,} elements, "
             f"which need about {needed / 2**30:.1f} GiB (mesh, factorisation, state{near_text}) "
             f"of the {available / 2**30:.1f} GiB this machine has available; lower mesh.n"
-            + (" or dynamics.near_radius" if near else ""))
+            + (" or dynamics.near_radius" if near else "")
+        )
     return needed
 
 
-__all__ = ["AUTO_FRACTION", "MODEL_BYTES_PER_ELEMENT", "available_memory_bytes", "check_model_fits",
-           "column_cache_bytes", "element_count", "near_field_bytes"]
+__all__ = [
+    "AUTO_FRACTION",
+    "MODEL_BYTES_PER_ELEMENT",
+    "available_memory_bytes",
+    "check_model_fits",
+    "column_cache_bytes",
+    "element_count",
+    "near_field_bytes",
+]

@@ -10,6 +10,7 @@ triangles (optimal-Delaunay-triangulation smoothing) and re-triangulate.
 A periodic triangulation of ``N`` points on a torus has exactly ``2 N`` triangles (Euler), which the
 builder checks; the full conformity check lives in :mod:`mcepm.sim.mesh_checks`.
 """
+
 from __future__ import annotations
 
 import math
@@ -27,8 +28,12 @@ _PAD_CELLS = 4.0
 
 
 def _positive_length(name, value):
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) \
-            or value <= 0:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, numbers.Real)
+        or not math.isfinite(value)
+        or value <= 0
+    ):
         raise ValueError(f"{name} must be a finite real number > 0, got {value!r}")
     return float(value)
 
@@ -36,8 +41,9 @@ def _positive_length(name, value):
 def _integer_array(name, value, shape_text, ndim, trailing):
     array = np.asarray(value)
     if not np.issubdtype(array.dtype, np.integer):
-        raise ValueError(f"{name} must be an integer array of shape {shape_text}, got dtype "
-                         f"{array.dtype}")
+        raise ValueError(
+            f"{name} must be an integer array of shape {shape_text}, got dtype {array.dtype}"
+        )
     if array.ndim != ndim or array.shape[1:] != trailing:
         raise ValueError(f"{name} must have shape {shape_text}, got {array.shape}")
     return np.array(array, dtype=np.int64, order="C")
@@ -146,8 +152,11 @@ class PeriodicMesh(TriangleMeshGeometry):
         nodes = np.array(self.nodes, dtype=float, order="C")
         if nodes.ndim != 2 or nodes.shape[1] != 2 or len(nodes) < 3:
             raise ValueError(f"nodes must have shape (n_nodes >= 3, 2), got {nodes.shape}")
-        if not np.all(np.isfinite(nodes)) or np.any(nodes < 0.0) \
-                or np.any(nodes >= np.array([lx, ly])):
+        if (
+            not np.all(np.isfinite(nodes))
+            or np.any(nodes < 0.0)
+            or np.any(nodes >= np.array([lx, ly]))
+        ):
             raise ValueError("nodes must be finite and lie in [0, lx) x [0, ly)")
         triangles = _integer_array("triangles", self.triangles, "(n_el, 3)", 2, (3,))
         if len(triangles) == 0 or triangles.min() < 0 or triangles.max() >= len(nodes):
@@ -155,8 +164,13 @@ class PeriodicMesh(TriangleMeshGeometry):
         shifts = _integer_array("shifts", self.shifts, "(n_el, 3, 2)", 3, (3, 2))
         if len(shifts) != len(triangles):
             raise ValueError(f"shifts must have shape ({len(triangles)}, 3, 2), got {shifts.shape}")
-        for name, value in (("lx", lx), ("ly", ly), ("nodes", _read_only(nodes)),
-                            ("triangles", _read_only(triangles)), ("shifts", _read_only(shifts))):
+        for name, value in (
+            ("lx", lx),
+            ("ly", ly),
+            ("nodes", _read_only(nodes)),
+            ("triangles", _read_only(triangles)),
+            ("shifts", _read_only(shifts)),
+        ):
             object.__setattr__(self, name, value)
 
     @property
@@ -177,9 +191,11 @@ def grid_shape(n, lx, ly):
     spacing = math.sqrt(lx * ly) / n
     nx, ny = round(lx / spacing), round(ly / spacing)
     if min(nx, ny) < MIN_CELLS:
-        raise ValueError(f"n = {n} with lx = {lx}, ly = {ly} gives a {nx} x {ny} grid; each side "
-                         f"needs >= {MIN_CELLS} cells (increase n or reduce the aspect ratio "
-                         "lx/ly)")
+        raise ValueError(
+            f"n = {n} with lx = {lx}, ly = {ly} gives a {nx} x {ny} grid; each side "
+            f"needs >= {MIN_CELLS} cells (increase n or reduce the aspect ratio "
+            "lx/ly)"
+        )
     return nx, ny
 
 
@@ -187,8 +203,11 @@ def check_builder_arguments(n, smoothing_sweeps, rng, min_cells: int) -> None:
     """The checks every mesh builder makes of its ``n``, ``smoothing_sweeps`` and ``rng``."""
     if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < min_cells:
         raise ValueError(f"n must be an integer >= {min_cells}, got {n!r}")
-    if isinstance(smoothing_sweeps, bool) or not isinstance(smoothing_sweeps, numbers.Integral) \
-            or smoothing_sweeps < 0:
+    if (
+        isinstance(smoothing_sweeps, bool)
+        or not isinstance(smoothing_sweeps, numbers.Integral)
+        or smoothing_sweeps < 0
+    ):
         raise ValueError(f"smoothing_sweeps must be an integer >= 0, got {smoothing_sweeps!r}")
     if not isinstance(rng, np.random.Generator):
         raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
@@ -233,8 +252,9 @@ def build_periodic_mesh(n, *, lx=1.0, ly=1.0, rng, smoothing_sweeps=20):
 
 def _periodic_delaunay(nodes, box, pad):
     """Periodic Delaunay triangulation: ``(triangles (n_el, 3), shifts (n_el, 3, 2))``, CCW."""
-    image_shifts = np.array([(0, 0)] + [(sx, sy) for sx in (-1, 0, 1) for sy in (-1, 0, 1)
-                                         if (sx, sy) != (0, 0)])
+    image_shifts = np.array(
+        [(0, 0)] + [(sx, sy) for sx in (-1, 0, 1) for sy in (-1, 0, 1) if (sx, sy) != (0, 0)]
+    )
     node_ids = np.arange(len(nodes))
     points, point_node, point_shift = [], [], []
     for shift in image_shifts:
@@ -250,9 +270,11 @@ def _periodic_delaunay(nodes, box, pad):
     clockwise = signed_areas(points[simplices]) < 0.0
     simplices[clockwise] = simplices[clockwise][:, ::-1]
     if len(simplices) != 2 * len(nodes):
-        raise RuntimeError(f"periodic Delaunay produced {len(simplices)} triangles for "
-                           f"{len(nodes)} nodes instead of {2 * len(nodes)}; the image pad "
-                           f"({pad:g}) is too thin for this point set")
+        raise RuntimeError(
+            f"periodic Delaunay produced {len(simplices)} triangles for "
+            f"{len(nodes)} nodes instead of {2 * len(nodes)}; the image pad "
+            f"({pad:g}) is too thin for this point set"
+        )
     return np.concatenate(point_node)[simplices], np.concatenate(point_shift)[simplices]
 
 
@@ -275,6 +297,13 @@ def _circumcentre_smoothing(nodes, triangles, shifts, box):
     local = (_circumcentres(corners)[:, None, :] - shifts * box).reshape(-1, 2)
     ids = triangles.ravel()
     total = np.bincount(ids, weights=weights, minlength=len(nodes))
-    moved = np.column_stack([np.bincount(ids, weights=weights * local[:, k], minlength=len(nodes))
-                             for k in range(2)]) / total[:, None]
+    moved = (
+        np.column_stack(
+            [
+                np.bincount(ids, weights=weights * local[:, k], minlength=len(nodes))
+                for k in range(2)
+            ]
+        )
+        / total[:, None]
+    )
     return wrap_into_box(moved, box)

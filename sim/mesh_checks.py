@@ -1,4 +1,5 @@
 """Diagnostics of a :class:`~mcepm.sim.mesh.PeriodicMesh`: element quality, periodic conformity."""
+
 from __future__ import annotations
 
 import math
@@ -111,8 +112,10 @@ def check_conformity(mesh, *, rtol=1e-12):
         raise TypeError(f"mesh must be a PeriodicMesh, got {type(mesh).__name__}")
     areas = mesh.areas()
     if not np.all(areas > 0.0):
-        raise ValueError(f"{int(np.sum(areas <= 0.0))} elements have non-positive signed area "
-                         "(clockwise or degenerate)")
+        raise ValueError(
+            f"{int(np.sum(areas <= 0.0))} elements have non-positive signed area "
+            "(clockwise or degenerate)"
+        )
     total, cell = math.fsum(areas), mesh.lx * mesh.ly
     if abs(total - cell) > rtol * cell:
         raise ValueError(f"total element area {total!r} differs from lx * ly = {cell!r}")
@@ -127,8 +130,10 @@ def check_conformity(mesh, *, rtol=1e-12):
     offset = (np.roll(mesh.shifts, -1, axis=1) - mesh.shifts).reshape(-1, 2)
     edges = _edge_keys(tail, head, offset, mesh.n_nodes)
     if len(np.unique(edges)) != len(edges):
-        raise ValueError("a directed edge appears twice: an edge is shared by two triangles with "
-                         "the same orientation, or by more than two triangles")
+        raise ValueError(
+            "a directed edge appears twice: an edge is shared by two triangles with "
+            "the same orientation, or by more than two triangles"
+        )
     if not np.all(np.isin(_edge_keys(head, tail, -offset, mesh.n_nodes), edges)):
         raise ValueError("an edge belongs to a single triangle (hole or unmatched periodic edge)")
 

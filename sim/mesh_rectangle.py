@@ -16,6 +16,7 @@ Node ids of each side are stored sorted along the side (``bottom``, ``top``: by 
 ``right``: by y); corners belong to both of their sides. ``shifts`` is all zeros (no periodic
 images), so every operator written for :class:`~mcepm.sim.mesh.PeriodicMesh` applies unchanged.
 """
+
 from __future__ import annotations
 
 import math
@@ -69,16 +70,23 @@ class RectangleMesh(TriangleMeshGeometry):
         triangles = np.array(self.triangles, dtype=np.int64, order="C")
         if nodes.ndim != 2 or nodes.shape[1] != 2:
             raise ValueError(f"nodes must have shape (n_nodes, 2), got {nodes.shape}")
-        if triangles.ndim != 2 or triangles.shape[1] != 3 or triangles.size == 0 \
-                or triangles.min() < 0 or triangles.max() >= len(nodes):
+        if (
+            triangles.ndim != 2
+            or triangles.shape[1] != 3
+            or triangles.size == 0
+            or triangles.min() < 0
+            or triangles.max() >= len(nodes)
+        ):
             raise ValueError(f"triangles must have shape (n_el, 3) with ids in [0, {len(nodes)})")
-        boundary = {side: _read_only(np.array(self.boundary[side], dtype=np.int64))
-                    for side in SIDES}
+        boundary = {
+            side: _read_only(np.array(self.boundary[side], dtype=np.int64)) for side in SIDES
+        }
         object.__setattr__(self, "nodes", _read_only(nodes))
         object.__setattr__(self, "triangles", _read_only(triangles))
         object.__setattr__(self, "boundary", boundary)
-        object.__setattr__(self, "shifts", _read_only(np.zeros((len(triangles), 3, 2),
-                                                                dtype=np.int64)))
+        object.__setattr__(
+            self, "shifts", _read_only(np.zeros((len(triangles), 3, 2), dtype=np.int64))
+        )
 
     @property
     def h(self):
@@ -110,8 +118,10 @@ def build_rectangle_mesh(n, *, lx=1.0, ly=2.0, rng, smoothing_sweeps=20) -> Rect
     lx, ly = _positive_length("lx", lx), _positive_length("ly", ly)
     nx, ny = int(n), round(ly / (lx / n))
     if ny < MIN_CELLS:
-        raise ValueError(f"n = {n} with lx = {lx}, ly = {ly} gives {ny} cells up; need >= "
-                         f"{MIN_CELLS} (increase n or the aspect ratio)")
+        raise ValueError(
+            f"n = {n} with lx = {lx}, ly = {ly} gives {ny} cells up; need >= "
+            f"{MIN_CELLS} (increase n or the aspect ratio)"
+        )
     cell = np.array([lx / nx, ly / ny])
     ix, iy = np.meshgrid(np.arange(nx + 1), np.arange(ny + 1), indexing="ij")
     ix, iy = ix.ravel(), iy.ravel()
@@ -142,10 +152,16 @@ def build_rectangle_mesh(n, *, lx=1.0, ly=2.0, rng, smoothing_sweeps=20) -> Rect
         bounded = np.clip(along, np.maximum(lower, 0.0), np.minimum(upper, slide_count * spacing))
         points[sliding, slide_axis[sliding]] = bounded[sliding]
         triangles = _delaunay(points)
-    boundary = {"bottom": np.flatnonzero(iy == 0), "top": np.flatnonzero(iy == ny),
-                "left": np.flatnonzero(ix == 0), "right": np.flatnonzero(ix == nx)}
-    boundary = {side: ids[np.argsort(points[ids, 0 if side in ("bottom", "top") else 1])]
-                for side, ids in boundary.items()}
+    boundary = {
+        "bottom": np.flatnonzero(iy == 0),
+        "top": np.flatnonzero(iy == ny),
+        "left": np.flatnonzero(ix == 0),
+        "right": np.flatnonzero(ix == nx),
+    }
+    boundary = {
+        side: ids[np.argsort(points[ids, 0 if side in ("bottom", "top") else 1])]
+        for side, ids in boundary.items()
+    }
     return RectangleMesh(points, triangles, lx, ly, nx, boundary)
 
 
@@ -170,8 +186,15 @@ def _circumcentre_mean(points, triangles):
     centres = np.repeat(_circumcentres(corners), 3, axis=0)
     ids = triangles.ravel()
     total = np.bincount(ids, weights=weights, minlength=len(points))
-    return np.column_stack([np.bincount(ids, weights=weights * centres[:, k],
-                                        minlength=len(points)) for k in range(2)]) / total[:, None]
+    return (
+        np.column_stack(
+            [
+                np.bincount(ids, weights=weights * centres[:, k], minlength=len(points))
+                for k in range(2)
+            ]
+        )
+        / total[:, None]
+    )
 
 
 def check_rectangle_conformity(mesh: RectangleMesh, *, rtol=1e-12) -> None:
@@ -199,9 +222,10 @@ def check_rectangle_conformity(mesh: RectangleMesh, *, rtol=1e-12) -> None:
     sides = np.sort(np.concatenate([mesh.boundary_edges(s) for s in SIDES]), axis=1)
     as_keys = lambda pairs: np.unique(pairs[:, 0] * n + pairs[:, 1])  # noqa: E731
     if not np.array_equal(as_keys(single), as_keys(sides)) or len(single) != len(sides):
-        raise ValueError("the edges that belong to one triangle are not the sides' edges (a hole, "
-                         "or a side node left out of the boundary)")
+        raise ValueError(
+            "the edges that belong to one triangle are not the sides' edges (a hole, "
+            "or a side node left out of the boundary)"
+        )
 
 
-__all__ = ["JITTER", "RectangleMesh", "SIDES", "build_rectangle_mesh",
-           "check_rectangle_conformity"]
+__all__ = ["JITTER", "RectangleMesh", "SIDES", "build_rectangle_mesh", "check_rectangle_conformity"]

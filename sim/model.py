@@ -17,6 +17,7 @@ solve per step. With the extension axis x (lateral) and the compression axis y, 
 ``sigma`` is ``q = (sigma_1 - sigma_3)/2`` and ``p`` is ``s = (sigma_1 + sigma_3)/2`` (compression
 positive); :meth:`Model.biaxial_record` adds ``eps_v``, ``sigma_1`` and ``sigma_3``.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -96,9 +97,9 @@ class Model:
         ``= p`` by equilibrium between frictionless platens; rough platens carry shear, which moves
         it off p)."""
         mean = stress @ self.areas / self.total_area
-        eps_v = boundary.macroscopic_volumetric_strain(stress, eigenstrain, self.areas,
-                                                       self.problem.moduli,
-                                                       self.parameters.loading.pressure)
+        eps_v = boundary.macroscopic_volumetric_strain(
+            stress, eigenstrain, self.areas, self.problem.moduli, self.parameters.loading.pressure
+        )
         return eps_v, float(-mean[1]), float(-mean[0])
 
     def macro_strain(self, strain: float) -> np.ndarray:
@@ -120,8 +121,11 @@ class Model:
         sigma, sigma_xy = 0.5 * (mean[0] - mean[1]), mean[2]
         beta = self.parameters.loading.beta
         cos_b, sin_b = np.cos(2 * beta), np.sin(2 * beta)
-        return (float(cos_b * sigma + sin_b * sigma_xy), float(pressure),
-                float(-sin_b * sigma + cos_b * sigma_xy))
+        return (
+            float(cos_b * sigma + sin_b * sigma_xy),
+            float(pressure),
+            float(-sin_b * sigma + cos_b * sigma_xy),
+        )
 
 
 def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
@@ -133,25 +137,38 @@ def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
     material = parameters.material
     moduli = ElasticModuli(mu=material.mu, K=material.K)
     if mesh_parameters.geometry == "biaxial":
-        mesh = build_rectangle_mesh(mesh_parameters.n, lx=mesh_parameters.lx,
-                                    ly=mesh_parameters.height, rng=mesh_rng,
-                                    smoothing_sweeps=mesh_parameters.smoothing_sweeps)
+        mesh = build_rectangle_mesh(
+            mesh_parameters.n,
+            lx=mesh_parameters.lx,
+            ly=mesh_parameters.height,
+            rng=mesh_rng,
+            smoothing_sweeps=mesh_parameters.smoothing_sweeps,
+        )
         platens = parameters.loading.platen_mode()
-        problem = ElasticProblem(mesh, moduli, backend=backend,
-                                 fixed_dofs=boundary.fixed_dofs(mesh, platens))
-        direction = boundary.uniaxial_direction(moduli) if platens == "frictionless" \
+        problem = ElasticProblem(
+            mesh, moduli, backend=backend, fixed_dofs=boundary.fixed_dofs(mesh, platens)
+        )
+        direction = (
+            boundary.uniaxial_direction(moduli)
+            if platens == "frictionless"
             else boundary.rough_loading_strain(problem)
+        )
     else:
-        mesh = build_periodic_mesh(mesh_parameters.n, lx=mesh_parameters.lx,
-                                   ly=mesh_parameters.ly, rng=mesh_rng,
-                                   smoothing_sweeps=mesh_parameters.smoothing_sweeps)
+        mesh = build_periodic_mesh(
+            mesh_parameters.n,
+            lx=mesh_parameters.lx,
+            ly=mesh_parameters.ly,
+            rng=mesh_rng,
+            smoothing_sweeps=mesh_parameters.smoothing_sweeps,
+        )
         problem = ElasticProblem(mesh, moduli, backend=backend)
         beta = parameters.loading.beta
         direction = np.array([np.cos(2 * beta), -np.cos(2 * beta), 2.0 * np.sin(2 * beta)])
     probes = parameters.output.probe_elements
     if probes and max(probes) >= mesh.n_el:
-        raise ValueError(f"output.probe_elements must lie in [0, {mesh.n_el}) for this mesh, "
-                         f"got {max(probes)}")
+        raise ValueError(
+            f"output.probe_elements must lie in [0, {mesh.n_el}) for this mesh, got {max(probes)}"
+        )
     volumetric_modes = material.dilatancy > 0
     column_bytes = (3 if volumetric_modes else 2) * 3 * mesh.n_el * 4  # float32 columns
     dynamics = parameters.dynamics
@@ -160,24 +177,48 @@ def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
     cache_bytes = column_cache_bytes(dynamics.cache_megabytes, column_bytes, mesh.n_el)
     if continuum or (near and not near_field_module.sparse_flush_fits(column_bytes, mesh.n_el)):
         cache_bytes = 0.0  # the backend's flushes solve or use the kernel: no full column is read
-    response = StressResponse(problem, volumetric=volumetric_modes, cache_bytes=cache_bytes,
-                              block_rhs=NEAR_FIELD_BLOCK_RHS if near else 0)
+    response = StressResponse(
+        problem,
+        volumetric=volumetric_modes,
+        cache_bytes=cache_bytes,
+        block_rhs=NEAR_FIELD_BLOCK_RHS if near else 0,
+    )
     radius = dynamics.near_radius * mesh.h
     far_grid = None
     if continuum:
         kernel = periodic_eshelby_kernel(moduli, mesh.lx, mesh.ly, volumetric=volumetric_modes)
-        far_grid = GridFarField(kernel, mesh.centroids(), mesh.areas(), radius=radius,
-                                spacing=mesh.h)
-    near_field = NearFieldResponse(response, radius=radius, interval=dynamics.far_field_interval,
-                                   max_sparse=dynamics.incremental_max_active,
-                                   far_grid=far_grid) if near else None
+        far_grid = GridFarField(
+            kernel, mesh.centroids(), mesh.areas(), radius=radius, spacing=mesh.h
+        )
+    near_field = (
+        NearFieldResponse(
+            response,
+            radius=radius,
+            interval=dynamics.far_field_interval,
+            max_sparse=dynamics.incremental_max_active,
+            far_grid=far_grid,
+        )
+        if near
+        else None
+    )
     volumetric = -parameters.loading.pressure / (2.0 * material.K)
     base = np.array([volumetric, volumetric, 0.0])
-    stress_per_strain = moduli.hooke(direction[:, None])[:, 0] if direction.ndim == 1 \
-        else moduli.hooke(direction)
+    stress_per_strain = (
+        moduli.hooke(direction[:, None])[:, 0] if direction.ndim == 1 else moduli.hooke(direction)
+    )
     areas = mesh.areas()
-    return Model(parameters, mesh, problem, response, areas, float(areas.sum()), base, direction,
-                 stress_per_strain, near_field)
+    return Model(
+        parameters,
+        mesh,
+        problem,
+        response,
+        areas,
+        float(areas.sum()),
+        base,
+        direction,
+        stress_per_strain,
+        near_field,
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -225,8 +266,17 @@ class ModelState:
     event_count: np.ndarray
     far_pending: np.ndarray | None = None
 
-    ARRAYS = ("eigenstrain", "stress", "cohesion", "active", "tau_yield", "tau_final", "tension",
-              "plastic_strain", "event_count")
+    ARRAYS = (
+        "eigenstrain",
+        "stress",
+        "cohesion",
+        "active",
+        "tau_yield",
+        "tau_final",
+        "tension",
+        "plastic_strain",
+        "event_count",
+    )
     SCALARS = ("strain", "time", "substep", "avalanche")
 
     def replace(self, **changes) -> "ModelState":
@@ -243,20 +293,29 @@ class ModelState:
     @classmethod
     def from_dict(cls, data: dict) -> "ModelState":
         """Inverse of :meth:`as_dict` (types restored)."""
-        scalars = {"strain": float(data["strain"]), "time": float(data["time"]),
-                   "substep": int(data["substep"]), "avalanche": int(data["avalanche"])}
+        scalars = {
+            "strain": float(data["strain"]),
+            "time": float(data["time"]),
+            "substep": int(data["substep"]),
+            "avalanche": int(data["avalanche"]),
+        }
         arrays = {name: np.array(data[name]) for name in cls.ARRAYS}
         pending = data.get("far_pending")
-        return cls(**scalars, **arrays,
-                   far_pending=None if pending is None else np.array(pending, dtype=float))
+        return cls(
+            **scalars,
+            **arrays,
+            far_pending=None if pending is None else np.array(pending, dtype=float),
+        )
 
     def equal(self, other: "ModelState") -> bool:
         """Bit-for-bit equality of every field."""
         if (self.far_pending is None) != (other.far_pending is None):
             return False
-        return all(getattr(self, n) == getattr(other, n) for n in self.SCALARS) and all(
-            np.array_equal(getattr(self, n), getattr(other, n)) for n in self.ARRAYS) and (
-            self.far_pending is None or np.array_equal(self.far_pending, other.far_pending))
+        return (
+            all(getattr(self, n) == getattr(other, n) for n in self.SCALARS)
+            and all(np.array_equal(getattr(self, n), getattr(other, n)) for n in self.ARRAYS)
+            and (self.far_pending is None or np.array_equal(self.far_pending, other.far_pending))
+        )
 
 
 class WorkingState:
@@ -279,6 +338,7 @@ class WorkingState:
         arrays = {name: getattr(self, name) for name in ModelState.ARRAYS}
         arrays["far_pending"] = self.far_pending
         if copy:
-            arrays = {name: None if value is None else value.copy()
-                      for name, value in arrays.items()}
+            arrays = {
+                name: None if value is None else value.copy() for name, value in arrays.items()
+            }
         return ModelState(**{name: getattr(self, name) for name in ModelState.SCALARS}, **arrays)

@@ -43,6 +43,7 @@ columns' mesh-scale scatter about it (16-32 % of the field at 4-8 h,
 ``benchmarks/bench_far_field.py``). A flush then costs a few FFTs on a grid of the mesh spacing
 (~2.5 ms at n = 160 against ~11 ms for a solve).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -58,6 +59,7 @@ from mcepm.sim.response import StressResponse
 #: n = 160 (59 GiB) 1 922 s with column flushes (64-76 % recomputing evicted columns), 1 488 s with
 #: solves.
 SPARSE_FLUSH_BYTES = 16 * 2**30
+
 
 def sparse_flush_fits(column_bytes: int, n_el: int) -> bool:
     """Whether flushes may sum cached full columns: all ``n_el`` columns of ``column_bytes``
@@ -90,6 +92,7 @@ def _scatter_near_numpy(offsets, indices, values, sources, coefficients, out):
 
 
 if numba is not None:
+
     @numba.njit(cache=True, nogil=True)
     def _scatter_near_numba(offsets, indices, values, sources, coefficients, out):
         n_modes = values.shape[1]
@@ -133,8 +136,9 @@ def near_pairs(mesh, radius: float, tree=None) -> tuple[np.ndarray, np.ndarray]:
     lists = tree.query_ball_point(centroids, r=radius, return_sorted=True)
     counts = np.fromiter((len(items) for items in lists), dtype=np.int64, count=len(lists))
     offsets = np.concatenate([[0], np.cumsum(counts)])
-    indices = np.fromiter((j for items in lists for j in items), dtype=np.int32,
-                          count=int(offsets[-1]))
+    indices = np.fromiter(
+        (j for items in lists for j in items), dtype=np.int32, count=int(offsets[-1])
+    )
     return offsets, indices
 
 
@@ -160,8 +164,15 @@ class NearFieldResponse:
         ``1 - taper(r)``; None (``near_field``): flushes are exact.
     """
 
-    def __init__(self, exact: StressResponse, *, radius: float, interval: int, max_sparse: int,
-                 far_grid: GridFarField | None = None):
+    def __init__(
+        self,
+        exact: StressResponse,
+        *,
+        radius: float,
+        interval: int,
+        max_sparse: int,
+        far_grid: GridFarField | None = None,
+    ):
         self.exact = exact
         self.interval = int(interval)
         self.max_sparse = int(max_sparse)
@@ -182,16 +193,19 @@ class NearFieldResponse:
         self._near_weight = None
         if far_grid is not None:
             if not np.isclose(far_grid.radius, self.radius, rtol=1e-12):
-                raise ValueError(f"far_grid.radius {far_grid.radius!r} differs from radius "
-                                 f"{self.radius!r}")
+                raise ValueError(
+                    f"far_grid.radius {far_grid.radius!r} differs from radius {self.radius!r}"
+                )
             centroids = tree[1]
             sources = np.repeat(np.arange(mesh.n_el), np.diff(self.offsets))
             separation = centroids[self.indices] - centroids[sources]
             separation -= np.array([mesh.lx, mesh.ly]) * np.round(
-                separation / np.array([mesh.lx, mesh.ly]))
+                separation / np.array([mesh.lx, mesh.ly])
+            )
             #: ``1 - w(r)`` of every near pair ``(pairs,)``, float32 like the stored values
             self._near_weight = (1.0 - taper(np.hypot(*separation.T), self.radius)).astype(
-                np.float32)
+                np.float32
+            )
 
     @property
     def nbytes(self) -> int:
@@ -208,13 +222,14 @@ class NearFieldResponse:
         for source in sources[~self.computed[sources]].tolist():
             if self.computed[source]:  # computed with an earlier source's block
                 continue
-            group = [source] + [int(e) for e in self._nearest[source]
-                                if not self.computed[e] and e != source][:per_block - 1]
+            group = [source] + [
+                int(e) for e in self._nearest[source] if not self.computed[e] and e != source
+            ][: per_block - 1]
             if not exact.store.capacity:  # no full column is kept: form the near entries only
                 self._compute_near_only(group)
                 continue
-            exact.compute_columns(group, list(self._scratch[:len(group)]))
-            for element, column in zip(group, self._scratch[:len(group)]):
+            exact.compute_columns(group, list(self._scratch[: len(group)]))
+            for element, column in zip(group, self._scratch[: len(group)]):
                 column = column.reshape(-1, 3, n_el)
                 pairs = slice(self.offsets[element], self.offsets[element + 1])
                 self.values[pairs] = column[:, :, self.indices[pairs]].transpose(2, 0, 1)
@@ -225,14 +240,16 @@ class NearFieldResponse:
                     with exact.lock:
                         if element not in exact.store:
                             exact.store.slab[exact.store.insert(element)] = column.reshape(
-                                exact.store.slab.shape[1:])
+                                exact.store.slab.shape[1:]
+                            )
 
     def _compute_near_only(self, group: list[int]) -> None:
         """The near fields of ``group`` by one block solve, forming only their near elements'
         stresses (the same bits as the full columns' entries: ``StressResponse.compute_near_columns``)."""
         pairs = [slice(self.offsets[e], self.offsets[e + 1]) for e in group]
-        outs = [np.empty((p.stop - p.start, self.values.shape[1], 3), dtype=np.float32)
-                for p in pairs]
+        outs = [
+            np.empty((p.stop - p.start, self.values.shape[1], 3), dtype=np.float32) for p in pairs
+        ]
         self.exact.compute_near_columns(group, [self.indices[p] for p in pairs], outs)
         for element, p, out in zip(group, pairs, outs):
             if self._near_weight is not None:
@@ -249,10 +266,10 @@ class NearFieldResponse:
             missing = [int(e) for e in elements if exact.store.slot(int(e)) < 0]
         per_block = self._scratch.shape[0]
         for start in range(0, len(missing), per_block):
-            group = missing[start:start + per_block]
-            exact.compute_columns(group, list(self._scratch[:len(group)]))
+            group = missing[start : start + per_block]
+            exact.compute_columns(group, list(self._scratch[: len(group)]))
             with exact.lock:
-                for element, column in zip(group, self._scratch[:len(group)]):
+                for element, column in zip(group, self._scratch[: len(group)]):
                     exact.store.slab[exact.store.insert(element)] = column
 
     def near_change(self, elements: np.ndarray, increments: np.ndarray) -> np.ndarray:
@@ -262,8 +279,14 @@ class NearFieldResponse:
         coefficients = self.exact.mode_coefficients(np.asarray(increments, dtype=float))
         self._ensure(elements)
         out = np.zeros((3, self.exact.problem.mesh.n_el))
-        return scatter_near(self.offsets, self.indices, self.values, elements,
-                            np.ascontiguousarray(coefficients), out)
+        return scatter_near(
+            self.offsets,
+            self.indices,
+            self.values,
+            elements,
+            np.ascontiguousarray(coefficients),
+            out,
+        )
 
     def apply(self, elements, increments, *, pending: np.ndarray) -> np.ndarray:
         """Stress change ``(3, n_el)`` to add now: the near part of the increments ``(3, k)`` on

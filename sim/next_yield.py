@@ -19,6 +19,7 @@ this is the stable root of the periodic kernel; for ``A < 0`` it is the smaller 
 roots; for ``A = 0`` it is ``-C / 2B``). The path is split where ``p`` crosses 0 and the pieces
 are solved in order. Plain numpy: it runs once per avalanche, over all elements.
 """
+
 from __future__ import annotations
 
 import numpy as np

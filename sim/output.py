@@ -18,6 +18,7 @@ Layout (``FORMAT_VERSION = 1``)::
 
 Files are written to a temporary file and renamed: a reader never sees a half-written file.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -45,8 +46,15 @@ def _dataset(group, name, values):
     group.create_dataset(name, data=values, **options)
 
 
-def write_run(path: str | Path, model: Model, state: ModelState, rng: np.random.Generator,
-              recorder: RunRecorder, *, status: str) -> Path:
+def write_run(
+    path: str | Path,
+    model: Model,
+    state: ModelState,
+    rng: np.random.Generator,
+    recorder: RunRecorder,
+    *,
+    status: str,
+) -> Path:
     """Write one run file atomically; ``status`` is ``"complete"`` or ``"checkpoint"``. A write that
     fails (disk full, quota, I/O error) raises OSError naming ``path``, leaves no temporary file
     and leaves any earlier file at ``path`` (the last good checkpoint) as it was."""
@@ -66,12 +74,16 @@ def run_attributes(model: Model, status: str) -> dict:
     parameters = model.parameters
     response = model.response
     columns = int(response.max_columns if response.max_columns < model.n_el else model.n_el)
-    return {**provenance(parameters.to_dict(), parameters.seed), "status": status,
-            "format_version": FORMAT_VERSION, "cache_columns": columns,
-            "cache_bytes": int(columns * response.column_bytes),
-            "column_prefetch": bool(prefetch_enabled(parameters.dynamics.prefetch_columns)),
-            "response_backend": parameters.dynamics.response_backend,
-            "near_field_bytes": 0 if model.near_field is None else model.near_field.nbytes}
+    return {
+        **provenance(parameters.to_dict(), parameters.seed),
+        "status": status,
+        "format_version": FORMAT_VERSION,
+        "cache_columns": columns,
+        "cache_bytes": int(columns * response.column_bytes),
+        "column_prefetch": bool(prefetch_enabled(parameters.dynamics.prefetch_columns)),
+        "response_backend": parameters.dynamics.response_backend,
+        "near_field_bytes": 0 if model.near_field is None else model.near_field.nbytes,
+    }
 
 
 def mesh_arrays(model: Model) -> dict:
@@ -79,11 +91,22 @@ def mesh_arrays(model: Model) -> dict:
     ``(n_el, 3)``, shifts ``(n_el, 3, 2)``, centroids ``(n_el, 2)``, areas ``(n_el,)``, the biaxial
     sample's ``boundary_<side>`` node ids) and scalars (lx, ly, geometry, the mesh quality report)."""
     mesh = model.mesh
-    arrays = {"nodes": mesh.nodes, "triangles": mesh.triangles, "shifts": mesh.shifts,
-              "centroids": mesh.centroids(), "areas": model.areas}
-    arrays.update({f"boundary_{side}": nodes for side, nodes in getattr(mesh, "boundary", {}).items()})
-    scalars = {"lx": mesh.lx, "ly": mesh.ly, "geometry": model.parameters.mesh.geometry,
-               **dataclasses.asdict(mesh_quality(mesh))}
+    arrays = {
+        "nodes": mesh.nodes,
+        "triangles": mesh.triangles,
+        "shifts": mesh.shifts,
+        "centroids": mesh.centroids(),
+        "areas": model.areas,
+    }
+    arrays.update(
+        {f"boundary_{side}": nodes for side, nodes in getattr(mesh, "boundary", {}).items()}
+    )
+    scalars = {
+        "lx": mesh.lx,
+        "ly": mesh.ly,
+        "geometry": model.parameters.mesh.geometry,
+        **dataclasses.asdict(mesh_quality(mesh)),
+    }
     return {"arrays": arrays, "scalars": scalars}
 
 
@@ -141,10 +164,14 @@ def read_run(path: str | Path) -> RunFile:
     except OSError as error:
         raise ValueError(f"{path}: not a readable HDF5 run file ({error})") from None
     with handle:
-        attributes = {key: (value.item() if hasattr(value, "item") else value)
-                      for key, value in handle.attrs.items()}
+        attributes = {
+            key: (value.item() if hasattr(value, "item") else value)
+            for key, value in handle.attrs.items()
+        }
         if attributes.get("format_version") != FORMAT_VERSION:
-            raise ValueError(f"{path}: unsupported run file format {attributes.get('format_version')!r}")
+            raise ValueError(
+                f"{path}: unsupported run file format {attributes.get('format_version')!r}"
+            )
         parameters = RunParameters.from_dict(json.loads(attributes["parameters"]))
         mesh = {name: handle["mesh"][name][()] for name in handle["mesh"]}
         mesh.update({key: value for key, value in handle["mesh"].attrs.items()})
@@ -152,16 +179,27 @@ def read_run(path: str | Path) -> RunFile:
         snapshots = []
         for key in sorted(handle["snapshots"]):
             group = handle["snapshots"][key]
-            snapshots.append({"strain": np.float64(group.attrs["strain"]),
-                              **{name: group[name][()] for name in SNAPSHOT_FIELDS}})
+            snapshots.append(
+                {
+                    "strain": np.float64(group.attrs["strain"]),
+                    **{name: group[name][()] for name in SNAPSHOT_FIELDS},
+                }
+            )
         state_group = handle["state"]
         state_data = {name: state_group[name][()] for name in ModelState.ARRAYS}
         if "far_pending" in state_group:  # the near_field backend's deferred increments
             state_data["far_pending"] = state_group["far_pending"][()]
         state_data.update({name: state_group.attrs[name] for name in ModelState.SCALARS})
         rng_state = json.loads(state_group.attrs["rng_state"])
-    return RunFile(parameters, attributes, mesh, records, snapshots, ModelState.from_dict(state_data),
-                   rng_state)
+    return RunFile(
+        parameters,
+        attributes,
+        mesh,
+        records,
+        snapshots,
+        ModelState.from_dict(state_data),
+        rng_state,
+    )
 
 
 def restore_generator(rng_state: dict) -> np.random.Generator:

@@ -7,6 +7,7 @@ radians inside the model. Every invalid value raises ``ValueError`` naming the p
 allowed range. :func:`load_toml` reads a file with one table per concern (``[mesh]``, ``[material]``,
 ``[loading]``, ``[dynamics]``, ``[preparation]``, ``[output]``) plus a top-level ``seed``.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -74,18 +75,24 @@ class MeshParameters:
         _set(self, "n", _integer("mesh", "n", self.n, 8))
         _set(self, "lx", _real("mesh", "lx", self.lx, 0.0, low_open=True))
         _set(self, "ly", _real("mesh", "ly", self.ly, 0.0, low_open=True))
-        _set(self, "smoothing_sweeps", _integer("mesh", "smoothing_sweeps", self.smoothing_sweeps, 0))
+        _set(
+            self, "smoothing_sweeps", _integer("mesh", "smoothing_sweeps", self.smoothing_sweeps, 0)
+        )
         if self.geometry not in GEOMETRIES:
             raise ValueError(f"mesh.geometry must be one of {GEOMETRIES}, got {self.geometry!r}")
         if self.aspect is not None:
             _set(self, "aspect", _real("mesh", "aspect", self.aspect, 0.0, low_open=True))
         if self.geometry == "periodic" and self.aspect is not None:
-            raise ValueError("mesh.aspect is the biaxial sample's H/W; it needs "
-                             "mesh.geometry = 'biaxial' (the periodic cell uses mesh.lx, mesh.ly)")
+            raise ValueError(
+                "mesh.aspect is the biaxial sample's H/W; it needs "
+                "mesh.geometry = 'biaxial' (the periodic cell uses mesh.lx, mesh.ly)"
+            )
         if self.geometry == "biaxial" and self.ly != 1.0:
-            raise ValueError(f"mesh.ly is the periodic cell's height; the biaxial sample is "
-                             f"mesh.lx wide and mesh.aspect x mesh.lx tall (got mesh.ly = "
-                             f"{self.ly!r})")
+            raise ValueError(
+                f"mesh.ly is the periodic cell's height; the biaxial sample is "
+                f"mesh.lx wide and mesh.aspect x mesh.lx tall (got mesh.ly = "
+                f"{self.ly!r})"
+            )
 
     @property
     def height(self) -> float:
@@ -117,16 +124,25 @@ class MaterialParameters:
     def __post_init__(self):
         _set(self, "mu", _real("material", "mu", self.mu, 0.0, low_open=True))
         _set(self, "K", _real("material", "K", self.K, 0.0, low_open=True))
-        _set(self, "cohesion_mean", _real("material", "cohesion_mean", self.cohesion_mean, 0.0,
-                                          low_open=True))
+        _set(
+            self,
+            "cohesion_mean",
+            _real("material", "cohesion_mean", self.cohesion_mean, 0.0, low_open=True),
+        )
         _set(self, "phi_deg", _real("material", "phi_deg", self.phi_deg, 0.0, 90.0, high_open=True))
-        _set(self, "stress_drop", _real("material", "stress_drop", self.stress_drop, 0.0, 1.0,
-                                        low_open=True, high_open=True))
+        _set(
+            self,
+            "stress_drop",
+            _real(
+                "material", "stress_drop", self.stress_drop, 0.0, 1.0, low_open=True, high_open=True
+            ),
+        )
         spread = _real("material", "stress_drop_spread", self.stress_drop_spread, 0.0)
         if spread >= min(self.stress_drop, 1.0 - self.stress_drop):
             raise ValueError(
                 "material.stress_drop_spread must lie in [0, min(stress_drop, 1 - stress_drop)) = "
-                f"[0, {min(self.stress_drop, 1.0 - self.stress_drop):g}), got {spread!r}")
+                f"[0, {min(self.stress_drop, 1.0 - self.stress_drop):g}), got {spread!r}"
+            )
         _set(self, "stress_drop_spread", spread)
         _set(self, "dilatancy", _real("material", "dilatancy", self.dilatancy, 0.0, 1.0))
 
@@ -164,7 +180,9 @@ class LoadingParameters:
     def __post_init__(self):
         _set(self, "pressure", _real("loading", "pressure", self.pressure, 0.0))
         _set(self, "beta_deg", _real("loading", "beta_deg", self.beta_deg, -90.0, 90.0))
-        _set(self, "strain_max", _real("loading", "strain_max", self.strain_max, 0.0, low_open=True))
+        _set(
+            self, "strain_max", _real("loading", "strain_max", self.strain_max, 0.0, low_open=True)
+        )
         if self.platens is not None and self.platens not in PLATENS:
             raise ValueError(f"loading.platens must be one of {PLATENS}, got {self.platens!r}")
 
@@ -227,28 +245,62 @@ class DynamicsParameters:
 
     def __post_init__(self):
         if self.response_backend not in RESPONSE_BACKENDS:
-            raise ValueError(f"dynamics.response_backend must be one of {RESPONSE_BACKENDS}, got "
-                             f"{self.response_backend!r}")
+            raise ValueError(
+                f"dynamics.response_backend must be one of {RESPONSE_BACKENDS}, got "
+                f"{self.response_backend!r}"
+            )
         _set(self, "near_radius", _real("dynamics", "near_radius", self.near_radius, 1.0))
-        _set(self, "far_field_interval",
-             _integer("dynamics", "far_field_interval", self.far_field_interval, 1))
+        _set(
+            self,
+            "far_field_interval",
+            _integer("dynamics", "far_field_interval", self.far_field_interval, 1),
+        )
         if self.protocol not in PROTOCOLS:
             raise ValueError(f"dynamics.protocol must be one of {PROTOCOLS}, got {self.protocol!r}")
         _set(self, "dt", _real("dynamics", "dt", self.dt, 0.0, 1.0, low_open=True))
-        _set(self, "strain_rate", _real("dynamics", "strain_rate", self.strain_rate, 0.0, low_open=True))
-        _set(self, "relaxation_tolerance", _real("dynamics", "relaxation_tolerance",
-                                                 self.relaxation_tolerance, 0.0, 1.0, high_open=True))
-        _set(self, "resolve_interval", _integer("dynamics", "resolve_interval", self.resolve_interval, 1))
-        _set(self, "incremental_max_active",
-             _integer("dynamics", "incremental_max_active", self.incremental_max_active, 0))
+        _set(
+            self,
+            "strain_rate",
+            _real("dynamics", "strain_rate", self.strain_rate, 0.0, low_open=True),
+        )
+        _set(
+            self,
+            "relaxation_tolerance",
+            _real(
+                "dynamics",
+                "relaxation_tolerance",
+                self.relaxation_tolerance,
+                0.0,
+                1.0,
+                high_open=True,
+            ),
+        )
+        _set(
+            self,
+            "resolve_interval",
+            _integer("dynamics", "resolve_interval", self.resolve_interval, 1),
+        )
+        _set(
+            self,
+            "incremental_max_active",
+            _integer("dynamics", "incremental_max_active", self.incremental_max_active, 0),
+        )
         if self.cache_megabytes is not None:
-            _set(self, "cache_megabytes", _real("dynamics", "cache_megabytes",
-                                                self.cache_megabytes, 0.0))
-        _set(self, "max_substeps_per_avalanche",
-             _integer("dynamics", "max_substeps_per_avalanche", self.max_substeps_per_avalanche, 1))
+            _set(
+                self,
+                "cache_megabytes",
+                _real("dynamics", "cache_megabytes", self.cache_megabytes, 0.0),
+            )
+        _set(
+            self,
+            "max_substeps_per_avalanche",
+            _integer("dynamics", "max_substeps_per_avalanche", self.max_substeps_per_avalanche, 1),
+        )
         if self.prefetch_columns not in (None, True, False):
-            raise ValueError(f"dynamics.prefetch_columns must be true, false or unset, got "
-                             f"{self.prefetch_columns!r}")
+            raise ValueError(
+                f"dynamics.prefetch_columns must be true, false or unset, got "
+                f"{self.prefetch_columns!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -277,15 +329,26 @@ class OutputParameters:
     def __post_init__(self):
         strains = tuple(_real("output", "snapshot_strains", s, 0.0) for s in self.snapshot_strains)
         _set(self, "snapshot_strains", tuple(sorted(strains)))
-        _set(self, "probe_elements",
-             tuple(_integer("output", "probe_elements", e, 0) for e in self.probe_elements))
-        _set(self, "checkpoint_seconds", _real("output", "checkpoint_seconds", self.checkpoint_seconds,
-                                               0.0, low_open=True))
+        _set(
+            self,
+            "probe_elements",
+            tuple(_integer("output", "probe_elements", e, 0) for e in self.probe_elements),
+        )
+        _set(
+            self,
+            "checkpoint_seconds",
+            _real("output", "checkpoint_seconds", self.checkpoint_seconds, 0.0, low_open=True),
+        )
 
 
-_SECTIONS = {"mesh": MeshParameters, "material": MaterialParameters, "loading": LoadingParameters,
-             "dynamics": DynamicsParameters, "preparation": PreparationParameters,
-             "output": OutputParameters}
+_SECTIONS = {
+    "mesh": MeshParameters,
+    "material": MaterialParameters,
+    "loading": LoadingParameters,
+    "dynamics": DynamicsParameters,
+    "preparation": PreparationParameters,
+    "output": OutputParameters,
+}
 
 
 @dataclass(frozen=True)
@@ -307,16 +370,22 @@ class RunParameters:
         _set(self, "seed", _integer("run", "seed", self.seed, 0))
         loading = self.loading
         if self.mesh.geometry == "periodic" and loading.platens is not None:
-            raise ValueError("loading.platens applies to mesh.geometry = 'biaxial' only; the "
-                             "periodic cell has no platens")
+            raise ValueError(
+                "loading.platens applies to mesh.geometry = 'biaxial' only; the "
+                "periodic cell has no platens"
+            )
         if self.mesh.geometry == "biaxial":
             if self.dynamics.response_backend == "continuum_far_field":
-                raise ValueError("dynamics.response_backend = 'continuum_far_field' uses the "
-                                 "periodic cell's continuum kernel; for mesh.geometry = 'biaxial' "
-                                 "use 'exact' or 'near_field'")
+                raise ValueError(
+                    "dynamics.response_backend = 'continuum_far_field' uses the "
+                    "periodic cell's continuum kernel; for mesh.geometry = 'biaxial' "
+                    "use 'exact' or 'near_field'"
+                )
             if loading.beta_deg != 0.0:
-                raise ValueError(f"loading.beta_deg must be 0 for mesh.geometry = 'biaxial' (the "
-                                 f"platens fix the loading axis), got {loading.beta_deg!r}")
+                raise ValueError(
+                    f"loading.beta_deg must be 0 for mesh.geometry = 'biaxial' (the "
+                    f"platens fix the loading axis), got {loading.beta_deg!r}"
+                )
 
     def to_dict(self) -> dict:
         """Nested plain dict (TOML/JSON-able) of all parameters."""
@@ -328,15 +397,19 @@ class RunParameters:
         data = dict(data)
         unknown = set(data) - set(_SECTIONS) - {"seed"}
         if unknown:
-            raise ValueError(f"unknown parameter sections {sorted(unknown)}; allowed: "
-                             f"{sorted(_SECTIONS)} and 'seed'")
+            raise ValueError(
+                f"unknown parameter sections {sorted(unknown)}; allowed: "
+                f"{sorted(_SECTIONS)} and 'seed'"
+            )
         sections = {}
         for name, kind in _SECTIONS.items():
             values = dict(data.get(name, {}))
             allowed = {f.name for f in dataclasses.fields(kind)}
             extra = set(values) - allowed
             if extra:
-                raise ValueError(f"unknown parameters {sorted(extra)} in [{name}]; allowed: {sorted(allowed)}")
+                raise ValueError(
+                    f"unknown parameters {sorted(extra)} in [{name}]; allowed: {sorted(allowed)}"
+                )
             for key in ("snapshot_strains", "probe_elements"):
                 if name == "output" and key in values:
                     values[key] = tuple(values[key])
@@ -374,8 +447,9 @@ def load_toml(path: str | Path) -> RunParameters:
     return RunParameters.from_dict(data)
 
 
-def nominal_yield_strain(material: MaterialParameters, loading: LoadingParameters,
-                         geometry: str = "periodic") -> float:
+def nominal_yield_strain(
+    material: MaterialParameters, loading: LoadingParameters, geometry: str = "periodic"
+) -> float:
     """The strain unit ``eps_y`` of presets, sweeps (``strain_unit = "eps_y"``) and progress bars.
 
     Periodic cell: ``(p sin(phi) + c_mean cos(phi)) / (2 mu)``, the shear strain at which a uniform
@@ -388,7 +462,9 @@ def nominal_yield_strain(material: MaterialParameters, loading: LoadingParameter
     """
     if geometry not in GEOMETRIES:
         raise ValueError(f"geometry must be one of {GEOMETRIES}, got {geometry!r}")
-    strength = loading.pressure * math.sin(material.phi) + material.cohesion_mean * math.cos(material.phi)
+    strength = loading.pressure * math.sin(material.phi) + material.cohesion_mean * math.cos(
+        material.phi
+    )
     strength = max(strength, material.cohesion_mean * math.cos(material.phi))
     if geometry == "periodic":
         return strength / (2.0 * material.mu)
@@ -401,8 +477,10 @@ def nominal_yield_strain(material: MaterialParameters, loading: LoadingParameter
 #: ``paper``: the paper's n = 80, to 4 eps_y. Biaxial (1 x 2 sample, ``n`` across the width):
 #: ``quick`` n = 24 (2 x 24 x 48 elements, about the periodic quick's count) to 1.5 eps_y (the peak
 #: is near 0.6 eps_y, a band has formed by 1.2); ``paper`` n = 64 to 2 eps_y.
-PRESET_SIZES = {"quick": {"periodic": (32, 3.0), "biaxial": (24, 1.5)},
-                "paper": {"periodic": (80, 4.0), "biaxial": (64, 2.0)}}
+PRESET_SIZES = {
+    "quick": {"periodic": (32, 3.0), "biaxial": (24, 1.5)},
+    "paper": {"periodic": (80, 4.0), "biaxial": (64, 2.0)},
+}
 
 
 #: Names of the run presets (the suite plans, figure sample sets and sweeps use the same names).

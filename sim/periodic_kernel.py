@@ -46,6 +46,7 @@ Conventions: separations ``x = field point - source`` (any values; wrapped); str
 :data:`MODES` (those of :mod:`mcepm.sim.response`): ``dev = [1, -1, 0]``, ``shear = [0, 0, 1]``,
 ``vol = [1, 1, 0]``, each per unit area of the source.
 """
+
 from __future__ import annotations
 
 import math
@@ -122,8 +123,9 @@ def smoothed_radial(order: int, r: np.ndarray, smoothing: float) -> np.ndarray:
     (Gradshteyn & Ryzhik 6.631.1); tends to ``n / r^2`` for ``r >> s``."""
     a = 0.5 * smoothing**2
     r = np.asarray(r, dtype=float)
-    prefactor = math.gamma(order / 2 + 1) / (2 ** (order + 1) * a ** (order / 2 + 1)
-                                             * math.factorial(order))
+    prefactor = math.gamma(order / 2 + 1) / (
+        2 ** (order + 1) * a ** (order / 2 + 1) * math.factorial(order)
+    )
     return prefactor * r**order * special.hyp1f1(order / 2 + 1, order + 1, -r * r / (4 * a))
 
 
@@ -146,9 +148,11 @@ def window(near_x, near_y, lx: float, ly: float) -> np.ndarray:
     """The split's window ``w = c(2|x*|/lx) c(2|y*|/ly)`` of nearest-image separations (shape
     ``S``): ``c(t) = 1`` for ``t <= 1/2``, ``1 - S(2t - 1)`` above with the C2 smoothstep
     ``S(u) = 6u^5 - 15u^4 + 10u^3``, so ``w = 0`` on the cell's edge."""
+
     def profile(t):
         u = np.clip(2.0 * t - 1.0, 0.0, 1.0)
         return 1.0 - u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
+
     return profile(2.0 * np.abs(near_x) / lx) * profile(2.0 * np.abs(near_y) / ly)
 
 
@@ -195,8 +199,12 @@ class PeriodicEshelbyKernel:
         wrapped, ``r > 0``)."""
         dx, dy = np.broadcast_arrays(np.asarray(dx, dtype=float), np.asarray(dy, dtype=float))
         smoothing = self.smoothing
-        return _harmonic_field(self.coefficients, dx, dy, lambda order, r: _point_radial(order, r)
-                               - smoothed_radial(order, r, smoothing))
+        return _harmonic_field(
+            self.coefficients,
+            dx,
+            dy,
+            lambda order, r: _point_radial(order, r) - smoothed_radial(order, r, smoothing),
+        )
 
     def image_correction(self, dx, dy) -> np.ndarray:
         """``B`` ``(n_modes, 3) + S`` at separations ``dx, dy`` (wrapped), bilinear in the table."""
@@ -209,8 +217,9 @@ class PeriodicEshelbyKernel:
         i0, j0 = i0 % g_x, j0 % g_y
         i1, j1 = (i0 + 1) % g_x, (j0 + 1) % g_y
         t = self.correction
-        return ((1 - wy) * ((1 - wx) * t[:, :, j0, i0] + wx * t[:, :, j0, i1])
-                + wy * ((1 - wx) * t[:, :, j1, i0] + wx * t[:, :, j1, i1]))
+        return (1 - wy) * ((1 - wx) * t[:, :, j0, i0] + wx * t[:, :, j0, i1]) + wy * (
+            (1 - wx) * t[:, :, j1, i0] + wx * t[:, :, j1, i1]
+        )
 
     def stress(self, dx, dy) -> np.ndarray:
         """Periodic field ``(n_modes, 3) + S`` per unit source area at separations ``dx, dy``
@@ -221,8 +230,9 @@ class PeriodicEshelbyKernel:
         total = weight * self.plane_field(near_x, near_y) + self.image_correction(dx, dy)
         outer = weight < 1.0
         if np.any(outer):
-            total[..., outer] += ((1.0 - weight[outer])
-                                  * self.smoothing_bias(near_x[outer], near_y[outer]))
+            total[..., outer] += (1.0 - weight[outer]) * self.smoothing_bias(
+                near_x[outer], near_y[outer]
+            )
         return total
 
     def response(self, points: np.ndarray, source, area: float) -> np.ndarray:
@@ -254,27 +264,42 @@ class PeriodicEshelbyKernel:
         angles = np.linspace(0.0, 2 * np.pi, 64, endpoint=False) + 0.1
         x, y = radius * np.cos(angles), radius * np.sin(angles)
         field = self.plane_field(x, y)
-        cases = [dict(eps_star=1.0), dict(eps_star=0.5, psi=math.pi / 4),
-                 dict(eps_star=0.0, eps_v=2.0)]
+        cases = [
+            dict(eps_star=1.0),
+            dict(eps_star=0.5, psi=math.pi / 4),
+            dict(eps_star=0.0, eps_v=2.0),
+        ]
         plane = 0.0
         for mode, case in enumerate(cases[: self.n_modes]):
             expected = eshelby_far_field(x, y, mu=mu, K=bulk, **case)
             s_xx, s_yy, s_xy = field[mode]
             got = (-(s_xx + s_yy) / 2, (s_xx - s_yy) / 2, s_xy)
-            plane = max(plane, max(float(np.max(np.abs(g - e))) for g, e in zip(got, expected))
-                        / (amplitude / (math.pi * radius**2)))
+            plane = max(
+                plane,
+                max(float(np.max(np.abs(g - e))) for g, e in zip(got, expected))
+                / (amplitude / (math.pi * radius**2)),
+            )
         values = {symbols.mu: mu, symbols.K: bulk, symbols.eps_star: 1, symbols.area: 1}
-        p_bar, sigma_bar = (sp.lambdify(symbols.theta_q, expression.subs(values), "numpy")
-                            for expression in appendix_shear_fields_q())
+        p_bar, sigma_bar = (
+            sp.lambdify(symbols.theta_q, expression.subs(values), "numpy")
+            for expression in appendix_shear_fields_q()
+        )
         s_xx, s_yy, _ = fourier_stress(self.moduli, np.cos(angles), np.sin(angles), MODES[:1])[0]
-        q_space = max(float(np.max(np.abs(-(s_xx + s_yy) / 2 - p_bar(angles)))),
-                      float(np.max(np.abs((s_xx - s_yy) / 2 - (sigma_bar(angles) - 2 * mu)))))
+        q_space = max(
+            float(np.max(np.abs(-(s_xx + s_yy) / 2 - p_bar(angles)))),
+            float(np.max(np.abs((s_xx - s_yy) / 2 - (sigma_bar(angles) - 2 * mu)))),
+        )
         return {"plane_far_field": plane, "appendix_q_space": q_space / amplitude}
 
 
-def periodic_eshelby_kernel(moduli: ElasticModuli, lx: float, ly: float, *,
-                            points: int = DEFAULT_GRID, volumetric: bool = True
-                            ) -> PeriodicEshelbyKernel:
+def periodic_eshelby_kernel(
+    moduli: ElasticModuli,
+    lx: float,
+    ly: float,
+    *,
+    points: int = DEFAULT_GRID,
+    volumetric: bool = True,
+) -> PeriodicEshelbyKernel:
     """Build the periodic kernel of an ``lx x ly`` cell.
 
     Parameters
@@ -290,8 +315,12 @@ def periodic_eshelby_kernel(moduli: ElasticModuli, lx: float, ly: float, *,
         Three modes (with dilation) or the two shear modes.
     """
     for name, value in (("lx", lx), ("ly", ly)):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                or not math.isfinite(value) or value <= 0:
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+            or value <= 0
+        ):
             raise ValueError(f"{name} must be a finite length > 0, got {value!r}")
     if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points < 16:
         raise ValueError(f"points must be an integer >= 16, got {points!r}")
@@ -309,10 +338,12 @@ def periodic_eshelby_kernel(moduli: ElasticModuli, lx: float, ly: float, *,
     x = _nearest_image(np.arange(g_x) * (lx / g_x), lx)
     y = _nearest_image(np.arange(g_y) * (ly / g_y), ly)
     grid_x, grid_y = np.meshgrid(x, y)
-    smoothed_plane = _harmonic_field(coefficients, grid_x, grid_y,
-                                     lambda order, r: smoothed_radial(order, r, smoothing))
+    smoothed_plane = _harmonic_field(
+        coefficients, grid_x, grid_y, lambda order, r: smoothed_radial(order, r, smoothing)
+    )
     correction = smoothed_lattice - window(grid_x, grid_y, lx, ly) * smoothed_plane
     coefficients.setflags(write=False)
     correction.setflags(write=False)
-    return PeriodicEshelbyKernel(moduli, float(lx), float(ly), coefficients, correction,
-                                 float(smoothing))
+    return PeriodicEshelbyKernel(
+        moduli, float(lx), float(ly), coefficients, correction, float(smoothing)
+    )

@@ -25,6 +25,7 @@ streaming the factor through the memory bandwidth and cache the loop's column su
 therefore off unless asked for (``dynamics.prefetch_columns = true``), for machines where a run has idle
 cores and memory bandwidth to spare; it never changes a result.
 """
+
 from __future__ import annotations
 
 import os
@@ -41,8 +42,10 @@ def node_neighbours(triangles: np.ndarray, n_nodes: int) -> tuple[np.ndarray, np
     from scipy import sparse
 
     n_el = triangles.shape[0]
-    incidence = sparse.csr_matrix((np.ones(3 * n_el), (np.repeat(np.arange(n_el), 3),
-                                                       triangles.ravel())), shape=(n_el, n_nodes))
+    incidence = sparse.csr_matrix(
+        (np.ones(3 * n_el), (np.repeat(np.arange(n_el), 3), triangles.ravel())),
+        shape=(n_el, n_nodes),
+    )
     adjacency = (incidence @ incidence.T).tocsr()
     adjacency.setdiag(0)
     adjacency.eliminate_zeros()
@@ -80,8 +83,7 @@ class ColumnPrefetcher:
     def start(self) -> None:
         if self._thread is None or not self._thread.is_alive():
             self._stop.clear()
-            self._thread = threading.Thread(target=self._work, daemon=True,
-                                            name="column-prefetch")
+            self._thread = threading.Thread(target=self._work, daemon=True, name="column-prefetch")
             self._thread.start()
 
     def stop(self) -> None:
@@ -95,8 +97,9 @@ class ColumnPrefetcher:
         if self._thread is None or elements.size == 0:
             return
         store = self._response.store
-        candidates = np.concatenate([self._indices[self._indptr[e]:self._indptr[e + 1]]
-                                     for e in elements.tolist()])
+        candidates = np.concatenate(
+            [self._indices[self._indptr[e] : self._indptr[e + 1]] for e in elements.tolist()]
+        )
         candidates = np.unique(candidates)
         fresh = candidates[~self._requested[candidates]]
         fresh = fresh[[element not in store for element in fresh.tolist()]]

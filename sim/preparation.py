@@ -12,6 +12,7 @@ halved instead, which always terminates for ``p >= 0`` (the homogeneous state ``
 yield). Runs that needed no global halving are unchanged by this fallback.
 Cohesions are drawn first, then the eigenstrains, from the run's generator.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -29,8 +30,9 @@ def prepare(model: Model, rng: np.random.Generator) -> ModelState:
     material = parameters.material
     n_el = model.n_el
     cohesion = draw_cohesion(rng, n_el, material)
-    eigenstrain = rng.normal(0.0, parameters.preparation.stress_spread / (2.0 * material.mu),
-                             size=(3, n_el))
+    eigenstrain = rng.normal(
+        0.0, parameters.preparation.stress_spread / (2.0 * material.mu), size=(3, n_el)
+    )
     eigenstrain[2] *= 2.0  # Voigt engineering shear 2 e_xy
     for round_index in range(MAX_HALVINGS):
         eigenstrain -= (eigenstrain @ model.areas / model.total_area)[:, None]
@@ -43,11 +45,24 @@ def prepare(model: Model, rng: np.random.Generator) -> ModelState:
         else:
             eigenstrain *= 0.5
     else:
-        raise RuntimeError(f"preparation: {int(at_yield.sum())} elements still at yield after "
-                           f"{MAX_HALVINGS} halvings; reduce preparation.stress_spread")
+        raise RuntimeError(
+            f"preparation: {int(at_yield.sum())} elements still at yield after "
+            f"{MAX_HALVINGS} halvings; reduce preparation.stress_spread"
+        )
     zeros = np.zeros(n_el)
-    return ModelState(strain=0.0, time=0.0, substep=0, avalanche=0, eigenstrain=eigenstrain,
-                      stress=stress, cohesion=cohesion, active=np.zeros(n_el, dtype=bool),
-                      tau_yield=zeros, tau_final=zeros, tension=np.zeros(n_el, dtype=bool),
-                      plastic_strain=zeros, event_count=np.zeros(n_el, dtype=np.int64),
-                      far_pending=None if model.near_field is None else np.zeros((3, n_el)))
+    return ModelState(
+        strain=0.0,
+        time=0.0,
+        substep=0,
+        avalanche=0,
+        eigenstrain=eigenstrain,
+        stress=stress,
+        cohesion=cohesion,
+        active=np.zeros(n_el, dtype=bool),
+        tau_yield=zeros,
+        tau_final=zeros,
+        tension=np.zeros(n_el, dtype=bool),
+        plastic_strain=zeros,
+        event_count=np.zeros(n_el, dtype=np.int64),
+        far_pending=None if model.near_field is None else np.zeros((3, n_el)),
+    )

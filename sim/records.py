@@ -21,6 +21,7 @@ writer stores) and :meth:`RunRecorder.from_arrays` rebuilds a recorder from them
   at every stress-strain row (e.g. one element's stress trajectory, paper Fig. 2).
 * snapshots: full element fields at requested strains.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -53,8 +54,17 @@ class RunRecorder:
     def record_stress(self, model: Model, state: ModelState) -> None:
         """Append the macroscopic stress of ``state``."""
         sigma, pressure, sigma_xy = model.macroscopic_stress(state.stress)
-        self.rows.append((state.substep, state.strain, state.time, sigma, pressure, sigma_xy,
-                          int(np.count_nonzero(state.active))))
+        self.rows.append(
+            (
+                state.substep,
+                state.strain,
+                state.time,
+                sigma,
+                pressure,
+                sigma_xy,
+                int(np.count_nonzero(state.active)),
+            )
+        )
         probes = model.parameters.output.probe_elements
         if probes:
             self.probe_stress.append(state.stress[:, list(probes)])
@@ -64,16 +74,31 @@ class RunRecorder:
     def record_substep(self, model: Model, state: ModelState, record: SubstepRecord) -> None:
         """Append one sub-step: its plastic increments and the stress after it."""
         k = record.elements.size
-        for name, values in zip(EVENT_FIELDS, (np.full(k, state.substep), np.full(k, state.strain),
-                                               record.elements, record.d_eps_p, record.tension)):
+        for name, values in zip(
+            EVENT_FIELDS,
+            (
+                np.full(k, state.substep),
+                np.full(k, state.strain),
+                record.elements,
+                record.d_eps_p,
+                record.tension,
+            ),
+        ):
             self.events[name].append(np.asarray(values))
         self._record_starts(state, record.started)
         self.record_stress(model, state)
 
     def _record_starts(self, state: ModelState, elements: np.ndarray) -> None:
         k = elements.size
-        for name, values in zip(START_FIELDS, (np.full(k, state.substep), np.full(k, state.strain),
-                                               elements, state.tension[elements])):
+        for name, values in zip(
+            START_FIELDS,
+            (
+                np.full(k, state.substep),
+                np.full(k, state.strain),
+                elements,
+                state.tension[elements],
+            ),
+        ):
             self.starts[name].append(np.asarray(values))
 
     def record_avalanche(self, state: ModelState, element: int) -> None:
@@ -83,8 +108,12 @@ class RunRecorder:
 
     def record_snapshot(self, state: ModelState) -> None:
         """Append the element fields of ``state`` (copies are not needed: states are immutable)."""
-        self.snapshots.append({"strain": np.float64(state.strain),
-                               **{name: getattr(state, name) for name in SNAPSHOT_FIELDS}})
+        self.snapshots.append(
+            {
+                "strain": np.float64(state.strain),
+                **{name: getattr(state, name) for name in SNAPSHOT_FIELDS},
+            }
+        )
 
     def substeps_in_current_avalanche(self, state: ModelState) -> int:
         """Sub-steps since the last avalanche trigger."""
@@ -96,8 +125,10 @@ class RunRecorder:
         arrays = {name: table[:, i] for i, name in enumerate(STRESS_STRAIN_COLUMNS)}
         arrays["substep"] = arrays["substep"].astype(np.int64)
         arrays["n_active"] = arrays["n_active"].astype(np.int64)
-        for log, fields, dtypes in ((self.events, EVENT_FIELDS, EVENT_DTYPES),
-                                    (self.starts, START_FIELDS, START_DTYPES)):
+        for log, fields, dtypes in (
+            (self.events, EVENT_FIELDS, EVENT_DTYPES),
+            (self.starts, START_FIELDS, START_DTYPES),
+        ):
             for name, dtype in zip(fields, dtypes):
                 parts = log[name]
                 arrays[name] = np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype)
@@ -113,23 +144,32 @@ class RunRecorder:
         return arrays
 
     @classmethod
-    def from_arrays(cls, arrays: dict[str, np.ndarray],
-                    snapshots: list[dict[str, np.ndarray]]) -> "RunRecorder":
+    def from_arrays(
+        cls, arrays: dict[str, np.ndarray], snapshots: list[dict[str, np.ndarray]]
+    ) -> "RunRecorder":
         """Rebuild a recorder from :meth:`to_arrays` output and a snapshot list."""
         recorder = cls()
         columns = [arrays[name] for name in STRESS_STRAIN_COLUMNS]
-        recorder.rows = [(int(s), float(e), float(t), float(a), float(b), float(c), int(n))
-                         for s, e, t, a, b, c, n in zip(*columns)]
+        recorder.rows = [
+            (int(s), float(e), float(t), float(a), float(b), float(c), int(n))
+            for s, e, t, a, b, c, n in zip(*columns)
+        ]
         for name, dtype in zip(EVENT_FIELDS, EVENT_DTYPES):
             recorder.events[name] = [np.asarray(arrays[name], dtype=dtype)]
         for name, dtype in zip(START_FIELDS, START_DTYPES):
             recorder.starts[name] = [np.asarray(arrays[name], dtype=dtype)]
-        recorder.avalanches = [(int(s), float(e), int(el)) for s, e, el in zip(
-            arrays["avalanche_substep"], arrays["avalanche_strain"], arrays["avalanche_element"])]
+        recorder.avalanches = [
+            (int(s), float(e), int(el))
+            for s, e, el in zip(
+                arrays["avalanche_substep"], arrays["avalanche_strain"], arrays["avalanche_element"]
+            )
+        ]
         recorder.snapshots = list(snapshots)
         if "probe_stress" in arrays:
             recorder.probe_stress = list(arrays["probe_stress"])
         if BIAXIAL_COLUMNS[0] in arrays:
-            recorder.biaxial_rows = [(float(a), float(b), float(c)) for a, b, c in
-                                     zip(*(arrays[name] for name in BIAXIAL_COLUMNS))]
+            recorder.biaxial_rows = [
+                (float(a), float(b), float(c))
+                for a, b, c in zip(*(arrays[name] for name in BIAXIAL_COLUMNS))
+            ]
         return recorder

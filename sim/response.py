@@ -21,6 +21,7 @@ A column is computed the same way (same right-hand-side shape) whether it is new
 eviction, so results never depend on the cache's history: this keeps runs bit-reproducible across
 checkpoint/resume.
 """
+
 from __future__ import annotations
 
 import threading
@@ -56,8 +57,9 @@ class StressResponse:
         side than the exact model's blocks of 2 (the near_field backend uses them).
     """
 
-    def __init__(self, problem: ElasticProblem, *, volumetric: bool, cache_bytes: float,
-                 block_rhs: int = 0):
+    def __init__(
+        self, problem: ElasticProblem, *, volumetric: bool, cache_bytes: float, block_rhs: int = 0
+    ):
         self.problem = problem
         self.block_rhs = int(block_rhs)
         self.modes = _ALL_MODES if volumetric else _DEVIATORIC_MODES
@@ -73,8 +75,10 @@ class StressResponse:
         self._mode_stress = problem.moduli.hooke(self.modes.T)  # (3, n_modes): C : mode
         # (C (x) I) B: fluctuation dofs -> component-major Voigt element stresses, one sparse product.
         voigt = problem.moduli.voigt_matrix()
-        self._stress_matrix = (sp_sparse.kron(sp_sparse.csr_matrix(voigt), sp_sparse.identity(n_el))
-                               @ problem.strain_matrix).tocsr()
+        self._stress_matrix = (
+            sp_sparse.kron(sp_sparse.csr_matrix(voigt), sp_sparse.identity(n_el))
+            @ problem.strain_matrix
+        ).tocsr()
         self._row_stride = kernels.row_stride(self._stress_matrix)
 
     def _element_loads(self, elements, stresses):
@@ -121,8 +125,9 @@ class StressResponse:
             return out
         loads = self._element_loads(np.array([element]), self._mode_stress[:, None, :])
         displacements = self._solve(loads, factor)  # (n_dofs, n_modes)
-        kernels.column_stress(self._stress_matrix, self._row_stride, displacements, element,
-                              self._mode_stress, out)
+        kernels.column_stress(
+            self._stress_matrix, self._row_stride, displacements, element, self._mode_stress, out
+        )
         if factor is None:
             self.column_solves += 1
         return out
@@ -134,17 +139,21 @@ class StressResponse:
         counts one column solve per element without it."""
         n_modes = self.modes.shape[0]
         if not self.block_rhs or len(elements) * n_modes > self.block_rhs:
-            raise ValueError(f"compute_columns needs block_rhs >= {len(elements) * n_modes}, "
-                             f"got {self.block_rhs}")
+            raise ValueError(
+                f"compute_columns needs block_rhs >= {len(elements) * n_modes}, "
+                f"got {self.block_rhs}"
+            )
         loads = np.zeros((self.problem.n_dofs, self.block_rhs))
         for index, element in enumerate(elements):
-            loads[:, index * n_modes:(index + 1) * n_modes] = self._element_loads(
-                np.array([element]), self._mode_stress[:, None, :])
+            loads[:, index * n_modes : (index + 1) * n_modes] = self._element_loads(
+                np.array([element]), self._mode_stress[:, None, :]
+            )
         displacements = self._solve(loads, factor)
         for index, (element, out) in enumerate(zip(elements, outs)):
-            block = np.ascontiguousarray(displacements[:, index * n_modes:(index + 1) * n_modes])
-            kernels.column_stress(self._stress_matrix, self._row_stride, block, int(element),
-                                  self._mode_stress, out)
+            block = np.ascontiguousarray(displacements[:, index * n_modes : (index + 1) * n_modes])
+            kernels.column_stress(
+                self._stress_matrix, self._row_stride, block, int(element), self._mode_stress, out
+            )
         if factor is None:
             self.column_solves += len(elements)
 
@@ -155,17 +164,27 @@ class StressResponse:
         :attr:`block_rhs` right-hand sides; the stresses of the other elements are not formed)."""
         n_modes = self.modes.shape[0]
         if not self.block_rhs or len(elements) * n_modes > self.block_rhs:
-            raise ValueError(f"compute_near_columns needs block_rhs >= {len(elements) * n_modes}, "
-                             f"got {self.block_rhs}")
+            raise ValueError(
+                f"compute_near_columns needs block_rhs >= {len(elements) * n_modes}, "
+                f"got {self.block_rhs}"
+            )
         loads = np.zeros((self.problem.n_dofs, self.block_rhs))
         for index, element in enumerate(elements):
-            loads[:, index * n_modes:(index + 1) * n_modes] = self._element_loads(
-                np.array([element]), self._mode_stress[:, None, :])
+            loads[:, index * n_modes : (index + 1) * n_modes] = self._element_loads(
+                np.array([element]), self._mode_stress[:, None, :]
+            )
         displacements = self._solve(loads)
         for index, (element, near, out) in enumerate(zip(elements, near_lists, outs)):
-            block = np.ascontiguousarray(displacements[:, index * n_modes:(index + 1) * n_modes])
-            kernels.near_column_values(self._stress_matrix, self._row_stride, block, int(element),
-                                       self._mode_stress, near, out)
+            block = np.ascontiguousarray(displacements[:, index * n_modes : (index + 1) * n_modes])
+            kernels.near_column_values(
+                self._stress_matrix,
+                self._row_stride,
+                block,
+                int(element),
+                self._mode_stress,
+                near,
+                out,
+            )
         self.column_solves += len(elements)
 
     # -- prefetching (mcepm.sim.prefetch) -------------------------------------------------------
@@ -209,8 +228,11 @@ class StressResponse:
         with self.lock:
             slot = store.slot(element)
             prefetcher = self._prefetcher
-            pending = prefetcher.done if (prefetcher is not None
-                                          and prefetcher.in_flight == element) else None
+            pending = (
+                prefetcher.done
+                if (prefetcher is not None and prefetcher.in_flight == element)
+                else None
+            )
         if slot >= 0:
             return slot
         if pending is not None:

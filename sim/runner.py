@@ -8,6 +8,7 @@ bit-identical, in every dataset, to an uninterrupted run with the same seed (onl
 time stamp differs). Random numbers come from ``numpy.random.default_rng([seed, 1])``; the mesh from
 ``default_rng([seed, 0])``.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -32,9 +33,15 @@ def checkpoint_path(out: str | Path) -> Path:
     return out.with_name(f"{out.stem}.checkpoint.h5")
 
 
-def run_simulation(parameters: RunParameters, out: str | Path, *, resume: bool = False,
-                   progress: Progress | None = None, backend: str = "auto",
-                   on_checkpoint: Checkpoint | None = None) -> Path:
+def run_simulation(
+    parameters: RunParameters,
+    out: str | Path,
+    *,
+    resume: bool = False,
+    progress: Progress | None = None,
+    backend: str = "auto",
+    on_checkpoint: Checkpoint | None = None,
+) -> Path:
     """Run to ``loading.strain_max`` and write ``out``; see the module docstring.
 
     ``on_checkpoint(state, rng, recorder)`` is called after each checkpoint is written (tests use it
@@ -51,13 +58,24 @@ def run_simulation(parameters: RunParameters, out: str | Path, *, resume: bool =
             stored = read_run(saved)
         except ValueError as error:  # a checkpoint cut short by a crash: start again
             moved = move_aside(saved)
-            warnings.warn(f"{saved}: unreadable checkpoint moved to {moved.name} ({error}); "
-                          "the run starts from the beginning", stacklevel=2)
-            return run_simulation(parameters, out, resume=False, progress=progress,
-                                  backend=backend, on_checkpoint=on_checkpoint)
+            warnings.warn(
+                f"{saved}: unreadable checkpoint moved to {moved.name} ({error}); "
+                "the run starts from the beginning",
+                stacklevel=2,
+            )
+            return run_simulation(
+                parameters,
+                out,
+                resume=False,
+                progress=progress,
+                backend=backend,
+                on_checkpoint=on_checkpoint,
+            )
         if stored.parameters != parameters:
-            raise ValueError(f"{saved} was made with other parameters; run without --resume or "
-                             "delete the checkpoint")
+            raise ValueError(
+                f"{saved} was made with other parameters; run without --resume or "
+                "delete the checkpoint"
+            )
         state, rng = stored.state, restore_generator(stored.rng_state)
         recorder = RunRecorder.from_arrays(stored.records, stored.snapshots)
     else:
@@ -83,14 +101,20 @@ MODEL_REVISION = 2  # 2: preparation falls back to global halving
 #: Settings that change neither the physics nor a single bit of the results (the response-column
 #: cache and its prefetching only change speed; checkpoints only when state is saved): left out of
 #: cache keys.
-_SPEED_ONLY = (("dynamics", "cache_megabytes"), ("dynamics", "prefetch_columns"),
-               ("output", "checkpoint_seconds"))
+_SPEED_ONLY = (
+    ("dynamics", "cache_megabytes"),
+    ("dynamics", "prefetch_columns"),
+    ("output", "checkpoint_seconds"),
+)
 
 
 #: Parameters added after the first cache keys were made, with the value that reproduces the
 #: earlier model: left out of the key while they have it, so earlier cached runs stay valid.
-_ADDED_WITH_DEFAULT = ((("mesh", "geometry"), "periodic"), (("mesh", "aspect"), None),
-                       (("loading", "platens"), None))
+_ADDED_WITH_DEFAULT = (
+    (("mesh", "geometry"), "periodic"),
+    (("mesh", "aspect"), None),
+    (("loading", "platens"), None),
+)
 
 
 def _result_defining(parameters: RunParameters) -> dict:
@@ -112,13 +136,21 @@ def _result_defining(parameters: RunParameters) -> dict:
 def parameters_hash(parameters: RunParameters) -> str:
     """Content hash (16 hex digits) of everything that defines a run's results: the parameters
     (less speed-only settings), the run-file format and :data:`MODEL_REVISION`."""
-    text = json.dumps({"format_version": FORMAT_VERSION, "model_revision": MODEL_REVISION,
-                       "parameters": _result_defining(parameters)}, sort_keys=True, default=str)
+    text = json.dumps(
+        {
+            "format_version": FORMAT_VERSION,
+            "model_revision": MODEL_REVISION,
+            "parameters": _result_defining(parameters),
+        },
+        sort_keys=True,
+        default=str,
+    )
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def cached_run(parameters: RunParameters, cache_dir: str | Path, *,
-               progress: Progress | None = None) -> Path:
+def cached_run(
+    parameters: RunParameters, cache_dir: str | Path, *, progress: Progress | None = None
+) -> Path:
     """Path of the complete run file for ``parameters`` in ``cache_dir``, simulating only if absent.
 
     Files are named ``run-<parameters_hash>.h5``; an interrupted simulation resumes from its
@@ -131,8 +163,10 @@ def cached_run(parameters: RunParameters, cache_dir: str | Path, *,
     if out.exists():
         try:
             stored = read_run(out)
-            usable = (_result_defining(stored.parameters) == _result_defining(parameters)
-                      and stored.complete)
+            usable = (
+                _result_defining(stored.parameters) == _result_defining(parameters)
+                and stored.complete
+            )
             reason = "not a complete run of the requested parameters"
         except ValueError as error:  # truncated, foreign or half-synced
             usable, reason = False, str(error)

@@ -8,9 +8,22 @@
   by default), resumable, failures isolated, a progress bar; run files are the content-hashed files
   of :func:`mcepm.sim.runner.cached_run`, so a sweep folder is also a run cache and vice versa.
 """
+
 from mcepm.sweep.index import INDEX_NAME, IndexEntry, read_index, write_index
 from mcepm.sweep.runner import RunOutcome, SweepError, SweepResult, run_sweep
 from mcepm.sweep.spec import SpecError, SweepRun, SweepSpec, load_spec
 
-__all__ = ["INDEX_NAME", "IndexEntry", "RunOutcome", "SpecError", "SweepError", "SweepResult",
-           "SweepRun", "SweepSpec", "load_spec", "read_index", "run_sweep", "write_index"]
+__all__ = [
+    "INDEX_NAME",
+    "IndexEntry",
+    "RunOutcome",
+    "SpecError",
+    "SweepError",
+    "SweepResult",
+    "SweepRun",
+    "SweepSpec",
+    "load_spec",
+    "read_index",
+    "run_sweep",
+    "write_index",
+]

@@ -17,6 +17,7 @@ starts. The file is written to a temporary file and renamed (:func:`mcepm.common
 a reader sees the previous index or the new one, never a half-written one. Entries of runs that the
 current sweep does not contain (another sweep sharing the folder) are kept.
 """
+
 from __future__ import annotations
 
 import datetime
@@ -77,22 +78,33 @@ def read_index(folder: str | Path) -> dict[str, IndexEntry]:
             raise ValueError(f"format {data.get('format')!r} version {data.get('version')!r}")
         entries = [IndexEntry(**entry) for entry in data["runs"]]
     except (ValueError, KeyError, TypeError, AttributeError) as error:
-        raise ValueError(f"{path}: not a sweep index of format {INDEX_FORMAT!r} version "
-                         f"{INDEX_VERSION} ({error}); move it away to rebuild it") from None
+        raise ValueError(
+            f"{path}: not a sweep index of format {INDEX_FORMAT!r} version "
+            f"{INDEX_VERSION} ({error}); move it away to rebuild it"
+        ) from None
     return {entry.key: entry for entry in entries}
 
 
-def write_index(folder: str | Path, entries: dict[str, IndexEntry] | list[IndexEntry], *,
-                description: dict | None = None, record: dict | None = None) -> Path:
+def write_index(
+    folder: str | Path,
+    entries: dict[str, IndexEntry] | list[IndexEntry],
+    *,
+    description: dict | None = None,
+    record: dict | None = None,
+) -> Path:
     """Write ``folder/index.json`` atomically with provenance: ``record`` if given (a
     :func:`mcepm.common.provenance` dict made once per sweep, as the runner does), else a new one
     of ``description`` (the sweep's JSON-able description)."""
     runs = list(entries.values()) if isinstance(entries, dict) else list(entries)
     counts = {status: sum(entry.status == status for entry in runs) for status in STATUSES}
-    data = {"format": INDEX_FORMAT, "version": INDEX_VERSION,
-            "provenance": record if record is not None else provenance(description or {}),
-            "updated_utc": utc_now(), "counts": counts,
-            "runs": [asdict(entry) for entry in runs]}
+    data = {
+        "format": INDEX_FORMAT,
+        "version": INDEX_VERSION,
+        "provenance": record if record is not None else provenance(description or {}),
+        "updated_utc": utc_now(),
+        "counts": counts,
+        "runs": [asdict(entry) for entry in runs],
+    }
     path = index_path(folder)
     text = json.dumps(data, indent=1, default=str)
     with atomic_output_path(path) as temporary:

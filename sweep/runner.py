@@ -27,6 +27,7 @@ one-worker use) or a scheduler address ``tcp://HOST:PORT``. Workers of a remote 
 worker processes starts them by spawning: a script that calls this must guard its entry point with
 ``if __name__ == "__main__":``.
 """
+
 from __future__ import annotations
 
 import asyncio
@@ -73,7 +74,10 @@ def is_complete(path: str | Path, key: str) -> bool:
     try:
         with h5py.File(path, "r") as handle:
             attributes = dict(handle.attrs)
-        if attributes.get("status") != "complete" or attributes.get("format_version") != FORMAT_VERSION:
+        if (
+            attributes.get("status") != "complete"
+            or attributes.get("format_version") != FORMAT_VERSION
+        ):
             return False
         stored = RunParameters.from_dict(json.loads(attributes["parameters"]))
     except (OSError, KeyError, ValueError, TypeError):
@@ -81,8 +85,9 @@ def is_complete(path: str | Path, key: str) -> bool:
     return parameters_hash(stored) == key
 
 
-def execute_run(parameters: RunParameters, folder: str,
-                analyse: Callable[[Path], Any] | None = None) -> dict:
+def execute_run(
+    parameters: RunParameters, folder: str, analyse: Callable[[Path], Any] | None = None
+) -> dict:
     """The task of one run (module-level, so workers unpickle it by reference).
 
     Runs ``cached_run(parameters, folder)`` and, if given, ``analyse(path)`` on the complete file.
@@ -98,8 +103,11 @@ def execute_run(parameters: RunParameters, folder: str,
             outcome["value"] = analyse(Path(outcome["path"]))
     except Exception as error:  # noqa: BLE001 -- a failed run is recorded, whatever it raised
         prefix = "analysis failed: " if outcome["path"] is not None else ""
-        outcome.update(status="failed", error=f"{prefix}{type(error).__name__}: {error}",
-                       traceback=traceback.format_exc())
+        outcome.update(
+            status="failed",
+            error=f"{prefix}{type(error).__name__}: {error}",
+            traceback=traceback.format_exc(),
+        )
     outcome["seconds"] = time.monotonic() - start
     return outcome
 
@@ -155,23 +163,32 @@ class SweepResult:
     def counts(self) -> dict[str, int]:
         """Distinct runs: ``{"total", "done", "cached", "failed"}`` (``cached`` counts within done)."""
         distinct = {o.key: o for o in self.outcomes}.values()
-        return {"total": len(distinct), "done": sum(o.ok for o in distinct),
-                "cached": sum(o.ok and o.cached for o in distinct),
-                "failed": sum(not o.ok for o in distinct)}
+        return {
+            "total": len(distinct),
+            "done": sum(o.ok for o in distinct),
+            "cached": sum(o.ok and o.cached for o in distinct),
+            "failed": sum(not o.ok for o in distinct),
+        }
 
     def raise_for_failures(self) -> "SweepResult":
         """Raise :class:`SweepError` listing every failed run; else return ``self``."""
         if self.failed:
             lines = [f"  {describe(o.varied, o.key)}: {o.error}" for o in self.failed]
-            raise SweepError(f"{len(self.failed)} of {self.counts()['total']} runs failed "
-                             f"(index {self.index}):\n" + "\n".join(lines))
+            raise SweepError(
+                f"{len(self.failed)} of {self.counts()['total']} runs failed "
+                f"(index {self.index}):\n" + "\n".join(lines)
+            )
         return self
 
 
 def describe(varied: dict, key: str) -> str:
     """Short label of a run: the varied values by their short names, then the key."""
-    values = " ".join(f"{name.rpartition('.')[2]}={value:g}" if isinstance(value, float)
-                      else f"{name.rpartition('.')[2]}={value}" for name, value in varied.items())
+    values = " ".join(
+        f"{name.rpartition('.')[2]}={value:g}"
+        if isinstance(value, float)
+        else f"{name.rpartition('.')[2]}={value}"
+        for name, value in varied.items()
+    )
     return f"{values} [{key}]" if values else f"[{key}]"
 
 
@@ -193,35 +210,49 @@ class _Sweep:
         previous = read_index(folder)
         self.entries, self.outcomes, self.todo = {}, {}, []
         for key, (parameters, varied) in runs.items():
-            entry = IndexEntry(key=key, file=run_file_name(parameters),
-                               parameters=parameters.to_dict(), varied=varied)
+            entry = IndexEntry(
+                key=key,
+                file=run_file_name(parameters),
+                parameters=parameters.to_dict(),
+                varied=varied,
+            )
             old = previous.get(key)
             if is_complete(folder / entry.file, key):
                 # a sweep killed between the final write and the checkpoint's removal
                 checkpoint_path(folder / entry.file).unlink(missing_ok=True)
                 seconds = old.seconds if old is not None and old.status == "done" else None
                 self.entries[key] = dataclasses.replace(entry, status="done", seconds=seconds)
-                self.outcomes[key] = RunOutcome(parameters, key, varied, "done",
-                                                folder / entry.file, cached=True)
+                self.outcomes[key] = RunOutcome(
+                    parameters, key, varied, "done", folder / entry.file, cached=True
+                )
             elif old is not None and old.status == "failed" and not retry_failed:
                 self.entries[key] = old
-                self.outcomes[key] = RunOutcome(parameters, key, varied, "failed", None,
-                                                error=old.error)
+                self.outcomes[key] = RunOutcome(
+                    parameters, key, varied, "failed", None, error=old.error
+                )
             else:
                 self.entries[key] = entry
                 self.todo.append(key)
         self.store()
         self._stored_at = time.monotonic()
         finished = len(runs) - len(self.todo)
-        self.bar = tqdm(total=len(runs), initial=finished, unit="run", desc="sweep",
-                        disable=not progress, file=sys.stderr, dynamic_ncols=True)
+        self.bar = tqdm(
+            total=len(runs),
+            initial=finished,
+            unit="run",
+            desc="sweep",
+            disable=not progress,
+            file=sys.stderr,
+            dynamic_ncols=True,
+        )
         self._postfix()
 
     def _postfix(self):
         done = sum(e.status == "done" for e in self.entries.values())
         failed = sum(e.status == "failed" for e in self.entries.values())
-        self.bar.set_postfix(done=done, failed=failed, left=len(self.runs) - done - failed,
-                             refresh=False)
+        self.bar.set_postfix(
+            done=done, failed=failed, left=len(self.runs) - done - failed, refresh=False
+        )
 
     def store(self):
         """Merge this sweep's entries into the index on disk (another sweep may share the folder)."""
@@ -237,18 +268,31 @@ class _Sweep:
         parameters, varied = self.runs[key]
         entry = self.entries[key]
         run_done = result["path"] is not None and is_complete(result["path"], key)
-        run_error = None if run_done else (result["error"]
-                                           or "run file missing or incomplete after the run")
+        run_error = (
+            None
+            if run_done
+            else (result["error"] or "run file missing or incomplete after the run")
+        )
         self.entries[key] = dataclasses.replace(  # a cached run keeps the time it took to make
-            entry, status="done" if run_done else "failed", error=run_error,
+            entry,
+            status="done" if run_done else "failed",
+            error=run_error,
             traceback=None if run_done else result["traceback"],
             seconds=entry.seconds if cached and run_done else round(result["seconds"], 3),
-            updated_utc=utc_now())
+            updated_utc=utc_now(),
+        )
         status = "done" if run_done and result["status"] == "done" else "failed"
-        outcome = RunOutcome(parameters, key, varied, status,
-                             Path(result["path"]) if result["path"] else None, cached=cached,
-                             error=result["error"] or run_error, seconds=result["seconds"],
-                             value=result["value"])
+        outcome = RunOutcome(
+            parameters,
+            key,
+            varied,
+            status,
+            Path(result["path"]) if result["path"] else None,
+            cached=cached,
+            error=result["error"] or run_error,
+            seconds=result["seconds"],
+            value=result["value"],
+        )
         self.outcomes[key] = outcome
         if time.monotonic() - self._stored_at >= INDEX_INTERVAL_S:
             self.store()
@@ -281,26 +325,44 @@ def _connect(client, scheduler, workers, processes):
         try:
             connected = Client(scheduler)
         except OSError as error:  # includes the connection time-out
-            raise ValueError(f"cannot connect to the Dask scheduler {scheduler!r} ({error})") from None
+            raise ValueError(
+                f"cannot connect to the Dask scheduler {scheduler!r} ({error})"
+            ) from None
         return connected, [connected]
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=processes,
-                           dashboard_address=None)
+    cluster = LocalCluster(
+        n_workers=workers, threads_per_worker=1, processes=processes, dashboard_address=None
+    )
     connected = Client(cluster)
     return connected, [connected, cluster]
 
 
 def _failure(error: BaseException) -> dict:
     """The result dict of a task that did not return (worker lost, cancelled, ...)."""
-    return {"status": "failed", "path": None, "error": f"{type(error).__name__}: {error}",
-            "traceback": None, "value": None, "seconds": 0.0}
+    return {
+        "status": "failed",
+        "path": None,
+        "error": f"{type(error).__name__}: {error}",
+        "traceback": None,
+        "value": None,
+        "seconds": 0.0,
+    }
 
 
-def run_sweep(parameter_sets: Sequence[RunParameters], folder: str | Path, *, client=None,
-              scheduler: str | None = None, workers: int | None = None, processes: bool = True,
-              progress: bool = True, labels: Sequence[dict] | None = None,
-              analyse: Callable[[Path], Any] | None = None, retry_failed: bool = True,
-              log: Callable[[str], None] | None = None,
-              description: dict | None = None) -> SweepResult:
+def run_sweep(
+    parameter_sets: Sequence[RunParameters],
+    folder: str | Path,
+    *,
+    client=None,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    processes: bool = True,
+    progress: bool = True,
+    labels: Sequence[dict] | None = None,
+    analyse: Callable[[Path], Any] | None = None,
+    retry_failed: bool = True,
+    log: Callable[[str], None] | None = None,
+    description: dict | None = None,
+) -> SweepResult:
     """Make sure every run of ``parameter_sets`` has its complete file in ``folder``; see the module
     docstring for where runs execute and what is guaranteed.
 
@@ -323,20 +385,28 @@ def run_sweep(parameter_sets: Sequence[RunParameters], folder: str | Path, *, cl
         labels = [{"seed": p.seed} for p in parameter_sets]
     labels = [dict(label) for label in labels]
     if len(labels) != len(parameter_sets):
-        raise ValueError(f"labels must have one entry per parameter set ({len(parameter_sets)}), "
-                         f"got {len(labels)}")
+        raise ValueError(
+            f"labels must have one entry per parameter set ({len(parameter_sets)}), "
+            f"got {len(labels)}"
+        )
     if client is not None and scheduler is not None:
         raise ValueError("give either client or scheduler, not both")
-    if scheduler not in (None, LOCAL, INLINE) and (not isinstance(scheduler, str)
-                                                   or "://" not in scheduler):
-        raise ValueError(f"scheduler must be {LOCAL!r}, {INLINE!r} or a Dask scheduler address "
-                         f"such as 'tcp://HOST:8786', got {scheduler!r}")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or workers < 1):
+    if scheduler not in (None, LOCAL, INLINE) and (
+        not isinstance(scheduler, str) or "://" not in scheduler
+    ):
+        raise ValueError(
+            f"scheduler must be {LOCAL!r}, {INLINE!r} or a Dask scheduler address "
+            f"such as 'tcp://HOST:8786', got {scheduler!r}"
+        )
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+    ):
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     if workers is not None and (client is not None or scheduler not in (None, LOCAL)):
-        raise ValueError("workers sizes a local cluster; an existing cluster (client or a scheduler "
-                         "address) has its own workers")
+        raise ValueError(
+            "workers sizes a local cluster; an existing cluster (client or a scheduler "
+            "address) has its own workers"
+        )
     folder = Path(folder).resolve()
     folder.mkdir(parents=True, exist_ok=True)
     keys = [parameters_hash(p) for p in parameter_sets]
@@ -356,11 +426,21 @@ def run_sweep(parameter_sets: Sequence[RunParameters], folder: str | Path, *, cl
     try:
         if todo and scheduler == INLINE:
             for key in todo:
-                sweep.finish(key, execute_run(runs[key][0], str(folder), analyse),
-                             cached=key in cached)
+                sweep.finish(
+                    key, execute_run(runs[key][0], str(folder), analyse), cached=key in cached
+                )
         elif todo:
-            _run_on_dask(sweep, todo, cached, folder, analyse, client, scheduler,
-                         min(workers or default_workers(), len(todo)), processes)
+            _run_on_dask(
+                sweep,
+                todo,
+                cached,
+                folder,
+                analyse,
+                client,
+                scheduler,
+                min(workers or default_workers(), len(todo)),
+                processes,
+            )
     finally:
         sweep.close()
     outcomes = tuple(sweep.outcomes[key] for key in keys)
@@ -376,8 +456,14 @@ def _run_on_dask(sweep, todo, cached, folder, analyse, client, scheduler, worker
     futures = {}
     try:
         for key in todo:
-            future = connected.submit(execute_run, sweep.runs[key][0], str(folder), analyse,
-                                      key=f"mcepm-run-{key}-{token}", pure=False)
+            future = connected.submit(
+                execute_run,
+                sweep.runs[key][0],
+                str(folder),
+                analyse,
+                key=f"mcepm-run-{key}-{token}",
+                pure=False,
+            )
             futures[future] = key
         for future in as_completed(list(futures)):
             key = futures[future]
@@ -395,8 +481,11 @@ def _run_on_dask(sweep, todo, cached, folder, analyse, client, scheduler, worker
             thing.close()
 
 
-def sweep_status(parameter_sets: Sequence[RunParameters], folder: str | Path,
-                 labels: Sequence[dict] | None = None) -> list[dict]:
+def sweep_status(
+    parameter_sets: Sequence[RunParameters],
+    folder: str | Path,
+    labels: Sequence[dict] | None = None,
+) -> list[dict]:
     """Status of each distinct run without running anything, in order: dicts with ``key``,
     ``varied``, ``file``, ``status`` (``"done"``: complete file; ``"failed"``: the index records an
     error of the last attempt; ``"interrupted"``: a checkpoint exists; ``"pending"``), ``error``."""
@@ -422,6 +511,11 @@ def sweep_status(parameter_sets: Sequence[RunParameters], folder: str | Path,
             status, error = "interrupted", None
         else:
             status, error = "pending", None
-        rows[key] = {"key": key, "varied": dict(label), "file": file, "status": status,
-                     "error": error}
+        rows[key] = {
+            "key": key,
+            "varied": dict(label),
+            "file": file,
+            "status": status,
+            "error": error,
+        }
     return list(rows.values())

@@ -29,6 +29,7 @@ ordered list point (outer), grid point (in the order the keys are written, last 
 (inner). Every run is built and validated when the spec is made: a bad value raises
 :class:`SpecError` naming the parameter, the allowed range and the point it belongs to.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -38,7 +39,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from mcepm.sim.parameters import PRESET_NAMES, RunParameters, load_toml, nominal_yield_strain, preset
+from mcepm.sim.parameters import (
+    PRESET_NAMES,
+    RunParameters,
+    load_toml,
+    nominal_yield_strain,
+    preset,
+)
 
 STRAIN_UNITS = ("absolute", "eps_y")
 PRESETS = PRESET_NAMES
@@ -58,12 +65,16 @@ def _section_fields(section: str) -> list[str]:
 def _check_name(where: str, name: str) -> str:
     """``section.name`` of a run parameter, or SpecError listing the allowed names."""
     if name == "seed":
-        raise SpecError(f"{where}: 'seed' cannot be set here; give the seeds as the top-level "
-                        "'seeds' (a list, or {start = S, count = N})")
+        raise SpecError(
+            f"{where}: 'seed' cannot be set here; give the seeds as the top-level "
+            "'seeds' (a list, or {start = S, count = N})"
+        )
     section, _, key = name.partition(".")
     if section not in _SECTIONS or not key or "." in key:
-        raise SpecError(f"{where}: unknown parameter {name!r}; parameters are 'section.name' with "
-                        f"section one of {sorted(_SECTIONS)}")
+        raise SpecError(
+            f"{where}: unknown parameter {name!r}; parameters are 'section.name' with "
+            f"section one of {sorted(_SECTIONS)}"
+        )
     allowed = _section_fields(section)
     if key not in allowed:
         raise SpecError(f"{where}: unknown parameter {name!r}; allowed in [{section}]: {allowed}")
@@ -79,8 +90,10 @@ def _flatten(where: str, table: Any) -> dict[str, Any]:
         if isinstance(value, dict):
             for inner, inner_value in value.items():
                 if isinstance(inner_value, dict):
-                    raise SpecError(f"{where}: {key}.{inner} is nested too deeply; parameters are "
-                                    "'section.name'")
+                    raise SpecError(
+                        f"{where}: {key}.{inner} is nested too deeply; parameters are "
+                        "'section.name'"
+                    )
                 flat[_check_name(where, f"{key}.{inner}")] = inner_value
         else:
             flat[_check_name(where, key)] = value
@@ -146,8 +159,10 @@ class SweepSpec:
             for name, _ in pairs:
                 _check_name(f"list[{i}]", name)
                 if name in names:
-                    raise SpecError(f"list[{i}]: {name} is also a grid parameter; give it in one "
-                                    "of [grid] or [[list]]")
+                    raise SpecError(
+                        f"list[{i}]: {name} is also a grid parameter; give it in one "
+                        "of [grid] or [[list]]"
+                    )
             points.append(tuple((name, _freeze(value)) for name, value in pairs))
         object.__setattr__(self, "points", tuple(points))
         seeds = tuple(self.seeds)
@@ -178,8 +193,10 @@ class SweepSpec:
                 eps_y = nominal_yield_strain(parameters.material, parameters.loading)
                 parameters = parameters.replace(
                     loading__strain_max=parameters.loading.strain_max * eps_y,
-                    output__snapshot_strains=tuple(s * eps_y
-                                                   for s in parameters.output.snapshot_strains))
+                    output__snapshot_strains=tuple(
+                        s * eps_y for s in parameters.output.snapshot_strains
+                    ),
+                )
         except (ValueError, TypeError) as error:
             raise SpecError(f"run {{{label}}}: {error}") from None
         return parameters
@@ -191,24 +208,37 @@ class SweepSpec:
 
     def to_dict(self) -> dict:
         """A JSON-able description (stored as the index's provenance)."""
-        return {"name": self.name, "base": self.base.to_dict(), "strain_unit": self.strain_unit,
-                "grid": {name: list(values) for name, values in self.grid},
-                "list": [dict(point) for point in self.points], "seeds": list(self.seeds),
-                "runs": len(self._runs)}
+        return {
+            "name": self.name,
+            "base": self.base.to_dict(),
+            "strain_unit": self.strain_unit,
+            "grid": {name: list(values) for name, values in self.grid},
+            "list": [dict(point) for point in self.points],
+            "seeds": list(self.seeds),
+            "runs": len(self._runs),
+        }
 
 
 def _seeds(value) -> tuple:
     if isinstance(value, dict):
         extra = set(value) - {"start", "count"}
         start, count = value.get("start", 0), value.get("count")
-        if extra or not all(isinstance(v, int) and not isinstance(v, bool) for v in (start, count)) \
-                or start < 0 or count < 1:
-            raise SpecError(f"seeds must be a list of integers >= 0 or {{start = S >= 0, count = N "
-                            f">= 1}}, got {value!r}")
+        if (
+            extra
+            or not all(isinstance(v, int) and not isinstance(v, bool) for v in (start, count))
+            or start < 0
+            or count < 1
+        ):
+            raise SpecError(
+                f"seeds must be a list of integers >= 0 or {{start = S >= 0, count = N "
+                f">= 1}}, got {value!r}"
+            )
         return tuple(range(start, start + count))
     if isinstance(value, list):
         return tuple(value)
-    raise SpecError(f"seeds must be a list of integers >= 0 or {{start = S, count = N}}, got {value!r}")
+    raise SpecError(
+        f"seeds must be a list of integers >= 0 or {{start = S, count = N}}, got {value!r}"
+    )
 
 
 def spec_from_dict(data: dict, folder: str | Path = ".") -> SweepSpec:
@@ -244,21 +274,30 @@ def spec_from_dict(data: dict, folder: str | Path = ".") -> SweepSpec:
             raise SpecError(f"[grid]: {name} must be a list of values, got {values!r}")
     points = data.get("list", [])
     if not isinstance(points, list) or not all(isinstance(p, dict) for p in points):
-        raise SpecError("list must be an array of tables: [[list]] blocks of 'section.name = value'")
+        raise SpecError(
+            "list must be an array of tables: [[list]] blocks of 'section.name = value'"
+        )
     points = [_flatten(f"[[list]] #{i + 1}", p) for i, p in enumerate(points)]
     set_anywhere = set(overrides) | set(grid) | {name for point in points for name in point}
     if data.get("strain_unit") == "eps_y" and "loading.strain_max" not in set_anywhere:
         # the base's strain_max is absolute (a preset's or a config's): scaling it by eps_y would
         # silently run ~eps_y times longer than meant
-        raise SpecError('strain_unit = "eps_y" needs loading.strain_max in [base], [grid] or '
-                        "[[list]] (in units of eps_y); the base parameters' value is absolute")
+        raise SpecError(
+            'strain_unit = "eps_y" needs loading.strain_max in [base], [grid] or '
+            "[[list]] (in units of eps_y); the base parameters' value is absolute"
+        )
     out = data.get("out")
     if out is not None and not isinstance(out, str):
         raise SpecError(f"out must be a folder name (string), got {out!r}")
-    return SweepSpec(base=base, grid=tuple(grid.items()), points=tuple(points),
-                     seeds=_seeds(data["seeds"]) if "seeds" in data else (),
-                     strain_unit=data.get("strain_unit", "absolute"), name=data.get("name", ""),
-                     out=None if out is None else folder / out)
+    return SweepSpec(
+        base=base,
+        grid=tuple(grid.items()),
+        points=tuple(points),
+        seeds=_seeds(data["seeds"]) if "seeds" in data else (),
+        strain_unit=data.get("strain_unit", "absolute"),
+        name=data.get("name", ""),
+        out=None if out is None else folder / out,
+    )
 
 
 def load_spec(path: str | Path) -> SweepSpec:

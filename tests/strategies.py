@@ -1,4 +1,5 @@
 """Shared hypothesis strategies for the theory tests (one place, reused by every module)."""
+
 from __future__ import annotations
 
 from hypothesis import strategies as st
@@ -25,6 +26,9 @@ area = st.floats(min_value=1e-3, max_value=10.0, allow_nan=False)
 #: ``coefficient * f(k1 x) * g(k2 y)`` with ``f, g`` cos or sin by ``kind`` (0-3); coefficients are
 #: small integers (exact arithmetic), harmonics up to 4 in the first angle and 2 in the second.
 trig_polynomial_terms = st.lists(
-    st.tuples(st.integers(-3, 3).filter(bool), st.integers(-4, 4), st.integers(-2, 2),
-              st.integers(0, 3)),
-    min_size=1, max_size=4)
+    st.tuples(
+        st.integers(-3, 3).filter(bool), st.integers(-4, 4), st.integers(-2, 2), st.integers(0, 3)
+    ),
+    min_size=1,
+    max_size=4,
+)

@@ -138,8 +138,12 @@ def eshelby_map(
 
 
 def blob_field(
-    shape: tuple[int, int], box: tuple[float, float], centres: np.ndarray, angle_deg: float,
-    length: float, width: float,
+    shape: tuple[int, int],
+    box: tuple[float, float],
+    centres: np.ndarray,
+    angle_deg: float,
+    length: float,
+    width: float,
 ) -> np.ndarray:
     """Sum of elongated Gaussian blobs (std ``length`` along ``angle_deg``, ``width`` across)
     centred at ``centres`` (shape (n_blobs, 2), relative to the box centre). Not periodic: the

@@ -36,8 +36,12 @@ def lattice_mesh(n: int, rng: np.random.Generator, jitter: float = 0.2) -> dict:
     pts = np.column_stack([gx.ravel(), gy.ravel()])
     pts += rng.uniform(-jitter, jitter, pts.shape) / m
     pts = np.mod(pts, 1.0)
-    return {"centroids": pts, "areas": np.full(pts.shape[0], 1.0 / pts.shape[0]), "lx": 1.0,
-            "ly": 1.0}
+    return {
+        "centroids": pts,
+        "areas": np.full(pts.shape[0], 1.0 / pts.shape[0]),
+        "lx": 1.0,
+        "ly": 1.0,
+    }
 
 
 def stress_records(eps_y: float, strain_end: float, sigma_end_frac: float = 0.9) -> dict:
@@ -45,34 +49,64 @@ def stress_records(eps_y: float, strain_end: float, sigma_end_frac: float = 0.9)
     ``sigma_end_frac`` of it held to ``strain_end``; pressure 8."""
     strain = np.array([0.0, eps_y, eps_y, strain_end])
     sigma = np.array([0.0, 2.0 * eps_y, 2.0 * eps_y * sigma_end_frac, 2.0 * eps_y * sigma_end_frac])
-    return {"strain": strain, "sigma": sigma, "p": np.full(4, 8.0), "sigma_xy": np.zeros(4),
-            "substep": np.arange(4), "time": np.arange(4.0), "n_active": np.zeros(4, int)}
+    return {
+        "strain": strain,
+        "sigma": sigma,
+        "p": np.full(4, 8.0),
+        "sigma_xy": np.zeros(4),
+        "substep": np.arange(4),
+        "time": np.arange(4.0),
+        "n_active": np.zeros(4, int),
+    }
 
 
-def make_run(mesh: dict, n: int, beta_deg: float, starts: tuple, eps_y: float,
-             strain_end: float, seed: int = 0, phi_deg: float = 65.0,
-             avalanches: dict | None = None) -> FakeRun:
+def make_run(
+    mesh: dict,
+    n: int,
+    beta_deg: float,
+    starts: tuple,
+    eps_y: float,
+    strain_end: float,
+    seed: int = 0,
+    phi_deg: float = 65.0,
+    avalanches: dict | None = None,
+) -> FakeRun:
     """A fake run with event starts ``(strain, element, tension[, substep])`` arrays and
     optionally the avalanche records (``avalanche_substep/strain/element``)."""
     strain, element, tension = starts[:3]
     substep = starts[3] if len(starts) > 3 else np.zeros(len(strain), np.int64)
     order = np.argsort(strain, kind="stable")
     records = stress_records(eps_y, strain_end)
-    records.update(start_strain=np.asarray(strain)[order],
-                   start_element=np.asarray(element)[order].astype(np.int32),
-                   start_tension=np.asarray(tension)[order].astype(bool),
-                   start_substep=np.asarray(substep)[order].astype(np.int64))
+    records.update(
+        start_strain=np.asarray(strain)[order],
+        start_element=np.asarray(element)[order].astype(np.int32),
+        start_tension=np.asarray(tension)[order].astype(bool),
+        start_substep=np.asarray(substep)[order].astype(np.int64),
+    )
     if avalanches is not None:
         records.update(avalanches)
-    params = RunParameters().replace(mesh__n=n, loading__beta_deg=beta_deg,
-                                     material__phi_deg=phi_deg, loading__strain_max=strain_end,
-                                     seed=seed)
+    params = RunParameters().replace(
+        mesh__n=n,
+        loading__beta_deg=beta_deg,
+        material__phi_deg=phi_deg,
+        loading__strain_max=strain_end,
+        seed=seed,
+    )
     return FakeRun(parameters=params, mesh=mesh, records=records)
 
 
-def eshelby_lobe_starts(mesh: dict, n: int, beta_deg: float, s: float, n_avalanches: int,
-                        window: tuple, rng: np.random.Generator, per_bin: int = 2,
-                        bin_width: float = 5e-4, noise_events: int = 0) -> tuple:
+def eshelby_lobe_starts(
+    mesh: dict,
+    n: int,
+    beta_deg: float,
+    s: float,
+    n_avalanches: int,
+    window: tuple,
+    rng: np.random.Generator,
+    per_bin: int = 2,
+    bin_width: float = 5e-4,
+    noise_events: int = 0,
+) -> tuple:
     """Avalanches of a trigger plus one event drawn with probability proportional to the positive
     part of ``-(cos 4t + s cos 2t) / r^2`` (``t`` from the loading axis at ``beta_deg``) for
     ``3 h <= r < 0.3``; ``per_bin`` avalanches share each strain bin (independent triggers).
@@ -104,8 +138,15 @@ def eshelby_lobe_starts(mesh: dict, n: int, beta_deg: float, s: float, n_avalanc
         a_step.append(3 * a)
         a_strain.append(eps)
         a_elem.append(t)
-    starts = (np.array(strains), np.array(elements), np.zeros(len(strains), bool),
-              np.array(substeps))
-    avalanches = {"avalanche_substep": np.array(a_step), "avalanche_strain": np.array(a_strain),
-                  "avalanche_element": np.array(a_elem)}
+    starts = (
+        np.array(strains),
+        np.array(elements),
+        np.zeros(len(strains), bool),
+        np.array(substeps),
+    )
+    avalanches = {
+        "avalanche_substep": np.array(a_step),
+        "avalanche_strain": np.array(a_strain),
+        "avalanche_element": np.array(a_elem),
+    }
     return starts, avalanches

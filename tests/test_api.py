@@ -1,5 +1,6 @@
 """The notebook API (``import mcepm``): presets by bare name, runs in memory or on disk with the
 CLI's bits, run files loaded as typed runs, clear errors for bad names, paths and strains."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -14,24 +15,33 @@ from mcepm.sim.runner import run_simulation
 def _small(**changes):
     """A run of a few seconds: n = 8, to 1.5 nominal eps_y (3.84 at p = 8) with two snapshots."""
     return mcepm.preset("quick", n=8, **changes).replace(
-        loading__strain_max=5.8, output__snapshot_strains=(2.0, 4.0))
+        loading__strain_max=5.8, output__snapshot_strains=(2.0, 4.0)
+    )
 
 
 def test_bare_names_are_the_section_parameters():
     assert mcepm.preset("quick", n=16, phi_deg=30, pressure=4.0, seed=3) == sim_preset(
-        "quick", mesh__n=16, material__phi_deg=30, loading__pressure=4.0, seed=3)
-    assert mcepm.preset("paper", "biaxial", aspect=3.0) == sim_preset("paper", "biaxial",
-                                                                      mesh__aspect=3.0)
+        "quick", mesh__n=16, material__phi_deg=30, loading__pressure=4.0, seed=3
+    )
+    assert mcepm.preset("paper", "biaxial", aspect=3.0) == sim_preset(
+        "paper", "biaxial", mesh__aspect=3.0
+    )
     assert mcepm.preset(n=20, material__dilatancy=0.1).material.dilatancy == 0.1
     assert mcepm.PRESET_NAMES == ("quick", "paper")
 
 
-@pytest.mark.parametrize("call, match", [
-    (lambda: mcepm.preset("huge"), "preset must be one of"),
-    (lambda: mcepm.preset("quick", "sphere"), "geometry must be one of"),
-    (lambda: mcepm.preset("quick", friction=0.3), "unknown parameter 'friction'; allowed: seed,"),
-    (lambda: mcepm.preset("quick", pressure=-1.0), "pressure"),
-])
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda: mcepm.preset("huge"), "preset must be one of"),
+        (lambda: mcepm.preset("quick", "sphere"), "geometry must be one of"),
+        (
+            lambda: mcepm.preset("quick", friction=0.3),
+            "unknown parameter 'friction'; allowed: seed,",
+        ),
+        (lambda: mcepm.preset("quick", pressure=-1.0), "pressure"),
+    ],
+)
 def test_bad_preset_arguments_name_themselves(call, match):
     with pytest.raises(ValueError, match=match):
         call()
@@ -66,8 +76,13 @@ def test_views_shapes_and_read_only_records():
     rows = curve["strain"].shape[0]
     assert set(curve) == {"substep", "strain", "time", "sigma", "p", "sigma_xy", "n_active"}
     assert all(values.shape == (rows,) for values in curve.values())
-    assert set(events) == {"event_substep", "event_strain", "event_element", "event_d_eps_p",
-                           "event_tension"}
+    assert set(events) == {
+        "event_substep",
+        "event_strain",
+        "event_element",
+        "event_d_eps_p",
+        "event_tension",
+    }
     assert events["event_element"].max() < run.n_el == 128
     assert set(run.avalanches) == {"avalanche_substep", "avalanche_strain", "avalanche_element"}
     assert run.starts["start_element"].size >= run.avalanches["avalanche_element"].size
@@ -111,19 +126,29 @@ def test_load_and_run_refuse_bad_paths_and_arguments(tmp_path):
 
 def test_analyse_runs_in_memory_or_on_disk_alike_and_typed(tmp_path):
     parameters = mcepm.preset("quick", n=16)
-    runs = [mcepm.run(parameters.replace(seed=seed, loading__beta_deg=beta),
-                      tmp_path / f"run{seed}.h5") for seed, beta in ((0, 0.0), (1, 15.0))]
+    runs = [
+        mcepm.run(parameters.replace(seed=seed, loading__beta_deg=beta), tmp_path / f"run{seed}.h5")
+        for seed, beta in ((0, 0.0), (1, 15.0))
+    ]
     from_files = mcepm.analyse([tmp_path / "run0.h5", tmp_path / "run1.h5"], n_boot=50)
     in_memory = mcepm.analyse([mcepm.run(r.parameters) for r in runs], n_boot=50)
     assert [r.name for r in from_files.rows] == [r.name for r in in_memory.rows]
     for mine, theirs in zip(in_memory.rows, from_files.rows):
-        assert (mine.measured, mine.ci_low, mine.ci_high) == (theirs.measured, theirs.ci_low,
-                                                              theirs.ci_high), mine.name
+        assert (mine.measured, mine.ci_low, mine.ci_high) == (
+            theirs.measured,
+            theirs.ci_low,
+            theirs.ci_high,
+        ), mine.name
     (case,) = from_files.cases  # one case: phi = 65, p = 8, n = 16, both loading angles pooled
-    assert (case.phi_deg, case.pressure, case.n, case.runs) == (65.0, 8.0, 16,
-                                                                ("run0.h5", "run1.h5"))
-    assert case.theta_sh.name == "theta_sh_phi65_p8_n16" and case.theta_sh.theory == \
-        pytest.approx(58.47, abs=0.01)
+    assert (case.phi_deg, case.pressure, case.n, case.runs) == (
+        65.0,
+        8.0,
+        16,
+        ("run0.h5", "run1.h5"),
+    )
+    assert case.theta_sh.name == "theta_sh_phi65_p8_n16" and case.theta_sh.theory == pytest.approx(
+        58.47, abs=0.01
+    )
     assert case.theta_max.name == "theta_max_phi65_p8_n16"
     assert case.rows[0] is case.theta_max and from_files.envelopes == ()  # one pressure only
     assert [s["run"] for s in from_files.summaries] == ["run0.h5", "run1.h5"]
@@ -155,8 +180,15 @@ def test_to_frame_names_its_optional_dependency():
 
 
 def test_validate_reports_rows_verdicts_and_the_cli_exit_status(tmp_path):
-    report = mcepm.validate("quick", only=["theta_sh_phi65"], n=16, samples=1, betas=[0],
-                            workdir=tmp_path / "runs", workers=1)
+    report = mcepm.validate(
+        "quick",
+        only=["theta_sh_phi65"],
+        n=16,
+        samples=1,
+        betas=[0],
+        workdir=tmp_path / "runs",
+        workers=1,
+    )
     # one run gives no interval: INCONCLUSIVE where the register knows a FAIL (as the CLI says)
     assert report.verdicts["theta_sh_phi65"] == {"verdict": "INCONCLUSIVE", "expected": "FAIL"}
     assert report.exit_status == 1 and report.n_runs == 1 and report.errors == ()
@@ -166,10 +198,13 @@ def test_validate_reports_rows_verdicts_and_the_cli_exit_status(tmp_path):
     assert [r.name for r in report.rows][0] == "theta_sh_phi65"
 
 
-@pytest.mark.parametrize("changes, match", [
-    ({"samples": 0}, "samples must be >= 1"),
-    ({"seed": -2}, "seed must be >= 0"),
-])
+@pytest.mark.parametrize(
+    "changes, match",
+    [
+        ({"samples": 0}, "samples must be >= 1"),
+        ({"seed": -2}, "seed must be >= 0"),
+    ],
+)
 def test_validate_names_a_bad_knob_before_any_run(tmp_path, changes, match):
     with pytest.raises(ValueError, match=match):
         mcepm.validate("quick", workdir=tmp_path, **changes)

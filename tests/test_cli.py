@@ -1,4 +1,5 @@
 """The ``mcepm`` console script: version, ``theory angles`` and ``theory derive``."""
+
 from __future__ import annotations
 
 import json
@@ -29,10 +30,15 @@ def test_angles_json_has_the_fixed_keys_and_acceptance_values(capsys):
 
 
 def test_angles_with_dilatancy_and_phi_r(capsys):
-    assert main(["theory", "angles", "--phi", "30", "--dilatancy", "0.2", "--phi-r", "40", "--json"]) == 0
+    assert (
+        main(["theory", "angles", "--phi", "30", "--dilatancy", "0.2", "--phi-r", "40", "--json"])
+        == 0
+    )
     record = json.loads(capsys.readouterr().out)
     assert record["theta_mc_deg"] == pytest.approx(65.0)
-    assert record["theta_max_deg"] > 45.0 + 30.0 / 8.0  # dilatancy tilts beyond the frictional value
+    assert (
+        record["theta_max_deg"] > 45.0 + 30.0 / 8.0
+    )  # dilatancy tilts beyond the frictional value
 
 
 def test_angles_text_output(capsys):
@@ -62,16 +68,38 @@ def test_derive_latex(capsys):
 
 def test_console_script_is_installed():
     executable = shutil.which("mcepm") or str(
-        __import__("pathlib").Path(sys.executable).with_name("mcepm"))
-    completed = subprocess.run([executable, "theory", "angles", "--phi", "65", "--json"],
-                               capture_output=True, text=True, check=True, timeout=120)
+        __import__("pathlib").Path(sys.executable).with_name("mcepm")
+    )
+    completed = subprocess.run(
+        [executable, "theory", "angles", "--phi", "65", "--json"],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=120,
+    )
     assert round(json.loads(completed.stdout)["theta_sh_deg"], 2) == 58.47
 
 
 def test_figures_command_writes_the_tiny_preset(tmp_path, capsys):
     out, cache = tmp_path / "figures", tmp_path / "cache"
-    assert main(["figures", "--preset", "tiny", "--only", "fig1", "--out", str(out),
-                 "--cache", str(cache), "--workers", "1"]) == 0
+    assert (
+        main(
+            [
+                "figures",
+                "--preset",
+                "tiny",
+                "--only",
+                "fig1",
+                "--out",
+                str(out),
+                "--cache",
+                str(cache),
+                "--workers",
+                "1",
+            ]
+        )
+        == 0
+    )
     assert (out / "fig1_far_fields.png").stat().st_size > 10_000
     assert (out / "summary.json").exists()
 

@@ -1,4 +1,5 @@
 """Atomic output, provenance records, and the Fig. 1 script (runs end to end on a tmp folder)."""
+
 from __future__ import annotations
 
 import json
@@ -49,7 +50,14 @@ def test_atomic_output_gets_the_mode_of_an_ordinary_file(tmp_path, umask):
 
 def test_provenance_record_is_complete():
     record = provenance({"phi_deg": 65.0}, seed=7)
-    assert set(record) == {"mcepm_version", "git_revision", "created_utc", "python", "parameters", "seed"}
+    assert set(record) == {
+        "mcepm_version",
+        "git_revision",
+        "created_utc",
+        "python",
+        "parameters",
+        "seed",
+    }
     assert json.loads(record["parameters"]) == {"phi_deg": 65.0}
     assert record["seed"] == "7" and record["git_revision"]
 
@@ -62,8 +70,12 @@ def test_fig1_maps_follow_the_theory():
     radius = 0.5
     angles = np.radians(theta_max(parameters["phi_deg"]) + np.array([-10.0, 0.0, 10.0]))
     axis = maps["x"]
-    picks = [maps["dfy"][np.argmin(abs(axis - radius * np.sin(a))), np.argmin(abs(axis - radius * np.cos(a)))]
-             for a in angles]
+    picks = [
+        maps["dfy"][
+            np.argmin(abs(axis - radius * np.sin(a))), np.argmin(abs(axis - radius * np.cos(a)))
+        ]
+        for a in angles
+    ]
     assert picks[1] > picks[0] and picks[1] > picks[2]
 
 

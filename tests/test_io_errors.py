@@ -23,8 +23,10 @@ def _one_line(capsys) -> str:
 
 
 def test_a_missing_or_unreadable_config_file(tmp_path, capsys):
-    assert main(["run", "--config", str(tmp_path / "missing.toml"), "--out",
-                 str(tmp_path / "r.h5")]) == 2
+    assert (
+        main(["run", "--config", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "r.h5")])
+        == 2
+    )
     line = _one_line(capsys)
     assert "config file" in line and "missing.toml does not exist" in line
     assert main(["run", "--config", str(tmp_path), "--out", str(tmp_path / "r.h5")]) == 2

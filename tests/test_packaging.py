@@ -1,5 +1,6 @@
 """The distribution is installed as one ``mcepm`` package (its API in ``api/``) assembled from the root
 folders."""
+
 from __future__ import annotations
 
 import importlib
@@ -16,8 +17,17 @@ def test_no_mcepm_folder_at_the_root_shadows_the_installed_package():
     assert not (ROOT / "mcepm").exists()
 
 
-@pytest.mark.parametrize("name", ["mcepm.theory", "mcepm.sim", "mcepm.validation", "mcepm.cli",
-                                  "mcepm.paper_figs", "mcepm.sweep"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "mcepm.theory",
+        "mcepm.sim",
+        "mcepm.validation",
+        "mcepm.cli",
+        "mcepm.paper_figs",
+        "mcepm.sweep",
+    ],
+)
 def test_subpackages_import_from_the_installed_distribution(name):
     module = importlib.import_module(name)
     assert module.__name__ == name
@@ -26,7 +36,6 @@ def test_subpackages_import_from_the_installed_distribution(name):
 def test_installed_version_matches_pyproject():
     declared = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
     assert distribution("mcepm").version == declared
-
 
 
 def test_the_register_of_known_deviations_ships_with_the_package():
@@ -52,8 +61,11 @@ def test_a_built_copy_records_the_commit_it_was_built_from(tmp_path):
     commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, text=True, capture_output=True)
     if commit.returncode != 0:
         pytest.skip("not a git checkout")
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps",
-                    "-q", "-w", str(tmp_path), str(ROOT)], check=True, capture_output=True)
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path), str(ROOT)],
+        check=True,
+        capture_output=True,
+    )
     (wheel,) = tmp_path.glob("mcepm-*.whl")
     with zipfile.ZipFile(wheel) as archive:
         recorded = archive.read("mcepm/common/build_revision.txt").decode().strip()

@@ -3,6 +3,7 @@
 Checks that ``make`` produces every PDF/PNG, non-empty and carrying provenance, a complete
 ``summary.json``, and that re-plotting reuses the cache (no new simulation).
 """
+
 from __future__ import annotations
 
 import json
@@ -13,22 +14,49 @@ from PIL import Image
 from mcepm.paper_figs import data, fig2_mohr_coulomb, fig8_angles_vs_friction, make
 from mcepm.sim.runner import parameters_hash
 
-FIGURE_NAMES = ("fig1_far_fields", "fig2_mohr_coulomb", "fig3_stress_strain", "fig4_structure_maps",
-                "fig5_theta_sh", "fig6_envelope", "fig7_two_time", "fig8_angles_vs_friction")
+FIGURE_NAMES = (
+    "fig1_far_fields",
+    "fig2_mohr_coulomb",
+    "fig3_stress_strain",
+    "fig4_structure_maps",
+    "fig5_theta_sh",
+    "fig6_envelope",
+    "fig7_two_time",
+    "fig8_angles_vs_friction",
+)
 FIGURE_KEYS = ["fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig8"]
-KEY_NUMBERS = ("sigma_y_over_c", "eps_y", "peak_strain_over_eps_y_mean", "residual_stress_over_c_p8_mean",
-               "phi_r_deg", "c_r_over_c", "theta_mc_deg", "theta_max_theory_deg", "theta_sh_theory_deg",
-               "sigma_r_over_c_by_p", "sigma_y_over_c_by_p", "theta_sh_beta0_by_strain_deg",
-               "theta_sh_late_deg", "theta_sh_late_ci90_deg", "theta_sh_by_strain_deg",
-               "theta_max_far_field_deg", "theta_max_far_field_ci90_deg", "theta_max_far_field_gauss_deg",
-               "theta_max_paper_estimator_deg", "theta_max_first_generation_deg", "angles_vs_phi_deg")
+KEY_NUMBERS = (
+    "sigma_y_over_c",
+    "eps_y",
+    "peak_strain_over_eps_y_mean",
+    "residual_stress_over_c_p8_mean",
+    "phi_r_deg",
+    "c_r_over_c",
+    "theta_mc_deg",
+    "theta_max_theory_deg",
+    "theta_sh_theory_deg",
+    "sigma_r_over_c_by_p",
+    "sigma_y_over_c_by_p",
+    "theta_sh_beta0_by_strain_deg",
+    "theta_sh_late_deg",
+    "theta_sh_late_ci90_deg",
+    "theta_sh_by_strain_deg",
+    "theta_max_far_field_deg",
+    "theta_max_far_field_ci90_deg",
+    "theta_max_far_field_gauss_deg",
+    "theta_max_paper_estimator_deg",
+    "theta_max_first_generation_deg",
+    "angles_vs_phi_deg",
+)
 
 
 @pytest.fixture(scope="module")
 def pipeline(tmp_path_factory):
     root = tmp_path_factory.mktemp("figures")
     out, cache = root / "out", root / "cache"
-    figures = make.main(["--preset", "tiny", "--out", str(out), "--cache", str(cache), "--workers", "1"])
+    figures = make.main(
+        ["--preset", "tiny", "--out", str(out), "--cache", str(cache), "--workers", "1"]
+    )
     return out, cache, figures
 
 
@@ -58,8 +86,9 @@ def test_summary_holds_the_key_numbers(pipeline):
     assert 0.0 < numbers["phi_r_deg"] < 90.0
     fig3 = summary["figures"]["fig3"]["numbers"]
     assert fig3["n_samples"] == 1 and set(fig3["active_sites"]) == {"1.25", "1.6", "2.5", "3.7"}
-    assert summary["key_numbers"]["eps_y"] == pytest.approx(summary["key_numbers"]["sigma_y_over_c"] / 2.0,
-                                                             abs=1e-3)
+    assert summary["key_numbers"]["eps_y"] == pytest.approx(
+        summary["key_numbers"]["sigma_y_over_c"] / 2.0, abs=1e-3
+    )
     for entry in summary["figures"].values():
         assert all(str(out) in f for f in entry["files"])
     fig4 = summary["figures"]["fig4"]["numbers"]
@@ -70,11 +99,19 @@ def test_summary_holds_the_key_numbers(pipeline):
     fig7 = summary["figures"]["fig7"]["numbers"]
     assert "theta_max_phi65" in fig7["estimators"] and fig7["window_over_eps_y"] == [0.25, 1.0]
     fig8 = summary["figures"]["fig8"]["numbers"]
-    assert set(fig8["points"]) == {"theta_max_phi65", "theta_max_phi30", "theta_max_phi0",
-                                   "theta_max_phi65_dilatancy0.2", "theta_sh_phi65",
-                                   "theta_sh_phi65_dilatancy0.2", "theta_sh_phi30"}
+    assert set(fig8["points"]) == {
+        "theta_max_phi65",
+        "theta_max_phi30",
+        "theta_max_phi0",
+        "theta_max_phi65_dilatancy0.2",
+        "theta_sh_phi65",
+        "theta_sh_phi65_dilatancy0.2",
+        "theta_sh_phi30",
+    }
     assert fig8["points"]["theta_sh_phi65"]["theory_deg"] == pytest.approx(58.473, abs=1e-3)
-    assert fig8["points"]["theta_max_phi65_dilatancy0.2"]["theory_deg"] == pytest.approx(53.028, abs=1e-3)
+    assert fig8["points"]["theta_max_phi65_dilatancy0.2"]["theory_deg"] == pytest.approx(
+        53.028, abs=1e-3
+    )
 
 
 def test_replotting_reuses_the_cache_and_keeps_other_entries(pipeline):
@@ -100,11 +137,17 @@ def test_the_angle_figures_use_the_validation_suites_runs(pipeline):
 def test_a_script_runs_alone_from_the_cache(pipeline, tmp_path):
     _, cache, _ = pipeline
     runs_before = sorted(p.name for p in cache.glob("run-*.h5"))
-    written = fig2_mohr_coulomb.main(["--preset", "tiny", "--out", str(tmp_path), "--cache", str(cache)])
+    written = fig2_mohr_coulomb.main(
+        ["--preset", "tiny", "--out", str(tmp_path), "--cache", str(cache)]
+    )
     assert sorted(p.name for p in written) == ["fig2_mohr_coulomb.pdf", "fig2_mohr_coulomb.png"]
-    written = fig8_angles_vs_friction.main(["--preset", "tiny", "--out", str(tmp_path), "--cache",
-                                            str(cache)])
-    assert sorted(p.name for p in written) == ["fig8_angles_vs_friction.pdf", "fig8_angles_vs_friction.png"]
+    written = fig8_angles_vs_friction.main(
+        ["--preset", "tiny", "--out", str(tmp_path), "--cache", str(cache)]
+    )
+    assert sorted(p.name for p in written) == [
+        "fig8_angles_vs_friction.pdf",
+        "fig8_angles_vs_friction.png",
+    ]
     assert all(p.stat().st_size > 5_000 for p in written)
     assert sorted(p.name for p in cache.glob("run-*.h5")) == runs_before
 
@@ -112,8 +155,20 @@ def test_a_script_runs_alone_from_the_cache(pipeline, tmp_path):
 def test_fig9_is_opt_in_and_draws_the_biaxial_test(pipeline):
     out, cache, figures = pipeline
     assert "fig9" not in figures and not (out / "fig9_biaxial.png").exists()
-    result = make.main(["--preset", "tiny", "--out", str(out), "--cache", str(cache),
-                        "--workers", "1", "--only", "fig9"])
+    result = make.main(
+        [
+            "--preset",
+            "tiny",
+            "--out",
+            str(out),
+            "--cache",
+            str(cache),
+            "--workers",
+            "1",
+            "--only",
+            "fig9",
+        ]
+    )
     numbers = result["fig9"]["numbers"]
     assert (out / "fig9_biaxial.png").is_file() and (out / "fig9_biaxial.pdf").is_file()
     assert numbers["theta_sh_theory_deg"] == pytest.approx(58.47, abs=0.01)
@@ -134,10 +189,18 @@ def test_fig8_panel_c_reads_the_shipped_study_tables():
     # the panel draws the studies' own readings, not numbers of its own
     paths = [s["path"] for s in periodic["sizes"]]
     assert study_report(paths, periodic["theory"])["inverse_n"] == periodic["inverse_n"]
-    assert biaxial_size_report([s["path"] for s in biaxial["sizes"]],
-                               biaxial["theory"])["verdict"] == biaxial["verdict"]
-    reduced = {"points": [], "others": {}, "bands": {}, "suite_preset": "tiny", "mesh_n": 10,
-               "finite_size": finite}
+    assert (
+        biaxial_size_report([s["path"] for s in biaxial["sizes"]], biaxial["theory"])["verdict"]
+        == biaxial["verdict"]
+    )
+    reduced = {
+        "points": [],
+        "others": {},
+        "bands": {},
+        "suite_preset": "tiny",
+        "mesh_n": 10,
+        "finite_size": finite,
+    }
     summary = fig8_angles_vs_friction.numbers(reduced)["finite_size_theta_sh"]
     assert set(summary["biaxial"]["sizes"]) == {s["n"] for s in biaxial["sizes"]}
     import matplotlib.pyplot as plt

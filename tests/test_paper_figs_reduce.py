@@ -1,4 +1,5 @@
 """Data reductions and sample definitions of the paper figures, on synthetic records (no simulation)."""
+
 from __future__ import annotations
 
 import math
@@ -43,10 +44,13 @@ def test_yield_rows_pick_the_last_row_of_the_start_substep():
 
 def test_active_sites_are_the_unique_starts_in_a_half_open_window():
     run = SimpleNamespace(
-        records={"start_strain": np.array([0.9, 1.0, 1.0, 1.05, 1.1, 2.0]),
-                 "start_element": np.array([5, 2, 2, 4, 3, 1]),
-                 "start_tension": np.array([0, 0, 1, 0, 0, 0], dtype=bool)},
-        mesh={"areas": np.ones(6)})
+        records={
+            "start_strain": np.array([0.9, 1.0, 1.0, 1.05, 1.1, 2.0]),
+            "start_element": np.array([5, 2, 2, 4, 3, 1]),
+            "start_tension": np.array([0, 0, 1, 0, 0, 0], dtype=bool),
+        },
+        mesh={"areas": np.ones(6)},
+    )
     assert reduce.active_sites(run, 1.0, 0.1).tolist() == [2, 4, 5]  # 1.1 is outside [0.9, 1.1)
     assert reduce.active_sites(run, 2.0, 0.01).tolist() == [1]
     with pytest.raises(ValueError):
@@ -57,7 +61,9 @@ def _synthetic_run(pressure, seed, phi_r_deg=40.0, c_r=0.5, noise=0.0):
     """Elastic rise (2 mu eps), a peak 10% above the residual, a linear drop, then a plateau at
     ``p sin(phi_r) + c_r cos(phi_r)`` (plus a small deterministic zig-zag)."""
     parameters = RunParameters().replace(loading__pressure=pressure, seed=seed, mesh__n=8)
-    residual = pressure * math.sin(math.radians(phi_r_deg)) + c_r * math.cos(math.radians(phi_r_deg))
+    residual = pressure * math.sin(math.radians(phi_r_deg)) + c_r * math.cos(
+        math.radians(phi_r_deg)
+    )
     peak = 1.1 * residual
     eps_peak = peak / 2.0
     strain = np.array([0.0, eps_peak, eps_peak, 2 * eps_peak, 4 * eps_peak])
@@ -75,14 +81,19 @@ def test_fig6_reduction_recovers_a_known_envelope():
     assert reduced["fit"].phi_r_deg == pytest.approx(40.0, abs=1e-9)
     assert reduced["fit"].c_r == pytest.approx(0.5, abs=1e-9)
     for group in reduced["groups"]:
-        expected = group["pressure"] * math.sin(math.radians(40.0)) + 0.5 * math.cos(math.radians(40.0))
-        assert np.allclose(group["sigma_r"], expected) and np.allclose(group["p_r"], group["pressure"])
+        expected = group["pressure"] * math.sin(math.radians(40.0)) + 0.5 * math.cos(
+            math.radians(40.0)
+        )
+        assert np.allclose(group["sigma_r"], expected) and np.allclose(
+            group["p_r"], group["pressure"]
+        )
         assert group["sigma_y"] == pytest.approx(1.1 * expected)
         assert np.allclose(group["mark_values"], expected)  # the symbols sit on the plateau
     numbers = fig6_envelope.numbers(reduced)
     assert numbers["theta_mc_deg"] == pytest.approx(65.0)
     assert numbers["peak_fit_phi_deg"] == pytest.approx(
-        math.degrees(math.asin(1.1 * math.sin(math.radians(40.0)))), abs=1e-3)
+        math.degrees(math.asin(1.1 * math.sin(math.radians(40.0)))), abs=1e-3
+    )
 
 
 def test_sample_sets_follow_the_paper_counts_and_share_runs():
@@ -95,7 +106,9 @@ def test_sample_sets_follow_the_paper_counts_and_share_runs():
     old_figures = ("fig2", "fig3", "fig6")
     assert len(data.required_runs("paper", old_figures)) == 64 + 1  # + the quick-size Fig. 2 run
     quick = data.required_runs("quick", old_figures)
-    assert len(quick) == 12 and all(p.mesh.n == 32 for p in quick)  # Fig. 2 selection = Fig. 3 seed 0
+    assert len(quick) == 12 and all(
+        p.mesh.n == 32 for p in quick
+    )  # Fig. 2 selection = Fig. 3 seed 0
     probe = data.fig2_probe_parameters("quick", (5,))
     assert probe.output.probe_elements == (5,)
     assert probe.replace(output__probe_elements=()) == data.fig2_selection_parameters("quick")
@@ -118,15 +131,18 @@ def test_correlation_figure_runs_share_the_figure_and_suite_runs():
     fig5 = data.fig5_parameters("quick")
     assert [p.loading.beta_deg for p in fig5] == [0.0, 0.0, 15.0, 15.0, 30.0, 30.0]
     assert [p.seed for p in fig5] == list(range(6))  # beta-major, as the suite numbers its seeds
-    assert all(p.loading.strain_max == data.fig3_parameters("quick")[0].loading.strain_max for p in fig5)
+    assert all(
+        p.loading.strain_max == data.fig3_parameters("quick")[0].loading.strain_max for p in fig5
+    )
     fig3_hashes = [parameters_hash(p) for p in data.fig3_parameters("quick")]
     assert [parameters_hash(p) for p in fig5[:2]] == fig3_hashes[:2]  # beta = 0 runs are Fig. 3's
     assert [parameters_hash(p) for p in data.fig4_parameters("quick")] == fig3_hashes
     assert len(data.fig4_parameters("paper")) == 16  # the paper's sample count
     # Figs. 7 and 8 use exactly the validation suite's quick runs (the same cache files)
     suite = plan_runs(PRESETS["quick"], list(data.ANGLE_FAMILIES))
-    assert [parameters_hash(s.parameters) for s in data.suite_specs("quick")] == \
-        [parameters_hash(s.parameters) for s in suite]
+    assert [parameters_hash(s.parameters) for s in data.suite_specs("quick")] == [
+        parameters_hash(s.parameters) for s in suite
+    ]
     assert len(suite) == 50 and quick.fig5_samples == 2  # 4 x 8 pre-peak + 3 x 6 post-peak
     assert len(data.required_runs("quick")) == 12 + 4 + 50  # 4 new Fig. 5 runs at beta = 15, 30
     assert {s.group for s in data.suite_specs("quick", ("prepeak:phi65",))} == {"prepeak:phi65"}
@@ -200,13 +216,16 @@ def test_fit_curves_reproduce_the_validation_fits():
     truth = reduce.wrapped_gaussians(theta, 0.3, [(1.0, 60.0, 9.0), (1.0, 120.0, 9.0)])
     fit = fit_two_peaks(theta, truth)
     assert fit.theta_sh_deg == pytest.approx(60.0, abs=1e-4)
-    assert np.allclose(reduce.wrapped_gaussians(theta, fit.background, (fit.lower, fit.upper)), truth,
-                       atol=1e-6)
-    single = fit_single_peak(theta, reduce.wrapped_gaussians(theta, 0.0, [(2.0, 170.0, 12.0)]),
-                             window_deg=(90.0, 270.0))
+    assert np.allclose(
+        reduce.wrapped_gaussians(theta, fit.background, (fit.lower, fit.upper)), truth, atol=1e-6
+    )
+    single = fit_single_peak(
+        theta, reduce.wrapped_gaussians(theta, 0.0, [(2.0, 170.0, 12.0)]), window_deg=(90.0, 270.0)
+    )
     # a peak near 180 wraps onto 0: the image sum carries it over
     assert reduce.wrapped_gaussians([5.0], 0.0, [single.peak])[0] == pytest.approx(
-        2.0 * math.exp(-0.5 * (15.0 / 12.0) ** 2), rel=1e-4)
+        2.0 * math.exp(-0.5 * (15.0 / 12.0) ** 2), rel=1e-4
+    )
     t = np.radians(theta)
     values = 0.1 - np.cos(4 * t) - 0.9 * np.cos(2 * t) + 0.05 * np.sin(2 * t) + 0.02 * np.sin(4 * t)
     harmonic = harmonic_fit(t, values, 2)
@@ -225,10 +244,14 @@ def _synthetic_analyses(betas, n=64, noise=0.0):
         values, x, y = _lobe_map(n, (1.0, 1.0), beta, noise=noise, seed=k)
         connected = CorrelationMap(values=values, x=x, y=y, n_samples=10)
         raw = CorrelationMap(values=values + 1.0, x=x, y=y, n_samples=10)
-        out.append(SimpleNamespace(
-            beta_deg=beta, c_maps={key: {"raw": raw, "connected": connected}},
-            c_counts={key[0]: (10, 10, 1000, 10_000)},
-            geometry=SimpleNamespace(h=1.0 / 32, box=(1.0, 1.0))))
+        out.append(
+            SimpleNamespace(
+                beta_deg=beta,
+                c_maps={key: {"raw": raw, "connected": connected}},
+                c_counts={key[0]: (10, 10, 1000, 10_000)},
+                geometry=SimpleNamespace(h=1.0 / 32, box=(1.0, 1.0)),
+            )
+        )
     return key, out
 
 
@@ -241,16 +264,23 @@ def test_c_profile_and_harmonic_fit_match_the_theta_max_estimators():
     rng = np.random.default_rng(0)
     h, l_min = 1.0 / 32, 1.0
     far = (settings.far_r_min_h * h, settings.far_r_max_l * l_min)
-    harmonic = reduce.pooled_harmonic_fit(analyses, key, "connected", *far,
-                                          radial_power=settings.far_radial_power, kmax=settings.kmax)
-    expected = theta_max_measurement(analyses, rng, settings=settings, estimator="far_field", n_boot=0)
+    harmonic = reduce.pooled_harmonic_fit(
+        analyses, key, "connected", *far, radial_power=settings.far_radial_power, kmax=settings.kmax
+    )
+    expected = theta_max_measurement(
+        analyses, rng, settings=settings, estimator="far_field", n_boot=0
+    )
     assert harmonic.theta_sym_deg == pytest.approx(expected.estimate, abs=1e-9)
-    theta, profile, per_beta = reduce.c_profile(analyses, key, "connected", *far,
-                                                radial_power=settings.far_radial_power)
+    theta, profile, per_beta = reduce.c_profile(
+        analyses, key, "connected", *far, radial_power=settings.far_radial_power
+    )
     assert sorted(per_beta) == [0.0, 15.0, 30.0] and theta.size == settings.c_bins
-    gauss = theta_max_measurement(analyses, rng, settings=settings, estimator="far_field_gauss", n_boot=0)
+    gauss = theta_max_measurement(
+        analyses, rng, settings=settings, estimator="far_field_gauss", n_boot=0
+    )
     assert fit_single_peak(theta, profile, window_deg=(0.0, 90.0)).peak.center_deg == pytest.approx(
-        gauss.estimate, abs=1e-9)
+        gauss.estimate, abs=1e-9
+    )
     paper = (settings.paper_r_min_h * h, settings.paper_r_max_l * l_min)
     theta, profile, _ = reduce.c_profile(analyses, key, "raw", *paper, radial_power=0.0)
     estimate = theta_max_measurement(analyses, rng, settings=settings, estimator="paper", n_boot=0)
@@ -258,7 +288,9 @@ def test_c_profile_and_harmonic_fit_match_the_theta_max_estimators():
         ours = fit_single_peak(theta, profile, window_deg=(0.0, 90.0)).peak.center_deg
     except ValueError:
         ours = None
-    assert (ours is None and estimate.estimate is None) or ours == pytest.approx(estimate.estimate, abs=1e-9)
+    assert (ours is None and estimate.estimate is None) or ours == pytest.approx(
+        estimate.estimate, abs=1e-9
+    )
     with pytest.raises(ValueError):
         reduce.c_profile(analyses, ((0.0, 0.5), 0), "raw", *paper)
 

@@ -47,8 +47,9 @@ def test_rectangle_mesh_is_reproducible_from_the_generator():
 def test_pure_confinement_is_the_uniform_stress_minus_p_identity(platens):
     model = build_model(_biaxial(loading__pressure=6.0, loading__platens=platens))
     stress = model.exact_stress(0.0, np.zeros((3, model.n_el)))
-    np.testing.assert_allclose(stress, np.array([[-6.0], [-6.0], [0.0]]) + 0 * stress,
-                               rtol=0, atol=1e-13)
+    np.testing.assert_allclose(
+        stress, np.array([[-6.0], [-6.0], [0.0]]) + 0 * stress, rtol=0, atol=1e-13
+    )
 
 
 def test_frictionless_uniaxial_response_is_plane_strain_hooke():
@@ -73,10 +74,15 @@ def test_rough_platens_stiffen_the_sample_within_the_exact_bounds():
     stiffness = {}
     for aspect in (1.0, 3.0):
         model = build_model(_biaxial(loading__platens="rough", mesh__aspect=aspect))
-        stress = model.exact_stress(1.0, np.zeros((3, model.n_el))) \
-            - model.exact_stress(0.0, np.zeros((3, model.n_el)))
-        stiffness[aspect] = model.biaxial_record(stress + np.array([[-8.0], [-8.0], [0.0]]),
-                                                 np.zeros((3, model.n_el)))[1] - 8.0
+        stress = model.exact_stress(1.0, np.zeros((3, model.n_el))) - model.exact_stress(
+            0.0, np.zeros((3, model.n_el))
+        )
+        stiffness[aspect] = (
+            model.biaxial_record(
+                stress + np.array([[-8.0], [-8.0], [0.0]]), np.zeros((3, model.n_el))
+            )[1]
+            - 8.0
+        )
     young = boundary.plane_strain_young(moduli)
     assert young < stiffness[3.0] < stiffness[1.0] < moduli.lam + 2.0 * moduli.mu
 
@@ -115,8 +121,13 @@ def test_single_element_field_in_a_large_sample_matches_the_exact_far_field():
     from mcepm.theory import eshelby_far_field
     from mcepm.validation.far_field import ring_amplitudes
 
-    parameters = _biaxial(n=120, mesh__lx=3.0, mesh__smoothing_sweeps=6, loading__pressure=0.0,
-                          dynamics__cache_megabytes=0.0)
+    parameters = _biaxial(
+        n=120,
+        mesh__lx=3.0,
+        mesh__smoothing_sweeps=6,
+        loading__pressure=0.0,
+        dynamics__cache_megabytes=0.0,
+    )
     model = build_model(parameters)
     centroids = model.mesh.centroids()
     centre = model.mesh.box / 2
@@ -129,25 +140,41 @@ def test_single_element_field_in_a_large_sample_matches_the_exact_far_field():
     offset = centroids - centroids[source]
     radius_h = np.hypot(*offset.T) / model.mesh.h
     sampled = (radius_h >= 8.0) & (radius_h < 20.0)
-    theory = np.asarray(eshelby_far_field(offset[sampled, 0], offset[sampled, 1], mu=1.0, K=2.0,
-                                          area=float(model.areas[source])))
-    amplitudes = ring_amplitudes(measured[:, sampled], theory, radius_h[sampled],
-                                 (8.0, 12.0, 16.0), 4.0)
+    theory = np.asarray(
+        eshelby_far_field(
+            offset[sampled, 0], offset[sampled, 1], mu=1.0, K=2.0, area=float(model.areas[source])
+        )
+    )
+    amplitudes = ring_amplitudes(
+        measured[:, sampled], theory, radius_h[sampled], (8.0, 12.0, 16.0), 4.0
+    )
     for component in ("pressure", "shear"):
         assert np.all(np.abs(amplitudes[component] - 1.0) < 0.03), (component, amplitudes)
 
 
-@pytest.mark.parametrize("changes, fragment", [
-    ({"mesh__geometry": "box"}, "mesh.geometry must be one of"),
-    ({"mesh__geometry": "biaxial", "mesh__aspect": 0.0}, "mesh.aspect must lie in (0, inf]"),
-    ({"mesh__geometry": "biaxial", "mesh__aspect": -1.0}, "mesh.aspect must lie in (0, inf]"),
-    ({"mesh__aspect": 2.0}, "mesh.aspect is the biaxial sample's H/W"),
-    ({"mesh__geometry": "biaxial", "mesh__ly": 2.0}, "mesh.ly is the periodic cell's height"),
-    ({"loading__platens": "rough"}, "loading.platens applies to mesh.geometry = 'biaxial' only"),
-    ({"mesh__geometry": "biaxial", "loading__platens": "glued"}, "loading.platens must be one of"),
-    ({"mesh__geometry": "biaxial", "loading__beta_deg": 15.0}, "loading.beta_deg must be 0"),
-    ({"mesh__geometry": "biaxial", "loading__pressure": -1.0}, "loading.pressure must lie in [0"),
-])
+@pytest.mark.parametrize(
+    "changes, fragment",
+    [
+        ({"mesh__geometry": "box"}, "mesh.geometry must be one of"),
+        ({"mesh__geometry": "biaxial", "mesh__aspect": 0.0}, "mesh.aspect must lie in (0, inf]"),
+        ({"mesh__geometry": "biaxial", "mesh__aspect": -1.0}, "mesh.aspect must lie in (0, inf]"),
+        ({"mesh__aspect": 2.0}, "mesh.aspect is the biaxial sample's H/W"),
+        ({"mesh__geometry": "biaxial", "mesh__ly": 2.0}, "mesh.ly is the periodic cell's height"),
+        (
+            {"loading__platens": "rough"},
+            "loading.platens applies to mesh.geometry = 'biaxial' only",
+        ),
+        (
+            {"mesh__geometry": "biaxial", "loading__platens": "glued"},
+            "loading.platens must be one of",
+        ),
+        ({"mesh__geometry": "biaxial", "loading__beta_deg": 15.0}, "loading.beta_deg must be 0"),
+        (
+            {"mesh__geometry": "biaxial", "loading__pressure": -1.0},
+            "loading.pressure must lie in [0",
+        ),
+    ],
+)
 def test_every_invalid_geometry_value_is_one_clear_error(changes, fragment):
     with pytest.raises(ValueError) as error:
         RunParameters().replace(**changes)
@@ -163,7 +190,8 @@ def test_a_periodic_run_keeps_its_cache_key():
     assert _result_defining(_biaxial())["mesh"]["geometry"] == "biaxial"
     # an unset aspect or platen mode and its explicit default are one run
     assert _result_defining(_biaxial()) == _result_defining(
-        _biaxial(mesh__aspect=2.0, loading__platens="frictionless"))
+        _biaxial(mesh__aspect=2.0, loading__platens="frictionless")
+    )
     assert _result_defining(_biaxial()) != _result_defining(_biaxial(loading__platens="rough"))
     assert math.isfinite(RunParameters().mesh.height)
 
@@ -171,7 +199,8 @@ def test_a_periodic_run_keeps_its_cache_key():
 # --- whole runs: the one driver, records, run files, resume, export, CLI -------------------------
 
 RUN = _biaxial(n=10, mesh__smoothing_sweeps=5, loading__strain_max=40.0, seed=2).replace(
-    output__snapshot_strains=(20.0,), dynamics__resolve_interval=41)
+    output__snapshot_strains=(20.0,), dynamics__resolve_interval=41
+)
 
 
 @pytest.fixture(scope="module")
@@ -194,10 +223,12 @@ def test_run_records_the_biaxial_test(biaxial_run):
     # sigma_3 is the membrane's p by equilibrium (float32 column sums between exact re-solves)
     np.testing.assert_allclose(records["sigma_3"], 8.0, rtol=1e-6)
     # q and s of the recorded (sigma, p) columns are the principal stresses' half sum/difference
-    np.testing.assert_allclose(records["sigma"], 0.5 * (records["sigma_1"] - records["sigma_3"]),
-                               atol=1e-9)
-    np.testing.assert_allclose(records["p"], 0.5 * (records["sigma_1"] + records["sigma_3"]),
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        records["sigma"], 0.5 * (records["sigma_1"] - records["sigma_3"]), atol=1e-9
+    )
+    np.testing.assert_allclose(
+        records["p"], 0.5 * (records["sigma_1"] + records["sigma_3"]), atol=1e-9
+    )
     # isochoric plastic flow: the area change is the elastic one, -(s - p) / K
     np.testing.assert_allclose(records["eps_v"], -(records["p"] - 8.0) / 2.0, atol=1e-8)
     assert records["event_element"].size > 0 and records["sigma"].max() > 8.0
@@ -255,8 +286,27 @@ def test_cli_runs_a_biaxial_sample(tmp_path, capsys):
     from mcepm.sim.output import read_run
 
     out = tmp_path / "b.h5"
-    assert main(["run", "--geometry", "biaxial", "--aspect", "1.5", "--platens", "rough",
-                 "--n", "8", "--strain-max", "5", "--out", str(out), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--geometry",
+                "biaxial",
+                "--aspect",
+                "1.5",
+                "--platens",
+                "rough",
+                "--n",
+                "8",
+                "--strain-max",
+                "5",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     parameters = read_run(out).parameters
     assert parameters.mesh.geometry == "biaxial" and parameters.mesh.aspect == 1.5
     assert parameters.loading.platens == "rough"

@@ -1,4 +1,5 @@
 """Periodic P1 elasticity: exact solutions, assembly cross-checks, backends, Eshelby far field."""
+
 import math
 
 import numpy as np
@@ -42,6 +43,7 @@ def _hooke(moduli, strain):
 
 # --- constitutive conventions -------------------------------------------------------------------
 
+
 def test_moduli_defaults_and_derived_values():
     assert (MODULI.mu, MODULI.K, MODULI.lam) == (1.0, 2.0, 1.0)
     assert MODULI.poisson_ratio == pytest.approx(1.0 / 3.0)
@@ -59,15 +61,23 @@ def test_voigt_and_stress_invariant_conventions():
     assert (p, sigma, sigma_xy) == (2.0, -1.0, 0.5)
 
 
-@pytest.mark.parametrize("kwargs, name", [(dict(mu=0.0), "mu"), (dict(mu=-1.0), "mu"),
-                                          (dict(K=0.0), "K"), (dict(K=float("nan")), "K"),
-                                          (dict(mu="1"), "mu")])
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        (dict(mu=0.0), "mu"),
+        (dict(mu=-1.0), "mu"),
+        (dict(K=0.0), "K"),
+        (dict(K=float("nan")), "K"),
+        (dict(mu="1"), "mu"),
+    ],
+)
 def test_invalid_moduli_raise_value_error_naming_them(kwargs, name):
     with pytest.raises(ValueError, match=name):
         ElasticModuli(**kwargs)
 
 
 # --- assembly -------------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("n, lx, moduli", [(16, 1.0, MODULI), (20, 1.4, ElasticModuli(1.3, 3.1))])
 def test_scikit_fem_stiffness_equals_numpy_stiffness(n, lx, moduli):
@@ -122,6 +132,7 @@ def test_affine_displacement_is_not_a_periodic_fluctuation(problem):
 
 # --- exact solutions ------------------------------------------------------------------------------
 
+
 def test_patch_test_uniform_macroscopic_strain(problem):
     eps_eig = np.zeros((problem.mesh.n_el, 2, 2))
     u, stress = problem.equilibrium_state(MACRO_STRAIN, eps_eig)
@@ -154,8 +165,9 @@ def test_area_weighted_mean_stress_is_exact(problem):
     area = problem.areas.sum()
     mean_eigen = np.tensordot(problem.areas, eps_eig, axes=1) / area
     expected = _hooke(problem.moduli, strain_to_voigt(MACRO_STRAIN - mean_eigen))
-    assert np.allclose(stress @ problem.areas / area, expected, rtol=0,
-                       atol=1e-12 * np.abs(expected).max())
+    assert np.allclose(
+        stress @ problem.areas / area, expected, rtol=0, atol=1e-12 * np.abs(expected).max()
+    )
 
 
 def test_equilibrium_state_matches_separate_calls(problem):
@@ -167,6 +179,7 @@ def test_equilibrium_state_matches_separate_calls(problem):
 
 
 # --- backends -------------------------------------------------------------------------------
+
 
 def test_auto_backend_resolves_to_an_available_one():
     assert resolve_backend("auto") == ("cholespy" if cholespy_available() else "scipy")
@@ -198,6 +211,7 @@ def test_factorization_solves_multiple_right_hand_sides(problem, backend):
 
 
 # --- input validation -----------------------------------------------------------------------
+
 
 def test_invalid_problem_inputs_raise_value_error_naming_them(problem):
     n_el, n_dofs = problem.mesh.n_el, problem.n_dofs
@@ -260,16 +274,25 @@ def test_single_element_eigenstrain_matches_exact_eshelby_far_field(problem_80, 
     centroids = mesh.centroids()
     source = int(np.argmin(np.linalg.norm(centroids - 0.5 * mesh.box, axis=1)))
     eps_eig = np.zeros((mesh.n_el, 2, 2))
-    eps_eig[source] = [[math.cos(2 * psi), math.sin(2 * psi)],
-                       [math.sin(2 * psi), -math.cos(2 * psi)]]
+    eps_eig[source] = [
+        [math.cos(2 * psi), math.sin(2 * psi)],
+        [math.sin(2 * psi), -math.cos(2 * psi)],
+    ]
     _, stress = problem_80.equilibrium_state(np.zeros((2, 2)), eps_eig)
     offset = centroids - centroids[source]
     offset -= np.round(offset / mesh.box) * mesh.box
     radius_h = np.hypot(offset[:, 0], offset[:, 1]) / mesh.h
     sampled = (radius_h >= RING_EDGES_H[0]) & (radius_h < RING_EDGES_H[-1])
     measured = np.array(pressure_and_shear(stress[:, sampled]))
-    theory = periodic_far_field(offset[sampled, 0], offset[sampled, 1], mesh.box, mu=MODULI.mu,
-                                K=MODULI.K, area=problem_80.areas[source], psi=psi,
-                                images=IMAGE_RANGE)
+    theory = periodic_far_field(
+        offset[sampled, 0],
+        offset[sampled, 1],
+        mesh.box,
+        mu=MODULI.mu,
+        K=MODULI.K,
+        area=problem_80.areas[source],
+        psi=psi,
+        images=IMAGE_RANGE,
+    )
     amplitudes = _ring_amplitudes(measured, theory, radius_h[sampled])
     assert np.all(np.abs(amplitudes - 1.0) < 0.03), np.round(amplitudes, 4)

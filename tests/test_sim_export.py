@@ -1,4 +1,5 @@
 """Exports for ParaView (VTK/XDMF via meshio) and OVITO (extended XYZ), read back and checked."""
+
 from __future__ import annotations
 
 import meshio
@@ -14,7 +15,8 @@ from mcepm.sim.runner import run_simulation
 @pytest.fixture(scope="module")
 def run_file(tmp_path_factory):
     parameters = RunParameters(mesh=MeshParameters(n=10), seed=1).replace(
-        loading__strain_max=5.0, output__snapshot_strains=(4.0,))
+        loading__strain_max=5.0, output__snapshot_strains=(4.0,)
+    )
     return run_simulation(parameters, tmp_path_factory.mktemp("export") / "run.h5")
 
 
@@ -45,9 +47,12 @@ def test_active_sites_as_extended_xyz(run_file, tmp_path):
     while index < len(lines):
         count = int(lines[index])
         header = lines[index + 1]
-        assert header.startswith('Lattice="1.0 0.0 0.0 0.0 1.0 0.0') and "Properties=species:S:1:pos:R:3" in header
+        assert (
+            header.startswith('Lattice="1.0 0.0 0.0 0.0 1.0 0.0')
+            and "Properties=species:S:1:pos:R:3" in header
+        )
         assert "git_revision=" in header and "strain_low=" in header
-        for site in lines[index + 2:index + 2 + count]:
+        for site in lines[index + 2 : index + 2 + count]:
             x, y = map(float, site.split()[1:3])
             assert 0 <= x < 1 and 0 <= y < 1
         total += count
@@ -57,11 +62,14 @@ def test_active_sites_as_extended_xyz(run_file, tmp_path):
     assert total == run.records["start_element"].size
 
 
-@pytest.mark.parametrize("arguments, fragment", [
-    (["--out", "x.png"], "--out must end in"),
-    (["--out", "x.vtu", "--snapshot", "7"], "--snapshot must be"),
-    (["--out", "x.xyz", "--strain-bin", "0"], "--strain-bin must be > 0"),
-])
+@pytest.mark.parametrize(
+    "arguments, fragment",
+    [
+        (["--out", "x.png"], "--out must end in"),
+        (["--out", "x.vtu", "--snapshot", "7"], "--snapshot must be"),
+        (["--out", "x.xyz", "--strain-bin", "0"], "--strain-bin must be > 0"),
+    ],
+)
 def test_export_rejects_bad_arguments(run_file, tmp_path, capsys, arguments, fragment):
     arguments = [a if not a.startswith("x.") else str(tmp_path / a) for a in arguments]
     assert main(["export", str(run_file), *arguments]) == 2

@@ -2,6 +2,7 @@
 against the direct evaluation of the tapered continuum kernel, the hand-over between the
 finite-element near part and the kernel, the backend's invariants in a run, bit-identical resume,
 and the parameters that select it."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -12,8 +13,7 @@ from hypothesis import strategies as st
 from mcepm.sim import kernels
 from mcepm.sim.constitutive import ElasticModuli
 from mcepm.sim.driver import advance
-from mcepm.sim.far_grid import (TAPER_START, GridFarField, _interpolate_numpy, interpolate,
-                                taper)
+from mcepm.sim.far_grid import TAPER_START, GridFarField, _interpolate_numpy, interpolate, taper
 from mcepm.sim.mesh import build_periodic_mesh
 from mcepm.sim.model import build_model
 from mcepm.sim.output import read_run
@@ -39,8 +39,11 @@ def _direct(kernel, mesh, source, coefficients, radius):
     weight = taper(np.hypot(*separation.T), radius)
     field = np.zeros((kernel.n_modes, 3, mesh.n_el))
     outside = weight > 0
-    field[..., outside] = (weight[outside] * mesh.areas()[source]
-                           * kernel.stress(separation[outside, 0], separation[outside, 1]))
+    field[..., outside] = (
+        weight[outside]
+        * mesh.areas()[source]
+        * kernel.stress(separation[outside, 0], separation[outside, 1])
+    )
     return np.einsum("m,mcj->cj", coefficients, field), np.hypot(*separation.T)
 
 
@@ -67,8 +70,9 @@ def test_the_fft_far_field_matches_the_direct_tapered_kernel(mesh_64):
     h = mesh_64.h
     radius = 8 * h
     grid = GridFarField(kernel, mesh_64.centroids(), mesh_64.areas(), radius=radius, spacing=h)
-    plain = GridFarField(kernel, mesh_64.centroids(), mesh_64.areas(), radius=radius, spacing=h,
-                         compensate=False)
+    plain = GridFarField(
+        kernel, mesh_64.centroids(), mesh_64.areas(), radius=radius, spacing=h, compensate=False
+    )
     assert grid.shape == (64, 64)
     rng = np.random.default_rng(0)
     sources = rng.choice(mesh_64.n_el, 12, replace=False)
@@ -78,18 +82,18 @@ def test_the_fft_far_field_matches_the_direct_tapered_kernel(mesh_64):
     for k, source in enumerate(sources):
         expected, r = _direct(kernel, mesh_64, source, coefficients[:, k], radius)
         total += expected
-        got = grid.stress(sources[k:k + 1], coefficients[:, k:k + 1])
+        got = grid.stress(sources[k : k + 1], coefficients[:, k : k + 1])
         ring = (r >= radius) & (r < 1.25 * radius)
         scale = np.sqrt(np.mean(expected[:, ring] ** 2))
         ring_errors.append(np.sqrt(np.mean((got - expected)[:, ring] ** 2)) / scale)
-        plain_got = plain.stress(sources[k:k + 1], coefficients[:, k:k + 1])
+        plain_got = plain.stress(sources[k : k + 1], coefficients[:, k : k + 1])
         plain_errors.append(np.sqrt(np.mean((plain_got - expected)[:, ring] ** 2)) / scale)
         assert np.abs(got - expected).max() < 0.12 * np.abs(expected).max()
         assert np.abs(got[:, r < 0.3 * radius]).max() < 0.02 * np.abs(expected).max()
     assert np.mean(ring_errors) < 0.02
     assert np.mean(ring_errors) < 0.6 * np.mean(plain_errors)
     together = grid.stress(sources, coefficients)
-    singles = sum(grid.stress(sources[k:k + 1], coefficients[:, k:k + 1]) for k in range(12))
+    singles = sum(grid.stress(sources[k : k + 1], coefficients[:, k : k + 1]) for k in range(12))
     assert np.allclose(together, singles, rtol=0, atol=1e-12 * np.abs(singles).max())
 
 
@@ -135,17 +139,25 @@ def test_near_now_plus_continuum_far_is_the_exact_change_up_to_the_kernel(model_
         separation -= np.round(separation)
         r = np.hypot(*separation.T)
         inner = r < TAPER_START * radius
-        assert np.abs((now + later - expected)[:, inner]).max() \
+        assert (
+            np.abs((now + later - expected)[:, inner]).max()
             < 1e-3 * np.abs(expected[:, inner]).max()
+        )
         areas = model_24.areas
-        assert np.allclose((now + later) @ areas, expected @ areas, rtol=0.05,
-                           atol=0.05 * np.abs(expected @ areas).max())
+        assert np.allclose(
+            (now + later) @ areas,
+            expected @ areas,
+            rtol=0.05,
+            atol=0.05 * np.abs(expected @ areas).max(),
+        )
         ring = (r >= radius) & (r < 1.25 * radius)
         difference = (now + later - expected)[:, ring]
         scale = np.sqrt(np.mean(expected[:, ring] ** 2))
         ring_rms.append(np.sqrt(np.mean(difference**2)) / scale)
-        ring_bias.append(abs(np.mean(np.sum(difference * expected[:, ring], axis=0)))
-                         / np.mean(np.sum(expected[:, ring] ** 2, axis=0)))
+        ring_bias.append(
+            abs(np.mean(np.sum(difference * expected[:, ring], axis=0)))
+            / np.mean(np.sum(expected[:, ring] ** 2, axis=0))
+        )
     assert max(ring_rms) < 0.4
     assert max(ring_bias) < 0.1
 
@@ -173,9 +185,11 @@ def test_a_continuum_far_field_run_flushes_and_stays_close_to_the_exact_field():
 
 def test_resume_with_the_continuum_backend_is_bit_identical(tmp_path):
     base = preset("quick", mesh__n=12, seed=5)
-    parameters = base.replace(loading__strain_max=2.0 * nominal_yield_strain(base.material,
-                                                                             base.loading),
-                              output__checkpoint_seconds=0.01, **CONTINUUM)
+    parameters = base.replace(
+        loading__strain_max=2.0 * nominal_yield_strain(base.material, base.loading),
+        output__checkpoint_seconds=0.01,
+        **CONTINUUM,
+    )
     reference = tmp_path / "reference.h5"
     run_simulation(parameters, reference)
     count = {"n": 0}

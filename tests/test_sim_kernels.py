@@ -1,4 +1,5 @@
 """Compiled kernels, the column store and the in-place run loop: the same bits as the reference."""
+
 from __future__ import annotations
 
 from collections import OrderedDict
@@ -43,9 +44,13 @@ def _fields(rng, n_el=4000):
 def test_sum_columns_is_bit_identical_to_the_numpy_order():
     rng = np.random.default_rng(1)
     m = 3 * 3001  # not a multiple of the block
-    slab = (rng.normal(size=(20, 2, m)) * 10.0 ** rng.integers(-7, 3, size=(20, 2, m))).astype(np.float32)
+    slab = (rng.normal(size=(20, 2, m)) * 10.0 ** rng.integers(-7, 3, size=(20, 2, m))).astype(
+        np.float32
+    )
     slots = rng.permutation(20)[:13].astype(np.int64)
-    coefficients = (rng.normal(size=(2, 13)) * 10.0 ** rng.integers(-9, 0, size=(2, 13))).astype(np.float32)
+    coefficients = (rng.normal(size=(2, 13)) * 10.0 ** rng.integers(-9, 0, size=(2, 13))).astype(
+        np.float32
+    )
     expected = kernels_numpy.sum_columns(slab, slots, coefficients, np.empty(m, np.float32))
     got = kernels_numba.sum_columns(slab, slots, coefficients, np.empty(m, np.float32))
     assert _bits_equal(got, expected)
@@ -61,8 +66,10 @@ def test_shift_stress_and_yield_candidates_are_bit_identical(dtype):
     expected = kernels_numpy.shift_stress(first, change, cohesion, active, SIN_PHI, COS_PHI)
     got = kernels_numba.shift_stress(second, change, cohesion, active, SIN_PHI, COS_PHI)
     assert _bits_equal(second, first) and _bits_equal(got, expected) and expected.size > 10
-    assert _bits_equal(kernels_numba.yield_candidates(stress, cohesion, active, SIN_PHI, COS_PHI),
-                       kernels_numpy.yield_candidates(stress, cohesion, active, SIN_PHI, COS_PHI))
+    assert _bits_equal(
+        kernels_numba.yield_candidates(stress, cohesion, active, SIN_PHI, COS_PHI),
+        kernels_numpy.yield_candidates(stress, cohesion, active, SIN_PHI, COS_PHI),
+    )
 
 
 @needs_numba
@@ -75,14 +82,16 @@ def test_plastic_increment_and_ended_events_are_bit_identical(dilatancy):
     tau_final = rng.random(stress.shape[1]) * 3.0
     tau_yield = tau_final + rng.random(stress.shape[1])
     arguments = (stress, elements, tau_final, 0.7, 2.0, dilatancy)
-    for got, expected in zip(kernels_numba.plastic_increment(*arguments),
-                             kernels_numpy.plastic_increment(*arguments)):
+    for got, expected in zip(
+        kernels_numba.plastic_increment(*arguments), kernels_numpy.plastic_increment(*arguments)
+    ):
         assert _bits_equal(got, expected)
     arguments = (stress, elements, tau_final, tau_yield, 0.01)
     ended = kernels_numpy.ended_events(*arguments)
     assert _bits_equal(kernels_numba.ended_events(*arguments), ended) and 0 < ended.size < 300
-    increment, d_eps_p = kernels_numpy.plastic_increment(stress, elements, tau_final, 0.7, 2.0,
-                                                         dilatancy)
+    increment, d_eps_p = kernels_numpy.plastic_increment(
+        stress, elements, tau_final, 0.7, 2.0, dilatancy
+    )
     fields = [(rng.normal(size=stress.shape), rng.random(stress.shape[1])) for _ in range(2)]
     fields[1] = (fields[0][0].copy(), fields[0][1].copy())
     kernels_numpy.add_increments(*fields[0], elements, increment, d_eps_p)
@@ -97,11 +106,15 @@ def test_strain_to_next_yield_is_bit_identical_including_ties_and_all_active():
     stress[:, 100] = stress[:, 7]
     cohesion[100] = cohesion[7]
     arguments = (0.7, -0.2, SIN_PHI, COS_PHI)
-    assert kernels_numba.strain_to_next_yield(stress, cohesion, active, *arguments) == \
-        kernels_numpy.strain_to_next_yield(stress, cohesion, active, *arguments)
+    assert kernels_numba.strain_to_next_yield(
+        stress, cohesion, active, *arguments
+    ) == kernels_numpy.strain_to_next_yield(stress, cohesion, active, *arguments)
     everyone = np.ones_like(active)
-    assert kernels_numba.strain_to_next_yield(stress, cohesion, everyone, *arguments) == \
-        kernels_numpy.strain_to_next_yield(stress, cohesion, everyone, *arguments) == (np.inf, 0)
+    assert (
+        kernels_numba.strain_to_next_yield(stress, cohesion, everyone, *arguments)
+        == kernels_numpy.strain_to_next_yield(stress, cohesion, everyone, *arguments)
+        == (np.inf, 0)
+    )
 
 
 @needs_numba
@@ -116,9 +129,15 @@ def test_next_yield_is_infinite_not_an_error_when_the_denominator_rounds_to_zero
         tau = np.nextafter(SIN_PHI * pressure + COS_PHI * cohesion, 0.0)
         angle = rng.uniform(0.0, 2.0 * np.pi)
         sigma, sigma_xy = tau * np.cos(angle), tau * np.sin(angle)
-        arguments = (np.array([[sigma - pressure], [-sigma - pressure], [sigma_xy]]),
-                     np.array([cohesion]), np.zeros(1, dtype=bool), -np.cos(angle),
-                     -np.sin(angle), SIN_PHI, COS_PHI)
+        arguments = (
+            np.array([[sigma - pressure], [-sigma - pressure], [sigma_xy]]),
+            np.array([cohesion]),
+            np.zeros(1, dtype=bool),
+            -np.cos(angle),
+            -np.sin(angle),
+            SIN_PHI,
+            COS_PHI,
+        )
         with np.errstate(divide="ignore", invalid="ignore"):
             expected = kernels_numpy.strain_to_next_yield(*arguments)
         if np.isinf(expected[0]):
@@ -131,16 +150,28 @@ def test_next_yield_is_infinite_not_an_error_when_the_denominator_rounds_to_zero
 @pytest.mark.parametrize("volumetric", [False, True])
 def test_column_stress_is_bit_identical(volumetric):
     parameters = RunParameters(mesh=MeshParameters(n=12), seed=2)
-    response = build_model(parameters.replace(material__dilatancy=0.2 if volumetric else 0.0)).response
+    response = build_model(
+        parameters.replace(material__dilatancy=0.2 if volumetric else 0.0)
+    ).response
     n_modes, size = response.modes.shape[0], 3 * response.problem.mesh.n_el
     for element in (0, 17, response.problem.mesh.n_el - 1):
         loads = response._element_loads(np.array([element]), response._mode_stress[:, None, :])
         u = response._solve(loads)
-        expected = kernels_numpy.column_stress(response._stress_matrix, u, element,
-                                               response._mode_stress, np.empty((n_modes, size), np.float32))
-        got = kernels_numba.column_stress(response._stress_matrix.indices, response._stress_matrix.data,
-                                          u, element, response._mode_stress,
-                                          np.empty((n_modes, size), np.float32))
+        expected = kernels_numpy.column_stress(
+            response._stress_matrix,
+            u,
+            element,
+            response._mode_stress,
+            np.empty((n_modes, size), np.float32),
+        )
+        got = kernels_numba.column_stress(
+            response._stress_matrix.indices,
+            response._stress_matrix.data,
+            u,
+            element,
+            response._mode_stress,
+            np.empty((n_modes, size), np.float32),
+        )
         assert _bits_equal(got, expected)
 
 
@@ -183,14 +214,26 @@ def _records(parameters, implementation):
 
 
 @needs_numba
-@pytest.mark.parametrize("changes", [
-    {},
-    {"material__dilatancy": 0.2, "material__stress_drop_spread": 0.1, "dynamics__cache_megabytes": 0.05},
-    {"dynamics__protocol": "overdamped", "dynamics__strain_rate": 2e-3, "dynamics__resolve_interval": 37},
-])
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {},
+        {
+            "material__dilatancy": 0.2,
+            "material__stress_drop_spread": 0.1,
+            "dynamics__cache_megabytes": 0.05,
+        },
+        {
+            "dynamics__protocol": "overdamped",
+            "dynamics__strain_rate": 2e-3,
+            "dynamics__resolve_interval": 37,
+        },
+    ],
+)
 def test_numba_and_numpy_runs_are_bit_identical(changes):
-    parameters = RunParameters(mesh=MeshParameters(n=12), seed=3).replace(loading__strain_max=4.0,
-                                                                          **changes)
+    parameters = RunParameters(mesh=MeshParameters(n=12), seed=3).replace(
+        loading__strain_max=4.0, **changes
+    )
     first, second = _records(parameters, "numpy"), _records(parameters, "numba")
     assert first[0].equal(second[0]) and np.array_equal(first[2], second[2])
     assert first[1].keys() == second[1].keys()
@@ -202,7 +245,11 @@ def test_in_place_loop_equals_pure_substeps():
     model = build_model(parameters)
     rng = np.random.default_rng(0)
     state = activate(model, prepare(model, rng), np.array([3, 40]), rng)
-    work, pure_rng, loop_rng = WorkingState(state), np.random.default_rng(9), np.random.default_rng(9)
+    work, pure_rng, loop_rng = (
+        WorkingState(state),
+        np.random.default_rng(9),
+        np.random.default_rng(9),
+    )
     for _ in range(30):
         state, record = relax_substep(model, state, pure_rng)
         loop_record = relax_in_place(model, work, loop_rng)

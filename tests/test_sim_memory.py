@@ -53,8 +53,9 @@ def test_the_run_file_records_its_cache(tmp_path):
     from mcepm.sim.output import read_run
     from mcepm.sim.runner import run_simulation
 
-    parameters = RunParameters().replace(mesh__n=8, loading__strain_max=1.0,
-                                         dynamics__cache_megabytes=0.1)
+    parameters = RunParameters().replace(
+        mesh__n=8, loading__strain_max=1.0, dynamics__cache_megabytes=0.1
+    )
     run = read_run(run_simulation(parameters, tmp_path / "run.h5"))
     column = 2 * 3 * 128 * 4
     assert run.attributes["cache_columns"] == int(0.1 * MB) // column

@@ -1,4 +1,5 @@
 """Periodic irregular mesh: conformity, quality, reproducibility and input validation."""
+
 import numpy as np
 import pytest
 
@@ -15,8 +16,9 @@ def mesh_80():
     return _mesh(80)
 
 
-@pytest.mark.parametrize("n, lx, ly", [(8, 1.0, 1.0), (16, 1.0, 1.0), (40, 1.0, 1.0),
-                                       (24, 1.5, 1.0), (20, 0.5, 2.0)])
+@pytest.mark.parametrize(
+    "n, lx, ly", [(8, 1.0, 1.0), (16, 1.0, 1.0), (40, 1.0, 1.0), (24, 1.5, 1.0), (20, 0.5, 2.0)]
+)
 def test_mesh_is_a_conforming_periodic_tiling(n, lx, ly):
     mesh = _mesh(n, lx=lx, ly=ly)
     check_conformity(mesh)
@@ -29,7 +31,7 @@ def test_mesh_is_a_conforming_periodic_tiling(n, lx, ly):
 
 def test_square_mesh_has_2n2_triangles_and_exact_area(mesh_80):
     check_conformity(mesh_80)
-    assert mesh_80.n_el == 2 * 80 ** 2
+    assert mesh_80.n_el == 2 * 80**2
     assert mesh_80.h == pytest.approx(1.0 / 80)
     assert np.sum(mesh_80.areas()) == pytest.approx(1.0, rel=1e-12)
 
@@ -98,8 +100,9 @@ def test_conformity_check_detects_a_hanging_node():
     nodes = np.vstack([mesh.nodes, 0.5 * (mesh.nodes[a] + mesh.nodes[b])])
     m = len(nodes) - 1
     triangles = np.vstack([np.delete(mesh.triangles, element, axis=0), [[a, m, c], [m, b, c]]])
-    shifts = np.concatenate([np.delete(mesh.shifts, element, axis=0),
-                             np.zeros((2, 3, 2), dtype=np.int64)])
+    shifts = np.concatenate(
+        [np.delete(mesh.shifts, element, axis=0), np.zeros((2, 3, 2), dtype=np.int64)]
+    )
     broken = _replace(mesh, triangles, shifts, nodes)
     with pytest.raises(ValueError, match="single triangle"):
         check_conformity(broken)
@@ -114,12 +117,19 @@ def test_conformity_check_detects_a_wrapped_element():
         check_conformity(_replace(mesh, mesh.triangles, shifts))
 
 
-@pytest.mark.parametrize("kwargs, name", [
-    (dict(n=7), "n"), (dict(n=8.5), "n"), (dict(n=True), "n"),
-    (dict(n=16, lx=0.0), "lx"), (dict(n=16, lx=float("inf")), "lx"), (dict(n=16, ly=-1.0), "ly"),
-    (dict(n=16, smoothing_sweeps=-1), "smoothing_sweeps"),
-    (dict(n=16, lx=10.0, ly=0.1), "aspect ratio"),
-])
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        (dict(n=7), "n"),
+        (dict(n=8.5), "n"),
+        (dict(n=True), "n"),
+        (dict(n=16, lx=0.0), "lx"),
+        (dict(n=16, lx=float("inf")), "lx"),
+        (dict(n=16, ly=-1.0), "ly"),
+        (dict(n=16, smoothing_sweeps=-1), "smoothing_sweeps"),
+        (dict(n=16, lx=10.0, ly=0.1), "aspect ratio"),
+    ],
+)
 def test_invalid_build_parameters_raise_value_error_naming_them(kwargs, name):
     with pytest.raises(ValueError, match=name):
         build_periodic_mesh(rng=np.random.default_rng(0), **kwargs)
@@ -130,17 +140,23 @@ def test_rng_must_be_a_generator():
         build_periodic_mesh(16, rng=0)
 
 
-@pytest.mark.parametrize("field, value, name", [
-    ("nodes", np.full((4, 2), 1.5), "nodes"),
-    ("nodes", np.zeros((4, 3)), "nodes"),
-    ("triangles", np.array([[0, 1, 9]]), "triangles"),
-    ("triangles", np.array([[0.0, 1.0, 2.0]]), "triangles"),
-    ("shifts", np.zeros((2, 3, 2), dtype=int), "shifts"),
-    ("lx", 0.0, "lx"),
-])
+@pytest.mark.parametrize(
+    "field, value, name",
+    [
+        ("nodes", np.full((4, 2), 1.5), "nodes"),
+        ("nodes", np.zeros((4, 3)), "nodes"),
+        ("triangles", np.array([[0, 1, 9]]), "triangles"),
+        ("triangles", np.array([[0.0, 1.0, 2.0]]), "triangles"),
+        ("shifts", np.zeros((2, 3, 2), dtype=int), "shifts"),
+        ("lx", 0.0, "lx"),
+    ],
+)
 def test_invalid_mesh_arrays_raise_value_error_naming_them(field, value, name):
-    arrays = dict(nodes=np.array([[0.1, 0.1], [0.6, 0.1], [0.1, 0.6], [0.6, 0.6]]),
-                  triangles=np.array([[0, 1, 2]]), shifts=np.zeros((1, 3, 2), dtype=int))
+    arrays = dict(
+        nodes=np.array([[0.1, 0.1], [0.6, 0.1], [0.1, 0.6], [0.6, 0.6]]),
+        triangles=np.array([[0, 1, 2]]),
+        shifts=np.zeros((1, 3, 2), dtype=int),
+    )
     arrays[field] = value
     with pytest.raises(ValueError, match=name):
         PeriodicMesh(**arrays)

@@ -1,4 +1,5 @@
 """The elasto-plastic model: parameters, material rules, step functions, protocols, invariants."""
+
 from __future__ import annotations
 
 import math
@@ -6,14 +7,29 @@ import math
 import numpy as np
 import pytest
 
-from mcepm.sim.dynamics import (activate, load, plastic_increment, relax_substep,
-                                strain_to_next_yield, yield_margin)
+from mcepm.sim.dynamics import (
+    activate,
+    load,
+    plastic_increment,
+    relax_substep,
+    strain_to_next_yield,
+    yield_margin,
+)
 from mcepm.sim.driver import advance
 from mcepm.sim.material import strength, stress_invariants
 from mcepm.sim.model import build_model
-from mcepm.sim.parameters import (DynamicsParameters, LoadingParameters, MaterialParameters,
-                                  MeshParameters, OutputParameters, PreparationParameters,
-                                  RunParameters, load_toml, nominal_yield_strain, preset)
+from mcepm.sim.parameters import (
+    DynamicsParameters,
+    LoadingParameters,
+    MaterialParameters,
+    MeshParameters,
+    OutputParameters,
+    PreparationParameters,
+    RunParameters,
+    load_toml,
+    nominal_yield_strain,
+    preset,
+)
 from mcepm.sim.preparation import prepare
 from mcepm.sim.records import RunRecorder
 
@@ -31,28 +47,31 @@ def prepared(small_model):
     return small_model, prepare(small_model, rng), rng
 
 
-@pytest.mark.parametrize("factory, keyword, value, fragment", [
-    (MaterialParameters, "phi_deg", 90.0, "material.phi_deg must lie in [0, 90)"),
-    (MaterialParameters, "phi_deg", -1.0, "material.phi_deg"),
-    (MaterialParameters, "mu", 0.0, "material.mu"),
-    (MaterialParameters, "K", -2.0, "material.K"),
-    (MaterialParameters, "cohesion_mean", 0.0, "material.cohesion_mean"),
-    (MaterialParameters, "stress_drop", 1.0, "material.stress_drop"),
-    (MaterialParameters, "stress_drop_spread", 0.3, "material.stress_drop_spread"),
-    (MaterialParameters, "dilatancy", -0.1, "material.dilatancy"),
-    (MeshParameters, "n", 7, "mesh.n must be an integer >= 8"),
-    (MeshParameters, "lx", 0.0, "mesh.lx"),
-    (LoadingParameters, "strain_max", 0.0, "loading.strain_max"),
-    (LoadingParameters, "beta_deg", 100.0, "loading.beta_deg"),
-    (LoadingParameters, "pressure", float("nan"), "loading.pressure"),
-    (DynamicsParameters, "dt", 0.0, "dynamics.dt"),
-    (DynamicsParameters, "dt", 1.5, "dynamics.dt"),
-    (DynamicsParameters, "strain_rate", -1.0, "dynamics.strain_rate"),
-    (DynamicsParameters, "protocol", "explicit", "dynamics.protocol"),
-    (DynamicsParameters, "resolve_interval", 0, "dynamics.resolve_interval"),
-    (PreparationParameters, "stress_spread", -1.0, "preparation.stress_spread"),
-    (OutputParameters, "checkpoint_seconds", 0.0, "output.checkpoint_seconds"),
-])
+@pytest.mark.parametrize(
+    "factory, keyword, value, fragment",
+    [
+        (MaterialParameters, "phi_deg", 90.0, "material.phi_deg must lie in [0, 90)"),
+        (MaterialParameters, "phi_deg", -1.0, "material.phi_deg"),
+        (MaterialParameters, "mu", 0.0, "material.mu"),
+        (MaterialParameters, "K", -2.0, "material.K"),
+        (MaterialParameters, "cohesion_mean", 0.0, "material.cohesion_mean"),
+        (MaterialParameters, "stress_drop", 1.0, "material.stress_drop"),
+        (MaterialParameters, "stress_drop_spread", 0.3, "material.stress_drop_spread"),
+        (MaterialParameters, "dilatancy", -0.1, "material.dilatancy"),
+        (MeshParameters, "n", 7, "mesh.n must be an integer >= 8"),
+        (MeshParameters, "lx", 0.0, "mesh.lx"),
+        (LoadingParameters, "strain_max", 0.0, "loading.strain_max"),
+        (LoadingParameters, "beta_deg", 100.0, "loading.beta_deg"),
+        (LoadingParameters, "pressure", float("nan"), "loading.pressure"),
+        (DynamicsParameters, "dt", 0.0, "dynamics.dt"),
+        (DynamicsParameters, "dt", 1.5, "dynamics.dt"),
+        (DynamicsParameters, "strain_rate", -1.0, "dynamics.strain_rate"),
+        (DynamicsParameters, "protocol", "explicit", "dynamics.protocol"),
+        (DynamicsParameters, "resolve_interval", 0, "dynamics.resolve_interval"),
+        (PreparationParameters, "stress_spread", -1.0, "preparation.stress_spread"),
+        (OutputParameters, "checkpoint_seconds", 0.0, "output.checkpoint_seconds"),
+    ],
+)
 def test_every_invalid_parameter_names_itself_and_its_range(factory, keyword, value, fragment):
     with pytest.raises(ValueError) as error:
         factory(**{keyword: value})
@@ -61,8 +80,10 @@ def test_every_invalid_parameter_names_itself_and_its_range(factory, keyword, va
 
 def test_toml_round_trip_and_unknown_keys(tmp_path):
     path = tmp_path / "run.toml"
-    path.write_text('seed = 4\n[material]\nphi_deg = 30.0\n[mesh]\nn = 16\n'
-                    '[output]\nsnapshot_strains = [2.0, 1.0]\n')
+    path.write_text(
+        "seed = 4\n[material]\nphi_deg = 30.0\n[mesh]\nn = 16\n"
+        "[output]\nsnapshot_strains = [2.0, 1.0]\n"
+    )
     parameters = load_toml(path)
     assert parameters.seed == 4 and parameters.material.phi_deg == 30.0 and parameters.mesh.n == 16
     assert parameters.output.snapshot_strains == (1.0, 2.0)
@@ -85,7 +106,8 @@ def test_presets():
     # a preset's length follows the pressure it is run at, in nominal eps_y
     low = preset("quick", loading__pressure=2.0)
     assert low.loading.strain_max == pytest.approx(
-        3 * nominal_yield_strain(low.material, low.loading))
+        3 * nominal_yield_strain(low.material, low.loading)
+    )
     assert preset("quick", loading__strain_max=5.0).loading.strain_max == 5.0
     assert preset("quick", "biaxial").mesh.geometry == "biaxial"
     with pytest.raises(ValueError, match=r"loading.pressure must lie in \[0, inf\]"):
@@ -186,8 +208,12 @@ def _run(parameters):
 
 @pytest.mark.parametrize("protocol", ["quasistatic", "overdamped"])
 def test_run_invariants(protocol):
-    parameters = SMALL.replace(dynamics__protocol=protocol, dynamics__strain_rate=2e-3,
-                               loading__strain_max=5.0, dynamics__resolve_interval=37)
+    parameters = SMALL.replace(
+        dynamics__protocol=protocol,
+        dynamics__strain_rate=2e-3,
+        loading__strain_max=5.0,
+        dynamics__resolve_interval=37,
+    )
     model, state, recorder = _run(parameters)
     arrays = recorder.to_arrays()
     assert state.strain == pytest.approx(parameters.loading.strain_max)
@@ -199,7 +225,9 @@ def test_run_invariants(protocol):
     assert np.max(np.abs(state.stress - exact)) < 1e-5 * parameters.loading.pressure
     # Area-weighted mean stress = C : (E - mean eigenstrain).
     mean_eigenstrain = state.eigenstrain @ model.areas / model.total_area
-    expected = model.problem.moduli.hooke((model.macro_strain(state.strain) - mean_eigenstrain)[:, None])[:, 0]
+    expected = model.problem.moduli.hooke(
+        (model.macro_strain(state.strain) - mean_eigenstrain)[:, None]
+    )[:, 0]
     np.testing.assert_allclose(state.stress @ model.areas / model.total_area, expected, atol=1e-6)
     assert np.all(np.diff(arrays["strain"]) >= 0) and np.all(np.diff(arrays["substep"]) >= 0)
     assert not state.active.any() or protocol == "overdamped"
@@ -227,9 +255,12 @@ def test_avalanches_terminate_in_tension():
     # An unconfined sample (p = 0) with a wide preparation spread: about half the elements are in
     # local tension, where the tension rule keeps every strength >= c cos(phi) > 0. (A negative,
     # pulling, confinement is refused by the parameters.)
-    parameters = SMALL.replace(loading__pressure=0.0, loading__strain_max=2.0,
-                               preparation__stress_spread=3.0,
-                               dynamics__max_substeps_per_avalanche=20_000)
+    parameters = SMALL.replace(
+        loading__pressure=0.0,
+        loading__strain_max=2.0,
+        preparation__stress_spread=3.0,
+        dynamics__max_substeps_per_avalanche=20_000,
+    )
     model, state, recorder = _run(parameters)
     arrays = recorder.to_arrays()
     assert state.avalanche > 0 and arrays["event_tension"].mean() > 0.2
@@ -257,8 +288,9 @@ def test_event_starts_are_logged_once_per_event():
     arrays = recorder.to_arrays()
     # Every started event has ended (quasistatic run ends with no plastic element) and been counted.
     assert arrays["start_element"].size == state.event_count.sum()
-    np.testing.assert_array_equal(np.bincount(arrays["start_element"], minlength=state.event_count.size),
-                                  state.event_count)
+    np.testing.assert_array_equal(
+        np.bincount(arrays["start_element"], minlength=state.event_count.size), state.event_count
+    )
     # Avalanche triggers are starts at the trigger's strain.
     triggers = set(zip(arrays["avalanche_substep"].tolist(), arrays["avalanche_element"].tolist()))
     starts = set(zip(arrays["start_substep"].tolist(), arrays["start_element"].tolist()))

@@ -1,6 +1,7 @@
 """The named approximate backend ``near_field`` (mcepm.sim.near_field): its operator equals the
 exact one (near now + far at the flush), its neighbour lists, its invariants in a run (the exact
 stress at every avalanche end), bit-identical resume, and the parameters that select it."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -9,10 +10,15 @@ import pytest
 from mcepm.sim import kernels
 from mcepm.sim.driver import advance
 from mcepm.sim.model import build_model
-from mcepm.sim.near_field import (_scatter_near_numpy, near_pairs, scatter_near)
+from mcepm.sim.near_field import _scatter_near_numpy, near_pairs, scatter_near
 from mcepm.sim.output import read_run
-from mcepm.sim.parameters import (DynamicsParameters, MeshParameters, RunParameters,
-                                  nominal_yield_strain, preset)
+from mcepm.sim.parameters import (
+    DynamicsParameters,
+    MeshParameters,
+    RunParameters,
+    nominal_yield_strain,
+    preset,
+)
 from mcepm.sim.preparation import prepare
 from mcepm.sim.records import RunRecorder
 from mcepm.sim.runner import parameters_hash, run_simulation
@@ -47,8 +53,9 @@ def test_near_now_plus_far_at_the_flush_is_the_exact_change(model_24):
         assert np.abs(now + later - expected).max() < 1e-6 * scale
         outside = np.ones(model_24.n_el, dtype=bool)
         for element in elements:
-            outside[near_field.indices[near_field.offsets[element]:near_field.offsets[element + 1]]] \
-                = False
+            outside[
+                near_field.indices[near_field.offsets[element] : near_field.offsets[element + 1]]
+            ] = False
         assert not now[:, outside].any()  # nothing beyond R before the flush
 
 
@@ -75,7 +82,7 @@ def test_near_pairs_are_the_elements_within_the_radius_by_nearest_image(model_24
         offset = centroids - centroids[element]
         offset -= np.round(offset / mesh.box) * mesh.box
         expected = np.flatnonzero(np.hypot(offset[:, 0], offset[:, 1]) <= radius)
-        assert np.array_equal(indices[offsets[element]:offsets[element + 1]], expected)
+        assert np.array_equal(indices[offsets[element] : offsets[element + 1]], expected)
 
 
 def test_near_pairs_of_the_biaxial_sample_do_not_wrap():
@@ -85,8 +92,9 @@ def test_near_pairs_of_the_biaxial_sample_do_not_wrap():
     centroids = mesh.centroids()
     corner = int(np.argmin(centroids.sum(axis=1)))
     distance = np.hypot(*(centroids - centroids[corner]).T)
-    assert np.array_equal(indices[offsets[corner]:offsets[corner + 1]],
-                          np.flatnonzero(distance <= 3.0 * mesh.h))
+    assert np.array_equal(
+        indices[offsets[corner] : offsets[corner + 1]], np.flatnonzero(distance <= 3.0 * mesh.h)
+    )
 
 
 @pytest.mark.skipif(kernels.kernels_numba is None, reason="numba not installed")
@@ -117,8 +125,9 @@ def test_the_stress_is_exact_whenever_an_avalanche_has_ended(interval, dilatancy
     two elements)."""
     base = preset("quick", mesh__n=16, seed=4, material__dilatancy=dilatancy)
     eps_y = nominal_yield_strain(base.material, base.loading)
-    parameters = base.replace(loading__strain_max=2.0 * eps_y,
-                              dynamics__far_field_interval=interval, **NEAR)
+    parameters = base.replace(
+        loading__strain_max=2.0 * eps_y, dynamics__far_field_interval=interval, **NEAR
+    )
     model, state, recorder = _run(parameters)
     assert recorder.avalanches and not state.active.any() and not state.far_pending.any()
     exact = model.exact_stress(state.strain, state.eigenstrain)
@@ -128,9 +137,11 @@ def test_the_stress_is_exact_whenever_an_avalanche_has_ended(interval, dilatancy
 
 def test_resume_with_the_near_field_backend_is_bit_identical(tmp_path):
     base = preset("quick", mesh__n=12, seed=5)
-    parameters = base.replace(loading__strain_max=2.0 * nominal_yield_strain(base.material,
-                                                                             base.loading),
-                              output__checkpoint_seconds=0.01, **NEAR)
+    parameters = base.replace(
+        loading__strain_max=2.0 * nominal_yield_strain(base.material, base.loading),
+        output__checkpoint_seconds=0.01,
+        **NEAR,
+    )
     reference = tmp_path / "reference.h5"
     run_simulation(parameters, reference)
     count = {"n": 0}
@@ -156,9 +167,11 @@ def test_resume_with_the_near_field_backend_is_bit_identical(tmp_path):
 
 
 def test_backend_parameters_are_checked_and_exact_cache_keys_unchanged():
-    for kwargs, name in ((dict(response_backend="fft"), "response_backend"),
-                         (dict(near_radius=0.5), "near_radius"),
-                         (dict(far_field_interval=0), "far_field_interval")):
+    for kwargs, name in (
+        (dict(response_backend="fft"), "response_backend"),
+        (dict(near_radius=0.5), "near_radius"),
+        (dict(far_field_interval=0), "far_field_interval"),
+    ):
         with pytest.raises(ValueError, match=name):
             DynamicsParameters(**kwargs)
     # Keys of exact runs made before the backend existed (computed with 3fb8afa's code): the
@@ -174,8 +187,9 @@ def test_backend_parameters_are_checked_and_exact_cache_keys_unchanged():
 def test_a_near_field_that_cannot_fit_is_refused_naming_its_parameters():
     from mcepm.sim.memory import check_model_fits, near_field_bytes
 
-    parameters = preset("paper", mesh__n=160, dynamics__response_backend="near_field",
-                        dynamics__near_radius=150.0)
+    parameters = preset(
+        "paper", mesh__n=160, dynamics__response_backend="near_field", dynamics__near_radius=150.0
+    )
     assert near_field_bytes(preset("paper", mesh__n=160)) == 0.0
     assert near_field_bytes(parameters) == pytest.approx(51_200**2 * 28)  # capped: all pairs
     with pytest.raises(ValueError, match="dynamics.near_radius"):
@@ -189,8 +203,23 @@ def test_cli_runs_the_biaxial_sample_with_the_near_field_backend_and_records_it(
     from mcepm.cli import main
 
     out = tmp_path / "b.h5"
-    assert main(["run", "--geometry", "biaxial", "--n", "8", "--backend", "near_field",
-                 "--out", str(out), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--geometry",
+                "biaxial",
+                "--n",
+                "8",
+                "--backend",
+                "near_field",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     run = read_run(out)
     assert run.parameters.dynamics.response_backend == "near_field"
     assert run.attributes["response_backend"] == "near_field"
@@ -260,8 +289,11 @@ def test_near_only_columns_have_the_bits_of_the_full_columns_entries(model_24, i
         expected = column.reshape(2, 3, -1)[:, :, near_field.indices[p]].transpose(2, 0, 1)
         assert np.array_equal(values, expected)
     with pytest.raises(ValueError, match="block_rhs"):
-        exact.compute_near_columns(list(range(5)), [near_field.indices[:3]] * 5,
-                                   [np.empty((3, 2, 3), dtype=np.float32)] * 5)
+        exact.compute_near_columns(
+            list(range(5)),
+            [near_field.indices[:3]] * 5,
+            [np.empty((3, 2, 3), dtype=np.float32)] * 5,
+        )
 
 
 def test_a_backend_without_a_column_cache_stores_the_same_near_fields(model_24):

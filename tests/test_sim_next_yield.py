@@ -21,8 +21,9 @@ def _margin(stress, cohesion, rate, x, sin_phi, cos_phi):
 def _first_crossing(stress, cohesion, rate, sin_phi, cos_phi, x_max=400.0):
     """Brute force: scan a fine grid for the first sign change of f_y, then bisect it."""
     grid = np.linspace(0.0, x_max, 40001)
-    values = np.array([_margin(stress[:, None], cohesion[None], rate[:, None], grid, sin_phi,
-                               cos_phi)])[0]
+    values = np.array(
+        [_margin(stress[:, None], cohesion[None], rate[:, None], grid, sin_phi, cos_phi)]
+    )[0]
     above = np.flatnonzero(values >= 0.0)
     if above.size == 0:
         return np.inf
@@ -31,8 +32,12 @@ def _first_crossing(stress, cohesion, rate, sin_phi, cos_phi, x_max=400.0):
     low, high = grid[above[0] - 1], grid[above[0]]
     for _ in range(80):
         middle = 0.5 * (low + high)
-        if _margin(stress[:, None], cohesion[None], rate[:, None], np.array([middle]), sin_phi,
-                   cos_phi)[0] >= 0.0:
+        if (
+            _margin(
+                stress[:, None], cohesion[None], rate[:, None], np.array([middle]), sin_phi, cos_phi
+            )[0]
+            >= 0.0
+        ):
             high = middle
         else:
             low = middle
@@ -44,9 +49,12 @@ rate_component = st.floats(-3.0, 3.0)
 
 
 @settings(max_examples=150, deadline=None, derandomize=True)
-@given(stress=st.tuples(stress_component, stress_component, stress_component),
-       rate=st.tuples(rate_component, rate_component, rate_component),
-       cohesion=st.floats(0.05, 5.0), phi=st.floats(0.0, 80.0))
+@given(
+    stress=st.tuples(stress_component, stress_component, stress_component),
+    rate=st.tuples(rate_component, rate_component, rate_component),
+    cohesion=st.floats(0.05, 5.0),
+    phi=st.floats(0.0, 80.0),
+)
 def test_matches_the_first_crossing_found_by_brute_force(stress, rate, cohesion, phi):
     stress, rate = np.array(stress), np.array(rate)
     sin_phi, cos_phi = np.sin(np.radians(phi)), np.cos(np.radians(phi))
@@ -55,8 +63,9 @@ def test_matches_the_first_crossing_found_by_brute_force(stress, rate, cohesion,
         expected = 0.0
     else:
         expected = _first_crossing(stress, cohesion_array, rate, sin_phi, cos_phi)
-    x, element = strain_to_next_yield_general(stress[:, None], cohesion_array, np.array([False]),
-                                              rate[:, None], sin_phi, cos_phi)
+    x, element = strain_to_next_yield_general(
+        stress[:, None], cohesion_array, np.array([False]), rate[:, None], sin_phi, cos_phi
+    )
     assert element == 0
     if np.isinf(expected):
         # no crossing up to the scanned range: the solver may find one only beyond it
@@ -76,8 +85,9 @@ def test_reduces_to_the_periodic_kernel_when_the_pressure_is_constant():
     sin_phi, cos_phi = np.sin(np.radians(65.0)), np.cos(np.radians(65.0))
     at_yield = _margin(stress, cohesion, rate, 0.0, sin_phi, cos_phi) >= 0.0
     cohesion[at_yield] += 50.0  # start every element below yield
-    reference = kernels.strain_to_next_yield(stress, cohesion, active, d_sigma, d_sigma_xy,
-                                             sin_phi, cos_phi)
+    reference = kernels.strain_to_next_yield(
+        stress, cohesion, active, d_sigma, d_sigma_xy, sin_phi, cos_phi
+    )
     general = strain_to_next_yield_general(stress, cohesion, active, rate, sin_phi, cos_phi)
     assert general[1] == reference[1]
     assert general[0] == pytest.approx(reference[0], rel=1e-12)
@@ -88,8 +98,9 @@ def test_a_rising_pressure_can_keep_an_element_from_ever_yielding():
     stress = np.array([[-9.0], [-11.0], [0.0]])  # p = 10, sigma = 1
     rate = np.array([[-1.0], [-3.0], [0.0]])  # d sigma = 1, d p = 2
     sin_phi = np.sin(np.radians(65.0))
-    x, _ = strain_to_next_yield_general(stress, np.array([1.0]), np.array([False]), rate,
-                                        sin_phi, np.cos(np.radians(65.0)))
+    x, _ = strain_to_next_yield_general(
+        stress, np.array([1.0]), np.array([False]), rate, sin_phi, np.cos(np.radians(65.0))
+    )
     assert x == np.inf
 
 
@@ -99,6 +110,7 @@ def test_the_tension_piece_is_solved_before_the_pressure_turns_positive():
     rate = np.array([[-1.0 + 0.25], [-1.0 - 0.25], [0.0]])  # dp = 1, d sigma = 0.25
     cos_phi = np.cos(np.radians(30.0))
     cohesion = np.array([0.8 / cos_phi])  # strength 0.8 in tension
-    x, _ = strain_to_next_yield_general(stress, cohesion, np.array([False]), rate,
-                                        np.sin(np.radians(30.0)), cos_phi)
+    x, _ = strain_to_next_yield_general(
+        stress, cohesion, np.array([False]), rate, np.sin(np.radians(30.0)), cos_phi
+    )
     assert x == pytest.approx((0.8 - 0.5) / 0.25)  # 1.2 < 2: inside the tension piece

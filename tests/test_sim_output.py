@@ -1,4 +1,5 @@
 """HDF5 run files, checkpoints, bit-identical resume and the ``mcepm run`` command."""
+
 from __future__ import annotations
 
 import json
@@ -18,7 +19,8 @@ from mcepm.sim.parameters import MeshParameters, RunParameters
 from mcepm.sim.runner import cached_run, checkpoint_path, parameters_hash, run_simulation
 
 PARAMETERS = RunParameters(mesh=MeshParameters(n=12), seed=5).replace(
-    loading__strain_max=5.0, output__snapshot_strains=(1.0, 4.5))
+    loading__strain_max=5.0, output__snapshot_strains=(1.0, 4.5)
+)
 
 
 class Interrupted(Exception):
@@ -28,8 +30,11 @@ class Interrupted(Exception):
 def _datasets(path):
     with h5py.File(path, "r") as handle:
         out = {}
-        handle.visititems(lambda name, item: out.__setitem__(name, item[()])
-                          if isinstance(item, h5py.Dataset) else None)
+        handle.visititems(
+            lambda name, item: (
+                out.__setitem__(name, item[()]) if isinstance(item, h5py.Dataset) else None
+            )
+        )
         attributes = {k: handle.attrs[k] for k in handle.attrs}
         state_attributes = {k: handle["state"].attrs[k] for k in handle["state"].attrs}
     return out, attributes, state_attributes
@@ -95,13 +100,24 @@ def test_resume_refuses_other_parameters(tmp_path):
 
 def test_killed_process_resumes_to_the_same_result(tmp_path):
     config = tmp_path / "run.toml"
-    config.write_text("seed = 6\n[mesh]\nn = 16\n[loading]\nstrain_max = 14.0\n"
-                      "[output]\ncheckpoint_seconds = 0.1\n")
+    config.write_text(
+        "seed = 6\n[mesh]\nn = 16\n[loading]\nstrain_max = 14.0\n"
+        "[output]\ncheckpoint_seconds = 0.1\n"
+    )
     reference = tmp_path / "reference.h5"
     assert main(["run", "--config", str(config), "--out", str(reference), "--quiet"]) == 0
     out = tmp_path / "killed.h5"
-    command = [sys.executable, "-m", "mcepm.cli", "run", "--config", str(config), "--out", str(out),
-               "--quiet"]
+    command = [
+        sys.executable,
+        "-m",
+        "mcepm.cli",
+        "run",
+        "--config",
+        str(config),
+        "--out",
+        str(out),
+        "--quiet",
+    ]
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120
     while not checkpoint_path(out).exists() and time.monotonic() < deadline:
@@ -122,20 +138,50 @@ def test_killed_process_resumes_to_the_same_result(tmp_path):
 
 def test_cli_run_with_overrides(tmp_path, capsys):
     out = tmp_path / "cli.h5"
-    assert main(["run", "--preset", "quick", "--n", "10", "--phi", "30", "--pressure", "4",
-                 "--strain-max", "2.0", "--seed", "2", "--beta", "15", "--out", str(out),
-                 "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--preset",
+                "quick",
+                "--n",
+                "10",
+                "--phi",
+                "30",
+                "--pressure",
+                "4",
+                "--strain-max",
+                "2.0",
+                "--seed",
+                "2",
+                "--beta",
+                "15",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     run = read_run(out)
-    assert (run.parameters.mesh.n, run.parameters.material.phi_deg, run.parameters.loading.pressure,
-            run.parameters.loading.beta_deg, run.parameters.seed) == (10, 30.0, 4.0, 15.0, 2)
+    assert (
+        run.parameters.mesh.n,
+        run.parameters.material.phi_deg,
+        run.parameters.loading.pressure,
+        run.parameters.loading.beta_deg,
+        run.parameters.seed,
+    ) == (10, 30.0, 4.0, 15.0, 2)
     assert str(out) in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("arguments, fragment", [
-    (["--phi", "95"], "material.phi_deg"),
-    (["--n", "4"], "mesh.n"),
-    (["--pressure", "nan"], "loading.pressure"),
-])
+@pytest.mark.parametrize(
+    "arguments, fragment",
+    [
+        (["--phi", "95"], "material.phi_deg"),
+        (["--n", "4"], "mesh.n"),
+        (["--pressure", "nan"], "loading.pressure"),
+    ],
+)
 def test_cli_run_rejects_bad_input_cleanly(tmp_path, capsys, arguments, fragment):
     out = tmp_path / "bad.h5"
     assert main(["run", "--out", str(out), "--quiet", *arguments]) == 2
@@ -160,4 +206,6 @@ def test_cached_run_simulates_once_and_keys_on_the_parameters(tmp_path):
     assert read_run(other).parameters.seed == 3
     # Speed-only settings do not change the key; settings that change the bits do.
     assert cached_run(parameters.replace(dynamics__cache_megabytes=10.0), tmp_path) == first
-    assert parameters_hash(parameters.replace(dynamics__incremental_max_active=0)) != parameters_hash(parameters)
+    assert parameters_hash(
+        parameters.replace(dynamics__incremental_max_active=0)
+    ) != parameters_hash(parameters)

@@ -1,6 +1,7 @@
 """The periodic continuum Eshelby kernel (mcepm.sim.periodic_kernel), the far field of the named
 approximate backend: exact forms, convergence of its tabulated correction, its conventions against
 mcepm.theory, and its agreement with the finite-element response columns it is to replace."""
+
 from __future__ import annotations
 
 import math
@@ -13,8 +14,14 @@ from scipy import integrate, special
 import mcepm
 from mcepm.sim.constitutive import ElasticModuli
 from mcepm.sim.model import build_model
-from mcepm.sim.periodic_kernel import (MODES, ORDERS, fourier_stress, harmonic_coefficients,
-                                       periodic_eshelby_kernel, smoothed_radial)
+from mcepm.sim.periodic_kernel import (
+    MODES,
+    ORDERS,
+    fourier_stress,
+    harmonic_coefficients,
+    periodic_eshelby_kernel,
+    smoothed_radial,
+)
 from mcepm.validation.far_field import periodic_far_field
 
 from strategies import bulk_over_shear, shear_modulus
@@ -28,6 +35,7 @@ def kernel():
 
 
 # --- exact forms ---------------------------------------------------------------------------------
+
 
 @settings(max_examples=25, deadline=None)
 @given(mu=shear_modulus, ratio=bulk_over_shear)
@@ -46,8 +54,7 @@ def test_fourier_stress_is_five_harmonics_and_mean_field_at_zero():
     coefficients = harmonic_coefficients(MODULI)
     angles = np.random.default_rng(3).uniform(0, 2 * np.pi, 40)
     rebuilt = np.einsum("mcn,kn->mck", coefficients, np.exp(1j * np.outer(angles, ORDERS))).real
-    assert np.allclose(rebuilt, fourier_stress(MODULI, np.cos(angles), np.sin(angles)),
-                       atol=1e-13)
+    assert np.allclose(rebuilt, fourier_stress(MODULI, np.cos(angles), np.sin(angles)), atol=1e-13)
     assert np.allclose(fourier_stress(MODULI, 0.0, 0.0), -MODULI.hooke(MODES.T).T, atol=0)
 
 
@@ -57,8 +64,9 @@ def test_smoothed_radial_closed_form_equals_quadrature(order, radius):
     """The hypergeometric closed form of int J_n(q r) exp(-s^2 q^2/2) q dq (s = 1) equals a direct
     quadrature, and for n >= 2 it tends to n / r^2 with the relative correction -6 (s/r)^2 of the
     fourth order (order 2 is harmonic: exponentially small)."""
-    direct = integrate.quad(lambda q: special.jv(order, q * radius) * math.exp(-0.5 * q * q) * q,
-                            0, 40, limit=400)[0]
+    direct = integrate.quad(
+        lambda q: special.jv(order, q * radius) * math.exp(-0.5 * q * q) * q, 0, 40, limit=400
+    )[0]
     assert smoothed_radial(order, radius, 1.0) == pytest.approx(direct, rel=1e-8, abs=1e-12)
     if order and radius >= 6.0:
         expected = order / radius**2 * (1 - (6 / radius**2 if order == 4 else 0.0))
@@ -66,6 +74,7 @@ def test_smoothed_radial_closed_form_equals_quadrature(order, radius):
 
 
 # --- the periodic field --------------------------------------------------------------------------
+
 
 def test_kernel_is_periodic_and_even(kernel):
     rng = np.random.default_rng(4)
@@ -80,8 +89,10 @@ def test_image_correction_converges_at_second_order(kernel):
     difference ~4x (bilinear), and at 128 points it is < 1e-3 of the field at r = L/16."""
     rng = np.random.default_rng(5)
     x, y = rng.uniform(0, 1, (2, 400))
-    values = {points: periodic_eshelby_kernel(MODULI, 1.0, 1.0, points=points)
-              .image_correction(x, y) for points in (32, 64, 128, 512)}
+    values = {
+        points: periodic_eshelby_kernel(MODULI, 1.0, 1.0, points=points).image_correction(x, y)
+        for points in (32, 64, 128, 512)
+    }
     errors = [np.abs(values[p] - values[512]).max() for p in (32, 64, 128)]
     assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, errors
     field_at_l16 = 2 / (1 + MODULI.mu / MODULI.K) / (math.pi * (1 / 16) ** 2)
@@ -111,14 +122,18 @@ def test_kernel_is_the_image_sum_up_to_its_conditionally_convergent_constant():
 
 
 def test_invalid_inputs_name_the_parameter():
-    for kwargs, name in ((dict(lx=0.0, ly=1.0), "lx"), (dict(lx=1.0, ly=float("nan")), "ly"),
-                         (dict(lx=1.0, ly=1.0, points=8), "points"),
-                         (dict(lx=1.0, ly=1.0, points=True), "points")):
+    for kwargs, name in (
+        (dict(lx=0.0, ly=1.0), "lx"),
+        (dict(lx=1.0, ly=float("nan")), "ly"),
+        (dict(lx=1.0, ly=1.0, points=8), "points"),
+        (dict(lx=1.0, ly=1.0, points=True), "points"),
+    ):
         with pytest.raises(ValueError, match=name):
             periodic_eshelby_kernel(MODULI, **kwargs)
 
 
 # --- against the finite-element columns ----------------------------------------------------------
+
 
 def test_kernel_matches_fem_columns_far_from_the_source():
     """The response columns of a periodic n = 32 mesh (paper moduli) against the kernel at the same

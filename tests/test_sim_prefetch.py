@@ -1,5 +1,6 @@
 """Column prefetching: the columns it stores are the bits the run loop computes, a run gives the
 same records with it or without, and it never changes what a run file or cache key says."""
+
 from __future__ import annotations
 
 import time
@@ -22,11 +23,16 @@ def test_neighbours_are_the_elements_sharing_a_node():
     triangles = model.mesh.triangles
     indptr, indices = node_neighbours(triangles, model.mesh.nodes.shape[0])
     for element in range(0, triangles.shape[0], 7):
-        expected = [other for other in range(triangles.shape[0]) if other != element
-                    and set(triangles[other]) & set(triangles[element])]
-        assert indices[indptr[element]:indptr[element + 1]].tolist() == expected
+        expected = [
+            other
+            for other in range(triangles.shape[0])
+            if other != element and set(triangles[other]) & set(triangles[element])
+        ]
+        assert indices[indptr[element] : indptr[element + 1]].tolist() == expected
     # symmetric, and every element of a periodic P1 mesh has neighbours on all sides
-    pairs = {(e, int(o)) for e in range(triangles.shape[0]) for o in indices[indptr[e]:indptr[e + 1]]}
+    pairs = {
+        (e, int(o)) for e in range(triangles.shape[0]) for o in indices[indptr[e] : indptr[e + 1]]
+    }
     assert all((o, e) in pairs for e, o in pairs)
     assert np.diff(indptr).min() >= 9
 
@@ -38,7 +44,7 @@ def test_prefetched_columns_are_the_loop_columns_bit_for_bit():
     try:
         response.anticipate(np.array([5]))
         indptr, indices = node_neighbours(model.mesh.triangles, model.mesh.nodes.shape[0])
-        wanted = indices[indptr[5]:indptr[6]]
+        wanted = indices[indptr[5] : indptr[6]]
         deadline = time.monotonic() + 60
         while response.column_prefetches < wanted.size and time.monotonic() < deadline:
             time.sleep(0.01)

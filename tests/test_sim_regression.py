@@ -11,6 +11,7 @@ solver's rounding moved them by at most 1.5e-14 and no discrete record; a change
 them by O(1) and changes the event lists). If a change is *meant* to alter trajectories, bump
 ``MODEL_REVISION`` in ``sim/runner.py`` and regenerate both, stating the new source.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -32,11 +33,14 @@ RECORDS_RTOL = 1e-10
 
 CASES = {
     "quasistatic_n12": RunParameters(mesh=MeshParameters(n=12), seed=3).replace(
-        loading__strain_max=6.0),
+        loading__strain_max=6.0
+    ),
     "overdamped_n10": RunParameters(mesh=MeshParameters(n=10), seed=1).replace(
-        loading__strain_max=3.0, dynamics__protocol="overdamped"),
+        loading__strain_max=3.0, dynamics__protocol="overdamped"
+    ),
     "dilatant_n12": RunParameters(mesh=MeshParameters(n=12), seed=5).replace(
-        loading__strain_max=6.0, material__dilatancy=0.2, material__phi_deg=30.0),
+        loading__strain_max=6.0, material__dilatancy=0.2, material__phi_deg=30.0
+    ),
 }
 
 
@@ -56,9 +60,11 @@ def run_digest(path: Path) -> str:
 
 
 def _versions_differ() -> list[str]:
-    return [f"{name} {importlib.metadata.version(name)} (digests made with {version})"
-            for name, version in DATA["libraries"].items()
-            if importlib.metadata.version(name) != version]
+    return [
+        f"{name} {importlib.metadata.version(name)} (digests made with {version})"
+        for name, version in DATA["libraries"].items()
+        if importlib.metadata.version(name) != version
+    ]
 
 
 def test_the_cases_are_the_recorded_ones():
@@ -79,8 +85,9 @@ def test_small_runs_reproduce_the_recorded_trajectories_bit_for_bit(case, tmp_pa
 def test_small_runs_reproduce_the_recorded_records_on_any_install(case, tmp_path):
     path = tmp_path / f"{case}.h5"
     run_simulation(CASES[case], path)
-    stored = {key.split("/", 1)[1]: RECORDS[key] for key in RECORDS.files
-              if key.startswith(f"{case}/")}
+    stored = {
+        key.split("/", 1)[1]: RECORDS[key] for key in RECORDS.files if key.startswith(f"{case}/")
+    }
     with h5py.File(path, "r") as handle:
         assert set(handle["records"]) == set(stored)
         for name, expected in stored.items():

@@ -1,4 +1,5 @@
 """``mcepm sweep SPEC.toml``: runs, --list, a failing run (exit 1), --scheduler ADDRESS, errors."""
+
 from __future__ import annotations
 
 import json
@@ -40,7 +41,9 @@ def test_sweep_list_and_rerun(tmp_path, capsys):
     assert main(["sweep", str(spec), "--scheduler", "inline", "--no-progress"]) == 0
     captured = capsys.readouterr()
     folder = tmp_path / "spec.sweep"
-    assert f"4 runs: 4 done (0 already done), 0 failed; index {folder / 'index.json'}" in captured.out
+    assert (
+        f"4 runs: 4 done (0 already done), 0 failed; index {folder / 'index.json'}" in captured.out
+    )
     assert captured.err.count("[done]") == 4 and "phi_deg=30 seed=1" in captured.err
     index = json.loads((folder / "index.json").read_text())
     assert index["counts"]["done"] == 4
@@ -56,12 +59,18 @@ def test_sweep_list_and_rerun(tmp_path, capsys):
 def test_a_failing_run_gives_exit_status_1_and_is_listed(tmp_path, capsys):
     spec = write_spec(tmp_path, SPEC.replace("seeds = [0, 1]", "seeds = [0]") + FAILING_POINTS)
     out = tmp_path / "results"
-    assert main(["sweep", str(spec), "--out", str(out), "--scheduler", "inline",
-                 "--no-progress"]) == 1
+    assert (
+        main(["sweep", str(spec), "--out", str(out), "--scheduler", "inline", "--no-progress"]) == 1
+    )
     captured = capsys.readouterr()
     assert "4 runs: 2 done" in captured.out and "2 failed" in captured.out
     assert "FAILED" in captured.out and "output.probe_elements must lie in" in captured.out
-    assert sorted(e.status for e in read_index(out).values()) == ["done", "done", "failed", "failed"]
+    assert sorted(e.status for e in read_index(out).values()) == [
+        "done",
+        "done",
+        "failed",
+        "failed",
+    ]
     assert main(["sweep", str(spec), "--out", str(out), "--list"]) == 0
     assert capsys.readouterr().out.count("failed ") == 2
 
@@ -70,20 +79,26 @@ def test_an_existing_cluster_by_address(tmp_path, capsys):
     from dask.distributed import LocalCluster
 
     spec = write_spec(tmp_path, SPEC.replace("seeds = [0, 1]", "seeds = [2]"))
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp",
-                      dashboard_address=None) as cluster:
+    with LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, protocol="tcp", dashboard_address=None
+    ) as cluster:
         assert cluster.scheduler_address.startswith("tcp://")
-        assert main(["sweep", str(spec), "--scheduler", cluster.scheduler_address,
-                     "--no-progress"]) == 0
+        assert (
+            main(["sweep", str(spec), "--scheduler", cluster.scheduler_address, "--no-progress"])
+            == 0
+        )
     assert "2 runs: 2 done" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("text, extra, message", [
-    ("[grid]\nmaterial.phi_deg = [95.0]\n", [], "material.phi_deg must lie in [0, 90)"),
-    ("[grid]\nmaterial.friction = [1.0]\n", [], "allowed in [material]"),
-    ("", ["--workers", "0"], "--workers must be >= 1"),
-    ("", ["--workers", "2", "--scheduler", "inline"], "--workers sizes the local cluster"),
-])
+@pytest.mark.parametrize(
+    "text, extra, message",
+    [
+        ("[grid]\nmaterial.phi_deg = [95.0]\n", [], "material.phi_deg must lie in [0, 90)"),
+        ("[grid]\nmaterial.friction = [1.0]\n", [], "allowed in [material]"),
+        ("", ["--workers", "0"], "--workers must be >= 1"),
+        ("", ["--workers", "2", "--scheduler", "inline"], "--workers sizes the local cluster"),
+    ],
+)
 def test_invalid_input_is_one_clear_error(tmp_path, capsys, text, extra, message):
     spec = write_spec(tmp_path, text)
     assert main(["sweep", str(spec), *extra]) == 2

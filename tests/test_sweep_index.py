@@ -1,4 +1,5 @@
 """The sweep index (mcepm.sweep.index): round trip, provenance, validation and atomic writes."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -11,12 +12,20 @@ from mcepm.sweep.index import INDEX_NAME, IndexEntry, read_index, write_index
 
 
 def _entries():
-    return [IndexEntry(key="a" * 16, file=f"run-{'a' * 16}.h5", status="done",
-                       parameters={"seed": 1}, varied={"material.phi_deg": 30.0, "seed": 1},
-                       seconds=1.5),
-            IndexEntry(key="b" * 16, file=f"run-{'b' * 16}.h5", status="failed",
-                       error="ValueError: boom"),
-            IndexEntry(key="c" * 16, file=f"run-{'c' * 16}.h5")]
+    return [
+        IndexEntry(
+            key="a" * 16,
+            file=f"run-{'a' * 16}.h5",
+            status="done",
+            parameters={"seed": 1},
+            varied={"material.phi_deg": 30.0, "seed": 1},
+            seconds=1.5,
+        ),
+        IndexEntry(
+            key="b" * 16, file=f"run-{'b' * 16}.h5", status="failed", error="ValueError: boom"
+        ),
+        IndexEntry(key="c" * 16, file=f"run-{'c' * 16}.h5"),
+    ]
 
 
 def test_round_trip_counts_and_provenance(tmp_path):
@@ -25,13 +34,16 @@ def test_round_trip_counts_and_provenance(tmp_path):
     data = json.loads(path.read_text())
     assert data["format"] == "mcepm-sweep-index" and data["version"] == 1
     assert data["counts"] == {"pending": 1, "done": 1, "failed": 1}
-    assert {"mcepm_version", "git_revision", "created_utc", "python", "parameters",
-            "seed"} <= set(data["provenance"])
+    assert {"mcepm_version", "git_revision", "created_utc", "python", "parameters", "seed"} <= set(
+        data["provenance"]
+    )
     assert json.loads(data["provenance"]["parameters"]) == {"name": "test sweep"}
     entries = read_index(tmp_path)
     assert list(entries) == ["a" * 16, "b" * 16, "c" * 16]
     first = _entries()[0]
-    assert entries["a" * 16] == dataclasses.replace(first, updated_utc=entries["a" * 16].updated_utc)
+    assert entries["a" * 16] == dataclasses.replace(
+        first, updated_utc=entries["a" * 16].updated_utc
+    )
     assert entries["b" * 16].error == "ValueError: boom"
 
 
@@ -45,17 +57,22 @@ def test_missing_index_is_empty_and_a_foreign_file_is_a_clear_error(tmp_path):
         read_index(tmp_path)
 
 
-@pytest.mark.parametrize("changes, message", [
-    ({"status": "running"}, "status must be one of"),
-    ({"status": "failed"}, "error must be given iff"),
-    ({"status": "done", "error": "x"}, "error must be given iff"),
-])
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"status": "running"}, "status must be one of"),
+        ({"status": "failed"}, "error must be given iff"),
+        ({"status": "done", "error": "x"}, "error must be given iff"),
+    ],
+)
 def test_entries_are_validated(changes, message):
     with pytest.raises(ValueError, match=message):
         IndexEntry(key="k", file="run-k.h5", **changes)
 
 
-def test_a_write_that_fails_midway_leaves_the_previous_index_and_no_temporary(tmp_path, monkeypatch):
+def test_a_write_that_fails_midway_leaves_the_previous_index_and_no_temporary(
+    tmp_path, monkeypatch
+):
     write_index(tmp_path, _entries()[:1])
     before = (tmp_path / INDEX_NAME).read_bytes()
     original = Path.write_text

@@ -6,6 +6,7 @@ The kill is deterministic: the sweep process sends itself SIGKILL right after a 
 written once two runs are done (``write_run`` is wrapped in the child). An earlier version raced a
 poll-and-SIGSTOP loop against runs of a fraction of a second and lost on a fast CI machine, where
 the whole sweep finished between two polls."""
+
 from __future__ import annotations
 
 import hashlib
@@ -27,8 +28,11 @@ from mcepm.sweep.runner import run_file_name, sweep_status
 BASE = RunParameters().replace(mesh__n=8, output__checkpoint_seconds=0.02)
 EPS_Y = nominal_yield_strain(BASE.material, BASE.loading)
 #: Six runs of 0.2-0.7 s each (CI machine), checkpointed every 0.02 s: each writes several.
-RUNS = [BASE.replace(loading__strain_max=2.0 * EPS_Y, loading__pressure=pressure, seed=seed)
-        for pressure in (4.0, 8.0) for seed in (0, 1, 2)]
+RUNS = [
+    BASE.replace(loading__strain_max=2.0 * EPS_Y, loading__pressure=pressure, seed=seed)
+    for pressure in (4.0, 8.0)
+    for seed in (0, 1, 2)
+]
 
 #: Provenance that may differ between two runs of the same parameters (time; the checkout's
 #: commit and dirty flag, which other work in the checkout may change meanwhile).
@@ -63,8 +67,11 @@ def digest(path):
 def datasets(path):
     with h5py.File(path, "r") as handle:
         out = {}
-        handle.visititems(lambda name, item: out.__setitem__(name, item[()])
-                          if isinstance(item, h5py.Dataset) else None)
+        handle.visititems(
+            lambda name, item: (
+                out.__setitem__(name, item[()]) if isinstance(item, h5py.Dataset) else None
+            )
+        )
         attributes = {k: v for k, v in handle.attrs.items() if k not in _PROVENANCE_STAMPS}
         attributes.update({f"state@{k}": v for k, v in handle["state"].attrs.items()})
     return out, attributes
@@ -73,9 +80,12 @@ def datasets(path):
 def test_a_killed_sweep_restarted_finishes_without_recomputing(tmp_path):
     folder = tmp_path / "sweep"
     payload = json.dumps([p.to_dict() for p in RUNS])
-    process = subprocess.Popen([sys.executable, "-c", SCRIPT, str(folder), payload],
-                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                               start_new_session=True)
+    process = subprocess.Popen(
+        [sys.executable, "-c", SCRIPT, str(folder), payload],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
     deadline = time.monotonic() + 120
     try:
         while time.monotonic() < deadline and process.poll() is None:
@@ -95,8 +105,11 @@ def test_a_killed_sweep_restarted_finishes_without_recomputing(tmp_path):
     statuses = {row["key"]: row["status"] for row in sweep_status(RUNS, folder)}
     assert 2 <= len(finished) < len(RUNS)
     assert list(statuses.values()).count("done") == len(finished)
-    interrupted = [p for p in RUNS if run_file_name(p) not in finished
-                   and checkpoint_path(folder / run_file_name(p)).exists()]
+    interrupted = [
+        p
+        for p in RUNS
+        if run_file_name(p) not in finished and checkpoint_path(folder / run_file_name(p)).exists()
+    ]
     assert len(interrupted) == list(statuses.values()).count("interrupted") == 1  # see SCRIPT
 
     result = run_sweep(RUNS, folder, workers=1, processes=False, progress=False)
@@ -116,5 +129,7 @@ def test_a_killed_sweep_restarted_finishes_without_recomputing(tmp_path):
         for name in expected:
             assert np.array_equal(got[name], expected[name]), (outcome.key, name)
         assert got_attributes == expected_attributes
-    print(f"killed after {len(finished)} of {len(RUNS)} runs; {len(interrupted)} resumed from a "
-          "checkpoint")
+    print(
+        f"killed after {len(finished)} of {len(RUNS)} runs; {len(interrupted)} resumed from a "
+        "checkpoint"
+    )

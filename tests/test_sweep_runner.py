@@ -1,6 +1,7 @@
 """run_sweep on a small in-process Dask cluster: results identical to runs made alone, the same
 files as cached_run (a cache hit both ways), a failing run isolated, nothing recomputed, interrupted
 runs resumed from their checkpoints, half-written files never reported as done."""
+
 from __future__ import annotations
 
 import json
@@ -18,8 +19,11 @@ from mcepm.sweep.runner import SweepError, is_complete, run_file_name, sweep_sta
 BASE = RunParameters().replace(mesh__n=8)
 EPS_Y = nominal_yield_strain(BASE.material, BASE.loading)
 #: About 0.2-0.5 s each on one core.
-RUNS = [BASE.replace(material__phi_deg=phi, loading__strain_max=1.5 * EPS_Y, seed=seed)
-        for phi in (30.0, 65.0) for seed in (0, 1)]
+RUNS = [
+    BASE.replace(material__phi_deg=phi, loading__strain_max=1.5 * EPS_Y, seed=seed)
+    for phi in (30.0, 65.0)
+    for seed in (0, 1)
+]
 #: Valid parameters (the spec accepts them) that fail when the model is built: no element 10^6.
 FAILING = BASE.replace(output__probe_elements=(10**6,), loading__strain_max=EPS_Y)
 
@@ -29,13 +33,18 @@ def run_contents(path):
     two runs of the same parameters (time; commit and dirty flag of a checkout being edited)."""
     with h5py.File(path, "r") as handle:
         items = {}
-        handle.visititems(lambda name, item: items.__setitem__(name, item[()])
-                          if isinstance(item, h5py.Dataset) else None)
+        handle.visititems(
+            lambda name, item: (
+                items.__setitem__(name, item[()]) if isinstance(item, h5py.Dataset) else None
+            )
+        )
         attributes = {}
-        handle.visititems(lambda name, item: attributes.update(
-            {f"{name}@{k}": v for k, v in item.attrs.items()}))
-        attributes.update({k: v for k, v in handle.attrs.items()
-                           if k not in ("created_utc", "git_revision")})
+        handle.visititems(
+            lambda name, item: attributes.update({f"{name}@{k}": v for k, v in item.attrs.items()})
+        )
+        attributes.update(
+            {k: v for k, v in handle.attrs.items() if k not in ("created_utc", "git_revision")}
+        )
     return items, attributes
 
 
@@ -58,8 +67,9 @@ def mtimes(folder):
 def client():
     from dask.distributed import Client, LocalCluster
 
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                           dashboard_address=None)
+    cluster = LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
+    )
     connected = Client(cluster)
     yield connected
     connected.close()
@@ -85,7 +95,9 @@ def test_results_are_identical_to_each_run_made_alone(swept, alone):
     folder, result = swept
     assert [o.status for o in result.outcomes] == ["done"] * 4 + ["failed"]
     for outcome, parameters in zip(result.outcomes, RUNS):
-        assert outcome.path == folder / run_file_name(parameters) == folder / alone[outcome.key].name
+        assert (
+            outcome.path == folder / run_file_name(parameters) == folder / alone[outcome.key].name
+        )
         assert not outcome.cached and outcome.seconds > 0
         assert_same_run(outcome.path, alone[outcome.key])
     assert not list(folder.glob("*.checkpoint.h5")) and not list(folder.glob(".*"))
@@ -121,8 +133,9 @@ def test_a_sweep_folder_is_a_run_cache_and_a_rerun_recomputes_nothing(swept, cli
         assert cached_run(parameters, folder) == folder / run_file_name(parameters)
     again = run_sweep(RUNS, folder, client=client, progress=False)
     assert again.ok and all(o.cached and o.seconds == 0 for o in again.outcomes)
-    skipped = run_sweep(RUNS + [FAILING], folder, scheduler="inline", progress=False,
-                        retry_failed=False)
+    skipped = run_sweep(
+        RUNS + [FAILING], folder, scheduler="inline", progress=False, retry_failed=False
+    )
     assert skipped.outcomes[-1].status == "failed" and skipped.outcomes[-1].seconds == 0
     assert mtimes(folder) == before
     statuses = [row["status"] for row in sweep_status(RUNS + [FAILING], folder)]
@@ -207,13 +220,19 @@ def test_analyse_runs_on_the_worker_for_new_and_finished_runs(swept, client):
     assert [o.value for o in result.outcomes] == [count_records(o.path) for o in result.outcomes]
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    ({"workers": 0}, "workers must be an integer >= 1"),
-    ({"labels": [{}]}, "labels must have one entry per parameter set"),
-    ({"scheduler": "tcp://127.0.0.1:1", "workers": 2}, "workers sizes a local cluster"),
-    ({"client": object(), "scheduler": "inline"}, "either client or scheduler"),
-    ({"scheduler": "cluster"}, "scheduler must be 'local', 'inline' or a Dask scheduler address"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"workers": 0}, "workers must be an integer >= 1"),
+        ({"labels": [{}]}, "labels must have one entry per parameter set"),
+        ({"scheduler": "tcp://127.0.0.1:1", "workers": 2}, "workers sizes a local cluster"),
+        ({"client": object(), "scheduler": "inline"}, "either client or scheduler"),
+        (
+            {"scheduler": "cluster"},
+            "scheduler must be 'local', 'inline' or a Dask scheduler address",
+        ),
+    ],
+)
 def test_invalid_arguments(tmp_path, kwargs, message):
     with pytest.raises(ValueError, match=message):
         run_sweep(RUNS[:2], tmp_path, progress=False, **kwargs)

@@ -1,4 +1,5 @@
 """The sweep spec (mcepm.sweep.spec): grids, lists, seeds, strain units and clear errors."""
+
 from __future__ import annotations
 
 import math
@@ -13,57 +14,96 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_grid_is_the_cartesian_product_in_written_order_with_seeds_innermost():
-    spec = spec_from_dict({"seeds": [3, 4], "base": {"mesh": {"n": 8}},
-                           "grid": {"material": {"phi_deg": [30.0, 65.0]},
-                                    "loading": {"pressure": [2.0, 4.0, 8.0]}}})
+    spec = spec_from_dict(
+        {
+            "seeds": [3, 4],
+            "base": {"mesh": {"n": 8}},
+            "grid": {
+                "material": {"phi_deg": [30.0, 65.0]},
+                "loading": {"pressure": [2.0, 4.0, 8.0]},
+            },
+        }
+    )
     runs = spec.runs()
     assert len(runs) == 2 * 3 * 2
-    assert [tuple(r.varied.values()) for r in runs[:4]] == [(30.0, 2.0, 3), (30.0, 2.0, 4),
-                                                           (30.0, 4.0, 3), (30.0, 4.0, 4)]
+    assert [tuple(r.varied.values()) for r in runs[:4]] == [
+        (30.0, 2.0, 3),
+        (30.0, 2.0, 4),
+        (30.0, 4.0, 3),
+        (30.0, 4.0, 4),
+    ]
     assert list(runs[0].varied) == ["material.phi_deg", "loading.pressure", "seed"]
     last = runs[-1].parameters
-    assert (last.material.phi_deg, last.loading.pressure, last.seed, last.mesh.n) == (65.0, 8.0, 4, 8)
-    assert last == RunParameters().replace(mesh__n=8, material__phi_deg=65.0, loading__pressure=8.0,
-                                           seed=4)
+    assert (last.material.phi_deg, last.loading.pressure, last.seed, last.mesh.n) == (
+        65.0,
+        8.0,
+        4,
+        8,
+    )
+    assert last == RunParameters().replace(
+        mesh__n=8, material__phi_deg=65.0, loading__pressure=8.0, seed=4
+    )
 
 
 def test_list_points_combine_with_the_grid_and_quoted_dotted_keys_work():
-    spec = spec_from_dict({"grid": {"loading.beta_deg": [0.0, 10.0]},
-                           "list": [{"material": {"dilatancy": 0.0}},
-                                    {"material.dilatancy": 0.2, "material.phi_deg": 30.0}]})
+    spec = spec_from_dict(
+        {
+            "grid": {"loading.beta_deg": [0.0, 10.0]},
+            "list": [
+                {"material": {"dilatancy": 0.0}},
+                {"material.dilatancy": 0.2, "material.phi_deg": 30.0},
+            ],
+        }
+    )
     runs = spec.runs()
     assert len(runs) == 4
-    assert runs[2].varied == {"material.dilatancy": 0.2, "material.phi_deg": 30.0,
-                              "loading.beta_deg": 0.0, "seed": 0}
-    assert runs[3].parameters.material.phi_deg == 30.0 and runs[3].parameters.loading.beta_deg == 10.0
+    assert runs[2].varied == {
+        "material.dilatancy": 0.2,
+        "material.phi_deg": 30.0,
+        "loading.beta_deg": 0.0,
+        "seed": 0,
+    }
+    assert (
+        runs[3].parameters.material.phi_deg == 30.0 and runs[3].parameters.loading.beta_deg == 10.0
+    )
 
 
 def test_seed_range_and_default_seed():
-    assert [r.parameters.seed for r in spec_from_dict({"seeds": {"start": 5, "count": 3}}).runs()] == [5, 6, 7]
+    assert [
+        r.parameters.seed for r in spec_from_dict({"seeds": {"start": 5, "count": 3}}).runs()
+    ] == [5, 6, 7]
     only = spec_from_dict({"base": {"mesh": {"n": 8}}}).runs()
     assert len(only) == 1 and only[0].parameters == RunParameters().replace(mesh__n=8)
 
 
 def test_strain_unit_eps_y_scales_each_run_by_its_own_yield_strain():
-    spec = spec_from_dict({"strain_unit": "eps_y",
-                           "base": {"loading": {"strain_max": 2.0},
-                                    "output": {"snapshot_strains": [0.5, 1.0]}},
-                           "grid": {"loading": {"pressure": [2.0, 8.0]}}})
+    spec = spec_from_dict(
+        {
+            "strain_unit": "eps_y",
+            "base": {"loading": {"strain_max": 2.0}, "output": {"snapshot_strains": [0.5, 1.0]}},
+            "grid": {"loading": {"pressure": [2.0, 8.0]}},
+        }
+    )
     for run in spec.runs():
         p = run.parameters
         eps_y = nominal_yield_strain(p.material, p.loading)
         assert math.isclose(p.loading.strain_max, 2.0 * eps_y)
         assert p.output.snapshot_strains == pytest.approx((0.5 * eps_y, 1.0 * eps_y))
-    assert spec.runs()[0].parameters.loading.strain_max != spec.runs()[1].parameters.loading.strain_max
+    assert (
+        spec.runs()[0].parameters.loading.strain_max != spec.runs()[1].parameters.loading.strain_max
+    )
 
 
 def test_preset_and_relative_config(tmp_path):
     (tmp_path / "base.toml").write_text("seed = 2\n[mesh]\nn = 12\n[material]\nphi_deg = 40.0\n")
-    (tmp_path / "sweep.toml").write_text('config = "base.toml"\nout = "results"\n'
-                                         "[grid]\nloading.pressure = [1.0, 2.0]\n")
+    (tmp_path / "sweep.toml").write_text(
+        'config = "base.toml"\nout = "results"\n[grid]\nloading.pressure = [1.0, 2.0]\n'
+    )
     spec = load_spec(tmp_path / "sweep.toml")
     assert spec.out == tmp_path / "results"
-    assert spec.runs()[0].parameters == load_toml(tmp_path / "base.toml").replace(loading__pressure=1.0)
+    assert spec.runs()[0].parameters == load_toml(tmp_path / "base.toml").replace(
+        loading__pressure=1.0
+    )
     assert spec_from_dict({"preset": "quick"}).runs()[0].parameters == preset("quick")
 
 
@@ -73,34 +113,47 @@ def test_the_example_spec_is_valid():
     assert spec.to_dict()["runs"] == 8
 
 
-@pytest.mark.parametrize("data, words", [
-    ({"grids": {}}, ["unknown top-level keys", "'grids'", "allowed"]),
-    ({"grid": {"materials": {"phi_deg": [1.0]}}}, ["'materials.phi_deg'", "section one of"]),
-    ({"grid": {"material": {"phy_deg": [1.0]}}}, ["'material.phy_deg'", "allowed in [material]",
-                                                   "phi_deg"]),
-    ({"grid": {"material": {"phi_deg": [30.0, 95.0]}}}, ["material.phi_deg", "[0, 90)", "95",
-                                                         "material.phi_deg=95.0"]),
-    ({"grid": {"material": {"phi_deg": []}}}, ["material.phi_deg", "non-empty list"]),
-    ({"grid": {"material": {"phi_deg": 30.0}}}, ["material.phi_deg", "must be a list"]),
-    ({"grid": {"seed": [1, 2]}}, ["'seed' cannot be set here", "seeds"]),
-    ({"list": [{"seed": 1}]}, ["'seed' cannot be set here"]),
-    ({"seeds": [1, 1]}, ["seeds must be distinct"]),
-    ({"seeds": [-1]}, ["seeds must be integers >= 0"]),
-    ({"seeds": {"start": 0, "stop": 3}}, ["seeds must be a list", "count"]),
-    ({"seeds": 3}, ["seeds must be a list"]),
-    ({"preset": "huge"}, ["preset must be one of", "'quick'", "'paper'"]),
-    ({"preset": "quick", "config": "x.toml"}, ["either preset or config"]),
-    ({"config": "missing.toml"}, ["no such run TOML file"]),
-    ({"strain_unit": "percent"}, ["strain_unit must be one of", "'eps_y'"]),
-    ({"strain_unit": "eps_y", "preset": "quick"}, ['strain_unit = "eps_y" needs',
-                                                   "loading.strain_max"]),
-    ({"base": {"mesh": {"n": 2}}}, ["[base]", "mesh.n must be an integer >= 8"]),
-    ({"grid": {"material": {"phi_deg": [30.0]}}, "list": [{"material.phi_deg": 20.0}]},
-     ["also a grid parameter"]),
-    ({"list": {"material.phi_deg": 20.0}}, ["[[list]] blocks"]),
-    ({"grid": {"dynamics": {"protocol": ["quasistatic", "explicit"]}}},
-     ["dynamics.protocol must be one of", "explicit"]),
-])
+@pytest.mark.parametrize(
+    "data, words",
+    [
+        ({"grids": {}}, ["unknown top-level keys", "'grids'", "allowed"]),
+        ({"grid": {"materials": {"phi_deg": [1.0]}}}, ["'materials.phi_deg'", "section one of"]),
+        (
+            {"grid": {"material": {"phy_deg": [1.0]}}},
+            ["'material.phy_deg'", "allowed in [material]", "phi_deg"],
+        ),
+        (
+            {"grid": {"material": {"phi_deg": [30.0, 95.0]}}},
+            ["material.phi_deg", "[0, 90)", "95", "material.phi_deg=95.0"],
+        ),
+        ({"grid": {"material": {"phi_deg": []}}}, ["material.phi_deg", "non-empty list"]),
+        ({"grid": {"material": {"phi_deg": 30.0}}}, ["material.phi_deg", "must be a list"]),
+        ({"grid": {"seed": [1, 2]}}, ["'seed' cannot be set here", "seeds"]),
+        ({"list": [{"seed": 1}]}, ["'seed' cannot be set here"]),
+        ({"seeds": [1, 1]}, ["seeds must be distinct"]),
+        ({"seeds": [-1]}, ["seeds must be integers >= 0"]),
+        ({"seeds": {"start": 0, "stop": 3}}, ["seeds must be a list", "count"]),
+        ({"seeds": 3}, ["seeds must be a list"]),
+        ({"preset": "huge"}, ["preset must be one of", "'quick'", "'paper'"]),
+        ({"preset": "quick", "config": "x.toml"}, ["either preset or config"]),
+        ({"config": "missing.toml"}, ["no such run TOML file"]),
+        ({"strain_unit": "percent"}, ["strain_unit must be one of", "'eps_y'"]),
+        (
+            {"strain_unit": "eps_y", "preset": "quick"},
+            ['strain_unit = "eps_y" needs', "loading.strain_max"],
+        ),
+        ({"base": {"mesh": {"n": 2}}}, ["[base]", "mesh.n must be an integer >= 8"]),
+        (
+            {"grid": {"material": {"phi_deg": [30.0]}}, "list": [{"material.phi_deg": 20.0}]},
+            ["also a grid parameter"],
+        ),
+        ({"list": {"material.phi_deg": 20.0}}, ["[[list]] blocks"]),
+        (
+            {"grid": {"dynamics": {"protocol": ["quasistatic", "explicit"]}}},
+            ["dynamics.protocol must be one of", "explicit"],
+        ),
+    ],
+)
 def test_invalid_specs_raise_one_clear_error(tmp_path, data, words):
     with pytest.raises(SpecError) as error:
         spec_from_dict(data, tmp_path)

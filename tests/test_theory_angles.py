@@ -1,4 +1,5 @@
 """Tier 2: properties of theta_max, theta_sh and theta_MC (numeric twins vs the derivation)."""
+
 from __future__ import annotations
 
 import math
@@ -43,8 +44,11 @@ def test_ordering_45_le_theta_max_le_theta_sh_le_60(phi):
 
 
 @settings(max_examples=80, deadline=None)
-@given(phi=st_theory.phi_deg, dilatancy=st_theory.small_dilatancy,
-       step=st.floats(min_value=1e-3, max_value=5.0))
+@given(
+    phi=st_theory.phi_deg,
+    dilatancy=st_theory.small_dilatancy,
+    step=st.floats(min_value=1e-3, max_value=5.0),
+)
 def test_monotonic_in_phi_and_dilatancy(phi, dilatancy, step):
     higher_phi = min(phi + step, 90.0)
     assert theta_max(higher_phi, dilatancy) > theta_max(phi, dilatancy)
@@ -58,8 +62,15 @@ def test_monotonic_in_phi_and_dilatancy(phi, dilatancy, step):
 @given(phi=st_theory.phi_deg, dilatancy=st_theory.small_dilatancy, ratio=st_theory.bulk_over_shear)
 def test_yield_perturbation_peaks_at_theta_max_on_a_dense_scan(phi, dilatancy, ratio):
     angles = np.radians(np.linspace(0.0, 90.0, 90001))  # 0.001 deg resolution
-    delta_f = yield_perturbation(np.cos(angles), np.sin(angles), mu=1.0, K=ratio, phi_deg=phi,
-                                 eps_star=1.0, eps_v=2.0 * dilatancy)
+    delta_f = yield_perturbation(
+        np.cos(angles),
+        np.sin(angles),
+        mu=1.0,
+        K=ratio,
+        phi_deg=phi,
+        eps_star=1.0,
+        eps_v=2.0 * dilatancy,
+    )
     peak = np.degrees(angles[np.argmax(delta_f)])
     assert peak == pytest.approx(theta_max(phi, dilatancy), abs=2e-3)
 
@@ -80,7 +91,9 @@ def test_small_phi_series():
     assert theta_sh(phi) == pytest.approx(45.0 + phi / 4.0, abs=1e-4)
 
 
-@pytest.mark.parametrize("function, dilatancy", [(theta_max, 3.5), (theta_sh, 1.5), (theta_sh, -3.0)])
+@pytest.mark.parametrize(
+    "function, dilatancy", [(theta_max, 3.5), (theta_sh, 1.5), (theta_sh, -3.0)]
+)
 def test_arccos_out_of_range_raises_naming_inputs(function, dilatancy):
     with pytest.raises(ValueError, match=r"dilatancy.*\[-\d, \d\]"):
         function(60.0, dilatancy)

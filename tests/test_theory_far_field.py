@@ -1,4 +1,5 @@
 """Tier 2: invariants of the far fields (symmetries, rotation covariance, scaling, input errors)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -16,13 +17,19 @@ def _rotate_deviatoric(dsigma, dsigma_xy, angle):
 
 
 @settings(max_examples=60, deadline=None)
-@given(radius=st_theory.radius, angle=st_theory.angle_rad, ratio=st_theory.bulk_over_shear,
-       eps_vol=st_theory.amplitude)
+@given(
+    radius=st_theory.radius,
+    angle=st_theory.angle_rad,
+    ratio=st_theory.bulk_over_shear,
+    eps_vol=st_theory.amplitude,
+)
 def test_mirror_and_inversion_symmetry(radius, angle, ratio, eps_vol):
     x, y = radius * np.cos(angle), radius * np.sin(angle)
     fields = np.array(eshelby_far_field(x, y, mu=1.0, K=ratio, eps_v=eps_vol))
     mirrored = np.array(eshelby_far_field(x, -y, mu=1.0, K=ratio, eps_v=eps_vol))  # theta -> -theta
-    inverted = np.array(eshelby_far_field(-x, -y, mu=1.0, K=ratio, eps_v=eps_vol))  # theta -> theta+pi
+    inverted = np.array(
+        eshelby_far_field(-x, -y, mu=1.0, K=ratio, eps_v=eps_vol)
+    )  # theta -> theta+pi
     scale = 1.0 / radius**2
     np.testing.assert_allclose(inverted, fields, atol=1e-12 * scale)
     np.testing.assert_allclose(mirrored[:2], fields[:2], atol=1e-12 * scale)  # p, sigma even
@@ -30,8 +37,12 @@ def test_mirror_and_inversion_symmetry(radius, angle, ratio, eps_vol):
 
 
 @settings(max_examples=60, deadline=None)
-@given(radius=st_theory.radius, angle=st_theory.angle_rad, psi=st_theory.angle_rad,
-       ratio=st_theory.bulk_over_shear)
+@given(
+    radius=st_theory.radius,
+    angle=st_theory.angle_rad,
+    psi=st_theory.angle_rad,
+    ratio=st_theory.bulk_over_shear,
+)
 def test_rotated_transformation_equals_rotated_field(radius, angle, psi, ratio):
     x, y = radius * np.cos(angle), radius * np.sin(angle)
     dp, dsigma, dsigma_xy = eshelby_far_field(x, y, mu=1.0, K=ratio, psi=psi)
@@ -40,13 +51,18 @@ def test_rotated_transformation_equals_rotated_field(radius, angle, psi, ratio):
     dp0, dsigma0, dsigma_xy0 = eshelby_far_field(x0, y0, mu=1.0, K=ratio)
     expected_sigma, expected_sigma_xy = _rotate_deviatoric(dsigma0, dsigma_xy0, psi)
     scale = 1.0 / radius**2
-    np.testing.assert_allclose([dp, dsigma, dsigma_xy], [dp0, expected_sigma, expected_sigma_xy],
-                               atol=1e-12 * scale)
+    np.testing.assert_allclose(
+        [dp, dsigma, dsigma_xy], [dp0, expected_sigma, expected_sigma_xy], atol=1e-12 * scale
+    )
 
 
 @settings(max_examples=40, deadline=None)
-@given(radius=st_theory.radius, angle=st_theory.angle_rad, omega=st_theory.angle_rad,
-       phi=st_theory.phi_deg)
+@given(
+    radius=st_theory.radius,
+    angle=st_theory.angle_rad,
+    omega=st_theory.angle_rad,
+    phi=st_theory.phi_deg,
+)
 def test_rotated_background_with_aligned_event_is_rotated_yield_field(radius, angle, omega, phi):
     x, y = radius * np.cos(angle), radius * np.sin(angle)
     rotated = yield_perturbation(x, y, mu=1.0, K=2.0, phi_deg=phi, psi=omega, omega=omega)
@@ -71,8 +87,10 @@ def test_dilation_has_no_far_field_pressure():
     assert dsigma != 0.0
 
 
-@pytest.mark.parametrize("keyword, value", [("mu", 0.0), ("K", -1.0), ("area", 0.0),
-                                            ("eps_star", float("nan")), ("psi", "north")])
+@pytest.mark.parametrize(
+    "keyword, value",
+    [("mu", 0.0), ("K", -1.0), ("area", 0.0), ("eps_star", float("nan")), ("psi", "north")],
+)
 def test_invalid_parameters_raise_naming_the_parameter(keyword, value):
     arguments = {"mu": 1.0, "K": 2.0, keyword: value}
     with pytest.raises(ValueError, match=keyword):

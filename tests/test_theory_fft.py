@@ -16,6 +16,7 @@ Known biases, measured while fixing this test (before the tolerance was set):
 Measured worst relative L2 error on the 16 <= r <= 48 ring sector: 0.29%. Tolerance 1% (the issue's
 requirement), more than three times the known bias.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -51,8 +52,9 @@ def grid():
 
 
 def _numeric_field(kernel, angle_q):
-    values = np.broadcast_to(np.asarray(sp.lambdify(theta_q, kernel, "numpy")(angle_q), dtype=float),
-                             angle_q.shape).copy()
+    values = np.broadcast_to(
+        np.asarray(sp.lambdify(theta_q, kernel, "numpy")(angle_q), dtype=float), angle_q.shape
+    ).copy()
     values[0, 0] = 0.0  # the q = 0 mode is a uniform stress, not part of the far field
     return np.fft.ifft2(values).real
 

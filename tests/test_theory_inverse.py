@@ -80,8 +80,13 @@ def test_intervals_cover_at_their_nominal_rate_on_simulated_measurements():
     t_max, t_sh = theta_max(phi, d), theta_sh(phi, d)
     hits = {"s": 0, "consistency": 0, "phi": 0}
     for _ in range(trials):
-        result = infer_friction(t_max + rng.normal(0, se_max), t_sh + rng.normal(0, se_sh),
-                                theta_max_se=se_max, theta_sh_se=se_sh, dilatancy=d)
+        result = infer_friction(
+            t_max + rng.normal(0, se_max),
+            t_sh + rng.normal(0, se_sh),
+            theta_max_se=se_max,
+            theta_sh_se=se_sh,
+            dilatancy=d,
+        )
         hits["s"] += result.s.interval[0] <= s_true <= result.s.interval[1]
         hits["consistency"] += bool(result.consistent)
         if result.phi_deg is not None:
@@ -98,20 +103,23 @@ def test_inconsistent_angles_are_said_to_be():
     assert result.consistent is False and any("inconsistent" in n for n in result.notes)
 
 
-@pytest.mark.parametrize("kwargs, fragment", [
-    ({"theta_max": 61.0, "theta_max_se": 1.0}, "theta_max must lie in [45, 60)"),
-    ({"theta_max": 44.0, "theta_max_se": 1.0}, "theta_max must lie in [45, 60)"),
-    ({"theta_sh": 90.0, "theta_sh_se": 1.0}, "theta_sh must lie in [45, 90)"),
-    ({"theta_max": 50.0}, "exactly one of theta_max_se and theta_max_interval"),
-    ({"theta_max": 50.0, "theta_max_se": 0.0}, "theta_max_se must be a finite number > 0"),
-    ({"theta_max": 50.0, "theta_max_interval": (51.0, 50.0)}, "low < high"),
-    ({}, "give theta_max and/or theta_sh"),
-    ({"theta_sh_se": 1.0}, "given without theta_sh"),
-    ({"theta_max": 50.0, "theta_max_se": 1.0, "phi": 30.0, "dilatancy": 0.1}, "not both"),
-    ({"theta_max": 50.0, "theta_max_se": 1.0, "phi": 95.0}, "phi must lie in [0, 90)"),
-    ({"theta_max": 50.0, "theta_max_se": 1.0, "dilatancy": -0.1}, "dilatancy must be"),
-    ({"theta_max": 50.0, "theta_max_se": 1.0, "level": 1.0}, "level must lie in (0, 1)"),
-])
+@pytest.mark.parametrize(
+    "kwargs, fragment",
+    [
+        ({"theta_max": 61.0, "theta_max_se": 1.0}, "theta_max must lie in [45, 60)"),
+        ({"theta_max": 44.0, "theta_max_se": 1.0}, "theta_max must lie in [45, 60)"),
+        ({"theta_sh": 90.0, "theta_sh_se": 1.0}, "theta_sh must lie in [45, 90)"),
+        ({"theta_max": 50.0}, "exactly one of theta_max_se and theta_max_interval"),
+        ({"theta_max": 50.0, "theta_max_se": 0.0}, "theta_max_se must be a finite number > 0"),
+        ({"theta_max": 50.0, "theta_max_interval": (51.0, 50.0)}, "low < high"),
+        ({}, "give theta_max and/or theta_sh"),
+        ({"theta_sh_se": 1.0}, "given without theta_sh"),
+        ({"theta_max": 50.0, "theta_max_se": 1.0, "phi": 30.0, "dilatancy": 0.1}, "not both"),
+        ({"theta_max": 50.0, "theta_max_se": 1.0, "phi": 95.0}, "phi must lie in [0, 90)"),
+        ({"theta_max": 50.0, "theta_max_se": 1.0, "dilatancy": -0.1}, "dilatancy must be"),
+        ({"theta_max": 50.0, "theta_max_se": 1.0, "level": 1.0}, "level must lie in (0, 1)"),
+    ],
+)
 def test_domain_errors_name_the_input_and_its_range(kwargs, fragment):
     with pytest.raises(ValueError) as error:
         infer_friction(**kwargs)
@@ -128,8 +136,26 @@ def test_cli_infer(capsys):
 
     from mcepm.cli import main
 
-    assert main(["theory", "infer", "--theta-max", "52", "--theta-max-se", "1", "--theta-sh",
-                 "59", "--theta-sh-se", "2", "--dilatancy", "0", "--json"]) == 0
+    assert (
+        main(
+            [
+                "theory",
+                "infer",
+                "--theta-max",
+                "52",
+                "--theta-max-se",
+                "1",
+                "--theta-sh",
+                "59",
+                "--theta-sh-se",
+                "2",
+                "--dilatancy",
+                "0",
+                "--json",
+            ]
+        )
+        == 0
+    )
     record = json.loads(capsys.readouterr().out)
     assert record["consistent"] is True and 0.8 < record["s"]["value"] < 1.1
     assert record["phi_deg"]["value"] > 50

@@ -1,4 +1,5 @@
 """derived_once: one evaluation per process, and no caller can change what the next one sees."""
+
 from __future__ import annotations
 
 from mcepm.theory.memo import derived_once
@@ -43,10 +44,23 @@ def test_every_check_of_the_chain_is_derived_once():
         yield_function,
     )
 
-    modules = (angles, eshelby_fourier, far_field, fourier_inverse, inverse, misaligned_band,
-               oseen, slip_line, yield_function)
-    checks = [getattr(m, name) for m in modules for name in dir(m) if name.startswith("check_")
-              and getattr(getattr(m, name), "__module__", None) == m.__name__]
+    modules = (
+        angles,
+        eshelby_fourier,
+        far_field,
+        fourier_inverse,
+        inverse,
+        misaligned_band,
+        oseen,
+        slip_line,
+        yield_function,
+    )
+    checks = [
+        getattr(m, name)
+        for m in modules
+        for name in dir(m)
+        if name.startswith("check_") and getattr(getattr(m, name), "__module__", None) == m.__name__
+    ]
     assert len(checks) == len(modules)
     assert all(hasattr(check, "cache_clear") for check in checks)
     assert hasattr(derivation.derivation_chain, "cache_clear")

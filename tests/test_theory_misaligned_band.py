@@ -1,5 +1,6 @@
 """Tier 2: theta_sh of a slip line of transformations misaligned by psi (theory/misaligned_band.py):
 the numeric twin against the sympy profile, the psi = 0 limit (eq:thetaSHDilt) and its properties."""
+
 from __future__ import annotations
 
 import math
@@ -13,12 +14,16 @@ from hypothesis import strategies as st
 import strategies as st_theory
 from mcepm.theory import theta_sh
 from mcepm.theory.misaligned_band import (
-    misaligned_line_profile, misaligned_profile_closed_form, misaligned_profile_value,
-    theta_sh_misaligned)
+    misaligned_line_profile,
+    misaligned_profile_closed_form,
+    misaligned_profile_value,
+    theta_sh_misaligned,
+)
 from mcepm.theory.symbols import K, alpha, dilatancy, mu, phi, psi
 
-_PROFILE = sp.lambdify((alpha, psi, phi, dilatancy),
-                       misaligned_line_profile().subs({K: 2, mu: 1}), "numpy")
+_PROFILE = sp.lambdify(
+    (alpha, psi, phi, dilatancy), misaligned_line_profile().subs({K: 2, mu: 1}), "numpy"
+)
 
 
 @settings(max_examples=60, deadline=None)
@@ -50,12 +55,15 @@ def test_phi_65_values():
     assert theta_sh_misaligned(65.0, -6.45) == pytest.approx(54.391, abs=1e-3)
 
 
-@pytest.mark.parametrize("arguments, fragment", [
-    ((65.0, 50.0), "psi_deg must lie in"),
-    ((65.0, float("nan")), "psi_deg"),
-    ((95.0, 0.0), "phi_deg"),
-    ((65.0, 0.0, 1.5), "sin\\(phi\\) \\+ dilatancy"),
-])
+@pytest.mark.parametrize(
+    "arguments, fragment",
+    [
+        ((65.0, 50.0), "psi_deg must lie in"),
+        ((65.0, float("nan")), "psi_deg"),
+        ((95.0, 0.0), "phi_deg"),
+        ((65.0, 0.0, 1.5), "sin\\(phi\\) \\+ dilatancy"),
+    ],
+)
 def test_bad_input_names_the_parameter(arguments, fragment):
     with pytest.raises(ValueError, match=fragment):
         theta_sh_misaligned(*arguments)
@@ -85,11 +93,23 @@ def test_the_continued_branch_is_local_and_the_mirror_branch_wins_for_positive_p
 
 
 @settings(max_examples=30, deadline=None)
-@given(phi_deg=st.floats(0.0, 90.0), psi_deg=st.floats(-20.0, 20.0), alpha_deg=st.floats(0, 180),
-       d=st.floats(-0.2, 0.2))
+@given(
+    phi_deg=st.floats(0.0, 90.0),
+    psi_deg=st.floats(-20.0, 20.0),
+    alpha_deg=st.floats(0, 180),
+    d=st.floats(-0.2, 0.2),
+)
 def test_value_twin_equals_the_sympy_closed_form(phi_deg, psi_deg, alpha_deg, d):
-    expected = float(misaligned_profile_closed_form().subs(
-        {alpha: math.radians(alpha_deg), psi: math.radians(psi_deg), phi: math.radians(phi_deg),
-         dilatancy: d}))
-    assert misaligned_profile_value(phi_deg, psi_deg, alpha_deg, d) == pytest.approx(expected,
-                                                                                    abs=1e-12)
+    expected = float(
+        misaligned_profile_closed_form().subs(
+            {
+                alpha: math.radians(alpha_deg),
+                psi: math.radians(psi_deg),
+                phi: math.radians(phi_deg),
+                dilatancy: d,
+            }
+        )
+    )
+    assert misaligned_profile_value(phi_deg, psi_deg, alpha_deg, d) == pytest.approx(
+        expected, abs=1e-12
+    )

@@ -1,4 +1,5 @@
 """Tier 1: the symbolic derivation chain. Every check of every step must hold exactly."""
+
 from __future__ import annotations
 
 import pytest
@@ -31,7 +32,12 @@ def test_every_symbolic_check_of_the_step_holds(module):
 
 def test_oseen_times_inverse_is_identity_at_a_numeric_wave_vector():
     # Independent of the symbolic simplifier: evaluate both tensors numerically.
-    values = {mu: sp.Rational(3, 2), K: sp.Rational(7, 3), q: sp.Rational(5, 4), theta_q: sp.Rational(2, 7)}
+    values = {
+        mu: sp.Rational(3, 2),
+        K: sp.Rational(7, 3),
+        q: sp.Rational(5, 4),
+        theta_q: sp.Rational(2, 7),
+    }
     inverse = oseen.to_polar(oseen.inverse_oseen_closed_form().subs(oseen.lam, K - mu))
     product = (oseen.oseen_tensor() * inverse).subs(values).evalf()
     assert max(abs(float(e)) for e in (product - sp.eye(2))) < 1e-12

@@ -1,5 +1,6 @@
 """Exact trigonometric algebra (mcepm.theory.trig_algebra): the zero test and the canonical real
 Fourier form, against known identities and on random trigonometric polynomials."""
+
 from __future__ import annotations
 
 import math
@@ -21,14 +22,16 @@ def _polynomial(terms):
     """``sum c f(k1 x) g(k2 y)`` of :data:`tests.strategies.trig_polynomial_terms`, times kappa
     (a symbolic coefficient the Fourier form must carry through)."""
     functions = ((sp.cos, sp.cos), (sp.cos, sp.sin), (sp.sin, sp.cos), (sp.sin, sp.sin))
-    return kappa * sum(c * functions[kind][0](k1 * x) * functions[kind][1](k2 * y)
-                       for c, k1, k2, kind in terms)
+    return kappa * sum(
+        c * functions[kind][0](k1 * x) * functions[kind][1](k2 * y) for c, k1, k2, kind in terms
+    )
 
 
 def test_known_identities_are_zero_and_non_identities_are_not():
     assert trig_zero(sp.cos(x) ** 2 + sp.sin(x) ** 2 - 1)
-    assert trig_zero(sp.cos(2 * x - 2 * y) - sp.cos(2 * x) * sp.cos(2 * y)
-                     - sp.sin(2 * x) * sp.sin(2 * y))
+    assert trig_zero(
+        sp.cos(2 * x - 2 * y) - sp.cos(2 * x) * sp.cos(2 * y) - sp.sin(2 * x) * sp.sin(2 * y)
+    )
     assert trig_zero(sp.cos(x / 2) ** 2 - (1 + sp.cos(x)) / 2)  # half angles: z = exp(i x / 2)
     assert trig_zero(sp.sqrt(tau**2 * sp.cos(2 * y) ** 2 + tau**2 * sp.sin(2 * y) ** 2) - tau)
     assert not trig_zero(sp.cos(x) ** 2 - sp.sin(x) ** 2 - 1)
@@ -48,7 +51,8 @@ def test_fourier_form_is_the_canonical_real_form():
     assert fourier_form(2 * sp.sin(x) * sp.cos(x), (x,)) == sp.sin(2 * x)
     # angles not chosen stay opaque coefficients
     assert fourier_form(sp.sin(y) * sp.cos(x) ** 2, (x,)) == (
-        sp.sin(y) / 2 + sp.sin(y) * sp.cos(2 * x) / 2)
+        sp.sin(y) / 2 + sp.sin(y) * sp.cos(2 * x) / 2
+    )
     # a rational coefficient with a common factor is cancelled and factored
     assert fourier_form((kappa**2 - 1) / (kappa - 1) * sp.cos(x), (x,)) == (kappa + 1) * sp.cos(x)
 
@@ -71,8 +75,9 @@ def test_fourier_form_equals_its_input(terms, x_value, y_value):
     form = fourier_form(expr, (x, y))
     assert trig_zero(expr - form)
     values = {x: x_value, y: y_value, kappa: 1.7}
-    assert math.isclose(float(form.subs(values)), float(expr.subs(values)), rel_tol=1e-12,
-                        abs_tol=1e-12)
+    assert math.isclose(
+        float(form.subs(values)), float(expr.subs(values)), rel_tol=1e-12, abs_tol=1e-12
+    )
     # every term of the form is one harmonic: a coefficient times cos or sin of k1 x + k2 y
     for term in sp.Add.make_args(form):
         assert len(term.atoms(sp.cos, sp.sin)) <= 1

@@ -1,6 +1,7 @@
 """The backend comparison's pre-registered arithmetic (validation/backend_comparison.py), checked
 against the near_field study's published table (validation/studies/near_field_backend.md, session
 6: D and its interval were computed by hand there) and on constructed tables."""
+
 from __future__ import annotations
 
 import json
@@ -16,12 +17,16 @@ def _study(name: str) -> str:
 
 
 def test_the_published_near_field_table_is_reproduced():
-    comparison = {row["row"]: row for row in compare_backends(_study("exact.json"),
-                                                              _study("near_field_2d35c97.json"))}
-    published = {"theta_max_phi65": (+0.645, -0.588, +1.878, False),
-                 "theta_sh_phi65": (-0.086, -0.867, +0.696, True),
-                 "sigma_y_p8": (-0.001, -0.022, +0.019, True),
-                 "peak_strain_p8": (-0.001, -0.046, +0.044, True)}
+    comparison = {
+        row["row"]: row
+        for row in compare_backends(_study("exact.json"), _study("near_field_2d35c97.json"))
+    }
+    published = {
+        "theta_max_phi65": (+0.645, -0.588, +1.878, False),
+        "theta_sh_phi65": (-0.086, -0.867, +0.696, True),
+        "sigma_y_p8": (-0.001, -0.022, +0.019, True),
+        "peak_strain_p8": (-0.001, -0.046, +0.044, True),
+    }
     for name, (difference, low, high, within) in published.items():
         row = comparison[name]
         assert row["D"] == pytest.approx(difference, abs=6e-4)
@@ -32,18 +37,27 @@ def test_the_published_near_field_table_is_reproduced():
 
 
 def _table(path, **rows):
-    path.write_text(json.dumps({"rows": [
-        {"name": name, "measured": m, "ci_low": lo, "ci_high": hi}
-        for name, (m, lo, hi) in rows.items()]}))
+    path.write_text(
+        json.dumps(
+            {
+                "rows": [
+                    {"name": name, "measured": m, "ci_low": lo, "ci_high": hi}
+                    for name, (m, lo, hi) in rows.items()
+                ]
+            }
+        )
+    )
     return path
 
 
 def test_a_shift_beyond_the_intervals_is_distinguishable_and_not_accepted(tmp_path):
     limits = {"theta_sh_phi65": ("absolute", 1.5), "sigma_y_p8": ("relative", 0.02)}
-    reference = _table(tmp_path / "a.json", theta_sh_phi65=(60.0, 59.5, 60.5),
-                       sigma_y_p8=(6.5, 6.49, 6.51))
-    moved = _table(tmp_path / "b.json", theta_sh_phi65=(62.0, 61.5, 62.5),
-                   sigma_y_p8=(6.5, 6.49, 6.51))
+    reference = _table(
+        tmp_path / "a.json", theta_sh_phi65=(60.0, 59.5, 60.5), sigma_y_p8=(6.5, 6.49, 6.51)
+    )
+    moved = _table(
+        tmp_path / "b.json", theta_sh_phi65=(62.0, 61.5, 62.5), sigma_y_p8=(6.5, 6.49, 6.51)
+    )
     rows = {row["row"]: row for row in compare_backends(reference, moved, limits=limits)}
     assert not rows["theta_sh_phi65"]["indistinguishable"]
     assert not rows["theta_sh_phi65"]["within_tolerance"]

@@ -27,16 +27,18 @@ def _band_state(normal, box, beta_deg, psi_deg, mirror_sign=1.0, n_side=96, rng=
     axis is at ``beta + mirror_sign * psi`` from the box x axis."""
     lx, ly = box
     rng = rng or np.random.default_rng(0)
-    gx, gy = np.meshgrid((np.arange(n_side) + 0.5) / n_side, (np.arange(n_side) + 0.5) / n_side,
-                         indexing="ij")
+    gx, gy = np.meshgrid(
+        (np.arange(n_side) + 0.5) / n_side, (np.arange(n_side) + 0.5) / n_side, indexing="ij"
+    )
     points = np.column_stack([gx.ravel() * lx, gy.ravel() * ly])
     points += rng.uniform(-0.2, 0.2, points.shape) * np.array([lx, ly]) / n_side
     points %= np.array([lx, ly])
     phase = 2 * np.pi * (normal[0] * points[:, 0] / lx + normal[1] * points[:, 1] / ly)
     eps_p = 1.0 + np.cos(phase)
     two_w = 2 * math.radians(beta_deg + mirror_sign * psi_deg)
-    eigen = np.stack([0.5 * eps_p * np.cos(two_w), -0.5 * eps_p * np.cos(two_w),
-                      eps_p * np.sin(two_w)])
+    eigen = np.stack(
+        [0.5 * eps_p * np.cos(two_w), -0.5 * eps_p * np.cos(two_w), eps_p * np.sin(two_w)]
+    )
     return points, eps_p, eigen
 
 
@@ -46,8 +48,12 @@ def _expected_angle(normal, box, beta_deg):
 
 
 @examples(30)
-@given(normal=st.sampled_from(NORMALS), beta=st.sampled_from([0.0, 10.0, 15.0, 30.0, 45.0]),
-       psi=st.floats(-20.0, 20.0), aspect=st.sampled_from([1.0, 0.8, 1.25]))
+@given(
+    normal=st.sampled_from(NORMALS),
+    beta=st.sampled_from([0.0, 10.0, 15.0, 30.0, 45.0]),
+    psi=st.floats(-20.0, 20.0),
+    aspect=st.sampled_from([1.0, 0.8, 1.25]),
+)
 def test_band_and_psi_of_an_exact_band_are_recovered(normal, beta, psi, aspect):
     box = (1.0, aspect)
     unfolded = _expected_angle(normal, box, beta)
@@ -70,8 +76,13 @@ def test_only_the_most_strained_elements_set_psi():
     top = eps_p >= np.quantile(eps_p, 0.9)
     rotated = eigen.copy()
     two_w = 2 * math.radians(7.0)
-    rotated[:, top] = np.stack([0.5 * eps_p[top] * np.cos(two_w),
-                                -0.5 * eps_p[top] * np.cos(two_w), eps_p[top] * np.sin(two_w)])
+    rotated[:, top] = np.stack(
+        [
+            0.5 * eps_p[top] * np.cos(two_w),
+            -0.5 * eps_p[top] * np.cos(two_w),
+            eps_p[top] * np.sin(two_w),
+        ]
+    )
     rotated[:, ~top] *= -1.0  # outside the band: anything; it must not count
     expected = -7.0 if band.mirrored else 7.0  # the (2, 1) normal: a band at 116.6 deg, mirrored
     assert band.mirrored
@@ -90,8 +101,9 @@ def test_bad_inputs_name_the_parameter():
         band_direction(eps_p, points, (1.0, 1.0), 0.0, grid=4)
     with pytest.raises(ValueError, match="k_max must be an integer >= 1"):
         band_direction(eps_p, points, (1.0, 1.0), 0.0, k_max=0.5)
-    assert band_direction(eps_p, points, (1.0, 1.0), 0.0, grid=np.int64(16)).angle_deg == \
-        pytest.approx(band.angle_deg)
+    assert band_direction(
+        eps_p, points, (1.0, 1.0), 0.0, grid=np.int64(16)
+    ).angle_deg == pytest.approx(band.angle_deg)
     with pytest.raises(ValueError, match="eigenstrain must have shape"):
         flow_rotation(eigen[:2], eps_p, 0.0, band)
     with pytest.raises(ValueError, match="top_fraction must lie in"):
@@ -105,22 +117,31 @@ def _eigenstrain_from_sim_flow(eps_p, axis_deg):
     n = eps_p.size
     two_w = 2 * math.radians(axis_deg)
     tau = 2.0
-    stress = np.stack([np.full(n, -8.0 + tau * math.cos(two_w)),
-                       np.full(n, -8.0 - tau * math.cos(two_w)), np.full(n, tau * math.sin(two_w))])
+    stress = np.stack(
+        [
+            np.full(n, -8.0 + tau * math.cos(two_w)),
+            np.full(n, -8.0 - tau * math.cos(two_w)),
+            np.full(n, tau * math.sin(two_w)),
+        ]
+    )
     increment, d_eps_p = plastic_increment(stress, np.arange(n), np.zeros(n), 1.0, 2.0, 0.0)
     return increment / d_eps_p * eps_p
 
 
-@pytest.mark.parametrize("normal, expected_angle, expected_mirrored, flow_offset", [
-    # box (1, 0.8), beta = 20: a band along (lx, ly) points atan(0.8) = 38.66 deg from the box x
-    # axis, 18.66 deg in the loading frame; one along (lx, -ly) is at -38.66 -> 121.34 deg in the
-    # loading frame, the mirror image of 58.66 deg. "Towards the band" is +psi for the first and
-    # -psi (clockwise) for the second.
-    ((1, -1), math.degrees(math.atan(0.8)) - 20.0, False, +1.0),
-    ((1, 1), 180.0 - (180.0 - math.degrees(math.atan(0.8)) - 20.0), True, -1.0),
-])
-def test_hand_computed_bands_and_the_sims_own_flow(normal, expected_angle, expected_mirrored,
-                                                   flow_offset):
+@pytest.mark.parametrize(
+    "normal, expected_angle, expected_mirrored, flow_offset",
+    [
+        # box (1, 0.8), beta = 20: a band along (lx, ly) points atan(0.8) = 38.66 deg from the box x
+        # axis, 18.66 deg in the loading frame; one along (lx, -ly) is at -38.66 -> 121.34 deg in the
+        # loading frame, the mirror image of 58.66 deg. "Towards the band" is +psi for the first and
+        # -psi (clockwise) for the second.
+        ((1, -1), math.degrees(math.atan(0.8)) - 20.0, False, +1.0),
+        ((1, 1), 180.0 - (180.0 - math.degrees(math.atan(0.8)) - 20.0), True, -1.0),
+    ],
+)
+def test_hand_computed_bands_and_the_sims_own_flow(
+    normal, expected_angle, expected_mirrored, flow_offset
+):
     box, beta, psi = (1.0, 0.8), 20.0, 6.0
     points, eps_p, _ = _band_state(normal, box, beta, 0.0)
     eigen = _eigenstrain_from_sim_flow(eps_p, beta + flow_offset * psi)

@@ -16,11 +16,24 @@ from mcepm.validation.plan import (
 
 
 PUBLISHED_ORDER = [
-    "far_field", "theta_max_phi65", "theta_max_phi30", "theta_max_phi0",
-    "theta_max_phi65_dilatancy0.2", "theta_sh_phi65", "theta_sh_phi65_dilatancy0.2",
-    "theta_sh_phi30", "stress_strain", "envelope", "theta_sh_biaxial_phi65",
-    "theta_sh_biaxial_phi30", "theta_max_biaxial_phi65", "phi_r_biaxial",
-    "angle_consistency_phi65", "angle_consistency_phi30", "inverse_roundtrip"]
+    "far_field",
+    "theta_max_phi65",
+    "theta_max_phi30",
+    "theta_max_phi0",
+    "theta_max_phi65_dilatancy0.2",
+    "theta_sh_phi65",
+    "theta_sh_phi65_dilatancy0.2",
+    "theta_sh_phi30",
+    "stress_strain",
+    "envelope",
+    "theta_sh_biaxial_phi65",
+    "theta_sh_biaxial_phi30",
+    "theta_max_biaxial_phi65",
+    "phi_r_biaxial",
+    "angle_consistency_phi65",
+    "angle_consistency_phi30",
+    "inverse_roundtrip",
+]
 
 
 def test_biaxial_families_are_opt_in_and_named_by_one_word():
@@ -33,8 +46,10 @@ def test_biaxial_families_are_opt_in_and_named_by_one_word():
     # consistency rows):
     assert list(FAMILIES) == PUBLISHED_ORDER
     assert set(DEFAULT_FAMILIES) == set(FAMILIES) - set(BIAXIAL_FAMILIES)
-    assert family_rng(PRESETS["quick"], "envelope").random() == family_rng(
-        PRESETS["quick"], "envelope").random()
+    assert (
+        family_rng(PRESETS["quick"], "envelope").random()
+        == family_rng(PRESETS["quick"], "envelope").random()
+    )
 
 
 def test_biaxial_runs_of_the_quick_plan():
@@ -57,11 +72,14 @@ def test_biaxial_runs_of_the_quick_plan():
     assert len({p.seed for p in groups["biaxial:phi65"]}) == preset.biaxial_samples
 
 
-@pytest.mark.parametrize("changes, fragment", [
-    ({"biaxial_n": 4}, "biaxial_n must be an integer >= 8"),
-    ({"biaxial_samples": 0}, "biaxial_samples must be an integer >= 1"),
-    ({"biaxial_strain_frac": 0.0}, "biaxial_strain_frac must be > 0"),
-])
+@pytest.mark.parametrize(
+    "changes, fragment",
+    [
+        ({"biaxial_n": 4}, "biaxial_n must be an integer >= 8"),
+        ({"biaxial_samples": 0}, "biaxial_samples must be an integer >= 1"),
+        ({"biaxial_strain_frac": 0.0}, "biaxial_strain_frac must be > 0"),
+    ],
+)
 def test_bad_biaxial_sizes_are_refused(changes, fragment):
     with pytest.raises(ValueError, match=fragment):
         PRESETS["quick"].replace(**changes)

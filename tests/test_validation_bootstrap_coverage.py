@@ -1,5 +1,6 @@
 """Coverage of the stratified bootstrap's intervals (resample size n_h - 1 per group; see the
 docstring of mcepm.validation.bootstrap), on normal samples whose true mean is 0."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -24,10 +25,13 @@ def test_two_realisations_resample_one_and_give_the_unbiased_variance_of_the_mea
     assert (result.ci_low, result.ci_high) == (0.0, 1.0)
 
 
-@pytest.mark.parametrize("per_group, n_groups, minimum", [
-    (2, 4, 0.78),   # the quick preset's 2 runs per loading angle (0.62 with n_h draws at 3 x 2)
-    (4, 4, 0.80),   # the paper preset's 4 runs per loading angle
-])
+@pytest.mark.parametrize(
+    "per_group, n_groups, minimum",
+    [
+        (2, 4, 0.78),  # the quick preset's 2 runs per loading angle (0.62 with n_h draws at 3 x 2)
+        (4, 4, 0.80),  # the paper preset's 4 runs per loading angle
+    ],
+)
 def test_ninety_percent_intervals_of_a_mean_cover_the_truth(per_group, n_groups, minimum):
     # 400 trials: binomial standard error ~0.018 near 0.85; the minima lie ~3 standard errors
     # below the coverage measured when this test was written (0.835 and 0.858)

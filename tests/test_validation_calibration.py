@@ -1,5 +1,6 @@
 """The calibration reduction of issue 12 (validation/calibration.py, ``mcepm calibrate``): a tiny
 sweep of the same form as examples/calibration.toml, run here at n = 16."""
+
 from __future__ import annotations
 
 import json
@@ -43,8 +44,9 @@ def tiny_sweep(tmp_path_factory):
     spec.write_text(SPEC)
     runs = folder / "runs"
     for run in load_spec(spec).runs():
-        mcepm.run(run.parameters, runs / f"run-{parameters_hash(run.parameters)}.h5",
-                  progress=False)
+        mcepm.run(
+            run.parameters, runs / f"run-{parameters_hash(run.parameters)}.h5", progress=False
+        )
     return spec, runs
 
 
@@ -78,12 +80,16 @@ def test_the_table_has_one_point_per_local_parameter_pair(tiny_sweep):
 def test_mcepm_calibrate_writes_the_table_and_refuses_bad_input(tiny_sweep, tmp_path, capsys):
     spec, runs = tiny_sweep
     out = tmp_path / "table.json"
-    assert main(["calibrate", str(spec), "--sweep", str(runs), "--out", str(out),
-                 "--n-boot", "20"]) == 0
+    assert (
+        main(["calibrate", str(spec), "--sweep", str(runs), "--out", str(out), "--n-boot", "20"])
+        == 0
+    )
     table = load_table(out)
     assert len(table.points) == 2
-    assert main(["calibrate", str(tmp_path / "missing.toml"), "--sweep", str(runs), "--out",
-                 str(out)]) == 2
+    assert (
+        main(["calibrate", str(tmp_path / "missing.toml"), "--sweep", str(runs), "--out", str(out)])
+        == 2
+    )
     assert "does not exist" in capsys.readouterr().err
     with pytest.raises(ValueError, match="not a calibration table"):
         bad = tmp_path / "bad.json"
@@ -111,8 +117,23 @@ def test_mcepm_calibrate_makes_missing_runs_first(tiny_sweep, tmp_path):
     for path in sorted(runs.glob("run-*.h5"))[:6]:
         shutil.copy(path, partial / path.name)
     out = tmp_path / "table.json"
-    assert main(["calibrate", str(spec), "--sweep", str(partial), "--out", str(out),
-                 "--n-boot", "20", "--workers", "1"]) == 0
+    assert (
+        main(
+            [
+                "calibrate",
+                str(spec),
+                "--sweep",
+                str(partial),
+                "--out",
+                str(out),
+                "--n-boot",
+                "20",
+                "--workers",
+                "1",
+            ]
+        )
+        == 0
+    )
     assert len(list(partial.glob("run-*.h5"))) == 8 and len(load_table(out).points) == 2
 
 

@@ -54,8 +54,21 @@ def test_analyze_rejects_a_non_run_file(tmp_path, capsys):
 
 def test_validate_far_field_only_prints_and_writes_the_table(tmp_path, capsys):
     out = tmp_path / "v.json"
-    code = main(["validate", "--preset", "quick", "--only", "far_field", "--json", str(out),
-                 "--workdir", str(tmp_path / "work"), "--workers", "1"])
+    code = main(
+        [
+            "validate",
+            "--preset",
+            "quick",
+            "--only",
+            "far_field",
+            "--json",
+            str(out),
+            "--workdir",
+            str(tmp_path / "work"),
+            "--workers",
+            "1",
+        ]
+    )
     assert code == 0
     text = capsys.readouterr().out
     assert "far_field_pressure_8h" in text and "preset quick: 0 runs" in text
@@ -72,10 +85,21 @@ def test_validate_rejects_unknown_families(capsys):
 def test_validate_exit_status_follows_the_register(tmp_path, capsys):
     # The far-field rows pass; registering one of them as a known FAIL makes its PASS unexpected.
     register = tmp_path / "expected.toml"
-    register.write_text('[far_field_pressure_8h]\nverdict = "FAIL"\nreason = "test entry"\n'
-                        'study = "none"\npresets = ["quick"]\n')
-    arguments = ["validate", "--preset", "quick", "--only", "far_field", "--workers", "1",
-                 "--workdir", str(tmp_path / "work")]
+    register.write_text(
+        '[far_field_pressure_8h]\nverdict = "FAIL"\nreason = "test entry"\n'
+        'study = "none"\npresets = ["quick"]\n'
+    )
+    arguments = [
+        "validate",
+        "--preset",
+        "quick",
+        "--only",
+        "far_field",
+        "--workers",
+        "1",
+        "--workdir",
+        str(tmp_path / "work"),
+    ]
     assert main(arguments + ["--register", str(register)]) == 1
     text = capsys.readouterr().out
     assert "PASS (unexpected)" in text
@@ -88,10 +112,10 @@ def test_validate_exit_status_follows_the_register(tmp_path, capsys):
 
 def test_validate_rejects_a_malformed_register_before_any_run(tmp_path, capsys):
     register = tmp_path / "expected.toml"
-    register.write_text('[theta_sh_phi65]\nverdict = "MAYBE"\nreason = "x"\nstudy = "y"\n'
-                        'presets = ["quick"]\n')
-    assert main(["validate", "--register", str(register), "--workdir",
-                 str(tmp_path / "work")]) == 2
+    register.write_text(
+        '[theta_sh_phi65]\nverdict = "MAYBE"\nreason = "x"\nstudy = "y"\npresets = ["quick"]\n'
+    )
+    assert main(["validate", "--register", str(register), "--workdir", str(tmp_path / "work")]) == 2
     err = capsys.readouterr().err
     assert "verdict must be one of ('FAIL', 'INCONCLUSIVE')" in err
     assert not (tmp_path / "work").exists() or not any((tmp_path / "work").iterdir())

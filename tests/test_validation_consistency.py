@@ -1,4 +1,5 @@
 """The paired-angle consistency row (issue 12): cos 2theta_sh / cos 2theta_max against 2."""
+
 from __future__ import annotations
 
 import math
@@ -47,15 +48,22 @@ def test_the_bootstrap_is_paired_both_angles_of_a_resample_come_from_that_resamp
     rng = np.random.default_rng(4)
     items = list(rng.uniform(0.3, 1.5, size=12))
     betas = [0.0] * 4 + [15.0] * 4 + [30.0] * 4
-    m = paired_ratio_measurement(items, betas, lambda xs: _theta_max(np.mean(xs)),
-                                 lambda xs: _theta_sh(np.mean(xs)), rng, n_boot=200)
+    m = paired_ratio_measurement(
+        items,
+        betas,
+        lambda xs: _theta_max(np.mean(xs)),
+        lambda xs: _theta_sh(np.mean(xs)),
+        rng,
+        n_boot=200,
+    )
     assert m.ratio == pytest.approx(2.0, rel=1e-12)
     assert m.ci[0] == pytest.approx(2.0, rel=1e-12) and m.ci[1] == pytest.approx(2.0, rel=1e-12)
     assert m.difference == pytest.approx(0.0, abs=1e-12)
     assert set(m.per_beta) == {0.0, 15.0, 30.0}
     # a statistic that fails on the full sample gives no ratio and no interval
-    failed = paired_ratio_measurement(items, betas, lambda xs: 45.0, lambda xs: 50.0, rng,
-                                      n_boot=50)
+    failed = paired_ratio_measurement(
+        items, betas, lambda xs: 45.0, lambda xs: 50.0, rng, n_boot=50
+    )
     assert failed.ratio is None and failed.bootstrap is None
 
 
@@ -71,8 +79,9 @@ def test_the_tolerance_is_the_theta_allowances_propagated_through_the_ratio(phi,
 
     d_max = (ratio(step, 0) - ratio(-step, 0)) / (2 * math.radians(step))
     d_sh = (ratio(0, step) - ratio(0, -step)) / (2 * math.radians(step))
-    expected = math.hypot(d_max * math.radians(THETA_MAX_TOLERANCE_DEG),
-                          d_sh * math.radians(THETA_SH_TOLERANCE_DEG))
+    expected = math.hypot(
+        d_max * math.radians(THETA_MAX_TOLERANCE_DEG), d_sh * math.radians(THETA_SH_TOLERANCE_DEG)
+    )
     assert tolerance == pytest.approx(expected, rel=1e-5)
     # a theta_max estimated low (negative bias) makes |cos 2theta_max| smaller: R biased up
     assert low == 0.0 and high == pytest.approx(-d_max * math.radians(3.0), rel=1e-5) and high > 0
@@ -92,8 +101,11 @@ def lobe_analyses():
     runs = []
     for seed, beta in enumerate((0.0, 0.0, 30.0, 30.0)):
         starts, avalanches = eshelby_lobe_starts(mesh, n, beta, s65, 800, (0.25, 1.0), rng)
-        runs.append(make_run(mesh, n, beta, starts, eps_y=1.0, strain_end=1.5, seed=seed,
-                             avalanches=avalanches))
+        runs.append(
+            make_run(
+                mesh, n, beta, starts, eps_y=1.0, strain_end=1.5, seed=seed, avalanches=avalanches
+            )
+        )
     analysis_settings = AnalysisSettings(lags=(0,), extra_windows=())
     return [analyse_run(r, analysis_settings) for r in runs], analysis_settings
 
@@ -108,10 +120,12 @@ def test_the_theta_max_statistic_is_the_suite_estimator(lobe_analyses):
 def test_runs_without_late_windows_give_no_ratio_and_an_inconclusive_row(lobe_analyses):
     # the synthetic lobe runs end at 1.5 eps_y: no theta_sh window, so no consistency
     analyses, analysis_settings = lobe_analyses
-    m = angle_consistency_measurement(analyses, np.random.default_rng(0),
-                                      settings=analysis_settings, n_boot=10)
+    m = angle_consistency_measurement(
+        analyses, np.random.default_rng(0), settings=analysis_settings, n_boot=10
+    )
     assert m.ratio is None and "reason" in m.details
-    (row,) = angle_consistency_rows(Case("phi65", 65.0), analyses, PRESETS["quick"],
-                                    analysis_settings, np.random.default_rng(0))
+    (row,) = angle_consistency_rows(
+        Case("phi65", 65.0), analyses, PRESETS["quick"], analysis_settings, np.random.default_rng(0)
+    )
     assert row.name == "angle_consistency_phi65" and row.theory == 2.0
     assert row.check and row.passed is None and row.measured is None

@@ -60,8 +60,14 @@ def test_strain_average_rejects_bad_ranges():
 
 
 def test_stress_strain_summary_of_a_known_curve():
-    run = make_run(lattice_mesh(8, np.random.default_rng(0)), 8, 0.0,
-                   (np.zeros(0), np.zeros(0, int), np.zeros(0, bool)), eps_y=1.5, strain_end=4.0)
+    run = make_run(
+        lattice_mesh(8, np.random.default_rng(0)),
+        8,
+        0.0,
+        (np.zeros(0), np.zeros(0, int), np.zeros(0, bool)),
+        eps_y=1.5,
+        strain_end=4.0,
+    )
     summary = stress_strain_summary(run)
     assert summary.sigma_peak == pytest.approx(3.0)
     assert summary.eps_y == pytest.approx(1.5)

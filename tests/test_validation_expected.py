@@ -23,19 +23,26 @@ def _reported(name):
     return Row(name, None, 2.0, note="reported")
 
 
-REGISTER = Register((KnownDeviation("known_fail", "FAIL", "a known excess", "study.md",
-                                    ("quick",)),
-                     KnownDeviation("known_open", "INCONCLUSIVE", "estimator fails", "study.md",
-                                    ("quick", "paper"))))
+REGISTER = Register(
+    (
+        KnownDeviation("known_fail", "FAIL", "a known excess", "study.md", ("quick",)),
+        KnownDeviation(
+            "known_open", "INCONCLUSIVE", "estimator fails", "study.md", ("quick", "paper")
+        ),
+    )
+)
 
 
 def test_packaged_register_names_real_check_rows_presets_and_studies():
     register = load_register()
-    check_rows = {f"theta_max_{c.key}" for c in PREPEAK_CASES} | {
-        f"theta_sh_{c.key}" for c in POSTPEAK_CASES} | {
-        f"theta_sh_biaxial_{c.key}" for c in BIAXIAL_CASES} | {"theta_max_biaxial_phi65"} | {
-        f"angle_consistency_{key}" for key in CONSISTENCY_CASES} | {
-        f"inverse_roundtrip_{c.key}" for c in ROUNDTRIP_CASES}
+    check_rows = (
+        {f"theta_max_{c.key}" for c in PREPEAK_CASES}
+        | {f"theta_sh_{c.key}" for c in POSTPEAK_CASES}
+        | {f"theta_sh_biaxial_{c.key}" for c in BIAXIAL_CASES}
+        | {"theta_max_biaxial_phi65"}
+        | {f"angle_consistency_{key}" for key in CONSISTENCY_CASES}
+        | {f"inverse_roundtrip_{c.key}" for c in ROUNDTRIP_CASES}
+    )
     assert register.entries, "the register is expected to list the theta_sh_phi65 excess"
     for entry in register.entries:
         assert entry.row in check_rows, entry.row
@@ -53,20 +60,27 @@ def test_verdicts_of_rows():
 
 
 def test_every_row_as_registered_exits_zero():
-    rows = [_check("plain", True), _check("known_fail", False), _check("known_open", None),
-            _reported("info")]
+    rows = [
+        _check("plain", True),
+        _check("known_fail", False),
+        _check("known_open", None),
+        _reported("info"),
+    ]
     assessment = assess(rows, "quick", REGISTER)
     assert assessment.exit_status == 0 and not assessment.unexpected
     assert [o.name for o in assessment.known] == ["known_fail", "known_open"]
     assert "known: known_fail: FAIL (known: a known excess; study.md)" in assessment.summary()
 
 
-@pytest.mark.parametrize("rows, name", [
-    ([_check("plain", False)], "plain"),               # unexpected FAIL
-    ([_check("plain", None)], "plain"),                # unexpected INCONCLUSIVE
-    ([_check("known_fail", True)], "known_fail"),      # unexpected PASS of a listed row (strict)
-    ([_check("known_fail", None)], "known_fail"),      # listed FAIL, now inconclusive
-])
+@pytest.mark.parametrize(
+    "rows, name",
+    [
+        ([_check("plain", False)], "plain"),  # unexpected FAIL
+        ([_check("plain", None)], "plain"),  # unexpected INCONCLUSIVE
+        ([_check("known_fail", True)], "known_fail"),  # unexpected PASS of a listed row (strict)
+        ([_check("known_fail", None)], "known_fail"),  # listed FAIL, now inconclusive
+    ],
+)
 def test_any_other_verdict_exits_one(rows, name):
     assessment = assess(rows, "quick", REGISTER)
     assert assessment.exit_status == 1
@@ -92,16 +106,19 @@ def test_failed_runs_exit_two():
     assert assess([_check("plain", True)], "quick", REGISTER, run_errors=1).exit_status == 2
 
 
-@pytest.mark.parametrize("text, match", [
-    ('[r]\nverdict = "PASS"\nreason = "x"\nstudy = "s"\npresets = ["quick"]\n', "verdict"),
-    ('[r]\nverdict = "FAIL"\nreason = ""\nstudy = "s"\npresets = ["quick"]\n', "reason"),
-    ('[r]\nverdict = "FAIL"\nreason = "x"\nstudy = "s"\npresets = []\n', "presets"),
-    ('[r]\nverdict = "FAIL"\nreason = "x"\nstudy = "s"\n', "exactly the keys"),
-    ('[r]\nverdict = "FAIL"\n reason = \n', "not valid TOML"),
-    ('r = 1\n', "must be a table"),
-    ('[r]\nverdict = "FAIL"\nreason = "x"\nstudy = "s"\npresets = "quick"\n', "list of preset"),
-    ('[r]\nverdict = "FAIL"\nreason = "x"\nstudy = "s"\npresets = 3\n', "list of preset"),
-])
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ('[r]\nverdict = "PASS"\nreason = "x"\nstudy = "s"\npresets = ["quick"]\n', "verdict"),
+        ('[r]\nverdict = "FAIL"\nreason = ""\nstudy = "s"\npresets = ["quick"]\n', "reason"),
+        ('[r]\nverdict = "FAIL"\nreason = "x"\nstudy = "s"\npresets = []\n', "presets"),
+        ('[r]\nverdict = "FAIL"\nreason = "x"\nstudy = "s"\n', "exactly the keys"),
+        ('[r]\nverdict = "FAIL"\n reason = \n', "not valid TOML"),
+        ("r = 1\n", "must be a table"),
+        ('[r]\nverdict = "FAIL"\nreason = "x"\nstudy = "s"\npresets = "quick"\n', "list of preset"),
+        ('[r]\nverdict = "FAIL"\nreason = "x"\nstudy = "s"\npresets = 3\n', "list of preset"),
+    ],
+)
 def test_malformed_register_files_name_the_entry(tmp_path, text, match):
     path = tmp_path / "expected.toml"
     path.write_text(text)

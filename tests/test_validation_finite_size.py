@@ -19,8 +19,7 @@ SIZES = np.array([32.0, 48.0, 64.0, 80.0, 112.0])
 
 
 @settings(max_examples=60, deadline=None)
-@given(theta_inf=st.floats(40.0, 70.0), slope=st.floats(-300.0, 300.0),
-       se=st.floats(0.05, 3.0))
+@given(theta_inf=st.floats(40.0, 70.0), slope=st.floats(-300.0, 300.0), se=st.floats(0.05, 3.0))
 def test_exact_data_recovers_the_parameters(theta_inf, slope, se):
     values = theta_inf + slope / SIZES
     fit = fit_inverse_n(SIZES, values, np.full(SIZES.size, se))
@@ -81,13 +80,16 @@ def test_standard_error_from_interval():
         standard_error_from_interval(61.0, 59.0)
 
 
-@pytest.mark.parametrize("sizes, values, errors, match", [
-    ([32, 32], [1.0, 2.0], [1.0, 1.0], "distinct sizes"),
-    ([32, -1], [1.0, 2.0], [1.0, 1.0], "sizes must be finite and > 0"),
-    ([32, 48], [1.0, np.nan], [1.0, 1.0], "values must be finite"),
-    ([32, 48], [1.0, 2.0], [1.0, 0.0], "errors must be finite and > 0"),
-    ([32, 48], [1.0], [1.0, 1.0], "one length"),
-])
+@pytest.mark.parametrize(
+    "sizes, values, errors, match",
+    [
+        ([32, 32], [1.0, 2.0], [1.0, 1.0], "distinct sizes"),
+        ([32, -1], [1.0, 2.0], [1.0, 1.0], "sizes must be finite and > 0"),
+        ([32, 48], [1.0, np.nan], [1.0, 1.0], "values must be finite"),
+        ([32, 48], [1.0, 2.0], [1.0, 0.0], "errors must be finite and > 0"),
+        ([32, 48], [1.0], [1.0, 1.0], "one length"),
+    ],
+)
 def test_bad_input_names_the_argument(sizes, values, errors, match):
     with pytest.raises(ValueError, match=match):
         fit_inverse_n(sizes, values, errors)
@@ -96,9 +98,22 @@ def test_bad_input_names_the_argument(sizes, values, errors, match):
 def _table(path, n, measured, low, high):
     import json
 
-    path.write_text(json.dumps({"preset": {"n": n}, "rows": [
-        {"name": "theta_sh_phi65", "measured": measured, "ci_low": low, "ci_high": high,
-         "details": {"per_beta": {"0.0": measured}}}]}))
+    path.write_text(
+        json.dumps(
+            {
+                "preset": {"n": n},
+                "rows": [
+                    {
+                        "name": "theta_sh_phi65",
+                        "measured": measured,
+                        "ci_low": low,
+                        "ci_high": high,
+                        "details": {"per_beta": {"0.0": measured}},
+                    }
+                ],
+            }
+        )
+    )
     return path
 
 
@@ -106,16 +121,26 @@ def test_study_report_reads_the_suite_tables_and_applies_the_registered_rule(tmp
     from mcepm.validation.finite_size import main, study_report
 
     truth, slope = 58.5, 100.0
-    paths = [_table(tmp_path / f"n{n}.json", n, truth + slope / n, truth + slope / n - 0.8,
-                    truth + slope / n + 0.8) for n in (80, 32, 48, 64)]
+    paths = [
+        _table(
+            tmp_path / f"n{n}.json",
+            n,
+            truth + slope / n,
+            truth + slope / n - 0.8,
+            truth + slope / n + 0.8,
+        )
+        for n in (80, 32, 48, 64)
+    ]
     report = study_report(paths, 58.47)
     assert [s["n"] for s in report["sizes"]] == [32, 48, 64, 80]
     assert report["inverse_n"]["theta_inf"] == pytest.approx(truth)
     assert report["adequate"] and report["slope_resolved"]
     assert report["verdict"] == "consistent" and report["basis"] == "1/n extrapolation"
     # an inadequate 1/n fit falls back on the largest size, as registered
-    zigzag = [_table(tmp_path / f"z{n}.json", n, 60.0 + (3.0 if n % 32 else -3.0), 0, 0)
-              for n in (32, 48, 64, 80)]
+    zigzag = [
+        _table(tmp_path / f"z{n}.json", n, 60.0 + (3.0 if n % 32 else -3.0), 0, 0)
+        for n in (32, 48, 64, 80)
+    ]
     for path, (n, value) in zip(zigzag, ((32, 57.0), (48, 63.0), (64, 57.0), (80, 63.0))):
         _table(path, n, value, value - 0.3, value + 0.3)
     report = study_report(zigzag, 58.47)
@@ -138,9 +163,22 @@ def test_a_table_without_the_row_is_named(tmp_path):
 def _biaxial_table(path, n, measured, low, high):
     import json
 
-    path.write_text(json.dumps({"preset": {"n": 32, "biaxial_n": n}, "rows": [
-        {"name": "theta_sh_biaxial_phi65", "measured": measured, "ci_low": low, "ci_high": high,
-         "details": {}}]}))
+    path.write_text(
+        json.dumps(
+            {
+                "preset": {"n": 32, "biaxial_n": n},
+                "rows": [
+                    {
+                        "name": "theta_sh_biaxial_phi65",
+                        "measured": measured,
+                        "ci_low": low,
+                        "ci_high": high,
+                        "details": {},
+                    }
+                ],
+            }
+        )
+    )
     return path
 
 

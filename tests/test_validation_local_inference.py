@@ -1,5 +1,6 @@
 """Local (phi, d) from phi_r and the angles (validation/local_inference.py, ``mcepm infer``), on a
 synthetic calibration table whose map phi_r(phi, d) is known exactly."""
+
 from __future__ import annotations
 
 import math
@@ -25,19 +26,36 @@ def synthetic_phi_r(phi, d):
 
 def synthetic_table(half_width: float = 0.5) -> CalibrationTable:
     points = tuple(
-        CalibrationPoint(phi, d, 32, (4.0, 8.0, 12.0, 16.0), 8, synthetic_phi_r(phi, d),
-                         (synthetic_phi_r(phi, d) - half_width, synthetic_phi_r(phi, d)
-                          + half_width), 0.4, (0.3, 0.5), None, (None, None), None, (None, None))
-        for phi in PHIS for d in DILATANCIES)
-    return CalibrationTable(points, {"spec": "synthetic", "spec_sha256": "0" * 64,
-                                     "git_revision": "test"})
+        CalibrationPoint(
+            phi,
+            d,
+            32,
+            (4.0, 8.0, 12.0, 16.0),
+            8,
+            synthetic_phi_r(phi, d),
+            (synthetic_phi_r(phi, d) - half_width, synthetic_phi_r(phi, d) + half_width),
+            0.4,
+            (0.3, 0.5),
+            None,
+            (None, None),
+            None,
+            (None, None),
+        )
+        for phi in PHIS
+        for d in DILATANCIES
+    )
+    return CalibrationTable(
+        points, {"spec": "synthetic", "spec_sha256": "0" * 64, "git_revision": "test"}
+    )
 
 
 def test_the_map_interpolates_inside_the_box_and_is_nan_outside():
     phi_r_map = PhiRMap.from_table(synthetic_table())
     assert phi_r_map(50.0, 0.05) == pytest.approx(synthetic_phi_r(50.0, 0.05))
-    assert np.allclose(phi_r_map(np.array([20.0, 70.0]), 0.15),
-                       [synthetic_phi_r(20.0, 0.15), synthetic_phi_r(70.0, 0.15)])
+    assert np.allclose(
+        phi_r_map(np.array([20.0, 70.0]), 0.15),
+        [synthetic_phi_r(20.0, 0.15), synthetic_phi_r(70.0, 0.15)],
+    )
     assert np.isnan(phi_r_map(10.0, 0.1)) and np.isnan(phi_r_map(50.0, 0.3))
 
 
@@ -66,8 +84,7 @@ def test_intervals_cover_the_truth_and_known_d_or_phi_take_the_angles_place():
 
 
 def test_a_phi_r_outside_the_calibration_is_reported_not_invented():
-    result = infer_local(80.0, 0.5, synthetic_table(), np.random.default_rng(1), s=1.0,
-                         n_draws=50)
+    result = infer_local(80.0, 0.5, synthetic_table(), np.random.default_rng(1), s=1.0, n_draws=50)
     assert result.phi_deg is None and result.no_solution_fraction == 1.0
     assert "inconsistent with this calibration or outside it" in result.notes[0]
     with pytest.raises(ValueError, match="exactly one"):
@@ -80,18 +97,54 @@ def test_mcepm_infer(tmp_path, capsys):
     table = write_table(synthetic_table(), tmp_path / "table.json")
     phi, d = 50.0, 0.1
     s = math.sin(math.radians(phi)) + d
-    args = ["infer", "--phi-r", f"{synthetic_phi_r(phi, d)}", "--phi-r-se", "0.5",
-            "--theta-max", f"{theta_max(phi, d)}", "--theta-max-se", "0.5",
-            "--theta-sh", f"{theta_sh(phi, d)}", "--theta-sh-se", "0.5", "--table", str(table),
-            "--draws", "200", "--json", str(tmp_path / "out.json")]
+    args = [
+        "infer",
+        "--phi-r",
+        f"{synthetic_phi_r(phi, d)}",
+        "--phi-r-se",
+        "0.5",
+        "--theta-max",
+        f"{theta_max(phi, d)}",
+        "--theta-max-se",
+        "0.5",
+        "--theta-sh",
+        f"{theta_sh(phi, d)}",
+        "--theta-sh-se",
+        "0.5",
+        "--table",
+        str(table),
+        "--draws",
+        "200",
+        "--json",
+        str(tmp_path / "out.json"),
+    ]
     assert main(args) == 0
     out = capsys.readouterr().out
     assert f"s = sin(phi) + d = {s:.4f}" in out and "phi = 50.0" in out
     assert (tmp_path / "out.json").is_file()
     # angles that disagree with the theory: inconsistent, exit 1
-    assert main(["infer", "--phi-r", "35", "--theta-max", "46", "--theta-max-se", "0.2",
-                 "--theta-sh", "64", "--theta-sh-se", "0.2", "--table", str(table),
-                 "--draws", "50"]) == 1
+    assert (
+        main(
+            [
+                "infer",
+                "--phi-r",
+                "35",
+                "--theta-max",
+                "46",
+                "--theta-max-se",
+                "0.2",
+                "--theta-sh",
+                "64",
+                "--theta-sh-se",
+                "0.2",
+                "--table",
+                str(table),
+                "--draws",
+                "50",
+            ]
+        )
+        == 1
+    )
     assert "inconsistent" in capsys.readouterr().out
     # phi_r alone: one clear error
     assert main(["infer", "--phi-r", "35", "--table", str(table)]) == 2

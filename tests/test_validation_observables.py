@@ -45,11 +45,12 @@ def test_accumulated_two_time_maps_equal_the_direct_correlation():
     maps = two_time_maps(geom, emap, sparse.csr_matrix(dense), n_window, (0, 1, 3))
     fields = np.stack([activity_density(emap, row, geom.areas) for row in dense])
     for lag in (0, 1, 3):
-        early, late = fields[:n_window], fields[lag:n_window + lag]
+        early, late = fields[:n_window], fields[lag : n_window + lag]
         for kind, connected in (("raw", False), ("connected", True)):
             direct = two_time_correlation(early, late, geom.box, connected=connected)
-            np.testing.assert_allclose(maps[lag][kind].values, direct.values, atol=1e-12 *
-                                       np.abs(direct.values).max())
+            np.testing.assert_allclose(
+                maps[lag][kind].values, direct.values, atol=1e-12 * np.abs(direct.values).max()
+            )
             assert maps[lag][kind].n_samples == n_window
 
 
@@ -73,8 +74,11 @@ def lobe_runs():
     runs = []
     for seed, beta in enumerate((0.0, 30.0)):
         starts, avalanches = eshelby_lobe_starts(mesh, N, beta, S65, 2400, (0.25, 1.0), rng)
-        runs.append(make_run(mesh, N, beta, starts, eps_y=1.0, strain_end=1.5, seed=seed,
-                             avalanches=avalanches))
+        runs.append(
+            make_run(
+                mesh, N, beta, starts, eps_y=1.0, strain_end=1.5, seed=seed, avalanches=avalanches
+            )
+        )
     settings = AnalysisSettings(lags=(0, 4), extra_windows=())
     return [analyse_run(r, settings) for r in runs], settings
 
@@ -105,15 +109,17 @@ def test_first_generation_map_isolates_the_trigger_response():
     # answer as the clean pair correlation (theta_max + positive-lobe bias, within 1 deg).
     rng = np.random.default_rng(2)
     mesh = lattice_mesh(N, rng)
-    starts, avalanches = eshelby_lobe_starts(mesh, N, 0.0, S65, 1500, (0.25, 1.0), rng,
-                                             per_bin=1, noise_events=6)
+    starts, avalanches = eshelby_lobe_starts(
+        mesh, N, 0.0, S65, 1500, (0.25, 1.0), rng, per_bin=1, noise_events=6
+    )
     run = make_run(mesh, N, 0.0, starts, eps_y=1.0, strain_end=1.5, avalanches=avalanches)
     settings = AnalysisSettings(lags=(0,), extra_windows=())
     analysis = analyse_run(run, settings)
     assert analysis.first_generation_counts == (1500, 1500)
     bias = lobe_bias((4 * N, 4 * N), (1.0, 1.0), S65, 4.0 / N, 0.25)
-    m = theta_max_measurement([analysis], rng, settings=settings, estimator="first_generation",
-                              n_boot=0)
+    m = theta_max_measurement(
+        [analysis], rng, settings=settings, estimator="first_generation", n_boot=0
+    )
     assert m.estimate == pytest.approx(theta_max(65.0) + bias.positive, abs=1.0)
     assert m.details["n_avalanches"] == 1500 and m.details["n_events"] == 1500
 
@@ -125,8 +131,11 @@ def test_rotating_the_loading_axes_rotates_the_box_frame_answer(lobe_runs):
     analyses, settings = lobe_runs
     key = (settings.window_frac, 0)
     fits = {}
-    for label, a, frame in (("0", analyses[0], 0.0), ("30box", analyses[1], 0.0),
-                            ("30load", analyses[1], 30.0)):
+    for label, a, frame in (
+        ("0", analyses[0], 0.0),
+        ("30box", analyses[1], 0.0),
+        ("30load", analyses[1], 30.0),
+    ):
         m = a.c_maps[key]["connected"]
         t, v = annulus_points(m.values, m.x, m.y, 4.0 / N, 0.25, 2.0, frame_deg=frame)
         fits[label] = harmonic_fit(t, v)
@@ -143,9 +152,17 @@ def test_uncorrelated_lags_show_no_lobe(lobe_runs):
     for lag in (0, 4):
         m = a.c_maps[(settings.window_frac, lag)]["connected"]
         t, v = annulus_points(m.values, m.x, m.y, 4.0 / N, 0.25, 2.0)
-        coeffs = harmonic_fit(t, v).coefficients if lag == 0 else np.linalg.lstsq(
-            np.column_stack([np.ones_like(t), np.cos(2 * t), np.sin(2 * t), np.cos(4 * t),
-                             np.sin(4 * t)]), v, rcond=None)[0]
+        coeffs = (
+            harmonic_fit(t, v).coefficients
+            if lag == 0
+            else np.linalg.lstsq(
+                np.column_stack(
+                    [np.ones_like(t), np.cos(2 * t), np.sin(2 * t), np.cos(4 * t), np.sin(4 * t)]
+                ),
+                v,
+                rcond=None,
+            )[0]
+        )
         amp[lag] = float(np.hypot(coeffs[3], coeffs[4]))
     assert amp[4] < 0.2 * amp[0]
 
@@ -164,9 +181,15 @@ def _band_run(mesh, beta, order, windows, seed, moving=False):
         active = np.flatnonzero(band_activity(mesh["centroids"], geom, 0.6 / N, band_rng))
         strains += [centre] * active.size
         elements += active.tolist()
-    return make_run(mesh, N, beta, (np.array(strains), np.array(elements),
-                                    np.zeros(len(strains), bool)),
-                    eps_y=1.0, strain_end=3.8, seed=seed)
+    return make_run(
+        mesh,
+        N,
+        beta,
+        (np.array(strains), np.array(elements), np.zeros(len(strains), bool)),
+        eps_y=1.0,
+        strain_end=3.8,
+        seed=seed,
+    )
 
 
 def test_band_activity_gives_its_loading_frame_angle_and_a_high_persistence():

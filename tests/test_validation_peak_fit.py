@@ -67,7 +67,8 @@ def test_errors_scale_with_the_stated_noise():
     assert two.lower.amplitude_err == pytest.approx(2.0 * one.lower.amplitude_err, rel=1e-6)
     free = fit_two_peaks(THETA, values)
     model = gaussians(
-        THETA, free.background,
+        THETA,
+        free.background,
         (free.lower.amplitude, free.lower.center_deg, free.lower.width_deg),
         (free.upper.amplitude, free.upper.center_deg, free.upper.width_deg),
     )
@@ -178,8 +179,13 @@ def test_two_peak_fit_rejects_invalid_input(kwargs, name):
 
 
 def test_result_dataclasses_validate_their_fields():
-    good = {"center_deg": 50.0, "center_err_deg": 0.1, "width_deg": 5.0, "amplitude": 1.0,
-            "amplitude_err": 0.1}
+    good = {
+        "center_deg": 50.0,
+        "center_err_deg": 0.1,
+        "width_deg": 5.0,
+        "amplitude": 1.0,
+        "amplitude_err": 0.1,
+    }
     assert GaussianPeak(**good).center_deg == 50.0
     for change, name in (
         ({"center_deg": 190.0}, "center_deg"),

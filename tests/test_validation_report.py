@@ -22,9 +22,21 @@ def test_check_within_uses_the_bias_bracket_and_the_tolerance():
 
 
 def test_rows_serialise_with_the_required_keys_and_plain_json_types():
-    row = Row("theta_max_phi65", 51.5, np.float64(50.3), 49.2, 51.4, paper=52.0, tolerance=2.0,
-              passed=np.bool_(True), details={"per_beta": {0.0: np.float32(50.0), 15.0: None},
-                                              "bad": float("nan"), "arr": np.arange(2)})
+    row = Row(
+        "theta_max_phi65",
+        51.5,
+        np.float64(50.3),
+        49.2,
+        51.4,
+        paper=52.0,
+        tolerance=2.0,
+        passed=np.bool_(True),
+        details={
+            "per_beta": {0.0: np.float32(50.0), 15.0: None},
+            "bad": float("nan"),
+            "arr": np.arange(2),
+        },
+    )
     d = row.as_dict()
     assert set(ROW_KEYS) <= set(d)
     assert d["passed"] is True and isinstance(d["measured"], float)
@@ -34,9 +46,11 @@ def test_rows_serialise_with_the_required_keys_and_plain_json_types():
 
 
 def test_table_lists_every_row_and_numbers_the_notes():
-    rows = [Row("a", 1.0, 1.01, 0.99, 1.02, tolerance=0.03, passed=True, note="first"),
-            Row("b_long_name", None, None, passed=None),
-            Row("c", 45.0, 47.5, 47.0, 48.0, tolerance=2.0, passed=False, note="second")]
+    rows = [
+        Row("a", 1.0, 1.01, 0.99, 1.02, tolerance=0.03, passed=True, note="first"),
+        Row("b_long_name", None, None, passed=None),
+        Row("c", 45.0, 47.5, 47.0, 48.0, tolerance=2.0, passed=False, note="second"),
+    ]
     text = format_table(rows)
     lines = text.splitlines()
     assert lines[0].split()[:3] == ["name", "theory", "measured"]
@@ -47,11 +61,17 @@ def test_table_lists_every_row_and_numbers_the_notes():
 
 
 def test_json_is_written_atomically_with_provenance(tmp_path):
-    out = write_json(tmp_path / "sub" / "t.json", [Row("x", 1.0, 1.0, passed=True)],
-                     parameters={"preset": "quick"}, seed=3, extra={"runtime_s": np.float64(2.5)})
+    out = write_json(
+        tmp_path / "sub" / "t.json",
+        [Row("x", 1.0, 1.0, passed=True)],
+        parameters={"preset": "quick"},
+        seed=3,
+        extra={"runtime_s": np.float64(2.5)},
+    )
     doc = json.loads(out.read_text())
     assert {"mcepm_version", "git_revision", "created_utc", "parameters", "seed"} <= set(
-        doc["provenance"])
+        doc["provenance"]
+    )
     assert doc["provenance"]["seed"] == "3" and doc["runtime_s"] == 2.5
     assert [r["name"] for r in doc["rows"]] == ["x"]
     assert [p.name for p in out.parent.iterdir()] == ["t.json"]  # no temporary left behind

@@ -1,5 +1,6 @@
 """The inverse round trip row (validation/rows_inverse.py): its logic on controlled measurements
 (the estimators replaced by stubs returning given angles and phi_r, a synthetic calibration)."""
+
 from __future__ import annotations
 
 from types import SimpleNamespace
@@ -17,27 +18,41 @@ from test_validation_local_inference import synthetic_phi_r, synthetic_table
 def _stub_measurements(monkeypatch, theta_max_deg, theta_sh_deg, phi_r_deg, half_width=0.8):
     def measurement(value):
         bootstrap = SimpleNamespace(ci_low=value - half_width, ci_high=value + half_width)
-        return SimpleNamespace(estimate=value, bootstrap=bootstrap,
-                               ci=(value - half_width, value + half_width))
+        return SimpleNamespace(
+            estimate=value, bootstrap=bootstrap, ci=(value - half_width, value + half_width)
+        )
 
-    monkeypatch.setattr(rows_inverse, "theta_max_measurement",
-                        lambda runs, rng, **kw: measurement(theta_max_deg))
-    monkeypatch.setattr(rows_inverse, "theta_sh_measurement",
-                        lambda runs, rng, **kw: measurement(theta_sh_deg))
-    monkeypatch.setattr(rows_inverse, "envelope_rows", lambda runs, rng, n_boot: [
-        Row("phi_r", None, phi_r_deg, phi_r_deg - 0.5, phi_r_deg + 0.5)])
+    monkeypatch.setattr(
+        rows_inverse, "theta_max_measurement", lambda runs, rng, **kw: measurement(theta_max_deg)
+    )
+    monkeypatch.setattr(
+        rows_inverse, "theta_sh_measurement", lambda runs, rng, **kw: measurement(theta_sh_deg)
+    )
+    monkeypatch.setattr(
+        rows_inverse,
+        "envelope_rows",
+        lambda runs, rng, n_boot: [Row("phi_r", None, phi_r_deg, phi_r_deg - 0.5, phi_r_deg + 0.5)],
+    )
 
 
 def _rows(case):
-    return rows_inverse.inverse_roundtrip_rows(case, ["run"], ["run"], PRESETS["quick"],
-                                               AnalysisSettings(), np.random.default_rng(0),
-                                               table=synthetic_table())
+    return rows_inverse.inverse_roundtrip_rows(
+        case,
+        ["run"],
+        ["run"],
+        PRESETS["quick"],
+        AnalysisSettings(),
+        np.random.default_rng(0),
+        table=synthetic_table(),
+    )
 
 
 def test_exact_measurements_recover_the_held_out_truth(monkeypatch):
     for case in ROUNDTRIP_CASES:
         phi, d = case.phi_deg, case.dilatancy
-        _stub_measurements(monkeypatch, theta_max(phi, d), theta_sh(phi, d), synthetic_phi_r(phi, d))
+        _stub_measurements(
+            monkeypatch, theta_max(phi, d), theta_sh(phi, d), synthetic_phi_r(phi, d)
+        )
         main, dilatancy = _rows(case)
         assert main.name == f"inverse_roundtrip_{case.key}" and main.theory == phi
         assert main.passed is True and abs(main.measured - phi) < 0.5
@@ -48,13 +63,19 @@ def test_a_biased_theta_sh_is_caught(monkeypatch):
     case = ROUNDTRIP_CASES[1]
     phi, d = case.phi_deg, case.dilatancy
     # theta_sh 4 deg high (the periodic cell's excess at phi = 65): s too large, the truth missed
-    _stub_measurements(monkeypatch, theta_max(phi, d) + 4.0, theta_sh(phi, d) + 4.0,
-                       synthetic_phi_r(phi, d), half_width=0.3)
+    _stub_measurements(
+        monkeypatch,
+        theta_max(phi, d) + 4.0,
+        theta_sh(phi, d) + 4.0,
+        synthetic_phi_r(phi, d),
+        half_width=0.3,
+    )
     main, _ = _rows(case)
     assert main.passed is False
 
 
 def test_without_runs_the_row_is_inconclusive():
-    (row,) = rows_inverse.inverse_roundtrip_rows(ROUNDTRIP_CASES[0], [], [], PRESETS["quick"],
-                                                 AnalysisSettings(), np.random.default_rng(0))
+    (row,) = rows_inverse.inverse_roundtrip_rows(
+        ROUNDTRIP_CASES[0], [], [], PRESETS["quick"], AnalysisSettings(), np.random.default_rng(0)
+    )
     assert row.check and row.passed is None and "no run" in row.note

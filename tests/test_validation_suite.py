@@ -29,20 +29,33 @@ def test_quick_plan_covers_every_group_once():
     keys = [(s.parameters.to_dict().__repr__()) for s in specs]
     assert len(set(keys)) == len(keys)  # no duplicate parameter set
     groups = {s.group for s in specs}
-    assert groups == {"prepeak:phi65", "prepeak:phi30", "prepeak:phi0",
-                      "prepeak:phi65_dilatancy0.2", "postpeak:phi65",
-                      "postpeak:phi65_dilatancy0.2", "postpeak:phi30", "envelope:p4",
-                      "envelope:p12",
-                      "envelope:p16"} | {f"{stage}:{case}" for case in (
-                          "phi40_dilatancy0.05", "phi60_dilatancy0.15")
-                          for stage in ("roundtrip", "roundtrip_envelope")}
+    assert groups == {
+        "prepeak:phi65",
+        "prepeak:phi30",
+        "prepeak:phi0",
+        "prepeak:phi65_dilatancy0.2",
+        "postpeak:phi65",
+        "postpeak:phi65_dilatancy0.2",
+        "postpeak:phi30",
+        "envelope:p4",
+        "envelope:p12",
+        "envelope:p16",
+    } | {
+        f"{stage}:{case}"
+        for case in ("phi40_dilatancy0.05", "phi60_dilatancy0.15")
+        for stage in ("roundtrip", "roundtrip_envelope")
+    }
     for spec in specs:
         p = spec.parameters
         assert p.mesh.n == quick.n
-        frac = quick.prepeak_strain_frac if spec.group.startswith("prepeak") \
+        frac = (
+            quick.prepeak_strain_frac
+            if spec.group.startswith("prepeak")
             else quick.postpeak_strain_frac
-        assert p.loading.strain_max == pytest.approx(frac * nominal_yield_strain(p.material,
-                                                                                 p.loading))
+        )
+        assert p.loading.strain_max == pytest.approx(
+            frac * nominal_yield_strain(p.material, p.loading)
+        )
         if spec.group == "prepeak:phi0":  # the default preparation works at phi = 0
             assert p.material.phi_deg == 0.0
             assert p.preparation.stress_spread == RunParameters().preparation.stress_spread
@@ -78,23 +91,28 @@ def test_overrides_change_every_run_and_only_what_they_name():
         assert (new.parameters.material.stress_drop, new.parameters.dynamics.dt) == (0.5, 0.5)
         assert new.parameters.replace(material__stress_drop=0.3, dynamics__dt=1.0) == old.parameters
     # the strain scale follows an overridden cohesion: strain_max stays 3 nominal eps_y
-    softer = plan_runs(quick.replace(overrides=(("material.cohesion_mean", 0.5),)),
-                       ["theta_sh_phi65"])
+    softer = plan_runs(
+        quick.replace(overrides=(("material.cohesion_mean", 0.5),)), ["theta_sh_phi65"]
+    )
     p = softer[0].parameters
     assert p.loading.strain_max == pytest.approx(
-        quick.postpeak_strain_frac * nominal_yield_strain(p.material, p.loading))
+        quick.postpeak_strain_frac * nominal_yield_strain(p.material, p.loading)
+    )
 
 
-@pytest.mark.parametrize("overrides, fragment", [
-    ((("material.phi_deg", 30.0),), "set by the validation plan"),
-    ((("seed", 3),), "set by the validation plan"),
-    ((("mesh.n", 16),), "set by the validation plan"),
-    ((("material.stress_dro", 0.5),), "allowed in \\[material\\]"),
-    ((("elastic.K", 2.0),), "section one of"),
-    ((("material.stress_drop", 7.0),), "material.stress_drop must lie in"),
-    ((("material.stress_drop", 0.5), ("material.stress_drop", 0.4)), "given twice"),
-    (("material.stress_drop",), "pairs"),
-])
+@pytest.mark.parametrize(
+    "overrides, fragment",
+    [
+        ((("material.phi_deg", 30.0),), "set by the validation plan"),
+        ((("seed", 3),), "set by the validation plan"),
+        ((("mesh.n", 16),), "set by the validation plan"),
+        ((("material.stress_dro", 0.5),), "allowed in \\[material\\]"),
+        ((("elastic.K", 2.0),), "section one of"),
+        ((("material.stress_drop", 7.0),), "material.stress_drop must lie in"),
+        ((("material.stress_drop", 0.5), ("material.stress_drop", 0.4)), "given twice"),
+        (("material.stress_drop",), "pairs"),
+    ],
+)
 def test_bad_overrides_are_refused_with_the_parameter_named(overrides, fragment):
     with pytest.raises(ValueError, match=fragment):
         PRESETS["quick"].replace(overrides=overrides)
@@ -111,8 +129,9 @@ def test_harmonic_estimator_is_exact_on_the_signed_lobe_and_low_on_its_positive_
 
 
 def test_gaussian_estimator_is_high_on_the_positive_lobe():
-    bias = lobe_bias((96, 96), (1.0, 1.0), math.sin(math.radians(65)), 4 / 24, 0.25,
-                     estimator="gaussian")
+    bias = lobe_bias(
+        (96, 96), (1.0, 1.0), math.sin(math.radians(65)), 4 / 24, 0.25, estimator="gaussian"
+    )
     assert bias.positive == pytest.approx(1.4, abs=0.2)
 
 
@@ -123,8 +142,9 @@ def test_a_pair_free_window_is_not_fitted():
     elements = np.random.default_rng(1).integers(0, mesh["areas"].size, 300)
     run = make_run(mesh, 16, 0.0, (strains, elements, np.zeros(300, bool)), 1.0, 1.5)
     settings = AnalysisSettings(lags=(0,), extra_windows=(), far_r_min_h=2.0)
-    m = theta_max_measurement([analyse_run(run, settings)], np.random.default_rng(0),
-                              settings=settings, n_boot=0)
+    m = theta_max_measurement(
+        [analyse_run(run, settings)], np.random.default_rng(0), settings=settings, n_boot=0
+    )
     assert m.estimate is None and "pairs" in m.details["reason"]
 
 
@@ -136,8 +156,12 @@ def test_average_structure_map_refuses_mixed_frames():
     runs = []
     for beta in (0.0, 0.0, 30.0):
         el = rng.integers(0, mesh["areas"].size, 50)
-        runs.append(analyse_run(make_run(mesh, 16, beta, (np.full(50, 2.5), el, np.zeros(50, bool)),
-                                         1.0, 3.0), AnalysisSettings(extra_windows=())))
+        runs.append(
+            analyse_run(
+                make_run(mesh, 16, beta, (np.full(50, 2.5), el, np.zeros(50, bool)), 1.0, 3.0),
+                AnalysisSettings(extra_windows=()),
+            )
+        )
     m = average_structure_map(runs[:2], 2.5)
     assert m.n_samples == 2
     with pytest.raises(ValueError, match="beta"):
@@ -150,47 +174,89 @@ def test_each_row_family_has_its_own_bootstrap_stream():
     from mcepm.validation.suite import family_rng
 
     quick = PRESETS["quick"]
-    draws = {family: family_rng(quick, family).integers(2**62, size=4).tolist()
-             for family in FAMILIES}
+    draws = {
+        family: family_rng(quick, family).integers(2**62, size=4).tolist() for family in FAMILIES
+    }
     assert len({tuple(d) for d in draws.values()}) == len(FAMILIES)  # streams differ
     # the stream of a family does not depend on which families are selected or drawn first
-    assert family_rng(quick, "theta_sh_phi65").integers(2**62, size=4).tolist() == \
-        draws["theta_sh_phi65"]
-    assert family_rng(quick.replace(seed=1), "far_field").integers(2**62, size=4).tolist() != \
-        draws["far_field"]
+    assert (
+        family_rng(quick, "theta_sh_phi65").integers(2**62, size=4).tolist()
+        == draws["theta_sh_phi65"]
+    )
+    assert (
+        family_rng(quick.replace(seed=1), "far_field").integers(2**62, size=4).tolist()
+        != draws["far_field"]
+    )
     with pytest.raises(ValueError, match="unknown row family"):
         family_rng(quick, "theta_max_phi45")
 
 
-@pytest.mark.parametrize("text, expected", [
-    ("material.stress_drop=0.5", ("material.stress_drop", 0.5)),
-    (" dynamics.dt = 0.25 ", ("dynamics.dt", 0.25)),
-    ("dynamics.protocol=overdamped", ("dynamics.protocol", "overdamped")),
-    ('dynamics.protocol="overdamped"', ("dynamics.protocol", "overdamped")),
-    ("output.snapshot_strains=[1.0, 2.5]", ("output.snapshot_strains", (1.0, 2.5))),
-])
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("material.stress_drop=0.5", ("material.stress_drop", 0.5)),
+        (" dynamics.dt = 0.25 ", ("dynamics.dt", 0.25)),
+        ("dynamics.protocol=overdamped", ("dynamics.protocol", "overdamped")),
+        ('dynamics.protocol="overdamped"', ("dynamics.protocol", "overdamped")),
+        ("output.snapshot_strains=[1.0, 2.5]", ("output.snapshot_strains", (1.0, 2.5))),
+    ],
+)
 def test_set_values_are_read_as_toml_or_bare_words(text, expected):
     assert parse_assignment(text) == expected
 
 
-@pytest.mark.parametrize("arguments, fragment", [
-    (["--set", "material.phi_deg=30"], "material.phi_deg' is set by the validation plan"),
-    (["--set", "material.stress_drop=1.5"], "material.stress_drop must lie in"),
-    (["--set", "stress_drop"], "--set expects SECTION.NAME=VALUE"),
-    (["--seed", "-1"], "--seed must be >= 0"),
-])
+@pytest.mark.parametrize(
+    "arguments, fragment",
+    [
+        (["--set", "material.phi_deg=30"], "material.phi_deg' is set by the validation plan"),
+        (["--set", "material.stress_drop=1.5"], "material.stress_drop must lie in"),
+        (["--set", "stress_drop"], "--set expects SECTION.NAME=VALUE"),
+        (["--seed", "-1"], "--seed must be >= 0"),
+    ],
+)
 def test_cli_validate_refuses_bad_overrides_before_any_run(tmp_path, capsys, arguments, fragment):
-    assert main(["validate", "--only", "theta_sh_phi65", "--workdir", str(tmp_path / "runs"),
-                 *arguments]) == 2
+    assert (
+        main(
+            [
+                "validate",
+                "--only",
+                "theta_sh_phi65",
+                "--workdir",
+                str(tmp_path / "runs"),
+                *arguments,
+            ]
+        )
+        == 2
+    )
     assert fragment in capsys.readouterr().err
     assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
 
 
 def test_cli_validate_applies_overrides_and_records_them_with_the_analysis(tmp_path):
     out, runs = tmp_path / "table.json", tmp_path / "runs"
-    assert main(["validate", "--only", "theta_sh_phi65", "--n", "16", "--samples", "1",
-                 "--betas", "0", "--set", "material.stress_drop=0.5", "--exclude-tension",
-                 "--workdir", str(runs), "--json", str(out)]) == 1
+    assert (
+        main(
+            [
+                "validate",
+                "--only",
+                "theta_sh_phi65",
+                "--n",
+                "16",
+                "--samples",
+                "1",
+                "--betas",
+                "0",
+                "--set",
+                "material.stress_drop=0.5",
+                "--exclude-tension",
+                "--workdir",
+                str(runs),
+                "--json",
+                str(out),
+            ]
+        )
+        == 1
+    )
     table = json.loads(out.read_text())
     # one run gives no interval: INCONCLUSIVE where the register knows a FAIL, hence exit 1
     assert table["verdicts"]["theta_sh_phi65"] == {"verdict": "INCONCLUSIVE", "expected": "FAIL"}

@@ -14,10 +14,10 @@ from mcepm.validation.window import MeasurementWindow, window_correlation
 
 
 def _window(n=32, margin_h=4.0, cells_per_h=2):
-    mesh = build_rectangle_mesh(n, lx=1.0, ly=2.0, rng=np.random.default_rng(0),
-                                smoothing_sweeps=3)
-    window = MeasurementWindow.build(mesh.centroids(), (1.0, 2.0), mesh.h,
-                                     margin=margin_h * mesh.h, cells_per_h=cells_per_h)
+    mesh = build_rectangle_mesh(n, lx=1.0, ly=2.0, rng=np.random.default_rng(0), smoothing_sweeps=3)
+    window = MeasurementWindow.build(
+        mesh.centroids(), (1.0, 2.0), mesh.h, margin=margin_h * mesh.h, cells_per_h=cells_per_h
+    )
     return mesh, window
 
 
@@ -27,8 +27,9 @@ def test_window_leaves_out_the_boundary_layer():
     assert (x0, y0) == pytest.approx((4 * mesh.h, 4 * mesh.h))
     assert (x1, y1) == pytest.approx((1 - 4 * mesh.h, 2 - 4 * mesh.h))
     c = mesh.centroids()
-    assert np.array_equal(window.inside, (c[:, 0] >= x0) & (c[:, 0] < x1) & (c[:, 1] >= y0)
-                          & (c[:, 1] < y1))
+    assert np.array_equal(
+        window.inside, (c[:, 0] >= x0) & (c[:, 0] < x1) & (c[:, 1] >= y0) & (c[:, 1] < y1)
+    )
     # every cell takes its nearest element's value (no zero stripes at the window's edges)
     values = np.arange(mesh.n_el, dtype=float) + 1.0
     rho = window.density(values * mesh.areas(), mesh.areas())
@@ -36,8 +37,11 @@ def test_window_leaves_out_the_boundary_layer():
     assert np.all(rho > 0)
     nearest_outside = ~window.inside[window.index]
     assert nearest_outside.mean() < 0.05  # only along the edges, within a cell
-    for bad, match in ((0.6, "margin must lie in"), (None, "margin must lie in"),
-                       (-0.1, "margin must lie in")):
+    for bad, match in (
+        (0.6, "margin must lie in"),
+        (None, "margin must lie in"),
+        (-0.1, "margin must lie in"),
+    ):
         with pytest.raises(ValueError, match=match):
             MeasurementWindow.build(c, (1.0, 2.0), mesh.h, margin=bad)
     with pytest.raises(ValueError, match="sample must be"):
@@ -54,7 +58,7 @@ def test_correlation_equals_the_direct_sum_over_the_window_pairs():
     for lag_y, lag_x in ((0, 0), (1, 2), (-3, 1), (5, -4), (ny - 2, 0)):
         rows = slice(max(0, -lag_y), min(ny, ny - lag_y))
         cols = slice(max(0, -lag_x), min(nx, nx - lag_x))
-        shifted = b[rows.start + lag_y:rows.stop + lag_y, cols.start + lag_x:cols.stop + lag_x]
+        shifted = b[rows.start + lag_y : rows.stop + lag_y, cols.start + lag_x : cols.stop + lag_x]
         expected = np.mean(a[rows, cols] * shifted)
         assert cmap.values[ny + lag_y, nx + lag_x] == pytest.approx(expected, abs=1e-12)
     dx, dy = window.cell
@@ -97,8 +101,12 @@ def brittle_biaxial_run(tmp_path_factory):
     base = preset("quick", "biaxial")
     eps_y = nominal_yield_strain(base.material, base.loading, "biaxial")
     # through the peak (near 0.5 nominal eps_y) into the first strain windows after it
-    parameters = base.replace(mesh__n=20, mesh__smoothing_sweeps=5, loading__strain_max=0.8 * eps_y,
-                              dynamics__cache_megabytes=64.0)
+    parameters = base.replace(
+        mesh__n=20,
+        mesh__smoothing_sweeps=5,
+        loading__strain_max=0.8 * eps_y,
+        dynamics__cache_megabytes=64.0,
+    )
     return read_run(run_simulation(parameters, tmp_path_factory.mktemp("bx") / "run.h5"))
 
 
@@ -111,7 +119,8 @@ def test_a_biaxial_run_is_reduced_in_its_window(brittle_biaxial_run):
     assert analysis.geometry.box == pytest.approx((1 - 8 * h, 2 - 8 * h))
     assert analysis.geometry.h == pytest.approx(h) and analysis.beta_deg == 0.0
     assert analysis.eps_y == pytest.approx(
-        2 * brittle_biaxial_run.records["sigma"].max() / (8.0 / 3.0))
+        2 * brittle_biaxial_run.records["sigma"].max() / (8.0 / 3.0)
+    )
     assert analysis.s_maps and all(c >= 0 for c in analysis.s_counts.values())
     # brittle failure: no event starts before the avalanche that makes the peak
     records = brittle_biaxial_run.records

@@ -12,6 +12,7 @@ transformation and of the paper's loading; bands and lobes come in mirror pairs 
 * ``theta_MC = 45 deg + phi_r/2``: the plane maximising the mobilised Coulomb stress
   ``|tau_n| - sigma_n tan(phi_r)`` of a homogeneous stress state (Mohr-Coulomb phenomenology).
 """
+
 from __future__ import annotations
 
 import math
@@ -42,9 +43,13 @@ def _with_s(expr):
 def yield_angular_profile() -> sp.Expr:
     """``delta f_y(theta)`` of one aligned transformation divided by ``A a^2 / (pi r^2)`` (> 0 for
     ``eps_star > 0``), in terms of ``s``. Raises if the quotient still depends on ``r``."""
-    profile = _with_s(far_field_yield_perturbation(0, 0) / (shear_amplitude * area / (sp.pi * r**2)))
+    profile = _with_s(
+        far_field_yield_perturbation(0, 0) / (shear_amplitude * area / (sp.pi * r**2))
+    )
     if profile.has(r, area, eps_star):
-        raise ArithmeticError(f"delta f_y is not A a^2/(pi r^2) times an angular profile: {profile}")
+        raise ArithmeticError(
+            f"delta f_y is not A a^2/(pi r^2) times an angular profile: {profile}"
+        )
     return profile
 
 
@@ -73,9 +78,12 @@ def polynomial_in_cos2(profile, variable) -> sp.Expr:
     """
     coefficients = harmonic_coefficients(profile, variable)
     if any(n % 2 or sp.simplify(c - coefficients.get(-n, 0)) != 0 for n, c in coefficients.items()):
-        raise ArithmeticError(f"profile is not an even pi-periodic function of {variable}: {profile}")
+        raise ArithmeticError(
+            f"profile is not an even pi-periodic function of {variable}: {profile}"
+        )
     polynomial = coefficients.get(0, sp.Integer(0)) + sum(
-        (2 * c * sp.chebyshevt(n // 2, _c) for n, c in coefficients.items() if n > 0), sp.Integer(0))
+        (2 * c * sp.chebyshevt(n // 2, _c) for n, c in coefficients.items() if n > 0), sp.Integer(0)
+    )
     polynomial = sp.expand(polynomial)
     if not trig_equal(polynomial.subs(_c, sp.cos(2 * variable)), profile):
         raise ArithmeticError("Chebyshev rewriting failed")
@@ -99,7 +107,9 @@ def _maximise_over_angle(profile, variable) -> dict[str, sp.Expr]:
         "polynomial": polynomial,
         "cos_2theta": sp.simplify(roots[0]),
         "angle": angle,
-        "second_derivative": sp.simplify(sp.expand_trig(sp.diff(profile, variable, 2).subs(variable, angle))),
+        "second_derivative": sp.simplify(
+            sp.expand_trig(sp.diff(profile, variable, 2).subs(variable, angle))
+        ),
         "series_small_phi": sp.series(angle.subs(_s, sp.sin(phi)), phi, 0, 2).removeO(),
     }
 
@@ -135,8 +145,11 @@ def derive_theta_mc() -> dict[str, sp.Expr]:
     """
     mobilised = _tau * sp.sin(2 * _eta) - sp.tan(phi) * (_p_mean - _tau * sp.cos(2 * _eta))
     derivative = sp.trigsimp(sp.expand_trig(sp.diff(mobilised, _eta) * sp.cos(phi) / (2 * _tau)))
-    roots = [root for root in sp.solve(derivative, _eta)
-             if _real_in(root.subs(phi, sp.Rational(1, 2)), 0, sp.pi / 2)]
+    roots = [
+        root
+        for root in sp.solve(derivative, _eta)
+        if _real_in(root.subs(phi, sp.Rational(1, 2)), 0, sp.pi / 2)
+    ]
     if len(roots) != 1:
         raise ArithmeticError(f"expected one plane normal in (0, pi/2), got {roots}")
     normal = sp.simplify(roots[0])
@@ -155,21 +168,30 @@ def check_angles() -> dict[str, bool]:
     phi_value = {phi: sp.Rational(1, 2)}
     return {
         "theta_max_cos2_is_minus_s_over_4": sp.simplify(t_max["cos_2theta"] + _s / 4) == 0,
-        "theta_max_is_maximum_s2_minus_16": sp.simplify(t_max["second_derivative"] - (_s**2 - 16)) == 0,
-        "theta_max_series_45_plus_phi_over_8":
-            sp.simplify(t_max["series_small_phi"] - (sp.pi / 4 + phi / 8)) == 0,
+        "theta_max_is_maximum_s2_minus_16": sp.simplify(t_max["second_derivative"] - (_s**2 - 16))
+        == 0,
+        "theta_max_series_45_plus_phi_over_8": sp.simplify(
+            t_max["series_small_phi"] - (sp.pi / 4 + phi / 8)
+        )
+        == 0,
         "theta_sh_cos2_is_minus_s_over_2": sp.simplify(t_sh["cos_2theta"] + _s / 2) == 0,
-        "theta_sh_is_maximum_2s2_minus_8": sp.simplify(t_sh["second_derivative"] - 2 * (_s**2 - 4)) == 0,
-        "theta_sh_series_45_plus_phi_over_4":
-            sp.simplify(t_sh["series_small_phi"] - (sp.pi / 4 + phi / 4)) == 0,
-        "theta_mc_is_45_plus_phi_over_2": sp.simplify(t_mc["band_angle"] - (sp.pi / 4 + phi / 2)) == 0,
-        "theta_mc_is_maximum": bool(sp.N(t_mc["second_derivative"].subs(phi_value)
-                                         .subs({_tau: 1, _p_mean: 1})) < 0),
+        "theta_sh_is_maximum_2s2_minus_8": sp.simplify(t_sh["second_derivative"] - 2 * (_s**2 - 4))
+        == 0,
+        "theta_sh_series_45_plus_phi_over_4": sp.simplify(
+            t_sh["series_small_phi"] - (sp.pi / 4 + phi / 4)
+        )
+        == 0,
+        "theta_mc_is_45_plus_phi_over_2": sp.simplify(t_mc["band_angle"] - (sp.pi / 4 + phi / 2))
+        == 0,
+        "theta_mc_is_maximum": bool(
+            sp.N(t_mc["second_derivative"].subs(phi_value).subs({_tau: 1, _p_mean: 1})) < 0
+        ),
     }
 
 
 # ---------------------------------------------------------------------------------------------
 # Numeric twins (degrees at this boundary).
+
 
 def _cos2_argument(phi_deg, dilatancy, divisor: float, name: str) -> float:
     phi_value = phi_radians(phi_deg, include_90=True)
@@ -179,7 +201,8 @@ def _cos2_argument(phi_deg, dilatancy, divisor: float, name: str) -> float:
     if not -1.0 <= argument <= 1.0:
         raise ValueError(
             f"{name}: sin(phi) + dilatancy must lie in [-{divisor:g}, {divisor:g}] for arccos to be "
-            f"defined; got phi_deg={phi_deg!r}, dilatancy={dilatancy!r} (sum {s_value:.6g})")
+            f"defined; got phi_deg={phi_deg!r}, dilatancy={dilatancy!r} (sum {s_value:.6g})"
+        )
     return argument
 
 

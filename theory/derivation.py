@@ -4,6 +4,7 @@ Steps follow the paper: Oseen tensor (appendix) -> q-space Eshelby fields -> rea
 (exact 1/pi) -> yield-function perturbation -> slip-line response -> theta_max, theta_sh, theta_MC,
 and our extension beyond the paper: theta_sh of a line of transformations misaligned by psi.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -34,9 +35,12 @@ class DerivationStep:
 def _oseen_step() -> DerivationStep:
     return DerivationStep(
         "Oseen tensor of a compressible 2D medium (eq:forceBalanceQ, eq:lame -> eq:oseen)",
-        {"O^-1 (force balance + Hooke)": oseen.inverse_oseen_from_force_balance(),
-         "O (symbolic inverse, K = lambda + mu)": oseen.oseen_tensor()},
-        oseen.check_oseen())
+        {
+            "O^-1 (force balance + Hooke)": oseen.inverse_oseen_from_force_balance(),
+            "O (symbolic inverse, K = lambda + mu)": oseen.oseen_tensor(),
+        },
+        oseen.check_oseen(),
+    )
 
 
 def _fourier_fields_step() -> DerivationStep:
@@ -47,56 +51,76 @@ def _fourier_fields_step() -> DerivationStep:
     results = {f"shear {n}": e for n, e in zip(names, shear)}
     results.update({f"dilation {n}": e for n, e in zip(names, dilation)})
     results.update({f"shear rotated by psi {n}": e for n, e in zip(names, rotated)})
-    return DerivationStep("Eshelby fields in q-space, u = O f (eq:effectiveFourier, eq:displacement)",
-                          results, eshelby_fourier.check_eshelby_fourier())
+    return DerivationStep(
+        "Eshelby fields in q-space, u = O f (eq:effectiveFourier, eq:displacement)",
+        results,
+        eshelby_fourier.check_eshelby_fourier(),
+    )
 
 
 def _inverse_transform_step() -> DerivationStep:
     return DerivationStep(
         "Inverse Fourier transform of angular harmonics (Jacobi-Anger + regularised Hankel integral)",
         {f"exp(i {n} theta_q) ->": fourier_inverse.harmonic_transform(n) for n in (1, 2, 3, 4)},
-        fourier_inverse.check_fourier_inverse())
+        fourier_inverse.check_fourier_inverse(),
+    )
 
 
 def _far_field_step() -> DerivationStep:
     names = ("dp", "dsigma", "dsigma_xy")
     results = {f"shear {n}": e for n, e in zip(names, far_field.shear_far_field(psi))}
     results.update({f"dilation {n}": e for n, e in zip(names, far_field.dilation_far_field())})
-    return DerivationStep("Real-space far field r >> a (exact prefactor; the paper drops 1/pi)",
-                          results, far_field.check_far_field())
+    return DerivationStep(
+        "Real-space far field r >> a (exact prefactor; the paper drops 1/pi)",
+        results,
+        far_field.check_far_field(),
+    )
 
 
 def _yield_step() -> DerivationStep:
     return DerivationStep(
         "Yield-function perturbation delta f_y (eq. for delta f_y)",
-        {"delta f_y (linear, background axis omega)": yield_function.yield_perturbation_linear(),
-         "delta f_y far field, aligned, with dilation d":
-             yield_function.far_field_yield_perturbation(0, 0)},
-        yield_function.check_yield_function())
+        {
+            "delta f_y (linear, background axis omega)": yield_function.yield_perturbation_linear(),
+            "delta f_y far field, aligned, with dilation d": yield_function.far_field_yield_perturbation(
+                0, 0
+            ),
+        },
+        yield_function.check_yield_function(),
+    )
 
 
 def _slip_line_step() -> DerivationStep:
     names = ("dp", "dsigma", "dsigma_xy")
-    return DerivationStep("Slip-line response (eq:effSource -> eq:pressSigma)",
-                          {f"line {n}": e for n, e in zip(names, slip_line.line_response())},
-                          slip_line.check_slip_line())
+    return DerivationStep(
+        "Slip-line response (eq:effSource -> eq:pressSigma)",
+        {f"line {n}": e for n, e in zip(names, slip_line.line_response())},
+        slip_line.check_slip_line(),
+    )
 
 
 def _angles_step() -> DerivationStep:
-    t_max, t_sh, t_mc = angles.derive_theta_max(), angles.derive_theta_sh(), angles.derive_theta_mc()
+    t_max, t_sh, t_mc = (
+        angles.derive_theta_max(),
+        angles.derive_theta_sh(),
+        angles.derive_theta_mc(),
+    )
     return DerivationStep(
         "Angles: theta_max (eq:thetaMaxDist/eq:thetaMaxDilt), theta_sh (eq:thetaSH/eq:thetaSHDilt), "
         "theta_MC; s = sin(phi) + eps_v/(2 eps*)",
-        {"delta f_y(theta) as P(cos 2theta)": t_max["polynomial"],
-         "cos 2theta_max": t_max["cos_2theta"],
-         "d2/dtheta2 at theta_max": t_max["second_derivative"],
-         "theta_max, small phi (d = 0)": t_max["series_small_phi"],
-         "slip line delta f_y(alpha) as P(cos 2alpha)": t_sh["polynomial"],
-         "cos 2theta_sh": t_sh["cos_2theta"],
-         "d2/dalpha2 at theta_sh": t_sh["second_derivative"],
-         "theta_sh, small phi (d = 0)": t_sh["series_small_phi"],
-         "theta_MC": t_mc["band_angle"]},
-        angles.check_angles())
+        {
+            "delta f_y(theta) as P(cos 2theta)": t_max["polynomial"],
+            "cos 2theta_max": t_max["cos_2theta"],
+            "d2/dtheta2 at theta_max": t_max["second_derivative"],
+            "theta_max, small phi (d = 0)": t_max["series_small_phi"],
+            "slip line delta f_y(alpha) as P(cos 2alpha)": t_sh["polynomial"],
+            "cos 2theta_sh": t_sh["cos_2theta"],
+            "d2/dalpha2 at theta_sh": t_sh["second_derivative"],
+            "theta_sh, small phi (d = 0)": t_sh["series_small_phi"],
+            "theta_MC": t_mc["band_angle"],
+        },
+        angles.check_angles(),
+    )
 
 
 def _misaligned_band_step() -> DerivationStep:
@@ -104,7 +128,8 @@ def _misaligned_band_step() -> DerivationStep:
         "Beyond the paper: slip line of transformations rotated by psi, aligned background "
         "(theory/misaligned_band.py)",
         {"delta f_y(alpha) / (A a^2)": misaligned_band.misaligned_line_profile()},
-        misaligned_band.check_misaligned_band())
+        misaligned_band.check_misaligned_band(),
+    )
 
 
 def _inverse_step() -> DerivationStep:
@@ -113,13 +138,22 @@ def _inverse_step() -> DerivationStep:
         "The inverse problem: s = sin(phi) + d from the angles, and cos 2theta_sh = 2 cos "
         "2theta_max for every phi and d (eq:thetaMaxDilt, eq:thetaSHDilt; theory/inverse.py)",
         {name.replace("_", " "): expression for name, expression in results.items()},
-        inverse.check_inverse())
+        inverse.check_inverse(),
+    )
 
 
 #: Step builders in the order of the derivation.
 STEPS: tuple[Callable[[], DerivationStep], ...] = (
-    _oseen_step, _fourier_fields_step, _inverse_transform_step, _far_field_step, _yield_step,
-    _slip_line_step, _angles_step, _inverse_step, _misaligned_band_step)
+    _oseen_step,
+    _fourier_fields_step,
+    _inverse_transform_step,
+    _far_field_step,
+    _yield_step,
+    _slip_line_step,
+    _angles_step,
+    _inverse_step,
+    _misaligned_band_step,
+)
 
 
 @derived_once

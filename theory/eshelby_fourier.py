@@ -14,6 +14,7 @@ contribute to the far field.
 All returned expressions are functions of the wave-vector angle ``theta_q`` only (degree-0
 homogeneous in ``q``).
 """
+
 from __future__ import annotations
 
 from functools import lru_cache
@@ -35,7 +36,8 @@ def shear_eigenstrain(angle=psi) -> sp.Matrix:
     """
     rotation = sp.Matrix([[sp.cos(angle), -sp.sin(angle)], [sp.sin(angle), sp.cos(angle)]])
     return (eps_star * rotation * sp.diag(1, -1) * rotation.T).applyfunc(
-        lambda e: fourier_form(e, angle_symbols(e)))
+        lambda e: fourier_form(e, angle_symbols(e))
+    )
 
 
 def dilation_eigenstrain() -> sp.Matrix:
@@ -93,8 +95,10 @@ def appendix_shear_fields_q() -> tuple[sp.Expr, sp.Expr]:
     ``A = 2 mu eps_star / (1 + mu/K)``.
     """
     amplitude = 2 * mu * eps_star / (1 + mu / K)
-    return (-amplitude * area * sp.cos(2 * theta_q),
-            2 * mu * eps_star * area - amplitude * area * (1 + sp.cos(4 * theta_q)) / 2)
+    return (
+        -amplitude * area * sp.cos(2 * theta_q),
+        2 * mu * eps_star * area - amplitude * area * (1 + sp.cos(4 * theta_q)) / 2,
+    )
 
 
 def appendix_dilation_fields_q() -> tuple[sp.Expr, sp.Expr]:
@@ -102,7 +106,10 @@ def appendix_dilation_fields_q() -> tuple[sp.Expr, sp.Expr]:
 
     ``p_bar = -K eps_v area / (1 + mu/K)``, ``sigma_bar = mu eps_v area cos 2theta_q / (1 + mu/K)``.
     """
-    return (-K * eps_v * area / (1 + mu / K), mu * eps_v * area * sp.cos(2 * theta_q) / (1 + mu / K))
+    return (
+        -K * eps_v * area / (1 + mu / K),
+        mu * eps_v * area * sp.cos(2 * theta_q) / (1 + mu / K),
+    )
 
 
 @derived_once
@@ -121,11 +128,13 @@ def check_eshelby_fourier() -> dict[str, bool]:
         "shear_pressure_matches_appendix": trig_equal(p_shear, p_paper),
         "shear_sigma_matches_appendix": trig_equal(s_shear, s_paper),
         "shear_sigma_xy_is_minus_A_sin4theta_over_2": trig_equal(
-            sxy_shear, -amplitude * area * sp.sin(4 * theta_q) / 2),
+            sxy_shear, -amplitude * area * sp.sin(4 * theta_q) / 2
+        ),
         "dilation_pressure_matches_appendix": trig_equal(p_dil, p_dil_paper),
         "dilation_sigma_matches_appendix": trig_equal(s_dil, s_dil_paper),
         "dilation_sigma_xy_is_sin2theta": trig_equal(
-            sxy_dil, mu * eps_v * area * sp.sin(2 * theta_q) / (1 + mu / K)),
+            sxy_dil, mu * eps_v * area * sp.sin(2 * theta_q) / (1 + mu / K)
+        ),
         "rotated_shear_is_rotated_field": trig_equal(p_rot, p0)
         and trig_equal(s_rot, sp.cos(2 * psi) * s0 - sp.sin(2 * psi) * sxy0)
         and trig_equal(sxy_rot, sp.sin(2 * psi) * s0 + sp.cos(2 * psi) * sxy0),

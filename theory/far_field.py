@@ -15,6 +15,7 @@ function at the origin), ``dsigma = -mu eps_v a^2 cos 2theta / ((1 + mu/K) pi r^
 The paper prints ``(a/r)^d`` in place of ``a^2/(pi r^2)``: it drops the factor ``1/pi``. This module
 (and its numeric twin :func:`mcepm.theory.eshelby_far_field`) carries the exact prefactor.
 """
+
 from __future__ import annotations
 
 from functools import lru_cache
@@ -43,8 +44,11 @@ def dilation_far_field() -> tuple[sp.Expr, sp.Expr, sp.Expr]:
 def shear_far_field_closed_form(angle=psi) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
     """The closed form quoted in the module docstring (with the exact ``1/pi``)."""
     scale = shear_amplitude * area / (sp.pi * r**2)
-    return (scale * sp.cos(2 * theta - 2 * angle), -scale * sp.cos(4 * theta - 2 * angle),
-            -scale * sp.sin(4 * theta - 2 * angle))
+    return (
+        scale * sp.cos(2 * theta - 2 * angle),
+        -scale * sp.cos(4 * theta - 2 * angle),
+        -scale * sp.sin(4 * theta - 2 * angle),
+    )
 
 
 def dilation_far_field_closed_form() -> tuple[sp.Expr, sp.Expr, sp.Expr]:
@@ -67,14 +71,23 @@ def check_far_field() -> dict[str, bool]:
     aligned = shear_far_field(0)
     return {
         "shear_far_field_closed_form": all(
-            trig_equal(d, c) for d, c in zip(derived_shear, shear_far_field_closed_form(psi))),
+            trig_equal(d, c) for d, c in zip(derived_shear, shear_far_field_closed_form(psi))
+        ),
         "dilation_far_field_closed_form": all(
-            trig_equal(d, c) for d, c in zip(derived_dilation, dilation_far_field_closed_form())),
+            trig_equal(d, c) for d, c in zip(derived_dilation, dilation_far_field_closed_form())
+        ),
         "dilation_has_no_far_field_pressure": derived_dilation[0] == 0,
         "paper_prefactor_is_derived_times_pi": all(
-            trig_equal(sp.pi * d, c) for d, c in zip(aligned, paper_far_field())),
+            trig_equal(sp.pi * d, c) for d, c in zip(aligned, paper_far_field())
+        ),
     }
 
 
-__all__ = ["shear_far_field", "dilation_far_field", "shear_far_field_closed_form",
-           "dilation_far_field_closed_form", "paper_far_field", "check_far_field"]
+__all__ = [
+    "shear_far_field",
+    "dilation_far_field",
+    "shear_far_field_closed_form",
+    "dilation_far_field_closed_form",
+    "paper_far_field",
+    "check_far_field",
+]

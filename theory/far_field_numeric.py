@@ -5,6 +5,7 @@ These are the closed forms derived symbolically in :mod:`mcepm.theory.far_field`
 derivation. Exact prefactors: the paper writes ``(a/r)^d`` and drops a factor ``1/pi``; these
 functions carry it, e.g. ``dp = A a^2 cos(2 theta) / (pi r^2)`` with ``A = 2 mu eps_star/(1 + mu/K)``.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -17,8 +18,10 @@ def _polar(x, y):
     y = np.asarray(y, dtype=float)
     r2 = x * x + y * y
     if np.any(r2 == 0.0):
-        raise ValueError("eshelby far field: points (x, y) must differ from the origin (r > 0); "
-                         "the far field is singular at the transformation site")
+        raise ValueError(
+            "eshelby far field: points (x, y) must differ from the origin (r > 0); "
+            "the far field is singular at the transformation site"
+        )
     return r2, np.arctan2(y, x)
 
 
@@ -70,8 +73,9 @@ def eshelby_far_field(x, y, *, mu, K, eps_star=1.0, eps_v=0.0, area=1.0, psi=0.0
     return dp, dsigma, dsigma_xy
 
 
-def yield_perturbation(x, y, *, mu, K, phi_deg, eps_star=1.0, eps_v=0.0, area=1.0, psi=0.0,
-                       omega=0.0):
+def yield_perturbation(
+    x, y, *, mu, K, phi_deg, eps_star=1.0, eps_v=0.0, area=1.0, psi=0.0, omega=0.0
+):
     """First-order change ``delta f_y`` of the Mohr-Coulomb yield function (eq. for delta f_y).
 
     ``delta f_y = cos(2 omega) dsigma + sin(2 omega) dsigma_xy - sin(phi) dp`` for a background whose
@@ -81,6 +85,7 @@ def yield_perturbation(x, y, *, mu, K, phi_deg, eps_star=1.0, eps_v=0.0, area=1.
     """
     phi = phi_radians(phi_deg)
     omega = require_finite("omega", omega)
-    dp, dsigma, dsigma_xy = eshelby_far_field(x, y, mu=mu, K=K, eps_star=eps_star, eps_v=eps_v,
-                                              area=area, psi=psi)
+    dp, dsigma, dsigma_xy = eshelby_far_field(
+        x, y, mu=mu, K=K, eps_star=eps_star, eps_v=eps_v, area=area, psi=psi
+    )
     return np.cos(2.0 * omega) * dsigma + np.sin(2.0 * omega) * dsigma_xy - np.sin(phi) * dp

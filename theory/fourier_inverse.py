@@ -20,6 +20,7 @@ Derivation, harmonic by harmonic (each step a function below):
    ``|n| i^|n| e^{i n theta} / (2 pi r^2)`` for ``n < 0`` (:func:`harmonic_transform`), and
    :func:`far_field_from_q` applies this term by term to any trigonometric polynomial in ``theta_q``.
 """
+
 from __future__ import annotations
 
 from functools import lru_cache
@@ -28,8 +29,7 @@ import sympy as sp
 
 from mcepm.theory.memo import derived_once
 from mcepm.theory.symbols import r, theta, theta_q
-from mcepm.theory.trig_algebra import (
-    angle_symbols, canonical_coefficient, fourier_form, trig_zero)
+from mcepm.theory.trig_algebra import angle_symbols, canonical_coefficient, fourier_form, trig_zero
 
 _t = sp.Symbol("t", positive=True)
 _s = sp.Symbol("s", positive=True)
@@ -47,8 +47,9 @@ def angular_integral(n: int) -> sp.Expr:
     """
     total = sp.Integer(0)
     for m in range(-abs(n) - 2, abs(n) + 3):
-        total += (sp.I**m * sp.besselj(m, _x) * sp.exp(-sp.I * m * theta)
-                  * orthogonality_integral(n + m))
+        total += (
+            sp.I**m * sp.besselj(m, _x) * sp.exp(-sp.I * m * theta) * orthogonality_integral(n + m)
+        )
     return total
 
 
@@ -118,18 +119,27 @@ def harmonic_coefficients(expr, variable=theta_q) -> dict[int, sp.Expr]:
             raise ValueError(f"non-integer harmonic {n} of {variable} in {expr}")
         return z**n * sp.exp(sp.expand(argument - sp.I * n * variable))
 
-    rewritten = sp.expand(sp.sympify(expr).replace(
-        lambda e: isinstance(e, sp.functions.elementary.trigonometric.TrigonometricFunction)
-        and e.has(variable), lambda e: e.rewrite(sp.exp)))
-    rewritten = sp.expand(rewritten.replace(
-        lambda e: isinstance(e, sp.exp) and e.args[0].has(variable), to_power_of_z))
+    rewritten = sp.expand(
+        sp.sympify(expr).replace(
+            lambda e: (
+                isinstance(e, sp.functions.elementary.trigonometric.TrigonometricFunction)
+                and e.has(variable)
+            ),
+            lambda e: e.rewrite(sp.exp),
+        )
+    )
+    rewritten = sp.expand(
+        rewritten.replace(
+            lambda e: isinstance(e, sp.exp) and e.args[0].has(variable), to_power_of_z
+        )
+    )
     if rewritten.has(variable):
         raise ValueError(f"not a trigonometric polynomial in {variable}: {expr}")
     numerator, denominator = sp.fraction(sp.cancel(sp.together(rewritten)))
     denominator_poly = sp.Poly(denominator, z)
     if len(denominator_poly.terms()) != 1:
         raise ValueError(f"not a trigonometric polynomial in {variable}: {expr}")
-    ((z_power,), denominator_coefficient), = denominator_poly.terms()
+    (((z_power,), denominator_coefficient),) = denominator_poly.terms()
     coefficients = {}
     for (power,), coefficient in sp.Poly(numerator, z).terms():
         coefficient = canonical_coefficient(coefficient / denominator_coefficient)
@@ -145,8 +155,9 @@ def far_field_from_q(expr) -> sp.Expr:
     delta function at the origin). Returns a real trigonometric expression in ``theta`` over ``r^2``
     (the canonical form of :func:`mcepm.theory.trig_algebra.fourier_form`).
     """
-    result = sum((c * harmonic_transform(n) for n, c in harmonic_coefficients(expr).items()),
-                 sp.Integer(0))
+    result = sum(
+        (c * harmonic_transform(n) for n, c in harmonic_coefficients(expr).items()), sp.Integer(0)
+    )
     return fourier_form(result, angle_symbols(result))
 
 
@@ -156,8 +167,11 @@ def check_fourier_inverse() -> dict[str, bool]:
     harmonics used by the Eshelby fields (``cos 2theta_q -> -cos 2theta/(pi r^2)``,
     ``cos 4theta_q -> 2 cos 4theta/(pi r^2)``)."""
     harmonics = all(
-        trig_zero(harmonic_transform(n) - n * sp.I**n * sp.exp(sp.I * n * theta) / (2 * sp.pi * r**2))
-        for n in range(0, 5))
+        trig_zero(
+            harmonic_transform(n) - n * sp.I**n * sp.exp(sp.I * n * theta) / (2 * sp.pi * r**2)
+        )
+        for n in range(0, 5)
+    )
     cos2 = trig_zero(far_field_from_q(sp.cos(2 * theta_q)) + sp.cos(2 * theta) / (sp.pi * r**2))
     cos4 = trig_zero(far_field_from_q(sp.cos(4 * theta_q)) - 2 * sp.cos(4 * theta) / (sp.pi * r**2))
     return {"harmonic_transform_n0_to_n4": harmonics, "cos2_harmonic": cos2, "cos4_harmonic": cos4}

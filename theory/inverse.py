@@ -28,6 +28,7 @@ Domain: ``s`` in ``[0, 2)`` (``phi`` in ``[0, 90)``, ``d >= 0``, ``s < 2`` for a
 ``theta_max`` in ``[45, 60)`` and ``theta_sh`` in ``[45, 90)`` degrees; other angles are refused
 with the allowed range in the error.
 """
+
 from __future__ import annotations
 
 import math
@@ -62,8 +63,9 @@ def derive_inverse() -> dict[str, sp.Expr]:
         "s_from_theta_max": s_from_max,
         "s_from_theta_sh": s_from_sh,
         "consistency_cos2sh_minus_2cos2max": sp.simplify(forward_sh - 2 * forward_max),
-        "ds_dtheta_max": sp.simplify(sp.diff(s_from_max.subs(_cos_max, sp.cos(2 * _theta)),
-                                             _theta)),
+        "ds_dtheta_max": sp.simplify(
+            sp.diff(s_from_max.subs(_cos_max, sp.cos(2 * _theta)), _theta)
+        ),
         "ds_dtheta_sh": sp.simplify(sp.diff(s_from_sh.subs(_cos_sh, sp.cos(2 * _theta)), _theta)),
     }
 
@@ -76,21 +78,30 @@ def check_inverse() -> dict[str, bool]:
     forward_max = angles.derive_theta_max()["cos_2theta"]
     forward_sh = angles.derive_theta_sh()["cos_2theta"]
     return {
-        "s_from_theta_max_round_trip":
-            sp.simplify(inverse["s_from_theta_max"].subs(_cos_max, forward_max) - _s) == 0,
-        "s_from_theta_sh_round_trip":
-            sp.simplify(inverse["s_from_theta_sh"].subs(_cos_sh, forward_sh) - _s) == 0,
-        "cos2theta_sh_equals_2cos2theta_max_for_every_phi_and_d":
-            inverse["consistency_cos2sh_minus_2cos2max"] == 0,
-        "ds_dtheta_max_is_8_sin2theta":
-            sp.simplify(inverse["ds_dtheta_max"] - 8 * sp.sin(2 * _theta)) == 0,
-        "ds_dtheta_sh_is_4_sin2theta":
-            sp.simplify(inverse["ds_dtheta_sh"] - 4 * sp.sin(2 * _theta)) == 0,
+        "s_from_theta_max_round_trip": sp.simplify(
+            inverse["s_from_theta_max"].subs(_cos_max, forward_max) - _s
+        )
+        == 0,
+        "s_from_theta_sh_round_trip": sp.simplify(
+            inverse["s_from_theta_sh"].subs(_cos_sh, forward_sh) - _s
+        )
+        == 0,
+        "cos2theta_sh_equals_2cos2theta_max_for_every_phi_and_d": inverse[
+            "consistency_cos2sh_minus_2cos2max"
+        ]
+        == 0,
+        "ds_dtheta_max_is_8_sin2theta": sp.simplify(
+            inverse["ds_dtheta_max"] - 8 * sp.sin(2 * _theta)
+        )
+        == 0,
+        "ds_dtheta_sh_is_4_sin2theta": sp.simplify(inverse["ds_dtheta_sh"] - 4 * sp.sin(2 * _theta))
+        == 0,
     }
 
 
 # ---------------------------------------------------------------------------------------------
 # Numeric twin (degrees at this boundary).
+
 
 @dataclass(frozen=True)
 class Estimate:
@@ -126,8 +137,14 @@ class FrictionInference:
 
     def as_dict(self) -> dict:
         out = {"level": self.level, "consistent": self.consistent, "notes": list(self.notes)}
-        for name in ("s", "s_from_theta_max", "s_from_theta_sh", "consistency", "phi_deg",
-                     "dilatancy"):
+        for name in (
+            "s",
+            "s_from_theta_max",
+            "s_from_theta_sh",
+            "consistency",
+            "phi_deg",
+            "dilatancy",
+        ):
             value = getattr(self, name)
             out[name] = None if value is None else value.as_dict()
         return out
@@ -150,15 +167,18 @@ def _measurement(name, value, se, interval, allowed):
     value = float(value)
     low, high = allowed
     if not (math.isfinite(value) and low <= value < high):
-        raise ValueError(f"{name} must lie in [{low:g}, {high:g}) deg (the angles that s = "
-                         f"sin(phi) + d in [0, 2) gives), got {value!r}")
+        raise ValueError(
+            f"{name} must lie in [{low:g}, {high:g}) deg (the angles that s = "
+            f"sin(phi) + d in [0, 2) gives), got {value!r}"
+        )
     if (se is None) == (interval is None):
         raise ValueError(f"give exactly one of {name}_se and {name}_interval")
     if interval is not None:
         lo, hi = (float(v) for v in interval)
         if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-            raise ValueError(f"{name}_interval must be (low, high) with low < high, got "
-                             f"{interval!r}")
+            raise ValueError(
+                f"{name}_interval must be (low, high) with low < high, got {interval!r}"
+            )
         se = (hi - lo) / (2.0 * Z90)
     se = float(se)
     if not (math.isfinite(se) and se > 0.0):
@@ -170,21 +190,31 @@ def _estimate(value: float, se: float, z: float) -> Estimate:
     return Estimate(float(value), float(se), (float(value - z * se), float(value + z * se)))
 
 
-def infer_friction(theta_max=None, theta_sh=None, *, theta_max_se=None, theta_sh_se=None,
-                   theta_max_interval=None, theta_sh_interval=None, dilatancy=None, phi=None,
-                   level: float = 0.9) -> FrictionInference:
+def infer_friction(
+    theta_max=None,
+    theta_sh=None,
+    *,
+    theta_max_se=None,
+    theta_sh_se=None,
+    theta_max_interval=None,
+    theta_sh_interval=None,
+    dilatancy=None,
+    phi=None,
+    level: float = 0.9,
+) -> FrictionInference:
     """``s = sin(phi) + d`` (and ``phi`` or ``d``) from measured angles in degrees; see the module
     docstring. At least one angle is needed; ``dilatancy`` and ``phi`` exclude each other."""
     z = _z(level)
-    measured_max = _measurement("theta_max", theta_max, theta_max_se, theta_max_interval,
-                                THETA_MAX_RANGE)
-    measured_sh = _measurement("theta_sh", theta_sh, theta_sh_se, theta_sh_interval,
-                               THETA_SH_RANGE)
+    measured_max = _measurement(
+        "theta_max", theta_max, theta_max_se, theta_max_interval, THETA_MAX_RANGE
+    )
+    measured_sh = _measurement("theta_sh", theta_sh, theta_sh_se, theta_sh_interval, THETA_SH_RANGE)
     if measured_max is None and measured_sh is None:
         raise ValueError("give theta_max and/or theta_sh (degrees)")
     if dilatancy is not None and phi is not None:
-        raise ValueError("give dilatancy or phi, not both (s = sin(phi) + d fixes one by the "
-                         "other)")
+        raise ValueError(
+            "give dilatancy or phi, not both (s = sin(phi) + d fixes one by the other)"
+        )
     parts = {}
     if measured_max is not None:
         theta, se = measured_max
@@ -195,7 +225,7 @@ def infer_friction(theta_max=None, theta_sh=None, *, theta_max_se=None, theta_sh
     weights = {key: 1.0 / part.se**2 for key, part in parts.items()}
     total = sum(weights.values())
     s = sum(weights[key] * parts[key].value for key in parts) / total
-    combined = _estimate(s, total ** -0.5, z)
+    combined = _estimate(s, total**-0.5, z)
     consistency = consistent = None
     notes = []
     if len(parts) == 2:
@@ -204,8 +234,10 @@ def infer_friction(theta_max=None, theta_sh=None, *, theta_max_se=None, theta_sh
         consistency = _estimate(value, se, z)
         consistent = consistency.interval[0] <= 0.0 <= consistency.interval[1]
         if not consistent:
-            notes.append(f"the angles are inconsistent with the theory at {level:.0%}: "
-                         f"cos 2theta_sh - 2 cos 2theta_max = {value:.3f} +- {se:.3f}")
+            notes.append(
+                f"the angles are inconsistent with the theory at {level:.0%}: "
+                f"cos 2theta_sh - 2 cos 2theta_max = {value:.3f} +- {se:.3f}"
+            )
     phi_estimate = dilatancy_estimate = None
     if dilatancy is not None:
         d = float(dilatancy)
@@ -218,12 +250,20 @@ def infer_friction(theta_max=None, theta_sh=None, *, theta_max_se=None, theta_sh
             raise ValueError(f"phi must lie in [0, 90) deg, got {phi!r}")
         shift = math.sin(math.radians(phi_value))
         d = combined.value - shift
-        dilatancy_estimate = Estimate(d, combined.se,
-                                      tuple(v - shift for v in combined.interval))
+        dilatancy_estimate = Estimate(d, combined.se, tuple(v - shift for v in combined.interval))
         if d < 0.0:
             notes.append(f"d = {d:.3f} < 0: these angles need less than sin(phi) = {shift:.3f}")
-    return FrictionInference(level, combined, parts.get("max"), parts.get("sh"), consistency,
-                             consistent, phi_estimate, dilatancy_estimate, tuple(notes))
+    return FrictionInference(
+        level,
+        combined,
+        parts.get("max"),
+        parts.get("sh"),
+        consistency,
+        consistent,
+        phi_estimate,
+        dilatancy_estimate,
+        tuple(notes),
+    )
 
 
 def _phi_from_s(s: Estimate, d: float, notes: list) -> Estimate | None:
@@ -231,20 +271,25 @@ def _phi_from_s(s: Estimate, d: float, notes: list) -> Estimate | None:
     x = s.value - d
     low, high = s.interval[0] - d, s.interval[1] - d
     if high < 0.0 or low >= 1.0:
-        notes.append(f"no friction angle: s - d = {x:.3f} and its whole interval "
-                     f"[{low:.3f}, {high:.3f}] lie outside [0, 1)")
+        notes.append(
+            f"no friction angle: s - d = {x:.3f} and its whole interval "
+            f"[{low:.3f}, {high:.3f}] lie outside [0, 1)"
+        )
         return None
     to_phi = lambda v: math.degrees(math.asin(min(max(v, 0.0), 1.0)))  # noqa: E731
     if not 0.0 <= x < 1.0:
-        notes.append(f"s - d = {x:.3f} is outside [0, 1): phi is at the bound of its range, "
-                     "its interval is what the interval of s allows")
+        notes.append(
+            f"s - d = {x:.3f} is outside [0, 1): phi is at the bound of its range, "
+            "its interval is what the interval of s allows"
+        )
     value = to_phi(x)
     se = math.degrees(s.se / math.sqrt(1.0 - x * x)) if 0.0 <= x < 1.0 else math.inf
     return Estimate(value, se, (to_phi(low), to_phi(high)))
 
 
-def monte_carlo_inference(theta_max, theta_max_se, theta_sh, theta_sh_se, rng, *,
-                          samples: int = 20000, level: float = 0.9) -> dict:
+def monte_carlo_inference(
+    theta_max, theta_max_se, theta_sh, theta_sh_se, rng, *, samples: int = 20000, level: float = 0.9
+) -> dict:
     """Sample both angles from normals and return the central ``level`` intervals and standard
     deviations of ``s`` (combined as in :func:`infer_friction`) and of the consistency
     statistic: the check of the analytic intervals. ``rng``: a numpy Generator."""
@@ -256,11 +301,25 @@ def monte_carlo_inference(theta_max, theta_max_se, theta_sh, theta_sh_se, rng, *
     s = (w_max * s_max + w_sh * s_sh) / (w_max + w_sh)
     consistency = 0.5 * (s_max - s_sh)
     tail = 50.0 * (1.0 - level)
-    return {name: {"std": float(np.std(values)),
-                   "interval": [float(np.percentile(values, tail)),
-                                float(np.percentile(values, 100.0 - tail))]}
-            for name, values in (("s", s), ("consistency", consistency))}
+    return {
+        name: {
+            "std": float(np.std(values)),
+            "interval": [
+                float(np.percentile(values, tail)),
+                float(np.percentile(values, 100.0 - tail)),
+            ],
+        }
+        for name, values in (("s", s), ("consistency", consistency))
+    }
 
 
-__all__ = ["Estimate", "FrictionInference", "THETA_MAX_RANGE", "THETA_SH_RANGE", "check_inverse",
-           "derive_inverse", "infer_friction", "monte_carlo_inference"]
+__all__ = [
+    "Estimate",
+    "FrictionInference",
+    "THETA_MAX_RANGE",
+    "THETA_SH_RANGE",
+    "check_inverse",
+    "derive_inverse",
+    "infer_friction",
+    "monte_carlo_inference",
+]

@@ -7,6 +7,7 @@ still cost tenths of a second each. :func:`derived_once` runs such a function on
 its own copy of the result (a dict of check names to bools), so a caller that modifies its copy
 cannot change what the next caller sees.
 """
+
 from __future__ import annotations
 
 import copy

@@ -33,6 +33,7 @@ shear turns the local stress), so the statement used here is one of self-consist
 whose flow is turned by ``psi`` towards it sits at a stationary, locally optimal direction
 ``theta_sh_misaligned(phi, psi)``. It is not a prediction of which band forms.
 """
+
 from __future__ import annotations
 
 import math
@@ -44,8 +45,7 @@ from scipy.optimize import brentq
 
 from mcepm.theory.arguments import phi_radians, require_finite
 from mcepm.theory.memo import derived_once
-from mcepm.theory.symbols import (
-    alpha, area, dilatancy, eps_star, phi, psi, shear_amplitude)
+from mcepm.theory.symbols import alpha, area, dilatancy, eps_star, phi, psi, shear_amplitude
 from mcepm.theory.trig_algebra import angle_symbols, fourier_form, trig_equal, trig_zero
 from mcepm.theory.yield_function import slip_line_yield_perturbation
 
@@ -69,8 +69,11 @@ def misaligned_line_profile() -> sp.Expr:
 
 def misaligned_profile_closed_form() -> sp.Expr:
     """The ``alpha``-dependent part of :func:`misaligned_line_profile` (see the module docstring)."""
-    return (-sp.cos(4 * alpha - 2 * psi) / 2 - sp.sin(phi) * sp.cos(2 * alpha - 2 * psi)
-            - dilatancy * sp.cos(2 * alpha))
+    return (
+        -sp.cos(4 * alpha - 2 * psi) / 2
+        - sp.sin(phi) * sp.cos(2 * alpha - 2 * psi)
+        - dilatancy * sp.cos(2 * alpha)
+    )
 
 
 @derived_once
@@ -85,7 +88,8 @@ def check_misaligned_band() -> dict[str, bool]:
         "profile_matches_closed_form": trig_zero(difference),
         "psi_zero_is_the_aligned_slip_line": trig_equal(profile.subs(psi, 0), aligned),
         "co_rotated_background_shifts_alpha_by_psi": trig_equal(
-            sp.diff(co_rotated, alpha), sp.diff(aligned.subs(alpha, alpha - psi), alpha)),
+            sp.diff(co_rotated, alpha), sp.diff(aligned.subs(alpha, alpha - psi), alpha)
+        ),
     }
 
 
@@ -96,8 +100,11 @@ def misaligned_profile_value(phi_deg, psi_deg, alpha_deg, dilatancy=0.0) -> floa
     psi_value = math.radians(require_finite("psi_deg", psi_deg))
     a = math.radians(require_finite("alpha_deg", alpha_deg))
     d = require_finite("dilatancy", dilatancy)
-    return (-0.5 * math.cos(4 * a - 2 * psi_value)
-            - math.sin(phi_value) * math.cos(2 * a - 2 * psi_value) - d * math.cos(2 * a))
+    return (
+        -0.5 * math.cos(4 * a - 2 * psi_value)
+        - math.sin(phi_value) * math.cos(2 * a - 2 * psi_value)
+        - d * math.cos(2 * a)
+    )
 
 
 def theta_sh_misaligned(phi_deg, psi_deg, dilatancy=0.0) -> float:
@@ -117,17 +124,25 @@ def theta_sh_misaligned(phi_deg, psi_deg, dilatancy=0.0) -> float:
         raise ValueError(f"psi_deg must lie in [-45, 45], got {psi_deg!r}")
     d = require_finite("dilatancy", dilatancy)
     if not abs(math.sin(phi_value) + d) < 2.0:
-        raise ValueError(f"theta_sh_misaligned: sin(phi) + dilatancy must lie in (-2, 2); got "
-                         f"phi_deg={phi_deg!r}, dilatancy={dilatancy!r}")
+        raise ValueError(
+            f"theta_sh_misaligned: sin(phi) + dilatancy must lie in (-2, 2); got "
+            f"phi_deg={phi_deg!r}, dilatancy={dilatancy!r}"
+        )
     s_phi = math.sin(phi_value)
 
     def profile(a, rotation):
-        return (-0.5 * np.cos(4 * a - 2 * rotation) - s_phi * np.cos(2 * a - 2 * rotation)
-                - d * np.cos(2 * a))
+        return (
+            -0.5 * np.cos(4 * a - 2 * rotation)
+            - s_phi * np.cos(2 * a - 2 * rotation)
+            - d * np.cos(2 * a)
+        )
 
     def slope(a, rotation):
-        return (2.0 * math.sin(4 * a - 2 * rotation) + 2.0 * s_phi * math.sin(2 * a - 2 * rotation)
-                + 2.0 * d * math.sin(2 * a))
+        return (
+            2.0 * math.sin(4 * a - 2 * rotation)
+            + 2.0 * s_phi * math.sin(2 * a - 2 * rotation)
+            + 2.0 * d * math.sin(2 * a)
+        )
 
     # continuation in psi from eq:thetaSHDilt, in steps of at most 1 deg: each step searches the
     # previous maximum's +-10 deg neighbourhood and refines the root of the slope there
@@ -138,13 +153,20 @@ def theta_sh_misaligned(phi_deg, psi_deg, dilatancy=0.0) -> float:
         grid = current + np.linspace(-half_width, half_width, 2001)
         k = int(np.argmax(profile(grid, rotation)))
         if k in (0, grid.size - 1):
-            raise ArithmeticError(f"theta_sh_misaligned: the maximum of the aligned branch is lost "
-                                  f"at psi = {math.degrees(rotation):.3g} deg (phi_deg={phi_deg!r}, "
-                                  f"dilatancy={dilatancy!r})")
+            raise ArithmeticError(
+                f"theta_sh_misaligned: the maximum of the aligned branch is lost "
+                f"at psi = {math.degrees(rotation):.3g} deg (phi_deg={phi_deg!r}, "
+                f"dilatancy={dilatancy!r})"
+            )
         step = grid[1] - grid[0]
         current = brentq(slope, grid[k] - step, grid[k] + step, args=(rotation,), xtol=1e-13)
     return math.degrees(current)
 
 
-__all__ = ["check_misaligned_band", "misaligned_line_profile", "misaligned_profile_closed_form",
-           "misaligned_profile_value", "theta_sh_misaligned"]
+__all__ = [
+    "check_misaligned_band",
+    "misaligned_line_profile",
+    "misaligned_profile_closed_form",
+    "misaligned_profile_value",
+    "theta_sh_misaligned",
+]

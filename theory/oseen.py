@@ -12,6 +12,7 @@ Derivation chain, each step a pure function returning a sympy object:
 :func:`check_oseen` verifies 4 == 5 and ``O O^{-1} = I`` and the longitudinal/transverse eigenmode
 form (eq:lameAlter1, eq:lameAlter2).
 """
+
 from __future__ import annotations
 
 from functools import lru_cache
@@ -110,7 +111,9 @@ def check_oseen() -> dict[str, bool]:
     alter2 = qv * qv.T / (lam + 2 * mu) + q_perp * q_perp.T / mu
     q4_oseen = to_polar(alter2).subs(lam, K - mu) - q**4 * oseen
     return {
-        "force_balance_matches_eq_lame": is_zero_matrix(derived_inverse - inverse_oseen_closed_form()),
+        "force_balance_matches_eq_lame": is_zero_matrix(
+            derived_inverse - inverse_oseen_closed_form()
+        ),
         "inverse_matches_eq_oseen": is_zero_matrix(oseen - oseen_closed_form()),
         "product_is_identity": is_zero_matrix(oseen * inverse_polar - sp.eye(2)),
         "eigenmodes_eq_lameAlter": is_zero_matrix(derived_inverse - alter1)

@@ -12,6 +12,7 @@ the stress changes are confined to the line (eq:pressSigma), with line amplitude
 ``dsigma = -mu eps_v cos 2alpha / (1 + mu/K)`` (dilation). Following the paper the stresses are those
 of ``C:eps(u)``; the total stress inside the line differs by the alpha-independent ``-C:eps0``.
 """
+
 from __future__ import annotations
 
 from functools import lru_cache
@@ -54,14 +55,18 @@ def line_response(shear_axis=0) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
     (eq:pressSigma).
     """
     kernels = [s + v for s, v in zip(shear_fields_q(shear_axis), dilation_fields_q())]
-    return tuple(fourier_form(e, angle_symbols(e))
-                 for e in (g.subs(theta_q, alpha + sp.pi / 2) for g in kernels))
+    return tuple(
+        fourier_form(e, angle_symbols(e))
+        for e in (g.subs(theta_q, alpha + sp.pi / 2) for g in kernels)
+    )
 
 
 def paper_line_response() -> tuple[sp.Expr, sp.Expr]:
     """eq:pressSigma as printed (shear only): ``(dp, dsigma)`` line amplitudes per unit ``area``."""
-    return (shear_amplitude * sp.cos(2 * alpha) * area,
-            (2 * mu * eps_star - shear_amplitude * (1 + sp.cos(4 * alpha)) / 2) * area)
+    return (
+        shear_amplitude * sp.cos(2 * alpha) * area,
+        (2 * mu * eps_star - shear_amplitude * (1 + sp.cos(4 * alpha)) / 2) * area,
+    )
 
 
 @derived_once
@@ -70,8 +75,10 @@ def check_slip_line() -> dict[str, bool]:
     the dilation part adds ``-mu eps_v cos 2alpha/(1 + mu/K)`` to ``dsigma``."""
     line_fourier = line_source_fourier()
     kernels = [s + v for s, v in zip(shear_fields_q(0), dilation_fields_q())]
-    periodic = all(trig_equal(g.subs(theta_q, alpha + sp.pi / 2), g.subs(theta_q, alpha - sp.pi / 2))
-                   for g in kernels)
+    periodic = all(
+        trig_equal(g.subs(theta_q, alpha + sp.pi / 2), g.subs(theta_q, alpha - sp.pi / 2))
+        for g in kernels
+    )
     dp_line, dsigma_line, _ = line_response()
     dp_paper, dsigma_paper = paper_line_response()
     shear_only = {eps_v: 0}
@@ -83,5 +90,6 @@ def check_slip_line() -> dict[str, bool]:
         "pressure_matches_eq_pressSigma": trig_equal(dp_line.subs(shear_only), dp_paper),
         "sigma_matches_eq_pressSigma": trig_equal(dsigma_line.subs(shear_only), dsigma_paper),
         "dilation_sigma_is_two_fold": trig_equal(
-            dilation_sigma, -mu * eps_v * sp.cos(2 * alpha) * area / (1 + mu / K)),
+            dilation_sigma, -mu * eps_v * sp.cos(2 * alpha) * area / (1 + mu / K)
+        ),
     }

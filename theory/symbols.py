@@ -14,6 +14,7 @@ Conventions (used by every module of the package):
   pure shear ``eps_star (e_x e_x - e_y e_y)`` rotated by ``psi``, and dilation
   ``(eps_v / 2) delta_ab`` (trace ``eps_v``).
 """
+
 from __future__ import annotations
 
 import sympy as sp

@@ -19,6 +19,7 @@ rational function of the ``z``'s, which polynomial arithmetic handles exactly an
 Trigonometric functions of angles not chosen (``sin(phi)`` in a field over ``theta``) stay opaque
 coefficients in :func:`fourier_form`; :func:`trig_zero` expands every angle it finds.
 """
+
 from __future__ import annotations
 
 from functools import reduce
@@ -63,7 +64,8 @@ def to_laurent(expr, angles) -> tuple[sp.Expr, dict[sp.Symbol, tuple[sp.Dummy, i
     expr = sp.sympify(expr)
     expr = expr.replace(
         lambda e: isinstance(e, TrigonometricFunction) and e.has(*angles),
-        lambda e: e.rewrite(sp.exp))
+        lambda e: e.rewrite(sp.exp),
+    )
     exponentials = [e for e in expr.atoms(sp.exp) if e.args[0].has(*angles)]
     harmonics = {e: {x: _harmonic(e.args[0], x) for x in angles} for e in exponentials}
     scale = {x: reduce(lcm, (int(h[x].q) for h in harmonics.values()), 1) for x in angles}
@@ -83,7 +85,8 @@ def _cancel_radicands(expr: sp.Expr) -> sp.Expr:
     a rewritten ``sqrt(tau^2 cos^2 + tau^2 sin^2)`` becomes ``tau``)."""
     return expr.replace(
         lambda e: e.is_Pow and not e.exp.is_Integer and e.base.has(sp.Dummy),
-        lambda e: sp.Pow(sp.factor(sp.cancel(e.base)), e.exp))
+        lambda e: sp.Pow(sp.factor(sp.cancel(e.base)), e.exp),
+    )
 
 
 def _laurent_or_none(expr, angles):
@@ -171,5 +174,11 @@ def fourier_form(expr, angles) -> sp.Expr:
     return result
 
 
-__all__ = ["angle_symbols", "to_laurent", "trig_zero", "trig_equal", "fourier_form",
-           "canonical_coefficient"]
+__all__ = [
+    "angle_symbols",
+    "to_laurent",
+    "trig_zero",
+    "trig_equal",
+    "fourier_form",
+    "canonical_coefficient",
+]

@@ -8,6 +8,7 @@ paper's background ``sigma > 0, sigma_xy = 0`` (``omega = 0``) this is ``dsigma 
 (eq. for delta f_y). Inserting the far fields of :mod:`mcepm.theory.far_field` (shear of axis ``psi``
 plus dilation ``eps_v = 2 d eps_star``) gives the field mapped in the paper's Fig. 1(c).
 """
+
 from __future__ import annotations
 
 from functools import lru_cache
@@ -19,8 +20,22 @@ from mcepm.theory.memo import derived_once
 from mcepm.theory.slip_line import line_response
 from mcepm.theory.trig_algebra import angle_symbols, fourier_form, trig_equal, trig_zero
 from mcepm.theory.symbols import (
-    area, cohesion, dilatancy, eps_star, eps_v, omega, p, phi, psi, r, shear_amplitude, sigma,
-    sigma_xy, tau_background, theta)
+    area,
+    cohesion,
+    dilatancy,
+    eps_star,
+    eps_v,
+    omega,
+    p,
+    phi,
+    psi,
+    r,
+    shear_amplitude,
+    sigma,
+    sigma_xy,
+    tau_background,
+    theta,
+)
 
 _dp, _dsigma, _dsigma_xy = sp.symbols("delta_p delta_sigma delta_sigma_xy", real=True)
 
@@ -36,8 +51,10 @@ def yield_perturbation_linear(background_axis=omega) -> sp.Expr:
 
     Taylor expansion of :func:`yield_function` about ``(p, tau_0 cos 2omega, tau_0 sin 2omega)``.
     """
-    background = {sigma: tau_background * sp.cos(2 * background_axis),
-                  sigma_xy: tau_background * sp.sin(2 * background_axis)}
+    background = {
+        sigma: tau_background * sp.cos(2 * background_axis),
+        sigma_xy: tau_background * sp.sin(2 * background_axis),
+    }
     f = yield_function()
     gradient = [sp.diff(f, variable).subs(background) for variable in (p, sigma, sigma_xy)]
     linear = gradient[0] * _dp + gradient[1] * _dsigma + gradient[2] * _dsigma_xy
@@ -67,8 +84,12 @@ def slip_line_yield_perturbation(background_axis=0, shear_axis=0) -> sp.Expr:
 
 def far_field_yield_perturbation_closed_form() -> sp.Expr:
     """Aligned case (``omega = psi = 0``): ``-A a^2 [cos 4theta + (sin(phi) + d) cos 2theta] / (pi r^2)``."""
-    return -shear_amplitude * area / (sp.pi * r**2) * (
-        sp.cos(4 * theta) + (sp.sin(phi) + dilatancy) * sp.cos(2 * theta))
+    return (
+        -shear_amplitude
+        * area
+        / (sp.pi * r**2)
+        * (sp.cos(4 * theta) + (sp.sin(phi) + dilatancy) * sp.cos(2 * theta))
+    )
 
 
 @derived_once
@@ -78,8 +99,13 @@ def check_yield_function() -> dict[str, bool]:
     rotated = far_field_yield_perturbation(omega, omega)
     aligned = far_field_yield_perturbation(0, 0)
     return {
-        "linear_aligned_is_dsigma_minus_sinphi_dp":
-            trig_zero(aligned_linear - (_dsigma - sp.sin(phi) * _dp)),
-        "far_field_aligned_closed_form": trig_equal(aligned, far_field_yield_perturbation_closed_form()),
-        "rotated_background_is_rotated_field": trig_equal(rotated, aligned.subs(theta, theta - omega)),
+        "linear_aligned_is_dsigma_minus_sinphi_dp": trig_zero(
+            aligned_linear - (_dsigma - sp.sin(phi) * _dp)
+        ),
+        "far_field_aligned_closed_form": trig_equal(
+            aligned, far_field_yield_perturbation_closed_form()
+        ),
+        "rotated_background_is_rotated_field": trig_equal(
+            rotated, aligned.subs(theta, theta - omega)
+        ),
     }

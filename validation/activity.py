@@ -84,11 +84,15 @@ class RunGeometry:
         shape for every run of the same mesh size, so maps of different runs can be averaged)."""
         k = int_at_least("cells_per_h", cells_per_h, 1)
         if self.spacing is not None:  # a window: the raster of mcepm.validation.window
-            shape = (max(round(k * self.box[1] / self.spacing), 2),
-                     max(round(k * self.box[0] / self.spacing), 2))
+            shape = (
+                max(round(k * self.box[1] / self.spacing), 2),
+                max(round(k * self.box[0] / self.spacing), 2),
+            )
             return NearestElementMap.build(self.centroids, self.box, shape)
-        shape = (round(k * self.n * self.box[1] / math.sqrt(self.box[0] * self.box[1])),
-                 round(k * self.n * self.box[0] / math.sqrt(self.box[0] * self.box[1])))
+        shape = (
+            round(k * self.n * self.box[1] / math.sqrt(self.box[0] * self.box[1])),
+            round(k * self.n * self.box[0] / math.sqrt(self.box[0] * self.box[1])),
+        )
         return NearestElementMap.build(self.centroids, self.box, shape)
 
 
@@ -97,9 +101,13 @@ def run_geometry(run) -> RunGeometry:
     mesh = run.mesh
     box = (float(mesh["lx"]), float(mesh["ly"]))
     centroids = np.mod(np.asarray(mesh["centroids"], dtype=float), box)
-    return RunGeometry(centroids=centroids, areas=np.asarray(mesh["areas"], dtype=float), box=box,
-                       n=int(run.parameters.mesh.n),
-                       beta_deg=float(run.parameters.loading.beta_deg))
+    return RunGeometry(
+        centroids=centroids,
+        areas=np.asarray(mesh["areas"], dtype=float),
+        box=box,
+        n=int(run.parameters.mesh.n),
+        beta_deg=float(run.parameters.loading.beta_deg),
+    )
 
 
 def strain_of_stress(parameters, stress: float) -> float:
@@ -125,8 +133,9 @@ def nominal_yield_strain(run) -> float:
     """The a-priori ``eps_y`` of :func:`mcepm.sim.parameters.nominal_yield_strain`."""
     from mcepm.sim.parameters import nominal_yield_strain as nominal
 
-    return float(nominal(run.parameters.material, run.parameters.loading,
-                         run.parameters.mesh.geometry))
+    return float(
+        nominal(run.parameters.material, run.parameters.loading, run.parameters.mesh.geometry)
+    )
 
 
 def _starts(run, exclude_tension: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -142,8 +151,9 @@ def _starts(run, exclude_tension: bool) -> tuple[np.ndarray, np.ndarray]:
     return strain, element
 
 
-def start_activity(run, strain_min: float, strain_max: float, *,
-                   exclude_tension: bool = False) -> np.ndarray:
+def start_activity(
+    run, strain_min: float, strain_max: float, *, exclude_tension: bool = False
+) -> np.ndarray:
     """Event starts per element with ``strain_min <= eps < strain_max``, shape ``(n_el,)``."""
     lo = finite_float("strain_min", strain_min)
     hi = finite_float("strain_max", strain_max)
@@ -155,8 +165,9 @@ def start_activity(run, strain_min: float, strain_max: float, *,
     return np.bincount(element[sel], minlength=n_el).astype(float)
 
 
-def binned_start_activity(run, edges: Sequence[float], *,
-                          exclude_tension: bool = False) -> sparse.csr_matrix:
+def binned_start_activity(
+    run, edges: Sequence[float], *, exclude_tension: bool = False
+) -> sparse.csr_matrix:
     """Event starts per strain bin and element.
 
     Parameters
@@ -178,8 +189,9 @@ def binned_start_activity(run, edges: Sequence[float], *,
     k = np.searchsorted(e, strain, side="right") - 1
     sel = (k >= 0) & (k < e.size - 1)
     n_el = int(np.asarray(run.mesh["areas"]).size)
-    return sparse.csr_matrix((np.ones(int(sel.sum())), (k[sel], element[sel])),
-                             shape=(e.size - 1, n_el))
+    return sparse.csr_matrix(
+        (np.ones(int(sel.sum())), (k[sel], element[sel])), shape=(e.size - 1, n_el)
+    )
 
 
 def uniform_bins(strain_min: float, strain_max: float, width: float) -> np.ndarray:
@@ -210,8 +222,9 @@ def plastic_elements_at_substep(run, substep: int, *, exclude_tension: bool = Fa
     return active
 
 
-def plastic_activity(run, strain_min: float, strain_max: float, *,
-                     exclude_tension: bool = False) -> np.ndarray:
+def plastic_activity(
+    run, strain_min: float, strain_max: float, *, exclude_tension: bool = False
+) -> np.ndarray:
     """Plastic sub-steps per element with ``strain_min <= eps < strain_max``, shape ``(n_el,)``:
     how many sub-steps each element spent plastic in the avalanches of that window."""
     lo = finite_float("strain_min", strain_min)
@@ -227,8 +240,13 @@ def plastic_activity(run, strain_min: float, strain_max: float, *,
     return np.bincount(np.asarray(records["event_element"])[sel], minlength=n_el).astype(float)
 
 
-def activity_fields(element_map: NearestElementMap, activity, areas: np.ndarray | None = None,
-                    *, skip_empty: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def activity_fields(
+    element_map: NearestElementMap,
+    activity,
+    areas: np.ndarray | None = None,
+    *,
+    skip_empty: bool = False,
+) -> tuple[np.ndarray, np.ndarray]:
     """Rasterise activities: density per unit area on the grid of ``element_map``.
 
     Parameters

@@ -9,6 +9,7 @@ estimate, 90 % bootstrap interval and details (per-beta values where there are s
 :class:`Analysis` holds them by case, so code reads ``analysis.cases[0].theta_sh.measured``
 instead of picking rows by name. ``mcepm analyze`` and ``mcepm.analyse`` are this function.
 """
+
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -96,8 +97,9 @@ class Analysis:
     @property
     def rows(self) -> tuple:
         """All rows: every case's, then every envelope's."""
-        return tuple(r for c in self.cases for r in c.rows) + \
-            tuple(r for e in self.envelopes for r in e.rows)
+        return tuple(r for c in self.cases for r in c.rows) + tuple(
+            r for e in self.envelopes for r in e.rows
+        )
 
     def table(self) -> str:
         """The rows as the text table ``mcepm analyze`` prints."""
@@ -118,7 +120,9 @@ def _as_run(item):
             raise ValueError(f"run file {path} does not exist")
         run = read_run(path)
         if not run.complete:
-            raise ValueError(f"{path}: not a complete run (status {run.attributes.get('status')!r})")
+            raise ValueError(
+                f"{path}: not a complete run (status {run.attributes.get('status')!r})"
+            )
         return run, path.name
     if not all(hasattr(item, name) for name in ("parameters", "records", "mesh")):
         raise TypeError(f"runs must be run files or mcepm.Run objects, got {type(item).__name__}")
@@ -127,8 +131,14 @@ def _as_run(item):
     return item, label
 
 
-def analyse_runs(runs: Sequence, *, n_boot: int = 400, seed: int = 0, settings=None,
-                 angle_pressures: Sequence[float] | None = None) -> Analysis:
+def analyse_runs(
+    runs: Sequence,
+    *,
+    n_boot: int = 400,
+    seed: int = 0,
+    settings=None,
+    angle_pressures: Sequence[float] | None = None,
+) -> Analysis:
     """Measure ``runs`` (paths of complete run files and/or :class:`mcepm.Run` objects, periodic
     cell) by case; bootstrap intervals with ``n_boot`` resamples from ``default_rng([seed, 13])``.
     ``settings``: :class:`~mcepm.validation.observables.AnalysisSettings` (default: the suite's).
@@ -137,7 +147,13 @@ def analyse_runs(runs: Sequence, *, n_boot: int = 400, seed: int = 0, settings=N
     ValueError for an empty list, a missing or incomplete run file; TypeError for other objects."""
     from mcepm.validation.observables import AnalysisSettings, analyse_run
     from mcepm.validation.suite import (
-        Case, SuitePreset, envelope_rows, stress_strain_rows, theta_max_rows, theta_sh_rows)
+        Case,
+        SuitePreset,
+        envelope_rows,
+        stress_strain_rows,
+        theta_max_rows,
+        theta_sh_rows,
+    )
 
     if isinstance(runs, (str, Path)) or not hasattr(runs, "__len__"):
         runs = [runs]
@@ -154,12 +170,21 @@ def analyse_runs(runs: Sequence, *, n_boot: int = 400, seed: int = 0, settings=N
     groups: dict = {}
     for a in analyses:
         c = a.case
-        groups.setdefault((c["phi_deg"], c["dilatancy"], c["pressure"], c["n"], a.geometry.box),
-                          []).append(a)
+        groups.setdefault(
+            (c["phi_deg"], c["dilatancy"], c["pressure"], c["n"], a.geometry.box), []
+        ).append(a)
     # the suite's row builders take a plan; only its bootstrap size matters here
-    preset = SuitePreset(name="analyze", n=0, prepeak_betas=(), prepeak_samples=0,
-                         prepeak_strain_frac=0.0, postpeak_betas=(), postpeak_samples=0,
-                         postpeak_strain_frac=0.0, n_boot=n_boot)
+    preset = SuitePreset(
+        name="analyze",
+        n=0,
+        prepeak_betas=(),
+        prepeak_samples=0,
+        prepeak_strain_frac=0.0,
+        postpeak_betas=(),
+        postpeak_samples=0,
+        postpeak_strain_frac=0.0,
+        n_boot=n_boot,
+    )
     window = tuple(settings.window_frac)
     cases = []
     for (phi, dilatancy, pressure, n, _), members in groups.items():
@@ -169,18 +194,30 @@ def analyse_runs(runs: Sequence, *, n_boot: int = 400, seed: int = 0, settings=N
         theta_max, theta_sh = [], []
         angles = angle_pressures is None or pressure in angle_pressures
         if angles and any(k[0] == window for a in members for k in a.c_maps):
-            theta_max = theta_max_rows(case, members, preset, settings, rng,
-                                       name=f"theta_max_{key}{suffix}")
+            theta_max = theta_max_rows(
+                case, members, preset, settings, rng, name=f"theta_max_{key}{suffix}"
+            )
         if angles and any(c >= settings.late_min_frac for a in members for c in a.s_maps):
-            theta_sh = theta_sh_rows(case, members, preset, settings, rng,
-                                     name=f"theta_sh_{key}{suffix}")
+            theta_sh = theta_sh_rows(
+                case, members, preset, settings, rng, name=f"theta_sh_{key}{suffix}"
+            )
         curve = []
         for row in stress_strain_rows(members, rng, pressure):
             row.name = f"{row.name}_{key}_n{n}"
             row.paper = None
             curve.append(row)
-        cases.append(CaseAnalysis(phi, dilatancy, pressure, n, tuple(a.label for a in members),
-                                  tuple(theta_max), tuple(theta_sh), tuple(curve)))
+        cases.append(
+            CaseAnalysis(
+                phi,
+                dilatancy,
+                pressure,
+                n,
+                tuple(a.label for a in members),
+                tuple(theta_max),
+                tuple(theta_sh),
+                tuple(curve),
+            )
+        )
     by_envelope: dict = {}
     for (phi, dilatancy, pressure, n, box), members in groups.items():
         by_envelope.setdefault((phi, dilatancy, n, box), []).extend(members)
@@ -193,10 +230,18 @@ def analyse_runs(runs: Sequence, *, n_boot: int = 400, seed: int = 0, settings=N
                 row.name = f"{row.name}_{_case_key(phi, dilatancy)}_n{n}"
                 rows.append(row)
             envelopes.append(EnvelopeAnalysis(phi, dilatancy, n, pressures, tuple(rows)))
-    summaries = tuple({"run": a.label, "beta_deg": a.beta_deg, "seed": a.parameters["seed"],
-                       **a.case, **a.summary.as_dict(), "persistence": a.persistence,
-                       "prepeak_window_events": a.c_counts.get(window, (0, 0, 0, 0))[2]}
-                      for a in analyses)
+    summaries = tuple(
+        {
+            "run": a.label,
+            "beta_deg": a.beta_deg,
+            "seed": a.parameters["seed"],
+            **a.case,
+            **a.summary.as_dict(),
+            "persistence": a.persistence,
+            "prepeak_window_events": a.c_counts.get(window, (0, 0, 0, 0))[2],
+        }
+        for a in analyses
+    )
     return Analysis(tuple(cases), tuple(envelopes), summaries)
 
 

@@ -105,8 +105,9 @@ def annulus_points(
     return theta, values[sel] * (r[sel] / rmax) ** power
 
 
-def binned_profile(theta: np.ndarray, values: np.ndarray,
-                   n_bins: int) -> tuple[np.ndarray, np.ndarray]:
+def binned_profile(
+    theta: np.ndarray, values: np.ndarray, n_bins: int
+) -> tuple[np.ndarray, np.ndarray]:
     """Bin folded angles (rad, ``[0, pi)``) into ``n_bins`` centred bins and average the values.
 
     Bin ``k`` holds ``theta`` in ``[k w - w/2, k w + w/2)`` modulo 180 deg, ``w = 180 / n_bins``
@@ -197,9 +198,7 @@ def angular_profile(
     n = int_at_least("n_bins", n_bins, 4)
     if n % 4:
         raise ValueError(f"n_bins must be a positive multiple of 4, got {n_bins!r}")
-    theta, values = annulus_points(
-        field_map, x, y, r_min, r_max, radial_power, frame_deg=frame_deg
-    )
+    theta, values = annulus_points(field_map, x, y, r_min, r_max, radial_power, frame_deg=frame_deg)
     try:
         return binned_profile(theta, values, n)
     except ValueError as exc:
@@ -379,9 +378,7 @@ def harmonic_angle(
         If an argument is out of range or the annulus has too few points for the fit.
     """
     k = int_at_least("kmax", kmax, 1)
-    theta, values = annulus_points(
-        field_map, x, y, r_min, r_max, radial_power, frame_deg=frame_deg
-    )
+    theta, values = annulus_points(field_map, x, y, r_min, r_max, radial_power, frame_deg=frame_deg)
     return harmonic_fit(theta, values, k)
 
 

@@ -9,6 +9,7 @@ tolerance** when ``|D| + z se`` is below its limit (:data:`LIMITS`: half the sui
 the angle rows, 2 % / 10 % of the reference estimate for the stress rows). The backend is
 **accepted for physics** at the table's size when every row is indistinguishable.
 """
+
 from __future__ import annotations
 
 import json
@@ -18,8 +19,12 @@ from pathlib import Path
 from mcepm.validation.finite_size import Z90, standard_error_from_interval
 
 #: ``row -> (kind, value)``: ``("absolute", deg)`` or ``("relative", fraction of the reference)``.
-LIMITS = {"theta_max_phi65": ("absolute", 1.0), "theta_sh_phi65": ("absolute", 1.5),
-          "sigma_y_p8": ("relative", 0.02), "peak_strain_p8": ("relative", 0.10)}
+LIMITS = {
+    "theta_max_phi65": ("absolute", 1.0),
+    "theta_sh_phi65": ("absolute", 1.5),
+    "sigma_y_p8": ("relative", 0.02),
+    "peak_strain_p8": ("relative", 0.10),
+}
 
 
 def _rows(path) -> dict:
@@ -30,8 +35,9 @@ def _rows(path) -> dict:
     return {row["name"]: row for row in document.get("rows", [])}
 
 
-def compare_backends(reference_path, candidate_path, *, limits: dict | None = None,
-                     z: float = Z90) -> list[dict]:
+def compare_backends(
+    reference_path, candidate_path, *, limits: dict | None = None, z: float = Z90
+) -> list[dict]:
     """Per row of ``limits`` (default :data:`LIMITS`): ``{"row", "reference", "candidate", "D",
     "low", "high", "indistinguishable", "limit", "within_tolerance"}``; a row missing from a
     table or without an interval raises ValueError naming the file."""
@@ -45,17 +51,30 @@ def compare_backends(reference_path, candidate_path, *, limits: dict | None = No
             row = rows.get(name)
             if row is None or None in (row["measured"], row["ci_low"], row["ci_high"]):
                 raise ValueError(f"{paths[side]}: row {name!r} has no estimate with an interval")
-            estimates[side] = (float(row["measured"]),
-                               standard_error_from_interval(row["ci_low"], row["ci_high"]))
-        (reference, se_reference), (candidate, se_candidate) = (estimates["reference"],
-                                                                estimates["candidate"])
+            estimates[side] = (
+                float(row["measured"]),
+                standard_error_from_interval(row["ci_low"], row["ci_high"]),
+            )
+        (reference, se_reference), (candidate, se_candidate) = (
+            estimates["reference"],
+            estimates["candidate"],
+        )
         difference = candidate - reference
         se = math.hypot(se_reference, se_candidate)
         limit = value if kind == "absolute" else value * abs(reference)
-        out.append({"row": name, "reference": reference, "candidate": candidate, "D": difference,
-                    "low": difference - z * se, "high": difference + z * se,
-                    "indistinguishable": bool(difference - z * se <= 0.0 <= difference + z * se),
-                    "limit": limit, "within_tolerance": bool(abs(difference) + z * se < limit)})
+        out.append(
+            {
+                "row": name,
+                "reference": reference,
+                "candidate": candidate,
+                "D": difference,
+                "low": difference - z * se,
+                "high": difference + z * se,
+                "indistinguishable": bool(difference - z * se <= 0.0 <= difference + z * se),
+                "limit": limit,
+                "within_tolerance": bool(abs(difference) + z * se < limit),
+            }
+        )
     return out
 
 
@@ -77,16 +96,23 @@ def main(argv=None) -> int:
         comparison = compare_backends(arguments.reference, arguments.candidate)
     except ValueError as error:
         parser.exit(2, f"error: {error}\n")
-    print("| row | reference | candidate | D | 90 % interval of D | indistinguishable "
-          "| within tolerance (limit) |")
+    print(
+        "| row | reference | candidate | D | 90 % interval of D | indistinguishable "
+        "| within tolerance (limit) |"
+    )
     print("|---|---|---|---|---|---|---|")
     for row in comparison:
-        print(f"| {row['row']} | {row['reference']:.3f} | {row['candidate']:.3f} | "
-              f"{row['D']:+.3f} | [{row['low']:+.3f}, {row['high']:+.3f}] | "
-              f"{'yes' if row['indistinguishable'] else 'no'} | "
-              f"{'yes' if row['within_tolerance'] else 'no'} ({row['limit']:.3f}) |")
-    print("accepted for physics at this size" if accepted(comparison)
-          else "not accepted: the backend moves a row (reported as measured)")
+        print(
+            f"| {row['row']} | {row['reference']:.3f} | {row['candidate']:.3f} | "
+            f"{row['D']:+.3f} | [{row['low']:+.3f}, {row['high']:+.3f}] | "
+            f"{'yes' if row['indistinguishable'] else 'no'} | "
+            f"{'yes' if row['within_tolerance'] else 'no'} ({row['limit']:.3f}) |"
+        )
+    print(
+        "accepted for physics at this size"
+        if accepted(comparison)
+        else "not accepted: the backend moves a row (reported as measured)"
+    )
     return 0
 
 

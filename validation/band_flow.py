@@ -58,13 +58,21 @@ class BandMode:
 def _check_field(name: str, values: np.ndarray, n_el: int) -> np.ndarray:
     values = np.asarray(values, dtype=float)
     if values.shape != (n_el,) or not np.all(np.isfinite(values)):
-        raise ValueError(f"{name} must be a finite array of shape ({n_el},), got shape "
-                         f"{values.shape}")
+        raise ValueError(
+            f"{name} must be a finite array of shape ({n_el},), got shape {values.shape}"
+        )
     return values
 
 
-def band_direction(plastic_strain, centroids, box: tuple[float, float], beta_deg: float, *,
-                   grid: int = 128, k_max: int = 4) -> BandMode:
+def band_direction(
+    plastic_strain,
+    centroids,
+    box: tuple[float, float],
+    beta_deg: float,
+    *,
+    grid: int = 128,
+    k_max: int = 4,
+) -> BandMode:
     """The box-quantised band of a final plastic-strain field (see the module docstring)."""
     centroids = np.asarray(centroids, dtype=float)
     if centroids.ndim != 2 or centroids.shape[1] != 2:
@@ -95,12 +103,17 @@ def band_direction(plastic_strain, centroids, box: tuple[float, float], beta_deg
     # the mode and its conjugate (-i, -j) carry the same power: both belong to the band
     total_power = float(power[window].sum())
     fraction = 2.0 * power[best] / total_power if total_power > 0.0 else 0.0
-    return BandMode(mode=mode, angle_deg=180.0 - angle if mirrored else angle, mirrored=mirrored,
-                    power_fraction=float(min(fraction, 1.0)))
+    return BandMode(
+        mode=mode,
+        angle_deg=180.0 - angle if mirrored else angle,
+        mirrored=mirrored,
+        power_fraction=float(min(fraction, 1.0)),
+    )
 
 
-def flow_rotation(eigenstrain, plastic_strain, beta_deg: float, band: BandMode, *,
-                  top_fraction: float = 0.1) -> float:
+def flow_rotation(
+    eigenstrain, plastic_strain, beta_deg: float, band: BandMode, *, top_fraction: float = 0.1
+) -> float:
     """``psi`` in degrees: rotation of the flow of the most-strained elements towards the band."""
     field = np.asarray(plastic_strain, dtype=float)
     eigen = np.asarray(eigenstrain, dtype=float)

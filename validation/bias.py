@@ -41,8 +41,9 @@ def lobe_theta_max_deg(s: float) -> float:
     return math.degrees(0.5 * math.acos(-value / 4.0))
 
 
-def eshelby_lobe_map(shape: Sequence[int], box: Sequence[float], s: float, *,
-                     positive_part: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def eshelby_lobe_map(
+    shape: Sequence[int], box: Sequence[float], s: float, *, positive_part: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Centred map ``f(theta) / r^2`` (or its positive part), zero at the origin.
 
     Returns ``(values (ny, nx), x (nx,), y (ny,))`` on the lag axes of
@@ -80,9 +81,18 @@ class LobeBias:
         return max(vals) if vals else 0.0
 
 
-def lobe_bias(shape: Sequence[int], box: Sequence[float], s: float, r_min: float, r_max: float, *,
-              estimator: str = "harmonic", kmax: int = 2, radial_power: float = 2.0,
-              n_bins: int = 36) -> LobeBias:
+def lobe_bias(
+    shape: Sequence[int],
+    box: Sequence[float],
+    s: float,
+    r_min: float,
+    r_max: float,
+    *,
+    estimator: str = "harmonic",
+    kmax: int = 2,
+    radial_power: float = 2.0,
+    n_bins: int = 36,
+) -> LobeBias:
     """Bias of an angle estimator on the ideal signed and positive-part Eshelby lobes.
 
     Parameters
@@ -108,11 +118,13 @@ def lobe_bias(shape: Sequence[int], box: Sequence[float], s: float, r_min: float
         values, x, y = eshelby_lobe_map(shape, box, s, positive_part=positive)
         try:
             if estimator == "harmonic":
-                est = harmonic_angle(values, x, y, r_min, r_max, kmax,
-                                     radial_power=radial_power).theta_sym_deg
+                est = harmonic_angle(
+                    values, x, y, r_min, r_max, kmax, radial_power=radial_power
+                ).theta_sym_deg
             else:
-                theta, prof = angular_profile(values, x, y, r_min, r_max, n_bins,
-                                              radial_power=radial_power)
+                theta, prof = angular_profile(
+                    values, x, y, r_min, r_max, n_bins, radial_power=radial_power
+                )
                 prof = symmetrised_profile(theta, prof)
                 est = fit_single_peak(theta, prof, window_deg=(0.0, 90.0)).peak.center_deg
             out[name] = float(est - target)

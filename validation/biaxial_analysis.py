@@ -51,19 +51,26 @@ def measurement_window(run, settings: AnalysisSettings) -> MeasurementWindow:
     """The window of a biaxial run file (``settings.window_margin_h`` element sizes inside)."""
     mesh = run.mesh
     h = float(mesh["lx"]) / int(run.parameters.mesh.n)
-    return MeasurementWindow.build(np.asarray(mesh["centroids"], dtype=float),
-                                   (float(mesh["lx"]), float(mesh["ly"])), h,
-                                   margin=settings.window_margin_h * h,
-                                   cells_per_h=settings.cells_per_h)
+    return MeasurementWindow.build(
+        np.asarray(mesh["centroids"], dtype=float),
+        (float(mesh["lx"]), float(mesh["ly"])),
+        h,
+        margin=settings.window_margin_h * h,
+        cells_per_h=settings.cells_per_h,
+    )
 
 
 def _window_geometry(run, window: MeasurementWindow) -> RunGeometry:
     centroids = np.asarray(run.mesh["centroids"], dtype=float)[window.inside]
     x0, y0, _, _ = window.bounds
-    return RunGeometry(centroids=centroids - (x0, y0),
-                       areas=np.asarray(run.mesh["areas"], dtype=float)[window.inside],
-                       box=window.size, n=int(run.parameters.mesh.n), beta_deg=0.0,
-                       spacing=window.h)
+    return RunGeometry(
+        centroids=centroids - (x0, y0),
+        areas=np.asarray(run.mesh["areas"], dtype=float)[window.inside],
+        box=window.size,
+        n=int(run.parameters.mesh.n),
+        beta_deg=0.0,
+        spacing=window.h,
+    )
 
 
 def _two_time_maps(window, counts, n_window_bins, lags, areas):
@@ -78,8 +85,10 @@ def _two_time_maps(window, counts, n_window_bins, lags, areas):
     def spectra(k):
         if k not in cache:
             field = window.density(np.asarray(counts[k].todense()).ravel(), areas)
-            cache[k] = (padded_spectrum(window, field),
-                        padded_spectrum(window, field - field.mean()))
+            cache[k] = (
+                padded_spectrum(window, field),
+                padded_spectrum(window, field - field.mean()),
+            )
         return cache[k]
 
     for k in range(n_window_bins):
@@ -98,28 +107,39 @@ def _two_time_maps(window, counts, n_window_bins, lags, areas):
         if np.isscalar(raw[m]):  # no pair at this lag: a zero map
             shape = (window.shape[0] * 2, window.shape[1] + 1)
             raw[m] = connected[m] = np.zeros(shape, dtype=complex)
-        out[m] = {"raw": spectrum_to_map(window, raw[m], n_window_bins),
-                  "connected": spectrum_to_map(window, connected[m], n_window_bins)}
+        out[m] = {
+            "raw": spectrum_to_map(window, raw[m], n_window_bins),
+            "connected": spectrum_to_map(window, connected[m], n_window_bins),
+        }
     return out
 
 
-def band_angle(window: MeasurementWindow, plastic_strain: np.ndarray, areas: np.ndarray, *,
-               r_min_h: float, r_max_frac: float, bins: int) -> float | None:
+def band_angle(
+    window: MeasurementWindow,
+    plastic_strain: np.ndarray,
+    areas: np.ndarray,
+    *,
+    r_min_h: float,
+    r_max_frac: float,
+    bins: int,
+) -> float | None:
     """Direction (degrees from the extension axis, in (45, 90]) of the final plastic-strain bands
     in the window (module docstring); None where the two-peak fit fails."""
     field = window.density(plastic_strain * areas, areas)  # plastic strain per element
     field = high_pass(window, field, 0.25 * window.size[0])
     cmap = window_correlation(window, field)
     try:
-        theta, profile = angular_profile(cmap.values, cmap.x, cmap.y, r_min_h * window.h,
-                                         r_max_frac * min(window.size), bins)
+        theta, profile = angular_profile(
+            cmap.values, cmap.x, cmap.y, r_min_h * window.h, r_max_frac * min(window.size), bins
+        )
         return float(fit_two_peaks(theta, symmetrised_profile(theta, profile)).theta_sh_deg)
     except (FitFailedError, ValueError):  # the annulus does not fit a small window, or no peaks
         return None
 
 
-def analyse_biaxial_run(run, settings: AnalysisSettings = AnalysisSettings(), *,
-                        label: str = "") -> RunAnalysis:
+def analyse_biaxial_run(
+    run, settings: AnalysisSettings = AnalysisSettings(), *, label: str = ""
+) -> RunAnalysis:
     """Reduce one biaxial :class:`mcepm.sim.output.RunFile` (see the module docstring); maps are
     kept out to the annuli of :meth:`AnalysisSettings.for_window`."""
     settings = settings.for_window()
@@ -142,14 +162,19 @@ def analyse_biaxial_run(run, settings: AnalysisSettings = AnalysisSettings(), *,
         n_window, counts = window_bins(run, settings, eps_y, lo, hi)
         per_bin = np.asarray(counts[:n_window][:, window.inside].sum(axis=1)).ravel()
         n_events = int(per_bin.sum())
-        result.c_counts[strain_window] = (n_window, int(np.sum(per_bin > 0)), n_events,
-                                          int(np.sum(per_bin * (per_bin - 1))))
+        result.c_counts[strain_window] = (
+            n_window,
+            int(np.sum(per_bin > 0)),
+            n_events,
+            int(np.sum(per_bin * (per_bin - 1))),
+        )
         if n_events == 0:
             continue
         lags = settings.lags if strain_window == tuple(settings.window_frac) else (0,)
         for m, pair in _two_time_maps(window, counts, n_window, lags, areas).items():
-            result.c_maps[(strain_window, m)] = {kind: crop_map(cmap, crop)
-                                                 for kind, cmap in pair.items()}
+            result.c_maps[(strain_window, m)] = {
+                kind: crop_map(cmap, crop) for kind, cmap in pair.items()
+            }
     for centre, activity in structure_windows(run, settings, eps_y, eps_end):
         n_events = int(activity[window.inside].sum())
         result.s_counts[centre] = n_events
@@ -158,11 +183,19 @@ def analyse_biaxial_run(run, settings: AnalysisSettings = AnalysisSettings(), *,
         density = window.density(activity, areas)
         result.s_maps[centre] = crop_map(window_correlation(window, density), crop)
     state = getattr(run, "state", None)
-    if (state is not None and eps_end >= settings.late_min_frac * eps_y
-            and np.std(state.plastic_strain[window.inside]) > 0):
-        result.band_angle_deg = band_angle(window, state.plastic_strain, areas,
-                                           r_min_h=settings.s_r_min_h,
-                                           r_max_frac=settings.s_r_max_l, bins=settings.s_bins)
+    if (
+        state is not None
+        and eps_end >= settings.late_min_frac * eps_y
+        and np.std(state.plastic_strain[window.inside]) > 0
+    ):
+        result.band_angle_deg = band_angle(
+            window,
+            state.plastic_strain,
+            areas,
+            r_min_h=settings.s_r_min_h,
+            r_max_frac=settings.s_r_max_l,
+            bins=settings.s_bins,
+        )
     return result
 
 

@@ -9,6 +9,7 @@ pressure :data:`ANGLE_PRESSURE` (the validation suite's estimators; ``None`` whe
 fails on so few runs). The table (:class:`CalibrationTable`) records the commit that reduced it,
 the spec's SHA-256 and the runs' parameter hashes; ``mcepm calibrate`` writes it (atomically).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -53,16 +54,33 @@ class CalibrationTable:
 
     def to_dict(self) -> dict:
         """A JSON-ready dict (:meth:`from_dict` reads it back)."""
-        return {"provenance": self.provenance,
-                "points": [dataclasses.asdict(point) for point in self.points]}
+        return {
+            "provenance": self.provenance,
+            "points": [dataclasses.asdict(point) for point in self.points],
+        }
 
     @classmethod
     def from_dict(cls, data: dict) -> "CalibrationTable":
         """The table of :meth:`to_dict`'s dict; ValueError naming what is missing."""
         try:
-            points = tuple(CalibrationPoint(**{**p, **{k: tuple(p[k]) for k in (
-                "pressures", "phi_r_ci", "c_r_ci", "theta_max_ci", "theta_sh_ci")}})
-                for p in data["points"])
+            points = tuple(
+                CalibrationPoint(
+                    **{
+                        **p,
+                        **{
+                            k: tuple(p[k])
+                            for k in (
+                                "pressures",
+                                "phi_r_ci",
+                                "c_r_ci",
+                                "theta_max_ci",
+                                "theta_sh_ci",
+                            )
+                        },
+                    }
+                )
+                for p in data["points"]
+            )
             return cls(points, dict(data["provenance"]))
         except (KeyError, TypeError) as error:
             raise ValueError(f"not a calibration table: {error}") from None
@@ -76,8 +94,9 @@ def _value(row):
     return (None, (None, None)) if row is None else (row.measured, (row.ci_low, row.ci_high))
 
 
-def calibrate(runs: Sequence, *, n_boot: int = 400, seed: int = 0,
-              provenance: dict | None = None) -> CalibrationTable:
+def calibrate(
+    runs: Sequence, *, n_boot: int = 400, seed: int = 0, provenance: dict | None = None
+) -> CalibrationTable:
     """Reduce the calibration runs ``runs`` (run-file paths or :class:`mcepm.Run` objects of the
     periodic cell; see the module docstring). ``provenance``: extra entries for the table's
     record (the spec's hash, the runs' hashes). ValueError for an empty list or a missing run."""
@@ -85,8 +104,7 @@ def calibrate(runs: Sequence, *, n_boot: int = 400, seed: int = 0,
     from mcepm.validation.analysis import analyse_runs
 
     analysis = analyse_runs(runs, n_boot=n_boot, seed=seed, angle_pressures=(ANGLE_PRESSURE,))
-    cases = {(c.phi_deg, c.dilatancy): c for c in analysis.cases
-             if c.pressure == ANGLE_PRESSURE}
+    cases = {(c.phi_deg, c.dilatancy): c for c in analysis.cases if c.pressure == ANGLE_PRESSURE}
     points = []
     for envelope in analysis.envelopes:
         key = (envelope.phi_deg, envelope.dilatancy)
@@ -95,15 +113,37 @@ def calibrate(runs: Sequence, *, n_boot: int = 400, seed: int = 0,
         case = cases.get(key)
         theta_max, theta_max_ci = _value(case.theta_max if case is not None else None)
         theta_sh, theta_sh_ci = _value(case.theta_sh if case is not None else None)
-        n_runs = sum(1 for s in analysis.summaries
-                     if (s["phi_deg"], s["dilatancy"]) == key and s["n"] == envelope.n)
-        points.append(CalibrationPoint(envelope.phi_deg, envelope.dilatancy, envelope.n,
-                                       tuple(envelope.pressures), n_runs, phi_r, phi_r_ci, c_r,
-                                       c_r_ci, theta_max, theta_max_ci, theta_sh, theta_sh_ci))
+        n_runs = sum(
+            1
+            for s in analysis.summaries
+            if (s["phi_deg"], s["dilatancy"]) == key and s["n"] == envelope.n
+        )
+        points.append(
+            CalibrationPoint(
+                envelope.phi_deg,
+                envelope.dilatancy,
+                envelope.n,
+                tuple(envelope.pressures),
+                n_runs,
+                phi_r,
+                phi_r_ci,
+                c_r,
+                c_r_ci,
+                theta_max,
+                theta_max_ci,
+                theta_sh,
+                theta_sh_ci,
+            )
+        )
     points.sort(key=lambda p: (p.phi_deg, p.dilatancy, p.n))
-    record = {"package_version": package_version(), "git_revision": git_revision(),
-              "n_boot": n_boot, "bootstrap_seed": seed, "angle_pressure": ANGLE_PRESSURE,
-              **(provenance or {})}
+    record = {
+        "package_version": package_version(),
+        "git_revision": git_revision(),
+        "n_boot": n_boot,
+        "bootstrap_seed": seed,
+        "angle_pressure": ANGLE_PRESSURE,
+        **(provenance or {}),
+    }
     return CalibrationTable(tuple(points), record)
 
 
@@ -121,9 +161,11 @@ def sweep_run_files(spec_path: str | Path, sweep_folder: str | Path) -> tuple[li
     paths = [sweep_folder / f"run-{h}.h5" for h in hashes]
     missing = [p.name for p in paths if not p.is_file()]
     if missing:
-        raise ValueError(f"{len(missing)} of the {len(paths)} runs of {spec_path} are missing in "
-                         f"{sweep_folder} (e.g. {missing[0]}): run the sweep first "
-                         f"(mcepm sweep {spec_path} --out {sweep_folder})")
+        raise ValueError(
+            f"{len(missing)} of the {len(paths)} runs of {spec_path} are missing in "
+            f"{sweep_folder} (e.g. {missing[0]}): run the sweep first "
+            f"(mcepm sweep {spec_path} --out {sweep_folder})"
+        )
     digest = hashlib.sha256(spec_path.read_bytes()).hexdigest()
     return paths, {"spec": spec_path.name, "spec_sha256": digest, "run_hashes": hashes}
 
@@ -144,8 +186,11 @@ def load_table(path: str | Path | None = None) -> CalibrationTable:
     from importlib import resources
 
     if path is None:
-        text = resources.files("mcepm.validation").joinpath(
-            "calibration", "calibration_quick.json").read_text()
+        text = (
+            resources.files("mcepm.validation")
+            .joinpath("calibration", "calibration_quick.json")
+            .read_text()
+        )
         where = "the packaged calibration table"
     else:
         path = Path(path)
@@ -158,5 +203,12 @@ def load_table(path: str | Path | None = None) -> CalibrationTable:
         raise ValueError(f"{where}: not JSON ({error})") from None
 
 
-__all__ = ["ANGLE_PRESSURE", "CalibrationPoint", "CalibrationTable", "calibrate", "load_table",
-           "sweep_run_files", "write_table"]
+__all__ = [
+    "ANGLE_PRESSURE",
+    "CalibrationPoint",
+    "CalibrationTable",
+    "calibrate",
+    "load_table",
+    "sweep_run_files",
+    "write_table",
+]

@@ -12,6 +12,7 @@ that move both angles the same way are not counted twice). Also reported: the di
 ``D = cos 2theta_sh - 2 cos 2theta_max`` (theory 0; better conditioned than ``R`` where
 ``theta_max`` nears 45 deg) and ``s`` as each angle alone gives it.
 """
+
 from __future__ import annotations
 
 import math
@@ -22,8 +23,7 @@ import numpy as np
 
 from mcepm.validation.bootstrap import BootstrapResult
 from mcepm.validation.errors import FitFailedError
-from mcepm.validation.estimates import (
-    group_by_beta, interval, stratified_bootstrap, value_or_none)
+from mcepm.validation.estimates import group_by_beta, interval, stratified_bootstrap, value_or_none
 from mcepm.validation.run_analysis import AnalysisSettings, RunAnalysis
 from mcepm.validation.theta_max import far_field_theta_max
 from mcepm.validation.theta_sh import two_gaussian_theta_sh
@@ -64,14 +64,21 @@ class ConsistencyMeasurement:
         """``D = cos 2theta_sh - 2 cos 2theta_max`` of the full sample (theory 0)."""
         if self.theta_max_deg is None or self.theta_sh_deg is None:
             return None
-        return (math.cos(2.0 * math.radians(self.theta_sh_deg))
-                - 2.0 * math.cos(2.0 * math.radians(self.theta_max_deg)))
+        return math.cos(2.0 * math.radians(self.theta_sh_deg)) - 2.0 * math.cos(
+            2.0 * math.radians(self.theta_max_deg)
+        )
 
 
-def paired_ratio_measurement(items: Sequence, betas: Sequence[float],
-                             theta_max_of: Callable[[Sequence], float],
-                             theta_sh_of: Callable[[Sequence], float], rng: np.random.Generator,
-                             *, n_boot: int, level: float = 0.9) -> ConsistencyMeasurement:
+def paired_ratio_measurement(
+    items: Sequence,
+    betas: Sequence[float],
+    theta_max_of: Callable[[Sequence], float],
+    theta_sh_of: Callable[[Sequence], float],
+    rng: np.random.Generator,
+    *,
+    n_boot: int,
+    level: float = 0.9,
+) -> ConsistencyMeasurement:
     """``R`` of ``items`` (runs) whose angles the two statistics give (degrees; each raises
     FitFailedError or ValueError where it cannot), with a bootstrap over ``items`` stratified by
     ``betas`` in which both angles of a resample come from that one resample."""
@@ -83,36 +90,70 @@ def paired_ratio_measurement(items: Sequence, betas: Sequence[float],
     theta_max = value_or_none(theta_max_of, items)
     theta_sh = value_or_none(theta_sh_of, items)
     ratio = value_or_none(statistic, items) if None not in (theta_max, theta_sh) else None
-    boot = stratified_bootstrap(items, betas, statistic, rng, n_boot, level) \
-        if ratio is not None else None
+    boot = (
+        stratified_bootstrap(items, betas, statistic, rng, n_boot, level)
+        if ratio is not None
+        else None
+    )
     by_beta = group_by_beta(list(zip(items, betas)), lambda pair: pair[1])
-    per_beta = {beta: value_or_none(statistic, [pair[0] for pair in group])
-                for beta, group in by_beta.items()}
+    per_beta = {
+        beta: value_or_none(statistic, [pair[0] for pair in group])
+        for beta, group in by_beta.items()
+    }
     return ConsistencyMeasurement(ratio, boot, theta_max, theta_sh, per_beta, len(items))
 
 
-def angle_consistency_measurement(analyses: Sequence[RunAnalysis], rng: np.random.Generator, *,
-                                  settings: AnalysisSettings = AnalysisSettings(),
-                                  n_boot: int = 400, level: float = 0.9) -> ConsistencyMeasurement:
+def angle_consistency_measurement(
+    analyses: Sequence[RunAnalysis],
+    rng: np.random.Generator,
+    *,
+    settings: AnalysisSettings = AnalysisSettings(),
+    n_boot: int = 400,
+    level: float = 0.9,
+) -> ConsistencyMeasurement:
     """``R`` from the runs among ``analyses`` that have both the far-field C map of the suite's
     theta_max window and an S map of a late (theta_sh) window (see the module docstring)."""
     key = (tuple(settings.window_frac), 0)
     centres = [c for c in settings.s_centres_frac if c >= settings.late_min_frac]
     usable = [a for a in analyses if key in a.c_maps and any(c in a.s_maps for c in centres)]
     if len(usable) == 0:
-        return ConsistencyMeasurement(None, None, None, None, {}, 0,
-                                      {"reason": "no run has both a theta_max and a theta_sh map"})
+        return ConsistencyMeasurement(
+            None,
+            None,
+            None,
+            None,
+            {},
+            0,
+            {"reason": "no run has both a theta_max and a theta_sh map"},
+        )
 
     measurement = paired_ratio_measurement(
-        usable, [a.beta_deg for a in usable], lambda sample: far_field_theta_max(sample, settings),
-        lambda sample: two_gaussian_theta_sh(sample, centres, settings), rng, n_boot=n_boot,
-        level=level)
-    details = {"theta_max_window_frac": list(settings.window_frac),
-               "theta_sh_windows_frac": centres}
-    return ConsistencyMeasurement(measurement.ratio, measurement.bootstrap,
-                                  measurement.theta_max_deg, measurement.theta_sh_deg,
-                                  measurement.per_beta, measurement.n_runs, details)
+        usable,
+        [a.beta_deg for a in usable],
+        lambda sample: far_field_theta_max(sample, settings),
+        lambda sample: two_gaussian_theta_sh(sample, centres, settings),
+        rng,
+        n_boot=n_boot,
+        level=level,
+    )
+    details = {
+        "theta_max_window_frac": list(settings.window_frac),
+        "theta_sh_windows_frac": centres,
+    }
+    return ConsistencyMeasurement(
+        measurement.ratio,
+        measurement.bootstrap,
+        measurement.theta_max_deg,
+        measurement.theta_sh_deg,
+        measurement.per_beta,
+        measurement.n_runs,
+        details,
+    )
 
 
-__all__ = ["ConsistencyMeasurement", "angle_consistency_measurement", "cosine_ratio",
-           "paired_ratio_measurement"]
+__all__ = [
+    "ConsistencyMeasurement",
+    "angle_consistency_measurement",
+    "cosine_ratio",
+    "paired_ratio_measurement",
+]

@@ -277,5 +277,6 @@ def crop_map(corr: CorrelationMap, r_max: float) -> CorrelationMap:
         else:
             keep.append(slice(n // 2 - k, n // 2 + k))
     sx, sy = keep
-    return CorrelationMap(values=corr.values[sy, sx], x=corr.x[sx], y=corr.y[sy],
-                          n_samples=corr.n_samples)
+    return CorrelationMap(
+        values=corr.values[sy, sx], x=corr.x[sx], y=corr.y[sy], n_samples=corr.n_samples
+    )

@@ -59,8 +59,12 @@ def fit_envelope(pressures: Sequence[float], sigma_r: Sequence[float]) -> Envelo
     if not 0.0 <= slope < 1.0:
         raise FitFailedError(f"envelope slope {slope:.4g} outside [0, 1): no friction angle")
     phi_r = math.asin(slope)
-    return EnvelopeFit(phi_r_deg=math.degrees(phi_r), c_r=float(intercept / math.cos(phi_r)),
-                       slope=float(slope), intercept=float(intercept))
+    return EnvelopeFit(
+        phi_r_deg=math.degrees(phi_r),
+        c_r=float(intercept / math.cos(phi_r)),
+        slope=float(slope),
+        intercept=float(intercept),
+    )
 
 
 @dataclass(frozen=True)
@@ -73,9 +77,15 @@ class EnvelopeResult:
     theta_mc: BootstrapResult
 
 
-def envelope_with_ci(pressures: Sequence[float], sigma_r: Sequence[float],
-                     rng: np.random.Generator, *, groups: Sequence | None = None,
-                     n_boot: int = 1000, level: float = 0.9) -> EnvelopeResult:
+def envelope_with_ci(
+    pressures: Sequence[float],
+    sigma_r: Sequence[float],
+    rng: np.random.Generator,
+    *,
+    groups: Sequence | None = None,
+    n_boot: int = 1000,
+    level: float = 0.9,
+) -> EnvelopeResult:
     """:func:`fit_envelope` plus stratified bootstrap intervals.
 
     ``groups`` (default: the pressures themselves) are the bootstrap strata, >= 2 samples each;
@@ -91,8 +101,14 @@ def envelope_with_ci(pressures: Sequence[float], sigma_r: Sequence[float],
     strata = p.tolist() if groups is None else list(groups)
 
     def make(stat):
-        return bootstrap_ci(items, stat, np.random.default_rng(rng.integers(2**63)),
-                            n_boot=n_boot, level=level, groups=strata)
+        return bootstrap_ci(
+            items,
+            stat,
+            np.random.default_rng(rng.integers(2**63)),
+            n_boot=n_boot,
+            level=level,
+            groups=strata,
+        )
 
     def phi_of(sample):
         return fit_envelope([a for a, _ in sample], [b for _, b in sample]).phi_r_deg

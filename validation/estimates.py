@@ -22,8 +22,9 @@ def group_by_beta(items: Sequence, beta_of) -> dict[float, list]:
     return dict(sorted(groups.items()))
 
 
-def stratified_bootstrap(items: list, betas: list, statistic, rng, n_boot: int,
-                         level: float) -> BootstrapResult | None:
+def stratified_bootstrap(
+    items: list, betas: list, statistic, rng, n_boot: int, level: float
+) -> BootstrapResult | None:
     """Bootstrap stratified by beta when every beta has >= 2 items; unstratified otherwise;
     None with fewer than 2 items."""
     if len(items) < 2 or n_boot <= 0:
@@ -33,8 +34,15 @@ def stratified_bootstrap(items: list, betas: list, statistic, rng, n_boot: int,
         counts[b] = counts.get(b, 0) + 1
     groups = betas if min(counts.values()) >= 2 else None
     try:
-        return bootstrap_ci(items, statistic, rng, n_boot=n_boot, level=level, groups=groups,
-                            max_failed_fraction=0.2)
+        return bootstrap_ci(
+            items,
+            statistic,
+            rng,
+            n_boot=n_boot,
+            level=level,
+            groups=groups,
+            max_failed_fraction=0.2,
+        )
     except FitFailedError:
         return None
 
@@ -68,9 +76,9 @@ def value_or_none(fn, *args):
         return None
 
 
-
-def mean_with_ci(values: Sequence[float], rng: np.random.Generator, *, n_boot: int = 1000,
-                 level: float = 0.9) -> tuple[float, BootstrapResult | None]:
+def mean_with_ci(
+    values: Sequence[float], rng: np.random.Generator, *, n_boot: int = 1000, level: float = 0.9
+) -> tuple[float, BootstrapResult | None]:
     """Mean of per-run values and its bootstrap interval (None with fewer than 2 values)."""
     vals = [float(v) for v in values]
     if not vals:
@@ -86,5 +94,11 @@ def interval(result: BootstrapResult | None) -> tuple[float | None, float | None
     return (result.ci_low, result.ci_high) if result is not None else (None, None)
 
 
-__all__ = ["AngleMeasurement", "group_by_beta", "interval", "mean_with_ci",
-           "stratified_bootstrap", "value_or_none"]
+__all__ = [
+    "AngleMeasurement",
+    "group_by_beta",
+    "interval",
+    "mean_with_ci",
+    "stratified_bootstrap",
+    "value_or_none",
+]

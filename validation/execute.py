@@ -26,9 +26,14 @@ def analyse_file(path: Path, settings: AnalysisSettings) -> RunAnalysis:
     return analyse_run(read_run(path), settings, label=Path(path).name)
 
 
-def execute(specs: Sequence[RunSpec], workdir: str | Path, *, workers: int = 2,
-            settings: AnalysisSettings = AnalysisSettings(),
-            log: Callable[[str], None] | None = None) -> tuple[dict, list[str]]:
+def execute(
+    specs: Sequence[RunSpec],
+    workdir: str | Path,
+    *,
+    workers: int = 2,
+    settings: AnalysisSettings = AnalysisSettings(),
+    log: Callable[[str], None] | None = None,
+) -> tuple[dict, list[str]]:
     """Run (or load) and analyse every spec; returns ``({group: [RunAnalysis]}, errors)``.
 
     ``workers``: size of the local Dask cluster (``<= 1``: no cluster, runs one after the other in
@@ -44,20 +49,30 @@ def execute(specs: Sequence[RunSpec], workdir: str | Path, *, workers: int = 2,
     errors: list[str] = []
     if not specs:
         return results, errors
-    labels = [{"group": s.group, "beta": s.parameters.loading.beta_deg, "seed": s.parameters.seed}
-              for s in specs]
+    labels = [
+        {"group": s.group, "beta": s.parameters.loading.beta_deg, "seed": s.parameters.seed}
+        for s in specs
+    ]
     inline = workers <= 1 or len(specs) <= 1
-    sweep = run_sweep([s.parameters for s in specs], workdir,
-                      scheduler="inline" if inline else None, workers=None if inline else workers,
-                      progress=False, labels=labels, log=log or (lambda line: None),
-                      analyse=functools.partial(analyse_file, settings=settings),
-                      description={"validation_runs": len(specs)})
+    sweep = run_sweep(
+        [s.parameters for s in specs],
+        workdir,
+        scheduler="inline" if inline else None,
+        workers=None if inline else workers,
+        progress=False,
+        labels=labels,
+        log=log or (lambda line: None),
+        analyse=functools.partial(analyse_file, settings=settings),
+        description={"validation_runs": len(specs)},
+    )
     for spec, outcome in zip(specs, sweep.outcomes):
         if outcome.ok:
             results.setdefault(spec.group, []).append(outcome.value)
         else:
-            errors.append(f"{spec.group} seed={spec.parameters.seed} "
-                          f"beta={spec.parameters.loading.beta_deg:g}: {outcome.error}")
+            errors.append(
+                f"{spec.group} seed={spec.parameters.seed} "
+                f"beta={spec.parameters.loading.beta_deg:g}: {outcome.error}"
+            )
     return results, errors
 
 

@@ -12,6 +12,7 @@ xfail): a row *matches* when its verdict is the expected one; an unexpected ``FA
 not, 2 when a run failed (rows are then missing). Registering never changes a tolerance, an
 estimate or a row's verdict.
 """
+
 from __future__ import annotations
 
 import tomllib
@@ -38,8 +39,9 @@ class KnownDeviation:
     def __post_init__(self):
         label = f"expected.toml [{self.row}]"
         if self.verdict not in KNOWN_VERDICTS:
-            raise ValueError(f"{label}: verdict must be one of {KNOWN_VERDICTS}, "
-                             f"got {self.verdict!r}")
+            raise ValueError(
+                f"{label}: verdict must be one of {KNOWN_VERDICTS}, got {self.verdict!r}"
+            )
         for name in ("reason", "study"):
             value = getattr(self, name)
             if not isinstance(value, str) or not value.strip():
@@ -48,8 +50,9 @@ class KnownDeviation:
             raise ValueError(f"{label}: reason must be one line")
         presets = tuple(self.presets)
         if not presets or not all(isinstance(p, str) and p for p in presets):
-            raise ValueError(f"{label}: presets must be a non-empty list of preset names, "
-                             f"got {self.presets!r}")
+            raise ValueError(
+                f"{label}: presets must be a non-empty list of preset names, got {self.presets!r}"
+            )
         object.__setattr__(self, "presets", presets)
 
 
@@ -91,14 +94,21 @@ def load_register(path: str | Path | None = None) -> Register:
             raise ValueError(f"register: {source}: [{row}] must be a table")
         allowed = {"verdict", "reason", "study", "presets"}
         if set(fields) != allowed:
-            raise ValueError(f"register: {source}: [{row}] must have exactly the keys "
-                             f"{sorted(allowed)}, got {sorted(fields)}")
+            raise ValueError(
+                f"register: {source}: [{row}] must have exactly the keys "
+                f"{sorted(allowed)}, got {sorted(fields)}"
+            )
         presets = fields["presets"]
         if not isinstance(presets, list) or not all(isinstance(p, str) for p in presets):
-            raise ValueError(f"register: {source}: [{row}] presets must be a list of preset "
-                             f"names, got {presets!r}")
-        entries.append(KnownDeviation(row, fields["verdict"], fields["reason"], fields["study"],
-                                      tuple(presets)))
+            raise ValueError(
+                f"register: {source}: [{row}] presets must be a list of preset "
+                f"names, got {presets!r}"
+            )
+        entries.append(
+            KnownDeviation(
+                row, fields["verdict"], fields["reason"], fields["study"], tuple(presets)
+            )
+        )
     return Register(tuple(entries))
 
 
@@ -156,16 +166,31 @@ class Assessment:
         return "\n".join(lines)
 
 
-def assess(rows: Sequence, preset: str, register: Register | None = None, *,
-           run_errors: int = 0) -> Assessment:
+def assess(
+    rows: Sequence, preset: str, register: Register | None = None, *, run_errors: int = 0
+) -> Assessment:
     """Hold ``rows`` (:class:`~mcepm.validation.report.Row`) of a run of ``preset`` against the
     register (default: :func:`load_register`)."""
     register = load_register() if register is None else register
-    outcomes = tuple(RowOutcome(row.name, row.verdict, register.expected(row, preset),
-                                register.deviation(row.name, preset) if row.check else None)
-                     for row in rows)
+    outcomes = tuple(
+        RowOutcome(
+            row.name,
+            row.verdict,
+            register.expected(row, preset),
+            register.deviation(row.name, preset) if row.check else None,
+        )
+        for row in rows
+    )
     return Assessment(outcomes, run_errors)
 
 
-__all__ = ["Assessment", "KNOWN_VERDICTS", "KnownDeviation", "Register", "RowOutcome",
-           "VERDICTS", "assess", "load_register"]
+__all__ = [
+    "Assessment",
+    "KNOWN_VERDICTS",
+    "KnownDeviation",
+    "Register",
+    "RowOutcome",
+    "VERDICTS",
+    "assess",
+    "load_register",
+]

@@ -32,9 +32,19 @@ from mcepm.validation._checks import int_at_least, positive_float
 DEFAULT_RINGS_H = (8.0, 12.0, 16.0)
 
 
-def periodic_far_field(dx: np.ndarray, dy: np.ndarray, box: Sequence[float], *, mu: float, K: float,
-                       eps_star: float = 1.0, eps_v: float = 0.0, area: float = 1.0,
-                       psi: float = 0.0, images: int = 4) -> np.ndarray:
+def periodic_far_field(
+    dx: np.ndarray,
+    dy: np.ndarray,
+    box: Sequence[float],
+    *,
+    mu: float,
+    K: float,
+    eps_star: float = 1.0,
+    eps_v: float = 0.0,
+    area: float = 1.0,
+    psi: float = 0.0,
+    images: int = 4,
+) -> np.ndarray:
     """Exact infinite-medium far field summed over the periodic images of the source.
 
     ``dx, dy``: minimum-image offsets of the field points from the source (any shape ``S``);
@@ -50,13 +60,26 @@ def periodic_far_field(dx: np.ndarray, dy: np.ndarray, box: Sequence[float], *, 
     m = int_at_least("images", images, 0)
     for i in range(-m, m + 1):
         for j in range(-m, m + 1):
-            total += eshelby_far_field(dx + i * lx, dy + j * ly, mu=mu, K=K, eps_star=eps_star,
-                                       eps_v=eps_v, area=area, psi=psi)
+            total += eshelby_far_field(
+                dx + i * lx,
+                dy + j * ly,
+                mu=mu,
+                K=K,
+                eps_star=eps_star,
+                eps_v=eps_v,
+                area=area,
+                psi=psi,
+            )
     return np.asarray(total)
 
 
-def ring_amplitudes(measured: np.ndarray, theory: np.ndarray, radius_h: np.ndarray,
-                    ring_starts_h: Sequence[float], width_h: float) -> dict[str, np.ndarray]:
+def ring_amplitudes(
+    measured: np.ndarray,
+    theory: np.ndarray,
+    radius_h: np.ndarray,
+    ring_starts_h: Sequence[float],
+    width_h: float,
+) -> dict[str, np.ndarray]:
     """Least-squares amplitudes on rings (see the module docstring).
 
     Parameters
@@ -124,11 +147,20 @@ class FarFieldCheck:
     n: int
 
 
-def single_inclusion_check(n: int = 80, *, seed: int = 0, n_sources: int = 8,
-                           psi_deg: Sequence[float] = (0.0, 30.0),
-                           ring_starts_h: Sequence[float] = DEFAULT_RINGS_H, width_h: float = 2.0,
-                           kind: str = "shear", mu: float = 1.0, K: float = 2.0,
-                           images: int = 4, problem=None) -> FarFieldCheck:
+def single_inclusion_check(
+    n: int = 80,
+    *,
+    seed: int = 0,
+    n_sources: int = 8,
+    psi_deg: Sequence[float] = (0.0, 30.0),
+    ring_starts_h: Sequence[float] = DEFAULT_RINGS_H,
+    width_h: float = 2.0,
+    kind: str = "shear",
+    mu: float = 1.0,
+    K: float = 2.0,
+    images: int = 4,
+    problem=None,
+) -> FarFieldCheck:
     """Solve one-element transformations on a periodic ``n x n`` mesh and fit ring amplitudes.
 
     Parameters
@@ -190,20 +222,38 @@ def single_inclusion_check(n: int = 80, *, seed: int = 0, n_sources: int = 8,
         measured = np.array(pressure_and_shear(stress[:, sampled]))
         area = float(problem.areas[source])
         theory = periodic_far_field(
-            rel[sampled, 0], rel[sampled, 1], box, mu=moduli.mu, K=moduli.K,
-            eps_star=1.0 if kind == "shear" else 0.0, eps_v=1.0 if kind == "dilation" else 0.0,
-            area=area, psi=psi, images=images)
+            rel[sampled, 0],
+            rel[sampled, 1],
+            box,
+            mu=moduli.mu,
+            K=moduli.K,
+            eps_star=1.0 if kind == "shear" else 0.0,
+            eps_v=1.0 if kind == "dilation" else 0.0,
+            area=area,
+            psi=psi,
+            images=images,
+        )
         amps = ring_amplitudes(measured, theory, radius_h[sampled], ring_starts_h, width_h)
         sources.append(source)
         psis.append(math.degrees(psi))
         pressure.append(amps["pressure"])
         shear.append(amps["shear"])
-    return FarFieldCheck(ring_starts_h=tuple(float(r) for r in ring_starts_h),
-                         width_h=float(width_h),
-                         pressure=np.array(pressure), shear=np.array(shear),
-                         sources=np.array(sources), psi_deg=np.array(psis), kind=kind,
-                         n=int(round(math.sqrt(mesh.lx * mesh.ly) / mesh.h)))
+    return FarFieldCheck(
+        ring_starts_h=tuple(float(r) for r in ring_starts_h),
+        width_h=float(width_h),
+        pressure=np.array(pressure),
+        shear=np.array(shear),
+        sources=np.array(sources),
+        psi_deg=np.array(psis),
+        kind=kind,
+        n=int(round(math.sqrt(mesh.lx * mesh.ly) / mesh.h)),
+    )
 
 
-__all__ = ["DEFAULT_RINGS_H", "FarFieldCheck", "periodic_far_field", "ring_amplitudes",
-           "single_inclusion_check"]
+__all__ = [
+    "DEFAULT_RINGS_H",
+    "FarFieldCheck",
+    "periodic_far_field",
+    "ring_amplitudes",
+    "single_inclusion_check",
+]

@@ -10,6 +10,7 @@ that a band of that width can resolve. Also fitted: the constant model ``theta(n
 
 Everything here is plain numpy: no scipy.optimize, the fits are linear.
 """
+
 from __future__ import annotations
 
 import math
@@ -71,9 +72,17 @@ class ExtrapolationFit:
 
     def as_dict(self) -> dict:
         low, high = self.interval()
-        return {"model": self.model, "theta_inf": self.theta_inf, "theta_inf_se": self.theta_inf_se,
-                "theta_inf_ci90": [low, high], "slope": self.slope, "slope_se": self.slope_se,
-                "chi2": self.chi2, "dof": self.dof, "p_value": self.p_value}
+        return {
+            "model": self.model,
+            "theta_inf": self.theta_inf,
+            "theta_inf_se": self.theta_inf_se,
+            "theta_inf_ci90": [low, high],
+            "slope": self.slope,
+            "slope_se": self.slope_se,
+            "chi2": self.chi2,
+            "dof": self.dof,
+            "p_value": self.p_value,
+        }
 
 
 def _checked(sizes, values, errors):
@@ -81,8 +90,10 @@ def _checked(sizes, values, errors):
     values = np.asarray(values, dtype=float)
     errors = np.asarray(errors, dtype=float)
     if sizes.ndim != 1 or sizes.shape != values.shape or sizes.shape != errors.shape:
-        raise ValueError(f"sizes, values and errors must be 1-D of one length, got shapes "
-                         f"{sizes.shape}, {values.shape}, {errors.shape}")
+        raise ValueError(
+            f"sizes, values and errors must be 1-D of one length, got shapes "
+            f"{sizes.shape}, {values.shape}, {errors.shape}"
+        )
     if not (np.all(np.isfinite(sizes)) and np.all(sizes > 0)):
         raise ValueError(f"sizes must be finite and > 0, got {sizes.tolist()}")
     if not np.all(np.isfinite(values)):
@@ -102,8 +113,9 @@ def _weighted_fit(design: np.ndarray, values: np.ndarray, errors: np.ndarray):
     return coefficients, covariance, chi2
 
 
-def fit_inverse_n(sizes: Sequence[float], values: Sequence[float],
-                  errors: Sequence[float]) -> ExtrapolationFit:
+def fit_inverse_n(
+    sizes: Sequence[float], values: Sequence[float], errors: Sequence[float]
+) -> ExtrapolationFit:
     """Weighted fit of ``theta(n) = theta_inf + a/n`` (needs >= 2 distinct sizes).
 
     Parameters
@@ -119,19 +131,36 @@ def fit_inverse_n(sizes: Sequence[float], values: Sequence[float],
     (theta_inf, slope), covariance, chi2 = _weighted_fit(design, values, errors)
     dof = sizes.size - 2
     p_value = float(stats.chi2.sf(chi2, dof)) if dof > 0 else 1.0
-    return ExtrapolationFit("inverse_n", float(theta_inf), float(math.sqrt(covariance[0, 0])),
-                            float(slope), float(math.sqrt(covariance[1, 1])), chi2, dof, p_value)
+    return ExtrapolationFit(
+        "inverse_n",
+        float(theta_inf),
+        float(math.sqrt(covariance[0, 0])),
+        float(slope),
+        float(math.sqrt(covariance[1, 1])),
+        chi2,
+        dof,
+        p_value,
+    )
 
 
-def fit_constant(sizes: Sequence[float], values: Sequence[float],
-                 errors: Sequence[float]) -> ExtrapolationFit:
+def fit_constant(
+    sizes: Sequence[float], values: Sequence[float], errors: Sequence[float]
+) -> ExtrapolationFit:
     """The weighted mean as the constant model ``theta(n) = theta_inf``."""
     sizes, values, errors = _checked(sizes, values, errors)
     (theta_inf,), covariance, chi2 = _weighted_fit(np.ones((sizes.size, 1)), values, errors)
     dof = sizes.size - 1
     p_value = float(stats.chi2.sf(chi2, dof)) if dof > 0 else 1.0
-    return ExtrapolationFit("constant", float(theta_inf), float(math.sqrt(covariance[0, 0])),
-                            0.0, 0.0, chi2, dof, p_value)
+    return ExtrapolationFit(
+        "constant",
+        float(theta_inf),
+        float(math.sqrt(covariance[0, 0])),
+        0.0,
+        0.0,
+        chi2,
+        dof,
+        p_value,
+    )
 
 
 def verdict(fit: ExtrapolationFit, theory: float, *, z: float = Z90) -> str:
@@ -157,8 +186,9 @@ def read_suite_rows(paths, row: str = "theta_sh_phi65", *, size_key: str = "n") 
         try:
             document = json.loads(Path(path).read_text())
         except (OSError, ValueError) as error:
-            raise ValueError(f"{path}: not a readable mcepm validate JSON table "
-                             f"({error})") from None
+            raise ValueError(
+                f"{path}: not a readable mcepm validate JSON table ({error})"
+            ) from None
         rows = {r["name"]: r for r in document.get("rows", [])}
         if row not in rows:
             raise ValueError(f"{path}: no row {row!r}")
@@ -167,10 +197,16 @@ def read_suite_rows(paths, row: str = "theta_sh_phi65", *, size_key: str = "n") 
             raise ValueError(f"{path}: row {row!r} has no estimate with an interval")
         if size_key not in document.get("preset", {}):
             raise ValueError(f"{path}: the table's preset has no size {size_key!r}")
-        out.append({"n": int(document["preset"][size_key]), "estimate": float(entry["measured"]),
-                    "ci": (float(entry["ci_low"]), float(entry["ci_high"])),
-                    "se": standard_error_from_interval(entry["ci_low"], entry["ci_high"]),
-                    "per_beta": entry["details"].get("per_beta"), "path": str(path)})
+        out.append(
+            {
+                "n": int(document["preset"][size_key]),
+                "estimate": float(entry["measured"]),
+                "ci": (float(entry["ci_low"]), float(entry["ci_high"])),
+                "se": standard_error_from_interval(entry["ci_low"], entry["ci_high"]),
+                "per_beta": entry["details"].get("per_beta"),
+                "path": str(path),
+            }
+        )
     return sorted(out, key=lambda item: item["n"])
 
 
@@ -191,9 +227,17 @@ def study_report(paths, theory: float, row: str = "theta_sh_phi65") -> dict:
         low, high = largest["ci"]
         reading = interval_reading(low, high, theory)
         basis = f"largest size (n = {largest['n']}), not extrapolated"
-    return {"row": row, "theory": theory, "sizes": sizes, "inverse_n": inverse.as_dict(),
-            "constant": constant.as_dict(), "slope_resolved": inverse.slope_resolved(),
-            "adequate": adequate, "verdict": reading, "basis": basis}
+    return {
+        "row": row,
+        "theory": theory,
+        "sizes": sizes,
+        "inverse_n": inverse.as_dict(),
+        "constant": constant.as_dict(),
+        "slope_resolved": inverse.slope_resolved(),
+        "adequate": adequate,
+        "verdict": reading,
+        "basis": basis,
+    }
 
 
 def interval_reading(low: float, high: float, theory: float) -> str:
@@ -203,8 +247,14 @@ def interval_reading(low: float, high: float, theory: float) -> str:
     return "above" if low > theory else "below"
 
 
-def biaxial_size_report(paths, theory: float, row: str = "theta_sh_biaxial_phi65", *,
-                        size_key: str = "biaxial_n", z: float = Z90) -> dict:
+def biaxial_size_report(
+    paths,
+    theory: float,
+    row: str = "theta_sh_biaxial_phi65",
+    *,
+    size_key: str = "biaxial_n",
+    z: float = Z90,
+) -> dict:
     """The pre-registered reading of the biaxial sizes (``validation/studies/biaxial_theta_sh.md``,
     its plan for two sizes and its session-7 amendment for a third): the verdict of the largest
     size's 90 % interval against ``theory`` (:func:`interval_reading`), the same reading at every
@@ -221,35 +271,54 @@ def biaxial_size_report(paths, theory: float, row: str = "theta_sh_biaxial_phi65
     sizes = read_suite_rows(paths, row, size_key=size_key)
     distinct = [s["n"] for s in sizes]
     if len(sizes) < 2 or len(set(distinct)) != len(distinct):
-        raise ValueError(f"the biaxial size reading needs tables of at least two different sizes, "
-                         f"got {distinct}")
+        raise ValueError(
+            f"the biaxial size reading needs tables of at least two different sizes, got {distinct}"
+        )
     largest = sizes[-1]
 
     def compared(other):
         difference = largest["estimate"] - other["estimate"]
         difference_se = math.hypot(other["se"], largest["se"])
-        return {"n": other["n"], "difference": difference, "difference_se": difference_se,
-                "resolved": bool(abs(difference) > z * difference_se)}
+        return {
+            "n": other["n"],
+            "difference": difference,
+            "difference_se": difference_se,
+            "resolved": bool(abs(difference) > z * difference_se),
+        }
 
     differences = [compared(other) for other in sizes[:-1]]
     nearest = differences[-1]
-    return {"row": row, "theory": theory, "sizes": sizes,
-            "readings": [interval_reading(*s["ci"], theory) for s in sizes],
-            "small_reading": interval_reading(*sizes[-2]["ci"], theory),
-            "verdict": interval_reading(*largest["ci"], theory),
-            "basis": f"largest size (n = {largest['n']}), 90 % interval",
-            "difference": nearest["difference"], "difference_se": nearest["difference_se"],
-            "difference_resolved": nearest["resolved"], "differences_from_largest": differences}
+    return {
+        "row": row,
+        "theory": theory,
+        "sizes": sizes,
+        "readings": [interval_reading(*s["ci"], theory) for s in sizes],
+        "small_reading": interval_reading(*sizes[-2]["ci"], theory),
+        "verdict": interval_reading(*largest["ci"], theory),
+        "basis": f"largest size (n = {largest['n']}), 90 % interval",
+        "difference": nearest["difference"],
+        "difference_se": nearest["difference_se"],
+        "difference_resolved": nearest["resolved"],
+        "differences_from_largest": differences,
+    }
 
 
-def two_size_report(paths, theory: float, row: str = "theta_sh_biaxial_phi65", *,
-                    size_key: str = "biaxial_n", z: float = Z90) -> dict:
+def two_size_report(
+    paths,
+    theory: float,
+    row: str = "theta_sh_biaxial_phi65",
+    *,
+    size_key: str = "biaxial_n",
+    z: float = Z90,
+) -> dict:
     """:func:`biaxial_size_report` of exactly two sizes (the plan before its amendment): the
     larger size's verdict and ``d = theta_large - theta_small``; ValueError otherwise."""
     sizes = read_suite_rows(paths, row, size_key=size_key)
     if len(sizes) != 2 or sizes[0]["n"] == sizes[1]["n"]:
-        raise ValueError(f"two_size_report needs tables of exactly two different sizes, got "
-                         f"{[s['n'] for s in sizes]}")
+        raise ValueError(
+            f"two_size_report needs tables of exactly two different sizes, got "
+            f"{[s['n'] for s in sizes]}"
+        )
     return biaxial_size_report(paths, theory, row, size_key=size_key, z=z)
 
 
@@ -263,38 +332,55 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description="finite-size extrapolation of a suite row")
     parser.add_argument("tables", nargs="+", help="mcepm validate --json outputs, one per size")
     parser.add_argument("--row", default="theta_sh_phi65")
-    parser.add_argument("--theory", type=float, default=None,
-                        help="value to compare with (default: eq:thetaSH at phi = 65)")
+    parser.add_argument(
+        "--theory",
+        type=float,
+        default=None,
+        help="value to compare with (default: eq:thetaSH at phi = 65)",
+    )
     parser.add_argument("--json", default=None, help="also write the report as JSON")
-    parser.add_argument("--biaxial", "--two-sizes", dest="biaxial", action="store_true",
-                        help="the size reading of the biaxial study, two or more sizes (row "
-                             "theta_sh_biaxial_phi65 and size biaxial_n unless --row is given)")
+    parser.add_argument(
+        "--biaxial",
+        "--two-sizes",
+        dest="biaxial",
+        action="store_true",
+        help="the size reading of the biaxial study, two or more sizes (row "
+        "theta_sh_biaxial_phi65 and size biaxial_n unless --row is given)",
+    )
     arguments = parser.parse_args(argv)
     theory = theta_sh(65.0) if arguments.theory is None else arguments.theory
     if arguments.biaxial:
         row = "theta_sh_biaxial_phi65" if arguments.row == "theta_sh_phi65" else arguments.row
         report = biaxial_size_report(arguments.tables, theory, row)
         for size, reading in zip(report["sizes"], report["readings"]):
-            print(f"{size['n']:4d}  {size['estimate']:8.3f}  [{size['ci'][0]:.3f}, "
-                  f"{size['ci'][1]:.3f}]  {size['se']:.3f}  {reading}")
+            print(
+                f"{size['n']:4d}  {size['estimate']:8.3f}  [{size['ci'][0]:.3f}, "
+                f"{size['ci'][1]:.3f}]  {size['se']:.3f}  {reading}"
+            )
         for other in report["differences_from_largest"]:
-            print(f"theta({report['sizes'][-1]['n']}) - theta({other['n']}) = "
-                  f"{other['difference']:.3f} +- {other['difference_se']:.3f} "
-                  f"(resolved: {other['resolved']})")
+            print(
+                f"theta({report['sizes'][-1]['n']}) - theta({other['n']}) = "
+                f"{other['difference']:.3f} +- {other['difference_se']:.3f} "
+                f"(resolved: {other['resolved']})"
+            )
         print(f"verdict against {theory:.2f}: {report['verdict']} ({report['basis']})")
         _write_report(report, arguments.json)
         return 0
     report = study_report(arguments.tables, theory, arguments.row)
     print("   n  estimate  90% CI            se")
     for size in report["sizes"]:
-        print(f"{size['n']:4d}  {size['estimate']:8.3f}  [{size['ci'][0]:.3f}, {size['ci'][1]:.3f}]"
-              f"  {size['se']:.3f}")
+        print(
+            f"{size['n']:4d}  {size['estimate']:8.3f}  [{size['ci'][0]:.3f}, {size['ci'][1]:.3f}]"
+            f"  {size['se']:.3f}"
+        )
     for key in ("inverse_n", "constant"):
         fit = report[key]
-        print(f"{key:9s}: theta_inf = {fit['theta_inf']:.3f} +- {fit['theta_inf_se']:.3f} "
-              f"(90% [{fit['theta_inf_ci90'][0]:.3f}, {fit['theta_inf_ci90'][1]:.3f}]), "
-              f"slope {fit['slope']:.2f} +- {fit['slope_se']:.2f}, chi2 {fit['chi2']:.2f} / "
-              f"{fit['dof']} dof, p = {fit['p_value']:.3f}")
+        print(
+            f"{key:9s}: theta_inf = {fit['theta_inf']:.3f} +- {fit['theta_inf_se']:.3f} "
+            f"(90% [{fit['theta_inf_ci90'][0]:.3f}, {fit['theta_inf_ci90'][1]:.3f}]), "
+            f"slope {fit['slope']:.2f} +- {fit['slope_se']:.2f}, chi2 {fit['chi2']:.2f} / "
+            f"{fit['dof']} dof, p = {fit['p_value']:.3f}"
+        )
     print(f"slope resolved: {report['slope_resolved']}; 1/n fit adequate: {report['adequate']}")
     print(f"verdict against {theory:.2f}: {report['verdict']} ({report['basis']})")
     _write_report(report, arguments.json)

@@ -14,6 +14,7 @@ standard errors, each grid value of the table from a normal of its own bootstrap
 (se = half-width / 1.645), the solution found per draw; percentile intervals, with the fraction of
 draws that had no solution in the box.
 """
+
 from __future__ import annotations
 
 import math
@@ -54,8 +55,9 @@ class PhiRMap:
         for p in table.points:
             i, j = np.searchsorted(dilatancies, p.dilatancy), np.searchsorted(phis, p.phi_deg)
             if p.phi_r_deg is None:
-                raise ValueError(f"calibration point phi = {p.phi_deg:g}, d = {p.dilatancy:g} "
-                                 "has no phi_r")
+                raise ValueError(
+                    f"calibration point phi = {p.phi_deg:g}, d = {p.dilatancy:g} has no phi_r"
+                )
             values[i, j] = p.phi_r_deg
             se[i, j] = standard_error(p.phi_r_ci) or 0.0
         if np.isnan(values).any():
@@ -68,19 +70,23 @@ class PhiRMap:
         """``phi_r`` at ``(phi_deg, dilatancy)`` (arrays broadcast; ``values``: another draw of
         the grid values, shape ``(n_d, n_phi)``); NaN outside the calibrated box."""
         values = self.values if values is None else values
-        phi_deg, dilatancy = np.broadcast_arrays(np.atleast_1d(np.asarray(phi_deg, float)),
-                                                 np.atleast_1d(np.asarray(dilatancy, float)))
+        phi_deg, dilatancy = np.broadcast_arrays(
+            np.atleast_1d(np.asarray(phi_deg, float)), np.atleast_1d(np.asarray(dilatancy, float))
+        )
         shape = phi_deg.shape
         phi_deg, dilatancy = phi_deg.ravel(), dilatancy.ravel()
-        rows = np.array([np.interp(phi_deg, self.phis, row, left=np.nan, right=np.nan)
-                         for row in values])  # (n_d, N)
-        inside = ((dilatancy >= self.dilatancies[0] - 1e-12)
-                  & (dilatancy <= self.dilatancies[-1] + 1e-12))
+        rows = np.array(
+            [np.interp(phi_deg, self.phis, row, left=np.nan, right=np.nan) for row in values]
+        )  # (n_d, N)
+        inside = (dilatancy >= self.dilatancies[0] - 1e-12) & (
+            dilatancy <= self.dilatancies[-1] + 1e-12
+        )
         if self.dilatancies.size == 1:
             out = rows[0]
         else:
-            k = np.clip(np.searchsorted(self.dilatancies, dilatancy) - 1, 0,
-                        self.dilatancies.size - 2)
+            k = np.clip(
+                np.searchsorted(self.dilatancies, dilatancy) - 1, 0, self.dilatancies.size - 2
+            )
             d0, d1 = self.dilatancies[k], self.dilatancies[k + 1]
             weight = (dilatancy - d0) / (d1 - d0)
             columns = np.arange(dilatancy.size)
@@ -103,8 +109,15 @@ def _roots(function, lo: float, hi: float) -> list[float]:
     return roots
 
 
-def solve(phi_r_map: PhiRMap, phi_r_deg: float, *, s: float | None = None,
-          dilatancy: float | None = None, phi_deg: float | None = None, values=None) -> list:
+def solve(
+    phi_r_map: PhiRMap,
+    phi_r_deg: float,
+    *,
+    s: float | None = None,
+    dilatancy: float | None = None,
+    phi_deg: float | None = None,
+    values=None,
+) -> list:
     """The ``(phi_deg, dilatancy)`` pairs in the calibrated box where the map gives ``phi_r_deg``,
     on the curve ``sin(phi) + d = s``, or at the given ``dilatancy``, or at the given ``phi_deg``
     (exactly one of the three)."""
@@ -113,15 +126,21 @@ def solve(phi_r_map: PhiRMap, phi_r_deg: float, *, s: float | None = None,
         raise ValueError("give exactly one of s (from the angles), dilatancy or phi_deg")
     lo, hi = float(phi_r_map.phis[0]), float(phi_r_map.phis[-1])
     if s is not None:
+
         def along(phi):
             return phi_r_map(phi, s - np.sin(np.radians(phi)), values) - phi_r_deg
+
         return [(p, s - math.sin(math.radians(p))) for p in _roots(along, lo, hi)]
     if dilatancy is not None:
-        return [(p, dilatancy) for p in _roots(
-            lambda phi: phi_r_map(phi, dilatancy, values) - phi_r_deg, lo, hi)]
+        return [
+            (p, dilatancy)
+            for p in _roots(lambda phi: phi_r_map(phi, dilatancy, values) - phi_r_deg, lo, hi)
+        ]
     d_lo, d_hi = float(phi_r_map.dilatancies[0]), float(phi_r_map.dilatancies[-1])
-    return [(phi_deg, d) for d in _roots(
-        lambda d: phi_r_map(phi_deg, d, values) - phi_r_deg, d_lo, d_hi)]
+    return [
+        (phi_deg, d)
+        for d in _roots(lambda d: phi_r_map(phi_deg, d, values) - phi_r_deg, d_lo, d_hi)
+    ]
 
 
 @dataclass(frozen=True)
@@ -140,45 +159,65 @@ class LocalInference:
     notes: tuple = field(default_factory=tuple)
 
     def as_dict(self) -> dict:
-        return {"phi_deg": self.phi_deg, "dilatancy": self.dilatancy,
-                "phi_ci90": list(self.phi_ci), "dilatancy_ci90": list(self.dilatancy_ci),
-                "no_solution_fraction": self.no_solution_fraction,
-                "n_solutions": self.n_solutions, "s": self.s, "notes": list(self.notes)}
+        return {
+            "phi_deg": self.phi_deg,
+            "dilatancy": self.dilatancy,
+            "phi_ci90": list(self.phi_ci),
+            "dilatancy_ci90": list(self.dilatancy_ci),
+            "no_solution_fraction": self.no_solution_fraction,
+            "n_solutions": self.n_solutions,
+            "s": self.s,
+            "notes": list(self.notes),
+        }
 
 
-def infer_local(phi_r_deg: float, phi_r_se: float, table: CalibrationTable,
-                rng: np.random.Generator, *, s: float | None = None, s_se: float = 0.0,
-                dilatancy: float | None = None, phi_deg: float | None = None,
-                n_draws: int = 2000) -> LocalInference:
+def infer_local(
+    phi_r_deg: float,
+    phi_r_se: float,
+    table: CalibrationTable,
+    rng: np.random.Generator,
+    *,
+    s: float | None = None,
+    s_se: float = 0.0,
+    dilatancy: float | None = None,
+    phi_deg: float | None = None,
+    n_draws: int = 2000,
+) -> LocalInference:
     """``(phi, d)`` from a measured ``phi_r_deg +- phi_r_se`` and one of: ``s +- s_se`` (from the
     angles), a known ``dilatancy``, or a known ``phi_deg`` (see the module docstring). ``rng``:
     the Monte Carlo's generator."""
     for name, value in (("phi_r_deg", phi_r_deg), ("phi_r_se", phi_r_se), ("s_se", s_se)):
         if not math.isfinite(value) or (name != "phi_r_deg" and value < 0):
-            raise ValueError(f"{name} must be finite{' and >= 0' if name != 'phi_r_deg' else ''}, "
-                             f"got {value!r}")
+            raise ValueError(
+                f"{name} must be finite{' and >= 0' if name != 'phi_r_deg' else ''}, got {value!r}"
+            )
     phi_r_map = PhiRMap.from_table(table)
     notes = []
     central = solve(phi_r_map, phi_r_deg, s=s, dilatancy=dilatancy, phi_deg=phi_deg)
     lo_r, hi_r = float(np.nanmin(phi_r_map.values)), float(np.nanmax(phi_r_map.values))
     if not central:
-        notes.append(f"no (phi, d) in the calibrated box (phi {phi_r_map.phis[0]:g}-"
-                     f"{phi_r_map.phis[-1]:g} deg, d {phi_r_map.dilatancies[0]:g}-"
-                     f"{phi_r_map.dilatancies[-1]:g}) gives phi_r = {phi_r_deg:g}"
-                     + (f" with s = {s:.4g}" if s is not None else "")
-                     + f" (calibrated phi_r {lo_r:.3g}-{hi_r:.3g} deg): the inputs are "
-                       "inconsistent with this calibration or outside it")
+        notes.append(
+            f"no (phi, d) in the calibrated box (phi {phi_r_map.phis[0]:g}-"
+            f"{phi_r_map.phis[-1]:g} deg, d {phi_r_map.dilatancies[0]:g}-"
+            f"{phi_r_map.dilatancies[-1]:g}) gives phi_r = {phi_r_deg:g}"
+            + (f" with s = {s:.4g}" if s is not None else "")
+            + f" (calibrated phi_r {lo_r:.3g}-{hi_r:.3g} deg): the inputs are "
+            "inconsistent with this calibration or outside it"
+        )
     elif len(central) > 1:
-        notes.append(f"{len(central)} solutions in the calibrated box; the one with the "
-                     "smallest phi is reported")
+        notes.append(
+            f"{len(central)} solutions in the calibrated box; the one with the "
+            "smallest phi is reported"
+        )
     draws = []
     failed = 0
     for _ in range(int(n_draws)):
         values = rng.normal(phi_r_map.values, phi_r_map.se)
         target = rng.normal(phi_r_deg, phi_r_se) if phi_r_se > 0 else phi_r_deg
         s_draw = None if s is None else (rng.normal(s, s_se) if s_se > 0 else s)
-        found = solve(phi_r_map, target, s=s_draw, dilatancy=dilatancy, phi_deg=phi_deg,
-                      values=values)
+        found = solve(
+            phi_r_map, target, s=s_draw, dilatancy=dilatancy, phi_deg=phi_deg, values=values
+        )
         if found:
             draws.append(found[0])
         else:
@@ -189,8 +228,16 @@ def infer_local(phi_r_deg: float, phi_r_se: float, table: CalibrationTable,
         phi_ci = tuple(float(v) for v in np.percentile(array[:, 0], [5.0, 95.0]))
         dilatancy_ci = tuple(float(v) for v in np.percentile(array[:, 1], [5.0, 95.0]))
     best = central[0] if central else (None, None)
-    return LocalInference(best[0], best[1], phi_ci, dilatancy_ci, failed / max(int(n_draws), 1),
-                          len(central), s, tuple(notes))
+    return LocalInference(
+        best[0],
+        best[1],
+        phi_ci,
+        dilatancy_ci,
+        failed / max(int(n_draws), 1),
+        len(central),
+        s,
+        tuple(notes),
+    )
 
 
 __all__ = ["LocalInference", "PhiRMap", "infer_local", "solve", "standard_error"]

@@ -90,4 +90,3 @@ __all__ = [
     "theta_sh_measurement",
     "theta_sh_versus_strain",
 ]
-

@@ -273,7 +273,7 @@ def _fit(
         raise FitFailedError("fit failed: undefined parameter covariance")
     err = np.sqrt(np.diag(pcov))
     for m, (lo, hi) in enumerate(centre_ranges):
-        a, mu, width = popt[1 + 3 * m: 4 + 3 * m]
+        a, mu, width = popt[1 + 3 * m : 4 + 3 * m]
         tol = 1e-6 * (hi - lo)
         if mu - lo < tol or hi - mu < tol:
             raise FitFailedError(

@@ -58,8 +58,7 @@ PREPEAK_CASES = (
 )
 #: Post-peak cases. ``phi30`` (added in session 2, before any phi = 30 post-peak run was made) gives
 #: theta_sh a second friction angle (theory 52.24 deg), with the phi = 65 tolerance and reasons.
-POSTPEAK_CASES = (Case("phi65", 65.0), Case("phi65_dilatancy0.2", 65.0, 0.2),
-                  Case("phi30", 30.0))
+POSTPEAK_CASES = (Case("phi65", 65.0), Case("phi65_dilatancy0.2", 65.0, 0.2), Case("phi30", 30.0))
 
 
 #: Held-out cases of ``inverse_roundtrip`` (issue 12): local (phi, d) that are not points of the
@@ -80,8 +79,16 @@ BIAXIAL_CASES = (Case("phi65", 65.0), Case("phi30", 30.0))
 BIAXIAL_STRAIN_SCALE = {"phi65": 1.0, "phi30": 1.8}
 
 #: Run parameters set by the plan (``section.name``); ``SuitePreset.overrides`` refuses them.
-PLAN_OWNED = ("mesh.n", "loading.pressure", "loading.beta_deg", "loading.strain_max",
-              "material.phi_deg", "material.dilatancy", "seed", "mesh.geometry")
+PLAN_OWNED = (
+    "mesh.n",
+    "loading.pressure",
+    "loading.beta_deg",
+    "loading.strain_max",
+    "material.phi_deg",
+    "material.dilatancy",
+    "seed",
+    "mesh.geometry",
+)
 
 
 @dataclass(frozen=True)
@@ -118,7 +125,11 @@ class SuitePreset:
     def __post_init__(self):
         if self.overrides:
             object.__setattr__(self, "overrides", _checked_overrides(self.overrides))
-        for name, low in (("biaxial_n", 8), ("biaxial_samples", 1), ("biaxial_envelope_samples", 1)):
+        for name, low in (
+            ("biaxial_n", 8),
+            ("biaxial_samples", 1),
+            ("biaxial_envelope_samples", 1),
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
@@ -138,21 +149,39 @@ PRESETS = {
     # near 58-63 deg); 3 samples per extra pressure for the envelope (the bootstrap needs >= 2).
     # 3 nominal eps_y (about 3.5 measured) reaches the band regime the paper shows at 2.5-3.7.
     # Sizes from the run presets (mcepm.sim.parameters.PRESET_SIZES): n = 32, biaxial n = 24.
-    "quick": SuitePreset(name="quick", n=preset_size("quick"), prepeak_betas=(0.0, 15.0, 30.0, 45.0),
-                         prepeak_samples=2, prepeak_strain_frac=1.5,
-                         postpeak_betas=(0.0, 15.0, 30.0), postpeak_samples=2,
-                         postpeak_strain_frac=3.0, envelope_samples=3, n_boot=400,
-                         biaxial_n=preset_size("quick", "biaxial")),
+    "quick": SuitePreset(
+        name="quick",
+        n=preset_size("quick"),
+        prepeak_betas=(0.0, 15.0, 30.0, 45.0),
+        prepeak_samples=2,
+        prepeak_strain_frac=1.5,
+        postpeak_betas=(0.0, 15.0, 30.0),
+        postpeak_samples=2,
+        postpeak_strain_frac=3.0,
+        envelope_samples=3,
+        n_boot=400,
+        biaxial_n=preset_size("quick", "biaxial"),
+    ),
     # paper: the paper's n = 80 (the run preset's) and 16 samples per pressure, to 4 eps_y; hours
     # of CPU. Biaxial: n = 80 across the 1 x 2 sample's width (h = L/80 as in the paper's cell),
     # 8 samples -- deliberately not the run preset's biaxial n = 64 (an exact single run that
     # keeps every response column in memory): the suite's N = 80 is the size issue 10 and the
     # pre-registered biaxial study fix, run with the near_field backend.
-    "paper": SuitePreset(name="paper", n=preset_size("paper"), prepeak_betas=(0.0, 15.0, 30.0, 45.0),
-                         prepeak_samples=4, prepeak_strain_frac=1.5,
-                         postpeak_betas=(0.0, 10.0, 20.0, 30.0), postpeak_samples=4,
-                         postpeak_strain_frac=4.0, envelope_samples=16, n_boot=1000,
-                         biaxial_n=80, biaxial_samples=8, biaxial_envelope_samples=4),
+    "paper": SuitePreset(
+        name="paper",
+        n=preset_size("paper"),
+        prepeak_betas=(0.0, 15.0, 30.0, 45.0),
+        prepeak_samples=4,
+        prepeak_strain_frac=1.5,
+        postpeak_betas=(0.0, 10.0, 20.0, 30.0),
+        postpeak_samples=4,
+        postpeak_strain_frac=4.0,
+        envelope_samples=16,
+        n_boot=1000,
+        biaxial_n=80,
+        biaxial_samples=8,
+        biaxial_envelope_samples=4,
+    ),
 }
 
 #: Row families selectable with ``only`` and the run groups each needs.
@@ -171,13 +200,18 @@ FAMILIES = {
     # so that the other families keep their bootstrap streams (family_rng counts positions).
     **{f"angle_consistency_{key}": (f"postpeak:{key}",) for key in ("phi65", "phi30")},
     # local (phi, d) inferred from the measured angles and phi_r, against the truth (issue 12)
-    "inverse_roundtrip": tuple(f"{stage}:{c.key}" for c in ROUNDTRIP_CASES
-                               for stage in ("roundtrip", "roundtrip_envelope")),
+    "inverse_roundtrip": tuple(
+        f"{stage}:{c.key}" for c in ROUNDTRIP_CASES for stage in ("roundtrip", "roundtrip_envelope")
+    ),
 }
 #: Families run when none are named: the periodic cell's suite. The biaxial ones are selected
 #: with ``only`` (``"biaxial"`` names all four).
-BIAXIAL_FAMILIES = ("theta_sh_biaxial_phi65", "theta_sh_biaxial_phi30", "theta_max_biaxial_phi65",
-                    "phi_r_biaxial")
+BIAXIAL_FAMILIES = (
+    "theta_sh_biaxial_phi65",
+    "theta_sh_biaxial_phi30",
+    "theta_max_biaxial_phi65",
+    "phi_r_biaxial",
+)
 DEFAULT_FAMILIES = tuple(name for name in FAMILIES if name not in BIAXIAL_FAMILIES)
 
 
@@ -195,16 +229,19 @@ def _checked_overrides(overrides) -> tuple[tuple[str, object], ...]:
     from mcepm.sweep.spec import SpecError, _check_name
 
     try:  # lists (TOML arrays, Python callers) become tuples: the preset stays hashable
-        pairs = tuple((name, tuple(value) if isinstance(value, list) else value)
-                      for name, value in overrides)
+        pairs = tuple(
+            (name, tuple(value) if isinstance(value, list) else value) for name, value in overrides
+        )
     except (TypeError, ValueError):
         raise ValueError(f"overrides must be (name, value) pairs, got {overrides!r}") from None
     names = [name for name, _ in pairs]
     for name in names:
         if name in PLAN_OWNED:
-            raise ValueError(f"overrides: {name!r} is set by the validation plan and cannot be "
-                             f"overridden (plan-owned: {', '.join(PLAN_OWNED)}); use --n, "
-                             "--betas or --samples for the sizes")
+            raise ValueError(
+                f"overrides: {name!r} is set by the validation plan and cannot be "
+                f"overridden (plan-owned: {', '.join(PLAN_OWNED)}); use --n, "
+                "--betas or --samples for the sizes"
+            )
         try:
             _check_name("overrides", name)
         except SpecError as error:
@@ -222,16 +259,20 @@ def _changes(overrides) -> dict:
 def _base_parameters(preset: SuitePreset):
     from mcepm.sim.parameters import RunParameters
 
-    return RunParameters().replace(mesh__n=preset.n, loading__pressure=preset.pressure,
-                                   **_changes(preset.overrides))
+    return RunParameters().replace(
+        mesh__n=preset.n, loading__pressure=preset.pressure, **_changes(preset.overrides)
+    )
 
 
 def _base_biaxial(preset: SuitePreset):
     from mcepm.sim.parameters import RunParameters
 
-    return RunParameters().replace(mesh__geometry="biaxial", mesh__n=preset.biaxial_n,
-                                   loading__pressure=preset.pressure,
-                                   **_changes(preset.overrides))
+    return RunParameters().replace(
+        mesh__geometry="biaxial",
+        mesh__n=preset.biaxial_n,
+        loading__pressure=preset.pressure,
+        **_changes(preset.overrides),
+    )
 
 
 def _with_biaxial_strain(parameters, frac: float):
@@ -265,8 +306,11 @@ def selected_families(only: Sequence[str] | None) -> list[str]:
     if only is None:
         return list(DEFAULT_FAMILIES)
     names = [name.strip() for name in only if name.strip()]
-    names = list(dict.fromkeys(n for name in names
-                               for n in (BIAXIAL_FAMILIES if name == "biaxial" else (name,))))
+    names = list(
+        dict.fromkeys(
+            n for name in names for n in (BIAXIAL_FAMILIES if name == "biaxial" else (name,))
+        )
+    )
     unknown = [name for name in names if name not in FAMILIES]
     if unknown:
         raise ValueError(f"only: unknown row families {unknown}; choose from {sorted(FAMILIES)}")
@@ -279,59 +323,106 @@ def plan_runs(preset: SuitePreset, only: Sequence[str] | None = None) -> list[Ru
     base = _base_parameters(preset)
     specs: list[RunSpec] = []
     for stage, cases, strain_frac, betas, samples in (
-            ("prepeak", PREPEAK_CASES, preset.prepeak_strain_frac, preset.prepeak_betas,
-             preset.prepeak_samples),
-            ("postpeak", POSTPEAK_CASES, preset.postpeak_strain_frac, preset.postpeak_betas,
-             preset.postpeak_samples)):
+        (
+            "prepeak",
+            PREPEAK_CASES,
+            preset.prepeak_strain_frac,
+            preset.prepeak_betas,
+            preset.prepeak_samples,
+        ),
+        (
+            "postpeak",
+            POSTPEAK_CASES,
+            preset.postpeak_strain_frac,
+            preset.postpeak_betas,
+            preset.postpeak_samples,
+        ),
+    ):
         for case in cases:
             group = f"{stage}:{case.key}"
             if group not in groups:
                 continue
             params = _with_strain(base.replace(**case.changes()), strain_frac)
             seeds = iter(range(preset.seed, preset.seed + len(betas) * samples))
-            specs.extend(RunSpec(group, params.replace(loading__beta_deg=beta, seed=next(seeds)))
-                         for beta in betas for _ in range(samples))
+            specs.extend(
+                RunSpec(group, params.replace(loading__beta_deg=beta, seed=next(seeds)))
+                for beta in betas
+                for _ in range(samples)
+            )
     biaxial = _base_biaxial(preset) if any(g.startswith("biaxial") for g in groups) else None
     for case in BIAXIAL_CASES:
         if f"biaxial:{case.key}" in groups:
-            params = _with_biaxial_strain(biaxial.replace(**case.changes()),
-                                          preset.biaxial_strain_frac
-                                          * BIAXIAL_STRAIN_SCALE[case.key])
-            specs.extend(RunSpec(f"biaxial:{case.key}", params.replace(seed=preset.seed + k))
-                         for k in range(preset.biaxial_samples))
+            params = _with_biaxial_strain(
+                biaxial.replace(**case.changes()),
+                preset.biaxial_strain_frac * BIAXIAL_STRAIN_SCALE[case.key],
+            )
+            specs.extend(
+                RunSpec(f"biaxial:{case.key}", params.replace(seed=preset.seed + k))
+                for k in range(preset.biaxial_samples)
+            )
     if "biaxial_envelope" in groups:
         for pressure in preset.envelope_pressures:
-            params = _with_biaxial_strain(biaxial.replace(loading__pressure=pressure,
-                                                          material__phi_deg=65.0),
-                                          preset.biaxial_strain_frac)
-            specs.extend(RunSpec(f"biaxial_envelope:p{pressure:g}",
-                                 params.replace(seed=preset.seed + k))
-                         for k in range(preset.biaxial_envelope_samples))
+            params = _with_biaxial_strain(
+                biaxial.replace(loading__pressure=pressure, material__phi_deg=65.0),
+                preset.biaxial_strain_frac,
+            )
+            specs.extend(
+                RunSpec(f"biaxial_envelope:p{pressure:g}", params.replace(seed=preset.seed + k))
+                for k in range(preset.biaxial_envelope_samples)
+            )
     if "envelope" in groups:
         for pressure in preset.envelope_pressures:
-            params = _with_strain(base.replace(loading__pressure=pressure, material__phi_deg=65.0),
-                                  preset.postpeak_strain_frac)
+            params = _with_strain(
+                base.replace(loading__pressure=pressure, material__phi_deg=65.0),
+                preset.postpeak_strain_frac,
+            )
             for k in range(preset.envelope_samples):
-                specs.append(RunSpec(f"envelope:p{pressure:g}",
-                                     params.replace(seed=preset.seed + k)))
+                specs.append(
+                    RunSpec(f"envelope:p{pressure:g}", params.replace(seed=preset.seed + k))
+                )
     for case in ROUNDTRIP_CASES:  # the post-peak design at p, and the envelope's pressures
         if f"roundtrip:{case.key}" in groups:
             params = _with_strain(base.replace(**case.changes()), preset.postpeak_strain_frac)
-            seeds = iter(range(preset.seed, preset.seed + len(preset.postpeak_betas)
-                               * preset.postpeak_samples))
-            specs.extend(RunSpec(f"roundtrip:{case.key}",
-                                 params.replace(loading__beta_deg=beta, seed=next(seeds)))
-                         for beta in preset.postpeak_betas for _ in range(preset.postpeak_samples))
+            seeds = iter(
+                range(
+                    preset.seed, preset.seed + len(preset.postpeak_betas) * preset.postpeak_samples
+                )
+            )
+            specs.extend(
+                RunSpec(
+                    f"roundtrip:{case.key}",
+                    params.replace(loading__beta_deg=beta, seed=next(seeds)),
+                )
+                for beta in preset.postpeak_betas
+                for _ in range(preset.postpeak_samples)
+            )
         if f"roundtrip_envelope:{case.key}" in groups:
             for pressure in preset.envelope_pressures:
-                params = _with_strain(base.replace(loading__pressure=pressure, **case.changes()),
-                                      preset.postpeak_strain_frac)
-                specs.extend(RunSpec(f"roundtrip_envelope:{case.key}",
-                                     params.replace(seed=preset.seed + k))
-                             for k in range(preset.envelope_samples))
+                params = _with_strain(
+                    base.replace(loading__pressure=pressure, **case.changes()),
+                    preset.postpeak_strain_frac,
+                )
+                specs.extend(
+                    RunSpec(f"roundtrip_envelope:{case.key}", params.replace(seed=preset.seed + k))
+                    for k in range(preset.envelope_samples)
+                )
     return specs
 
 
-__all__ = ["BIAXIAL_CASES", "BIAXIAL_FAMILIES", "Case", "DEFAULT_FAMILIES", "FAMILIES",
-           "PLAN_OWNED", "POSTPEAK_CASES", "PREPEAK_CASES", "PRESETS", "ROUNDTRIP_CASES",
-           "RunSpec", "SuitePreset", "family_rng", "plan_runs", "selected_families"]
+__all__ = [
+    "BIAXIAL_CASES",
+    "BIAXIAL_FAMILIES",
+    "Case",
+    "DEFAULT_FAMILIES",
+    "FAMILIES",
+    "PLAN_OWNED",
+    "POSTPEAK_CASES",
+    "PREPEAK_CASES",
+    "PRESETS",
+    "ROUNDTRIP_CASES",
+    "RunSpec",
+    "SuitePreset",
+    "family_rng",
+    "plan_runs",
+    "selected_families",
+]

@@ -31,8 +31,17 @@ from pathlib import Path
 
 import numpy as np
 
-ROW_KEYS = ("name", "theory", "measured", "ci_low", "ci_high", "paper", "tolerance", "passed",
-            "check")
+ROW_KEYS = (
+    "name",
+    "theory",
+    "measured",
+    "ci_low",
+    "ci_high",
+    "paper",
+    "tolerance",
+    "passed",
+    "check",
+)
 
 
 @dataclass
@@ -90,13 +99,21 @@ def rows_frame(records: Sequence[dict], owner: str):
     try:
         import pandas
     except ImportError:
-        raise ImportError(f"{owner}() needs pandas (pip install pandas); its rows have the same "
-                          "data") from None
+        raise ImportError(
+            f"{owner}() needs pandas (pip install pandas); its rows have the same data"
+        ) from None
     return pandas.DataFrame(list(records))
 
 
-def check_within(theory: float, measured: float | None, ci: tuple, tolerance: float, *,
-                 bias_low: float = 0.0, bias_high: float = 0.0) -> tuple[bool | None, str]:
+def check_within(
+    theory: float,
+    measured: float | None,
+    ci: tuple,
+    tolerance: float,
+    *,
+    bias_low: float = 0.0,
+    bias_high: float = 0.0,
+) -> tuple[bool | None, str]:
     """Pass/fail of ``measured`` against ``theory``: pass iff
     ``theory + bias_low - tolerance <= measured <= theory + bias_high + tolerance``.
 
@@ -115,8 +132,10 @@ def check_within(theory: float, measured: float | None, ci: tuple, tolerance: fl
     half = 0.5 * (ci_high - ci_low)
     if half > tolerance:
         verdict = "inside" if lo <= measured <= hi else "outside"
-        return None, (f"inconclusive: 90% CI half-width {half:.3g} exceeds the tolerance "
-                      f"{tolerance:g} (estimate {verdict} the {band})")
+        return None, (
+            f"inconclusive: 90% CI half-width {half:.3g} exceeds the tolerance "
+            f"{tolerance:g} (estimate {verdict} the {band})"
+        )
     return bool(lo <= measured <= hi), band
 
 
@@ -134,23 +153,39 @@ def format_table(rows: Sequence[Row], assessment=None) -> str:
     With an :class:`~mcepm.validation.expected.Assessment`, a verdict registered as known is
     marked ``FAIL (known)`` and an unexpected one ``PASS (unexpected)``; the verdict itself is
     unchanged."""
-    marks = {} if assessment is None else {
-        o.name: " (known)" if o.matches else " (unexpected)"
-        for o in assessment.outcomes if o.known is not None or not o.matches}
+    marks = (
+        {}
+        if assessment is None
+        else {
+            o.name: " (known)" if o.matches else " (unexpected)"
+            for o in assessment.outcomes
+            if o.known is not None or not o.matches
+        }
+    )
     header = ("name", "theory", "measured", "90% CI", "paper", "tol", "passed")
     lines = []
     body = []
     notes = []
     for row in rows:
         ci = "-" if row.ci_low is None else f"[{_fmt(row.ci_low)}, {_fmt(row.ci_high)}]"
-        passed = {"PASS": "PASS", "FAIL": "FAIL", "INCONCLUSIVE": "INCONCLUSIVE",
-                  "REPORTED": "-"}[row.verdict] + marks.get(row.name, "")
+        passed = {"PASS": "PASS", "FAIL": "FAIL", "INCONCLUSIVE": "INCONCLUSIVE", "REPORTED": "-"}[
+            row.verdict
+        ] + marks.get(row.name, "")
         mark = ""
         if row.note:
             notes.append(row.note)
             mark = f" ({len(notes)})"
-        body.append((row.name, _fmt(row.theory), _fmt(row.measured), ci, _fmt(row.paper),
-                     _fmt(row.tolerance, 3), passed + mark))
+        body.append(
+            (
+                row.name,
+                _fmt(row.theory),
+                _fmt(row.measured),
+                ci,
+                _fmt(row.paper),
+                _fmt(row.tolerance, 3),
+                passed + mark,
+            )
+        )
     widths = [max(len(str(r[i])) for r in [header] + body) for i in range(len(header))]
     fmt = "  ".join(f"{{:<{w}}}" for w in widths)
     lines.append(fmt.format(*header))
@@ -162,8 +197,14 @@ def format_table(rows: Sequence[Row], assessment=None) -> str:
     return "\n".join(lines)
 
 
-def write_json(path: str | Path, rows: Sequence[Row], *, parameters: dict | None = None,
-               seed: int | None = None, extra: dict | None = None) -> Path:
+def write_json(
+    path: str | Path,
+    rows: Sequence[Row],
+    *,
+    parameters: dict | None = None,
+    seed: int | None = None,
+    extra: dict | None = None,
+) -> Path:
     """Write ``{"provenance": ..., "rows": [...], ...extra}`` atomically; returns the path."""
     from mcepm.common import atomic_output_path, provenance
 

@@ -44,9 +44,15 @@ def secant_friction_deg(analyses: Sequence[RunAnalysis]) -> float:
     return math.degrees(math.asin(min(max(q / s, -1.0), 1.0)))
 
 
-def theta_sh_biaxial_rows(case: Case, analyses: Sequence[RunAnalysis], preset: SuitePreset,
-                          settings: AnalysisSettings, rng: np.random.Generator, *,
-                          phi_r_deg: float | None = None) -> list[Row]:
+def theta_sh_biaxial_rows(
+    case: Case,
+    analyses: Sequence[RunAnalysis],
+    preset: SuitePreset,
+    settings: AnalysisSettings,
+    rng: np.random.Generator,
+    *,
+    phi_r_deg: float | None = None,
+) -> list[Row]:
     """``theta_sh_biaxial_<case>`` and ``theta_sh_biaxial_<case>_plastic_field``."""
     from mcepm.theory import theta_mc, theta_sh
     from mcepm.validation.theta_sh import theta_sh_measurement
@@ -54,8 +60,16 @@ def theta_sh_biaxial_rows(case: Case, analyses: Sequence[RunAnalysis], preset: S
     name = f"theta_sh_biaxial_{case.key}"
     theory = theta_sh(case.phi_deg, case.dilatancy)
     if not analyses:
-        return [Row(name, theory, None, note="no run available",
-                    tolerance=THETA_SH_BIAXIAL_TOLERANCE_DEG, check=True)]
+        return [
+            Row(
+                name,
+                theory,
+                None,
+                note="no run available",
+                tolerance=THETA_SH_BIAXIAL_TOLERANCE_DEG,
+                check=True,
+            )
+        ]
     window_settings = settings.for_window()
     m = theta_sh_measurement(analyses, rng, settings=window_settings, n_boot=preset.n_boot)
     passed, band = check_within(theory, m.estimate, _ci(m), THETA_SH_BIAXIAL_TOLERANCE_DEG)
@@ -68,52 +82,90 @@ def theta_sh_biaxial_rows(case: Case, analyses: Sequence[RunAnalysis], preset: S
     roscoe_text = "n/a (dilatant: psi not measured)" if roscoe is None else f"{roscoe:.2f}"
     window = analyses[0].geometry.box
     platens = analyses[0].parameters["loading"].get("platens") or "frictionless"
-    details = dict(m.details, n_runs=m.n_runs, case=dataclasses.asdict(case),
-                   coulomb_deg=coulomb, coulomb_phi_deg=phi_r_deg, coulomb_source=source,
-                   roscoe_deg=roscoe, window=list(window),
-                   margin_h=settings.window_margin_h)
-    rows = [Row(name, theory, m.estimate, *_ci(m), tolerance=THETA_SH_BIAXIAL_TOLERANCE_DEG,
-                passed=passed, check=True,
-                note=(f"biaxial sample ({platens} platens), window = sample less "
-                      f"{settings.window_margin_h:g} h ({window[0]:.3g} x {window[1]:.3g}); "
-                      "S(theta) without wrap on [{:g}h, {:g} x window), ".format(
-                          settings.s_r_min_h, settings.window_r_max_frac)
-                      + "two-Gaussian fit, angles from the lateral (extension) axis; "
-                      f"next to eq:thetaSH {theory:.2f}: Coulomb 45 + phi_r/2 = {coulomb:.2f} "
-                      f"(phi_r = {phi_r_deg:.2f}, {source}), Roscoe 45 + psi/2 = {roscoe_text} "
-                      f"(psi = 0: isochoric plastic flow); {band}"),
-                details=details)]
+    details = dict(
+        m.details,
+        n_runs=m.n_runs,
+        case=dataclasses.asdict(case),
+        coulomb_deg=coulomb,
+        coulomb_phi_deg=phi_r_deg,
+        coulomb_source=source,
+        roscoe_deg=roscoe,
+        window=list(window),
+        margin_h=settings.window_margin_h,
+    )
+    rows = [
+        Row(
+            name,
+            theory,
+            m.estimate,
+            *_ci(m),
+            tolerance=THETA_SH_BIAXIAL_TOLERANCE_DEG,
+            passed=passed,
+            check=True,
+            note=(
+                f"biaxial sample ({platens} platens), window = sample less "
+                f"{settings.window_margin_h:g} h ({window[0]:.3g} x {window[1]:.3g}); "
+                "S(theta) without wrap on [{:g}h, {:g} x window), ".format(
+                    settings.s_r_min_h, settings.window_r_max_frac
+                )
+                + "two-Gaussian fit, angles from the lateral (extension) axis; "
+                f"next to eq:thetaSH {theory:.2f}: Coulomb 45 + phi_r/2 = {coulomb:.2f} "
+                f"(phi_r = {phi_r_deg:.2f}, {source}), Roscoe 45 + psi/2 = {roscoe_text} "
+                f"(psi = 0: isochoric plastic flow); {band}"
+            ),
+            details=details,
+        )
+    ]
     angles = [a.band_angle_deg for a in analyses if a.band_angle_deg is not None]
     if angles:
         mean, boot = mean_with_ci(angles, rng)
-        rows.append(Row(f"{name}_plastic_field", theory, mean, *interval(boot), paper=None,
-                        tolerance=None, passed=None,
-                        note=("final band direction of each run: the window's plastic-strain "
-                              "field less scales above W/4, autocorrelated without wrap, "
-                              "two-Gaussian fit; a free direction (no box); reported, no "
-                              "criterion"),
-                        details={"per_run": angles, "coulomb_deg": coulomb,
-                                 "roscoe_deg": roscoe}))
+        rows.append(
+            Row(
+                f"{name}_plastic_field",
+                theory,
+                mean,
+                *interval(boot),
+                paper=None,
+                tolerance=None,
+                passed=None,
+                note=(
+                    "final band direction of each run: the window's plastic-strain "
+                    "field less scales above W/4, autocorrelated without wrap, "
+                    "two-Gaussian fit; a free direction (no box); reported, no "
+                    "criterion"
+                ),
+                details={"per_run": angles, "coulomb_deg": coulomb, "roscoe_deg": roscoe},
+            )
+        )
     return rows
 
 
-def theta_max_biaxial_rows(case: Case, analyses: Sequence[RunAnalysis], preset: SuitePreset,
-                           settings: AnalysisSettings, rng: np.random.Generator) -> list[Row]:
+def theta_max_biaxial_rows(
+    case: Case,
+    analyses: Sequence[RunAnalysis],
+    preset: SuitePreset,
+    settings: AnalysisSettings,
+    rng: np.random.Generator,
+) -> list[Row]:
     """``theta_max_biaxial_<case>``: the periodic far-field row on the windows of biaxial runs."""
     from mcepm.validation.rows_angles import theta_max_rows
 
-    rows = theta_max_rows(case, analyses, preset, settings.for_window(), rng,
-                          name=f"theta_max_biaxial_{case.key}")
+    rows = theta_max_rows(
+        case, analyses, preset, settings.for_window(), rng, name=f"theta_max_biaxial_{case.key}"
+    )
     main = rows[0]  # tolerance: THETA_MAX_BIAXIAL_TOLERANCE_DEG, the periodic row's allowance
     counts = [a.c_counts.get(tuple(settings.window_frac)) for a in analyses]
     events = sum(c[2] for c in counts if c is not None)
-    main.note = (f"biaxial window; {events} event starts before the peak in "
-                 f"{len(analyses)} runs; " + main.note)
+    main.note = (
+        f"biaxial window; {events} event starts before the peak in "
+        f"{len(analyses)} runs; " + main.note
+    )
     return rows[:1] + [r for r in rows[1:] if r.name.endswith("_first_generation")]
 
 
-def envelope_biaxial_rows(analyses: Sequence[RunAnalysis], rng: np.random.Generator,
-                          n_boot: int) -> list[Row]:
+def envelope_biaxial_rows(
+    analyses: Sequence[RunAnalysis], rng: np.random.Generator, n_boot: int
+) -> list[Row]:
     """``phi_r_biaxial``, ``c_r_biaxial``, ``theta_mc_biaxial`` (residual) and ``phi_peak_biaxial``
     (the same fit through the peaks)."""
     from mcepm.validation.rows_material import envelope_rows
@@ -123,18 +175,27 @@ def envelope_biaxial_rows(analyses: Sequence[RunAnalysis], rng: np.random.Genera
     for row in rows:
         row.name = f"{row.name}_biaxial"
         row.paper = None
-        row.note = ("biaxial sample: Mohr circles at the residual, (s, q) = ((sigma_1 + "
-                    "sigma_3)/2, (sigma_1 - sigma_3)/2); " + row.note)
+        row.note = (
+            "biaxial sample: Mohr circles at the residual, (s, q) = ((sigma_1 + "
+            "sigma_3)/2, (sigma_1 - sigma_3)/2); " + row.note
+        )
         renamed.append(row)
-    peaks = [dataclasses.replace(a.summary, sigma_r=a.summary.sigma_peak, p_r=a.summary.p_peak)
-             for a in analyses]
+    peaks = [
+        dataclasses.replace(a.summary, sigma_r=a.summary.sigma_peak, p_r=a.summary.p_peak)
+        for a in analyses
+    ]
     peak_analyses = [dataclasses.replace(a, summary=s) for a, s in zip(analyses, peaks)]
     peak = envelope_rows(peak_analyses, rng, n_boot)[0]
     peak.name, peak.paper = "phi_peak_biaxial", None
     peak.note = "the same fit through the peak Mohr circles; " + peak.note.replace(
-        "residual sigma_r = strain average of sigma over the last quarter of each run; ", "")
+        "residual sigma_r = strain average of sigma over the last quarter of each run; ", ""
+    )
     return renamed + [peak]
 
 
-__all__ = ["envelope_biaxial_rows", "secant_friction_deg", "theta_max_biaxial_rows",
-           "theta_sh_biaxial_rows"]
+__all__ = [
+    "envelope_biaxial_rows",
+    "secant_friction_deg",
+    "theta_max_biaxial_rows",
+    "theta_sh_biaxial_rows",
+]

@@ -78,8 +78,9 @@ class AnalysisSettings:
         estimators use on biaxial runs)."""
         import dataclasses
 
-        return dataclasses.replace(self, far_r_max_l=self.window_r_max_frac,
-                                   s_r_max_l=self.window_r_max_frac)
+        return dataclasses.replace(
+            self, far_r_max_l=self.window_r_max_frac, s_r_max_l=self.window_r_max_frac
+        )
 
 
 @dataclass(eq=False)
@@ -148,8 +149,12 @@ class RunAnalysis:
     def case(self) -> dict:
         """The physical case: friction angle, dilatancy, pressure, mesh size."""
         material, loading = self.parameters["material"], self.parameters["loading"]
-        return {"phi_deg": material["phi_deg"], "dilatancy": material["dilatancy"],
-                "pressure": loading["pressure"], "n": self.parameters["mesh"]["n"]}
+        return {
+            "phi_deg": material["phi_deg"],
+            "dilatancy": material["dilatancy"],
+            "pressure": loading["pressure"],
+            "n": self.parameters["mesh"]["n"],
+        }
 
 
 def _smoothed(field_: np.ndarray, box: tuple[float, float], sigma: float) -> np.ndarray:
@@ -165,8 +170,13 @@ def start_analysis(run, settings: AnalysisSettings, geometry: RunGeometry, label
     ``eps_y`` (no maps yet), the radius out to which maps are kept (the largest annulus: memory,
     many runs are held at once) and the strain windows of ``C(r, d_eps)`` in order."""
     summary = stress_strain_summary(run, settings.residual_fraction)
-    result = RunAnalysis(label=label, parameters=run.parameters.to_dict(), geometry=geometry,
-                         summary=summary, eps_y=measured_yield_strain(run))
+    result = RunAnalysis(
+        label=label,
+        parameters=run.parameters.to_dict(),
+        geometry=geometry,
+        summary=summary,
+        eps_y=measured_yield_strain(run),
+    )
     crop = max(settings.far_r_max_l, settings.paper_r_max_l, settings.s_r_max_l) * min(geometry.box)
     windows = [tuple(settings.window_frac)] + [tuple(w) for w in settings.extra_windows]
     return result, crop, list(dict.fromkeys(windows))
@@ -193,8 +203,13 @@ def window_bins(run, settings: AnalysisSettings, eps_y: float, lo: float, hi: fl
     return n_window, binned_start_activity(run, edges, exclude_tension=settings.exclude_tension)
 
 
-def analyse_run(run, settings: AnalysisSettings = AnalysisSettings(), *, label: str = "",
-                element_map: NearestElementMap | None = None) -> RunAnalysis:
+def analyse_run(
+    run,
+    settings: AnalysisSettings = AnalysisSettings(),
+    *,
+    label: str = "",
+    element_map: NearestElementMap | None = None,
+) -> RunAnalysis:
     """Reduce one :class:`mcepm.sim.output.RunFile` (see the module docstring); a biaxial run is
     reduced in its window by :func:`mcepm.validation.biaxial_analysis.analyse_biaxial_run`."""
     if run.parameters.mesh.geometry == "biaxial":
@@ -223,8 +238,9 @@ def analyse_run(run, settings: AnalysisSettings = AnalysisSettings(), *, label: 
         for m, pair in maps.items():
             result.c_maps[(window, m)] = {kind: crop_map(cmap, crop) for kind, cmap in pair.items()}
     lo, hi = settings.window_frac[0] * eps_y, settings.window_frac[1] * eps_y
-    fg_map, n_aval, n_fg = first_generation_map(run, geometry, emap, lo, hi,
-                                                settings.exclude_tension)
+    fg_map, n_aval, n_fg = first_generation_map(
+        run, geometry, emap, lo, hi, settings.exclude_tension
+    )
     result.first_generation = None if fg_map is None else crop_map(fg_map, crop)
     result.first_generation_counts = (n_aval, n_fg)
     for centre, act in structure_windows(run, settings, eps_y, eps_end):
@@ -245,14 +261,26 @@ def analyse_run(run, settings: AnalysisSettings = AnalysisSettings(), *, label: 
         if np.std(a) > 0 and np.std(b) > 0:
             result.persistence = float(np.corrcoef(a, b)[0, 1])
     state = getattr(run, "state", None)  # synthetic test runs have event records only
-    if (state is not None and eps_end >= settings.late_min_frac * eps_y
-            and np.std(state.plastic_strain) > 0):
-        result.band = band_direction(state.plastic_strain, geometry.centroids, geometry.box,
-                                     geometry.beta_deg, grid=settings.band_grid,
-                                     k_max=settings.band_k_max)
-        result.flow_rotation_deg = flow_rotation(state.eigenstrain, state.plastic_strain,
-                                                 geometry.beta_deg, result.band,
-                                                 top_fraction=settings.flow_top_fraction)
+    if (
+        state is not None
+        and eps_end >= settings.late_min_frac * eps_y
+        and np.std(state.plastic_strain) > 0
+    ):
+        result.band = band_direction(
+            state.plastic_strain,
+            geometry.centroids,
+            geometry.box,
+            geometry.beta_deg,
+            grid=settings.band_grid,
+            k_max=settings.band_k_max,
+        )
+        result.flow_rotation_deg = flow_rotation(
+            state.eigenstrain,
+            state.plastic_strain,
+            geometry.beta_deg,
+            result.band,
+            top_fraction=settings.flow_top_fraction,
+        )
     return result
 
 

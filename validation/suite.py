@@ -75,10 +75,15 @@ class SuiteResult:
         return assess(self.rows, self.preset.name, register, run_errors=len(self.errors))
 
 
-def run_suite(preset: str | SuitePreset = "quick", workdir: str | Path | None = None, *,
-              workers: int = 2, only: Sequence[str] | None = None,
-              settings: AnalysisSettings = AnalysisSettings(),
-              log: Callable[[str], None] | None = None) -> SuiteResult:
+def run_suite(
+    preset: str | SuitePreset = "quick",
+    workdir: str | Path | None = None,
+    *,
+    workers: int = 2,
+    only: Sequence[str] | None = None,
+    settings: AnalysisSettings = AnalysisSettings(),
+    log: Callable[[str], None] | None = None,
+) -> SuiteResult:
     """Plan, run (cached), analyse and tabulate; see the module docstring.
 
     ``workdir``: folder of the run files (default: the shared run cache,
@@ -94,9 +99,11 @@ def run_suite(preset: str | SuitePreset = "quick", workdir: str | Path | None = 
     families = selected_families(only)
     specs = plan_runs(preset, families)
     log = log or (lambda message: print(message, file=sys.stderr, flush=True))
-    log(f"mcepm validate: preset {preset.name}, {len(specs)} runs (n = {preset.n}; biaxial "
+    log(
+        f"mcepm validate: preset {preset.name}, {len(specs)} runs (n = {preset.n}; biaxial "
         f"n = {preset.biaxial_n}), "
-        f"work folder {workdir}, {workers} worker(s)")
+        f"work folder {workdir}, {workers} worker(s)"
+    )
     groups, errors = execute(specs, workdir, workers=workers, settings=settings, log=log)
     rows: list[Row] = []
     if "far_field" in families:
@@ -115,25 +122,34 @@ def run_suite(preset: str | SuitePreset = "quick", workdir: str | Path | None = 
         family = f"angle_consistency_{case.key}"
         if case.key in CONSISTENCY_CASES and family in families:
             runs = groups.get(f"postpeak:{case.key}", [])
-            rows += angle_consistency_rows(case, runs, preset, settings,
-                                           family_rng(preset, family))
+            rows += angle_consistency_rows(case, runs, preset, settings, family_rng(preset, family))
     if "inverse_roundtrip" in families:
         for case in ROUNDTRIP_CASES:
-            rows += inverse_roundtrip_rows(case, groups.get(f"roundtrip:{case.key}", []),
-                                           groups.get(f"roundtrip_envelope:{case.key}", []),
-                                           preset, settings,
-                                           family_rng(preset, "inverse_roundtrip"))
+            rows += inverse_roundtrip_rows(
+                case,
+                groups.get(f"roundtrip:{case.key}", []),
+                groups.get(f"roundtrip_envelope:{case.key}", []),
+                preset,
+                settings,
+                family_rng(preset, "inverse_roundtrip"),
+            )
     if "stress_strain" in families:
-        rows += stress_strain_rows(groups.get("postpeak:phi65", []),
-                                   family_rng(preset, "stress_strain"), preset.pressure)
+        rows += stress_strain_rows(
+            groups.get("postpeak:phi65", []), family_rng(preset, "stress_strain"), preset.pressure
+        )
     rows += _biaxial_rows(families, groups, preset, settings)
     if "envelope" in families:
         env = list(groups.get("postpeak:phi65", []))
         for pressure in preset.envelope_pressures:
             env += groups.get(f"envelope:p{pressure:g}", [])
         rows += envelope_rows(env, family_rng(preset, "envelope"), preset.n_boot)
-    return SuiteResult(rows=rows, preset=preset, runtime_s=time.monotonic() - start,
-                       n_runs=len(specs), errors=errors)
+    return SuiteResult(
+        rows=rows,
+        preset=preset,
+        runtime_s=time.monotonic() - start,
+        n_runs=len(specs),
+        errors=errors,
+    )
 
 
 def _biaxial_rows(families, groups, preset, settings) -> list[Row]:
@@ -151,13 +167,23 @@ def _biaxial_rows(families, groups, preset, settings) -> list[Row]:
     for case in BIAXIAL_CASES:
         family = f"theta_sh_biaxial_{case.key}"
         if family in families:
-            rows += theta_sh_biaxial_rows(case, groups.get(f"biaxial:{case.key}", []), preset,
-                                          settings, family_rng(preset, family),
-                                          phi_r_deg=phi_r if case.key == "phi65" else None)
+            rows += theta_sh_biaxial_rows(
+                case,
+                groups.get(f"biaxial:{case.key}", []),
+                preset,
+                settings,
+                family_rng(preset, family),
+                phi_r_deg=phi_r if case.key == "phi65" else None,
+            )
     if "theta_max_biaxial_phi65" in families:
         case = next(c for c in BIAXIAL_CASES if c.key == "phi65")
-        rows += theta_max_biaxial_rows(case, groups.get("biaxial:phi65", []), preset, settings,
-                                       family_rng(preset, "theta_max_biaxial_phi65"))
+        rows += theta_max_biaxial_rows(
+            case,
+            groups.get("biaxial:phi65", []),
+            preset,
+            settings,
+            family_rng(preset, "theta_max_biaxial_phi65"),
+        )
     return rows
 
 

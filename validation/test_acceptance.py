@@ -32,13 +32,25 @@ from mcepm.validation.suite import run_suite
 REGISTER = load_register()
 
 CHEAP_FAMILIES = ("far_field", "theta_max_phi65")
-CHEAP_ROWS = tuple(f"far_field_{c}_{r}h" for c in ("pressure", "shear") for r in (8, 12, 16)) \
-    + tuple(f"far_field_dilation_shear_{r}h" for r in (8, 12, 16)) + ("theta_max_phi65",)
+CHEAP_ROWS = (
+    tuple(f"far_field_{c}_{r}h" for c in ("pressure", "shear") for r in (8, 12, 16))
+    + tuple(f"far_field_dilation_shear_{r}h" for r in (8, 12, 16))
+    + ("theta_max_phi65",)
+)
 
 #: The rows the issue requires of the quick preset (the other families' checks).
 HEAVY_ROWS = (
-    "theta_max_phi30", "theta_max_phi0", "theta_max_phi65_dilatancy0.2", "theta_sh_phi65",
-    "theta_sh_phi65_dilatancy0.2", "theta_sh_phi30", "phi_r", "c_r", "theta_mc", "sigma_y_p8", "peak_strain_p8",
+    "theta_max_phi30",
+    "theta_max_phi0",
+    "theta_max_phi65_dilatancy0.2",
+    "theta_sh_phi65",
+    "theta_sh_phi65_dilatancy0.2",
+    "theta_sh_phi30",
+    "phi_r",
+    "c_r",
+    "theta_mc",
+    "sigma_y_p8",
+    "peak_strain_p8",
 )
 
 
@@ -49,7 +61,8 @@ def _workdir(tmp_path_factory, name: str):
 def _heavy_requested(config) -> bool:
     markexpr = getattr(config.option, "markexpr", "") or ""
     return os.environ.get("MCEPM_VALIDATION") == "1" or (
-        "validation" in markexpr and "not validation" not in markexpr)
+        "validation" in markexpr and "not validation" not in markexpr
+    )
 
 
 def _check(row) -> None:
@@ -59,9 +72,11 @@ def _check(row) -> None:
         return
     expected = REGISTER.expected(row, "quick")
     known = REGISTER.deviation(row.name, "quick")
-    description = (f"{row.name}: {row.verdict}, measured {row.measured} "
-                   f"[{row.ci_low}, {row.ci_high}] vs theory {row.theory} +- {row.tolerance}; "
-                   f"{row.note}")
+    description = (
+        f"{row.name}: {row.verdict}, measured {row.measured} "
+        f"[{row.ci_low}, {row.ci_high}] vs theory {row.theory} +- {row.tolerance}; "
+        f"{row.note}"
+    )
     assert row.verdict == expected, f"expected {expected} (validation/expected.toml); {description}"
     if known is not None:
         pytest.xfail(f"known {known.verdict}: {known.reason} ({known.study}); {description}")
@@ -69,8 +84,13 @@ def _check(row) -> None:
 
 @pytest.fixture(scope="module")
 def cheap(tmp_path_factory):
-    return run_suite("quick", _workdir(tmp_path_factory, "validate-cheap"), workers=2,
-                     only=CHEAP_FAMILIES, log=lambda message: None)
+    return run_suite(
+        "quick",
+        _workdir(tmp_path_factory, "validate-cheap"),
+        workers=2,
+        only=CHEAP_FAMILIES,
+        log=lambda message: None,
+    )
 
 
 @pytest.fixture(scope="module")

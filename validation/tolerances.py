@@ -35,8 +35,11 @@ THETA_SH_TOLERANCE_DEG = 3.0
 ANGLE_CONSISTENCY_THEORY = 2.0
 
 
-def angle_consistency_tolerance(phi_deg: float, dilatancy: float, theta_max_bias_deg: tuple,
-                                ) -> tuple[float, float, float]:
+def angle_consistency_tolerance(
+    phi_deg: float,
+    dilatancy: float,
+    theta_max_bias_deg: tuple,
+) -> tuple[float, float, float]:
     """``(tolerance, bias_low, bias_high)`` of ``R`` at the case ``(phi_deg, dilatancy)``, with
     ``theta_max_bias_deg = (low, high)`` the theta_max estimator's bias bracket (degrees).
 
@@ -53,8 +56,10 @@ def angle_consistency_tolerance(phi_deg: float, dilatancy: float, theta_max_bias
     sin_max, sin_sh = math.sqrt(1.0 - c_max**2), math.sqrt(1.0 - c_sh**2)
     d_theta_max = 2.0 * c_sh * sin_max / c_max**2
     d_theta_sh = -2.0 * sin_sh / c_max
-    tolerance = math.hypot(d_theta_max * math.radians(THETA_MAX_TOLERANCE_DEG),
-                           d_theta_sh * math.radians(THETA_SH_TOLERANCE_DEG))
+    tolerance = math.hypot(
+        d_theta_max * math.radians(THETA_MAX_TOLERANCE_DEG),
+        d_theta_sh * math.radians(THETA_SH_TOLERANCE_DEG),
+    )
     shifts = [d_theta_max * math.radians(b) for b in theta_max_bias_deg]
     return tolerance, min(shifts) + 0.0, max(shifts) + 0.0  # + 0.0: no signed zeros
 
@@ -95,10 +100,27 @@ PERSISTENCE_THRESHOLD = 0.3
 #: theta_sh lines at 59 deg in Fig. 3c and "theta_MC = 65 deg off from theta_sh by about 6 deg";
 #: phi_r = 40 deg, c_r = 0.5 c, theta_MC = 65 deg (Sec. 4.2); sigma_y ~ 8 c at p = 8 and a peak
 #: "around eps ~ eps_y" (Sec. 4).
-PAPER = {"theta_max_phi65": 52.0, "theta_sh_phi65": 59.0, "phi_r": 40.0, "c_r": 0.5,
-         "theta_mc": 65.0, "sigma_y_p8": 8.0, "peak_strain_p8": 1.0}
+PAPER = {
+    "theta_max_phi65": 52.0,
+    "theta_sh_phi65": 59.0,
+    "phi_r": 40.0,
+    "c_r": 0.5,
+    "theta_mc": 65.0,
+    "sigma_y_p8": 8.0,
+    "peak_strain_p8": 1.0,
+}
 
 
-__all__ = ["ANGLE_CONSISTENCY_THEORY", "ROUNDTRIP_LEVEL", "BIAXIAL_MARGIN_H", "angle_consistency_tolerance", "FAR_FIELD_TOLERANCE", "PAPER", "PERSISTENCE_THRESHOLD",
-           "THETA_MAX_BIAXIAL_TOLERANCE_DEG", "THETA_MAX_TOLERANCE_DEG",
-           "THETA_SH_BIAXIAL_TOLERANCE_DEG", "THETA_SH_TOLERANCE_DEG"]
+__all__ = [
+    "ANGLE_CONSISTENCY_THEORY",
+    "ROUNDTRIP_LEVEL",
+    "BIAXIAL_MARGIN_H",
+    "angle_consistency_tolerance",
+    "FAR_FIELD_TOLERANCE",
+    "PAPER",
+    "PERSISTENCE_THRESHOLD",
+    "THETA_MAX_BIAXIAL_TOLERANCE_DEG",
+    "THETA_MAX_TOLERANCE_DEG",
+    "THETA_SH_BIAXIAL_TOLERANCE_DEG",
+    "THETA_SH_TOLERANCE_DEG",
+]

@@ -17,8 +17,13 @@ from mcepm.validation.correlation import CorrelationMap, lag_axes
 from mcepm.validation.density import NearestElementMap, activity_density
 
 
-def two_time_maps(geometry: RunGeometry, element_map: NearestElementMap, counts,
-                  n_window_bins: int, lags: Sequence[int]) -> dict[int, dict[str, CorrelationMap]]:
+def two_time_maps(
+    geometry: RunGeometry,
+    element_map: NearestElementMap,
+    counts,
+    n_window_bins: int,
+    lags: Sequence[int],
+) -> dict[int, dict[str, CorrelationMap]]:
     """Strain-window average of rho_{k+m} * rho_k over the first ``n_window_bins`` bins, for each
     lag ``m`` (spectra accumulated, one inverse FFT per lag). ``counts``: sparse (n_bins, n_el)."""
     ny, nx = element_map.shape
@@ -55,14 +60,21 @@ def two_time_maps(geometry: RunGeometry, element_map: NearestElementMap, counts,
         conn = np.fft.irfft2(conn_spec, s=(ny, nx)) / (nx * ny) / n_window_bins
         out[m] = {
             "raw": CorrelationMap(values=np.fft.fftshift(raw), x=x, y=y, n_samples=n_window_bins),
-            "connected": CorrelationMap(values=np.fft.fftshift(conn), x=x, y=y,
-                                        n_samples=n_window_bins),
+            "connected": CorrelationMap(
+                values=np.fft.fftshift(conn), x=x, y=y, n_samples=n_window_bins
+            ),
         }
     return out
 
 
-def first_generation_map(run, geometry: RunGeometry, element_map: NearestElementMap,
-                         lo: float, hi: float, exclude_tension: bool):
+def first_generation_map(
+    run,
+    geometry: RunGeometry,
+    element_map: NearestElementMap,
+    lo: float,
+    hi: float,
+    exclude_tension: bool,
+):
     """Average over the avalanches triggered in ``[lo, hi)`` of ``rho_trigger * rho_first``:
     the correlation of the trigger with the events that start in the avalanche's first sub-step
     (set off by the trigger alone). Returns ``(CorrelationMap | None, n_avalanches, n_events)``."""
@@ -101,8 +113,11 @@ def first_generation_map(run, geometry: RunGeometry, element_map: NearestElement
         return None, int(sel.size), 0
     values = np.fft.irfft2(spectrum, s=(ny, nx)) / (nx * ny) / sel.size
     x, y = lag_axes((ny, nx), geometry.box)
-    return (CorrelationMap(values=np.fft.fftshift(values), x=x, y=y, n_samples=int(sel.size)),
-            int(sel.size), n_events)
+    return (
+        CorrelationMap(values=np.fft.fftshift(values), x=x, y=y, n_samples=int(sel.size)),
+        int(sel.size),
+        n_events,
+    )
 
 
 __all__ = ["first_generation_map", "two_time_maps"]

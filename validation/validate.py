@@ -6,6 +6,7 @@ overrides) into a :class:`~mcepm.validation.plan.SuitePreset`, with the CLI's ch
 assesses it against the register of known deviations (:mod:`mcepm.validation.expected`).
 ``mcepm validate`` is these two functions plus printing.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -20,10 +21,16 @@ if TYPE_CHECKING:  # annotations only (the suite's modules load when a suite run
     from mcepm.validation.run_analysis import AnalysisSettings
 
 
-def suite_preset(name: str = "quick", *, samples: int | None = None,
-                 betas: Sequence[float] | None = None, n: int | None = None,
-                 biaxial_n: int | None = None, seed: int | None = None,
-                 overrides: Sequence[tuple[str, object]] = ()):
+def suite_preset(
+    name: str = "quick",
+    *,
+    samples: int | None = None,
+    betas: Sequence[float] | None = None,
+    n: int | None = None,
+    biaxial_n: int | None = None,
+    seed: int | None = None,
+    overrides: Sequence[tuple[str, object]] = (),
+):
     """The suite plan ``name`` (``"quick"``, ``"paper"``) with changes: ``samples`` per loading
     angle (and per envelope pressure, at least 2; biaxial samples, biaxial envelope samples half
     of it, at least 2), ``betas`` (degrees) for both plans, the periodic ``n`` and the biaxial
@@ -37,9 +44,13 @@ def suite_preset(name: str = "quick", *, samples: int | None = None,
     if samples is not None:
         if samples < 1:
             raise ValueError(f"samples must be >= 1, got {samples}")
-        changes.update(prepeak_samples=samples, postpeak_samples=samples,
-                       envelope_samples=max(samples, 2), biaxial_samples=samples,
-                       biaxial_envelope_samples=max(samples // 2, 2))
+        changes.update(
+            prepeak_samples=samples,
+            postpeak_samples=samples,
+            envelope_samples=max(samples, 2),
+            biaxial_samples=samples,
+            biaxial_envelope_samples=max(samples // 2, 2),
+        )
     if betas is not None:
         betas = tuple(float(b) for b in betas)
         changes.update(prepeak_betas=betas, postpeak_betas=betas)
@@ -97,8 +108,9 @@ class Report:
     @property
     def verdicts(self) -> dict:
         """``row name -> {"verdict", "expected"}`` (expected: the registered verdict or None)."""
-        return {o.name: {"verdict": o.verdict, "expected": o.expected}
-                for o in self.assessment.outcomes}
+        return {
+            o.name: {"verdict": o.verdict, "expected": o.expected} for o in self.assessment.outcomes
+        }
 
     def table(self) -> str:
         """The text table ``mcepm validate`` prints (known deviations marked)."""
@@ -112,21 +124,43 @@ class Report:
         from mcepm.validation.report import rows_frame
 
         verdicts = self.verdicts
-        return rows_frame([{**r.as_dict(), "verdict": verdicts.get(r.name, {}).get(
-            "verdict", r.verdict), "expected": verdicts.get(r.name, {}).get("expected")}
-            for r in self.rows], "Report.to_frame")
+        return rows_frame(
+            [
+                {
+                    **r.as_dict(),
+                    "verdict": verdicts.get(r.name, {}).get("verdict", r.verdict),
+                    "expected": verdicts.get(r.name, {}).get("expected"),
+                }
+                for r in self.rows
+            ],
+            "Report.to_frame",
+        )
 
     def json_extra(self) -> dict:
         """What ``mcepm validate --json`` records next to the rows."""
-        return {"preset": dataclasses.asdict(self.preset), "runtime_s": self.runtime_s,
-                "n_runs": self.n_runs, "run_errors": list(self.errors),
-                "only": None if self.only is None else list(self.only),
-                "analysis": dataclasses.asdict(self.settings),
-                "exit_status": self.exit_status, "verdicts": self.verdicts}
+        return {
+            "preset": dataclasses.asdict(self.preset),
+            "runtime_s": self.runtime_s,
+            "n_runs": self.n_runs,
+            "run_errors": list(self.errors),
+            "only": None if self.only is None else list(self.only),
+            "analysis": dataclasses.asdict(self.settings),
+            "exit_status": self.exit_status,
+            "verdicts": self.verdicts,
+        }
 
 
-def validate(preset="quick", *, only: Sequence[str] | None = None, workdir=None, workers: int = 2,
-             register=None, exclude_tension: bool = False, log=None, **changes) -> Report:
+def validate(
+    preset="quick",
+    *,
+    only: Sequence[str] | None = None,
+    workdir=None,
+    workers: int = 2,
+    register=None,
+    exclude_tension: bool = False,
+    log=None,
+    **changes,
+) -> Report:
     """Run the acceptance suite and assess it.
 
     ``preset``: a name (with ``changes`` as in :func:`suite_preset`: ``samples``, ``betas``,
@@ -150,8 +184,17 @@ def validate(preset="quick", *, only: Sequence[str] | None = None, workdir=None,
     workdir = run_cache_dir(workdir)
     settings = AnalysisSettings(exclude_tension=exclude_tension)
     result = run_suite(preset, workdir, workers=workers, only=only, settings=settings, log=log)
-    return Report(tuple(result.rows), result.assessment(register), result.preset, only,
-                  settings, result.runtime_s, result.n_runs, tuple(result.errors), workdir)
+    return Report(
+        tuple(result.rows),
+        result.assessment(register),
+        result.preset,
+        only,
+        settings,
+        result.runtime_s,
+        result.n_runs,
+        tuple(result.errors),
+        workdir,
+    )
 
 
 __all__ = ["Report", "suite_preset", "validate"]

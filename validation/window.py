@@ -56,8 +56,15 @@ class MeasurementWindow:
     h: float
 
     @classmethod
-    def build(cls, centroids: np.ndarray, sample: tuple[float, float], h: float, *,
-              margin: float, cells_per_h: int = 4) -> "MeasurementWindow":
+    def build(
+        cls,
+        centroids: np.ndarray,
+        sample: tuple[float, float],
+        h: float,
+        *,
+        margin: float,
+        cells_per_h: int = 4,
+    ) -> "MeasurementWindow":
         """The window of a ``sample = (W, H)`` less ``margin`` on every side.
 
         ``centroids (n_el, 2)`` of the mesh; ``h`` its element size; cells of side about
@@ -66,13 +73,21 @@ class MeasurementWindow:
         points = finite_array("centroids", centroids, 2)
         if len(sample) != 2:
             raise ValueError(f"sample must be (width, height), got {sample!r}")
-        width, height = (positive_float("sample width", sample[0]),
-                         positive_float("sample height", sample[1]))
+        width, height = (
+            positive_float("sample width", sample[0]),
+            positive_float("sample height", sample[1]),
+        )
         h = positive_float("h", h)
-        if isinstance(margin, bool) or not isinstance(margin, (int, float)) \
-                or not margin >= 0.0 or 2 * margin >= min(width, height):
-            raise ValueError(f"margin must lie in [0, {min(width, height) / 2:g}) for a "
-                             f"{width:g} x {height:g} sample, got {margin!r}")
+        if (
+            isinstance(margin, bool)
+            or not isinstance(margin, (int, float))
+            or not margin >= 0.0
+            or 2 * margin >= min(width, height)
+        ):
+            raise ValueError(
+                f"margin must lie in [0, {min(width, height) / 2:g}) for a "
+                f"{width:g} x {height:g} sample, got {margin!r}"
+            )
         k = int_at_least("cells_per_h", cells_per_h, 1)
         x0, y0, x1, y1 = margin, margin, width - margin, height - margin
         nx, ny = max(round(k * (x1 - x0) / h), 2), max(round(k * (y1 - y0) / h), 2)
@@ -80,8 +95,9 @@ class MeasurementWindow:
         yc = y0 + (np.arange(ny) + 0.5) * (y1 - y0) / ny
         gx, gy = np.meshgrid(xc, yc)
         _, nearest = cKDTree(points).query(np.column_stack([gx.ravel(), gy.ravel()]), k=1)
-        inside = ((points[:, 0] >= x0) & (points[:, 0] < x1) & (points[:, 1] >= y0)
-                  & (points[:, 1] < y1))
+        inside = (
+            (points[:, 0] >= x0) & (points[:, 0] < x1) & (points[:, 1] >= y0) & (points[:, 1] < y1)
+        )
         index = nearest.reshape(ny, nx).astype(np.int64)
         index.setflags(write=False)
         inside.setflags(write=False)
@@ -132,8 +148,9 @@ def padded_spectrum(window: MeasurementWindow, field: np.ndarray) -> np.ndarray:
     return np.fft.rfft2(field, s=(2 * ny, 2 * nx))
 
 
-def spectrum_to_map(window: MeasurementWindow, spectrum: np.ndarray, n_samples: int,
-                    offset: float = 0.0) -> CorrelationMap:
+def spectrum_to_map(
+    window: MeasurementWindow, spectrum: np.ndarray, n_samples: int, offset: float = 0.0
+) -> CorrelationMap:
     """The centred map of an accumulated cross spectrum ``conj(A) B`` (sum over ``n_samples``
     pairs), divided by the overlap count and ``n_samples``, less ``offset`` (the mean product of
     the window means, for connected maps); lags with too little overlap are 0."""
@@ -146,8 +163,13 @@ def spectrum_to_map(window: MeasurementWindow, spectrum: np.ndarray, n_samples: 
     return CorrelationMap(values=values, x=x, y=y, n_samples=int(n_samples))
 
 
-def window_correlation(window: MeasurementWindow, early: np.ndarray, late: np.ndarray | None = None,
-                       *, connected: bool = True) -> CorrelationMap:
+def window_correlation(
+    window: MeasurementWindow,
+    early: np.ndarray,
+    late: np.ndarray | None = None,
+    *,
+    connected: bool = True,
+) -> CorrelationMap:
     """``<a(r') b(r' + r)>`` over the window's cell pairs (``b = a`` when ``late`` is None), of
     fields ``(ny, nx)`` or stacks ``(n, ny, nx)`` (averaged); ``connected`` subtracts each
     field's window mean first."""
@@ -158,8 +180,9 @@ def window_correlation(window: MeasurementWindow, early: np.ndarray, late: np.nd
     if connected:
         a = a - a.mean(axis=(1, 2), keepdims=True)
         b = b - b.mean(axis=(1, 2), keepdims=True)
-    spectrum = sum(np.conj(padded_spectrum(window, fa)) * padded_spectrum(window, fb)
-                   for fa, fb in zip(a, b))
+    spectrum = sum(
+        np.conj(padded_spectrum(window, fa)) * padded_spectrum(window, fb) for fa, fb in zip(a, b)
+    )
     return spectrum_to_map(window, spectrum, a.shape[0])
 
 
@@ -172,5 +195,11 @@ def high_pass(window: MeasurementWindow, field: np.ndarray, scale: float) -> np.
     return field - gaussian_filter(field, sigma=(scale / dy, scale / dx), mode="reflect")
 
 
-__all__ = ["MIN_OVERLAP_FRACTION", "MeasurementWindow", "high_pass", "padded_spectrum",
-           "spectrum_to_map", "window_correlation"]
+__all__ = [
+    "MIN_OVERLAP_FRACTION",
+    "MeasurementWindow",
+    "high_pass",
+    "padded_spectrum",
+    "spectrum_to_map",
+    "window_correlation",
+]

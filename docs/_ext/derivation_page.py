@@ -5,6 +5,7 @@ step's title with the paper's equation labels, each derived expression in LaTeX,
 check with its verdict. A failed check fails the build (a documentation that shows a failing
 derivation as if it held would be wrong).
 """
+
 from __future__ import annotations
 
 from pathlib import Path

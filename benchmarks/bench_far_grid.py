@@ -88,7 +88,8 @@ def main(argv=None) -> int:
                 max_errors.append(np.abs(got - expected).max() / np.abs(expected).max())
             flush_s = seconds(lambda: grid.stress(sources, coefficients))
             print(
-                f"{n:4d}  {spacing:9.1f}  {str(compensate):11s}  {grid.shape[0]:4d}x{grid.shape[1]:<4d}"
+                f"{n:4d}  {spacing:9.1f}  {str(compensate):11s}"
+                f"  {grid.shape[0]:4d}x{grid.shape[1]:<4d}"
                 f"  {np.mean(ring_errors):12.4f}  {np.max(max_errors):7.4f}  {flush_s * 1e3:8.2f}"
                 f"  {solve_s * 1e3:8.2f}",
                 flush=True,

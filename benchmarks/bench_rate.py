@@ -54,7 +54,8 @@ def main(argv=None):
     peak = reference.max()
     print(
         f"n = {arguments.n}, {arguments.seeds} seeds, to {arguments.strain_max} eps_y; "
-        f"quasistatic: peak {peak:.3f}, {substeps:.0f} sub-steps, {time.perf_counter() - start:.1f} s"
+        f"quasistatic: peak {peak:.3f}, {substeps:.0f} sub-steps, "
+        f"{time.perf_counter() - start:.1f} s"
     )
     print(
         f"{'rate*tau_pl':>12} {'peak':>7} {'substeps':>9} {'time s':>7} {'vs r/2 max':>11} "

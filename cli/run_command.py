@@ -122,7 +122,8 @@ def parameters_from_arguments(arguments: argparse.Namespace):
 
 
 def run_command(arguments: argparse.Namespace) -> int:
-    """Run the simulation with a tqdm bar showing strain (in units of the nominal eps_y) and events."""
+    """Run the simulation with a tqdm bar showing strain (in units of the nominal eps_y) and
+    events."""
     from mcepm.runs import StrainProgress
     from mcepm.sim.runner import run_simulation
 

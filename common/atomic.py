@@ -36,8 +36,8 @@ def atomic_output_path(path: str | os.PathLike) -> Iterator[Path]:
 
     The temporary file lives in the destination folder (so the final ``os.replace`` is atomic on the
     same file system) and keeps the destination's suffix (so writers that infer the format from the
-    name, e.g. matplotlib, still work). On an exception the temporary file is removed and ``path`` is
-    left untouched. The parent folder is created if missing.
+    name, e.g. matplotlib, still work). On an exception the temporary file is removed and ``path``
+    is left untouched. The parent folder is created if missing.
     """
     destination = Path(path)
     destination.parent.mkdir(parents=True, exist_ok=True)

@@ -235,7 +235,8 @@ def fig2_selection_parameters(preset: str) -> RunParameters:
 
 
 def fig2_probe_parameters(preset: str, elements: tuple[int, ...]) -> RunParameters:
-    """The same run recording the stress of ``elements`` (identical dynamics: probes only record)."""
+    """The same run recording the stress of ``elements`` (identical dynamics: probes only
+    record)."""
     return fig2_selection_parameters(preset).replace(
         output__probe_elements=tuple(int(e) for e in elements)
     )
@@ -344,7 +345,8 @@ def ensure_runs(
 def load_runs(
     parameters: list[RunParameters], cache: str | os.PathLike | None = None, *, workers: int = 2
 ) -> list[RunFile]:
-    """:class:`RunFile` of each of ``parameters`` (simulated if missing, see :func:`ensure_runs`)."""
+    """:class:`RunFile` of each of ``parameters`` (simulated if missing, see
+    :func:`ensure_runs`)."""
     return [read_run(path) for path in ensure_runs(parameters, cache, workers=workers)]
 
 

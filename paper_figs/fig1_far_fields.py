@@ -1,4 +1,4 @@
-"""Paper Fig. 1: far-field redistribution of (a) sigma, (b) p, (c) f_y around a shear transformation.
+"""Paper Fig. 1: far-field changes of (a) sigma, (b) p, (c) f_y around a shear transformation.
 
 Theory only (``mcepm.theory``): ``mu/K = 1/2``, ``phi = 65 deg``, unit transformation at the origin
 (extension along x). Red = increase, blue = decrease, as in the paper; panel (c) marks theta_max.

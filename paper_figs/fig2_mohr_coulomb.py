@@ -1,4 +1,4 @@
-"""Paper Fig. 2: the Mohr-Coulomb envelope in the (p, tau_m) plane with one element's stress history.
+"""Paper Fig. 2: the Mohr-Coulomb envelope in the (p, tau_m) plane, one element's stress history.
 
 Envelope lines ``tau_m = p sin(phi) + c cos(phi)`` for a few cohesions ``c`` (the cohesion of an
 element is redrawn, exponentially with mean ``c_bar``, after each of its events), and our tension
@@ -169,7 +169,8 @@ def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> 
 
 
 def main(argv: list[str] | None = None) -> list[Path]:
-    """Command line: make ``fig2_mohr_coulomb.{pdf,png}`` in ``--out``; returns the written paths."""
+    """Command line: make ``fig2_mohr_coulomb.{pdf,png}`` in ``--out``; returns the written
+    paths."""
     return data.script_main(produce, __doc__.splitlines()[0], argv)
 
 

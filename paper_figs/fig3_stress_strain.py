@@ -10,7 +10,8 @@ samples shown (the paper's definition), not the nominal local estimate used to s
 strain, so the active sites "at" a strain are those of the avalanches in a narrow window; tension
 events included); each map is the full periodic box ``L x L``, x the extension axis.
 
-Run ``python -m mcepm.paper_figs.fig3_stress_strain --out DIR [--preset quick|paper] [--cache DIR]``.
+Run
+``python -m mcepm.paper_figs.fig3_stress_strain --out DIR [--preset quick|paper] [--cache DIR]``.
 """
 
 from __future__ import annotations
@@ -204,7 +205,8 @@ def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> 
 
 
 def main(argv: list[str] | None = None) -> list[Path]:
-    """Command line: make ``fig3_stress_strain.{pdf,png}`` in ``--out``; returns the written paths."""
+    """Command line: make ``fig3_stress_strain.{pdf,png}`` in ``--out``; returns the written
+    paths."""
     return data.script_main(produce, __doc__.splitlines()[0], argv)
 
 

@@ -1,4 +1,4 @@
-"""Paper Fig. 4: the density correlation S(r) at eps/eps_y = 1.4, 2.5, 3.7 (p = 8 c_bar, phi = 65 deg)
+"""Paper Fig. 4: density correlation S(r) at eps/eps_y = 1.4, 2.5, 3.7 (p = 8 c_bar, phi = 65 deg)
 with the theory's theta_sh (solid) and theta_max (dash-dotted) lines.
 
 Each panel is the realisation average (:func:`mcepm.validation.observables.average_structure_map`)
@@ -15,7 +15,8 @@ In a periodic box at ``beta = 0`` a system-spanning band can only run along a la
 ``atan(k/m)`` of the box (45, 56.3, 59.0, 63.4 deg, ...), so the band angle of these maps is
 quantised; Fig. 5 measures ``theta_sh`` averaged over loading angles.
 
-Run ``python -m mcepm.paper_figs.fig4_structure_maps --out DIR [--preset quick|paper] [--cache DIR]``.
+Run
+``python -m mcepm.paper_figs.fig4_structure_maps --out DIR [--preset quick|paper] [--cache DIR]``.
 """
 
 from __future__ import annotations
@@ -237,7 +238,8 @@ def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> 
 
 
 def main(argv: list[str] | None = None) -> list[Path]:
-    """Command line: make ``fig4_structure_maps.{pdf,png}`` in ``--out``; returns the written paths."""
+    """Command line: make ``fig4_structure_maps.{pdf,png}`` in ``--out``; returns the written
+    paths."""
     return data.script_main(produce, __doc__.splitlines()[0], argv)
 
 

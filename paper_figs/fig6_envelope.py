@@ -1,4 +1,4 @@
-"""Paper Fig. 6: (a) stress-strain curves at p = 4, 8, 12, 16 c_bar (phi = 65 deg) with symbols at the
+"""Paper Fig. 6: (a) stress-strain curves at p = 4, 8, 12, 16 c_bar (phi = 65 deg), symbols at the
 points used for the residual strength; (b) residual strength sigma_r vs p with the macroscopic
 Mohr-Coulomb fit (slope sin phi_r) and the local envelope (slope sin phi).
 
@@ -36,7 +36,8 @@ RESIDUAL_MARKS = 6  # symbols per curve inside the residual window
 
 
 def reduce_runs(groups: dict) -> dict:
-    """Per pressure: mean curve, peaks, residual strengths; the envelope fits of residuals and peaks."""
+    """Per pressure: mean curve, peaks, residual strengths; the envelope fits of residuals and
+    peaks."""
     first = next(iter(groups.values()))[0]
     mu, scale = first.parameters.material.mu, first.parameters.material.cohesion_mean
     per_pressure = []

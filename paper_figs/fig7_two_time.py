@@ -337,7 +337,8 @@ def draw(reduced: dict):
 
 
 def numbers(reduced: dict) -> dict:
-    """The suite's theta_max rows of the case (degrees, loading frame) and the shown profiles' fits."""
+    """The suite's theta_max rows of the case (degrees, loading frame) and the shown profiles'
+    fits."""
     rows = reduced["rows"]
     counts = [c for c in reduced["counts"] if c is not None]
     out = {

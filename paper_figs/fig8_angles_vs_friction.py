@@ -392,8 +392,8 @@ def _draw_cosines(axis, points, consistency) -> None:
 
 
 def draw(reduced: dict):
-    """(a) versus phi at d = 0, (b) versus d at phi = 65, (c) theta_sh against 1/n, (d) cos 2theta_sh
-    against cos 2theta_max."""
+    """(a) versus phi at d = 0, (b) versus d at phi = 65, (c) theta_sh against
+    1/n, (d) cos 2theta_sh against cos 2theta_max."""
     points = reduced["points"]
     others = reduced.get("others", {})
     with styled():

@@ -3,7 +3,8 @@
 ``python -m mcepm.paper_figs.make --preset quick|paper --out DIR [--cache DIR] [--only fig3 ...]
 [--workers 2]`` first simulates every missing run the selected figures need (all of them together,
 on ``--workers`` Dask worker processes via :func:`mcepm.sweep.run_sweep`, content-hashed cache,
-see :mod:`mcepm.paper_figs.data`), then runs each figure script and writes ``DIR/summary.json`` atomically::
+see :mod:`mcepm.paper_figs.data`), then runs each figure script and writes ``DIR/summary.json``
+atomically::
 
     {"provenance": {...}, "preset": ..., "paper": {the paper's values},
      "key_numbers": {flat: sigma_y, eps_y, peak strain, residual, phi_r, c_r, theta_MC, ...},
@@ -37,7 +38,8 @@ from mcepm.paper_figs import (
 )
 from mcepm.theory import theta_max, theta_sh
 
-#: Figure key -> module with ``produce(out_dir, *, preset, cache, workers) -> {"files", "numbers"}``.
+#: Figure key -> module with
+#: ``produce(out_dir, *, preset, cache, workers) -> {"files", "numbers"}``.
 FIGURES = {
     "fig1": fig1_far_fields,
     "fig2": fig2_mohr_coulomb,

@@ -96,7 +96,8 @@ def loading_frame_map(
 
     The loading frame's x axis (extension) points ``beta_deg`` from the box x axis, so the
     loading-frame point ``(u, v)`` is the box point ``(u cos b - v sin b, u sin b + v cos b)``.
-    Points outside the map are NaN. Returns ``(u, image)`` with ``image[iv, iu]`` at ``(u[iu], u[iv])``.
+    Points outside the map are NaN. Returns ``(u, image)`` with ``image[iv, iu]`` at
+    ``(u[iu], u[iv])``.
     """
     from scipy.ndimage import map_coordinates
 

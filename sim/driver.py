@@ -1,11 +1,12 @@
 """The run loop shared by both protocols: avalanches, loading, snapshots, checkpoints.
 
-``quasistatic``: with no plastic element, load exactly to the next yield (:func:`strain_to_next_yield`)
-and trigger that element; relax the avalanche by synchronous sub-steps at fixed strain until no
-element is plastic. ``overdamped``: the same, except that while elements are plastic the strain keeps
-growing at ``strain_rate`` (per ``tau_pl``) during every sub-step; with no plastic element the run
-jumps to the next yield (time advances by the elastic loading time). Snapshots are taken exactly at
-the requested strains when they fall in an elastic jump, else after the sub-step that crosses them.
+``quasistatic``: with no plastic element, load exactly to the next yield
+(:func:`strain_to_next_yield`) and trigger that element; relax the avalanche by synchronous
+sub-steps at fixed strain until no element is plastic. ``overdamped``: the same, except that while
+elements are plastic the strain keeps growing at ``strain_rate`` (per ``tau_pl``) during every
+sub-step; with no plastic element the run jumps to the next yield (time advances by the elastic
+loading time). Snapshots are taken exactly at the requested strains when they fall in an elastic
+jump, else after the sub-step that crosses them.
 """
 
 from __future__ import annotations
@@ -111,8 +112,8 @@ def _loop(model, work, rng, recorder, pending, checkpoint, progress, progress_ev
                 recorder.record_snapshot(work.freeze())
             if recorder.substeps_in_current_avalanche(work) > dynamics.max_substeps_per_avalanche:
                 raise RuntimeError(
-                    f"avalanche started at strain {recorder.avalanches[-1][1]:.6g} did not end after "
-                    f"{dynamics.max_substeps_per_avalanche} sub-steps "
+                    f"avalanche started at strain {recorder.avalanches[-1][1]:.6g} did not end "
+                    f"after {dynamics.max_substeps_per_avalanche} sub-steps "
                     f"({int(work.active.sum())} elements still plastic)"
                 )
             if overdamped and work.strain >= strain_max:

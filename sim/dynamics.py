@@ -3,16 +3,17 @@
 same arithmetic; the pure ones copy the state first). The per-element loops are in
 :mod:`mcepm.sim.kernels`.
 
-**Plastic event** (paper, "Simulation Details"; rules where the paper is silent are ours). An element
-with ``f_y >= 0`` turns plastic: it records ``tau_yield = tau_m`` and its target
+**Plastic event** (paper, "Simulation Details"; rules where the paper is silent are ours). An
+element with ``f_y >= 0`` turns plastic: it records ``tau_yield = tau_m`` and its target
 ``tau_final = (1 - delta) tau_yield``. While plastic, its plastic strain grows along its *current*
-deviatoric stress direction ``N = [[cos 2w, sin 2w], [sin 2w, -cos 2w]]`` (``tan 2w = sigma_xy/sigma``)
-at the rate ``d eps_p / dt = (tau_m - tau_final) / (2 mu tau_pl)`` (explicit Euler, synchronous
-sub-step ``dt``; ``tau_pl = 1``). The plastic strain is isochoric, so the stress path is
-perpendicular to the p axis up to the element's own geometry: a triangle's self-response to a
-deviatoric eigenstrain is not purely deviatoric (``|dp|/|dtau_m|`` is 0.07 on average, at most 0.3,
-on an n = 24 mesh), unlike the continuum's circular inclusion. With dilatancy ``d`` the increment also carries ``eps_v = 2 d |d eps_p|`` (eigenstrain
-``(eps_v/2) I``). The exponential relaxation never reaches its target exactly, so an event ends when
+deviatoric stress direction ``N = [[cos 2w, sin 2w], [sin 2w, -cos 2w]]``
+(``tan 2w = sigma_xy/sigma``) at the rate ``d eps_p / dt = (tau_m - tau_final) / (2 mu tau_pl)``
+(explicit Euler, synchronous sub-step ``dt``; ``tau_pl = 1``). The plastic strain is isochoric, so
+the stress path is perpendicular to the p axis up to the element's own geometry: a triangle's
+self-response to a deviatoric eigenstrain is not purely deviatoric (``|dp|/|dtau_m|`` is 0.07 on
+average, at most 0.3, on an n = 24 mesh), unlike the continuum's circular inclusion. With dilatancy
+``d`` the increment also carries ``eps_v = 2 d |d eps_p|`` (eigenstrain ``(eps_v/2) I``). The
+exponential relaxation never reaches its target exactly, so an event ends when
 ``tau_m <= tau_final + relaxation_tolerance (tau_yield - tau_final)``; the element is then elastic
 and draws a new cohesion (and may yield again at once if that cohesion is too small).
 
@@ -65,8 +66,9 @@ def _friction(model: Model) -> tuple[float, float]:
 def strain_to_next_yield(model: Model, state: ModelState | WorkingState) -> tuple[float, int]:
     """Smallest strain increment ``x >= 0`` that brings an elastic element to ``f_y = 0``, and that
     element. Biaxial sample: :func:`mcepm.sim.next_yield.strain_to_next_yield_general` (the
-    pressure changes along the path). Periodic cell: the stable root ``x = -C / (B + sqrt(B^2 - A C))`` of ``A x^2 + 2 B x + C = 0``
-    with ``A = |d tau/d eps|^2``, ``B = tau . d tau/d eps``, ``C = tau_m^2 - S^2 (< 0 below yield)``.
+    pressure changes along the path). Periodic cell: the stable root
+    ``x = -C / (B + sqrt(B^2 - A C))`` of ``A x^2 + 2 B x + C = 0`` with ``A = |d tau/d eps|^2``,
+    ``B = tau . d tau/d eps``, ``C = tau_m^2 - S^2 (< 0 below yield)``.
     """
     if model.biaxial:  # the loading raises the pressure: the strength moves too
         return strain_to_next_yield_general(
@@ -106,7 +108,8 @@ def activate_in_place(
 
 
 def plastic_increment(model: Model, state: ModelState | WorkingState, elements: np.ndarray):
-    """Voigt eigenstrain increments ``(3, k)`` and ``d eps_p (k,)`` of one sub-step of ``elements``."""
+    """Voigt eigenstrain increments ``(3, k)`` and ``d eps_p (k,)`` of one sub-step of
+    ``elements``."""
     parameters = model.parameters
     return kernels.plastic_increment(
         state.stress,

@@ -12,7 +12,8 @@ import numpy as np
 
 def sum_columns(slab, slots, coefficients, out):
     """float32 ``out (m,) = sum_i sum_mode coefficients[mode, i] slab[slots[i], mode]``, summed in
-    the order ``(i, mode)``; slab ``(s, n_modes, m)``, slots ``(k,)``, coefficients ``(n_modes, k)``."""
+    the order ``(i, mode)``; slab ``(s, n_modes, m)``, slots ``(k,)``, coefficients
+    ``(n_modes, k)``."""
     out[:] = 0.0
     scratch = np.empty_like(out)
     for index, slot in enumerate(slots):
@@ -42,7 +43,8 @@ def yield_candidates(stress, cohesion, active, sin_phi, cos_phi):
 
 
 def shift_stress(stress, change, cohesion, active, sin_phi, cos_phi):
-    """``stress += change`` in place (float32 to float64 is exact), then :func:`yield_candidates`."""
+    """``stress += change`` in place (float32 to float64 is exact), then
+    :func:`yield_candidates`."""
     stress += change
     return yield_candidates(stress, cohesion, active, sin_phi, cos_phi)
 

@@ -25,15 +25,16 @@ from mcepm.sim.parameters import MaterialParameters
 
 
 def stress_invariants(stress):
-    """``(p, sigma, sigma_xy, tau_m)`` of component-major Voigt stresses ``(3, n)`` -> each ``(n,)``."""
+    """``(p, sigma, sigma_xy, tau_m)`` of component-major Voigt stresses ``(3, n)`` -> each
+    ``(n,)``."""
     s_xx, s_yy, s_xy = stress
     sigma = 0.5 * (s_xx - s_yy)
     return -0.5 * (s_xx + s_yy), sigma, s_xy, np.sqrt(sigma * sigma + s_xy * s_xy)
 
 
 def strength(pressure, cohesion, material: MaterialParameters):
-    """Mohr-Coulomb strength with the tension rule: ``p sin(phi) + c cos(phi)``, friction dropped for
-    ``p < 0``. Arrays broadcast; returns the same shape."""
+    """Mohr-Coulomb strength with the tension rule: ``p sin(phi) + c cos(phi)``, friction dropped
+    for ``p < 0``. Arrays broadcast; returns the same shape."""
     friction = np.sin(material.phi) * np.maximum(pressure, 0.0)
     return friction + np.cos(material.phi) * cohesion
 
@@ -50,8 +51,8 @@ def draw_cohesion(rng: np.random.Generator, size, material: MaterialParameters):
 
 
 def draw_stress_drop(rng: np.random.Generator, size, material: MaterialParameters):
-    """Relative stress drops ``delta``, shape ``size``: uniform in ``stress_drop +- spread`` (no draw,
-    and no consumption of random numbers, when the spread is 0)."""
+    """Relative stress drops ``delta``, shape ``size``: uniform in ``stress_drop +- spread`` (no
+    draw, and no consumption of random numbers, when the spread is 0)."""
     if material.stress_drop_spread == 0.0:
         return np.full(size, material.stress_drop)
     return rng.uniform(

@@ -115,10 +115,10 @@ def element_count(parameters) -> int:
 
 
 def near_field_bytes(parameters) -> float:
-    """Estimated bytes of the ``near_field`` (and ``continuum_far_field``) backend's stored near fields
-    (:mod:`mcepm.sim.near_field`): per element the ``2 pi R^2`` elements within ``R = near_radius
-    h`` (two triangles per ``h^2``; 10 % margin; at most all of them), each ``3 n_modes`` float32
-    values and one int32 index; 0 for the exact model."""
+    """Estimated bytes of the ``near_field`` (and ``continuum_far_field``) backend's stored near
+    fields (:mod:`mcepm.sim.near_field`): per element the ``2 pi R^2`` elements within
+    ``R = near_radius h`` (two triangles per ``h^2``; 10 % margin; at most all of them), each
+    ``3 n_modes`` float32 values and one int32 index; 0 for the exact model."""
     dynamics = parameters.dynamics
     if dynamics.response_backend not in ("near_field", "continuum_far_field"):
         return 0.0

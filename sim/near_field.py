@@ -245,7 +245,8 @@ class NearFieldResponse:
 
     def _compute_near_only(self, group: list[int]) -> None:
         """The near fields of ``group`` by one block solve, forming only their near elements'
-        stresses (the same bits as the full columns' entries: ``StressResponse.compute_near_columns``)."""
+        stresses (the same bits as the full columns' entries:
+        ``StressResponse.compute_near_columns``)."""
         pairs = [slice(self.offsets[e], self.offsets[e + 1]) for e in group]
         outs = [
             np.empty((p.stop - p.start, self.values.shape[1], 3), dtype=np.float32) for p in pairs

@@ -89,7 +89,8 @@ def run_attributes(model: Model, status: str) -> dict:
 def mesh_arrays(model: Model) -> dict:
     """The ``/mesh`` group of a run file of ``model``: arrays (nodes ``(n_nodes, 2)``, triangles
     ``(n_el, 3)``, shifts ``(n_el, 3, 2)``, centroids ``(n_el, 2)``, areas ``(n_el,)``, the biaxial
-    sample's ``boundary_<side>`` node ids) and scalars (lx, ly, geometry, the mesh quality report)."""
+    sample's ``boundary_<side>`` node ids) and scalars (lx, ly, geometry, the mesh quality
+    report)."""
     mesh = model.mesh
     arrays = {
         "nodes": mesh.nodes,

@@ -4,8 +4,9 @@ Units: shear modulus ``mu = 1``, mean cohesion ``cohesion_mean = 1`` and box sid
 set; time in units of the plastic relaxation time ``tau_pl``. Stress sign convention of the package:
 pressure positive in compression. Angles are degrees in these user-facing records (``*_deg``) and
 radians inside the model. Every invalid value raises ``ValueError`` naming the parameter and its
-allowed range. :func:`load_toml` reads a file with one table per concern (``[mesh]``, ``[material]``,
-``[loading]``, ``[dynamics]``, ``[preparation]``, ``[output]``) plus a top-level ``seed``.
+allowed range. :func:`load_toml` reads a file with one table per concern (``[mesh]``,
+``[material]``, ``[loading]``, ``[dynamics]``, ``[preparation]``, ``[output]``) plus a top-level
+``seed``.
 """
 
 from __future__ import annotations
@@ -18,7 +19,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 PROTOCOLS = ("quasistatic", "overdamped")
-#: Stress-response backends (:class:`DynamicsParameters`): the exact model and the named approximation.
+#: Stress-response backends (:class:`DynamicsParameters`): the exact model and the two named
+#: approximations.
 RESPONSE_BACKENDS = ("exact", "near_field", "continuum_far_field")
 GEOMETRIES = ("periodic", "biaxial")
 PLATENS = ("frictionless", "rough")
@@ -58,8 +60,8 @@ class MeshParameters:
     """The sample and its irregular P1 mesh.
 
     ``geometry = "periodic"`` (default, the paper's): an ``lx x ly`` periodic cell with about
-    ``2 n^2`` triangles (``h = sqrt(lx ly)/n``). ``geometry = "biaxial"``: the plane-strain sample of
-    a biaxial test (:mod:`mcepm.sim.boundary`), ``W = lx`` wide and ``H = aspect W`` tall
+    ``2 n^2`` triangles (``h = sqrt(lx ly)/n``). ``geometry = "biaxial"``: the plane-strain sample
+    of a biaxial test (:mod:`mcepm.sim.boundary`), ``W = lx`` wide and ``H = aspect W`` tall
     (``aspect`` default :data:`DEFAULT_ASPECT`), ``n`` cells across ``W`` (``h = W / n``); ``ly`` is
     the periodic cell's and must keep its default there, and ``aspect`` is the biaxial sample's.
     """
@@ -167,9 +169,9 @@ class LoadingParameters:
     is refused, since the model's tension rule is a cut-off for local tension inside a confined
     sample, not a material law for a sample under tension) is set by the imposed volumetric strain
     ``-pressure/(2K) I``; the area stays constant afterwards. ``beta_deg`` rotates the loading axes
-    relative to the box (0 = the paper: x extends, y is the most compressive axis). ``strain_max`` is
-    the final shear strain ``eps`` (absolute; ``eps_y = sigma_y/(2 mu)`` is about 4 with the default
-    units, see :func:`nominal_yield_strain`).
+    relative to the box (0 = the paper: x extends, y is the most compressive axis). ``strain_max``
+    is the final shear strain ``eps`` (absolute; ``eps_y = sigma_y/(2 mu)`` is about 4 with the
+    default units, see :func:`nominal_yield_strain`).
     """
 
     pressure: float = 8.0
@@ -201,19 +203,21 @@ class DynamicsParameters:
     """Time integration and the numerical accelerators of the model.
 
     ``protocol``: ``"quasistatic"`` (load exactly to the next yield, relax avalanches at fixed
-    strain) or ``"overdamped"`` (strain grows at ``strain_rate`` per ``tau_pl`` while elements relax).
+    strain) or ``"overdamped"`` (strain grows at ``strain_rate`` per ``tau_pl`` while
+    elements relax).
     ``dt`` is the synchronous sub-step in units of ``tau_pl`` (at most 1: the explicit relaxation
     of an element shrinks its stress gap by the factor ``1 - k dt``, ``k`` ~ 0.5-0.75 its
-    self-response in units of ``2 mu``). Measured (quick preset, 3 seeds): dt = 0.25, 0.5 and 1.0 give
-    peaks 6.44, 6.45, 6.44 and residual stresses 6.01, 6.00, 6.03 (mean curve difference 0.6%), so the
-    quasi-static results do not depend on it; dt = 1 needs 2.3x fewer sub-steps than 0.5.
-    ``strain_rate`` (overdamped only): rates 4e-4, 2e-4, 1e-4, 5e-5 per tau_pl give mean curves within
-    0.6-0.9% (of the peak) of the quasi-static curve and of each other (n = 24, 2 seeds,
+    self-response in units of ``2 mu``). Measured (quick preset, 3 seeds): dt = 0.25, 0.5 and 1.0
+    give peaks 6.44, 6.45, 6.44 and residual stresses 6.01, 6.00, 6.03 (mean curve difference 0.6%),
+    so the quasi-static results do not depend on it; dt = 1 needs 2.3x fewer sub-steps than 0.5.
+    ``strain_rate`` (overdamped only): rates 4e-4, 2e-4, 1e-4, 5e-5 per tau_pl give mean curves
+    within 0.6-0.9% (of the peak) of the quasi-static curve and of each other (n = 24, 2 seeds,
     ``benchmarks/bench_rate.py``); point-wise differences of 3-4% come from the timing of single
-    stress drops and do not shrink with the rate. An event ends when ``tau_m <= tau_final + relaxation_tolerance (tau_yield -
-    tau_final)``. ``resolve_interval`` sub-steps between exact re-solves of the whole stress field;
-    increments of at most ``incremental_max_active`` elements use cached response columns (memory
-    bounded by ``cache_megabytes``: unset = sized from the memory available when the run starts,
+    stress drops and do not shrink with the rate. An event ends when
+    ``tau_m <= tau_final + relaxation_tolerance (tau_yield - tau_final)``. ``resolve_interval``
+    sub-steps between exact re-solves of the whole stress field; increments of at most
+    ``incremental_max_active`` elements use cached response columns (memory bounded by
+    ``cache_megabytes``: unset = sized from the memory available when the run starts,
     :mod:`mcepm.sim.memory`); ``max_substeps_per_avalanche`` guards against runaway avalanches.
     ``prefetch_columns``: compute the response columns of the neighbours of newly plastic elements
     in a background thread while the run goes on (:mod:`mcepm.sim.prefetch`; unset = off: on the
@@ -305,10 +309,10 @@ class DynamicsParameters:
 
 @dataclass(frozen=True)
 class PreparationParameters:
-    """Random initial stresses around ``-p I``: random eigenstrains with component standard deviation
-    ``stress_spread / (2 mu)`` (``stress_spread`` in units of ``cohesion_mean``), elastically
-    equilibrated; elements that would start at or above yield have their eigenstrain halved until
-    none does (no plastic event during preparation)."""
+    """Random initial stresses around ``-p I``: random eigenstrains with component standard
+    deviation ``stress_spread / (2 mu)`` (``stress_spread`` in units of ``cohesion_mean``),
+    elastically equilibrated; elements that would start at or above yield have their eigenstrain
+    halved until none does (no plastic event during preparation)."""
 
     stress_spread: float = 1.0
 
@@ -417,7 +421,8 @@ class RunParameters:
         return cls(**sections, seed=data.get("seed", 0))
 
     def replace(self, **changes) -> "RunParameters":
-        """Copy with ``section__key=value`` or ``seed=...`` changes, e.g. ``material__phi_deg=30``."""
+        """Copy with ``section__key=value`` or ``seed=...`` changes, e.g.
+        ``material__phi_deg=30``."""
         sections = {name: getattr(self, name) for name in _SECTIONS}
         seed = changes.pop("seed", self.seed)
         for key, value in changes.items():

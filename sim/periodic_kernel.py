@@ -31,8 +31,8 @@ The periodic field is split as
 
 exactly, up to the images' share of ``D`` (``O(s^2 / L^4)``), with ``x*`` the nearest-image
 separation and ``w`` a smooth window (1 for ``|x*| <= L/4`` along both axes, 0 at the cell's edge,
-:func:`window`): the point field of the infinite plane, evaluated exactly, plus a correction ``B`` for
-the periodic images and the cell mean that is smooth on the cell's scale (near the source the
+:func:`window`): the point field of the infinite plane, evaluated exactly, plus a correction ``B``
+for the periodic images and the cell mean that is smooth on the cell's scale (near the source the
 singular parts cancel, at the cell's edge the window has removed the nearest-image switch), so a
 coarse table interpolated bilinearly suffices, plus the smoothing's own bias ``D`` where the window
 is below 1 (analytic). ``G_per,s`` is one inverse FFT of the smoothed lattice sum ``(1/(lx ly))

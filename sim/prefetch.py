@@ -2,8 +2,8 @@
 
 A column miss costs the run loop one back-substitution
 (:meth:`~mcepm.sim.response.StressResponse.compute_column`), ~40 % of a run's time at n = 80 to
-2 eps_y while the cache fills (py-spy profile, session 5). Plastic activity spreads from an element to
-its neighbours (the Eshelby kick is strongest next to it), so when events start,
+2 eps_y while the cache fills (py-spy profile, session 5). Plastic activity spreads from an element
+to its neighbours (the Eshelby kick is strongest next to it), so when events start,
 :class:`ColumnPrefetcher` queues the neighbours (elements sharing a node) that have no column yet
 and computes them on a second core with its own factorisation of the same matrix, while the loop
 goes on. The back-substitution (cholespy) and the column kernel (numba, ``nogil``) release the GIL.
@@ -22,8 +22,8 @@ own column solves drop from 1 746 / 6 452 / 9 870 to about 220 / 1 529 / 2 848 a
 but the speed ratio (off / on) is 0.95 / 0.95 / 0.77, i.e. the runs take 5-30 % longer (not
 isolated; the likely cause is the prefetch thread's back-substitutions, about as many again,
 streaming the factor through the memory bandwidth and cache the loop's column sums need). It is
-therefore off unless asked for (``dynamics.prefetch_columns = true``), for machines where a run has idle
-cores and memory bandwidth to spare; it never changes a result.
+therefore off unless asked for (``dynamics.prefetch_columns = true``), for machines where a run has
+idle cores and memory bandwidth to spare; it never changes a result.
 """
 
 from __future__ import annotations
@@ -93,7 +93,8 @@ class ColumnPrefetcher:
             self._thread = None
 
     def anticipate(self, elements: np.ndarray) -> None:
-        """Queue the neighbours of ``elements`` ``(k,)`` that have no column and were never queued."""
+        """Queue the neighbours of ``elements`` ``(k,)`` that have no column and were never
+        queued."""
         if self._thread is None or elements.size == 0:
             return
         store = self._response.store

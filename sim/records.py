@@ -1,7 +1,8 @@
 """In-memory records of a run: stress-strain curve, event log, avalanches, snapshots.
 
 All records grow by appending; :meth:`RunRecorder.to_arrays` gives plain numpy arrays (what the HDF5
-writer stores) and :meth:`RunRecorder.from_arrays` rebuilds a recorder from them (checkpoint/resume).
+writer stores) and :meth:`RunRecorder.from_arrays` rebuilds a recorder from them
+(checkpoint/resume).
 
 * stress-strain, one row per recorded instant (after every sub-step and at every avalanche trigger):
   ``substep, strain, time, sigma, p, sigma_xy, n_active`` (macroscopic, loading frame).

@@ -73,7 +73,8 @@ class StressResponse:
         self.column_uses = 0  # columns read by sparse(): hit rate = 1 - column_solves / column_uses
         self._gradients = shape_function_gradients(problem.mesh)  # (n_el, 3 vertices, 2)
         self._mode_stress = problem.moduli.hooke(self.modes.T)  # (3, n_modes): C : mode
-        # (C (x) I) B: fluctuation dofs -> component-major Voigt element stresses, one sparse product.
+        # (C (x) I) B: fluctuation dofs -> component-major Voigt element stresses, one sparse
+        # product.
         voigt = problem.moduli.voigt_matrix()
         self._stress_matrix = (
             sp_sparse.kron(sp_sparse.csr_matrix(voigt), sp_sparse.identity(n_el))
@@ -217,7 +218,8 @@ class StressResponse:
         return 0 if self._prefetcher is None else self._prefetcher.computed
 
     def anticipate(self, elements: np.ndarray) -> None:
-        """Elements ``(k,)`` just started events: queue their neighbours' columns (if prefetching)."""
+        """Elements ``(k,)`` just started events: queue their neighbours' columns (if
+        prefetching)."""
         if self._prefetcher is not None:
             self._prefetcher.anticipate(elements)
 

@@ -1,4 +1,5 @@
-"""The index of a sweep folder: ``index.json``, one entry per run (parameters -> file, status, error).
+"""The index of a sweep folder: ``index.json``, one entry per run (parameters -> file, status,
+error).
 
 Layout::
 
@@ -13,9 +14,10 @@ Layout::
 ``provenance.parameters`` holds the JSON description of the sweep that last wrote the index. The
 index is a *view*: the truth is the run files (``run-<key>.h5``, written atomically by
 :func:`mcepm.sim.output.write_run`), and the runner re-derives every status from them when a sweep
-starts. The file is written to a temporary file and renamed (:func:`mcepm.common.atomic_output_path`):
-a reader sees the previous index or the new one, never a half-written one. Entries of runs that the
-current sweep does not contain (another sweep sharing the folder) are kept.
+starts. The file is written to a temporary file and renamed
+(:func:`mcepm.common.atomic_output_path`): a reader sees the previous index or the new one, never a
+half-written one. Entries of runs that the current sweep does not contain (another sweep sharing the
+folder) are kept.
 """
 
 from __future__ import annotations

@@ -23,9 +23,9 @@ Where runs execute: ``client`` (an existing ``distributed.Client``), else ``sche
 (default: a ``LocalCluster`` of ``workers`` single-threaded worker processes, ``workers`` default
 the machine's cores), ``"inline"`` (no Dask: one after the other in this process, for debugging and
 one-worker use) or a scheduler address ``tcp://HOST:PORT``. Workers of a remote cluster must see
-``folder`` at the same path (a shared file system) and have ``mcepm`` installed. A local cluster with
-worker processes starts them by spawning: a script that calls this must guard its entry point with
-``if __name__ == "__main__":``.
+``folder`` at the same path (a shared file system) and have ``mcepm`` installed. A local cluster
+with worker processes starts them by spawning: a script that calls this must guard its entry point
+with ``if __name__ == "__main__":``.
 """
 
 from __future__ import annotations
@@ -137,8 +137,8 @@ class RunOutcome:
 
 @dataclass(frozen=True)
 class SweepResult:
-    """The outcome of :func:`run_sweep`: ``outcomes[i]`` belongs to ``parameter_sets[i]`` (duplicates
-    share one run); ``index`` is the index file; ``seconds`` the sweep's wall time."""
+    """The outcome of :func:`run_sweep`: ``outcomes[i]`` belongs to ``parameter_sets[i]``
+    (duplicates share one run); ``index`` is the index file; ``seconds`` the sweep's wall time."""
 
     folder: Path
     index: Path
@@ -161,7 +161,8 @@ class SweepResult:
         return all(outcome.ok for outcome in self.outcomes)
 
     def counts(self) -> dict[str, int]:
-        """Distinct runs: ``{"total", "done", "cached", "failed"}`` (``cached`` counts within done)."""
+        """Distinct runs: ``{"total", "done", "cached", "failed"}`` (``cached`` counts within
+        done)."""
         distinct = {o.key: o for o in self.outcomes}.values()
         return {
             "total": len(distinct),
@@ -255,7 +256,8 @@ class _Sweep:
         )
 
     def store(self):
-        """Merge this sweep's entries into the index on disk (another sweep may share the folder)."""
+        """Merge this sweep's entries into the index on disk (another sweep may share the
+        folder)."""
         try:
             current = read_index(self.folder)
         except ValueError:

@@ -82,7 +82,8 @@ def _check_name(where: str, name: str) -> str:
 
 
 def _flatten(where: str, table: Any) -> dict[str, Any]:
-    """``{"material": {"phi_deg": 30}}`` or ``{"material.phi_deg": 30}`` -> ``{"material.phi_deg": 30}``."""
+    """``{"material": {"phi_deg": 30}}`` or ``{"material.phi_deg": 30}`` ->
+    ``{"material.phi_deg": 30}``."""
     if not isinstance(table, dict):
         raise SpecError(f"{where} must be a table of 'section.name = value', got {table!r}")
     flat = {}
@@ -122,8 +123,9 @@ class SweepRun:
 class SweepSpec:
     """A validated sweep; :meth:`runs` lists its runs (see the module docstring for the order).
 
-    ``grid``: ``(("section.name", (v1, v2, ...)), ...)``; ``points``: ``(({"section.name": v}), ...)``
-    as tuples of ``(name, value)`` pairs; ``seeds``: distinct integers >= 0 (empty: the base seed).
+    ``grid``: ``(("section.name", (v1, v2, ...)), ...)``; ``points``:
+    ``(({"section.name": v}), ...)`` as tuples of ``(name, value)`` pairs; ``seeds``: distinct
+    integers >= 0 (empty: the base seed).
     ``strain_unit = "eps_y"`` multiplies ``loading.strain_max`` and ``output.snapshot_strains`` of
     every run by its nominal yield strain (:func:`mcepm.sim.parameters.nominal_yield_strain`).
     """
@@ -242,7 +244,8 @@ def _seeds(value) -> tuple:
 
 
 def spec_from_dict(data: dict, folder: str | Path = ".") -> SweepSpec:
-    """A :class:`SweepSpec` from the parsed TOML ``data``; relative paths are relative to ``folder``."""
+    """A :class:`SweepSpec` from the parsed TOML ``data``; relative paths are relative to
+    ``folder``."""
     folder = Path(folder)
     unknown = sorted(set(data) - set(_TOP_LEVEL))
     if unknown:

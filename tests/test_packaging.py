@@ -1,5 +1,5 @@
-"""The distribution is installed as one ``mcepm`` package (its API in ``api/``) assembled from the root
-folders."""
+"""The distribution is installed as one ``mcepm`` package (its API in ``api/``) assembled from the
+root folders."""
 
 from __future__ import annotations
 

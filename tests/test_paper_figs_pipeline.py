@@ -1,4 +1,5 @@
-"""The figure pipeline end to end on the test-size ``tiny`` sample set (n = 10, 1 sample, short runs).
+"""The figure pipeline end to end on the test-size ``tiny`` sample set (n = 10, 1 sample, short
+runs).
 
 Checks that ``make`` produces every PDF/PNG, non-empty and carrying provenance, a complete
 ``summary.json``, and that re-plotting reuses the cache (no new simulation).

@@ -1,4 +1,5 @@
-"""Data reductions and sample definitions of the paper figures, on synthetic records (no simulation)."""
+"""Data reductions and sample definitions of the paper figures, on synthetic records (no
+simulation)."""
 
 from __future__ import annotations
 

@@ -28,7 +28,8 @@ from mcepm.sim.runner import run_simulation
 
 DATA = json.loads((Path(__file__).parent / "data" / "sim_regression.json").read_text())
 RECORDS = np.load(Path(__file__).parent / "data" / DATA["records_file"])
-#: Relative tolerance on the floating-point records when the libraries may differ (module docstring).
+#: Relative tolerance on the floating-point records when the libraries may differ (module
+#: docstring).
 RECORDS_RTOL = 1e-10
 
 CASES = {

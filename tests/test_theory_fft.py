@@ -2,15 +2,17 @@
 
 The q-space fields of a point transformation (derived in :mod:`mcepm.theory.eshelby_fourier`) are
 sampled on an N x N periodic grid of unit spacing and transformed with ``numpy.fft.ifft2``, which
-approximates the continuum inverse transform ``int F e^{iq.r} d^2q/(2pi)^2`` of a source of unit area.
+approximates the continuum inverse transform ``int F e^{iq.r} d^2q/(2pi)^2`` of a source of unit
+area.
 
 Known biases, measured while fixing this test (before the tolerance was set):
 
 * The continuum kernel is cut at the Brillouin-zone edge, where kernels odd in ``q_x`` or ``q_y``
-  (``sin 2theta_q``, ``sin 4theta_q``) jump: this adds a ``(-1)^x`` / ``(-1)^y`` checkerboard (design
-  notes). Both sides are therefore averaged over 2 x 2 blocks of grid points, which removes it, and
-  points within 10 deg of the axes are left out.
-* Periodic images: the four-fold harmonic picks up an O((r/N)^2) correction (0.3% at r = 48, N = 1535).
+  (``sin 2theta_q``, ``sin 4theta_q``) jump: this adds a ``(-1)^x`` / ``(-1)^y`` checkerboard
+  (design notes). Both sides are therefore averaged over 2 x 2 blocks of grid points, which removes
+  it, and points within 10 deg of the axes are left out.
+* Periodic images: the four-fold harmonic picks up an O((r/N)^2) correction
+  (0.3% at r = 48, N = 1535).
 * Lattice corrections to the point source: O(1/r^2), below 0.3% from r = 16.
 
 Measured worst relative L2 error on the 16 <= r <= 48 ring sector: 0.29%. Tolerance 1% (the issue's

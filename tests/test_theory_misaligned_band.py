@@ -1,5 +1,6 @@
 """Tier 2: theta_sh of a slip line of transformations misaligned by psi (theory/misaligned_band.py):
-the numeric twin against the sympy profile, the psi = 0 limit (eq:thetaSHDilt) and its properties."""
+the numeric twin against the sympy profile, the psi = 0 limit (eq:thetaSHDilt) and its
+properties."""
 
 from __future__ import annotations
 

@@ -132,9 +132,9 @@ def _eigenstrain_from_sim_flow(eps_p, axis_deg):
     "normal, expected_angle, expected_mirrored, flow_offset",
     [
         # box (1, 0.8), beta = 20: a band along (lx, ly) points atan(0.8) = 38.66 deg from the box x
-        # axis, 18.66 deg in the loading frame; one along (lx, -ly) is at -38.66 -> 121.34 deg in the
-        # loading frame, the mirror image of 58.66 deg. "Towards the band" is +psi for the first and
-        # -psi (clockwise) for the second.
+        # axis, 18.66 deg in the loading frame; one along (lx, -ly) is at -38.66 -> 121.34 deg in
+        # the loading frame, the mirror image of 58.66 deg. "Towards the band" is +psi for the first
+        # and -psi (clockwise) for the second.
         ((1, -1), math.degrees(math.atan(0.8)) - 20.0, False, +1.0),
         ((1, 1), 180.0 - (180.0 - math.degrees(math.atan(0.8)) - 20.0), True, -1.0),
     ],

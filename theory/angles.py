@@ -55,7 +55,8 @@ def yield_angular_profile() -> sp.Expr:
 
 @lru_cache(maxsize=None)
 def slip_line_profile() -> sp.Expr:
-    """``delta f_y(alpha)`` inside a slip line (aligned background) divided by ``A a^2``, in ``s``."""
+    """``delta f_y(alpha)`` inside a slip line (aligned background) divided by ``A a^2``, in
+    ``s``."""
     delta_f = slip_line_yield_perturbation(0, 0)
     profile = _with_s(sp.expand(delta_f / (shear_amplitude * area)))
     if profile.has(area, eps_star):
@@ -94,9 +95,9 @@ def _maximise_over_angle(profile, variable) -> dict[str, sp.Expr]:
     """Stationary point of ``profile(variable)`` off the axes, as ``cos 2 variable = c*``.
 
     ``d profile / d variable = -2 sin(2 variable) P'(c)``: apart from the axes (``sin 2x = 0``) the
-    stationary points are the roots of ``P'(c) = 0``; exactly one is expected. Returns the polynomial,
-    the root ``c*``, the angle ``acos(c*)/2`` in ``[0, pi/2]``, the second derivative there, and the
-    small-phi series of the angle at ``d = 0``.
+    stationary points are the roots of ``P'(c) = 0``; exactly one is expected. Returns the
+    polynomial, the root ``c*``, the angle ``acos(c*)/2`` in ``[0, pi/2]``, the second derivative
+    there, and the small-phi series of the angle at ``d = 0``.
     """
     polynomial = polynomial_in_cos2(profile, variable)
     roots = sp.solve(sp.diff(polynomial, _c), _c)
@@ -139,9 +140,11 @@ def derive_theta_mc() -> dict[str, sp.Expr]:
     """theta_MC from maximising ``|tau_n| - sigma_n tan(phi)`` over the plane normal angle ``eta``.
 
     Principal stresses (compression positive) ``p_m + tau`` along y and ``p_m - tau`` along x; on a
-    plane of normal angle ``eta`` from x: ``sigma_n = p_m - tau cos 2eta``, ``tau_n = tau sin 2eta``.
-    The derivative is ``2 tau cos(2 eta + phi) / cos(phi)``, zero at ``eta = pi/4 - phi/2``; the band
-    (the plane itself) is at ``eta + 90 deg``, i.e. the mirror pair of ``90 deg - eta = 45 deg + phi/2``.
+    plane of normal angle ``eta`` from x: ``sigma_n = p_m - tau cos 2eta``,
+    ``tau_n = tau sin 2eta``.
+    The derivative is ``2 tau cos(2 eta + phi) / cos(phi)``, zero at ``eta = pi/4 - phi/2``; the
+    band (the plane itself) is at ``eta + 90 deg``, i.e. the mirror pair of
+    ``90 deg - eta = 45 deg + phi/2``.
     """
     mobilised = _tau * sp.sin(2 * _eta) - sp.tan(phi) * (_p_mean - _tau * sp.cos(2 * _eta))
     derivative = sp.trigsimp(sp.expand_trig(sp.diff(mobilised, _eta) * sp.cos(phi) / (2 * _tau)))
@@ -200,8 +203,8 @@ def _cos2_argument(phi_deg, dilatancy, divisor: float, name: str) -> float:
     argument = -s_value / divisor
     if not -1.0 <= argument <= 1.0:
         raise ValueError(
-            f"{name}: sin(phi) + dilatancy must lie in [-{divisor:g}, {divisor:g}] for arccos to be "
-            f"defined; got phi_deg={phi_deg!r}, dilatancy={dilatancy!r} (sum {s_value:.6g})"
+            f"{name}: sin(phi) + dilatancy must lie in [-{divisor:g}, {divisor:g}] for arccos to "
+            f"be defined; got phi_deg={phi_deg!r}, dilatancy={dilatancy!r} (sum {s_value:.6g})"
         )
     return argument
 

@@ -1,4 +1,5 @@
-"""Input checks shared by the numeric API: clear errors naming the parameter and its allowed range."""
+"""Input checks shared by the numeric API: clear errors naming the parameter and its allowed
+range."""
 
 from __future__ import annotations
 

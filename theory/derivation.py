@@ -60,7 +60,8 @@ def _fourier_fields_step() -> DerivationStep:
 
 def _inverse_transform_step() -> DerivationStep:
     return DerivationStep(
-        "Inverse Fourier transform of angular harmonics (Jacobi-Anger + regularised Hankel integral)",
+        "Inverse Fourier transform of angular harmonics "
+        "(Jacobi-Anger + regularised Hankel integral)",
         {f"exp(i {n} theta_q) ->": fourier_inverse.harmonic_transform(n) for n in (1, 2, 3, 4)},
         fourier_inverse.check_fourier_inverse(),
     )
@@ -82,9 +83,8 @@ def _yield_step() -> DerivationStep:
         "Yield-function perturbation delta f_y (eq. for delta f_y)",
         {
             "delta f_y (linear, background axis omega)": yield_function.yield_perturbation_linear(),
-            "delta f_y far field, aligned, with dilation d": yield_function.far_field_yield_perturbation(
-                0, 0
-            ),
+            "delta f_y far field, aligned, "
+            "with dilation d": yield_function.far_field_yield_perturbation(0, 0),
         },
         yield_function.check_yield_function(),
     )
@@ -106,8 +106,8 @@ def _angles_step() -> DerivationStep:
         angles.derive_theta_mc(),
     )
     return DerivationStep(
-        "Angles: theta_max (eq:thetaMaxDist/eq:thetaMaxDilt), theta_sh (eq:thetaSH/eq:thetaSHDilt), "
-        "theta_MC; s = sin(phi) + eps_v/(2 eps*)",
+        "Angles: theta_max (eq:thetaMaxDist/eq:thetaMaxDilt), "
+        "theta_sh (eq:thetaSH/eq:thetaSHDilt), theta_MC; s = sin(phi) + eps_v/(2 eps*)",
         {
             "delta f_y(theta) as P(cos 2theta)": t_max["polynomial"],
             "cos 2theta_max": t_max["cos_2theta"],

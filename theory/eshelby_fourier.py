@@ -28,11 +28,12 @@ from mcepm.theory.symbols import K, area, eps_star, eps_v, lam, mu, psi, q, q_x,
 
 
 def shear_eigenstrain(angle=psi) -> sp.Matrix:
-    """Pure-shear eigenstrain per unit ``area``: ``eps_star * R(angle) (e_x e_x - e_y e_y) R^T`` (2x2).
+    """Pure-shear eigenstrain per unit ``area``: ``eps_star * R(angle) (e_x e_x - e_y e_y) R^T``
+    (2x2).
 
-    ``angle = 0`` is the paper's axis-aligned transformation ``eps_star (delta_xa delta_xb - delta_ya
-    delta_yb)``; a rotation by ``angle`` gives ``eps_star [[cos 2angle, sin 2angle], [sin 2angle,
-    -cos 2angle]]``.
+    ``angle = 0`` is the paper's axis-aligned transformation
+    ``eps_star (delta_xa delta_xb - delta_ya delta_yb)``; a rotation by ``angle`` gives
+    ``eps_star [[cos 2angle, sin 2angle], [sin 2angle, -cos 2angle]]``.
     """
     rotation = sp.Matrix([[sp.cos(angle), -sp.sin(angle)], [sp.sin(angle), sp.cos(angle)]])
     return (eps_star * rotation * sp.diag(1, -1) * rotation.T).applyfunc(
@@ -41,7 +42,8 @@ def shear_eigenstrain(angle=psi) -> sp.Matrix:
 
 
 def dilation_eigenstrain() -> sp.Matrix:
-    """Dilational eigenstrain per unit ``area``: ``(eps_v / 2) delta_ab`` (trace ``eps_v``) (2x2)."""
+    """Dilational eigenstrain per unit ``area``: ``(eps_v / 2) delta_ab`` (trace ``eps_v``)
+    (2x2)."""
     return eps_v / 2 * sp.eye(2)
 
 
@@ -78,7 +80,8 @@ def stress_fields_q(eigenstrain: sp.Matrix) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
 
 @lru_cache(maxsize=None)
 def shear_fields_q(angle=psi) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
-    """q-space ``(dp, dsigma, dsigma_xy)`` of a pure shear of strength ``eps_star area``, axis ``angle``."""
+    """q-space ``(dp, dsigma, dsigma_xy)`` of a pure shear of strength ``eps_star area``, axis
+    ``angle``."""
     return stress_fields_q(shear_eigenstrain(angle))
 
 
@@ -91,7 +94,8 @@ def dilation_fields_q() -> tuple[sp.Expr, sp.Expr, sp.Expr]:
 def appendix_shear_fields_q() -> tuple[sp.Expr, sp.Expr]:
     """The appendix's printed q-space shear fields (``psi = 0``) ``(p_bar, sigma_bar)``.
 
-    ``p_bar = -A area cos 2theta_q``, ``sigma_bar = 2 mu eps_star area - A area (1 + cos 4theta_q)/2``,
+    ``p_bar = -A area cos 2theta_q``,
+    ``sigma_bar = 2 mu eps_star area - A area (1 + cos 4theta_q)/2``,
     ``A = 2 mu eps_star / (1 + mu/K)``.
     """
     amplitude = 2 * mu * eps_star / (1 + mu / K)
@@ -121,8 +125,8 @@ def check_eshelby_fourier() -> dict[str, bool]:
     p_dil_paper, s_dil_paper = appendix_dilation_fields_q()
     amplitude = 2 * mu * eps_star / (1 + mu / K)
     p_rot, s_rot, sxy_rot = shear_fields_q(psi)
-    # Rotating the source by psi rotates the field: p(theta_q) -> p(theta_q - psi) and the deviatoric
-    # pair (sigma + i sigma_xy) -> exp(2 i psi) (sigma + i sigma_xy)(theta_q - psi).
+    # Rotating the source by psi rotates the field: p(theta_q) -> p(theta_q - psi) and the
+    # deviatoric pair (sigma + i sigma_xy) -> exp(2 i psi) (sigma + i sigma_xy)(theta_q - psi).
     p0, s0, sxy0 = (e.subs(theta_q, theta_q - psi) for e in (p_shear, s_shear, sxy_shear))
     return {
         "shear_pressure_matches_appendix": trig_equal(p_shear, p_paper),

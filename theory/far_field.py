@@ -31,7 +31,8 @@ from mcepm.theory.trig_algebra import trig_equal
 
 @lru_cache(maxsize=None)
 def shear_far_field(angle=psi) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
-    """Derived real-space ``(dp, dsigma, dsigma_xy)`` of a shear transformation with axis ``angle``."""
+    """Derived real-space ``(dp, dsigma, dsigma_xy)`` of a shear transformation with axis
+    ``angle``."""
     return tuple(far_field_from_q(field) for field in shear_fields_q(angle))
 
 

@@ -3,7 +3,8 @@
 These are the closed forms derived symbolically in :mod:`mcepm.theory.far_field` and
 :mod:`mcepm.theory.yield_function`; the test suite checks that each twin equals the lambdified
 derivation. Exact prefactors: the paper writes ``(a/r)^d`` and drops a factor ``1/pi``; these
-functions carry it, e.g. ``dp = A a^2 cos(2 theta) / (pi r^2)`` with ``A = 2 mu eps_star/(1 + mu/K)``.
+functions carry it, e.g. ``dp = A a^2 cos(2 theta) / (pi r^2)`` with
+``A = 2 mu eps_star/(1 + mu/K)``.
 """
 
 from __future__ import annotations
@@ -29,8 +30,8 @@ def eshelby_far_field(x, y, *, mu, K, eps_star=1.0, eps_v=0.0, area=1.0, psi=0.0
     """Exact far field ``(dp, dsigma, dsigma_xy)`` of a point transformation at the origin.
 
     Shear part (eq. for delta p, delta sigma, delta sigma_xy in sec. "Meso-scale Failure Criterion",
-    with the exact ``1/pi``), for a pure-shear eigenstrain ``eps_star * area`` whose extension axis is
-    rotated by ``psi`` (radians) from the x axis::
+    with the exact ``1/pi``), for a pure-shear eigenstrain ``eps_star * area`` whose extension axis
+    is rotated by ``psi`` (radians) from the x axis::
 
         dp        =  A area cos(2(theta - psi)) / (pi r^2)
         dsigma    = -A area cos(4 theta - 2 psi) / (pi r^2)
@@ -55,7 +56,8 @@ def eshelby_far_field(x, y, *, mu, K, eps_star=1.0, eps_v=0.0, area=1.0, psi=0.0
     Returns
     -------
     dp, dsigma, dsigma_xy : ndarray, shape ``S``
-        Pressure (positive in compression), axial shear ``(s_xx - s_yy)/2`` and ``s_xy`` perturbations.
+        Pressure (positive in compression), axial shear ``(s_xx - s_yy)/2`` and ``s_xy``
+        perturbations.
     """
     mu = require_positive("mu", mu)
     K = require_positive("K", K)
@@ -78,10 +80,11 @@ def yield_perturbation(
 ):
     """First-order change ``delta f_y`` of the Mohr-Coulomb yield function (eq. for delta f_y).
 
-    ``delta f_y = cos(2 omega) dsigma + sin(2 omega) dsigma_xy - sin(phi) dp`` for a background whose
-    deviatoric principal (extension) axis is at ``omega`` (radians; ``omega = 0`` is the paper's
-    ``sigma > 0, sigma_xy = 0``, where ``delta f_y = dsigma - sin(phi) dp``). ``phi_deg`` in degrees,
-    ``0 <= phi_deg < 90``. Other parameters as :func:`eshelby_far_field`; returns shape ``S``.
+    ``delta f_y = cos(2 omega) dsigma + sin(2 omega) dsigma_xy - sin(phi) dp`` for a background
+    whose deviatoric principal (extension) axis is at ``omega`` (radians; ``omega = 0`` is the
+    paper's ``sigma > 0, sigma_xy = 0``, where ``delta f_y = dsigma - sin(phi) dp``). ``phi_deg`` in
+    degrees, ``0 <= phi_deg < 90``. Other parameters as :func:`eshelby_far_field`; returns shape
+    ``S``.
     """
     phi = phi_radians(phi_deg)
     omega = require_finite("omega", omega)

@@ -1,7 +1,9 @@
-"""Inverse Fourier transform of degree-0 angular fields: ``e^{i n theta_q} -> n i^n e^{i n theta}/(2 pi r^2)``.
+"""Inverse Fourier transform of degree-0 angular fields:
+``e^{i n theta_q} -> n i^n e^{i n theta}/(2 pi r^2)``.
 
-A q-space field that depends on the wave-vector angle only, ``F(theta_q) = sum_n c_n e^{i n theta_q}``,
-has the real-space transform (convention of :mod:`mcepm.theory.symbols`)::
+A q-space field that depends on the wave-vector angle only,
+``F(theta_q) = sum_n c_n e^{i n theta_q}``, has the real-space transform (convention of
+:mod:`mcepm.theory.symbols`)::
 
     f(r, theta) = int F(theta_q) e^{i q.r} d^2q / (2 pi)^2.
 
@@ -11,14 +13,16 @@ Derivation, harmonic by harmonic (each step a function below):
    Orthogonality of ``e^{i (n + m) theta_q}`` on ``[0, 2 pi)`` keeps ``m = -n`` only, so the angular
    integral is ``2 pi i^{-n} J_{-n}(q r) e^{i n theta} = 2 pi i^n J_n(q r) e^{i n theta}``
    (:func:`angular_integral`).
-2. Radial integral ``int_0^oo J_n(q r) q dq = (1/r^2) int_0^oo J_n(t) t dt``: divergent as it stands,
-   Abel-regularised as ``lim_{s->0+} int_0^oo e^{-s t} J_n(t) t dt = n`` (:func:`regularised_hankel`).
+2. Radial integral ``int_0^oo J_n(q r) q dq = (1/r^2) int_0^oo J_n(t) t dt``: divergent as it
+   stands, Abel-regularised as ``lim_{s->0+} int_0^oo e^{-s t} J_n(t) t dt = n``
+   (:func:`regularised_hankel`).
    The regulator is the transform of a smooth, slightly extended source: the far field does not
    depend on it, and ``n = 0`` (an isotropic q-space constant) gives a delta function at the origin
    and no far field.
 3. Together: ``e^{i n theta_q} -> n i^n e^{i n theta} / (2 pi r^2)`` for ``n >= 0`` and
    ``|n| i^|n| e^{i n theta} / (2 pi r^2)`` for ``n < 0`` (:func:`harmonic_transform`), and
-   :func:`far_field_from_q` applies this term by term to any trigonometric polynomial in ``theta_q``.
+   :func:`far_field_from_q` applies this term by term to any trigonometric polynomial in
+   ``theta_q``.
 """
 
 from __future__ import annotations
@@ -39,11 +43,12 @@ ORDER = sp.Symbol("nu", integer=True, nonnegative=True)
 
 
 def angular_integral(n: int) -> sp.Expr:
-    """Step 1: ``int_0^{2pi} e^{i n theta_q} e^{i x cos(theta_q - theta)} d theta_q`` via Jacobi-Anger.
+    """Step 1: ``int_0^{2pi} e^{i n theta_q} e^{i x cos(theta_q - theta)} d theta_q`` via
+    Jacobi-Anger.
 
-    The Jacobi-Anger term ``m`` contributes ``i^m J_m(x) e^{-i m theta} int e^{i (n+m) theta_q}``; the
-    orthogonality integral is evaluated by sympy for every ``m`` in ``[-|n|-2, |n|+2]`` (all other
-    terms vanish identically by the same integral), leaving ``m = -n``. ``x = q r``.
+    The Jacobi-Anger term ``m`` contributes ``i^m J_m(x) e^{-i m theta} int e^{i (n+m) theta_q}``;
+    the orthogonality integral is evaluated by sympy for every ``m`` in ``[-|n|-2, |n|+2]`` (all
+    other terms vanish identically by the same integral), leaving ``m = -n``. ``x = q r``.
     """
     total = sp.Integer(0)
     for m in range(-abs(n) - 2, abs(n) + 3):
@@ -96,7 +101,8 @@ def harmonic_transform(n: int) -> sp.Expr:
 
     ``(2 pi)^{-2} int_0^oo q dq [angular integral]``; the angular integral is
     ``c_n J_|n|(q r)`` (step 1), so the result is ``c_n R_|n| / ((2 pi)^2 r^2)`` with ``R`` the
-    regularised radial integral of step 2. Returns ``|n| i^|n| e^{i n theta} / (2 pi r^2)`` (``n i^n ...`` for ``n >= 0``), derived.
+    regularised radial integral of step 2. Returns ``|n| i^|n| e^{i n theta} / (2 pi r^2)``
+    (``n i^n ...`` for ``n >= 0``), derived.
     """
     bessel_coefficient = sp.cancel(angular_integral(n) / sp.besselj(abs(n), _x))
     if bessel_coefficient.has(_x):
@@ -163,8 +169,8 @@ def far_field_from_q(expr) -> sp.Expr:
 
 @derived_once
 def check_fourier_inverse() -> dict[str, bool]:
-    """Symbolic checks: ``e^{i n theta_q} -> n i^n e^{i n theta}/(2 pi r^2)`` for n = 0..4, and the two
-    harmonics used by the Eshelby fields (``cos 2theta_q -> -cos 2theta/(pi r^2)``,
+    """Symbolic checks: ``e^{i n theta_q} -> n i^n e^{i n theta}/(2 pi r^2)`` for n = 0..4, and the
+    two harmonics used by the Eshelby fields (``cos 2theta_q -> -cos 2theta/(pi r^2)``,
     ``cos 4theta_q -> 2 cos 4theta/(pi r^2)``)."""
     harmonics = all(
         trig_zero(

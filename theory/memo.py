@@ -3,9 +3,9 @@
 Every step of the chain (:mod:`mcepm.theory.derivation`) and the symbolic tests call the same
 ``check_*`` functions; each one re-derives nothing that is already cached (the field builders are
 ``lru_cache``-d) but its own comparisons (exact zero tests, :mod:`mcepm.theory.trig_algebra`)
-still cost tenths of a second each. :func:`derived_once` runs such a function once per process and hands every caller
-its own copy of the result (a dict of check names to bools), so a caller that modifies its copy
-cannot change what the next caller sees.
+still cost tenths of a second each. :func:`derived_once` runs such a function once per process and
+hands every caller its own copy of the result (a dict of check names to bools), so a caller that
+modifies its copy cannot change what the next caller sees.
 """
 
 from __future__ import annotations

@@ -68,7 +68,8 @@ def misaligned_line_profile() -> sp.Expr:
 
 
 def misaligned_profile_closed_form() -> sp.Expr:
-    """The ``alpha``-dependent part of :func:`misaligned_line_profile` (see the module docstring)."""
+    """The ``alpha``-dependent part of :func:`misaligned_line_profile` (see the module
+    docstring)."""
     return (
         -sp.cos(4 * alpha - 2 * psi) / 2
         - sp.sin(phi) * sp.cos(2 * alpha - 2 * psi)

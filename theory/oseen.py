@@ -32,7 +32,8 @@ def wave_vector() -> sp.Matrix:
 
 
 def strain_q(u: sp.Matrix) -> sp.Matrix:
-    """eq:strain: Fourier-space small strain ``(i/2)(q_a u_b + q_b u_a)`` of displacement ``u`` (2x1)."""
+    """eq:strain: Fourier-space small strain ``(i/2)(q_a u_b + q_b u_a)`` of displacement ``u``
+    (2x1)."""
     qv = wave_vector()
     return sp.I / 2 * (qv * u.T + u * qv.T)
 
@@ -46,8 +47,8 @@ def hooke_q(strain: sp.Matrix) -> sp.Matrix:
 def inverse_oseen_from_force_balance() -> sp.Matrix:
     """eq:forceBalanceQ -> eq:lame: the operator ``O^{-1}`` with ``O^{-1} u = f``.
 
-    Force balance ``i q_a sigma_ab(u) + f_b = 0`` is linear in ``u``; ``O^{-1}_bc`` is the coefficient
-    of ``u_c`` in ``-i q_a sigma_ab``. Returned in Cartesian components of ``q`` (2x2).
+    Force balance ``i q_a sigma_ab(u) + f_b = 0`` is linear in ``u``; ``O^{-1}_bc`` is the
+    coefficient of ``u_c`` in ``-i q_a sigma_ab``. Returned in Cartesian components of ``q`` (2x2).
     """
     u = sp.Matrix([_u_x, _u_y])
     stress = hooke_q(strain_q(u))
@@ -72,7 +73,8 @@ def to_polar(expr):
 
 @lru_cache(maxsize=None)
 def oseen_tensor() -> sp.Matrix:
-    """Symbolic inverse of :func:`inverse_oseen_from_force_balance`, with ``lam = K - mu``, polar ``q``.
+    """Symbolic inverse of :func:`inverse_oseen_from_force_balance`, with ``lam = K - mu``, polar
+    ``q``.
 
     Returns the 2x2 Oseen tensor ``O_ab(q, theta_q)`` (eq:oseen, derived).
     """
@@ -81,7 +83,8 @@ def oseen_tensor() -> sp.Matrix:
 
 
 def oseen_closed_form() -> sp.Matrix:
-    """eq:oseen as printed: ``(delta_ab - qhat_a qhat_b / (1 + mu/K)) / (mu q^2)`` (2x2, polar q)."""
+    """eq:oseen as printed: ``(delta_ab - qhat_a qhat_b / (1 + mu/K)) / (mu q^2)`` (2x2, polar
+    q)."""
     qhat = sp.Matrix([sp.cos(theta_q), sp.sin(theta_q)])
     return (sp.eye(2) - qhat * qhat.T / (1 + mu / K)) / (mu * q**2)
 

@@ -3,14 +3,16 @@
 A band idealised as transformations evenly spread on a line through the origin with direction
 ``n = (cos alpha, sin alpha)`` has the source density ``eps0 * lambda * delta(r . n_perp)``
 (``lambda = N a^d`` per unit length). Its Fourier transform (eq:effSource) is
-``eps0 lambda int ds e^{-i s (q.n)} = 2 pi eps0 lambda delta(q . n)``: the q-space source lives on the
-line ``q _|_ n``, i.e. at wave-vector angle ``theta_q = alpha + pi/2`` (:func:`line_source_fourier`).
+``eps0 lambda int ds e^{-i s (q.n)} = 2 pi eps0 lambda delta(q . n)``: the q-space source lives on
+the line ``q _|_ n``, i.e. at wave-vector angle ``theta_q = alpha + pi/2``
+(:func:`line_source_fourier`).
 The q-space response kernels ``G(theta_q)`` of :mod:`mcepm.theory.eshelby_fourier` depend on the
-angle only and have period ``pi``, so the response is ``G(alpha + pi/2)`` times the same line source:
-the stress changes are confined to the line (eq:pressSigma), with line amplitudes
+angle only and have period ``pi``, so the response is ``G(alpha + pi/2)`` times the same line
+source: the stress changes are confined to the line (eq:pressSigma), with line amplitudes
 ``dp = A cos 2alpha``, ``dsigma = 2 mu eps_star - A (1 + cos 4alpha)/2`` per unit source (shear) and
-``dsigma = -mu eps_v cos 2alpha / (1 + mu/K)`` (dilation). Following the paper the stresses are those
-of ``C:eps(u)``; the total stress inside the line differs by the alpha-independent ``-C:eps0``.
+``dsigma = -mu eps_v cos 2alpha / (1 + mu/K)`` (dilation). Following the paper the stresses are
+those of ``C:eps(u)``; the total stress inside the line differs by the alpha-independent
+``-C:eps0``.
 """
 
 from __future__ import annotations
@@ -29,7 +31,8 @@ _k = sp.Symbol("k", real=True)
 
 
 def line_source_fourier() -> dict[str, sp.Expr]:
-    """``int_{-oo}^{oo} e^{-i k s} ds = 2 pi delta(k)`` (``s`` along the line, ``k = q . n``), derived.
+    """``int_{-oo}^{oo} e^{-i k s} ds = 2 pi delta(k)`` (``s`` along the line, ``k = q . n``),
+    derived.
 
     Abel-regularised: ``D_eta(k) = int e^{-i k s - eta |s|} ds = 2 eta / (eta^2 + k^2)``. Returns
     ``D_eta``, its total weight ``int D_eta dk`` (``2 pi`` for every ``eta > 0``) and its limit at

@@ -10,8 +10,8 @@ Conventions (used by every module of the package):
   ``f(r) = int f_hat(q) exp(+i q.r) d^2q / (2 pi)^2``, so ``d/dx_a -> +i q_a``.
 * Polar angles: ``theta`` is the real-space angle of ``r`` measured from the x axis; ``theta_q`` the
   angle of the wave vector ``q``. Angles are radians everywhere inside the package.
-* A transformation of integrated strength ``eps_star * area`` (``area`` = the paper's ``a^d``, d = 2):
-  pure shear ``eps_star (e_x e_x - e_y e_y)`` rotated by ``psi``, and dilation
+* A transformation of integrated strength ``eps_star * area`` (``area`` = the paper's ``a^d``,
+  d = 2): pure shear ``eps_star (e_x e_x - e_y e_y)`` rotated by ``psi``, and dilation
   ``(eps_v / 2) delta_ab`` (trace ``eps_v``).
 """
 

@@ -2,11 +2,12 @@
 
 ``f_y = |tau_m| - (p sin(phi) + c cos(phi))``, ``tau_m = sqrt(sigma^2 + sigma_xy^2)`` (eq. for f_y).
 Linearising about a background stress ``(p_0, sigma_0, sigma_xy_0)`` whose deviatoric principal
-(extension) axis is at ``omega`` -- ``sigma_0 = tau_0 cos 2omega``, ``sigma_xy_0 = tau_0 sin 2omega``,
-``tau_0 > 0`` -- gives ``delta f_y = cos 2omega dsigma + sin 2omega dsigma_xy - sin(phi) dp``; for the
-paper's background ``sigma > 0, sigma_xy = 0`` (``omega = 0``) this is ``dsigma - sin(phi) dp``
-(eq. for delta f_y). Inserting the far fields of :mod:`mcepm.theory.far_field` (shear of axis ``psi``
-plus dilation ``eps_v = 2 d eps_star``) gives the field mapped in the paper's Fig. 1(c).
+(extension) axis is at ``omega`` -- ``sigma_0 = tau_0 cos 2omega``,
+``sigma_xy_0 = tau_0 sin 2omega``, ``tau_0 > 0`` -- gives
+``delta f_y = cos 2omega dsigma + sin 2omega dsigma_xy - sin(phi) dp``; for the paper's background
+``sigma > 0, sigma_xy = 0`` (``omega = 0``) this is ``dsigma - sin(phi) dp`` (eq. for delta f_y).
+Inserting the far fields of :mod:`mcepm.theory.far_field` (shear of axis ``psi`` plus dilation
+``eps_v = 2 d eps_star``) gives the field mapped in the paper's Fig. 1(c).
 """
 
 from __future__ import annotations
@@ -63,7 +64,8 @@ def yield_perturbation_linear(background_axis=omega) -> sp.Expr:
 
 @lru_cache(maxsize=None)
 def far_field_yield_perturbation(background_axis=omega, shear_axis=psi) -> sp.Expr:
-    """``delta f_y(r, theta)`` of a shear (axis ``shear_axis``) plus dilation ``eps_v = 2 d eps_star``."""
+    """``delta f_y(r, theta)`` of a shear (axis ``shear_axis``) plus dilation
+    ``eps_v = 2 d eps_star``."""
     shear = shear_far_field(shear_axis)
     dilation = dilation_far_field()
     total = [(s + v).subs(eps_v, 2 * dilatancy * eps_star) for s, v in zip(shear, dilation)]
@@ -83,7 +85,8 @@ def slip_line_yield_perturbation(background_axis=0, shear_axis=0) -> sp.Expr:
 
 
 def far_field_yield_perturbation_closed_form() -> sp.Expr:
-    """Aligned case (``omega = psi = 0``): ``-A a^2 [cos 4theta + (sin(phi) + d) cos 2theta] / (pi r^2)``."""
+    """Aligned case (``omega = psi = 0``):
+    ``-A a^2 [cos 4theta + (sin(phi) + d) cos 2theta] / (pi r^2)``."""
     return (
         -shear_amplitude
         * area

@@ -45,7 +45,8 @@ class CaseAnalysis:
         flow rotation, permanent band); empty when no run reached the window the estimator needs
         (pre-peak two-time maps, late S(r) windows).
     stress_strain : tuple of Row
-        Peak and residual stresses, yield strain, ... (:func:`mcepm.validation.suite.stress_strain_rows`).
+        Peak and residual stresses, yield strain, ...
+        (:func:`mcepm.validation.suite.stress_strain_rows`).
     """
 
     phi_deg: float

@@ -2,12 +2,13 @@
 and ``continuum_far_field_backend.md``): does a named approximate backend move a suite row?
 
 For each row, ``D = candidate - reference`` of the two tables' estimates and ``se = sqrt(se_ref^2 +
-se_cand^2)`` from their 90 % intervals (:func:`mcepm.validation.finite_size.standard_error_from_interval`;
-treating the two as independent ignores shared seeds: conservative for "indistinguishable", not
-for "within tolerance"). A row is **indistinguishable** when ``D -+ z se`` contains 0 and **within
-tolerance** when ``|D| + z se`` is below its limit (:data:`LIMITS`: half the suite's tolerance for
-the angle rows, 2 % / 10 % of the reference estimate for the stress rows). The backend is
-**accepted for physics** at the table's size when every row is indistinguishable.
+se_cand^2)`` from their 90 % intervals
+(:func:`mcepm.validation.finite_size.standard_error_from_interval`; treating the two as independent
+ignores shared seeds: conservative for "indistinguishable", not for "within tolerance"). A row is
+**indistinguishable** when ``D -+ z se`` contains 0 and **within tolerance** when ``|D| + z se`` is
+below its limit (:data:`LIMITS`: half the suite's tolerance for the angle rows, 2 % / 10 % of the
+reference estimate for the stress rows). The backend is **accepted for physics** at the table's size
+when every row is indistinguishable.
 """
 
 from __future__ import annotations

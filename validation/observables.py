@@ -50,8 +50,8 @@ loading-frame annulus mean on ``3 h <= r < L/4`` (72 bins of 2.5 deg, no radial 
 ridge does not decay), averaged over beta, **mirror-symmetrised**
 (``(S(theta) + S(180 - theta)) / 2``: the loading is symmetric under ``y -> -y`` in its frame,
 while one run in a periodic box usually grows one band family only) and fitted with two Gaussians
-on 45-135 deg; ``theta_sh`` is the mirror-pair angle. The reported ``theta_sh`` pools the windows with ``eps_c >= late_min_frac``; the per-window
-values give ``theta_sh(eps)``.
+on 45-135 deg; ``theta_sh`` is the mirror-pair angle. The reported ``theta_sh`` pools the windows
+with ``eps_c >= late_min_frac``; the per-window values give ``theta_sh(eps)``.
 
 Persistence (is the band permanent?)
 ------------------------------------

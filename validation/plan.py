@@ -20,12 +20,12 @@ Every group with an angle observable spreads its runs over several loading angle
 (the periodic box only admits band directions ``atan(k ly / (m lx))``) and angles are reduced in
 the loading frame. Seeds: ``preset.seed + k`` for the ``k``-th run of a group.
 
-``SuitePreset.overrides`` (``mcepm validate --set section.name=value``) changes a model rule of every
-simulated group, e.g. the stress drop ``material.stress_drop`` or the sub-step ``dynamics.dt``, to
-measure whether a row depends on a choice the paper leaves open. Parameters the plan sets itself
-(:data:`PLAN_OWNED`: size, pressure, loading angle, strain, friction, dilatancy, seed) cannot be
-overridden, since the rows compare them with their theory. The far-field rows are elastic checks
-at ``K/mu = 2`` and ignore the overrides.
+``SuitePreset.overrides`` (``mcepm validate --set section.name=value``) changes a model rule of
+every simulated group, e.g. the stress drop ``material.stress_drop`` or the sub-step
+``dynamics.dt``, to measure whether a row depends on a choice the paper leaves open. Parameters the
+plan sets itself (:data:`PLAN_OWNED`: size, pressure, loading angle, strain, friction, dilatancy,
+seed) cannot be overridden, since the rows compare them with their theory. The far-field rows are
+elastic checks at ``K/mu = 2`` and ignore the overrides.
 """
 
 from __future__ import annotations

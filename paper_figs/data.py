@@ -37,8 +37,9 @@ disorder under different confinement). The Fig. 2 run is a quick-size run in eve
 Fig. 2 is a sketch of one element's history). Nothing runs at import.
 
 Correlation analyses (:func:`mcepm.validation.observables.analyse_run`) are made on the sweep
-runner's workers (:func:`mcepm.validation.suite.execute`) and memoised in this process per run and
-settings, so figures sharing runs reduce them once per ``make``.
+runner's workers (:func:`mcepm.validation.execute.analyse_parameters`) and kept in the
+:class:`AnalysisMemo` of one ``make`` per run and settings, so figures sharing runs reduce them
+once per ``make``.
 """
 
 from __future__ import annotations
@@ -54,6 +55,7 @@ from mcepm.common.cache import run_cache_dir
 from mcepm.sim.output import RunFile, read_run
 from mcepm.sim.parameters import RunParameters, nominal_yield_strain, preset_size
 from mcepm.sim.runner import parameters_hash
+from mcepm.validation.execute import analyse_parameters
 from mcepm.validation.observables import AnalysisSettings
 from mcepm.validation.rows_consistency import CONSISTENCY_CASES, angle_consistency_rows
 from mcepm.validation.suite import (
@@ -62,7 +64,6 @@ from mcepm.validation.suite import (
     PRESETS as SUITE_PRESETS,
     RunSpec,
     SuitePreset,
-    execute,
     family_rng,
     plan_runs,
     theta_max_rows,
@@ -366,7 +367,24 @@ def fig6_runs(preset: str, cache=None, *, workers: int = 2) -> dict[float, list[
     return out
 
 
-_ANALYSES: dict = {}
+class AnalysisMemo:
+    """Analyses and suite rows computed during one figures invocation, so that the figures that
+    need the same runs analysed the same way (Figs. 7 and 8 both read the suite's angle rows)
+    compute them once. :func:`mcepm.paper_figs.make.main` makes one per invocation and hands it to
+    every figure; a figure made on its own gets a fresh one. Nothing is kept between invocations
+    (the run files themselves are cached on disk).
+
+    Attributes
+    ----------
+    analyses : dict
+        ``(cache folder, run hash, settings) -> RunAnalysis``.
+    rows : dict
+        ``(preset, cache folder) -> suite_angle_rows(...)``'s result.
+    """
+
+    def __init__(self):
+        self.analyses: dict = {}
+        self.rows: dict = {}
 
 
 def analyse(
@@ -375,40 +393,40 @@ def analyse(
     *,
     settings: AnalysisSettings = ANALYSIS,
     workers: int = 2,
+    memo: AnalysisMemo | None = None,
 ) -> list:
     """:class:`mcepm.validation.observables.RunAnalysis` of each run (simulated first if missing),
-    reduced by :func:`mcepm.validation.suite.execute` (on ``workers`` processes) and memoised per
-    ``(cache, run hash, settings)``."""
+    by :func:`mcepm.validation.execute.analyse_parameters` (on ``workers`` processes), taken from
+    and added to ``memo`` (an :class:`AnalysisMemo`; None: a fresh one)."""
+    memo = AnalysisMemo() if memo is None else memo
     folder = cache_dir(cache)
     keys = [(str(folder.resolve()), parameters_hash(p), settings) for p in parameters]
-    missing = {key: p for key, p in zip(keys, parameters) if key not in _ANALYSES}
+    missing = {key: p for key, p in zip(keys, parameters) if key not in memo.analyses}
     if missing:
-        specs = [RunSpec(str(index), p) for index, p in enumerate(missing.values())]
-        groups, errors = execute(specs, folder, workers=workers, settings=settings)
-        if errors:
-            raise RuntimeError(f"analysis failed: {errors}")
-        for key, index in zip(missing, range(len(specs))):
-            _ANALYSES[key] = groups[str(index)][0]
-    return [_ANALYSES[key] for key in keys]
+        analyses = analyse_parameters(
+            list(missing.values()), folder, workers=workers, settings=settings
+        )
+        memo.analyses.update(zip(missing, analyses))
+    return [memo.analyses[key] for key in keys]
 
 
-def fig4_analyses(preset: str, cache=None, *, workers: int = 2) -> list:
+def fig4_analyses(preset: str, cache=None, *, workers: int = 2, memo=None) -> list:
     """The Fig. 4 samples, analysed with :data:`FULL_MAPS` (uncropped ``S(r)`` maps)."""
-    return analyse(fig4_parameters(preset), cache, settings=FULL_MAPS, workers=workers)
+    return analyse(fig4_parameters(preset), cache, settings=FULL_MAPS, workers=workers, memo=memo)
 
 
-def fig5_analyses(preset: str, cache=None, *, workers: int = 2) -> list:
+def fig5_analyses(preset: str, cache=None, *, workers: int = 2, memo=None) -> list:
     """The Fig. 5 samples (all loading angles), analysed with the suite's :data:`ANALYSIS` (maps
     cropped to ``L/4``: the bootstrap of ``S(theta)`` is faster on them)."""
-    return analyse(fig5_parameters(preset), cache, settings=ANALYSIS, workers=workers)
+    return analyse(fig5_parameters(preset), cache, settings=ANALYSIS, workers=workers, memo=memo)
 
 
-def suite_analyses(preset: str, cache=None, *, workers: int = 2) -> dict[str, list]:
+def suite_analyses(preset: str, cache=None, *, workers: int = 2, memo=None) -> dict[str, list]:
     """The suite runs of the angle families, analysed with the suite's settings: run group
     (``"prepeak:phi65"``, ``"postpeak:phi65"``, ...) -> list of RunAnalysis."""
     specs = suite_specs(preset)
     analyses = analyse(
-        [spec.parameters for spec in specs], cache, settings=ANALYSIS, workers=workers
+        [spec.parameters for spec in specs], cache, settings=ANALYSIS, workers=workers, memo=memo
     )
     out: dict[str, list] = {}
     for spec, analysis in zip(specs, analyses):
@@ -416,22 +434,20 @@ def suite_analyses(preset: str, cache=None, *, workers: int = 2) -> dict[str, li
     return out
 
 
-_ROWS: dict = {}
-
-
-def suite_angle_rows(preset: str, cache=None, *, workers: int = 2) -> dict:
+def suite_angle_rows(preset: str, cache=None, *, workers: int = 2, memo=None) -> dict:
     """The validation suite's angle rows (:func:`mcepm.validation.suite.theta_max_rows`,
     :func:`~mcepm.validation.suite.theta_sh_rows`) on :func:`suite_analyses`: case key ->
     ``{"case", "theta_max": [Row, ...]}`` for the pre-peak cases, ``{"theta_sh": [Row, ...]}``
     for the post-peak ones and ``{"consistency": [Row]}`` (``angle_consistency_<case>``) where the
     suite has that row (merged per case key). The estimates are those of ``mcepm validate``
     (same runs, settings, code and bootstrap streams, :func:`mcepm.validation.suite.family_rng`).
-    Memoised per ``(preset, cache)``."""
+    Taken from and added to ``memo`` (:class:`AnalysisMemo`; None: a fresh one)."""
+    memo = AnalysisMemo() if memo is None else memo
     key = (preset, str(cache_dir(cache).resolve()))
-    if key in _ROWS:
-        return _ROWS[key]
+    if key in memo.rows:
+        return memo.rows[key]
     suite = suite_preset(preset)
-    groups = suite_analyses(preset, cache, workers=workers)
+    groups = suite_analyses(preset, cache, workers=workers, memo=memo)
     out: dict = {}
     for stage, cases, rows_of, prefix in (
         ("prepeak", PREPEAK_CASES, theta_max_rows, "theta_max"),
@@ -448,7 +464,7 @@ def suite_angle_rows(preset: str, cache=None, *, workers: int = 2) -> dict:
             out[case.key]["consistency"] = angle_consistency_rows(
                 case, groups.get(f"postpeak:{case.key}", []), suite, ANALYSIS, rng
             )
-    _ROWS[key] = out
+    memo.rows[key] = out
     return out
 
 

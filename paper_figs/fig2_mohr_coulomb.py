@@ -141,7 +141,7 @@ def draw(track: dict):
     return figure
 
 
-def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> dict:
+def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2, memo=None) -> dict:
     """Make the figure; returns ``{"files": [...], "numbers": {...}}`` for the summary."""
     track = trajectory(preset, cache, workers=workers)
     parameters = track["parameters"]

@@ -185,7 +185,7 @@ def numbers(reduced: dict) -> dict:
     }
 
 
-def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> dict:
+def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2, memo=None) -> dict:
     """Make the figure; returns ``{"files": [...], "numbers": {...}}`` for the summary."""
     reduced = reduce_runs(data.fig3_runs(preset, cache, workers=workers))
     summary = numbers(reduced)

@@ -216,9 +216,9 @@ def numbers(reduced: dict) -> dict:
     }
 
 
-def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> dict:
+def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2, memo=None) -> dict:
     """Make the figure; returns ``{"files": [...], "numbers": {...}}`` for the summary."""
-    analyses = data.fig4_analyses(preset, cache, workers=workers)
+    analyses = data.fig4_analyses(preset, cache, workers=workers, memo=memo)
     reduced = reduce_runs(analyses)
     files = save_figure(
         draw(reduced),

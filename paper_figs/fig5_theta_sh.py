@@ -330,9 +330,9 @@ def numbers(reduced: dict) -> dict:
     }
 
 
-def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> dict:
+def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2, memo=None) -> dict:
     """Make the figure; returns ``{"files": [...], "numbers": {...}}`` for the summary."""
-    analyses = data.fig5_analyses(preset, cache, workers=workers)
+    analyses = data.fig5_analyses(preset, cache, workers=workers, memo=memo)
     suite = data.suite_preset(preset)
     rng = np.random.default_rng([suite.seed, 5])
     reduced = reduce_runs(

@@ -205,7 +205,7 @@ def numbers(reduced: dict) -> dict:
     }
 
 
-def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> dict:
+def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2, memo=None) -> dict:
     """Make the figure; returns ``{"files": [...], "numbers": {...}}`` for the summary."""
     groups = data.fig6_runs(preset, cache, workers=workers)
     reduced = reduce_runs(groups)

@@ -367,10 +367,12 @@ def numbers(reduced: dict) -> dict:
     return out
 
 
-def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> dict:
+def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2, memo=None) -> dict:
     """Make the figure; returns ``{"files": [...], "numbers": {...}}`` for the summary."""
-    analyses = data.suite_analyses(preset, cache, workers=workers).get(f"prepeak:{CASE}", [])
-    rows = data.suite_angle_rows(preset, cache, workers=workers)[CASE]["theta_max"]
+    analyses = data.suite_analyses(preset, cache, workers=workers, memo=memo).get(
+        f"prepeak:{CASE}", []
+    )
+    rows = data.suite_angle_rows(preset, cache, workers=workers, memo=memo)[CASE]["theta_max"]
     reduced = reduce_runs(analyses, rows)
     files = save_figure(
         draw(reduced),

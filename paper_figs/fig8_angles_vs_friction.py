@@ -655,9 +655,9 @@ def numbers(reduced: dict) -> dict:
     }
 
 
-def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> dict:
+def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2, memo=None) -> dict:
     """Make the figure; returns ``{"files": [...], "numbers": {...}}`` for the summary."""
-    rows = data.suite_angle_rows(preset, cache, workers=workers)
+    rows = data.suite_angle_rows(preset, cache, workers=workers, memo=memo)
     reduced = reduce_rows(rows)
     suite = data.suite_preset(preset)
     reduced.update(suite_preset=suite.name, mesh_n=suite.n, finite_size=finite_size_points())

@@ -33,7 +33,7 @@ def _groups(preset: str):
 
     specs = plan_runs(data.suite_preset(preset), ["phi_r_biaxial"])
     main = [s.parameters for s in specs if s.group == "biaxial:phi65"]
-    envelope = [s.parameters for s in specs if s.group.startswith("biaxial_envelope")]
+    envelope = [s.parameters for s in specs if s.group.split(":")[0] == "biaxial_envelope"]
     return main, envelope
 
 
@@ -43,8 +43,9 @@ def required_runs(preset: str) -> list:
     return main + envelope
 
 
-def reduce_runs(preset: str, cache=None, *, workers: int = 2) -> dict:
-    """Maps, band angles, curves and the three predicted angles."""
+def reduce_runs(preset: str, cache=None, *, workers: int = 2, memo=None) -> dict:
+    """Maps, band angles, curves and the three predicted angles (analyses through ``memo``, a
+    :class:`~mcepm.paper_figs.data.AnalysisMemo`, or a fresh one)."""
     from mcepm.theory import theta_mc, theta_sh
     from mcepm.validation.biaxial_analysis import measurement_window
     from mcepm.validation.plan import family_rng
@@ -52,7 +53,9 @@ def reduce_runs(preset: str, cache=None, *, workers: int = 2) -> dict:
 
     main, envelope = _groups(preset)
     runs = data.load_runs(main, cache, workers=workers)
-    analyses = data.analyse(main + envelope, cache, settings=data.ANALYSIS, workers=workers)
+    analyses = data.analyse(
+        main + envelope, cache, settings=data.ANALYSIS, workers=workers, memo=memo
+    )
     suite = data.suite_preset(preset)
     env_rows = envelope_biaxial_rows(analyses, family_rng(suite, "phi_r_biaxial"), suite.n_boot)
     phi_r = env_rows[0].measured
@@ -162,9 +165,9 @@ def draw(reduced: dict):
     return figure
 
 
-def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2) -> dict:
+def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2, memo=None) -> dict:
     """Make Fig. 9 in ``out_dir``; returns ``{"files": [...], "numbers": {...}}``."""
-    reduced = reduce_runs(preset, cache, workers=workers)
+    reduced = reduce_runs(preset, cache, workers=workers, memo=memo)
     figure = draw(reduced)
     numbers = {
         "theta_sh_theory_deg": reduced["theta_sh"],

@@ -39,7 +39,8 @@ from mcepm.paper_figs import (
 from mcepm.theory import theta_max, theta_sh
 
 #: Figure key -> module with
-#: ``produce(out_dir, *, preset, cache, workers) -> {"files", "numbers"}``.
+#: ``produce(out_dir, *, preset, cache, workers, memo) -> {"files", "numbers"}`` (``memo``: the
+#: invocation's :class:`~mcepm.paper_figs.data.AnalysisMemo`).
 FIGURES = {
     "fig1": fig1_far_fields,
     "fig2": fig2_mohr_coulomb,
@@ -206,10 +207,11 @@ def make(arguments: argparse.Namespace) -> dict:
             previous = {}
         if previous.get("preset") == arguments.preset:
             figures.update(previous.get("figures", {}))
+    memo = data.AnalysisMemo()  # analyses shared by the figures of this invocation only
     for key in selected:
         began = time.perf_counter()
         figures[key] = FIGURES[key].produce(
-            out, preset=arguments.preset, cache=cache, workers=arguments.workers
+            out, preset=arguments.preset, cache=cache, workers=arguments.workers, memo=memo
         )
         print(
             f"[mcepm figures] {key}: {', '.join(Path(f).name for f in figures[key]['files'])} "

@@ -322,3 +322,25 @@ def test_fig8_cosine_error_bars_enclose_the_mapped_interval():
     assert value - below == pytest.approx(math.cos(math.radians(126.0)))  # the larger angle
     assert value + above == pytest.approx(math.cos(math.radians(116.0)))
     assert _cosine_error(value, (None, None)) is None
+
+
+def test_analyses_are_shared_through_an_explicit_memo_not_module_state(tmp_path):
+    """Figures share analyses through the AnalysisMemo of one make invocation: what a memo holds
+    is returned without touching any run; the module keeps no cache of its own (a new memo
+    starts empty)."""
+    from mcepm.paper_figs import data
+    from mcepm.sim.runner import parameters_hash
+
+    parameters = data.fig3_parameters("tiny")[:1]
+    memo = data.AnalysisMemo()
+    key = (str(tmp_path.resolve()), parameters_hash(parameters[0]), data.ANALYSIS)
+    sentinel = object()
+    memo.analyses[key] = sentinel
+    assert data.analyse(parameters, tmp_path, memo=memo) == [sentinel]
+    assert not data.AnalysisMemo().analyses and not data.AnalysisMemo().rows
+    module_dicts = [
+        name
+        for name, value in vars(data).items()
+        if isinstance(value, dict) and not name.isupper() and not name.startswith("__")
+    ]
+    assert module_dicts == []

@@ -76,4 +76,22 @@ def execute(
     return results, errors
 
 
-__all__ = ["analyse_file", "execute"]
+def analyse_parameters(
+    parameters: Sequence,
+    workdir: str | Path,
+    *,
+    workers: int = 2,
+    settings: AnalysisSettings = AnalysisSettings(),
+) -> list[RunAnalysis]:
+    """:class:`RunAnalysis` of each of ``parameters`` (:class:`~mcepm.sim.parameters.RunParameters`,
+    run or loaded from ``workdir`` as :func:`execute` does), in their order; RuntimeError naming
+    every run that failed."""
+    parameters = list(parameters)
+    specs = [RunSpec("runs", p) for p in parameters]
+    groups, errors = execute(specs, workdir, workers=workers, settings=settings)
+    if errors:
+        raise RuntimeError("analysis failed: " + "; ".join(errors))
+    return groups.get("runs", [])
+
+
+__all__ = ["analyse_file", "analyse_parameters", "execute"]

@@ -7,7 +7,7 @@ window dashed; lines through the window centre at eq:thetaSH (solid) and at the 
 ``theta_MC = 45 + phi_r/2`` of the biaxial envelope (dotted), angles from the lateral (extension)
 axis. (e) The final band direction of every sample (the window estimator of
 :mod:`mcepm.validation.biaxial_analysis`) with eq:thetaSH, the Coulomb angle and the Roscoe angle
-``45 + psi/2`` (``psi = 0``: isochoric flow) marked. (f) ``q`` and ``eps_v`` against ``eps_a``.
+``45 + psi/2`` (``psi = 0``: isochoric flow) marked. (f) ``q`` and ``eps_v`` against ``eps_a / eps_y``.
 
 The runs are the suite's ``biaxial:phi65`` and ``biaxial_envelope`` groups
 (:mod:`mcepm.validation.plan`), so they are shared with ``mcepm validate --only biaxial``.
@@ -154,11 +154,13 @@ def draw(reduced: dict):
         panel_label(bands, "(e)")
         curves = figure.add_subplot(grid[1, 5])
         volume = curves.twinx()
+        eps_y = reduced["eps_y"]  # the measured unit of panels (a-d), so the axes agree
         for run in reduced["runs"]:
             records = run.records
-            curves.plot(records["strain"], records["sigma"], lw=0.6, color="tab:blue")
-            volume.plot(records["strain"], records["eps_v"], lw=0.6, color="tab:orange")
-        curves.set_xlabel("$\\epsilon_a$")
+            axial = records["strain"] / eps_y
+            curves.plot(axial, records["sigma"], lw=0.6, color="tab:blue")
+            volume.plot(axial, records["eps_v"], lw=0.6, color="tab:orange")
+        curves.set_xlabel("$\\epsilon_a / \\epsilon_y$")
         curves.set_ylabel("$q/\\bar c$", color="tab:blue")
         volume.set_ylabel("$\\epsilon_v$", color="tab:orange")
         panel_label(curves, "(f)")

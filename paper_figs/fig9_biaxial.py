@@ -7,7 +7,8 @@ window dashed; lines through the window centre at eq:thetaSH (solid) and at the 
 ``theta_MC = 45 + phi_r/2`` of the biaxial envelope (dotted), angles from the lateral (extension)
 axis. (e) The final band direction of every sample (the window estimator of
 :mod:`mcepm.validation.biaxial_analysis`) with eq:thetaSH, the Coulomb angle and the Roscoe angle
-``45 + psi/2`` (``psi = 0``: isochoric flow) marked. (f) ``q`` and ``eps_v`` against ``eps_a / eps_y``.
+``45 + psi/2`` (``psi = 0``: isochoric flow) marked. (f) ``q`` and ``eps_v`` against
+``eps_a / eps_y``.
 
 The runs are the suite's ``biaxial:phi65`` and ``biaxial_envelope`` groups
 (:mod:`mcepm.validation.plan`), so they are shared with ``mcepm validate --only biaxial``.

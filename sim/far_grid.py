@@ -25,7 +25,8 @@ mesh spacing and applied by FFT:
 Spreading and interpolation each smooth the field by a tent of one grid spacing ``g``; the
 tabulated spectrum is divided by their transfer function (``compensate``), which leaves an error
 that depends on where the centroids sit in their grid cells: measured against the direct
-evaluation of ``w G`` at the centroids (g = h, R = 8h, n = 64 and 160), 1.0-1.1 % RMS of the field
+evaluation of ``w G`` at the centroids (``benchmarks/bench_far_grid.py``; g = h, R = 8h, n = 64
+and 160), 1.0-1.1 % RMS of the field
 on the ring ``[R, 1.25 R)`` and at most 8-9 % of the field's largest value (in the hand-over zone).
 It is small against what the backend replaces: the finite-element columns scatter about the
 continuum field by 16-32 % of it at ``r = 4h-8h`` (bench_far_field.py, session 6).

@@ -41,7 +41,7 @@ approximation is in space as well as in time: between two exact re-solves of the
 exact field) the far field of the increments is the continuum's, without the finite-element
 columns' mesh-scale scatter about it (16-32 % of the field at 4-8 h,
 ``benchmarks/bench_far_field.py``). A flush then costs a few FFTs on a grid of the mesh spacing
-(~2.5 ms at n = 160 against ~11 ms for a solve).
+(3.1 ms for 20 sources at n = 160 against 8-19 ms for a solve, ``benchmarks/bench_far_grid.py``).
 """
 
 from __future__ import annotations

@@ -82,22 +82,20 @@ def reduce_rows(rows_by_case: dict) -> dict:
     for key, entry in rows_by_case.items():
         case = entry["case"]
         for kind in ("theta_max", "theta_sh"):
-            rows = entry.get(kind, [])
-            primary = f"{kind}_{key}"
-            for row in rows:
-                if row.name == primary:
+            for row in entry.get(kind, []):
+                if row.estimator == "primary":
                     points.append(_point(row, case, kind))
-                elif row.name.startswith((primary + "_", "band_flow_rotation")):
-                    others[row.name] = {
-                        "estimate": row.measured,
-                        "ci90": [row.ci_low, row.ci_high],
-                        "theory": row.theory,
-                    }
-                elif row.name.startswith("permanent_band"):
+                elif row.estimator == "permanent_band":
                     bands[row.name] = {
                         "persistence": row.measured,
                         "ci90": [row.ci_low, row.ci_high],
                         "band_formed": (row.details or {}).get("band_formed"),
+                    }
+                else:  # the family's secondary estimators and diagnostics
+                    others[row.name] = {
+                        "estimate": row.measured,
+                        "ci90": [row.ci_low, row.ci_high],
+                        "theory": row.theory,
                     }
     consistency = []
     for key, entry in rows_by_case.items():

@@ -344,3 +344,23 @@ def test_analyses_are_shared_through_an_explicit_memo_not_module_state(tmp_path)
         if isinstance(value, dict) and not name.isupper() and not name.startswith("__")
     ]
     assert module_dicts == []
+
+
+def test_fig8_selects_rows_by_their_estimator_not_their_name():
+    """Fig. 8 sorts a family's rows by ``Row.estimator``: the primary row is a point, the
+    permanent-band row a band entry, every other estimator an 'other' value, whatever the names."""
+    from mcepm.paper_figs import fig8_angles_vs_friction
+    from mcepm.validation.plan import Case
+    from mcepm.validation.report import Row
+
+    case = Case("phi65", 65.0)
+    rows = [
+        Row("a", 58.5, 61.0, 60.0, 62.0, tolerance=3.0, passed=True),
+        Row("b", 58.5, 59.0, 58.0, 60.0, estimator="plastic_field"),
+        Row("c", None, 0.8, 0.7, 0.9, estimator="permanent_band", details={"band_formed": True}),
+        Row("d", 0.0, 6.5, 5.0, 8.0, estimator="band_flow_rotation"),
+    ]
+    reduced = fig8_angles_vs_friction.reduce_rows({"phi65": {"case": case, "theta_sh": rows}})
+    assert [p["row"] for p in reduced["points"]] == ["a"]
+    assert set(reduced["others"]) == {"b", "d"}
+    assert reduced["bands"] == {"c": {"persistence": 0.8, "ci90": [0.7, 0.9], "band_formed": True}}

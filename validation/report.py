@@ -19,6 +19,11 @@ A row compares one measured observable with the theory and/or the paper:
   stress drops, time integration -- differ from ours, so agreement is reported, not asserted) or
   when the check is *inconclusive*: the estimator failed, or the 90% interval is wider than the
   tolerance (the sample cannot resolve it; the note says which).
+* ``estimator`` -- which of its family's quantities the row reports: ``"primary"`` (the family's
+  own row, e.g. ``theta_sh_phi65``) or the secondary estimator or diagnostic beside it
+  (``"first_generation"``, ``"far_gauss"``, ``"paper_estimator"``, ``"paper_window"``,
+  ``"plastic_field"``, ``"band_flow_rotation"``, ``"permanent_band"``,
+  ``"vs_misaligned_theory"``); consumers (the figures) select rows by it, never by name.
 """
 
 from __future__ import annotations
@@ -59,6 +64,7 @@ class Row:
     note: str = ""
     details: dict = field(default_factory=dict)
     check: bool = False
+    estimator: str = "primary"
 
     def __post_init__(self):
         if self.passed is not None:  # a row with a pass/fail answer is a check

@@ -161,6 +161,7 @@ def theta_max_rows(
                 f"{verdict} the same criterion ({band_first}){_reason(first)}"
             ),
             details=dict(first.details, per_beta=first.per_beta),
+            estimator="first_generation",
         )
     )
     gauss = theta_max_measurement(
@@ -195,6 +196,7 @@ def theta_max_rows(
                 f"{_reason(gauss)}"
             ),
             details=dict(gauss.details, per_beta=gauss.per_beta),
+            estimator="far_gauss",
         )
     )
     paper = theta_max_measurement(
@@ -216,6 +218,7 @@ def theta_max_rows(
                 f"{_reason(paper)}"
             ),
             details=dict(paper.details, per_beta=paper.per_beta),
+            estimator="paper_estimator",
         )
     )
     for window in settings.extra_windows:
@@ -246,6 +249,7 @@ def theta_max_rows(
                     f"activity before 0.7 eps_y is sparse{_reason(extra)}"
                 ),
                 details=dict(extra.details, per_beta=extra.per_beta),
+                estimator=label,
             )
         )
     return rows
@@ -327,6 +331,7 @@ def theta_sh_rows(
                     "bands at phi = 65"
                 ),
                 details={"per_run": values, "band_formed": formed},
+                estimator="permanent_band",
             )
         )
     rows += _band_flow_rows(name, case, rows[0], analyses, settings, rng)
@@ -381,6 +386,7 @@ def _band_flow_rows(
                 "direction of the box by construction; reported, no criterion"
             ),
             details={"per_run": per_run},
+            estimator="plastic_field",
         )
     ]
     psis = [a.flow_rotation_deg for a in banded]
@@ -403,6 +409,7 @@ def _band_flow_rows(
                 "transformations (psi = 0); reported, no criterion"
             ),
             details={"per_run": psis},
+            estimator="band_flow_rotation",
         )
     )
     if measured.measured is None:
@@ -427,6 +434,7 @@ def _band_flow_rows(
                 passed=None,
                 note=f"rotated slip line not evaluated at psi = {mean_psi:.2f}: {error}",
                 details={"psi": mean_psi, "psi_ci90": list(psi_ci)},
+                estimator="vs_misaligned_theory",
             )
         )
         return rows
@@ -450,6 +458,7 @@ def _band_flow_rows(
                 "hypothesis formed after the data were seen: reported, no criterion"
             ),
             details={"psi": mean_psi, "psi_ci90": list(psi_ci), "theory_over_psi_ci90": span},
+            estimator="vs_misaligned_theory",
         )
     )
     return rows

@@ -9,7 +9,7 @@ installed copy run outside the checkout still name their code
 
 from __future__ import annotations
 
-import subprocess
+import importlib.util
 from pathlib import Path
 
 from setuptools import setup
@@ -19,36 +19,14 @@ HERE = Path(__file__).resolve().parent
 
 
 def _revision() -> str:
-    try:
-        top = subprocess.run(
-            ["git", "rev-parse", "--show-toplevel"],
-            cwd=HERE,
-            text=True,
-            capture_output=True,
-            timeout=10,
-            check=True,
-        ).stdout.strip()
-        if Path(top).resolve() != HERE:
-            return "unknown"
-        commit = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            cwd=HERE,
-            text=True,
-            capture_output=True,
-            timeout=10,
-            check=True,
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=HERE,
-            text=True,
-            capture_output=True,
-            timeout=10,
-            check=True,
-        ).stdout
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return commit + ("+dirty" if dirty.strip() else "")
+    """The checkout's commit by :func:`mcepm.common.provenance._checkout_revision` (loaded from
+    its file: the package is not importable while it is being built; the module is stdlib-only)."""
+    spec = importlib.util.spec_from_file_location(
+        "_mcepm_provenance", HERE / "common" / "provenance.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module._checkout_revision(HERE) or "unknown"
 
 
 class BuildPyWithRevision(build_py):

@@ -21,25 +21,9 @@ import numpy as np
 
 from mcepm.sim.constitutive import ElasticModuli
 from mcepm.sim.elasticity import ElasticProblem
-from mcepm.sim.far_grid import GridFarField, taper
+from mcepm.sim.far_grid import GridFarField
 from mcepm.sim.mesh import build_periodic_mesh
 from mcepm.sim.periodic_kernel import periodic_eshelby_kernel
-
-
-def direct(kernel, centroids, areas, source, coefficients, radius):
-    """``(field (3, n_el), r (n_el,))`` of one source by direct evaluation of ``w G``."""
-    separation = centroids - centroids[source]
-    separation -= np.round(separation)  # unit cell
-    r = np.hypot(*separation.T)
-    weight = taper(r, radius)
-    field = np.zeros((kernel.n_modes, 3, r.size))
-    outside = weight > 0
-    field[..., outside] = (
-        weight[outside]
-        * areas[source]
-        * kernel.stress(separation[outside, 0], separation[outside, 1])
-    )
-    return np.einsum("m,mcj->cj", coefficients, field), r
 
 
 def seconds(function, repeats: int = 20) -> float:
@@ -65,8 +49,9 @@ def main(argv=None) -> int:
         rng = np.random.default_rng(0)
         sources = rng.choice(mesh.n_el, arguments.sources, replace=False)
         coefficients = rng.normal(size=(2, arguments.sources))
+        reference = GridFarField(kernel, centroids, areas, radius=radius, spacing=h)
         references = [
-            direct(kernel, centroids, areas, s, coefficients[:, k], radius)
+            (reference.direct_stress(s, coefficients[:, k]), np.hypot(*reference.separation(s).T))
             for k, s in enumerate(sources)
         ]
         problem = ElasticProblem(mesh, moduli)

@@ -44,6 +44,7 @@ import numpy as np
 from scipy import fft as scipy_fft
 
 from mcepm.sim.periodic_kernel import PeriodicEshelbyKernel
+from mcepm.sim.periodic_kernel import _nearest_image as nearest_image
 
 try:
     import numba
@@ -99,10 +100,6 @@ def taper(r, radius: float) -> np.ndarray:
     return t * t * t * (t * (6.0 * t - 15.0) + 10.0)
 
 
-def _nearest_image(d: np.ndarray, length: float) -> np.ndarray:
-    return d - length * np.round(d / length)
-
-
 class GridFarField:
     """Far field ``w G`` of eigenstrain increments on a periodic cell, by FFT (module docstring).
 
@@ -143,12 +140,13 @@ class GridFarField:
                 f"the radius: the taper needs two grid points), got {spacing!r}"
             )
         lx, ly = kernel.lx, kernel.ly
+        self.kernel = kernel
         self.lx, self.ly, self.radius = lx, ly, float(radius)
         self.n_modes = kernel.n_modes
         self.shape = (max(2 * round(ly / spacing / 2), 4), max(2 * round(lx / spacing / 2), 4))
         g_y, g_x = self.shape
-        x = _nearest_image(np.arange(g_x) * (lx / g_x), lx)
-        y = _nearest_image(np.arange(g_y) * (ly / g_y), ly)
+        x = nearest_image(np.arange(g_x) * (lx / g_x), lx)
+        y = nearest_image(np.arange(g_y) * (ly / g_y), ly)
         grid_x, grid_y = np.meshgrid(x, y)  # (g_y, g_x)
         weight = taper(np.hypot(grid_x, grid_y), self.radius)
         tapered = np.zeros((self.n_modes, 3, g_y, g_x))
@@ -161,6 +159,7 @@ class GridFarField:
             sy = np.sinc(np.fft.fftfreq(g_y))
             self.spectrum /= (sy[:, None] * sx[None, :]) ** 4
         centroids = np.asarray(centroids, dtype=float)
+        self.centroids = centroids
         fx = np.mod(centroids[:, 0] / lx, 1.0) * g_x
         fy = np.mod(centroids[:, 1] / ly, 1.0) * g_y
         i0, j0 = np.floor(fx).astype(np.int64), np.floor(fy).astype(np.int64)
@@ -191,3 +190,25 @@ class GridFarField:
             field_spectrum += self.spectrum[mode] * source_spectrum[mode]
         field = scipy_fft.irfft2(field_spectrum, s=(g_y, g_x), axes=(-2, -1)).reshape(3, -1)
         return interpolate(np.ascontiguousarray(field), self.corners, self.weights)
+
+    def separation(self, source: int) -> np.ndarray:
+        """Nearest-image separations ``(n_el, 2)`` of every centroid from ``source``'s."""
+        separation = self.centroids - self.centroids[source]
+        separation[:, 0] = nearest_image(separation[:, 0], self.lx)
+        separation[:, 1] = nearest_image(separation[:, 1], self.ly)
+        return separation
+
+    def direct_stress(self, source: int, coefficients: np.ndarray) -> np.ndarray:
+        """The reference :meth:`stress` approximates: ``w G`` of one source evaluated directly at
+        every centroid ``(3, n_el)`` (``coefficients`` ``(n_modes,)``; no grid, O(n_el) kernel
+        evaluations; tests and ``benchmarks/bench_far_grid.py`` measure the grid against it)."""
+        separation = self.separation(source)
+        weight = taper(np.hypot(*separation.T), self.radius)
+        field = np.zeros((self.n_modes, 3, self.n_el))
+        outside = weight > 0
+        field[..., outside] = (
+            weight[outside]
+            * self.areas[source]
+            * self.kernel.stress(separation[outside, 0], separation[outside, 1])
+        )
+        return np.einsum("m,mcj->cj", np.asarray(coefficients, dtype=float), field)

@@ -49,7 +49,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from mcepm.sim.far_grid import GridFarField, taper
+from mcepm.sim.far_grid import GridFarField, nearest_image, taper
 from mcepm.sim.mesh import PeriodicMesh
 from mcepm.sim.response import StressResponse
 
@@ -199,9 +199,8 @@ class NearFieldResponse:
             centroids = tree[1]
             sources = np.repeat(np.arange(mesh.n_el), np.diff(self.offsets))
             separation = centroids[self.indices] - centroids[sources]
-            separation -= np.array([mesh.lx, mesh.ly]) * np.round(
-                separation / np.array([mesh.lx, mesh.ly])
-            )
+            separation[:, 0] = nearest_image(separation[:, 0], mesh.lx)
+            separation[:, 1] = nearest_image(separation[:, 1], mesh.ly)
             #: ``1 - w(r)`` of every near pair ``(pairs,)``, float32 like the stored values
             self._near_weight = (1.0 - taper(np.hypot(*separation.T), self.radius)).astype(
                 np.float32
@@ -232,16 +231,21 @@ class NearFieldResponse:
             for element, column in zip(group, self._scratch[: len(group)]):
                 column = column.reshape(-1, 3, n_el)
                 pairs = slice(self.offsets[element], self.offsets[element + 1])
-                self.values[pairs] = column[:, :, self.indices[pairs]].transpose(2, 0, 1)
-                if self._near_weight is not None:
-                    self.values[pairs] *= self._near_weight[pairs, None, None]
-                self.computed[element] = True
-                if exact.store.capacity:  # keep the full column for the flushes
-                    with exact.lock:
-                        if element not in exact.store:
-                            exact.store.slab[exact.store.insert(element)] = column.reshape(
-                                exact.store.slab.shape[1:]
-                            )
+                self._keep(element, column[:, :, self.indices[pairs]].transpose(2, 0, 1))
+                with exact.lock:  # keep the full column for the flushes
+                    if element not in exact.store:
+                        exact.store.slab[exact.store.insert(element)] = column.reshape(
+                            exact.store.slab.shape[1:]
+                        )
+
+    def _keep(self, element: int, values: np.ndarray) -> None:
+        """Store ``element``'s near field ``values`` float32 ``(pairs, n_modes, 3)`` (weighted by
+        ``1 - taper`` for the continuum backend) and mark it computed."""
+        pairs = slice(self.offsets[element], self.offsets[element + 1])
+        self.values[pairs] = values
+        if self._near_weight is not None:
+            self.values[pairs] *= self._near_weight[pairs, None, None]
+        self.computed[element] = True
 
     def _compute_near_only(self, group: list[int]) -> None:
         """The near fields of ``group`` by one block solve, forming only their near elements'
@@ -252,11 +256,8 @@ class NearFieldResponse:
             np.empty((p.stop - p.start, self.values.shape[1], 3), dtype=np.float32) for p in pairs
         ]
         self.exact.compute_near_columns(group, [self.indices[p] for p in pairs], outs)
-        for element, p, out in zip(group, pairs, outs):
-            if self._near_weight is not None:
-                out *= self._near_weight[p, None, None]
-            self.values[p] = out
-            self.computed[element] = True
+        for element, out in zip(group, outs):
+            self._keep(element, out)
 
     def _store_full_columns(self, elements: np.ndarray) -> None:
         """Compute the full columns of ``elements`` missing from the exact operator's cache in

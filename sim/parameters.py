@@ -511,11 +511,8 @@ def preset(name: str, geometry: str = "periodic", **changes) -> RunParameters:
     pressure, friction or moduli (``quick`` at p = 2 still runs to 3 eps_y of p = 2); an explicit
     ``loading__strain_max`` wins.
     """
-    if name not in PRESET_SIZES:
-        raise ValueError(f"preset must be one of {tuple(PRESET_SIZES)}, got {name!r}")
-    if geometry not in GEOMETRIES:
-        raise ValueError(f"geometry must be one of {GEOMETRIES}, got {geometry!r}")
-    n, strain_frac = PRESET_SIZES[name][geometry]
+    n = preset_size(name, geometry)  # checks both names
+    strain_frac = PRESET_SIZES[name][geometry][1]
     base = RunParameters().replace(mesh__geometry=geometry, mesh__n=n).replace(**changes)
     if "loading__strain_max" in changes:
         return base

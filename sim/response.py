@@ -133,16 +133,13 @@ class StressResponse:
             self.column_solves += 1
         return out
 
-    def compute_columns(self, elements, outs, *, factor=None) -> None:
-        """Fill each float32 ``outs[i]`` ``(n_modes, 3 n_el)`` with the response column of
-        ``elements[i]`` by one solve of :attr:`block_rhs` right-hand sides (``len(elements) <=
-        block_rhs // n_modes``; unused ones are zero). ``factor`` as in :meth:`compute_column`;
-        counts one column solve per element without it."""
+    def _block_displacements(self, elements, factor, caller: str) -> list[np.ndarray]:
+        """Fluctuations ``(n_dofs, n_modes)`` of the unit eigenstrain modes of each of
+        ``elements``, from one solve of :attr:`block_rhs` right-hand sides (unused ones zero)."""
         n_modes = self.modes.shape[0]
         if not self.block_rhs or len(elements) * n_modes > self.block_rhs:
             raise ValueError(
-                f"compute_columns needs block_rhs >= {len(elements) * n_modes}, "
-                f"got {self.block_rhs}"
+                f"{caller} needs block_rhs >= {len(elements) * n_modes}, got {self.block_rhs}"
             )
         loads = np.zeros((self.problem.n_dofs, self.block_rhs))
         for index, element in enumerate(elements):
@@ -150,8 +147,18 @@ class StressResponse:
                 np.array([element]), self._mode_stress[:, None, :]
             )
         displacements = self._solve(loads, factor)
-        for index, (element, out) in enumerate(zip(elements, outs)):
-            block = np.ascontiguousarray(displacements[:, index * n_modes : (index + 1) * n_modes])
+        return [
+            np.ascontiguousarray(displacements[:, index * n_modes : (index + 1) * n_modes])
+            for index in range(len(elements))
+        ]
+
+    def compute_columns(self, elements, outs, *, factor=None) -> None:
+        """Fill each float32 ``outs[i]`` ``(n_modes, 3 n_el)`` with the response column of
+        ``elements[i]`` by one solve of :attr:`block_rhs` right-hand sides (``len(elements) <=
+        block_rhs // n_modes``; unused ones are zero). ``factor`` as in :meth:`compute_column`;
+        counts one column solve per element without it."""
+        blocks = self._block_displacements(elements, factor, "compute_columns")
+        for element, block, out in zip(elements, blocks, outs):
             kernels.column_stress(
                 self._stress_matrix, self._row_stride, block, int(element), self._mode_stress, out
             )
@@ -163,20 +170,8 @@ class StressResponse:
         ``(len(near_lists[i]), n_modes, 3)`` gets the entries of :meth:`compute_columns`' column
         of ``elements[i]`` at the elements ``near_lists[i]``, with the same bits (one solve of
         :attr:`block_rhs` right-hand sides; the stresses of the other elements are not formed)."""
-        n_modes = self.modes.shape[0]
-        if not self.block_rhs or len(elements) * n_modes > self.block_rhs:
-            raise ValueError(
-                f"compute_near_columns needs block_rhs >= {len(elements) * n_modes}, "
-                f"got {self.block_rhs}"
-            )
-        loads = np.zeros((self.problem.n_dofs, self.block_rhs))
-        for index, element in enumerate(elements):
-            loads[:, index * n_modes : (index + 1) * n_modes] = self._element_loads(
-                np.array([element]), self._mode_stress[:, None, :]
-            )
-        displacements = self._solve(loads)
-        for index, (element, near, out) in enumerate(zip(elements, near_lists, outs)):
-            block = np.ascontiguousarray(displacements[:, index * n_modes : (index + 1) * n_modes])
+        blocks = self._block_displacements(elements, None, "compute_near_columns")
+        for element, block, near, out in zip(elements, blocks, near_lists, outs):
             kernels.near_column_values(
                 self._stress_matrix,
                 self._row_stride,

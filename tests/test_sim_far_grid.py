@@ -16,12 +16,12 @@ from mcepm.sim.driver import advance
 from mcepm.sim.far_grid import TAPER_START, GridFarField, _interpolate_numpy, interpolate, taper
 from mcepm.sim.mesh import build_periodic_mesh
 from mcepm.sim.model import build_model
-from mcepm.sim.output import read_run
 from mcepm.sim.parameters import RunParameters, nominal_yield_strain, preset
 from mcepm.sim.periodic_kernel import periodic_eshelby_kernel
 from mcepm.sim.preparation import prepare
 from mcepm.sim.records import RunRecorder
-from mcepm.sim.runner import parameters_hash, run_simulation
+from mcepm.sim.runner import parameters_hash
+from resume import assert_resume_is_bit_identical
 
 CONTINUUM = dict(dynamics__response_backend="continuum_far_field")
 
@@ -29,22 +29,6 @@ CONTINUUM = dict(dynamics__response_backend="continuum_far_field")
 @pytest.fixture(scope="module")
 def mesh_64():
     return build_periodic_mesh(64, rng=np.random.default_rng(1))
-
-
-def _direct(kernel, mesh, source, coefficients, radius):
-    """``w G`` of one source at every centroid by direct evaluation ``(3, n_el)``."""
-    centroids = mesh.centroids()
-    separation = centroids - centroids[source]
-    separation -= np.round(separation)  # unit cell
-    weight = taper(np.hypot(*separation.T), radius)
-    field = np.zeros((kernel.n_modes, 3, mesh.n_el))
-    outside = weight > 0
-    field[..., outside] = (
-        weight[outside]
-        * mesh.areas()[source]
-        * kernel.stress(separation[outside, 0], separation[outside, 1])
-    )
-    return np.einsum("m,mcj->cj", coefficients, field), np.hypot(*separation.T)
 
 
 @given(st.floats(0.0, 1.0))
@@ -77,11 +61,10 @@ def test_the_fft_far_field_matches_the_direct_tapered_kernel(mesh_64):
     rng = np.random.default_rng(0)
     sources = rng.choice(mesh_64.n_el, 12, replace=False)
     coefficients = rng.normal(size=(2, 12))
-    total = np.zeros((3, mesh_64.n_el))
     ring_errors, plain_errors = [], []
     for k, source in enumerate(sources):
-        expected, r = _direct(kernel, mesh_64, source, coefficients[:, k], radius)
-        total += expected
+        expected = grid.direct_stress(source, coefficients[:, k])
+        r = np.hypot(*grid.separation(source).T)
         got = grid.stress(sources[k : k + 1], coefficients[:, k : k + 1])
         ring = (r >= radius) & (r < 1.25 * radius)
         scale = np.sqrt(np.mean(expected[:, ring] ** 2))
@@ -190,26 +173,7 @@ def test_resume_with_the_continuum_backend_is_bit_identical(tmp_path):
         output__checkpoint_seconds=0.01,
         **CONTINUUM,
     )
-    reference = tmp_path / "reference.h5"
-    run_simulation(parameters, reference)
-    count = {"n": 0}
-
-    class Interrupted(Exception):
-        pass
-
-    def interrupt(state, *_):
-        count["n"] += 1
-        if count["n"] == 3:
-            raise Interrupted
-
-    out = tmp_path / "run.h5"
-    with pytest.raises(Interrupted):
-        run_simulation(parameters, out, on_checkpoint=interrupt)
-    run_simulation(parameters, out, resume=True)
-    resumed, uninterrupted = read_run(out), read_run(reference)
-    assert resumed.state.equal(uninterrupted.state)
-    for name, values in uninterrupted.records.items():
-        assert np.array_equal(resumed.records[name], values), name
+    resumed, _ = assert_resume_is_bit_identical(parameters, tmp_path)
     assert resumed.parameters.dynamics.response_backend == "continuum_far_field"
     assert resumed.attributes["response_backend"] == "continuum_far_field"
 

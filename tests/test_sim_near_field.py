@@ -21,7 +21,8 @@ from mcepm.sim.parameters import (
 )
 from mcepm.sim.preparation import prepare
 from mcepm.sim.records import RunRecorder
-from mcepm.sim.runner import parameters_hash, run_simulation
+from mcepm.sim.runner import parameters_hash
+from resume import assert_resume_is_bit_identical
 
 NEAR = dict(dynamics__response_backend="near_field")
 
@@ -142,27 +143,11 @@ def test_resume_with_the_near_field_backend_is_bit_identical(tmp_path):
         output__checkpoint_seconds=0.01,
         **NEAR,
     )
-    reference = tmp_path / "reference.h5"
-    run_simulation(parameters, reference)
-    count = {"n": 0}
 
-    class Interrupted(Exception):
-        pass
+    def pending_exists(state):
+        assert state.far_pending is not None
 
-    def interrupt(state, *_):
-        count["n"] += 1
-        if count["n"] == 3:
-            assert state.far_pending is not None
-            raise Interrupted
-
-    out = tmp_path / "run.h5"
-    with pytest.raises(Interrupted):
-        run_simulation(parameters, out, on_checkpoint=interrupt)
-    run_simulation(parameters, out, resume=True)
-    resumed, uninterrupted = read_run(out), read_run(reference)
-    assert resumed.state.equal(uninterrupted.state)
-    for name, values in uninterrupted.records.items():
-        assert np.array_equal(resumed.records[name], values), name
+    resumed, _ = assert_resume_is_bit_identical(parameters, tmp_path, on_interrupt=pending_exists)
     assert resumed.state.far_pending is not None
 
 

@@ -13,11 +13,10 @@ when every row is indistinguishable.
 
 from __future__ import annotations
 
-import json
 import math
-from pathlib import Path
 
 from mcepm.validation.finite_size import Z90, standard_error_from_interval
+from mcepm.validation.report import read_json
 
 #: ``row -> (kind, value)``: ``("absolute", deg)`` or ``("relative", fraction of the reference)``.
 LIMITS = {
@@ -29,11 +28,7 @@ LIMITS = {
 
 
 def _rows(path) -> dict:
-    try:
-        document = json.loads(Path(path).read_text())
-    except (OSError, ValueError) as error:
-        raise ValueError(f"{path}: not a readable mcepm validate JSON table ({error})") from None
-    return {row["name"]: row for row in document.get("rows", [])}
+    return {row["name"]: row for row in read_json(path).get("rows", [])}
 
 
 def compare_backends(

@@ -178,17 +178,11 @@ def read_suite_rows(paths, row: str = "theta_sh_phi65", *, size_key: str = "n") 
     by ``mcepm validate --json`` (one per size), sorted by ``n``, the size being the suite preset's
     ``size_key`` (``"n"``, or ``"biaxial_n"`` for the biaxial rows); a file without the row,
     without an estimate or without an interval raises ValueError naming it."""
-    import json
-    from pathlib import Path
+    from mcepm.validation.report import read_json
 
     out = []
     for path in paths:
-        try:
-            document = json.loads(Path(path).read_text())
-        except (OSError, ValueError) as error:
-            raise ValueError(
-                f"{path}: not a readable mcepm validate JSON table ({error})"
-            ) from None
+        document = read_json(path)
         rows = {r["name"]: r for r in document.get("rows", [])}
         if row not in rows:
             raise ValueError(f"{path}: no row {row!r}")
@@ -268,7 +262,11 @@ def biaxial_size_report(
     ``small_reading`` (the next-largest size's), ``verdict``, ``basis``, ``difference``,
     ``difference_se``, ``difference_resolved``, ``differences_from_largest`` (``[{"n", "difference",
     "difference_se", "resolved"}]`` per smaller size)."""
-    sizes = read_suite_rows(paths, row, size_key=size_key)
+    return _size_reading(read_suite_rows(paths, row, size_key=size_key), theory, row, z)
+
+
+def _size_reading(sizes: list[dict], theory: float, row: str, z: float) -> dict:
+    """:func:`biaxial_size_report` of rows already read (:func:`read_suite_rows`)."""
     distinct = [s["n"] for s in sizes]
     if len(sizes) < 2 or len(set(distinct)) != len(distinct):
         raise ValueError(
@@ -319,7 +317,7 @@ def two_size_report(
             f"two_size_report needs tables of exactly two different sizes, got "
             f"{[s['n'] for s in sizes]}"
         )
-    return biaxial_size_report(paths, theory, row, size_key=size_key, z=z)
+    return _size_reading(sizes, theory, row, z)
 
 
 def main(argv=None) -> int:

@@ -223,4 +223,16 @@ def write_json(
     return out
 
 
-__all__ = ["ROW_KEYS", "Row", "check_within", "format_table", "write_json"]
+def read_json(path: str | Path) -> dict:
+    """The document written by :func:`write_json` (``mcepm validate --json``); ValueError naming
+    the file when it cannot be read or is not one."""
+    try:
+        document = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as error:
+        raise ValueError(f"{path}: not a readable mcepm validate JSON table ({error})") from None
+    if not isinstance(document, dict):
+        raise ValueError(f"{path}: not a readable mcepm validate JSON table (not an object)")
+    return document
+
+
+__all__ = ["ROW_KEYS", "Row", "check_within", "format_table", "read_json", "write_json"]

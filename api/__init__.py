@@ -15,7 +15,8 @@ The notebook entry points (everything else is in the sub-packages ``mcepm.theory
   with overrides by bare field name;
 * :func:`run` -- simulate; the same bits as ``mcepm run`` for the same parameters;
 * :func:`load` -- read a run file; :class:`Run` -- what both return;
-* :func:`analyse` -- typed measurements of runs (:class:`mcepm.validation.analysis.Analysis`);
+* :func:`analyse` -- typed measurements of runs
+  (:class:`mcepm.validation.observables.analysis.Analysis`);
 * :func:`validate` -- the acceptance suite, a :class:`Report` (``.rows``, ``.table()``,
   ``.to_frame()``, ``.exit_status``), as ``mcepm validate``.
 """
@@ -27,7 +28,7 @@ from importlib import metadata as _metadata
 from mcepm.analyses import analyse
 from mcepm.presets import PRESET_NAMES, preset
 from mcepm.runs import Run, load, run
-from mcepm.validation.validate import Report, validate
+from mcepm.validation.suite.validate import Report, validate
 
 try:
     __version__ = _metadata.version("mcepm")

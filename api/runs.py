@@ -2,7 +2,7 @@
 :class:`Run`.
 
 :func:`run` with ``out=None`` keeps everything in memory; with ``out`` it writes the run file
-exactly as ``mcepm run --out`` does (:func:`mcepm.sim.runner.run_simulation`: atomic write,
+exactly as ``mcepm run --out`` does (:func:`mcepm.sim.simulation.run_simulation`: atomic write,
 checkpoints, provenance) and reads it back. Either way the random streams are the runner's
 (mesh from ``default_rng([seed, 0])``, dynamics from ``default_rng([seed, 1])``), so the records
 are the same bits as the CLI's for the same parameters (tested).
@@ -13,6 +13,7 @@ from __future__ import annotations
 import types
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -167,7 +168,7 @@ def _from_parts(parameters, records, snapshots, state, mesh, attributes, path) -
 def load(path: str | Path) -> Run:
     """The run in the run file ``path`` (complete or a checkpoint: see ``provenance["status"]``).
     ValueError naming ``path`` when it does not exist, is a folder or is not a run file."""
-    from mcepm.sim.output import read_run
+    from mcepm.sim.run_file import read_run
 
     path = Path(path)
     if not path.exists():
@@ -193,12 +194,12 @@ def run(parameters: RunParameters, out: str | Path | None = None, *, progress: b
     ``mcepm run --out x.h5`` (refused before any work if it cannot be written) and the returned
     run is read back from it. ``progress``: a progress bar on stderr.
     """
-    from mcepm.sim.driver import advance
+    from mcepm.sim.run_loop import advance
     from mcepm.sim.model import build_model
-    from mcepm.sim.output import mesh_arrays, run_attributes
+    from mcepm.sim.run_file import mesh_arrays, run_attributes
     from mcepm.sim.preparation import prepare
     from mcepm.sim.records import RunRecorder
-    from mcepm.sim.runner import run_simulation
+    from mcepm.sim.simulation import run_simulation
 
     if not isinstance(parameters, RunParameters):
         raise TypeError(
@@ -232,27 +233,35 @@ def run(parameters: RunParameters, out: str | Path | None = None, *, progress: b
 class StrainProgress:
     """A tqdm bar of the run's strain in nominal yield strains, with avalanches, events and
     sub-steps: a ``Progress`` callback of the run loop (``mcepm run`` and :func:`run` show it).
-    ``disable``: no output (the callback still works); :meth:`close` when the run ends."""
+    ``disable``: no output (the callback still works); :meth:`close` when the run ends. The bar
+    opens at the first step of the run, so an input or output check that refuses the run before
+    any work ends in its one line of error, with no empty bar before it."""
 
     def __init__(self, parameters: RunParameters, *, disable: bool = False):
-        from tqdm import tqdm
-
         from mcepm.sim.parameters import nominal_yield_strain
 
         self._eps_y = nominal_yield_strain(
             parameters.material, parameters.loading, parameters.mesh.geometry
         )
-        total = parameters.loading.strain_max / self._eps_y
+        self._total = round(parameters.loading.strain_max / self._eps_y, 3)
+        self._disable = disable
+        self._bar: Any = None  # a tqdm bar once the run has taken its first step
+
+    def _open(self):
+        from tqdm import tqdm
+
         self._bar = tqdm(
-            total=round(total, 3),
+            total=self._total,
             unit="eps_y",
-            disable=disable,
+            disable=self._disable,
             bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} eps_y [{elapsed}<{remaining}{postfix}]",
         )
+        return self._bar
 
     def __call__(self, state, recorder) -> None:
-        self._bar.update(round(state.strain / self._eps_y, 3) - self._bar.n)
-        self._bar.set_postfix(
+        bar = self._bar if self._bar is not None else self._open()
+        bar.update(round(state.strain / self._eps_y, 3) - bar.n)
+        bar.set_postfix(
             avalanches=state.avalanche,
             events=int(state.event_count.sum()),
             substeps=state.substep,
@@ -260,7 +269,8 @@ class StrainProgress:
         )
 
     def close(self) -> None:
-        self._bar.close()
+        if self._bar is not None:
+            self._bar.close()
 
 
 __all__ = ["Run", "StrainProgress", "load", "run"]

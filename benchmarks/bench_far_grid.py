@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from mcepm.sim.constitutive import ElasticModuli
+from mcepm.sim.elastic_moduli import ElasticModuli
 from mcepm.sim.elasticity import ElasticProblem
 from mcepm.sim.far_grid import GridFarField
 from mcepm.sim.mesh import build_periodic_mesh

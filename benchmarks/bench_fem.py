@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from mcepm.sim.assembly import stiffness_matrix, strain_displacement_matrix
-from mcepm.sim.constitutive import ElasticModuli, pressure_and_shear
+from mcepm.sim.elastic_moduli import ElasticModuli, pressure_and_shear
 from mcepm.sim.elasticity import ElasticProblem
 from mcepm.sim.linear_solver import BACKENDS, FactorizedSPD
 from mcepm.sim.mesh import build_periodic_mesh

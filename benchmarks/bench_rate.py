@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from mcepm.sim.driver import advance
+from mcepm.sim.run_loop import advance
 from mcepm.sim.model import build_model
 from mcepm.sim.parameters import nominal_yield_strain, preset
 from mcepm.sim.preparation import prepare

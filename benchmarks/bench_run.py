@@ -6,9 +6,9 @@ solves, the mean cost of a sub-step, the bare back-substitution time measured in
 Target (sim issue): <= 120 s on 2 cores.
 
 ``--compare-numpy`` repeats the run with the numpy twins of the compiled kernels
-(:mod:`mcepm.sim.kernels_numpy`, the reference arithmetic), checks that both runs give bit-identical
-records and prints their time ratio. The first run of a fresh checkout includes numba's compilation
-(about 2 s; later runs load it from ``sim/__pycache__``).
+(:mod:`mcepm.sim.kernels.reference`, the reference arithmetic), checks that both runs give
+bit-identical records and prints their time ratio. The first run of a fresh checkout includes
+numba's compilation (about 2 s; later runs load it from ``sim/__pycache__``).
 
 Usage: python benchmarks/bench_run.py [--n 80] [--strain-max 4] [--dt 1.0] [--compare-numpy]
 """
@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 from mcepm.sim import kernels
-from mcepm.sim.driver import advance
+from mcepm.sim.run_loop import advance
 from mcepm.sim.model import build_model
 from mcepm.sim.parameters import nominal_yield_strain, preset
 from mcepm.sim.preparation import prepare

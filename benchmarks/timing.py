@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from mcepm.sim.driver import advance
+from mcepm.sim.run_loop import advance
 from mcepm.sim.model import build_model
 from mcepm.sim.preparation import prepare
 from mcepm.sim.records import RunRecorder
@@ -14,7 +14,7 @@ from mcepm.sim.records import RunRecorder
 
 def timed_advance(parameters):
     """``(model, final state, recorder, seconds of advance)`` of one run of ``parameters``, seeded
-    as ``mcepm.sim.runner`` seeds runs (``default_rng([seed, 1])``)."""
+    as ``mcepm.sim.simulation`` seeds runs (``default_rng([seed, 1])``)."""
     model = build_model(parameters)
     rng = np.random.default_rng([parameters.seed, 1])
     state = prepare(model, rng)

@@ -131,8 +131,9 @@ def register(commands) -> None:
 
 
 def analyze_runs(paths, *, n_boot: int = 400, seed: int = 0):
-    """Rows and per-run summaries of run files (:func:`mcepm.validation.analysis.analyse_runs`)."""
-    from mcepm.validation.analysis import analyse_runs
+    """Rows and per-run summaries of run files
+    (:func:`mcepm.validation.observables.analysis.analyse_runs`)."""
+    from mcepm.validation.observables.analysis import analyse_runs
 
     analysis = analyse_runs(list(paths), n_boot=n_boot, seed=seed)
     return list(analysis.rows), list(analysis.summaries)
@@ -140,7 +141,7 @@ def analyze_runs(paths, *, n_boot: int = 400, seed: int = 0):
 
 def run_analyze(arguments: argparse.Namespace) -> int:
     """Print the per-run summaries and the table; optionally write JSON."""
-    from mcepm.validation.report import format_table, write_json
+    from mcepm.validation.suite.report import format_table, write_json
 
     rows, summaries = analyze_runs(arguments.runs, n_boot=arguments.n_boot, seed=arguments.seed)
     print("run  beta  seed  sigma_peak  eps_y  eps_peak/eps_y  sigma_r  persistence")
@@ -168,7 +169,7 @@ def run_analyze(arguments: argparse.Namespace) -> int:
 def _complete_sweep(spec: Path, folder: Path, workers: int) -> None:
     """Make the runs of ``spec`` missing in ``folder`` (as ``mcepm sweep`` would), so that one
     command regenerates the calibration table; ValueError if any run fails."""
-    from mcepm.sim.runner import parameters_hash
+    from mcepm.sim.simulation import parameters_hash
     from mcepm.sweep import load_spec, run_sweep
 
     runs = load_spec(spec).runs()
@@ -194,7 +195,7 @@ def _complete_sweep(spec: Path, folder: Path, workers: int) -> None:
 def run_calibrate(arguments: argparse.Namespace) -> int:
     """Reduce the sweep of ``arguments.spec`` (every run must be there) and write the table."""
     from mcepm.common.atomic import check_writable
-    from mcepm.validation.calibration import calibrate, sweep_run_files, write_table
+    from mcepm.validation.inverse.calibration import calibrate, sweep_run_files, write_table
 
     if not arguments.spec.is_file():
         raise ValueError(f"spec: {arguments.spec} does not exist")
@@ -247,13 +248,13 @@ def parse_assignment(text: str) -> tuple[str, object]:
 
 def run_validate(arguments: argparse.Namespace) -> int:
     """Run the suite, print the table and the runtime; exit 0 iff every row has its registered
-    verdict (:mod:`mcepm.validation.expected`), 1 if one differs, 2 if a run failed. A thin layer
-    over :func:`mcepm.validation.validate.validate` (``mcepm.validate``)."""
+    verdict (:mod:`mcepm.validation.suite.expected`), 1 if one differs, 2 if a run failed. A thin
+    layer over :func:`mcepm.validation.suite.validate.validate` (``mcepm.validate``)."""
     import dataclasses
 
-    from mcepm.validation.expected import load_register
-    from mcepm.validation.report import write_json
-    from mcepm.validation.validate import suite_preset, validate
+    from mcepm.validation.suite.expected import load_register
+    from mcepm.validation.suite.report import write_json
+    from mcepm.validation.suite.validate import suite_preset, validate
 
     betas = None
     if arguments.betas is not None:

@@ -1,5 +1,6 @@
 """``mcepm infer``: local (phi, d) from a measured phi_r and the angles (or a known d or phi),
-through the theory's s and the model's calibration (:mod:`mcepm.validation.local_inference`)."""
+through the theory's s and the model's calibration
+(:mod:`mcepm.validation.inverse.local_inference`)."""
 
 from __future__ import annotations
 
@@ -62,8 +63,8 @@ def run_infer(arguments: argparse.Namespace) -> int:
 
     from mcepm.common.atomic import atomic_output_path, check_writable
     from mcepm.theory import infer_friction
-    from mcepm.validation.calibration import load_table
-    from mcepm.validation.local_inference import infer_local
+    from mcepm.validation.inverse.calibration import load_table
+    from mcepm.validation.inverse.local_inference import infer_local
 
     angles = arguments.theta_max is not None or arguments.theta_sh is not None
     if angles and (arguments.dilatancy is not None or arguments.phi is not None):

@@ -125,7 +125,7 @@ def run_command(arguments: argparse.Namespace) -> int:
     """Run the simulation with a tqdm bar showing strain (in units of the nominal eps_y) and
     events."""
     from mcepm.runs import StrainProgress
-    from mcepm.sim.runner import run_simulation
+    from mcepm.sim.simulation import run_simulation
 
     parameters = parameters_from_arguments(arguments)
     progress = StrainProgress(parameters, disable=arguments.quiet)
@@ -149,7 +149,7 @@ def export_command(arguments: argparse.Namespace) -> int:
         write_extxyz,
         write_mesh_fields,
     )
-    from mcepm.sim.output import read_run
+    from mcepm.sim.run_file import read_run
     from mcepm.sim.parameters import nominal_yield_strain
 
     run = read_run(arguments.run_file)

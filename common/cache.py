@@ -1,7 +1,7 @@
 """Where run files are cached by default, shared by ``mcepm figures``, ``mcepm validate`` and
 sweeps.
 
-Run files are named by a content hash of their parameters (:func:`mcepm.sim.runner.cached_run`),
+Run files are named by a content hash of their parameters (:func:`mcepm.sim.simulation.cached_run`),
 so one folder can hold the runs of every preset and every command: a run made by one is a cache
 hit for the others.
 """

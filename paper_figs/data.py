@@ -1,7 +1,7 @@
 """The one paths/data module of the paper figures: cache folder, sample definitions, run loading.
 
 Every simulation a figure needs is defined here, per *sample set* (``quick``, ``paper``, and
-``tiny`` for tests), and obtained through :func:`mcepm.sim.runner.cached_run`: run files are
+``tiny`` for tests), and obtained through :func:`mcepm.sim.simulation.cached_run`: run files are
 content-hashed by their parameters, so re-plotting never re-simulates, and figures that need the
 same run (Fig. 3 and the ``p = 8`` set of Fig. 6 share theirs) simulate it once.
 
@@ -37,7 +37,7 @@ disorder under different confinement). The Fig. 2 run is a quick-size run in eve
 Fig. 2 is a sketch of one element's history). Nothing runs at import.
 
 Correlation analyses (:func:`mcepm.validation.observables.analyse_run`) are made on the sweep
-runner's workers (:func:`mcepm.validation.execute.analyse_parameters`) and kept in the
+runner's workers (:func:`mcepm.validation.suite.execute.analyse_parameters`) and kept in the
 :class:`AnalysisMemo` of one ``make`` per run and settings, so figures sharing runs reduce them
 once per ``make``.
 """
@@ -52,12 +52,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mcepm.common.cache import run_cache_dir
-from mcepm.sim.output import RunFile, read_run
+from mcepm.sim.run_file import RunFile, read_run
 from mcepm.sim.parameters import RunParameters, nominal_yield_strain, preset_size
-from mcepm.sim.runner import parameters_hash
-from mcepm.validation.execute import analyse_parameters
+from mcepm.sim.simulation import parameters_hash
+from mcepm.validation.suite.execute import analyse_parameters
 from mcepm.validation.observables import AnalysisSettings
-from mcepm.validation.rows_consistency import CONSISTENCY_CASES, angle_consistency_rows
+from mcepm.validation.suite.rows_consistency import CONSISTENCY_CASES, angle_consistency_rows
 from mcepm.validation.suite import (
     POSTPEAK_CASES,
     PREPEAK_CASES,
@@ -396,8 +396,8 @@ def analyse(
     memo: AnalysisMemo | None = None,
 ) -> list:
     """:class:`mcepm.validation.observables.RunAnalysis` of each run (simulated first if missing),
-    by :func:`mcepm.validation.execute.analyse_parameters` (on ``workers`` processes), taken from
-    and added to ``memo`` (an :class:`AnalysisMemo`; None: a fresh one)."""
+    by :func:`mcepm.validation.suite.execute.analyse_parameters` (on ``workers`` processes), taken
+    from and added to ``memo`` (an :class:`AnalysisMemo`; None: a fresh one)."""
     memo = AnalysisMemo() if memo is None else memo
     folder = cache_dir(cache)
     keys = [(str(folder.resolve()), parameters_hash(p), settings) for p in parameters]

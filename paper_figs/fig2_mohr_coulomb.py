@@ -23,7 +23,7 @@ import numpy as np
 from mcepm.paper_figs import data, reduce
 from mcepm.paper_figs.style import COLUMN_WIDTH_IN, new_canvas, save_figure, styled
 from mcepm.sim.material import stress_invariants
-from mcepm.sim.output import read_run
+from mcepm.sim.run_file import read_run
 
 NAME = "fig2_mohr_coulomb"
 COHESIONS = (0.5, 1.0, 2.0)  # in units of c_bar

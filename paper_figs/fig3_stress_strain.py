@@ -22,7 +22,7 @@ import numpy as np
 
 from mcepm.paper_figs import data, reduce
 from mcepm.paper_figs.style import COLUMN_WIDTH_IN, new_canvas, panel_label, save_figure, styled
-from mcepm.validation.stress_strain import mean_curve, stress_strain_summary
+from mcepm.validation.observables.stress_strain import mean_curve, stress_strain_summary
 
 NAME = "fig3_stress_strain"
 MAP_STRAINS = (1.25, 1.6, 2.5, 3.7)  # eps/eps_y of panels (b-e)

@@ -7,8 +7,8 @@ and mirror-symmetrised (:func:`mcepm.validation.observables.structure_profile`),
 starts in ``[eps_c - 0.1, eps_c + 0.1) eps_y`` (``eps_y`` each run's own measured
 ``sigma_peak / 2 mu``). It is drawn divided by the zero lag ``S(0)`` (the density variance, beta
 averaged the same way). ``theta_sh`` is the mirror-pair angle of the two-Gaussian fit on 45-135 deg
-(:func:`mcepm.validation.peak_fit.fit_two_peaks`); the dashed red curves are those fits (drawn on
-their 45-135 deg window), the grey lines the theory's ``theta_sh`` and ``180 - theta_sh``.
+(:func:`mcepm.validation.observables.peak_fit.fit_two_peaks`); the dashed red curves are those fits
+(drawn on their 45-135 deg window), the grey lines the theory's ``theta_sh`` and ``180 - theta_sh``.
 
 (a) Filled symbols: ``theta_sh`` of the beta average per window with its 90 % bootstrap interval
 over runs, stratified by beta (:func:`mcepm.validation.observables.theta_sh_measurement`, one
@@ -31,7 +31,7 @@ from mcepm.paper_figs import data, reduce
 from mcepm.paper_figs.style import COLUMN_WIDTH_IN, new_canvas, panel_label, save_figure, styled
 from mcepm.theory import theta_max, theta_sh
 from mcepm.validation.observables import structure_profile, theta_sh_measurement
-from mcepm.validation.peak_fit import fit_two_peaks
+from mcepm.validation.observables.peak_fit import fit_two_peaks
 
 NAME = "fig5_theta_sh"
 PROFILE_STRAINS = (1.4, 1.6, 2.5, 3.7)  # eps/eps_y of panels (b-e)

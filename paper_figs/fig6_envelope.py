@@ -6,10 +6,10 @@ Mohr-Coulomb fit (slope sin phi_r) and the local envelope (slope sin phi).
 ``eps_y(p) = sigma_y(p)/(2 mu)`` and ``sigma_y(p)`` is the measured mean peak stress of that
 pressure's samples (the paper's definition, per pressure). The symbols mark the stress points
 averaged into the residual strength: the last quarter of the loading
-(:func:`mcepm.validation.stress_strain.stress_strain_summary`, strain-weighted mean).
+(:func:`mcepm.validation.observables.stress_strain.stress_strain_summary`, strain-weighted mean).
 (b) One small dot per sample ``(p_r, sigma_r)``, the pressure means with their sample standard
 deviation, the least-squares line ``sigma_r = p sin(phi_r) + c_r cos(phi_r)`` through all samples
-(:func:`mcepm.validation.envelope.fit_envelope`) and, in red, the local envelope
+(:func:`mcepm.validation.observables.envelope.fit_envelope`) and, in red, the local envelope
 ``p sin(phi) + c_bar cos(phi)``. ``theta_MC = 45 + phi_r/2``. The same fit of the peak stresses is
 reported in the summary (the paper's footnote: "very similar results" with peaks).
 
@@ -26,8 +26,8 @@ import numpy as np
 from mcepm.paper_figs import data, reduce
 from mcepm.paper_figs.style import COLUMN_WIDTH_IN, new_canvas, panel_label, save_figure, styled
 from mcepm.theory import theta_mc
-from mcepm.validation.envelope import fit_envelope
-from mcepm.validation.stress_strain import mean_curve, stress_strain_summary
+from mcepm.validation.observables.envelope import fit_envelope
+from mcepm.validation.observables.stress_strain import mean_curve, stress_strain_summary
 
 NAME = "fig6_envelope"
 MARKERS = ("o", "s", "^", "D", "v", "<", ">")
@@ -201,7 +201,7 @@ def numbers(reduced: dict) -> dict:
         "theta_mc_deg": round(theta_mc(fit.phi_r_deg), 3),
         "peak_fit_phi_deg": round(peak_fit.phi_r_deg, 3),
         "peak_fit_c_over_c": round(peak_fit.c_r, 4),
-        "fit": "mcepm.validation.envelope.fit_envelope (least squares over all samples)",
+        "fit": "mcepm.validation.observables.envelope.fit_envelope (least squares, all samples)",
     }
 
 

@@ -43,8 +43,8 @@ from mcepm.paper_figs.style import (
     styled,
 )
 from mcepm.theory import theta_max
-from mcepm.validation.correlation import average_maps
-from mcepm.validation.peak_fit import fit_single_peak
+from mcepm.validation.observables.correlation import average_maps
+from mcepm.validation.observables.peak_fit import fit_single_peak
 
 NAME = "fig7_two_time"
 CASE = "phi65"

@@ -14,9 +14,9 @@ Filled symbols with bars: the beta-averaged estimate and its 90 % bootstrap inte
 (stratified by beta); open symbols: the estimate from each beta's runs alone (spread by up to a
 few degrees in x for legibility; the periodic box quantises band directions at one beta, which
 is why theta_sh needs the beta average); grey bars: theory plus the harmonic estimator's bias
-bracket on ideal Eshelby lobes (:func:`mcepm.validation.bias.lobe_bias`, the suite's systematic
-allowance); stars: the paper's measured 52 and 59 deg at phi = 65; open diamonds: the slip line
-of transformations rotated by the flow rotation psi measured in the same runs' bands
+bracket on ideal Eshelby lobes (:func:`mcepm.validation.observables.bias.lobe_bias`, the suite's
+systematic allowance); stars: the paper's measured 52 and 59 deg at phi = 65; open diamonds: the
+slip line of transformations rotated by the flow rotation psi measured in the same runs' bands
 (:func:`mcepm.theory.misaligned_band.theta_sh_misaligned`, beyond the paper; rows
 ``theta_sh_*_vs_misaligned_theory``). A case whose beta-averaged estimator failed is drawn with
 its per-beta values only and marked "failed".
@@ -46,7 +46,7 @@ from matplotlib.lines import Line2D
 
 from mcepm.paper_figs import data
 from mcepm.paper_figs.style import COLUMN_WIDTH_IN, new_canvas, panel_label, save_figure, styled
-from mcepm.sim.runner import parameters_hash
+from mcepm.sim.simulation import parameters_hash
 from mcepm.theory import theta_max, theta_sh
 
 NAME = "fig8_angles_vs_friction"

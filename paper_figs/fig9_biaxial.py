@@ -6,12 +6,12 @@ measured yield strain of the biaxial sample), the whole ``W x H`` sample with th
 window dashed; lines through the window centre at eq:thetaSH (solid) and at the Coulomb angle
 ``theta_MC = 45 + phi_r/2`` of the biaxial envelope (dotted), angles from the lateral (extension)
 axis. (e) The final band direction of every sample (the window estimator of
-:mod:`mcepm.validation.biaxial_analysis`) with eq:thetaSH, the Coulomb angle and the Roscoe angle
-``45 + psi/2`` (``psi = 0``: isochoric flow) marked. (f) ``q`` and ``eps_v`` against
+:mod:`mcepm.validation.observables.biaxial_analysis`) with eq:thetaSH, the Coulomb angle and the
+Roscoe angle ``45 + psi/2`` (``psi = 0``: isochoric flow) marked. (f) ``q`` and ``eps_v`` against
 ``eps_a / eps_y``.
 
 The runs are the suite's ``biaxial:phi65`` and ``biaxial_envelope`` groups
-(:mod:`mcepm.validation.plan`), so they are shared with ``mcepm validate --only biaxial``.
+(:mod:`mcepm.validation.suite.plan`), so they are shared with ``mcepm validate --only biaxial``.
 Not in the default set of ``mcepm figures`` (its runs take minutes more): ``--only fig9``.
 
 Run ``python -m mcepm.paper_figs.fig9_biaxial --out DIR [--preset quick|paper] [--cache DIR]``.
@@ -30,7 +30,7 @@ WINDOW_HALF_WIDTH = 0.05  # in units of eps_y
 
 
 def _groups(preset: str):
-    from mcepm.validation.plan import plan_runs
+    from mcepm.validation.suite.plan import plan_runs
 
     specs = plan_runs(data.suite_preset(preset), ["phi_r_biaxial"])
     main = [s.parameters for s in specs if s.group == "biaxial:phi65"]
@@ -48,9 +48,9 @@ def reduce_runs(preset: str, cache=None, *, workers: int = 2, memo=None) -> dict
     """Maps, band angles, curves and the three predicted angles (analyses through ``memo``, a
     :class:`~mcepm.paper_figs.data.AnalysisMemo`, or a fresh one)."""
     from mcepm.theory import theta_mc, theta_sh
-    from mcepm.validation.biaxial_analysis import measurement_window
-    from mcepm.validation.plan import family_rng
-    from mcepm.validation.rows_biaxial import envelope_biaxial_rows
+    from mcepm.validation.observables.biaxial_analysis import measurement_window
+    from mcepm.validation.suite.plan import family_rng
+    from mcepm.validation.suite.rows_biaxial import envelope_biaxial_rows
 
     main, envelope = _groups(preset)
     runs = data.load_runs(main, cache, workers=workers)

@@ -1,7 +1,8 @@
 """Data reductions of the paper figures that :mod:`mcepm.validation` does not provide (pure numpy
 on run records; unit-tested). Stress-strain observables (peak, residual strength, mean curves),
-activity windows and the envelope fit come from ``mcepm.validation.stress_strain``,
-``mcepm.validation.activity`` and ``mcepm.validation.envelope``, so the figures show the numbers
+activity windows and the envelope fit come from ``mcepm.validation.observables.stress_strain``,
+``mcepm.validation.observables.activity`` and ``mcepm.validation.observables.envelope``, so the
+figures show the numbers
 ``mcepm validate`` checks.
 
 Conventions (see :mod:`mcepm.sim.records`): the stress-strain table has one row per recorded
@@ -65,9 +66,9 @@ def active_sites(run, strain: float, half_width: float) -> np.ndarray:
 
     The quasi-static protocol relaxes every avalanche at one strain, so "the active sites at strain
     eps" are the elements of the avalanches in a narrow window around eps (event starts of
-    :func:`mcepm.validation.activity.start_activity`, tension events included).
+    :func:`mcepm.validation.observables.activity.start_activity`, tension events included).
     """
-    from mcepm.validation.activity import start_activity
+    from mcepm.validation.observables.activity import start_activity
 
     if not half_width > 0:
         raise ValueError(f"half_width must be > 0, got {half_width}")
@@ -82,8 +83,8 @@ def active_sites(run, strain: float, half_width: float) -> np.ndarray:
 
 def by_beta(analyses) -> dict[float, list]:
     """Analyses (anything with ``beta_deg``) grouped by loading angle, in increasing ``beta``
-    (:func:`mcepm.validation.estimates.group_by_beta`)."""
-    from mcepm.validation.estimates import group_by_beta
+    (:func:`mcepm.validation.observables.estimates.group_by_beta`)."""
+    from mcepm.validation.observables.estimates import group_by_beta
 
     return group_by_beta(analyses, lambda analysis: analysis.beta_deg)
 
@@ -134,7 +135,7 @@ def symmetric_limit(values, x, y, r_min: float, percentile: float = 99.5) -> flo
 
 def wrapped_gaussians(theta_deg, background: float, peaks) -> np.ndarray:
     """``background + sum_peaks a exp(-(theta - c - 180 n)^2 / (2 w^2))`` summed over the images
-    ``n = -2 .. 2``: the curve of a :mod:`mcepm.validation.peak_fit` fit, for drawing.
+    ``n = -2 .. 2``: the curve of a :mod:`mcepm.validation.observables.peak_fit` fit, for drawing.
     ``peaks``: ``(amplitude, centre_deg, width_deg)`` triples (or objects with ``amplitude``,
     ``center_deg``, ``width_deg``)."""
     theta = np.asarray(theta_deg, dtype=float)
@@ -150,7 +151,7 @@ def wrapped_gaussians(theta_deg, background: float, peaks) -> np.ndarray:
 
 def harmonic_series(theta_deg, coefficients) -> np.ndarray:
     """``a0 + sum_k [a_k cos 2k theta + b_k sin 2k theta]`` for ``coefficients = [a0, a_1, b_1,
-    ...]`` (:class:`mcepm.validation.angular.HarmonicAngle`), for drawing."""
+    ...]`` (:class:`mcepm.validation.observables.angular.HarmonicAngle`), for drawing."""
     t = np.radians(np.asarray(theta_deg, dtype=float))
     c = np.asarray(coefficients, dtype=float)
     if c.ndim != 1 or c.size < 3 or c.size % 2 == 0:
@@ -162,7 +163,7 @@ def harmonic_series(theta_deg, coefficients) -> np.ndarray:
 
 
 def _beta_maps(analyses, key, kind: str) -> dict:
-    from mcepm.validation.correlation import average_maps
+    from mcepm.validation.observables.correlation import average_maps
 
     usable = [a for a in analyses if key in a.c_maps]
     if not usable:
@@ -185,12 +186,12 @@ def c_profile(
 ) -> tuple[np.ndarray, np.ndarray, dict]:
     """Beta-averaged, loading-frame, mirror-symmetrised ``C(theta)`` of the ``kind`` (``"raw"`` or
     ``"connected"``) C maps ``key = (window, lag)``: per beta the run average map, its annulus
-    profile in the loading frame (:func:`mcepm.validation.angular.angular_profile` with
+    profile in the loading frame (:func:`mcepm.validation.observables.angular.angular_profile` with
     ``frame_deg = beta``), the mean over betas, symmetrised -- the profile that
     :func:`mcepm.validation.observables.theta_max_measurement` fits for its Gaussian estimators
     (same fallback to fewer bins when an annulus leaves a bin empty). Returns
     ``(theta_deg, profile, {beta: symmetrised profile})``."""
-    from mcepm.validation.theta_max import beta_profile
+    from mcepm.validation.observables.theta_max import beta_profile
 
     return beta_profile(
         _beta_maps(analyses, key, kind), r_min, r_max, radial_power=radial_power, bins=bins
@@ -209,9 +210,10 @@ def pooled_harmonic_fit(
 ):
     """The far-field harmonic fit of :func:`mcepm.validation.observables.theta_max_measurement`
     (``estimator="far_field"``) on all the analyses: the annulus points of each beta's run-average
-    map in the loading frame, pooled, fitted by :func:`mcepm.validation.angular.harmonic_fit`.
-    Returns its :class:`~mcepm.validation.angular.HarmonicAngle` (coefficients for drawing)."""
-    from mcepm.validation.theta_max import pooled_harmonic
+    map in the loading frame, pooled, fitted by
+    :func:`mcepm.validation.observables.angular.harmonic_fit`. Returns its
+    :class:`~mcepm.validation.observables.angular.HarmonicAngle` (coefficients for drawing)."""
+    from mcepm.validation.observables.theta_max import pooled_harmonic
 
     return pooled_harmonic(
         _beta_maps(analyses, key, kind), r_min, r_max, radial_power=radial_power, kmax=kmax

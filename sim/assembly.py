@@ -25,7 +25,7 @@ from scipy import sparse
 from skfem import Basis, ElementTriP1, ElementVector, MeshTri, asm
 from skfem.models.elasticity import linear_elasticity
 
-from mcepm.sim.constitutive import ElasticModuli
+from mcepm.sim.elastic_moduli import ElasticModuli
 from mcepm.sim.mesh import PeriodicMesh
 from mcepm.sim.mesh_rectangle import RectangleMesh
 

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mcepm.sim.constitutive import ElasticModuli
+from mcepm.sim.elastic_moduli import ElasticModuli
 from mcepm.sim.mesh_rectangle import RectangleMesh
 
 PLATEN_SIDES = ("bottom", "top")

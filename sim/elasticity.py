@@ -16,8 +16,8 @@ homogeneous Dirichlet conditions ``u[fixed_dofs] = 0`` of :mod:`mcepm.sim.bounda
 other edges traction-free for the fluctuation); the constrained dofs then carry reactions (the
 platen forces), so there only the free rows of ``K u = f`` hold.
 
-Array conventions are those of :mod:`mcepm.sim.constitutive` (component-major Voigt arrays of shape
-``(3, n_el)``: strain ``[e_xx, e_yy, 2 e_xy]``, stress ``[s_xx, s_yy, s_xy]``) and
+Array conventions are those of :mod:`mcepm.sim.elastic_moduli` (component-major Voigt arrays
+of shape ``(3, n_el)``: strain ``[e_xx, e_yy, 2 e_xy]``, stress ``[s_xx, s_yy, s_xy]``) and
 :mod:`mcepm.sim.assembly` (fluctuation dofs interleaved by node, shape ``(2 n_nodes,)``).
 """
 
@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from mcepm.sim.assembly import stiffness_matrix, strain_displacement_matrix
-from mcepm.sim.constitutive import ElasticModuli, strain_to_voigt
+from mcepm.sim.elastic_moduli import ElasticModuli, strain_to_voigt
 from mcepm.sim.linear_solver import FactorizedSPD
 from mcepm.sim.assembly import MESH_TYPES
 from mcepm.sim.mesh import PeriodicMesh
@@ -243,7 +243,7 @@ class ElasticProblem:
         -------
         ndarray, shape ``(3, n_el)``
             Component-major Voigt stresses ``[s_xx, s_yy, s_xy]``; see
-            :func:`mcepm.sim.constitutive.pressure_and_shear` for ``(p, sigma, sigma_xy)``.
+            :func:`mcepm.sim.elastic_moduli.pressure_and_shear` for ``(p, sigma, sigma_xy)``.
         """
         return self.stress_from_voigt(self._macro_voigt(E), u, self._eigenstrain_voigt(eps_eig))
 

@@ -1,8 +1,8 @@
 """Memory of a run: what the machine has, and the response-column cache that fits it.
 
-The column cache (:class:`~mcepm.sim.columns.ColumnStore`) is the one large allocation of a run:
-one float32 column of ``n_modes x 3 n_el`` entries per element (``48 m n^4`` bytes for all of them
-on a periodic n x n mesh with m = 2 modes: 3.9 GB at n = 80, 63 GB at n = 160). Its size only
+The column cache (:class:`~mcepm.sim.column_cache.ColumnStore`) is the one large allocation of a
+run: one float32 column of ``n_modes x 3 n_el`` entries per element (``48 m n^4`` bytes for all of
+them on a periodic n x n mesh with m = 2 modes: 3.9 GB at n = 80, 63 GB at n = 160). Its size only
 changes speed, never results (every column is computed the same way whether cached or not).
 
 * ``dynamics.cache_megabytes`` unset (``None``, the default): the cache holds every column if they

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mcepm.sim import boundary
-from mcepm.sim.constitutive import ElasticModuli
+from mcepm.sim.elastic_moduli import ElasticModuli
 from mcepm.sim.elasticity import ElasticProblem
 from mcepm.sim.memory import check_model_fits, column_cache_bytes
 from mcepm.sim.mesh import PeriodicMesh, build_periodic_mesh

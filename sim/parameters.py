@@ -494,7 +494,7 @@ PRESET_NAMES = tuple(PRESET_SIZES)
 
 def preset_size(name: str, geometry: str = "periodic") -> int:
     """``mesh.n`` of preset ``name`` for ``geometry`` (:data:`PRESET_SIZES`): the one definition
-    the suite plans (:mod:`mcepm.validation.plan`) and the figure sample sets
+    the suite plans (:mod:`mcepm.validation.suite.plan`) and the figure sample sets
     (:mod:`mcepm.paper_figs.data`) take their sizes from."""
     if name not in PRESET_SIZES:
         raise ValueError(f"preset must be one of {PRESET_NAMES}, got {name!r}")

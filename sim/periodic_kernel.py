@@ -42,9 +42,9 @@ would not do: the degree-4 harmonic is not harmonic in ``x``, so a Gaussian chan
 relative ``-6 (s/r)^2`` at every distance.)
 
 Conventions: separations ``x = field point - source`` (any values; wrapped); stresses Voigt
-``[s_xx, s_yy, s_xy]``, tension positive (:mod:`mcepm.sim.constitutive`); the modes are the rows of
-:data:`MODES` (those of :mod:`mcepm.sim.response`): ``dev = [1, -1, 0]``, ``shear = [0, 0, 1]``,
-``vol = [1, 1, 0]``, each per unit area of the source.
+``[s_xx, s_yy, s_xy]``, tension positive (:mod:`mcepm.sim.elastic_moduli`); the modes are
+the rows of :data:`MODES` (those of :mod:`mcepm.sim.response`): ``dev = [1, -1, 0]``,
+``shear = [0, 0, 1]``, ``vol = [1, 1, 0]``, each per unit area of the source.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import special
 
-from mcepm.sim.constitutive import ElasticModuli
+from mcepm.sim.elastic_moduli import ElasticModuli
 
 #: Voigt eigenstrain modes ``(3 modes, 3 components)``: axial shear, engineering shear, dilation.
 MODES = np.array([[1.0, -1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 1.0, 0.0]])

@@ -9,7 +9,7 @@ result up to rounding (tested):
 * :meth:`StressResponse.sparse` -- a sum over the changed elements of precomputed *response
   columns* (the stress change everywhere per unit eigenstrain mode of that element, one
   multi-right-hand-side solve each, computed on first use and kept in a bounded LRU
-  :class:`~mcepm.sim.columns.ColumnStore`). For ``k`` changed elements this costs O(k n_el)
+  :class:`~mcepm.sim.column_cache.ColumnStore`). For ``k`` changed elements this costs O(k n_el)
   instead of a solve. Columns are stored and summed in float32 (memory bandwidth is the cost;
   :func:`mcepm.sim.kernels.sum_columns` reads each once), so this path carries a relative rounding
   error ~1e-7 per increment; drivers bound its accumulation by periodic exact re-solves.
@@ -31,7 +31,7 @@ from scipy import sparse as sp_sparse
 
 from mcepm.sim import kernels
 from mcepm.sim.assembly import shape_function_gradients
-from mcepm.sim.columns import ColumnStore
+from mcepm.sim.column_cache import ColumnStore
 from mcepm.sim.elasticity import ElasticProblem
 
 _DEVIATORIC_MODES = np.array([[1.0, -1.0, 0.0], [0.0, 0.0, 1.0]])

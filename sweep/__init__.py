@@ -6,7 +6,7 @@
   file, status, error), written atomically.
 * :mod:`mcepm.sweep.runner` -- :func:`run_sweep`: one task per run on a Dask cluster (a local one
   by default), resumable, failures isolated, a progress bar; run files are the content-hashed files
-  of :func:`mcepm.sim.runner.cached_run`, so a sweep folder is also a run cache and vice versa.
+  of :func:`mcepm.sim.simulation.cached_run`, so a sweep folder is also a run cache and vice versa.
 """
 
 from mcepm.sweep.index import INDEX_NAME, IndexEntry, read_index, write_index

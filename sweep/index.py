@@ -13,7 +13,7 @@ Layout::
 
 ``provenance.parameters`` holds the JSON description of the sweep that last wrote the index. The
 index is a *view*: the truth is the run files (``run-<key>.h5``, written atomically by
-:func:`mcepm.sim.output.write_run`), and the runner re-derives every status from them when a sweep
+:func:`mcepm.sim.run_file.write_run`), and the runner re-derives every status from them when a sweep
 starts. The file is written to a temporary file and renamed
 (:func:`mcepm.common.atomic_output_path`): a reader sees the previous index or the new one, never a
 half-written one. Entries of runs that the current sweep does not contain (another sweep sharing the

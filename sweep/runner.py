@@ -1,6 +1,6 @@
 """Run many simulations on Dask: :func:`run_sweep`, resumable, with failures isolated.
 
-Each distinct run is one Dask task that calls :func:`mcepm.sim.runner.cached_run` with the sweep
+Each distinct run is one Dask task that calls :func:`mcepm.sim.simulation.cached_run` with the sweep
 folder as its cache: the file is ``<folder>/run-<parameters_hash>.h5`` (the same name ``cached_run``
 uses, so a sweep folder is a run cache and a run cache a sweep folder), written atomically, and an
 interrupted run resumes from its checkpoint ``run-<hash>.checkpoint.h5`` (rewritten every
@@ -8,8 +8,8 @@ interrupted run resumes from its checkpoint ``run-<hash>.checkpoint.h5`` (rewrit
 
 * a finished run is never recomputed: a run whose complete file exists is not even submitted;
 * a killed sweep restarted continues: finished runs are skipped, interrupted ones resume from their
-  checkpoints (bit-identical to an uninterrupted run, see :mod:`mcepm.sim.runner`); a worker that
-  dies has its task rescheduled by Dask (``distributed.scheduler.allowed-failures`` times, 3 by
+  checkpoints (bit-identical to an uninterrupted run, see :mod:`mcepm.sim.simulation`); a worker
+  that dies has its task rescheduled by Dask (``distributed.scheduler.allowed-failures`` times, 3 by
   default, then the run is recorded as failed with ``KilledWorker``), again from the checkpoint;
 * a run that raises is caught on the worker and recorded as failed with its error (never retried
   within the sweep; a later sweep of the same folder tries it again unless ``retry_failed=False``);
@@ -46,9 +46,9 @@ from typing import Any, Callable, Sequence
 import h5py
 
 from mcepm.common import provenance
-from mcepm.sim.output import FORMAT_VERSION
+from mcepm.sim.run_file import FORMAT_VERSION
 from mcepm.sim.parameters import RunParameters
-from mcepm.sim.runner import cached_run, checkpoint_path, parameters_hash
+from mcepm.sim.simulation import cached_run, checkpoint_path, parameters_hash
 from mcepm.sweep.index import IndexEntry, index_path, read_index, utc_now, write_index
 
 #: The index is rewritten at most this often while runs finish (it holds every run's entry, so

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mcepm.sim.output import read_run
-from mcepm.sim.runner import run_simulation
+from mcepm.sim.run_file import read_run
+from mcepm.sim.simulation import run_simulation
 
 
 class Interrupted(Exception):

@@ -12,7 +12,7 @@ import numpy as np
 from hypothesis import settings
 from hypothesis import strategies as st
 
-from mcepm.validation.correlation import lag_axes
+from mcepm.validation.observables.correlation import lag_axes
 
 # Small coprime (m, k): a band along (m lx, k ly) closes on itself after one period.
 BAND_ORDERS = ((1, 1), (1, 2), (2, 3), (1, 3))

@@ -1,6 +1,6 @@
 """Synthetic run files with known answers for the validation analyses.
 
-A :class:`FakeRun` has the attributes the analyses read from :class:`mcepm.sim.output.RunFile`
+A :class:`FakeRun` has the attributes the analyses read from :class:`mcepm.sim.run_file.RunFile`
 (``parameters``, ``mesh``, ``records``, ``complete``, ``attributes``), built from a jittered
 lattice of "element" centroids (equal areas). Strains are chosen so that the measured yield strain
 ``max(sigma) / (2 mu)`` is exactly ``eps_y``.

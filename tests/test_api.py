@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import mcepm
-from mcepm.sim.output import read_run
+from mcepm.sim.run_file import read_run
 from mcepm.sim.parameters import preset as sim_preset
-from mcepm.sim.runner import run_simulation
+from mcepm.sim.simulation import run_simulation
 
 
 def _small(**changes):
@@ -167,7 +167,7 @@ def test_analyse_refuses_what_is_not_a_run(tmp_path):
 
 
 def test_to_frame_names_its_optional_dependency():
-    from mcepm.validation.analysis import Analysis
+    from mcepm.validation.observables.analysis import Analysis
 
     empty = Analysis((), (), ())
     try:

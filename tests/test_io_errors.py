@@ -4,14 +4,13 @@ aside and recomputed, never reused and never a permanent failure."""
 from __future__ import annotations
 
 import os
-import time
 
 import numpy as np
 import pytest
 
 from mcepm.cli import main
 from mcepm.sim.parameters import RunParameters
-from mcepm.sim.runner import cached_run, parameters_hash
+from mcepm.sim.simulation import cached_run, parameters_hash
 
 TINY = RunParameters().replace(mesh__n=8, loading__strain_max=2.0)
 
@@ -37,12 +36,16 @@ def test_a_missing_or_unreadable_config_file(tmp_path, capsys):
     assert "not valid TOML" in _one_line(capsys)
 
 
-def test_an_unwritable_output_is_refused_before_the_run(tmp_path, capsys):
+def test_an_unwritable_output_is_refused_before_the_run(tmp_path, capsys, monkeypatch):
+    from mcepm.sim import simulation
+
+    def no_model(*args, **kwargs):
+        raise AssertionError("the model was built before the output was checked")
+
+    monkeypatch.setattr(simulation, "build_model", no_model)  # refused up front, no simulation
     blocker = tmp_path / "a_file"
     blocker.write_text("x")
-    started = time.monotonic()
     assert main(["run", "--n", "8", "--out", str(blocker / "sub" / "r.h5"), "--quiet"]) == 2
-    assert time.monotonic() - started < 5.0  # refused up front, no simulation
     line = _one_line(capsys)
     assert "out: cannot write" in line and "r.h5" in line
     assert main(["run", "--n", "8", "--out", str(tmp_path), "--quiet"]) == 2
@@ -61,8 +64,10 @@ def test_a_read_only_folder_is_refused(tmp_path, capsys):
         folder.chmod(0o700)
 
 
-def test_a_mesh_too_large_for_the_machine_is_refused_with_its_estimate(tmp_path, capsys):
-    assert main(["run", "--n", "100000", "--out", str(tmp_path / "r.h5"), "--quiet"]) == 2
+@pytest.mark.parametrize("quiet", [["--quiet"], []])
+def test_a_mesh_too_large_for_the_machine_is_refused_with_its_estimate(tmp_path, capsys, quiet):
+    # without --quiet too: the refusal is the only line (no empty progress bar before it)
+    assert main(["run", "--n", "100000", "--out", str(tmp_path / "r.h5"), *quiet]) == 2
     line = _one_line(capsys)
     assert "mesh.n = 100000" in line and "GiB" in line and "lower mesh.n" in line
     assert not (tmp_path / "r.h5").exists()
@@ -74,7 +79,7 @@ def test_a_negative_confinement_is_refused(tmp_path, capsys):
 
 
 def test_a_preset_follows_the_pressure_it_is_run_at(tmp_path):
-    from mcepm.sim.output import read_run
+    from mcepm.sim.run_file import read_run
     from mcepm.sim.parameters import nominal_yield_strain
 
     out = tmp_path / "r.h5"
@@ -92,10 +97,12 @@ def test_an_unusable_cached_run_is_moved_aside_and_recomputed(tmp_path, damage):
         first.write_bytes(data[: len(data) // 3])
     else:
         first.write_text("not a run file")
-    with pytest.warns(UserWarning, match="moved to .*corrupt-.* and recomputed"):
+    with pytest.warns(UserWarning, match="moved to .*corrupt-.* and recomputed") as caught:
         again = cached_run(TINY, tmp_path)
+    (message,) = [str(w.message) for w in caught]
+    assert message.count(str(first)) == 1  # the file is named once, then why
     assert again == first
-    from mcepm.sim.output import read_run
+    from mcepm.sim.run_file import read_run
 
     assert read_run(again).complete
     moved = list(tmp_path.glob(f"run-{parameters_hash(TINY)}.h5.corrupt-*"))
@@ -135,13 +142,15 @@ def test_a_failed_write_is_one_line_naming_the_file(tmp_path, capsys, monkeypatc
 
 
 def test_a_cut_short_checkpoint_is_moved_aside_and_the_run_starts_again(tmp_path):
-    from mcepm.sim.output import read_run
-    from mcepm.sim.runner import checkpoint_path, run_simulation
+    from mcepm.sim.run_file import read_run
+    from mcepm.sim.simulation import checkpoint_path, run_simulation
 
     out = tmp_path / "r.h5"
     checkpoint_path(out).write_bytes(b"\x89HDF\r\n\x1a\n cut short")
-    with pytest.warns(UserWarning, match="unreadable checkpoint moved to .*corrupt-"):
+    with pytest.warns(UserWarning, match="unreadable checkpoint moved to .*corrupt-") as caught:
         run_simulation(TINY, out, resume=True)
+    (message,) = [str(w.message) for w in caught]
+    assert message.count(str(checkpoint_path(out))) == 1
     assert read_run(out).complete
     (moved,) = tmp_path.glob("*.corrupt-*")
     assert moved.name.startswith(checkpoint_path(out).name)

@@ -13,7 +13,7 @@ import pytest
 from PIL import Image
 
 from mcepm.paper_figs import data, fig2_mohr_coulomb, fig8_angles_vs_friction, make
-from mcepm.sim.runner import parameters_hash
+from mcepm.sim.simulation import parameters_hash
 
 FIGURE_NAMES = (
     "fig1_far_fields",

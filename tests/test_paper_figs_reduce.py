@@ -12,7 +12,7 @@ import pytest
 from mcepm.common.cache import DEFAULT_CACHE
 from mcepm.paper_figs import data, fig6_envelope, reduce
 from mcepm.sim.parameters import RunParameters
-from mcepm.sim.runner import parameters_hash
+from mcepm.sim.simulation import parameters_hash
 
 
 def test_measured_yield_is_the_mean_peak_over_two_mu():
@@ -163,7 +163,7 @@ def test_by_beta_groups_and_sorts():
 def _lobe_map(n, box, beta_deg, s=math.sin(math.radians(65.0)), positive=True, noise=0.0, seed=0):
     """Box-frame map of the (positive part of the) Eshelby lobe -(cos 4t + s cos 2t)/r^2 with t
     measured from the loading axis at beta; zero at the origin."""
-    from mcepm.validation.correlation import lag_axes
+    from mcepm.validation.observables.correlation import lag_axes
 
     x, y = lag_axes((n, n), box)
     gx, gy = np.meshgrid(x, y)
@@ -210,8 +210,8 @@ def test_symmetric_limit_ignores_the_zero_lag_spike():
 
 
 def test_fit_curves_reproduce_the_validation_fits():
-    from mcepm.validation.angular import harmonic_fit
-    from mcepm.validation.peak_fit import fit_single_peak, fit_two_peaks
+    from mcepm.validation.observables.angular import harmonic_fit
+    from mcepm.validation.observables.peak_fit import fit_single_peak, fit_two_peaks
 
     theta = np.arange(72) * 2.5
     truth = reduce.wrapped_gaussians(theta, 0.3, [(1.0, 60.0, 9.0), (1.0, 120.0, 9.0)])
@@ -237,7 +237,7 @@ def test_fit_curves_reproduce_the_validation_fits():
 
 def _synthetic_analyses(betas, n=64, noise=0.0):
     """Runs with lag-0 C maps of a rotated Eshelby lobe (raw = connected + 1), n_pairs ample."""
-    from mcepm.validation.correlation import CorrelationMap
+    from mcepm.validation.observables.correlation import CorrelationMap
 
     key = ((0.25, 1.0), 0)
     out = []
@@ -258,7 +258,7 @@ def _synthetic_analyses(betas, n=64, noise=0.0):
 
 def test_c_profile_and_harmonic_fit_match_the_theta_max_estimators():
     from mcepm.validation.observables import AnalysisSettings, theta_max_measurement
-    from mcepm.validation.peak_fit import fit_single_peak
+    from mcepm.validation.observables.peak_fit import fit_single_peak
 
     settings = AnalysisSettings()
     key, analyses = _synthetic_analyses([0.0, 0.0, 15.0, 30.0, 30.0], noise=0.02)
@@ -297,7 +297,7 @@ def test_c_profile_and_harmonic_fit_match_the_theta_max_estimators():
 
 
 def test_zero_lag_averages_runs_per_beta_then_betas():
-    from mcepm.validation.correlation import CorrelationMap
+    from mcepm.validation.observables.correlation import CorrelationMap
 
     x = y = np.arange(-2, 2) * 0.25
 
@@ -329,7 +329,7 @@ def test_analyses_are_shared_through_an_explicit_memo_not_module_state(tmp_path)
     is returned without touching any run; the module keeps no cache of its own (a new memo
     starts empty)."""
     from mcepm.paper_figs import data
-    from mcepm.sim.runner import parameters_hash
+    from mcepm.sim.simulation import parameters_hash
 
     parameters = data.fig3_parameters("tiny")[:1]
     memo = data.AnalysisMemo()
@@ -350,8 +350,8 @@ def test_fig8_selects_rows_by_their_estimator_not_their_name():
     """Fig. 8 sorts a family's rows by ``Row.estimator``: the primary row is a point, the
     permanent-band row a band entry, every other estimator an 'other' value, whatever the names."""
     from mcepm.paper_figs import fig8_angles_vs_friction
-    from mcepm.validation.plan import Case
-    from mcepm.validation.report import Row
+    from mcepm.validation.suite.plan import Case
+    from mcepm.validation.suite.report import Row
 
     case = Case("phi65", 65.0)
     rows = [

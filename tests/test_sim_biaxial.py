@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mcepm.sim import boundary
-from mcepm.sim.constitutive import ElasticModuli
+from mcepm.sim.elastic_moduli import ElasticModuli
 from mcepm.sim.mesh_checks import element_angles_deg, mesh_quality
 from mcepm.sim.mesh_rectangle import SIDES, build_rectangle_mesh, check_rectangle_conformity
 from mcepm.sim.model import build_model
@@ -119,7 +119,7 @@ def test_single_element_field_in_a_large_sample_matches_the_exact_far_field():
     0.987, 0.959 on the three rings -- the growth with r is the boundary's, so the sample was
     enlarged until the bound is below the tolerance."""
     from mcepm.theory import eshelby_far_field
-    from mcepm.validation.far_field import ring_amplitudes
+    from mcepm.validation.observables.far_field import ring_amplitudes
 
     parameters = _biaxial(
         n=120,
@@ -183,7 +183,7 @@ def test_every_invalid_geometry_value_is_one_clear_error(changes, fragment):
 
 
 def test_a_periodic_run_keeps_its_cache_key():
-    from mcepm.sim.runner import _result_defining
+    from mcepm.sim.simulation import _result_defining
 
     data = _result_defining(RunParameters())
     assert "geometry" not in data["mesh"] and "platens" not in data["loading"]
@@ -205,13 +205,13 @@ RUN = _biaxial(n=10, mesh__smoothing_sweeps=5, loading__strain_max=40.0, seed=2)
 
 @pytest.fixture(scope="module")
 def biaxial_run(tmp_path_factory):
-    from mcepm.sim.runner import run_simulation
+    from mcepm.sim.simulation import run_simulation
 
     return run_simulation(RUN, tmp_path_factory.mktemp("biaxial") / "run.h5")
 
 
 def test_run_records_the_biaxial_test(biaxial_run):
-    from mcepm.sim.output import read_run
+    from mcepm.sim.run_file import read_run
 
     run = read_run(biaxial_run)
     records = run.records
@@ -236,7 +236,7 @@ def test_run_records_the_biaxial_test(biaxial_run):
 
 
 def test_incremental_stress_matches_an_exact_solve_at_the_end(biaxial_run):
-    from mcepm.sim.output import read_run
+    from mcepm.sim.run_file import read_run
 
     run = read_run(biaxial_run)
     model = build_model(run.parameters)
@@ -247,7 +247,7 @@ def test_incremental_stress_matches_an_exact_solve_at_the_end(biaxial_run):
 def test_biaxial_resume_after_interruption_is_bit_identical(biaxial_run, tmp_path):
     import h5py
 
-    from mcepm.sim.runner import checkpoint_path, run_simulation
+    from mcepm.sim.simulation import checkpoint_path, run_simulation
 
     class Interrupted(Exception):
         pass
@@ -283,7 +283,7 @@ def test_biaxial_snapshot_exports_for_paraview(biaxial_run, tmp_path):
 
 def test_cli_runs_a_biaxial_sample(tmp_path, capsys):
     from mcepm.cli import main
-    from mcepm.sim.output import read_run
+    from mcepm.sim.run_file import read_run
 
     out = tmp_path / "b.h5"
     assert (

@@ -7,11 +7,11 @@ import pytest
 from scipy.sparse.linalg import norm as sparse_norm
 
 from mcepm.sim.assembly import shape_function_gradients, stiffness_matrix, stiffness_matrix_numpy
-from mcepm.sim.constitutive import ElasticModuli, pressure_and_shear, strain_to_voigt
+from mcepm.sim.elastic_moduli import ElasticModuli, pressure_and_shear, strain_to_voigt
 from mcepm.sim.elasticity import ElasticProblem
 from mcepm.sim.linear_solver import FactorizedSPD, cholespy_available, resolve_backend
 from mcepm.sim.mesh import build_periodic_mesh
-from mcepm.validation.far_field import periodic_far_field
+from mcepm.validation.observables.far_field import periodic_far_field
 
 MODULI = ElasticModuli(mu=1.0, K=2.0)
 MACRO_STRAIN = np.array([[2e-3, 7e-4], [7e-4, -1e-3]])

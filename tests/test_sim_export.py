@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from mcepm.cli import main
-from mcepm.sim.output import read_run
+from mcepm.sim.run_file import read_run
 from mcepm.sim.parameters import MeshParameters, RunParameters
-from mcepm.sim.runner import run_simulation
+from mcepm.sim.simulation import run_simulation
 
 
 @pytest.fixture(scope="module")

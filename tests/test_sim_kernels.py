@@ -7,9 +7,10 @@ from collections import OrderedDict
 import numpy as np
 import pytest
 
-from mcepm.sim import kernels, kernels_numpy
-from mcepm.sim.columns import ColumnStore
-from mcepm.sim.driver import advance
+from mcepm.sim import kernels
+from mcepm.sim.kernels import reference as kernels_numpy
+from mcepm.sim.column_cache import ColumnStore
+from mcepm.sim.run_loop import advance
 from mcepm.sim.dynamics import activate, relax_in_place, relax_substep
 from mcepm.sim.model import WorkingState, build_model
 from mcepm.sim.parameters import MeshParameters, RunParameters
@@ -17,7 +18,7 @@ from mcepm.sim.preparation import prepare
 from mcepm.sim.records import RunRecorder
 
 try:
-    from mcepm.sim import kernels_numba
+    from mcepm.sim.kernels import compiled as kernels_numba
 except ImportError:
     kernels_numba = None
 

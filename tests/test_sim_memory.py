@@ -50,8 +50,8 @@ def test_build_model_refuses_a_cache_larger_than_the_machine(monkeypatch):
 
 
 def test_the_run_file_records_its_cache(tmp_path):
-    from mcepm.sim.output import read_run
-    from mcepm.sim.runner import run_simulation
+    from mcepm.sim.run_file import read_run
+    from mcepm.sim.simulation import run_simulation
 
     parameters = RunParameters().replace(
         mesh__n=8, loading__strain_max=1.0, dynamics__cache_megabytes=0.1

@@ -15,7 +15,7 @@ from mcepm.sim.dynamics import (
     strain_to_next_yield,
     yield_margin,
 )
-from mcepm.sim.driver import advance
+from mcepm.sim.run_loop import advance
 from mcepm.sim.material import strength, stress_invariants
 from mcepm.sim.model import build_model
 from mcepm.sim.parameters import (

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from mcepm.sim import kernels
-from mcepm.sim.driver import advance
+from mcepm.sim.run_loop import advance
 from mcepm.sim.model import build_model
 from mcepm.sim.near_field import _scatter_near_numpy, near_pairs, scatter_near
-from mcepm.sim.output import read_run
+from mcepm.sim.run_file import read_run
 from mcepm.sim.parameters import (
     DynamicsParameters,
     MeshParameters,
@@ -21,7 +21,7 @@ from mcepm.sim.parameters import (
 )
 from mcepm.sim.preparation import prepare
 from mcepm.sim.records import RunRecorder
-from mcepm.sim.runner import parameters_hash
+from mcepm.sim.simulation import parameters_hash
 from resume import assert_resume_is_bit_identical
 
 NEAR = dict(dynamics__response_backend="near_field")

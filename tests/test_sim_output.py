@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from mcepm.cli import main
-from mcepm.sim.output import read_run
+from mcepm.sim.run_file import read_run
 from mcepm.sim.parameters import MeshParameters, RunParameters
-from mcepm.sim.runner import cached_run, checkpoint_path, parameters_hash, run_simulation
+from mcepm.sim.simulation import cached_run, checkpoint_path, parameters_hash, run_simulation
 
 PARAMETERS = RunParameters(mesh=MeshParameters(n=12), seed=5).replace(
     loading__strain_max=5.0, output__snapshot_strains=(1.0, 4.5)

@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from scipy import integrate, special
 
 import mcepm
-from mcepm.sim.constitutive import ElasticModuli
+from mcepm.sim.elastic_moduli import ElasticModuli
 from mcepm.sim.model import build_model
 from mcepm.sim.periodic_kernel import (
     MODES,
@@ -22,7 +22,7 @@ from mcepm.sim.periodic_kernel import (
     periodic_eshelby_kernel,
     smoothed_radial,
 )
-from mcepm.validation.far_field import periodic_far_field
+from mcepm.validation.observables.far_field import periodic_far_field
 
 from strategies import bulk_over_shear, shear_modulus
 

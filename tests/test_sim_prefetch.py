@@ -11,7 +11,7 @@ import pytest
 import mcepm
 from mcepm.sim.model import build_model
 from mcepm.sim.prefetch import node_neighbours, prefetch_enabled
-from mcepm.sim.runner import parameters_hash
+from mcepm.sim.simulation import parameters_hash
 
 
 def _model(n=10, **changes):

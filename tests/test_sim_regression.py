@@ -9,7 +9,7 @@ stored ones (``tests/data/sim_regression_records.npz``), integer and boolean rec
 floating-point records to a relative 1e-10 of each record's largest value (a change of the
 solver's rounding moved them by at most 1.5e-14 and no discrete record; a changed trajectory moves
 them by O(1) and changes the event lists). If a change is *meant* to alter trajectories, bump
-``MODEL_REVISION`` in ``sim/runner.py`` and regenerate both, stating the new source.
+``MODEL_REVISION`` in ``sim/simulation.py`` and regenerate both, stating the new source.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 from mcepm.sim.parameters import MeshParameters, RunParameters
-from mcepm.sim.runner import run_simulation
+from mcepm.sim.simulation import run_simulation
 
 DATA = json.loads((Path(__file__).parent / "data" / "sim_regression.json").read_text())
 RECORDS = np.load(Path(__file__).parent / "data" / DATA["records_file"])

@@ -21,7 +21,7 @@ import h5py
 import numpy as np
 
 from mcepm.sim.parameters import RunParameters, nominal_yield_strain
-from mcepm.sim.runner import checkpoint_path, run_simulation
+from mcepm.sim.simulation import checkpoint_path, run_simulation
 from mcepm.sweep import read_index, run_sweep
 from mcepm.sweep.runner import run_file_name, sweep_status
 
@@ -43,7 +43,7 @@ _PROVENANCE_STAMPS = ("created_utc", "git_revision")
 SCRIPT = """
 import os, signal, sys
 from pathlib import Path
-import mcepm.sim.runner as runner
+import mcepm.sim.simulation as runner
 from mcepm.sim.parameters import RunParameters
 from mcepm.sweep import run_sweep
 folder = Path(sys.argv[1])

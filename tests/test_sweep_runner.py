@@ -10,9 +10,9 @@ import h5py
 import numpy as np
 import pytest
 
-import mcepm.sim.runner as sim_runner
+import mcepm.sim.simulation as sim_runner
 from mcepm.sim.parameters import RunParameters, nominal_yield_strain
-from mcepm.sim.runner import cached_run, checkpoint_path, parameters_hash, run_simulation
+from mcepm.sim.simulation import cached_run, checkpoint_path, parameters_hash, run_simulation
 from mcepm.sweep import read_index, run_sweep
 from mcepm.sweep.runner import SweepError, is_complete, run_file_name, sweep_status
 

@@ -8,7 +8,7 @@ import scipy.sparse as sparse
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mcepm.validation.activity import (
+from mcepm.validation.observables.activity import (
     activity_fields,
     binned_start_activity,
     measured_yield_strain,
@@ -19,7 +19,7 @@ from mcepm.validation.activity import (
     start_activity,
     uniform_bins,
 )
-from mcepm.validation.density import NearestElementMap, activity_density
+from mcepm.validation.observables.density import NearestElementMap, activity_density
 from strategies_validation import examples, seeds
 from synthetic_runs import lattice_mesh, make_run
 

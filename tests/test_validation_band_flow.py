@@ -1,6 +1,7 @@
-"""Band direction and flow rotation of a final state (mcepm.validation.band_flow), on exact fields:
-a smooth periodic band along a closed-band direction of the box, carrying an eigenstrain whose
-axes are rotated by a known psi, recovered exactly (folding and sign conventions included)."""
+"""Band direction and flow rotation of a final state (mcepm.validation.observables.band_flow), on
+exact fields: a smooth periodic band along a closed-band direction of the box, carrying an
+eigenstrain whose axes are rotated by a known psi, recovered exactly (folding and sign conventions
+included)."""
 
 from __future__ import annotations
 
@@ -11,10 +12,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mcepm.sim.kernels_numpy import plastic_increment
+from mcepm.sim.kernels.reference import plastic_increment
 from mcepm.theory import theta_sh
 from mcepm.theory.misaligned_band import theta_sh_misaligned
-from mcepm.validation.band_flow import band_direction, flow_rotation
+from mcepm.validation.observables.band_flow import band_direction, flow_rotation
 from strategies_validation import examples
 
 #: Integer band normals (i, j) with |(i, j)| <= 4 and their band directions in a square box.
@@ -112,8 +113,8 @@ def test_bad_inputs_name_the_parameter():
 
 def _eigenstrain_from_sim_flow(eps_p, axis_deg):
     """Eigenstrain ``(3, n)`` made by the simulation's own plastic rule
-    (:func:`mcepm.sim.kernels_numpy.plastic_increment`) from stresses whose deviatoric axis is at
-    ``axis_deg`` from the box x axis, scaled per element by ``eps_p``."""
+    (:func:`mcepm.sim.kernels.reference.plastic_increment`) from stresses whose deviatoric axis
+    is at ``axis_deg`` from the box x axis, scaled per element by ``eps_p``."""
     n = eps_p.size
     two_w = 2 * math.radians(axis_deg)
     tau = 2.0

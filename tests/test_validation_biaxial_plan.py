@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from mcepm.validation.plan import (
+from mcepm.validation.suite.plan import (
     BIAXIAL_FAMILIES,
     DEFAULT_FAMILIES,
     FAMILIES,

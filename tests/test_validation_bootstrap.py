@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from mcepm.validation.bootstrap import BootstrapResult, bootstrap_ci
+from mcepm.validation.observables.bootstrap import BootstrapResult, bootstrap_ci
 from mcepm.validation.errors import FitFailedError
 
 

@@ -1,12 +1,12 @@
 """Coverage of the stratified bootstrap's intervals (resample size n_h - 1 per group; see the
-docstring of mcepm.validation.bootstrap), on normal samples whose true mean is 0."""
+docstring of mcepm.validation.observables.bootstrap), on normal samples whose true mean is 0."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from mcepm.validation.bootstrap import bootstrap_ci
+from mcepm.validation.observables.bootstrap import bootstrap_ci
 
 
 def test_two_realisations_resample_one_and_give_the_unbiased_variance_of_the_mean():

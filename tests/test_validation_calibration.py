@@ -1,5 +1,5 @@
-"""The calibration reduction of issue 12 (validation/calibration.py, ``mcepm calibrate``): a tiny
-sweep of the same form as examples/calibration.toml, run here at n = 16."""
+"""The calibration reduction of issue 12 (validation/inverse/calibration.py, ``mcepm calibrate``): a
+tiny sweep of the same form as examples/calibration.toml, run here at n = 16."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ import pytest
 
 import mcepm
 from mcepm.cli import main
-from mcepm.sim.runner import parameters_hash
+from mcepm.sim.simulation import parameters_hash
 from mcepm.sweep import load_spec
-from mcepm.validation.calibration import (
+from mcepm.validation.inverse.calibration import (
     CalibrationTable,
     calibrate,
     load_table,
@@ -138,7 +138,7 @@ def test_mcepm_calibrate_makes_missing_runs_first(tiny_sweep, tmp_path):
 
 
 def test_the_packaged_table_is_the_complete_calibration_grid():
-    from mcepm.validation.local_inference import PhiRMap
+    from mcepm.validation.inverse.local_inference import PhiRMap
 
     table = load_table()
     phi_r_map = PhiRMap.from_table(table)  # a complete (phi, d) grid with phi_r everywhere

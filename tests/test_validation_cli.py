@@ -8,8 +8,8 @@ import pytest
 
 from mcepm.cli import main
 from mcepm.sim.parameters import RunParameters, nominal_yield_strain
-from mcepm.sim.runner import run_simulation
-from mcepm.validation.report import ROW_KEYS
+from mcepm.sim.simulation import run_simulation
+from mcepm.validation.suite.report import ROW_KEYS
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mcepm.validation.correlation import (
+from mcepm.validation.observables.correlation import (
     CorrelationMap,
     average_maps,
     density_correlation,

@@ -7,7 +7,11 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mcepm.validation.density import NearestElementMap, activity_density, density_fluctuation
+from mcepm.validation.observables.density import (
+    NearestElementMap,
+    activity_density,
+    density_fluctuation,
+)
 from strategies_validation import examples, seeds
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mcepm.theory import eshelby_far_field
-from mcepm.validation.far_field import periodic_far_field, ring_amplitudes
+from mcepm.validation.observables.far_field import periodic_far_field, ring_amplitudes
 from mcepm.validation.suite import FAR_FIELD_TOLERANCE, PRESETS, far_field_rows
 
 

@@ -1,5 +1,5 @@
-"""Local (phi, d) from phi_r and the angles (validation/local_inference.py, ``mcepm infer``), on a
-synthetic calibration table whose map phi_r(phi, d) is known exactly."""
+"""Local (phi, d) from phi_r and the angles (validation/inverse/local_inference.py, ``mcepm
+infer``), on a synthetic calibration table whose map phi_r(phi, d) is known exactly."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 
 from mcepm.cli import main
 from mcepm.theory import theta_max, theta_sh
-from mcepm.validation.calibration import CalibrationPoint, CalibrationTable, write_table
-from mcepm.validation.local_inference import PhiRMap, infer_local, solve
+from mcepm.validation.inverse.calibration import CalibrationPoint, CalibrationTable, write_table
+from mcepm.validation.inverse.local_inference import PhiRMap, infer_local, solve
 
 PHIS = (15.0, 30.0, 45.0, 55.0, 65.0, 75.0)
 DILATANCIES = (0.0, 0.1, 0.2)

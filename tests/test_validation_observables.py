@@ -13,11 +13,15 @@ import pytest
 import scipy.sparse as sparse
 
 from mcepm.theory import theta_max
-from mcepm.validation.activity import run_geometry
-from mcepm.validation.angular import annulus_points, harmonic_fit
-from mcepm.validation.bias import lobe_bias
-from mcepm.validation.correlation import crop_map, density_correlation, two_time_correlation
-from mcepm.validation.density import NearestElementMap, activity_density
+from mcepm.validation.observables.activity import run_geometry
+from mcepm.validation.observables.angular import annulus_points, harmonic_fit
+from mcepm.validation.observables.bias import lobe_bias
+from mcepm.validation.observables.correlation import (
+    crop_map,
+    density_correlation,
+    two_time_correlation,
+)
+from mcepm.validation.observables.density import NearestElementMap, activity_density
 from mcepm.validation.observables import (
     AnalysisSettings,
     analyse_run,
@@ -25,7 +29,7 @@ from mcepm.validation.observables import (
     theta_sh_measurement,
     theta_sh_versus_strain,
 )
-from mcepm.validation.two_time import two_time_maps
+from mcepm.validation.observables.two_time import two_time_maps
 from strategies_validation import BandGeometry, band_activity
 from synthetic_runs import eshelby_lobe_starts, lattice_mesh, make_run
 

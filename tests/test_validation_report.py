@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from mcepm.validation.report import ROW_KEYS, Row, check_within, format_table, write_json
+from mcepm.validation.suite.report import ROW_KEYS, Row, check_within, format_table, write_json
 
 
 def test_check_within_uses_the_bias_bracket_and_the_tolerance():

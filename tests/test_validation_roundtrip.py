@@ -1,5 +1,6 @@
-"""The inverse round trip row (validation/rows_inverse.py): its logic on controlled measurements
-(the estimators replaced by stubs returning given angles and phi_r, a synthetic calibration)."""
+"""The inverse round trip row (validation/suite/rows_inverse.py): its logic on controlled
+measurements (the estimators replaced by stubs returning given angles and phi_r, a synthetic
+calibration)."""
 
 from __future__ import annotations
 
@@ -8,10 +9,10 @@ from types import SimpleNamespace
 import numpy as np
 
 from mcepm.theory import theta_max, theta_sh
-from mcepm.validation import rows_inverse
-from mcepm.validation.plan import PRESETS, ROUNDTRIP_CASES
-from mcepm.validation.report import Row
-from mcepm.validation.run_analysis import AnalysisSettings
+from mcepm.validation.suite import rows_inverse
+from mcepm.validation.suite.plan import PRESETS, ROUNDTRIP_CASES
+from mcepm.validation.suite.report import Row
+from mcepm.validation.observables.run_analysis import AnalysisSettings
 from test_validation_local_inference import synthetic_phi_r, synthetic_table
 
 

@@ -12,9 +12,9 @@ from hypothesis import strategies as st
 
 from mcepm.cli import main
 from mcepm.cli.analysis_commands import parse_assignment
-from mcepm.sim.output import read_run
+from mcepm.sim.run_file import read_run
 from mcepm.sim.parameters import RunParameters, nominal_yield_strain
-from mcepm.validation.bias import lobe_bias, lobe_theta_max_deg
+from mcepm.validation.observables.bias import lobe_bias, lobe_theta_max_deg
 from mcepm.validation.observables import AnalysisSettings, analyse_run, theta_max_measurement
 from mcepm.validation.suite import FAMILIES, PRESETS, plan_runs, selected_families
 from strategies_validation import examples

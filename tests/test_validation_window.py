@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from mcepm.sim.mesh_rectangle import build_rectangle_mesh
-from mcepm.validation.biaxial_analysis import band_angle
-from mcepm.validation.window import MeasurementWindow, window_correlation
+from mcepm.validation.observables.biaxial_analysis import band_angle
+from mcepm.validation.observables.window import MeasurementWindow, window_correlation
 
 
 def _window(n=32, margin_h=4.0, cells_per_h=2):
@@ -92,9 +92,9 @@ def test_band_direction_of_a_straight_band_in_the_window(angle):
 
 @pytest.fixture(scope="module")
 def brittle_biaxial_run(tmp_path_factory):
-    from mcepm.sim.output import read_run
+    from mcepm.sim.run_file import read_run
     from mcepm.sim.parameters import preset
-    from mcepm.sim.runner import run_simulation
+    from mcepm.sim.simulation import run_simulation
 
     from mcepm.sim.parameters import nominal_yield_strain
 
@@ -111,7 +111,7 @@ def brittle_biaxial_run(tmp_path_factory):
 
 
 def test_a_biaxial_run_is_reduced_in_its_window(brittle_biaxial_run):
-    from mcepm.validation.run_analysis import AnalysisSettings, analyse_run
+    from mcepm.validation.observables.run_analysis import AnalysisSettings, analyse_run
 
     analysis = analyse_run(brittle_biaxial_run)
     settings = AnalysisSettings()

@@ -3,9 +3,9 @@
 An extension of eq:thetaSH (sec:MFSlipLineAnalysis), not in the paper. The paper's slip line is made
 of transformations aligned with the background deviatoric stress (extension axis along x). In the
 simulation the plastic flow follows the *local* deviatoric stress, and inside a developed band it is
-rotated by ``psi`` from the loading axes (measured by ``mcepm.validation.band_flow``). Here the
-line's transformations have their axis at ``psi`` while the background, whose yield function is
-linearised, stays aligned (``omega = 0``):
+rotated by ``psi`` from the loading axes (measured by ``mcepm.validation.observables.band_flow``).
+Here the line's transformations have their axis at ``psi`` while the background, whose yield
+function is linearised, stays aligned (``omega = 0``):
 
 * :func:`misaligned_line_profile` derives ``delta f_y(alpha) / (A a^2)`` from the q-space kernels of
   the rotated shear (:func:`mcepm.theory.eshelby_fourier.shear_fields_q` at ``psi``) plus the

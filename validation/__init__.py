@@ -1,26 +1,31 @@
 """Measure what the theory predicts: the paper's observables from run files, and the suite.
 
-Modules
--------
-* :mod:`~mcepm.validation.activity` -- per-element activity of a run (event starts in strain
-  windows/bins, plastic elements at a sub-step), conventions of strains and yield strains.
-* :mod:`~mcepm.validation.density` -- Voronoi (nearest-centroid) rasterisation onto a grid.
-* :mod:`~mcepm.validation.correlation` -- ``S(r)``, ``C(r, d_eps)`` maps (FFT), averaging, cropping.
-* :mod:`~mcepm.validation.angular` -- loading-frame angular profiles and harmonic angle fits.
-* :mod:`~mcepm.validation.peak_fit` -- one/two wrapped-Gaussian fits of profiles.
-* :mod:`~mcepm.validation.bias` -- estimator biases on ideal Eshelby lobes.
-* :mod:`~mcepm.validation.bootstrap` -- bootstrap intervals over realisations (stratified).
-* :mod:`~mcepm.validation.stress_strain` -- peak, yield strain, residual strength.
-* :mod:`~mcepm.validation.envelope` -- Mohr-Coulomb envelope fit, ``phi_r``, ``c_r``, ``theta_MC``.
-* :mod:`~mcepm.validation.far_field` -- FEM single-inclusion far field vs the exact theory.
-* :mod:`~mcepm.validation.observables` -- entry point of the paper's observables (definitions):
-  :mod:`~mcepm.validation.run_analysis` (per-run reduction), :mod:`~mcepm.validation.two_time`
-  (C(r, d_eps) and first-generation maps), :mod:`~mcepm.validation.theta_max`,
-  :mod:`~mcepm.validation.theta_sh`, :mod:`~mcepm.validation.estimates` (bootstrap over runs).
-* :mod:`~mcepm.validation.report` -- table rows, pass/fail/inconclusive rule, text and JSON.
-* :mod:`~mcepm.validation.suite` -- the acceptance table (``mcepm validate``):
-  :mod:`~mcepm.validation.plan` (cases, presets, run plans), :mod:`~mcepm.validation.execute`
-  (cached runs in worker processes), :mod:`~mcepm.validation.rows_angles`,
-  :mod:`~mcepm.validation.rows_material`, :mod:`~mcepm.validation.tolerances`.
+Sub-packages
+------------
+* :mod:`mcepm.validation.observables` -- the paper's observables from runs: activity
+  (``activity``), rasterisation (``density``), ``S(r)`` and ``C(r, d_eps)`` maps (``correlation``,
+  ``two_time``, ``window`` for samples with edges), angular profiles and peak fits (``angular``,
+  ``peak_fit``), estimator biases (``bias``), bootstrap intervals (``bootstrap``, ``estimates``),
+  the per-run reduction (``run_analysis``, ``biaxial_analysis``), the angle estimators
+  (``theta_max``, ``theta_sh``, ``band_flow``, ``consistency``), the stress-strain summary and
+  the failure envelope (``stress_strain``, ``envelope``), the FEM single-inclusion check
+  (``far_field``), and typed measurements over any set of runs (``analysis``,
+  :func:`mcepm.analyse`). The package itself gathers the public names of the estimators.
+* :mod:`mcepm.validation.suite` -- the acceptance table (``mcepm validate``): what it simulates
+  (``plan``), the cached runs (``execute``), its rows (``rows_angles``, ``rows_biaxial``,
+  ``rows_consistency``, ``rows_inverse``, ``rows_material``), tolerances (``tolerances``), the
+  table and its pass rule (``report``), the register of known deviations (``expected``, reading
+  ``validation/expected.toml``) and the one-call form (``validate``, :func:`mcepm.validate`).
+* :mod:`mcepm.validation.inverse` -- the paper's closing inverse problem: the model's own
+  calibration from local to macroscopic parameters (``calibration``) and local ``(phi, d)`` from
+  measured angles and envelopes (``local_inference``, ``mcepm infer``).
+
+Modules at this level
+---------------------
+* :mod:`~mcepm.validation.finite_size` and :mod:`~mcepm.validation.backend_comparison` -- the
+  pre-registered readings of the studies in ``validation/studies/`` (they sit next to the studies
+  they read; their ``python -m`` commands are quoted in the studies' documents).
+* :mod:`~mcepm.validation.errors` and ``_checks`` -- exceptions and input checks shared by both
+  sub-packages.
 * ``test_acceptance.py`` -- the suite as pytest tests (``pytest --pyargs mcepm.validation``).
 """

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 
 from mcepm.validation.finite_size import Z90, standard_error_from_interval
-from mcepm.validation.report import read_json
+from mcepm.validation.suite.report import read_json
 
 #: ``row -> (kind, value)``: ``("absolute", deg)`` or ``("relative", fraction of the reference)``.
 LIMITS = {

@@ -178,7 +178,7 @@ def read_suite_rows(paths, row: str = "theta_sh_phi65", *, size_key: str = "n") 
     by ``mcepm validate --json`` (one per size), sorted by ``n``, the size being the suite preset's
     ``size_key`` (``"n"``, or ``"biaxial_n"`` for the biaxial rows); a file without the row,
     without an estimate or without an interval raises ValueError naming it."""
-    from mcepm.validation.report import read_json
+    from mcepm.validation.suite.report import read_json
 
     out = []
     for path in paths:

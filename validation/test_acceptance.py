@@ -12,11 +12,11 @@ Collected from the source tree (``testpaths`` holds ``validation``) and from an 
   ``mcepm validate --preset quick`` prints the same rows as a table.
 
 Each check row must have the verdict the register of known deviations
-(``validation/expected.toml``, :mod:`mcepm.validation.expected`) gives it for the quick preset:
-PASS unless listed. A listed row that has its registered verdict is an ``xfail`` with the register's
-reason; any other verdict fails the test (strict, as pytest's strict xfail): an unexpected FAIL or
-INCONCLUSIVE, and an unexpected PASS of a listed row. Rows without a criterion are checked for
-being measured.
+(``validation/expected.toml``, :mod:`mcepm.validation.suite.expected`) gives it for the quick
+preset: PASS unless listed. A listed row that has its registered verdict is an ``xfail`` with the
+register's reason; any other verdict fails the test (strict, as pytest's strict xfail): an
+unexpected FAIL or INCONCLUSIVE, and an unexpected PASS of a listed row. Rows without a criterion
+are checked for being measured.
 """
 
 from __future__ import annotations
@@ -25,8 +25,8 @@ import os
 
 import pytest
 
-from mcepm.validation.expected import load_register
-from mcepm.validation.report import ROW_KEYS
+from mcepm.validation.suite.expected import load_register
+from mcepm.validation.suite.report import ROW_KEYS
 from mcepm.validation.suite import run_suite
 
 REGISTER = load_register()

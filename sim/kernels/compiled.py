@@ -1,0 +1,222 @@
+"""numba versions of the kernels of :mod:`mcepm.sim.kernels` (imported only when numba is).
+
+Each function performs, per element, exactly the IEEE-754 operations of its twin in
+:mod:`mcepm.sim.kernels.reference`, in the same order: compiled without ``fastmath`` (so no
+reassociation and no fused multiply-add), loops written so that LLVM can still vectorise them.
+Compiled code is cached on disk (``cache=True``). Shapes as in :mod:`mcepm.sim.kernels.reference`.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+#: Entries of the output summed together in :func:`sum_columns` (fits the L1 cache in float32).
+BLOCK = 2048
+
+#: ``error_model="numpy"``: a division by zero gives inf/nan as in the numpy twins (numba's default
+#: "python" model raises ZeroDivisionError, e.g. for an element one float step below its strength
+#: whose stress rate points away from yield: its next-yield strain is +inf).
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+
+@_jit
+def sum_columns(slab, slots, coefficients, out):
+    """See :func:`mcepm.sim.kernels.reference.sum_columns` (one read of each column, blocked)."""
+    out[:] = 0.0
+    for start in range(0, out.size, BLOCK):
+        block = out[start : start + BLOCK]
+        for index in range(slots.size):
+            for mode in range(coefficients.shape[0]):
+                coefficient = coefficients[mode, index]
+                column = slab[slots[index], mode, start : start + BLOCK]
+                for j in range(block.size):
+                    block[j] += coefficient * column[j]
+    return out
+
+
+@_jit
+def _margins(stress, cohesion, sin_phi, cos_phi, margin):
+    s_xx, s_yy, s_xy = stress[0], stress[1], stress[2]
+    for e in range(margin.size):
+        sigma = 0.5 * (s_xx[e] - s_yy[e])
+        tau_m = np.sqrt(sigma * sigma + s_xy[e] * s_xy[e])
+        pressure = -0.5 * (s_xx[e] + s_yy[e])
+        margin[e] = tau_m - (sin_phi * max(pressure, 0.0) + cos_phi * cohesion[e])
+    return margin
+
+
+@_jit
+def _candidates(margin, active):
+    count = 0
+    for e in range(margin.size):
+        if margin[e] >= 0.0 and not active[e]:
+            count += 1
+    found = np.empty(count, np.int64)
+    count = 0
+    for e in range(margin.size):
+        if margin[e] >= 0.0 and not active[e]:
+            found[count] = e
+            count += 1
+    return found
+
+
+@_jit
+def yield_candidates(stress, cohesion, active, sin_phi, cos_phi):
+    """See :func:`mcepm.sim.kernels.reference.yield_candidates`."""
+    margin = _margins(stress, cohesion, sin_phi, cos_phi, np.empty(cohesion.size))
+    return _candidates(margin, active)
+
+
+@_jit
+def shift_stress(stress, change, cohesion, active, sin_phi, cos_phi):
+    """See :func:`mcepm.sim.kernels.reference.shift_stress` (the shift and yield test in one
+    pass)."""
+    s_xx, s_yy, s_xy = stress[0], stress[1], stress[2]
+    c_xx, c_yy, c_xy = change[0], change[1], change[2]
+    margin = np.empty(cohesion.size)
+    for e in range(margin.size):
+        xx = s_xx[e] + np.float64(c_xx[e])
+        yy = s_yy[e] + np.float64(c_yy[e])
+        xy = s_xy[e] + np.float64(c_xy[e])
+        s_xx[e], s_yy[e], s_xy[e] = xx, yy, xy
+        sigma = 0.5 * (xx - yy)
+        tau_m = np.sqrt(sigma * sigma + xy * xy)
+        pressure = -0.5 * (xx + yy)
+        margin[e] = tau_m - (sin_phi * max(pressure, 0.0) + cos_phi * cohesion[e])
+    return _candidates(margin, active)
+
+
+@_jit
+def plastic_increment(stress, elements, tau_final, dt, two_mu, dilatancy):
+    """See :func:`mcepm.sim.kernels.reference.plastic_increment`."""
+    k = elements.size
+    increment = np.empty((3, k))
+    d_eps_p = np.empty(k)
+    for i in range(k):
+        e = elements[i]
+        s_xx, s_yy, s_xy = stress[0, e], stress[1, e], stress[2, e]
+        sigma = 0.5 * (s_xx - s_yy)
+        tau_m = np.sqrt(sigma * sigma + s_xy * s_xy)
+        gap = max(tau_m - tau_final[e], 0.0)
+        d = gap * dt / two_mu
+        safe_tau = tau_m if tau_m > 0.0 else 1.0
+        cos_2w, sin_2w = sigma / safe_tau, s_xy / safe_tau
+        half_volumetric = dilatancy * d
+        increment[0, i] = d * cos_2w + half_volumetric
+        increment[1, i] = -d * cos_2w + half_volumetric
+        increment[2, i] = 2.0 * d * sin_2w
+        d_eps_p[i] = d
+    return increment, d_eps_p
+
+
+@_jit
+def ended_events(stress, elements, tau_final, tau_yield, tolerance):
+    """See :func:`mcepm.sim.kernels.reference.ended_events`."""
+    ended = np.empty(elements.size, np.int64)
+    count = 0
+    for i in range(elements.size):
+        e = elements[i]
+        sigma = 0.5 * (stress[0, e] - stress[1, e])
+        tau_m = np.sqrt(sigma * sigma + stress[2, e] * stress[2, e])
+        final = tau_final[e]
+        if tau_m <= final + tolerance * (tau_yield[e] - final):
+            ended[count] = e
+            count += 1
+    return ended[:count].copy()
+
+
+@_jit
+def strain_to_next_yield(stress, cohesion, active, d_sigma, d_sigma_xy, sin_phi, cos_phi):
+    """See :func:`mcepm.sim.kernels.reference.strain_to_next_yield` (NaN, if any, wins like
+    argmin)."""
+    a = d_sigma * d_sigma + d_sigma_xy * d_sigma_xy
+    best, element = np.inf, -1
+    for e in range(cohesion.size):
+        if active[e]:
+            value = np.inf
+        else:
+            s_xx, s_yy, s_xy = stress[0, e], stress[1, e], stress[2, e]
+            sigma = 0.5 * (s_xx - s_yy)
+            tau_m = np.sqrt(sigma * sigma + s_xy * s_xy)
+            pressure = -0.5 * (s_xx + s_yy)
+            b = sigma * d_sigma + s_xy * d_sigma_xy
+            s = sin_phi * max(pressure, 0.0) + cos_phi * cohesion[e]
+            c = tau_m * tau_m - s * s
+            if c < 0.0:
+                value = -c / (b + np.sqrt(max(b * b - a * c, 0.0)))
+            else:
+                value = 0.0
+        if value != value:
+            return value, e
+        if element < 0 or value < best:
+            best, element = value, e
+    return best, element
+
+
+#: Stored entries per row of the P1 stress matrix (3 nodes x 2 dofs) that :func:`column_stress`
+#: is specialised for.
+ROW_STRIDE = 6
+
+
+@_jit
+def _column_rows(indices, data, u, first, stop, out):
+    """``out[mode, row] = float32(sum_entries data u[dof, mode])`` for rows ``[first, stop)``."""
+    n_modes = u.shape[1]
+    for row in range(first, stop):
+        t0, t1, t2 = 0.0, 0.0, 0.0
+        for entry in range(ROW_STRIDE * row, ROW_STRIDE * row + ROW_STRIDE):
+            a, dof = data[entry], indices[entry]
+            t0 += a * u[dof, 0]
+            t1 += a * u[dof, 1]
+            if n_modes == 3:
+                t2 += a * u[dof, 2]
+        out[0, row], out[1, row] = np.float32(t0), np.float32(t1)
+        if n_modes == 3:
+            out[2, row] = np.float32(t2)
+
+
+@_jit
+def column_stress(indices, data, u, element, mode_stress, out):
+    """See :func:`mcepm.sim.kernels.reference.column_stress`, for CSR rows of :data:`ROW_STRIDE`
+    entries and 2 or 3 modes: all rows, then the element's own three rows again (the same sums)
+    less the eigenstress."""
+    n_el = out.shape[1] // 3
+    _column_rows(indices, data, u, 0, out.shape[1], out)
+    for component in range(3):
+        row = component * n_el + element
+        for mode in range(u.shape[1]):
+            total = 0.0
+            for entry in range(ROW_STRIDE * row, ROW_STRIDE * row + ROW_STRIDE):
+                total += data[entry] * u[indices[entry], mode]
+            out[mode, row] = np.float32(total - mode_stress[component, mode])
+    return out
+
+
+@_jit
+def near_column_values(indices, data, u, element, mode_stress, n_el, near, values):
+    """See :func:`mcepm.sim.kernels.reference.near_column_values`: the rows of :func:`column_stress`
+    at the elements ``near`` only, each the same sum in the same order."""
+    for p in range(near.size):
+        j = near[p]
+        for component in range(3):
+            row = component * n_el + j
+            for mode in range(u.shape[1]):
+                total = 0.0
+                for entry in range(ROW_STRIDE * row, ROW_STRIDE * row + ROW_STRIDE):
+                    total += data[entry] * u[indices[entry], mode]
+                if j == element:
+                    total = total - mode_stress[component, mode]
+                values[p, mode, component] = np.float32(total)
+    return values
+
+
+@_jit
+def add_increments(eigenstrain, plastic_strain, elements, increment, d_eps_p):
+    """See :func:`mcepm.sim.kernels.reference.add_increments`."""
+    for i in range(elements.size):
+        e = elements[i]
+        eigenstrain[0, e] += increment[0, i]
+        eigenstrain[1, e] += increment[1, i]
+        eigenstrain[2, e] += increment[2, i]
+        plastic_strain[e] += d_eps_p[i]

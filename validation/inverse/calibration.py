@@ -1,0 +1,214 @@
+"""The model's own map from local to macroscopic parameters (issue 12, part 2).
+
+A calibration sweep (``examples/calibration.toml``: local friction angle phi x dilatancy d x four
+pressures x seeds, periodic cell at the quick size) is reduced by :func:`calibrate` to one
+:class:`CalibrationPoint` per ``(phi, d)``: the residual Mohr-Coulomb envelope over the pressures
+(``phi_r``, ``c_r``, from :func:`mcepm.analyse`'s envelope rows: linear fit of the residual
+``(p, sigma)``, bootstrap over runs) and the angles theta_max and theta_sh of the runs at the
+pressure :data:`ANGLE_PRESSURE` (the validation suite's estimators; ``None`` where an estimator
+fails on so few runs). The table (:class:`CalibrationTable`) records the commit that reduced it,
+the spec's SHA-256 and the runs' parameter hashes; ``mcepm calibrate`` writes it (atomically).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+#: Pressure (units of the mean cohesion) whose runs give a point's angles: the paper's p = 8.
+ANGLE_PRESSURE = 8.0
+
+
+@dataclass(frozen=True)
+class CalibrationPoint:
+    """One ``(phi_deg, dilatancy)`` of the sweep. Angles in degrees from the extension axis;
+    ``*_ci`` are 90 % bootstrap intervals ``(low, high)`` over runs (``(None, None)`` when there
+    is none); ``c_r`` in units of the mean cohesion."""
+
+    phi_deg: float
+    dilatancy: float
+    n: int
+    pressures: tuple
+    n_runs: int
+    phi_r_deg: float | None
+    phi_r_ci: tuple
+    c_r: float | None
+    c_r_ci: tuple
+    theta_max_deg: float | None
+    theta_max_ci: tuple
+    theta_sh_deg: float | None
+    theta_sh_ci: tuple
+
+
+@dataclass(frozen=True)
+class CalibrationTable:
+    """The reduced calibration: its points sorted by ``(phi, d)`` and its provenance (package
+    version, commit, spec SHA-256, parameter hashes of the runs, bootstrap settings)."""
+
+    points: tuple
+    provenance: dict
+
+    def to_dict(self) -> dict:
+        """A JSON-ready dict (:meth:`from_dict` reads it back)."""
+        return {
+            "provenance": self.provenance,
+            "points": [dataclasses.asdict(point) for point in self.points],
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "CalibrationTable":
+        """The table of :meth:`to_dict`'s dict; ValueError naming what is missing."""
+        try:
+            points = tuple(
+                CalibrationPoint(
+                    **{
+                        **p,
+                        **{
+                            k: tuple(p[k])
+                            for k in (
+                                "pressures",
+                                "phi_r_ci",
+                                "c_r_ci",
+                                "theta_max_ci",
+                                "theta_sh_ci",
+                            )
+                        },
+                    }
+                )
+                for p in data["points"]
+            )
+            return cls(points, dict(data["provenance"]))
+        except (KeyError, TypeError) as error:
+            raise ValueError(f"not a calibration table: {error}") from None
+
+
+def _row(rows: Sequence, prefix: str):
+    return next((row for row in rows if row.name.startswith(prefix)), None)
+
+
+def _value(row):
+    return (None, (None, None)) if row is None else (row.measured, (row.ci_low, row.ci_high))
+
+
+def calibrate(
+    runs: Sequence, *, n_boot: int = 400, seed: int = 0, provenance: dict | None = None
+) -> CalibrationTable:
+    """Reduce the calibration runs ``runs`` (run-file paths or :class:`mcepm.Run` objects of the
+    periodic cell; see the module docstring). ``provenance``: extra entries for the table's
+    record (the spec's hash, the runs' hashes). ValueError for an empty list or a missing run."""
+    from mcepm.common.provenance import git_revision, package_version
+    from mcepm.validation.observables.analysis import analyse_runs
+
+    analysis = analyse_runs(runs, n_boot=n_boot, seed=seed, angle_pressures=(ANGLE_PRESSURE,))
+    cases = {(c.phi_deg, c.dilatancy): c for c in analysis.cases if c.pressure == ANGLE_PRESSURE}
+    points = []
+    for envelope in analysis.envelopes:
+        key = (envelope.phi_deg, envelope.dilatancy)
+        phi_r, phi_r_ci = _value(_row(envelope.rows, "phi_r_"))
+        c_r, c_r_ci = _value(_row(envelope.rows, "c_r_"))
+        case = cases.get(key)
+        theta_max, theta_max_ci = _value(case.theta_max if case is not None else None)
+        theta_sh, theta_sh_ci = _value(case.theta_sh if case is not None else None)
+        n_runs = sum(
+            1
+            for s in analysis.summaries
+            if (s["phi_deg"], s["dilatancy"]) == key and s["n"] == envelope.n
+        )
+        points.append(
+            CalibrationPoint(
+                envelope.phi_deg,
+                envelope.dilatancy,
+                envelope.n,
+                tuple(envelope.pressures),
+                n_runs,
+                phi_r,
+                phi_r_ci,
+                c_r,
+                c_r_ci,
+                theta_max,
+                theta_max_ci,
+                theta_sh,
+                theta_sh_ci,
+            )
+        )
+    points.sort(key=lambda p: (p.phi_deg, p.dilatancy, p.n))
+    record = {
+        "package_version": package_version(),
+        "git_revision": git_revision(),
+        "n_boot": n_boot,
+        "bootstrap_seed": seed,
+        "angle_pressure": ANGLE_PRESSURE,
+        **(provenance or {}),
+    }
+    return CalibrationTable(tuple(points), record)
+
+
+def sweep_run_files(spec_path: str | Path, sweep_folder: str | Path) -> tuple[list[Path], dict]:
+    """The run files of the sweep spec ``spec_path`` in ``sweep_folder`` and the provenance of
+    that set (spec SHA-256, run hashes); ValueError naming how many are missing or incomplete."""
+    from mcepm.sim.simulation import parameters_hash
+    from mcepm.sweep import load_spec
+
+    spec_path, sweep_folder = Path(spec_path), Path(sweep_folder)
+    if not sweep_folder.is_dir():
+        raise ValueError(f"sweep folder {sweep_folder} does not exist")
+    runs = load_spec(spec_path).runs()
+    hashes = [parameters_hash(run.parameters) for run in runs]
+    paths = [sweep_folder / f"run-{h}.h5" for h in hashes]
+    missing = [p.name for p in paths if not p.is_file()]
+    if missing:
+        raise ValueError(
+            f"{len(missing)} of the {len(paths)} runs of {spec_path} are missing in "
+            f"{sweep_folder} (e.g. {missing[0]}): run the sweep first "
+            f"(mcepm sweep {spec_path} --out {sweep_folder})"
+        )
+    digest = hashlib.sha256(spec_path.read_bytes()).hexdigest()
+    return paths, {"spec": spec_path.name, "spec_sha256": digest, "run_hashes": hashes}
+
+
+def write_table(table: CalibrationTable, path: str | Path) -> Path:
+    """Write ``table`` as JSON to ``path`` atomically (complete or not at all)."""
+    from mcepm.common.atomic import atomic_output_path
+
+    path = Path(path)
+    with atomic_output_path(path) as temporary:
+        temporary.write_text(json.dumps(table.to_dict(), indent=1, sort_keys=True) + "\n")
+    return path
+
+
+def load_table(path: str | Path | None = None) -> CalibrationTable:
+    """A calibration table from ``path``, or the one shipped with the package (the quick-size
+    sweep of ``examples/calibration.toml``). ValueError if it cannot be read."""
+    from importlib import resources
+
+    if path is None:
+        text = (
+            resources.files("mcepm.validation")
+            .joinpath("calibration", "calibration_quick.json")
+            .read_text()
+        )
+        where = "the packaged calibration table"
+    else:
+        path = Path(path)
+        if not path.is_file():
+            raise ValueError(f"calibration table {path} does not exist")
+        text, where = path.read_text(), str(path)
+    try:
+        return CalibrationTable.from_dict(json.loads(text))
+    except json.JSONDecodeError as error:
+        raise ValueError(f"{where}: not JSON ({error})") from None
+
+
+__all__ = [
+    "ANGLE_PRESSURE",
+    "CalibrationPoint",
+    "CalibrationTable",
+    "calibrate",
+    "load_table",
+    "sweep_run_files",
+    "write_table",
+]

@@ -1,0 +1,201 @@
+"""The acceptance suite as one call: :func:`validate` -> :class:`Report` (``mcepm.validate``).
+
+:func:`suite_preset` turns the user-facing knobs (samples, loading angles, sizes, seed, model
+overrides) into a :class:`~mcepm.validation.suite.plan.SuitePreset`, with the CLI's checks and
+messages;
+:func:`validate` runs the suite (cached runs, :func:`mcepm.validation.suite.run_suite`) and
+assesses it against the register of known deviations (:mod:`mcepm.validation.suite.expected`).
+``mcepm validate`` is these two functions plus printing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # annotations only (the suite's modules load when a suite runs)
+    from mcepm.validation.suite.expected import Assessment
+    from mcepm.validation.suite.plan import SuitePreset
+    from mcepm.validation.observables.run_analysis import AnalysisSettings
+
+
+def suite_preset(
+    name: str = "quick",
+    *,
+    samples: int | None = None,
+    betas: Sequence[float] | None = None,
+    n: int | None = None,
+    biaxial_n: int | None = None,
+    seed: int | None = None,
+    overrides: Sequence[tuple[str, object]] = (),
+):
+    """The suite plan ``name`` (``"quick"``, ``"paper"``) with changes: ``samples`` per loading
+    angle (and per envelope pressure, at least 2; biaxial samples, biaxial envelope samples half
+    of it, at least 2), ``betas`` (degrees) for both plans, the periodic ``n`` and the biaxial
+    ``biaxial_n``, the first ``seed``, and model ``overrides`` ``(("section.name", value), ...)``.
+    ValueError naming the knob and its range."""
+    from mcepm.validation.suite.plan import PRESETS
+
+    if name not in PRESETS:
+        raise ValueError(f"preset must be one of {sorted(PRESETS)}, got {name!r}")
+    changes: dict = {}
+    if samples is not None:
+        if samples < 1:
+            raise ValueError(f"samples must be >= 1, got {samples}")
+        changes.update(
+            prepeak_samples=samples,
+            postpeak_samples=samples,
+            envelope_samples=max(samples, 2),
+            biaxial_samples=samples,
+            biaxial_envelope_samples=max(samples // 2, 2),
+        )
+    if betas is not None:
+        betas = tuple(float(b) for b in betas)
+        changes.update(prepeak_betas=betas, postpeak_betas=betas)
+    if n is not None:
+        changes.update(n=n)
+    if biaxial_n is not None:
+        changes.update(biaxial_n=biaxial_n)
+    if seed is not None:
+        if seed < 0:
+            raise ValueError(f"seed must be >= 0, got {seed}")
+        changes.update(seed=seed)
+    if overrides:
+        changes.update(overrides=tuple(overrides))
+    return PRESETS[name].replace(**changes)
+
+
+@dataclass(frozen=True)
+class Report:
+    """A suite run and its assessment.
+
+    Attributes
+    ----------
+    rows : tuple of Row
+        Every measured row (estimate, 90 % interval, tolerance, verdict, details).
+    assessment : Assessment
+        Each row's verdict against the register: ``.outcomes``, ``.unexpected``, ``.known``.
+    preset : SuitePreset
+        The plan that was run (with its changes).
+    only : tuple of str or None
+        The row families selected (None: the default families).
+    settings : AnalysisSettings
+    runtime_s : float
+    n_runs : int
+    errors : tuple of str
+        Runs that failed (the table is then incomplete: exit status 2).
+    workdir : Path
+        Folder of the cached run files.
+    """
+
+    rows: tuple
+    assessment: Assessment
+    preset: SuitePreset
+    only: tuple | None
+    settings: AnalysisSettings
+    runtime_s: float
+    n_runs: int
+    errors: tuple
+    workdir: Path
+
+    @property
+    def exit_status(self) -> int:
+        """0: every row has its registered verdict; 1: one differs; 2: runs failed."""
+        return self.assessment.exit_status
+
+    @property
+    def verdicts(self) -> dict:
+        """``row name -> {"verdict", "expected"}`` (expected: the registered verdict or None)."""
+        return {
+            o.name: {"verdict": o.verdict, "expected": o.expected} for o in self.assessment.outcomes
+        }
+
+    def table(self) -> str:
+        """The text table ``mcepm validate`` prints (known deviations marked)."""
+        from mcepm.validation.suite.report import format_table
+
+        return format_table(list(self.rows), self.assessment)
+
+    def to_frame(self):
+        """The rows as a pandas DataFrame with ``verdict`` and ``expected`` columns (pandas must
+        be installed)."""
+        from mcepm.validation.suite.report import rows_frame
+
+        verdicts = self.verdicts
+        return rows_frame(
+            [
+                {
+                    **r.as_dict(),
+                    "verdict": verdicts.get(r.name, {}).get("verdict", r.verdict),
+                    "expected": verdicts.get(r.name, {}).get("expected"),
+                }
+                for r in self.rows
+            ],
+            "Report.to_frame",
+        )
+
+    def json_extra(self) -> dict:
+        """What ``mcepm validate --json`` records next to the rows."""
+        return {
+            "preset": dataclasses.asdict(self.preset),
+            "runtime_s": self.runtime_s,
+            "n_runs": self.n_runs,
+            "run_errors": list(self.errors),
+            "only": None if self.only is None else list(self.only),
+            "analysis": dataclasses.asdict(self.settings),
+            "exit_status": self.exit_status,
+            "verdicts": self.verdicts,
+        }
+
+
+def validate(
+    preset="quick",
+    *,
+    only: Sequence[str] | None = None,
+    workdir=None,
+    workers: int = 2,
+    register=None,
+    exclude_tension: bool = False,
+    log=None,
+    **changes,
+) -> Report:
+    """Run the acceptance suite and assess it.
+
+    ``preset``: a name (with ``changes`` as in :func:`suite_preset`: ``samples``, ``betas``,
+    ``n``, ``biaxial_n``, ``seed``, ``overrides``) or a SuitePreset; ``only``: row families
+    (``"biaxial"`` for the opt-in biaxial ones); ``workdir``: run cache (default the shared one);
+    ``register``: a path to a register of known deviations or a Register (default: the
+    packaged ``validation/expected.toml``), read before any run; ``exclude_tension``: leave
+    tension events out of the activity maps."""
+    from mcepm.common.cache import run_cache_dir
+    from mcepm.validation.suite.expected import Register, load_register
+    from mcepm.validation.observables import AnalysisSettings
+    from mcepm.validation.suite import run_suite
+
+    if isinstance(preset, str):
+        preset = suite_preset(preset, **changes)
+    elif changes:
+        raise ValueError("changes apply to a preset name; use SuitePreset.replace() on a plan")
+    if not isinstance(register, Register):
+        register = load_register(register)  # a bad register fails before any run
+    only = None if only is None else tuple(only)
+    workdir = run_cache_dir(workdir)
+    settings = AnalysisSettings(exclude_tension=exclude_tension)
+    result = run_suite(preset, workdir, workers=workers, only=only, settings=settings, log=log)
+    return Report(
+        tuple(result.rows),
+        result.assessment(register),
+        result.preset,
+        only,
+        settings,
+        result.runtime_s,
+        result.n_runs,
+        tuple(result.errors),
+        workdir,
+    )
+
+
+__all__ = ["Report", "suite_preset", "validate"]

@@ -23,6 +23,7 @@ import numpy as np
 from mcepm.paper_figs import data, reduce
 from mcepm.paper_figs.style import COLUMN_WIDTH_IN, new_canvas, panel_label, save_figure, styled
 from mcepm.validation.observables.stress_strain import mean_curve, stress_strain_summary
+from mcepm.sim.elastic_moduli import ElasticModuli
 
 NAME = "fig3_stress_strain"
 MAP_STRAINS = (1.25, 1.6, 2.5, 3.7)  # eps/eps_y of panels (b-e)
@@ -33,11 +34,12 @@ GRID_POINTS = 40
 
 def reduce_runs(runs) -> dict:
     """Curves, peaks, eps_y and the active-site maps of the Fig. 3 samples."""
-    mu = runs[0].parameters.material.mu
+    material = runs[0].parameters.material
+    moduli = ElasticModuli(mu=material.mu, K=material.K)
     scale = runs[0].parameters.material.cohesion_mean
     summaries = [stress_strain_summary(r) for r in runs]
     peaks = [(s.sigma_peak, s.strain_peak) for s in summaries]
-    sigma_y, eps_y = reduce.measured_yield([p for p, _ in peaks], mu)
+    sigma_y, eps_y = reduce.measured_yield([p for p, _ in peaks], moduli)
     maps = []
     first = runs[0]
     box = (float(first.mesh["lx"]), float(first.mesh["ly"]))

@@ -28,6 +28,7 @@ from mcepm.paper_figs.style import COLUMN_WIDTH_IN, new_canvas, panel_label, sav
 from mcepm.theory import theta_mc
 from mcepm.validation.observables.envelope import fit_envelope
 from mcepm.validation.observables.stress_strain import mean_curve, stress_strain_summary
+from mcepm.sim.elastic_moduli import ElasticModuli
 
 NAME = "fig6_envelope"
 MARKERS = ("o", "s", "^", "D", "v", "<", ">")
@@ -39,11 +40,12 @@ def reduce_runs(groups: dict) -> dict:
     """Per pressure: mean curve, peaks, residual strengths; the envelope fits of residuals and
     peaks."""
     first = next(iter(groups.values()))[0]
-    mu, scale = first.parameters.material.mu, first.parameters.material.cohesion_mean
+    material = first.parameters.material
+    moduli, scale = ElasticModuli(mu=material.mu, K=material.K), material.cohesion_mean
     per_pressure = []
     for pressure, runs in groups.items():
         summaries = [stress_strain_summary(r) for r in runs]
-        sigma_y, eps_y = reduce.measured_yield([s.sigma_peak for s in summaries], mu)
+        sigma_y, eps_y = reduce.measured_yield([s.sigma_peak for s in summaries], moduli)
         strain_end = min(r.records["strain"][-1] for r in runs)
         grid = np.linspace(0.0, strain_end, GRID_POINTS)
         curve, spread = mean_curve(runs, grid)

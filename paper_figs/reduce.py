@@ -13,16 +13,18 @@ strain, sub-step, whether ``p < 0``).
 from __future__ import annotations
 
 import numpy as np
+from mcepm.sim.elastic_moduli import ElasticModuli
 
 
-def measured_yield(peaks, mu: float = 1.0) -> tuple[float, float]:
-    """The paper's ``(sigma_y, eps_y)``: ``sigma_y`` the mean peak stress of the samples shown and
-    ``eps_y = sigma_y / (2 mu)``."""
+def measured_yield(peaks, moduli: ElasticModuli) -> tuple[float, float]:
+    """The paper's ``(sigma_y, eps_y)`` of periodic-cell samples: ``sigma_y`` the mean peak stress
+    of the samples shown and ``eps_y = sigma_y / (2 mu)``
+    (:meth:`~mcepm.sim.elastic_moduli.ElasticModuli.loading_strain`)."""
     peaks = np.asarray(peaks, dtype=float)
     if peaks.size == 0:
         raise ValueError("need at least one peak stress")
     sigma_y = float(peaks.mean())
-    return sigma_y, sigma_y / (2.0 * mu)
+    return sigma_y, moduli.loading_strain(sigma_y)
 
 
 def event_counts(start_element, start_tension, n_elements: int) -> tuple[np.ndarray, np.ndarray]:

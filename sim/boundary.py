@@ -37,11 +37,6 @@ from mcepm.sim.mesh_rectangle import RectangleMesh
 PLATEN_SIDES = ("bottom", "top")
 
 
-def plane_strain_young(moduli: ElasticModuli) -> float:
-    """``E' = 4 K mu / (K + mu)``: axial stress per unit axial strain with traction-free sides."""
-    return 4.0 * moduli.K * moduli.mu / (moduli.K + moduli.mu)
-
-
 def uniaxial_direction(moduli: ElasticModuli) -> np.ndarray:
     """Voigt strain ``D = [nu', -1, 0]`` per unit axial shortening, shape ``(3,)``."""
     return np.array([moduli.poisson_ratio, -1.0, 0.0])
@@ -116,7 +111,6 @@ __all__ = [
     "fixed_dofs",
     "macroscopic_volumetric_strain",
     "pin_node",
-    "plane_strain_young",
     "rough_loading_strain",
     "uniaxial_direction",
 ]

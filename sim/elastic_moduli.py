@@ -53,6 +53,26 @@ class ElasticModuli:
         return self.K - self.mu
 
     @property
+    def plane_strain_young(self) -> float:
+        """float: ``E' = 4 K mu / (K + mu)``, the axial stress per unit axial strain of a
+        plane-strain sample with traction-free sides (the biaxial sample's loading modulus)."""
+        return 4.0 * self.K * self.mu / (self.K + self.mu)
+
+    def loading_strain(self, stress: float, geometry: str = "periodic") -> float:
+        """The elastic loading strain of a macroscopic stress: the toolkit's one conversion of a
+        strength into the strain unit ``eps_y``.
+
+        ``geometry = "periodic"``: the shear strain ``sigma / (2 mu)`` of an axial shear stress
+        ``sigma`` (the paper's ``eps_y = sigma_y / (2 mu)``); ``"biaxial"``: the axial shortening
+        ``2 q / E'`` of a deviator ``q`` (:attr:`plane_strain_young`).
+        """
+        if geometry == "periodic":
+            return float(stress) / (2.0 * self.mu)
+        if geometry == "biaxial":
+            return 2.0 * float(stress) / self.plane_strain_young
+        raise ValueError(f"geometry must be 'periodic' or 'biaxial', got {geometry!r}")
+
+    @property
     def poisson_ratio(self):
         """float: 2D Poisson ratio ``(K - mu) / (K + mu)``."""
         return (self.K - self.mu) / (self.K + self.mu)

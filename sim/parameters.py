@@ -17,6 +17,7 @@ import numbers
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
+from mcepm.sim.elastic_moduli import ElasticModuli
 
 PROTOCOLS = ("quasistatic", "overdamped")
 #: Stress-response backends (:class:`DynamicsParameters`): the exact model and the two named
@@ -471,10 +472,10 @@ def nominal_yield_strain(
         material.phi
     )
     strength = max(strength, material.cohesion_mean * math.cos(material.phi))
+    moduli = ElasticModuli(mu=material.mu, K=material.K)
     if geometry == "periodic":
-        return strength / (2.0 * material.mu)
-    young = 4.0 * material.K * material.mu / (material.K + material.mu)
-    return 2.0 * strength / (1.0 - math.sin(material.phi)) / young
+        return moduli.loading_strain(strength, geometry)
+    return moduli.loading_strain(strength / (1.0 - math.sin(material.phi)), geometry)  # q_y
 
 
 #: Preset sizes, in units of :func:`nominal_yield_strain`: ``name -> geometry -> (n, strain_max)``.

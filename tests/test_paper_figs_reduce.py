@@ -13,12 +13,13 @@ from mcepm.common.cache import DEFAULT_CACHE
 from mcepm.paper_figs import data, fig6_envelope, reduce
 from mcepm.sim.parameters import RunParameters
 from mcepm.sim.simulation import parameters_hash
+from mcepm.sim.elastic_moduli import ElasticModuli
 
 
 def test_measured_yield_is_the_mean_peak_over_two_mu():
-    assert reduce.measured_yield([6.0, 7.0, 8.0], mu=2.0) == (7.0, 1.75)
+    assert reduce.measured_yield([6.0, 7.0, 8.0], ElasticModuli(mu=2.0)) == (7.0, 1.75)
     with pytest.raises(ValueError):
-        reduce.measured_yield([])
+        reduce.measured_yield([], ElasticModuli())
 
 
 def test_most_active_element_skips_tension_and_breaks_ties_by_lowest_id():

@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pytest
 
-from mcepm.sim import boundary
 from mcepm.sim.elastic_moduli import ElasticModuli
 from mcepm.sim.mesh_checks import element_angles_deg, mesh_quality
 from mcepm.sim.mesh_rectangle import SIDES, build_rectangle_mesh, check_rectangle_conformity
@@ -55,7 +54,7 @@ def test_pure_confinement_is_the_uniform_stress_minus_p_identity(platens):
 def test_frictionless_uniaxial_response_is_plane_strain_hooke():
     model = build_model(_biaxial(loading__pressure=8.0))
     moduli = model.problem.moduli
-    young = boundary.plane_strain_young(moduli)
+    young = moduli.plane_strain_young
     assert young == pytest.approx(8.0 / 3.0)  # E' = 4 K mu / (K + mu) at K = 2, mu = 1
     strain = 0.37
     stress = model.exact_stress(strain, np.zeros((3, model.n_el)))
@@ -83,7 +82,7 @@ def test_rough_platens_stiffen_the_sample_within_the_exact_bounds():
             )[1]
             - 8.0
         )
-    young = boundary.plane_strain_young(moduli)
+    young = moduli.plane_strain_young
     assert young < stiffness[3.0] < stiffness[1.0] < moduli.lam + 2.0 * moduli.mu
 
 

@@ -4,8 +4,11 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from scipy.sparse.linalg import norm as sparse_norm
 
+import strategies
 from mcepm.sim.assembly import shape_function_gradients, stiffness_matrix, stiffness_matrix_numpy
 from mcepm.sim.elastic_moduli import ElasticModuli, pressure_and_shear, strain_to_voigt
 from mcepm.sim.elasticity import ElasticProblem
@@ -296,3 +299,36 @@ def test_single_element_eigenstrain_matches_exact_eshelby_far_field(problem_80, 
     )
     amplitudes = _ring_amplitudes(measured, theory, radius_h[sampled])
     assert np.all(np.abs(amplitudes - 1.0) < 0.03), np.round(amplitudes, 4)
+
+
+@given(mu=strategies.shear_modulus, ratio=strategies.bulk_over_shear, stress=strategies.amplitude)
+def test_loading_strain_is_hookes_law_of_each_geometry(mu, ratio, stress):
+    """The one strength -> strain-unit conversion: ``sigma / (2 mu)`` (periodic shear) and
+    ``2 q / E'`` with ``E'`` the uniaxial plane-strain stiffness of Hooke's law (``s_xx = 0``)."""
+    moduli = ElasticModuli(mu=mu, K=ratio * mu)
+    assert moduli.loading_strain(stress) == stress / (2.0 * mu)
+    c = moduli.voigt_matrix()
+    uniaxial = c[1, 1] - c[1, 0] * c[0, 1] / c[0, 0]  # s_yy / e_yy with s_xx = 0 (e_xx free)
+    assert moduli.plane_strain_young == pytest.approx(uniaxial, rel=1e-12)
+    assert moduli.loading_strain(stress, "biaxial") == pytest.approx(
+        2.0 * stress / uniaxial, rel=1e-12, abs=1e-300
+    )
+    with pytest.raises(ValueError, match="geometry"):
+        moduli.loading_strain(stress, "annulus")
+
+
+@given(phi=strategies.phi_deg, pressure=st.floats(min_value=0.01, max_value=20.0))
+def test_at_the_nominal_yield_strain_a_uniform_sample_meets_mohr_coulomb(phi, pressure):
+    """Loaded elastically to ``eps_y``, a uniform sample of mean cohesion c lies on its envelope:
+    periodic ``sigma = 2 mu eps_y = p sin(phi) + c cos(phi)``; biaxial ``q = E' eps_a / 2`` with
+    ``q = s sin(phi) + c cos(phi)`` at the mean stress ``s = p + q``."""
+    from mcepm.sim.parameters import LoadingParameters, MaterialParameters, nominal_yield_strain
+
+    material = MaterialParameters(phi_deg=phi)
+    loading = LoadingParameters(pressure=pressure)
+    moduli = ElasticModuli(mu=material.mu, K=material.K)
+    sin, cos, c = math.sin(material.phi), math.cos(material.phi), material.cohesion_mean
+    sigma = 2.0 * moduli.mu * nominal_yield_strain(material, loading)
+    assert sigma == pytest.approx(pressure * sin + c * cos, rel=1e-12)
+    q = moduli.plane_strain_young * nominal_yield_strain(material, loading, "biaxial") / 2.0
+    assert q == pytest.approx((pressure + q) * sin + c * cos, rel=1e-10)

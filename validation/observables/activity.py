@@ -37,6 +37,7 @@ import scipy.sparse as sparse
 
 from mcepm.validation._checks import finite_array, finite_float, int_at_least, positive_float
 from mcepm.validation.observables.density import NearestElementMap, activity_density
+from mcepm.sim.elastic_moduli import ElasticModuli
 
 _START_KEYS = ("start_strain", "start_element", "start_tension")
 _EVENT_KEYS = ("event_substep", "event_strain", "event_element", "event_tension")
@@ -114,10 +115,8 @@ def strain_of_stress(parameters, stress: float) -> float:
     """The elastic loading strain of a macroscopic shear stress: ``sigma / (2 mu)`` in the periodic
     cell, ``2 q / E'`` (axial shortening, ``E' = 4 K mu / (K + mu)``) in a biaxial sample."""
     material = parameters.material
-    if parameters.mesh.geometry == "biaxial":
-        young = 4.0 * material.K * material.mu / (material.K + material.mu)
-        return 2.0 * float(stress) / young
-    return float(stress) / (2.0 * material.mu)
+    moduli = ElasticModuli(mu=material.mu, K=material.K)
+    return moduli.loading_strain(stress, parameters.mesh.geometry)
 
 
 def measured_yield_strain(run) -> float:

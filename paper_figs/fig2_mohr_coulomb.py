@@ -22,7 +22,8 @@ import numpy as np
 
 from mcepm.paper_figs import data, reduce
 from mcepm.paper_figs.style import COLUMN_WIDTH_IN, new_canvas, save_figure, styled
-from mcepm.sim.material import stress_invariants
+from mcepm.sim.material import strength, stress_invariants
+from mcepm.sim.parameters import MaterialParameters
 from mcepm.sim.run_file import read_run
 
 NAME = "fig2_mohr_coulomb"
@@ -66,6 +67,7 @@ def trajectory(preset: str, cache=None, *, workers: int = 2) -> dict:
 def draw(track: dict):
     """The figure (one panel); returns the matplotlib figure."""
     phi = math.radians(track["phi_deg"])
+    material = MaterialParameters(phi_deg=track["phi_deg"])  # the model's own strength rule
     with styled():
         figure = new_canvas(COLUMN_WIDTH_IN, 0.8 * COLUMN_WIDTH_IN)
         axis = figure.add_subplot()
@@ -75,13 +77,14 @@ def draw(track: dict):
         for c, line in zip(COHESIONS, LINE_STYLES):
             axis.plot(
                 pressures,
-                pressures * math.sin(phi) + c * math.cos(phi),
+                strength(pressures, c, material),
                 color="0.3",
                 lw=0.9,
                 ls=line,
                 label=rf"$c = {c:g}\,\bar c$",
             )
-            axis.plot([p_min, 0.0], [c * math.cos(phi)] * 2, color="0.3", lw=0.9, ls=line)
+            tension = np.array([p_min, 0.0])  # friction dropped for p < 0
+            axis.plot(tension, strength(tension, c, material), color="0.3", lw=0.9, ls=line)
         axis.text(
             0.5 * p_min,
             1.25 * COHESIONS[-1] * math.cos(phi),

@@ -242,7 +242,7 @@ def draw(reduced: dict):
                 fine = np.linspace(fit.window_deg[0], fit.window_deg[1], 300)
                 axis.plot(
                     fine,
-                    reduce.wrapped_gaussians(fine, fit.background, (fit.lower, fit.upper)),
+                    fit.curve(fine),
                     "--",
                     color="red",
                     lw=0.8,

@@ -18,7 +18,6 @@ Run ``python -m mcepm.paper_figs.fig6_envelope --out DIR [--preset quick|paper] 
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +28,8 @@ from mcepm.theory import theta_mc
 from mcepm.validation.observables.envelope import fit_envelope
 from mcepm.validation.observables.stress_strain import mean_curve, stress_strain_summary
 from mcepm.sim.elastic_moduli import ElasticModuli
+from mcepm.sim.material import strength
+from mcepm.sim.parameters import MaterialParameters
 
 NAME = "fig6_envelope"
 MARKERS = ("o", "s", "^", "D", "v", "<", ">")
@@ -86,7 +87,7 @@ def reduce_runs(groups: dict) -> dict:
 def draw(reduced: dict):
     """The figure: (a) curves on the left, (b) the envelope on the right."""
     scale, fit = reduced["scale"], reduced["fit"]
-    phi = math.radians(reduced["phi_deg"])
+    material = MaterialParameters(phi_deg=reduced["phi_deg"])
     with styled():
         figure = new_canvas(2 * COLUMN_WIDTH_IN, 0.85 * COLUMN_WIDTH_IN)
         grid = figure.add_gridspec(1, 2, wspace=0.28, left=0.07, right=0.98, bottom=0.16, top=0.93)
@@ -128,7 +129,7 @@ def draw(reduced: dict):
         pressures = np.linspace(0.0, p_top, 2)
         envelope.plot(
             pressures,
-            pressures * math.sin(phi) + math.cos(phi),
+            strength(pressures, 1.0, material),  # c = c_bar, the unit
             color="red",
             lw=0.8,
             label=rf"local: $p\sin\phi + \bar c\cos\phi$, "
@@ -136,7 +137,7 @@ def draw(reduced: dict):
         )
         envelope.plot(
             pressures,
-            fit.slope * pressures + fit.intercept,
+            fit.curve(pressures),
             color="black",
             lw=0.8,
             label=rf"fit: slope $\sin\phi_r$, $\phi_r = {fit.phi_r_deg:.1f}^\circ$, "

@@ -279,7 +279,7 @@ def draw(reduced: dict):
                 window = np.linspace(*fit.window_deg, 200)
                 ax.plot(
                     window,
-                    reduce.wrapped_gaussians(window, fit.background, (fit.peak,)) / scale,
+                    fit.curve(window) / scale,
                     "--",
                     color="red",
                     lw=0.8,
@@ -288,7 +288,7 @@ def draw(reduced: dict):
             if "harmonic" in profile:
                 ax.plot(
                     fine,
-                    reduce.harmonic_series(fine, profile["harmonic"].coefficients) / scale,
+                    profile["harmonic"].curve(fine) / scale,
                     "-",
                     color="C0",
                     lw=0.8,

@@ -135,35 +135,6 @@ def symmetric_limit(values, x, y, r_min: float, percentile: float = 99.5) -> flo
     return limit if limit > 0 else 1.0
 
 
-def wrapped_gaussians(theta_deg, background: float, peaks) -> np.ndarray:
-    """``background + sum_peaks a exp(-(theta - c - 180 n)^2 / (2 w^2))`` summed over the images
-    ``n = -2 .. 2``: the curve of a :mod:`mcepm.validation.observables.peak_fit` fit, for drawing.
-    ``peaks``: ``(amplitude, centre_deg, width_deg)`` triples (or objects with ``amplitude``,
-    ``center_deg``, ``width_deg``)."""
-    theta = np.asarray(theta_deg, dtype=float)
-    out = np.full(theta.shape, float(background))
-    for peak in peaks:
-        if hasattr(peak, "center_deg"):
-            peak = (peak.amplitude, peak.center_deg, peak.width_deg)
-        a, c, w = (float(v) for v in peak)
-        d = theta[..., None] - c - 180.0 * np.arange(-2, 3)
-        out = out + a * np.exp(-0.5 * (d / w) ** 2).sum(axis=-1)
-    return out
-
-
-def harmonic_series(theta_deg, coefficients) -> np.ndarray:
-    """``a0 + sum_k [a_k cos 2k theta + b_k sin 2k theta]`` for ``coefficients = [a0, a_1, b_1,
-    ...]`` (:class:`mcepm.validation.observables.angular.HarmonicAngle`), for drawing."""
-    t = np.radians(np.asarray(theta_deg, dtype=float))
-    c = np.asarray(coefficients, dtype=float)
-    if c.ndim != 1 or c.size < 3 or c.size % 2 == 0:
-        raise ValueError(f"coefficients must have shape (2 kmax + 1,), got {c.shape}")
-    out = np.full(t.shape, c[0])
-    for k in range(1, (c.size - 1) // 2 + 1):
-        out = out + c[2 * k - 1] * np.cos(2 * k * t) + c[2 * k] * np.sin(2 * k * t)
-    return out
-
-
 def _beta_maps(analyses, key, kind: str) -> dict:
     from mcepm.validation.observables.correlation import average_maps
 

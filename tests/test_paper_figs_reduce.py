@@ -210,30 +210,43 @@ def test_symmetric_limit_ignores_the_zero_lag_spike():
         reduce.symmetric_limit(values, x, y, 10.0)
 
 
-def test_fit_curves_reproduce_the_validation_fits():
+def _wrapped_gaussians(theta_deg, background, peaks):
+    """The test's own profile: Gaussians summed over the images ``theta + 180 n``, n = -2..2."""
+    theta = np.asarray(theta_deg, dtype=float)
+    out = np.full(theta.shape, background)
+    for amplitude, centre, width in peaks:
+        for n in range(-2, 3):
+            out = out + amplitude * np.exp(-0.5 * ((theta - centre - 180.0 * n) / width) ** 2)
+    return out
+
+
+def test_fit_objects_draw_their_own_curves():
+    """Figures draw ``fit.curve(theta)`` (no re-typed model): each curve is the fitted model."""
     from mcepm.validation.observables.angular import harmonic_fit
+    from mcepm.validation.observables.envelope import fit_envelope
     from mcepm.validation.observables.peak_fit import fit_single_peak, fit_two_peaks
 
     theta = np.arange(72) * 2.5
-    truth = reduce.wrapped_gaussians(theta, 0.3, [(1.0, 60.0, 9.0), (1.0, 120.0, 9.0)])
+    truth = _wrapped_gaussians(theta, 0.3, [(1.0, 60.0, 9.0), (1.0, 120.0, 9.0)])
     fit = fit_two_peaks(theta, truth)
     assert fit.theta_sh_deg == pytest.approx(60.0, abs=1e-4)
-    assert np.allclose(
-        reduce.wrapped_gaussians(theta, fit.background, (fit.lower, fit.upper)), truth, atol=1e-6
-    )
+    assert np.allclose(fit.curve(theta), truth, atol=1e-6)
+    assert fit.curve(theta.reshape(8, 9)).shape == (8, 9)
     single = fit_single_peak(
-        theta, reduce.wrapped_gaussians(theta, 0.0, [(2.0, 170.0, 12.0)]), window_deg=(90.0, 270.0)
+        theta, _wrapped_gaussians(theta, 0.0, [(2.0, 170.0, 12.0)]), window_deg=(90.0, 270.0)
     )
     # a peak near 180 wraps onto 0: the image sum carries it over
-    assert reduce.wrapped_gaussians([5.0], 0.0, [single.peak])[0] == pytest.approx(
+    assert single.curve([5.0])[0] == pytest.approx(
         2.0 * math.exp(-0.5 * (15.0 / 12.0) ** 2), rel=1e-4
     )
     t = np.radians(theta)
     values = 0.1 - np.cos(4 * t) - 0.9 * np.cos(2 * t) + 0.05 * np.sin(2 * t) + 0.02 * np.sin(4 * t)
     harmonic = harmonic_fit(t, values, 2)
-    assert np.allclose(reduce.harmonic_series(theta, harmonic.coefficients), values, atol=1e-10)
-    with pytest.raises(ValueError):
-        reduce.harmonic_series(theta, [1.0, 2.0])
+    assert np.allclose(harmonic.curve(theta), values, atol=1e-10)
+    pressures = np.array([4.0, 8.0, 12.0, 16.0])
+    envelope = fit_envelope(pressures, 0.5 * pressures + 0.8)
+    assert np.allclose(envelope.curve([0.0, 20.0]), [0.8, 10.8], atol=1e-12)
+    assert envelope.phi_r_deg == pytest.approx(30.0)
 
 
 def _synthetic_analyses(betas, n=64, noise=0.0):

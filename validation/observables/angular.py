@@ -260,6 +260,12 @@ class HarmonicAngle:
             )
         object.__setattr__(self, "coefficients", frozen_copy(coeffs))
 
+    def curve(self, theta_deg) -> np.ndarray:
+        """The fitted series at ``theta_deg`` (any shape, degrees; same shape), for drawing."""
+        theta = np.radians(np.asarray(theta_deg, dtype=float))
+        kmax = (self.coefficients.size - 1) // 2
+        return (_harmonics(theta.reshape(-1), kmax) @ self.coefficients).reshape(theta.shape)
+
 
 def _harmonics(theta: np.ndarray, kmax: int) -> np.ndarray:
     """Design matrix [1, cos 2t, sin 2t, ..., cos 2kmax t, sin 2kmax t], shape (n, 2 kmax + 1)."""

@@ -35,6 +35,11 @@ class EnvelopeFit:
     slope: float
     intercept: float
 
+    def curve(self, pressure) -> np.ndarray:
+        """The fitted envelope ``sigma_r = p sin(phi_r) + c_r cos(phi_r)`` at ``pressure`` (any
+        shape, units of the mean cohesion; same shape)."""
+        return self.slope * np.asarray(pressure, dtype=float) + self.intercept
+
 
 def fit_envelope(pressures: Sequence[float], sigma_r: Sequence[float]) -> EnvelopeFit:
     """Least-squares Mohr-Coulomb envelope through ``(p, sigma_r)`` points.

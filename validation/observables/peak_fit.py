@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -70,6 +71,15 @@ class GaussianPeak:
         if finite_float("width_deg", self.width_deg) <= 0.0:
             raise ValueError(f"width_deg must be > 0, got {self.width_deg}")
 
+    def curve(self, theta_deg) -> np.ndarray:
+        """The fitted peak (no background) at ``theta_deg`` (any shape, degrees): the model the
+        fit used, wrapped over the periodic images ``theta + 180 n``; same shape."""
+        theta = np.radians(np.asarray(theta_deg, dtype=float))
+        flat = _wrapped_gaussian(
+            theta.reshape(-1), math.radians(self.center_deg), math.radians(self.width_deg)
+        )
+        return self.amplitude * flat.reshape(theta.shape)
+
 
 @dataclass(frozen=True)
 class SinglePeakFit:
@@ -91,6 +101,10 @@ class SinglePeakFit:
     def __post_init__(self) -> None:
         finite_float("background", self.background)
         object.__setattr__(self, "window_deg", _window_bounds(self.window_deg, need_90=False))
+
+    def curve(self, theta_deg) -> np.ndarray:
+        """The fitted profile ``background + peak`` at ``theta_deg`` (degrees), for drawing."""
+        return self.background + self.peak.curve(theta_deg)
 
 
 @dataclass(frozen=True)
@@ -132,6 +146,10 @@ class TwoPeakFit:
             raise ValueError(f"theta_sh_deg must lie in (0, 90), got {self.theta_sh_deg}")
         if finite_float("theta_sh_err_deg", self.theta_sh_err_deg) < 0.0:
             raise ValueError(f"theta_sh_err_deg must be >= 0, got {self.theta_sh_err_deg}")
+
+    def curve(self, theta_deg) -> np.ndarray:
+        """The fitted profile ``background + lower + upper`` at ``theta_deg`` (degrees)."""
+        return self.background + self.lower.curve(theta_deg) + self.upper.curve(theta_deg)
 
 
 def _window_bounds(window_deg: Sequence[float], need_90: bool) -> tuple[float, float]:

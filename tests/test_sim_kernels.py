@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from mcepm.sim import kernels
-from mcepm.sim.kernels import reference as kernels_numpy
+from mcepm.sim.kernels import reference
 from mcepm.sim.column_cache import ColumnStore
 from mcepm.sim.run_loop import advance
 from mcepm.sim.dynamics import activate, relax_in_place, relax_substep
@@ -18,11 +18,11 @@ from mcepm.sim.preparation import prepare
 from mcepm.sim.records import RunRecorder
 
 try:
-    from mcepm.sim.kernels import compiled as kernels_numba
+    from mcepm.sim.kernels import compiled
 except ImportError:
-    kernels_numba = None
+    compiled = None
 
-needs_numba = pytest.mark.skipif(kernels_numba is None, reason="numba is not installed")
+needs_numba = pytest.mark.skipif(compiled is None, reason="numba is not installed")
 SIN_PHI, COS_PHI = float(np.sin(np.radians(65.0))), float(np.cos(np.radians(65.0)))
 
 
@@ -52,8 +52,8 @@ def test_sum_columns_is_bit_identical_to_the_numpy_order():
     coefficients = (rng.normal(size=(2, 13)) * 10.0 ** rng.integers(-9, 0, size=(2, 13))).astype(
         np.float32
     )
-    expected = kernels_numpy.sum_columns(slab, slots, coefficients, np.empty(m, np.float32))
-    got = kernels_numba.sum_columns(slab, slots, coefficients, np.empty(m, np.float32))
+    expected = reference.sum_columns(slab, slots, coefficients, np.empty(m, np.float32))
+    got = compiled.sum_columns(slab, slots, coefficients, np.empty(m, np.float32))
     assert _bits_equal(got, expected)
 
 
@@ -64,12 +64,12 @@ def test_shift_stress_and_yield_candidates_are_bit_identical(dtype):
     stress, cohesion, active = _fields(rng)
     change = (rng.normal(size=stress.shape) * 1e-2).astype(dtype)
     first, second = stress.copy(), stress.copy()
-    expected = kernels_numpy.shift_stress(first, change, cohesion, active, SIN_PHI, COS_PHI)
-    got = kernels_numba.shift_stress(second, change, cohesion, active, SIN_PHI, COS_PHI)
+    expected = reference.shift_stress(first, change, cohesion, active, SIN_PHI, COS_PHI)
+    got = compiled.shift_stress(second, change, cohesion, active, SIN_PHI, COS_PHI)
     assert _bits_equal(second, first) and _bits_equal(got, expected) and expected.size > 10
     assert _bits_equal(
-        kernels_numba.yield_candidates(stress, cohesion, active, SIN_PHI, COS_PHI),
-        kernels_numpy.yield_candidates(stress, cohesion, active, SIN_PHI, COS_PHI),
+        compiled.yield_candidates(stress, cohesion, active, SIN_PHI, COS_PHI),
+        reference.yield_candidates(stress, cohesion, active, SIN_PHI, COS_PHI),
     )
 
 
@@ -84,19 +84,19 @@ def test_plastic_increment_and_ended_events_are_bit_identical(dilatancy):
     tau_yield = tau_final + rng.random(stress.shape[1])
     arguments = (stress, elements, tau_final, 0.7, 2.0, dilatancy)
     for got, expected in zip(
-        kernels_numba.plastic_increment(*arguments), kernels_numpy.plastic_increment(*arguments)
+        compiled.plastic_increment(*arguments), reference.plastic_increment(*arguments)
     ):
         assert _bits_equal(got, expected)
     arguments = (stress, elements, tau_final, tau_yield, 0.01)
-    ended = kernels_numpy.ended_events(*arguments)
-    assert _bits_equal(kernels_numba.ended_events(*arguments), ended) and 0 < ended.size < 300
-    increment, d_eps_p = kernels_numpy.plastic_increment(
+    ended = reference.ended_events(*arguments)
+    assert _bits_equal(compiled.ended_events(*arguments), ended) and 0 < ended.size < 300
+    increment, d_eps_p = reference.plastic_increment(
         stress, elements, tau_final, 0.7, 2.0, dilatancy
     )
     fields = [(rng.normal(size=stress.shape), rng.random(stress.shape[1])) for _ in range(2)]
     fields[1] = (fields[0][0].copy(), fields[0][1].copy())
-    kernels_numpy.add_increments(*fields[0], elements, increment, d_eps_p)
-    kernels_numba.add_increments(*fields[1], elements, increment, d_eps_p)
+    reference.add_increments(*fields[0], elements, increment, d_eps_p)
+    compiled.add_increments(*fields[1], elements, increment, d_eps_p)
     assert _bits_equal(fields[0][0], fields[1][0]) and _bits_equal(fields[0][1], fields[1][1])
 
 
@@ -107,13 +107,13 @@ def test_strain_to_next_yield_is_bit_identical_including_ties_and_all_active():
     stress[:, 100] = stress[:, 7]
     cohesion[100] = cohesion[7]
     arguments = (0.7, -0.2, SIN_PHI, COS_PHI)
-    assert kernels_numba.strain_to_next_yield(
+    assert compiled.strain_to_next_yield(
         stress, cohesion, active, *arguments
-    ) == kernels_numpy.strain_to_next_yield(stress, cohesion, active, *arguments)
+    ) == reference.strain_to_next_yield(stress, cohesion, active, *arguments)
     everyone = np.ones_like(active)
     assert (
-        kernels_numba.strain_to_next_yield(stress, cohesion, everyone, *arguments)
-        == kernels_numpy.strain_to_next_yield(stress, cohesion, everyone, *arguments)
+        compiled.strain_to_next_yield(stress, cohesion, everyone, *arguments)
+        == reference.strain_to_next_yield(stress, cohesion, everyone, *arguments)
         == (np.inf, 0)
     )
 
@@ -140,10 +140,10 @@ def test_next_yield_is_infinite_not_an_error_when_the_denominator_rounds_to_zero
             COS_PHI,
         )
         with np.errstate(divide="ignore", invalid="ignore"):
-            expected = kernels_numpy.strain_to_next_yield(*arguments)
+            expected = reference.strain_to_next_yield(*arguments)
         if np.isinf(expected[0]):
             hits += 1
-            assert kernels_numba.strain_to_next_yield(*arguments) == expected == (np.inf, 0)
+            assert compiled.strain_to_next_yield(*arguments) == expected == (np.inf, 0)
     assert hits >= 3  # the case was exercised
 
 
@@ -158,14 +158,14 @@ def test_column_stress_is_bit_identical(volumetric):
     for element in (0, 17, response.problem.mesh.n_el - 1):
         loads = response._element_loads(np.array([element]), response._mode_stress[:, None, :])
         u = response._solve(loads)
-        expected = kernels_numpy.column_stress(
+        expected = reference.column_stress(
             response._stress_matrix,
             u,
             element,
             response._mode_stress,
             np.empty((n_modes, size), np.float32),
         )
-        got = kernels_numba.column_stress(
+        got = compiled.column_stress(
             response._stress_matrix.indices,
             response._stress_matrix.data,
             u,

@@ -28,12 +28,12 @@ import os
 
 import numpy as np
 
-from mcepm.sim.kernels import reference as kernels_numpy
+from mcepm.sim.kernels import reference
 
 try:
-    from mcepm.sim.kernels import compiled as kernels_numba
+    from mcepm.sim.kernels import compiled
 except ImportError:  # numba is optional: the numpy twins give the same results
-    kernels_numba = None
+    compiled = None
 
 IMPLEMENTATIONS = ("numba", "numpy")
 _NAMES = (
@@ -54,9 +54,9 @@ def select(name: str) -> None:
     global implementation
     if name not in IMPLEMENTATIONS:
         raise ValueError(f"kernel implementation must be one of {IMPLEMENTATIONS}, got {name!r}")
-    if name == "numba" and kernels_numba is None:
+    if name == "numba" and compiled is None:
         raise ImportError("the numba kernels need the numba package (pip install numba)")
-    module = kernels_numba if name == "numba" else kernels_numpy
+    module = compiled if name == "numba" else reference
     _active.update({kernel: getattr(module, kernel) for kernel in _NAMES})
     implementation = name
 
@@ -68,7 +68,7 @@ def _from_environment() -> str:
         raise ValueError(
             f"MCEPM_KERNELS must be one of {IMPLEMENTATIONS} (or unset), got {requested!r}"
         )
-    return requested or ("numba" if kernels_numba is not None else "numpy")
+    return requested or ("numba" if compiled is not None else "numpy")
 
 
 select(_from_environment())
@@ -93,19 +93,19 @@ def column_stress(stress_matrix, stride, u, element, mode_stress, out):
     ``u (n_dofs, n_modes)`` of its unit eigenstrain modes (``n_modes`` 2 or 3): ``S u`` (stress
     matrix ``S``, CSR ``(m, n_dofs)``, ``stride = row_stride(S)``) less ``mode_stress
     (3, n_modes)`` on the element's own rows; returns ``out``."""
-    if implementation == "numba" and stride == kernels_numba.ROW_STRIDE and u.shape[1] in (2, 3):
-        return kernels_numba.column_stress(
+    if implementation == "numba" and stride == compiled.ROW_STRIDE and u.shape[1] in (2, 3):
+        return compiled.column_stress(
             stress_matrix.indices, stress_matrix.data, u, element, mode_stress, out
         )
-    return kernels_numpy.column_stress(stress_matrix, u, element, mode_stress, out)
+    return reference.column_stress(stress_matrix, u, element, mode_stress, out)
 
 
 def near_column_values(stress_matrix, stride, u, element, mode_stress, near, values):
     """:func:`column_stress`'s column of ``element`` at the elements ``near`` ``(k,)`` only, into
     ``values`` float32 ``(k, n_modes, 3)`` (the near-field layout of :mod:`mcepm.sim.near_field`);
     the same bits as those entries of the full column, in either implementation."""
-    if implementation == "numba" and stride == kernels_numba.ROW_STRIDE and u.shape[1] in (2, 3):
-        return kernels_numba.near_column_values(
+    if implementation == "numba" and stride == compiled.ROW_STRIDE and u.shape[1] in (2, 3):
+        return compiled.near_column_values(
             stress_matrix.indices,
             stress_matrix.data,
             u,
@@ -115,7 +115,7 @@ def near_column_values(stress_matrix, stride, u, element, mode_stress, near, val
             np.asarray(near, dtype=np.int64),
             values,
         )
-    return kernels_numpy.near_column_values(stress_matrix, u, element, mode_stress, near, values)
+    return reference.near_column_values(stress_matrix, u, element, mode_stress, near, values)
 
 
 def shift_stress(stress, change, cohesion, active, sin_phi, cos_phi):

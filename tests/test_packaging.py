@@ -26,11 +26,55 @@ def test_no_mcepm_folder_at_the_root_shadows_the_installed_package():
         "mcepm.cli",
         "mcepm.paper_figs",
         "mcepm.sweep",
+        "mcepm.sim.kernels",
+        "mcepm.validation.observables",
+        "mcepm.validation.suite",
+        "mcepm.validation.inverse",
     ],
 )
 def test_subpackages_import_from_the_installed_distribution(name):
     module = importlib.import_module(name)
     assert module.__name__ == name
+
+
+def _changelog_moves() -> list[tuple[str, str]]:
+    """``(old, new)`` module paths of the layout table in CHANGELOG.md (``{a, b}`` expanded)."""
+    import re
+
+    moves = []
+    for row in (ROOT / "CHANGELOG.md").read_text().splitlines():
+        cells = re.findall(r"`([^`]+)`", row)
+        if not row.startswith("| `mcepm.") or len(cells) < 2:
+            continue
+        old, new = cells[0], cells[-1]
+        if "{" in old:
+            prefix, names = re.fullmatch(r"([\w.]+)\.\{(.+)\}", old).groups()
+            for name in (part.strip() for part in names.split(",")):
+                moves.append((f"{prefix}.{name}", new.replace("<same name>", name)))
+        else:
+            moves.append((old, new))
+    return moves
+
+
+def test_every_module_the_changelog_moved_is_at_its_new_path_only():
+    moves = _changelog_moves()
+    assert len(moves) == 40  # 20 observables, 11 suite, 2 inverse, 7 sim modules
+    for old, new in moves:
+        assert importlib.import_module(new).__name__ == new
+        try:
+            stale = importlib.import_module(old)
+        except ModuleNotFoundError:
+            continue
+        # only a data folder of the same name may answer (validation/calibration/ holds the
+        # calibration tables): a namespace package without code
+        assert getattr(stale, "__file__", None) is None, f"{old} is still a module"
+
+
+def test_the_former_modules_names_are_still_exported_by_their_packages():
+    from mcepm.validation.observables import analyse_run, theta_sh_measurement
+    from mcepm.validation.suite import run_suite
+
+    assert callable(analyse_run) and callable(theta_sh_measurement) and callable(run_suite)
 
 
 def test_installed_version_matches_pyproject():

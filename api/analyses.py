@@ -11,8 +11,7 @@ def analyse(runs: Sequence, *, n_boot: int = 400, seed: int = 0):
     :class:`~mcepm.validation.observables.analysis.Analysis` with, per physical case, theta_max,
     theta_sh and the stress-strain summary (each a row with estimate, 90 % bootstrap interval and
     per-beta details), the envelope over pressures, and one summary per run; ``.table()``,
-    ``.rows``,
-    ``.to_frame()``. The same numbers as ``mcepm analyze`` for the same runs and seed."""
+    ``.rows``, ``.to_frame()``. The same numbers as ``mcepm analyze`` for the same runs and seed."""
     from mcepm.validation.observables.analysis import analyse_runs
 
     return analyse_runs(runs, n_boot=n_boot, seed=seed)

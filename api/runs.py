@@ -234,8 +234,9 @@ class StrainProgress:
     """A tqdm bar of the run's strain in nominal yield strains, with avalanches, events and
     sub-steps: a ``Progress`` callback of the run loop (``mcepm run`` and :func:`run` show it).
     ``disable``: no output (the callback still works); :meth:`close` when the run ends. The bar
-    opens at the first step of the run, so an input or output check that refuses the run before
-    any work ends in its one line of error, with no empty bar before it."""
+    opens at the run loop's first report (every 200 steps and at the end of the run), so an input
+    or output check that refuses the run before any work ends in its one line of error, with no
+    empty bar before it."""
 
     def __init__(self, parameters: RunParameters, *, disable: bool = False):
         from mcepm.sim.parameters import nominal_yield_strain

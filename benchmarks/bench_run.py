@@ -8,7 +8,7 @@ Target (sim issue): <= 120 s on 2 cores.
 ``--compare-numpy`` repeats the run with the numpy twins of the compiled kernels
 (:mod:`mcepm.sim.kernels.reference`, the reference arithmetic), checks that both runs give
 bit-identical records and prints their time ratio. The first run of a fresh checkout includes
-numba's compilation (about 2 s; later runs load it from ``sim/__pycache__``).
+numba's compilation (about 2 s; later runs load it from ``sim/kernels/__pycache__``).
 
 Usage: python benchmarks/bench_run.py [--n 80] [--strain-max 4] [--dt 1.0] [--compare-numpy]
 """

@@ -37,7 +37,7 @@ disorder under different confinement). The Fig. 2 run is a quick-size run in eve
 Fig. 2 is a sketch of one element's history). Nothing runs at import.
 
 Correlation analyses (:func:`mcepm.validation.observables.analyse_run`) are made on the sweep
-runner's workers (:func:`mcepm.validation.suite.execute.analyse_parameters`) and kept in the
+runner's workers (:func:`mcepm.validation.suite.execution.analyse_parameters`) and kept in the
 :class:`AnalysisMemo` of one ``make`` per run and settings, so figures sharing runs reduce them
 once per ``make``.
 """
@@ -55,7 +55,7 @@ from mcepm.common.cache import run_cache_dir
 from mcepm.sim.run_file import RunFile, read_run
 from mcepm.sim.parameters import RunParameters, nominal_yield_strain, preset_size
 from mcepm.sim.simulation import parameters_hash
-from mcepm.validation.suite.execute import analyse_parameters
+from mcepm.validation.suite.execution import analyse_parameters
 from mcepm.validation.observables import AnalysisSettings
 from mcepm.validation.suite.rows_consistency import CONSISTENCY_CASES, angle_consistency_rows
 from mcepm.validation.suite import (
@@ -396,7 +396,7 @@ def analyse(
     memo: AnalysisMemo | None = None,
 ) -> list:
     """:class:`mcepm.validation.observables.RunAnalysis` of each run (simulated first if missing),
-    by :func:`mcepm.validation.suite.execute.analyse_parameters` (on ``workers`` processes), taken
+    by :func:`mcepm.validation.suite.execution.analyse_parameters` (on ``workers`` processes), taken
     from and added to ``memo`` (an :class:`AnalysisMemo`; None: a fresh one)."""
     memo = AnalysisMemo() if memo is None else memo
     folder = cache_dir(cache)

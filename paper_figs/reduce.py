@@ -2,8 +2,7 @@
 on run records; unit-tested). Stress-strain observables (peak, residual strength, mean curves),
 activity windows and the envelope fit come from ``mcepm.validation.observables.stress_strain``,
 ``mcepm.validation.observables.activity`` and ``mcepm.validation.observables.envelope``, so the
-figures show the numbers
-``mcepm validate`` checks.
+figures show the numbers ``mcepm validate`` checks.
 
 Conventions (see :mod:`mcepm.sim.records`): the stress-strain table has one row per recorded
 instant with non-decreasing ``substep``; ``start_*`` arrays log every event start (element,

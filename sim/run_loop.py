@@ -57,8 +57,9 @@ def advance(
 
     ``checkpoint(state, rng, recorder)`` is called between steps every
     ``output.checkpoint_seconds`` of wall time (it must not modify its arguments);
-    ``progress(state, recorder)`` every ``progress_every`` steps. The loop advances a
-    :class:`WorkingState` copy of ``state`` in place; callbacks and snapshots get frozen copies.
+    ``progress(state, recorder)`` every ``progress_every`` steps and once at the end. The loop
+    advances a :class:`WorkingState` copy of ``state`` in place; callbacks and snapshots get frozen
+    copies.
     While it runs, response columns may be prefetched on another core
     (``dynamics.prefetch_columns``, :mod:`mcepm.sim.prefetch`; speed only).
     """
@@ -70,6 +71,8 @@ def advance(
         model.response.start_prefetch()
     try:
         _loop(model, work, rng, recorder, pending, checkpoint, progress, progress_every)
+        if progress is not None:  # the final state too: a bar ends at the run's last strain
+            progress(work.freeze(), recorder)
     finally:
         model.response.stop_prefetch()
     return work.freeze(copy=False)

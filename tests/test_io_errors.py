@@ -156,3 +156,13 @@ def test_a_cut_short_checkpoint_is_moved_aside_and_the_run_starts_again(tmp_path
     assert moved.name.startswith(checkpoint_path(out).name)
     reference = run_simulation(TINY, tmp_path / "reference.h5")
     assert np.array_equal(read_run(out).records["sigma"], read_run(reference).records["sigma"])
+
+
+def test_the_progress_callback_sees_the_final_state(tmp_path):
+    """The run loop reports every 200 steps and once at the end, so a bar (or a notebook's
+    callback) always ends at the run's last strain, short runs included."""
+    from mcepm.sim.simulation import run_simulation
+
+    seen = []
+    run_simulation(TINY, tmp_path / "r.h5", progress=lambda state, recorder: seen.append(state))
+    assert seen and seen[-1].strain == pytest.approx(TINY.loading.strain_max)

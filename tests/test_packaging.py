@@ -43,10 +43,10 @@ def _changelog_moves() -> list[tuple[str, str]]:
 
     moves = []
     for row in (ROOT / "CHANGELOG.md").read_text().splitlines():
-        cells = re.findall(r"`([^`]+)`", row)
-        if not row.startswith("| `mcepm.") or len(cells) < 2:
+        if not row.startswith("| `mcepm."):
             continue
-        old, new = cells[0], cells[-1]
+        old_cell, new_cell = row.split("|")[1:3]
+        old, new = re.search(r"`([^`]+)`", old_cell)[1], re.search(r"`([^`]+)`", new_cell)[1]
         if "{" in old:
             prefix, names = re.fullmatch(r"([\w.]+)\.\{(.+)\}", old).groups()
             for name in (part.strip() for part in names.split(",")):
@@ -58,7 +58,7 @@ def _changelog_moves() -> list[tuple[str, str]]:
 
 def test_every_module_the_changelog_moved_is_at_its_new_path_only():
     moves = _changelog_moves()
-    assert len(moves) == 40  # 20 observables, 11 suite, 2 inverse, 7 sim modules
+    assert len(moves) == 40  # 20 observables, 11 suite (execute -> execution), 2 inverse, 7 sim
     for old, new in moves:
         assert importlib.import_module(new).__name__ == new
         try:
@@ -75,6 +75,30 @@ def test_the_former_modules_names_are_still_exported_by_their_packages():
     from mcepm.validation.suite import run_suite
 
     assert callable(analyse_run) and callable(theta_sh_measurement) and callable(run_suite)
+
+
+def test_the_packages_export_lazily_what_their_modules_define():
+    """``mcepm.validation.suite`` exports exactly ``acceptance.__all__``; the observables' exports
+    resolve to their modules; importing ``mcepm`` imports neither package's estimators."""
+    import subprocess
+    import sys
+
+    from mcepm.validation import observables, suite
+    from mcepm.validation.suite import acceptance
+
+    assert sorted(suite.__all__) == sorted(acceptance.__all__)
+    for name in observables.__all__:
+        assert getattr(observables, name) is not None
+    with pytest.raises(AttributeError, match="no attribute 'not_a_name'"):
+        suite.not_a_name  # noqa: B018
+    loaded = subprocess.run(
+        [sys.executable, "-c", "import sys, mcepm; print(' '.join(sorted(sys.modules)))"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
+    assert "mcepm.validation.suite.acceptance" not in loaded
+    assert "mcepm.validation.observables.theta_sh" not in loaded
 
 
 def test_installed_version_matches_pyproject():

@@ -98,7 +98,7 @@ def test_near_pairs_of_the_biaxial_sample_do_not_wrap():
     )
 
 
-@pytest.mark.skipif(kernels.kernels_numba is None, reason="numba not installed")
+@pytest.mark.skipif(kernels.compiled is None, reason="numba not installed")
 def test_numba_scatter_is_bit_identical_to_its_numpy_twin(model_24):
     near_field = model_24.near_field
     rng = np.random.default_rng(2)

@@ -100,11 +100,11 @@ def test_image_correction_converges_at_second_order(kernel):
 
 
 def test_kernel_is_the_image_sum_up_to_its_conditionally_convergent_constant():
-    """The truncated image sum of the exact plane field (validation.far_field, |i|, |j| <= M cells)
-    differs from the periodic kernel by a constant (the cell mean and the lattice sum's
-    conditionally convergent part) plus a remainder ~ (r / M L)^2 that shrinks as more images are
-    summed: at r in [L/20, 0.3 L] it falls > 4x from M = 4 to 16 and ends below 1e-5 of the field
-    (a 512-point table, so that its interpolation is not the floor)."""
+    """The truncated image sum of the exact plane field (validation.observables.far_field,
+    |i|, |j| <= M cells) differs from the periodic kernel by a constant (the cell mean and the
+    lattice sum's conditionally convergent part) plus a remainder ~ (r / M L)^2 that shrinks as
+    more images are summed: at r in [L/20, 0.3 L] it falls > 4x from M = 4 to 16 and ends below 1e-5
+    of the field (a 512-point table, so that its interpolation is not the floor)."""
     fine = periodic_eshelby_kernel(MODULI, 1.0, 1.0, points=512)
     rng = np.random.default_rng(6)
     angle = rng.uniform(0, 2 * np.pi, 300)

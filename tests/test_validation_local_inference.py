@@ -1,5 +1,5 @@
-"""Local (phi, d) from phi_r and the angles (validation/inverse/local_inference.py, ``mcepm
-infer``), on a synthetic calibration table whose map phi_r(phi, d) is known exactly."""
+"""Local (phi, d) from phi_r and the angles (validation/inverse/local_inference.py,
+``mcepm infer``), on a synthetic calibration table whose map phi_r(phi, d) is known exactly."""
 
 from __future__ import annotations
 

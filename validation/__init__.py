@@ -25,7 +25,7 @@ Modules at this level
 * :mod:`~mcepm.validation.finite_size` and :mod:`~mcepm.validation.backend_comparison` -- the
   pre-registered readings of the studies in ``validation/studies/`` (they sit next to the studies
   they read; their ``python -m`` commands are quoted in the studies' documents).
-* :mod:`~mcepm.validation.errors` and ``_checks`` -- exceptions and input checks shared by both
+* :mod:`~mcepm.validation.errors` and ``_checks`` -- exceptions and input checks shared by the
   sub-packages.
 * ``test_acceptance.py`` -- the suite as pytest tests (``pytest --pyargs mcepm.validation``).
 """

@@ -4,6 +4,6 @@
   macroscopic residual envelope and angles (a calibration sweep, shipped as
   ``validation/calibration/*.json``).
 * :mod:`mcepm.validation.inverse.local_inference` -- ``(phi, d)`` with intervals from measured
-  ``theta_max``, ``theta_sh`` and ``phi_r`` (:func:`~mcepm.validation.inverse.local_inference.
-  infer_local`; CLI ``mcepm infer``).
+  ``theta_max``, ``theta_sh`` and ``phi_r``
+  (:func:`~mcepm.validation.inverse.local_inference.infer_local`; CLI ``mcepm infer``).
 """

@@ -66,28 +66,23 @@ Modules
 :mod:`~mcepm.validation.observables.two_time` (C and first-generation maps),
 :mod:`~mcepm.validation.observables.theta_max`,
 :mod:`~mcepm.validation.observables.theta_sh`, :mod:`~mcepm.validation.observables.estimates`
-(result type, bootstrap). This module is the public entry point: it gathers their public names.
+(result type, bootstrap). This package is the public entry point: it exports their public names,
+each imported on first use.
 """
 
-from mcepm.validation.observables.estimates import AngleMeasurement, mean_with_ci
-from mcepm.validation.observables.run_analysis import AnalysisSettings, RunAnalysis, analyse_run
-from mcepm.validation.observables.theta_max import theta_max_measurement
-from mcepm.validation.observables.theta_sh import (
-    average_structure_map,
-    structure_profile,
-    theta_sh_measurement,
-    theta_sh_versus_strain,
-)
+from mcepm.common.lazy import lazy_exports
 
-__all__ = [
-    "AnalysisSettings",
-    "AngleMeasurement",
-    "RunAnalysis",
-    "analyse_run",
-    "average_structure_map",
-    "mean_with_ci",
-    "structure_profile",
-    "theta_max_measurement",
-    "theta_sh_measurement",
-    "theta_sh_versus_strain",
-]
+_EXPORTS = {
+    "AngleMeasurement": "estimates",
+    "mean_with_ci": "estimates",
+    "AnalysisSettings": "run_analysis",
+    "RunAnalysis": "run_analysis",
+    "analyse_run": "run_analysis",
+    "theta_max_measurement": "theta_max",
+    "average_structure_map": "theta_sh",
+    "structure_profile": "theta_sh",
+    "theta_sh_measurement": "theta_sh",
+    "theta_sh_versus_strain": "theta_sh",
+}
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__all__ = sorted(_EXPORTS)

@@ -363,7 +363,7 @@ def harmonic_angle(
     (an activity map) the kmax = 2 maximum sits 1.35 deg (s = 0.3) and 3.35 deg
     (s = sin 65 deg) below the lobe's own, where a Gaussian fit over 0..90 deg of the profile
     sits 0.34 and 1.38 deg above it (96 x 96 grid, annulus 6 cells to 0.45 L). See
-    :func:`mcepm.validation.observables.bias.eshelby_lobe_bias` for the bias on a given grid and
+    :func:`mcepm.validation.observables.bias.lobe_bias` for the bias on a given grid and
     annulus.
 
     Parameters

@@ -1,7 +1,7 @@
 """Reduction of one biaxial run to the observables, measured inside its window.
 
 :func:`analyse_biaxial_run` is the biaxial sample's
-:func:`~mcepm.validation.observables.run_analysis. analyse_run`: the same
+:func:`~mcepm.validation.observables.run_analysis.analyse_run`: the same
 :class:`~mcepm.validation.observables.run_analysis.RunAnalysis`, with the same settings, but every
 map is taken in the :class:`~mcepm.validation.observables.window.MeasurementWindow` (the sample less
 ``settings.window_margin_h`` element sizes on every side) and correlated without wrap (zero-padded

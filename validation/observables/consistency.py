@@ -6,10 +6,9 @@ eq:thetaMaxDilt and eq:thetaSHDilt depend on the friction angle and the dilatanc
 ``(phi, d)``. :func:`angle_consistency_measurement` measures ``R`` on runs that give both angles
 (the post-peak runs pass through the pre-peak window of theta_max): theta_max by the far-field
 harmonic estimator of :mod:`mcepm.validation.observables.theta_max`, theta_sh by the two-Gaussian
-estimator of
-:mod:`mcepm.validation.observables.theta_sh`, both on the *same* bootstrap resample of runs (a
-paired bootstrap: the statistic of a resample is ``R`` of its two angles, so fluctuations of a
-resample that move both angles the same way are not counted twice). Also reported: the difference
+estimator of :mod:`mcepm.validation.observables.theta_sh`, both on the *same* bootstrap resample of
+runs (a paired bootstrap: the statistic of a resample is ``R`` of its two angles, so fluctuations of
+a resample that move both angles the same way are not counted twice). Also reported: the difference
 ``D = cos 2theta_sh - 2 cos 2theta_max`` (theory 0; better conditioned than ``R`` where
 ``theta_max`` nears 45 deg) and ``s`` as each angle alone gives it.
 """

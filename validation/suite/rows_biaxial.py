@@ -10,8 +10,8 @@
   Companion ``..._plastic_field``: the final band direction of each run, mean over runs.
 * ``theta_max_biaxial_phi65`` -- the periodic far-field estimator of ``C(r, d_eps)`` before the
   peak, against eq:thetaMax, tolerance
-  :data:`~mcepm.validation.suite.tolerances.THETA_MAX_BIAXIAL_TOLERANCE_DEG` plus the lobe-bias
-  bracket.
+  :data:`~mcepm.validation.suite.tolerances.THETA_MAX_BIAXIAL_TOLERANCE_DEG` plus the
+  lobe-bias bracket.
 * ``phi_r_biaxial`` (with ``c_r_biaxial``, ``theta_mc_biaxial``, ``phi_peak_biaxial``) -- Mohr
   circles at the residual (and the peak) over the envelope pressures: the linear fit
   ``q = s sin(phi_r) + c_r cos(phi_r)``, the tangent line of the circles

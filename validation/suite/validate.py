@@ -2,9 +2,8 @@
 
 :func:`suite_preset` turns the user-facing knobs (samples, loading angles, sizes, seed, model
 overrides) into a :class:`~mcepm.validation.suite.plan.SuitePreset`, with the CLI's checks and
-messages;
-:func:`validate` runs the suite (cached runs, :func:`mcepm.validation.suite.run_suite`) and
-assesses it against the register of known deviations (:mod:`mcepm.validation.suite.expected`).
+messages; :func:`validate` runs the suite (cached runs, :func:`mcepm.validation.suite.run_suite`)
+and assesses it against the register of known deviations (:mod:`mcepm.validation.suite.expected`).
 ``mcepm validate`` is these two functions plus printing.
 """
 
@@ -16,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:  # annotations only (the suite's modules load when a suite runs)
+if TYPE_CHECKING:  # annotations only (the suite's modules load when a suite runs: lazy exports)
     from mcepm.validation.suite.expected import Assessment
     from mcepm.validation.suite.plan import SuitePreset
     from mcepm.validation.observables.run_analysis import AnalysisSettings

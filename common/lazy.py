@@ -1,0 +1,34 @@
+"""Names a package exports from its modules, imported on first use (PEP 562).
+
+A package that gathers the public names of its modules (``mcepm.validation.observables``,
+``mcepm.validation.suite``) would otherwise import all of them, and everything they import, as
+soon as any one of its modules is imported -- ``import mcepm`` included.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable, Mapping
+
+
+def lazy_exports(
+    package: str, exports: Mapping[str, str]
+) -> tuple[Callable[[str], object], Callable[[], list[str]]]:
+    """``(__getattr__, __dir__)`` for ``package``: ``exports`` maps each exported name to the
+    module of the package (relative name) that defines or gathers it."""
+
+    def __getattr__(name: str) -> object:
+        module = exports.get(name)
+        if module is None:
+            raise AttributeError(f"module {package!r} has no attribute {name!r}")
+        return getattr(importlib.import_module(f"{package}.{module}"), name)
+
+    def __dir__() -> list[str]:
+        return sorted(set(exports) | set(globals_of(package)))
+
+    return __getattr__, __dir__
+
+
+def globals_of(package: str) -> list[str]:
+    """The names already bound in ``package`` (its submodules imported so far included)."""
+    return list(vars(importlib.import_module(package)))

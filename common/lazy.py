@@ -2,7 +2,8 @@
 
 A package that gathers the public names of its modules (``mcepm.validation.observables``,
 ``mcepm.validation.suite``) would otherwise import all of them, and everything they import, as
-soon as any one of its modules is imported -- ``import mcepm`` included.
+soon as any one of its modules is imported -- ``import mcepm`` included. Type checkers see such
+names as ``object``, so the toolkit's own modules import from the modules that define them.
 """
 
 from __future__ import annotations

@@ -56,9 +56,9 @@ from mcepm.sim.run_file import RunFile, read_run
 from mcepm.sim.parameters import RunParameters, nominal_yield_strain, preset_size
 from mcepm.sim.simulation import parameters_hash
 from mcepm.validation.suite.execution import analyse_parameters
-from mcepm.validation.observables import AnalysisSettings
+from mcepm.validation.observables.run_analysis import AnalysisSettings
 from mcepm.validation.suite.rows_consistency import CONSISTENCY_CASES, angle_consistency_rows
-from mcepm.validation.suite import (
+from mcepm.validation.suite.plan import (
     POSTPEAK_CASES,
     PREPEAK_CASES,
     PRESETS as SUITE_PRESETS,
@@ -66,9 +66,8 @@ from mcepm.validation.suite import (
     SuitePreset,
     family_rng,
     plan_runs,
-    theta_max_rows,
-    theta_sh_rows,
 )
+from mcepm.validation.suite.rows_angles import theta_max_rows, theta_sh_rows
 
 #: The paper's numbers quoted next to ours (Sec. 4 and the captions).
 PAPER_VALUES = {

@@ -35,7 +35,7 @@ from mcepm.paper_figs.style import (
     styled,
 )
 from mcepm.theory import theta_max, theta_sh
-from mcepm.validation.observables import average_structure_map, theta_sh_versus_strain
+from mcepm.validation.observables.theta_sh import average_structure_map, theta_sh_versus_strain
 
 NAME = "fig4_structure_maps"
 MAP_STRAINS = (1.4, 2.5, 3.7)  # eps/eps_y of panels (a-c)

@@ -30,7 +30,7 @@ import numpy as np
 from mcepm.paper_figs import data, reduce
 from mcepm.paper_figs.style import COLUMN_WIDTH_IN, new_canvas, panel_label, save_figure, styled
 from mcepm.theory import theta_max, theta_sh
-from mcepm.validation.observables import structure_profile, theta_sh_measurement
+from mcepm.validation.observables.theta_sh import structure_profile, theta_sh_measurement
 from mcepm.validation.observables.peak_fit import fit_two_peaks
 
 NAME = "fig5_theta_sh"

@@ -146,15 +146,10 @@ def analyse_runs(
     ``angle_pressures``: measure theta_max and theta_sh only for the cases at these pressures
     (default: every case; the envelope always uses every run).
     ValueError for an empty list, a missing or incomplete run file; TypeError for other objects."""
-    from mcepm.validation.observables import AnalysisSettings, analyse_run
-    from mcepm.validation.suite import (
-        Case,
-        SuitePreset,
-        envelope_rows,
-        stress_strain_rows,
-        theta_max_rows,
-        theta_sh_rows,
-    )
+    from mcepm.validation.observables.run_analysis import AnalysisSettings, analyse_run
+    from mcepm.validation.suite.plan import Case, SuitePreset
+    from mcepm.validation.suite.rows_angles import theta_max_rows, theta_sh_rows
+    from mcepm.validation.suite.rows_material import envelope_rows, stress_strain_rows
 
     if isinstance(runs, (str, Path)) or not hasattr(runs, "__len__"):
         runs = [runs]

@@ -171,8 +171,8 @@ def validate(
     tension events out of the activity maps."""
     from mcepm.common.cache import run_cache_dir
     from mcepm.validation.suite.expected import Register, load_register
-    from mcepm.validation.observables import AnalysisSettings
-    from mcepm.validation.suite import run_suite
+    from mcepm.validation.observables.run_analysis import AnalysisSettings
+    from mcepm.validation.suite.acceptance import run_suite
 
     if isinstance(preset, str):
         preset = suite_preset(preset, **changes)

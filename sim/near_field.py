@@ -189,6 +189,7 @@ class NearFieldResponse:
         self._nearest = tree[0].query(tree[1], k=neighbours)[1].reshape(mesh.n_el, -1)
         self.sparse_flush = sparse_flush_fits(exact.column_bytes, mesh.n_el)
         self.flushes = 0
+        self._saved = None  # near fields already in the persistence file (save_computed)
         self.far_grid = far_grid
         self._near_weight = None
         if far_grid is not None:
@@ -246,6 +247,75 @@ class NearFieldResponse:
         if self._near_weight is not None:
             self.values[pairs] *= self._near_weight[pairs, None, None]
         self.computed[element] = True
+
+    # -- persistence beside the checkpoint (mcepm.sim.simulation) -------------------------------
+
+    def save_computed(self, path, key: str) -> int:
+        """Append the near fields computed since the last save to the HDF5 file ``path`` (made on
+        first use, tagged with ``key``, the run's cache key); returns how many were appended.
+
+        A resume then reloads them (:meth:`load_computed`) instead of solving for each again. The
+        values are stored as kept (float32, continuum weights applied), so a reloaded near field
+        has the bits it had. Values are written before the element list that indexes them, so a
+        write cut short leaves a file whose listed elements are complete.
+        """
+        import h5py
+
+        if self._saved is None:
+            self._saved = np.zeros_like(self.computed)
+        new = np.flatnonzero(self.computed & ~self._saved)
+        if new.size == 0:
+            return 0
+        rows = np.concatenate([self.values[self.offsets[e] : self.offsets[e + 1]] for e in new])
+        with h5py.File(path, "a") as handle:
+            if "elements" not in handle:
+                handle.attrs.update(key=key, n_el=self.computed.size, pairs=self.indices.size)
+                handle.create_dataset(
+                    "values",
+                    (0, *self.values.shape[1:]),
+                    "f4",
+                    maxshape=(None, *self.values.shape[1:]),
+                    chunks=True,
+                )
+                handle.create_dataset("elements", (0,), "i8", maxshape=(None,), chunks=True)
+            values, elements = handle["values"], handle["elements"]
+            start = values.shape[0]
+            values.resize(start + rows.shape[0], axis=0)
+            values[start:] = rows
+            handle.flush()
+            listed = elements.shape[0]
+            elements.resize(listed + new.size, axis=0)
+            elements[listed:] = new
+        self._saved[new] = True
+        return int(new.size)
+
+    def load_computed(self, path, key: str) -> int:
+        """Take the near fields stored in ``path`` by :meth:`save_computed` (same ``key`` and mesh,
+        else ValueError); returns how many. Elements whose values the file lacks are skipped."""
+        import h5py
+
+        with h5py.File(path, "r") as handle:
+            attrs = handle.attrs
+            if (
+                attrs.get("key") != key
+                or attrs.get("n_el") != self.computed.size
+                or attrs.get("pairs") != self.indices.size
+            ):
+                raise ValueError(f"{path}: near fields of another run")
+            elements = np.asarray(handle["elements"][:], dtype=np.int64)
+            values = handle["values"][:]
+        if elements.size and (elements.min() < 0 or elements.max() >= self.computed.size):
+            raise ValueError(f"{path}: element index out of range")
+        counts = self.offsets[elements + 1] - self.offsets[elements]
+        ends = np.cumsum(counts)
+        complete = int(np.searchsorted(ends, values.shape[0], side="right"))
+        start = 0
+        for element, end in zip(elements[:complete], ends[:complete]):
+            self.values[self.offsets[element] : self.offsets[element + 1]] = values[start:end]
+            start = int(end)
+        self.computed[elements[:complete]] = True
+        self._saved = self.computed.copy()
+        return complete
 
     def _compute_near_only(self, group: list[int]) -> None:
         """The near fields of ``group`` by one block solve, forming only their near elements'

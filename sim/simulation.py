@@ -5,8 +5,10 @@
 every ``output.checkpoint_seconds``; it is removed when the run completes. ``resume=True`` continues
 from that checkpoint (it must have been made with the same parameters): the final file is then
 bit-identical, in every dataset, to an uninterrupted run with the same seed (only the provenance
-time stamp differs). Random numbers come from ``numpy.random.default_rng([seed, 1])``; the mesh from
-``default_rng([seed, 0])``.
+time stamp differs). The named backends' near fields are kept beside it
+(``<out stem>.near_fields.h5``, appended at every checkpoint) so that a resume does not solve for
+them again (speed only: a reloaded near field has its bits). Random numbers come from
+``numpy.random.default_rng([seed, 1])``; the mesh from ``default_rng([seed, 0])``.
 """
 
 from __future__ import annotations
@@ -33,6 +35,26 @@ def checkpoint_path(out: str | Path) -> Path:
     return out.with_name(f"{out.stem}.checkpoint.h5")
 
 
+def near_fields_path(out: str | Path) -> Path:
+    """The file beside the checkpoint that keeps a named backend's near fields for a resume."""
+    out = Path(out)
+    return out.with_name(f"{out.stem}.near_fields.h5")
+
+
+def _restore_near_fields(model, path: Path, key: str) -> None:
+    """Reload the near fields a checkpointed run had computed (speed only: a near field has the
+    same bits whether solved again or reloaded); an unreadable or foreign file is moved aside."""
+    try:
+        model.near_field.load_computed(path, key)
+    except (OSError, ValueError, KeyError) as error:
+        moved = move_aside(path)
+        warnings.warn(
+            f"{path}: near fields not reloaded ({error}); moved to {moved.name}, they are "
+            "solved for again",
+            stacklevel=3,
+        )
+
+
 def run_simulation(
     parameters: RunParameters,
     out: str | Path,
@@ -53,6 +75,9 @@ def run_simulation(
     check_writable(out)  # before any work, not after the whole run
     saved = checkpoint_path(out)
     model = build_model(parameters, backend=backend)
+    near_saved = near_fields_path(out)
+    near_key = parameters_hash(parameters)
+    near = model.near_field
     if resume and saved.exists():
         try:
             stored = read_run(saved)
@@ -79,19 +104,25 @@ def run_simulation(
             )
         state, rng = stored.state, restore_generator(stored.rng_state)
         recorder = RunRecorder.from_arrays(stored.records, stored.snapshots)
+        if near is not None and near_saved.exists():
+            _restore_near_fields(model, near_saved, near_key)
     else:
+        near_saved.unlink(missing_ok=True)  # a fresh run: near fields of an earlier one go
         rng = np.random.default_rng([parameters.seed, 1])
         state = prepare(model, rng)
         recorder = RunRecorder()
 
     def checkpoint(current_state, current_rng, current_recorder):
         write_run(saved, model, current_state, current_rng, current_recorder, status="checkpoint")
+        if near is not None:
+            near.save_computed(near_saved, near_key)
         if on_checkpoint is not None:
             on_checkpoint(current_state, current_rng, current_recorder)
 
     state = advance(model, state, rng, recorder, checkpoint=checkpoint, progress=progress)
     write_run(out, model, state, rng, recorder, status="complete")
     saved.unlink(missing_ok=True)
+    near_saved.unlink(missing_ok=True)
     return out
 
 

@@ -305,3 +305,78 @@ def test_a_backend_without_a_column_cache_stores_the_same_near_fields(model_24):
         pairs = slice(near_field.offsets[element], near_field.offsets[element + 1])
         assert near_field.computed[element]
         assert np.array_equal(bare.values[pairs], near_field.values[pairs])
+
+
+@pytest.mark.parametrize("backend", ["near_field", "continuum_far_field"])
+def test_saved_near_fields_reload_with_their_bits(tmp_path, backend):
+    """``save_computed`` appends only what is new; ``load_computed`` restores values and marks
+    exactly, and refuses the near fields of another run."""
+    parameters = RunParameters(mesh=MeshParameters(n=16), seed=3).replace(
+        dynamics__response_backend=backend
+    )
+    first, second = build_model(parameters), build_model(parameters)
+    near = first.near_field
+    near._ensure(np.array([3, 40, 41]))
+    path = tmp_path / "near.h5"
+    assert near.save_computed(path, "key") == int(near.computed.sum()) > 0
+    assert near.save_computed(path, "key") == 0  # nothing new
+    near._ensure(np.array([200]))
+    assert near.save_computed(path, "key") > 0
+    assert second.near_field.load_computed(path, "key") == int(near.computed.sum())
+    assert np.array_equal(second.near_field.computed, near.computed)
+    assert np.array_equal(second.near_field.values, near.values)  # bit for bit
+    with pytest.raises(ValueError, match="another run"):
+        build_model(parameters).near_field.load_computed(path, "other key")
+
+
+def test_a_resume_reloads_the_near_fields_kept_beside_the_checkpoint(tmp_path, monkeypatch):
+    """At every checkpoint the new near fields go to ``<out>.near_fields.h5``; a resume reloads
+    them (bit-identical run), the file goes when the run completes, and a damaged file is moved
+    aside with a warning (the near fields are then solved for again, same bits)."""
+    from mcepm.sim.near_field import NearFieldResponse
+    from mcepm.sim.simulation import near_fields_path, run_simulation
+    from resume import Interrupted
+
+    base = preset("quick", mesh__n=12, seed=5)
+    parameters = base.replace(
+        loading__strain_max=2.0 * nominal_yield_strain(base.material, base.loading),
+        output__checkpoint_seconds=0.01,
+        **NEAR,
+    )
+    reference = read_run(run_simulation(parameters, tmp_path / "reference.h5"))
+    loaded = []
+    load = NearFieldResponse.load_computed
+
+    def counting_load(self, path, key):
+        loaded.append(load(self, path, key))
+        return loaded[-1]
+
+    monkeypatch.setattr(NearFieldResponse, "load_computed", counting_load)
+
+    def interrupt_at_third(count):
+        def callback(*_):
+            count["n"] += 1
+            if count["n"] == 3:
+                raise Interrupted
+
+        return callback
+
+    for damaged in (False, True):
+        out = tmp_path / f"run_{damaged}.h5"
+        with pytest.raises(Interrupted):
+            run_simulation(parameters, out, on_checkpoint=interrupt_at_third({"n": 0}))
+        sidecar = near_fields_path(out)
+        assert sidecar.exists()
+        if damaged:
+            sidecar.write_bytes(sidecar.read_bytes()[:100])
+            with pytest.warns(UserWarning, match="near fields not reloaded"):
+                run_simulation(parameters, out, resume=True)
+            assert list(tmp_path.glob(f"{sidecar.name}.corrupt-*"))
+        else:
+            run_simulation(parameters, out, resume=True)
+            assert loaded and loaded[-1] > 0
+        assert not sidecar.exists()
+        resumed = read_run(out)
+        assert resumed.state.equal(reference.state)
+        for name, values in reference.records.items():
+            assert np.array_equal(resumed.records[name], values), name

@@ -33,3 +33,27 @@ def lazy_exports(
 def globals_of(package: str) -> list[str]:
     """The names already bound in ``package`` (its submodules imported so far included)."""
     return list(vars(importlib.import_module(package)))
+
+
+def lazy_module_exports(
+    package: str, module: str
+) -> tuple[Callable[[str], object], Callable[[], list[str]]]:
+    """``(__getattr__, __dir__)`` for ``package`` exporting ``module``'s ``__all__`` (the package's
+    own ``__all__`` included), the module imported on the first such name: its ``__all__`` is the
+    one list of the names."""
+
+    def source():
+        return importlib.import_module(f"{package}.{module}")
+
+    def __getattr__(name: str) -> object:
+        if name == "__all__":
+            return list(source().__all__)
+        exported = source()
+        if name in exported.__all__:
+            return getattr(exported, name)
+        raise AttributeError(f"module {package!r} has no attribute {name!r}")
+
+    def __dir__() -> list[str]:
+        return sorted(set(source().__all__) | set(globals_of(package)))
+
+    return __getattr__, __dir__

@@ -189,7 +189,7 @@ class NearFieldResponse:
         self._nearest = tree[0].query(tree[1], k=neighbours)[1].reshape(mesh.n_el, -1)
         self.sparse_flush = sparse_flush_fits(exact.column_bytes, mesh.n_el)
         self.flushes = 0
-        self._saved = None  # near fields already in the persistence file (save_computed)
+        self._saved = np.zeros(mesh.n_el, dtype=bool)  # already in the file of save_computed
         self.far_grid = far_grid
         self._near_weight = None
         if far_grid is not None:
@@ -261,8 +261,6 @@ class NearFieldResponse:
         """
         import h5py
 
-        if self._saved is None:
-            self._saved = np.zeros_like(self.computed)
         new = np.flatnonzero(self.computed & ~self._saved)
         if new.size == 0:
             return 0

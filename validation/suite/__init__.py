@@ -15,37 +15,6 @@ The package exports the public names of :mod:`~mcepm.validation.suite.acceptance
 does not import the others.
 """
 
-from mcepm.common.lazy import lazy_exports
+from mcepm.common.lazy import lazy_module_exports
 
-_EXPORTS = {
-    name: "acceptance"
-    for name in (
-        "AnalysisSettings",
-        "Assessment",
-        "Case",
-        "FAMILIES",
-        "FAR_FIELD_TOLERANCE",
-        "PAPER",
-        "PERSISTENCE_THRESHOLD",
-        "POSTPEAK_CASES",
-        "PREPEAK_CASES",
-        "PRESETS",
-        "RunSpec",
-        "SuitePreset",
-        "SuiteResult",
-        "THETA_MAX_TOLERANCE_DEG",
-        "THETA_SH_TOLERANCE_DEG",
-        "envelope_rows",
-        "execute",
-        "family_rng",
-        "far_field_rows",
-        "plan_runs",
-        "run_suite",
-        "selected_families",
-        "stress_strain_rows",
-        "theta_max_rows",
-        "theta_sh_rows",
-    )
-}
-__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
-__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_module_exports(__name__, "acceptance")

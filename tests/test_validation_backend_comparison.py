@@ -9,11 +9,18 @@ from importlib import resources
 
 import pytest
 
-from mcepm.validation.backend_comparison import accepted, compare_backends, main
+from mcepm.validation.backend_comparison import (
+    BIAXIAL_LIMITS,
+    accepted,
+    compare_backends,
+    main,
+    pooled_difference,
+)
+from mcepm.validation.finite_size import Z90
 
 
-def _study(name: str) -> str:
-    return str(resources.files("mcepm.validation").joinpath("studies", "near_field_backend", name))
+def _study(name: str, folder: str = "near_field_backend") -> str:
+    return str(resources.files("mcepm.validation").joinpath("studies", folder, name))
 
 
 def test_the_published_near_field_table_is_reproduced():
@@ -74,3 +81,61 @@ def test_a_missing_row_is_one_clear_error(tmp_path, capsys):
         main([str(reference), str(tmp_path / "missing.json")])
     assert stop.value.code == 2 and "missing.json" in capsys.readouterr().err
     assert main([_study("exact.json"), _study("near_field.json")]) == 0
+
+
+def test_the_biaxial_rows_reproduce_the_session_10_control():
+    """biaxial_theta_sh.md, control results: D_backend = +1.32 +- 1.09 at N = 48 (not resolved)."""
+    rows = {
+        row["row"]: row
+        for row in compare_backends(
+            _study("biaxial_theta_sh_n48.json", "biaxial_theta_sh"),
+            _study("control_n48_near_field.json", "biaxial_theta_sh"),
+            limits=BIAXIAL_LIMITS,
+        )
+    }
+    theta = rows["theta_sh_biaxial_phi65"]
+    assert theta["D"] == pytest.approx(1.32, abs=6e-3)
+    assert (theta["high"] - theta["low"]) / (2 * Z90) == pytest.approx(1.09, abs=6e-3)
+    assert theta["indistinguishable"] and not theta["within_tolerance"]
+    assert accepted(list(rows.values()), ("theta_sh_biaxial_phi65",))
+
+
+def test_pooling_two_equal_comparisons_halves_the_variance_and_a_single_one_is_itself():
+    one = {"row": "r", "D": 1.0, "low": 1.0 - Z90 * 0.8, "high": 1.0 + Z90 * 0.8}
+    two = {"row": "r", "D": 2.0, "low": 2.0 - Z90 * 0.8, "high": 2.0 + Z90 * 0.8}
+    pooled = pooled_difference([one, two])
+    assert pooled["D"] == pytest.approx(1.5)
+    assert pooled["se"] == pytest.approx(0.8 / 2**0.5)
+    assert pooled["n"] == 2 and not pooled["indistinguishable"]
+    alone = pooled_difference([one])
+    assert alone["D"] == pytest.approx(1.0) and alone["se"] == pytest.approx(0.8)
+    assert alone["low"] == pytest.approx(one["low"]) and alone["indistinguishable"] is True
+    # the weights: a comparison 3x as precise counts 9x
+    precise = {"row": "r", "D": 0.0, "low": -Z90 * 0.8 / 3, "high": Z90 * 0.8 / 3}
+    assert pooled_difference([one, precise])["D"] == pytest.approx(1.0 / 10.0)
+
+
+def test_pooling_refuses_mixed_rows_and_empty_input():
+    one = {"row": "a", "D": 1.0, "low": 0.0, "high": 2.0}
+    with pytest.raises(ValueError, match="one row"):
+        pooled_difference([one, dict(one, row="b")])
+    with pytest.raises(ValueError, match="at least one"):
+        pooled_difference([])
+    with pytest.raises(ValueError, match="positive interval"):
+        pooled_difference([dict(one, low=1.0, high=1.0)])
+
+
+def test_the_cli_reads_biaxial_rows(capsys):
+    folder = "biaxial_theta_sh"
+    code = main(
+        [
+            "--rows",
+            "biaxial",
+            _study("biaxial_theta_sh_n48.json", folder),
+            _study("control_n48_near_field.json", folder),
+        ]
+    )
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "theta_sh_biaxial_phi65_plastic_field" in out and "+1.32" in out
+    assert "accepted for physics" in out

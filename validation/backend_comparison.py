@@ -8,7 +8,9 @@ ignores shared seeds: conservative for "indistinguishable", not for "within tole
 **indistinguishable** when ``D -+ z se`` contains 0 and **within tolerance** when ``|D| + z se`` is
 below its limit (:data:`LIMITS`: half the suite's tolerance for the angle rows, 2 % / 10 % of the
 reference estimate for the stress rows). The backend is **accepted for physics** at the table's size
-when every row is indistinguishable.
+when every row is indistinguishable. :data:`BIAXIAL_LIMITS` are the rows of the biaxial comparison
+(``validation/studies/biaxial_backend_n48.md``), :func:`pooled_difference` the inverse-variance
+pooling of one row's ``D`` over independent comparisons.
 """
 
 from __future__ import annotations
@@ -24,6 +26,19 @@ LIMITS = {
     "theta_sh_phi65": ("absolute", 1.5),
     "sigma_y_p8": ("relative", 0.02),
     "peak_strain_p8": ("relative", 0.10),
+}
+
+#: The biaxial sample's rows (``biaxial_backend_n48.md``): theta_sh (half its +-3 deg tolerance)
+#: and, reported with the same limit but no criterion, the final band direction.
+BIAXIAL_LIMITS = {
+    "theta_sh_biaxial_phi65": ("absolute", 1.5),
+    "theta_sh_biaxial_phi65_plastic_field": ("absolute", 1.5),
+}
+
+#: ``--rows`` of :func:`main` -> (limits, the rows whose indistinguishability is the criterion).
+ROW_SETS = {
+    "periodic": (LIMITS, tuple(LIMITS)),
+    "biaxial": (BIAXIAL_LIMITS, ("theta_sh_biaxial_phi65",)),
 }
 
 
@@ -74,9 +89,40 @@ def compare_backends(
     return out
 
 
-def accepted(comparison: list[dict]) -> bool:
-    """The criterion: every row indistinguishable."""
-    return all(row["indistinguishable"] for row in comparison)
+def accepted(comparison: list[dict], rows: tuple[str, ...] | None = None) -> bool:
+    """The criterion: every row of ``rows`` (default: all of ``comparison``) indistinguishable."""
+    return all(row["indistinguishable"] for row in comparison if rows is None or row["row"] in rows)
+
+
+def pooled_difference(comparisons: list[dict], *, z: float = Z90) -> dict:
+    """Inverse-variance pooling of one row's ``D`` over independent comparisons (disjoint samples).
+
+    ``comparisons``: rows of :func:`compare_backends` for the same row name (their se is recovered
+    as ``(high - low) / (2 z)``). Returns ``{"row", "D", "se", "low", "high",
+    "indistinguishable", "n"}`` with ``D = sum(D_i / se_i^2) / sum(1 / se_i^2)`` and
+    ``se = sum(1 / se_i^2) ** -0.5``."""
+    if not comparisons:
+        raise ValueError("comparisons must hold at least one row of compare_backends")
+    names = {c["row"] for c in comparisons}
+    if len(names) != 1:
+        raise ValueError(f"comparisons must all be of one row, got {sorted(names)}")
+    weights, weighted = 0.0, 0.0
+    for c in comparisons:
+        se = (c["high"] - c["low"]) / (2.0 * z)
+        if not se > 0.0:
+            raise ValueError(f"row {c['row']!r}: a comparison without a positive interval width")
+        weights += 1.0 / se**2
+        weighted += c["D"] / se**2
+    difference, se = weighted / weights, weights**-0.5
+    return {
+        "row": names.pop(),
+        "D": difference,
+        "se": se,
+        "low": difference - z * se,
+        "high": difference + z * se,
+        "indistinguishable": bool(difference - z * se <= 0.0 <= difference + z * se),
+        "n": len(comparisons),
+    }
 
 
 def main(argv=None) -> int:
@@ -87,9 +133,16 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("reference", help="mcepm validate --json table of the exact model")
     parser.add_argument("candidate", help="the same command's table with the backend")
+    parser.add_argument(
+        "--rows",
+        choices=sorted(ROW_SETS),
+        default="periodic",
+        help="which rows are compared (default periodic: LIMITS; biaxial: BIAXIAL_LIMITS)",
+    )
     arguments = parser.parse_args(argv)
+    limits, criterion_rows = ROW_SETS[arguments.rows]
     try:
-        comparison = compare_backends(arguments.reference, arguments.candidate)
+        comparison = compare_backends(arguments.reference, arguments.candidate, limits=limits)
     except ValueError as error:
         parser.exit(2, f"error: {error}\n")
     print(
@@ -104,15 +157,24 @@ def main(argv=None) -> int:
             f"{'yes' if row['indistinguishable'] else 'no'} | "
             f"{'yes' if row['within_tolerance'] else 'no'} ({row['limit']:.3f}) |"
         )
+    print(f"criterion: {', '.join(criterion_rows)} indistinguishable")
     print(
         "accepted for physics at this size"
-        if accepted(comparison)
+        if accepted(comparison, criterion_rows)
         else "not accepted: the backend moves a row (reported as measured)"
     )
     return 0
 
 
-__all__ = ["LIMITS", "accepted", "compare_backends", "main"]
+__all__ = [
+    "BIAXIAL_LIMITS",
+    "LIMITS",
+    "ROW_SETS",
+    "accepted",
+    "compare_backends",
+    "main",
+    "pooled_difference",
+]
 
 
 if __name__ == "__main__":

@@ -94,6 +94,16 @@ def register(commands) -> None:
         metavar="TOML",
         help="register of known deviations (default: the packaged validation/expected.toml)",
     )
+    validate.add_argument(
+        "--ledger",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="folder of reduced runs (mcepm.validation.ledger): runs found there are not run "
+        "again, new ones are added, and every row is made from the ledger (theta_sh, "
+        "stress-strain, envelope and biaxial theta_sh / phi_r families only); lets a study's "
+        "runs span sessions",
+    )
     validate.set_defaults(handler=run_validate)
 
     calibrate = commands.add_parser(
@@ -287,6 +297,7 @@ def run_validate(arguments: argparse.Namespace) -> int:
         workers=arguments.workers,
         register=register,
         exclude_tension=arguments.exclude_tension,
+        ledger=arguments.ledger,
     )
     assessment = report.assessment
     print(report.table())

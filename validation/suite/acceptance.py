@@ -84,11 +84,15 @@ def run_suite(
     only: Sequence[str] | None = None,
     settings: AnalysisSettings = AnalysisSettings(),
     log: Callable[[str], None] | None = None,
+    ledger: str | Path | None = None,
 ) -> SuiteResult:
     """Plan, run (cached), analyse and tabulate; see the module docstring.
 
     ``workdir``: folder of the run files (default: the shared run cache,
-    :func:`mcepm.common.cache.run_cache_dir`)."""
+    :func:`mcepm.common.cache.run_cache_dir`). ``ledger``: a folder of reduced runs
+    (:mod:`mcepm.validation.ledger`): planned runs found there are not run again, the others'
+    entries are added, and every row is made from the entries (only the families of
+    :data:`~mcepm.validation.ledger.LEDGER_FAMILIES`)."""
     from mcepm.common.cache import run_cache_dir
 
     start = time.monotonic()
@@ -105,7 +109,10 @@ def run_suite(
         f"n = {preset.biaxial_n}), "
         f"work folder {workdir}, {workers} worker(s)"
     )
-    groups, errors = execute(specs, workdir, workers=workers, settings=settings, log=log)
+    if ledger is None:
+        groups, errors = execute(specs, workdir, workers=workers, settings=settings, log=log)
+    else:
+        groups, errors = _ledgered(specs, families, workdir, ledger, workers, settings, log)
     rows: list[Row] = []
     if "far_field" in families:
         rows += far_field_rows(preset, family_rng(preset, "far_field"))
@@ -151,6 +158,39 @@ def run_suite(
         n_runs=len(specs),
         errors=errors,
     )
+
+
+def _ledgered(specs, families, workdir, folder, workers, settings, log):
+    """``execute`` through a :class:`~mcepm.validation.ledger.RunLedger`: runs the specs without an
+    entry, adds their entries, and returns every group as entries, in the order of ``specs``."""
+    from mcepm.sweep.runner import run_file_name
+    from mcepm.validation.ledger import LEDGER_FAMILIES, LedgerEntry, RunLedger, run_file_provenance
+
+    unsupported = sorted(set(families) - LEDGER_FAMILIES)
+    if unsupported:
+        raise ValueError(
+            f"ledger: the row families {unsupported} need the runs' maps, which a ledger does "
+            f"not keep; with a ledger select from {sorted(LEDGER_FAMILIES)}"
+        )
+    book = RunLedger(folder, settings)
+    kept = [book.get(spec.parameters) for spec in specs]
+    missing = [spec for spec, entry in zip(specs, kept) if entry is None]
+    log(f"ledger {book.folder}: {len(specs) - len(missing)} of {len(specs)} runs found")
+    fresh, errors = execute(missing, workdir, workers=workers, settings=settings, log=log)
+    made = {}
+    for analyses in fresh.values():
+        for analysis in analyses:
+            entry = LedgerEntry.from_analysis(
+                analysis, settings, run_file_provenance(Path(workdir) / analysis.label)
+            )
+            book.add(entry)
+            made[analysis.label] = entry
+    groups: dict[str, list] = {}
+    for spec, entry in zip(specs, kept):
+        entry = entry if entry is not None else made.get(run_file_name(spec.parameters))
+        if entry is not None:
+            groups.setdefault(spec.group, []).append(entry)
+    return groups, errors
 
 
 def _biaxial_rows(families, groups, preset, settings) -> list[Row]:

@@ -88,6 +88,8 @@ class Report:
         Runs that failed (the table is then incomplete: exit status 2).
     workdir : Path
         Folder of the cached run files.
+    ledger : Path or None
+        The run ledger the rows were made from (:mod:`mcepm.validation.ledger`), if any.
     """
 
     rows: tuple
@@ -99,6 +101,7 @@ class Report:
     n_runs: int
     errors: tuple
     workdir: Path
+    ledger: Path | None = None
 
     @property
     def exit_status(self) -> int:
@@ -147,6 +150,7 @@ class Report:
             "analysis": dataclasses.asdict(self.settings),
             "exit_status": self.exit_status,
             "verdicts": self.verdicts,
+            "ledger": None if self.ledger is None else str(self.ledger),
         }
 
 
@@ -159,6 +163,7 @@ def validate(
     register=None,
     exclude_tension: bool = False,
     log=None,
+    ledger=None,
     **changes,
 ) -> Report:
     """Run the acceptance suite and assess it.
@@ -168,7 +173,8 @@ def validate(
     (``"biaxial"`` for the opt-in biaxial ones); ``workdir``: run cache (default the shared one);
     ``register``: a path to a register of known deviations or a Register (default: the
     packaged ``validation/expected.toml``), read before any run; ``exclude_tension``: leave
-    tension events out of the activity maps."""
+    tension events out of the activity maps; ``ledger``: a folder of reduced runs
+    (:mod:`mcepm.validation.ledger`) to take runs from and add runs to."""
     from mcepm.common.cache import run_cache_dir
     from mcepm.validation.suite.expected import Register, load_register
     from mcepm.validation.observables.run_analysis import AnalysisSettings
@@ -183,7 +189,9 @@ def validate(
     only = None if only is None else tuple(only)
     workdir = run_cache_dir(workdir)
     settings = AnalysisSettings(exclude_tension=exclude_tension)
-    result = run_suite(preset, workdir, workers=workers, only=only, settings=settings, log=log)
+    result = run_suite(
+        preset, workdir, workers=workers, only=only, settings=settings, log=log, ledger=ledger
+    )
     return Report(
         tuple(result.rows),
         result.assessment(register),
@@ -194,6 +202,7 @@ def validate(
         result.n_runs,
         tuple(result.errors),
         workdir,
+        None if ledger is None else Path(ledger),
     )
 
 

@@ -199,7 +199,12 @@ def finite_size_points() -> dict | None:
     without them draws panels (a) and (b) only)."""
     from importlib import resources
 
-    from mcepm.validation.finite_size import biaxial_size_report, study_report
+    from mcepm.validation.finite_size import (
+        biaxial_size_report,
+        exact_first,
+        read_suite_rows,
+        study_report,
+    )
 
     studies = resources.files("mcepm.validation").joinpath("studies")
 
@@ -210,12 +215,16 @@ def finite_size_points() -> dict | None:
         return sorted(str(p) for p in folder.iterdir() if p.name.startswith(f"{study}_n"))
 
     periodic, biaxial = tables("finite_size_theta_sh"), tables("biaxial_theta_sh")
+    biaxial, biaxial_also = exact_first(biaxial, size_key="biaxial_n") if biaxial else ([], [])
     if len(periodic) < 2 or len(biaxial) < 2:
         return None
     theory = theta_sh(65.0)
+    row = "theta_sh_biaxial_phi65"
     return {
         "periodic": study_report(periodic, theory),
         "biaxial": biaxial_size_report(biaxial, theory),
+        # a size's near_field table where the exact one is the reading's: drawn, not read
+        "biaxial_also": read_suite_rows(biaxial_also, row, size_key="biaxial_n"),
     }
 
 
@@ -223,19 +232,10 @@ def finite_size_points() -> dict | None:
 BIAXIAL_OFFSET = 0.0008
 
 
-def _backend(table_path: str) -> str:
-    """The response backend a suite table's runs used (``"exact"`` unless its preset overrides
-    ``dynamics.response_backend``)."""
-    import json
-    from pathlib import Path
-
-    preset = json.loads(Path(table_path).read_text()).get("preset", {})
-    overrides = dict((name, value) for name, value in preset.get("overrides", []))
-    return str(overrides.get("dynamics.response_backend", "exact"))
-
-
 def _draw_finite_size(axis, finite) -> None:
     """Panel (c): theta_sh(1/n), periodic and biaxial, with the 1/n extrapolation."""
+    from mcepm.validation.finite_size import table_backend
+
     theory = theta_sh(65.0)
     x_max = 1.0 / 20.0
     axis.axhline(theory, color=COLORS["theta_sh"], lw=0.9, label=r"eq:thetaSH, $\phi = 65^\circ$")
@@ -278,11 +278,17 @@ def _draw_finite_size(axis, finite) -> None:
     # biaxial points drawn BIAXIAL_OFFSET to the right of their 1/n, so that a biaxial size equal
     # to a periodic one (N = n = 80) stays visible; sizes run with a named backend open
     for entry, marker, color, label, offset in (
-        (periodic, "s", COLORS["theta_sh"], r"periodic cell, $\beta$-avg.", 0.0),
-        (biaxial, "^", "C2", "biaxial (free band)", BIAXIAL_OFFSET),
+        (periodic["sizes"], "s", COLORS["theta_sh"], r"periodic cell, $\beta$-avg.", 0.0),
+        (
+            biaxial["sizes"] + finite.get("biaxial_also", []),
+            "^",
+            "C2",
+            "biaxial (free band)",
+            BIAXIAL_OFFSET,
+        ),
     ):
         for approximate in (False, True):
-            sizes = [s for s in entry["sizes"] if (_backend(s["path"]) != "exact") == approximate]
+            sizes = [s for s in entry if (table_backend(s["path"]) != "exact") == approximate]
             if not sizes:
                 continue
             axis.errorbar(
@@ -626,6 +632,11 @@ def numbers(reduced: dict) -> dict:
                 },
                 "verdict": finite["biaxial"]["verdict"],
                 "difference_deg": _rounded(finite["biaxial"]["difference"]),
+                # near_field tables of sizes read with the exact model (drawn open, not read)
+                "near_field_also": {
+                    s["n"]: [_rounded(s["estimate"])] + [_rounded(v) for v in s["ci"]]
+                    for s in finite.get("biaxial_also", [])
+                },
             },
         }
     )

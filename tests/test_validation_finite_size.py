@@ -245,3 +245,35 @@ def test_the_biaxial_reading_takes_a_third_size_as_its_amendment_says(tmp_path):
     with pytest.raises(ValueError, match="at least two different sizes"):
         biaxial_size_report([small, small], 58.47)
     assert main([str(small), str(middle), str(large), "--biaxial"]) == 0
+
+
+def _with_backend(path, backend):
+    import json
+
+    document = json.loads(path.read_text())
+    document["preset"]["overrides"] = [["dynamics.response_backend", backend]]
+    path.write_text(json.dumps(document))
+    return path
+
+
+def test_exact_first_reads_the_exact_table_of_a_size_and_keeps_the_other_to_draw(tmp_path):
+    from mcepm.validation.finite_size import biaxial_size_report, exact_first, table_backend
+
+    small = _biaxial_table(tmp_path / "n24.json", 24, 59.5, 58.0, 61.6)
+    near = _with_backend(
+        _biaxial_table(tmp_path / "n80nf.json", 80, 61.3, 60.5, 62.3), "near_field"
+    )
+    exact = _biaxial_table(tmp_path / "n80.json", 80, 59.0, 58.0, 60.0)
+    assert table_backend(near) == "near_field" and table_backend(exact) == "exact"
+    reading, drawn = exact_first([small, near, exact], size_key="biaxial_n")
+    assert reading == [str(small), str(exact)] and drawn == [str(near)]
+    report = biaxial_size_report(reading, 58.47)
+    assert report["verdict"] == "consistent" and report["sizes"][-1]["estimate"] == 59.0
+    # without the exact table, the near_field one is the size's reading
+    reading, drawn = exact_first([small, near], size_key="biaxial_n")
+    assert reading == [str(small), str(near)] and drawn == []
+    twin = _biaxial_table(tmp_path / "n80b.json", 80, 59.1, 58.1, 60.1)
+    with pytest.raises(ValueError, match="size 80: more than one table"):
+        exact_first([small, exact, twin], size_key="biaxial_n")
+    with pytest.raises(ValueError, match="no size 'n_missing'"):
+        exact_first([small], size_key="n_missing")

@@ -204,6 +204,41 @@ def read_suite_rows(paths, row: str = "theta_sh_phi65", *, size_key: str = "n") 
     return sorted(out, key=lambda item: item["n"])
 
 
+def table_backend(path) -> str:
+    """The response backend of a suite table's runs: ``"exact"`` unless its preset overrides
+    ``dynamics.response_backend``."""
+    from mcepm.validation.suite.report import read_json
+
+    preset = read_json(path).get("preset", {})
+    overrides = dict((name, value) for name, value in preset.get("overrides", []))
+    return str(overrides.get("dynamics.response_backend", "exact"))
+
+
+def exact_first(paths, *, size_key: str = "n") -> tuple[list[str], list[str]]:
+    """Split a study's tables into ``(reading, also_drawn)``: one table per size for the reading --
+    the exact model's where a size has one, else its only table -- and the other tables of sizes
+    that have an exact one (``biaxial_theta_sh.md``, session-10 amendment: the exact N = 80 table
+    replaces the near_field one as the third size, which is still drawn). ValueError naming the
+    size when one size has two tables of one backend or two approximate tables."""
+    from mcepm.validation.suite.report import read_json
+
+    by_size: dict[int, list[tuple[str, str]]] = {}
+    for path in paths:
+        preset = read_json(path).get("preset", {})
+        if size_key not in preset:
+            raise ValueError(f"{path}: the table's preset has no size {size_key!r}")
+        by_size.setdefault(int(preset[size_key]), []).append((table_backend(path), str(path)))
+    reading, drawn = [], []
+    for n, tables in sorted(by_size.items()):
+        exact = [path for backend, path in tables if backend == "exact"]
+        others = [path for backend, path in tables if backend != "exact"]
+        if len(exact) > 1 or (not exact and len(others) > 1):
+            raise ValueError(f"size {n}: more than one table to read ({[p for _, p in tables]})")
+        reading.append(exact[0] if exact else others[0])
+        drawn += others if exact else []
+    return reading, drawn
+
+
 def study_report(paths, theory: float, row: str = "theta_sh_phi65") -> dict:
     """The pre-registered reading (``validation/studies/finite_size_theta_sh.md``) of the tables
     ``paths``: per size, both fits, the adequacy of the 1/n fit and the verdict."""

@@ -205,3 +205,19 @@ def test_cli_validate_with_a_ledger_records_it_and_refuses_map_families(
     assert len(list(ledger.glob("run-*.json"))) == 4
     assert main(["validate", "--only", "theta_max_phi65", *common]) == 2
     assert "need the runs' maps" in capsys.readouterr().err
+
+
+def test_each_finished_run_is_ledgered_before_the_next_one_starts(periodic_runs, tmp_path):
+    """A session that ends mid-study keeps the entries of every run it finished: with one worker
+    the entry of a run is on disk when the next run reports."""
+    preset, runs = periodic_runs
+    ledger = tmp_path / "ledger"
+    seen = []
+
+    def log(line):
+        if line.startswith("[done]"):
+            seen.append(len(list(ledger.glob("run-*.json"))) if ledger.exists() else 0)
+
+    result = run_suite(preset, runs, workers=1, only=["theta_sh_phi65"], ledger=ledger, log=log)
+    assert seen == list(range(result.n_runs))
+    assert len(list(ledger.glob("run-*.json"))) == result.n_runs

@@ -104,6 +104,7 @@ def test_entries_round_trip_through_json_bit_for_bit(periodic_runs, tmp_path):
     assert back.s_counts == analysis.s_counts
     for centre, profile in entry.s_profiles.items():
         assert np.array_equal(back.s_profiles[centre].profile, profile.profile)
+        assert np.array_equal(back.s_profiles[centre].theta_deg, profile.theta_deg)
         assert back.s_profiles[centre].n_samples == analysis.s_maps[centre].n_samples
     assert entry.provenance["run"]["git_revision"]
     assert entry.provenance["analysis"]["mcepm_version"]

@@ -177,8 +177,7 @@ class LedgerEntry:
             "s_profiles": [
                 [
                     c,
-                    {
-                        "theta_deg": p.theta_deg.tolist(),
+                    {  # theta_deg: the bin centres np.arange(n) * (180 / n), not stored
                         "profile": p.profile.tolist(),
                         "n_samples": p.n_samples,
                         "r_min": p.r_min,
@@ -219,13 +218,22 @@ class LedgerEntry:
             summary=StressStrainSummary(**summary),
             eps_y=document["eps_y"],
             s_counts={float(c): int(n) for c, n in document["s_counts"]},
-            s_profiles={float(c): StructureProfile(**p) for c, p in document["s_profiles"]},
+            s_profiles={
+                float(c): StructureProfile(theta_deg=_bin_centres(len(p["profile"])), **p)
+                for c, p in document["s_profiles"]
+            },
             persistence=document["persistence"],
             band=band,
             flow_rotation_deg=document["flow_rotation_deg"],
             band_angle_deg=document["band_angle_deg"],
             provenance=document["provenance"],
         )
+
+
+def _bin_centres(n: int) -> np.ndarray:
+    """The bin centres of :func:`~mcepm.validation.observables.angular.binned_profile`, bit for
+    bit."""
+    return np.arange(n) * (180.0 / n)
 
 
 def run_file_provenance(path: str | Path) -> dict:
@@ -282,7 +290,7 @@ class RunLedger:
             return path
         self.folder.mkdir(parents=True, exist_ok=True)
         with atomic_output_path(path) as temporary:
-            temporary.write_text(json.dumps(entry.to_dict(), indent=1) + "\n")
+            temporary.write_text(json.dumps(entry.to_dict(), separators=(",", ":")) + "\n")
         return path
 
     def entries(self) -> list[LedgerEntry]:

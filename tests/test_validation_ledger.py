@@ -222,3 +222,13 @@ def test_each_finished_run_is_ledgered_before_the_next_one_starts(periodic_runs,
     result = run_suite(preset, runs, workers=1, only=["theta_sh_phi65"], ledger=ledger, log=log)
     assert seen == list(range(result.n_runs))
     assert len(list(ledger.glob("run-*.json"))) == result.n_runs
+
+
+def test_an_unwritable_ledger_is_refused_before_any_run(periodic_runs, tmp_path):
+    preset, _ = periodic_runs
+    afile = tmp_path / "a_file"
+    afile.write_text("x")
+    empty = tmp_path / "runs"
+    with pytest.raises(ValueError, match="ledger: cannot write"):
+        run_suite(preset, empty, workers=1, only=["theta_sh_phi65"], ledger=afile / "sub")
+    assert not empty.exists() or not list(empty.glob("run-*.h5"))

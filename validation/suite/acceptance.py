@@ -175,6 +175,10 @@ def _ledgered(specs, families, workdir, folder, workers, settings, log):
         )
     book = RunLedger(folder, settings)
     kept = [book.get(spec.parameters) for spec in specs]
+    if any(entry is None for entry in kept):  # entries will be written: the folder must take them
+        from mcepm.common import check_writable
+
+        check_writable(book.folder / "probe.json", name="ledger")
     missing = [spec for spec, entry in zip(specs, kept) if entry is None]
     log(f"ledger {book.folder}: {len(specs) - len(missing)} of {len(specs)} runs found")
     # in batches of one run per worker, each batch's entries written before the next starts, so

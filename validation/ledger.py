@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mcepm.validation.observables.activity import RunGeometry
 from mcepm.validation.observables.band_flow import BandMode
 from mcepm.validation.observables.run_analysis import AnalysisSettings, RunAnalysis
 from mcepm.validation.observables.stress_strain import StressStrainSummary
@@ -73,12 +74,7 @@ class LedgerGeometry:
     beta_deg: float
     spacing: float | None = None
 
-    @property
-    def h(self) -> float:
-        """Mesh spacing (as :attr:`RunGeometry.h`)."""
-        if self.spacing is not None:
-            return self.spacing
-        return float(np.sqrt(self.box[0] * self.box[1]) / self.n)
+    h = RunGeometry.h  # the mesh spacing, one definition
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -105,14 +101,9 @@ class LedgerEntry:
     band_angle_deg: float | None
     provenance: dict
 
-    @property
-    def beta_deg(self) -> float:
-        return self.geometry.beta_deg
-
-    @property
-    def grid_key(self) -> tuple:
-        return (self.geometry.n, self.geometry.box)
-
+    # read through ``geometry`` and ``parameters`` as RunAnalysis reads them: one definition each
+    beta_deg = RunAnalysis.beta_deg
+    grid_key = RunAnalysis.grid_key
     case = RunAnalysis.case
 
     @classmethod

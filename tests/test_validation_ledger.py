@@ -17,6 +17,7 @@ from mcepm.validation.ledger import (
     run_file_provenance,
     settings_digest,
 )
+from mcepm.validation.observables.band_flow import BandMode
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from mcepm.validation.observables.theta_sh import (
     StructureProfile,
@@ -232,3 +233,18 @@ def test_an_unwritable_ledger_is_refused_before_any_run(periodic_runs, tmp_path)
     with pytest.raises(ValueError, match="ledger: cannot write"):
         run_suite(preset, empty, workers=1, only=["theta_sh_phi65"], ledger=afile / "sub")
     assert not empty.exists() or not list(empty.glob("run-*.h5"))
+
+
+def test_numpy_scalars_in_an_entry_are_written_as_their_values(periodic_runs, tmp_path):
+    import dataclasses
+
+    preset, runs = periodic_runs
+    settings = AnalysisSettings()
+    groups, _ = execute(plan_runs(preset, ["theta_sh_phi65"]), runs, workers=1, settings=settings)
+    entry = LedgerEntry.from_analysis(groups["postpeak:phi65"][0], settings, {})
+    band = BandMode((np.int64(1), np.int64(-2)), np.float32(60.5), np.bool_(False), 0.5)
+    entry = dataclasses.replace(entry, band=band, persistence=np.float32(0.75))
+    book = RunLedger(tmp_path / "ledger", settings)
+    path = book.add(entry)
+    back = LedgerEntry.from_dict(json.loads(path.read_text()))
+    assert back.band == BandMode((1, -2), 60.5, False, 0.5) and back.persistence == 0.75

@@ -221,6 +221,13 @@ class LedgerEntry:
         )
 
 
+def _plain(value):
+    """JSON for numpy scalars (an integer band mode, a float32 angle): their Python value."""
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"a ledger entry holds a {type(value).__name__}, which JSON cannot write")
+
+
 def _bin_centres(n: int) -> np.ndarray:
     """The bin centres of :func:`~mcepm.validation.observables.angular.binned_profile`, bit for
     bit."""
@@ -281,7 +288,8 @@ class RunLedger:
             return path
         self.folder.mkdir(parents=True, exist_ok=True)
         with atomic_output_path(path) as temporary:
-            temporary.write_text(json.dumps(entry.to_dict(), separators=(",", ":")) + "\n")
+            text = json.dumps(entry.to_dict(), separators=(",", ":"), default=_plain)
+            temporary.write_text(text + "\n")
         return path
 
     def entries(self) -> list[LedgerEntry]:

@@ -139,3 +139,27 @@ def test_the_cli_reads_biaxial_rows(capsys):
     assert code == 0
     assert "theta_sh_biaxial_phi65_plastic_field" in out and "+1.32" in out
     assert "accepted for physics" in out
+
+
+def test_the_biaxial_backend_study_reading_is_reproduced():
+    """biaxial_backend_n48.md, session 11: D = +0.33 [-0.40, +1.06] (accepted), pooled with the
+    session-10 control +0.47 +- 0.41 (indistinguishable)."""
+    new = compare_backends(
+        _study("exact.json", "biaxial_backend_n48"),
+        _study("near_field.json", "biaxial_backend_n48"),
+        limits=BIAXIAL_LIMITS,
+    )
+    old = compare_backends(
+        _study("biaxial_theta_sh_n48.json", "biaxial_theta_sh"),
+        _study("control_n48_near_field.json", "biaxial_theta_sh"),
+        limits=BIAXIAL_LIMITS,
+    )
+    theta = {row["row"]: row for row in new}["theta_sh_biaxial_phi65"]
+    assert theta["D"] == pytest.approx(0.332, abs=6e-4)
+    assert (theta["low"], theta["high"]) == pytest.approx((-0.398, 1.061), abs=6e-4)
+    assert theta["indistinguishable"] and theta["within_tolerance"]
+    assert accepted(new, ("theta_sh_biaxial_phi65",))
+    pooled = pooled_difference([row for row in new + old if row["row"] == "theta_sh_biaxial_phi65"])
+    assert pooled["D"] == pytest.approx(0.472, abs=6e-4)
+    assert pooled["se"] == pytest.approx(0.411, abs=6e-4)
+    assert pooled["indistinguishable"] and pooled["n"] == 2

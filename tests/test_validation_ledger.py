@@ -200,7 +200,7 @@ def test_cli_validate_with_a_ledger_records_it_and_refuses_map_families(
     _, runs = periodic_runs
     ledger, out = tmp_path / "ledger", tmp_path / "table.json"
     common = ["--n", "24", "--betas", "0,45", "--samples", "2", "--seed", "7"]
-    common += ["--workdir", str(runs), "--ledger", str(ledger)]
+    common += ["--workdir", str(runs), "--ledger", str(ledger), "--workers", "1"]
     code = main(["validate", "--only", "theta_sh_phi65", *common, "--json", str(out)])
     table = json.loads(out.read_text())
     assert code == table["exit_status"] and table["ledger"] == str(ledger)
@@ -210,8 +210,8 @@ def test_cli_validate_with_a_ledger_records_it_and_refuses_map_families(
 
 
 def test_each_finished_run_is_ledgered_before_the_next_one_starts(periodic_runs, tmp_path):
-    """A session that ends mid-study keeps the entries of every run it finished: with one worker
-    the entry of a run is on disk when the next run reports."""
+    """A session that ends mid-study keeps the entries of every run it finished: the entry of a
+    run is on disk when the run reports (it is written on the worker that reduced it)."""
     preset, runs = periodic_runs
     ledger = tmp_path / "ledger"
     seen = []
@@ -221,7 +221,7 @@ def test_each_finished_run_is_ledgered_before_the_next_one_starts(periodic_runs,
             seen.append(len(list(ledger.glob("run-*.json"))) if ledger.exists() else 0)
 
     result = run_suite(preset, runs, workers=1, only=["theta_sh_phi65"], ledger=ledger, log=log)
-    assert seen == list(range(result.n_runs))
+    assert seen == list(range(1, result.n_runs + 1))
     assert len(list(ledger.glob("run-*.json"))) == result.n_runs
 
 
@@ -248,3 +248,15 @@ def test_numpy_scalars_in_an_entry_are_written_as_their_values(periodic_runs, tm
     path = book.add(entry)
     back = LedgerEntry.from_dict(json.loads(path.read_text()))
     assert back.band == BandMode((1, -2), 60.5, False, 0.5) and back.persistence == 0.75
+
+
+def test_worker_processes_write_the_entries_too(periodic_runs, tmp_path):
+    """With a Dask cluster (two worker processes) the entries are written on the workers and the
+    rows equal the in-process ledger's."""
+    preset, runs = periodic_runs
+    one, two = tmp_path / "one", tmp_path / "two"
+    quiet = dict(only=["theta_sh_phi65"], log=lambda _: None)
+    inline = _rows(run_suite(preset, runs, workers=1, ledger=one, **quiet))
+    cluster = _rows(run_suite(preset, runs, workers=2, ledger=two, **quiet))
+    assert sorted(p.name for p in one.glob("*.json")) == sorted(p.name for p in two.glob("*.json"))
+    assert inline["theta_sh_phi65"].measured == cluster["theta_sh_phi65"].measured

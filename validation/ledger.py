@@ -267,7 +267,12 @@ class RunLedger:
         file when one exists but is not a readable entry of this run."""
         from mcepm.sweep.runner import run_file_name
 
-        run = Path(run_file_name(parameters)).stem
+        return self.get_file(run_file_name(parameters))
+
+    def get_file(self, run_file: str) -> LedgerEntry | None:
+        """The entry of the run file named ``run_file`` (``run-<parameters_hash>.h5``), as
+        :meth:`get`."""
+        run = Path(run_file).stem
         path = self.path(run)
         if not path.exists():
             return None

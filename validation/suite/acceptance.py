@@ -162,10 +162,11 @@ def run_suite(
 
 def _ledgered(specs, families, workdir, folder, workers, settings, log):
     """``execute`` through a :class:`~mcepm.validation.ledger.RunLedger`: runs the specs without an
-    entry (``workers`` at a time, adding the entries of each batch as it ends), and returns every
-    group as entries, in the order of ``specs``."""
+    entry (each entry added as its run is reduced), and returns every group as entries -- read
+    back from the ledger, so that fresh and stored runs give the same numbers -- in the order of
+    ``specs``."""
     from mcepm.sweep.runner import run_file_name
-    from mcepm.validation.ledger import LEDGER_FAMILIES, LedgerEntry, RunLedger, run_file_provenance
+    from mcepm.validation.ledger import LEDGER_FAMILIES, RunLedger
 
     unsupported = sorted(set(families) - LEDGER_FAMILIES)
     if unsupported:
@@ -181,22 +182,16 @@ def _ledgered(specs, families, workdir, folder, workers, settings, log):
         check_writable(book.folder / "probe.json", name="ledger")
     missing = [spec for spec, entry in zip(specs, kept) if entry is None]
     log(f"ledger {book.folder}: {len(specs) - len(missing)} of {len(specs)} runs found")
-    # in batches of one run per worker, each batch's entries written before the next starts, so
-    # that a session that ends mid-study keeps every run it finished
-    batch = max(int(workers), 1)
-    made, errors = {}, []
-    for start in range(0, len(missing), batch):
-        fresh, failed = execute(
-            missing[start : start + batch], workdir, workers=workers, settings=settings, log=log
-        )
-        errors += failed
-        for analyses in fresh.values():
-            for analysis in analyses:
-                entry = LedgerEntry.from_analysis(
-                    analysis, settings, run_file_provenance(Path(workdir) / analysis.label)
-                )
-                book.add(entry)
-                made[analysis.label] = entry
+    # each run's entry is written on its worker as soon as the run is reduced, so that a session
+    # that ends mid-study keeps every run it finished
+    fresh, errors = execute(
+        missing, workdir, workers=workers, settings=settings, log=log, ledger=book.folder
+    )
+    made = {
+        analysis.label: book.get_file(analysis.label)
+        for analyses in fresh.values()
+        for analysis in analyses
+    }
     groups: dict[str, list] = {}
     for spec, entry in zip(specs, kept):
         entry = entry if entry is not None else made.get(run_file_name(spec.parameters))

@@ -26,6 +26,18 @@ def analyse_file(path: Path, settings: AnalysisSettings) -> RunAnalysis:
     return analyse_run(read_run(path), settings, label=Path(path).name)
 
 
+def analyse_into_ledger(path: Path, settings: AnalysisSettings, ledger: Path) -> RunAnalysis:
+    """:func:`analyse_file`, and the run's entry added to the ledger folder ``ledger``
+    (:mod:`mcepm.validation.ledger`) on the worker, as soon as the run is reduced: a study cut
+    short keeps every run it finished."""
+    from mcepm.validation.ledger import LedgerEntry, RunLedger, run_file_provenance
+
+    analysis = analyse_file(path, settings)
+    entry = LedgerEntry.from_analysis(analysis, settings, run_file_provenance(path))
+    RunLedger(ledger, settings).add(entry)
+    return analysis
+
+
 def execute(
     specs: Sequence[RunSpec],
     workdir: str | Path,
@@ -33,12 +45,14 @@ def execute(
     workers: int = 2,
     settings: AnalysisSettings = AnalysisSettings(),
     log: Callable[[str], None] | None = None,
+    ledger: str | Path | None = None,
 ) -> tuple[dict, list[str]]:
     """Run (or load) and analyse every spec; returns ``({group: [RunAnalysis]}, errors)``.
 
     ``workers``: size of the local Dask cluster (``<= 1``: no cluster, runs one after the other in
     this process). ``log(line)`` gets one line per finished run. Analyses of a group keep the order
-    of ``specs``.
+    of ``specs``. ``ledger``: a ledger folder that gets each run's entry as it is reduced
+    (:func:`analyse_into_ledger`).
     """
     from mcepm.sweep import run_sweep
 
@@ -62,7 +76,9 @@ def execute(
         progress=False,
         labels=labels,
         log=log or (lambda line: None),
-        analyse=functools.partial(analyse_file, settings=settings),
+        analyse=functools.partial(analyse_file, settings=settings)
+        if ledger is None
+        else functools.partial(analyse_into_ledger, settings=settings, ledger=Path(ledger)),
         description={"validation_runs": len(specs)},
     )
     for spec, outcome in zip(specs, sweep.outcomes):
@@ -94,4 +110,4 @@ def analyse_parameters(
     return groups.get("runs", [])
 
 
-__all__ = ["analyse_file", "analyse_parameters", "execute"]
+__all__ = ["analyse_file", "analyse_into_ledger", "analyse_parameters", "execute"]

@@ -144,22 +144,38 @@ class Model:
         )
 
 
-def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
-    """Mesh (from a generator seeded by ``parameters.seed``), factorise, and set the loading path.
-    A model that cannot fit the machine's memory is refused first (:mod:`mcepm.sim.memory`)."""
-    check_model_fits(parameters)
+def build_mesh(parameters: RunParameters) -> PeriodicMesh | RectangleMesh:
+    """The run's mesh: the periodic cell or the biaxial rectangle of ``parameters.mesh``, from the
+    generator ``numpy.random.default_rng([parameters.seed, 0])`` (what :func:`build_model` meshes;
+    cheap next to the factorisation, so an analysis can rebuild a run's mesh from its
+    parameters)."""
     mesh_rng = np.random.default_rng([parameters.seed, 0])
     mesh_parameters = parameters.mesh
-    material = parameters.material
-    moduli = ElasticModuli(mu=material.mu, K=material.K)
     if mesh_parameters.geometry == "biaxial":
-        mesh = build_rectangle_mesh(
+        return build_rectangle_mesh(
             mesh_parameters.n,
             lx=mesh_parameters.lx,
             ly=mesh_parameters.height,
             rng=mesh_rng,
             smoothing_sweeps=mesh_parameters.smoothing_sweeps,
         )
+    return build_periodic_mesh(
+        mesh_parameters.n,
+        lx=mesh_parameters.lx,
+        ly=mesh_parameters.ly,
+        rng=mesh_rng,
+        smoothing_sweeps=mesh_parameters.smoothing_sweeps,
+    )
+
+
+def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
+    """Mesh (:func:`build_mesh`), factorise, and set the loading path. A model that cannot fit the
+    machine's memory is refused first (:mod:`mcepm.sim.memory`)."""
+    check_model_fits(parameters)
+    material = parameters.material
+    moduli = ElasticModuli(mu=material.mu, K=material.K)
+    mesh = build_mesh(parameters)
+    if parameters.mesh.geometry == "biaxial":
         platens = parameters.loading.platen_mode()
         problem = ElasticProblem(
             mesh, moduli, backend=backend, fixed_dofs=boundary.fixed_dofs(mesh, platens)
@@ -170,13 +186,6 @@ def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
             else boundary.rough_loading_strain(problem)
         )
     else:
-        mesh = build_periodic_mesh(
-            mesh_parameters.n,
-            lx=mesh_parameters.lx,
-            ly=mesh_parameters.ly,
-            rng=mesh_rng,
-            smoothing_sweeps=mesh_parameters.smoothing_sweeps,
-        )
         problem = ElasticProblem(mesh, moduli, backend=backend)
         beta = parameters.loading.beta
         direction = np.array([np.cos(2 * beta), -np.cos(2 * beta), 2.0 * np.sin(2 * beta)])

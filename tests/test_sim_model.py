@@ -17,7 +17,7 @@ from mcepm.sim.dynamics import (
 )
 from mcepm.sim.run_loop import advance
 from mcepm.sim.material import strength, stress_invariants
-from mcepm.sim.model import build_model
+from mcepm.sim.model import build_mesh, build_model
 from mcepm.sim.parameters import (
     DynamicsParameters,
     LoadingParameters,
@@ -315,3 +315,14 @@ def test_frictionless_preparation_falls_back_to_global_halving():
     state = prepare(model, np.random.default_rng(0))
     assert np.all(yield_margin(model, state) < 0)
     assert np.std(stress_invariants(state.stress)[1]) > 0  # still a disordered initial state
+
+
+@pytest.mark.parametrize("geometry", ["periodic", "biaxial"])
+def test_build_mesh_is_the_models_mesh(geometry):
+    # analyses rebuild a run's mesh from its parameters alone (mcepm.validation.theta_sh_bias)
+    parameters = SMALL.replace(mesh__geometry=geometry, mesh__ly=1.0, seed=5)
+    model_mesh = build_model(parameters).mesh
+    mesh = build_mesh(parameters)
+    assert type(mesh) is type(model_mesh)
+    assert np.array_equal(mesh.nodes, model_mesh.nodes)
+    assert np.array_equal(mesh.triangles, model_mesh.triangles)

@@ -48,16 +48,27 @@ from mcepm.validation.observables.window import (
 )
 
 
-def measurement_window(run, settings: AnalysisSettings) -> MeasurementWindow:
-    """The window of a biaxial run file (``settings.window_margin_h`` element sizes inside)."""
-    mesh = run.mesh
-    h = float(mesh["lx"]) / int(run.parameters.mesh.n)
+def sample_window(
+    centroids: np.ndarray, sample: tuple[float, float], n: int, settings: AnalysisSettings
+) -> MeasurementWindow:
+    """The window of a biaxial sample ``(W, H)`` meshed with ``n`` elements across ``W``
+    (``h = W / n``; ``centroids (n_el, 2)``): ``settings.window_margin_h`` element sizes inside,
+    ``settings.cells_per_h`` raster cells per ``h``."""
+    h = float(sample[0]) / int(n)
     return MeasurementWindow.build(
-        np.asarray(mesh["centroids"], dtype=float),
-        (float(mesh["lx"]), float(mesh["ly"])),
+        np.asarray(centroids, dtype=float),
+        (float(sample[0]), float(sample[1])),
         h,
         margin=settings.window_margin_h * h,
         cells_per_h=settings.cells_per_h,
+    )
+
+
+def measurement_window(run, settings: AnalysisSettings) -> MeasurementWindow:
+    """The window of a biaxial run file (:func:`sample_window` of its mesh)."""
+    mesh = run.mesh
+    return sample_window(
+        mesh["centroids"], (float(mesh["lx"]), float(mesh["ly"])), run.parameters.mesh.n, settings
     )
 
 
@@ -200,4 +211,4 @@ def analyse_biaxial_run(
     return result
 
 
-__all__ = ["analyse_biaxial_run", "band_angle", "measurement_window"]
+__all__ = ["analyse_biaxial_run", "band_angle", "measurement_window", "sample_window"]

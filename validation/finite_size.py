@@ -209,7 +209,10 @@ def table_backend(path) -> str:
     ``dynamics.response_backend``."""
     from mcepm.validation.suite.report import read_json
 
-    preset = read_json(path).get("preset", {})
+    return _preset_backend(read_json(path).get("preset", {}))
+
+
+def _preset_backend(preset: dict) -> str:
     overrides = dict((name, value) for name, value in preset.get("overrides", []))
     return str(overrides.get("dynamics.response_backend", "exact"))
 
@@ -227,7 +230,7 @@ def exact_first(paths, *, size_key: str = "n") -> tuple[list[str], list[str]]:
         preset = read_json(path).get("preset", {})
         if size_key not in preset:
             raise ValueError(f"{path}: the table's preset has no size {size_key!r}")
-        by_size.setdefault(int(preset[size_key]), []).append((table_backend(path), str(path)))
+        by_size.setdefault(int(preset[size_key]), []).append((_preset_backend(preset), str(path)))
     reading, drawn = [], []
     for n, tables in sorted(by_size.items()):
         exact = [path for backend, path in tables if backend == "exact"]

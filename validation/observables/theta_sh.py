@@ -100,9 +100,9 @@ def _pooled_profile(
     """Profile of the ``n_samples``-weighted average of one loading angle's items
     ``(beta, map or StructureProfile, h, l_min)`` (``beta``: their common loading angle)."""
     sources = [it[1] for it in items]
+    r_min, r_max = _annulus(settings, h, l_min)
     if all(isinstance(source, CorrelationMap) for source in sources):
         m = average_maps(sources)
-        r_min, r_max = _annulus(settings, h, l_min)
         return angular_profile(m.values, m.x, m.y, r_min, r_max, settings.s_bins, frame_deg=beta)
     profiles = [
         source
@@ -110,7 +110,6 @@ def _pooled_profile(
         else map_profile(source, beta, h, l_min, settings)
         for source in sources
     ]
-    r_min, r_max = _annulus(settings, h, l_min)
     for profile in profiles:
         if (
             profile.theta_deg.size != settings.s_bins

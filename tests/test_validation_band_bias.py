@@ -12,6 +12,7 @@ tolerance of tests/test_validation_bands.py, for the same fit).
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -30,11 +31,13 @@ from mcepm.validation.observables.band_bias import (
 from mcepm.validation.observables.biaxial_analysis import sample_window
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from mcepm.validation.observables.theta_sh import two_gaussian_theta_sh
-from mcepm.validation.theta_sh_bias import interpolate_match, main, reading
+from mcepm.validation.theta_sh_bias import entry_backend, interpolate_match, main, reading
 from strategies_validation import examples
 
 N = 32
 SETTINGS = AnalysisSettings()
+#: the committed ledgers of the checkout (not package data: an installed mcepm has none)
+STUDIES = Path(__file__).resolve().parents[1] / "validation" / "studies"
 
 
 @pytest.fixture(scope="module")
@@ -169,3 +172,21 @@ def test_study_runner_names_a_missing_input(tmp_path, capsys):
         main(["--ledger", str(tmp_path / "nowhere")])
     assert stop.value.code == 2
     assert "--ledger" in capsys.readouterr().err
+
+
+def test_study_runner_names_a_backend_the_ledger_lacks(capsys):
+    ledger = STUDIES / "biaxial_backend_n48" / "ledger"
+    with pytest.raises(SystemExit) as stop:
+        main(["--ledger", str(ledger), "--backend", "continuum_far_field"])
+    assert stop.value.code == 2
+    assert "no entry for these analysis settings and backend 'continuum_far_field'" in (
+        capsys.readouterr().err
+    )
+
+
+def test_entry_backend_reads_the_runs_parameters():
+    from mcepm.validation.ledger import RunLedger
+
+    entries = RunLedger(STUDIES / "biaxial_backend_n48" / "ledger").entries()
+    assert sorted({entry_backend(e) for e in entries}) == ["exact", "near_field"]
+    assert sum(entry_backend(e) == "exact" for e in entries) == 16

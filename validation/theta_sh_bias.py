@@ -1,8 +1,9 @@
 """The study ``validation/studies/theta_sh_estimator_bias.md``: the theta_sh estimator on synthetic
 bands in the biaxial window of real runs.
 
-``python -m mcepm.validation.theta_sh_bias [--ledger DIR] [--table JSON] [--json OUT]`` rebuilds the
-mesh and window of the ledger's run of seed 300 (:func:`mcepm.sim.model.build_mesh`,
+``python -m mcepm.validation.theta_sh_bias [--ledger DIR] [--table JSON] [--backend NAME]
+[--mesh-seed S] [--json OUT]`` rebuilds the mesh and window of the ledger's run of seed ``S``
+(default 300; only runs of backend ``NAME`` are read when given: :func:`mcepm.sim.model.build_mesh`,
 :func:`~mcepm.validation.observables.biaxial_analysis.sample_window`), computes the noise-free bias
 grid ``b(w, theta0)``, the fitted peak width of the real runs' pooled profile, the matched width and
 bias, the Poisson check and the plan's reading, prints them and writes them with provenance.
@@ -66,32 +67,55 @@ def reading(b_star: float, estimate: float, ci: Sequence[float], theory: float) 
     return "resolved: the estimator explains the gap" if explains else "resolved: part of the gap"
 
 
-def _real_width(ledger: Path, settings: AnalysisSettings) -> tuple[float, float, list]:
+def entry_backend(entry) -> str:
+    """The response backend of a ledger entry's run (``"exact"`` unless its parameters say)."""
+    return str(entry.parameters.get("dynamics", {}).get("response_backend", "exact"))
+
+
+def _real_width(
+    ledger: Path, settings: AnalysisSettings, backend: str | None
+) -> tuple[float, float, list]:
     from mcepm.validation.ledger import RunLedger
     from mcepm.validation.observables.peak_fit import fit_two_peaks
     from mcepm.validation.observables.theta_sh import structure_profile
 
-    entries = RunLedger(ledger, settings).entries()
+    entries = [
+        e
+        for e in RunLedger(ledger, settings).entries()
+        if backend is None or entry_backend(e) == backend
+    ]
     if not entries:
-        raise ValueError(f"ledger {ledger}: no entry for these analysis settings")
+        raise ValueError(
+            f"ledger {ledger}: no entry for these analysis settings"
+            + ("" if backend is None else f" and backend {backend!r}")
+        )
     centres = [c for c in settings.s_centres_frac if c >= settings.late_min_frac]
     theta, profile, _ = structure_profile(entries, centres, settings=settings.for_window())
     fit = fit_two_peaks(theta, profile)
     return mean_width_deg(fit), fit.theta_sh_deg, entries
 
 
-def run_study(ledger: Path, table: Path, settings: AnalysisSettings = AnalysisSettings()) -> dict:
-    """Everything the plan computes, as a JSON-ready dict (see the module docstring)."""
+def run_study(
+    ledger: Path,
+    table: Path,
+    settings: AnalysisSettings = AnalysisSettings(),
+    *,
+    backend: str | None = None,
+    mesh_seed: int = MESH_SEED,
+) -> dict:
+    """Everything the plan computes, as a JSON-ready dict (see the module docstring): the real
+    runs are the ledger's entries (of ``backend`` only, when given), the mesh that of the entry
+    of seed ``mesh_seed``."""
     from mcepm.sim.model import build_mesh
     from mcepm.sim.parameters import RunParameters
     from mcepm.theory import theta_sh
     from mcepm.validation.finite_size import read_suite_rows
     from mcepm.validation.observables.biaxial_analysis import sample_window
 
-    sigma_real, theta_real, entries = _real_width(ledger, settings)
-    entry = next((e for e in entries if int(e.parameters.get("seed", -1)) == MESH_SEED), None)
+    sigma_real, theta_real, entries = _real_width(ledger, settings, backend)
+    entry = next((e for e in entries if int(e.parameters.get("seed", -1)) == mesh_seed), None)
     if entry is None:
-        raise ValueError(f"ledger {ledger}: no run of seed {MESH_SEED}")
+        raise ValueError(f"ledger {ledger}: no run of seed {mesh_seed}")
     parameters = RunParameters.from_dict(entry.parameters)
     mesh = build_mesh(parameters)
     centroids, areas = mesh.centroids(), mesh.areas()
@@ -169,6 +193,9 @@ def run_study(ledger: Path, table: Path, settings: AnalysisSettings = AnalysisSe
         "grid": grid,
         "real": {
             "ledger": str(ledger),
+            "backend": backend,
+            "mesh_seed": mesh_seed,
+            "n": int(parameters.mesh.n),
             "n_runs": len(entries),
             "theta_sh_deg": theta_real,
             "peak_width_deg": sigma_real,
@@ -205,12 +232,24 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--table", type=Path, default=STUDY / "biaxial_theta_sh" / "biaxial_theta_sh_n80.json"
     )
+    parser.add_argument(
+        "--backend", default=None, help="only the ledger's runs of this response backend"
+    )
+    parser.add_argument("--mesh-seed", type=int, default=MESH_SEED, help="seed of the mesh's run")
     parser.add_argument("--json", type=Path, default=None, help="write the result here")
     arguments = parser.parse_args(argv)
     for name in ("ledger", "table"):
         if not getattr(arguments, name).exists():
             parser.error(f"--{name}: {getattr(arguments, name)} does not exist")
-    result = run_study(arguments.ledger, arguments.table)
+    try:
+        result = run_study(
+            arguments.ledger,
+            arguments.table,
+            backend=arguments.backend,
+            mesh_seed=arguments.mesh_seed,
+        )
+    except ValueError as error:
+        parser.error(str(error))
     result["provenance"] = provenance({"study": result["study"]}, seed=POISSON_SEED)
     for g in result["grid"]:
         print(

@@ -24,6 +24,7 @@ from mcepm.validation.observables.band_bias import (
     pooled_fit,
     synthetic_run,
 )
+from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 
 STUDY = Path(__file__).resolve().parent / "studies"
@@ -150,24 +151,29 @@ def run_study(
     grid = []
     for theta0 in THETAS_DEG:
         for width_h in WIDTHS_H:
-            fit = pool(theta0, width_h * h)
-            grid.append(
-                {
-                    "theta0_deg": theta0,
-                    "width_h": width_h,
-                    "estimate_deg": fit.theta_sh_deg,
-                    "bias_deg": fit.theta_sh_deg - theta0,
-                    "peak_width_deg": mean_width_deg(fit),
-                }
-            )
-    at_theory = [g for g in grid if g["theta0_deg"] == THETAS_DEG[0]]
+            cell = {"theta0_deg": theta0, "width_h": width_h}
+            try:
+                fit = pool(theta0, width_h * h)
+            except FitFailedError as error:  # a failed cell has no bias; the match skips it
+                cell.update(estimate_deg=None, bias_deg=None, peak_width_deg=None)
+                cell["fit_failed"] = str(error)
+            else:
+                cell.update(
+                    estimate_deg=fit.theta_sh_deg,
+                    bias_deg=fit.theta_sh_deg - theta0,
+                    peak_width_deg=mean_width_deg(fit),
+                )
+            grid.append(cell)
+    at_theory = [
+        g for g in grid if g["theta0_deg"] == THETAS_DEG[0] and g["estimate_deg"] is not None
+    ]
     w_star, b_star, inside = interpolate_match(
         [g["width_h"] for g in at_theory],
         [g["peak_width_deg"] for g in at_theory],
         [g["bias_deg"] for g in at_theory],
         sigma_real,
     )
-    nearest = min(WIDTHS_H, key=lambda w: abs(w - w_star))
+    nearest = min((g["width_h"] for g in at_theory), key=lambda w: abs(w - w_star))
     noise_free = next(g for g in at_theory if g["width_h"] == nearest)
     rng = np.random.default_rng(POISSON_SEED)
     poisson = []
@@ -252,6 +258,9 @@ def main(argv=None) -> int:
         parser.error(str(error))
     result["provenance"] = provenance({"study": result["study"]}, seed=POISSON_SEED)
     for g in result["grid"]:
+        if g["estimate_deg"] is None:
+            print(f"theta0 {g['theta0_deg']:6.2f}  w {g['width_h']:3.1f} h  {g['fit_failed']}")
+            continue
         print(
             f"theta0 {g['theta0_deg']:6.2f}  w {g['width_h']:3.1f} h  estimate "
             f"{g['estimate_deg']:7.3f}  bias {g['bias_deg']:+6.3f}  peak width "

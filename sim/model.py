@@ -149,21 +149,13 @@ def build_mesh(parameters: RunParameters) -> PeriodicMesh | RectangleMesh:
     generator ``numpy.random.default_rng([parameters.seed, 0])`` (what :func:`build_model` meshes;
     cheap next to the factorisation, so an analysis can rebuild a run's mesh from its
     parameters)."""
-    mesh_rng = np.random.default_rng([parameters.seed, 0])
     mesh_parameters = parameters.mesh
-    if mesh_parameters.geometry == "biaxial":
-        return build_rectangle_mesh(
-            mesh_parameters.n,
-            lx=mesh_parameters.lx,
-            ly=mesh_parameters.height,
-            rng=mesh_rng,
-            smoothing_sweeps=mesh_parameters.smoothing_sweeps,
-        )
-    return build_periodic_mesh(
+    builder = build_rectangle_mesh if mesh_parameters.geometry == "biaxial" else build_periodic_mesh
+    return builder(
         mesh_parameters.n,
         lx=mesh_parameters.lx,
-        ly=mesh_parameters.ly,
-        rng=mesh_rng,
+        ly=mesh_parameters.height,  # the periodic cell's ly, or the biaxial sample's aspect x lx
+        rng=np.random.default_rng([parameters.seed, 0]),
         smoothing_sweeps=mesh_parameters.smoothing_sweeps,
     )
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -80,7 +81,9 @@ def _real_width(
     from mcepm.validation.observables.peak_fit import fit_two_peaks
     from mcepm.validation.observables.theta_sh import structure_profile
 
-    entries = [
+    # Any: LedgerEntry borrows RunAnalysis's beta_deg property, which mypy does not match to
+    # StructureRun's
+    entries: list[Any] = [
         e
         for e in RunLedger(ledger, settings).entries()
         if backend is None or entry_backend(e) == backend
@@ -151,7 +154,7 @@ def run_study(
     grid = []
     for theta0 in THETAS_DEG:
         for width_h in WIDTHS_H:
-            cell = {"theta0_deg": theta0, "width_h": width_h}
+            cell: dict[str, Any] = {"theta0_deg": theta0, "width_h": width_h}
             try:
                 fit = pool(theta0, width_h * h)
             except FitFailedError as error:  # a failed cell has no bias; the match skips it

@@ -108,14 +108,14 @@ def synthetic_run(
     probabilities = np.asarray(activity, dtype=float)
     if probabilities.shape != np.shape(areas) or np.any(probabilities < 0):
         raise ValueError(f"activity must be non-negative of shape {np.shape(areas)}")
-    if events is not None and rng is None:
+    if events is not None and not isinstance(rng, np.random.Generator):
         raise ValueError("events need a numpy.random.Generator rng")
     crop = max(
         window_settings.far_r_max_l, window_settings.paper_r_max_l, window_settings.s_r_max_l
     ) * min(window.size)
     profiles, counts = {}, {}
     for k in range(1, int(n_windows) + 1):
-        if events is None:
+        if events is None or rng is None:  # rng is a Generator whenever events is set
             values = probabilities
         else:
             values = rng.multinomial(int(events), probabilities / probabilities.sum()).astype(float)

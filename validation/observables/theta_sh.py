@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -70,6 +71,19 @@ class StructureProfile:
             raise ValueError(f"need 0 < r_min < r_max, got {self.r_min!r}, {self.r_max!r}")
         object.__setattr__(self, "theta_deg", theta)
         object.__setattr__(self, "profile", profile)
+
+
+class StructureRun(Protocol):
+    """What the S(theta) statistics read of a run: a :class:`RunAnalysis`, a ledger entry
+    (:class:`mcepm.validation.ledger.LedgerEntry`) or a synthetic run
+    (:class:`mcepm.validation.observables.band_bias.SyntheticRun`); its windows are
+    ``s_maps`` or ``s_profiles`` (:func:`structure_windows`), its geometry has ``h`` and ``box``."""
+
+    @property
+    def beta_deg(self) -> float: ...
+
+    @property
+    def geometry(self) -> Any: ...
 
 
 def structure_windows(run) -> dict:
@@ -147,7 +161,7 @@ def average_structure_map(analyses: Sequence[RunAnalysis], centre: float) -> Cor
 
 
 def structure_profile(
-    analyses: Sequence[RunAnalysis],
+    analyses: Sequence[StructureRun],
     centres: Sequence[float],
     *,
     settings: AnalysisSettings = AnalysisSettings(),
@@ -250,6 +264,7 @@ def theta_sh_versus_strain(
 
 __all__ = [
     "StructureProfile",
+    "StructureRun",
     "map_profile",
     "structure_windows",
     "two_gaussian_theta_sh",

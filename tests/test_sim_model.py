@@ -317,12 +317,19 @@ def test_frictionless_preparation_falls_back_to_global_halving():
     assert np.std(stress_invariants(state.stress)[1]) > 0  # still a disordered initial state
 
 
-@pytest.mark.parametrize("geometry", ["periodic", "biaxial"])
-def test_build_mesh_is_the_models_mesh(geometry):
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"mesh__geometry": "periodic", "mesh__ly": 1.5},
+        {"mesh__geometry": "biaxial", "mesh__ly": 1.0, "mesh__aspect": 1.5},
+    ],
+)
+def test_build_mesh_is_the_models_mesh(changes):
     # analyses rebuild a run's mesh from its parameters alone (mcepm.validation.theta_sh_bias)
-    parameters = SMALL.replace(mesh__geometry=geometry, mesh__ly=1.0, seed=5)
+    parameters = SMALL.replace(seed=5, **changes)
     model_mesh = build_model(parameters).mesh
     mesh = build_mesh(parameters)
     assert type(mesh) is type(model_mesh)
+    assert (mesh.lx, mesh.ly) == (model_mesh.lx, model_mesh.ly) == (1.0, 1.5)
     assert np.array_equal(mesh.nodes, model_mesh.nodes)
     assert np.array_equal(mesh.triangles, model_mesh.triangles)

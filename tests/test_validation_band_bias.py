@@ -31,7 +31,14 @@ from mcepm.validation.observables.band_bias import (
 from mcepm.validation.observables.biaxial_analysis import sample_window
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from mcepm.validation.observables.theta_sh import two_gaussian_theta_sh
-from mcepm.validation.theta_sh_bias import entry_backend, interpolate_match, main, reading
+from mcepm.validation.theta_sh_bias import (
+    bias_grid,
+    entry_backend,
+    interpolate_match,
+    main,
+    reading,
+    row_entries,
+)
 from strategies_validation import examples
 
 N = 32
@@ -55,7 +62,6 @@ def _runs(sample, theta0, width_h, settings=SETTINGS, **draw):
     return [
         synthetic_run(
             window,
-            centroids,
             areas,
             band_activity(
                 centroids, areas, window.inside, theta0, width_h * window.h, p, fraction=fraction
@@ -117,7 +123,6 @@ def test_poisson_windows_hold_the_drawn_events_and_need_a_generator(sample):
     a = band_activity(centroids, areas, window.inside, 60.0, window.h, (0.5, 1.0), fraction=0.3)
     run = synthetic_run(
         window,
-        centroids,
         areas,
         a,
         SETTINGS,
@@ -128,7 +133,13 @@ def test_poisson_windows_hold_the_drawn_events_and_need_a_generator(sample):
     assert sorted(run.s_profiles) == [1.0, 2.0]
     assert all(0 < run.s_counts[c] <= 5000 for c in (1.0, 2.0))
     with pytest.raises(ValueError, match="rng"):
-        synthetic_run(window, centroids, areas, a, SETTINGS, events=10)
+        synthetic_run(window, areas, a, SETTINGS, events=10)
+    with pytest.raises(ValueError, match="n_windows must be an integer >= 1"):
+        synthetic_run(window, areas, a, SETTINGS, n_windows=0)
+    with pytest.raises(ValueError, match="finite and non-negative"):
+        synthetic_run(window, areas, np.full_like(a, np.nan), SETTINGS)
+    with pytest.raises(ValueError, match="positive somewhere inside"):
+        synthetic_run(window, areas, np.zeros_like(a), SETTINGS)
 
 
 def test_band_points_span_the_middle_half_of_the_window(sample):
@@ -139,6 +150,9 @@ def test_band_points_span_the_middle_half_of_the_window(sample):
     assert np.allclose(points[:, 1] + points[::-1, 1], y0 + y1)
     assert points[:, 1].min() >= y0 + 0.25 * (y1 - y0)
     assert points[:, 1].max() <= y1 - 0.25 * (y1 - y0)
+    assert np.allclose(np.diff(points[:, 1]), (y1 - y0) / 16)
+    with pytest.raises(ValueError, match="n_runs must be an integer >= 1"):
+        band_points(window, 0)
 
 
 def test_invalid_synthetic_bands_are_clear_errors(sample):
@@ -162,9 +176,10 @@ def test_match_interpolates_linearly_and_flags_the_ends():
 
 
 def test_reading_follows_the_plan():
-    assert reading(0.2, 59.78, (59.05, 60.57), 58.47) == "negligible"
-    assert reading(1.0, 59.78, (59.05, 60.57), 58.47).endswith("explains the gap")
-    assert reading(0.4, 59.78, (59.05, 60.57), 58.47).endswith("part of the gap")
+    assert reading(0.2, (59.05, 60.57), 58.47) == "negligible"
+    assert reading(-0.2, (59.05, 60.57), 58.47) == "negligible"
+    assert reading(1.0, (59.05, 60.57), 58.47).endswith("explains the gap")
+    assert reading(0.4, (59.05, 60.57), 58.47).endswith("part of the gap")
 
 
 def test_study_runner_names_a_missing_input(tmp_path, capsys):
@@ -179,9 +194,9 @@ def test_study_runner_names_a_backend_the_ledger_lacks(capsys):
     with pytest.raises(SystemExit) as stop:
         main(["--ledger", str(ledger), "--backend", "continuum_far_field"])
     assert stop.value.code == 2
-    assert "no entry for these analysis settings and backend 'continuum_far_field'" in (
-        capsys.readouterr().err
-    )
+    error = capsys.readouterr().err
+    assert "no entry for these analysis settings" in error
+    assert "and backend 'continuum_far_field'" in error
 
 
 def test_entry_backend_reads_the_runs_parameters():
@@ -190,3 +205,35 @@ def test_entry_backend_reads_the_runs_parameters():
     entries = RunLedger(STUDIES / "biaxial_backend_n48" / "ledger").entries()
     assert sorted({entry_backend(e) for e in entries}) == ["exact", "near_field"]
     assert sum(entry_backend(e) == "exact" for e in entries) == 16
+
+
+def test_a_failed_fit_is_a_recorded_grid_cell(sample):
+    # at N = 32 a band 8 h wide gives S(theta) peaks wider than the fit's 22.5 deg bound
+    window, centroids, areas = sample
+    grid = bias_grid(window, centroids, areas, SETTINGS, thetas_deg=(58.47,), widths_h=(0.5, 8.0))
+    narrow, wide = grid
+    assert narrow["estimate_deg"] is not None and "fit_failed" not in narrow
+    assert narrow["bias_deg"] == pytest.approx(narrow["estimate_deg"] - 58.47, abs=1e-12)
+    assert wide["estimate_deg"] is None and wide["bias_deg"] is None
+    assert "peak width" in wide["fit_failed"]
+
+
+def test_row_entries_are_the_rows_case_and_one_backend():
+    ledger = STUDIES / "biaxial_backend_n48" / "ledger"
+    with pytest.raises(ValueError, match="name one with --backend"):
+        row_entries(ledger, SETTINGS, None)
+    exact = row_entries(ledger, SETTINGS, "exact")
+    assert len(exact) == 16 and {entry_backend(e) for e in exact} == {"exact"}
+    # a ledger of several cases: only the phi = 65, p = 8 runs are the row's
+    rows = STUDIES / "biaxial_theta_sh" / "ledger_rows_n80"
+    case = row_entries(rows, SETTINGS, None)
+    assert case and all(
+        (e.case["phi_deg"], e.case["pressure"], e.case["dilatancy"]) == (65.0, 8.0, 0.0)
+        for e in case
+    )
+
+
+def test_sample_window_names_a_bad_size(sample):
+    _, centroids, _ = sample
+    with pytest.raises(ValueError, match="n must be an integer >= 1"):
+        sample_window(centroids, (1.0, 2.0), 0, SETTINGS)

@@ -40,17 +40,26 @@ POISSON_FRACTION = 0.3
 POISSON_SEED = 20261222
 NEGLIGIBLE_DEG = 0.3
 MESH_SEED = 300
+#: The row's case (``theta_sh_biaxial_phi65`` at the suite's pressure): the ledger's other runs
+#: (phi = 30, the envelope's pressures) are not its runs.
+ROW = "theta_sh_biaxial_phi65"
+CASE = {"phi_deg": 65.0, "dilatancy": 0.0, "pressure": 8.0}
 
 
 def interpolate_match(widths: Sequence[float], sigmas: Sequence[float], biases, target: float):
-    """``(w*, b*, inside)``: the width at which the synthetic mean peak width ``sigmas(w)`` equals
-    ``target`` and the bias there, linear in ``w`` between grid points (the first bracketing pair);
-    outside the grid's range the nearest end (``inside`` False)."""
+    """``(w*, b*, inside)`` from the grid ``widths (k,)`` (increasing), the synthetic mean peak
+    widths ``sigmas (k,)`` and biases ``biases (k,)``: the width at which ``sigmas(w)`` equals
+    ``target``, and the bias there, linear in ``w`` between grid points. The curve need not be
+    monotone (wide bands' fits saturate): the *first* bracketing pair from the narrow end is used.
+    Outside the range of the grid's values the end whose value is nearer (``inside`` False)."""
     w = np.asarray(widths, dtype=float)
     s = np.asarray(sigmas, dtype=float)
     b = np.asarray(biases, dtype=float)
     if not (w.shape == s.shape == b.shape and w.size >= 2 and np.all(np.diff(w) > 0)):
-        raise ValueError("widths must increase and match sigmas and biases in length (>= 2)")
+        raise ValueError(
+            "widths must increase and match sigmas and biases in length (>= 2 grid points), got "
+            f"{w.size}, {s.size}, {b.size}"
+        )
     for k in range(w.size - 1):
         lo, hi = sorted((s[k], s[k + 1]))
         if lo <= target <= hi and s[k + 1] != s[k]:
@@ -60,12 +69,11 @@ def interpolate_match(widths: Sequence[float], sigmas: Sequence[float], biases, 
     return float(w[end]), float(b[end]), False
 
 
-def reading(b_star: float, estimate: float, ci: Sequence[float], theory: float) -> str:
-    """The plan's reading of the matched bias ``b_star`` for the row's ``estimate`` and ``ci``."""
+def reading(b_star: float, ci: Sequence[float], theory: float) -> str:
+    """The plan's reading of the matched bias ``b_star`` for the row's interval ``ci``."""
     if abs(b_star) < NEGLIGIBLE_DEG:
         return "negligible"
-    low, high = ci[0] - b_star, ci[1] - b_star
-    explains = low <= theory <= high
+    explains = ci[0] - b_star <= theory <= ci[1] - b_star
     return "resolved: the estimator explains the gap" if explains else "resolved: part of the gap"
 
 
@@ -74,29 +82,75 @@ def entry_backend(entry) -> str:
     return str(entry.parameters.get("dynamics", {}).get("response_backend", "exact"))
 
 
-def _real_width(
-    ledger: Path, settings: AnalysisSettings, backend: str | None
-) -> tuple[float, float, list]:
+def row_entries(ledger: Path, settings: AnalysisSettings, backend: str | None) -> list:
+    """The ledger's entries of the row's case (:data:`CASE`), of ``backend`` when given; a
+    ledger whose runs of the case have several backends needs ``backend``."""
     from mcepm.validation.ledger import RunLedger
-    from mcepm.validation.observables.peak_fit import fit_two_peaks
-    from mcepm.validation.observables.theta_sh import structure_profile
 
-    # Any: LedgerEntry borrows RunAnalysis's beta_deg property, which mypy does not match to
-    # StructureRun's
-    entries: list[Any] = [
-        e
-        for e in RunLedger(ledger, settings).entries()
-        if backend is None or entry_backend(e) == backend
-    ]
+    # Any: LedgerEntry borrows RunAnalysis's properties (case, beta_deg), which mypy does not
+    # bind to it
+    found: list[Any] = RunLedger(ledger, settings).entries()
+    entries = [e for e in found if all(float(e.case[k]) == v for k, v in CASE.items())]
+    backends = sorted({entry_backend(e) for e in entries})
+    if backend is None and len(backends) > 1:
+        raise ValueError(f"ledger {ledger}: runs of backends {backends}; name one with --backend")
+    entries = [e for e in entries if backend is None or entry_backend(e) == backend]
     if not entries:
         raise ValueError(
-            f"ledger {ledger}: no entry for these analysis settings"
+            f"ledger {ledger}: no entry for these analysis settings and the case {CASE}"
             + ("" if backend is None else f" and backend {backend!r}")
         )
-    centres = [c for c in settings.s_centres_frac if c >= settings.late_min_frac]
-    theta, profile, _ = structure_profile(entries, centres, settings=settings.for_window())
-    fit = fit_two_peaks(theta, profile)
-    return mean_width_deg(fit), fit.theta_sh_deg, entries
+    return entries
+
+
+def bias_grid(
+    window,
+    centroids: np.ndarray,
+    areas: np.ndarray,
+    settings: AnalysisSettings,
+    *,
+    thetas_deg: Sequence[float] = THETAS_DEG,
+    widths_h: Sequence[float] = WIDTHS_H,
+    n_runs: int = N_RUNS,
+) -> list[dict[str, Any]]:
+    """The noise-free grid: for each ``theta0`` and ``w / h`` the pool of ``n_runs`` bands at
+    :func:`band_points`, its estimate, bias and mean fitted peak width; a cell whose fit fails is
+    recorded with ``fit_failed`` (its reason) and no values."""
+    points = band_points(window, n_runs)
+    grid: list[dict[str, Any]] = []
+    for theta0 in thetas_deg:
+        for width_h in widths_h:
+            cell: dict[str, Any] = {"theta0_deg": float(theta0), "width_h": float(width_h)}
+            runs = [
+                synthetic_run(
+                    window,
+                    areas,
+                    band_activity(centroids, areas, window.inside, theta0, width_h * window.h, p),
+                    settings,
+                )
+                for p in points
+            ]
+            try:
+                fit = pooled_fit(runs, settings)
+            except FitFailedError as error:  # a failed cell has no bias; the match skips it
+                cell.update(estimate_deg=None, bias_deg=None, peak_width_deg=None)
+                cell["fit_failed"] = str(error)
+            else:
+                cell.update(
+                    estimate_deg=fit.theta_sh_deg,
+                    bias_deg=fit.theta_sh_deg - theta0,
+                    peak_width_deg=mean_width_deg(fit),
+                )
+            grid.append(cell)
+    return grid
+
+
+def _shown(path: Path) -> str:
+    """``path`` relative to the checkout (the folder above ``studies``' package) when inside it."""
+    try:
+        return str(path.resolve().relative_to(STUDY.parent.parent))
+    except ValueError:
+        return str(path)
 
 
 def run_study(
@@ -108,71 +162,55 @@ def run_study(
     mesh_seed: int = MESH_SEED,
 ) -> dict:
     """Everything the plan computes, as a JSON-ready dict (see the module docstring): the real
-    runs are the ledger's entries (of ``backend`` only, when given), the mesh that of the entry
-    of seed ``mesh_seed``."""
+    runs are the ledger's entries of the row's case (of ``backend`` only, when given), the mesh
+    that of the entry of seed ``mesh_seed``; the table must be of the same size and backend."""
     from mcepm.sim.model import build_mesh
     from mcepm.sim.parameters import RunParameters
     from mcepm.theory import theta_sh
-    from mcepm.validation.finite_size import read_suite_rows
+    from mcepm.validation.finite_size import read_suite_rows, table_backend
     from mcepm.validation.observables.biaxial_analysis import sample_window
+    from mcepm.validation.observables.peak_fit import fit_two_peaks
+    from mcepm.validation.observables.theta_sh import structure_profile
 
-    sigma_real, theta_real, entries = _real_width(ledger, settings, backend)
+    entries = row_entries(ledger, settings, backend)
+    run_backend = entry_backend(entries[0])
+    centres = [c for c in settings.s_centres_frac if c >= settings.late_min_frac]
+    theta, profile, _ = structure_profile(entries, centres, settings=settings.for_window())
+    real_fit = fit_two_peaks(theta, profile)
+    sigma_real = mean_width_deg(real_fit)
     entry = next((e for e in entries if int(e.parameters.get("seed", -1)) == mesh_seed), None)
     if entry is None:
-        raise ValueError(f"ledger {ledger}: no run of seed {mesh_seed}")
+        raise ValueError(f"ledger {ledger}: no run of the case with seed {mesh_seed}")
     parameters = RunParameters.from_dict(entry.parameters)
+    row = read_suite_rows([table], ROW, size_key="biaxial_n")[0]
+    if row["n"] != parameters.mesh.n or table_backend(table) != run_backend:
+        raise ValueError(
+            f"table {table}: size {row['n']} and backend {table_backend(table)!r}, but the "
+            f"ledger's runs are N = {parameters.mesh.n} with backend {run_backend!r}"
+        )
     mesh = build_mesh(parameters)
     centroids, areas = mesh.centroids(), mesh.areas()
     window = sample_window(centroids, (mesh.lx, mesh.ly), parameters.mesh.n, settings)
+    if not (
+        np.allclose(window.size, entry.geometry.box, rtol=1e-12)
+        and np.isclose(window.h, entry.geometry.h, rtol=1e-12)
+    ):
+        raise ValueError(
+            f"the rebuilt window {window.size}, h {window.h} is not the runs' "
+            f"{entry.geometry.box}, h {entry.geometry.h}"
+        )
     h = window.h
-    points = band_points(window, N_RUNS)
-
-    def pool(theta0, width, **draw):
-        runs = [
-            synthetic_run(
-                window,
-                centroids,
-                areas,
-                band_activity(
-                    centroids,
-                    areas,
-                    window.inside,
-                    theta0,
-                    width,
-                    point,
-                    fraction=draw.get("fraction", 1.0),
-                ),
-                settings,
-                n_windows=draw.get("n_windows", 1),
-                events=draw.get("events"),
-                rng=draw.get("rng"),
-            )
-            for point in points
-        ]
-        return pooled_fit(runs, settings)
-
-    grid = []
-    for theta0 in THETAS_DEG:
-        for width_h in WIDTHS_H:
-            cell: dict[str, Any] = {"theta0_deg": theta0, "width_h": width_h}
-            try:
-                fit = pool(theta0, width_h * h)
-            except FitFailedError as error:  # a failed cell has no bias; the match skips it
-                cell.update(estimate_deg=None, bias_deg=None, peak_width_deg=None)
-                cell["fit_failed"] = str(error)
-            else:
-                cell.update(
-                    estimate_deg=fit.theta_sh_deg,
-                    bias_deg=fit.theta_sh_deg - theta0,
-                    peak_width_deg=mean_width_deg(fit),
-                )
-            grid.append(cell)
+    grid = bias_grid(window, centroids, areas, settings)
     at_theory = [
         g for g in grid if g["theta0_deg"] == THETAS_DEG[0] and g["estimate_deg"] is not None
     ]
+    if len(at_theory) < 2:
+        failed = [g["width_h"] for g in grid if g["theta0_deg"] == THETAS_DEG[0]]
+        raise FitFailedError(f"fewer than 2 grid widths fit at theta0 = {THETAS_DEG[0]}: {failed}")
+    peak_widths = [g["peak_width_deg"] for g in at_theory]
     w_star, b_star, inside = interpolate_match(
         [g["width_h"] for g in at_theory],
-        [g["peak_width_deg"] for g in at_theory],
+        peak_widths,
         [g["bias_deg"] for g in at_theory],
         sigma_real,
     )
@@ -180,51 +218,73 @@ def run_study(
     noise_free = next(g for g in at_theory if g["width_h"] == nearest)
     rng = np.random.default_rng(POISSON_SEED)
     poisson = []
-    for _ in range(POISSON_POOLS):
-        fit = pool(
+    for point in band_points(window, N_RUNS) * POISSON_POOLS:
+        activity = band_activity(
+            centroids,
+            areas,
+            window.inside,
             THETAS_DEG[0],
             nearest * h,
+            point,
             fraction=POISSON_FRACTION,
-            n_windows=N_WINDOWS,
-            events=POISSON_EVENTS,
-            rng=rng,
         )
-        poisson.append(fit.theta_sh_deg)
-    p_mean = float(np.mean(poisson))
-    p_se = float(np.std(poisson, ddof=1) / math.sqrt(len(poisson)))
+        poisson.append(
+            synthetic_run(
+                window,
+                areas,
+                activity,
+                settings,
+                n_windows=N_WINDOWS,
+                events=POISSON_EVENTS,
+                rng=rng,
+            )
+        )
+    estimates = [
+        pooled_fit(poisson[k : k + N_RUNS], settings).theta_sh_deg
+        for k in range(0, len(poisson), N_RUNS)
+    ]
+    p_mean = float(np.mean(estimates))
+    p_se = float(np.std(estimates, ddof=1) / math.sqrt(len(estimates)))
     p_agrees = abs(p_mean - noise_free["estimate_deg"]) <= NEGLIGIBLE_DEG + 2.0 * p_se
-    row = read_suite_rows([table], "theta_sh_biaxial_phi65", size_key="biaxial_n")[0]
-    theory = float(theta_sh(65.0))
+    late_counts = [int(e.s_counts[c]) for e in entries for c in centres if c in e.s_counts]
+    theory = float(theta_sh(CASE["phi_deg"], CASE["dilatancy"]))
     return {
         "study": "validation/studies/theta_sh_estimator_bias.md",
         "window": {"bounds": list(window.bounds), "h": h, "raster": list(window.shape)},
         "annulus": [settings.s_r_min_h * h, settings.window_r_max_frac * min(window.size)],
         "grid": grid,
+        "peak_width_monotone": bool(np.all(np.diff(peak_widths) > 0)),
         "real": {
-            "ledger": str(ledger),
-            "backend": backend,
+            "ledger": _shown(ledger),
+            "backend": run_backend,
             "mesh_seed": mesh_seed,
             "n": int(parameters.mesh.n),
             "n_runs": len(entries),
-            "theta_sh_deg": theta_real,
+            "late_windows_per_run": sorted(
+                {sum(c in e.s_counts for c in centres) for e in entries}
+            ),
+            "late_window_events": [min(late_counts), max(late_counts)],
+            "theta_sh_deg": real_fit.theta_sh_deg,
             "peak_width_deg": sigma_real,
         },
         "match": {"width_h": w_star, "bias_deg": b_star, "inside_grid": inside},
         "poisson": {
             "width_h": nearest,
-            "estimates_deg": poisson,
+            "events_per_window": POISSON_EVENTS,
+            "fraction": POISSON_FRACTION,
+            "estimates_deg": estimates,
             "mean_deg": p_mean,
             "se_deg": p_se,
             "noise_free_deg": noise_free["estimate_deg"],
             "agrees": bool(p_agrees),
         },
-        "row": {"estimate": row["estimate"], "ci": list(row["ci"]), "table": str(table)},
+        "row": {"estimate": row["estimate"], "ci": list(row["ci"]), "table": _shown(table)},
         "theory_deg": theory,
         "corrected": {
             "estimate": row["estimate"] - b_star,
             "ci": [row["ci"][0] - b_star, row["ci"][1] - b_star],
         },
-        "reading": reading(b_star, row["estimate"], row["ci"], theory),
+        "reading": reading(b_star, row["ci"], theory),
     }
 
 

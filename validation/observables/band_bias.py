@@ -28,13 +28,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mcepm.validation._checks import finite_array, finite_float, positive_float
+from mcepm.validation._checks import finite_array, finite_float, int_at_least, positive_float
 from mcepm.validation.ledger import LedgerGeometry
-from mcepm.validation.observables.correlation import crop_map
 from mcepm.validation.observables.peak_fit import TwoPeakFit, fit_two_peaks
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from mcepm.validation.observables.theta_sh import map_profile, structure_profile
-from mcepm.validation.observables.window import MeasurementWindow, window_correlation
+from mcepm.validation.observables.window import MeasurementWindow
 
 
 def band_activity(
@@ -65,8 +64,8 @@ def band_activity(
     f = finite_float("fraction", fraction)
     if not 0.0 <= f <= 1.0:
         raise ValueError(f"fraction must lie in [0, 1], got {fraction!r}")
-    if len(point) != 2:
-        raise ValueError(f"point must be (x, y), got {point!r}")
+    if len(point) != 2 or not all(np.isfinite(np.asarray(point, dtype=float))):
+        raise ValueError(f"point must be two finite coordinates (x, y), got {point!r}")
     theta = math.radians(finite_float("theta0_deg", theta0_deg))
     normal = np.array([-math.sin(theta), math.cos(theta)])
     distance = (points - np.asarray(point, dtype=float)) @ normal
@@ -90,7 +89,6 @@ class SyntheticRun:
 
 def synthetic_run(
     window: MeasurementWindow,
-    centroids: np.ndarray,
     areas: np.ndarray,
     activity: np.ndarray,
     settings: AnalysisSettings,
@@ -100,30 +98,44 @@ def synthetic_run(
     rng: np.random.Generator | None = None,
 ) -> SyntheticRun:
     """One run of ``n_windows`` S windows (centres ``1, 2, ...``) of the expected ``activity``
-    ``(n_el,)``: each window is the expectation itself (``events`` None) or a
-    ``Multinomial(events, activity / sum)`` draw with ``rng``. The maps go through the biaxial
-    analysis's chain (density on the window's raster, connected autocorrelation without wrap,
-    cropped as ``analyse_biaxial_run`` crops, annulus profile of ``settings.for_window()``)."""
+    ``(n_el,)`` (``areas (n_el,)``): each window is the expectation itself (``events`` None) or
+    ``events`` events drawn with ``rng`` over the window's elements, ``Multinomial(events, a_e /
+    sum_inside a)`` (the real runs' window counts are of the elements inside). The maps are made as
+    :func:`~mcepm.validation.observables.biaxial_analysis.analyse_biaxial_run` makes them
+    (:func:`~mcepm.validation.observables.biaxial_analysis.window_structure_map`, cropped to
+    :func:`~mcepm.validation.observables.run_analysis.map_crop` of the window) and reduced as a
+    ledger entry reduces them (annulus profile of ``settings.for_window()``)."""
+    from mcepm.validation.observables.biaxial_analysis import window_structure_map
+    from mcepm.validation.observables.run_analysis import map_crop
+
     window_settings = settings.for_window()
-    probabilities = np.asarray(activity, dtype=float)
-    if probabilities.shape != np.shape(areas) or np.any(probabilities < 0):
-        raise ValueError(f"activity must be non-negative of shape {np.shape(areas)}")
-    if events is not None and not isinstance(rng, np.random.Generator):
-        raise ValueError("events need a numpy.random.Generator rng")
-    crop = max(
-        window_settings.far_r_max_l, window_settings.paper_r_max_l, window_settings.s_r_max_l
-    ) * min(window.size)
+    area = np.asarray(areas, dtype=float)
+    expected = np.asarray(activity, dtype=float)
+    if expected.shape != area.shape or not np.all(np.isfinite(expected)) or np.any(expected < 0):
+        raise ValueError(
+            f"activity must be finite and non-negative of shape {area.shape}, got shape "
+            f"{expected.shape}"
+        )
+    inside_total = float(expected[window.inside].sum())
+    if not inside_total > 0.0:
+        raise ValueError("activity must be positive somewhere inside the window")
+    windows = int_at_least("n_windows", n_windows, 1)
+    if events is not None:
+        events = int_at_least("events", events, 1)
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError("events need a numpy.random.Generator rng")
+        probabilities = np.where(window.inside, expected, 0.0) / inside_total
+    crop = map_crop(window_settings, window.size)
     profiles, counts = {}, {}
-    for k in range(1, int(n_windows) + 1):
+    for k in range(1, windows + 1):
         if events is None or rng is None:  # rng is a Generator whenever events is set
-            values = probabilities
+            values, count = expected, 0
         else:
-            values = rng.multinomial(int(events), probabilities / probabilities.sum()).astype(float)
-        density = window.density(values, areas)
-        corr = crop_map(window_correlation(window, density), crop)
-        centre = float(k)
-        profiles[centre] = map_profile(corr, 0.0, window.h, min(window.size), window_settings)
-        counts[centre] = int(values[window.inside].sum()) if events is not None else 0
+            values = rng.multinomial(events, probabilities).astype(float)
+            count = events
+        corr = window_structure_map(window, values, area, crop)
+        profiles[float(k)] = map_profile(corr, 0.0, window.h, min(window.size), window_settings)
+        counts[float(k)] = count
     geometry = LedgerGeometry(box=window.size, n=0, beta_deg=0.0, spacing=window.h)
     return SyntheticRun(s_profiles=profiles, s_counts=counts, geometry=geometry)
 
@@ -138,13 +150,15 @@ def pooled_fit(runs: Sequence[SyntheticRun], settings: AnalysisSettings) -> TwoP
 
 
 def band_points(window: MeasurementWindow, n_runs: int) -> list[tuple[float, float]]:
-    """``n_runs`` points ``(x_mid, y_c)`` on the window's vertical centre line, equally spaced over
-    the middle half of its height: ``y_c = y_mid + (k - (n_runs - 1) / 2) / n_runs x H / 2``."""
+    """``n_runs`` (>= 1) points ``(x_mid, y_c)`` on the window's vertical centre line, equally
+    spaced over the middle half of its height:
+    ``y_c = y_mid + (k - (n_runs - 1) / 2) / n_runs x H / 2``, ``k = 0 .. n_runs - 1``."""
+    count = int_at_least("n_runs", n_runs, 1)
     x0, y0, x1, y1 = window.bounds
     height = y1 - y0
     return [
-        (0.5 * (x0 + x1), 0.5 * (y0 + y1) + (k - 0.5 * (n_runs - 1)) / n_runs * 0.5 * height)
-        for k in range(int(n_runs))
+        (0.5 * (x0 + x1), 0.5 * (y0 + y1) + (k - 0.5 * (count - 1)) / count * 0.5 * height)
+        for k in range(count)
     ]
 
 

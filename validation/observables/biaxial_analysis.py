@@ -27,9 +27,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from mcepm.validation._checks import int_at_least
 from mcepm.validation.observables.activity import RunGeometry
 from mcepm.validation.observables.angular import angular_profile, symmetrised_profile
-from mcepm.validation.observables.correlation import crop_map
+from mcepm.validation.observables.correlation import CorrelationMap, crop_map
 from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.peak_fit import fit_two_peaks
 from mcepm.validation.observables.run_analysis import (
@@ -54,7 +55,7 @@ def sample_window(
     """The window of a biaxial sample ``(W, H)`` meshed with ``n`` elements across ``W``
     (``h = W / n``; ``centroids (n_el, 2)``): ``settings.window_margin_h`` element sizes inside,
     ``settings.cells_per_h`` raster cells per ``h``."""
-    h = float(sample[0]) / int(n)
+    h = float(sample[0]) / int_at_least("n", n, 1)
     return MeasurementWindow.build(
         np.asarray(centroids, dtype=float),
         (float(sample[0]), float(sample[1])),
@@ -126,6 +127,14 @@ def _two_time_maps(window, counts, n_window_bins, lags, areas):
     return out
 
 
+def window_structure_map(
+    window: MeasurementWindow, activity: np.ndarray, areas: np.ndarray, crop: float
+) -> CorrelationMap:
+    """``S(r)`` of one strain window inside the window: the connected autocorrelation without
+    wrap of the activity density (``activity, areas (n_el,)``), cropped to ``crop``."""
+    return crop_map(window_correlation(window, window.density(activity, areas)), crop)
+
+
 def band_angle(
     window: MeasurementWindow,
     plastic_strain: np.ndarray,
@@ -192,8 +201,7 @@ def analyse_biaxial_run(
         result.s_counts[centre] = n_events
         if n_events == 0:
             continue
-        density = window.density(activity, areas)
-        result.s_maps[centre] = crop_map(window_correlation(window, density), crop)
+        result.s_maps[centre] = window_structure_map(window, activity, areas, crop)
     state = getattr(run, "state", None)
     if (
         state is not None
@@ -211,4 +219,10 @@ def analyse_biaxial_run(
     return result
 
 
-__all__ = ["analyse_biaxial_run", "band_angle", "measurement_window", "sample_window"]
+__all__ = [
+    "analyse_biaxial_run",
+    "band_angle",
+    "measurement_window",
+    "sample_window",
+    "window_structure_map",
+]

@@ -166,6 +166,13 @@ def _smoothed(field_: np.ndarray, box: tuple[float, float], sigma: float) -> np.
     return np.fft.irfft2(np.fft.rfft2(field_) * kernel, s=(ny, nx))
 
 
+def map_crop(settings: AnalysisSettings, box) -> float:
+    """Radius out to which an analysis keeps its maps: the largest annulus of ``settings``
+    (``far_r_max_l``, ``paper_r_max_l``, ``s_r_max_l``) times the shorter side of ``box``
+    ``(lx, ly)`` (the cell, or a biaxial run's window)."""
+    return max(settings.far_r_max_l, settings.paper_r_max_l, settings.s_r_max_l) * min(box)
+
+
 def start_analysis(run, settings: AnalysisSettings, geometry: RunGeometry, label: str):
     """``(result, crop, windows)``: the :class:`RunAnalysis` with the run's summary and measured
     ``eps_y`` (no maps yet), the radius out to which maps are kept (the largest annulus: memory,
@@ -178,7 +185,7 @@ def start_analysis(run, settings: AnalysisSettings, geometry: RunGeometry, label
         summary=summary,
         eps_y=measured_yield_strain(run),
     )
-    crop = max(settings.far_r_max_l, settings.paper_r_max_l, settings.s_r_max_l) * min(geometry.box)
+    crop = map_crop(settings, geometry.box)
     windows = [tuple(settings.window_frac)] + [tuple(w) for w in settings.extra_windows]
     return result, crop, list(dict.fromkeys(windows))
 
@@ -286,4 +293,4 @@ def analyse_run(
     return result
 
 
-__all__ = ["AnalysisSettings", "RunAnalysis", "analyse_run"]
+__all__ = ["AnalysisSettings", "RunAnalysis", "analyse_run", "map_crop"]

@@ -192,7 +192,7 @@ def _structure_profile(items, settings):
 
 
 def two_gaussian_theta_sh(
-    analyses: Sequence[RunAnalysis],
+    analyses: Sequence[StructureRun],
     centres: Sequence[float],
     settings: AnalysisSettings = AnalysisSettings(),
 ) -> float:

@@ -21,8 +21,8 @@ THETA_MAX_TOLERANCE_DEG = 2.0
 
 #: theta_sh (degrees): the issue's +-3 deg (statistics and the beta-average of box-quantised band
 #: directions). The two-Gaussian fit itself is unbiased on synthetic bands to < 0.3 deg
-#: (tests/test_validation_bands.py; on the biaxial window's annulus [3 h, 0.45) at N = 80: < 0.07
-#: deg for bands up to 3 h wide, +0.06 deg at the width matched to the real profiles,
+#: (tests/test_validation_bands.py; on the biaxial window's annulus [3 h, 0.45) at N = 80: <= 0.07
+#: deg for straight bands up to 3 h wide, +0.06 deg at the width matched to the real profiles,
 #: validation/studies/theta_sh_estimator_bias.md), so no bias bracket is added.
 THETA_SH_TOLERANCE_DEG = 3.0
 

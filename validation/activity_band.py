@@ -1,0 +1,177 @@
+"""The study ``validation/studies/activity_vs_band_angle.md``: each run's activity-correlation angle
+against its own final band direction, paired.
+
+Per run, ``theta_S`` is the suite's theta_sh statistic on a sample of that run alone (the
+two-Gaussian fit of its pooled, symmetrised late S(theta),
+:func:`~mcepm.validation.observables.theta_sh.two_gaussian_theta_sh`) and ``theta_band`` its final
+plastic-strain band direction (``band_angle_deg`` of its analysis or ledger entry); the statistic
+is the mean of ``theta_S - theta_band`` over runs with both, with its standard error.
+
+``python -m mcepm.validation.activity_band LEDGER [--phi DEG] [--pressures P,...] [--backend B]
+[--json OUT]`` prints the pairs, the mean difference, its 90 % interval and the plan's reading.
+Angles in degrees from the extension axis.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mcepm.validation.errors import FitFailedError
+from mcepm.validation.finite_size import Z90
+from mcepm.validation.observables.run_analysis import AnalysisSettings
+
+#: Fewest kept runs for a reading (the plan's "not done" below it).
+MIN_RUNS = 6
+
+
+def run_pair(run, settings: AnalysisSettings) -> tuple[float | None, float | None]:
+    """``(theta_S, theta_band)`` of one run (an analysis or a ledger entry); None where the run
+    has no late window, its fit fails, or it has no band."""
+    from mcepm.validation.observables.theta_sh import structure_windows, two_gaussian_theta_sh
+
+    centres = [c for c in settings.s_centres_frac if c >= settings.late_min_frac]
+    theta_s = None
+    if any(c in structure_windows(run) for c in centres):
+        try:
+            theta_s = two_gaussian_theta_sh([run], centres, settings.for_window())
+        except FitFailedError:
+            theta_s = None
+    band = run.band_angle_deg
+    return theta_s, None if band is None else float(band)
+
+
+def paired_difference(pairs: Sequence[tuple[float | None, float | None]], *, z: float = Z90):
+    """``{"n", "n_left_out", "D", "se", "low", "high", "reading"}`` of ``pairs`` ``(theta_S,
+    theta_band)``: the mean of the differences of the complete pairs, ``se`` = sample standard
+    deviation / sqrt(n), interval ``D +- z se``, and the plan's reading (``"confirmed"`` above 0,
+    ``"contradicted"`` below, ``"not resolved"``; ``"not done"`` with fewer than
+    :data:`MIN_RUNS` complete pairs, where ``D``, ``se`` and the interval are None)."""
+    kept = [a - b for a, b in pairs if a is not None and b is not None]
+    out: dict[str, Any] = {"n": len(kept), "n_left_out": len(pairs) - len(kept)}
+    if len(kept) < MIN_RUNS:
+        return dict(out, D=None, se=None, low=None, high=None, reading="not done")
+    values = np.asarray(kept, dtype=float)
+    mean = float(values.mean())
+    se = float(values.std(ddof=1) / math.sqrt(values.size))
+    low, high = mean - z * se, mean + z * se
+    reading = "confirmed" if low > 0.0 else "contradicted" if high < 0.0 else "not resolved"
+    return dict(out, D=mean, se=se, low=low, high=high, reading=reading)
+
+
+def select_entries(
+    entries, *, phi_deg: float, pressures: Sequence[float] | None, backend: str | None
+) -> list:
+    """The ledger entries of friction angle ``phi_deg``, one of ``pressures`` (all when None) and
+    response backend ``backend`` (all when None), ordered by pressure and seed."""
+
+    def backend_of(e) -> str:
+        return str(e.parameters.get("dynamics", {}).get("response_backend", "exact"))
+
+    chosen = [
+        e
+        for e in entries
+        if float(e.parameters["material"]["phi_deg"]) == float(phi_deg)
+        and (pressures is None or float(e.parameters["loading"]["pressure"]) in pressures)
+        and (backend is None or backend_of(e) == backend)
+    ]
+    return sorted(
+        chosen,
+        key=lambda e: (float(e.parameters["loading"]["pressure"]), int(e.parameters["seed"])),
+    )
+
+
+def main(argv=None) -> int:
+    import argparse
+    import json
+
+    from mcepm.common import atomic_output_path, provenance
+    from mcepm.validation.ledger import RunLedger
+
+    parser = argparse.ArgumentParser(description="activity-correlation angle vs band, per run")
+    parser.add_argument("ledger", type=Path, help="a run ledger folder (mcepm validate --ledger)")
+    parser.add_argument("--phi", type=float, default=65.0, help="friction angle of the runs (deg)")
+    parser.add_argument("--pressures", default=None, help="comma-separated pressures (default all)")
+    parser.add_argument("--backend", default=None, help="response backend of the runs")
+    parser.add_argument("--json", type=Path, default=None, help="write the result here")
+    arguments = parser.parse_args(argv)
+    if not arguments.ledger.is_dir():
+        parser.error(f"ledger: {arguments.ledger} is not a folder")
+    try:
+        pressures = (
+            None
+            if arguments.pressures is None
+            else [float(p) for p in arguments.pressures.split(",")]
+        )
+    except ValueError:
+        parser.error(f"--pressures must be comma-separated numbers, got {arguments.pressures!r}")
+    settings = AnalysisSettings()
+    entries = select_entries(
+        RunLedger(arguments.ledger, settings).entries(),
+        phi_deg=arguments.phi,
+        pressures=pressures,
+        backend=arguments.backend,
+    )
+    rows = []
+    for entry in entries:
+        theta_s, theta_band = run_pair(entry, settings)
+        rows.append(
+            {
+                "run": entry.run,
+                "seed": int(entry.parameters["seed"]),
+                "pressure": float(entry.parameters["loading"]["pressure"]),
+                "theta_s_deg": theta_s,
+                "theta_band_deg": theta_band,
+            }
+        )
+        shown = [f"{v:7.2f}" if v is not None else "      -" for v in (theta_s, theta_band)]
+        print(
+            f"p {rows[-1]['pressure']:5g}  seed {rows[-1]['seed']}  S {shown[0]}  band {shown[1]}"
+        )
+    result = paired_difference([(r["theta_s_deg"], r["theta_band_deg"]) for r in rows])
+    by_pressure = {}
+    for p in sorted({r["pressure"] for r in rows}):
+        pairs = [
+            r["theta_s_deg"] - r["theta_band_deg"]
+            for r in rows
+            if r["pressure"] == p
+            and r["theta_s_deg"] is not None
+            and r["theta_band_deg"] is not None
+        ]
+        by_pressure[str(p)] = float(np.mean(pairs)) if pairs else None
+    if result["D"] is None:
+        print(f"{result['n']} complete pairs (< {MIN_RUNS}): not done")
+    else:
+        print(
+            f"D = {result['D']:+.3f} +- {result['se']:.3f} (90 % [{result['low']:+.3f}, "
+            f"{result['high']:+.3f}]), n = {result['n']}, left out {result['n_left_out']}: "
+            f"{result['reading']}"
+        )
+    if arguments.json is not None:
+        document = {
+            "study": "validation/studies/activity_vs_band_angle.md",
+            "ledger": str(arguments.ledger),
+            "selection": {
+                "phi_deg": arguments.phi,
+                "pressures": pressures,
+                "backend": arguments.backend,
+            },
+            "runs": rows,
+            "by_pressure_mean_D": by_pressure,
+            **result,
+            "provenance": provenance({"study": "activity_vs_band_angle"}),
+        }
+        arguments.json.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_output_path(arguments.json) as temporary:
+            temporary.write_text(json.dumps(document, indent=2) + "\n")
+    return 0
+
+
+__all__ = ["MIN_RUNS", "paired_difference", "run_pair", "select_entries"]
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -23,6 +23,7 @@ import numpy as np
 
 from mcepm.validation.errors import FitFailedError
 from mcepm.validation.finite_size import Z90
+from mcepm.validation.ledger import run_backend
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 
 #: Fewest kept runs for a reading (the plan's "not done" below it).
@@ -34,7 +35,7 @@ def run_pair(run, settings: AnalysisSettings) -> tuple[float | None, float | Non
     has no late window, its fit fails, or it has no band."""
     from mcepm.validation.observables.theta_sh import structure_windows, two_gaussian_theta_sh
 
-    centres = [c for c in settings.s_centres_frac if c >= settings.late_min_frac]
+    centres = settings.late_centres
     theta_s = None
     if any(c in structure_windows(run) for c in centres):
         try:
@@ -69,15 +70,12 @@ def select_entries(
     """The ledger entries of friction angle ``phi_deg``, one of ``pressures`` (all when None) and
     response backend ``backend`` (all when None), ordered by pressure and seed."""
 
-    def backend_of(e) -> str:
-        return str(e.parameters.get("dynamics", {}).get("response_backend", "exact"))
-
     chosen = [
         e
         for e in entries
         if float(e.parameters["material"]["phi_deg"]) == float(phi_deg)
         and (pressures is None or float(e.parameters["loading"]["pressure"]) in pressures)
-        and (backend is None or backend_of(e) == backend)
+        and (backend is None or run_backend(e.parameters) == backend)
     ]
     return sorted(
         chosen,

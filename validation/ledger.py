@@ -58,6 +58,12 @@ def settings_digest(settings: AnalysisSettings) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
+def run_backend(parameters: dict) -> str:
+    """The response backend of a run's parameters (a dict): ``"exact"`` unless
+    ``dynamics.response_backend`` says otherwise."""
+    return str(parameters.get("dynamics", {}).get("response_backend", "exact"))
+
+
 def profile_settings(parameters: dict, settings: AnalysisSettings) -> AnalysisSettings:
     """The settings whose annulus the rows use for a run: a biaxial run's rows read its window
     (:meth:`AnalysisSettings.for_window`), a periodic run's the settings as they are."""

@@ -79,7 +79,9 @@ def reading(b_star: float, ci: Sequence[float], theory: float) -> str:
 
 def entry_backend(entry) -> str:
     """The response backend of a ledger entry's run (``"exact"`` unless its parameters say)."""
-    return str(entry.parameters.get("dynamics", {}).get("response_backend", "exact"))
+    from mcepm.validation.ledger import run_backend
+
+    return run_backend(entry.parameters)
 
 
 def row_entries(ledger: Path, settings: AnalysisSettings, backend: str | None) -> list:
@@ -173,8 +175,8 @@ def run_study(
     from mcepm.validation.observables.theta_sh import structure_profile
 
     entries = row_entries(ledger, settings, backend)
-    run_backend = entry_backend(entries[0])
-    centres = [c for c in settings.s_centres_frac if c >= settings.late_min_frac]
+    backend_of_runs = entry_backend(entries[0])
+    centres = settings.late_centres
     theta, profile, _ = structure_profile(entries, centres, settings=settings.for_window())
     real_fit = fit_two_peaks(theta, profile)
     sigma_real = mean_width_deg(real_fit)
@@ -183,10 +185,10 @@ def run_study(
         raise ValueError(f"ledger {ledger}: no run of the case with seed {mesh_seed}")
     parameters = RunParameters.from_dict(entry.parameters)
     row = read_suite_rows([table], ROW, size_key="biaxial_n")[0]
-    if row["n"] != parameters.mesh.n or table_backend(table) != run_backend:
+    if row["n"] != parameters.mesh.n or table_backend(table) != backend_of_runs:
         raise ValueError(
             f"table {table}: size {row['n']} and backend {table_backend(table)!r}, but the "
-            f"ledger's runs are N = {parameters.mesh.n} with backend {run_backend!r}"
+            f"ledger's runs are N = {parameters.mesh.n} with backend {backend_of_runs!r}"
         )
     mesh = build_mesh(parameters)
     centroids, areas = mesh.centroids(), mesh.areas()
@@ -218,8 +220,8 @@ def run_study(
     noise_free = next(g for g in at_theory if g["width_h"] == nearest)
     rng = np.random.default_rng(POISSON_SEED)
     poisson = []
-    for point in band_points(window, N_RUNS) * POISSON_POOLS:
-        activity = band_activity(
+    activities = [  # one per band position, the same in every pool
+        band_activity(
             centroids,
             areas,
             window.inside,
@@ -228,6 +230,9 @@ def run_study(
             point,
             fraction=POISSON_FRACTION,
         )
+        for point in band_points(window, N_RUNS)
+    ]
+    for activity in activities * POISSON_POOLS:
         poisson.append(
             synthetic_run(
                 window,
@@ -256,7 +261,7 @@ def run_study(
         "peak_width_monotone": bool(np.all(np.diff(peak_widths) > 0)),
         "real": {
             "ledger": _shown(ledger),
-            "backend": run_backend,
+            "backend": backend_of_runs,
             "mesh_seed": mesh_seed,
             "n": int(parameters.mesh.n),
             "n_runs": len(entries),

@@ -119,7 +119,7 @@ def angle_consistency_measurement(
     """``R`` from the runs among ``analyses`` that have both the far-field C map of the suite's
     theta_max window and an S map of a late (theta_sh) window (see the module docstring)."""
     key = (tuple(settings.window_frac), 0)
-    centres = [c for c in settings.s_centres_frac if c >= settings.late_min_frac]
+    centres = settings.late_centres
     usable = [a for a in analyses if key in a.c_maps and any(c in a.s_maps for c in centres)]
     if len(usable) == 0:
         return ConsistencyMeasurement(

@@ -74,6 +74,12 @@ class AnalysisSettings:
     window_margin_h: float = BIAXIAL_MARGIN_H
     window_r_max_frac: float = 0.5
 
+    @property
+    def late_centres(self) -> list[float]:
+        """The S windows of theta_sh: the centres ``s_centres_frac`` at or past
+        ``late_min_frac`` (units of eps_y), in order."""
+        return [c for c in self.s_centres_frac if c >= self.late_min_frac]
+
     def for_window(self) -> "AnalysisSettings":
         """These settings with every annulus out to ``window_r_max_frac`` of the window (what the
         estimators use on biaxial runs)."""

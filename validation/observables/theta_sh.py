@@ -215,7 +215,7 @@ def theta_sh_measurement(
     """``theta_sh`` from the S maps of the windows ``centres`` (default: those ``>=
     late_min_frac``), bootstrapped over runs (each run's windows stay together)."""
     if centres is None:
-        centres = [c for c in settings.s_centres_frac if c >= settings.late_min_frac]
+        centres = settings.late_centres
     centres = list(centres)
     usable = [a for a in analyses if any(c in structure_windows(a) for c in centres)]
     if not usable:

@@ -105,6 +105,30 @@ def row_entries(ledger: Path, settings: AnalysisSettings, backend: str | None) -
     return entries
 
 
+def entry_window(entry, settings: AnalysisSettings):
+    """``(window, centroids (n_el, 2), areas (n_el,))`` of a biaxial ledger entry's run: its mesh
+    rebuilt from its parameters (:func:`mcepm.sim.model.build_mesh`) and the window of
+    :func:`~mcepm.validation.observables.biaxial_analysis.sample_window`; ValueError unless the
+    window equals the one the entry was measured in."""
+    from mcepm.sim.model import build_mesh
+    from mcepm.sim.parameters import RunParameters
+    from mcepm.validation.observables.biaxial_analysis import sample_window
+
+    parameters = RunParameters.from_dict(entry.parameters)
+    mesh = build_mesh(parameters)
+    centroids, areas = mesh.centroids(), mesh.areas()
+    window = sample_window(centroids, (mesh.lx, mesh.ly), parameters.mesh.n, settings)
+    if not (
+        np.allclose(window.size, entry.geometry.box, rtol=1e-12)
+        and np.isclose(window.h, entry.geometry.h, rtol=1e-12)
+    ):
+        raise ValueError(
+            f"the rebuilt window {window.size}, h {window.h} is not the runs' "
+            f"{entry.geometry.box}, h {entry.geometry.h}"
+        )
+    return window, centroids, areas
+
+
 def bias_grid(
     window,
     centroids: np.ndarray,
@@ -147,7 +171,7 @@ def bias_grid(
     return grid
 
 
-def _shown(path: Path) -> str:
+def shown_path(path: Path) -> str:
     """``path`` relative to the checkout (the folder above ``studies``' package) when inside it."""
     try:
         return str(path.resolve().relative_to(STUDY.parent.parent))
@@ -166,11 +190,9 @@ def run_study(
     """Everything the plan computes, as a JSON-ready dict (see the module docstring): the real
     runs are the ledger's entries of the row's case (of ``backend`` only, when given), the mesh
     that of the entry of seed ``mesh_seed``; the table must be of the same size and backend."""
-    from mcepm.sim.model import build_mesh
     from mcepm.sim.parameters import RunParameters
     from mcepm.theory import theta_sh
     from mcepm.validation.finite_size import read_suite_rows, table_backend
-    from mcepm.validation.observables.biaxial_analysis import sample_window
     from mcepm.validation.observables.peak_fit import fit_two_peaks
     from mcepm.validation.observables.theta_sh import structure_profile
 
@@ -190,17 +212,7 @@ def run_study(
             f"table {table}: size {row['n']} and backend {table_backend(table)!r}, but the "
             f"ledger's runs are N = {parameters.mesh.n} with backend {backend_of_runs!r}"
         )
-    mesh = build_mesh(parameters)
-    centroids, areas = mesh.centroids(), mesh.areas()
-    window = sample_window(centroids, (mesh.lx, mesh.ly), parameters.mesh.n, settings)
-    if not (
-        np.allclose(window.size, entry.geometry.box, rtol=1e-12)
-        and np.isclose(window.h, entry.geometry.h, rtol=1e-12)
-    ):
-        raise ValueError(
-            f"the rebuilt window {window.size}, h {window.h} is not the runs' "
-            f"{entry.geometry.box}, h {entry.geometry.h}"
-        )
+    window, centroids, areas = entry_window(entry, settings)
     h = window.h
     grid = bias_grid(window, centroids, areas, settings)
     at_theory = [
@@ -260,7 +272,7 @@ def run_study(
         "grid": grid,
         "peak_width_monotone": bool(np.all(np.diff(peak_widths) > 0)),
         "real": {
-            "ledger": _shown(ledger),
+            "ledger": shown_path(ledger),
             "backend": backend_of_runs,
             "mesh_seed": mesh_seed,
             "n": int(parameters.mesh.n),
@@ -283,7 +295,7 @@ def run_study(
             "noise_free_deg": noise_free["estimate_deg"],
             "agrees": bool(p_agrees),
         },
-        "row": {"estimate": row["estimate"], "ci": list(row["ci"]), "table": _shown(table)},
+        "row": {"estimate": row["estimate"], "ci": list(row["ci"]), "table": shown_path(table)},
         "theory_deg": theory,
         "corrected": {
             "estimate": row["estimate"] - b_star,

@@ -32,7 +32,7 @@ from mcepm.validation.observables.activity import RunGeometry
 from mcepm.validation.observables.angular import angular_profile, symmetrised_profile
 from mcepm.validation.observables.correlation import CorrelationMap, crop_map
 from mcepm.validation.errors import FitFailedError
-from mcepm.validation.observables.peak_fit import fit_two_peaks
+from mcepm.validation.observables.peak_fit import TwoPeakFit, fit_two_peaks
 from mcepm.validation.observables.run_analysis import (
     AnalysisSettings,
     RunAnalysis,
@@ -135,6 +135,28 @@ def window_structure_map(
     return crop_map(window_correlation(window, window.density(activity, areas)), crop)
 
 
+def band_fit(
+    window: MeasurementWindow,
+    plastic_strain: np.ndarray,
+    areas: np.ndarray,
+    *,
+    r_min_h: float,
+    r_max_frac: float,
+    bins: int,
+) -> TwoPeakFit:
+    """The two-Gaussian fit of the final plastic-strain bands in the window (module docstring):
+    ``plastic_strain, areas (n_el,)`` (strain per element, element areas); its ``theta_sh_deg``
+    is the band direction. FitFailedError where no two peaks fit, ValueError where the annulus
+    ``[r_min_h h, r_max_frac x window)`` does not fit the window."""
+    field = window.density(plastic_strain * areas, areas)  # plastic strain per element
+    field = high_pass(window, field, 0.25 * window.size[0])
+    cmap = window_correlation(window, field)
+    theta, profile = angular_profile(
+        cmap.values, cmap.x, cmap.y, r_min_h * window.h, r_max_frac * min(window.size), bins
+    )
+    return fit_two_peaks(theta, symmetrised_profile(theta, profile))
+
+
 def band_angle(
     window: MeasurementWindow,
     plastic_strain: np.ndarray,
@@ -145,17 +167,14 @@ def band_angle(
     bins: int,
 ) -> float | None:
     """Direction (degrees from the extension axis, in (45, 90]) of the final plastic-strain bands
-    in the window (module docstring); None where the two-peak fit fails."""
-    field = window.density(plastic_strain * areas, areas)  # plastic strain per element
-    field = high_pass(window, field, 0.25 * window.size[0])
-    cmap = window_correlation(window, field)
+    in the window (:func:`band_fit`); None where the two-peak fit fails."""
     try:
-        theta, profile = angular_profile(
-            cmap.values, cmap.x, cmap.y, r_min_h * window.h, r_max_frac * min(window.size), bins
+        fit = band_fit(
+            window, plastic_strain, areas, r_min_h=r_min_h, r_max_frac=r_max_frac, bins=bins
         )
-        return float(fit_two_peaks(theta, symmetrised_profile(theta, profile)).theta_sh_deg)
     except (FitFailedError, ValueError):  # the annulus does not fit a small window, or no peaks
         return None
+    return float(fit.theta_sh_deg)
 
 
 def analyse_biaxial_run(
@@ -222,6 +241,7 @@ def analyse_biaxial_run(
 __all__ = [
     "analyse_biaxial_run",
     "band_angle",
+    "band_fit",
     "measurement_window",
     "sample_window",
     "window_structure_map",

@@ -1,0 +1,300 @@
+"""The study ``validation/studies/band_angle_estimator_bias.md``: the two per-run angle estimators
+of the activity-vs-band test on straight synthetic bands of known direction.
+
+The same field (one straight band, :func:`~mcepm.validation.observables.band_bias.band_activity`)
+goes to both estimators as the test applies them to one run: ``theta_S`` (two-Gaussian fit of the
+field's one-window, one-run ``S(theta)``,
+:func:`~mcepm.validation.observables.band_bias.pooled_fit` of one
+:func:`~mcepm.validation.observables.band_bias.synthetic_run`) and ``theta_band``
+(:func:`~mcepm.validation.observables.biaxial_analysis.band_fit` of the field as plastic strain per
+element). Their biases are matched to the fitted peak widths of real runs and differenced:
+``D_est = b_S* - b_band*`` is the estimators' part of the test's statistic.
+
+``python -m mcepm.validation.band_angle_bias --runs DIR [--ledger DIR] [--backend NAME]
+[--mesh-seed S] [--json OUT]``: ``--ledger`` (default ``ledger_n80_exact``) gives the real runs'
+entries (the row's case) and the mesh; ``--runs`` the folder of their run files (final plastic
+strain). Angles in degrees from the extension axis.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mcepm.validation.errors import FitFailedError
+from mcepm.validation.observables.band_bias import (
+    band_activity,
+    band_points,
+    mean_width_deg,
+    pooled_fit,
+    synthetic_run,
+)
+from mcepm.validation.observables.run_analysis import AnalysisSettings
+from mcepm.validation.theta_sh_bias import (
+    MESH_SEED,
+    N_RUNS,
+    NEGLIGIBLE_DEG,
+    STUDY,
+    THETAS_DEG,
+    WIDTHS_H,
+    entry_window,
+    interpolate_match,
+    row_entries,
+    shown_path,
+)
+
+#: Fewest band positions whose fits succeed for a grid cell to have values (the plan).
+MIN_POSITIONS = 4
+
+
+def band_fit_of(window, plastic_strain: np.ndarray, areas: np.ndarray, settings: AnalysisSettings):
+    """:func:`~mcepm.validation.observables.biaxial_analysis.band_fit` with the analysis's
+    annulus and bins (``settings.for_window()``), as ``analyse_biaxial_run`` calls it."""
+    from mcepm.validation.observables.biaxial_analysis import band_fit
+
+    window_settings = settings.for_window()
+    return band_fit(
+        window,
+        plastic_strain,
+        areas,
+        r_min_h=window_settings.s_r_min_h,
+        r_max_frac=window_settings.s_r_max_l,
+        bins=window_settings.s_bins,
+    )
+
+
+def _mean_or_none(values: Sequence[float], count: int) -> float | None:
+    return float(np.mean(values)) if count >= MIN_POSITIONS else None
+
+
+def estimator_cell(
+    window,
+    centroids: np.ndarray,
+    areas: np.ndarray,
+    settings: AnalysisSettings,
+    theta0_deg: float,
+    width_h: float,
+    *,
+    n_runs: int = N_RUNS,
+) -> dict[str, Any]:
+    """One grid cell: both estimators on the ``n_runs`` bands of direction ``theta0_deg`` and width
+    ``width_h`` h at :func:`band_points` (``centroids (n_el, 2)``, ``areas (n_el,)``).
+
+    Returns ``theta0_deg, width_h``, the per-position angles ``theta_s_deg``, ``theta_band_deg``
+    (None where a fit fails), ``b_s_deg, b_band_deg, d_deg`` (means over the positions whose
+    fits succeed; ``d`` over positions with both) and the mean fitted peak widths
+    ``sigma_s_deg, sigma_band_deg``; a value is None with fewer than :data:`MIN_POSITIONS`."""
+    theta_s: list[float | None] = []
+    theta_band: list[float | None] = []
+    sigma_s: list[float] = []
+    sigma_band: list[float] = []
+    for point in band_points(window, n_runs):
+        activity = band_activity(
+            centroids, areas, window.inside, theta0_deg, width_h * window.h, point
+        )
+        try:
+            fit = pooled_fit([synthetic_run(window, areas, activity, settings)], settings)
+        except FitFailedError:
+            theta_s.append(None)
+        else:
+            theta_s.append(fit.theta_sh_deg)
+            sigma_s.append(mean_width_deg(fit))
+        try:
+            fit = band_fit_of(window, activity / areas, areas, settings)
+        except (FitFailedError, ValueError):
+            theta_band.append(None)
+        else:
+            theta_band.append(fit.theta_sh_deg)
+            sigma_band.append(mean_width_deg(fit))
+    s_ok = [t for t in theta_s if t is not None]
+    band_ok = [t for t in theta_band if t is not None]
+    both = [a - b for a, b in zip(theta_s, theta_band) if a is not None and b is not None]
+    b_s = _mean_or_none(s_ok, len(s_ok))
+    b_band = _mean_or_none(band_ok, len(band_ok))
+    return {
+        "theta0_deg": float(theta0_deg),
+        "width_h": float(width_h),
+        "theta_s_deg": theta_s,
+        "theta_band_deg": theta_band,
+        "b_s_deg": None if b_s is None else b_s - theta0_deg,
+        "b_band_deg": None if b_band is None else b_band - theta0_deg,
+        "d_deg": _mean_or_none(both, len(both)),
+        "sigma_s_deg": _mean_or_none(sigma_s, len(sigma_s)),
+        "sigma_band_deg": _mean_or_none(sigma_band, len(sigma_band)),
+    }
+
+
+def real_widths(entries, runs: Path, settings: AnalysisSettings) -> dict[str, Any]:
+    """Mean fitted peak widths of real runs, one fit per run: ``sigma_s_deg`` of each entry's own
+    late-window S(theta) fit, ``sigma_band_deg`` of the band fit of its run file's final plastic
+    strain (``runs / (entry.run + ".h5")``); runs whose fit fails are counted, not used. No angle
+    is returned (the plan: these runs' angles are not recomputed)."""
+    from mcepm.sim.run_file import read_run
+    from mcepm.validation.observables.biaxial_analysis import measurement_window
+    from mcepm.validation.observables.peak_fit import fit_two_peaks
+    from mcepm.validation.observables.theta_sh import structure_profile
+
+    window_settings = settings.for_window()
+    sigma_s, sigma_band, failed = [], [], {"s": 0, "band": 0}
+    for entry in entries:
+        try:
+            theta, profile, _ = structure_profile(
+                [entry], settings.late_centres, settings=window_settings
+            )
+            sigma_s.append(mean_width_deg(fit_two_peaks(theta, profile)))
+        except FitFailedError:
+            failed["s"] += 1
+        path = runs / f"{entry.run}.h5"
+        if not path.is_file():
+            raise ValueError(f"--runs: no run file {path} for the ledger's run {entry.run}")
+        run = read_run(path)
+        window = measurement_window(run, window_settings)
+        areas = np.asarray(run.mesh["areas"], dtype=float)
+        try:
+            fit = band_fit_of(window, run.state.plastic_strain, areas, settings)
+        except (FitFailedError, ValueError):
+            failed["band"] += 1
+        else:
+            sigma_band.append(mean_width_deg(fit))
+    if not sigma_s or not sigma_band:
+        raise FitFailedError(f"no real run gives both widths (failed fits: {failed})")
+    return {
+        "runs": [e.run for e in entries],
+        "sigma_s_deg": float(np.mean(sigma_s)),
+        "sigma_band_deg": float(np.mean(sigma_band)),
+        "sigma_s_per_run_deg": sigma_s,
+        "sigma_band_per_run_deg": sigma_band,
+        "failed_fits": failed,
+    }
+
+
+def reading(d_est: float) -> str:
+    """The plan's reading of the estimators' part ``D_est`` of the test's statistic."""
+    return "negligible" if abs(d_est) < NEGLIGIBLE_DEG else "not negligible"
+
+
+def _match(grid: list[dict[str, Any]], sigma_key: str, bias_key: str, target: float):
+    cells = [
+        g
+        for g in grid
+        if g["theta0_deg"] == THETAS_DEG[0] and g[sigma_key] is not None and g[bias_key] is not None
+    ]
+    if len(cells) < 2:
+        raise FitFailedError(f"fewer than 2 grid widths with {bias_key} at {THETAS_DEG[0]} deg")
+    w, b, inside = interpolate_match(
+        [g["width_h"] for g in cells],
+        [g[sigma_key] for g in cells],
+        [g[bias_key] for g in cells],
+        target,
+    )
+    return {"width_h": w, "bias_deg": b, "inside_grid": inside}
+
+
+def run_study(
+    ledger: Path,
+    runs: Path,
+    settings: AnalysisSettings = AnalysisSettings(),
+    *,
+    backend: str | None = None,
+    mesh_seed: int = MESH_SEED,
+) -> dict[str, Any]:
+    """Everything the plan computes, JSON-ready (module docstring)."""
+    entries = row_entries(ledger, settings, backend)
+    entry = next((e for e in entries if int(e.parameters.get("seed", -1)) == mesh_seed), None)
+    if entry is None:
+        raise ValueError(f"ledger {ledger}: no run of the case with seed {mesh_seed}")
+    window, centroids, areas = entry_window(entry, settings)
+    grid = [
+        estimator_cell(window, centroids, areas, settings, theta0, width_h)
+        for theta0 in THETAS_DEG
+        for width_h in WIDTHS_H
+    ]
+    real = real_widths(entries, runs, settings)
+    match_s = _match(grid, "sigma_s_deg", "b_s_deg", real["sigma_s_deg"])
+    match_band = _match(grid, "sigma_band_deg", "b_band_deg", real["sigma_band_deg"])
+    d_est = match_s["bias_deg"] - match_band["bias_deg"]
+    return {
+        "study": "validation/studies/band_angle_estimator_bias.md",
+        "window": {"bounds": list(window.bounds), "h": window.h, "raster": list(window.shape)},
+        "grid": grid,
+        "real": {
+            "ledger": shown_path(ledger),
+            "run_files": shown_path(runs),
+            "mesh_seed": mesh_seed,
+            **real,
+        },
+        "match_s": match_s,
+        "match_band": match_band,
+        "D_est_deg": d_est,
+        "reading": reading(d_est),
+    }
+
+
+def _shown_value(value: float | None, form: str) -> str:
+    return "      -" if value is None else format(value, form)
+
+
+def main(argv=None) -> int:
+    import argparse
+    import json
+
+    from mcepm.common import atomic_output_path, provenance
+
+    parser = argparse.ArgumentParser(description="per-run angle estimators on straight bands")
+    parser.add_argument("--runs", type=Path, required=True, help="folder of the runs' files")
+    parser.add_argument(
+        "--ledger", type=Path, default=STUDY / "biaxial_theta_sh" / "ledger_n80_exact"
+    )
+    parser.add_argument(
+        "--backend", default=None, help="only the ledger's runs of this response backend"
+    )
+    parser.add_argument("--mesh-seed", type=int, default=MESH_SEED, help="seed of the mesh's run")
+    parser.add_argument("--json", type=Path, default=None, help="write the result here")
+    arguments = parser.parse_args(argv)
+    for name in ("ledger", "runs"):
+        if not getattr(arguments, name).is_dir():
+            parser.error(f"--{name}: {getattr(arguments, name)} is not a folder")
+    try:
+        result = run_study(
+            arguments.ledger,
+            arguments.runs,
+            backend=arguments.backend,
+            mesh_seed=arguments.mesh_seed,
+        )
+    except ValueError as error:
+        parser.error(str(error))
+    result["provenance"] = provenance({"study": result["study"]})
+    print("theta0  w/h   b_S    b_band   d      sigma_S sigma_band")
+    for g in result["grid"]:
+        print(
+            f"{g['theta0_deg']:6.2f} {g['width_h']:4.1f} "
+            + " ".join(_shown_value(g[k], "+7.3f") for k in ("b_s_deg", "b_band_deg", "d_deg"))
+            + " "
+            + " ".join(_shown_value(g[k], "7.2f") for k in ("sigma_s_deg", "sigma_band_deg"))
+        )
+    real = result["real"]
+    print(
+        f"real ({len(real['runs'])} runs): sigma_S {real['sigma_s_deg']:.2f}, sigma_band "
+        f"{real['sigma_band_deg']:.2f} deg; failed fits {real['failed_fits']}"
+    )
+    for name in ("match_s", "match_band"):
+        m = result[name]
+        print(
+            f"{name}: w* = {m['width_h']:.2f} h, b* = {m['bias_deg']:+.3f} deg"
+            f"{'' if m['inside_grid'] else ' (outside the grid: nearest end)'}"
+        )
+    print(f"D_est = {result['D_est_deg']:+.3f} deg: {result['reading']}")
+    if arguments.json is not None:
+        arguments.json.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_output_path(arguments.json) as temporary:
+            temporary.write_text(json.dumps(result, indent=2) + "\n")
+    return 0
+
+
+__all__ = ["band_fit_of", "estimator_cell", "real_widths", "reading", "run_study"]
+
+if __name__ == "__main__":
+    raise SystemExit(main())

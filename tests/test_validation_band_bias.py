@@ -31,14 +31,8 @@ from mcepm.validation.observables.band_bias import (
 from mcepm.validation.observables.biaxial_analysis import sample_window
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from mcepm.validation.observables.theta_sh import two_gaussian_theta_sh
-from mcepm.validation.theta_sh_bias import (
-    bias_grid,
-    entry_backend,
-    interpolate_match,
-    main,
-    reading,
-    row_entries,
-)
+from mcepm.validation.study_runs import entry_backend, interpolate_match, row_entries
+from mcepm.validation.theta_sh_bias import bias_grid, main, reading
 from strategies_validation import examples
 
 N = 32

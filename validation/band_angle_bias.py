@@ -33,65 +33,68 @@ from mcepm.validation.observables.band_bias import (
     synthetic_run,
 )
 from mcepm.validation.observables.run_analysis import AnalysisSettings
-from mcepm.validation.theta_sh_bias import (
-    MESH_SEED,
-    N_RUNS,
-    NEGLIGIBLE_DEG,
+from mcepm.validation.observables.window import MeasurementWindow
+from mcepm.validation.study_runs import (
     STUDY,
-    THETAS_DEG,
-    WIDTHS_H,
     entry_window,
     interpolate_match,
     row_entries,
     shown_path,
 )
 
-#: Fewest band positions whose fits succeed for a grid cell to have values (the plan).
+#: The plan's fixed choices (band_angle_estimator_bias.md).
+THETAS_DEG = (58.47, 60.0)
+WIDTHS_H = (0.5, 1.0, 2.0, 3.0, 4.0, 6.0)
+N_POSITIONS = 8
 MIN_POSITIONS = 4
+NEGLIGIBLE_DEG = 0.3
+MESH_SEED = 300
+#: The real runs whose widths are matched: seeds 300-307 of the row's case.
+REAL_SEEDS = tuple(range(300, 308))
 
 
-def band_fit_of(window, plastic_strain: np.ndarray, areas: np.ndarray, settings: AnalysisSettings):
-    """:func:`~mcepm.validation.observables.biaxial_analysis.band_fit` with the analysis's
-    annulus and bins (``settings.for_window()``), as ``analyse_biaxial_run`` calls it."""
-    from mcepm.validation.observables.biaxial_analysis import band_fit
+def band_fit_of(
+    window: MeasurementWindow,
+    plastic_strain: np.ndarray,
+    areas: np.ndarray,
+    settings: AnalysisSettings,
+):
+    """:func:`~mcepm.validation.observables.biaxial_analysis.band_fit` of ``plastic_strain,
+    areas (n_el,)`` with the annulus and bins that ``analyse_biaxial_run`` uses
+    (``band_fit_settings``)."""
+    from mcepm.validation.observables.biaxial_analysis import band_fit, band_fit_settings
 
-    window_settings = settings.for_window()
-    return band_fit(
-        window,
-        plastic_strain,
-        areas,
-        r_min_h=window_settings.s_r_min_h,
-        r_max_frac=window_settings.s_r_max_l,
-        bins=window_settings.s_bins,
-    )
+    return band_fit(window, plastic_strain, areas, **band_fit_settings(settings))
 
 
-def _mean_or_none(values: Sequence[float], count: int) -> float | None:
-    return float(np.mean(values)) if count >= MIN_POSITIONS else None
+def _mean(values: Sequence[float]) -> float | None:
+    return float(np.mean(values)) if len(values) >= MIN_POSITIONS else None
 
 
 def estimator_cell(
-    window,
+    window: MeasurementWindow,
     centroids: np.ndarray,
     areas: np.ndarray,
     settings: AnalysisSettings,
     theta0_deg: float,
     width_h: float,
     *,
-    n_runs: int = N_RUNS,
+    n_positions: int = N_POSITIONS,
 ) -> dict[str, Any]:
-    """One grid cell: both estimators on the ``n_runs`` bands of direction ``theta0_deg`` and width
-    ``width_h`` h at :func:`band_points` (``centroids (n_el, 2)``, ``areas (n_el,)``).
+    """One grid cell: both estimators on the ``n_positions`` bands of direction ``theta0_deg``
+    and width ``width_h`` h at :func:`band_points` (``centroids (n_el, 2)``, ``areas (n_el,)``).
 
     Returns ``theta0_deg, width_h``, the per-position angles ``theta_s_deg``, ``theta_band_deg``
-    (None where a fit fails), ``b_s_deg, b_band_deg, d_deg`` (means over the positions whose
-    fits succeed; ``d`` over positions with both) and the mean fitted peak widths
-    ``sigma_s_deg, sigma_band_deg``; a value is None with fewer than :data:`MIN_POSITIONS`."""
+    (None where that fit fails), the counts of failed fits ``failed_s``, ``failed_band``,
+    ``b_s_deg, b_band_deg`` (mean angle over the positions whose fit succeeds, less ``theta0``),
+    ``d_deg`` (mean of ``theta_S - theta_band`` over positions with both) and the mean fitted
+    peak widths ``sigma_s_deg, sigma_band_deg``; a mean over fewer than :data:`MIN_POSITIONS`
+    positions is None."""
     theta_s: list[float | None] = []
     theta_band: list[float | None] = []
     sigma_s: list[float] = []
     sigma_band: list[float] = []
-    for point in band_points(window, n_runs):
+    for point in band_points(window, n_positions):
         activity = band_activity(
             centroids, areas, window.inside, theta0_deg, width_h * window.h, point
         )
@@ -104,7 +107,7 @@ def estimator_cell(
             sigma_s.append(mean_width_deg(fit))
         try:
             fit = band_fit_of(window, activity / areas, areas, settings)
-        except (FitFailedError, ValueError):
+        except FitFailedError:
             theta_band.append(None)
         else:
             theta_band.append(fit.theta_sh_deg)
@@ -112,62 +115,94 @@ def estimator_cell(
     s_ok = [t for t in theta_s if t is not None]
     band_ok = [t for t in theta_band if t is not None]
     both = [a - b for a, b in zip(theta_s, theta_band) if a is not None and b is not None]
-    b_s = _mean_or_none(s_ok, len(s_ok))
-    b_band = _mean_or_none(band_ok, len(band_ok))
+    mean_s, mean_band = _mean(s_ok), _mean(band_ok)
     return {
         "theta0_deg": float(theta0_deg),
         "width_h": float(width_h),
         "theta_s_deg": theta_s,
         "theta_band_deg": theta_band,
-        "b_s_deg": None if b_s is None else b_s - theta0_deg,
-        "b_band_deg": None if b_band is None else b_band - theta0_deg,
-        "d_deg": _mean_or_none(both, len(both)),
-        "sigma_s_deg": _mean_or_none(sigma_s, len(sigma_s)),
-        "sigma_band_deg": _mean_or_none(sigma_band, len(sigma_band)),
+        "failed_s": len(theta_s) - len(s_ok),
+        "failed_band": len(theta_band) - len(band_ok),
+        "b_s_deg": None if mean_s is None else mean_s - theta0_deg,
+        "b_band_deg": None if mean_band is None else mean_band - theta0_deg,
+        "d_deg": _mean(both),
+        "sigma_s_deg": _mean(sigma_s),
+        "sigma_band_deg": _mean(sigma_band),
     }
 
 
-def real_widths(entries, runs: Path, settings: AnalysisSettings) -> dict[str, Any]:
-    """Mean fitted peak widths of real runs, one fit per run: ``sigma_s_deg`` of each entry's own
-    late-window S(theta) fit, ``sigma_band_deg`` of the band fit of its run file's final plastic
-    strain (``runs / (entry.run + ".h5")``); runs whose fit fails are counted, not used. No angle
-    is returned (the plan: these runs' angles are not recomputed)."""
-    from mcepm.sim.run_file import read_run
-    from mcepm.validation.observables.biaxial_analysis import measurement_window
-    from mcepm.validation.observables.peak_fit import fit_two_peaks
-    from mcepm.validation.observables.theta_sh import structure_profile
+def real_run_files(entries: Sequence, runs: Path) -> list[Path]:
+    """The run file of each entry (``runs / (entry.run + ".h5")``), checked before anything is
+    computed: ValueError naming a missing file, an incomplete run or one whose parameters are not
+    the entry's."""
+    import json
 
-    window_settings = settings.for_window()
-    sigma_s, sigma_band, failed = [], [], {"s": 0, "band": 0}
+    import h5py
+
+    paths = []
     for entry in entries:
-        try:
-            theta, profile, _ = structure_profile(
-                [entry], settings.late_centres, settings=window_settings
-            )
-            sigma_s.append(mean_width_deg(fit_two_peaks(theta, profile)))
-        except FitFailedError:
-            failed["s"] += 1
         path = runs / f"{entry.run}.h5"
         if not path.is_file():
             raise ValueError(f"--runs: no run file {path} for the ledger's run {entry.run}")
+        try:
+            with h5py.File(path, "r") as handle:
+                stored = handle.attrs["parameters"]
+                status = handle.attrs.get("status")
+        except (OSError, KeyError) as error:
+            raise ValueError(f"--runs: {path} is not a run file ({error})") from None
+        if status != "complete":
+            raise ValueError(f"--runs: {path} is not a complete run (status {status!r})")
+        if json.loads(stored) != entry.parameters:
+            raise ValueError(f"--runs: {path} holds other parameters than the ledger's {entry.run}")
+        paths.append(path)
+    return paths
+
+
+def real_widths(entries: Sequence, runs: Path, settings: AnalysisSettings) -> dict[str, Any]:
+    """Mean fitted peak widths of real runs, one fit per run (:func:`real_run_files` checked
+    first): ``sigma_s_deg`` of each entry's own late-window S(theta) fit, ``sigma_band_deg`` of
+    the band fit of its run file's final plastic strain (where ``analyse_biaxial_run`` fits one:
+    a structured window); a run whose fit fails is counted, not used. No angle is returned (the
+    plan: these runs' angles are not recomputed)."""
+    from mcepm.sim.run_file import read_run
+    from mcepm.validation.observables.biaxial_analysis import measurement_window
+    from mcepm.validation.observables.theta_sh import two_gaussian_fit
+
+    paths = real_run_files(entries, runs)
+    window_settings = settings.for_window()
+    per_run: list[dict[str, Any]] = []
+    for entry, path in zip(entries, paths):
+        widths: dict[str, Any] = {"run": entry.run, "sigma_s_deg": None, "sigma_band_deg": None}
+        try:
+            fit = two_gaussian_fit([entry], settings.late_centres, window_settings)
+            widths["sigma_s_deg"] = mean_width_deg(fit)
+        except FitFailedError:
+            pass
         run = read_run(path)
         window = measurement_window(run, window_settings)
-        areas = np.asarray(run.mesh["areas"], dtype=float)
-        try:
-            fit = band_fit_of(window, run.state.plastic_strain, areas, settings)
-        except (FitFailedError, ValueError):
-            failed["band"] += 1
-        else:
-            sigma_band.append(mean_width_deg(fit))
+        strain = np.asarray(run.state.plastic_strain, dtype=float)
+        if np.std(strain[window.inside]) > 0:
+            areas = np.asarray(run.mesh["areas"], dtype=float)
+            try:
+                widths["sigma_band_deg"] = mean_width_deg(
+                    band_fit_of(window, strain, areas, settings)
+                )
+            except FitFailedError:
+                pass
+        per_run.append(widths)
+    sigma_s = [r["sigma_s_deg"] for r in per_run if r["sigma_s_deg"] is not None]
+    sigma_band = [r["sigma_band_deg"] for r in per_run if r["sigma_band_deg"] is not None]
     if not sigma_s or not sigma_band:
-        raise FitFailedError(f"no real run gives both widths (failed fits: {failed})")
+        raise FitFailedError("no real run gives both widths")
     return {
         "runs": [e.run for e in entries],
         "sigma_s_deg": float(np.mean(sigma_s)),
         "sigma_band_deg": float(np.mean(sigma_band)),
-        "sigma_s_per_run_deg": sigma_s,
-        "sigma_band_per_run_deg": sigma_band,
-        "failed_fits": failed,
+        "per_run": per_run,
+        "failed_fits": {
+            "s": len(per_run) - len(sigma_s),
+            "band": len(per_run) - len(sigma_band),
+        },
     }
 
 
@@ -203,19 +238,31 @@ def run_study(
 ) -> dict[str, Any]:
     """Everything the plan computes, JSON-ready (module docstring)."""
     entries = row_entries(ledger, settings, backend)
-    entry = next((e for e in entries if int(e.parameters.get("seed", -1)) == mesh_seed), None)
+    seeds = sorted(int(e.parameters["seed"]) for e in entries)
+    if seeds != list(REAL_SEEDS):
+        raise ValueError(
+            f"ledger {ledger}: the case's runs have seeds {seeds}, the plan's are "
+            f"{REAL_SEEDS[0]}-{REAL_SEEDS[-1]}"
+        )
+    entry = next((e for e in entries if int(e.parameters["seed"]) == mesh_seed), None)
     if entry is None:
         raise ValueError(f"ledger {ledger}: no run of the case with seed {mesh_seed}")
+    real = real_widths(entries, runs, settings)  # the run files are checked before the grid
     window, centroids, areas = entry_window(entry, settings)
     grid = [
         estimator_cell(window, centroids, areas, settings, theta0, width_h)
         for theta0 in THETAS_DEG
         for width_h in WIDTHS_H
     ]
-    real = real_widths(entries, runs, settings)
     match_s = _match(grid, "sigma_s_deg", "b_s_deg", real["sigma_s_deg"])
     match_band = _match(grid, "sigma_band_deg", "b_band_deg", real["sigma_band_deg"])
     d_est = match_s["bias_deg"] - match_band["bias_deg"]
+    per_run = [  # not in the plan: each run's two widths matched separately
+        _match(grid, "sigma_s_deg", "b_s_deg", r["sigma_s_deg"])["bias_deg"]
+        - _match(grid, "sigma_band_deg", "b_band_deg", r["sigma_band_deg"])["bias_deg"]
+        for r in real["per_run"]
+        if r["sigma_s_deg"] is not None and r["sigma_band_deg"] is not None
+    ]
     return {
         "study": "validation/studies/band_angle_estimator_bias.md",
         "window": {"bounds": list(window.bounds), "h": window.h, "raster": list(window.shape)},
@@ -230,6 +277,10 @@ def run_study(
         "match_band": match_band,
         "D_est_deg": d_est,
         "reading": reading(d_est),
+        "not_in_plan": {
+            "per_run_D_est_deg": per_run,
+            "mean_per_run_D_est_deg": float(np.mean(per_run)),
+        },
     }
 
 
@@ -280,6 +331,11 @@ def main(argv=None) -> int:
         f"real ({len(real['runs'])} runs): sigma_S {real['sigma_s_deg']:.2f}, sigma_band "
         f"{real['sigma_band_deg']:.2f} deg; failed fits {real['failed_fits']}"
     )
+    for r in real["per_run"]:
+        print(
+            f"  {r['run']}: sigma_S {_shown_value(r['sigma_s_deg'], '7.2f')}, sigma_band "
+            f"{_shown_value(r['sigma_band_deg'], '7.2f')}"
+        )
     for name in ("match_s", "match_band"):
         m = result[name]
         print(
@@ -287,6 +343,11 @@ def main(argv=None) -> int:
             f"{'' if m['inside_grid'] else ' (outside the grid: nearest end)'}"
         )
     print(f"D_est = {result['D_est_deg']:+.3f} deg: {result['reading']}")
+    extra = result["not_in_plan"]
+    print(
+        f"not in the plan: per-run matching, mean {extra['mean_per_run_D_est_deg']:+.3f} deg "
+        f"(runs {min(extra['per_run_D_est_deg']):+.3f} to {max(extra['per_run_D_est_deg']):+.3f})"
+    )
     if arguments.json is not None:
         arguments.json.parent.mkdir(parents=True, exist_ok=True)
         with atomic_output_path(arguments.json) as temporary:
@@ -294,7 +355,14 @@ def main(argv=None) -> int:
     return 0
 
 
-__all__ = ["band_fit_of", "estimator_cell", "real_widths", "reading", "run_study"]
+__all__ = [
+    "band_fit_of",
+    "estimator_cell",
+    "real_run_files",
+    "real_widths",
+    "reading",
+    "run_study",
+]
 
 if __name__ == "__main__":
     raise SystemExit(main())

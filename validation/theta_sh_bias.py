@@ -27,8 +27,17 @@ from mcepm.validation.observables.band_bias import (
 )
 from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.run_analysis import AnalysisSettings
+from mcepm.validation.study_runs import (
+    CASE,
+    ROW,
+    STUDY,
+    entry_backend,
+    entry_window,
+    interpolate_match,
+    row_entries,
+    shown_path,
+)
 
-STUDY = Path(__file__).resolve().parent / "studies"
 #: The plan's fixed choices (theta_sh_estimator_bias.md).
 THETAS_DEG = (58.47, 60.0)
 WIDTHS_H = (0.5, 1.0, 2.0, 3.0, 4.0, 6.0)
@@ -40,33 +49,6 @@ POISSON_FRACTION = 0.3
 POISSON_SEED = 20261222
 NEGLIGIBLE_DEG = 0.3
 MESH_SEED = 300
-#: The row's case (``theta_sh_biaxial_phi65`` at the suite's pressure): the ledger's other runs
-#: (phi = 30, the envelope's pressures) are not its runs.
-ROW = "theta_sh_biaxial_phi65"
-CASE = {"phi_deg": 65.0, "dilatancy": 0.0, "pressure": 8.0}
-
-
-def interpolate_match(widths: Sequence[float], sigmas: Sequence[float], biases, target: float):
-    """``(w*, b*, inside)`` from the grid ``widths (k,)`` (increasing), the synthetic mean peak
-    widths ``sigmas (k,)`` and biases ``biases (k,)``: the width at which ``sigmas(w)`` equals
-    ``target``, and the bias there, linear in ``w`` between grid points. The curve need not be
-    monotone (wide bands' fits saturate): the *first* bracketing pair from the narrow end is used.
-    Outside the range of the grid's values the end whose value is nearer (``inside`` False)."""
-    w = np.asarray(widths, dtype=float)
-    s = np.asarray(sigmas, dtype=float)
-    b = np.asarray(biases, dtype=float)
-    if not (w.shape == s.shape == b.shape and w.size >= 2 and np.all(np.diff(w) > 0)):
-        raise ValueError(
-            "widths must increase and match sigmas and biases in length (>= 2 grid points), got "
-            f"{w.size}, {s.size}, {b.size}"
-        )
-    for k in range(w.size - 1):
-        lo, hi = sorted((s[k], s[k + 1]))
-        if lo <= target <= hi and s[k + 1] != s[k]:
-            t = (target - s[k]) / (s[k + 1] - s[k])
-            return float(w[k] + t * (w[k + 1] - w[k])), float(b[k] + t * (b[k + 1] - b[k])), True
-    end = 0 if abs(target - s[0]) <= abs(target - s[-1]) else -1
-    return float(w[end]), float(b[end]), False
 
 
 def reading(b_star: float, ci: Sequence[float], theory: float) -> str:
@@ -75,58 +57,6 @@ def reading(b_star: float, ci: Sequence[float], theory: float) -> str:
         return "negligible"
     explains = ci[0] - b_star <= theory <= ci[1] - b_star
     return "resolved: the estimator explains the gap" if explains else "resolved: part of the gap"
-
-
-def entry_backend(entry) -> str:
-    """The response backend of a ledger entry's run (``"exact"`` unless its parameters say)."""
-    from mcepm.validation.ledger import run_backend
-
-    return run_backend(entry.parameters)
-
-
-def row_entries(ledger: Path, settings: AnalysisSettings, backend: str | None) -> list:
-    """The ledger's entries of the row's case (:data:`CASE`), of ``backend`` when given; a
-    ledger whose runs of the case have several backends needs ``backend``."""
-    from mcepm.validation.ledger import RunLedger
-
-    # Any: LedgerEntry borrows RunAnalysis's properties (case, beta_deg), which mypy does not
-    # bind to it
-    found: list[Any] = RunLedger(ledger, settings).entries()
-    entries = [e for e in found if all(float(e.case[k]) == v for k, v in CASE.items())]
-    backends = sorted({entry_backend(e) for e in entries})
-    if backend is None and len(backends) > 1:
-        raise ValueError(f"ledger {ledger}: runs of backends {backends}; name one with --backend")
-    entries = [e for e in entries if backend is None or entry_backend(e) == backend]
-    if not entries:
-        raise ValueError(
-            f"ledger {ledger}: no entry for these analysis settings and the case {CASE}"
-            + ("" if backend is None else f" and backend {backend!r}")
-        )
-    return entries
-
-
-def entry_window(entry, settings: AnalysisSettings):
-    """``(window, centroids (n_el, 2), areas (n_el,))`` of a biaxial ledger entry's run: its mesh
-    rebuilt from its parameters (:func:`mcepm.sim.model.build_mesh`) and the window of
-    :func:`~mcepm.validation.observables.biaxial_analysis.sample_window`; ValueError unless the
-    window equals the one the entry was measured in."""
-    from mcepm.sim.model import build_mesh
-    from mcepm.sim.parameters import RunParameters
-    from mcepm.validation.observables.biaxial_analysis import sample_window
-
-    parameters = RunParameters.from_dict(entry.parameters)
-    mesh = build_mesh(parameters)
-    centroids, areas = mesh.centroids(), mesh.areas()
-    window = sample_window(centroids, (mesh.lx, mesh.ly), parameters.mesh.n, settings)
-    if not (
-        np.allclose(window.size, entry.geometry.box, rtol=1e-12)
-        and np.isclose(window.h, entry.geometry.h, rtol=1e-12)
-    ):
-        raise ValueError(
-            f"the rebuilt window {window.size}, h {window.h} is not the runs' "
-            f"{entry.geometry.box}, h {entry.geometry.h}"
-        )
-    return window, centroids, areas
 
 
 def bias_grid(
@@ -171,14 +101,6 @@ def bias_grid(
     return grid
 
 
-def shown_path(path: Path) -> str:
-    """``path`` relative to the checkout (the folder above ``studies``' package) when inside it."""
-    try:
-        return str(path.resolve().relative_to(STUDY.parent.parent))
-    except ValueError:
-        return str(path)
-
-
 def run_study(
     ledger: Path,
     table: Path,
@@ -193,14 +115,12 @@ def run_study(
     from mcepm.sim.parameters import RunParameters
     from mcepm.theory import theta_sh
     from mcepm.validation.finite_size import read_suite_rows, table_backend
-    from mcepm.validation.observables.peak_fit import fit_two_peaks
-    from mcepm.validation.observables.theta_sh import structure_profile
+    from mcepm.validation.observables.theta_sh import two_gaussian_fit
 
     entries = row_entries(ledger, settings, backend)
     backend_of_runs = entry_backend(entries[0])
     centres = settings.late_centres
-    theta, profile, _ = structure_profile(entries, centres, settings=settings.for_window())
-    real_fit = fit_two_peaks(theta, profile)
+    real_fit = two_gaussian_fit(entries, centres, settings.for_window())
     sigma_real = mean_width_deg(real_fit)
     entry = next((e for e in entries if int(e.parameters.get("seed", -1)) == mesh_seed), None)
     if entry is None:

@@ -30,9 +30,9 @@ import numpy as np
 
 from mcepm.validation._checks import finite_array, finite_float, int_at_least, positive_float
 from mcepm.validation.ledger import LedgerGeometry
-from mcepm.validation.observables.peak_fit import TwoPeakFit, fit_two_peaks
+from mcepm.validation.observables.peak_fit import TwoPeakFit
 from mcepm.validation.observables.run_analysis import AnalysisSettings
-from mcepm.validation.observables.theta_sh import map_profile, structure_profile
+from mcepm.validation.observables.theta_sh import map_profile, two_gaussian_fit
 from mcepm.validation.observables.window import MeasurementWindow
 
 
@@ -145,8 +145,7 @@ def pooled_fit(runs: Sequence[SyntheticRun], settings: AnalysisSettings) -> TwoP
     windows: the fit whose ``theta_sh_deg`` the suite's row statistic
     (:func:`~mcepm.validation.observables.theta_sh.two_gaussian_theta_sh`) returns."""
     centres = sorted({c for run in runs for c in run.s_profiles})
-    theta, profile, _ = structure_profile(runs, centres, settings=settings.for_window())
-    return fit_two_peaks(theta, profile)
+    return two_gaussian_fit(runs, centres, settings.for_window())
 
 
 def band_points(window: MeasurementWindow, n_runs: int) -> list[tuple[float, float]]:

@@ -135,6 +135,38 @@ def window_structure_map(
     return crop_map(window_correlation(window, window.density(activity, areas)), crop)
 
 
+def band_fit_settings(settings: AnalysisSettings) -> dict:
+    """The annulus and bins of the final-band fit as :func:`analyse_biaxial_run` sets them:
+    ``{"r_min_h", "r_max_frac", "bins"}`` of ``settings.for_window()``, keywords of
+    :func:`band_fit` and :func:`band_angle`."""
+    window_settings = settings.for_window()
+    return {
+        "r_min_h": window_settings.s_r_min_h,
+        "r_max_frac": window_settings.s_r_max_l,
+        "bins": window_settings.s_bins,
+    }
+
+
+def band_correlation(
+    window: MeasurementWindow, plastic_strain: np.ndarray, areas: np.ndarray
+) -> CorrelationMap:
+    """The autocorrelation without wrap of the final plastic strain in the window, high-passed at a
+    quarter of the window width (module docstring); ``plastic_strain, areas (n_el,)`` (strain per
+    element, element areas)."""
+    field = window.density(plastic_strain * areas, areas)  # plastic strain per element
+    field = high_pass(window, field, 0.25 * window.size[0])
+    return window_correlation(window, field)
+
+
+def _fit_band_map(
+    window: MeasurementWindow, cmap: CorrelationMap, r_min_h: float, r_max_frac: float, bins: int
+) -> TwoPeakFit:
+    theta, profile = angular_profile(
+        cmap.values, cmap.x, cmap.y, r_min_h * window.h, r_max_frac * min(window.size), bins
+    )
+    return fit_two_peaks(theta, symmetrised_profile(theta, profile))
+
+
 def band_fit(
     window: MeasurementWindow,
     plastic_strain: np.ndarray,
@@ -144,17 +176,12 @@ def band_fit(
     r_max_frac: float,
     bins: int,
 ) -> TwoPeakFit:
-    """The two-Gaussian fit of the final plastic-strain bands in the window (module docstring):
-    ``plastic_strain, areas (n_el,)`` (strain per element, element areas); its ``theta_sh_deg``
-    is the band direction. FitFailedError where no two peaks fit, ValueError where the annulus
-    ``[r_min_h h, r_max_frac x window)`` does not fit the window."""
-    field = window.density(plastic_strain * areas, areas)  # plastic strain per element
-    field = high_pass(window, field, 0.25 * window.size[0])
-    cmap = window_correlation(window, field)
-    theta, profile = angular_profile(
-        cmap.values, cmap.x, cmap.y, r_min_h * window.h, r_max_frac * min(window.size), bins
-    )
-    return fit_two_peaks(theta, symmetrised_profile(theta, profile))
+    """The two-Gaussian fit of the symmetrised profile of :func:`band_correlation` on the annulus
+    ``[r_min_h h, r_max_frac x window)`` with ``bins`` angular bins; its ``theta_sh_deg`` is the
+    band direction. FitFailedError where no two peaks fit, ValueError where the annulus does not
+    fit the window."""
+    cmap = band_correlation(window, plastic_strain, areas)
+    return _fit_band_map(window, cmap, r_min_h, r_max_frac, bins)
 
 
 def band_angle(
@@ -167,11 +194,11 @@ def band_angle(
     bins: int,
 ) -> float | None:
     """Direction (degrees from the extension axis, in (45, 90]) of the final plastic-strain bands
-    in the window (:func:`band_fit`); None where the two-peak fit fails."""
+    in the window (:func:`band_fit`); None where the annulus does not fit or no two peaks fit
+    (bad fields raise)."""
+    cmap = band_correlation(window, plastic_strain, areas)
     try:
-        fit = band_fit(
-            window, plastic_strain, areas, r_min_h=r_min_h, r_max_frac=r_max_frac, bins=bins
-        )
+        fit = _fit_band_map(window, cmap, r_min_h, r_max_frac, bins)
     except (FitFailedError, ValueError):  # the annulus does not fit a small window, or no peaks
         return None
     return float(fit.theta_sh_deg)
@@ -228,12 +255,7 @@ def analyse_biaxial_run(
         and np.std(state.plastic_strain[window.inside]) > 0
     ):
         result.band_angle_deg = band_angle(
-            window,
-            state.plastic_strain,
-            areas,
-            r_min_h=settings.s_r_min_h,
-            r_max_frac=settings.s_r_max_l,
-            bins=settings.s_bins,
+            window, state.plastic_strain, areas, **band_fit_settings(settings)
         )
     return result
 
@@ -241,7 +263,9 @@ def analyse_biaxial_run(
 __all__ = [
     "analyse_biaxial_run",
     "band_angle",
+    "band_correlation",
     "band_fit",
+    "band_fit_settings",
     "measurement_window",
     "sample_window",
     "window_structure_map",

@@ -28,7 +28,7 @@ from mcepm.validation.observables.estimates import (
     stratified_bootstrap,
     value_or_none,
 )
-from mcepm.validation.observables.peak_fit import fit_two_peaks
+from mcepm.validation.observables.peak_fit import TwoPeakFit, fit_two_peaks
 from mcepm.validation.observables.run_analysis import AnalysisSettings, RunAnalysis
 
 
@@ -191,16 +191,26 @@ def _structure_profile(items, settings):
     return theta, mean, per_beta
 
 
+def two_gaussian_fit(
+    analyses: Sequence[StructureRun],
+    centres: Sequence[float],
+    settings: AnalysisSettings = AnalysisSettings(),
+) -> TwoPeakFit:
+    """The two-Gaussian fit of the beta-averaged, symmetrised S(theta) of the windows ``centres``
+    pooled over ``analyses`` (:func:`structure_profile`). Raises FitFailedError where it fails."""
+    theta, profile, _ = structure_profile(analyses, centres, settings=settings)
+    return fit_two_peaks(theta, profile)
+
+
 def two_gaussian_theta_sh(
     analyses: Sequence[StructureRun],
     centres: Sequence[float],
     settings: AnalysisSettings = AnalysisSettings(),
 ) -> float:
-    """theta_sh (degrees) of the two-Gaussian fit of the beta-averaged S(theta) of the windows
-    ``centres``: the statistic of :func:`theta_sh_measurement` for a sample of runs. Raises
-    FitFailedError where the fit fails."""
-    theta, profile, _ = structure_profile(analyses, centres, settings=settings)
-    return fit_two_peaks(theta, profile).theta_sh_deg
+    """theta_sh (degrees) of :func:`two_gaussian_fit`: the statistic of
+    :func:`theta_sh_measurement` for a sample of runs. Raises FitFailedError where the fit
+    fails."""
+    return two_gaussian_fit(analyses, centres, settings).theta_sh_deg
 
 
 def theta_sh_measurement(
@@ -267,6 +277,7 @@ __all__ = [
     "StructureRun",
     "map_profile",
     "structure_windows",
+    "two_gaussian_fit",
     "two_gaussian_theta_sh",
     "average_structure_map",
     "structure_profile",

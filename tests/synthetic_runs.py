@@ -150,3 +150,20 @@ def eshelby_lobe_starts(
         "avalanche_element": np.array(a_elem),
     }
     return starts, avalanches
+
+
+def biaxial_window_sample(n: int = 32, seed: int = 3, settings=None):
+    """``(window, centroids (n_el, 2), areas (n_el,))`` of a real biaxial mesh (``n`` elements
+    across W, mesh seed ``seed``) and its measurement window: the field on which the estimator
+    checks of the synthetic-band studies run."""
+    from mcepm.sim.model import build_mesh
+    from mcepm.validation.observables.biaxial_analysis import sample_window
+    from mcepm.validation.observables.run_analysis import AnalysisSettings
+
+    parameters = RunParameters.from_dict({"mesh": {"n": n, "geometry": "biaxial"}, "seed": seed})
+    mesh = build_mesh(parameters)
+    centroids, areas = mesh.centroids(), mesh.areas()
+    window = sample_window(
+        centroids, (mesh.lx, mesh.ly), n, settings if settings is not None else AnalysisSettings()
+    )
+    return window, centroids, areas

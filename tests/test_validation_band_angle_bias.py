@@ -17,8 +17,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mcepm.sim.model import build_mesh
-from mcepm.sim.parameters import RunParameters
 import mcepm.validation.band_angle_bias as study
 from mcepm.validation.band_angle_bias import (
     MIN_POSITIONS,
@@ -34,10 +32,10 @@ from mcepm.validation.observables.band_bias import band_activity, band_points
 from mcepm.validation.observables.biaxial_analysis import (
     band_angle,
     band_fit_settings,
-    sample_window,
 )
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from mcepm.validation.study_runs import row_entries
+from synthetic_runs import biaxial_window_sample
 
 N = 32
 SETTINGS = AnalysisSettings()
@@ -47,11 +45,7 @@ STUDIES = Path(__file__).resolve().parents[1] / "validation" / "studies"
 
 @pytest.fixture(scope="module")
 def sample():
-    parameters = RunParameters.from_dict({"mesh": {"n": N, "geometry": "biaxial"}, "seed": 3})
-    mesh = build_mesh(parameters)
-    centroids, areas = mesh.centroids(), mesh.areas()
-    window = sample_window(centroids, (mesh.lx, mesh.ly), N, SETTINGS)
-    return window, centroids, areas
+    return biaxial_window_sample(N, 3, SETTINGS)
 
 
 def _strain(sample, theta0, width_h):

@@ -19,8 +19,6 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mcepm.sim.model import build_mesh
-from mcepm.sim.parameters import RunParameters
 from mcepm.validation.observables.band_bias import (
     band_activity,
     band_points,
@@ -34,6 +32,7 @@ from mcepm.validation.observables.theta_sh import two_gaussian_theta_sh
 from mcepm.validation.study_runs import entry_backend, interpolate_match, row_entries
 from mcepm.validation.theta_sh_bias import bias_grid, main, reading
 from strategies_validation import examples
+from synthetic_runs import biaxial_window_sample
 
 N = 32
 SETTINGS = AnalysisSettings()
@@ -43,11 +42,7 @@ STUDIES = Path(__file__).resolve().parents[1] / "validation" / "studies"
 
 @pytest.fixture(scope="module")
 def sample():
-    parameters = RunParameters.from_dict({"mesh": {"n": N, "geometry": "biaxial"}, "seed": 3})
-    mesh = build_mesh(parameters)
-    centroids, areas = mesh.centroids(), mesh.areas()
-    window = sample_window(centroids, (mesh.lx, mesh.ly), N, SETTINGS)
-    return window, centroids, areas
+    return biaxial_window_sample(N, 3, SETTINGS)
 
 
 def _runs(sample, theta0, width_h, settings=SETTINGS, **draw):

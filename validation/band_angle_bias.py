@@ -35,11 +35,12 @@ from mcepm.validation.observables.band_bias import (
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from mcepm.validation.observables.window import MeasurementWindow
 from mcepm.validation.study_runs import (
-    STUDY,
     entry_window,
     interpolate_match,
     row_entries,
     shown_path,
+    study_parser,
+    write_result,
 )
 
 #: The plan's fixed choices (band_angle_estimator_bias.md).
@@ -289,21 +290,10 @@ def _shown_value(value: float | None, form: str) -> str:
 
 
 def main(argv=None) -> int:
-    import argparse
-    import json
+    from mcepm.common import provenance
 
-    from mcepm.common import atomic_output_path, provenance
-
-    parser = argparse.ArgumentParser(description="per-run angle estimators on straight bands")
+    parser = study_parser("per-run angle estimators on straight bands", MESH_SEED)
     parser.add_argument("--runs", type=Path, required=True, help="folder of the runs' files")
-    parser.add_argument(
-        "--ledger", type=Path, default=STUDY / "biaxial_theta_sh" / "ledger_n80_exact"
-    )
-    parser.add_argument(
-        "--backend", default=None, help="only the ledger's runs of this response backend"
-    )
-    parser.add_argument("--mesh-seed", type=int, default=MESH_SEED, help="seed of the mesh's run")
-    parser.add_argument("--json", type=Path, default=None, help="write the result here")
     arguments = parser.parse_args(argv)
     for name in ("ledger", "runs"):
         if not getattr(arguments, name).is_dir():
@@ -348,10 +338,7 @@ def main(argv=None) -> int:
         f"not in the plan: per-run matching, mean {extra['mean_per_run_D_est_deg']:+.3f} deg "
         f"(runs {min(extra['per_run_D_est_deg']):+.3f} to {max(extra['per_run_D_est_deg']):+.3f})"
     )
-    if arguments.json is not None:
-        arguments.json.parent.mkdir(parents=True, exist_ok=True)
-        with atomic_output_path(arguments.json) as temporary:
-            temporary.write_text(json.dumps(result, indent=2) + "\n")
+    write_result(result, arguments.json)
     return 0
 
 

@@ -108,6 +108,37 @@ def shown_path(path: Path) -> str:
         return str(path)
 
 
+def study_parser(description: str, mesh_seed: int):
+    """The command line shared by the synthetic-band study runners: ``--ledger`` (default
+    ``ledger_n80_exact``), ``--backend``, ``--mesh-seed`` (default ``mesh_seed``), ``--json``;
+    each runner adds its own inputs."""
+    import argparse
+
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument(
+        "--ledger", type=Path, default=STUDY / "biaxial_theta_sh" / "ledger_n80_exact"
+    )
+    parser.add_argument(
+        "--backend", default=None, help="only the ledger's runs of this response backend"
+    )
+    parser.add_argument("--mesh-seed", type=int, default=mesh_seed, help="seed of the mesh's run")
+    parser.add_argument("--json", type=Path, default=None, help="write the result here")
+    return parser
+
+
+def write_result(result: dict, path: Path | None) -> None:
+    """Write ``result`` as indented JSON to ``path`` (nothing when None), atomically."""
+    import json
+
+    from mcepm.common import atomic_output_path
+
+    if path is None:
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_output_path(path) as temporary:
+        temporary.write_text(json.dumps(result, indent=2) + "\n")
+
+
 __all__ = [
     "CASE",
     "ROW",
@@ -117,4 +148,6 @@ __all__ = [
     "interpolate_match",
     "row_entries",
     "shown_path",
+    "study_parser",
+    "write_result",
 ]

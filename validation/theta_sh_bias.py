@@ -36,6 +36,8 @@ from mcepm.validation.study_runs import (
     interpolate_match,
     row_entries,
     shown_path,
+    study_parser,
+    write_result,
 )
 
 #: The plan's fixed choices (theta_sh_estimator_bias.md).
@@ -226,23 +228,12 @@ def run_study(
 
 
 def main(argv=None) -> int:
-    import argparse
-    import json
+    from mcepm.common import provenance
 
-    from mcepm.common import atomic_output_path, provenance
-
-    parser = argparse.ArgumentParser(description="theta_sh estimator bias on the biaxial window")
-    parser.add_argument(
-        "--ledger", type=Path, default=STUDY / "biaxial_theta_sh" / "ledger_n80_exact"
-    )
+    parser = study_parser("theta_sh estimator bias on the biaxial window", MESH_SEED)
     parser.add_argument(
         "--table", type=Path, default=STUDY / "biaxial_theta_sh" / "biaxial_theta_sh_n80.json"
     )
-    parser.add_argument(
-        "--backend", default=None, help="only the ledger's runs of this response backend"
-    )
-    parser.add_argument("--mesh-seed", type=int, default=MESH_SEED, help="seed of the mesh's run")
-    parser.add_argument("--json", type=Path, default=None, help="write the result here")
     arguments = parser.parse_args(argv)
     for name in ("ledger", "table"):
         if not getattr(arguments, name).exists():
@@ -281,10 +272,7 @@ def main(argv=None) -> int:
         f"corrected row: {corrected['estimate']:.3f} [{corrected['ci'][0]:.3f}, "
         f"{corrected['ci'][1]:.3f}] vs {result['theory_deg']:.2f}: {result['reading']}"
     )
-    if arguments.json is not None:
-        arguments.json.parent.mkdir(parents=True, exist_ok=True)
-        with atomic_output_path(arguments.json) as temporary:
-            temporary.write_text(json.dumps(result, indent=2) + "\n")
+    write_result(result, arguments.json)
     return 0
 
 

@@ -1,7 +1,14 @@
 """Shared infrastructure of the toolkit: provenance records, atomic file output, the run cache."""
 
-from mcepm.common.atomic import atomic_output_path, check_writable, move_aside
+from mcepm.common.atomic import atomic_output_path, check_writable, move_aside, write_json
 from mcepm.common.cache import run_cache_dir
 from mcepm.common.provenance import provenance
 
-__all__ = ["atomic_output_path", "check_writable", "move_aside", "provenance", "run_cache_dir"]
+__all__ = [
+    "atomic_output_path",
+    "check_writable",
+    "move_aside",
+    "provenance",
+    "run_cache_dir",
+    "write_json",
+]

@@ -55,6 +55,17 @@ def atomic_output_path(path: str | os.PathLike) -> Iterator[Path]:
             temporary_path.unlink()
 
 
+def write_json(path: str | os.PathLike, document) -> Path:
+    """Write ``document`` as indented JSON (two spaces, a final newline) to ``path`` through
+    :func:`atomic_output_path`; returns the path."""
+    import json
+
+    destination = Path(path)
+    with atomic_output_path(destination) as temporary:
+        temporary.write_text(json.dumps(document, indent=2) + "\n")
+    return destination
+
+
 def check_writable(path: str | os.PathLike, *, name: str = "out") -> Path:
     """Make sure a result can be written to ``path`` before any work: its folder is created if
     missing and a temporary file is created and removed there. ValueError naming ``name``, the

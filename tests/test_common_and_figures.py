@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from mcepm.common import atomic_output_path, provenance
+from mcepm.common import atomic_output_path, provenance, write_json
 from mcepm.paper_figs import fig1_far_fields
 from mcepm.theory import theta_max
 
@@ -33,6 +33,19 @@ def test_atomic_output_replaces_existing_file_only_on_success(tmp_path):
         temporary.write_text("new")
         assert target.read_text() == "old"
     assert target.read_text() == "new"
+
+
+def test_write_json_round_trips_into_a_new_folder_and_leaves_no_temporary(tmp_path):
+    document = {"a": 1.5, "b": [1, None], "c": "x"}
+    target = write_json(tmp_path / "new" / "result.json", document)
+    assert target == tmp_path / "new" / "result.json"
+    assert json.loads(target.read_text()) == document
+    assert target.read_text().endswith("}\n")
+    assert [p.name for p in target.parent.iterdir()] == ["result.json"]
+    with pytest.raises(TypeError):  # not JSON: the old file stays as it was
+        write_json(target, {"bad": object()})
+    assert json.loads(target.read_text()) == document
+    assert [p.name for p in target.parent.iterdir()] == ["result.json"]
 
 
 @pytest.mark.parametrize("umask", [0o022, 0o077, 0o002])

@@ -85,9 +85,8 @@ def select_entries(
 
 def main(argv=None) -> int:
     import argparse
-    import json
 
-    from mcepm.common import atomic_output_path, provenance
+    from mcepm.common import provenance, write_json
     from mcepm.validation.ledger import RunLedger
 
     parser = argparse.ArgumentParser(description="activity-correlation angle vs band, per run")
@@ -163,9 +162,7 @@ def main(argv=None) -> int:
             **result,
             "provenance": provenance({"study": "activity_vs_band_angle"}),
         }
-        arguments.json.parent.mkdir(parents=True, exist_ok=True)
-        with atomic_output_path(arguments.json) as temporary:
-            temporary.write_text(json.dumps(document, indent=2) + "\n")
+        write_json(arguments.json, document)
     return 0
 
 

@@ -426,13 +426,9 @@ def main(argv=None) -> int:
 def _write_report(report: dict, path) -> None:
     if not path:
         return
-    import json
-    from pathlib import Path
+    from mcepm.common import write_json
 
-    from mcepm.common import atomic_output_path
-
-    with atomic_output_path(Path(path)) as temporary:
-        temporary.write_text(json.dumps(report, indent=2) + "\n")
+    write_json(path, report)
 
 
 __all__ = [

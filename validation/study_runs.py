@@ -128,15 +128,10 @@ def study_parser(description: str, mesh_seed: int):
 
 def write_result(result: dict, path: Path | None) -> None:
     """Write ``result`` as indented JSON to ``path`` (nothing when None), atomically."""
-    import json
+    from mcepm.common import write_json
 
-    from mcepm.common import atomic_output_path
-
-    if path is None:
-        return
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_output_path(path) as temporary:
-        temporary.write_text(json.dumps(result, indent=2) + "\n")
+    if path is not None:
+        write_json(path, result)
 
 
 __all__ = [

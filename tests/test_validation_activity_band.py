@@ -23,6 +23,7 @@ from mcepm.validation.activity_band import (
     paired_difference,
     run_pair,
     select_entries,
+    turning_pair,
 )
 from mcepm.validation.ledger import RunLedger
 from mcepm.validation.observables.band_bias import band_activity, band_points, synthetic_run
@@ -102,7 +103,37 @@ def test_main_writes_the_pairs_and_their_mean(tmp_path, capsys):
     assert document["n"] == 16 and document["n_left_out"] == 0
     assert document["D"] == pytest.approx(float(np.mean([a - b for a, b in pairs])), abs=1e-12)
     assert document["provenance"]["git_revision"]
-    assert "D = " in capsys.readouterr().out
+    assert "D (late S - band) = " in capsys.readouterr().out
+    assert "turning" not in document and document["study"].endswith("activity_vs_band_angle.md")
+
+
+def test_turning_pair_is_the_early_window_against_the_late_ones(band_run):
+    run, settings = band_run
+    late_profile = run.s_profiles[2.0]
+    with_early = dataclasses.replace(
+        run, s_profiles={1.2: late_profile, **run.s_profiles}, s_counts={1.2: 0, **run.s_counts}
+    )
+    early, late = turning_pair(with_early, settings, 1.2)
+    assert early == pytest.approx(late, abs=1e-9)  # the same band in both: the same angle
+    assert abs(early - 58.47) <= 0.625
+    assert late == run_pair(run, settings)[0]
+    assert turning_pair(run, settings, 1.2) == (None, late)  # no window at 1.2
+
+
+def test_main_with_early_adds_the_turning_test(tmp_path, capsys):
+    out = tmp_path / "turning.json"
+    assert main([str(N48), "--backend", "exact", "--early", "1.2", "--json", str(out)]) == 0
+    document = json.loads(out.read_text())
+    assert document["study"].endswith("activity_turning.md") and document["early_centre"] == 1.2
+    pairs = [
+        r["theta_s_early_deg"] - r["theta_s_deg"]
+        for r in document["runs"]
+        if r["theta_s_early_deg"] is not None and r["theta_s_deg"] is not None
+    ]
+    assert document["turning"]["n"] == len(pairs) >= MIN_RUNS
+    assert document["turning"]["D"] == pytest.approx(float(np.mean(pairs)), abs=1e-12)
+    assert document["early_minus_band"]["n"] >= MIN_RUNS
+    assert "T (S(1.2) - late S) = " in capsys.readouterr().out
 
 
 def test_main_names_bad_input(tmp_path, capsys):
@@ -112,3 +143,6 @@ def test_main_names_bad_input(tmp_path, capsys):
     with pytest.raises(SystemExit) as stop:
         main([str(N48), "--pressures", "4,x"])
     assert stop.value.code == 2 and "--pressures must be" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as stop:
+        main([str(N48), "--early", "1.3"])
+    assert stop.value.code == 2 and "--early must be one of" in capsys.readouterr().err

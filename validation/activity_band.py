@@ -46,6 +46,25 @@ def run_pair(run, settings: AnalysisSettings) -> tuple[float | None, float | Non
     return theta_s, None if band is None else float(band)
 
 
+def turning_pair(
+    run, settings: AnalysisSettings, early_centre: float
+) -> tuple[float | None, float | None]:
+    """``(theta_S(early), theta_S(late))`` of one run: the one-run theta_sh statistic of its S
+    window centred at ``early_centre`` (units of eps_y) and of its late windows (as
+    :func:`run_pair`); None where the run lacks the window(s) or a fit fails."""
+    from mcepm.validation.observables.theta_sh import structure_windows, two_gaussian_theta_sh
+
+    def angle(centres) -> float | None:
+        if not any(c in structure_windows(run) for c in centres):
+            return None
+        try:
+            return two_gaussian_theta_sh([run], centres, settings.for_window())
+        except FitFailedError:
+            return None
+
+    return angle([float(early_centre)]), angle(settings.late_centres)
+
+
 def paired_difference(pairs: Sequence[tuple[float | None, float | None]], *, z: float = Z90):
     """``{"n", "n_left_out", "D", "se", "low", "high", "reading"}`` of ``pairs`` ``(theta_S,
     theta_band)``: the mean of the differences of the complete pairs, ``se`` = sample standard
@@ -94,8 +113,20 @@ def main(argv=None) -> int:
     parser.add_argument("--phi", type=float, default=65.0, help="friction angle of the runs (deg)")
     parser.add_argument("--pressures", default=None, help="comma-separated pressures (default all)")
     parser.add_argument("--backend", default=None, help="response backend of the runs")
+    parser.add_argument(
+        "--early",
+        type=float,
+        default=None,
+        help="also the turning test: each run's S window at this centre (eps_y) against its late "
+        "windows (activity_turning.md)",
+    )
     parser.add_argument("--json", type=Path, default=None, help="write the result here")
     arguments = parser.parse_args(argv)
+    if arguments.early is not None and arguments.early not in AnalysisSettings().s_centres_frac:
+        parser.error(
+            f"--early must be one of the S window centres {list(AnalysisSettings().s_centres_frac)}"
+            f", got {arguments.early!r}"
+        )
     if not arguments.ledger.is_dir():
         parser.error(f"ledger: {arguments.ledger} is not a folder")
     try:
@@ -116,18 +147,22 @@ def main(argv=None) -> int:
     rows = []
     for entry in entries:
         theta_s, theta_band = run_pair(entry, settings)
-        rows.append(
-            {
-                "run": entry.run,
-                "seed": int(entry.parameters["seed"]),
-                "pressure": float(entry.parameters["loading"]["pressure"]),
-                "theta_s_deg": theta_s,
-                "theta_band_deg": theta_band,
-            }
-        )
-        shown = [f"{v:7.2f}" if v is not None else "      -" for v in (theta_s, theta_band)]
+        row = {
+            "run": entry.run,
+            "seed": int(entry.parameters["seed"]),
+            "pressure": float(entry.parameters["loading"]["pressure"]),
+            "theta_s_deg": theta_s,
+            "theta_band_deg": theta_band,
+        }
+        values = [theta_s, theta_band]
+        if arguments.early is not None:
+            row["theta_s_early_deg"] = turning_pair(entry, settings, arguments.early)[0]
+            values.append(row["theta_s_early_deg"])
+        rows.append(row)
+        shown = [f"{v:7.2f}" if v is not None else "      -" for v in values]
         print(
-            f"p {rows[-1]['pressure']:5g}  seed {rows[-1]['seed']}  S {shown[0]}  band {shown[1]}"
+            f"p {row['pressure']:5g}  seed {row['seed']}  S {shown[0]}  band {shown[1]}"
+            + ("" if arguments.early is None else f"  S({arguments.early:g}) {shown[2]}")
         )
     result = paired_difference([(r["theta_s_deg"], r["theta_band_deg"]) for r in rows])
     by_pressure = {}
@@ -140,33 +175,56 @@ def main(argv=None) -> int:
             and r["theta_band_deg"] is not None
         ]
         by_pressure[str(p)] = float(np.mean(pairs)) if pairs else None
-    if result["D"] is None:
-        print(f"{result['n']} complete pairs (< {MIN_RUNS}): not done")
-    else:
-        print(
-            f"D = {result['D']:+.3f} +- {result['se']:.3f} (90 % [{result['low']:+.3f}, "
-            f"{result['high']:+.3f}]), n = {result['n']}, left out {result['n_left_out']}: "
-            f"{result['reading']}"
+    _print_reading("D (late S - band)", result)
+    document: dict[str, Any] = {
+        "study": "validation/studies/activity_vs_band_angle.md",
+        "ledger": str(arguments.ledger),
+        "selection": {
+            "phi_deg": arguments.phi,
+            "pressures": pressures,
+            "backend": arguments.backend,
+        },
+        "runs": rows,
+        "by_pressure_mean_D": by_pressure,
+        **result,
+    }
+    if arguments.early is not None:
+        turning = paired_difference([(r["theta_s_early_deg"], r["theta_s_deg"]) for r in rows])
+        early_band = paired_difference(
+            [(r["theta_s_early_deg"], r["theta_band_deg"]) for r in rows]
         )
+        _print_reading(f"T (S({arguments.early:g}) - late S)", turning)
+        _print_reading(f"S({arguments.early:g}) - band, no criterion", early_band)
+        document.update(
+            study="validation/studies/activity_turning.md",
+            early_centre=arguments.early,
+            turning=turning,
+            early_minus_band=early_band,
+        )
+    document["provenance"] = provenance({"study": Path(document["study"]).stem})
     if arguments.json is not None:
-        document = {
-            "study": "validation/studies/activity_vs_band_angle.md",
-            "ledger": str(arguments.ledger),
-            "selection": {
-                "phi_deg": arguments.phi,
-                "pressures": pressures,
-                "backend": arguments.backend,
-            },
-            "runs": rows,
-            "by_pressure_mean_D": by_pressure,
-            **result,
-            "provenance": provenance({"study": "activity_vs_band_angle"}),
-        }
         write_json(arguments.json, document)
     return 0
 
 
-__all__ = ["MIN_RUNS", "paired_difference", "run_pair", "select_entries"]
+def _print_reading(name: str, result: dict) -> None:
+    if result["D"] is None:
+        print(f"{name}: {result['n']} complete pairs (< {MIN_RUNS}): not done")
+        return
+    print(
+        f"{name} = {result['D']:+.3f} +- {result['se']:.3f} (90 % [{result['low']:+.3f}, "
+        f"{result['high']:+.3f}]), n = {result['n']}, left out {result['n_left_out']}: "
+        f"{result['reading']}"
+    )
+
+
+__all__ = [
+    "MIN_RUNS",
+    "paired_difference",
+    "run_pair",
+    "select_entries",
+    "turning_pair",
+]
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -265,8 +265,7 @@ def theta_sh_versus_strain(
     out = {}
     for centre in settings.s_centres_frac:
         try:
-            theta, prof, _ = structure_profile(analyses, [centre], settings=settings)
-            out[centre] = fit_two_peaks(theta, prof).theta_sh_deg
+            out[centre] = two_gaussian_fit(analyses, [centre], settings).theta_sh_deg
         except (FitFailedError, ValueError):
             out[centre] = None
     return out

@@ -175,7 +175,8 @@ def main(argv=None) -> int:
             and r["theta_band_deg"] is not None
         ]
         by_pressure[str(p)] = float(np.mean(pairs)) if pairs else None
-    _print_reading("D (late S - band)", result)
+    # the activity-vs-band test's criterion; reported without one beside the turning test
+    _print_reading("D (late S - band)", result, criterion=arguments.early is None)
     document: dict[str, Any] = {
         "study": "validation/studies/activity_vs_band_angle.md",
         "ledger": str(arguments.ledger),
@@ -194,7 +195,7 @@ def main(argv=None) -> int:
             [(r["theta_s_early_deg"], r["theta_band_deg"]) for r in rows]
         )
         _print_reading(f"T (S({arguments.early:g}) - late S)", turning)
-        _print_reading(f"S({arguments.early:g}) - band, no criterion", early_band)
+        _print_reading(f"S({arguments.early:g}) - band", early_band, criterion=False)
         document.update(
             study="validation/studies/activity_turning.md",
             early_centre=arguments.early,
@@ -207,14 +208,15 @@ def main(argv=None) -> int:
     return 0
 
 
-def _print_reading(name: str, result: dict) -> None:
+def _print_reading(name: str, result: dict, *, criterion: bool = True) -> None:
+    """One paired result; ``criterion`` False for a number the plan reports without one."""
     if result["D"] is None:
         print(f"{name}: {result['n']} complete pairs (< {MIN_RUNS}): not done")
         return
     print(
         f"{name} = {result['D']:+.3f} +- {result['se']:.3f} (90 % [{result['low']:+.3f}, "
-        f"{result['high']:+.3f}]), n = {result['n']}, left out {result['n_left_out']}: "
-        f"{result['reading']}"
+        f"{result['high']:+.3f}]), n = {result['n']}, left out {result['n_left_out']}"
+        + (f": {result['reading']}" if criterion else " (no criterion)")
     )
 
 

@@ -30,39 +30,37 @@ from mcepm.validation.observables.run_analysis import AnalysisSettings
 MIN_RUNS = 6
 
 
-def run_pair(run, settings: AnalysisSettings) -> tuple[float | None, float | None]:
-    """``(theta_S, theta_band)`` of one run (an analysis or a ledger entry); None where the run
-    has no late window, its fit fails, or it has no band."""
+def one_run_angle(run, settings: AnalysisSettings, centres: Sequence[float]) -> float | None:
+    """The one-run theta_sh statistic of ``run``'s S windows ``centres`` (units of eps_y):
+    ``two_gaussian_theta_sh([run], centres, settings.for_window())``; None where the run has
+    none of those windows or the fit fails."""
     from mcepm.validation.observables.theta_sh import structure_windows, two_gaussian_theta_sh
 
-    centres = settings.late_centres
-    theta_s = None
-    if any(c in structure_windows(run) for c in centres):
-        try:
-            theta_s = two_gaussian_theta_sh([run], centres, settings.for_window())
-        except FitFailedError:
-            theta_s = None
-    band = run.band_angle_deg
-    return theta_s, None if band is None else float(band)
+    if not any(c in structure_windows(run) for c in centres):
+        return None
+    try:
+        return two_gaussian_theta_sh([run], centres, settings.for_window())
+    except FitFailedError:
+        return None
+
+
+def run_pair(run, settings: AnalysisSettings) -> tuple[float | None, float | None]:
+    """``(theta_S, theta_band)`` of one run (an analysis or a ledger entry): its late windows'
+    :func:`one_run_angle` and its band; None where the run has no late window, its fit fails,
+    or it has no band."""
+    band = None if run.band_angle_deg is None else float(run.band_angle_deg)
+    return one_run_angle(run, settings, settings.late_centres), band
 
 
 def turning_pair(
     run, settings: AnalysisSettings, early_centre: float
 ) -> tuple[float | None, float | None]:
-    """``(theta_S(early), theta_S(late))`` of one run: the one-run theta_sh statistic of its S
-    window centred at ``early_centre`` (units of eps_y) and of its late windows (as
-    :func:`run_pair`); None where the run lacks the window(s) or a fit fails."""
-    from mcepm.validation.observables.theta_sh import structure_windows, two_gaussian_theta_sh
-
-    def angle(centres) -> float | None:
-        if not any(c in structure_windows(run) for c in centres):
-            return None
-        try:
-            return two_gaussian_theta_sh([run], centres, settings.for_window())
-        except FitFailedError:
-            return None
-
-    return angle([float(early_centre)]), angle(settings.late_centres)
+    """``(theta_S(early), theta_S(late))`` of one run: :func:`one_run_angle` of its S window
+    centred at ``early_centre`` (units of eps_y) and of its late windows (as :func:`run_pair`)."""
+    return (
+        one_run_angle(run, settings, [float(early_centre)]),
+        one_run_angle(run, settings, settings.late_centres),
+    )
 
 
 def paired_difference(pairs: Sequence[tuple[float | None, float | None]], *, z: float = Z90):
@@ -156,7 +154,8 @@ def main(argv=None) -> int:
         }
         values = [theta_s, theta_band]
         if arguments.early is not None:
-            row["theta_s_early_deg"] = turning_pair(entry, settings, arguments.early)[0]
+            # the late angle is run_pair's: only the early window is fitted again
+            row["theta_s_early_deg"] = one_run_angle(entry, settings, [arguments.early])
             values.append(row["theta_s_early_deg"])
         rows.append(row)
         shown = [f"{v:7.2f}" if v is not None else "      -" for v in values]
@@ -222,6 +221,7 @@ def _print_reading(name: str, result: dict, *, criterion: bool = True) -> None:
 
 __all__ = [
     "MIN_RUNS",
+    "one_run_angle",
     "paired_difference",
     "run_pair",
     "select_entries",

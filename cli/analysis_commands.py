@@ -151,7 +151,7 @@ def analyze_runs(paths, *, n_boot: int = 400, seed: int = 0):
 
 def run_analyze(arguments: argparse.Namespace) -> int:
     """Print the per-run summaries and the table; optionally write JSON."""
-    from mcepm.validation.suite.report import format_table, write_json
+    from mcepm.validation.suite.report import format_table, write_table_json
 
     rows, summaries = analyze_runs(arguments.runs, n_boot=arguments.n_boot, seed=arguments.seed)
     print("run  beta  seed  sigma_peak  eps_y  eps_peak/eps_y  sigma_r  persistence")
@@ -165,7 +165,7 @@ def run_analyze(arguments: argparse.Namespace) -> int:
     print()
     print(format_table(rows))
     if arguments.json is not None:
-        write_json(
+        write_table_json(
             arguments.json,
             rows,
             parameters={"runs": [str(p) for p in arguments.runs]},
@@ -263,7 +263,7 @@ def run_validate(arguments: argparse.Namespace) -> int:
     import dataclasses
 
     from mcepm.validation.suite.expected import load_register
-    from mcepm.validation.suite.report import write_json
+    from mcepm.validation.suite.report import write_table_json
     from mcepm.validation.suite.validate import suite_preset, validate
 
     betas = None
@@ -311,7 +311,7 @@ def run_validate(arguments: argparse.Namespace) -> int:
     for error in report.errors:
         print(f"run failed: {error}", file=sys.stderr)
     if arguments.json is not None:
-        write_json(
+        write_table_json(
             arguments.json,
             list(report.rows),
             parameters=dataclasses.asdict(preset),

@@ -7,7 +7,13 @@ import json
 import numpy as np
 import pytest
 
-from mcepm.validation.suite.report import ROW_KEYS, Row, check_within, format_table, write_json
+from mcepm.validation.suite.report import (
+    ROW_KEYS,
+    Row,
+    check_within,
+    format_table,
+    write_table_json,
+)
 
 
 def test_check_within_uses_the_bias_bracket_and_the_tolerance():
@@ -61,7 +67,7 @@ def test_table_lists_every_row_and_numbers_the_notes():
 
 
 def test_json_is_written_atomically_with_provenance(tmp_path):
-    out = write_json(
+    out = write_table_json(
         tmp_path / "sub" / "t.json",
         [Row("x", 1.0, 1.0, passed=True)],
         parameters={"preset": "quick"},
@@ -82,5 +88,5 @@ def test_failed_write_leaves_no_file(tmp_path):
         pass
 
     with pytest.raises(TypeError):
-        write_json(tmp_path / "t.json", [Row("x", 1.0, 1.0, details={"o": Unserialisable()})])
+        write_table_json(tmp_path / "t.json", [Row("x", 1.0, 1.0, details={"o": Unserialisable()})])
     assert list(tmp_path.iterdir()) == []

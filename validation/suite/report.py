@@ -203,7 +203,7 @@ def format_table(rows: Sequence[Row], assessment=None) -> str:
     return "\n".join(lines)
 
 
-def write_json(
+def write_table_json(
     path: str | Path,
     rows: Sequence[Row],
     *,
@@ -211,21 +211,19 @@ def write_json(
     seed: int | None = None,
     extra: dict | None = None,
 ) -> Path:
-    """Write ``{"provenance": ..., "rows": [...], ...extra}`` atomically; returns the path."""
-    from mcepm.common import atomic_output_path, provenance
+    """Write the table document ``{"provenance": ..., "rows": [...], ...extra}`` atomically
+    (:func:`mcepm.common.write_json`); returns the path."""
+    from mcepm.common import provenance, write_json
 
     document = {"provenance": provenance(parameters, seed), "rows": [r.as_dict() for r in rows]}
     if extra:
         document.update(_jsonable(extra))
-    out = Path(path)
-    with atomic_output_path(out) as temporary:
-        temporary.write_text(json.dumps(document, indent=2, sort_keys=False) + "\n")
-    return out
+    return write_json(path, document)
 
 
 def read_json(path: str | Path) -> dict:
-    """The document written by :func:`write_json` (``mcepm validate --json``); ValueError naming
-    the file when it cannot be read or is not one."""
+    """The document written by :func:`write_table_json` (``mcepm validate --json``); ValueError
+    naming the file when it cannot be read or is not one."""
     try:
         document = json.loads(Path(path).read_text())
     except (OSError, ValueError) as error:
@@ -235,4 +233,4 @@ def read_json(path: str | Path) -> dict:
     return document
 
 
-__all__ = ["ROW_KEYS", "Row", "check_within", "format_table", "read_json", "write_json"]
+__all__ = ["ROW_KEYS", "Row", "check_within", "format_table", "read_json", "write_table_json"]

@@ -158,8 +158,12 @@ class RunFile:
         return self.attributes.get("status") == "complete"
 
 
-def read_run(path: str | Path) -> RunFile:
-    """Read a run file written by :func:`write_run`; ValueError if it is not one."""
+def read_run(path: str | Path, *, with_records: bool = True) -> RunFile:
+    """Read a run file written by :func:`write_run`; ValueError if it is not one.
+
+    ``with_records=False`` reads the parameters, attributes, mesh and final state only
+    (``records`` is ``{}`` and ``snapshots`` ``[]``): what an analysis of the final fields needs,
+    without the event records (about 10^7 entries per long run)."""
     try:
         handle = h5py.File(path, "r")
     except OSError as error:
@@ -176,9 +180,13 @@ def read_run(path: str | Path) -> RunFile:
         parameters = RunParameters.from_dict(json.loads(attributes["parameters"]))
         mesh = {name: handle["mesh"][name][()] for name in handle["mesh"]}
         mesh.update({key: value for key, value in handle["mesh"].attrs.items()})
-        records = {name: handle["records"][name][()] for name in handle["records"]}
+        records = (
+            {name: handle["records"][name][()] for name in handle["records"]}
+            if with_records
+            else {}
+        )
         snapshots = []
-        for key in sorted(handle["snapshots"]):
+        for key in sorted(handle["snapshots"]) if with_records else ():
             group = handle["snapshots"][key]
             snapshots.append(
                 {

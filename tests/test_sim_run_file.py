@@ -61,6 +61,16 @@ def test_run_file_contents_and_provenance(reference_run):
     assert not checkpoint_path(reference_run).exists()
 
 
+def test_reading_without_records_gives_the_same_final_state_and_mesh(reference_run):
+    full, final = read_run(reference_run), read_run(reference_run, with_records=False)
+    assert final.records == {} and final.snapshots == [] and len(full.snapshots) == 2
+    assert final.parameters == full.parameters and final.attributes == full.attributes
+    assert final.state.equal(full.state) and final.rng_state == full.rng_state
+    assert set(final.mesh) == set(full.mesh)
+    for name, values in full.mesh.items():
+        assert np.array_equal(final.mesh[name], values), name
+
+
 def test_resume_after_interruption_is_bit_identical(reference_run, tmp_path):
     out = tmp_path / "run.h5"
     parameters = PARAMETERS.replace(output__checkpoint_seconds=0.01)

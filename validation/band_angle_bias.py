@@ -179,7 +179,7 @@ def real_widths(entries: Sequence, runs: Path, settings: AnalysisSettings) -> di
             widths["sigma_s_deg"] = mean_width_deg(fit)
         except FitFailedError:
             pass
-        run = read_run(path)
+        run = read_run(path, with_records=False)  # the final fields only
         window = measurement_window(run, window_settings)
         strain = np.asarray(run.state.plastic_strain, dtype=float)
         if np.std(strain[window.inside]) > 0:

@@ -23,7 +23,6 @@ from mcepm.validation.band_angle_bias import (
     band_fit_of,
     estimator_cell,
     main,
-    real_run_files,
     reading,
     run_study,
 )
@@ -34,7 +33,7 @@ from mcepm.validation.observables.biaxial_analysis import (
     band_fit_settings,
 )
 from mcepm.validation.observables.run_analysis import AnalysisSettings
-from mcepm.validation.study_runs import row_entries
+from mcepm.validation.study_runs import real_run_files, row_entries
 from synthetic_runs import biaxial_window_sample
 
 N = 32

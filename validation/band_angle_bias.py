@@ -36,7 +36,8 @@ from mcepm.validation.observables.run_analysis import AnalysisSettings
 from mcepm.validation.observables.window import MeasurementWindow
 from mcepm.validation.study_runs import (
     entry_window,
-    interpolate_match,
+    match_cells,
+    real_run_files,
     row_entries,
     shown_path,
     study_parser,
@@ -132,35 +133,9 @@ def estimator_cell(
     }
 
 
-def real_run_files(entries: Sequence, runs: Path) -> list[Path]:
-    """The run file of each entry (``runs / (entry.run + ".h5")``), checked before anything is
-    computed: ValueError naming a missing file, an incomplete run or one whose parameters are not
-    the entry's."""
-    import json
-
-    import h5py
-
-    paths = []
-    for entry in entries:
-        path = runs / f"{entry.run}.h5"
-        if not path.is_file():
-            raise ValueError(f"--runs: no run file {path} for the ledger's run {entry.run}")
-        try:
-            with h5py.File(path, "r") as handle:
-                stored = handle.attrs["parameters"]
-                status = handle.attrs.get("status")
-        except (OSError, KeyError) as error:
-            raise ValueError(f"--runs: {path} is not a run file ({error})") from None
-        if status != "complete":
-            raise ValueError(f"--runs: {path} is not a complete run (status {status!r})")
-        if json.loads(stored) != entry.parameters:
-            raise ValueError(f"--runs: {path} holds other parameters than the ledger's {entry.run}")
-        paths.append(path)
-    return paths
-
-
 def real_widths(entries: Sequence, runs: Path, settings: AnalysisSettings) -> dict[str, Any]:
-    """Mean fitted peak widths of real runs, one fit per run (:func:`real_run_files` checked
+    """Mean fitted peak widths of real runs, one fit per run
+    (:func:`~mcepm.validation.study_runs.real_run_files` checked
     first): ``sigma_s_deg`` of each entry's own late-window S(theta) fit, ``sigma_band_deg`` of
     the band fit of its run file's final plastic strain (where ``analyse_biaxial_run`` fits one:
     a structured window); a run whose fit fails is counted, not used. No angle is returned (the
@@ -213,20 +188,8 @@ def reading(d_est: float) -> str:
 
 
 def _match(grid: list[dict[str, Any]], sigma_key: str, bias_key: str, target: float):
-    cells = [
-        g
-        for g in grid
-        if g["theta0_deg"] == THETAS_DEG[0] and g[sigma_key] is not None and g[bias_key] is not None
-    ]
-    if len(cells) < 2:
-        raise FitFailedError(f"fewer than 2 grid widths with {bias_key} at {THETAS_DEG[0]} deg")
-    w, b, inside = interpolate_match(
-        [g["width_h"] for g in cells],
-        [g[sigma_key] for g in cells],
-        [g[bias_key] for g in cells],
-        target,
-    )
-    return {"width_h": w, "bias_deg": b, "inside_grid": inside}
+    cells = [g for g in grid if g["theta0_deg"] == THETAS_DEG[0]]
+    return match_cells(cells, sigma_key, bias_key, target)
 
 
 def run_study(
@@ -345,7 +308,6 @@ def main(argv=None) -> int:
 __all__ = [
     "band_fit_of",
     "estimator_cell",
-    "real_run_files",
     "real_widths",
     "reading",
     "run_study",

@@ -46,6 +46,24 @@ def interpolate_match(widths: Sequence[float], sigmas: Sequence[float], biases, 
     return float(w[end]), float(b[end]), False
 
 
+def match_cells(cells: Sequence[dict], sigma_key: str, bias_key: str, target: float) -> dict:
+    """:func:`interpolate_match` over the grid ``cells`` (dicts with ``width_h``, increasing)
+    whose ``sigma_key`` and ``bias_key`` are both set: ``{"width_h", "bias_deg",
+    "inside_grid"}``. FitFailedError with fewer than 2 such cells."""
+    from mcepm.validation.errors import FitFailedError
+
+    usable = [c for c in cells if c[sigma_key] is not None and c[bias_key] is not None]
+    if len(usable) < 2:
+        raise FitFailedError(f"fewer than 2 grid widths with {sigma_key} and {bias_key}")
+    w, b, inside = interpolate_match(
+        [c["width_h"] for c in usable],
+        [c[sigma_key] for c in usable],
+        [c[bias_key] for c in usable],
+        target,
+    )
+    return {"width_h": w, "bias_deg": b, "inside_grid": inside}
+
+
 def entry_backend(entry) -> str:
     """The response backend of a ledger entry's run (``"exact"`` unless its parameters say)."""
     from mcepm.validation.ledger import run_backend
@@ -100,6 +118,33 @@ def entry_window(
     return window, centroids, areas
 
 
+def real_run_files(entries: Sequence, runs: Path) -> list[Path]:
+    """The run file of each entry (``runs / (entry.run + ".h5")``), checked before anything is
+    computed: ValueError naming a missing file, an incomplete run or one whose parameters are not
+    the entry's."""
+    import json
+
+    import h5py
+
+    paths = []
+    for entry in entries:
+        path = runs / f"{entry.run}.h5"
+        if not path.is_file():
+            raise ValueError(f"--runs: no run file {path} for the ledger's run {entry.run}")
+        try:
+            with h5py.File(path, "r") as handle:
+                stored = handle.attrs["parameters"]
+                status = handle.attrs.get("status")
+        except (OSError, KeyError) as error:
+            raise ValueError(f"--runs: {path} is not a run file ({error})") from None
+        if status != "complete":
+            raise ValueError(f"--runs: {path} is not a complete run (status {status!r})")
+        if json.loads(stored) != entry.parameters:
+            raise ValueError(f"--runs: {path} holds other parameters than the ledger's {entry.run}")
+        paths.append(path)
+    return paths
+
+
 def shown_path(path: Path) -> str:
     """``path`` relative to the checkout (the folder above ``studies``' package) when inside it."""
     try:
@@ -141,6 +186,8 @@ __all__ = [
     "entry_backend",
     "entry_window",
     "interpolate_match",
+    "match_cells",
+    "real_run_files",
     "row_entries",
     "shown_path",
     "study_parser",

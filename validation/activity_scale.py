@@ -121,8 +121,9 @@ def synthetic_cell(
 
     Returns ``width_h``, per-position ``theta_deg`` per annulus (None where a fit fails), the
     ``failed`` counts, ``b_deg`` (mean angle less ``theta0``) per annulus, ``d_deg`` (mean of
-    inner - outer over positions with both) and ``sigma_whole_deg`` (mean whole-annulus peak
-    width); a mean over fewer than :data:`MIN_POSITIONS` positions is None."""
+    inner - outer over positions with both), ``sigma_whole_deg`` (mean whole-annulus peak
+    width, what the plan matches) and ``sigma_deg`` (mean peak width per annulus); a mean over
+    fewer than :data:`MIN_POSITIONS` positions is None."""
     from mcepm.validation.observables.band_bias import (
         band_activity,
         band_points,
@@ -132,7 +133,7 @@ def synthetic_cell(
     )
 
     theta: dict[str, list[float | None]] = {a: [] for a in ANNULI}
-    sigma_whole: list[float] = []
+    sigma: dict[str, list[float]] = {a: [] for a in ANNULI}
     for point in band_points(window, n_positions):
         activity = band_activity(
             centroids, areas, window.inside, theta0_deg, width_h * window.h, point
@@ -147,8 +148,7 @@ def synthetic_cell(
                 theta[annulus].append(None)
                 continue
             theta[annulus].append(fit.theta_sh_deg)
-            if annulus == "whole":
-                sigma_whole.append(mean_width_deg(fit))
+            sigma[annulus].append(mean_width_deg(fit))
 
     def mean(values) -> float | None:
         kept = [v for v in values if v is not None]
@@ -164,7 +164,8 @@ def synthetic_cell(
         "d_deg": mean(
             a - b for a, b in zip(theta["inner"], theta["outer"]) if a is not None and b is not None
         ),
-        "sigma_whole_deg": mean(sigma_whole),
+        "sigma_whole_deg": mean(sigma["whole"]),
+        "sigma_deg": {a: mean(sigma[a]) for a in ANNULI},
     }
 
 
@@ -321,6 +322,45 @@ def summary(per_run: Sequence[dict], d_star: float) -> dict[str, Any]:
     }
 
 
+def own_width_match(
+    grid: Sequence[dict], real_widths: dict[str, float | None], split: dict[str, Any]
+) -> dict[str, Any]:
+    """Not in the plan (added after its reading, reported as such): each annulus' synthetic bias
+    matched to the real runs' mean peak width *on that annulus*, and ``R`` less ``b_inner* -
+    b_outer*``. A match that fails (too few grid widths fit) is None."""
+    from mcepm.validation.study_runs import match_cells
+
+    cells = [
+        {
+            "width_h": g["width_h"],
+            **{f"sigma_{a}": g["sigma_deg"][a] for a in ANNULI},
+            **{f"b_{a}": g["b_deg"][a] for a in ANNULI},
+        }
+        for g in grid
+    ]
+    matches: dict[str, Any] = {}
+    for annulus in ("inner", "outer"):
+        target = real_widths[annulus]
+        try:
+            matches[annulus] = (
+                None
+                if target is None
+                else {
+                    "target_sigma_deg": target,
+                    **match_cells(cells, f"sigma_{annulus}", f"b_{annulus}", target),
+                }
+            )
+        except FitFailedError:
+            matches[annulus] = None
+    inner, outer = matches["inner"], matches["outer"]
+    d_own = None if inner is None or outer is None else inner["bias_deg"] - outer["bias_deg"]
+    return {
+        "match_by_own_width": matches,
+        "d_own_deg": d_own,
+        "R_own_c": None if d_own is None else shifted(split, d_own),
+    }
+
+
 def run_study(
     runs: Path,
     settings: AnalysisSettings = AnalysisSettings(),
@@ -355,6 +395,7 @@ def run_study(
         raise FitFailedError("no primary run has a whole-annulus late fit")
     match = match_cells(grid, "sigma_whole_deg", "d_deg", target)
     d_star = match["bias_deg"]
+    real_widths = summary(primary, 0.0)["not_in_criterion"]["mean_sigma_deg"]
     result: dict[str, Any] = {
         "study": "validation/studies/activity_scale.md",
         "split_frac": SPLIT_FRAC,
@@ -369,6 +410,7 @@ def run_study(
             "runs": primary,
         },
     }
+    result["not_in_plan"] = own_width_match(grid, real_widths, result["primary"]["R"])
     if secondary is not None and secondary_runs is not None:
         result["secondary"] = {
             "ledger": shown_path(secondary_ledger),
@@ -471,6 +513,23 @@ def main(argv=None) -> int:
         f"{'' if m['inside_grid'] else ' (outside the grid: nearest end)'}"
     )
     _print_set("primary", result["primary"])
+    extra = result["not_in_plan"]
+    for annulus, m in extra["match_by_own_width"].items():
+        shown = (
+            "no match"
+            if m is None
+            else (
+                f"real width {m['target_sigma_deg']:.2f} deg -> w* = {m['width_h']:.2f} h, "
+                f"b* = {m['bias_deg']:+.3f}{'' if m['inside_grid'] else ' (nearest end)'}"
+            )
+        )
+        print(f"(not in the plan) {annulus} matched on its own width: {shown}")
+    if extra["R_own_c"] is not None:
+        own = extra["R_own_c"]
+        print(
+            f"(not in the plan) d_own = {extra['d_own_deg']:+.3f}; R less it = {own['D_c']:+.3f} "
+            f"[{own['low_c']:+.3f}, {own['high_c']:+.3f}]"
+        )
     if "secondary" in result:
         _print_set("secondary (no criterion)", result["secondary"])
     write_result(result, arguments.json)
@@ -485,6 +544,7 @@ __all__ = [
     "check_reproduced",
     "expected_angles",
     "main",
+    "own_width_match",
     "paired",
     "reading",
     "run_angles",

@@ -19,11 +19,8 @@ import pytest
 from mcepm.validation.activity_scale import (
     ANNULI,
     MIN_POSITIONS,
-    PRIMARY_EXPECTED,
-    PRIMARY_LEDGER,
     PRIMARY_SEEDS,
     REPRODUCE_DEG,
-    SECONDARY_LEDGER,
     SECONDARY_SEEDS,
     annulus_settings,
     case_entries,
@@ -45,6 +42,9 @@ from synthetic_runs import biaxial_window_sample
 
 SETTINGS = AnalysisSettings()
 QUARTER_BIN_DEG = 0.625
+#: the committed studies of the checkout (not package data: an installed mcepm has none)
+STUDIES = Path(__file__).resolve().parents[1] / "validation" / "studies"
+TURNING = STUDIES / "activity_turning"
 
 
 @pytest.fixture(scope="module")
@@ -158,12 +158,13 @@ def test_the_reproduction_check_names_the_run():
 
 
 def test_the_plans_runs_are_the_committed_ledgers():
-    primary = case_entries(PRIMARY_LEDGER, SETTINGS, PRIMARY_SEEDS)
+    primary = case_entries(TURNING / "ledger", SETTINGS, PRIMARY_SEEDS)
     assert [int(e.parameters["seed"]) for e in primary] == list(PRIMARY_SEEDS)
-    assert len(case_entries(SECONDARY_LEDGER, SETTINGS, SECONDARY_SEEDS)) == 8
+    secondary = STUDIES / "biaxial_theta_sh" / "ledger_n80_exact"
+    assert len(case_entries(secondary, SETTINGS, SECONDARY_SEEDS)) == 8
     with pytest.raises(ValueError, match="the plan's are 300-307"):
-        case_entries(PRIMARY_LEDGER, SETTINGS, SECONDARY_SEEDS)
-    expected = expected_angles(PRIMARY_EXPECTED)
+        case_entries(TURNING / "ledger", SETTINGS, SECONDARY_SEEDS)
+    expected = expected_angles(TURNING / "result.json")
     assert set(expected) == {e.run for e in primary}
 
 
@@ -177,17 +178,24 @@ def test_bad_inputs_are_named(tmp_path, capsys):
     error = capsys.readouterr().err
     assert "--runs" in error and "is not a folder" in error
     with pytest.raises(SystemExit):
-        main(["--runs", str(tmp_path)])  # no run files for the ledger's runs
+        # no run files for the ledger's runs
+        main(
+            [
+                "--runs",
+                str(tmp_path),
+                "--ledger",
+                str(TURNING / "ledger"),
+                "--expected",
+                str(TURNING / "result.json"),
+            ]
+        )
     assert "no run file" in capsys.readouterr().err
 
 
-def test_the_committed_result_is_the_plans(tmp_path):
-    """Once read: the committed result holds the plan's fixed choices (the reading itself needs
-    the run files, which are not in the repository)."""
-    path = Path(PRIMARY_LEDGER).parent.parent / "activity_scale" / "result.json"
-    if not path.exists():
-        pytest.skip("the study has not been read")
-    result = json.loads(path.read_text())
+def test_the_committed_result_is_the_plans():
+    """The committed result holds the plan's fixed choices and its reading follows from its
+    numbers (the reading itself needs the run files, which are not in the repository)."""
+    result = json.loads((STUDIES / "activity_scale" / "result.json").read_text())
     assert result["split_frac"] == 0.25 and result["primary"]["n_runs"] == len(PRIMARY_SEEDS)
     assert [g["width_h"] for g in result["grid"]] == [0.5, 1.0, 2.0, 3.0, 4.0, 6.0]
     assert result["primary"]["reading"] == reading(result["primary"]["R_c"])

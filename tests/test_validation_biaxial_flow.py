@@ -8,6 +8,8 @@ synthetic band and its mirror image are told apart by the unsymmetrised band map
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -102,7 +104,20 @@ def test_mean_interval_and_summary_of_known_records():
     assert extra["mirrored_runs"] == 2
 
 
-def test_main_names_a_missing_folder(tmp_path, capsys):
+def test_main_names_a_missing_folder_or_run_file(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["--runs", str(tmp_path / "missing")])
     assert "--runs" in capsys.readouterr().err
+    studies = Path(__file__).resolve().parents[1] / "validation" / "studies"
+    with pytest.raises(SystemExit):
+        main(
+            [
+                "--runs",
+                str(tmp_path),
+                "--ledger",
+                str(studies / "activity_turning" / "ledger"),
+                "--activity-scale",
+                str(studies / "activity_scale" / "result.json"),
+            ]
+        )
+    assert "no run file" in capsys.readouterr().err

@@ -10,7 +10,9 @@ final-band map favours) and ``psi`` (:func:`window_flow_rotation`,
 criterion compares ``theta_sh_misaligned(65, psi)`` with the runs' known S(theta) and band
 angles at its 2 deg tolerance (:func:`verdict`).
 
-``python -m mcepm.validation.biaxial_flow --runs DIR [--secondary-runs DIR] [--json OUT]``.
+``python -m mcepm.validation.biaxial_flow --runs DIR [--secondary-runs DIR] [--ledger DIR]
+[--secondary-ledger DIR] [--activity-scale JSON] [--json OUT]`` (defaults: the checkout's
+committed ledgers and ``activity_scale`` result; an installed package has none).
 Angles in degrees from the extension (lateral, x) axis.
 """
 
@@ -238,6 +240,8 @@ def run_study(
     settings: AnalysisSettings = AnalysisSettings(),
     *,
     secondary_runs: Path | None = None,
+    ledger: Path = PRIMARY_LEDGER,
+    secondary_ledger: Path = SECONDARY_LEDGER,
     activity_scale: Path = ACTIVITY_SCALE_RESULT,
 ) -> dict[str, Any]:
     """Everything the plan computes, JSON-ready (module docstring)."""
@@ -245,10 +249,10 @@ def run_study(
     from mcepm.validation.study_runs import shown_path
 
     result: dict[str, Any] = {"study": "validation/studies/biaxial_flow_rotation.md"}
-    sets = [("primary", PRIMARY_LEDGER, PRIMARY_SEEDS, runs, PRIMARY_ROWS)]
+    sets = [("primary", ledger, PRIMARY_SEEDS, runs, PRIMARY_ROWS)]
     if secondary_runs is not None:
         sets.append(
-            ("secondary", SECONDARY_LEDGER, SECONDARY_SEEDS, secondary_runs, SECONDARY_ROWS)
+            ("secondary", secondary_ledger, SECONDARY_SEEDS, secondary_runs, SECONDARY_ROWS)
         )
     for name, ledger, seeds, folder, rows in sets:
         entries = case_entries(ledger, settings, seeds)
@@ -318,16 +322,30 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description="flow rotation in biaxial bands")
     parser.add_argument("--runs", type=Path, required=True, help="the primary runs' files")
     parser.add_argument("--secondary-runs", type=Path, default=None)
+    parser.add_argument("--ledger", type=Path, default=PRIMARY_LEDGER)
+    parser.add_argument("--secondary-ledger", type=Path, default=SECONDARY_LEDGER)
+    parser.add_argument(
+        "--activity-scale", type=Path, default=ACTIVITY_SCALE_RESULT, help="its result.json"
+    )
     parser.add_argument("--json", type=Path, default=None, help="write the result here")
     arguments = parser.parse_args(argv)
-    for flag, folder in (
-        ("--runs", arguments.runs),
-        ("--secondary-runs", arguments.secondary_runs),
-    ):
-        if folder is not None and not folder.is_dir():
+    folders = [("--runs", arguments.runs), ("--ledger", arguments.ledger)]
+    if arguments.secondary_runs is not None:
+        folders += [
+            ("--secondary-runs", arguments.secondary_runs),
+            ("--secondary-ledger", arguments.secondary_ledger),
+        ]
+    for flag, folder in folders:
+        if not folder.is_dir():
             parser.error(f"{flag}: {folder} is not a folder")
     try:
-        result = run_study(arguments.runs, secondary_runs=arguments.secondary_runs)
+        result = run_study(
+            arguments.runs,
+            secondary_runs=arguments.secondary_runs,
+            ledger=arguments.ledger,
+            secondary_ledger=arguments.secondary_ledger,
+            activity_scale=arguments.activity_scale,
+        )
     except ValueError as error:
         parser.error(str(error))
     result["provenance"] = provenance({"study": result["study"]})

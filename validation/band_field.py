@@ -1,0 +1,223 @@
+"""The study ``validation/studies/band_field_estimators.md``: the S(theta) estimator applied to each
+run's final plastic-strain field, against the run's activity angle and its band angle.
+
+Per biaxial run: ``theta_S`` (the one-run late S(theta) statistic of its activity, from its ledger
+entry), ``theta_band`` (its final-band angle: high-passed final field) and ``theta_F``
+(:func:`field_fit`: the final field through the S path, no high-pass). ``D_same = theta_S -
+theta_F`` (same estimator, two fields) carries the plan's criterion (:func:`reading`);
+``D_est = theta_F - theta_band`` (same field, two estimators) is reported.
+
+``python -m mcepm.validation.band_field --runs DIR [--secondary-runs DIR] [--ledger DIR]
+[--secondary-ledger DIR] [--json OUT]`` (defaults: the checkout's committed ledgers). Angles in
+degrees from the extension axis.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mcepm.validation.activity_band import paired_difference
+from mcepm.validation.errors import FitFailedError
+from mcepm.validation.observables.run_analysis import AnalysisSettings
+from mcepm.validation.study_runs import STUDY
+
+#: The plan's fixed choices (band_field_estimators.md).
+AGREE_DEG = 0.65
+PRIMARY_SEEDS = tuple(range(324, 340))
+SECONDARY_SEEDS = tuple(range(300, 308))
+PRIMARY_LEDGER = STUDY / "activity_turning" / "ledger"
+SECONDARY_LEDGER = STUDY / "biaxial_theta_sh" / "ledger_n80_exact"
+
+
+def field_fit(window, plastic_strain: np.ndarray, areas: np.ndarray, settings: AnalysisSettings):
+    """The two-Gaussian fit of the final field ``plastic_strain (n_el,)`` through the S path: the
+    field as an activity (``plastic_strain x areas``, so the window density is the plastic
+    strain), one window of :func:`~mcepm.validation.observables.band_bias.synthetic_run` (the
+    connected autocorrelation without wrap, no high-pass, cropped and reduced as an S map) and
+    :func:`~mcepm.validation.observables.band_bias.pooled_fit` on ``settings.for_window()``'s
+    whole annulus. None where the fit fails."""
+    from mcepm.validation.observables.band_bias import pooled_fit, synthetic_run
+
+    strain = np.asarray(plastic_strain, dtype=float)
+    run = synthetic_run(window, areas, strain * np.asarray(areas, dtype=float), settings)
+    try:
+        return pooled_fit([run], settings)
+    except FitFailedError:
+        return None
+
+
+def analyse_runs(entries: Sequence, runs: Path, settings: AnalysisSettings) -> list[dict[str, Any]]:
+    """One record per ledger entry from its run file (final state only): ``run``, ``seed``,
+    ``theta_s_deg`` (the entry's late one-run angle), ``theta_band_deg``, ``theta_f_deg`` and
+    ``sigma_f_deg`` (None where the fit fails). ValueError where a recomputed band is not the
+    entry's."""
+    from mcepm.sim.run_file import read_run
+    from mcepm.validation.activity_band import one_run_angle
+    from mcepm.validation.observables.band_bias import mean_width_deg
+    from mcepm.validation.observables.biaxial_analysis import (
+        band_angle,
+        band_fit_settings,
+        measurement_window,
+    )
+    from mcepm.validation.study_runs import real_run_files
+
+    records = []
+    for entry, path in zip(entries, real_run_files(entries, runs)):
+        run = read_run(path, with_records=False)
+        window = measurement_window(run, settings.for_window())
+        areas = np.asarray(run.mesh["areas"], dtype=float)
+        strain = np.asarray(run.state.plastic_strain, dtype=float)
+        again = band_angle(window, strain, areas, **band_fit_settings(settings))
+        if again != entry.band_angle_deg:
+            raise ValueError(f"{path}: band {again} is not the ledger's {entry.band_angle_deg}")
+        fit = field_fit(window, strain, areas, settings)
+        records.append(
+            {
+                "run": entry.run,
+                "seed": int(entry.parameters["seed"]),
+                "theta_s_deg": one_run_angle(entry, settings, settings.late_centres),
+                "theta_band_deg": entry.band_angle_deg,
+                "theta_f_deg": None if fit is None else fit.theta_sh_deg,
+                "sigma_f_deg": None if fit is None else mean_width_deg(fit),
+            }
+        )
+    return records
+
+
+def reading(result: dict[str, Any]) -> str:
+    """The plan's reading of ``D_same`` (:func:`paired_difference`'s ``low``, ``high``)."""
+    low, high = result["low"], result["high"]
+    if low is None:
+        return "not done"
+    if low > 0.0:
+        return "the fields differ (activity steeper)"
+    if high < 0.0:
+        return "the fields differ (activity shallower)"
+    if -AGREE_DEG <= low and high <= AGREE_DEG:
+        return "the fields agree: the activity-band difference is the estimators'"
+    return "not resolved"
+
+
+def summary(records: Sequence[dict]) -> dict[str, Any]:
+    """``D_same`` with the reading, and ``D_est`` and ``theta_S - theta_band`` (no criterion)."""
+    same = paired_difference([(r["theta_s_deg"], r["theta_f_deg"]) for r in records])
+    return {
+        "n_runs": len(records),
+        "D_same": same,
+        "reading": reading(same),
+        "not_in_criterion": {
+            "D_est": paired_difference([(r["theta_f_deg"], r["theta_band_deg"]) for r in records]),
+            "S_minus_band": paired_difference(
+                [(r["theta_s_deg"], r["theta_band_deg"]) for r in records]
+            ),
+            "mean_sigma_f_deg": float(
+                np.mean([r["sigma_f_deg"] for r in records if r["sigma_f_deg"] is not None])
+            )
+            if any(r["sigma_f_deg"] is not None for r in records)
+            else None,
+        },
+    }
+
+
+def run_study(
+    runs: Path,
+    settings: AnalysisSettings = AnalysisSettings(),
+    *,
+    secondary_runs: Path | None = None,
+    ledger: Path = PRIMARY_LEDGER,
+    secondary_ledger: Path = SECONDARY_LEDGER,
+) -> dict[str, Any]:
+    """Everything the plan computes, JSON-ready (module docstring)."""
+    from mcepm.validation.activity_scale import case_entries
+    from mcepm.validation.study_runs import shown_path
+
+    result: dict[str, Any] = {"study": "validation/studies/band_field_estimators.md"}
+    sets = [("primary", ledger, PRIMARY_SEEDS, runs)]
+    if secondary_runs is not None:
+        sets.append(("secondary", secondary_ledger, SECONDARY_SEEDS, secondary_runs))
+    for name, ledger_path, seeds, folder in sets:
+        records = analyse_runs(case_entries(ledger_path, settings, seeds), folder, settings)
+        result[name] = {
+            "ledger": shown_path(ledger_path),
+            "run_files": shown_path(folder),
+            **summary(records),
+            "runs": records,
+        }
+    return result
+
+
+def _shown(value, form: str = "7.2f") -> str:
+    return "      -" if value is None else format(value, form)
+
+
+def _interval(value: dict[str, Any]) -> str:
+    if value["D"] is None:
+        return f"not done ({value['n']} runs)"
+    return (
+        f"{value['D']:+.3f} +- {value['se']:.3f} [{value['low']:+.3f}, {value['high']:+.3f}] "
+        f"({value['n']} runs, {value['n_left_out']} left out)"
+    )
+
+
+def _print_set(name: str, block: dict[str, Any]) -> None:
+    print(f"{name} ({block['n_runs']} runs, {block['run_files']}):")
+    print("  seed  theta_S  theta_F  theta_band  sigma_F")
+    for r in block["runs"]:
+        print(
+            f"  {r['seed']:4d} {_shown(r['theta_s_deg'])}  {_shown(r['theta_f_deg'])}  "
+            f"{_shown(r['theta_band_deg'])}    {_shown(r['sigma_f_deg'])}"
+        )
+    print(f"  D_same = theta_S - theta_F = {_interval(block['D_same'])}: {block['reading']}")
+    extra = block["not_in_criterion"]
+    print(f"  (no criterion) D_est = theta_F - theta_band = {_interval(extra['D_est'])}")
+    print(f"  (no criterion) theta_S - theta_band = {_interval(extra['S_minus_band'])}")
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    from mcepm.common import provenance
+    from mcepm.validation.study_runs import write_result
+
+    parser = argparse.ArgumentParser(description="the S(theta) estimator on final fields")
+    parser.add_argument("--runs", type=Path, required=True, help="the primary runs' files")
+    parser.add_argument("--secondary-runs", type=Path, default=None)
+    parser.add_argument("--ledger", type=Path, default=PRIMARY_LEDGER)
+    parser.add_argument("--secondary-ledger", type=Path, default=SECONDARY_LEDGER)
+    parser.add_argument("--json", type=Path, default=None, help="write the result here")
+    arguments = parser.parse_args(argv)
+    folders = [("--runs", arguments.runs), ("--ledger", arguments.ledger)]
+    if arguments.secondary_runs is not None:
+        folders += [
+            ("--secondary-runs", arguments.secondary_runs),
+            ("--secondary-ledger", arguments.secondary_ledger),
+        ]
+    for flag, folder in folders:
+        if not folder.is_dir():
+            parser.error(f"{flag}: {folder} is not a folder")
+    try:
+        result = run_study(
+            arguments.runs,
+            secondary_runs=arguments.secondary_runs,
+            ledger=arguments.ledger,
+            secondary_ledger=arguments.secondary_ledger,
+        )
+    except ValueError as error:
+        parser.error(str(error))
+    result["provenance"] = provenance({"study": result["study"]})
+    _print_set("primary", result["primary"])
+    if "secondary" in result:
+        _print_set("secondary (no criterion)", result["secondary"])
+    write_result(result, arguments.json)
+    return 0
+
+
+__all__ = ["analyse_runs", "field_fit", "main", "reading", "run_study", "summary"]
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

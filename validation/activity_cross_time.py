@@ -1,0 +1,299 @@
+"""The study ``validation/studies/activity_cross_time.md``: the correlation angle of a run's
+activity in two different late S windows, against the within-window angle.
+
+Per biaxial run (a run file with its event records): the activity of its late S windows as
+densities on the measurement window, the connected cross-correlation maps of window pairs
+(:func:`cross_maps`: lag 0.5 eps_y, the mean of (2.0, 2.5) and (2.5, 3.0); lag 1.0 eps_y,
+(2.0, 3.0)), each fitted like an S map (:func:`map_angle`). ``D_x = theta_S - theta_x(0.5)`` carries
+the plan's criterion.
+
+``python -m mcepm.validation.activity_cross_time --runs DIR [--secondary-runs DIR] [--ledger DIR]
+[--secondary-ledger DIR] [--band-field JSON] [--json OUT]`` (defaults: the checkout's committed
+ledgers and ``band_field_estimators`` result). Angles in degrees from the extension axis.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mcepm.validation.activity_band import paired_difference
+from mcepm.validation.errors import FitFailedError
+from mcepm.validation.ledger import LedgerGeometry
+from mcepm.validation.observables.run_analysis import AnalysisSettings
+from mcepm.validation.study_runs import STUDY
+
+#: The plan's fixed choices (activity_cross_time.md): window pairs per lag (units of eps_y).
+PAIRS = {0.5: ((2.0, 2.5), (2.5, 3.0)), 1.0: ((2.0, 3.0),)}
+PRIMARY_SEEDS = tuple(range(324, 340))
+SECONDARY_SEEDS = tuple(range(300, 308))
+PRIMARY_LEDGER = STUDY / "activity_turning" / "ledger"
+SECONDARY_LEDGER = STUDY / "biaxial_theta_sh" / "ledger_n80_exact"
+BAND_FIELD_RESULT = STUDY / "band_field_estimators" / "result.json"
+
+
+@dataclasses.dataclass(frozen=True)
+class MapRun:
+    """One cross map presented to the S(theta) statistic as a run with one S window
+    (``s_maps {1.0: map}``, the window's ``geometry``, ``beta_deg = 0``)."""
+
+    s_maps: dict
+    geometry: LedgerGeometry
+    beta_deg: float = 0.0
+
+
+def cross_maps(window, activities: dict[float, np.ndarray], areas: np.ndarray, crop: float):
+    """``{lag: CorrelationMap}`` of the plan's window pairs (:data:`PAIRS`) among
+    ``activities`` (``centre -> (n_el,)`` event starts per element), connected, without wrap,
+    cropped to ``crop``; a lag any of whose windows is missing or empty is left out."""
+    from mcepm.validation.observables.correlation import average_maps, crop_map
+    from mcepm.validation.observables.window import window_correlation
+
+    out = {}
+    for lag, pairs in PAIRS.items():
+        if not all(
+            c in activities and activities[c][window.inside].sum() > 0 for p in pairs for c in p
+        ):
+            continue
+        maps = [
+            window_correlation(
+                window,
+                window.density(activities[first], areas),
+                window.density(activities[second], areas),
+            )
+            for first, second in pairs
+        ]
+        out[lag] = crop_map(average_maps(maps), crop)
+    return out
+
+
+def map_angle(cmap, window, settings: AnalysisSettings) -> tuple[float | None, float | None]:
+    """``(theta, sigma)`` of the two-Gaussian fit of ``cmap``'s symmetrised whole-annulus
+    profile (``settings.for_window()``); ``(None, None)`` where it fails."""
+    from mcepm.validation.observables.band_bias import mean_width_deg
+    from mcepm.validation.observables.theta_sh import two_gaussian_fit
+
+    geometry = LedgerGeometry(box=window.size, n=0, beta_deg=0.0, spacing=window.h)
+    try:
+        fit = two_gaussian_fit([MapRun({1.0: cmap}, geometry)], [1.0], settings.for_window())
+    except FitFailedError:
+        return None, None
+    return fit.theta_sh_deg, mean_width_deg(fit)
+
+
+def analyse_runs(
+    entries: Sequence, runs: Path, settings: AnalysisSettings, theta_f: dict[str, float]
+) -> list[dict[str, Any]]:
+    """One record per ledger entry from its run file: ``run``, ``seed``, ``theta_s_deg`` (checked
+    against the entry), ``theta_f_deg`` (``theta_f[run]``), and per lag ``theta_x_deg``,
+    ``sigma_x_deg`` (None where the fit fails or a window is missing)."""
+    from mcepm.sim.run_file import read_run
+    from mcepm.validation.activity_band import one_run_angle
+    from mcepm.validation.activity_scale import check_reproduced
+    from mcepm.validation.observables.biaxial_analysis import (
+        analyse_biaxial_run,
+        measurement_window,
+    )
+    from mcepm.validation.observables.run_analysis import map_crop, structure_windows
+    from mcepm.validation.study_runs import real_run_files
+
+    window_settings = settings.for_window()
+    records = []
+    for entry, path in zip(entries, real_run_files(entries, runs)):
+        run = read_run(path)
+        analysis = analyse_biaxial_run(run, settings, label=path.name)
+        theta_s = one_run_angle(analysis, settings, settings.late_centres)
+        check_reproduced(
+            path.name, theta_s, [one_run_angle(entry, settings, settings.late_centres)]
+        )
+        window = measurement_window(run, window_settings)
+        areas = np.asarray(run.mesh["areas"], dtype=float)
+        activities = dict(
+            structure_windows(run, window_settings, analysis.eps_y, analysis.summary.strain_max)
+        )
+        maps = cross_maps(window, activities, areas, map_crop(window_settings, window.size))
+        lags: dict[str, Any] = {}
+        for lag in PAIRS:
+            theta, sigma = (
+                (None, None) if lag not in maps else map_angle(maps[lag], window, settings)
+            )
+            lags[str(lag)] = {"theta_x_deg": theta, "sigma_x_deg": sigma}
+        records.append(
+            {
+                "run": entry.run,
+                "seed": int(entry.parameters["seed"]),
+                "theta_s_deg": theta_s,
+                "theta_f_deg": theta_f.get(entry.run),
+                "lags": lags,
+            }
+        )
+    return records
+
+
+def field_angles(path: Path, block: str) -> dict[str, float]:
+    """``run -> theta_F`` of the committed ``band_field_estimators`` result's ``block``."""
+    try:
+        document = json.loads(Path(path).read_text())
+        return {
+            r["run"]: r["theta_f_deg"]
+            for r in document[block]["runs"]
+            if r["theta_f_deg"] is not None
+        }
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise ValueError(f"{path}: no {block} runs of a band_field result ({error})") from None
+
+
+def _theta_x(record: dict, lag: float) -> float | None:
+    return record["lags"][str(lag)]["theta_x_deg"]
+
+
+def reading(result: dict[str, Any]) -> str:
+    """The plan's reading of ``D_x`` (:func:`paired_difference`'s interval)."""
+    if result["low"] is None:
+        return "not done"
+    if result["low"] > 0.0:
+        return "cross-window correlations shallower (the moving-line account confirmed)"
+    if result["high"] < 0.0:
+        return "cross-window correlations steeper"
+    return "not resolved"
+
+
+def summary(records: Sequence[dict]) -> dict[str, Any]:
+    """``D_x`` with the reading; without a criterion the lag-1.0 difference and both cross
+    angles against the final field's."""
+    d_x = paired_difference([(r["theta_s_deg"], _theta_x(r, 0.5)) for r in records])
+    return {
+        "n_runs": len(records),
+        "D_x": d_x,
+        "reading": reading(d_x),
+        "not_in_criterion": {
+            "S_minus_x_lag1": paired_difference(
+                [(r["theta_s_deg"], _theta_x(r, 1.0)) for r in records]
+            ),
+            "x_lag05_minus_F": paired_difference(
+                [(_theta_x(r, 0.5), r["theta_f_deg"]) for r in records]
+            ),
+            "x_lag1_minus_F": paired_difference(
+                [(_theta_x(r, 1.0), r["theta_f_deg"]) for r in records]
+            ),
+        },
+    }
+
+
+def run_study(
+    runs: Path,
+    settings: AnalysisSettings = AnalysisSettings(),
+    *,
+    secondary_runs: Path | None = None,
+    ledger: Path = PRIMARY_LEDGER,
+    secondary_ledger: Path = SECONDARY_LEDGER,
+    band_field: Path = BAND_FIELD_RESULT,
+) -> dict[str, Any]:
+    """Everything the plan computes, JSON-ready (module docstring)."""
+    from mcepm.validation.activity_scale import case_entries
+    from mcepm.validation.study_runs import shown_path
+
+    result: dict[str, Any] = {"study": "validation/studies/activity_cross_time.md"}
+    sets = [("primary", ledger, PRIMARY_SEEDS, runs)]
+    if secondary_runs is not None:
+        sets.append(("secondary", secondary_ledger, SECONDARY_SEEDS, secondary_runs))
+    for name, ledger_path, seeds, folder in sets:
+        entries = case_entries(ledger_path, settings, seeds)
+        records = analyse_runs(entries, folder, settings, field_angles(band_field, name))
+        result[name] = {
+            "ledger": shown_path(ledger_path),
+            "run_files": shown_path(folder),
+            **summary(records),
+            "runs": records,
+        }
+    return result
+
+
+def _shown(value, form: str = "7.2f") -> str:
+    return "      -" if value is None else format(value, form)
+
+
+def _interval(value: dict[str, Any]) -> str:
+    if value["D"] is None:
+        return f"not done ({value['n']} runs)"
+    return (
+        f"{value['D']:+.3f} +- {value['se']:.3f} [{value['low']:+.3f}, {value['high']:+.3f}] "
+        f"({value['n']} runs, {value['n_left_out']} left out)"
+    )
+
+
+def _print_set(name: str, block: dict[str, Any]) -> None:
+    print(f"{name} ({block['n_runs']} runs, {block['run_files']}):")
+    print("  seed  theta_S  x(0.5)  x(1.0)  theta_F   sigma x(0.5)")
+    for r in block["runs"]:
+        print(
+            f"  {r['seed']:4d} {_shown(r['theta_s_deg'])} {_shown(_theta_x(r, 0.5))} "
+            f"{_shown(_theta_x(r, 1.0))} {_shown(r['theta_f_deg'])}   "
+            f"{_shown(r['lags']['0.5']['sigma_x_deg'])}"
+        )
+    print(f"  D_x = theta_S - theta_x(0.5) = {_interval(block['D_x'])}: {block['reading']}")
+    for key, value in block["not_in_criterion"].items():
+        print(f"  (no criterion) {key} = {_interval(value)}")
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    from mcepm.common import provenance
+    from mcepm.validation.study_runs import write_result
+
+    parser = argparse.ArgumentParser(description="activity correlations across strain windows")
+    parser.add_argument("--runs", type=Path, required=True, help="the primary runs' files")
+    parser.add_argument("--secondary-runs", type=Path, default=None)
+    parser.add_argument("--ledger", type=Path, default=PRIMARY_LEDGER)
+    parser.add_argument("--secondary-ledger", type=Path, default=SECONDARY_LEDGER)
+    parser.add_argument("--band-field", type=Path, default=BAND_FIELD_RESULT)
+    parser.add_argument("--json", type=Path, default=None, help="write the result here")
+    arguments = parser.parse_args(argv)
+    folders = [("--runs", arguments.runs), ("--ledger", arguments.ledger)]
+    if arguments.secondary_runs is not None:
+        folders += [
+            ("--secondary-runs", arguments.secondary_runs),
+            ("--secondary-ledger", arguments.secondary_ledger),
+        ]
+    for flag, folder in folders:
+        if not folder.is_dir():
+            parser.error(f"{flag}: {folder} is not a folder")
+    try:
+        result = run_study(
+            arguments.runs,
+            secondary_runs=arguments.secondary_runs,
+            ledger=arguments.ledger,
+            secondary_ledger=arguments.secondary_ledger,
+            band_field=arguments.band_field,
+        )
+    except ValueError as error:
+        parser.error(str(error))
+    result["provenance"] = provenance({"study": result["study"]})
+    _print_set("primary", result["primary"])
+    if "secondary" in result:
+        _print_set("secondary (no criterion)", result["secondary"])
+    write_result(result, arguments.json)
+    return 0
+
+
+__all__ = [
+    "MapRun",
+    "analyse_runs",
+    "cross_maps",
+    "field_angles",
+    "main",
+    "map_angle",
+    "reading",
+    "run_study",
+    "summary",
+]
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -17,12 +17,12 @@ from mcepm.validation.biaxial_flow import (
     PRIMARY_ROWS,
     band_orientation,
     main,
-    mean_interval,
     summary,
     verdict,
     window_flow_rotation,
 )
 from mcepm.validation.observables.band_bias import band_activity, band_points
+from mcepm.validation.study_runs import mean_interval
 from mcepm.validation.observables.biaxial_analysis import band_angle, band_fit_settings
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from synthetic_runs import biaxial_window_sample

@@ -14,7 +14,6 @@ Angles in degrees from the extension axis.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -25,6 +24,7 @@ from mcepm.validation.errors import FitFailedError
 from mcepm.validation.finite_size import Z90
 from mcepm.validation.ledger import run_backend
 from mcepm.validation.observables.run_analysis import AnalysisSettings
+from mcepm.validation.study_runs import mean_interval
 
 #: Fewest kept runs for a reading (the plan's "not done" below it).
 MIN_RUNS = 6
@@ -73,12 +73,10 @@ def paired_difference(pairs: Sequence[tuple[float | None, float | None]], *, z: 
     out: dict[str, Any] = {"n": len(kept), "n_left_out": len(pairs) - len(kept)}
     if len(kept) < MIN_RUNS:
         return dict(out, D=None, se=None, low=None, high=None, reading="not done")
-    values = np.asarray(kept, dtype=float)
-    mean = float(values.mean())
-    se = float(values.std(ddof=1) / math.sqrt(values.size))
-    low, high = mean - z * se, mean + z * se
+    stats = mean_interval(kept, z=z)
+    low, high = stats["low"], stats["high"]
     reading = "confirmed" if low > 0.0 else "contradicted" if high < 0.0 else "not resolved"
-    return dict(out, D=mean, se=se, low=low, high=high, reading=reading)
+    return dict(out, D=stats["mean"], se=stats["se"], low=low, high=high, reading=reading)
 
 
 def select_entries(

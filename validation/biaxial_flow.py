@@ -19,16 +19,14 @@ Angles in degrees from the extension (lateral, x) axis.
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from mcepm.validation.finite_size import Z90
 from mcepm.validation.observables.run_analysis import AnalysisSettings
-from mcepm.validation.study_runs import STUDY
+from mcepm.validation.study_runs import STUDY, mean_interval
 
 #: The plan's fixed choices (biaxial_flow_rotation.md).
 PHI_DEG = 65.0
@@ -100,22 +98,6 @@ def window_flow_rotation(
     return flow_rotation(
         eigen[:, mask], np.asarray(plastic_strain)[mask], 0.0, band, top_fraction=top_fraction
     )
-
-
-def mean_interval(values: Sequence[float], *, z: float = Z90) -> dict[str, Any]:
-    """``{"n", "mean", "se", "low", "high"}`` of ``values`` (``se`` with ddof 1; None below 2)."""
-    data = np.asarray(values, dtype=float)
-    if data.size < 2:
-        return {"n": int(data.size), "mean": None, "se": None, "low": None, "high": None}
-    mean = float(data.mean())
-    se = float(data.std(ddof=1) / math.sqrt(data.size))
-    return {
-        "n": int(data.size),
-        "mean": mean,
-        "se": se,
-        "low": mean - z * se,
-        "high": mean + z * se,
-    }
 
 
 def verdict(psi_mean: float, rows: dict[str, float]) -> dict[str, Any]:

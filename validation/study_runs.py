@@ -1,17 +1,19 @@
 """The real runs that a synthetic-band study is matched to (``theta_sh_estimator_bias.md``,
 ``band_angle_estimator_bias.md``): the row's case in a run ledger, one run's mesh and window
 rebuilt and checked, the match of a synthetic width curve to a real width, and paths shown
-relative to the checkout. Angles in degrees.
+relative to the checkout, and the studies' mean-with-interval statistic. Angles in degrees.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from mcepm.validation.finite_size import Z90
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from mcepm.validation.observables.window import MeasurementWindow
 
@@ -169,6 +171,24 @@ def study_parser(description: str, mesh_seed: int):
     parser.add_argument("--mesh-seed", type=int, default=mesh_seed, help="seed of the mesh's run")
     parser.add_argument("--json", type=Path, default=None, help="write the result here")
     return parser
+
+
+def mean_interval(values: Sequence[float], *, z: float = Z90) -> dict[str, Any]:
+    """``{"n", "mean", "se", "low", "high"}`` of ``values``: the mean, ``se`` = sample standard
+    deviation (ddof 1) / sqrt(n) and the interval ``mean +- z se`` (None below 2 values). The one
+    definition of the studies' mean-and-interval statistic (paired differences included)."""
+    data = np.asarray(values, dtype=float)
+    if data.size < 2:
+        return {"n": int(data.size), "mean": None, "se": None, "low": None, "high": None}
+    mean = float(data.mean())
+    se = float(data.std(ddof=1) / math.sqrt(data.size))
+    return {
+        "n": int(data.size),
+        "mean": mean,
+        "se": se,
+        "low": mean - z * se,
+        "high": mean + z * se,
+    }
 
 
 def write_result(result: dict, path: Path | None) -> None:

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from mcepm.validation.activity_cross_time import (
+    AMENDED_PAIRS,
     cross_maps,
     main,
     map_angle,
@@ -76,6 +77,22 @@ def test_a_missing_or_empty_window_leaves_its_lag_out(sample):
     assert set(maps) == {1.0}
 
 
+def test_the_amendment_keeps_lag_half_without_the_last_window(sample):
+    """Most real runs end before the 3.0 eps_y window: the plan's lag 0.5 needs it, the
+    amendment's (the (2.0, 2.5) pair alone) does not, and equals that pair's map."""
+    window, _, areas = sample
+    crop = map_crop(SETTINGS.for_window(), window.size)
+    activities = {2.0: _band(sample), 2.5: _band(sample, 0.5)}
+    assert cross_maps(window, activities, areas, crop) == {}
+    maps = cross_maps(window, activities, areas, crop, AMENDED_PAIRS)
+    assert set(maps) == {0.5}
+    both = {**activities, 3.0: _band(sample, 1.0)}
+    plan = cross_maps(window, both, areas, crop)[0.5]
+    amended = cross_maps(window, both, areas, crop, AMENDED_PAIRS)[0.5]
+    assert np.array_equal(amended.values, maps[0.5].values)
+    assert not np.allclose(amended.values, plan.values)
+
+
 def test_every_reading_and_the_summary_of_known_records():
     assert reading({"low": 0.1, "high": 1.0}).startswith("cross-window correlations shallower")
     assert reading({"low": -1.0, "high": -0.1}) == "cross-window correlations steeper"
@@ -101,3 +118,9 @@ def test_main_names_a_missing_folder(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["--runs", str(tmp_path / "missing")])
     assert "--runs" in capsys.readouterr().err
+
+
+def test_main_refuses_an_unknown_pair_set(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        main(["--runs", str(tmp_path), "--pairs", "lag2"])
+    assert "--pairs" in capsys.readouterr().err

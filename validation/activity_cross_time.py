@@ -5,11 +5,13 @@ Per biaxial run (a run file with its event records): the activity of its late S 
 densities on the measurement window, the connected cross-correlation maps of window pairs
 (:func:`cross_maps`: lag 0.5 eps_y, the mean of (2.0, 2.5) and (2.5, 3.0); lag 1.0 eps_y,
 (2.0, 3.0)), each fitted like an S map (:func:`map_angle`). ``D_x = theta_S - theta_x(0.5)`` carries
-the plan's criterion.
+the plan's criterion. The session-15 amendment (:data:`AMENDED_PAIRS`) takes lag 0.5 from the
+(2.0, 2.5) pair alone (most runs end before the 3.0 window); the result holds both readings.
 
 ``python -m mcepm.validation.activity_cross_time --runs DIR [--secondary-runs DIR] [--ledger DIR]
-[--secondary-ledger DIR] [--band-field JSON] [--json OUT]`` (defaults: the checkout's committed
-ledgers and ``band_field_estimators`` result). Angles in degrees from the extension axis.
+[--secondary-ledger DIR] [--band-field JSON] [--pairs plan|amendment|both] [--json OUT]``
+(defaults: the checkout's committed ledgers and ``band_field_estimators`` result, both
+readings). Angles in degrees from the extension axis.
 """
 
 from __future__ import annotations
@@ -30,6 +32,11 @@ from mcepm.validation.study_runs import STUDY
 
 #: The plan's fixed choices (activity_cross_time.md): window pairs per lag (units of eps_y).
 PAIRS = {0.5: ((2.0, 2.5), (2.5, 3.0)), 1.0: ((2.0, 3.0),)}
+#: The session-15 amendment: lag 0.5 is the (2.0, 2.5) pair alone, which every run holds (most
+#: runs end before the 3.0 eps_y window); lag 1.0 unchanged.
+AMENDED_PAIRS = {0.5: ((2.0, 2.5),), 1.0: ((2.0, 3.0),)}
+#: The readings the result file holds, by name.
+PAIR_SETS = {"plan": PAIRS, "amendment": AMENDED_PAIRS}
 PRIMARY_SEEDS = tuple(range(324, 340))
 SECONDARY_SEEDS = tuple(range(300, 308))
 PRIMARY_LEDGER = STUDY / "activity_turning" / "ledger"
@@ -47,17 +54,24 @@ class MapRun:
     beta_deg: float = 0.0
 
 
-def cross_maps(window, activities: dict[float, np.ndarray], areas: np.ndarray, crop: float):
-    """``{lag: CorrelationMap}`` of the plan's window pairs (:data:`PAIRS`) among
+def cross_maps(
+    window,
+    activities: dict[float, np.ndarray],
+    areas: np.ndarray,
+    crop: float,
+    pairs: dict[float, tuple[tuple[float, float], ...]] = PAIRS,
+):
+    """``{lag: CorrelationMap}`` of the window pairs ``pairs`` (lag -> pairs of centres, the
+    plan's :data:`PAIRS` by default; the maps of a lag's pairs averaged) among
     ``activities`` (``centre -> (n_el,)`` event starts per element), connected, without wrap,
     cropped to ``crop``; a lag any of whose windows is missing or empty is left out."""
     from mcepm.validation.observables.correlation import average_maps, crop_map
     from mcepm.validation.observables.window import window_correlation
 
     out = {}
-    for lag, pairs in PAIRS.items():
+    for lag, lag_pairs in pairs.items():
         if not all(
-            c in activities and activities[c][window.inside].sum() > 0 for p in pairs for c in p
+            c in activities and activities[c][window.inside].sum() > 0 for p in lag_pairs for c in p
         ):
             continue
         maps = [
@@ -66,7 +80,7 @@ def cross_maps(window, activities: dict[float, np.ndarray], areas: np.ndarray, c
                 window.density(activities[first], areas),
                 window.density(activities[second], areas),
             )
-            for first, second in pairs
+            for first, second in lag_pairs
         ]
         out[lag] = crop_map(average_maps(maps), crop)
     return out
@@ -87,11 +101,16 @@ def map_angle(cmap, window, settings: AnalysisSettings) -> tuple[float | None, f
 
 
 def analyse_runs(
-    entries: Sequence, runs: Path, settings: AnalysisSettings, theta_f: dict[str, float]
+    entries: Sequence,
+    runs: Path,
+    settings: AnalysisSettings,
+    theta_f: dict[str, float],
+    pairs: dict[float, tuple[tuple[float, float], ...]] = PAIRS,
 ) -> list[dict[str, Any]]:
     """One record per ledger entry from its run file: ``run``, ``seed``, ``theta_s_deg`` (checked
-    against the entry), ``theta_f_deg`` (``theta_f[run]``), and per lag ``theta_x_deg``,
-    ``sigma_x_deg`` (None where the fit fails or a window is missing)."""
+    against the entry), ``theta_f_deg`` (``theta_f[run]``), and per lag of ``pairs``
+    (:func:`cross_maps`) ``theta_x_deg``, ``sigma_x_deg`` (None where the fit fails or a window is
+    missing)."""
     from mcepm.sim.run_file import read_run
     from mcepm.validation.activity_band import one_run_angle
     from mcepm.validation.activity_scale import check_reproduced
@@ -116,9 +135,9 @@ def analyse_runs(
         activities = dict(
             structure_windows(run, window_settings, analysis.eps_y, analysis.summary.strain_max)
         )
-        maps = cross_maps(window, activities, areas, map_crop(window_settings, window.size))
+        maps = cross_maps(window, activities, areas, map_crop(window_settings, window.size), pairs)
         lags: dict[str, Any] = {}
-        for lag in PAIRS:
+        for lag in pairs:
             theta, sigma = (
                 (None, None) if lag not in maps else map_angle(maps[lag], window, settings)
             )
@@ -193,8 +212,11 @@ def run_study(
     ledger: Path = PRIMARY_LEDGER,
     secondary_ledger: Path = SECONDARY_LEDGER,
     band_field: Path = BAND_FIELD_RESULT,
+    readings: Sequence[str] = tuple(PAIR_SETS),
 ) -> dict[str, Any]:
-    """Everything the plan computes, JSON-ready (module docstring)."""
+    """Everything the plan computes, JSON-ready (module docstring): one block per name of
+    ``readings`` (keys of :data:`PAIR_SETS`), each with its ``pairs`` and the primary (and
+    secondary) runs' records and summary."""
     from mcepm.validation.activity_scale import case_entries
     from mcepm.validation.study_runs import shown_path
 
@@ -202,15 +224,23 @@ def run_study(
     sets = [("primary", ledger, PRIMARY_SEEDS, runs)]
     if secondary_runs is not None:
         sets.append(("secondary", secondary_ledger, SECONDARY_SEEDS, secondary_runs))
-    for name, ledger_path, seeds, folder in sets:
-        entries = case_entries(ledger_path, settings, seeds)
-        records = analyse_runs(entries, folder, settings, field_angles(band_field, name))
-        result[name] = {
-            "ledger": shown_path(ledger_path),
-            "run_files": shown_path(folder),
-            **summary(records),
-            "runs": records,
+    for reading_name in readings:
+        if reading_name not in PAIR_SETS:
+            raise ValueError(f"readings: {reading_name!r} is not one of {sorted(PAIR_SETS)}")
+        pairs = PAIR_SETS[reading_name]
+        block: dict[str, Any] = {
+            "pairs": {str(lag): [list(p) for p in lag_pairs] for lag, lag_pairs in pairs.items()}
         }
+        for name, ledger_path, seeds, folder in sets:
+            entries = case_entries(ledger_path, settings, seeds)
+            records = analyse_runs(entries, folder, settings, field_angles(band_field, name), pairs)
+            block[name] = {
+                "ledger": shown_path(ledger_path),
+                "run_files": shown_path(folder),
+                **summary(records),
+                "runs": records,
+            }
+        result[reading_name] = block
     return result
 
 
@@ -253,6 +283,12 @@ def main(argv=None) -> int:
     parser.add_argument("--ledger", type=Path, default=PRIMARY_LEDGER)
     parser.add_argument("--secondary-ledger", type=Path, default=SECONDARY_LEDGER)
     parser.add_argument("--band-field", type=Path, default=BAND_FIELD_RESULT)
+    parser.add_argument(
+        "--pairs",
+        choices=[*PAIR_SETS, "both"],
+        default="both",
+        help="the plan's window pairs, the session-15 amendment's, or both (default)",
+    )
     parser.add_argument("--json", type=Path, default=None, help="write the result here")
     arguments = parser.parse_args(argv)
     folders = [("--runs", arguments.runs), ("--ledger", arguments.ledger)]
@@ -271,19 +307,28 @@ def main(argv=None) -> int:
             ledger=arguments.ledger,
             secondary_ledger=arguments.secondary_ledger,
             band_field=arguments.band_field,
+            readings=tuple(PAIR_SETS) if arguments.pairs == "both" else (arguments.pairs,),
         )
     except ValueError as error:
         parser.error(str(error))
-    result["provenance"] = provenance({"study": result["study"]})
-    _print_set("primary", result["primary"])
-    if "secondary" in result:
-        _print_set("secondary (no criterion)", result["secondary"])
+    result["provenance"] = provenance({"study": result["study"], "pairs": arguments.pairs})
+    for reading_name in PAIR_SETS:
+        if reading_name not in result:
+            continue
+        block = result[reading_name]
+        print(f"== {reading_name}: window pairs {block['pairs']}")
+        _print_set("primary", block["primary"])
+        if "secondary" in block:
+            _print_set("secondary (no criterion)", block["secondary"])
     write_result(result, arguments.json)
     return 0
 
 
 __all__ = [
+    "AMENDED_PAIRS",
     "MapRun",
+    "PAIRS",
+    "PAIR_SETS",
     "analyse_runs",
     "cross_maps",
     "field_angles",

@@ -30,13 +30,15 @@ from mcepm.validation.ledger import LedgerGeometry
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from mcepm.validation.study_runs import STUDY
 
-#: The plan's fixed choices (activity_cross_time.md): window pairs per lag (units of eps_y).
-PAIRS = {0.5: ((2.0, 2.5), (2.5, 3.0)), 1.0: ((2.0, 3.0),)}
+#: Window pairs per lag: ``lag -> ((centre, centre), ...)`` (units of eps_y).
+WindowPairs = dict[float, tuple[tuple[float, float], ...]]
+#: The plan's fixed choices (activity_cross_time.md).
+PAIRS: WindowPairs = {0.5: ((2.0, 2.5), (2.5, 3.0)), 1.0: ((2.0, 3.0),)}
 #: The session-15 amendment: lag 0.5 is the (2.0, 2.5) pair alone, which every run holds (most
 #: runs end before the 3.0 eps_y window); lag 1.0 unchanged.
-AMENDED_PAIRS = {0.5: ((2.0, 2.5),), 1.0: ((2.0, 3.0),)}
+AMENDED_PAIRS: WindowPairs = {0.5: ((2.0, 2.5),), 1.0: ((2.0, 3.0),)}
 #: The readings the result file holds, by name.
-PAIR_SETS = {"plan": PAIRS, "amendment": AMENDED_PAIRS}
+PAIR_SETS: dict[str, WindowPairs] = {"plan": PAIRS, "amendment": AMENDED_PAIRS}
 PRIMARY_SEEDS = tuple(range(324, 340))
 SECONDARY_SEEDS = tuple(range(300, 308))
 PRIMARY_LEDGER = STUDY / "activity_turning" / "ledger"
@@ -59,7 +61,7 @@ def cross_maps(
     activities: dict[float, np.ndarray],
     areas: np.ndarray,
     crop: float,
-    pairs: dict[float, tuple[tuple[float, float], ...]] = PAIRS,
+    pairs: WindowPairs = PAIRS,
 ):
     """``{lag: CorrelationMap}`` of the window pairs ``pairs`` (lag -> pairs of centres, the
     plan's :data:`PAIRS` by default; the maps of a lag's pairs averaged) among
@@ -105,7 +107,7 @@ def analyse_runs(
     runs: Path,
     settings: AnalysisSettings,
     theta_f: dict[str, float],
-    pairs: dict[float, tuple[tuple[float, float], ...]] = PAIRS,
+    pairs: WindowPairs = PAIRS,
 ) -> list[dict[str, Any]]:
     """One record per ledger entry from its run file: ``run``, ``seed``, ``theta_s_deg`` (checked
     against the entry), ``theta_f_deg`` (``theta_f[run]``), and per lag of ``pairs``

@@ -11,7 +11,6 @@ bias, the Poisson check and the plan's reading, prints them and writes them with
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -34,6 +33,7 @@ from mcepm.validation.study_runs import (
     entry_backend,
     entry_window,
     interpolate_match,
+    mean_interval,
     row_entries,
     shown_path,
     study_parser,
@@ -182,8 +182,8 @@ def run_study(
         pooled_fit(poisson[k : k + N_RUNS], settings).theta_sh_deg
         for k in range(0, len(poisson), N_RUNS)
     ]
-    p_mean = float(np.mean(estimates))
-    p_se = float(np.std(estimates, ddof=1) / math.sqrt(len(estimates)))
+    spread = mean_interval(estimates)
+    p_mean, p_se = spread["mean"], spread["se"]
     p_agrees = abs(p_mean - noise_free["estimate_deg"]) <= NEGLIGIBLE_DEG + 2.0 * p_se
     late_counts = [int(e.s_counts[c]) for e in entries for c in centres if c in e.s_counts]
     theory = float(theta_sh(CASE["phi_deg"], CASE["dilatancy"]))

@@ -28,7 +28,13 @@ from mcepm.validation.activity_band import paired_difference
 from mcepm.validation.errors import FitFailedError
 from mcepm.validation.ledger import LedgerGeometry
 from mcepm.validation.observables.run_analysis import AnalysisSettings
-from mcepm.validation.study_runs import STUDY
+from mcepm.validation.study_runs import (
+    STUDY,
+    add_run_folder_arguments,
+    check_run_folders,
+    shown_interval,
+    shown_value,
+)
 
 #: Window pairs per lag: ``lag -> ((centre, centre), ...)`` (units of eps_y).
 WindowPairs = dict[float, tuple[tuple[float, float], ...]]
@@ -246,31 +252,18 @@ def run_study(
     return result
 
 
-def _shown(value, form: str = "7.2f") -> str:
-    return "      -" if value is None else format(value, form)
-
-
-def _interval(value: dict[str, Any]) -> str:
-    if value["D"] is None:
-        return f"not done ({value['n']} runs)"
-    return (
-        f"{value['D']:+.3f} +- {value['se']:.3f} [{value['low']:+.3f}, {value['high']:+.3f}] "
-        f"({value['n']} runs, {value['n_left_out']} left out)"
-    )
-
-
 def _print_set(name: str, block: dict[str, Any]) -> None:
     print(f"{name} ({block['n_runs']} runs, {block['run_files']}):")
     print("  seed  theta_S  x(0.5)  x(1.0)  theta_F   sigma x(0.5)")
     for r in block["runs"]:
         print(
-            f"  {r['seed']:4d} {_shown(r['theta_s_deg'])} {_shown(_theta_x(r, 0.5))} "
-            f"{_shown(_theta_x(r, 1.0))} {_shown(r['theta_f_deg'])}   "
-            f"{_shown(r['lags']['0.5']['sigma_x_deg'])}"
+            f"  {r['seed']:4d} {shown_value(r['theta_s_deg'])} {shown_value(_theta_x(r, 0.5))} "
+            f"{shown_value(_theta_x(r, 1.0))} {shown_value(r['theta_f_deg'])}   "
+            f"{shown_value(r['lags']['0.5']['sigma_x_deg'])}"
         )
-    print(f"  D_x = theta_S - theta_x(0.5) = {_interval(block['D_x'])}: {block['reading']}")
+    print(f"  D_x = theta_S - theta_x(0.5) = {shown_interval(block['D_x'])}: {block['reading']}")
     for key, value in block["not_in_criterion"].items():
-        print(f"  (no criterion) {key} = {_interval(value)}")
+        print(f"  (no criterion) {key} = {shown_interval(value)}")
 
 
 def main(argv=None) -> int:
@@ -280,10 +273,7 @@ def main(argv=None) -> int:
     from mcepm.validation.study_runs import write_result
 
     parser = argparse.ArgumentParser(description="activity correlations across strain windows")
-    parser.add_argument("--runs", type=Path, required=True, help="the primary runs' files")
-    parser.add_argument("--secondary-runs", type=Path, default=None)
-    parser.add_argument("--ledger", type=Path, default=PRIMARY_LEDGER)
-    parser.add_argument("--secondary-ledger", type=Path, default=SECONDARY_LEDGER)
+    add_run_folder_arguments(parser, PRIMARY_LEDGER, SECONDARY_LEDGER)
     parser.add_argument("--band-field", type=Path, default=BAND_FIELD_RESULT)
     parser.add_argument(
         "--pairs",
@@ -293,15 +283,7 @@ def main(argv=None) -> int:
     )
     parser.add_argument("--json", type=Path, default=None, help="write the result here")
     arguments = parser.parse_args(argv)
-    folders = [("--runs", arguments.runs), ("--ledger", arguments.ledger)]
-    if arguments.secondary_runs is not None:
-        folders += [
-            ("--secondary-runs", arguments.secondary_runs),
-            ("--secondary-ledger", arguments.secondary_ledger),
-        ]
-    for flag, folder in folders:
-        if not folder.is_dir():
-            parser.error(f"{flag}: {folder} is not a folder")
+    check_run_folders(parser, arguments)
     try:
         result = run_study(
             arguments.runs,

@@ -23,7 +23,13 @@ import numpy as np
 from mcepm.validation.activity_band import paired_difference
 from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.run_analysis import AnalysisSettings
-from mcepm.validation.study_runs import STUDY
+from mcepm.validation.study_runs import (
+    STUDY,
+    add_run_folder_arguments,
+    check_run_folders,
+    shown_interval,
+    shown_value,
+)
 
 #: The plan's fixed choices (band_field_estimators.md).
 AGREE_DEG = 0.65
@@ -150,31 +156,18 @@ def run_study(
     return result
 
 
-def _shown(value, form: str = "7.2f") -> str:
-    return "      -" if value is None else format(value, form)
-
-
-def _interval(value: dict[str, Any]) -> str:
-    if value["D"] is None:
-        return f"not done ({value['n']} runs)"
-    return (
-        f"{value['D']:+.3f} +- {value['se']:.3f} [{value['low']:+.3f}, {value['high']:+.3f}] "
-        f"({value['n']} runs, {value['n_left_out']} left out)"
-    )
-
-
 def _print_set(name: str, block: dict[str, Any]) -> None:
     print(f"{name} ({block['n_runs']} runs, {block['run_files']}):")
     print("  seed  theta_S  theta_F  theta_band  sigma_F")
     for r in block["runs"]:
         print(
-            f"  {r['seed']:4d} {_shown(r['theta_s_deg'])}  {_shown(r['theta_f_deg'])}  "
-            f"{_shown(r['theta_band_deg'])}    {_shown(r['sigma_f_deg'])}"
+            f"  {r['seed']:4d} {shown_value(r['theta_s_deg'])}  {shown_value(r['theta_f_deg'])}  "
+            f"{shown_value(r['theta_band_deg'])}    {shown_value(r['sigma_f_deg'])}"
         )
-    print(f"  D_same = theta_S - theta_F = {_interval(block['D_same'])}: {block['reading']}")
+    print(f"  D_same = theta_S - theta_F = {shown_interval(block['D_same'])}: {block['reading']}")
     extra = block["not_in_criterion"]
-    print(f"  (no criterion) D_est = theta_F - theta_band = {_interval(extra['D_est'])}")
-    print(f"  (no criterion) theta_S - theta_band = {_interval(extra['S_minus_band'])}")
+    print(f"  (no criterion) D_est = theta_F - theta_band = {shown_interval(extra['D_est'])}")
+    print(f"  (no criterion) theta_S - theta_band = {shown_interval(extra['S_minus_band'])}")
 
 
 def main(argv=None) -> int:
@@ -184,21 +177,10 @@ def main(argv=None) -> int:
     from mcepm.validation.study_runs import write_result
 
     parser = argparse.ArgumentParser(description="the S(theta) estimator on final fields")
-    parser.add_argument("--runs", type=Path, required=True, help="the primary runs' files")
-    parser.add_argument("--secondary-runs", type=Path, default=None)
-    parser.add_argument("--ledger", type=Path, default=PRIMARY_LEDGER)
-    parser.add_argument("--secondary-ledger", type=Path, default=SECONDARY_LEDGER)
+    add_run_folder_arguments(parser, PRIMARY_LEDGER, SECONDARY_LEDGER)
     parser.add_argument("--json", type=Path, default=None, help="write the result here")
     arguments = parser.parse_args(argv)
-    folders = [("--runs", arguments.runs), ("--ledger", arguments.ledger)]
-    if arguments.secondary_runs is not None:
-        folders += [
-            ("--secondary-runs", arguments.secondary_runs),
-            ("--secondary-ledger", arguments.secondary_ledger),
-        ]
-    for flag, folder in folders:
-        if not folder.is_dir():
-            parser.error(f"{flag}: {folder} is not a folder")
+    check_run_folders(parser, arguments)
     try:
         result = run_study(
             arguments.runs,

@@ -26,7 +26,12 @@ from typing import Any
 import numpy as np
 
 from mcepm.validation.observables.run_analysis import AnalysisSettings
-from mcepm.validation.study_runs import STUDY, mean_interval
+from mcepm.validation.study_runs import (
+    STUDY,
+    add_run_folder_arguments,
+    check_run_folders,
+    mean_interval,
+)
 
 #: The plan's fixed choices (biaxial_flow_rotation.md).
 PHI_DEG = 65.0
@@ -302,24 +307,13 @@ def main(argv=None) -> int:
     from mcepm.validation.study_runs import write_result
 
     parser = argparse.ArgumentParser(description="flow rotation in biaxial bands")
-    parser.add_argument("--runs", type=Path, required=True, help="the primary runs' files")
-    parser.add_argument("--secondary-runs", type=Path, default=None)
-    parser.add_argument("--ledger", type=Path, default=PRIMARY_LEDGER)
-    parser.add_argument("--secondary-ledger", type=Path, default=SECONDARY_LEDGER)
+    add_run_folder_arguments(parser, PRIMARY_LEDGER, SECONDARY_LEDGER)
     parser.add_argument(
         "--activity-scale", type=Path, default=ACTIVITY_SCALE_RESULT, help="its result.json"
     )
     parser.add_argument("--json", type=Path, default=None, help="write the result here")
     arguments = parser.parse_args(argv)
-    folders = [("--runs", arguments.runs), ("--ledger", arguments.ledger)]
-    if arguments.secondary_runs is not None:
-        folders += [
-            ("--secondary-runs", arguments.secondary_runs),
-            ("--secondary-ledger", arguments.secondary_ledger),
-        ]
-    for flag, folder in folders:
-        if not folder.is_dir():
-            parser.error(f"{flag}: {folder} is not a folder")
+    check_run_folders(parser, arguments)
     try:
         result = run_study(
             arguments.runs,

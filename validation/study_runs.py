@@ -199,7 +199,50 @@ def write_result(result: dict, path: Path | None) -> None:
         write_json(path, result)
 
 
+def add_run_folder_arguments(parser, ledger: Path, secondary_ledger: Path) -> None:
+    """The run-file readers' folder options on ``parser``: ``--runs`` (required),
+    ``--secondary-runs``, ``--ledger`` and ``--secondary-ledger`` (defaults as given)."""
+    parser.add_argument("--runs", type=Path, required=True, help="the primary runs' files")
+    parser.add_argument("--secondary-runs", type=Path, default=None)
+    parser.add_argument("--ledger", type=Path, default=ledger)
+    parser.add_argument("--secondary-ledger", type=Path, default=secondary_ledger)
+
+
+def check_run_folders(parser, arguments) -> None:
+    """``parser.error`` naming the option whose folder (of :func:`add_run_folder_arguments`;
+    the secondary pair only when ``--secondary-runs`` is given) is not a folder."""
+    folders = [("--runs", arguments.runs), ("--ledger", arguments.ledger)]
+    if arguments.secondary_runs is not None:
+        folders += [
+            ("--secondary-runs", arguments.secondary_runs),
+            ("--secondary-ledger", arguments.secondary_ledger),
+        ]
+    for flag, folder in folders:
+        if not folder.is_dir():
+            parser.error(f"{flag}: {folder} is not a folder")
+
+
+def shown_value(value: float | None, form: str = "7.2f") -> str:
+    """``value`` formatted by ``form`` for a printed table, ``"      -"`` when None."""
+    return "      -" if value is None else format(value, form)
+
+
+def shown_interval(value: dict[str, Any]) -> str:
+    """A :func:`mcepm.validation.activity_band.paired_difference` result as printed:
+    ``D +- se [low, high] (n runs, k left out)``, or ``not done (n runs)``."""
+    if value["D"] is None:
+        return f"not done ({value['n']} runs)"
+    return (
+        f"{value['D']:+.3f} +- {value['se']:.3f} [{value['low']:+.3f}, {value['high']:+.3f}] "
+        f"({value['n']} runs, {value['n_left_out']} left out)"
+    )
+
+
 __all__ = [
+    "add_run_folder_arguments",
+    "check_run_folders",
+    "shown_interval",
+    "shown_value",
     "CASE",
     "ROW",
     "STUDY",

@@ -113,12 +113,13 @@ def analyse_runs(
     runs: Path,
     settings: AnalysisSettings,
     theta_f: dict[str, float],
-    pairs: WindowPairs = PAIRS,
-) -> list[dict[str, Any]]:
-    """One record per ledger entry from its run file: ``run``, ``seed``, ``theta_s_deg`` (checked
-    against the entry), ``theta_f_deg`` (``theta_f[run]``), and per lag of ``pairs``
-    (:func:`cross_maps`) ``theta_x_deg``, ``sigma_x_deg`` (None where the fit fails or a window is
-    missing)."""
+    pair_sets: dict[str, WindowPairs],
+) -> dict[str, list[dict[str, Any]]]:
+    """``{reading: records}`` for each window-pair set of ``pair_sets`` (name -> pairs, as
+    :data:`PAIR_SETS`), each run file read and analysed once for all of them. One record per
+    ledger entry: ``run``, ``seed``, ``theta_s_deg`` (checked against the entry), ``theta_f_deg``
+    (``theta_f[run]``), and per lag of the set's pairs (:func:`cross_maps`) ``theta_x_deg``,
+    ``sigma_x_deg`` (None where the fit fails or a window is missing)."""
     from mcepm.sim.run_file import read_run
     from mcepm.validation.activity_band import one_run_angle
     from mcepm.validation.activity_scale import check_reproduced
@@ -130,7 +131,7 @@ def analyse_runs(
     from mcepm.validation.study_runs import real_run_files
 
     window_settings = settings.for_window()
-    records = []
+    records: dict[str, list[dict[str, Any]]] = {name: [] for name in pair_sets}
     for entry, path in zip(entries, real_run_files(entries, runs)):
         run = read_run(path)
         analysis = analyse_biaxial_run(run, settings, label=path.name)
@@ -143,22 +144,24 @@ def analyse_runs(
         activities = dict(
             structure_windows(run, window_settings, analysis.eps_y, analysis.summary.strain_max)
         )
-        maps = cross_maps(window, activities, areas, map_crop(window_settings, window.size), pairs)
-        lags: dict[str, Any] = {}
-        for lag in pairs:
-            theta, sigma = (
-                (None, None) if lag not in maps else map_angle(maps[lag], window, settings)
+        crop = map_crop(window_settings, window.size)
+        for name, pairs in pair_sets.items():
+            maps = cross_maps(window, activities, areas, crop, pairs)
+            lags: dict[str, Any] = {}
+            for lag in pairs:
+                theta, sigma = (
+                    (None, None) if lag not in maps else map_angle(maps[lag], window, settings)
+                )
+                lags[str(lag)] = {"theta_x_deg": theta, "sigma_x_deg": sigma}
+            records[name].append(
+                {
+                    "run": entry.run,
+                    "seed": int(entry.parameters["seed"]),
+                    "theta_s_deg": theta_s,
+                    "theta_f_deg": theta_f.get(entry.run),
+                    "lags": lags,
+                }
             )
-            lags[str(lag)] = {"theta_x_deg": theta, "sigma_x_deg": sigma}
-        records.append(
-            {
-                "run": entry.run,
-                "seed": int(entry.parameters["seed"]),
-                "theta_s_deg": theta_s,
-                "theta_f_deg": theta_f.get(entry.run),
-                "lags": lags,
-            }
-        )
     return records
 
 
@@ -235,20 +238,22 @@ def run_study(
     for reading_name in readings:
         if reading_name not in PAIR_SETS:
             raise ValueError(f"readings: {reading_name!r} is not one of {sorted(PAIR_SETS)}")
-        pairs = PAIR_SETS[reading_name]
-        block: dict[str, Any] = {
+    pair_sets = {name: PAIR_SETS[name] for name in readings}
+    for name, pairs in pair_sets.items():
+        result[name] = {
             "pairs": {str(lag): [list(p) for p in lag_pairs] for lag, lag_pairs in pairs.items()}
         }
-        for name, ledger_path, seeds, folder in sets:
-            entries = case_entries(ledger_path, settings, seeds)
-            records = analyse_runs(entries, folder, settings, field_angles(band_field, name), pairs)
-            block[name] = {
+    for set_name, ledger_path, seeds, folder in sets:
+        entries = case_entries(ledger_path, settings, seeds)
+        theta_f = field_angles(band_field, set_name)
+        by_reading = analyse_runs(entries, folder, settings, theta_f, pair_sets)
+        for name, records in by_reading.items():
+            result[name][set_name] = {
                 "ledger": shown_path(ledger_path),
                 "run_files": shown_path(folder),
                 **summary(records),
                 "runs": records,
             }
-        result[reading_name] = block
     return result
 
 

@@ -32,7 +32,12 @@ from mcepm.validation.activity_band import paired_difference
 from mcepm.validation.errors import FitFailedError
 from mcepm.validation.finite_size import Z90
 from mcepm.validation.observables.run_analysis import AnalysisSettings
-from mcepm.validation.study_runs import STUDY
+from mcepm.validation.study_runs import (
+    STUDY,
+    add_run_folder_arguments,
+    check_run_folders,
+    shown_value,
+)
 
 #: The plan's fixed choices (activity_scale.md).
 SPLIT_FRAC = 0.25
@@ -421,10 +426,6 @@ def run_study(
     return result
 
 
-def _shown(value: float | None, form: str = "+7.2f") -> str:
-    return "      -" if value is None else format(value, form)
-
-
 def _print_set(name: str, block: dict[str, Any]) -> None:
     print(f"{name} ({block['n_runs']} runs, {block['run_files']}):")
     print("  seed   inner   outer   whole    band   (late)   early: inner   outer")
@@ -432,9 +433,9 @@ def _print_set(name: str, block: dict[str, Any]) -> None:
         late, early = r["late"], r["early"]
         print(
             f"  {r['seed']:4d} "
-            + " ".join(_shown(late[a]["theta_deg"], "7.2f") for a in ANNULI)
-            + f" {_shown(r['theta_band_deg'], '7.2f')}          "
-            + " ".join(_shown(early[a]["theta_deg"], "7.2f") for a in ("inner", "outer"))
+            + " ".join(shown_value(late[a]["theta_deg"], "7.2f") for a in ANNULI)
+            + f" {shown_value(r['theta_band_deg'], '7.2f')}          "
+            + " ".join(shown_value(early[a]["theta_deg"], "7.2f") for a in ("inner", "outer"))
         )
     split, corrected = block["R"], block["R_c"]
     if split["D"] is None:
@@ -461,7 +462,7 @@ def _print_set(name: str, block: dict[str, Any]) -> None:
     widths = extra["mean_sigma_deg"]
     print(
         "  (no criterion) mean peak widths: "
-        + ", ".join(f"{a} {_shown(widths[a], '.2f')}" for a in ANNULI)
+        + ", ".join(f"{a} {shown_value(widths[a], '.2f')}" for a in ANNULI)
     )
 
 
@@ -472,20 +473,11 @@ def main(argv=None) -> int:
     from mcepm.validation.study_runs import write_result
 
     parser = argparse.ArgumentParser(description="activity angle on short and long distances")
-    parser.add_argument("--runs", type=Path, required=True, help="the primary runs' files")
-    parser.add_argument("--ledger", type=Path, default=PRIMARY_LEDGER)
+    add_run_folder_arguments(parser, PRIMARY_LEDGER, SECONDARY_LEDGER)
     parser.add_argument("--expected", type=Path, default=PRIMARY_EXPECTED)
-    parser.add_argument("--secondary-runs", type=Path, default=None)
-    parser.add_argument("--secondary-ledger", type=Path, default=SECONDARY_LEDGER)
     parser.add_argument("--json", type=Path, default=None, help="write the result here")
     arguments = parser.parse_args(argv)
-    folders = ["runs", "ledger"] + (
-        ["secondary_runs", "secondary_ledger"] if arguments.secondary_runs is not None else []
-    )
-    for name in folders:
-        if not getattr(arguments, name).is_dir():
-            flag = "--" + name.replace("_", "-")
-            parser.error(f"{flag}: {getattr(arguments, name)} is not a folder")
+    check_run_folders(parser, arguments)
     try:
         result = run_study(
             arguments.runs,
@@ -502,8 +494,8 @@ def main(argv=None) -> int:
         b = g["b_deg"]
         print(
             f"{g['width_h']:4.1f} "
-            + " ".join(_shown(b[a], "+8.3f") for a in ANNULI)
-            + f" {_shown(g['d_deg'], '+8.3f')} {_shown(g['sigma_whole_deg'], '10.2f')}   "
+            + " ".join(shown_value(b[a], "+8.3f") for a in ANNULI)
+            + f" {shown_value(g['d_deg'], '+8.3f')} {shown_value(g['sigma_whole_deg'], '10.2f')}   "
             + ",".join(str(g["failed"][a]) for a in ANNULI)
         )
     m = result["match"]

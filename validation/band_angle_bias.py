@@ -40,6 +40,7 @@ from mcepm.validation.study_runs import (
     real_run_files,
     row_entries,
     shown_path,
+    shown_value,
     study_parser,
     write_result,
 )
@@ -248,10 +249,6 @@ def run_study(
     }
 
 
-def _shown_value(value: float | None, form: str) -> str:
-    return "      -" if value is None else format(value, form)
-
-
 def main(argv=None) -> int:
     from mcepm.common import provenance
 
@@ -275,9 +272,9 @@ def main(argv=None) -> int:
     for g in result["grid"]:
         print(
             f"{g['theta0_deg']:6.2f} {g['width_h']:4.1f} "
-            + " ".join(_shown_value(g[k], "+7.3f") for k in ("b_s_deg", "b_band_deg", "d_deg"))
+            + " ".join(shown_value(g[k], "+7.3f") for k in ("b_s_deg", "b_band_deg", "d_deg"))
             + " "
-            + " ".join(_shown_value(g[k], "7.2f") for k in ("sigma_s_deg", "sigma_band_deg"))
+            + " ".join(shown_value(g[k], "7.2f") for k in ("sigma_s_deg", "sigma_band_deg"))
         )
     real = result["real"]
     print(
@@ -286,8 +283,8 @@ def main(argv=None) -> int:
     )
     for r in real["per_run"]:
         print(
-            f"  {r['run']}: sigma_S {_shown_value(r['sigma_s_deg'], '7.2f')}, sigma_band "
-            f"{_shown_value(r['sigma_band_deg'], '7.2f')}"
+            f"  {r['run']}: sigma_S {shown_value(r['sigma_s_deg'], '7.2f')}, sigma_band "
+            f"{shown_value(r['sigma_band_deg'], '7.2f')}"
         )
     for name in ("match_s", "match_band"):
         m = result[name]

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from mcepm.sim.parameters import PRESET_NAMES, RunParameters
+from mcepm.sim.parameters import PRESET_NAMES, SECTION_NAMES, RunParameters
 from mcepm.sim.parameters import preset as _sim_preset
 
 
@@ -20,7 +20,7 @@ def _field_sections() -> dict[str, str]:
     """``field name -> section`` of every parameter field (names are unique across sections)."""
     defaults = RunParameters()
     sections = {}
-    for section in ("mesh", "material", "loading", "dynamics", "output"):
+    for section in SECTION_NAMES:
         for field in dataclasses.fields(getattr(defaults, section)):
             if field.name in sections:  # would make a bare name ambiguous: keep the registry honest
                 raise RuntimeError(f"parameter name {field.name!r} is in two sections")

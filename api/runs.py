@@ -10,6 +10,7 @@ are the same bits as the CLI's for the same parameters (tested).
 
 from __future__ import annotations
 
+import os
 import types
 from dataclasses import dataclass
 from pathlib import Path
@@ -170,12 +171,8 @@ def load(path: str | Path) -> Run:
     ValueError naming ``path`` when it does not exist, is a folder or is not a run file."""
     from mcepm.sim.run_file import read_run
 
+    stored = read_run(path)  # ValueError naming path: missing, a folder, not a run file, damaged
     path = Path(path)
-    if not path.exists():
-        raise ValueError(f"run file {path} does not exist")
-    if path.is_dir():
-        raise ValueError(f"{path} is a folder, not a run file")
-    stored = read_run(path)
     return _from_parts(
         stored.parameters,
         stored.records,
@@ -206,6 +203,8 @@ def run(parameters: RunParameters, out: str | Path | None = None, *, progress: b
             f"parameters must be RunParameters (e.g. mcepm.preset('quick')), got "
             f"{type(parameters).__name__}"
         )
+    if out is not None and not isinstance(out, (str, os.PathLike)):
+        raise TypeError(f"out must be None, a str or a path, got {type(out).__name__}")
     callback = StrainProgress(parameters) if progress else None
     try:
         if out is not None:

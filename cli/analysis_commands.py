@@ -151,8 +151,15 @@ def analyze_runs(paths, *, n_boot: int = 400, seed: int = 0):
 
 def run_analyze(arguments: argparse.Namespace) -> int:
     """Print the per-run summaries and the table; optionally write JSON."""
+    from mcepm.common import check_writable
     from mcepm.validation.suite.report import format_table, write_table_json
 
+    if arguments.n_boot < 1:
+        raise ValueError(f"--n-boot must be >= 1, got {arguments.n_boot}")
+    if arguments.seed < 0:
+        raise ValueError(f"--seed must be >= 0, got {arguments.seed}")
+    if arguments.json is not None:
+        check_writable(arguments.json, name="--json")  # before the analysis, not after it
     rows, summaries = analyze_runs(arguments.runs, n_boot=arguments.n_boot, seed=arguments.seed)
     print("run  beta  seed  sigma_peak  eps_y  eps_peak/eps_y  sigma_r  persistence")
     for s in summaries:
@@ -204,12 +211,17 @@ def _complete_sweep(spec: Path, folder: Path, workers: int) -> None:
 
 def run_calibrate(arguments: argparse.Namespace) -> int:
     """Reduce the sweep of ``arguments.spec`` (every run must be there) and write the table."""
-    from mcepm.common.atomic import check_writable
+    from mcepm.common.atomic import check_folder, check_writable
     from mcepm.validation.inverse.calibration import calibrate, sweep_run_files, write_table
 
     if not arguments.spec.is_file():
-        raise ValueError(f"spec: {arguments.spec} does not exist")
+        raise ValueError(
+            f"spec: {arguments.spec} is a folder, not a sweep spec file"
+            if arguments.spec.is_dir()
+            else f"spec: {arguments.spec} does not exist"
+        )
     check_writable(arguments.out, name="--out")
+    check_folder(arguments.sweep, name="--sweep")
     if arguments.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {arguments.workers}")
     _complete_sweep(arguments.spec, arguments.sweep, arguments.workers)
@@ -262,6 +274,7 @@ def run_validate(arguments: argparse.Namespace) -> int:
     layer over :func:`mcepm.validation.suite.validate.validate` (``mcepm.validate``)."""
     import dataclasses
 
+    from mcepm.common import check_folder, check_writable
     from mcepm.validation.suite.expected import load_register
     from mcepm.validation.suite.report import write_table_json
     from mcepm.validation.suite.validate import suite_preset, validate
@@ -274,10 +287,21 @@ def run_validate(arguments: argparse.Namespace) -> int:
             raise ValueError(
                 f"--betas must be comma-separated numbers, got {arguments.betas!r}"
             ) from None
-    for flag, value in (("--samples", arguments.samples), ("--seed", arguments.seed)):
-        low = 1 if flag == "--samples" else 0
+        if not betas:
+            raise ValueError(
+                f"--betas must name at least one loading angle, got {arguments.betas!r}"
+            )
+    for flag, value, low in (
+        ("--samples", arguments.samples, 1),
+        ("--seed", arguments.seed, 0),
+        ("--workers", arguments.workers, 1),
+    ):
         if value is not None and value < low:
             raise ValueError(f"{flag} must be >= {low}, got {value}")
+    if arguments.json is not None:
+        check_writable(arguments.json, name="--json")  # before the runs, not after them
+    if arguments.workdir is not None:
+        check_folder(arguments.workdir, name="--workdir")
     overrides = tuple(parse_assignment(text) for text in arguments.overrides or ())
     preset = suite_preset(
         arguments.preset,

@@ -63,6 +63,7 @@ def run_infer(arguments: argparse.Namespace) -> int:
 
     from mcepm.common.atomic import atomic_output_path, check_writable
     from mcepm.theory import infer_friction
+    from mcepm.theory.arguments import phi_radians, require_finite
     from mcepm.validation.inverse.calibration import load_table
     from mcepm.validation.inverse.local_inference import infer_local
 
@@ -78,6 +79,20 @@ def run_infer(arguments: argparse.Namespace) -> int:
         )
     if arguments.draws < 1:
         raise ValueError(f"--draws must be >= 1, got {arguments.draws}")
+    if arguments.seed < 0:
+        raise ValueError(f"--seed must be >= 0, got {arguments.seed}")
+    phi_radians(arguments.phi_r, "--phi-r")
+    if arguments.phi is not None:
+        phi_radians(arguments.phi, "--phi")
+    for option, value in (
+        ("--phi-r-se", arguments.phi_r_se),
+        ("--theta-max-se", arguments.theta_max_se),
+        ("--theta-sh-se", arguments.theta_sh_se),
+    ):
+        if value is not None and not require_finite(option, value) >= 0:
+            raise ValueError(f"{option} must be >= 0, got {value!r}")
+    if arguments.dilatancy is not None:
+        require_finite("--dilatancy", arguments.dilatancy)
     if arguments.json is not None:
         check_writable(arguments.json, name="--json")
     table = load_table(arguments.table)

@@ -8,6 +8,9 @@ from pathlib import Path
 
 from mcepm.sim.parameters import PRESET_NAMES, RESPONSE_BACKENDS
 
+MAX_XYZ_FRAMES = 100_000
+"""Most frames ``mcepm export --out X.xyz`` writes (a too-fine ``--strain-bin`` is refused)."""
+
 
 def register(commands) -> None:
     """Add the ``run`` command to the top-level sub-parsers."""
@@ -80,7 +83,8 @@ def register(commands) -> None:
         "--strain-bin",
         type=float,
         default=None,
-        help="XYZ: width of the strain bins of one frame each (default: 0.05 eps_y)",
+        help="XYZ: width of the strain bins of one frame each (default: 0.05 eps_y; at most "
+        f"{MAX_XYZ_FRAMES} frames)",
     )
     export.set_defaults(handler=export_command)
 
@@ -161,7 +165,15 @@ def export_command(arguments: argparse.Namespace) -> int:
         width = arguments.strain_bin if arguments.strain_bin is not None else 0.05 * eps_y
         if not width > 0:
             raise ValueError(f"--strain-bin must be > 0, got {width!r}")
-        bins = np.arange(0.0, run.parameters.loading.strain_max + width, width)
+        strain_max = run.parameters.loading.strain_max
+        frames = int(np.ceil(strain_max / width)) if np.isfinite(width) else 1
+        if frames > MAX_XYZ_FRAMES:
+            raise ValueError(
+                f"--strain-bin {width:g} gives {frames} frames over the run's strain range "
+                f"[0, {strain_max:g}]; at most {MAX_XYZ_FRAMES} are written (take "
+                f"--strain-bin >= {strain_max / MAX_XYZ_FRAMES:.3g})"
+            )
+        bins = np.arange(0.0, strain_max + width, width)
         write_extxyz(
             arguments.out,
             active_site_frames(run, strain_bins=bins),
@@ -173,6 +185,11 @@ def export_command(arguments: argparse.Namespace) -> int:
             snapshot = {"strain": run.state.strain, **run.state.as_dict()}
         elif 0 <= arguments.snapshot < len(run.snapshots):
             snapshot = run.snapshots[arguments.snapshot]
+        elif not run.snapshots:
+            raise ValueError(
+                f"--snapshot: {arguments.run_file} has no snapshots; use -1 (the final state), "
+                f"got {arguments.snapshot}"
+            )
         else:
             raise ValueError(
                 f"--snapshot must be -1 (final state) or in [0, {len(run.snapshots)}), "

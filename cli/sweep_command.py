@@ -68,6 +68,7 @@ def output_folder(arguments: argparse.Namespace, spec) -> Path:
 
 def sweep_command(arguments: argparse.Namespace) -> int:
     """Run (or ``--list``) the sweep; one line per finished run on stderr, a summary on stdout."""
+    from mcepm.common import check_folder
     from mcepm.sweep.runner import describe, run_sweep, sweep_status
     from mcepm.sweep.spec import load_spec
 
@@ -83,6 +84,8 @@ def sweep_command(arguments: argparse.Namespace) -> int:
     parameter_sets = [run.parameters for run in runs]
     labels = [run.varied for run in runs]
     folder = output_folder(arguments, spec)
+    if not arguments.list:
+        check_folder(folder, name="--out")
     if arguments.list:
         rows = sweep_status(parameter_sets, folder, labels)
         for row in rows:

@@ -95,6 +95,17 @@ def angle_table(phi_deg: float, dilatancy: float, phi_r_deg: float | None) -> di
 
 def run_angles(arguments: argparse.Namespace) -> int:
     """Print the angles as a table or as JSON."""
+    from mcepm.theory.arguments import phi_radians, require_finite
+
+    phi_radians(arguments.phi, "--phi", include_90=True)
+    require_finite("--dilatancy", arguments.dilatancy)
+    if arguments.phi_r is not None:
+        phi_radians(arguments.phi_r, "--phi-r")
+    elif arguments.phi >= 90.0:  # theta_MC = 45 + phi_r/2 needs phi_r < 90
+        raise ValueError(
+            f"--phi-r defaults to --phi = {arguments.phi:g}, but theta_MC needs phi_r in [0, 90) "
+            "degrees: give --phi-r"
+        )
     table = angle_table(arguments.phi, arguments.dilatancy, arguments.phi_r)
     if arguments.json:
         print(json.dumps(table))

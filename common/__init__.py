@@ -1,11 +1,18 @@
 """Shared infrastructure of the toolkit: provenance records, atomic file output, the run cache."""
 
-from mcepm.common.atomic import atomic_output_path, check_writable, move_aside, write_json
+from mcepm.common.atomic import (
+    atomic_output_path,
+    check_folder,
+    check_writable,
+    move_aside,
+    write_json,
+)
 from mcepm.common.cache import run_cache_dir
 from mcepm.common.provenance import provenance
 
 __all__ = [
     "atomic_output_path",
+    "check_folder",
     "check_writable",
     "move_aside",
     "provenance",

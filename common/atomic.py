@@ -73,18 +73,30 @@ def check_writable(path: str | os.PathLike, *, name: str = "out") -> Path:
     destination = Path(path)
     if destination.is_dir():
         raise ValueError(f"{name}: {destination} is a folder; give a file name")
-    try:
-        destination.parent.mkdir(parents=True, exist_ok=True)
-        handle, probe = tempfile.mkstemp(
-            prefix=f".{destination.stem}.probe.", dir=destination.parent
-        )
-        os.close(handle)
-        os.unlink(probe)
-    except OSError as error:
-        raise ValueError(
-            f"{name}: cannot write {destination} ({error.strerror or error})"
-        ) from None
+    check_folder(destination.parent, name=name, probe=f".{destination.stem}.probe.")
     return destination
+
+
+def check_folder(path: str | os.PathLike, *, name: str, probe: str = ".probe.") -> Path:
+    """Make sure results can be written into the folder ``path`` before any work: it is created
+    (with its parents) if missing, and a temporary file named ``probe...`` is created and removed
+    there. ValueError naming ``name`` when ``path`` or one of its parents is a file, or the folder
+    cannot be created or written (the cause, e.g. permission denied, read-only file system)."""
+    folder = Path(path)
+    for candidate in (folder, *folder.parents):
+        if candidate.exists() or candidate.is_symlink():
+            if not candidate.is_dir():
+                where = "" if candidate == folder else f" (in {folder})"
+                raise ValueError(f"{name}: {candidate} is a file, not a folder{where}")
+            break
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        handle, probe_path = tempfile.mkstemp(prefix=probe, dir=folder)
+        os.close(handle)
+        os.unlink(probe_path)
+    except OSError as error:
+        raise ValueError(f"{name}: cannot write in {folder} ({error.strerror or error})") from None
+    return folder
 
 
 def move_aside(path: str | os.PathLike) -> Path:

@@ -22,7 +22,7 @@ import sys
 import time
 from pathlib import Path
 
-from mcepm.common import atomic_output_path, provenance
+from mcepm.common import atomic_output_path, check_folder, provenance
 from mcepm.common.cache import DEFAULT_CACHE
 from mcepm.paper_figs import (
     data,
@@ -191,9 +191,8 @@ def make(arguments: argparse.Namespace) -> dict:
     if arguments.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {arguments.workers}")
     selected = arguments.only or list(DEFAULT_FIGURES)
-    cache = data.cache_dir(arguments.cache)
-    out = arguments.out
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_folder(arguments.out, name="--out")  # before any run
+    cache = check_folder(data.cache_dir(arguments.cache), name="--cache")
     started = time.perf_counter()
     data.ensure_runs(
         data.required_runs(arguments.preset, selected), cache, workers=arguments.workers

@@ -14,7 +14,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from mcepm.sim.elastic_moduli import ElasticModuli
@@ -354,6 +353,8 @@ _SECTIONS = {
     "preparation": PreparationParameters,
     "output": OutputParameters,
 }
+#: The sections of :class:`RunParameters`, in the order of a run TOML file.
+SECTION_NAMES = tuple(_SECTIONS)
 
 
 @dataclass(frozen=True)
@@ -430,6 +431,9 @@ class RunParameters:
             section, _, name = key.partition("__")
             if section not in sections or not name:
                 raise ValueError(f"replace() keys are 'section__name' or 'seed', got {key!r}")
+            allowed = [f.name for f in dataclasses.fields(sections[section])]
+            if name not in allowed:
+                raise ValueError(f"unknown parameter {key!r}; {section} has: {', '.join(allowed)}")
             sections[section] = dataclasses.replace(sections[section], **{name: value})
         return RunParameters(**sections, seed=seed)
 
@@ -437,19 +441,9 @@ class RunParameters:
 def load_toml(path: str | Path) -> RunParameters:
     """Read :class:`RunParameters` from a TOML file (missing keys keep their defaults); a file that
     does not exist, cannot be read or is not TOML raises ValueError naming it."""
-    try:
-        with open(path, "rb") as handle:
-            data = tomllib.load(handle)
-    except FileNotFoundError:
-        raise ValueError(f"config file {path} does not exist") from None
-    except IsADirectoryError:
-        raise ValueError(f"config file {path} is a folder, not a TOML file") from None
-    except PermissionError:
-        raise ValueError(f"config file {path} cannot be read (permission denied)") from None
-    except tomllib.TOMLDecodeError as error:
-        raise ValueError(f"{path}: not valid TOML ({error})") from None
-    except UnicodeDecodeError:
-        raise ValueError(f"{path}: not valid TOML (not UTF-8 text)") from None
+    from mcepm.common.input_files import read_toml
+
+    data = read_toml(path, what="config file")
     return RunParameters.from_dict(data)
 
 

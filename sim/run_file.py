@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -38,6 +39,7 @@ from mcepm.sim.records import SNAPSHOT_FIELDS, RunRecorder
 
 FORMAT_VERSION = 1
 _COMPRESSION = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
+_GROUPS = ("mesh", "records", "snapshots", "state")  # the layout's groups, all always written
 
 
 def _dataset(group, name, values):
@@ -164,42 +166,74 @@ def read_run(path: str | Path, *, with_records: bool = True) -> RunFile:
     ``with_records=False`` reads the parameters, attributes, mesh and final state only
     (``records`` is ``{}`` and ``snapshots`` ``[]``): what an analysis of the final fields needs,
     without the event records (about 10^7 entries per long run)."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"path must be a str or a path, got {type(path).__name__}")
+    if Path(path).is_dir():
+        raise ValueError(f"{path} is a folder, not a run file")
+    if not Path(path).exists():
+        raise ValueError(f"run file {path} does not exist")
     try:
         handle = h5py.File(path, "r")
     except OSError as error:
-        raise ValueError(f"{path}: not a readable HDF5 run file ({error})") from None
-    with handle:
-        attributes = {
-            key: (value.item() if hasattr(value, "item") else value)
-            for key, value in handle.attrs.items()
-        }
-        if attributes.get("format_version") != FORMAT_VERSION:
-            raise ValueError(
-                f"{path}: unsupported run file format {attributes.get('format_version')!r}"
-            )
-        parameters = RunParameters.from_dict(json.loads(attributes["parameters"]))
-        mesh = {name: handle["mesh"][name][()] for name in handle["mesh"]}
-        mesh.update({key: value for key, value in handle["mesh"].attrs.items()})
-        records = (
-            {name: handle["records"][name][()] for name in handle["records"]}
-            if with_records
-            else {}
+        raise ValueError(f"{path}: not a readable HDF5 run file ({_first_line(error)})") from None
+    try:
+        with handle:
+            return _read_open_file(handle, path, with_records)
+    except KeyError as error:  # h5py: an object the layout names is absent or will not open
+        raise ValueError(f"{path}: damaged or incomplete run file ({_first_line(error)})") from None
+    except (OSError, RuntimeError) as error:  # h5py: damaged inside (bad node, checksum, ...)
+        raise ValueError(f"{path}: damaged run file ({_first_line(error)})") from None
+    except ValueError as error:  # bad stored JSON or parameters: name the file once
+        message = str(error).removeprefix(f"{path}: ")
+        raise ValueError(f"{path}: {message}") from None
+
+
+def _first_line(error: BaseException) -> str:
+    """The first line of an h5py/OSError/KeyError message, without KeyError's quotes."""
+    text = str(error.args[0]) if isinstance(error, KeyError) and error.args else str(error)
+    return text.strip().splitlines()[0] if text.strip() else type(error).__name__
+
+
+def _read_open_file(handle, path, with_records: bool) -> RunFile:
+    """:func:`read_run`'s body on an open file (KeyError, OSError, RuntimeError and ValueError
+    propagate: :func:`read_run` names the file)."""
+    attributes = {
+        key: (value.item() if hasattr(value, "item") else value)
+        for key, value in handle.attrs.items()
+    }
+    if attributes.get("format_version") != FORMAT_VERSION:
+        raise ValueError(
+            f"{path}: unsupported run file format {attributes.get('format_version')!r}"
         )
-        snapshots = []
-        for key in sorted(handle["snapshots"]) if with_records else ():
-            group = handle["snapshots"][key]
-            snapshots.append(
-                {
-                    "strain": np.float64(group.attrs["strain"]),
-                    **{name: group[name][()] for name in SNAPSHOT_FIELDS},
-                }
-            )
-        state_group = handle["state"]
-        state_data = {name: state_group[name][()] for name in ModelState.ARRAYS}
-        if "far_pending" in state_group:  # the near_field backend's deferred increments
-            state_data["far_pending"] = state_group["far_pending"][()]
-        state_data.update({name: state_group.attrs[name] for name in ModelState.SCALARS})
-        rng_state = json.loads(state_group.attrs["rng_state"])
+    missing = [f"group /{name}" for name in _GROUPS if name not in handle]
+    missing += [f"attribute {name!r}" for name in ("parameters",) if name not in attributes]
+    if missing:
+        raise ValueError(f"{path}: not a run file (no {', no '.join(missing)})")
+    try:
+        stored = json.loads(attributes["parameters"])
+    except (TypeError, json.JSONDecodeError) as error:
+        raise ValueError(f"{path}: stored parameters are not JSON ({error})") from None
+    parameters = RunParameters.from_dict(stored)
+    mesh = {name: handle["mesh"][name][()] for name in handle["mesh"]}
+    mesh.update({key: value for key, value in handle["mesh"].attrs.items()})
+    records = (
+        {name: handle["records"][name][()] for name in handle["records"]} if with_records else {}
+    )
+    snapshots = []
+    for key in sorted(handle["snapshots"]) if with_records else ():
+        group = handle["snapshots"][key]
+        snapshots.append(
+            {
+                "strain": np.float64(group.attrs["strain"]),
+                **{name: group[name][()] for name in SNAPSHOT_FIELDS},
+            }
+        )
+    state_group = handle["state"]
+    state_data = {name: state_group[name][()] for name in ModelState.ARRAYS}
+    if "far_pending" in state_group:  # the near_field backend's deferred increments
+        state_data["far_pending"] = state_group["far_pending"][()]
+    state_data.update({name: state_group.attrs[name] for name in ModelState.SCALARS})
+    rng_state = json.loads(state_group.attrs["rng_state"])
     return RunFile(
         parameters,
         attributes,

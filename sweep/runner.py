@@ -45,7 +45,8 @@ from typing import Any, Callable, Sequence
 
 import h5py
 
-from mcepm.common import provenance
+from mcepm.common import check_folder, provenance
+from mcepm.sim.memory import available_memory_bytes, check_model_fits
 from mcepm.sim.run_file import FORMAT_VERSION
 from mcepm.sim.parameters import RunParameters
 from mcepm.sim.simulation import cached_run, checkpoint_path, parameters_hash
@@ -409,12 +410,16 @@ def run_sweep(
             "workers sizes a local cluster; an existing cluster (client or a scheduler "
             "address) has its own workers"
         )
-    folder = Path(folder).resolve()
-    folder.mkdir(parents=True, exist_ok=True)
+    folder = check_folder(Path(folder).resolve(), name="folder")
     keys = [parameters_hash(p) for p in parameter_sets]
     runs = {}
     for key, parameters, label in zip(keys, parameter_sets, labels):
         runs.setdefault(key, (parameters, label))
+    if client is None and scheduler in (None, LOCAL, INLINE):  # runs on this machine
+        available = available_memory_bytes()
+        for key, (parameters, _) in runs.items():  # a run too large for it: before any run
+            if not is_complete(folder / run_file_name(parameters), key):
+                check_model_fits(parameters, available=available)
     if log is None and progress:
         from tqdm import tqdm
 

@@ -34,11 +34,11 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from mcepm.common.input_files import read_toml
 from mcepm.sim.parameters import (
     PRESET_NAMES,
     RunParameters,
@@ -262,8 +262,11 @@ def spec_from_dict(data: dict, folder: str | Path = ".") -> SweepSpec:
             raise SpecError(f"config: no such run TOML file {str(config)!r}")
         try:
             base = load_toml(config)
-        except ValueError as error:
-            raise SpecError(f"config {str(config)!r}: {error}") from None
+        except ValueError as error:  # name the file once (load_toml's own messages do)
+            message = str(error)
+            raise SpecError(
+                message if str(config) in message else f"config {str(config)!r}: {message}"
+            ) from None
     else:
         base = RunParameters()
     overrides = _flatten("[base]", data.get("base", {}))
@@ -307,12 +310,9 @@ def load_spec(path: str | Path) -> SweepSpec:
     """Read and validate a sweep spec TOML file (see the module docstring)."""
     path = Path(path)
     try:
-        with open(path, "rb") as handle:
-            data = tomllib.load(handle)
-    except FileNotFoundError:
-        raise SpecError(f"{path}: no such sweep spec file") from None
-    except tomllib.TOMLDecodeError as error:
-        raise SpecError(f"{path}: not valid TOML ({error})") from None
+        data = read_toml(path, what="sweep spec")
+    except ValueError as error:  # missing, a folder, unreadable, not UTF-8 or not TOML
+        raise SpecError(str(error)) from None
     try:
         return spec_from_dict(data, path.parent)
     except SpecError as error:

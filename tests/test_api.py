@@ -27,6 +27,8 @@ def test_bare_names_are_the_section_parameters():
         "paper", "biaxial", mesh__aspect=3.0
     )
     assert mcepm.preset(n=20, material__dilatancy=0.1).material.dilatancy == 0.1
+    # every section's fields are bare names, the preparation's too
+    assert mcepm.preset(stress_spread=0.2) == mcepm.preset(preparation__stress_spread=0.2)
     assert mcepm.PRESET_NAMES == ("quick", "paper")
 
 
@@ -40,6 +42,10 @@ def test_bare_names_are_the_section_parameters():
             "unknown parameter 'friction'; allowed: seed,",
         ),
         (lambda: mcepm.preset("quick", pressure=-1.0), "pressure"),
+        (
+            lambda: mcepm.preset("quick", mesh__bogus=1),
+            "unknown parameter 'mesh__bogus'; mesh has: n, lx, ly",
+        ),
     ],
 )
 def test_bad_preset_arguments_name_themselves(call, match):
@@ -120,6 +126,10 @@ def test_load_and_run_refuse_bad_paths_and_arguments(tmp_path):
         mcepm.load(junk)
     with pytest.raises(TypeError, match="mcepm.preset"):
         mcepm.run("quick")
+    with pytest.raises(TypeError, match="path must be a str or a path, got int"):
+        mcepm.load(123)
+    with pytest.raises(TypeError, match="out must be None, a str or a path, got int"):
+        mcepm.run(_small(), 123)
     with pytest.raises(ValueError, match="must be an .h5 file"):
         mcepm.run(_small(), tmp_path / "run.txt")
 
@@ -162,8 +172,14 @@ def test_analyse_refuses_what_is_not_a_run(tmp_path):
         mcepm.analyse([tmp_path / "gone.h5"])
     with pytest.raises(TypeError, match="run files or mcepm.Run objects, got int"):
         mcepm.analyse([3])
-    with pytest.raises(ValueError, match="n_boot must be >= 1"):
-        mcepm.analyse([tmp_path / "gone.h5"], n_boot=0)
+    for changes, match in (
+        ({"n_boot": 0}, "n_boot must be an integer >= 1, got 0"),
+        ({"n_boot": 2.5}, "n_boot must be an integer >= 1, got 2.5"),
+        ({"seed": -1}, "seed must be an integer >= 0, got -1"),
+        ({"seed": "a"}, "seed must be an integer >= 0, got 'a'"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            mcepm.analyse([tmp_path / "gone.h5"], **changes)
 
 
 def test_to_frame_names_its_optional_dependency():
@@ -210,6 +226,6 @@ def test_validate_names_a_bad_knob_before_any_run(tmp_path, changes, match):
         mcepm.validate("quick", workdir=tmp_path, **changes)
     with pytest.raises(ValueError, match="preset must be one of"):
         mcepm.validate("huge", workdir=tmp_path)
-    with pytest.raises(ValueError, match="register: .*nothing.toml does not exist"):
+    with pytest.raises(ValueError, match="register .*nothing.toml does not exist"):
         mcepm.validate("quick", workdir=tmp_path, register=tmp_path / "nothing.toml")
     assert not any(tmp_path.iterdir())  # nothing was run

@@ -51,6 +51,15 @@ def test_invalid_input_is_a_clear_error_not_a_traceback(capsys):
     assert main(["theory", "angles", "--phi", "65", "--dilatancy", "3"]) == 2
     error = capsys.readouterr().err
     assert "dilatancy" in error and "Traceback" not in error
+    # each out-of-range option is named; phi = 90 is valid, but theta_MC then needs --phi-r
+    for arguments, fragment in (
+        (["--phi", "95"], "--phi must lie in [0, 90] degrees"),
+        (["--phi", "30", "--phi-r", "90"], "--phi-r must lie in [0, 90) degrees"),
+        (["--phi", "90"], "--phi-r defaults to --phi = 90"),
+    ):
+        assert main(["theory", "angles", *arguments]) == 2, arguments
+        assert fragment in capsys.readouterr().err, arguments
+    assert main(["theory", "angles", "--phi", "90", "--phi-r", "40"]) == 0
 
 
 def test_derive_prints_the_chain_and_passes(capsys):

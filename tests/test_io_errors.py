@@ -47,7 +47,7 @@ def test_an_unwritable_output_is_refused_before_the_run(tmp_path, capsys, monkey
     blocker.write_text("x")
     assert main(["run", "--n", "8", "--out", str(blocker / "sub" / "r.h5"), "--quiet"]) == 2
     line = _one_line(capsys)
-    assert "out: cannot write" in line and "r.h5" in line
+    assert f"out: {blocker} is a file, not a folder (in {blocker / 'sub'})" in line
     assert main(["run", "--n", "8", "--out", str(tmp_path), "--quiet"]) == 2
     assert "out must be an .h5 file name" in _one_line(capsys)
 
@@ -113,6 +113,136 @@ def test_an_unusable_cached_run_is_moved_aside_and_recomputed(tmp_path, damage):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert cached_run(TINY, tmp_path) == first
+
+
+def _damage_inside(path, damage: str) -> str:
+    """Damage the HDF5 run file ``path`` in place, keeping it an openable HDF5 file; returns the
+    fragment the reader's message must contain."""
+    import h5py
+
+    if damage == "header":  # overwrite the start of the /state group's object header
+        with h5py.File(path, "r") as handle:
+            address = h5py.h5o.get_info(handle["state"].id).addr
+        with open(path, "r+b") as raw:
+            raw.seek(address)
+            raw.write(b"\xff" * 16)
+        return "damaged"
+    with h5py.File(path, "r+") as handle:
+        if damage == "no_state":
+            del handle["state"]
+            return "no group /state"
+        if damage == "no_parameters":
+            del handle.attrs["parameters"]
+            return "no attribute 'parameters'"
+        handle.attrs["parameters"] = "{not json"
+        return "stored parameters are not JSON"
+
+
+@pytest.mark.parametrize("damage", ["no_state", "no_parameters", "bad_json", "header"])
+def test_a_run_file_damaged_inside_is_one_clear_error_and_recomputed_in_a_cache(
+    tmp_path, capsys, damage
+):
+    """An HDF5 file that opens but lacks a group or an attribute of the layout, or whose stored
+    data cannot be decoded, is "not a run file" to every reader (ValueError naming it, one CLI
+    line), and the cache moves it aside and recomputes it like a truncated one."""
+    import mcepm
+    from mcepm.sim.run_file import read_run
+
+    first = cached_run(TINY, tmp_path)
+    reference = read_run(first).records["sigma"]
+    fragment = _damage_inside(first, damage)
+    with pytest.raises(ValueError, match=fragment) as raised:
+        mcepm.load(first)
+    assert str(first) in str(raised.value) and "\n" not in str(raised.value)
+    assert main(["analyze", str(first)]) == 2
+    assert fragment in _one_line(capsys)
+    assert main(["export", str(first), "--out", str(tmp_path / "o.vtu")]) == 2
+    assert fragment in _one_line(capsys)
+    assert not (tmp_path / "o.vtu").exists()
+    with pytest.warns(UserWarning, match="moved to .*corrupt-.* and recomputed"):
+        again = cached_run(TINY, tmp_path)
+    assert np.array_equal(read_run(again).records["sigma"], reference)
+
+
+def test_a_folder_or_a_missing_file_as_a_run_file_is_one_line(tmp_path, capsys):
+    (tmp_path / "folder.h5").mkdir()
+    for command in ("analyze", "export"):
+        extra = ["--out", str(tmp_path / "o.vtu")] if command == "export" else []
+        assert main([command, str(tmp_path / "folder.h5"), *extra]) == 2
+        assert "folder.h5 is a folder, not a run file" in _one_line(capsys)
+        assert main([command, str(tmp_path / "missing.h5"), *extra]) == 2
+        assert "missing.h5 does not exist" in _one_line(capsys)
+
+
+SPEC = 'preset = "quick"\nseeds = [0]\n[base]\nmesh.n = 8\nloading.strain_max = 0.1\n'
+
+
+def _no_work(*args, **kwargs):
+    raise AssertionError("the work started before the bad option was refused")
+
+
+@pytest.mark.parametrize(
+    "command, fragment",
+    [
+        (["validate", "--json", "{folder}"], "--json: {folder} is a folder; give a file name"),
+        (["validate", "--json", "{afile}/v.json"], "--json: {afile} is a file, not a folder"),
+        (["validate", "--workdir", "{afile}"], "--workdir: {afile} is a file, not a folder"),
+        (["validate", "--workers", "0"], "--workers must be >= 1, got 0"),
+        (["validate", "--betas", ","], "--betas must name at least one loading angle"),
+        (["validate", "--only", ""], "only: name at least one row family"),
+        (["analyze", "{run}", "--json", "{folder}"], "--json: {folder} is a folder"),
+        (["analyze", "{run}", "--seed", "-1"], "--seed must be >= 0, got -1"),
+        (["figures", "--out", "{afile}"], "--out: {afile} is a file, not a folder"),
+        (["sweep", "{spec}", "--out", "{afile}"], "--out: {afile} is a file, not a folder"),
+        (["calibrate", "{spec}", "--sweep", "{afile}", "--out", "{folder}/c.json"], "--sweep: "),
+        (["calibrate", "{folder}", "--sweep", "{folder}", "--out", "c.json"], "is a folder"),
+        (["sweep", "{binary}", "--list"], "binary.toml: not valid TOML (not UTF-8 text)"),
+        (["validate", "--register", "{folder}"], "register {folder} is a folder, not a file"),
+        (["infer", "--phi-r", "30", "--phi", "40", "--table", "{binary}"], "not UTF-8 text"),
+    ],
+)
+def test_bad_options_are_refused_before_any_work(tmp_path, capsys, monkeypatch, command, fragment):
+    """Every output location and option of the commands that run or analyse is checked first:
+    one line, exit 2, and the work (runs, analysis, figures, sweep) never starts."""
+    from mcepm.cli import analysis_commands
+    from mcepm.paper_figs import data
+    from mcepm.sweep import runner
+    from mcepm.validation.observables import analysis
+    from mcepm.validation.suite import acceptance
+
+    for module, name in (
+        (acceptance, "run_suite"),
+        (analysis, "analyse_runs"),
+        (data, "ensure_runs"),
+        (runner, "run_sweep"),
+        (analysis_commands, "_complete_sweep"),
+    ):
+        monkeypatch.setattr(module, name, _no_work)
+    (tmp_path / "afile").write_text("x")
+    (tmp_path / "spec.toml").write_text(SPEC)
+    (tmp_path / "binary.toml").write_bytes(b"\x89HDF\r\n\x1a\n\xff\xfe")
+    names = {
+        "folder": tmp_path,
+        "afile": tmp_path / "afile",
+        "spec": tmp_path / "spec.toml",
+        "binary": tmp_path / "binary.toml",
+        "run": tmp_path / "missing-but-never-read.h5",
+    }
+    arguments = [part.format(**names) for part in command]
+    if command[0] == "validate" and "--workdir" not in command:
+        arguments += ["--workdir", str(tmp_path / "runs")]
+    assert main(arguments) == 2
+    assert fragment.format(**names) in _one_line(capsys)
+    assert not list(tmp_path.glob("*.json")) and not list(tmp_path.glob(".*probe*"))
+
+
+def test_a_sweep_with_a_run_too_large_for_the_machine_is_refused_before_any_run(tmp_path):
+    from mcepm.sweep import run_sweep
+
+    huge = TINY.replace(mesh__n=100_000)
+    with pytest.raises(ValueError, match="mesh.n = 100000 gives about"):
+        run_sweep([TINY, huge], tmp_path, scheduler="inline", progress=False)
+    assert not list(tmp_path.glob("run-*"))  # not even the small run was made
 
 
 def test_a_truncated_run_in_a_sweep_folder_is_recomputed(tmp_path):

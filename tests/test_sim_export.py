@@ -68,9 +68,23 @@ def test_active_sites_as_extended_xyz(run_file, tmp_path):
         (["--out", "x.png"], "--out must end in"),
         (["--out", "x.vtu", "--snapshot", "7"], "--snapshot must be"),
         (["--out", "x.xyz", "--strain-bin", "0"], "--strain-bin must be > 0"),
+        # 5e9 frames over strains [0, 5]: refused before any array is allocated
+        (["--out", "x.xyz", "--strain-bin", "1e-9"], "at most 100000 are written"),
     ],
 )
 def test_export_rejects_bad_arguments(run_file, tmp_path, capsys, arguments, fragment):
     arguments = [a if not a.startswith("x.") else str(tmp_path / a) for a in arguments]
     assert main(["export", str(run_file), *arguments]) == 2
     assert fragment in capsys.readouterr().err
+
+
+def test_export_of_a_run_without_snapshots_says_so(tmp_path, capsys):
+    parameters = RunParameters(mesh=MeshParameters(n=8), seed=1).replace(
+        loading__strain_max=1.0, output__snapshot_strains=()
+    )
+    plain = run_simulation(parameters, tmp_path / "plain.h5")
+    out = tmp_path / "x.vtu"
+    assert main(["export", str(plain), "--snapshot", "0", "--out", str(out)]) == 2
+    assert "has no snapshots; use -1 (the final state)" in capsys.readouterr().err
+    assert not out.exists()
+    assert main(["export", str(plain), "--out", str(out)]) == 0  # the final state

@@ -163,8 +163,13 @@ def test_invalid_specs_raise_one_clear_error(tmp_path, data, words):
 
 
 def test_file_errors_name_the_file(tmp_path):
-    with pytest.raises(SpecError, match="no such sweep spec file"):
+    with pytest.raises(SpecError, match="sweep spec .*absent.toml does not exist"):
         load_spec(tmp_path / "absent.toml")
+    with pytest.raises(SpecError, match="sweep spec .* is a folder, not a file"):
+        load_spec(tmp_path)
+    (tmp_path / "binary.toml").write_bytes(b"\x89HDF\r\n\x1a\n\xff")
+    with pytest.raises(SpecError, match="binary.toml: not valid TOML \\(not UTF-8 text\\)"):
+        load_spec(tmp_path / "binary.toml")
     (tmp_path / "bad.toml").write_text("grid = [\n")
     with pytest.raises(SpecError, match="bad.toml: not valid TOML"):
         load_spec(tmp_path / "bad.toml")

@@ -230,7 +230,7 @@ def test_an_unwritable_ledger_is_refused_before_any_run(periodic_runs, tmp_path)
     afile = tmp_path / "a_file"
     afile.write_text("x")
     empty = tmp_path / "runs"
-    with pytest.raises(ValueError, match="ledger: cannot write"):
+    with pytest.raises(ValueError, match="ledger: .*a_file is a file, not a folder"):
         run_suite(preset, empty, workers=1, only=["theta_sh_phi65"], ledger=afile / "sub")
     assert not empty.exists() or not list(empty.glob("run-*.h5"))
 

@@ -149,3 +149,13 @@ def test_mcepm_infer(tmp_path, capsys):
     # phi_r alone: one clear error
     assert main(["infer", "--phi-r", "35", "--table", str(table)]) == 2
     assert "--dilatancy or --phi" in capsys.readouterr().err
+    # out-of-range inputs are refused naming the option, before the calibration is consulted
+    for arguments, fragment in (
+        (["--phi-r", "400", "--phi", "40"], "--phi-r must lie in [0, 90) degrees"),
+        (["--phi-r", "35", "--phi", "95"], "--phi must lie in [0, 90) degrees"),
+        (["--phi-r", "35", "--dilatancy", "nan"], "--dilatancy must be a finite real number"),
+        (["--phi-r", "35", "--phi-r-se", "-1", "--phi", "40"], "--phi-r-se must be >= 0"),
+        (["--phi-r", "35", "--phi", "40", "--seed", "-1"], "--seed must be >= 0"),
+    ):
+        assert main(["infer", *arguments, "--table", str(table)]) == 2, arguments
+        assert fragment in capsys.readouterr().err, arguments

@@ -19,6 +19,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from mcepm.common.input_files import read_text
+
 #: Pressure (units of the mean cohesion) whose runs give a point's angles: the paper's p = 8.
 ANGLE_PRESSURE = 8.0
 
@@ -193,10 +195,7 @@ def load_table(path: str | Path | None = None) -> CalibrationTable:
         )
         where = "the packaged calibration table"
     else:
-        path = Path(path)
-        if not path.is_file():
-            raise ValueError(f"calibration table {path} does not exist")
-        text, where = path.read_text(), str(path)
+        text, where = read_text(path, what="calibration table"), f"calibration table {path}"
     try:
         return CalibrationTable.from_dict(json.loads(text))
     except json.JSONDecodeError as error:

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mcepm.theory.arguments import phi_radians, require_finite
 from mcepm.validation.inverse.calibration import CalibrationTable
 
 _Z90 = 1.6448536269514722
@@ -186,11 +187,16 @@ def infer_local(
     """``(phi, d)`` from a measured ``phi_r_deg +- phi_r_se`` and one of: ``s +- s_se`` (from the
     angles), a known ``dilatancy``, or a known ``phi_deg`` (see the module docstring). ``rng``:
     the Monte Carlo's generator."""
-    for name, value in (("phi_r_deg", phi_r_deg), ("phi_r_se", phi_r_se), ("s_se", s_se)):
-        if not math.isfinite(value) or (name != "phi_r_deg" and value < 0):
-            raise ValueError(
-                f"{name} must be finite{' and >= 0' if name != 'phi_r_deg' else ''}, got {value!r}"
-            )
+    for name, value in (("phi_r_se", phi_r_se), ("s_se", s_se)):
+        if not math.isfinite(value) or value < 0:
+            raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+    phi_radians(phi_r_deg, "phi_r_deg")  # a friction angle: [0, 90) degrees
+    if phi_deg is not None:
+        phi_radians(phi_deg, "phi_deg")
+    if dilatancy is not None:
+        require_finite("dilatancy", dilatancy)
+    if s is not None:
+        require_finite("s", s)
     phi_r_map = PhiRMap.from_table(table)
     notes = []
     central = solve(phi_r_map, phi_r_deg, s=s, dilatancy=dilatancy, phi_deg=phi_deg)

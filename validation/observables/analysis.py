@@ -12,6 +12,7 @@ instead of picking rows by name. ``mcepm analyze`` and ``mcepm.analyse`` are thi
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -155,8 +156,9 @@ def analyse_runs(
         runs = [runs]
     if len(runs) == 0:
         raise ValueError("runs must name at least one run")
-    if n_boot < 1:
-        raise ValueError(f"n_boot must be >= 1, got {n_boot}")
+    for name, value, low in (("n_boot", n_boot, 1), ("seed", seed, 0)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
+            raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
     settings = AnalysisSettings() if settings is None else settings
     analyses = []
     for item in runs:

@@ -177,9 +177,9 @@ def _ledgered(specs, families, workdir, folder, workers, settings, log):
     book = RunLedger(folder, settings)
     kept = [book.get(spec.parameters) for spec in specs]
     if any(entry is None for entry in kept):  # entries will be written: the folder must take them
-        from mcepm.common import check_writable
+        from mcepm.common import check_folder
 
-        check_writable(book.folder / "probe.json", name="ledger")
+        check_folder(book.folder, name="ledger")
     missing = [spec for spec, entry in zip(specs, kept) if entry is None]
     log(f"ledger {book.folder}: {len(specs) - len(missing)} of {len(specs)} runs found")
     # each run's entry is written on its worker as soon as the run is reduced, so that a session

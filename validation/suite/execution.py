@@ -49,15 +49,15 @@ def execute(
 ) -> tuple[dict, list[str]]:
     """Run (or load) and analyse every spec; returns ``({group: [RunAnalysis]}, errors)``.
 
-    ``workers``: size of the local Dask cluster (``<= 1``: no cluster, runs one after the other in
+    ``workers``: size of the local Dask cluster (``1``: no cluster, runs one after the other in
     this process). ``log(line)`` gets one line per finished run. Analyses of a group keep the order
     of ``specs``. ``ledger``: a ledger folder that gets each run's entry as it is reduced
     (:func:`analyse_into_ledger`).
     """
     from mcepm.sweep import run_sweep
 
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
-        raise ValueError(f"workers must be an integer >= 0, got {workers!r}")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     specs = list(specs)
     results: dict[str, list[RunAnalysis]] = {}
     errors: list[str] = []

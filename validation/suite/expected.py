@@ -15,11 +15,12 @@ estimate or a row's verdict.
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+
+from mcepm.common.input_files import read_toml
 
 VERDICTS = ("PASS", "FAIL", "INCONCLUSIVE", "REPORTED")
 #: Verdicts a register entry may name (a PASS needs no entry, a REPORTED row is no check).
@@ -82,12 +83,7 @@ def load_register(path: str | Path | None = None) -> Register:
     """Read the register (default: the packaged ``validation/expected.toml``); a malformed file
     raises ValueError naming the file and the entry."""
     source = _default_path() if path is None else Path(path)
-    try:
-        data = tomllib.loads(source.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ValueError(f"register: {source} does not exist") from None
-    except tomllib.TOMLDecodeError as error:
-        raise ValueError(f"register: {source} is not valid TOML ({error})") from None
+    data = read_toml(source, what="register")
     entries = []
     for row, fields in data.items():
         if not isinstance(fields, dict):

@@ -306,6 +306,8 @@ def selected_families(only: Sequence[str] | None) -> list[str]:
     if only is None:
         return list(DEFAULT_FAMILIES)
     names = [name.strip() for name in only if name.strip()]
+    if not names:
+        raise ValueError(f"only: name at least one row family; choose from {sorted(FAMILIES)}")
     names = list(
         dict.fromkeys(
             n for name in names for n in (BIAXIAL_FAMILIES if name == "biaxial" else (name,))

@@ -175,10 +175,12 @@ def validate(
     packaged ``validation/expected.toml``), read before any run; ``exclude_tension``: leave
     tension events out of the activity maps; ``ledger``: a folder of reduced runs
     (:mod:`mcepm.validation.ledger`) to take runs from and add runs to."""
+    from mcepm.common import check_folder
     from mcepm.common.cache import run_cache_dir
     from mcepm.validation.suite.expected import Register, load_register
     from mcepm.validation.observables.run_analysis import AnalysisSettings
     from mcepm.validation.suite.acceptance import run_suite
+    from mcepm.validation.suite.plan import selected_families
 
     if isinstance(preset, str):
         preset = suite_preset(preset, **changes)
@@ -187,7 +189,10 @@ def validate(
     if not isinstance(register, Register):
         register = load_register(register)  # a bad register fails before any run
     only = None if only is None else tuple(only)
-    workdir = run_cache_dir(workdir)
+    selected_families(only)  # unknown or no family names: before any run
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    workdir = check_folder(run_cache_dir(workdir), name="workdir")  # before any run
     settings = AnalysisSettings(exclude_tension=exclude_tension)
     result = run_suite(
         preset, workdir, workers=workers, only=only, settings=settings, log=log, ledger=ledger

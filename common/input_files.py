@@ -1,0 +1,51 @@
+"""Reading a user's input file (a run TOML, a sweep spec, the register, a calibration table) with
+one set of messages: a file that does not exist, is a folder, cannot be read, is not UTF-8 text or
+not TOML raises ValueError naming what the file is for and its path, never an OSError or a
+``UnicodeDecodeError`` from inside the standard library."""
+
+from __future__ import annotations
+
+import os
+import tomllib
+from importlib.resources.abc import Traversable
+from pathlib import Path
+
+
+def read_text(path: str | os.PathLike | Traversable, *, what: str) -> str:
+    """The UTF-8 text of ``path`` (a path, or a package resource); ``what`` names the file's role
+    in the messages (e.g. ``"calibration table"``). ValueError when it does not exist, is a folder,
+    cannot be read or is not UTF-8 text."""
+    source = path if isinstance(path, Traversable) else Path(path)
+    try:
+        data = source.read_bytes()
+    except FileNotFoundError:
+        raise ValueError(f"{what} {source} does not exist") from None
+    except IsADirectoryError:
+        raise ValueError(f"{what} {source} is a folder, not a file") from None
+    except PermissionError:
+        raise ValueError(f"{what} {source} cannot be read (permission denied)") from None
+    except OSError as error:
+        raise ValueError(f"{what} {source} cannot be read ({error.strerror or error})") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ValueError(f"{what} {source} is not UTF-8 text (a binary file?)") from None
+
+
+def read_toml(path: str | os.PathLike | Traversable, *, what: str) -> dict:
+    """The TOML document in ``path`` as a dict; the errors of :func:`read_text`, and ValueError
+    ``"<what> <path>: not valid TOML (...)"`` for text that is not TOML or not UTF-8."""
+    source = path if isinstance(path, Traversable) else Path(path)
+    try:
+        text = read_text(source, what=what)
+    except ValueError as error:
+        if "not UTF-8 text" not in str(error):
+            raise
+        raise ValueError(f"{what} {source}: not valid TOML (not UTF-8 text)") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ValueError(f"{what} {source}: not valid TOML ({error})") from None
+
+
+__all__ = ["read_text", "read_toml"]

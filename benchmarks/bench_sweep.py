@@ -58,7 +58,7 @@ def main(argv=None):
             n_workers=arguments.workers,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            dashboard_address=":0",
         )
         client = Client(cluster)
         client.wait_for_workers(arguments.workers)

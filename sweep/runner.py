@@ -332,8 +332,11 @@ def _connect(client, scheduler, workers, processes):
                 f"cannot connect to the Dask scheduler {scheduler!r} ({error})"
             ) from None
         return connected, [connected]
+    # ":0": the scheduler's HTTP server (health, metrics; no dashboard without bokeh) on a free
+    # port. With None it still binds the default 8787 and warns "Port 8787 is already in use"
+    # whenever another cluster (a second mcepm job, a notebook's) holds it.
     cluster = LocalCluster(
-        n_workers=workers, threads_per_worker=1, processes=processes, dashboard_address=None
+        n_workers=workers, threads_per_worker=1, processes=processes, dashboard_address=":0"
     )
     connected = Client(cluster)
     return connected, [connected, cluster]

@@ -80,7 +80,7 @@ def test_an_existing_cluster_by_address(tmp_path, capsys):
 
     spec = write_spec(tmp_path, SPEC.replace("seeds = [0, 1]", "seeds = [2]"))
     with LocalCluster(
-        n_workers=1, threads_per_worker=1, processes=False, protocol="tcp", dashboard_address=None
+        n_workers=1, threads_per_worker=1, processes=False, protocol="tcp", dashboard_address=":0"
     ) as cluster:
         assert cluster.scheduler_address.startswith("tcp://")
         assert (

@@ -68,7 +68,7 @@ def client():
     from dask.distributed import Client, LocalCluster
 
     cluster = LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
+        n_workers=2, threads_per_worker=1, processes=False, dashboard_address=":0"
     )
     connected = Client(cluster)
     yield connected
@@ -238,3 +238,31 @@ def test_invalid_arguments(tmp_path, kwargs, message):
         run_sweep(RUNS[:2], tmp_path, progress=False, **kwargs)
     with pytest.raises(ValueError, match=r"parameter_sets\[0\] must be a RunParameters"):
         run_sweep([{"seed": 1}], tmp_path, progress=False)
+
+
+def test_a_local_cluster_does_not_warn_when_another_holds_the_default_port():
+    """Two mcepm jobs at once: the second one's cluster takes a free port for its HTTP server
+    instead of warning that 8787 (distributed's default) is in use."""
+    import socket
+    import warnings
+
+    from mcepm.sweep.runner import _connect
+
+    holder = socket.socket()
+    try:
+        holder.bind(("127.0.0.1", 8787))  # fails if something already holds it: just as good
+        holder.listen()
+    except OSError:
+        pass
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            client, to_close = _connect(None, None, 1, False)
+            try:
+                assert client.submit(abs, -3).result() == 3
+            finally:
+                for thing in to_close:
+                    thing.close()
+        assert not [w for w in caught if "already in use" in str(w.message)]
+    finally:
+        holder.close()

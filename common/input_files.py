@@ -11,13 +11,10 @@ from importlib.resources.abc import Traversable
 from pathlib import Path
 
 
-def read_text(path: str | os.PathLike | Traversable, *, what: str) -> str:
-    """The UTF-8 text of ``path`` (a path, or a package resource); ``what`` names the file's role
-    in the messages (e.g. ``"calibration table"``). ValueError when it does not exist, is a folder,
-    cannot be read or is not UTF-8 text."""
-    source = path if isinstance(path, Traversable) else Path(path)
+def _read_bytes(source, what: str) -> bytes:
+    """The bytes of ``source``; ValueError when it does not exist, is a folder or cannot be read."""
     try:
-        data = source.read_bytes()
+        return source.read_bytes()
     except FileNotFoundError:
         raise ValueError(f"{what} {source} does not exist") from None
     except IsADirectoryError:
@@ -26,8 +23,15 @@ def read_text(path: str | os.PathLike | Traversable, *, what: str) -> str:
         raise ValueError(f"{what} {source} cannot be read (permission denied)") from None
     except OSError as error:
         raise ValueError(f"{what} {source} cannot be read ({error.strerror or error})") from None
+
+
+def read_text(path: str | os.PathLike | Traversable, *, what: str) -> str:
+    """The UTF-8 text of ``path`` (a path, or a package resource); ``what`` names the file's role
+    in the messages (e.g. ``"calibration table"``). ValueError when it does not exist, is a folder,
+    cannot be read or is not UTF-8 text."""
+    source = path if isinstance(path, Traversable) else Path(path)
     try:
-        return data.decode("utf-8")
+        return _read_bytes(source, what).decode("utf-8")
     except UnicodeDecodeError:
         raise ValueError(f"{what} {source} is not UTF-8 text (a binary file?)") from None
 
@@ -37,13 +41,9 @@ def read_toml(path: str | os.PathLike | Traversable, *, what: str) -> dict:
     ``"<what> <path>: not valid TOML (...)"`` for text that is not TOML or not UTF-8."""
     source = path if isinstance(path, Traversable) else Path(path)
     try:
-        text = read_text(source, what=what)
-    except ValueError as error:
-        if "not UTF-8 text" not in str(error):
-            raise
+        return tomllib.loads(_read_bytes(source, what).decode("utf-8"))
+    except UnicodeDecodeError:
         raise ValueError(f"{what} {source}: not valid TOML (not UTF-8 text)") from None
-    try:
-        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ValueError(f"{what} {source}: not valid TOML ({error})") from None
 

@@ -118,9 +118,7 @@ def _as_run(item):
         from mcepm.sim.run_file import read_run
 
         path = Path(item)
-        if not path.exists():
-            raise ValueError(f"run file {path} does not exist")
-        run = read_run(path)
+        run = read_run(path)  # ValueError naming path: missing, a folder, not a run file, damaged
         if not run.complete:
             raise ValueError(
                 f"{path}: not a complete run (status {run.attributes.get('status')!r})"

@@ -128,9 +128,13 @@ def parameters_from_arguments(arguments: argparse.Namespace):
 def run_command(arguments: argparse.Namespace) -> int:
     """Run the simulation with a tqdm bar showing strain (in units of the nominal eps_y) and
     events."""
+    from mcepm.common.atomic import check_writable
     from mcepm.runs import StrainProgress
     from mcepm.sim.simulation import run_simulation
 
+    if arguments.out.suffix != ".h5":  # the option's name, not run_simulation's parameter's
+        raise ValueError(f"--out must be an .h5 file name, got {str(arguments.out)!r}")
+    check_writable(arguments.out, name="--out")
     parameters = parameters_from_arguments(arguments)
     progress = StrainProgress(parameters, disable=arguments.quiet)
     try:

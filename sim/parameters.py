@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from mcepm.sim.elastic_moduli import ElasticModuli
@@ -49,6 +50,17 @@ def _integer(owner: str, name: str, value, low: int):
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
         raise ValueError(f"{owner}.{name} must be an integer >= {low}, got {value!r}")
     return int(value)
+
+
+def _sequence(owner: str, name: str, value) -> tuple:
+    """``value`` as a tuple when it is a sequence of values (a TOML array, a tuple, a 1-d numpy
+    array); ValueError for a number, a string or a table."""
+    if not isinstance(value, (str, bytes, Mapping)):
+        try:
+            return tuple(value)
+        except TypeError:  # a number, a 0-d array
+            pass
+    raise ValueError(f"{owner}.{name} must be a list of values, got {value!r}")
 
 
 def _set(instance, name, value):
@@ -331,12 +343,14 @@ class OutputParameters:
     checkpoint_seconds: float = 60.0
 
     def __post_init__(self):
-        strains = tuple(_real("output", "snapshot_strains", s, 0.0) for s in self.snapshot_strains)
+        strains = _sequence("output", "snapshot_strains", self.snapshot_strains)
+        strains = tuple(_real("output", "snapshot_strains", s, 0.0) for s in strains)
         _set(self, "snapshot_strains", tuple(sorted(strains)))
+        elements = _sequence("output", "probe_elements", self.probe_elements)
         _set(
             self,
             "probe_elements",
-            tuple(_integer("output", "probe_elements", e, 0) for e in self.probe_elements),
+            tuple(_integer("output", "probe_elements", e, 0) for e in elements),
         )
         _set(
             self,
@@ -399,7 +413,13 @@ class RunParameters:
 
     @classmethod
     def from_dict(cls, data: dict) -> "RunParameters":
-        """Inverse of :meth:`to_dict`; unknown sections or keys raise ValueError naming them."""
+        """Inverse of :meth:`to_dict`; unknown sections or keys, and a section (or ``data``)
+        that is not a table, raise ValueError naming them."""
+        if not isinstance(data, Mapping):
+            raise ValueError(
+                f"run parameters must be a table of sections {sorted(_SECTIONS)} and 'seed', "
+                f"got {type(data).__name__}"
+            )
         data = dict(data)
         unknown = set(data) - set(_SECTIONS) - {"seed"}
         if unknown:
@@ -409,16 +429,19 @@ class RunParameters:
             )
         sections = {}
         for name, kind in _SECTIONS.items():
-            values = dict(data.get(name, {}))
+            values = data.get(name, {})
+            if not isinstance(values, Mapping):
+                raise ValueError(
+                    f"[{name}] must be a table of parameters, got {type(values).__name__} "
+                    f"{values!r}"
+                )
+            values = dict(values)
             allowed = {f.name for f in dataclasses.fields(kind)}
             extra = set(values) - allowed
             if extra:
                 raise ValueError(
                     f"unknown parameters {sorted(extra)} in [{name}]; allowed: {sorted(allowed)}"
                 )
-            for key in ("snapshot_strains", "probe_elements"):
-                if name == "output" and key in values:
-                    values[key] = tuple(values[key])
             sections[name] = kind(**values)
         return cls(**sections, seed=data.get("seed", 0))
 

@@ -36,6 +36,34 @@ def test_a_missing_or_unreadable_config_file(tmp_path, capsys):
     assert "not valid TOML" in _one_line(capsys)
 
 
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ("mesh = 5\n", "[mesh] must be a table of parameters, got int 5"),
+        ("[output]\nsnapshot_strains = 0.5\n", "output.snapshot_strains must be a list"),
+        ('[output]\nprobe_elements = "3"\n', "output.probe_elements must be a list"),
+        ("[mesh]\nn = 'eighty'\n", "mesh.n must be an integer >= 8, got 'eighty'"),
+    ],
+)
+def test_a_config_value_of_the_wrong_kind_is_one_line_naming_it(tmp_path, capsys, text, fragment):
+    config = tmp_path / "run.toml"
+    config.write_text(text)
+    assert main(["run", "--config", str(config), "--out", str(tmp_path / "r.h5"), "--quiet"]) == 2
+    assert fragment in _one_line(capsys)
+    assert not (tmp_path / "r.h5").exists()
+
+
+def test_a_sequence_option_takes_any_sequence_and_refuses_a_number():
+    import numpy as np
+
+    from mcepm.sim.parameters import OutputParameters
+
+    assert OutputParameters(snapshot_strains=np.array([2.0, 1.0])).snapshot_strains == (1.0, 2.0)
+    assert OutputParameters(probe_elements=[3]).probe_elements == (3,)
+    with pytest.raises(ValueError, match=r"output.snapshot_strains must be a list of values"):
+        OutputParameters(snapshot_strains=np.float64(1.0))
+
+
 def test_an_unwritable_output_is_refused_before_the_run(tmp_path, capsys, monkeypatch):
     from mcepm.sim import simulation
 
@@ -47,9 +75,9 @@ def test_an_unwritable_output_is_refused_before_the_run(tmp_path, capsys, monkey
     blocker.write_text("x")
     assert main(["run", "--n", "8", "--out", str(blocker / "sub" / "r.h5"), "--quiet"]) == 2
     line = _one_line(capsys)
-    assert f"out: {blocker} is a file, not a folder (in {blocker / 'sub'})" in line
+    assert f"--out: {blocker} is a file, not a folder (in {blocker / 'sub'})" in line
     assert main(["run", "--n", "8", "--out", str(tmp_path), "--quiet"]) == 2
-    assert "out must be an .h5 file name" in _one_line(capsys)
+    assert "--out must be an .h5 file name" in _one_line(capsys)
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root can write into a read-only folder")
@@ -59,7 +87,7 @@ def test_a_read_only_folder_is_refused(tmp_path, capsys):
     folder.chmod(0o500)
     try:
         assert main(["run", "--n", "8", "--out", str(folder / "r.h5"), "--quiet"]) == 2
-        assert "out: cannot write" in _one_line(capsys)
+        assert "--out: cannot write" in _one_line(capsys)
     finally:
         folder.chmod(0o700)
 
@@ -134,11 +162,16 @@ def _damage_inside(path, damage: str) -> str:
         if damage == "no_parameters":
             del handle.attrs["parameters"]
             return "no attribute 'parameters'"
+        if damage == "parameters_not_a_table":
+            handle.attrs["parameters"] = "[1, 2]"
+            return "run parameters must be a table of sections"
         handle.attrs["parameters"] = "{not json"
         return "stored parameters are not JSON"
 
 
-@pytest.mark.parametrize("damage", ["no_state", "no_parameters", "bad_json", "header"])
+@pytest.mark.parametrize(
+    "damage", ["no_state", "no_parameters", "parameters_not_a_table", "bad_json", "header"]
+)
 def test_a_run_file_damaged_inside_is_one_clear_error_and_recomputed_in_a_cache(
     tmp_path, capsys, damage
 ):

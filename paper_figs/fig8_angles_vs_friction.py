@@ -25,7 +25,9 @@ Panel (c), theta_sh at phi = 65 against the inverse resolution 1/n: the pre-regi
 tables as shipped with the package (``validation/studies/finite_size_theta_sh/`` and
 ``biaxial_theta_sh/``, read by :func:`finite_size_points`): the periodic cell's beta-averaged
 theta_sh at each size with its 90 % interval, its weighted 1/n extrapolation with the interval of
-theta_inf at 1/n = 0 (:func:`mcepm.validation.finite_size.study_report`), and the biaxial sample's
+theta_inf at 1/n = 0 (:func:`mcepm.validation.finite_size.study_report`; where the study's rule 1
+rejects the 1/n fit, chi^2 p < 0.05, the fit is drawn faint and dotted, labelled rejected, and no
+theta_inf is drawn or reported), and the biaxial sample's
 theta_sh at its sizes (``n`` = elements across the sample width; drawn :data:`BIAXIAL_OFFSET` to the
 right so that N = 80 does not hide the periodic n = 80), against eq:thetaSH. Sizes run with the
 named ``near_field`` backend (their tables' preset overrides say so) are drawn open.
@@ -252,29 +254,35 @@ def _draw_finite_size(axis, finite) -> None:
     periodic, biaxial = finite["periodic"], finite["biaxial"]
     fit = periodic["inverse_n"]
     x = np.linspace(0.0, x_max, 50)
+    if periodic["adequate"]:
+        fit_label = r"periodic, $\theta_\infty + a/n$ (weighted)"
+    else:  # the study's rule 1: no extrapolated value; the fit is drawn, faint, as rejected
+        p_value = fit["p_value"]
+        fit_label = rf"periodic $a/n$ fit, rejected ($p = {p_value:.3f}$): no $\theta_\infty$"
     axis.plot(
         x,
         fit["theta_inf"] + fit["slope"] * x,
-        color="0.35",
+        color="0.35" if periodic["adequate"] else "0.65",
         lw=0.7,
-        ls="--",
-        label=r"periodic, $\theta_\infty + a/n$ (weighted)",
+        ls="--" if periodic["adequate"] else ":",
+        label=fit_label,
     )
-    low, high = fit["theta_inf_ci90"]
-    axis.errorbar(
-        [0.0],
-        [fit["theta_inf"]],
-        yerr=[[fit["theta_inf"] - low], [high - fit["theta_inf"]]],
-        fmt="s",
-        ms=3.4,
-        mfc="white",
-        mec="0.2",
-        ecolor="0.2",
-        elinewidth=0.8,
-        capsize=1.5,
-        zorder=5,
-        label=r"periodic $\theta_\infty$, 90% CI",
-    )
+    if periodic["adequate"]:
+        low, high = fit["theta_inf_ci90"]
+        axis.errorbar(
+            [0.0],
+            [fit["theta_inf"]],
+            yerr=[[fit["theta_inf"] - low], [high - fit["theta_inf"]]],
+            fmt="s",
+            ms=3.4,
+            mfc="white",
+            mec="0.2",
+            ecolor="0.2",
+            elinewidth=0.8,
+            capsize=1.5,
+            zorder=5,
+            label=r"periodic $\theta_\infty$, 90% CI",
+        )
     # biaxial points drawn BIAXIAL_OFFSET to the right of their 1/n, so that a biaxial size equal
     # to a periodic one (N = n = 80) stays visible; sizes run with a named backend open
     for entry, marker, color, label, offset in (
@@ -619,11 +627,20 @@ def numbers(reduced: dict) -> dict:
                     s["n"]: [_rounded(s["estimate"])] + [_rounded(v) for v in s["ci"]]
                     for s in finite["periodic"]["sizes"]
                 },
-                "theta_inf_deg": _rounded(finite["periodic"]["inverse_n"]["theta_inf"]),
-                "theta_inf_ci90": [
-                    _rounded(v) for v in finite["periodic"]["inverse_n"]["theta_inf_ci90"]
-                ],
+                # the study's extrapolation, None when its rule 1 rejects the 1/n fit
+                "theta_inf_deg": (
+                    _rounded(finite["periodic"]["inverse_n"]["theta_inf"])
+                    if finite["periodic"]["adequate"]
+                    else None
+                ),
+                "theta_inf_ci90": (
+                    [_rounded(v) for v in finite["periodic"]["inverse_n"]["theta_inf_ci90"]]
+                    if finite["periodic"]["adequate"]
+                    else None
+                ),
+                "fit_p_value": _rounded(finite["periodic"]["inverse_n"]["p_value"]),
                 "verdict": finite["periodic"]["verdict"],
+                "basis": finite["periodic"]["basis"],
             },
             "biaxial": {
                 "sizes": {

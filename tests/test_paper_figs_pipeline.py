@@ -204,6 +204,25 @@ def test_fig8_panel_c_reads_the_shipped_study_tables():
     }
     summary = fig8_angles_vs_friction.numbers(reduced)["finite_size_theta_sh"]
     assert set(summary["biaxial"]["sizes"]) == {s["n"] for s in biaxial["sizes"]}
+    assert summary["periodic"]["basis"] == periodic["basis"]
+    # an extrapolation the study's rule 1 rejects is neither a number nor a point of the panel
+    assert (summary["periodic"]["theta_inf_deg"] is None) == (not periodic["adequate"])
     import matplotlib.pyplot as plt
 
     plt.close(fig8_angles_vs_friction.draw(reduced))
+
+
+@pytest.mark.parametrize("adequate", [True, False])
+def test_fig8_panel_c_draws_theta_inf_only_when_the_1_over_n_fit_is_adequate(adequate):
+    import matplotlib.pyplot as plt
+
+    finite = fig8_angles_vs_friction.finite_size_points()
+    finite = {**finite, "periodic": {**finite["periodic"], "adequate": adequate}}
+    figure, axis = plt.subplots()
+    try:
+        fig8_angles_vs_friction._draw_finite_size(axis, finite)
+        labels = axis.get_legend_handles_labels()[1]
+    finally:
+        plt.close(figure)
+    assert any("CI" in label and "theta_\\infty" in label for label in labels) == adequate
+    assert any("rejected" in label for label in labels) == (not adequate)

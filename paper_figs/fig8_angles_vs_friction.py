@@ -258,7 +258,7 @@ def _draw_finite_size(axis, finite) -> None:
         fit_label = r"periodic, $\theta_\infty + a/n$ (weighted)"
     else:  # the study's rule 1: no extrapolated value; the fit is drawn, faint, as rejected
         p_value = fit["p_value"]
-        fit_label = rf"periodic $a/n$ fit, rejected ($p = {p_value:.3f}$): no $\theta_\infty$"
+        fit_label = rf"periodic $a/n$ fit, rejected ($p = {p_value:.3f}$)"
     axis.plot(
         x,
         fit["theta_inf"] + fit["slope"] * x,
@@ -318,7 +318,7 @@ def _draw_finite_size(axis, finite) -> None:
                 label=f"{label}, near_field" if approximate else label,
             )
     axis.set_xlim(-0.003, x_max)
-    axis.set_ylim(52.0, 66.0)
+    axis.set_ylim(48.0, 66.0)  # the legend below the lowest interval (n = 160: 56.07)
     axis.set_xlabel(r"inverse resolution $1/n = h/W$")
     axis.set_ylabel(r"$\theta_{\rm sh}$ (deg)")
     axis.legend(loc="lower center", fontsize=5.0, frameon=False)

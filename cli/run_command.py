@@ -128,13 +128,10 @@ def parameters_from_arguments(arguments: argparse.Namespace):
 def run_command(arguments: argparse.Namespace) -> int:
     """Run the simulation with a tqdm bar showing strain (in units of the nominal eps_y) and
     events."""
-    from mcepm.common.atomic import check_writable
     from mcepm.runs import StrainProgress
-    from mcepm.sim.simulation import run_simulation
+    from mcepm.sim.simulation import check_run_output, run_simulation
 
-    if arguments.out.suffix != ".h5":  # the option's name, not run_simulation's parameter's
-        raise ValueError(f"--out must be an .h5 file name, got {str(arguments.out)!r}")
-    check_writable(arguments.out, name="--out")
+    check_run_output(arguments.out, name="--out")  # the option's name, not the API's
     parameters = parameters_from_arguments(arguments)
     progress = StrainProgress(parameters, disable=arguments.quiet)
     try:

@@ -255,18 +255,19 @@ def _draw_finite_size(axis, finite) -> None:
     fit = periodic["inverse_n"]
     x = np.linspace(0.0, x_max, 50)
     if periodic["adequate"]:
-        fit_label = r"periodic, $\theta_\infty + a/n$ (weighted)"
+        style = {
+            "color": "0.35",
+            "ls": "--",
+            "label": r"periodic, $\theta_\infty + a/n$ (weighted)",
+        }
     else:  # the study's rule 1: no extrapolated value; the fit is drawn, faint, as rejected
         p_value = fit["p_value"]
-        fit_label = rf"periodic $a/n$ fit, rejected ($p = {p_value:.3f}$)"
-    axis.plot(
-        x,
-        fit["theta_inf"] + fit["slope"] * x,
-        color="0.35" if periodic["adequate"] else "0.65",
-        lw=0.7,
-        ls="--" if periodic["adequate"] else ":",
-        label=fit_label,
-    )
+        style = {
+            "color": "0.65",
+            "ls": ":",
+            "label": rf"periodic $a/n$ fit, rejected ($p = {p_value:.3f}$)",
+        }
+    axis.plot(x, fit["theta_inf"] + fit["slope"] * x, lw=0.7, **style)
     if periodic["adequate"]:
         low, high = fit["theta_inf_ci90"]
         axis.errorbar(
@@ -322,6 +323,18 @@ def _draw_finite_size(axis, finite) -> None:
     axis.set_xlabel(r"inverse resolution $1/n = h/W$")
     axis.set_ylabel(r"$\theta_{\rm sh}$ (deg)")
     axis.legend(loc="lower center", fontsize=5.0, frameon=False)
+
+
+def _extrapolation_numbers(periodic: dict) -> dict:
+    """The periodic study's theta_inf and its 90 % interval (None, None where its rule 1 rejects
+    the 1/n fit) and the fit's chi^2 p-value, rounded for the figure's numbers."""
+    fit = periodic["inverse_n"]
+    adequate = periodic["adequate"]
+    return {
+        "theta_inf_deg": _rounded(fit["theta_inf"]) if adequate else None,
+        "theta_inf_ci90": [_rounded(v) for v in fit["theta_inf_ci90"]] if adequate else None,
+        "fit_p_value": _rounded(fit["p_value"]),
+    }
 
 
 def _cos2(theta_deg):
@@ -628,17 +641,7 @@ def numbers(reduced: dict) -> dict:
                     for s in finite["periodic"]["sizes"]
                 },
                 # the study's extrapolation, None when its rule 1 rejects the 1/n fit
-                "theta_inf_deg": (
-                    _rounded(finite["periodic"]["inverse_n"]["theta_inf"])
-                    if finite["periodic"]["adequate"]
-                    else None
-                ),
-                "theta_inf_ci90": (
-                    [_rounded(v) for v in finite["periodic"]["inverse_n"]["theta_inf_ci90"]]
-                    if finite["periodic"]["adequate"]
-                    else None
-                ),
-                "fit_p_value": _rounded(finite["periodic"]["inverse_n"]["p_value"]),
+                **_extrapolation_numbers(finite["periodic"]),
                 "verdict": finite["periodic"]["verdict"],
                 "basis": finite["periodic"]["basis"],
             },

@@ -55,6 +55,16 @@ def _restore_near_fields(model, path: Path, key: str) -> None:
         )
 
 
+def check_run_output(out: str | Path, *, name: str = "out") -> Path:
+    """The checks :func:`run_simulation` makes of its output before any work: ``out`` ends in
+    ``.h5`` and can be written (:func:`~mcepm.common.atomic.check_writable`); ValueError naming
+    ``name`` (a caller's own spelling of the option, e.g. ``"--out"``) otherwise."""
+    out = Path(out)
+    if out.suffix != ".h5":
+        raise ValueError(f"{name} must be an .h5 file name, got {str(out)!r}")
+    return check_writable(out, name=name)
+
+
 def run_simulation(
     parameters: RunParameters,
     out: str | Path,
@@ -69,10 +79,7 @@ def run_simulation(
     ``on_checkpoint(state, rng, recorder)`` is called after each checkpoint is written (tests use it
     to interrupt a run).
     """
-    out = Path(out)
-    if out.suffix != ".h5":
-        raise ValueError(f"out must be an .h5 file name, got {str(out)!r}")
-    check_writable(out)  # before any work, not after the whole run
+    out = check_run_output(out)  # before any work, not after the whole run
     saved = checkpoint_path(out)
     model = build_model(parameters, backend=backend)
     near_saved = near_fields_path(out)

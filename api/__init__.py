@@ -16,7 +16,7 @@ The notebook entry points (everything else is in the sub-packages ``mcepm.theory
 * :func:`run` -- simulate; the same bits as ``mcepm run`` for the same parameters;
 * :func:`load` -- read a run file; :class:`Run` -- what both return;
 * :func:`analyse` -- typed measurements of runs
-  (:class:`mcepm.validation.observables.analysis.Analysis`);
+  (:class:`mcepm.validation.suite.analysis.Analysis`);
 * :func:`validate` -- the acceptance suite, a :class:`Report` (``.rows``, ``.table()``,
   ``.to_frame()``, ``.exit_status``), as ``mcepm validate``.
 """

@@ -99,7 +99,7 @@ def register(commands) -> None:
         type=Path,
         default=None,
         metavar="DIR",
-        help="folder of reduced runs (mcepm.validation.ledger): runs found there are not run "
+        help="folder of reduced runs (mcepm.validation.suite.ledger): runs found there are not run "
         "again, new ones are added, and every row is made from the ledger (theta_sh, "
         "stress-strain, envelope and biaxial theta_sh / phi_r families only); lets a study's "
         "runs span sessions",
@@ -142,8 +142,8 @@ def register(commands) -> None:
 
 def analyze_runs(paths, *, n_boot: int = 400, seed: int = 0):
     """Rows and per-run summaries of run files
-    (:func:`mcepm.validation.observables.analysis.analyse_runs`)."""
-    from mcepm.validation.observables.analysis import analyse_runs
+    (:func:`mcepm.validation.suite.analysis.analyse_runs`)."""
+    from mcepm.validation.suite.analysis import analyse_runs
 
     analysis = analyse_runs(list(paths), n_boot=n_boot, seed=seed)
     return list(analysis.rows), list(analysis.summaries)
@@ -212,7 +212,8 @@ def _complete_sweep(spec: Path, folder: Path, workers: int) -> None:
 def run_calibrate(arguments: argparse.Namespace) -> int:
     """Reduce the sweep of ``arguments.spec`` (every run must be there) and write the table."""
     from mcepm.common.atomic import check_folder, check_writable
-    from mcepm.validation.inverse.calibration import calibrate, sweep_run_files, write_table
+    from mcepm.validation.inverse.calibration import sweep_run_files, write_table
+    from mcepm.validation.suite.analysis import calibrate
 
     if not arguments.spec.is_file():
         raise ValueError(

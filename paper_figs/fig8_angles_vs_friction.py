@@ -22,12 +22,12 @@ slip line of transformations rotated by the flow rotation psi measured in the sa
 its per-beta values only and marked "failed".
 
 Panel (c), theta_sh at phi = 65 against the inverse resolution 1/n: the pre-registered studies'
-tables as shipped with the package (``validation/studies/finite_size_theta_sh/`` and
-``biaxial_theta_sh/``, read by :func:`finite_size_points`): the periodic cell's beta-averaged
-theta_sh at each size with its 90 % interval, its weighted 1/n extrapolation with the interval of
-theta_inf at 1/n = 0 (:func:`mcepm.validation.finite_size.study_report`; where the study's rule 1
-rejects the 1/n fit, chi^2 p < 0.05, the fit is drawn faint and dotted, labelled rejected, and no
-theta_inf is drawn or reported), and the biaxial sample's
+result tables as shipped with the package (``studies/finite_size_theta_sh/`` and
+``biaxial_theta_sh/``, read as data by :func:`finite_size_points`): the periodic cell's
+beta-averaged theta_sh at each size with its 90 % interval, its weighted 1/n extrapolation with
+the interval of theta_inf at 1/n = 0 (the study's reading, ``studies/shared/size_readings.py``;
+where the study's rule 1 rejects the 1/n fit, chi^2 p < 0.05, the fit is drawn faint and dotted,
+labelled rejected, and no theta_inf is drawn or reported), and the biaxial sample's
 theta_sh at its sizes (``n`` = elements across the sample width; drawn :data:`BIAXIAL_OFFSET` to the
 right so that N = 80 does not hide the periodic n = 80), against eq:thetaSH. Sizes run with the
 named ``near_field`` backend (their tables' preset overrides say so) are drawn open.
@@ -195,39 +195,45 @@ def _draw_misaligned(axis, points, others, x_of, offset: float) -> None:
             )
 
 
+#: Panel (c)'s data: the result tables of the two size studies, shipped as package data
+#: (``mcepm.study_tables``, the ``studies/`` folder of the checkout): the periodic cell's final
+#: reading (``studies/finite_size_theta_sh/plan.md``), the biaxial sample's three-size reading with
+#: the exact model's N = 80 table, and the N = 80 table of the ``near_field`` backend that this
+#: reading replaced (``studies/biaxial_theta_sh/plan.md``, its amendment: drawn, not read).
+STUDY_TABLES = {
+    "periodic": ("finite_size_theta_sh", "final_report.json"),
+    "biaxial": ("biaxial_theta_sh", "three_size_report_exact.json"),
+    "biaxial_also": ("biaxial_theta_sh", "biaxial_theta_sh_n80_near_field.json"),
+}
+
+
 def finite_size_points() -> dict | None:
-    """Panel (c)'s data: ``{"periodic": study_report(...), "biaxial": biaxial_size_report(...)}``
-    from the study tables shipped with the package, or None when they are missing (an install
-    without them draws panels (a) and (b) only)."""
+    """Panel (c)'s data, read from the size studies' result tables (:data:`STUDY_TABLES`):
+    ``{"periodic": the finite-size study's report, "biaxial": the biaxial size reading,
+    "biaxial_also": [the near_field N = 80 size]}``, each size's ``path`` the shipped suite table
+    it was read from; None when the tables are not installed (panels (a) and (b) only)."""
     from importlib import resources
 
-    from mcepm.validation.finite_size import (
-        biaxial_size_report,
-        exact_first,
-        read_suite_rows,
-        study_report,
-    )
+    from mcepm.validation.suite.report import read_json
+    from mcepm.validation.suite.tables import read_suite_rows
 
-    studies = resources.files("mcepm.validation").joinpath("studies")
-
-    def tables(study: str) -> list[str]:
-        folder = studies.joinpath(study)
-        if not folder.is_dir():
-            return []
-        return sorted(str(p) for p in folder.iterdir() if p.name.startswith(f"{study}_n"))
-
-    periodic, biaxial = tables("finite_size_theta_sh"), tables("biaxial_theta_sh")
-    biaxial, biaxial_also = exact_first(biaxial, size_key="biaxial_n") if biaxial else ([], [])
-    if len(periodic) < 2 or len(biaxial) < 2:
+    try:
+        shipped = resources.files("mcepm.study_tables")
+    except ModuleNotFoundError:
         return None
-    theory = theta_sh(65.0)
-    row = "theta_sh_biaxial_phi65"
-    return {
-        "periodic": study_report(periodic, theory),
-        "biaxial": biaxial_size_report(biaxial, theory),
-        # a size's near_field table where the exact one is the reading's: drawn, not read
-        "biaxial_also": read_suite_rows(biaxial_also, row, size_key="biaxial_n"),
-    }
+    paths = {key: shipped.joinpath(study, name) for key, (study, name) in STUDY_TABLES.items()}
+    if not all(path.is_file() for path in paths.values()):
+        return None
+    finite = {key: read_json(paths[key]) for key in ("periodic", "biaxial")}
+    for key, report in finite.items():
+        folder = shipped.joinpath(STUDY_TABLES[key][0])
+        for size in report["sizes"]:
+            # the report names its tables by their checkout paths when read: the shipped copy
+            size["path"] = str(folder.joinpath(Path(size["path"]).name))
+    finite["biaxial_also"] = read_suite_rows(
+        [str(paths["biaxial_also"])], "theta_sh_biaxial_phi65", size_key="biaxial_n"
+    )
+    return finite
 
 
 #: Horizontal shift of the biaxial points of panel (c), in 1/n (legibility only).
@@ -236,7 +242,7 @@ BIAXIAL_OFFSET = 0.0008
 
 def _draw_finite_size(axis, finite) -> None:
     """Panel (c): theta_sh(1/n), periodic and biaxial, with the 1/n extrapolation."""
-    from mcepm.validation.finite_size import table_backend
+    from mcepm.validation.suite.tables import table_backend
 
     theory = theta_sh(65.0)
     x_max = 1.0 / 20.0

@@ -183,7 +183,7 @@ def test_analyse_refuses_what_is_not_a_run(tmp_path):
 
 
 def test_to_frame_names_its_optional_dependency():
-    from mcepm.validation.observables.analysis import Analysis
+    from mcepm.validation.suite.analysis import Analysis
 
     empty = Analysis((), (), ())
     try:

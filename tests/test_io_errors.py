@@ -240,7 +240,7 @@ def test_bad_options_are_refused_before_any_work(tmp_path, capsys, monkeypatch, 
     from mcepm.cli import analysis_commands
     from mcepm.paper_figs import data
     from mcepm.sweep import runner
-    from mcepm.validation.observables import analysis
+    from mcepm.validation.suite import analysis
     from mcepm.validation.suite import acceptance
 
     for module, name in (

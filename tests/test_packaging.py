@@ -58,8 +58,13 @@ def _changelog_moves() -> list[tuple[str, str]]:
 
 def test_every_module_the_changelog_moved_is_at_its_new_path_only():
     moves = _changelog_moves()
-    assert len(moves) == 40  # 20 observables, 11 suite (execute -> execution), 2 inverse, 7 sim
+    # 2026-12-24: 4 validation modules (ledger, analysis, test_acceptance, finite_size); before:
+    # 20 observables, 11 suite (execute -> execution), 2 inverse, 7 sim
+    assert len(moves) == 44
+    later = dict(moves)
     for old, new in moves:
+        while new in later:  # a module moved twice: its last path
+            new = later[new]
         assert importlib.import_module(new).__name__ == new
         try:
             stale = importlib.import_module(old)

@@ -180,20 +180,22 @@ def test_fig9_is_opt_in_and_draws_the_biaxial_test(pipeline):
 
 
 def test_fig8_panel_c_reads_the_shipped_study_tables():
-    from mcepm.validation.finite_size import biaxial_size_report, study_report
+    from studies.shared.size_readings import biaxial_size_report, study_report
 
     finite = fig8_angles_vs_friction.finite_size_points()
     assert finite is not None  # the tables ship as package data
     periodic, biaxial = finite["periodic"], finite["biaxial"]
     assert [s["n"] for s in periodic["sizes"]] == sorted(s["n"] for s in periodic["sizes"])
     assert len(periodic["sizes"]) >= 3 and len(biaxial["sizes"]) >= 2
-    # the panel draws the studies' own readings, not numbers of its own
+    # the panel draws the studies' own result tables: the studies' readings of the shipped suite
+    # tables give them again (the figure reads data, the study's code is not imported by it)
     paths = [s["path"] for s in periodic["sizes"]]
-    assert study_report(paths, periodic["theory"])["inverse_n"] == periodic["inverse_n"]
-    assert (
-        biaxial_size_report([s["path"] for s in biaxial["sizes"]], biaxial["theory"])["verdict"]
-        == biaxial["verdict"]
-    )
+    again = study_report(paths, periodic["theory"])
+    assert again["inverse_n"] == periodic["inverse_n"] and again["verdict"] == periodic["verdict"]
+    again = biaxial_size_report([s["path"] for s in biaxial["sizes"]], biaxial["theory"])
+    assert again["verdict"] == biaxial["verdict"]
+    assert again["difference"] == pytest.approx(biaxial["difference"], rel=1e-12)
+    assert [s["n"] for s in finite["biaxial_also"]] == [80]
     reduced = {
         "points": [],
         "others": {},

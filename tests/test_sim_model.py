@@ -325,7 +325,7 @@ def test_frictionless_preparation_falls_back_to_global_halving():
     ],
 )
 def test_build_mesh_is_the_models_mesh(changes):
-    # analyses rebuild a run's mesh from its parameters alone (mcepm.validation.theta_sh_bias)
+    # analyses rebuild a run's mesh from its parameters alone (studies.theta_sh_estimator_bias.run)
     parameters = SMALL.replace(seed=5, **changes)
     model_mesh = build_model(parameters).mesh
     mesh = build_mesh(parameters)

@@ -14,11 +14,11 @@ from mcepm.sim.simulation import parameters_hash
 from mcepm.sweep import load_spec
 from mcepm.validation.inverse.calibration import (
     CalibrationTable,
-    calibrate,
     load_table,
     sweep_run_files,
     write_table,
 )
+from mcepm.validation.suite.analysis import calibrate
 
 SPEC = """
 name = "tiny calibration"

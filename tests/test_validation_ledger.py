@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 
-from mcepm.validation.ledger import (
+from mcepm.validation.suite.ledger import (
     LEDGER_FAMILIES,
     LedgerEntry,
     RunLedger,

@@ -96,16 +96,18 @@ def _value(row):
     return (None, (None, None)) if row is None else (row.measured, (row.ci_low, row.ci_high))
 
 
-def calibrate(
-    runs: Sequence, *, n_boot: int = 400, seed: int = 0, provenance: dict | None = None
+def calibration_from_analysis(
+    analysis, *, n_boot: int, seed: int, provenance: dict | None = None
 ) -> CalibrationTable:
-    """Reduce the calibration runs ``runs`` (run-file paths or :class:`mcepm.Run` objects of the
-    periodic cell; see the module docstring). ``provenance``: extra entries for the table's
-    record (the spec's hash, the runs' hashes). ValueError for an empty list or a missing run."""
+    """The calibration table of the measured calibration runs ``analysis`` (an
+    :class:`~mcepm.validation.suite.analysis.Analysis` of periodic-cell runs at the module's
+    pressures; see the module docstring): per ``(phi, d)`` its envelope's ``phi_r``, ``c_r`` and
+    the angles at :data:`ANGLE_PRESSURE`. ``n_boot`` and ``seed`` are the analysis' bootstrap
+    settings (recorded), ``provenance`` extra entries for the table's record (the spec's hash, the
+    runs' hashes). :func:`mcepm.validation.suite.analysis.calibrate` measures and tabulates in
+    one call."""
     from mcepm.common.provenance import git_revision, package_version
-    from mcepm.validation.observables.analysis import analyse_runs
 
-    analysis = analyse_runs(runs, n_boot=n_boot, seed=seed, angle_pressures=(ANGLE_PRESSURE,))
     cases = {(c.phi_deg, c.dilatancy): c for c in analysis.cases if c.pressure == ANGLE_PRESSURE}
     points = []
     for envelope in analysis.envelopes:
@@ -206,7 +208,7 @@ __all__ = [
     "ANGLE_PRESSURE",
     "CalibrationPoint",
     "CalibrationTable",
-    "calibrate",
+    "calibration_from_analysis",
     "load_table",
     "sweep_run_files",
     "write_table",

@@ -280,7 +280,21 @@ def activity_fields(
     return fields, rows
 
 
+@dataclass(frozen=True)
+class LedgerGeometry:
+    """What the rows read of a run's geometry (:class:`RunGeometry` less its element arrays): the
+    geometry a run ledger keeps (:mod:`mcepm.validation.suite.ledger`) and a synthetic run has."""
+
+    box: tuple[float, float]
+    n: int
+    beta_deg: float
+    spacing: float | None = None
+
+    h = RunGeometry.h  # the mesh spacing, one definition
+
+
 __all__ = [
+    "LedgerGeometry",
     "RunGeometry",
     "activity_fields",
     "binned_start_activity",

@@ -6,7 +6,7 @@ symmetrised annulus profile of connected activity autocorrelations ``S(r)`` take
 x window)``. This module feeds that chain, unchanged, with the *expected* activity of one straight
 band of direction ``theta0`` and Gaussian cross-section ``w`` (or with events drawn from it), so
 that ``estimate - theta0`` is the estimator's bias on that window and annulus
-(``validation/studies/theta_sh_estimator_bias.md``).
+(``studies/theta_sh_estimator_bias/plan.md``).
 
 Synthetic activity of element ``e`` (areas ``A_e``, window area ``A``, band fraction ``f``)::
 
@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mcepm.validation._checks import finite_array, finite_float, int_at_least, positive_float
-from mcepm.validation.ledger import LedgerGeometry
+from mcepm.validation.observables.activity import LedgerGeometry
 from mcepm.validation.observables.peak_fit import TwoPeakFit
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from mcepm.validation.observables.theta_sh import map_profile, two_gaussian_fit

@@ -5,10 +5,10 @@ symmetrised, fitted with two Gaussians on 45-135 deg (see :mod:`mcepm.validation
 
 A run enters either as a :class:`RunAnalysis` (its S maps, ``s_maps``) or as a reduced record
 holding each window's annulus profile instead of the map (``s_profiles`` of
-:class:`StructureProfile`, :mod:`mcepm.validation.ledger`). The annulus mean is linear in the map,
-so the profile of the ``n_samples``-weighted average of maps equals the same weighted average of
-their profiles (up to rounding): runs of either kind can be pooled, and where any item of a pool is
-a profile every map of that pool is reduced to its profile first.
+:class:`StructureProfile`, :mod:`mcepm.validation.suite.ledger`). The annulus mean is linear in
+the map, so the profile of the ``n_samples``-weighted average of maps equals the same weighted
+average of their profiles (up to rounding): runs of either kind can be pooled, and where any item
+of a pool is a profile every map of that pool is reduced to its profile first.
 """
 
 from __future__ import annotations
@@ -75,7 +75,7 @@ class StructureProfile:
 
 class StructureRun(Protocol):
     """What the S(theta) statistics read of a run: a :class:`RunAnalysis`, a ledger entry
-    (:class:`mcepm.validation.ledger.LedgerEntry`) or a synthetic run
+    (:class:`mcepm.validation.suite.ledger.LedgerEntry`) or a synthetic run
     (:class:`mcepm.validation.observables.band_bias.SyntheticRun`); its windows are
     ``s_maps`` or ``s_profiles`` (:func:`structure_windows`), its geometry has ``h`` and ``box``."""
 

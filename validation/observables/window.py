@@ -2,8 +2,7 @@
 
 A biaxial sample (``mesh.geometry = "biaxial"``) is not periodic, so its maps are taken inside a
 **window**: the sample less a boundary layer of ``margin`` on every side (default
-:data:`mcepm.validation.suite.tolerances.BIAXIAL_MARGIN_H` element sizes; why that width is said
-there).
+:data:`BIAXIAL_MARGIN_H` element sizes; why that width is said there).
 
 * :class:`MeasurementWindow` -- the window ``[x0, x1) x [y0, y1)``, the elements whose centroids
   lie in it, and a regular raster of it (cells of about ``h / cells_per_h``); every cell takes the
@@ -30,6 +29,13 @@ from scipy.spatial import cKDTree
 
 from mcepm.validation._checks import finite_array, int_at_least, positive_float
 from mcepm.validation.observables.correlation import CorrelationMap
+
+#: Width, in element sizes h, of the boundary layer left out of every biaxial measurement. Why
+#: 4 h: elements within about 2 h of a side are the mesh's boundary layer (their self-response and
+#: stress are set by the platen or membrane condition, not the bulk), and the estimators' annuli
+#: start at 3-4 h, so with a 4 h margin every counted event sits at least 4 h inside. Changeable
+#: (``AnalysisSettings.window_margin_h``) to show whether a row depends on it.
+BIAXIAL_MARGIN_H = 4.0
 
 #: Lags whose overlap is below this fraction of the window's cells are set to 0 (too few pairs;
 #: the estimators' annuli stop at a quarter of the window, where the overlap is >= 56 %).
@@ -197,6 +203,7 @@ def high_pass(window: MeasurementWindow, field: np.ndarray, scale: float) -> np.
 
 
 __all__ = [
+    "BIAXIAL_MARGIN_H",
     "MIN_OVERLAP_FRACTION",
     "MeasurementWindow",
     "high_pass",

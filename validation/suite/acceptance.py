@@ -90,9 +90,9 @@ def run_suite(
 
     ``workdir``: folder of the run files (default: the shared run cache,
     :func:`mcepm.common.cache.run_cache_dir`). ``ledger``: a folder of reduced runs
-    (:mod:`mcepm.validation.ledger`): planned runs found there are not run again, the others'
+    (:mod:`mcepm.validation.suite.ledger`): planned runs found there are not run again, the others'
     entries are added, and every row is made from the entries (only the families of
-    :data:`~mcepm.validation.ledger.LEDGER_FAMILIES`)."""
+    :data:`~mcepm.validation.suite.ledger.LEDGER_FAMILIES`)."""
     from mcepm.common.cache import run_cache_dir
 
     start = time.monotonic()
@@ -161,12 +161,12 @@ def run_suite(
 
 
 def _ledgered(specs, families, workdir, folder, workers, settings, log):
-    """``execute`` through a :class:`~mcepm.validation.ledger.RunLedger`: runs the specs without an
-    entry (each entry added as its run is reduced), and returns every group as entries -- read
-    back from the ledger, so that fresh and stored runs give the same numbers -- in the order of
-    ``specs``."""
+    """``execute`` through a :class:`~mcepm.validation.suite.ledger.RunLedger`: runs the specs
+    without an entry (each entry added as its run is reduced), and returns every group as entries
+    -- read back from the ledger, so that fresh and stored runs give the same numbers -- in the
+    order of ``specs``."""
     from mcepm.sweep.runner import run_file_name
-    from mcepm.validation.ledger import LEDGER_FAMILIES, RunLedger
+    from mcepm.validation.suite.ledger import LEDGER_FAMILIES, RunLedger
 
     unsupported = sorted(set(families) - LEDGER_FAMILIES)
     if unsupported:

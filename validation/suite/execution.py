@@ -28,9 +28,9 @@ def analyse_file(path: Path, settings: AnalysisSettings) -> RunAnalysis:
 
 def analyse_into_ledger(path: Path, settings: AnalysisSettings, ledger: Path) -> RunAnalysis:
     """:func:`analyse_file`, and the run's entry added to the ledger folder ``ledger``
-    (:mod:`mcepm.validation.ledger`) on the worker, as soon as the run is reduced: a study cut
+    (:mod:`mcepm.validation.suite.ledger`) on the worker, as soon as the run is reduced: a study cut
     short keeps every run it finished."""
-    from mcepm.validation.ledger import LedgerEntry, RunLedger, run_file_provenance
+    from mcepm.validation.suite.ledger import LedgerEntry, RunLedger, run_file_provenance
 
     analysis = analyse_file(path, settings)
     entry = LedgerEntry.from_analysis(analysis, settings, run_file_provenance(path))

@@ -5,6 +5,8 @@ the estimate lies in ``[theory + bias_low - tol, theory + bias_high + tol]``
 (:func:`mcepm.validation.suite.report.check_within`).
 """
 
+from mcepm.validation.observables.window import BIAXIAL_MARGIN_H  # re-exported: the window's margin
+
 #: Ring amplitude of the FEM single-inclusion field vs the exact far field (ratio, theory 1).
 #: The P1 solution's errors at r >= 8h are the source element's finite size and shape (higher
 #: multipoles, relative size ~(h/r)^2 <= 1.6% at 8h) and the piecewise-constant sampling of a field
@@ -23,7 +25,7 @@ THETA_MAX_TOLERANCE_DEG = 2.0
 #: directions). The two-Gaussian fit itself is unbiased on synthetic bands to < 0.3 deg
 #: (tests/test_validation_bands.py; on the biaxial window's annulus [3 h, 0.45) at N = 80: <= 0.07
 #: deg for straight bands up to 3 h wide, +0.06 deg at the width matched to the real profiles,
-#: validation/studies/theta_sh_estimator_bias.md), so no bias bracket is added.
+#: studies/theta_sh_estimator_bias/plan.md), so no bias bracket is added.
 THETA_SH_TOLERANCE_DEG = 3.0
 
 #: Paired-angle consistency (``angle_consistency_*``, issue 12): ``R = cos 2theta_sh /
@@ -85,12 +87,6 @@ ROUNDTRIP_LEVEL = 0.9
 THETA_SH_BIAXIAL_TOLERANCE_DEG = THETA_SH_TOLERANCE_DEG
 THETA_MAX_BIAXIAL_TOLERANCE_DEG = THETA_MAX_TOLERANCE_DEG
 
-#: Width, in element sizes h, of the boundary layer left out of every biaxial measurement. Why
-#: 4 h: elements within about 2 h of a side are the mesh's boundary layer (their self-response and
-#: stress are set by the platen or membrane condition, not the bulk), and the estimators' annuli
-#: start at 3-4 h, so with a 4 h margin every counted event sits at least 4 h inside. Changeable
-#: (``AnalysisSettings.window_margin_h``) to show whether a row depends on it.
-BIAXIAL_MARGIN_H = 4.0
 
 #: A late-activity persistence (Pearson correlation of two consecutive 0.5 eps_y windows) whose
 #: 90% interval lies above this value is called a permanent band: a third of the variance of the

@@ -89,7 +89,7 @@ class Report:
     workdir : Path
         Folder of the cached run files.
     ledger : Path or None
-        The run ledger the rows were made from (:mod:`mcepm.validation.ledger`), if any.
+        The run ledger the rows were made from (:mod:`mcepm.validation.suite.ledger`), if any.
     """
 
     rows: tuple
@@ -174,7 +174,7 @@ def validate(
     ``register``: a path to a register of known deviations or a Register (default: the
     packaged ``validation/expected.toml``), read before any run; ``exclude_tension``: leave
     tension events out of the activity maps; ``ledger``: a folder of reduced runs
-    (:mod:`mcepm.validation.ledger`) to take runs from and add runs to."""
+    (:mod:`mcepm.validation.suite.ledger`) to take runs from and add runs to."""
     from mcepm.common import check_folder
     from mcepm.common.cache import run_cache_dir
     from mcepm.validation.suite.expected import Register, load_register

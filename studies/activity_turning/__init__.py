@@ -1,0 +1,1 @@
+"""The study ``studies/activity_turning/plan.md``."""

@@ -1,0 +1,1 @@
+"""The study ``studies/activity_vs_band_angle/plan.md``."""

@@ -1,0 +1,20 @@
+"""The study ``studies/activity_vs_band_angle/plan.md``: each run's activity-correlation angle
+against its own final band direction, paired.
+
+``python -m studies.activity_vs_band_angle.run LEDGER [--phi DEG] [--pressures P,...] [--backend B]
+[--json OUT]``, from the checkout's root; the reading is
+:func:`studies.shared.activity_pairs.main`'s, shared with the studies that read the same way.
+"""
+
+from __future__ import annotations
+
+from studies.shared.activity_pairs import main as _main
+
+
+def main(argv=None) -> int:
+    """The study's command line (module docstring)."""
+    return _main(argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,1 @@
+"""The study ``studies/band_angle_estimator_bias/plan.md``."""

@@ -1,0 +1,1 @@
+"""The study ``studies/band_field_estimators/plan.md``."""

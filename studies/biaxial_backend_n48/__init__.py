@@ -1,0 +1,1 @@
+"""The study ``studies/biaxial_backend_n48/plan.md``."""

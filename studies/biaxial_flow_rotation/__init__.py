@@ -1,0 +1,1 @@
+"""The study ``studies/biaxial_flow_rotation/plan.md``."""

@@ -1,0 +1,1 @@
+"""The study ``studies/biaxial_theta_sh/plan.md``."""

@@ -1,0 +1,1 @@
+"""The study ``studies/continuum_far_field_backend/plan.md``."""

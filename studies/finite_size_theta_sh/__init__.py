@@ -1,0 +1,1 @@
+"""The study ``studies/finite_size_theta_sh/plan.md``."""

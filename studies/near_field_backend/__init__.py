@@ -1,0 +1,1 @@
+"""The study ``studies/near_field_backend/plan.md``."""

@@ -1,0 +1,1 @@
+"""What the studies' scripts share (``studies/README.md``)."""

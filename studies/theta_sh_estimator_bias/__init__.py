@@ -1,0 +1,1 @@
+"""The study ``studies/theta_sh_estimator_bias/plan.md``."""

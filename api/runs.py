@@ -14,12 +14,12 @@ import os
 import types
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from mcepm.sim.model import ModelState
 from mcepm.sim.parameters import RunParameters
+from mcepm.sim.progress import StrainProgress
 from mcepm.sim.records import (
     AVALANCHE_FIELDS,
     BIAXIAL_COLUMNS,
@@ -227,50 +227,6 @@ def run(parameters: RunParameters, out: str | Path | None = None, *, progress: b
     finally:
         if callback is not None:
             callback.close()
-
-
-class StrainProgress:
-    """A tqdm bar of the run's strain in nominal yield strains, with avalanches, events and
-    sub-steps: a ``Progress`` callback of the run loop (``mcepm run`` and :func:`run` show it).
-    ``disable``: no output (the callback still works); :meth:`close` when the run ends. The bar
-    opens at the run loop's first report (every 200 steps and at the end of the run), so an input
-    or output check that refuses the run before any work ends in its one line of error, with no
-    empty bar before it."""
-
-    def __init__(self, parameters: RunParameters, *, disable: bool = False):
-        from mcepm.sim.parameters import nominal_yield_strain
-
-        self._eps_y = nominal_yield_strain(
-            parameters.material, parameters.loading, parameters.mesh.geometry
-        )
-        self._total = round(parameters.loading.strain_max / self._eps_y, 3)
-        self._disable = disable
-        self._bar: Any = None  # a tqdm bar once the run has taken its first step
-
-    def _open(self):
-        from tqdm import tqdm
-
-        self._bar = tqdm(
-            total=self._total,
-            unit="eps_y",
-            disable=self._disable,
-            bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} eps_y [{elapsed}<{remaining}{postfix}]",
-        )
-        return self._bar
-
-    def __call__(self, state, recorder) -> None:
-        bar = self._bar if self._bar is not None else self._open()
-        bar.update(round(state.strain / self._eps_y, 3) - bar.n)
-        bar.set_postfix(
-            avalanches=state.avalanche,
-            events=int(state.event_count.sum()),
-            substeps=state.substep,
-            refresh=False,
-        )
-
-    def close(self) -> None:
-        if self._bar is not None:
-            self._bar.close()
 
 
 __all__ = ["Run", "StrainProgress", "load", "run"]

@@ -128,7 +128,7 @@ def parameters_from_arguments(arguments: argparse.Namespace):
 def run_command(arguments: argparse.Namespace) -> int:
     """Run the simulation with a tqdm bar showing strain (in units of the nominal eps_y) and
     events."""
-    from mcepm.runs import StrainProgress
+    from mcepm.sim.progress import StrainProgress
     from mcepm.sim.simulation import check_run_output, run_simulation
 
     check_run_output(arguments.out, name="--out")  # the option's name, not the API's

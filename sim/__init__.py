@@ -12,5 +12,6 @@ conventions), :mod:`~mcepm.sim.elasticity` (the factorised cell), :mod:`~mcepm.s
 functions), :mod:`~mcepm.sim.kernels` (their per-element loops, numba and numpy twins),
 :mod:`~mcepm.sim.next_yield`, :mod:`~mcepm.sim.preparation`, :mod:`~mcepm.sim.run_loop`.
 Runs and files: :mod:`~mcepm.sim.simulation` (run to a file, checkpoints, resume, cache),
-:mod:`~mcepm.sim.run_file` (HDF5 run files), :mod:`~mcepm.sim.records`, :mod:`~mcepm.sim.export`.
+:mod:`~mcepm.sim.run_file` (HDF5 run files), :mod:`~mcepm.sim.records`, :mod:`~mcepm.sim.export`,
+:mod:`~mcepm.sim.progress` (the run's progress bar).
 """

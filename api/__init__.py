@@ -23,17 +23,69 @@ The notebook entry points (everything else is in the sub-packages ``mcepm.theory
 
 from __future__ import annotations
 
-from importlib import metadata as _metadata
+from typing import TYPE_CHECKING
 
-from mcepm.analyses import analyse
-from mcepm.presets import PRESET_NAMES, preset
-from mcepm.runs import Run, load, run
-from mcepm.validation.suite.validate import Report, validate
+from mcepm.common.lazy import lazy_exports
 
-try:
-    __version__ = _metadata.version("mcepm")
-except _metadata.PackageNotFoundError:  # pragma: no cover - running from an uninstalled tree
-    __version__ = "0+unknown"
+if TYPE_CHECKING:  # the names as type checkers and IDEs see them; imported on first use below
+    from mcepm.analyses import analyse
+    from mcepm.presets import PRESET_NAMES, preset
+    from mcepm.runs import Run, load, run
+    from mcepm.validation.suite.validate import Report, validate
+
+    __version__: str
+
+# ``import mcepm`` imports none of these (PEP 562): the simulation (numba, scikit-fem) and the
+# validation suite load on the first use of a name that needs them, so that ``import mcepm.theory``
+# or ``import mcepm.common.atomic`` (which run this file first) stay cheap.
+_EXPORTS = {
+    "analyse": "analyses",
+    "PRESET_NAMES": "presets",
+    "preset": "presets",
+    "Run": "runs",
+    "load": "runs",
+    "run": "runs",
+    "Report": "validation.suite.validate",
+    "validate": "validation.suite.validate",
+}
+# ``mcepm.<name>`` works for these without importing them first, as it did for most of them when
+# this file imported the API eagerly (which bound them as a side effect).
+_SUBMODULES = (
+    "analyses",
+    "cli",
+    "common",
+    "paper_figs",
+    "presets",
+    "runs",
+    "sim",
+    "sweep",
+    "theory",
+    "validation",
+)
+_export, _listed = lazy_exports(__name__, _EXPORTS, _SUBMODULES)
+
+
+def _installed_version() -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version("mcepm")
+    except metadata.PackageNotFoundError:  # pragma: no cover - running from an uninstalled tree
+        return "0+unknown"
+
+
+def __getattr__(name: str) -> object:
+    """The name ``name`` of the API, its module imported on first use (PEP 562); ``__version__``
+    read from the installed distribution once."""
+    if name == "__version__":
+        version = globals()["__version__"] = _installed_version()
+        return version
+    return _export(name)
+
+
+def __dir__() -> list[str]:
+    return sorted({*_listed(), "__version__"})
+
 
 __all__ = [
     "PRESET_NAMES",

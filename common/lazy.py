@@ -3,29 +3,36 @@
 A package that gathers the public names of its modules (``mcepm.validation.observables``,
 ``mcepm.validation.suite``) would otherwise import all of them, and everything they import, as
 soon as any one of its modules is imported -- ``import mcepm`` included. Type checkers see such
-names as ``object``, so the toolkit's own modules import from the modules that define them.
+names as ``object`` unless the package also imports them under ``if typing.TYPE_CHECKING:`` (as
+``mcepm``, ``mcepm.common`` and ``mcepm.theory`` do); the toolkit's own modules import from the
+modules that define them.
 """
 
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping
 
 
 def lazy_exports(
-    package: str, exports: Mapping[str, str]
+    package: str, exports: Mapping[str, str], submodules: Collection[str] = ()
 ) -> tuple[Callable[[str], object], Callable[[], list[str]]]:
     """``(__getattr__, __dir__)`` for ``package``: ``exports`` maps each exported name to the
-    module of the package (relative name) that defines or gathers it."""
+    module of the package (relative name) that defines or gathers it; ``submodules`` names the
+    package's modules that ``package.<name>`` imports on first use (attributes that an eager
+    ``__init__`` bound as a side effect of its imports). An exported name must not be the name of
+    a module of the package: importing that module would bind the name to the module."""
 
     def __getattr__(name: str) -> object:
         module = exports.get(name)
-        if module is None:
-            raise AttributeError(f"module {package!r} has no attribute {name!r}")
-        return getattr(importlib.import_module(f"{package}.{module}"), name)
+        if module is not None:
+            return getattr(importlib.import_module(f"{package}.{module}"), name)
+        if name in submodules:
+            return importlib.import_module(f"{package}.{name}")
+        raise AttributeError(f"module {package!r} has no attribute {name!r}")
 
     def __dir__() -> list[str]:
-        return sorted(set(exports) | set(globals_of(package)))
+        return sorted(set(exports) | set(submodules) | set(globals_of(package)))
 
     return __getattr__, __dir__
 

@@ -6,12 +6,15 @@ import datetime
 import json
 import platform
 import subprocess
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 
 def package_version() -> str:
     """Installed version of the ``mcepm`` distribution, or ``"unknown"``."""
+    # imported here: importlib.metadata is most of this module's import time, and every
+    # ``import mcepm`` imports this module (``mcepm.common`` binds ``provenance`` eagerly)
+    from importlib.metadata import PackageNotFoundError, version
+
     try:
         return version("mcepm")
     except PackageNotFoundError:

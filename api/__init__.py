@@ -19,6 +19,14 @@ The notebook entry points (everything else is in the sub-packages ``mcepm.theory
   (:class:`mcepm.validation.observables.analysis.Analysis`);
 * :func:`validate` -- the acceptance suite, a :class:`Report` (``.rows``, ``.table()``,
   ``.to_frame()``, ``.exit_status``), as ``mcepm validate``.
+
+Conventions at this edge: angles in degrees (``phi_deg``, ``beta_deg``, the measured theta_max
+and theta_sh); stress arrays Voigt ``[s_xx, s_yy, s_xy]`` tension positive, the pressure ``p``
+positive in compression; units of the simulation (shear modulus, mean cohesion and box side 1).
+
+Each name is imported from its module on first use (PEP 562): ``import mcepm`` loads neither the
+simulation (numba, scikit-fem) nor the validation suite, so neither does ``import mcepm.theory``
+or ``import mcepm.common``, which run this file first.
 """
 
 from __future__ import annotations

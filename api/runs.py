@@ -44,13 +44,23 @@ def _read_only(arrays: dict) -> types.MappingProxyType:
 class Run:
     """One simulation: its parameters, records, snapshots, final state, mesh and provenance.
 
+    Made by :func:`run` (a run simulated now) and :func:`load` (a run file), not by hand. Frozen:
+    the mappings are read-only views, and the arrays of the records and snapshots are read-only.
+
+    Units are the simulation's (shear modulus ``mu = 1``, mean cohesion 1, box side 1, time in
+    ``tau_pl``; :mod:`mcepm.sim.parameters`). Stress arrays are Voigt ``[s_xx, s_yy, s_xy]``,
+    tension positive (:mod:`mcepm.sim.elastic_moduli`); the pressure ``p = -(s_xx + s_yy)/2`` of
+    the records is positive in compression. Angles in :attr:`parameters` are in degrees
+    (``phi_deg``, ``beta_deg``).
+
     Attributes
     ----------
     parameters : RunParameters
+        What was run (:class:`mcepm.sim.parameters.RunParameters`).
     records : mapping of str to read-only ndarray
         Every record of :mod:`mcepm.sim.records` (as stored in ``/records`` of a run file); the
         views :attr:`stress_strain`, :attr:`events`, :attr:`starts`, :attr:`avalanches` group them.
-    snapshots : tuple of dict
+    snapshots : tuple of mapping
         Element fields at ``output.snapshot_strains``: ``strain`` (float), ``stress`` and
         ``eigenstrain`` ``(3, n_el)`` (Voigt ``[xx, yy, xy]``, engineering ``2 e_xy`` for the
         eigenstrain), ``cohesion``, ``active``, ``plastic_strain``, ``event_count`` ``(n_el,)``.
@@ -65,6 +75,10 @@ class Run:
         parameters (JSON), seed, status, format version, the column cache it ran with.
     path : Path or None
         The run file, or None for a run kept in memory.
+
+    See Also
+    --------
+    run, load, mcepm.analyse
     """
 
     parameters: RunParameters
@@ -80,44 +94,100 @@ class Run:
 
     @property
     def stress_strain(self) -> dict:
-        """Macroscopic curve, one row per recorded instant, each ``(n_rows,)``: ``substep, strain,
-        time, sigma, p, sigma_xy, n_active`` (loading frame; stresses compression-positive ``p``,
-        ``sigma = (s_xx - s_yy)/2``), and for the biaxial sample ``eps_v, sigma_1, sigma_3``
-        (there ``strain`` is the axial shortening, ``sigma`` is q and ``p`` is s)."""
+        """The macroscopic stress-strain curve, one row per recorded instant.
+
+        Returns
+        -------
+        dict of str to read-only ndarray
+            Each ``(n_rows,)``: ``substep, strain, time, sigma, p, sigma_xy, n_active``, the
+            area-weighted mean stress in the loading frame (axes turned by ``beta_deg`` from the
+            box): ``p = -(s_xx + s_yy)/2`` positive in compression, ``sigma = (s_xx - s_yy)/2``,
+            ``sigma_xy``. For the biaxial sample also ``eps_v`` (area change, > 0 dilation),
+            ``sigma_1`` and ``sigma_3`` (compression positive); there ``strain`` is the axial
+            shortening, ``sigma`` is q and ``p`` is s (:mod:`mcepm.sim.records`).
+        """
         return self._columns(STRESS_STRAIN_COLUMNS + BIAXIAL_COLUMNS)
 
     @property
     def events(self) -> dict:
-        """Plastic increments, one entry per (sub-step, plastic element), each ``(n_events,)``:
-        ``event_substep, event_strain, event_element, event_d_eps_p, event_tension``."""
+        """The plastic increments, one entry per (sub-step, plastic element), by sub-step.
+
+        Returns
+        -------
+        dict of str to read-only ndarray
+            Each ``(n_events,)``: ``event_substep, event_strain, event_element, event_d_eps_p,
+            event_tension``.
+        """
         return self._columns(EVENT_FIELDS)
 
     @property
     def starts(self) -> dict:
-        """Started events, each ``(n_starts,)``: ``start_substep, start_strain, start_element,
-        start_tension``."""
+        """The started events, one entry per event.
+
+        Returns
+        -------
+        dict of str to read-only ndarray
+            Each ``(n_starts,)``: ``start_substep, start_strain, start_element, start_tension``
+            (``start_tension``: started with ``p < 0``).
+        """
         return self._columns(START_FIELDS)
 
     @property
     def avalanches(self) -> dict:
-        """Avalanche triggers, each ``(n_avalanches,)``: ``avalanche_substep, avalanche_strain,
-        avalanche_element``."""
+        """The avalanche triggers, one entry per avalanche.
+
+        Returns
+        -------
+        dict of str to read-only ndarray
+            Each ``(n_avalanches,)``: ``avalanche_substep, avalanche_strain, avalanche_element``
+            (the triggering element).
+        """
         return self._columns(AVALANCHE_FIELDS)
 
     @property
     def n_el(self) -> int:
-        """Number of elements."""
+        """The number of elements of the mesh, ``n_el``.
+
+        Returns
+        -------
+        int
+        """
         return int(self.mesh["triangles"].shape[0])
 
     @property
     def snapshot_strains(self) -> np.ndarray:
-        """Strains of the snapshots, ``(n_snapshots,)``."""
+        """The strains of the snapshots, in the order of :attr:`snapshots`.
+
+        Returns
+        -------
+        ndarray, shape (n_snapshots,)
+            Empty for a run without snapshots.
+        """
         return np.array([float(s["strain"]) for s in self.snapshots])
 
     def snapshot(self, strain: float, *, tolerance: float | None = None) -> dict:
-        """The snapshot nearest ``strain`` (a dict as in :attr:`snapshots`). ``tolerance``: refuse
-        one farther than this from ``strain`` (default: half the spacing of the snapshots, or any
-        distance when there is one). ValueError if the run has none or none is close enough."""
+        """The snapshot nearest ``strain``.
+
+        Parameters
+        ----------
+        strain : float
+            The strain wanted, as in the ``strain`` column of :attr:`stress_strain` (absolute,
+            not in yield strains).
+        tolerance : float, optional
+            Refuse a snapshot farther than this from ``strain``. Default: half the smallest spacing
+            of the snapshots' strains, or any distance when the run has one snapshot.
+
+        Returns
+        -------
+        mapping
+            The snapshot, as in :attr:`snapshots` (its ``strain`` and element fields).
+
+        Raises
+        ------
+        ValueError
+            If the run has no snapshots, ``strain`` is not finite, or no snapshot lies within
+            ``tolerance`` of it (the message lists the snapshots' strains).
+        """
         strains = self.snapshot_strains
         if strains.size == 0:
             raise ValueError(
@@ -167,8 +237,27 @@ def _from_parts(parameters, records, snapshots, state, mesh, attributes, path) -
 
 
 def load(path: str | Path) -> Run:
-    """The run in the run file ``path`` (complete or a checkpoint: see ``provenance["status"]``).
-    ValueError naming ``path`` when it does not exist, is a folder or is not a run file."""
+    """Read the run in a run file.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A run file written by ``mcepm run`` or :func:`run` (``out=``), complete or a checkpoint:
+        ``provenance["status"]`` is ``"complete"`` or ``"checkpoint"``.
+
+    Returns
+    -------
+    Run
+        The run, with :attr:`Run.path` ``path``.
+
+    Raises
+    ------
+    TypeError
+        If ``path`` is not a str or a path.
+    ValueError
+        Naming ``path``, when it does not exist, is a folder, is not a readable HDF5 run file, or
+        is damaged or incomplete inside.
+    """
     from mcepm.sim.run_file import read_run
 
     stored = read_run(path)  # ValueError naming path: missing, a folder, not a run file, damaged
@@ -185,11 +274,37 @@ def load(path: str | Path) -> Run:
 
 
 def run(parameters: RunParameters, out: str | Path | None = None, *, progress: bool = False) -> Run:
-    """Simulate ``parameters`` (e.g. from :func:`mcepm.preset`) to ``loading.strain_max``.
+    """Simulate ``parameters`` to ``loading.strain_max``.
 
-    ``out=None``: in memory, nothing written. ``out="x.h5"``: the run file is written as by
-    ``mcepm run --out x.h5`` (refused before any work if it cannot be written) and the returned
-    run is read back from it. ``progress``: a progress bar on stderr.
+    The records are the same bits as ``mcepm run`` gives for the same parameters (the same
+    random streams from ``parameters.seed``).
+
+    Parameters
+    ----------
+    parameters : RunParameters
+        What to run, e.g. from :func:`mcepm.preset` (angles in degrees: ``phi_deg``,
+        ``beta_deg``).
+    out : str or path-like, optional
+        None (default): the run is kept in memory and nothing is written. A file name ending in
+        ``.h5``: the run file is written as by ``mcepm run --out`` (atomic write, checkpoints,
+        provenance; checked before any work) and the returned run is read back from it.
+    progress : bool, optional
+        Show a progress bar on stderr (:class:`mcepm.sim.progress.StrainProgress`). Default
+        False.
+
+    Returns
+    -------
+    Run
+        The run to ``loading.strain_max``; its :attr:`Run.path` is ``Path(out)`` (None in
+        memory).
+
+    Raises
+    ------
+    TypeError
+        If ``parameters`` is not a :class:`~mcepm.sim.parameters.RunParameters` or ``out`` is
+        neither None, a str nor a path.
+    ValueError
+        If ``out`` does not end in ``.h5`` or cannot be written (before any work).
     """
     from mcepm.sim.run_loop import advance
     from mcepm.sim.model import build_model

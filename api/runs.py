@@ -238,11 +238,9 @@ class StrainProgress:
     empty bar before it."""
 
     def __init__(self, parameters: RunParameters, *, disable: bool = False):
-        from mcepm.sim.parameters import nominal_yield_strain
+        from mcepm.sim.parameters import yield_strain_multiple
 
-        self._eps_y = nominal_yield_strain(
-            parameters.material, parameters.loading, parameters.mesh.geometry
-        )
+        self._eps_y = yield_strain_multiple(parameters)
         self._total = round(parameters.loading.strain_max / self._eps_y, 3)
         self._disable = disable
         self._bar: Any = None  # a tqdm bar once the run has taken its first step

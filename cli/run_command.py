@@ -155,15 +155,16 @@ def export_command(arguments: argparse.Namespace) -> int:
         write_mesh_fields,
     )
     from mcepm.sim.run_file import read_run
-    from mcepm.sim.parameters import nominal_yield_strain
+    from mcepm.sim.parameters import yield_strain_multiple
 
     run = read_run(arguments.run_file)
     suffix = arguments.out.suffix
     if suffix == ".xyz":
-        eps_y = nominal_yield_strain(
-            run.parameters.material, run.parameters.loading, run.parameters.mesh.geometry
+        width = (
+            arguments.strain_bin
+            if arguments.strain_bin is not None
+            else yield_strain_multiple(run.parameters, 0.05)
         )
-        width = arguments.strain_bin if arguments.strain_bin is not None else 0.05 * eps_y
         if not width > 0:
             raise ValueError(f"--strain-bin must be > 0, got {width!r}")
         strain_max = run.parameters.loading.strain_max

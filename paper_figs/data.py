@@ -53,7 +53,7 @@ from pathlib import Path
 
 from mcepm.common.cache import run_cache_dir
 from mcepm.sim.run_file import RunFile, read_run
-from mcepm.sim.parameters import RunParameters, nominal_yield_strain, preset_size
+from mcepm.sim.parameters import RunParameters, preset_size, yield_strain_multiple
 from mcepm.sim.simulation import parameters_hash
 from mcepm.validation.suite.execution import analyse_parameters
 from mcepm.validation.observables.run_analysis import AnalysisSettings
@@ -203,8 +203,7 @@ def run_parameters(
         material__phi_deg=float(phi_deg),
         seed=int(seed),
     )
-    eps_nominal = nominal_yield_strain(base.material, base.loading)
-    return base.replace(loading__strain_max=strain_nominal * eps_nominal)
+    return base.replace(loading__strain_max=yield_strain_multiple(base, strain_nominal))
 
 
 def fig3_parameters(preset: str) -> list[RunParameters]:

@@ -495,6 +495,21 @@ def nominal_yield_strain(
     return moduli.loading_strain(strength / (1.0 - math.sin(material.phi)), geometry)  # q_y
 
 
+def yield_strain_multiple(parameters: RunParameters, k: float = 1.0) -> float:
+    """``k`` nominal yield strains of a run, in the run's own geometry: what ``k eps_y`` means in
+    a preset's length, a suite plan, a figure's run, a sweep spec with ``strain_unit = "eps_y"``,
+    a progress bar and an export's strain bins (the one place that picks the geometry's unit).
+
+    ``eps_y`` is :func:`nominal_yield_strain` of ``parameters.material`` and
+    ``parameters.loading`` for ``parameters.mesh.geometry``: the periodic cell's shear strain or
+    the biaxial sample's axial shortening (about 3.84 and 61.4 at the defaults ``p = 8``,
+    ``phi = 65``, ``K = 2``).
+    """
+    return k * nominal_yield_strain(
+        parameters.material, parameters.loading, parameters.mesh.geometry
+    )
+
+
 #: Preset sizes, in units of :func:`nominal_yield_strain`: ``name -> geometry -> (n, strain_max)``.
 #: Periodic ``quick``: n = 32, < 1 min on 2 cores, a peak and softening at p = 8, phi = 65;
 #: ``paper``: the paper's n = 80, to 4 eps_y. Biaxial (1 x 2 sample, ``n`` across the width):
@@ -534,5 +549,4 @@ def preset(name: str, geometry: str = "periodic", **changes) -> RunParameters:
     base = RunParameters().replace(mesh__geometry=geometry, mesh__n=n).replace(**changes)
     if "loading__strain_max" in changes:
         return base
-    eps_y = nominal_yield_strain(base.material, base.loading, geometry)
-    return base.replace(loading__strain_max=strain_frac * eps_y)
+    return base.replace(loading__strain_max=yield_strain_multiple(base, strain_frac))

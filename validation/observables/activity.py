@@ -129,12 +129,11 @@ def measured_yield_strain(run) -> float:
 
 
 def nominal_yield_strain(run) -> float:
-    """The a-priori ``eps_y`` of :func:`mcepm.sim.parameters.nominal_yield_strain`."""
-    from mcepm.sim.parameters import nominal_yield_strain as nominal
+    """The a-priori ``eps_y`` of :func:`mcepm.sim.parameters.nominal_yield_strain` in the run's
+    geometry (:func:`mcepm.sim.parameters.yield_strain_multiple`)."""
+    from mcepm.sim.parameters import yield_strain_multiple
 
-    return float(
-        nominal(run.parameters.material, run.parameters.loading, run.parameters.mesh.geometry)
-    )
+    return float(yield_strain_multiple(run.parameters))
 
 
 def _starts(run, exclude_tension: bool) -> tuple[np.ndarray, np.ndarray]:

@@ -275,18 +275,11 @@ def _base_biaxial(preset: SuitePreset):
     )
 
 
-def _with_biaxial_strain(parameters, frac: float):
-    from mcepm.sim.parameters import nominal_yield_strain
-
-    eps_y = nominal_yield_strain(parameters.material, parameters.loading, "biaxial")
-    return parameters.replace(loading__strain_max=frac * eps_y)
-
-
 def _with_strain(parameters, frac: float):
-    from mcepm.sim.parameters import nominal_yield_strain
+    """``parameters`` run to ``frac`` nominal eps_y of their own geometry."""
+    from mcepm.sim.parameters import yield_strain_multiple
 
-    eps_y = nominal_yield_strain(parameters.material, parameters.loading)
-    return parameters.replace(loading__strain_max=frac * eps_y)
+    return parameters.replace(loading__strain_max=yield_strain_multiple(parameters, frac))
 
 
 def family_rng(preset: SuitePreset, family: str):
@@ -354,7 +347,7 @@ def plan_runs(preset: SuitePreset, only: Sequence[str] | None = None) -> list[Ru
     biaxial = _base_biaxial(preset) if any(g.startswith("biaxial") for g in groups) else None
     for case in BIAXIAL_CASES:
         if f"biaxial:{case.key}" in groups:
-            params = _with_biaxial_strain(
+            params = _with_strain(
                 biaxial.replace(**case.changes()),
                 preset.biaxial_strain_frac * BIAXIAL_STRAIN_SCALE[case.key],
             )
@@ -364,7 +357,7 @@ def plan_runs(preset: SuitePreset, only: Sequence[str] | None = None) -> list[Ru
             )
     if "biaxial_envelope" in groups:
         for pressure in preset.envelope_pressures:
-            params = _with_biaxial_strain(
+            params = _with_strain(
                 biaxial.replace(loading__pressure=pressure, material__phi_deg=65.0),
                 preset.biaxial_strain_frac,
             )

@@ -8,6 +8,7 @@ A spec file (all keys optional)::
     # config = "base.toml"       # ... or a run TOML as for `mcepm run --config` (not both)
     strain_unit = "eps_y"        # "absolute" (default) | "eps_y": loading.strain_max and
                                  # output.snapshot_strains in units of each run's nominal eps_y
+                                 # (of its geometry: periodic cell or biaxial sample)
     seeds = [0, 1, 2]            # or { start = 0, count = 16 }; default: the base seed
 
     [base]                       # fixed overrides of the base, same tables as a run TOML
@@ -43,8 +44,8 @@ from mcepm.sim.parameters import (
     PRESET_NAMES,
     RunParameters,
     load_toml,
-    nominal_yield_strain,
     preset,
+    yield_strain_multiple,
 )
 
 STRAIN_UNITS = ("absolute", "eps_y")
@@ -127,7 +128,8 @@ class SweepSpec:
     ``(({"section.name": v}), ...)`` as tuples of ``(name, value)`` pairs; ``seeds``: distinct
     integers >= 0 (empty: the base seed).
     ``strain_unit = "eps_y"`` multiplies ``loading.strain_max`` and ``output.snapshot_strains`` of
-    every run by its nominal yield strain (:func:`mcepm.sim.parameters.nominal_yield_strain`).
+    every run by its nominal yield strain in its own geometry (the periodic cell's shear strain or
+    the biaxial sample's axial shortening: :func:`mcepm.sim.parameters.yield_strain_multiple`).
     """
 
     base: RunParameters = field(default_factory=RunParameters)
@@ -191,12 +193,14 @@ class SweepSpec:
         label = ", ".join(f"{k}={v!r}" for k, v in varied.items())
         try:
             parameters = self.base.replace(**_changes(assignments), seed=seed)
-            if self.strain_unit == "eps_y":
-                eps_y = nominal_yield_strain(parameters.material, parameters.loading)
+            if self.strain_unit == "eps_y":  # the unit of each run's own geometry
                 parameters = parameters.replace(
-                    loading__strain_max=parameters.loading.strain_max * eps_y,
+                    loading__strain_max=yield_strain_multiple(
+                        parameters, parameters.loading.strain_max
+                    ),
                     output__snapshot_strains=tuple(
-                        s * eps_y for s in parameters.output.snapshot_strains
+                        yield_strain_multiple(parameters, s)
+                        for s in parameters.output.snapshot_strains
                     ),
                 )
         except (ValueError, TypeError) as error:

@@ -94,6 +94,38 @@ def test_strain_unit_eps_y_scales_each_run_by_its_own_yield_strain():
     )
 
 
+@pytest.mark.parametrize("where", ["base", "grid"])
+def test_a_biaxial_sweep_in_eps_y_reaches_the_biaxial_strain_it_asks_for(where):
+    """``strain_unit = "eps_y"`` over the biaxial sample is the biaxial eps_y (the axial
+    shortening ``2 q_y / E'``, 61.4 at p = 8), not the periodic cell's shear strain (3.84): a
+    spec asking for 1.5 eps_y runs to 92.1, not 5.75 (16 times short)."""
+    geometry = {"mesh.geometry": "biaxial"} if where == "base" else {}
+    grid = {"loading.pressure": [4.0, 8.0]}
+    if where == "grid":
+        grid = {"mesh.geometry": ["periodic", "biaxial"], **grid}
+    spec = spec_from_dict(
+        {
+            "preset": "quick",
+            "strain_unit": "eps_y",
+            "base": {
+                **geometry,
+                "loading.strain_max": 1.5,
+                "output.snapshot_strains": [0.5, 1.0],
+            },
+            "grid": grid,
+        }
+    )
+    biaxial = [r.parameters for r in spec.runs() if r.parameters.mesh.geometry == "biaxial"]
+    assert len(biaxial) == 2
+    for p in spec.runs():
+        p = p.parameters
+        eps_y = nominal_yield_strain(p.material, p.loading, p.mesh.geometry)
+        assert p.loading.strain_max == 1.5 * eps_y
+        assert p.output.snapshot_strains == (0.5 * eps_y, 1.0 * eps_y)
+    at_p8 = next(p for p in biaxial if p.loading.pressure == 8.0)
+    assert at_p8.loading.strain_max == pytest.approx(1.5 * 61.4225, rel=1e-5)
+
+
 def test_preset_and_relative_config(tmp_path):
     (tmp_path / "base.toml").write_text("seed = 2\n[mesh]\nn = 12\n[material]\nphi_deg = 40.0\n")
     (tmp_path / "sweep.toml").write_text(

@@ -1,7 +1,8 @@
 """The one paths/data module of the paper figures: cache folder, sample definitions, run loading.
 
 Every simulation a figure needs is defined here, per *sample set* (``quick``, ``paper``, and
-``tiny`` for tests), and obtained through :func:`mcepm.sim.simulation.cached_run`: run files are
+``tiny`` for tests: the ``figures`` parts of the preset registry :mod:`mcepm.sim.presets`, where
+their sizes are given), and obtained through :func:`mcepm.sim.simulation.cached_run`: run files are
 content-hashed by their parameters, so re-plotting never re-simulates, and figures that need the
 same run (Fig. 3 and the ``p = 8`` set of Fig. 6 share theirs) simulate it once.
 
@@ -27,10 +28,11 @@ Correlation figures (all ``p = 8``):
   ``beta = 0`` runs are the first Fig. 3 / Fig. 6 samples (shared). quick: ``beta = 0, 15, 30``
   x 2 (4 new runs); paper: ``0, 10, 20, 30`` x 4 at n = 80; tiny: ``0, 30`` x 1.
 * **Fig. 7 and Fig. 8** use the validation suite's own runs
-  (:func:`mcepm.validation.suite.plan_runs` of its ``quick``/``paper`` preset, families
-  ``theta_max_*`` and ``theta_sh_*``): the same parameters, hence the same cache files, as
-  ``mcepm validate --workdir <this cache>``. ``tiny`` is a cut-down suite preset (n = 10, one
-  loading angle, one sample) for the tests.
+  (:func:`mcepm.validation.suite.plan_runs` of the suite plan of the same name,
+  :func:`mcepm.validation.suite.validate.suite_preset`, families ``theta_max_*`` and
+  ``theta_sh_*``): the same parameters, hence the same cache files, as
+  ``mcepm validate --preset <name> --workdir <this cache>``. ``tiny``'s plan is a cut-down suite
+  (n = 10, one loading angle, one sample) for the tests.
 
 Samples are seeds ``0 .. k-1``; the same seeds are used at every pressure (the same mesh and
 disorder under different confinement). The Fig. 2 run is a quick-size run in every set (the paper's
@@ -46,6 +48,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import numbers
 import os
 import sys
 from dataclasses import dataclass
@@ -53,7 +56,8 @@ from pathlib import Path
 
 from mcepm.common.cache import run_cache_dir
 from mcepm.sim.run_file import RunFile, read_run
-from mcepm.sim.parameters import RunParameters, preset_size, yield_strain_multiple
+from mcepm.sim.parameters import RunParameters, yield_strain_multiple
+from mcepm.sim.presets import get_preset, preset_names
 from mcepm.sim.simulation import parameters_hash
 from mcepm.validation.suite.execution import analyse_parameters
 from mcepm.validation.observables.run_analysis import AnalysisSettings
@@ -61,12 +65,11 @@ from mcepm.validation.suite.rows_consistency import CONSISTENCY_CASES, angle_con
 from mcepm.validation.suite.plan import (
     POSTPEAK_CASES,
     PREPEAK_CASES,
-    PRESETS as SUITE_PRESETS,
     RunSpec,
-    SuitePreset,
     family_rng,
     plan_runs,
 )
+from mcepm.validation.suite.validate import suite_preset
 from mcepm.validation.suite.rows_angles import theta_max_rows, theta_sh_rows
 
 #: The paper's numbers quoted next to ours (Sec. 4 and the captions).
@@ -95,7 +98,9 @@ ANGLE_FAMILIES = tuple(
 
 @dataclass(frozen=True)
 class SampleSet:
-    """Sizes and sample counts of one set of figure runs (see the module docstring)."""
+    """Sizes and sample counts of one set of figure runs (see the module docstring; the named
+    ones: :data:`SAMPLE_SETS`, the ``figures`` parts of the preset registry
+    :mod:`mcepm.sim.presets`)."""
 
     name: str
     fig3_n: int
@@ -112,78 +117,33 @@ class SampleSet:
     phi_deg: float = 65.0
     fig3_pressure: float = 8.0
 
+    def __post_init__(self):
+        for name in ("fig3_n", "fig6_n", "fig2_n", "fig3_samples", "fig6_samples", "fig5_samples"):
+            value, low = getattr(self, name), 2 if name.endswith("_n") else 1
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ValueError(f"{self.name}: {name} must be an integer >= {low}, got {value!r}")
+        for name in ("fig3_strain", "fig6_strain", "fig2_strain"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not value > 0:
+                raise ValueError(f"{self.name}: {name} must be a number > 0, got {value!r}")
+        for name in ("fig6_pressures", "fig5_betas"):
+            values = getattr(self, name)
+            if not isinstance(values, (list, tuple)) or not values:
+                raise ValueError(f"{self.name}: {name} must be a non-empty tuple, got {values!r}")
+            object.__setattr__(self, name, tuple(values))
 
+
+#: The sample set of each preset name that has one (quick, paper, tiny), built from the registry
+#: :data:`mcepm.sim.presets.PRESETS` (the ``figures`` parts).
 SAMPLE_SETS = {
-    # sizes from the run presets (mcepm.sim.parameters.PRESET_SIZES); Fig. 2 at the quick size
-    "quick": SampleSet(
-        "quick",
-        fig3_n=preset_size("quick"),
-        fig3_samples=3,
-        fig3_strain=4.0,
-        fig6_n=preset_size("quick"),
-        fig6_samples=3,
-        fig6_pressures=(4.0, 8.0, 12.0, 16.0),
-        fig6_strain=4.0,
-        fig2_n=preset_size("quick"),
-        fig2_strain=4.0,
-        fig5_betas=(0.0, 15.0, 30.0),
-        fig5_samples=2,
-    ),
-    "paper": SampleSet(
-        "paper",
-        fig3_n=preset_size("paper"),
-        fig3_samples=3,
-        fig3_strain=4.0,
-        fig6_n=preset_size("paper"),
-        fig6_samples=16,
-        fig6_pressures=(4.0, 8.0, 12.0, 16.0),
-        fig6_strain=4.0,
-        fig2_n=preset_size("quick"),
-        fig2_strain=4.0,
-        fig5_betas=(0.0, 10.0, 20.0, 30.0),
-        fig5_samples=4,
-    ),
-    "tiny": SampleSet(
-        "tiny",
-        fig3_n=10,
-        fig3_samples=1,
-        fig3_strain=1.5,
-        fig6_n=10,
-        fig6_samples=1,
-        fig6_pressures=(4.0, 8.0),
-        fig6_strain=2.0,
-        fig2_n=10,
-        fig2_strain=1.5,
-        fig5_betas=(0.0, 30.0),
-        fig5_samples=1,
-    ),
+    name: SampleSet(name, **get_preset(name, "figures").figures) for name in preset_names("figures")
 }
-
-#: The validation-suite preset behind Figs. 7 and 8 of each sample set (``tiny``: test size).
-SUITE_PRESET_NAMES = {"quick": "quick", "paper": "paper"}
-TINY_SUITE = SUITE_PRESETS["quick"].replace(
-    name="tiny",
-    n=10,
-    prepeak_betas=(0.0,),
-    prepeak_samples=1,
-    postpeak_betas=(0.0,),
-    postpeak_samples=1,
-    postpeak_strain_frac=2.0,
-    n_boot=20,
-    biaxial_n=12,
-    biaxial_samples=2,
-    biaxial_envelope_samples=2,
-    biaxial_strain_frac=1.0,
-)
 PRESETS = tuple(SAMPLE_SETS)
 
 
 def sample_set(preset: str) -> SampleSet:
     """The :class:`SampleSet` called ``preset``; ValueError naming the allowed ones otherwise."""
-    try:
-        return SAMPLE_SETS[preset]
-    except KeyError:
-        raise ValueError(f"preset must be one of {PRESETS}, got {preset!r}") from None
+    return SAMPLE_SETS[get_preset(preset, "figures").name]
 
 
 def cache_dir(path: str | os.PathLike | None = None) -> Path:
@@ -260,14 +220,6 @@ def fig5_parameters(preset: str) -> list[RunParameters]:
         for beta in s.fig5_betas
         for _ in range(s.fig5_samples)
     ]
-
-
-def suite_preset(preset: str) -> SuitePreset:
-    """The validation-suite preset whose runs Figs. 7 and 8 use (see the module docstring)."""
-    sample_set(preset)  # validates the name
-    if preset in SUITE_PRESET_NAMES:
-        return SUITE_PRESETS[SUITE_PRESET_NAMES[preset]]
-    return TINY_SUITE
 
 
 def suite_specs(preset: str, groups: tuple[str, ...] | None = None) -> list[RunSpec]:

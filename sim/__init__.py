@@ -1,6 +1,7 @@
 """The reference simulation: a Mohr-Coulomb elasto-plastic finite-element model.
 
-Parameters and presets: :mod:`~mcepm.sim.parameters`. Meshes: :mod:`~mcepm.sim.mesh` (periodic
+Parameters: :mod:`~mcepm.sim.parameters`; the named presets: :mod:`~mcepm.sim.presets`.
+Meshes: :mod:`~mcepm.sim.mesh` (periodic
 cell), :mod:`~mcepm.sim.mesh_rectangle` (biaxial sample), :mod:`~mcepm.sim.mesh_checks`. Linear
 part: :mod:`~mcepm.sim.assembly`, :mod:`~mcepm.sim.elastic_moduli` (moduli, Voigt and stress
 conventions), :mod:`~mcepm.sim.elasticity` (the factorised cell), :mod:`~mcepm.sim.boundary`

@@ -18,6 +18,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from mcepm.sim.elastic_moduli import ElasticModuli
+from mcepm.sim.presets import get_preset, preset_names
 
 PROTOCOLS = ("quasistatic", "overdamped")
 #: Stress-response backends (:class:`DynamicsParameters`): the exact model and the two named
@@ -473,7 +474,8 @@ def load_toml(path: str | Path) -> RunParameters:
 def nominal_yield_strain(
     material: MaterialParameters, loading: LoadingParameters, geometry: str = "periodic"
 ) -> float:
-    """The strain unit ``eps_y`` of presets, sweeps (``strain_unit = "eps_y"``) and progress bars.
+    """The strain unit ``eps_y`` of presets, sweeps (``strain_unit = "eps_y"``) and progress bars
+    (``k eps_y`` of a run: :func:`yield_strain_multiple`).
 
     Periodic cell: ``(p sin(phi) + c_mean cos(phi)) / (2 mu)``, the shear strain at which a uniform
     sample of mean cohesion yields (the paper's ``eps_y = sigma_y/(2 mu)`` uses the *measured*
@@ -510,43 +512,35 @@ def yield_strain_multiple(parameters: RunParameters, k: float = 1.0) -> float:
     )
 
 
-#: Preset sizes, in units of :func:`nominal_yield_strain`: ``name -> geometry -> (n, strain_max)``.
-#: Periodic ``quick``: n = 32, < 1 min on 2 cores, a peak and softening at p = 8, phi = 65;
-#: ``paper``: the paper's n = 80, to 4 eps_y. Biaxial (1 x 2 sample, ``n`` across the width):
-#: ``quick`` n = 24 (2 x 24 x 48 elements, about the periodic quick's count) to 1.5 eps_y (the peak
-#: is near 0.6 eps_y, a band has formed by 1.2); ``paper`` n = 64 to 2 eps_y.
-PRESET_SIZES = {
-    "quick": {"periodic": (32, 3.0), "biaxial": (24, 1.5)},
-    "paper": {"periodic": (80, 4.0), "biaxial": (64, 2.0)},
-}
-
-
-#: Names of the run presets (the suite plans, figure sample sets and sweeps use the same names).
-PRESET_NAMES = tuple(PRESET_SIZES)
+#: Names of the run presets (:mod:`mcepm.sim.presets`, the registry the suite plans, the figures'
+#: sample sets and sweep specs read too).
+PRESET_NAMES = preset_names("runs")
 
 
 def preset_size(name: str, geometry: str = "periodic") -> int:
-    """``mesh.n`` of preset ``name`` for ``geometry`` (:data:`PRESET_SIZES`): the one definition
-    the suite plans (:mod:`mcepm.validation.suite.plan`) and the figure sample sets
-    (:mod:`mcepm.paper_figs.data`) take their sizes from."""
-    if name not in PRESET_SIZES:
-        raise ValueError(f"preset must be one of {PRESET_NAMES}, got {name!r}")
+    """``mesh.n`` of run preset ``name`` for ``geometry`` (its :class:`~mcepm.sim.presets.RunSizes`
+    in the registry :data:`mcepm.sim.presets.PRESETS`); ValueError naming the allowed names."""
+    return _run_size(name, geometry).n
+
+
+def _run_size(name: str, geometry: str):
+    sizes = get_preset(name, "runs").runs  # checks the name
     if geometry not in GEOMETRIES:
         raise ValueError(f"geometry must be one of {GEOMETRIES}, got {geometry!r}")
-    return PRESET_SIZES[name][geometry][0]
+    return getattr(sizes, geometry)
 
 
 def preset(name: str, geometry: str = "periodic", **changes) -> RunParameters:
-    """Named presets :data:`PRESET_SIZES` (``quick``, ``paper``) of either geometry, with
-    ``changes`` (``RunParameters.replace`` keywords, e.g. ``loading__pressure=4``) applied first.
+    """Run preset ``name`` (:data:`PRESET_NAMES`: ``quick``, ``paper``; sizes in the registry
+    :mod:`mcepm.sim.presets`) of either geometry, with ``changes`` (``RunParameters.replace``
+    keywords, e.g. ``loading__pressure=4``) applied first.
 
-    A preset's length is in units of :func:`nominal_yield_strain`, so it follows changes of the
-    pressure, friction or moduli (``quick`` at p = 2 still runs to 3 eps_y of p = 2); an explicit
-    ``loading__strain_max`` wins.
+    A preset's length is in units of :func:`nominal_yield_strain` of its geometry
+    (:func:`yield_strain_multiple`), so it follows changes of the pressure, friction or moduli
+    (``quick`` at p = 2 still runs to 3 eps_y of p = 2); an explicit ``loading__strain_max`` wins.
     """
-    n = preset_size(name, geometry)  # checks both names
-    strain_frac = PRESET_SIZES[name][geometry][1]
-    base = RunParameters().replace(mesh__geometry=geometry, mesh__n=n).replace(**changes)
+    size = _run_size(name, geometry)  # checks both names
+    base = RunParameters().replace(mesh__geometry=geometry, mesh__n=size.n).replace(**changes)
     if "loading__strain_max" in changes:
         return base
-    return base.replace(loading__strain_max=yield_strain_multiple(base, strain_frac))
+    return base.replace(loading__strain_max=yield_strain_multiple(base, size.strain))

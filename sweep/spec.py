@@ -4,7 +4,8 @@ A spec file (all keys optional)::
 
     name = "phi-pressure"        # a label, stored in the index
     out = "phi-pressure.sweep"   # output folder, relative to the spec file (CLI --out overrides)
-    preset = "quick"             # base parameters: "quick" | "paper" (mcepm.sim.parameters.preset)
+    preset = "quick"             # base parameters: a run preset, "quick" | "paper"
+                                 # (mcepm.sim.parameters.preset; the registry mcepm.sim.presets)
     # config = "base.toml"       # ... or a run TOML as for `mcepm run --config` (not both)
     strain_unit = "eps_y"        # "absolute" (default) | "eps_y": loading.strain_max and
                                  # output.snapshot_strains in units of each run's nominal eps_y
@@ -49,6 +50,7 @@ from mcepm.sim.parameters import (
 )
 
 STRAIN_UNITS = ("absolute", "eps_y")
+#: The names ``preset`` takes: the run presets (:data:`mcepm.sim.parameters.PRESET_NAMES`).
 PRESETS = PRESET_NAMES
 _TOP_LEVEL = ("name", "out", "preset", "config", "strain_unit", "seeds", "base", "grid", "list")
 _SECTIONS = tuple(f.name for f in dataclasses.fields(RunParameters) if f.name != "seed")
@@ -257,9 +259,10 @@ def spec_from_dict(data: dict, folder: str | Path = ".") -> SweepSpec:
     if "preset" in data and "config" in data:
         raise SpecError("give either preset or config, not both")
     if "preset" in data:
-        if data["preset"] not in PRESETS:
-            raise SpecError(f"preset must be one of {PRESETS}, got {data['preset']!r}")
-        base = preset(data["preset"])
+        try:
+            base = preset(data["preset"])  # a run preset of the registry (mcepm.sim.presets)
+        except ValueError as error:  # the registry's message: the allowed names
+            raise SpecError(str(error)) from None
     elif "config" in data:
         config = folder / str(data["config"])
         if not config.is_file():

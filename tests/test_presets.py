@@ -1,4 +1,4 @@
-"""Every named preset resolves to the parameters it resolved to before the preset registry.
+"""The preset registry; every named preset resolves to the parameters it resolved to before it.
 
 ``tests/data/presets_base.json`` holds, for every reader of a preset name, what each name meant at
 commit c893ec7, the last commit before the names were read from one registry: it was written by
@@ -12,6 +12,10 @@ sample sets (:func:`mcepm.paper_figs.data.sample_set`, the suite plan behind eac
 compared by the fields a preset sets (size, geometry, pressure, friction, dilatancy, loading
 angle, length, seed), so a new parameter elsewhere does not move the pin; the lengths are compared
 exactly (JSON keeps a float's every bit).
+
+The other tests check the registry itself (:mod:`mcepm.sim.presets`): which names each reader
+offers, one definition and one lookup per name, the one error for an unknown name, and the one
+helper for ``k`` nominal yield strains in either geometry.
 """
 
 from __future__ import annotations
@@ -105,6 +109,123 @@ def test_each_named_preset_resolves_as_before(now, base, part):
     assert set(now[part]) == set(base[part])
     for key in base[part]:
         assert now[part][key] == base[part][key], f"{part}: {key}"
+
+
+def test_each_reader_offers_the_names_it_offered_before():
+    """Run presets and sweep specs: quick, paper; the figures: quick, paper, tiny; the suite's
+    plans: those of the figures (tiny's plan was the figures' own before the registry)."""
+    import mcepm
+    from mcepm.paper_figs import data
+    from mcepm.sim.parameters import PRESET_NAMES
+    from mcepm.sim.presets import preset_names
+    from mcepm.sweep.spec import PRESETS as SWEEP_PRESETS
+    from mcepm.validation.suite.plan import PRESETS as SUITE_PRESETS
+
+    assert preset_names("runs") == PRESET_NAMES == mcepm.PRESET_NAMES == SWEEP_PRESETS
+    assert PRESET_NAMES == RUN_NAMES
+    assert preset_names("figures") == data.PRESETS == tuple(data.SAMPLE_SETS) == FIGURE_NAMES
+    assert preset_names("suite") == tuple(SUITE_PRESETS) == FIGURE_NAMES
+
+
+def test_one_definition_per_name_and_one_suite_preset():
+    """The suite plans and the sample sets are the registry's parts, and the figures look their
+    suite plan up with the suite's own ``suite_preset``."""
+    from mcepm.paper_figs import data
+    from mcepm.sim.presets import PRESETS
+    from mcepm.validation.suite import validate
+    from mcepm.validation.suite.plan import PRESETS as SUITE_PRESETS
+
+    assert data.suite_preset is validate.suite_preset
+    for name in FIGURE_NAMES:
+        plan = validate.suite_preset(name)
+        assert plan is SUITE_PRESETS[name] and plan.name == name
+        assert {k: getattr(plan, k) for k in PRESETS[name].suite} == dict(PRESETS[name].suite)
+        sample_set = data.sample_set(name)
+        assert sample_set.name == name
+        assert {k: getattr(sample_set, k) for k in PRESETS[name].figures} == dict(
+            PRESETS[name].figures
+        )
+    assert validate.suite_preset("quick", samples=1).prepeak_samples == 1
+    assert SUITE_PRESETS["quick"].prepeak_samples == 2  # a changed plan is a copy
+
+
+def _unknown_name_calls():
+    import mcepm
+    from mcepm.paper_figs import data
+    from mcepm.sim.parameters import preset, preset_size
+    from mcepm.sweep.spec import spec_from_dict
+    from mcepm.validation.suite.validate import suite_preset
+
+    runs, figures = str(RUN_NAMES), str(FIGURE_NAMES)
+    return [
+        (lambda name: preset(name), runs),
+        (lambda name: preset(name, "biaxial"), runs),
+        (lambda name: preset_size(name), runs),
+        (lambda name: mcepm.preset(name), runs),
+        (lambda name: spec_from_dict({"preset": name}), runs),
+        (lambda name: suite_preset(name), figures),
+        (lambda name: mcepm.validate(name), figures),
+        (lambda name: data.sample_set(name), figures),
+        (lambda name: data.suite_preset(name), figures),
+    ]
+
+
+@pytest.mark.parametrize("index", range(9))
+@pytest.mark.parametrize("name", ["huge", "Quick", ""])
+def test_an_unknown_name_is_one_error_naming_the_parameter_and_the_allowed_names(index, name):
+    call, allowed = _unknown_name_calls()[index]
+    with pytest.raises(ValueError) as error:
+        call(name)
+    assert str(error.value).endswith(f"preset must be one of {allowed}, got {name!r}")
+
+
+def test_tiny_is_not_a_run_preset():
+    from mcepm.sim.parameters import preset
+
+    with pytest.raises(ValueError, match=r"preset must be one of \('quick', 'paper'\), got 'tiny'"):
+        preset("tiny")
+
+
+def test_the_registry_is_read_only_and_checks_its_entries():
+    from mcepm.sim.presets import PRESETS, Preset, RunSize, RunSizes, get_preset, preset_names
+
+    with pytest.raises(TypeError):
+        PRESETS["huge"] = PRESETS["quick"]  # type: ignore[index]
+    with pytest.raises(TypeError):
+        PRESETS["quick"].suite["n"] = 8  # type: ignore[index]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        PRESETS["quick"].name = "slow"  # type: ignore[misc]
+    sizes = RunSizes(RunSize(8, 1.0), RunSize(8, 1.0))
+    for bad, words in [
+        (lambda: RunSize(1, 1.0), "n must be an integer >= 2"),
+        (lambda: RunSize(8, 0.0), "strain must be a real number > 0"),
+        (lambda: RunSizes(RunSize(8, 1.0), (8, 1.0)), "biaxial must be a RunSize"),
+        (lambda: Preset("Big", "x", runs=sizes), "ASCII snake_case"),
+        (lambda: Preset("big", "", runs=sizes), "summary"),
+        (lambda: Preset("big", "x"), "has no reader"),
+        (lambda: Preset("big", "x", suite=[("n", 8)]), "suite must be a mapping"),
+    ]:
+        with pytest.raises(ValueError, match=words):
+            bad()
+    with pytest.raises(ValueError, match="reader must be one of"):
+        preset_names("sweeps")
+    assert get_preset("tiny", "figures") is PRESETS["tiny"]
+
+
+def test_k_yield_strains_are_those_of_the_run_geometry():
+    """One helper scales by eps_y in either geometry: the periodic cell's shear strain, the
+    biaxial sample's axial shortening (3.84 and 61.4 at the defaults)."""
+    from mcepm.sim.parameters import RunParameters, nominal_yield_strain, yield_strain_multiple
+
+    periodic = RunParameters()
+    biaxial = periodic.replace(mesh__geometry="biaxial")
+    assert yield_strain_multiple(periodic) == pytest.approx(3.83654, rel=1e-5)
+    assert yield_strain_multiple(biaxial) == pytest.approx(61.4225, rel=1e-5)
+    for parameters in (periodic, biaxial, biaxial.replace(loading__pressure=2.0)):
+        eps_y = nominal_yield_strain(
+            parameters.material, parameters.loading, parameters.mesh.geometry
+        )
+        assert yield_strain_multiple(parameters, 2.5) == 2.5 * eps_y
 
 
 def _json(value) -> str:

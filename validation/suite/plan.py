@@ -1,5 +1,8 @@
 """What the acceptance suite simulates: physical cases, presets (sizes), row families, run plans.
 
+The named plans (:data:`PRESETS`: ``quick``, ``paper`` and the figures' test-size ``tiny``) are the
+``suite`` parts of the preset registry :mod:`mcepm.sim.presets`.
+
 Run groups (all at ``p = 8`` unless stated, local friction ``phi``, dilatancy ``d``)
 -----------------------------------------------------------------------------------
 * ``prepeak:<case>`` -- runs to ``prepeak_strain_frac`` nominal ``eps_y`` (past the measured yield
@@ -34,7 +37,7 @@ import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from mcepm.sim.parameters import preset_size
+from mcepm.sim.presets import get_preset, preset_names
 
 
 @dataclass(frozen=True)
@@ -93,7 +96,8 @@ PLAN_OWNED = (
 
 @dataclass(frozen=True)
 class SuitePreset:
-    """Sizes of a validation run (see :data:`PRESETS` for the reasons behind each choice).
+    """Sizes of a validation run (the named ones: :data:`PRESETS`, from the preset registry
+    :mod:`mcepm.sim.presets`, which gives the reasons behind each choice).
 
     ``overrides``: ``(("section.name", value), ...)`` applied to every simulated run (see the
     module docstring); validated here, so a bad name or value fails before any run starts."""
@@ -140,48 +144,11 @@ class SuitePreset:
         return dataclasses.replace(self, **changes)
 
 
+#: The suite plan of each preset name that has one (quick, paper, tiny), built from the registry
+#: :data:`mcepm.sim.presets.PRESETS` (where each plan's sizes are given with their reasons).
 PRESETS = {
-    # quick: about 50 runs at n = 32, ~4 min of CPU (2-3 s per pre-peak run, ~7 s per post-peak run
-    # on one core), i.e. 2-3 min on 2 cores. n = 32 is the smallest mesh whose far-field annulus
-    # [4h, L/4] still spans a factor 2 in r; four beta values x 2 samples give 8 runs (~3000 events
-    # in the pre-peak window) per theta_max case, enough for a ~+-2 deg interval at phi = 65; three
-    # beta values x 2 samples after the peak (beta = 0, 15, 30 deg favour different box directions
-    # near 58-63 deg); 3 samples per extra pressure for the envelope (the bootstrap needs >= 2).
-    # 3 nominal eps_y (about 3.5 measured) reaches the band regime the paper shows at 2.5-3.7.
-    # Sizes from the run presets (mcepm.sim.parameters.PRESET_SIZES): n = 32, biaxial n = 24.
-    "quick": SuitePreset(
-        name="quick",
-        n=preset_size("quick"),
-        prepeak_betas=(0.0, 15.0, 30.0, 45.0),
-        prepeak_samples=2,
-        prepeak_strain_frac=1.5,
-        postpeak_betas=(0.0, 15.0, 30.0),
-        postpeak_samples=2,
-        postpeak_strain_frac=3.0,
-        envelope_samples=3,
-        n_boot=400,
-        biaxial_n=preset_size("quick", "biaxial"),
-    ),
-    # paper: the paper's n = 80 (the run preset's) and 16 samples per pressure, to 4 eps_y; hours
-    # of CPU. Biaxial: n = 80 across the 1 x 2 sample's width (h = L/80 as in the paper's cell),
-    # 8 samples -- deliberately not the run preset's biaxial n = 64 (an exact single run that
-    # keeps every response column in memory): the suite's N = 80 is the size issue 10 and the
-    # pre-registered biaxial study fix, run with the near_field backend.
-    "paper": SuitePreset(
-        name="paper",
-        n=preset_size("paper"),
-        prepeak_betas=(0.0, 15.0, 30.0, 45.0),
-        prepeak_samples=4,
-        prepeak_strain_frac=1.5,
-        postpeak_betas=(0.0, 10.0, 20.0, 30.0),
-        postpeak_samples=4,
-        postpeak_strain_frac=4.0,
-        envelope_samples=16,
-        n_boot=1000,
-        biaxial_n=80,
-        biaxial_samples=8,
-        biaxial_envelope_samples=4,
-    ),
+    name: SuitePreset(name=name, **get_preset(name, "suite").suite)
+    for name in preset_names("suite")
 }
 
 #: Row families selectable with ``only`` and the run groups each needs.

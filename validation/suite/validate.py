@@ -30,16 +30,19 @@ def suite_preset(
     biaxial_n: int | None = None,
     seed: int | None = None,
     overrides: Sequence[tuple[str, object]] = (),
-):
-    """The suite plan ``name`` (``"quick"``, ``"paper"``) with changes: ``samples`` per loading
+) -> SuitePreset:
+    """The suite plan ``name`` (``"quick"``, ``"paper"``, the test-size ``"tiny"``: the ``suite``
+    parts of the preset registry :mod:`mcepm.sim.presets`) with changes: ``samples`` per loading
     angle (and per envelope pressure, at least 2; biaxial samples, biaxial envelope samples half
     of it, at least 2), ``betas`` (degrees) for both plans, the periodic ``n`` and the biaxial
     ``biaxial_n``, the first ``seed``, and model ``overrides`` ``(("section.name", value), ...)``.
-    ValueError naming the knob and its range."""
+    Without changes, the registered plan itself (:data:`mcepm.validation.suite.plan.PRESETS`).
+    ValueError naming the preset names or the knob and its range. The one lookup of a suite plan
+    by name: ``mcepm validate``, :func:`validate` and the figures (Figs. 5, 7-9) use it."""
+    from mcepm.sim.presets import get_preset
     from mcepm.validation.suite.plan import PRESETS
 
-    if name not in PRESETS:
-        raise ValueError(f"preset must be one of {sorted(PRESETS)}, got {name!r}")
+    get_preset(name, "suite")  # an unknown name: the registry's one message
     changes: dict = {}
     if samples is not None:
         if samples < 1:
@@ -64,7 +67,7 @@ def suite_preset(
         changes.update(seed=seed)
     if overrides:
         changes.update(overrides=tuple(overrides))
-    return PRESETS[name].replace(**changes)
+    return PRESETS[name].replace(**changes) if changes else PRESETS[name]
 
 
 @dataclass(frozen=True)

@@ -11,8 +11,8 @@ The notebook entry points (everything else is in the sub-packages ``mcepm.theory
     analysis = mcepm.analyse([run, again])                   # theta_max, theta_sh, envelope
     analysis.cases[0].theta_sh.measured, print(analysis.table())
 
-* :func:`preset` -- the one registry of run presets (:data:`mcepm.sim.parameters.PRESET_SIZES`)
-  with overrides by bare field name;
+* :func:`preset` -- a run preset of the one preset registry (:mod:`mcepm.sim.presets`, which the
+  suite, the figures and sweep specs read too) with overrides by bare field name;
 * :func:`run` -- simulate; the same bits as ``mcepm run`` for the same parameters;
 * :func:`load` -- read a run file; :class:`Run` -- what both return;
 * :func:`analyse` -- typed measurements of runs

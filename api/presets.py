@@ -1,11 +1,13 @@
-"""The one registry of run presets, with overrides by bare field name.
+"""The run presets of the notebook API, with overrides by bare field name.
 
-:func:`preset` is :func:`mcepm.sim.parameters.preset` (sizes in
-:data:`~mcepm.sim.parameters.PRESET_SIZES`, lengths in nominal yield strains) with friendlier
-keywords: every parameter field name is unique across the sections of
-:class:`~mcepm.sim.parameters.RunParameters`, so ``n=48`` means ``mesh__n=48`` and
+The presets themselves are the registry :mod:`mcepm.sim.presets` (one definition of each name,
+read as well by the acceptance suite, the figures and sweep specs); :func:`preset` is
+:func:`mcepm.sim.parameters.preset` (sizes from the registry, lengths in nominal yield strains of
+the run's geometry) with friendlier keywords: every parameter field name is unique across the
+sections of :class:`~mcepm.sim.parameters.RunParameters`, so ``n=48`` means ``mesh__n=48`` and
 ``phi_deg=30`` means ``material__phi_deg=30`` (the ``section__name`` spelling is accepted too).
 Angles are in degrees at this edge (``phi_deg``, ``beta_deg``), as in the TOML files and the CLI.
+:data:`PRESET_NAMES` are the names it takes (``mcepm run --preset`` takes the same).
 """
 
 from __future__ import annotations
@@ -29,13 +31,38 @@ def _field_sections() -> dict[str, str]:
 
 
 def preset(name: str = "quick", geometry: str = "periodic", **overrides) -> RunParameters:
-    """Parameters of preset ``name`` (``"quick"`` or ``"paper"``) for ``geometry`` (``"periodic"``
-    or ``"biaxial"``), with ``overrides`` by bare field name (``n=48``, ``pressure=4``,
-    ``phi_deg=30``, ``seed=3``) or ``section__name``. The run length follows the overrides in
-    nominal yield strains unless ``strain_max`` is given (:func:`mcepm.sim.parameters.preset`).
+    """The parameters of a named run preset, with overrides by bare field name.
 
-    Raises ValueError naming an unknown preset, geometry or parameter (with the allowed names),
-    and whatever a parameter's own validation says about its value.
+    Parameters
+    ----------
+    name : str, default "quick"
+        A run preset of the registry :mod:`mcepm.sim.presets`, one of :data:`PRESET_NAMES`:
+        ``"quick"`` (n = 32, biaxial n = 24; minutes) or ``"paper"`` (the paper's n = 80,
+        biaxial n = 64; hours).
+    geometry : str, default "periodic"
+        ``"periodic"`` (the periodic cell under axial shear) or ``"biaxial"`` (the biaxial test's
+        sample between platens); each has its own size and run length.
+    **overrides
+        Parameter values by bare field name (``n=48``, ``pressure=4``, ``phi_deg=30``,
+        ``seed=3``) or as ``section__name`` (``mesh__n=48``), applied before the run length is
+        set. The length follows them: it is the preset's number of nominal yield strains of the
+        changed parameters in ``geometry``
+        (:func:`mcepm.sim.parameters.yield_strain_multiple`), unless ``strain_max`` is given,
+        which is then the absolute length.
+
+    Returns
+    -------
+    RunParameters
+        Validated parameters, the same as :func:`mcepm.sim.parameters.preset` gives for the
+        ``section__name`` spelling of the overrides (hence the same runs as
+        ``mcepm run --preset``).
+
+    Raises
+    ------
+    ValueError
+        An unknown preset (``preset must be one of ('quick', 'paper'), got ...``), geometry or
+        parameter name, each naming the allowed values; or a value out of its parameter's range
+        (named with the range).
     """
     sections = _field_sections()
     changes = {}

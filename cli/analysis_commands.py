@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from mcepm.sim.parameters import PRESET_NAMES
+from mcepm.sim.presets import preset_names
 
 
 def register(commands) -> None:
@@ -25,7 +25,7 @@ def register(commands) -> None:
     validate = commands.add_parser(
         "validate", help="run the validation suite (simulations cached in --workdir)"
     )
-    validate.add_argument("--preset", choices=PRESET_NAMES, default="quick")
+    validate.add_argument("--preset", choices=preset_names("suite"), default="quick")
     validate.add_argument("--json", type=Path, help="write the table as JSON")
     validate.add_argument(
         "--workdir",

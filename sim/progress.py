@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from mcepm.sim.parameters import RunParameters, nominal_yield_strain
+from mcepm.sim.parameters import RunParameters, yield_strain_multiple
 
 
 class StrainProgress:
@@ -25,16 +25,14 @@ class StrainProgress:
     ----------
     parameters : RunParameters
         The run's parameters; the bar's unit is their nominal yield strain
-        (:func:`mcepm.sim.parameters.nominal_yield_strain`) and its total
+        in its own geometry (:func:`mcepm.sim.parameters.yield_strain_multiple`) and its total
         ``loading.strain_max`` in that unit.
     disable : bool, optional
         No output (the callback still works). Default False.
     """
 
     def __init__(self, parameters: RunParameters, *, disable: bool = False):
-        self._eps_y = nominal_yield_strain(
-            parameters.material, parameters.loading, parameters.mesh.geometry
-        )
+        self._eps_y = yield_strain_multiple(parameters)
         self._total = round(parameters.loading.strain_max / self._eps_y, 3)
         self._disable = disable
         self._bar: Any = None  # a tqdm bar once the run has taken its first step

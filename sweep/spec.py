@@ -4,10 +4,12 @@ A spec file (all keys optional)::
 
     name = "phi-pressure"        # a label, stored in the index
     out = "phi-pressure.sweep"   # output folder, relative to the spec file (CLI --out overrides)
-    preset = "quick"             # base parameters: "quick" | "paper" (mcepm.sim.parameters.preset)
+    preset = "quick"             # base parameters: a run preset, "quick" | "paper"
+                                 # (mcepm.sim.parameters.preset; the registry mcepm.sim.presets)
     # config = "base.toml"       # ... or a run TOML as for `mcepm run --config` (not both)
     strain_unit = "eps_y"        # "absolute" (default) | "eps_y": loading.strain_max and
                                  # output.snapshot_strains in units of each run's nominal eps_y
+                                 # (of its geometry: periodic cell or biaxial sample)
     seeds = [0, 1, 2]            # or { start = 0, count = 16 }; default: the base seed
 
     [base]                       # fixed overrides of the base, same tables as a run TOML
@@ -43,11 +45,12 @@ from mcepm.sim.parameters import (
     PRESET_NAMES,
     RunParameters,
     load_toml,
-    nominal_yield_strain,
     preset,
+    yield_strain_multiple,
 )
 
 STRAIN_UNITS = ("absolute", "eps_y")
+#: The names ``preset`` takes: the run presets (:data:`mcepm.sim.parameters.PRESET_NAMES`).
 PRESETS = PRESET_NAMES
 _TOP_LEVEL = ("name", "out", "preset", "config", "strain_unit", "seeds", "base", "grid", "list")
 _SECTIONS = tuple(f.name for f in dataclasses.fields(RunParameters) if f.name != "seed")
@@ -127,7 +130,8 @@ class SweepSpec:
     ``(({"section.name": v}), ...)`` as tuples of ``(name, value)`` pairs; ``seeds``: distinct
     integers >= 0 (empty: the base seed).
     ``strain_unit = "eps_y"`` multiplies ``loading.strain_max`` and ``output.snapshot_strains`` of
-    every run by its nominal yield strain (:func:`mcepm.sim.parameters.nominal_yield_strain`).
+    every run by its nominal yield strain in its own geometry (the periodic cell's shear strain or
+    the biaxial sample's axial shortening: :func:`mcepm.sim.parameters.yield_strain_multiple`).
     """
 
     base: RunParameters = field(default_factory=RunParameters)
@@ -191,12 +195,14 @@ class SweepSpec:
         label = ", ".join(f"{k}={v!r}" for k, v in varied.items())
         try:
             parameters = self.base.replace(**_changes(assignments), seed=seed)
-            if self.strain_unit == "eps_y":
-                eps_y = nominal_yield_strain(parameters.material, parameters.loading)
+            if self.strain_unit == "eps_y":  # the unit of each run's own geometry
                 parameters = parameters.replace(
-                    loading__strain_max=parameters.loading.strain_max * eps_y,
+                    loading__strain_max=yield_strain_multiple(
+                        parameters, parameters.loading.strain_max
+                    ),
                     output__snapshot_strains=tuple(
-                        s * eps_y for s in parameters.output.snapshot_strains
+                        yield_strain_multiple(parameters, s)
+                        for s in parameters.output.snapshot_strains
                     ),
                 )
         except (ValueError, TypeError) as error:
@@ -253,9 +259,10 @@ def spec_from_dict(data: dict, folder: str | Path = ".") -> SweepSpec:
     if "preset" in data and "config" in data:
         raise SpecError("give either preset or config, not both")
     if "preset" in data:
-        if data["preset"] not in PRESETS:
-            raise SpecError(f"preset must be one of {PRESETS}, got {data['preset']!r}")
-        base = preset(data["preset"])
+        try:
+            base = preset(data["preset"])  # a run preset of the registry (mcepm.sim.presets)
+        except ValueError as error:  # the registry's message: the allowed names
+            raise SpecError(str(error)) from None
     elif "config" in data:
         config = folder / str(data["config"])
         if not config.is_file():

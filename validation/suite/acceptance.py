@@ -25,6 +25,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from mcepm.sim.presets import get_preset
 from mcepm.validation.suite.execution import execute
 from mcepm.validation.suite.expected import Assessment, Register, assess
 from mcepm.validation.suite.plan import (
@@ -98,8 +99,7 @@ def run_suite(
     start = time.monotonic()
     workdir = run_cache_dir(workdir)
     if isinstance(preset, str):
-        if preset not in PRESETS:
-            raise ValueError(f"preset must be one of {sorted(PRESETS)}, got {preset!r}")
+        get_preset(preset, "suite")  # one message for an unknown name (mcepm.sim.presets)
         preset = PRESETS[preset]
     families = selected_families(only)
     specs = plan_runs(preset, families)

@@ -29,14 +29,19 @@ from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.activity import LedgerGeometry
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from studies.shared.runner import (
-    study_command,
     PRIMARY_LEDGER,
-    PRIMARY_SEEDS,
     SECONDARY_LEDGER,
-    SECONDARY_SEEDS,
     STUDY,
+    case_entries,
+    check_reproduced,
+    print_sets,
+    real_run_files,
+    run_folder_options,
+    run_sets,
+    set_block,
     shown_interval,
     shown_value,
+    study_command,
 )
 
 #: Window pairs per lag: ``lag -> ((centre, centre), ...)`` (units of eps_y).
@@ -121,13 +126,11 @@ def analyse_runs(
     ``sigma_x_deg`` (None where the fit fails or a window is missing)."""
     from mcepm.sim.run_file import read_run
     from studies.shared.activity_pairs import one_run_angle
-    from studies.shared.runner import check_reproduced
     from mcepm.validation.observables.biaxial_analysis import (
         analyse_biaxial_run,
         measurement_window,
     )
     from mcepm.validation.observables.run_analysis import map_crop, structure_windows
-    from studies.shared.runner import real_run_files
 
     window_settings = settings.for_window()
     records: dict[str, list[dict[str, Any]]] = {name: [] for name in pair_sets}
@@ -227,13 +230,8 @@ def run_study(
     """Everything the plan computes, JSON-ready (module docstring): one block per name of
     ``readings`` (keys of :data:`PAIR_SETS`), each with its ``pairs`` and the primary (and
     secondary) runs' records and summary."""
-    from studies.shared.runner import case_entries
-    from studies.shared.runner import shown_path
 
     result: dict[str, Any] = {"study": "studies/activity_cross_time/plan.md"}
-    sets = [("primary", ledger, PRIMARY_SEEDS, runs)]
-    if secondary_runs is not None:
-        sets.append(("secondary", secondary_ledger, SECONDARY_SEEDS, secondary_runs))
     for reading_name in readings:
         if reading_name not in PAIR_SETS:
             raise ValueError(f"readings: {reading_name!r} is not one of {sorted(PAIR_SETS)}")
@@ -242,17 +240,14 @@ def run_study(
         result[name] = {
             "pairs": {str(lag): [list(p) for p in lag_pairs] for lag, lag_pairs in pairs.items()}
         }
-    for set_name, ledger_path, seeds, folder in sets:
+    for set_name, ledger_path, seeds, folder in run_sets(
+        runs, secondary_runs, ledger, secondary_ledger
+    ):
         entries = case_entries(ledger_path, settings, seeds)
         theta_f = field_angles(band_field, set_name)
         by_reading = analyse_runs(entries, folder, settings, theta_f, pair_sets)
         for name, records in by_reading.items():
-            result[name][set_name] = {
-                "ledger": shown_path(ledger_path),
-                "run_files": shown_path(folder),
-                **summary(records),
-                "runs": records,
-            }
+            result[name][set_name] = set_block(ledger_path, folder, summary(records), records)
     return result
 
 
@@ -287,9 +282,7 @@ def main(argv=None) -> int:
     def run(arguments):
         return run_study(
             arguments.runs,
-            secondary_runs=arguments.secondary_runs,
-            ledger=arguments.ledger,
-            secondary_ledger=arguments.secondary_ledger,
+            **run_folder_options(arguments),
             band_field=arguments.band_field,
             readings=tuple(PAIR_SETS) if arguments.pairs == "both" else (arguments.pairs,),
         )
@@ -300,9 +293,7 @@ def main(argv=None) -> int:
                 continue
             block = result[reading_name]
             print(f"== {reading_name}: window pairs {block['pairs']}")
-            _print_set("primary", block["primary"])
-            if "secondary" in block:
-                _print_set("secondary (no criterion)", block["secondary"])
+            print_sets(block, _print_set)
 
     return study_command(
         argv,

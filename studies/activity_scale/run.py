@@ -33,15 +33,19 @@ from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.extrapolation import Z90
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from studies.shared.runner import (
-    study_command,
-    case_entries,
-    check_reproduced,
     PRIMARY_LEDGER,
     PRIMARY_SEEDS,
     SECONDARY_LEDGER,
     SECONDARY_SEEDS,
     STUDY,
+    case_entries,
+    check_reproduced,
+    entry_window,
+    match_cells,
+    real_run_files,
+    shown_path,
     shown_value,
+    study_command,
 )
 
 #: The plan's fixed choices (activity_scale/plan.md).
@@ -229,7 +233,6 @@ def analyse_runs(
     from mcepm.sim.run_file import read_run
     from studies.shared.activity_pairs import one_run_angle
     from mcepm.validation.observables.biaxial_analysis import analyse_biaxial_run
-    from studies.shared.runner import real_run_files
 
     records = []
     for entry, path in zip(entries, real_run_files(entries, runs)):
@@ -301,7 +304,6 @@ def own_width_match(
     """Not in the plan (added after its reading, reported as such): each annulus' synthetic bias
     matched to the real runs' mean peak width *on that annulus*, and ``R`` less ``b_inner* -
     b_outer*``. A match that fails (too few grid widths fit) is None."""
-    from studies.shared.runner import match_cells
 
     cells = [
         {
@@ -344,7 +346,6 @@ def run_study(
     secondary_ledger: Path = SECONDARY_LEDGER,
 ) -> dict[str, Any]:
     """Everything the plan computes, JSON-ready (module docstring)."""
-    from studies.shared.runner import entry_window, match_cells, shown_path
 
     entries = case_entries(ledger, settings, PRIMARY_SEEDS)
     secondary_entries = (

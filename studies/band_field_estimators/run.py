@@ -24,13 +24,17 @@ from studies.shared.activity_pairs import paired_difference
 from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from studies.shared.runner import (
-    study_command,
     PRIMARY_LEDGER,
-    PRIMARY_SEEDS,
     SECONDARY_LEDGER,
-    SECONDARY_SEEDS,
+    case_entries,
+    print_sets,
+    real_run_files,
+    run_folder_options,
+    run_sets,
+    set_block,
     shown_interval,
     shown_value,
+    study_command,
 )
 
 #: The plan's fixed choices (band_field_estimators/plan.md).
@@ -67,7 +71,6 @@ def analyse_runs(entries: Sequence, runs: Path, settings: AnalysisSettings) -> l
         band_fit_settings,
         measurement_window,
     )
-    from studies.shared.runner import real_run_files
 
     records = []
     for entry, path in zip(entries, real_run_files(entries, runs)):
@@ -136,21 +139,13 @@ def run_study(
     secondary_ledger: Path = SECONDARY_LEDGER,
 ) -> dict[str, Any]:
     """Everything the plan computes, JSON-ready (module docstring)."""
-    from studies.shared.runner import case_entries
-    from studies.shared.runner import shown_path
 
     result: dict[str, Any] = {"study": "studies/band_field_estimators/plan.md"}
-    sets = [("primary", ledger, PRIMARY_SEEDS, runs)]
-    if secondary_runs is not None:
-        sets.append(("secondary", secondary_ledger, SECONDARY_SEEDS, secondary_runs))
-    for name, ledger_path, seeds, folder in sets:
+    for name, ledger_path, seeds, folder in run_sets(
+        runs, secondary_runs, ledger, secondary_ledger
+    ):
         records = analyse_runs(case_entries(ledger_path, settings, seeds), folder, settings)
-        result[name] = {
-            "ledger": shown_path(ledger_path),
-            "run_files": shown_path(folder),
-            **summary(records),
-            "runs": records,
-        }
+        result[name] = set_block(ledger_path, folder, summary(records), records)
     return result
 
 
@@ -172,24 +167,11 @@ def main(argv=None) -> int:
     """``python -m studies.band_field_estimators.run --runs DIR [--secondary-runs DIR]
     [--json OUT]``: the study's reading, printed (:func:`~studies.shared.runner.study_command`)."""
 
-    def run(arguments):
-        return run_study(
-            arguments.runs,
-            secondary_runs=arguments.secondary_runs,
-            ledger=arguments.ledger,
-            secondary_ledger=arguments.secondary_ledger,
-        )
-
-    def report(result, arguments):
-        _print_set("primary", result["primary"])
-        if "secondary" in result:
-            _print_set("secondary (no criterion)", result["secondary"])
-
     return study_command(
         argv,
         description="the S(theta) estimator on final fields",
-        run=run,
-        report=report,
+        run=lambda arguments: run_study(arguments.runs, **run_folder_options(arguments)),
+        report=lambda result, arguments: print_sets(result, _print_set),
         run_folders=(PRIMARY_LEDGER, SECONDARY_LEDGER),
     )
 

@@ -27,13 +27,17 @@ import numpy as np
 
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from studies.shared.runner import (
-    study_command,
     PRIMARY_LEDGER,
-    PRIMARY_SEEDS,
     SECONDARY_LEDGER,
-    SECONDARY_SEEDS,
     STUDY,
+    case_entries,
     mean_interval,
+    print_sets,
+    real_run_files,
+    run_folder_options,
+    run_sets,
+    set_block,
+    study_command,
 )
 
 #: The plan's fixed choices (biaxial_flow_rotation/plan.md).
@@ -137,7 +141,6 @@ def analyse_runs(
         band_fit_settings,
         measurement_window,
     )
-    from studies.shared.runner import real_run_files
 
     window_settings = settings.for_window()
     records = []
@@ -231,24 +234,15 @@ def run_study(
     activity_scale: Path = ACTIVITY_SCALE_RESULT,
 ) -> dict[str, Any]:
     """Everything the plan computes, JSON-ready (module docstring)."""
-    from studies.shared.runner import case_entries
-    from studies.shared.runner import shown_path
 
     result: dict[str, Any] = {"study": "studies/biaxial_flow_rotation/plan.md"}
-    sets = [("primary", ledger, PRIMARY_SEEDS, runs, PRIMARY_ROWS)]
-    if secondary_runs is not None:
-        sets.append(
-            ("secondary", secondary_ledger, SECONDARY_SEEDS, secondary_runs, SECONDARY_ROWS)
-        )
-    for name, ledger, seeds, folder, rows in sets:
-        entries = case_entries(ledger, settings, seeds)
+    rows_of = {"primary": PRIMARY_ROWS, "secondary": SECONDARY_ROWS}
+    for name, ledger_path, seeds, folder in run_sets(
+        runs, secondary_runs, ledger, secondary_ledger
+    ):
+        entries = case_entries(ledger_path, settings, seeds)
         records = analyse_runs(entries, folder, settings, outer_angles(activity_scale, name))
-        result[name] = {
-            "ledger": shown_path(ledger),
-            "run_files": shown_path(folder),
-            **summary(records, rows),
-            "runs": records,
-        }
+        result[name] = set_block(ledger_path, folder, summary(records, rows_of[name]), records)
     return result
 
 
@@ -312,22 +306,15 @@ def main(argv=None) -> int:
     def run(arguments):
         return run_study(
             arguments.runs,
-            secondary_runs=arguments.secondary_runs,
-            ledger=arguments.ledger,
-            secondary_ledger=arguments.secondary_ledger,
+            **run_folder_options(arguments),
             activity_scale=arguments.activity_scale,
         )
-
-    def report(result, arguments):
-        _print_set("primary", result["primary"])
-        if "secondary" in result:
-            _print_set("secondary (no criterion)", result["secondary"])
 
     return study_command(
         argv,
         description="flow rotation in biaxial bands",
         run=run,
-        report=report,
+        report=lambda result, arguments: print_sets(result, _print_set),
         add_options=add_options,
         run_folders=(PRIMARY_LEDGER, SECONDARY_LEDGER),
     )

@@ -276,6 +276,42 @@ def check_reproduced(name: str, angle: float | None, references: Sequence[float 
             )
 
 
+def run_sets(
+    runs: Path, secondary_runs: Path | None, ledger: Path, secondary_ledger: Path
+) -> list[tuple[str, Path, tuple[int, ...], Path]]:
+    """``[(name, ledger, seeds, run folder)]`` of the real run sets a run-file study reads: the
+    primary set (:data:`PRIMARY_SEEDS`, which carries the criterion) and, when
+    ``secondary_runs`` is given, the secondary one (:data:`SECONDARY_SEEDS`, reported)."""
+    sets = [("primary", ledger, PRIMARY_SEEDS, runs)]
+    if secondary_runs is not None:
+        sets.append(("secondary", secondary_ledger, SECONDARY_SEEDS, secondary_runs))
+    return sets
+
+
+def set_block(ledger: Path, runs: Path, summary: dict[str, Any], records: list) -> dict[str, Any]:
+    """One run set's block of a study's result: where its ledger and run files are (relative to
+    the checkout), its ``summary`` and its per-run ``records``."""
+    return {"ledger": shown_path(ledger), "run_files": shown_path(runs), **summary, "runs": records}
+
+
+def run_folder_options(arguments) -> dict[str, Any]:
+    """The keyword arguments of a run-file study's ``run_study`` from the options of
+    :func:`add_run_folder_arguments` (``--runs`` is its first, positional, argument)."""
+    return {
+        "secondary_runs": arguments.secondary_runs,
+        "ledger": arguments.ledger,
+        "secondary_ledger": arguments.secondary_ledger,
+    }
+
+
+def print_sets(blocks: dict[str, Any], print_set: Callable[[str, dict[str, Any]], None]) -> None:
+    """``print_set`` of the primary block of ``blocks`` and, where there is one, of the secondary
+    block, which the plans report without a criterion."""
+    print_set("primary", blocks["primary"])
+    if "secondary" in blocks:
+        print_set("secondary (no criterion)", blocks["secondary"])
+
+
 def study_command(
     argv: Sequence[str] | None,
     *,
@@ -364,8 +400,12 @@ __all__ = [
     "interpolate_match",
     "match_cells",
     "mean_interval",
+    "print_sets",
     "real_run_files",
     "row_entries",
+    "run_folder_options",
+    "run_sets",
+    "set_block",
     "shown_interval",
     "shown_path",
     "shown_value",

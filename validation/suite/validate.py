@@ -31,14 +31,37 @@ def suite_preset(
     seed: int | None = None,
     overrides: Sequence[tuple[str, object]] = (),
 ) -> SuitePreset:
-    """The suite plan ``name`` (``"quick"``, ``"paper"``, the test-size ``"tiny"``: the ``suite``
-    parts of the preset registry :mod:`mcepm.sim.presets`) with changes: ``samples`` per loading
-    angle (and per envelope pressure, at least 2; biaxial samples, biaxial envelope samples half
-    of it, at least 2), ``betas`` (degrees) for both plans, the periodic ``n`` and the biaxial
-    ``biaxial_n``, the first ``seed``, and model ``overrides`` ``(("section.name", value), ...)``.
-    Without changes, the registered plan itself (:data:`mcepm.validation.suite.plan.PRESETS`).
-    ValueError naming the preset names or the knob and its range. The one lookup of a suite plan
-    by name: ``mcepm validate``, :func:`validate` and the figures (Figs. 5, 7-9) use it."""
+    """The suite plan ``name`` with changes: the one lookup of a suite plan by name
+    (``mcepm validate``, :func:`validate` and the figures, Figs. 5 and 7-9, use it).
+
+    Parameters
+    ----------
+    name : str, optional
+        ``"quick"``, ``"paper"`` or the test-size ``"tiny"``: the ``suite`` parts of the preset
+        registry :mod:`mcepm.sim.presets`. Default ``"quick"``.
+    samples : int, optional
+        Samples per loading angle and per envelope pressure (>= 1; the envelope at least 2, the
+        biaxial samples as many, the biaxial envelope samples half of it, at least 2).
+    betas : sequence of float, optional
+        Loading angles of both periodic plans (degrees).
+    n, biaxial_n : int, optional
+        Mesh resolution of the periodic cell and elements across the biaxial sample's width.
+    seed : int, optional
+        The first seed of the plan (>= 0).
+    overrides : sequence of (str, object), optional
+        Model overrides ``(("section.name", value), ...)`` applied to every run.
+
+    Returns
+    -------
+    SuitePreset
+        The registered plan itself when nothing changes
+        (:data:`mcepm.validation.suite.plan.PRESETS`), else a changed copy.
+
+    Raises
+    ------
+    ValueError
+        An unknown name (naming the allowed ones) or a knob out of its range.
+    """
     from mcepm.sim.presets import get_preset
     from mcepm.validation.suite.plan import PRESETS
 
@@ -169,15 +192,54 @@ def validate(
     ledger=None,
     **changes,
 ) -> Report:
-    """Run the acceptance suite and assess it.
+    """Run the acceptance suite and assess it against the register of known deviations.
 
-    ``preset``: a name (with ``changes`` as in :func:`suite_preset`: ``samples``, ``betas``,
-    ``n``, ``biaxial_n``, ``seed``, ``overrides``) or a SuitePreset; ``only``: row families
-    (``"biaxial"`` for the opt-in biaxial ones); ``workdir``: run cache (default the shared one);
-    ``register``: a path to a register of known deviations or a Register (default: the
-    packaged ``validation/expected.toml``), read before any run; ``exclude_tension``: leave
-    tension events out of the activity maps; ``ledger``: a folder of reduced runs
-    (:mod:`mcepm.validation.suite.ledger`) to take runs from and add runs to."""
+    The suite's runs go to the run cache (runs found there are not run again), its rows are
+    measured with the suite's analysis settings, and each row's verdict is compared with the
+    register's. Everything that can be checked before a run is checked first (the preset and its
+    changes, the register, the row families, ``workers``, the cache folder).
+
+    Parameters
+    ----------
+    preset : str or SuitePreset, optional
+        A suite plan name of the preset registry (``"quick"``, ``"paper"``, ``"tiny"``;
+        :mod:`mcepm.sim.presets`), changed by ``changes``, or a
+        :class:`~mcepm.validation.suite.plan.SuitePreset`. Default ``"quick"``.
+    only : sequence of str, optional
+        Row families to run (``"biaxial"`` for the opt-in biaxial ones); default the default
+        families (:func:`mcepm.validation.suite.plan.selected_families`).
+    workdir : path, optional
+        Folder of the cached run files; default the shared run cache
+        (:func:`mcepm.common.cache.run_cache_dir`: ``$MCEPM_CACHE`` or ``~/.cache/mcepm/runs``).
+    workers : int, optional
+        Runs simulated side by side (>= 1; 1: no Dask cluster). Default 2.
+    register : path or Register, optional
+        The register of known deviations; default the packaged ``validation/expected.toml``.
+    exclude_tension : bool, optional
+        Leave the events of elements in tension out of the activity maps. Default False.
+    log : callable, optional
+        ``log(message)`` for progress lines (default: none).
+    ledger : path, optional
+        A folder of reduced runs (:mod:`mcepm.validation.suite.ledger`) to take runs from and add
+        runs to; the rows are then made from its entries.
+    **changes
+        With a preset name, the knobs of :func:`suite_preset`: ``samples``, ``betas`` (degrees),
+        ``n``, ``biaxial_n``, ``seed``, ``overrides``.
+
+    Returns
+    -------
+    Report
+        The rows (angles in degrees, stresses in units of the mean cohesion, pressure positive in
+        compression), their assessment and the plan that was run; ``.exit_status`` is 0 when
+        every row has its registered verdict, 1 when one differs, 2 when runs failed.
+
+    Raises
+    ------
+    ValueError
+        An unknown preset name or family, a knob out of its range, ``changes`` given with a
+        SuitePreset, ``workers`` not an integer >= 1, an unreadable register or an unusable
+        cache folder, each naming the parameter, before any run.
+    """
     from mcepm.common import check_folder
     from mcepm.common.cache import run_cache_dir
     from mcepm.validation.suite.expected import Register, load_register

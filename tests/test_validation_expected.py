@@ -57,6 +57,17 @@ def test_packaged_register_names_real_check_rows_presets_and_studies():
         assert any(entry.row.startswith(family) for family in FAMILIES)
 
 
+def test_packaged_register_gives_one_short_line_of_reason_and_a_study_file():
+    """A reader scans the register: one line of reason of at most 200 characters per row; the long
+    account lives in the study it cites, a file under ``studies/``."""
+    studies = (ROOT / "studies").resolve()
+    for entry in load_register().entries:
+        assert "\n" not in entry.reason, entry.row
+        assert len(entry.reason) <= 200, f"{entry.row}: reason of {len(entry.reason)} characters"
+        path = (ROOT / entry.study).resolve()
+        assert studies in path.parents and path.is_file(), f"{entry.row}: {entry.study}"
+
+
 def test_verdicts_of_rows():
     assert _check("a", True).verdict == "PASS"
     assert _check("a", False).verdict == "FAIL"

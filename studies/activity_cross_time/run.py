@@ -5,7 +5,7 @@ Per biaxial run (a run file with its event records): the activity of its late S 
 densities on the measurement window, the connected cross-correlation maps of window pairs
 (:func:`cross_maps`: lag 0.5 eps_y, the mean of (2.0, 2.5) and (2.5, 3.0); lag 1.0 eps_y,
 (2.0, 3.0)), each fitted like an S map (:func:`map_angle`). ``D_x = theta_S - theta_x(0.5)`` carries
-the plan's criterion. The session-15 amendment (:data:`AMENDED_PAIRS`) takes lag 0.5 from the
+the plan's criterion. The plan's amendment (80bf1e7, :data:`AMENDED_PAIRS`) takes lag 0.5 from the
 (2.0, 2.5) pair alone (most runs end before the 3.0 window); the result holds both readings.
 
 ``python -m studies.activity_cross_time.run --runs DIR [--secondary-runs DIR] [--ledger DIR]
@@ -43,7 +43,7 @@ from studies.shared.runner import (
 WindowPairs = dict[float, tuple[tuple[float, float], ...]]
 #: The plan's fixed choices (activity_cross_time/plan.md).
 PAIRS: WindowPairs = {0.5: ((2.0, 2.5), (2.5, 3.0)), 1.0: ((2.0, 3.0),)}
-#: The session-15 amendment: lag 0.5 is the (2.0, 2.5) pair alone, which every run holds (most
+#: The plan's amendment (80bf1e7): lag 0.5 is the (2.0, 2.5) pair alone, which every run holds (most
 #: runs end before the 3.0 eps_y window); lag 1.0 unchanged.
 AMENDED_PAIRS: WindowPairs = {0.5: ((2.0, 2.5),), 1.0: ((2.0, 3.0),)}
 #: The readings the result file holds, by name.

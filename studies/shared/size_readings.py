@@ -83,7 +83,7 @@ def biaxial_size_report(
     z: float = Z90,
 ) -> dict:
     """The pre-registered reading of the biaxial sizes (``studies/biaxial_theta_sh/plan.md``,
-    its plan for two sizes and its session-7 amendment for a third): the verdict of the largest
+    its plan for two sizes and its amendment of 0815a8b for a third): the verdict of the largest
     size's 90 % interval against ``theory`` (:func:`interval_reading`), the same reading at every
     smaller size, and the size difference ``d = theta_largest - theta_next`` (the next-largest
     size) with ``se_d = sqrt(se_next^2 + se_largest^2)``, *resolved* when ``|d| > z se_d``; the

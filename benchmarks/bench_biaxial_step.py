@@ -1,4 +1,4 @@
-"""Per-call cost of the biaxial run loop's whole-sample passes (issue 10's N = 80 runs).
+"""Per-call cost of the biaxial run loop's whole-sample passes (N = 80 runs of the biaxial sample).
 
 Every sub-step of a biaxial run records eps_v (an area-weighted sum of the total strain's trace
 over all elements) and every avalanche starts with the loading step to the next yield along a

@@ -1,4 +1,4 @@
-"""Cost of one back-substitution per right-hand side against the block size (issue 11).
+"""Cost of one back-substitution per right-hand side against the block size.
 
 The named backends compute response columns in blocks of ``NEAR_FIELD_BLOCK_RHS`` right-hand
 sides (one factorisation, several columns per solve). This prints, for a periodic mesh of each

@@ -1,4 +1,4 @@
-"""Wall time of each step of the derivation chain (``mcepm theory derive``), issue 12.
+"""Wall time of each step of the derivation chain (``mcepm theory derive``).
 
 Runs the steps of :data:`mcepm.theory.derivation.STEPS` in order in this fresh process (later steps
 reuse what earlier ones derived, as the CLI does) and prints each step's seconds and whether its

@@ -1,4 +1,4 @@
-"""Far field of the named approximate backend (issue 11): the periodic continuum Eshelby kernel
+"""Far field of the named approximate backends: the periodic continuum Eshelby kernel
 (:mod:`mcepm.sim.periodic_kernel`) against the exact finite-element response columns.
 
 For each ``--n`` (paper preset: p = 8, phi = 65, stress drop delta = 0.3) the response columns of

@@ -1,4 +1,4 @@
-"""The FFT far field of the ``continuum_far_field`` backend (issue 11): accuracy and cost.
+"""The FFT far field of the ``continuum_far_field`` backend: accuracy and cost.
 
 For each ``--n``: a periodic mesh (seed 1), the cell's continuum kernel (mu = 1, K = 2, shear
 modes), R = 8 h, and the grid operator ``mcepm.sim.far_grid.GridFarField`` at grid spacing h with

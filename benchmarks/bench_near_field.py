@@ -1,4 +1,4 @@
-"""The named approximate backends (``near_field``, ``continuum_far_field``; issue 11) against the
+"""The named approximate backends (``near_field``, ``continuum_far_field``) against the
 exact model: wall time.
 
 The paper protocol (p = 8, phi = 65) at each ``--n`` to ``--strain-max`` nominal eps_y, the two
@@ -7,7 +7,7 @@ machine). Printed per run: wall time of the loop, sub-steps, column solves (exac
 misses; near_field: one per element that ever yielded), far-field flushes, the memory of the stored
 columns (exact: the cache's slab; near_field: the near fields) and the process's peak RSS so far.
 ``--exact-max-n``: sizes above it run the near_field backend only (the exact model takes hours
-there; its time is then the issue's projection, not a measurement).
+there; its time is then a projection, not a measurement).
 
 Usage: python benchmarks/bench_near_field.py [--n 48 80 112 160] [--strain-max 4]
        [--exact-max-n 80] [--radius 8] [--interval 16] [--backends near_field continuum_far_field]

@@ -1,4 +1,4 @@
-"""Column prefetching on a second core (issue 11): the same run with and without it, alternately.
+"""Column prefetching on a second core: the same run with and without it, alternately.
 
 The paper protocol (p = 8, phi = 65) at each ``--n`` to ``--strain-max`` nominal eps_y, run
 ``--repeats`` times in the order off, on, off, on, ... in this one process (so the ratio compares

@@ -1,4 +1,4 @@
-"""Cost of a resume with and without the near fields kept beside the checkpoint (issue 11).
+"""Cost of a resume with and without the near fields kept beside the checkpoint.
 
 A named-backend run of the paper protocol (p = 8, phi = 65) at ``--n`` is stopped at its first
 checkpoint after ``--stop`` nominal eps_y, then resumed twice from copies of that checkpoint: once

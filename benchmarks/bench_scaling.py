@@ -1,4 +1,4 @@
-"""Scaling of the paper protocol with the mesh size (issue 11): n = 32, 48, 64, 80, 112, 160.
+"""Scaling of the paper protocol with the mesh size: n = 32, 48, 64, 80, 112, 160.
 
 Each size runs in its own process (so its peak RSS is its own): the paper preset (p = 8,
 phi = 65, quasi-static) to ``--strain-max`` nominal eps_y, with the default column cache (sized
@@ -6,11 +6,12 @@ from the memory available, ``mcepm.sim.memory``). Printed per size: elements, wa
 (build and preparation apart), sub-steps, column solves, column uses and the cache hit rate
 (1 - solves / uses), cache capacity (columns and as a share of all), peak RSS, and the load
 average; then the exponent of run time against element count (least squares on log-log) over
-the sizes run. Targets (issue 11): n = 160 to 4 eps_y in <= 15 min with peak RSS <= 12 GiB;
-n = 320 (``--with-320``) in <= 6 h with <= 20 GiB. ``--backend NAME`` runs sizes above
-``--exact-max-n`` (default: all sizes exact) with the named approximate backend NAME
-(``near_field`` or ``continuum_far_field``, ``mcepm.sim.parameters.RESPONSE_BACKENDS``); the table
-names the backend of every row, and the fitted exponent is printed per backend.
+the sizes run. Targets (stated here since 771e965, 2026-12-18): n = 160 to 4 eps_y in <= 15 min
+with peak RSS <= 12 GiB; n = 320 (``--with-320``) in <= 6 h with <= 20 GiB. ``--backend NAME``
+runs sizes above ``--exact-max-n`` (default: all sizes exact) with the named approximate
+backend NAME (``near_field`` or ``continuum_far_field``,
+``mcepm.sim.parameters.RESPONSE_BACKENDS``); the table names the backend of every row, and the
+fitted exponent is printed per backend.
 
 Usage: python benchmarks/bench_scaling.py [--sizes 32 48 64] [--strain-max 4] [--with-320]
        [--backend continuum_far_field --exact-max-n 80] [--json out.json]

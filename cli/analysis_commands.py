@@ -102,7 +102,7 @@ def register(commands) -> None:
         help="folder of reduced runs (mcepm.validation.suite.ledger): runs found there are not run "
         "again, new ones are added, and every row is made from the ledger (theta_sh, "
         "stress-strain, envelope and biaxial theta_sh / phi_r families only); lets a study's "
-        "runs span sessions",
+        "runs be made over several days or machines",
     )
     validate.set_defaults(handler=run_validate)
 

@@ -33,10 +33,10 @@ right so that N = 80 does not hide the periodic n = 80), against eq:thetaSH. Siz
 named ``near_field`` backend (their tables' preset overrides say so) are drawn open.
 
 Panel (d), the theory's parameter-free relation ``cos 2theta_sh = 2 cos 2theta_max`` (a line of
-slope 2, whatever phi and d; issue 12): every case with both angles (each angle from its own
-rows' runs, 90 % intervals mapped through cos 2theta; crosses: the case's theory point) and, as
-open diamonds, the paired estimates of the ``angle_consistency_*`` rows (both angles from the same
-post-peak runs).
+slope 2, whatever phi and d; :mod:`mcepm.validation.observables.consistency`): every case with both
+angles (each angle from its own rows' runs, 90 % intervals mapped through cos 2theta; crosses: the
+case's theory point) and, as open diamonds, the paired estimates of the ``angle_consistency_*`` rows
+(both angles from the same post-peak runs).
 
 Run ``python -m mcepm.paper_figs.fig8_angles_vs_friction --out DIR [--preset quick|paper]``.
 """

@@ -1,7 +1,7 @@
 """The far field of eigenstrain increments from the periodic continuum kernel, by FFT on a grid.
 
-Operator of the named approximate backend ``continuum_far_field`` (issue 11,
-:mod:`mcepm.sim.near_field`): beyond a radius the stress change of an element's eigenstrain
+Operator of the named approximate backend ``continuum_far_field``
+(:mod:`mcepm.sim.near_field`): beyond a radius the stress change of an element's eigenstrain
 increment is taken from the periodic continuum Eshelby kernel
 (:class:`mcepm.sim.periodic_kernel.PeriodicEshelbyKernel`) instead of the element's
 finite-element response column, so that a far-field flush costs a few FFTs instead of a
@@ -29,7 +29,8 @@ evaluation of ``w G`` at the centroids (``benchmarks/bench_far_grid.py``; g = h,
 and 160), 1.0-1.1 % RMS of the field
 on the ring ``[R, 1.25 R)`` and at most 8-9 % of the field's largest value (in the hand-over zone).
 It is small against what the backend replaces: the finite-element columns scatter about the
-continuum field by 16-32 % of it at ``r = 4h-8h`` (bench_far_field.py, session 6).
+continuum field by 16-32 % of it at ``r = 4h-8h`` (bench_far_field.py, 2026-12-18,
+benchmarks/RESULTS.md).
 
 Conventions are the kernel's: Voigt stresses ``[s_xx, s_yy, s_xy]``, tension positive; mode
 coefficients in the basis of :data:`mcepm.sim.periodic_kernel.MODES` (= the modes of

@@ -1,5 +1,5 @@
 """The named approximate backend ``near_field``: exact near fields every sub-step, the far field
-applied exactly but late (issue 11).
+applied exactly but late.
 
 The exact model (:class:`mcepm.sim.response.StressResponse`) adds, in every sub-step, the stress
 change of the active elements' eigenstrain increments at *every* element, from cached response

@@ -1,11 +1,11 @@
 """The periodic continuum Eshelby kernel: stress of a point eigenstrain in an ``lx x ly`` cell.
 
-This is the far-field operator of a named approximate backend (issue 11): beyond a radius ``R`` the
-stress response of an element's eigenstrain is taken from the continuum instead of the element's
-finite-element response column. It is the exact continuum counterpart of those columns: the same
-periodic cell and the same imposed macroscopic strain (a uniform eigenstrain causes no fluctuation),
-so the cell average of the field of an eigenstrain ``e`` on an area ``a`` is ``-C:e a / (lx ly)`` in
-both.
+This is the far-field operator of a named approximate backend (:mod:`mcepm.sim.far_grid`): beyond a
+radius ``R`` the stress response of an element's eigenstrain is taken from the continuum instead of
+the element's finite-element response column. It is the exact continuum counterpart of those
+columns: the same periodic cell and the same imposed macroscopic strain (a uniform eigenstrain
+causes no fluctuation), so the cell average of the field of an eigenstrain ``e`` on an area ``a`` is
+``-C:e a / (lx ly)`` in both.
 
 Fourier space (the numeric twin of :mod:`mcepm.theory.eshelby_fourier`, appendix
 eq:effectiveFourier -> eq:displacement): an eigenstrain ``e a delta(x)`` loads the medium like the

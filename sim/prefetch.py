@@ -1,11 +1,11 @@
 """Response columns computed ahead of their first use, in a background thread.
 
 A column miss costs the run loop one back-substitution
-(:meth:`~mcepm.sim.response.StressResponse.compute_column`), ~40 % of a run's time at n = 80 to
-2 eps_y while the cache fills (py-spy profile, session 5). Plastic activity spreads from an element
-to its neighbours (the Eshelby kick is strongest next to it), so when events start,
-:class:`ColumnPrefetcher` queues the neighbours (elements sharing a node) that have no column yet
-and computes them on a second core with its own factorisation of the same matrix, while the loop
+(:meth:`~mcepm.sim.response.StressResponse.compute_column`), ~40 % of a run's time at n = 80 to 2
+eps_y while the cache fills (py-spy profile of 2026-12-18, benchmarks/RESULTS.md). Plastic activity
+spreads from an element to its neighbours (the Eshelby kick is strongest next to it), so when events
+start, :class:`ColumnPrefetcher` queues the neighbours (elements sharing a node) that have no column
+yet and computes them on a second core with its own factorisation of the same matrix, while the loop
 goes on. The back-substitution (cholespy) and the column kernel (numba, ``nogil``) release the GIL.
 
 Results never change: a prefetched column is computed by the same code, with a factorisation of the

@@ -1,4 +1,4 @@
-"""The model's own map from local to macroscopic parameters (issue 12, part 2).
+"""The model's own map from local to macroscopic parameters (docs/inverse.md).
 
 A calibration sweep (``examples/calibration.toml``: local friction angle phi x dilatancy d x four
 pressures x seeds, periodic cell at the quick size) is reduced by :func:`calibrate` to one

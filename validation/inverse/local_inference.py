@@ -1,4 +1,4 @@
-"""Local parameters (phi, d) from macroscopic measurements (issue 12, part 2; ``mcepm infer``).
+"""Local parameters (phi, d) from macroscopic measurements (``mcepm infer``; docs/inverse.md).
 
 The theory gives ``s = sin(phi) + d`` from the angles theta_max, theta_sh
 (:func:`mcepm.theory.infer_friction`), but not phi and d apart. The model's own calibration

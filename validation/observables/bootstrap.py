@@ -15,8 +15,8 @@ so every resample holds the same number of runs of each group (a stratified boot
 draws (the rescaled bootstrap of McCarthy & Snowden 1985 / Rao & Wu 1988 with ``m_h = n_h - 1``),
 not ``n_h``: the bootstrap variance of a mean from ``n_h`` draws is ``(n_h - 1)/n_h`` times the
 unbiased one, which halves it for the quick preset's two runs per loading angle. Measured on
-normal samples (400 trials each, 90 % intervals of the mean, session 3): with ``n_h`` draws the
-coverage was 0.62 (3 groups of 2), 0.82 (4 of 4), 0.88 (4 of 8); see
+normal samples (400 trials each, 90 % intervals of the mean, 2026-12-14, 07eb6c2): with ``n_h``
+draws the coverage was 0.62 (3 groups of 2), 0.82 (4 of 4), 0.88 (4 of 8); see
 ``tests/test_validation_bootstrap_coverage.py`` for the coverage with ``n_h - 1`` draws. Very
 small groups still undercover somewhat (percentile intervals ignore the t correction).
 """

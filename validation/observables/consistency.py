@@ -1,4 +1,4 @@
-"""The theory's parameter-free relation ``cos 2theta_sh = 2 cos 2theta_max``, measured (issue 12).
+"""The theory's parameter-free relation ``cos 2theta_sh = 2 cos 2theta_max``, measured.
 
 eq:thetaMaxDilt and eq:thetaSHDilt depend on the friction angle and the dilatancy only through
 ``s = sin(phi) + d``: ``cos 2theta_max = -s/4`` and ``cos 2theta_sh = -s/2``

@@ -182,8 +182,8 @@ def _ledgered(specs, families, workdir, folder, workers, settings, log):
         check_folder(book.folder, name="ledger")
     missing = [spec for spec, entry in zip(specs, kept) if entry is None]
     log(f"ledger {book.folder}: {len(specs) - len(missing)} of {len(specs)} runs found")
-    # each run's entry is written on its worker as soon as the run is reduced, so that a session
-    # that ends mid-study keeps every run it finished
+    # each run's entry is written on its worker as soon as the run is reduced, so that a study cut
+    # off mid-way (its machine lost) keeps every run it finished
     fresh, errors = execute(
         missing, workdir, workers=workers, settings=settings, log=log, ledger=book.folder
     )

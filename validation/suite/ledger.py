@@ -1,12 +1,12 @@
-"""A run ledger: reduced, committed analyses of single runs, so that a study can span sessions.
+"""A run ledger: reduced, committed analyses of single runs, so that a study can span machines.
 
-A study's runs may take longer than one working session, and nothing but the repository outlives a
-session here: run files (tens of MB each at N = 80) and their checkpoints do not. A
-:class:`LedgerEntry` is what the rows that read only a run's stress-strain summary, its band and the
-*annulus profiles* of its S maps need of one run: a few kB of JSON, exact to the last bit (floats
-are written by ``repr``), with the run's parameters, the analysis settings and the provenance of
-both the run file and the reduction. :class:`RunLedger` is a folder of them, one file per run and
-settings (``run-<parameters_hash>-a<settings digest>.json``), written atomically.
+A study's runs may take longer than the machine that makes them lasts, and nothing but the
+repository outlives that machine: run files (tens of MB each at N = 80) and their checkpoints do
+not. A :class:`LedgerEntry` is what the rows that read only a run's stress-strain summary, its band
+and the *annulus profiles* of its S maps need of one run: a few kB of JSON, exact to the last bit
+(floats are written by ``repr``), with the run's parameters, the analysis settings and the
+provenance of both the run file and the reduction. :class:`RunLedger` is a folder of them, one file
+per run and settings (``run-<parameters_hash>-a<settings digest>.json``), written atomically.
 
 Which rows can be made from entries (:data:`LEDGER_FAMILIES`): the theta_sh rows of the periodic
 cell and of the biaxial sample (with their plastic-field, persistence and flow-rotation companions:
@@ -15,7 +15,8 @@ stress-strain and envelope rows (the summaries) and the theory-only far-field ro
 rows and those built on them need the runs' two-time maps and are not ledgered: a suite run with a
 ledger refuses them. ``mcepm validate --ledger DIR`` (:func:`mcepm.validation.suite.run_suite`)
 takes every planned run that has an entry from the ledger, runs the others, adds their entries, and
-makes all its rows from entries, so the table does not depend on which session made which run.
+makes all its rows from entries, so the table does not depend on when, or on which machine, each
+run was made.
 """
 
 from __future__ import annotations

@@ -59,14 +59,15 @@ PREPEAK_CASES = (
     Case("phi0", 0.0),
     Case("phi65_dilatancy0.2", 65.0, 0.2),
 )
-#: Post-peak cases. ``phi30`` (added in session 2, before any phi = 30 post-peak run was made) gives
-#: theta_sh a second friction angle (theory 52.24 deg), with the phi = 65 tolerance and reasons.
+#: Post-peak cases. ``phi30`` (added on 2026-12-13, ba103d9, before any phi = 30 post-peak run)
+#: gives theta_sh a second friction angle (theory 52.24 deg), with the phi = 65 tolerance and
+#: reasons.
 POSTPEAK_CASES = (Case("phi65", 65.0), Case("phi65_dilatancy0.2", 65.0, 0.2), Case("phi30", 30.0))
 
 
-#: Held-out cases of ``inverse_roundtrip`` (issue 12): local (phi, d) that are not points of the
-#: calibration grid (examples/calibration.toml: phi 15-75, d 0, 0.1, 0.2, seeds 600-601); their
-#: runs use the suite's own seeds. Fixed before any of their runs.
+#: Held-out cases of ``inverse_roundtrip`` (rows_inverse.py): local (phi, d) that are not points of
+#: the calibration grid (examples/calibration.toml: phi 15-75, d 0, 0.1, 0.2, seeds 600-601);
+#: their runs use the suite's own seeds. Fixed before any of their runs.
 ROUNDTRIP_CASES = (Case("phi40_dilatancy0.05", 40.0, 0.05), Case("phi60_dilatancy0.15", 60.0, 0.15))
 
 
@@ -158,15 +159,17 @@ FAMILIES = {
     **{f"theta_sh_{c.key}": (f"postpeak:{c.key}",) for c in POSTPEAK_CASES},
     "stress_strain": ("postpeak:phi65",),
     "envelope": ("postpeak:phi65", "envelope"),
-    # the biaxial test (opt-in; names fixed by issue 10)
+    # the biaxial test (opt-in; names fixed when its rows were added, 016a324)
     "theta_sh_biaxial_phi65": ("biaxial:phi65",),
     "theta_sh_biaxial_phi30": ("biaxial:phi30",),
     "theta_max_biaxial_phi65": ("biaxial:phi65",),
     "phi_r_biaxial": ("biaxial:phi65", "biaxial_envelope"),
-    # cos 2theta_sh / cos 2theta_max of the post-peak runs (issue 12; no runs of their own). Last,
-    # so that the other families keep their bootstrap streams (family_rng counts positions).
+    # cos 2theta_sh / cos 2theta_max of the post-peak runs (rows_consistency.py; no runs of their
+    # own). Last, so that the other families keep their bootstrap streams (family_rng counts
+    # positions).
     **{f"angle_consistency_{key}": (f"postpeak:{key}",) for key in ("phi65", "phi30")},
-    # local (phi, d) inferred from the measured angles and phi_r, against the truth (issue 12)
+    # local (phi, d) inferred from the measured angles and phi_r, against the truth
+    # (rows_inverse.py)
     "inverse_roundtrip": tuple(
         f"{stage}:{c.key}" for c in ROUNDTRIP_CASES for stage in ("roundtrip", "roundtrip_envelope")
     ),

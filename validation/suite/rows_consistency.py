@@ -1,5 +1,5 @@
 """Rows ``angle_consistency_<case>``: the measured ``cos 2theta_sh / cos 2theta_max`` against the
-theory's 2 (issue 12; :mod:`mcepm.validation.observables.consistency`, tolerance by
+theory's 2 (:mod:`mcepm.validation.observables.consistency`, tolerance by
 :func:`mcepm.validation.suite.tolerances.angle_consistency_tolerance`)."""
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from mcepm.validation.suite.report import Row, check_within
 from mcepm.validation.observables.run_analysis import AnalysisSettings, RunAnalysis
 from mcepm.validation.suite.tolerances import ANGLE_CONSISTENCY_THEORY, angle_consistency_tolerance
 
-#: Cases with a consistency row (the names fixed by issue 12).
+#: Cases with a consistency row (the names fixed when the rows were added, 3b47ca3).
 CONSISTENCY_CASES = ("phi65", "phi30")
 
 

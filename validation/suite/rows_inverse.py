@@ -1,4 +1,4 @@
-"""Rows ``inverse_roundtrip_<case>`` (issue 12): runs at a held-out local (phi, d)
+"""Rows ``inverse_roundtrip_<case>`` (docs/inverse.md): runs at a held-out local (phi, d)
 (:data:`mcepm.validation.suite.plan.ROUNDTRIP_CASES`) -> measured theta_max, theta_sh (p = 8 runs)
 and phi_r (envelope over the pressures) -> (phi, d) inferred as ``mcepm infer`` does (the theory's
 s from the angles, the packaged calibration's phi_r map) -> compared with the truth

@@ -28,7 +28,7 @@ THETA_MAX_TOLERANCE_DEG = 2.0
 #: studies/theta_sh_estimator_bias/plan.md), so no bias bracket is added.
 THETA_SH_TOLERANCE_DEG = 3.0
 
-#: Paired-angle consistency (``angle_consistency_*``, issue 12): ``R = cos 2theta_sh /
+#: Paired-angle consistency (``angle_consistency_*``, since 3b47ca3): ``R = cos 2theta_sh /
 #: cos 2theta_max`` against 2. Fixed by rule, before the rows were computed (the component angles
 #: of the quick preset were already in validation/RESULTS.md; the rule has no free parameter): the
 #: statistical allowance is the theta rows' own, THETA_MAX_TOLERANCE_DEG and
@@ -68,20 +68,20 @@ def angle_consistency_tolerance(
     return tolerance, min(shifts) + 0.0, max(shifts) + 0.0  # + 0.0: no signed zeros
 
 
-#: Inverse round trip (``inverse_roundtrip_*``, issue 12), fixed before any of its runs: the row
-#: passes iff the true local phi lies inside the inferred phi's 90 % interval and the true d inside
-#: the inferred d's (``mcepm infer``'s Monte Carlo intervals, which carry the angles' and phi_r's
-#: bootstrap errors and the calibration table's own); fail otherwise, and also when no (phi, d) of
-#: the calibrated box reproduces the measurements (the truth lies inside the box, so the inversion
-#: has then missed it); inconclusive only when a measurement or its interval is missing. No
-#: further allowance: the intervals are the statistical part, and a bias of the angles (theta_sh's
-#: known excess at large phi in the periodic cell) is what the row is there to show.
+#: Inverse round trip (``inverse_roundtrip_*``, since 2e5c4c5), fixed before any of its runs: the
+#: row passes iff the true local phi lies inside the inferred phi's 90 % interval and the true d
+#: inside the inferred d's (``mcepm infer``'s Monte Carlo intervals, which carry the angles' and
+#: phi_r's bootstrap errors and the calibration table's own); fail otherwise, and also when no (phi,
+#: d) of the calibrated box reproduces the measurements (the truth lies inside the box, so the
+#: inversion has then missed it); inconclusive only when a measurement or its interval is missing.
+#: No further allowance: the intervals are the statistical part, and a bias of the angles
+#: (theta_sh's known excess at large phi in the periodic cell) is what the row is there to show.
 ROUNDTRIP_LEVEL = 0.9
 
 
-#: Biaxial rows (``theta_sh_biaxial_*``, ``theta_max_biaxial_phi65``), fixed in session 4 before any
-#: biaxial angle was computed: the same allowances as the periodic rows. theta_sh: +-3 deg, the
-#: statistics of a handful of samples (no box quantisation here, but several bands of both
+#: Biaxial rows (``theta_sh_biaxial_*``, ``theta_max_biaxial_phi65``), fixed on 2026-12-18 (11956b9)
+#: before any biaxial angle was computed: the same allowances as the periodic rows. theta_sh: +-3
+#: deg, the statistics of a handful of samples (no box quantisation here, but several bands of both
 #: orientations per sample, and reflections at frictionless platens); theta_max: +-2 deg plus the
 #: harmonic estimator's lobe-bias bracket on the window's own grid and annulus.
 THETA_SH_BIAXIAL_TOLERANCE_DEG = THETA_SH_TOLERANCE_DEG

@@ -187,7 +187,7 @@ def test_half_written_or_foreign_files_are_never_reported_done_but_recomputed(tm
     truncated.write_bytes(alone[parameters_hash(RUNS[3])].read_bytes()[:5000])
     assert not is_complete(out, parameters_hash(parameters))
     assert not is_complete(truncated, parameters_hash(RUNS[3]))
-    # Neither is reused nor a permanent failure: both are moved aside and recomputed (issue 13).
+    # Neither is reused nor a permanent failure: both are moved aside and recomputed.
     with pytest.warns(UserWarning, match="recomputed"):
         result = run_sweep([parameters, RUNS[3]], tmp_path, scheduler="inline", progress=False)
     assert [o.status for o in result.outcomes] == ["done", "done"]

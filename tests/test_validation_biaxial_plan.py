@@ -42,8 +42,8 @@ def test_biaxial_families_are_opt_in_and_named_by_one_word():
     assert selected_families(["biaxial"]) == list(BIAXIAL_FAMILIES)
     assert selected_families(["theta_sh_biaxial_phi30", "biaxial"])[0] == "theta_sh_biaxial_phi30"
     # every family keeps its position, hence its bootstrap stream (family_rng): new families are
-    # appended. The order as published (session 4: periodic, then biaxial; session 7: the
-    # consistency rows):
+    # appended. The order as published (016a324: periodic, then biaxial; 3b47ca3: the consistency
+    # rows; 2e5c4c5: the inverse round trip):
     assert list(FAMILIES) == PUBLISHED_ORDER
     assert set(DEFAULT_FAMILIES) == set(FAMILIES) - set(BIAXIAL_FAMILIES)
     assert (

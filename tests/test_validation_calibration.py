@@ -1,4 +1,4 @@
-"""The calibration reduction of issue 12 (validation/inverse/calibration.py, ``mcepm calibrate``): a
+"""The calibration reduction (validation/inverse/calibration.py, ``mcepm calibrate``): a
 tiny sweep of the same form as examples/calibration.toml, run here at n = 16."""
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""The paired-angle consistency row (issue 12): cos 2theta_sh / cos 2theta_max against 2."""
+"""The paired-angle consistency row (validation/suite/rows_consistency.py): cos 2theta_sh /
+cos 2theta_max against 2."""
 
 from __future__ import annotations
 

@@ -210,8 +210,8 @@ def test_cli_validate_with_a_ledger_records_it_and_refuses_map_families(
 
 
 def test_each_finished_run_is_ledgered_before_the_next_one_starts(periodic_runs, tmp_path):
-    """A session that ends mid-study keeps the entries of every run it finished: the entry of a
-    run is on disk when the run reports (it is written on the worker that reduced it)."""
+    """A study cut off mid-way (its machine lost) keeps the entries of every run it finished: the
+    entry of a run is on disk when the run reports (it is written on the worker that reduced it)."""
     preset, runs = periodic_runs
     ledger = tmp_path / "ledger"
     seen = []

@@ -1,6 +1,6 @@
 """The backend comparison's pre-registered arithmetic (studies/shared/backend_comparison.py),
-checked against the near_field study's published table (studies/near_field_backend/plan.md, session
-6: D and its interval were computed by hand there) and on constructed tables."""
+checked against the near_field study's published table (studies/near_field_backend/plan.md,
+2026-12-18, 2521956: D and its interval were computed by hand there) and on constructed tables."""
 
 from __future__ import annotations
 
@@ -146,8 +146,9 @@ def test_the_cli_reads_biaxial_rows(capsys):
 
 
 def test_the_biaxial_backend_study_reading_is_reproduced():
-    """biaxial_backend_n48/plan.md, session 11: D = +0.33 [-0.40, +1.06] (accepted), pooled with the
-    session-10 control +0.47 +- 0.41 (indistinguishable)."""
+    """biaxial_backend_n48/plan.md, read on 2026-12-21 (291180e): D = +0.33 [-0.40, +1.06]
+    (accepted); pooled with the control of biaxial_theta_sh/plan.md (2026-12-18, b43cbde):
+    +0.47 +- 0.41 (indistinguishable)."""
     new = compare_backends(
         _study("exact.json", "biaxial_backend_n48"),
         _study("near_field.json", "biaxial_backend_n48"),

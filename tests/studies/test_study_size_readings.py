@@ -131,9 +131,10 @@ def test_two_size_report_needs_two_different_sizes(tmp_path):
 
 
 def test_the_biaxial_reading_takes_a_third_size_as_its_amendment_says(tmp_path):
-    """Session-7 amendment of biaxial_theta_sh/plan.md: the verdict from the largest size, d against
-    the next-largest size (resolved if |d| > 1.645 se_d), the largest size's difference from every
-    smaller one reported alike; two sizes give what two_size_report gives."""
+    """The amendment of biaxial_theta_sh/plan.md of 2026-12-18 (0815a8b): the verdict from the
+    largest size, d against the next-largest size (resolved if |d| > 1.645 se_d), the largest
+    size's difference from every smaller one reported alike; two sizes give what two_size_report
+    gives."""
     from studies.shared.size_readings import biaxial_size_report, main, two_size_report
 
     z = 1.6448536269514722

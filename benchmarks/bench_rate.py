@@ -3,7 +3,7 @@
 Runs the same samples (n = 24 by default, p = 8, phi = 65) with the overdamped protocol at strain
 rates r, r/2, r/4, ... and with the quasi-static protocol, and prints, for each rate, the relative
 difference of the mean stress-strain curve to the next-halved rate and to the quasi-static curve
-(max and mean over eps > 0.5 eps_y, in units of the quasi-static peak). The issue's criterion: the
+(max and mean over eps > 0.5 eps_y, in units of the quasi-static peak). The criterion: the
 default rate is small enough when halving it changes the curve by < 2%.
 
 Usage: python benchmarks/bench_rate.py [--n 24] [--seeds 2] [--rates 4e-4 2e-4 1e-4 5e-5]

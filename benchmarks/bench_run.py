@@ -3,7 +3,7 @@
 Prints the time of each stage, the number of sub-steps, avalanches, events and response-column
 solves, the mean cost of a sub-step, the bare back-substitution time measured in the same process
 (so the ratio is meaningful on a noisy machine), the kernel implementation and the load average.
-Target (sim issue): <= 120 s on 2 cores.
+Target: <= 120 s on 2 cores.
 
 ``--compare-numpy`` repeats the run with the numpy twins of the compiled kernels
 (:mod:`mcepm.sim.kernels.reference`, the reference arithmetic), checks that both runs give

@@ -17,7 +17,7 @@ from mcepm.theory.angles import derive_theta_max, derive_theta_sh
 PAPER_PHI = 65.0
 
 
-def test_issue_acceptance_values_at_phi_65():
+def test_acceptance_values_at_phi_65():
     assert round(theta_max(PAPER_PHI), 2) == 51.55
     assert round(theta_sh(PAPER_PHI), 2) == 58.47
 

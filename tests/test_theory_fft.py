@@ -15,8 +15,8 @@ Known biases, measured while fixing this test (before the tolerance was set):
   (0.3% at r = 48, N = 1535).
 * Lattice corrections to the point source: O(1/r^2), below 0.3% from r = 16.
 
-Measured worst relative L2 error on the 16 <= r <= 48 ring sector: 0.29%. Tolerance 1% (the issue's
-requirement), more than three times the known bias.
+Measured worst relative L2 error on the 16 <= r <= 48 ring sector: 0.29%. Tolerance 1% (the required
+accuracy), more than three times the known bias.
 """
 
 from __future__ import annotations

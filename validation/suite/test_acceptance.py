@@ -38,7 +38,7 @@ CHEAP_ROWS = (
     + ("theta_max_phi65",)
 )
 
-#: The rows the issue requires of the quick preset (the other families' checks).
+#: The rows required of the quick preset (the other families' checks).
 HEAVY_ROWS = (
     "theta_max_phi30",
     "theta_max_phi0",

@@ -14,18 +14,18 @@ from mcepm.validation.observables.window import BIAXIAL_MARGIN_H  # re-exported:
 #: same criterion as tests/test_sim_elasticity.py).
 FAR_FIELD_TOLERANCE = 0.03
 
-#: theta_max (degrees): the issue's +-2 deg is the statistical allowance. The systematic part is the
-#: known bias of the harmonic kmax = 2 estimator on an Eshelby lobe, bracketed by the two ideal
-#: shapes (signed lobe: 0; positive part: -3.3 deg at phi = 65, -2.2 deg at phi = 30, 0 at
-#: phi = 0), computed for each row on its own grid and annulus by
+#: theta_max (degrees): the acceptance criterion's +-2 deg is the statistical allowance. The
+#: systematic part is the known bias of the harmonic kmax = 2 estimator on an Eshelby lobe,
+#: bracketed by the two ideal shapes (signed lobe: 0; positive part: -3.3 deg at phi = 65, -2.2 deg
+#: at phi = 30, 0 at phi = 0), computed for each row on its own grid and annulus by
 #: :func:`mcepm.validation.observables.bias.lobe_bias` and added as [bias_low, bias_high].
 THETA_MAX_TOLERANCE_DEG = 2.0
 
-#: theta_sh (degrees): the issue's +-3 deg (statistics and the beta-average of box-quantised band
-#: directions). The two-Gaussian fit itself is unbiased on synthetic bands to < 0.3 deg
-#: (tests/test_validation_bands.py; on the biaxial window's annulus [3 h, 0.45) at N = 80: <= 0.07
-#: deg for straight bands up to 3 h wide, +0.06 deg at the width matched to the real profiles,
-#: studies/theta_sh_estimator_bias/plan.md), so no bias bracket is added.
+#: theta_sh (degrees): the acceptance criterion's +-3 deg (statistics and the beta-average of
+#: box-quantised band directions). The two-Gaussian fit itself is unbiased on synthetic bands to
+#: < 0.3 deg (tests/test_validation_bands.py; on the biaxial window's annulus [3 h, 0.45) at N = 80:
+#: <= 0.07 deg for straight bands up to 3 h wide, +0.06 deg at the width matched to the real
+#: profiles, studies/theta_sh_estimator_bias/plan.md), so no bias bracket is added.
 THETA_SH_TOLERANCE_DEG = 3.0
 
 #: Paired-angle consistency (``angle_consistency_*``, since 3b47ca3): ``R = cos 2theta_sh /

@@ -306,11 +306,11 @@ def run(parameters: RunParameters, out: str | Path | None = None, *, progress: b
     ValueError
         If ``out`` does not end in ``.h5`` or cannot be written (before any work).
     """
-    from mcepm.sim.run_loop import advance
     from mcepm.sim.model import build_model
-    from mcepm.sim.run_file import mesh_arrays, run_attributes
     from mcepm.sim.preparation import prepare
     from mcepm.sim.records import RunRecorder
+    from mcepm.sim.run_file import mesh_arrays, run_attributes
+    from mcepm.sim.run_loop import advance
     from mcepm.sim.simulation import run_simulation
 
     if not isinstance(parameters, RunParameters):

@@ -57,7 +57,7 @@ def main(argv=None) -> int:
         problem = ElasticProblem(mesh, moduli)
         free = problem.free_dofs
         load = np.random.default_rng(2).normal(size=(problem.n_dofs, 1))[free]
-        solve_s = seconds(lambda: problem.factor.solve(load), 10)
+        solve_s = seconds(lambda problem=problem, load=load: problem.factor.solve(load), 10)
         for spacing, compensate in ((1.0, False), (1.0, True), (0.5, True)):
             grid = GridFarField(
                 kernel, centroids, areas, radius=radius, spacing=spacing * h, compensate=compensate
@@ -71,7 +71,7 @@ def main(argv=None) -> int:
                     / np.sqrt(np.mean(expected[:, ring] ** 2))
                 )
                 max_errors.append(np.abs(got - expected).max() / np.abs(expected).max())
-            flush_s = seconds(lambda: grid.stress(sources, coefficients))
+            flush_s = seconds(lambda g=grid, s=sources, c=coefficients: g.stress(s, c))
             print(
                 f"{n:4d}  {spacing:9.1f}  {str(compensate):11s}"
                 f"  {grid.shape[0]:4d}x{grid.shape[1]:<4d}"

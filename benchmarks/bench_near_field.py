@@ -19,9 +19,9 @@ import argparse
 import os
 import resource
 
-from mcepm.sim.parameters import RESPONSE_BACKENDS, nominal_yield_strain, preset
-
 from timing import timed_advance  # benchmarks/timing.py (scripts run from this folder)
+
+from mcepm.sim.parameters import RESPONSE_BACKENDS, nominal_yield_strain, preset
 
 
 def timed(parameters) -> dict:

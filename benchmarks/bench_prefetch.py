@@ -16,10 +16,9 @@ import os
 import statistics
 
 import numpy as np
+from timing import timed_advance  # benchmarks/timing.py (scripts run from this folder)
 
 from mcepm.sim.parameters import nominal_yield_strain, preset
-
-from timing import timed_advance  # benchmarks/timing.py (scripts run from this folder)
 
 
 def timed(parameters):

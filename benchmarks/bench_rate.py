@@ -16,11 +16,11 @@ import time
 
 import numpy as np
 
-from mcepm.sim.run_loop import advance
 from mcepm.sim.model import build_model
 from mcepm.sim.parameters import nominal_yield_strain, preset
 from mcepm.sim.preparation import prepare
 from mcepm.sim.records import RunRecorder
+from mcepm.sim.run_loop import advance
 
 
 def mean_curve(parameters, seeds, grid):

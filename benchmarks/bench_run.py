@@ -22,11 +22,11 @@ import time
 import numpy as np
 
 from mcepm.sim import kernels
-from mcepm.sim.run_loop import advance
 from mcepm.sim.model import build_model
 from mcepm.sim.parameters import nominal_yield_strain, preset
 from mcepm.sim.preparation import prepare
 from mcepm.sim.records import RunRecorder
+from mcepm.sim.run_loop import advance
 
 
 def bare_solve_seconds(model, repeats=200):

@@ -34,11 +34,11 @@ DEFAULT_SIZES = (32, 48, 64, 80, 112, 160)
 
 def single(n: int, strain_max: float, backend: str = "exact") -> dict:
     """One size in this process: the measurements of the module docstring."""
-    from mcepm.sim.run_loop import advance
     from mcepm.sim.model import build_model
     from mcepm.sim.parameters import nominal_yield_strain, preset
     from mcepm.sim.preparation import prepare
     from mcepm.sim.records import RunRecorder
+    from mcepm.sim.run_loop import advance
 
     parameters = preset("paper")
     eps_y = nominal_yield_strain(parameters.material, parameters.loading)

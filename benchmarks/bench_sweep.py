@@ -74,7 +74,9 @@ def main(argv=None):
         assert serial.ok and swept.ok
         identical = all(
             all(np.array_equal(a[name], b[name]) for name in a)
-            for a, b in ((records(x), records(y)) for x, y in zip(serial.paths, swept.paths))
+            for a, b in (
+                (records(x), records(y)) for x, y in zip(serial.paths, swept.paths, strict=True)
+            )
         )
     per_run = serial_seconds / len(runs)
     print(

@@ -6,10 +6,10 @@ import time
 
 import numpy as np
 
-from mcepm.sim.run_loop import advance
 from mcepm.sim.model import build_model
 from mcepm.sim.preparation import prepare
 from mcepm.sim.records import RunRecorder
+from mcepm.sim.run_loop import advance
 
 
 def timed_advance(parameters):

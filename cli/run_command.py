@@ -154,8 +154,8 @@ def export_command(arguments: argparse.Namespace) -> int:
         write_extxyz,
         write_mesh_fields,
     )
-    from mcepm.sim.run_file import read_run
     from mcepm.sim.parameters import yield_strain_multiple
+    from mcepm.sim.run_file import read_run
 
     run = read_run(arguments.run_file)
     suffix = arguments.out.suffix

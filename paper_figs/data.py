@@ -55,13 +55,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mcepm.common.cache import run_cache_dir
-from mcepm.sim.run_file import RunFile, read_run
 from mcepm.sim.parameters import RunParameters, yield_strain_multiple
 from mcepm.sim.presets import get_preset, preset_names
+from mcepm.sim.run_file import RunFile, read_run
 from mcepm.sim.simulation import parameters_hash
-from mcepm.validation.suite.execution import analyse_parameters
 from mcepm.validation.observables.run_analysis import AnalysisSettings
-from mcepm.validation.suite.rows_consistency import CONSISTENCY_CASES, angle_consistency_rows
+from mcepm.validation.suite.execution import analyse_parameters
 from mcepm.validation.suite.plan import (
     POSTPEAK_CASES,
     PREPEAK_CASES,
@@ -69,8 +68,9 @@ from mcepm.validation.suite.plan import (
     family_rng,
     plan_runs,
 )
-from mcepm.validation.suite.validate import suite_preset
 from mcepm.validation.suite.rows_angles import theta_max_rows, theta_sh_rows
+from mcepm.validation.suite.rows_consistency import CONSISTENCY_CASES, angle_consistency_rows
+from mcepm.validation.suite.validate import suite_preset
 
 #: The paper's numbers quoted next to ours (Sec. 4 and the captions).
 PAPER_VALUES = {
@@ -351,12 +351,12 @@ def analyse(
     memo = AnalysisMemo() if memo is None else memo
     folder = cache_dir(cache)
     keys = [(str(folder.resolve()), parameters_hash(p), settings) for p in parameters]
-    missing = {key: p for key, p in zip(keys, parameters) if key not in memo.analyses}
+    missing = {key: p for key, p in zip(keys, parameters, strict=True) if key not in memo.analyses}
     if missing:
         analyses = analyse_parameters(
             list(missing.values()), folder, workers=workers, settings=settings
         )
-        memo.analyses.update(zip(missing, analyses))
+        memo.analyses.update(zip(missing, analyses, strict=True))
     return [memo.analyses[key] for key in keys]
 
 
@@ -379,7 +379,7 @@ def suite_analyses(preset: str, cache=None, *, workers: int = 2, memo=None) -> d
         [spec.parameters for spec in specs], cache, settings=ANALYSIS, workers=workers, memo=memo
     )
     out: dict[str, list] = {}
-    for spec, analysis in zip(specs, analyses):
+    for spec, analysis in zip(specs, analyses, strict=True):
         out.setdefault(spec.group, []).append(analysis)
     return out
 

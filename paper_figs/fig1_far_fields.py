@@ -73,7 +73,7 @@ def draw(maps: dict[str, np.ndarray], parameters: dict = PARAMETERS):
             ("dp", r"(b) $\delta p$"),
             ("dfy", r"(c) $\delta f_y$, lines at $\theta_{\rm max}$"),
         ]
-        for axis, (key, label) in zip(axes[0], panels):
+        for axis, (key, label) in zip(axes[0], panels, strict=True):
             image = axis.imshow(maps[key], origin="lower", extent=extent, norm=norm, cmap="RdBu_r")
             axis.set_title(label, loc="left")
             axis.set_xticks([])

@@ -74,7 +74,7 @@ def draw(track: dict):
         p_max = 1.1 * max(track["p"].max(), 1.0)
         p_min = min(-0.22 * p_max, 1.1 * track["p"].min())
         pressures = np.linspace(0.0, p_max, 2)
-        for c, line in zip(COHESIONS, LINE_STYLES):
+        for c, line in zip(COHESIONS, LINE_STYLES, strict=True):
             axis.plot(
                 pressures,
                 strength(pressures, c, material),

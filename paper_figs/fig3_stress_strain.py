@@ -22,8 +22,8 @@ import numpy as np
 
 from mcepm.paper_figs import data, reduce
 from mcepm.paper_figs.style import COLUMN_WIDTH_IN, new_canvas, panel_label, save_figure, styled
-from mcepm.validation.observables.stress_strain import mean_curve, stress_strain_summary
 from mcepm.sim.elastic_moduli import ElasticModuli
+from mcepm.validation.observables.stress_strain import mean_curve, stress_strain_summary
 
 NAME = "fig3_stress_strain"
 MAP_STRAINS = (1.25, 1.6, 2.5, 3.7)  # eps/eps_y of panels (b-e)
@@ -94,7 +94,7 @@ def draw(reduced: dict):
                 color=line.get_color(),
                 label=f"sample {index + 1} (peak {reduced['peaks'][index][0] / scale:.2f})",
             )
-        for letter, item in zip("bcde", reduced["maps"]):
+        for letter, item in zip("bcde", reduced["maps"], strict=True):
             curves.axvline(item["strain_over_eps_y"], color="0.6", lw=0.5, ls=":")
             curves.text(
                 item["strain_over_eps_y"],
@@ -136,7 +136,9 @@ def draw(reduced: dict):
         panel_label(curves, "(a)")
         lx, ly = reduced["box"]
         centroids = reduced["centroids"]
-        for letter, item, cell in zip("bcde", reduced["maps"], ((0, 2), (0, 3), (1, 2), (1, 3))):
+        for letter, item, cell in zip(
+            "bcde", reduced["maps"], ((0, 2), (0, 3), (1, 2), (1, 3)), strict=True
+        ):
             axis = figure.add_subplot(grid[cell])
             chosen = centroids[item["elements"]]
             axis.plot(chosen[:, 0], chosen[:, 1], "o", color="black", ms=1.2, mew=0)

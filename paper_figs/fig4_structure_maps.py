@@ -100,7 +100,7 @@ def draw(reduced: dict):
         figure = new_canvas(2 * COLUMN_WIDTH_IN, 0.78 * COLUMN_WIDTH_IN)
         grid = figure.add_gridspec(1, 3, wspace=0.06, left=0.01, right=0.99, bottom=0.13, top=0.86)
         handles, labels = [], []
-        for index, (letter, panel) in enumerate(zip("abc", reduced["panels"])):
+        for index, (letter, panel) in enumerate(zip("abc", reduced["panels"], strict=True)):
             axis = figure.add_subplot(grid[index])
             axis.set_xlim(-0.5 * lx, 0.5 * lx)
             axis.set_ylim(-0.5 * ly, 0.5 * ly)

@@ -30,8 +30,8 @@ import numpy as np
 from mcepm.paper_figs import data, reduce
 from mcepm.paper_figs.style import COLUMN_WIDTH_IN, new_canvas, panel_label, save_figure, styled
 from mcepm.theory import theta_max, theta_sh
-from mcepm.validation.observables.theta_sh import structure_profile, theta_sh_measurement
 from mcepm.validation.observables.peak_fit import fit_two_peaks
+from mcepm.validation.observables.theta_sh import structure_profile, theta_sh_measurement
 
 NAME = "fig5_theta_sh"
 PROFILE_STRAINS = (1.4, 1.6, 2.5, 3.7)  # eps/eps_y of panels (b-e)
@@ -210,7 +210,7 @@ def draw(reduced: dict):
         )
         panel_label(angle, "(a)", y=0.03, va="bottom")
         for letter, entry, cell in zip(
-            "bcde", reduced["profiles"], ((0, 2), (0, 3), (1, 2), (1, 3))
+            "bcde", reduced["profiles"], ((0, 2), (0, 3), (1, 2), (1, 3)), strict=True
         ):
             axis = figure.add_subplot(grid[cell])
             axis.set_xlim(0.0, 180.0)

@@ -24,12 +24,12 @@ import numpy as np
 
 from mcepm.paper_figs import data, reduce
 from mcepm.paper_figs.style import COLUMN_WIDTH_IN, new_canvas, panel_label, save_figure, styled
-from mcepm.theory import theta_mc
-from mcepm.validation.observables.envelope import fit_envelope
-from mcepm.validation.observables.stress_strain import mean_curve, stress_strain_summary
 from mcepm.sim.elastic_moduli import ElasticModuli
 from mcepm.sim.material import strength
 from mcepm.sim.parameters import MaterialParameters
+from mcepm.theory import theta_mc
+from mcepm.validation.observables.envelope import fit_envelope
+from mcepm.validation.observables.stress_strain import mean_curve, stress_strain_summary
 
 NAME = "fig6_envelope"
 MARKERS = ("o", "s", "^", "D", "v", "<", ">")
@@ -143,7 +143,7 @@ def draw(reduced: dict):
             label=rf"fit: slope $\sin\phi_r$, $\phi_r = {fit.phi_r_deg:.1f}^\circ$, "
             rf"$c_r = {fit.c_r:.2f}\,\bar c$",
         )
-        for index, (group, color) in enumerate(zip(reduced["groups"], colors)):
+        for index, (group, color) in enumerate(zip(reduced["groups"], colors, strict=True)):
             marker = MARKERS[index % len(MARKERS)]
             envelope.plot(
                 group["p_r"] / scale, group["sigma_r"] / scale, ".", color=color, ms=2.0, zorder=4

@@ -83,7 +83,7 @@ def _point(row, case, kind: str) -> dict:
 def reduce_rows(rows_by_case: dict) -> dict:
     """The measured points (primary estimator rows) and the other estimators' values."""
     points, others, bands = [], {}, {}
-    for key, entry in rows_by_case.items():
+    for entry in rows_by_case.values():
         case = entry["case"]
         for kind in ("theta_max", "theta_sh"):
             for row in entry.get(kind, []):
@@ -125,7 +125,7 @@ def _draw_points(axis, points, x_of, jitter: float) -> None:
         color = COLORS[kind]
         betas = sorted(point["per_beta"])
         offsets = (np.arange(len(betas)) - 0.5 * (len(betas) - 1)) * jitter
-        for offset, beta in zip(offsets, betas):
+        for offset, beta in zip(offsets, betas, strict=True):
             value = point["per_beta"][beta]
             if value is not None:
                 axis.plot(

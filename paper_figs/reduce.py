@@ -12,6 +12,7 @@ strain, sub-step, whether ``p < 0``).
 from __future__ import annotations
 
 import numpy as np
+
 from mcepm.sim.elastic_moduli import ElasticModuli
 
 

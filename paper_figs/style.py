@@ -8,7 +8,6 @@ import matplotlib
 
 matplotlib.use("Agg")  # figures are files, never windows
 import matplotlib.pyplot as plt  # noqa: E402  (backend must be chosen first)
-
 import numpy as np  # noqa: E402
 
 from mcepm.common import atomic_output_path, provenance  # noqa: E402

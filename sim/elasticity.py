@@ -25,10 +25,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from mcepm.sim.assembly import stiffness_matrix, strain_displacement_matrix
+from mcepm.sim.assembly import MESH_TYPES, stiffness_matrix, strain_displacement_matrix
 from mcepm.sim.elastic_moduli import ElasticModuli, strain_to_voigt
 from mcepm.sim.linear_solver import FactorizedSPD
-from mcepm.sim.assembly import MESH_TYPES
 from mcepm.sim.mesh import PeriodicMesh
 
 

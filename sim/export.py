@@ -108,7 +108,7 @@ def active_site_frames(run, *, strain_bins: np.ndarray) -> list[dict]:
     records = run.records
     centroids = run.mesh["centroids"]
     frames = []
-    for low, high in zip(strain_bins[:-1], strain_bins[1:]):
+    for low, high in zip(strain_bins[:-1], strain_bins[1:], strict=True):
         chosen = (records["start_strain"] >= low) & (records["start_strain"] < high)
         elements = records["start_element"][chosen]
         frames.append(

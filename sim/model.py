@@ -26,16 +26,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from mcepm.sim import boundary
+from mcepm.sim import near_field as near_field_module
 from mcepm.sim.elastic_moduli import ElasticModuli
 from mcepm.sim.elasticity import ElasticProblem
+from mcepm.sim.far_grid import GridFarField
 from mcepm.sim.memory import check_model_fits, column_cache_bytes
 from mcepm.sim.mesh import PeriodicMesh, build_periodic_mesh
 from mcepm.sim.mesh_rectangle import RectangleMesh, build_rectangle_mesh
-from mcepm.sim import near_field as near_field_module
-from mcepm.sim.far_grid import GridFarField
 from mcepm.sim.near_field import NEAR_FIELD_BLOCK_RHS, NearFieldResponse
-from mcepm.sim.periodic_kernel import periodic_eshelby_kernel
 from mcepm.sim.parameters import RunParameters
+from mcepm.sim.periodic_kernel import periodic_eshelby_kernel
 from mcepm.sim.response import StressResponse
 
 

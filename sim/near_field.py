@@ -229,7 +229,7 @@ class NearFieldResponse:
                 self._compute_near_only(group)
                 continue
             exact.compute_columns(group, list(self._scratch[: len(group)]))
-            for element, column in zip(group, self._scratch[: len(group)]):
+            for element, column in zip(group, self._scratch[: len(group)], strict=True):
                 column = column.reshape(-1, 3, n_el)
                 pairs = slice(self.offsets[element], self.offsets[element + 1])
                 self._keep(element, column[:, :, self.indices[pairs]].transpose(2, 0, 1))
@@ -308,7 +308,7 @@ class NearFieldResponse:
         ends = np.cumsum(counts)
         complete = int(np.searchsorted(ends, values.shape[0], side="right"))
         start = 0
-        for element, end in zip(elements[:complete], ends[:complete]):
+        for element, end in zip(elements[:complete], ends[:complete], strict=True):
             self.values[self.offsets[element] : self.offsets[element + 1]] = values[start:end]
             start = int(end)
         self.computed[elements[:complete]] = True
@@ -324,7 +324,7 @@ class NearFieldResponse:
             np.empty((p.stop - p.start, self.values.shape[1], 3), dtype=np.float32) for p in pairs
         ]
         self.exact.compute_near_columns(group, [self.indices[p] for p in pairs], outs)
-        for element, out in zip(group, outs):
+        for element, out in zip(group, outs, strict=True):
             self._keep(element, out)
 
     def _store_full_columns(self, elements: np.ndarray) -> None:
@@ -339,7 +339,7 @@ class NearFieldResponse:
             group = missing[start : start + per_block]
             exact.compute_columns(group, list(self._scratch[: len(group)]))
             with exact.lock:
-                for element, column in zip(group, self._scratch[: len(group)]):
+                for element, column in zip(group, self._scratch[: len(group)], strict=True):
                     exact.store.slab[exact.store.insert(element)] = column
 
     def near_change(self, elements: np.ndarray, increments: np.ndarray) -> np.ndarray:

@@ -17,6 +17,7 @@ import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+
 from mcepm.sim.elastic_moduli import ElasticModuli
 from mcepm.sim.presets import get_preset, preset_names
 

@@ -276,7 +276,7 @@ class PeriodicEshelbyKernel:
             got = (-(s_xx + s_yy) / 2, (s_xx - s_yy) / 2, s_xy)
             plane = max(
                 plane,
-                max(float(np.max(np.abs(g - e))) for g, e in zip(got, expected))
+                max(float(np.max(np.abs(g - e))) for g, e in zip(got, expected, strict=True))
                 / (amplitude / (math.pi * radius**2)),
             )
         values = {symbols.mu: mu, symbols.K: bulk, symbols.eps_star: 1, symbols.area: 1}

@@ -87,6 +87,7 @@ class RunRecorder:
                 record.d_eps_p,
                 record.tension,
             ),
+            strict=True,
         ):
             self.events[name].append(np.asarray(values))
         self._record_starts(state, record.started)
@@ -102,6 +103,7 @@ class RunRecorder:
                 elements,
                 state.tension[elements],
             ),
+            strict=True,
         ):
             self.starts[name].append(np.asarray(values))
 
@@ -133,7 +135,7 @@ class RunRecorder:
             (self.events, EVENT_FIELDS, EVENT_DTYPES),
             (self.starts, START_FIELDS, START_DTYPES),
         ):
-            for name, dtype in zip(fields, dtypes):
+            for name, dtype in zip(fields, dtypes, strict=True):
                 parts = log[name]
                 arrays[name] = np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype)
         avalanche = np.array(self.avalanches, dtype=np.float64).reshape(-1, 3)
@@ -156,16 +158,19 @@ class RunRecorder:
         columns = [arrays[name] for name in STRESS_STRAIN_COLUMNS]
         recorder.rows = [
             (int(s), float(e), float(t), float(a), float(b), float(c), int(n))
-            for s, e, t, a, b, c, n in zip(*columns)
+            for s, e, t, a, b, c, n in zip(*columns, strict=True)
         ]
-        for name, dtype in zip(EVENT_FIELDS, EVENT_DTYPES):
+        for name, dtype in zip(EVENT_FIELDS, EVENT_DTYPES, strict=True):
             recorder.events[name] = [np.asarray(arrays[name], dtype=dtype)]
-        for name, dtype in zip(START_FIELDS, START_DTYPES):
+        for name, dtype in zip(START_FIELDS, START_DTYPES, strict=True):
             recorder.starts[name] = [np.asarray(arrays[name], dtype=dtype)]
         recorder.avalanches = [
             (int(s), float(e), int(el))
             for s, e, el in zip(
-                arrays["avalanche_substep"], arrays["avalanche_strain"], arrays["avalanche_element"]
+                arrays["avalanche_substep"],
+                arrays["avalanche_strain"],
+                arrays["avalanche_element"],
+                strict=True,
             )
         ]
         recorder.snapshots = list(snapshots)
@@ -174,6 +179,6 @@ class RunRecorder:
         if BIAXIAL_COLUMNS[0] in arrays:
             recorder.biaxial_rows = [
                 (float(a), float(b), float(c))
-                for a, b, c in zip(*(arrays[name] for name in BIAXIAL_COLUMNS))
+                for a, b, c in zip(*(arrays[name] for name in BIAXIAL_COLUMNS), strict=True)
             ]
         return recorder

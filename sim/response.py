@@ -158,7 +158,7 @@ class StressResponse:
         block_rhs // n_modes``; unused ones are zero). ``factor`` as in :meth:`compute_column`;
         counts one column solve per element without it."""
         blocks = self._block_displacements(elements, factor, "compute_columns")
-        for element, block, out in zip(elements, blocks, outs):
+        for element, block, out in zip(elements, blocks, outs, strict=True):
             kernels.column_stress(
                 self._stress_matrix, self._row_stride, block, int(element), self._mode_stress, out
             )
@@ -171,7 +171,7 @@ class StressResponse:
         of ``elements[i]`` at the elements ``near_lists[i]``, with the same bits (one solve of
         :attr:`block_rhs` right-hand sides; the stresses of the other elements are not formed)."""
         blocks = self._block_displacements(elements, None, "compute_near_columns")
-        for element, block, near, out in zip(elements, blocks, near_lists, outs):
+        for element, block, near, out in zip(elements, blocks, near_lists, outs, strict=True):
             kernels.near_column_values(
                 self._stress_matrix,
                 self._row_stride,

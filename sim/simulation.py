@@ -21,12 +21,12 @@ from pathlib import Path
 import numpy as np
 
 from mcepm.common.atomic import check_writable, move_aside
-from mcepm.sim.run_loop import Checkpoint, Progress, advance
 from mcepm.sim.model import build_model
-from mcepm.sim.run_file import FORMAT_VERSION, read_run, restore_generator, write_run
 from mcepm.sim.parameters import RunParameters
 from mcepm.sim.preparation import prepare
 from mcepm.sim.records import RunRecorder
+from mcepm.sim.run_file import FORMAT_VERSION, read_run, restore_generator, write_run
+from mcepm.sim.run_loop import Checkpoint, Progress, advance
 
 
 def checkpoint_path(out: str | Path) -> Path:

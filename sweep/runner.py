@@ -47,8 +47,8 @@ import h5py
 
 from mcepm.common import check_folder, provenance
 from mcepm.sim.memory import available_memory_bytes, check_model_fits
-from mcepm.sim.run_file import FORMAT_VERSION
 from mcepm.sim.parameters import RunParameters
+from mcepm.sim.run_file import FORMAT_VERSION
 from mcepm.sim.simulation import cached_run, checkpoint_path, parameters_hash
 from mcepm.sweep.index import IndexEntry, index_path, read_index, utc_now, write_index
 
@@ -416,7 +416,7 @@ def run_sweep(
     folder = check_folder(Path(folder).resolve(), name="folder")
     keys = [parameters_hash(p) for p in parameter_sets]
     runs = {}
-    for key, parameters, label in zip(keys, parameter_sets, labels):
+    for key, parameters, label in zip(keys, parameter_sets, labels, strict=True):
         runs.setdefault(key, (parameters, label))
     if client is None and scheduler in (None, LOCAL, INLINE):  # runs on this machine
         available = available_memory_bytes()
@@ -507,7 +507,7 @@ def sweep_status(
     except ValueError:
         entries = {}
     rows = {}
-    for parameters, label in zip(parameter_sets, labels):
+    for parameters, label in zip(parameter_sets, labels, strict=True):
         key = parameters_hash(parameters)
         if key in rows:
             continue

@@ -186,7 +186,7 @@ class SweepSpec:
         seeds = self.seeds or (self.base.seed,)
         for point in points:
             for combination in itertools.product(*(values for _, values in self.grid)):
-                assignments = dict(point) | dict(zip(keys, combination))
+                assignments = dict(point) | dict(zip(keys, combination, strict=True))
                 for seed in seeds:
                     varied = {**assignments, "seed": seed}
                     yield SweepRun(self._parameters(assignments, seed, varied), varied)

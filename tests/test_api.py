@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import mcepm
-from mcepm.sim.run_file import read_run
 from mcepm.sim.parameters import preset as sim_preset
+from mcepm.sim.run_file import read_run
 from mcepm.sim.simulation import run_simulation
 
 
@@ -62,7 +62,7 @@ def test_a_run_in_memory_has_the_bits_of_the_cli_run_file(tmp_path):
         assert np.array_equal(in_memory.records[name], values), name
     assert in_memory.state.equal(stored.state)
     assert len(in_memory.snapshots) == 2
-    for mine, theirs in zip(in_memory.snapshots, stored.snapshots):
+    for mine, theirs in zip(in_memory.snapshots, stored.snapshots, strict=True):
         assert mine["strain"] == theirs["strain"]
         assert all(np.array_equal(mine[k], theirs[k]) for k in theirs if k != "strain")
     for name in ("nodes", "triangles", "areas", "centroids"):
@@ -143,7 +143,7 @@ def test_analyse_runs_in_memory_or_on_disk_alike_and_typed(tmp_path):
     from_files = mcepm.analyse([tmp_path / "run0.h5", tmp_path / "run1.h5"], n_boot=50)
     in_memory = mcepm.analyse([mcepm.run(r.parameters) for r in runs], n_boot=50)
     assert [r.name for r in from_files.rows] == [r.name for r in in_memory.rows]
-    for mine, theirs in zip(in_memory.rows, from_files.rows):
+    for mine, theirs in zip(in_memory.rows, from_files.rows, strict=True):
         assert (mine.measured, mine.ci_low, mine.ci_high) == (
             theirs.measured,
             theirs.ci_low,

@@ -107,8 +107,8 @@ def test_a_negative_confinement_is_refused(tmp_path, capsys):
 
 
 def test_a_preset_follows_the_pressure_it_is_run_at(tmp_path):
-    from mcepm.sim.run_file import read_run
     from mcepm.sim.parameters import nominal_yield_strain
+    from mcepm.sim.run_file import read_run
 
     out = tmp_path / "r.h5"
     assert main(["run", "--n", "8", "--pressure", "2", "--out", str(out), "--quiet"]) == 0
@@ -240,8 +240,7 @@ def test_bad_options_are_refused_before_any_work(tmp_path, capsys, monkeypatch, 
     from mcepm.cli import analysis_commands
     from mcepm.paper_figs import data
     from mcepm.sweep import runner
-    from mcepm.validation.suite import analysis
-    from mcepm.validation.suite import acceptance
+    from mcepm.validation.suite import acceptance, analysis
 
     for module, name in (
         (acceptance, "run_suite"),

@@ -11,9 +11,9 @@ import pytest
 
 from mcepm.common.cache import DEFAULT_CACHE
 from mcepm.paper_figs import data, fig6_envelope, reduce
+from mcepm.sim.elastic_moduli import ElasticModuli
 from mcepm.sim.parameters import RunParameters
 from mcepm.sim.simulation import parameters_hash
-from mcepm.sim.elastic_moduli import ElasticModuli
 
 
 def test_measured_yield_is_the_mean_peak_over_two_mu():
@@ -161,7 +161,11 @@ def test_by_beta_groups_and_sorts():
     assert list(groups) == [0.0, 15.0, 30.0] and [i.k for i in groups[30.0]] == [0, 2]
 
 
-def _lobe_map(n, box, beta_deg, s=math.sin(math.radians(65.0)), positive=True, noise=0.0, seed=0):
+#: sin(phi) of the lobes' friction angle, phi = 65 deg
+SIN_PHI65 = math.sin(math.radians(65.0))
+
+
+def _lobe_map(n, box, beta_deg, s=SIN_PHI65, positive=True, noise=0.0, seed=0):
     """Box-frame map of the (positive part of the) Eshelby lobe -(cos 4t + s cos 2t)/r^2 with t
     measured from the loading axis at beta; zero at the origin."""
     from mcepm.validation.observables.correlation import lag_axes

@@ -8,13 +8,14 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scipy.sparse.linalg import norm as sparse_norm
 
-import strategies
 from mcepm.sim.assembly import shape_function_gradients, stiffness_matrix, stiffness_matrix_numpy
 from mcepm.sim.elastic_moduli import ElasticModuli, pressure_and_shear, strain_to_voigt
 from mcepm.sim.elasticity import ElasticProblem
 from mcepm.sim.linear_solver import FactorizedSPD, cholespy_available, resolve_backend
 from mcepm.sim.mesh import build_periodic_mesh
 from mcepm.validation.observables.far_field import periodic_far_field
+
+import strategies
 
 MODULI = ElasticModuli(mu=1.0, K=2.0)
 MACRO_STRAIN = np.array([[2e-3, 7e-4], [7e-4, -1e-3]])
@@ -245,7 +246,7 @@ IMAGE_RANGE = 4  # periodic images summed over |i|, |j| <= 4 boxes (converged to
 def _ring_amplitudes(measured, theory, radius_h):
     """Least-squares ``a`` of ``measured ~ a * theory + b`` on each ring, shape (3, n_rings)."""
     amplitudes = np.empty((3, len(RING_EDGES_H) - 1))
-    for k, (lo, hi) in enumerate(zip(RING_EDGES_H[:-1], RING_EDGES_H[1:])):
+    for k, (lo, hi) in enumerate(zip(RING_EDGES_H[:-1], RING_EDGES_H[1:], strict=True)):
         ring = (radius_h >= lo) & (radius_h < hi)
         for c in range(3):
             design = np.column_stack([theory[c, ring], np.ones(int(ring.sum()))])

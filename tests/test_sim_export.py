@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from mcepm.cli import main
-from mcepm.sim.run_file import read_run
 from mcepm.sim.parameters import MeshParameters, RunParameters
+from mcepm.sim.run_file import read_run
 from mcepm.sim.simulation import run_simulation
 
 

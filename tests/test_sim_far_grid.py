@@ -12,7 +12,6 @@ from hypothesis import strategies as st
 
 from mcepm.sim import kernels
 from mcepm.sim.elastic_moduli import ElasticModuli
-from mcepm.sim.run_loop import advance
 from mcepm.sim.far_grid import TAPER_START, GridFarField, _interpolate_numpy, interpolate, taper
 from mcepm.sim.mesh import build_periodic_mesh
 from mcepm.sim.model import build_model
@@ -20,7 +19,9 @@ from mcepm.sim.parameters import RunParameters, nominal_yield_strain, preset
 from mcepm.sim.periodic_kernel import periodic_eshelby_kernel
 from mcepm.sim.preparation import prepare
 from mcepm.sim.records import RunRecorder
+from mcepm.sim.run_loop import advance
 from mcepm.sim.simulation import parameters_hash
+
 from resume import assert_resume_is_bit_identical
 
 CONTINUUM = dict(dynamics__response_backend="continuum_far_field")

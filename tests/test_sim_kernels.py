@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 
 from mcepm.sim import kernels
-from mcepm.sim.kernels import reference
 from mcepm.sim.column_cache import ColumnStore
-from mcepm.sim.run_loop import advance
 from mcepm.sim.dynamics import activate, relax_in_place, relax_substep
+from mcepm.sim.kernels import reference
 from mcepm.sim.model import WorkingState, build_model
 from mcepm.sim.parameters import MeshParameters, RunParameters, preset
 from mcepm.sim.preparation import prepare
 from mcepm.sim.records import RunRecorder
+from mcepm.sim.run_loop import advance
 
 try:
     from mcepm.sim.kernels import compiled
@@ -85,7 +85,7 @@ def test_plastic_increment_and_ended_events_are_bit_identical(dilatancy):
     tau_yield = tau_final + rng.random(stress.shape[1])
     arguments = (stress, elements, tau_final, 0.7, 2.0, dilatancy)
     for got, expected in zip(
-        compiled.plastic_increment(*arguments), reference.plastic_increment(*arguments)
+        compiled.plastic_increment(*arguments), reference.plastic_increment(*arguments), strict=True
     ):
         assert _bits_equal(got, expected)
     arguments = (stress, elements, tau_final, tau_yield, 0.01)

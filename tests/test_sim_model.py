@@ -15,7 +15,6 @@ from mcepm.sim.dynamics import (
     strain_to_next_yield,
     yield_margin,
 )
-from mcepm.sim.run_loop import advance
 from mcepm.sim.material import strength, stress_invariants
 from mcepm.sim.model import build_mesh, build_model
 from mcepm.sim.parameters import (
@@ -32,6 +31,7 @@ from mcepm.sim.parameters import (
 )
 from mcepm.sim.preparation import prepare
 from mcepm.sim.records import RunRecorder
+from mcepm.sim.run_loop import advance
 
 SMALL = RunParameters(mesh=MeshParameters(n=12), seed=3).replace(loading__strain_max=6.0)
 
@@ -292,8 +292,12 @@ def test_event_starts_are_logged_once_per_event():
         np.bincount(arrays["start_element"], minlength=state.event_count.size), state.event_count
     )
     # Avalanche triggers are starts at the trigger's strain.
-    triggers = set(zip(arrays["avalanche_substep"].tolist(), arrays["avalanche_element"].tolist()))
-    starts = set(zip(arrays["start_substep"].tolist(), arrays["start_element"].tolist()))
+    triggers = set(
+        zip(arrays["avalanche_substep"].tolist(), arrays["avalanche_element"].tolist(), strict=True)
+    )
+    starts = set(
+        zip(arrays["start_substep"].tolist(), arrays["start_element"].tolist(), strict=True)
+    )
     assert triggers <= starts
 
 

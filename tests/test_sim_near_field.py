@@ -8,10 +8,8 @@ import numpy as np
 import pytest
 
 from mcepm.sim import kernels
-from mcepm.sim.run_loop import advance
 from mcepm.sim.model import build_model
 from mcepm.sim.near_field import _scatter_near_numpy, near_pairs, scatter_near
-from mcepm.sim.run_file import read_run
 from mcepm.sim.parameters import (
     DynamicsParameters,
     MeshParameters,
@@ -21,7 +19,10 @@ from mcepm.sim.parameters import (
 )
 from mcepm.sim.preparation import prepare
 from mcepm.sim.records import RunRecorder
+from mcepm.sim.run_file import read_run
+from mcepm.sim.run_loop import advance
 from mcepm.sim.simulation import parameters_hash
+
 from resume import assert_resume_is_bit_identical
 
 NEAR = dict(dynamics__response_backend="near_field")
@@ -270,7 +271,7 @@ def test_near_only_columns_have_the_bits_of_the_full_columns_entries(model_24, i
         exact.compute_near_columns(group, [near_field.indices[p] for p in pairs], near)
     finally:
         kernels.select(previous)
-    for column, p, values in zip(full, pairs, near):
+    for column, p, values in zip(full, pairs, near, strict=True):
         expected = column.reshape(2, 3, -1)[:, :, near_field.indices[p]].transpose(2, 0, 1)
         assert np.array_equal(values, expected)
     with pytest.raises(ValueError, match="block_rhs"):
@@ -335,6 +336,7 @@ def test_a_resume_reloads_the_near_fields_kept_beside_the_checkpoint(tmp_path, m
     aside with a warning (the near fields are then solved for again, same bits)."""
     from mcepm.sim.near_field import NearFieldResponse
     from mcepm.sim.simulation import near_fields_path, run_simulation
+
     from resume import Interrupted
 
     base = preset("quick", mesh__n=12, seed=5)

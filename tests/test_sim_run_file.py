@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from mcepm.cli import main
-from mcepm.sim.run_file import read_run
 from mcepm.sim.parameters import MeshParameters, RunParameters
+from mcepm.sim.run_file import read_run
 from mcepm.sim.simulation import cached_run, checkpoint_path, parameters_hash, run_simulation
 
 PARAMETERS = RunParameters(mesh=MeshParameters(n=12), seed=5).replace(

@@ -121,7 +121,9 @@ def test_a_killed_sweep_restarted_finishes_without_recomputing(tmp_path):
     assert not list(folder.glob("*.checkpoint.h5"))
     assert [e.status for e in read_index(folder).values()] == ["done"] * len(RUNS)
 
-    for parameters, outcome in zip(RUNS, result.outcomes):  # each as if it had run alone
+    for parameters, outcome in zip(
+        RUNS, result.outcomes, strict=True
+    ):  # each as if it had run alone
         alone = run_simulation(parameters, tmp_path / "alone" / f"{outcome.key}.h5")
         got, got_attributes = datasets(outcome.path)
         expected, expected_attributes = datasets(alone)

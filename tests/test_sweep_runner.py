@@ -94,7 +94,7 @@ def swept(client, tmp_path_factory):
 def test_results_are_identical_to_each_run_made_alone(swept, alone):
     folder, result = swept
     assert [o.status for o in result.outcomes] == ["done"] * 4 + ["failed"]
-    for outcome, parameters in zip(result.outcomes, RUNS):
+    for outcome, parameters in zip(result.outcomes[: len(RUNS)], RUNS, strict=True):
         assert (
             outcome.path == folder / run_file_name(parameters) == folder / alone[outcome.key].name
         )

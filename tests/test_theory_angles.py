@@ -10,9 +10,10 @@ import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import strategies as st_theory
 from mcepm.theory import theta_max, theta_mc, theta_sh, yield_perturbation
 from mcepm.theory.angles import derive_theta_max, derive_theta_sh
+
+import strategies as st_theory
 
 PAPER_PHI = 65.0
 

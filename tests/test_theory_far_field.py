@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 
-import strategies as st_theory
 from mcepm.theory import eshelby_far_field, yield_perturbation
+
+import strategies as st_theory
 
 
 def _rotate_deviatoric(dsigma, dsigma_xy, angle):

@@ -77,7 +77,7 @@ def test_inverse_fft_matches_exact_far_field_to_one_percent(grid, kind):
     else:
         kernels, exact = dilation_fields_q(), _exact_fields(grid, eps_star=0.0, eps_v=1.0)
     mask = grid["mask"]
-    for name, kernel, reference in zip(("p", "sigma", "sigma_xy"), kernels, exact):
+    for name, kernel, reference in zip(("p", "sigma", "sigma_xy"), kernels, exact, strict=True):
         numeric = _block_mean(_numeric_field(kernel.subs(symbols), grid["angle_q"]))
         if not np.any(reference):
             # Dilation: the q-space pressure is a constant, so with the q = 0 mode removed the grid

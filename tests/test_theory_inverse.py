@@ -69,7 +69,7 @@ def test_analytic_intervals_agree_with_monte_carlo():
     assert result.consistency.se == pytest.approx(sampled["consistency"]["std"], rel=0.05)
     for estimate, key in ((result.s, "s"), (result.consistency, "consistency")):
         width = estimate.interval[1] - estimate.interval[0]
-        for analytic, mc in zip(estimate.interval, sampled[key]["interval"]):
+        for analytic, mc in zip(estimate.interval, sampled[key]["interval"], strict=True):
             assert analytic == pytest.approx(mc, abs=0.05 * width)
 
 

@@ -12,7 +12,6 @@ import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import strategies as st_theory
 from mcepm.theory import theta_sh
 from mcepm.theory.misaligned_band import (
     misaligned_line_profile,
@@ -21,6 +20,8 @@ from mcepm.theory.misaligned_band import (
     theta_sh_misaligned,
 )
 from mcepm.theory.symbols import K, alpha, dilatancy, mu, phi, psi
+
+import strategies as st_theory
 
 _PROFILE = sp.lambdify(
     (alpha, psi, phi, dilatancy), misaligned_line_profile().subs({K: 2, mu: 1}), "numpy"

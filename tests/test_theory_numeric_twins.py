@@ -8,16 +8,17 @@ import numpy as np
 import sympy as sp
 from hypothesis import given, settings
 
-import strategies as st_theory
 from mcepm.theory import eshelby_far_field, yield_perturbation
 from mcepm.theory.far_field import dilation_far_field, shear_far_field
 from mcepm.theory.symbols import K, area, dilatancy, eps_star, eps_v, mu, omega, phi, psi, r, theta
 from mcepm.theory.yield_function import far_field_yield_perturbation
 
+import strategies as st_theory
+
 
 @lru_cache(maxsize=None)
 def lambdified_far_field():
-    fields = [s + v for s, v in zip(shear_far_field(psi), dilation_far_field())]
+    fields = [s + v for s, v in zip(shear_far_field(psi), dilation_far_field(), strict=True)]
     return sp.lambdify((r, theta, mu, K, eps_star, eps_v, area, psi), fields, "numpy")
 
 

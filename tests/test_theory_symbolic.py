@@ -5,8 +5,17 @@ from __future__ import annotations
 import pytest
 import sympy as sp
 
-from mcepm.theory import angles, eshelby_fourier, far_field, fourier_inverse, oseen, slip_line
-from mcepm.theory import inverse, misaligned_band, yield_function
+from mcepm.theory import (
+    angles,
+    eshelby_fourier,
+    far_field,
+    fourier_inverse,
+    inverse,
+    misaligned_band,
+    oseen,
+    slip_line,
+    yield_function,
+)
 from mcepm.theory.symbols import K, mu, q, theta, theta_q
 
 CHECKS = {

@@ -20,6 +20,7 @@ from mcepm.validation.observables.activity import (
     uniform_bins,
 )
 from mcepm.validation.observables.density import NearestElementMap, activity_density
+
 from strategies_validation import examples, seeds
 from synthetic_runs import lattice_mesh, make_run
 
@@ -120,7 +121,7 @@ def test_activity_fields_match_activity_density_row_by_row():
     dense[2] = 0.0
     fields, rows = activity_fields(emap, sparse.csr_matrix(dense), mesh["areas"], skip_empty=True)
     assert list(rows) == [0, 1, 3, 4]
-    for f, r in zip(fields, rows):
+    for f, r in zip(fields, rows, strict=True):
         np.testing.assert_array_equal(f, activity_density(emap, dense[r], mesh["areas"]))
     fields_dense, rows_dense = activity_fields(emap, dense, mesh["areas"])
     assert fields_dense.shape == (5, 32, 32) and list(rows_dense) == list(range(5))

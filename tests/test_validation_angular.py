@@ -7,10 +7,11 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.angular import angular_profile, harmonic_angle
 from mcepm.validation.observables.correlation import density_correlation, lag_axes
-from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.peak_fit import fit_single_peak
+
 from strategies_validation import (
     BandGeometry,
     band_fields,

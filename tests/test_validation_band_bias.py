@@ -29,6 +29,7 @@ from mcepm.validation.observables.band_bias import (
 from mcepm.validation.observables.biaxial_analysis import sample_window
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from mcepm.validation.observables.theta_sh import two_gaussian_theta_sh
+
 from strategies_validation import examples
 from synthetic_runs import biaxial_window_sample
 

@@ -16,6 +16,7 @@ from mcepm.sim.kernels.reference import plastic_increment
 from mcepm.theory import theta_sh
 from mcepm.theory.misaligned_band import theta_sh_misaligned
 from mcepm.validation.observables.band_flow import band_direction, flow_rotation
+
 from strategies_validation import examples
 
 #: Integer band normals (i, j) with |(i, j)| <= 4 and their band directions in a square box.

@@ -19,11 +19,12 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mcepm.validation.observables.bootstrap import bootstrap_ci
 from mcepm.validation.observables.angular import angular_profile
+from mcepm.validation.observables.bootstrap import bootstrap_ci
 from mcepm.validation.observables.correlation import average_maps, density_correlation
 from mcepm.validation.observables.density import NearestElementMap, activity_density
 from mcepm.validation.observables.peak_fit import fit_two_peaks
+
 from strategies_validation import (
     BandGeometry,
     band_activity,

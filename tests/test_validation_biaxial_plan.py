@@ -14,7 +14,6 @@ from mcepm.validation.suite.plan import (
     selected_families,
 )
 
-
 PUBLISHED_ORDER = [
     "far_field",
     "theta_max_phi65",

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from mcepm.validation.observables.bootstrap import BootstrapResult, bootstrap_ci
 from mcepm.validation.errors import FitFailedError
+from mcepm.validation.observables.bootstrap import BootstrapResult, bootstrap_ci
 
 
 def test_percentile_interval_covers_the_mean_at_the_nominal_rate():

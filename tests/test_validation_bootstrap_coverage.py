@@ -19,7 +19,9 @@ def test_two_realisations_resample_one_and_give_the_unbiased_variance_of_the_mea
         return float(np.mean(values))
 
     result = bootstrap_ci([0.0, 1.0], mean, np.random.default_rng(1), n_boot=4000)
-    sizes, replicates = zip(*seen[1:])  # the first call is the estimate on the full set
+    sizes, replicates = zip(
+        *seen[1:], strict=True
+    )  # the first call is the estimate on the full set
     assert seen[0] == (2, 0.5) and set(sizes) == {1}
     assert np.var(replicates) == pytest.approx(0.25, abs=0.01)
     assert (result.ci_low, result.ci_high) == (0.0, 1.0)

@@ -9,21 +9,22 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 
+from mcepm.validation.errors import FitFailedError
+from mcepm.validation.observables import AnalysisSettings, analyse_run, theta_max_measurement
 from mcepm.validation.observables.consistency import (
     angle_consistency_measurement,
     cosine_ratio,
     paired_ratio_measurement,
 )
-from mcepm.validation.errors import FitFailedError
-from mcepm.validation.observables import AnalysisSettings, analyse_run, theta_max_measurement
+from mcepm.validation.observables.theta_max import far_field_theta_max
 from mcepm.validation.suite.plan import PRESETS, Case
 from mcepm.validation.suite.rows_consistency import angle_consistency_rows
-from mcepm.validation.observables.theta_max import far_field_theta_max
 from mcepm.validation.suite.tolerances import (
     THETA_MAX_TOLERANCE_DEG,
     THETA_SH_TOLERANCE_DEG,
     angle_consistency_tolerance,
 )
+
 from strategies import phi_deg, small_dilatancy
 from synthetic_runs import eshelby_lobe_starts, lattice_mesh, make_run
 

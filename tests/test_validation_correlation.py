@@ -15,6 +15,7 @@ from mcepm.validation.observables.correlation import (
     strain_window_pairs,
     two_time_correlation,
 )
+
 from strategies_validation import examples, seeds
 
 

@@ -12,6 +12,7 @@ from mcepm.validation.observables.density import (
     activity_density,
     density_fluctuation,
 )
+
 from strategies_validation import examples, seeds
 
 

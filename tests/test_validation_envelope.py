@@ -9,13 +9,14 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mcepm.validation.observables.envelope import envelope_with_ci, fit_envelope
 from mcepm.validation.errors import FitFailedError
+from mcepm.validation.observables.envelope import envelope_with_ci, fit_envelope
 from mcepm.validation.observables.stress_strain import (
     mean_curve,
     strain_average,
     stress_strain_summary,
 )
+
 from strategies_validation import examples, seeds
 from synthetic_runs import lattice_mesh, make_run
 

@@ -7,16 +7,16 @@ from pathlib import Path
 import pytest
 
 from mcepm.validation.suite.expected import KnownDeviation, Register, assess, load_register
-from mcepm.validation.suite.plan import ROUNDTRIP_CASES
-from mcepm.validation.suite.rows_consistency import CONSISTENCY_CASES
 from mcepm.validation.suite.plan import (
     BIAXIAL_CASES,
     FAMILIES,
     POSTPEAK_CASES,
     PREPEAK_CASES,
     PRESETS,
+    ROUNDTRIP_CASES,
 )
 from mcepm.validation.suite.report import Row, format_table
+from mcepm.validation.suite.rows_consistency import CONSISTENCY_CASES
 
 ROOT = Path(__file__).resolve().parents[1]
 

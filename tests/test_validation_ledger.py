@@ -10,13 +10,6 @@ import json
 import numpy as np
 import pytest
 
-from mcepm.validation.suite.ledger import (
-    LEDGER_FAMILIES,
-    LedgerEntry,
-    RunLedger,
-    run_file_provenance,
-    settings_digest,
-)
 from mcepm.validation.observables.band_flow import BandMode
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from mcepm.validation.observables.theta_sh import (
@@ -27,6 +20,13 @@ from mcepm.validation.observables.theta_sh import (
 )
 from mcepm.validation.suite import PRESETS, run_suite
 from mcepm.validation.suite.execution import execute
+from mcepm.validation.suite.ledger import (
+    LEDGER_FAMILIES,
+    LedgerEntry,
+    RunLedger,
+    run_file_provenance,
+    settings_digest,
+)
 from mcepm.validation.suite.plan import plan_runs
 
 # the rows compared between the map path and the ledger path (estimates and intervals, degrees)

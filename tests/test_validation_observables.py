@@ -13,6 +13,13 @@ import pytest
 import scipy.sparse as sparse
 
 from mcepm.theory import theta_max
+from mcepm.validation.observables import (
+    AnalysisSettings,
+    analyse_run,
+    theta_max_measurement,
+    theta_sh_measurement,
+    theta_sh_versus_strain,
+)
 from mcepm.validation.observables.activity import run_geometry
 from mcepm.validation.observables.angular import annulus_points, harmonic_fit
 from mcepm.validation.observables.bias import lobe_bias
@@ -22,14 +29,8 @@ from mcepm.validation.observables.correlation import (
     two_time_correlation,
 )
 from mcepm.validation.observables.density import NearestElementMap, activity_density
-from mcepm.validation.observables import (
-    AnalysisSettings,
-    analyse_run,
-    theta_max_measurement,
-    theta_sh_measurement,
-    theta_sh_versus_strain,
-)
 from mcepm.validation.observables.two_time import two_time_maps
+
 from strategies_validation import BandGeometry, band_activity
 from synthetic_runs import eshelby_lobe_starts, lattice_mesh, make_run
 

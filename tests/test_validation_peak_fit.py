@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.peak_fit import GaussianPeak, fit_single_peak, fit_two_peaks
+
 from strategies_validation import examples, seeds
 
 THETA = np.arange(72) * 2.5  # bin centres of a 72-bin profile, degrees

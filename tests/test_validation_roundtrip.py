@@ -7,13 +7,13 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import numpy as np
+from test_validation_local_inference import synthetic_phi_r, synthetic_table
 
 from mcepm.theory import theta_max, theta_sh
+from mcepm.validation.observables.run_analysis import AnalysisSettings
 from mcepm.validation.suite import rows_inverse
 from mcepm.validation.suite.plan import PRESETS, ROUNDTRIP_CASES
 from mcepm.validation.suite.report import Row
-from mcepm.validation.observables.run_analysis import AnalysisSettings
-from test_validation_local_inference import synthetic_phi_r, synthetic_table
 
 
 def _stub_measurements(monkeypatch, theta_max_deg, theta_sh_deg, phi_r_deg, half_width=0.8):

@@ -12,11 +12,12 @@ from hypothesis import strategies as st
 
 from mcepm.cli import main
 from mcepm.cli.analysis_commands import parse_assignment
-from mcepm.sim.run_file import read_run
 from mcepm.sim.parameters import RunParameters, nominal_yield_strain
-from mcepm.validation.observables.bias import lobe_bias, lobe_theta_max_deg
+from mcepm.sim.run_file import read_run
 from mcepm.validation.observables import AnalysisSettings, analyse_run, theta_max_measurement
+from mcepm.validation.observables.bias import lobe_bias, lobe_theta_max_deg
 from mcepm.validation.suite import FAMILIES, PRESETS, plan_runs, selected_families
+
 from strategies_validation import examples
 from synthetic_runs import lattice_mesh, make_run
 
@@ -76,7 +77,7 @@ def test_a_fresh_seed_gives_new_samples_of_the_same_plan():
     quick = PRESETS["quick"]
     before, after = plan_runs(quick), plan_runs(quick.replace(seed=100))
     assert [s.group for s in before] == [s.group for s in after]
-    for old, new in zip(before, after):
+    for old, new in zip(before, after, strict=True):
         assert new.parameters.seed == old.parameters.seed + 100
         assert new.parameters.replace(seed=old.parameters.seed) == old.parameters
 
@@ -86,7 +87,7 @@ def test_overrides_change_every_run_and_only_what_they_name():
     changed = quick.replace(overrides=(("material.stress_drop", 0.5), ("dynamics.dt", 0.5)))
     before, after = plan_runs(quick), plan_runs(changed)
     assert len(before) == len(after)
-    for old, new in zip(before, after):
+    for old, new in zip(before, after, strict=True):
         assert new.group == old.group
         assert (new.parameters.material.stress_drop, new.parameters.dynamics.dt) == (0.5, 0.5)
         assert new.parameters.replace(material__stress_drop=0.3, dynamics__dt=1.0) == old.parameters

@@ -92,11 +92,9 @@ def test_band_direction_of_a_straight_band_in_the_window(angle):
 
 @pytest.fixture(scope="module")
 def brittle_biaxial_run(tmp_path_factory):
+    from mcepm.sim.parameters import nominal_yield_strain, preset
     from mcepm.sim.run_file import read_run
-    from mcepm.sim.parameters import preset
     from mcepm.sim.simulation import run_simulation
-
-    from mcepm.sim.parameters import nominal_yield_strain
 
     base = preset("quick", "biaxial")
     eps_y = nominal_yield_strain(base.material, base.loading, "biaxial")

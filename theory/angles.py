@@ -22,9 +22,9 @@ import sympy as sp
 
 from mcepm.theory.arguments import phi_radians, require_finite
 from mcepm.theory.fourier_inverse import harmonic_coefficients
-from mcepm.theory.trig_algebra import angle_symbols, fourier_form, trig_equal
 from mcepm.theory.memo import derived_once
 from mcepm.theory.symbols import alpha, area, dilatancy, eps_star, phi, r, shear_amplitude, theta
+from mcepm.theory.trig_algebra import angle_symbols, fourier_form, trig_equal
 from mcepm.theory.yield_function import far_field_yield_perturbation, slip_line_yield_perturbation
 
 _s = sp.Symbol("s", real=True)  # s = sin(phi) + d

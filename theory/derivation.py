@@ -12,8 +12,17 @@ from typing import Callable
 
 import sympy as sp
 
-from mcepm.theory import angles, eshelby_fourier, far_field, fourier_inverse, oseen, slip_line
-from mcepm.theory import inverse, misaligned_band, yield_function
+from mcepm.theory import (
+    angles,
+    eshelby_fourier,
+    far_field,
+    fourier_inverse,
+    inverse,
+    misaligned_band,
+    oseen,
+    slip_line,
+    yield_function,
+)
 from mcepm.theory.memo import derived_once
 from mcepm.theory.symbols import psi
 
@@ -48,9 +57,9 @@ def _fourier_fields_step() -> DerivationStep:
     dilation = eshelby_fourier.dilation_fields_q()
     rotated = eshelby_fourier.shear_fields_q(psi)
     names = ("dp_hat", "dsigma_hat", "dsigma_xy_hat")
-    results = {f"shear {n}": e for n, e in zip(names, shear)}
-    results.update({f"dilation {n}": e for n, e in zip(names, dilation)})
-    results.update({f"shear rotated by psi {n}": e for n, e in zip(names, rotated)})
+    results = {f"shear {n}": e for n, e in zip(names, shear, strict=True)}
+    results.update({f"dilation {n}": e for n, e in zip(names, dilation, strict=True)})
+    results.update({f"shear rotated by psi {n}": e for n, e in zip(names, rotated, strict=True)})
     return DerivationStep(
         "Eshelby fields in q-space, u = O f (eq:effectiveFourier, eq:displacement)",
         results,
@@ -69,8 +78,10 @@ def _inverse_transform_step() -> DerivationStep:
 
 def _far_field_step() -> DerivationStep:
     names = ("dp", "dsigma", "dsigma_xy")
-    results = {f"shear {n}": e for n, e in zip(names, far_field.shear_far_field(psi))}
-    results.update({f"dilation {n}": e for n, e in zip(names, far_field.dilation_far_field())})
+    results = {f"shear {n}": e for n, e in zip(names, far_field.shear_far_field(psi), strict=True)}
+    results.update(
+        {f"dilation {n}": e for n, e in zip(names, far_field.dilation_far_field(), strict=True)}
+    )
     return DerivationStep(
         "Real-space far field r >> a (exact prefactor; the paper drops 1/pi)",
         results,
@@ -94,7 +105,7 @@ def _slip_line_step() -> DerivationStep:
     names = ("dp", "dsigma", "dsigma_xy")
     return DerivationStep(
         "Slip-line response (eq:effSource -> eq:pressSigma)",
-        {f"line {n}": e for n, e in zip(names, slip_line.line_response())},
+        {f"line {n}": e for n, e in zip(names, slip_line.line_response(), strict=True)},
         slip_line.check_slip_line(),
     )
 

@@ -23,8 +23,8 @@ import sympy as sp
 
 from mcepm.theory.memo import derived_once
 from mcepm.theory.oseen import hooke_q, oseen_tensor, strain_q
-from mcepm.theory.trig_algebra import angle_symbols, fourier_form, trig_equal
 from mcepm.theory.symbols import K, area, eps_star, eps_v, lam, mu, psi, q, q_x, q_y, theta_q
+from mcepm.theory.trig_algebra import angle_symbols, fourier_form, trig_equal
 
 
 def shear_eigenstrain(angle=psi) -> sp.Matrix:

@@ -72,14 +72,16 @@ def check_far_field() -> dict[str, bool]:
     aligned = shear_far_field(0)
     return {
         "shear_far_field_closed_form": all(
-            trig_equal(d, c) for d, c in zip(derived_shear, shear_far_field_closed_form(psi))
+            trig_equal(d, c)
+            for d, c in zip(derived_shear, shear_far_field_closed_form(psi), strict=True)
         ),
         "dilation_far_field_closed_form": all(
-            trig_equal(d, c) for d, c in zip(derived_dilation, dilation_far_field_closed_form())
+            trig_equal(d, c)
+            for d, c in zip(derived_dilation, dilation_far_field_closed_form(), strict=True)
         ),
         "dilation_has_no_far_field_pressure": derived_dilation[0] == 0,
         "paper_prefactor_is_derived_times_pi": all(
-            trig_equal(sp.pi * d, c) for d, c in zip(aligned, paper_far_field())
+            trig_equal(sp.pi * d, c) for d, c in zip(aligned, paper_far_field(), strict=True)
         ),
     }
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mcepm.theory.arguments import require_finite, require_positive, phi_radians
+from mcepm.theory.arguments import phi_radians, require_finite, require_positive
 
 
 def _polar(x, y):

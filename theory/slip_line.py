@@ -57,7 +57,7 @@ def line_response(shear_axis=0) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
     aligned line is ``0``) and the dilation kernels; per unit source strength ``area``
     (eq:pressSigma).
     """
-    kernels = [s + v for s, v in zip(shear_fields_q(shear_axis), dilation_fields_q())]
+    kernels = [s + v for s, v in zip(shear_fields_q(shear_axis), dilation_fields_q(), strict=True)]
     return tuple(
         fourier_form(e, angle_symbols(e))
         for e in (g.subs(theta_q, alpha + sp.pi / 2) for g in kernels)
@@ -77,7 +77,7 @@ def check_slip_line() -> dict[str, bool]:
     """Line FT is ``2 pi delta``; the kernels are pi-periodic; shear part equals eq:pressSigma;
     the dilation part adds ``-mu eps_v cos 2alpha/(1 + mu/K)`` to ``dsigma``."""
     line_fourier = line_source_fourier()
-    kernels = [s + v for s, v in zip(shear_fields_q(0), dilation_fields_q())]
+    kernels = [s + v for s, v in zip(shear_fields_q(0), dilation_fields_q(), strict=True)]
     periodic = all(
         trig_equal(g.subs(theta_q, alpha + sp.pi / 2), g.subs(theta_q, alpha - sp.pi / 2))
         for g in kernels

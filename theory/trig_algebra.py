@@ -152,7 +152,7 @@ def fourier_form(expr, angles) -> sp.Expr:
     ((shift, denominator_coefficient),) = denominator_poly.terms()
     terms: dict[tuple[int, ...], sp.Expr] = {}
     for powers, coefficient in sp.Poly(sp.expand(numerator), *symbols).terms():
-        k = tuple(power - offset for power, offset in zip(powers, shift))
+        k = tuple(power - offset for power, offset in zip(powers, shift, strict=True))
         terms[k] = terms.get(k, 0) + coefficient / denominator_coefficient
     result = sp.Integer(0)
     done: set[tuple[int, ...]] = set()
@@ -167,7 +167,9 @@ def fourier_form(expr, angles) -> sp.Expr:
         if next(component for component in k if component) < 0:
             k, minus = minus, k
         plus_coefficient, minus_coefficient = terms.get(k, 0), terms.get(minus, 0)
-        argument = sum(sp.Rational(component, z[x][1]) * x for component, x in zip(k, angles))
+        argument = sum(
+            sp.Rational(component, z[x][1]) * x for component, x in zip(k, angles, strict=True)
+        )
         cosine = canonical_coefficient(plus_coefficient + minus_coefficient)
         sine = canonical_coefficient(sp.I * (plus_coefficient - minus_coefficient))
         result += cosine * sp.cos(argument) + sine * sp.sin(argument)

@@ -19,7 +19,6 @@ import sympy as sp
 from mcepm.theory.far_field import dilation_far_field, shear_far_field
 from mcepm.theory.memo import derived_once
 from mcepm.theory.slip_line import line_response
-from mcepm.theory.trig_algebra import angle_symbols, fourier_form, trig_equal, trig_zero
 from mcepm.theory.symbols import (
     area,
     cohesion,
@@ -37,6 +36,7 @@ from mcepm.theory.symbols import (
     tau_background,
     theta,
 )
+from mcepm.theory.trig_algebra import angle_symbols, fourier_form, trig_equal, trig_zero
 
 _dp, _dsigma, _dsigma_xy = sp.symbols("delta_p delta_sigma delta_sigma_xy", real=True)
 
@@ -68,7 +68,9 @@ def far_field_yield_perturbation(background_axis=omega, shear_axis=psi) -> sp.Ex
     ``eps_v = 2 d eps_star``."""
     shear = shear_far_field(shear_axis)
     dilation = dilation_far_field()
-    total = [(s + v).subs(eps_v, 2 * dilatancy * eps_star) for s, v in zip(shear, dilation)]
+    total = [
+        (s + v).subs(eps_v, 2 * dilatancy * eps_star) for s, v in zip(shear, dilation, strict=True)
+    ]
     linear = yield_perturbation_linear(background_axis)
     field = linear.subs({_dp: total[0], _dsigma: total[1], _dsigma_xy: total[2]})
     return fourier_form(field, [a for a in angle_symbols(field) if a != phi])  # sin(phi) opaque

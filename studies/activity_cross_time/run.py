@@ -24,10 +24,10 @@ from typing import Any
 
 import numpy as np
 
-from studies.shared.activity_pairs import paired_difference
 from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.activity import LedgerGeometry
 from mcepm.validation.observables.run_analysis import AnalysisSettings
+from studies.shared.activity_pairs import paired_difference
 from studies.shared.runner import (
     PRIMARY_LEDGER,
     SECONDARY_LEDGER,
@@ -125,16 +125,16 @@ def analyse_runs(
     (``theta_f[run]``), and per lag of the set's pairs (:func:`cross_maps`) ``theta_x_deg``,
     ``sigma_x_deg`` (None where the fit fails or a window is missing)."""
     from mcepm.sim.run_file import read_run
-    from studies.shared.activity_pairs import one_run_angle
     from mcepm.validation.observables.biaxial_analysis import (
         analyse_biaxial_run,
         measurement_window,
     )
     from mcepm.validation.observables.run_analysis import map_crop, structure_windows
+    from studies.shared.activity_pairs import one_run_angle
 
     window_settings = settings.for_window()
     records: dict[str, list[dict[str, Any]]] = {name: [] for name in pair_sets}
-    for entry, path in zip(entries, real_run_files(entries, runs)):
+    for entry, path in zip(entries, real_run_files(entries, runs), strict=True):
         run = read_run(path)
         analysis = analyse_biaxial_run(run, settings, label=path.name)
         theta_s = one_run_angle(analysis, settings, settings.late_centres)

@@ -28,10 +28,10 @@ from typing import Any
 
 import numpy as np
 
-from studies.shared.activity_pairs import paired_difference
 from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.extrapolation import Z90
 from mcepm.validation.observables.run_analysis import AnalysisSettings
+from studies.shared.activity_pairs import paired_difference
 from studies.shared.runner import (
     PRIMARY_LEDGER,
     PRIMARY_SEEDS,
@@ -168,7 +168,9 @@ def synthetic_cell(
         "failed": {a: sum(t is None for t in theta[a]) for a in ANNULI},
         "b_deg": {a: None if m is None else m - theta0_deg for a, m in means.items()},
         "d_deg": mean(
-            a - b for a, b in zip(theta["inner"], theta["outer"]) if a is not None and b is not None
+            a - b
+            for a, b in zip(theta["inner"], theta["outer"], strict=True)
+            if a is not None and b is not None
         ),
         "sigma_whole_deg": mean(sigma["whole"]),
         "sigma_deg": {a: mean(sigma[a]) for a in ANNULI},
@@ -231,11 +233,11 @@ def analyse_runs(
     within :data:`REPRODUCE_DEG`, and its band the entry's; ValueError otherwise (the file is not
     the run the ledger reduced)."""
     from mcepm.sim.run_file import read_run
-    from studies.shared.activity_pairs import one_run_angle
     from mcepm.validation.observables.biaxial_analysis import analyse_biaxial_run
+    from studies.shared.activity_pairs import one_run_angle
 
     records = []
-    for entry, path in zip(entries, real_run_files(entries, runs)):
+    for entry, path in zip(entries, real_run_files(entries, runs), strict=True):
         analysis = analyse_biaxial_run(read_run(path), settings, label=path.name)
         late = run_angles(analysis, settings, settings.late_centres)
         references = [one_run_angle(entry, settings, settings.late_centres)]

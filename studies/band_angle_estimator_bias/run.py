@@ -35,13 +35,13 @@ from mcepm.validation.observables.band_bias import (
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from mcepm.validation.observables.window import MeasurementWindow
 from studies.shared.runner import (
+    add_ledger_options,
     entry_window,
     match_cells,
     real_run_files,
     row_entries,
     shown_path,
     shown_value,
-    add_ledger_options,
     study_command,
 )
 
@@ -117,7 +117,9 @@ def estimator_cell(
             sigma_band.append(mean_width_deg(fit))
     s_ok = [t for t in theta_s if t is not None]
     band_ok = [t for t in theta_band if t is not None]
-    both = [a - b for a, b in zip(theta_s, theta_band) if a is not None and b is not None]
+    both = [
+        a - b for a, b in zip(theta_s, theta_band, strict=True) if a is not None and b is not None
+    ]
     mean_s, mean_band = _mean(s_ok), _mean(band_ok)
     return {
         "theta0_deg": float(theta0_deg),
@@ -148,7 +150,7 @@ def real_widths(entries: Sequence, runs: Path, settings: AnalysisSettings) -> di
     paths = real_run_files(entries, runs)
     window_settings = settings.for_window()
     per_run: list[dict[str, Any]] = []
-    for entry, path in zip(entries, paths):
+    for entry, path in zip(entries, paths, strict=True):
         widths: dict[str, Any] = {"run": entry.run, "sigma_s_deg": None, "sigma_band_deg": None}
         try:
             fit = two_gaussian_fit([entry], settings.late_centres, window_settings)

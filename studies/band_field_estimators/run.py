@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from studies.shared.activity_pairs import paired_difference
 from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.run_analysis import AnalysisSettings
+from studies.shared.activity_pairs import paired_difference
 from studies.shared.runner import (
     PRIMARY_LEDGER,
     SECONDARY_LEDGER,
@@ -64,16 +64,16 @@ def analyse_runs(entries: Sequence, runs: Path, settings: AnalysisSettings) -> l
     ``sigma_f_deg`` (None where the fit fails). ValueError where a recomputed band is not the
     entry's."""
     from mcepm.sim.run_file import read_run
-    from studies.shared.activity_pairs import one_run_angle
     from mcepm.validation.observables.band_bias import mean_width_deg
     from mcepm.validation.observables.biaxial_analysis import (
         band_angle,
         band_fit_settings,
         measurement_window,
     )
+    from studies.shared.activity_pairs import one_run_angle
 
     records = []
-    for entry, path in zip(entries, real_run_files(entries, runs)):
+    for entry, path in zip(entries, real_run_files(entries, runs), strict=True):
         run = read_run(path, with_records=False)
         window = measurement_window(run, settings.for_window())
         areas = np.asarray(run.mesh["areas"], dtype=float)

@@ -144,7 +144,7 @@ def analyse_runs(
 
     window_settings = settings.for_window()
     records = []
-    for entry, path in zip(entries, real_run_files(entries, runs)):
+    for entry, path in zip(entries, real_run_files(entries, runs), strict=True):
         run = read_run(path, with_records=False)
         window = measurement_window(run, window_settings)
         areas = np.asarray(run.mesh["areas"], dtype=float)

@@ -23,8 +23,8 @@ import numpy as np
 
 from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.extrapolation import Z90
-from mcepm.validation.suite.ledger import run_backend
 from mcepm.validation.observables.run_analysis import AnalysisSettings
+from mcepm.validation.suite.ledger import run_backend
 from studies.shared.runner import mean_interval
 
 #: Fewest kept runs for a reading (the plan's "not done" below it).

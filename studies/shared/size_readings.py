@@ -190,7 +190,7 @@ def main(argv=None, *, biaxial: bool = False) -> int:
     if arguments.biaxial or biaxial:
         row = "theta_sh_biaxial_phi65" if arguments.row == "theta_sh_phi65" else arguments.row
         report = biaxial_size_report(arguments.tables, theory, row)
-        for size, reading in zip(report["sizes"], report["readings"]):
+        for size, reading in zip(report["sizes"], report["readings"], strict=True):
             print(
                 f"{size['n']:4d}  {size['estimate']:8.3f}  [{size['ci'][0]:.3f}, "
                 f"{size['ci'][1]:.3f}]  {size['se']:.3f}  {reading}"

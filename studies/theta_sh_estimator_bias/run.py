@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.band_bias import (
     band_activity,
     band_points,
@@ -24,19 +25,18 @@ from mcepm.validation.observables.band_bias import (
     pooled_fit,
     synthetic_run,
 )
-from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from studies.shared.runner import (
     CASE,
     ROW,
     STUDY,
+    add_ledger_options,
     entry_backend,
     entry_window,
     interpolate_match,
     mean_interval,
     row_entries,
     shown_path,
-    add_ledger_options,
     study_command,
 )
 
@@ -116,8 +116,8 @@ def run_study(
     that of the entry of seed ``mesh_seed``; the table must be of the same size and backend."""
     from mcepm.sim.parameters import RunParameters
     from mcepm.theory import theta_sh
-    from mcepm.validation.suite.tables import read_suite_rows, table_backend
     from mcepm.validation.observables.theta_sh import two_gaussian_fit
+    from mcepm.validation.suite.tables import read_suite_rows, table_backend
 
     entries = row_entries(ledger, settings, backend)
     backend_of_runs = entry_backend(entries[0])

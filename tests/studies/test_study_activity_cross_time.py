@@ -13,6 +13,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from mcepm.validation.observables.band_bias import band_activity, band_points
+from mcepm.validation.observables.biaxial_analysis import window_structure_map
+from mcepm.validation.observables.run_analysis import AnalysisSettings, map_crop
 from studies.activity_cross_time.run import (
     AMENDED_PAIRS,
     cross_maps,
@@ -21,9 +24,7 @@ from studies.activity_cross_time.run import (
     reading,
     summary,
 )
-from mcepm.validation.observables.band_bias import band_activity, band_points
-from mcepm.validation.observables.biaxial_analysis import window_structure_map
-from mcepm.validation.observables.run_analysis import AnalysisSettings, map_crop
+
 from synthetic_runs import biaxial_window_sample
 
 SETTINGS = AnalysisSettings()

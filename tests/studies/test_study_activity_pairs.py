@@ -17,6 +17,10 @@ import pytest
 
 from mcepm.sim.model import build_mesh
 from mcepm.sim.parameters import RunParameters
+from mcepm.validation.observables.band_bias import band_activity, band_points, synthetic_run
+from mcepm.validation.observables.biaxial_analysis import sample_window
+from mcepm.validation.observables.run_analysis import AnalysisSettings
+from mcepm.validation.suite.ledger import RunLedger
 from studies.shared.activity_pairs import (
     MIN_RUNS,
     main,
@@ -25,10 +29,6 @@ from studies.shared.activity_pairs import (
     select_entries,
     turning_pair,
 )
-from mcepm.validation.suite.ledger import RunLedger
-from mcepm.validation.observables.band_bias import band_activity, band_points, synthetic_run
-from mcepm.validation.observables.biaxial_analysis import sample_window
-from mcepm.validation.observables.run_analysis import AnalysisSettings
 
 SETTINGS = AnalysisSettings()
 STUDIES = Path(__file__).resolve().parents[2] / "studies"
@@ -74,7 +74,9 @@ def band_run():
     activity = band_activity(c, a, window.inside, 58.47, 0.25 * window.h, point)
     settings = dataclasses.replace(SETTINGS, s_r_min_h=8.0)
     run = synthetic_run(window, a, activity, settings, n_windows=2)
-    late = dict(zip((2.0, 2.5), run.s_profiles.values()))  # the windows as late S windows
+    late = dict(
+        zip((2.0, 2.5), run.s_profiles.values(), strict=True)
+    )  # the windows as late S windows
     return _Run(late, dict.fromkeys(late, 0), run.geometry, 57.0), settings
 
 

@@ -16,6 +16,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mcepm.validation.observables.activity import LedgerGeometry
+from mcepm.validation.observables.band_bias import band_activity, band_points
+from mcepm.validation.observables.biaxial_analysis import window_structure_map
+from mcepm.validation.observables.run_analysis import AnalysisSettings, map_crop
 from studies.activity_scale.run import (
     ANNULI,
     MIN_POSITIONS,
@@ -36,10 +40,7 @@ from studies.shared.runner import (
     case_entries,
     check_reproduced,
 )
-from mcepm.validation.observables.activity import LedgerGeometry
-from mcepm.validation.observables.band_bias import band_activity, band_points
-from mcepm.validation.observables.biaxial_analysis import window_structure_map
-from mcepm.validation.observables.run_analysis import AnalysisSettings, map_crop
+
 from synthetic_runs import biaxial_window_sample
 
 SETTINGS = AnalysisSettings()
@@ -108,7 +109,9 @@ def test_a_synthetic_cell_of_a_narrow_band(sample):
     for annulus in ANNULI:
         assert len(cell["theta_deg"][annulus]) == 5
         assert abs(cell["b_deg"][annulus]) < QUARTER_BIN_DEG, annulus
-    pairs = [a - b for a, b in zip(cell["theta_deg"]["inner"], cell["theta_deg"]["outer"])]
+    pairs = [
+        a - b for a, b in zip(cell["theta_deg"]["inner"], cell["theta_deg"]["outer"], strict=True)
+    ]
     assert cell["d_deg"] == pytest.approx(np.mean(pairs), abs=1e-12)
     assert cell["sigma_whole_deg"] > 0
     few = synthetic_cell(window, centroids, areas, SETTINGS, 0.5, n_positions=MIN_POSITIONS - 1)

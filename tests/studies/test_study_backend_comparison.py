@@ -8,8 +8,8 @@ import json
 from pathlib import Path
 
 import pytest
-from mcepm.validation.observables.extrapolation import Z90
 
+from mcepm.validation.observables.extrapolation import Z90
 from studies.shared.backend_comparison import (
     BIAXIAL_LIMITS,
     accepted,

@@ -18,6 +18,13 @@ import numpy as np
 import pytest
 
 import studies.band_angle_estimator_bias.run as study
+from mcepm.validation.errors import FitFailedError
+from mcepm.validation.observables.band_bias import band_activity, band_points
+from mcepm.validation.observables.biaxial_analysis import (
+    band_angle,
+    band_fit_settings,
+)
+from mcepm.validation.observables.run_analysis import AnalysisSettings
 from studies.band_angle_estimator_bias.run import (
     MIN_POSITIONS,
     band_fit_of,
@@ -26,14 +33,8 @@ from studies.band_angle_estimator_bias.run import (
     reading,
     run_study,
 )
-from mcepm.validation.errors import FitFailedError
-from mcepm.validation.observables.band_bias import band_activity, band_points
-from mcepm.validation.observables.biaxial_analysis import (
-    band_angle,
-    band_fit_settings,
-)
-from mcepm.validation.observables.run_analysis import AnalysisSettings
 from studies.shared.runner import real_run_files, row_entries
+
 from synthetic_runs import biaxial_window_sample
 
 N = 32
@@ -88,7 +89,7 @@ def test_a_cells_paired_difference_is_the_mean_of_its_positions(sample):
     window, centroids, areas = sample
     cell = estimator_cell(window, centroids, areas, SETTINGS, 58.47, 1.0, n_positions=5)
     assert len(cell["theta_s_deg"]) == len(cell["theta_band_deg"]) == 5
-    pairs = [a - b for a, b in zip(cell["theta_s_deg"], cell["theta_band_deg"])]
+    pairs = [a - b for a, b in zip(cell["theta_s_deg"], cell["theta_band_deg"], strict=True)]
     assert cell["d_deg"] == pytest.approx(np.mean(pairs), abs=1e-12)
     assert cell["b_s_deg"] == pytest.approx(np.mean(cell["theta_s_deg"]) - 58.47, abs=1e-12)
 

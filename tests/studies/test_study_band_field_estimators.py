@@ -11,7 +11,6 @@ from pathlib import Path
 
 import pytest
 
-from studies.band_field_estimators.run import field_fit, main, reading, summary
 from mcepm.validation.observables.band_bias import (
     band_activity,
     band_points,
@@ -19,6 +18,8 @@ from mcepm.validation.observables.band_bias import (
     synthetic_run,
 )
 from mcepm.validation.observables.run_analysis import AnalysisSettings
+from studies.band_field_estimators.run import field_fit, main, reading, summary
+
 from synthetic_runs import biaxial_window_sample
 
 SETTINGS = AnalysisSettings()

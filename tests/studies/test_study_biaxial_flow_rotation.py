@@ -13,6 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mcepm.validation.observables.band_bias import band_activity, band_points
+from mcepm.validation.observables.biaxial_analysis import band_angle, band_fit_settings
+from mcepm.validation.observables.run_analysis import AnalysisSettings
 from studies.biaxial_flow_rotation.run import (
     PRIMARY_ROWS,
     band_orientation,
@@ -21,10 +24,8 @@ from studies.biaxial_flow_rotation.run import (
     verdict,
     window_flow_rotation,
 )
-from mcepm.validation.observables.band_bias import band_activity, band_points
 from studies.shared.runner import mean_interval
-from mcepm.validation.observables.biaxial_analysis import band_angle, band_fit_settings
-from mcepm.validation.observables.run_analysis import AnalysisSettings
+
 from synthetic_runs import biaxial_window_sample
 
 SETTINGS = AnalysisSettings()

@@ -54,7 +54,9 @@ def test_study_report_reads_the_suite_tables_and_applies_the_registered_rule(tmp
         _table(tmp_path / f"z{n}.json", n, 60.0 + (3.0 if n % 32 else -3.0), 0, 0)
         for n in (32, 48, 64, 80)
     ]
-    for path, (n, value) in zip(zigzag, ((32, 57.0), (48, 63.0), (64, 57.0), (80, 63.0))):
+    for path, (n, value) in zip(
+        zigzag, ((32, 57.0), (48, 63.0), (64, 57.0), (80, 63.0)), strict=True
+    ):
         _table(path, n, value, value - 0.3, value + 0.3)
     report = study_report(zigzag, 58.47)
     assert not report["adequate"] and report["verdict"] == "above"

@@ -15,6 +15,7 @@ from mcepm.validation.observables.band_bias import (
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from studies.shared.runner import entry_backend, interpolate_match, row_entries
 from studies.theta_sh_estimator_bias.run import bias_grid, main, reading
+
 from synthetic_runs import biaxial_window_sample
 
 N = 32

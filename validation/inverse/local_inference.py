@@ -100,7 +100,7 @@ def _roots(function, lo: float, hi: float) -> list[float]:
     x = np.linspace(lo, hi, _SCAN)
     y = function(x)
     roots = []
-    for a, b, ya, yb in zip(x[:-1], x[1:], y[:-1], y[1:]):
+    for a, b, ya, yb in zip(x[:-1], x[1:], y[:-1], y[1:], strict=True):
         if np.isnan(ya) or np.isnan(yb):
             continue
         if ya == 0.0:

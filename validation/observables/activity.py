@@ -35,9 +35,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sparse
 
+from mcepm.sim.elastic_moduli import ElasticModuli
 from mcepm.validation._checks import finite_array, finite_float, int_at_least, positive_float
 from mcepm.validation.observables.density import NearestElementMap, activity_density
-from mcepm.sim.elastic_moduli import ElasticModuli
 
 _START_KEYS = ("start_strain", "start_element", "start_tension")
 _EVENT_KEYS = ("event_substep", "event_strain", "event_element", "event_tension")

@@ -27,13 +27,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from mcepm.validation._checks import finite_float
+from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.angular import (
     angular_profile,
     harmonic_angle,
     symmetrised_profile,
 )
 from mcepm.validation.observables.correlation import lag_axes
-from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.peak_fit import fit_single_peak
 
 

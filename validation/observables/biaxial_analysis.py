@@ -28,10 +28,10 @@ from __future__ import annotations
 import numpy as np
 
 from mcepm.validation._checks import int_at_least
+from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.activity import RunGeometry
 from mcepm.validation.observables.angular import angular_profile, symmetrised_profile
 from mcepm.validation.observables.correlation import CorrelationMap, crop_map
-from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.peak_fit import TwoPeakFit, fit_two_peaks
 from mcepm.validation.observables.run_analysis import (
     AnalysisSettings,

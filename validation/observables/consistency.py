@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mcepm.validation.observables.bootstrap import BootstrapResult
 from mcepm.validation.errors import FitFailedError
+from mcepm.validation.observables.bootstrap import BootstrapResult
 from mcepm.validation.observables.estimates import (
     group_by_beta,
     interval,
@@ -100,7 +100,7 @@ def paired_ratio_measurement(
         if ratio is not None
         else None
     )
-    by_beta = group_by_beta(list(zip(items, betas)), lambda pair: pair[1])
+    by_beta = group_by_beta(list(zip(items, betas, strict=True)), lambda pair: pair[1])
     per_beta = {
         beta: value_or_none(statistic, [pair[0] for pair in group])
         for beta, group in by_beta.items()

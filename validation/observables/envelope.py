@@ -21,8 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mcepm.validation._checks import finite_array
-from mcepm.validation.observables.bootstrap import BootstrapResult, bootstrap_ci
 from mcepm.validation.errors import FitFailedError
+from mcepm.validation.observables.bootstrap import BootstrapResult, bootstrap_ci
 
 
 @dataclass(frozen=True)
@@ -102,7 +102,7 @@ def envelope_with_ci(
     p = finite_array("pressures", pressures, 1)
     s = finite_array("sigma_r", sigma_r, 1)
     fit = fit_envelope(p, s)
-    items = list(zip(p.tolist(), s.tolist()))
+    items = list(zip(p.tolist(), s.tolist(), strict=True))
     strata = p.tolist() if groups is None else list(groups)
 
     def make(stat):

@@ -11,8 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mcepm.validation.observables.bootstrap import BootstrapResult, bootstrap_ci
 from mcepm.validation.errors import FitFailedError
+from mcepm.validation.observables.bootstrap import BootstrapResult, bootstrap_ci
 
 
 def group_by_beta(items: Sequence, beta_of) -> dict[float, list]:

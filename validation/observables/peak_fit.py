@@ -23,9 +23,9 @@ standard errors raises
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Sequence
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -180,7 +180,7 @@ def _wrapped_gaussian(t: np.ndarray, mu: float, width: float) -> np.ndarray:
 def _model(t: np.ndarray, background: float, *peaks: float) -> np.ndarray:
     """background + sum of wrapped Gaussians; ``peaks`` = (amplitude, centre, width) triples."""
     out = np.full_like(t, background)
-    for a, mu, width in zip(peaks[0::3], peaks[1::3], peaks[2::3]):
+    for a, mu, width in zip(peaks[0::3], peaks[1::3], peaks[2::3], strict=True):
         out = out + a * _wrapped_gaussian(t, mu, width)
     return out
 

@@ -26,7 +26,6 @@ from mcepm.validation.observables.band_flow import BandMode, band_direction, flo
 from mcepm.validation.observables.correlation import CorrelationMap, crop_map, density_correlation
 from mcepm.validation.observables.density import NearestElementMap, activity_density
 from mcepm.validation.observables.stress_strain import StressStrainSummary, stress_strain_summary
-
 from mcepm.validation.observables.two_time import first_generation_map, two_time_maps
 from mcepm.validation.observables.window import BIAXIAL_MARGIN_H
 

@@ -13,14 +13,14 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.angular import (
-    annulus_points,
     angular_profile,
+    annulus_points,
     harmonic_fit,
     symmetrised_profile,
 )
 from mcepm.validation.observables.correlation import average_maps
-from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.estimates import (
     AngleMeasurement,
     group_by_beta,

@@ -19,9 +19,9 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.angular import angular_profile, symmetrised_profile
 from mcepm.validation.observables.correlation import CorrelationMap, average_maps
-from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.estimates import (
     AngleMeasurement,
     group_by_beta,

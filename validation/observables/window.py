@@ -188,7 +188,8 @@ def window_correlation(
         a = a - a.mean(axis=(1, 2), keepdims=True)
         b = b - b.mean(axis=(1, 2), keepdims=True)
     spectrum = sum(
-        np.conj(padded_spectrum(window, fa)) * padded_spectrum(window, fb) for fa, fb in zip(a, b)
+        np.conj(padded_spectrum(window, fa)) * padded_spectrum(window, fb)
+        for fa, fb in zip(a, b, strict=True)
     )
     return spectrum_to_map(window, spectrum, a.shape[0])
 

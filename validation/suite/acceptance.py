@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mcepm.sim.presets import get_preset
+from mcepm.validation.observables.run_analysis import AnalysisSettings
 from mcepm.validation.suite.execution import execute
 from mcepm.validation.suite.expected import Assessment, Register, assess
 from mcepm.validation.suite.plan import (
@@ -44,15 +45,14 @@ from mcepm.validation.suite.plan import (
 )
 from mcepm.validation.suite.report import Row
 from mcepm.validation.suite.rows_angles import theta_max_rows, theta_sh_rows
-from mcepm.validation.suite.rows_inverse import inverse_roundtrip_rows
-from mcepm.validation.suite.rows_consistency import CONSISTENCY_CASES, angle_consistency_rows
 from mcepm.validation.suite.rows_biaxial import (
     envelope_biaxial_rows,
     theta_max_biaxial_rows,
     theta_sh_biaxial_rows,
 )
+from mcepm.validation.suite.rows_consistency import CONSISTENCY_CASES, angle_consistency_rows
+from mcepm.validation.suite.rows_inverse import inverse_roundtrip_rows
 from mcepm.validation.suite.rows_material import envelope_rows, far_field_rows, stress_strain_rows
-from mcepm.validation.observables.run_analysis import AnalysisSettings
 from mcepm.validation.suite.tolerances import (
     FAR_FIELD_TOLERANCE,
     PAPER,
@@ -180,7 +180,7 @@ def _ledgered(specs, families, workdir, folder, workers, settings, log):
         from mcepm.common import check_folder
 
         check_folder(book.folder, name="ledger")
-    missing = [spec for spec, entry in zip(specs, kept) if entry is None]
+    missing = [spec for spec, entry in zip(specs, kept, strict=True) if entry is None]
     log(f"ledger {book.folder}: {len(specs) - len(missing)} of {len(specs)} runs found")
     # each run's entry is written on its worker as soon as the run is reduced, so that a study cut
     # off mid-way (its machine lost) keeps every run it finished
@@ -193,7 +193,7 @@ def _ledgered(specs, families, workdir, folder, workers, settings, log):
         for analysis in analyses
     }
     groups: dict[str, list] = {}
-    for spec, entry in zip(specs, kept):
+    for spec, entry in zip(specs, kept, strict=True):
         entry = entry if entry is not None else made.get(run_file_name(spec.parameters))
         if entry is not None:
             groups.setdefault(spec.group, []).append(entry)

@@ -215,7 +215,7 @@ def analyse_runs(
             )
         )
     by_envelope: dict = {}
-    for (phi, dilatancy, pressure, n, box), members in groups.items():
+    for (phi, dilatancy, _pressure, n, box), members in groups.items():
         by_envelope.setdefault((phi, dilatancy, n, box), []).extend(members)
     envelopes = []
     for (phi, dilatancy, n, _), members in by_envelope.items():

@@ -15,8 +15,8 @@ import functools
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from mcepm.validation.suite.plan import RunSpec
 from mcepm.validation.observables.run_analysis import AnalysisSettings, RunAnalysis, analyse_run
+from mcepm.validation.suite.plan import RunSpec
 
 
 def analyse_file(path: Path, settings: AnalysisSettings) -> RunAnalysis:
@@ -81,7 +81,7 @@ def execute(
         else functools.partial(analyse_into_ledger, settings=settings, ledger=Path(ledger)),
         description={"validation_runs": len(specs)},
     )
-    for spec, outcome in zip(specs, sweep.outcomes):
+    for spec, outcome in zip(specs, sweep.outcomes, strict=True):
         if outcome.ok:
             results.setdefault(spec.group, []).append(outcome.value)
         else:

@@ -9,11 +9,11 @@ from collections.abc import Sequence
 import numpy as np
 
 from mcepm.validation.observables.estimates import interval, mean_with_ci
-from mcepm.validation.suite.plan import Case, SuitePreset
-from mcepm.validation.suite.report import Row, check_within
 from mcepm.validation.observables.run_analysis import AnalysisSettings, RunAnalysis
 from mcepm.validation.observables.theta_max import theta_max_measurement
 from mcepm.validation.observables.theta_sh import theta_sh_measurement, theta_sh_versus_strain
+from mcepm.validation.suite.plan import Case, SuitePreset
+from mcepm.validation.suite.report import Row, check_within
 from mcepm.validation.suite.tolerances import (
     PAPER,
     PERSISTENCE_THRESHOLD,

@@ -27,9 +27,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from mcepm.validation.observables.estimates import interval, mean_with_ci
+from mcepm.validation.observables.run_analysis import AnalysisSettings, RunAnalysis
 from mcepm.validation.suite.plan import Case, SuitePreset
 from mcepm.validation.suite.report import Row, check_within
-from mcepm.validation.observables.run_analysis import AnalysisSettings, RunAnalysis
 from mcepm.validation.suite.tolerances import THETA_SH_BIAXIAL_TOLERANCE_DEG
 
 
@@ -185,7 +185,9 @@ def envelope_biaxial_rows(
         dataclasses.replace(a.summary, sigma_r=a.summary.sigma_peak, p_r=a.summary.p_peak)
         for a in analyses
     ]
-    peak_analyses = [dataclasses.replace(a, summary=s) for a, s in zip(analyses, peaks)]
+    peak_analyses = [
+        dataclasses.replace(a, summary=s) for a, s in zip(analyses, peaks, strict=True)
+    ]
     peak = envelope_rows(peak_analyses, rng, n_boot)[0]
     peak.name, peak.paper = "phi_peak_biaxial", None
     peak.note = "the same fit through the peak Mohr circles; " + peak.note.replace(

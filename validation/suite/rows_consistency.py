@@ -11,9 +11,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from mcepm.validation.observables.consistency import angle_consistency_measurement
+from mcepm.validation.observables.run_analysis import AnalysisSettings, RunAnalysis
 from mcepm.validation.suite.plan import Case, SuitePreset
 from mcepm.validation.suite.report import Row, check_within
-from mcepm.validation.observables.run_analysis import AnalysisSettings, RunAnalysis
 from mcepm.validation.suite.tolerances import ANGLE_CONSISTENCY_THEORY, angle_consistency_tolerance
 
 #: Cases with a consistency row (the names fixed when the rows were added, 3b47ca3).

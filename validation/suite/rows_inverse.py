@@ -11,13 +11,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from mcepm.validation.suite.plan import Case, SuitePreset
-from mcepm.validation.suite.report import Row
-from mcepm.validation.suite.rows_material import envelope_rows
+from mcepm.validation.inverse.local_inference import standard_error as _se
 from mcepm.validation.observables.run_analysis import AnalysisSettings, RunAnalysis
 from mcepm.validation.observables.theta_max import theta_max_measurement
 from mcepm.validation.observables.theta_sh import theta_sh_measurement
-from mcepm.validation.inverse.local_inference import standard_error as _se
+from mcepm.validation.suite.plan import Case, SuitePreset
+from mcepm.validation.suite.report import Row
+from mcepm.validation.suite.rows_material import envelope_rows
 from mcepm.validation.suite.tolerances import ROUNDTRIP_LEVEL
 
 

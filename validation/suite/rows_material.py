@@ -7,9 +7,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from mcepm.validation.observables.estimates import interval, mean_with_ci
+from mcepm.validation.observables.run_analysis import RunAnalysis
 from mcepm.validation.suite.plan import SuitePreset
 from mcepm.validation.suite.report import Row
-from mcepm.validation.observables.run_analysis import RunAnalysis
 from mcepm.validation.suite.tolerances import FAR_FIELD_TOLERANCE, PAPER
 
 
@@ -111,8 +111,8 @@ def envelope_rows(
 ) -> list[Row]:
     """``phi_r``, ``c_r``, ``theta_mc`` from a linear Mohr-Coulomb fit of (p_r, sigma_r)."""
     from mcepm.theory import theta_mc
-    from mcepm.validation.observables.envelope import envelope_with_ci
     from mcepm.validation.errors import FitFailedError
+    from mcepm.validation.observables.envelope import envelope_with_ci
 
     pressures = [a.summary.pressure for a in analyses]
     counts = {p: pressures.count(p) for p in set(pressures)}
@@ -131,8 +131,10 @@ def envelope_rows(
     sigma_r = [a.summary.sigma_r for a in analyses]
     per_pressure = {
         f"{p:g}": {
-            "sigma_r": float(np.mean([s for q, s in zip(pressures, sigma_r) if q == p])),
-            "p_r": float(np.mean([s for q, s in zip(pressures, p_r) if q == p])),
+            "sigma_r": float(
+                np.mean([s for q, s in zip(pressures, sigma_r, strict=True) if q == p])
+            ),
+            "p_r": float(np.mean([s for q, s in zip(pressures, p_r, strict=True) if q == p])),
             "sigma_peak": float(
                 np.mean([a.summary.sigma_peak for a in analyses if a.summary.pressure == p])
             ),

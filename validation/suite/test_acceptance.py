@@ -25,9 +25,9 @@ import os
 
 import pytest
 
+from mcepm.validation.suite import run_suite
 from mcepm.validation.suite.expected import load_register
 from mcepm.validation.suite.report import ROW_KEYS
-from mcepm.validation.suite import run_suite
 
 REGISTER = load_register()
 

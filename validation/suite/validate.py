@@ -16,9 +16,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # annotations only (the suite's modules load when a suite runs: lazy exports)
+    from mcepm.validation.observables.run_analysis import AnalysisSettings
     from mcepm.validation.suite.expected import Assessment
     from mcepm.validation.suite.plan import SuitePreset
-    from mcepm.validation.observables.run_analysis import AnalysisSettings
 
 
 def suite_preset(
@@ -242,9 +242,9 @@ def validate(
     """
     from mcepm.common import check_folder
     from mcepm.common.cache import run_cache_dir
-    from mcepm.validation.suite.expected import Register, load_register
     from mcepm.validation.observables.run_analysis import AnalysisSettings
     from mcepm.validation.suite.acceptance import run_suite
+    from mcepm.validation.suite.expected import Register, load_register
     from mcepm.validation.suite.plan import selected_families
 
     if isinstance(preset, str):

@@ -168,7 +168,8 @@ def _from_parts(parameters, records, snapshots, state, mesh, attributes, path) -
 
 def load(path: str | Path) -> Run:
     """The run in the run file ``path`` (complete or a checkpoint: see ``provenance["status"]``).
-    ValueError naming ``path`` when it does not exist, is a folder or is not a run file."""
+    FileNotFoundError naming ``path`` when it does not exist; ValueError when it is a folder or
+    not a run file."""
     from mcepm.sim.run_file import read_run
 
     stored = read_run(path)  # ValueError naming path: missing, a folder, not a run file, damaged

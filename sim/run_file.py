@@ -161,7 +161,8 @@ class RunFile:
 
 
 def read_run(path: str | Path, *, with_records: bool = True) -> RunFile:
-    """Read a run file written by :func:`write_run`; ValueError if it is not one.
+    """Read a run file written by :func:`write_run`; ValueError if it is not one, FileNotFoundError
+    (:class:`~mcepm.common.input_files.MissingFileError`, also a ValueError) if it does not exist.
 
     ``with_records=False`` reads the parameters, attributes, mesh and final state only
     (``records`` is ``{}`` and ``snapshots`` ``[]``): what an analysis of the final fields needs,
@@ -171,7 +172,9 @@ def read_run(path: str | Path, *, with_records: bool = True) -> RunFile:
     if Path(path).is_dir():
         raise ValueError(f"{path} is a folder, not a run file")
     if not Path(path).exists():
-        raise ValueError(f"run file {path} does not exist")
+        from mcepm.common.input_files import MissingFileError
+
+        raise MissingFileError(f"run file {path} does not exist", path)
     try:
         handle = h5py.File(path, "r")
     except OSError as error:

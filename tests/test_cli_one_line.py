@@ -1,8 +1,9 @@
 """Every command-line error is one line ``mcepm: error: ...`` -- argparse's own too (the usage block
-is for ``--help``) -- with exit status 2 for bad input; warnings are one line ``mcepm: warning:``.
+is for ``--help``) -- with exit status 2 for bad input; warnings are one line ``mcepm: warning:``;
+a missing file is a FileNotFoundError to Python callers.
 
 Until 2026-12-24 (c893ec7) argparse printed its 5-9-line usage block before ``mcepm run: error:
-...``."""
+...``, and ``mcepm.load("missing.h5")`` raised ValueError."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import warnings
 
 import pytest
 
+import mcepm
 from mcepm.cli import main
 
 
@@ -71,6 +73,21 @@ def test_a_warning_is_one_line(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(run_command, "run_command", warn_and_finish)
     assert main(["run", "--n", "8", "--out", str(tmp_path / "r.h5")]) == 0
     assert capsys.readouterr().err == "mcepm: warning: something the user should know\n"
+
+
+def test_missing_files_are_file_not_found_errors_from_the_api(tmp_path):
+    missing = tmp_path / "missing.h5"
+    with pytest.raises(FileNotFoundError, match="run file .*missing.h5 does not exist") as raised:
+        mcepm.load(missing)
+    assert raised.value.filename == str(missing) and raised.value.errno == 2
+    with pytest.raises(FileNotFoundError, match="missing.h5 does not exist"):
+        mcepm.analyse([missing])
+    with pytest.raises(FileNotFoundError, match="register .*nothing.toml does not exist"):
+        mcepm.validate("quick", workdir=tmp_path / "runs", register=tmp_path / "nothing.toml")
+    from mcepm.sim.parameters import load_toml
+
+    with pytest.raises(FileNotFoundError, match="config file .*run.toml does not exist"):
+        load_toml(tmp_path / "run.toml")
 
 
 def test_a_missing_input_file_is_still_bad_input_on_the_command_line(tmp_path, capsys):

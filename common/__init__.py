@@ -5,6 +5,7 @@ from mcepm.common.atomic import (
     check_folder,
     check_writable,
     move_aside,
+    remove_stale_temporaries,
     write_json,
 )
 from mcepm.common.cache import run_cache_dir
@@ -16,6 +17,7 @@ __all__ = [
     "check_writable",
     "move_aside",
     "provenance",
+    "remove_stale_temporaries",
     "run_cache_dir",
     "write_json",
 ]

@@ -4,13 +4,26 @@ The temporary file comes from :func:`tempfile.mkstemp`, which creates it with mo
 before the rename it gets the mode an ordinary ``open(path, "w")`` would have given it
 (``0o666`` less the process umask), so result files on shared file systems stay readable by
 whoever the umask allows.
+
+A temporary file is named ``.<stem>.tmp-<pid>-<host>.<random><suffix>`` beside its target: the
+writer's process id and host. A writer killed before its rename (``kill -9``, a lost node) leaves
+it behind; the next writer of the same target removes those of its host whose process is gone
+(:func:`remove_stale_temporaries`, one warning line naming them). Temporary files of live processes
+and of other hosts (a shared file system) are never touched.
+
+A write that fails (disk full, quota, I/O error) raises OSError naming the target, not the
+temporary file, and leaves no temporary file.
 """
 
 from __future__ import annotations
 
 import contextlib
+import glob
 import os
+import re
+import socket
 import tempfile
+import warnings
 from pathlib import Path
 from typing import Iterator
 
@@ -30,19 +43,90 @@ def _umask() -> int:
     return mask
 
 
+def _host() -> str:
+    """This machine's name as it appears in temporary file names (ASCII letters, digits, ``_``
+    and ``-``; no dot, which separates the name's parts)."""
+    return re.sub(r"[^A-Za-z0-9_-]", "_", socket.gethostname()) or "host"
+
+
+def temporary_prefix(path: str | os.PathLike) -> str:
+    """The name prefix of the temporary files of target ``path``: ``.<stem>.tmp-<pid>-<host>.``."""
+    return f".{Path(path).stem}.tmp-{os.getpid()}-{_host()}."
+
+
+def _process_gone(pid: int) -> bool:
+    """Whether no process ``pid`` runs on this machine (False when unsure: another user's process,
+    or a platform where ``os.kill(pid, 0)`` is not a harmless probe)."""
+    if os.name != "posix" or pid == os.getpid() or pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except OSError:  # EPERM: alive, another user's
+        return False
+    return False
+
+
+def remove_stale_temporaries(path: str | os.PathLike, *, stacklevel: int = 2) -> list[Path]:
+    """Remove the temporary files of target ``path`` (see the module docstring) that a process of
+    this host left when it died; returns them. One warning names them (nothing when there are
+    none). A process id reused since by another process keeps its file: never a live writer's."""
+    destination = Path(path)
+    pattern = re.compile(
+        rf"\.{re.escape(destination.stem)}\.tmp-(?P<pid>[0-9]+)-(?P<host>[A-Za-z0-9_-]+)\."
+        rf"[A-Za-z0-9_]+{re.escape(destination.suffix)}"
+    )
+    host = _host()
+    removed, pids = [], []
+    candidates = glob.glob(
+        glob.escape(f"{destination.parent}{os.sep}.{destination.stem}.tmp-") + "*"
+    )
+    for candidate in sorted(candidates):
+        match = pattern.fullmatch(os.path.basename(candidate))
+        if match is None or match["host"] != host or not _process_gone(int(match["pid"])):
+            continue
+        try:
+            os.unlink(candidate)
+        except OSError:  # removed meanwhile, or not ours to remove
+            continue
+        removed.append(Path(candidate))
+        pids.append(match["pid"])
+    if removed:
+        names = ", ".join(p.name for p in removed)
+        warnings.warn(
+            f"{destination.parent}: removed {len(removed)} temporary file(s) of "
+            f"{destination.name} left by process(es) {', '.join(dict.fromkeys(pids))}, "
+            f"no longer running: {names}",
+            stacklevel=stacklevel,
+        )
+    return removed
+
+
+def _naming(error: OSError, temporary: Path, destination: Path) -> OSError:
+    """``error`` naming ``destination`` where it named the temporary file or no file."""
+    if error.errno is None or error.filename not in (None, str(temporary), temporary):
+        return error
+    return OSError(error.errno, error.strerror or str(error), str(destination))
+
+
 @contextlib.contextmanager
 def atomic_output_path(path: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary path next to ``path``; rename it onto ``path`` only if the block succeeds.
 
     The temporary file lives in the destination folder (so the final ``os.replace`` is atomic on the
     same file system) and keeps the destination's suffix (so writers that infer the format from the
-    name, e.g. matplotlib, still work). On an exception the temporary file is removed and ``path``
-    is left untouched. The parent folder is created if missing.
+    name, e.g. matplotlib, still work); its name carries this process's id and host, and the
+    temporary files of ``path`` that dead processes of this host left are removed first
+    (:func:`remove_stale_temporaries`). On an exception the temporary file is removed and ``path``
+    is left untouched; an OSError of the write (disk full, quota) names ``path``. The parent folder
+    is created if missing.
     """
     destination = Path(path)
     destination.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(destination, stacklevel=4)
     handle, temporary = tempfile.mkstemp(
-        prefix=f".{destination.stem}.", suffix=destination.suffix, dir=destination.parent
+        prefix=temporary_prefix(destination), suffix=destination.suffix, dir=destination.parent
     )
     os.close(handle)
     temporary_path = Path(temporary)
@@ -50,6 +134,11 @@ def atomic_output_path(path: str | os.PathLike) -> Iterator[Path]:
         yield temporary_path
         os.chmod(temporary_path, 0o666 & ~_umask())
         os.replace(temporary_path, destination)
+    except OSError as error:
+        named = _naming(error, temporary_path, destination)
+        if named is error:
+            raise
+        raise named from error
     finally:
         if temporary_path.exists():
             temporary_path.unlink()

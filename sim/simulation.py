@@ -6,8 +6,10 @@ every ``output.checkpoint_seconds``; it is removed when the run completes. ``res
 from that checkpoint (it must have been made with the same parameters): the final file is then
 bit-identical, in every dataset, to an uninterrupted run with the same seed (only the provenance
 time stamp differs). The named backends' near fields are kept beside it
-(``<out stem>.near_fields.h5``, appended at every checkpoint) so that a resume does not solve for
-them again (speed only: a reloaded near field has its bits). Random numbers come from
+(``<out stem>.near_fields.h5``, extended at every checkpoint) so that a resume does not solve for
+them again (speed only: a reloaded near field has its bits). Every file is written atomically
+(:mod:`mcepm.common.atomic`); temporary files that a killed run left beside ``out`` are removed
+when the next run of ``out`` starts. Random numbers come from
 ``numpy.random.default_rng([seed, 1])``; the mesh from ``default_rng([seed, 0])``.
 """
 
@@ -20,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mcepm.common.atomic import check_writable, move_aside
+from mcepm.common.atomic import check_writable, move_aside, remove_stale_temporaries
 from mcepm.sim.run_loop import Checkpoint, Progress, advance
 from mcepm.sim.model import build_model
 from mcepm.sim.run_file import FORMAT_VERSION, read_run, restore_generator, write_run
@@ -81,8 +83,10 @@ def run_simulation(
     """
     out = check_run_output(out)  # before any work, not after the whole run
     saved = checkpoint_path(out)
-    model = build_model(parameters, backend=backend)
     near_saved = near_fields_path(out)
+    for target in (out, saved, near_saved):  # what a run killed mid-write left (kill -9)
+        remove_stale_temporaries(target, stacklevel=3)
+    model = build_model(parameters, backend=backend)
     near_key = parameters_hash(parameters)
     near = model.near_field
     if resume and saved.exists():

@@ -1,6 +1,7 @@
 """Shared infrastructure of the toolkit: provenance records, atomic file output, the run cache."""
 
 from mcepm.common.atomic import (
+    atomic_hdf5,
     atomic_output_path,
     check_folder,
     check_writable,
@@ -12,6 +13,7 @@ from mcepm.common.cache import run_cache_dir
 from mcepm.common.provenance import provenance
 
 __all__ = [
+    "atomic_hdf5",
     "atomic_output_path",
     "check_folder",
     "check_writable",

@@ -12,7 +12,8 @@ it behind; the next writer of the same target removes those of its host whose pr
 and of other hosts (a shared file system) are never touched.
 
 A write that fails (disk full, quota, I/O error) raises OSError naming the target, not the
-temporary file, and leaves no temporary file.
+temporary file, and leaves no temporary file. HDF5 files are built in memory and written by this
+module (:func:`atomic_hdf5`), never by HDF5 itself: see there why.
 """
 
 from __future__ import annotations
@@ -142,6 +143,51 @@ def atomic_output_path(path: str | os.PathLike) -> Iterator[Path]:
     finally:
         if temporary_path.exists():
             temporary_path.unlink()
+
+
+#: Growth step of an HDF5 file built in memory (:func:`atomic_hdf5`).
+_HDF5_BLOCK_BYTES = 1 << 20
+
+
+@contextlib.contextmanager
+def atomic_hdf5(path: str | os.PathLike, *, update: bool = False):
+    """Yield an ``h5py.File`` built in memory; when the block succeeds its image is written to
+    ``path`` through :func:`atomic_output_path` (a temporary file, then a rename).
+
+    ``update``: start from the file at ``path`` (read whole into memory; a new file when there is
+    none) instead of an empty one, to append to it.
+
+    Why HDF5 never writes to the disk itself: a write that fails inside HDF5 (disk full, quota)
+    cannot be recovered from. HDF5 writes a dataset's chunks when the dataset is closed -- by
+    h5py, when its Python object is garbage-collected -- and when that write fails,
+    ``H5D_close`` frees the dataset anyway and returns an error, so ``H5I_dec_ref`` keeps its id:
+    HDF5's id table then points at freed memory (h5py can only print the error, "Exception ignored
+    in ObjectID.__dealloc__", once per dataset), and closing the file walks that table
+    (``H5F__dest`` -> ``H5D_flush_all``) and crashes the process with a segmentation fault. Built
+    in memory (the ``core`` driver without a backing store), no HDF5 write can fail; the image is
+    written by Python, whose failure is an ordinary OSError naming ``path``, with the temporary
+    file removed and any earlier file at ``path`` untouched.
+    """
+    import h5py
+
+    destination = Path(path)
+    with atomic_output_path(destination) as temporary:
+        source = destination if update and destination.exists() else temporary
+        handle = h5py.File(
+            source,
+            "r+" if source == destination else "w",
+            driver="core",
+            backing_store=False,
+            block_size=_HDF5_BLOCK_BYTES,
+        )
+        try:
+            yield handle
+            handle.flush()
+            image = handle.id.get_file_image()
+        finally:
+            handle.close()
+        with open(temporary, "wb") as out:
+            out.write(image)
 
 
 def write_json(path: str | os.PathLike, document) -> Path:

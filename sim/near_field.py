@@ -256,16 +256,17 @@ class NearFieldResponse:
 
         A resume then reloads them (:meth:`load_computed`) instead of solving for each again. The
         values are stored as kept (float32, continuum weights applied), so a reloaded near field
-        has the bits it had. Values are written before the element list that indexes them, so a
-        write cut short leaves a file whose listed elements are complete.
+        has the bits it had. The file is appended to in memory and written back atomically
+        (:func:`mcepm.common.atomic.atomic_hdf5`): a write that fails (disk full) is an OSError
+        naming ``path`` and leaves the file of the last checkpoint as it was.
         """
-        import h5py
+        from mcepm.common.atomic import atomic_hdf5
 
         new = np.flatnonzero(self.computed & ~self._saved)
         if new.size == 0:
             return 0
         rows = np.concatenate([self.values[self.offsets[e] : self.offsets[e + 1]] for e in new])
-        with h5py.File(path, "a") as handle:
+        with atomic_hdf5(path, update=True) as handle:
             if "elements" not in handle:
                 handle.attrs.update(key=key, n_el=self.computed.size, pairs=self.indices.size)
                 handle.create_dataset(
@@ -280,7 +281,6 @@ class NearFieldResponse:
             start = values.shape[0]
             values.resize(start + rows.shape[0], axis=0)
             values[start:] = rows
-            handle.flush()
             listed = elements.shape[0]
             elements.resize(listed + new.size, axis=0)
             elements[listed:] = new

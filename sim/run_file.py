@@ -16,7 +16,9 @@ Layout (``FORMAT_VERSION = 1``)::
                        event_count (n_el,); attr strain
     /state             every ModelState field; attr rng_state (JSON of the bit generator state)
 
-Files are written to a temporary file and renamed: a reader never sees a half-written file.
+Files are built in memory and written to a temporary file, then renamed
+(:func:`mcepm.common.atomic.atomic_hdf5`): a reader never sees a half-written file, and a write
+that fails (disk full) is an OSError naming the file, never a crash inside HDF5.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from mcepm.common import atomic_output_path, provenance
+from mcepm.common import atomic_hdf5, provenance
 from mcepm.sim.mesh_checks import mesh_quality
 from mcepm.sim.model import Model, ModelState
 from mcepm.sim.parameters import RunParameters
@@ -114,7 +116,7 @@ def mesh_arrays(model: Model) -> dict:
 
 
 def _write(path, model, state, rng, recorder, status) -> None:
-    with atomic_output_path(path) as temporary, h5py.File(temporary, "w") as handle:
+    with atomic_hdf5(path) as handle:  # built in memory: a full disk is an OSError, not a crash
         handle.attrs.update(run_attributes(model, status))
         mesh_group = handle.create_group("mesh")
         mesh = mesh_arrays(model)

@@ -8,8 +8,9 @@ bit-identical, in every dataset, to an uninterrupted run with the same seed (onl
 time stamp differs). The named backends' near fields are kept beside it
 (``<out stem>.near_fields.h5``, extended at every checkpoint) so that a resume does not solve for
 them again (speed only: a reloaded near field has its bits). Every file is written atomically
-(:mod:`mcepm.common.atomic`); temporary files that a killed run left beside ``out`` are removed
-when the next run of ``out`` starts. Random numbers come from
+(:mod:`mcepm.common.atomic`): a full disk is an OSError naming the file, the last good checkpoint
+stays, and temporary files that a killed run left beside ``out`` are removed when the next run of
+``out`` starts. Random numbers come from
 ``numpy.random.default_rng([seed, 1])``; the mesh from ``default_rng([seed, 0])``.
 """
 

@@ -13,7 +13,9 @@ interrupted run resumes from its checkpoint ``run-<hash>.checkpoint.h5`` (rewrit
   default, then the run is recorded as failed with ``KilledWorker``), again from the checkpoint;
 * a run that raises is caught on the worker and recorded as failed with its error (never retried
   within the sweep; a later sweep of the same folder tries it again unless ``retry_failed=False``);
-  the other runs go on;
+  the other runs go on -- except when a write failed for lack of space (``ENOSPC``, ``EDQUOT``:
+  a full disk or quota), where every later run would fail the same way after all its work: the
+  sweep stops there, records that run as failed and raises the OSError, naming the file;
 * "done" means the complete run file exists: the index (:mod:`mcepm.sweep.index`) is written after
   the file (at most every ``INDEX_INTERVAL_S`` while runs finish, and when the sweep ends or is
   stopped by Ctrl-C; a killed sweep may leave it behind), and every status is re-derived from the
@@ -33,6 +35,7 @@ from __future__ import annotations
 import asyncio
 import concurrent.futures
 import dataclasses
+import errno
 import json
 import os
 import sys
@@ -58,6 +61,8 @@ INDEX_INTERVAL_S = 2.0
 LOCAL = "local"
 INLINE = "inline"
 _CANCELLED = (asyncio.CancelledError, concurrent.futures.CancelledError)
+#: The errors of a write that no later run can avoid: the sweep stops at the first.
+_NO_SPACE = (errno.ENOSPC, errno.EDQUOT)
 
 
 class SweepError(RuntimeError):
@@ -93,11 +98,19 @@ def execute_run(
 
     Runs ``cached_run(parameters, folder)`` and, if given, ``analyse(path)`` on the complete file.
     Never raises an ``Exception``: returns ``{"status": "done" | "failed", "path", "error",
-    "traceback", "seconds", "value"}`` (``error`` is ``"Type: message"``), so Dask does not retry a
-    run that fails.
+    "traceback", "seconds", "value", "no_space"}`` (``error`` is ``"Type: message"``;
+    ``no_space``: ``(errno, strerror, filename)`` of a write that failed for lack of space, else
+    None), so Dask does not retry a run that fails.
     """
     start = time.monotonic()
-    outcome = {"status": "done", "path": None, "error": None, "traceback": None, "value": None}
+    outcome = {
+        "status": "done",
+        "path": None,
+        "error": None,
+        "traceback": None,
+        "value": None,
+        "no_space": None,
+    }
     try:
         outcome["path"] = str(cached_run(parameters, folder))
         if analyse is not None:
@@ -109,6 +122,8 @@ def execute_run(
             error=f"{prefix}{type(error).__name__}: {error}",
             traceback=traceback.format_exc(),
         )
+        if isinstance(error, OSError) and error.errno in _NO_SPACE:
+            outcome["no_space"] = (error.errno, error.strerror, error.filename)
     outcome["seconds"] = time.monotonic() - start
     return outcome
 
@@ -351,7 +366,16 @@ def _failure(error: BaseException) -> dict:
         "traceback": None,
         "value": None,
         "seconds": 0.0,
+        "no_space": None,
     }
+
+
+def _stop_if_no_space(result: dict) -> None:
+    """Raise the OSError of a run whose write failed for lack of space (see the module
+    docstring)."""
+    if result.get("no_space") is not None:
+        code, message, filename = result["no_space"]
+        raise OSError(code, message, filename)
 
 
 def run_sweep(
@@ -380,7 +404,8 @@ def run_sweep(
     failed and left); ``log(line)`` gets one line per finished run (default: under the bar when
     ``progress``, else none). ``processes=False`` makes the local cluster use threads (tests).
     ``description``: JSON-able description of the sweep for the index's provenance. A failed run
-    does not raise: check ``result.ok`` or call ``result.raise_for_failures()``.
+    does not raise: check ``result.ok`` or call ``result.raise_for_failures()``; a write that
+    failed for lack of space stops the sweep with its OSError (the index is written first).
     """
     start = time.monotonic()
     parameter_sets = list(parameter_sets)
@@ -436,9 +461,9 @@ def run_sweep(
     try:
         if todo and scheduler == INLINE:
             for key in todo:
-                sweep.finish(
-                    key, execute_run(runs[key][0], str(folder), analyse), cached=key in cached
-                )
+                result = execute_run(runs[key][0], str(folder), analyse)
+                sweep.finish(key, result, cached=key in cached)
+                _stop_if_no_space(result)
         elif todo:
             _run_on_dask(
                 sweep,
@@ -483,6 +508,7 @@ def _run_on_dask(sweep, todo, cached, folder, analyse, client, scheduler, worker
                 result = _failure(error)
             sweep.finish(key, result, cached=key in cached)
             future.release()
+            _stop_if_no_space(result)
     finally:
         pending = [future for future in futures if not future.done()]
         if pending:

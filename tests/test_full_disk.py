@@ -183,6 +183,33 @@ def test_a_checkpoint_on_a_full_disk_keeps_the_last_good_one_and_resumes_bit_ide
         assert np.array_equal(resumed.records[name], values), name
 
 
+def test_the_run_cache_on_a_full_disk_is_one_line_and_stops_the_runs(small_disk, tmp_path):
+    """``mcepm validate`` makes its runs in the run cache (``--workdir``) through the sweep runner:
+    the first run that finds the disk full stops them all (each later one would do its work for
+    nothing) with one line naming its file."""
+    small_disk.fill(24_576)  # the sweep's index fits, a run file does not
+    completed = _mcepm(
+        "validate",
+        "--only",
+        "stress_strain",
+        "--n",
+        "8",
+        "--samples",
+        "2",
+        "--betas",
+        "0",
+        "--workers",
+        "1",
+        "--workdir",
+        str(small_disk.folder),
+        cwd=tmp_path,
+    )
+    line = _assert_one_line_error(completed, ": No space left on device")
+    assert "run-" in line and line.endswith(".h5: No space left on device")
+    assert [name for name in small_disk.leftovers() if name != "index.json"] == []
+    assert completed.stderr.count("[FAILED]") == 1  # the second run was never started
+
+
 def test_a_json_write_on_a_full_disk_names_its_file(small_disk):
     """Ledger entries, sweep indexes and tables are JSON written through the same atomic path:
     the OSError names the target, not the temporary file, and no temporary file stays."""

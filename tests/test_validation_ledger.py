@@ -188,8 +188,9 @@ def test_families_that_need_maps_and_bad_ledgers_are_clear_errors(tmp_path, peri
     path = book.path(run_file_name(spec.parameters).removesuffix(".h5"))
     path.parent.mkdir()
     path.write_text('{"format": "something else"}')
-    with pytest.raises(ValueError, match="not a readable ledger entry"):
-        book.get(spec.parameters)
+    with pytest.warns(UserWarning, match="not a readable ledger entry .* moved to .*corrupt-"):
+        assert book.get(spec.parameters) is None  # moved aside: its run is analysed again
+    assert list(path.parent.glob(f"{path.name}.corrupt-*"))
 
 
 def test_cli_validate_with_a_ledger_records_it_and_refuses_map_families(

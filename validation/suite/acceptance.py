@@ -181,6 +181,7 @@ def _ledgered(specs, families, workdir, folder, workers, settings, log):
 
         check_folder(book.folder, name="ledger")
     missing = [spec for spec, entry in zip(specs, kept) if entry is None]
+    book.check_runs([spec.parameters for spec in missing])  # what the rows need: before any run
     log(f"ledger {book.folder}: {len(specs) - len(missing)} of {len(specs)} runs found")
     # each run's entry is written on its worker as soon as the run is reduced, so that a session
     # that ends mid-study keeps every run it finished

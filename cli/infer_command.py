@@ -64,8 +64,9 @@ def run_infer(arguments: argparse.Namespace) -> int:
     from mcepm.common.atomic import atomic_output_path, check_writable
     from mcepm.theory import infer_friction
     from mcepm.theory.arguments import phi_radians, require_finite
+    from mcepm.theory.inverse import SE_RANGE_DEG
     from mcepm.validation.inverse.calibration import load_table
-    from mcepm.validation.inverse.local_inference import infer_local
+    from mcepm.validation.inverse.local_inference import PHI_R_SE_MAX, infer_local
 
     angles = arguments.theta_max is not None or arguments.theta_sh is not None
     if angles and (arguments.dilatancy is not None or arguments.phi is not None):
@@ -84,13 +85,13 @@ def run_infer(arguments: argparse.Namespace) -> int:
     phi_radians(arguments.phi_r, "--phi-r")
     if arguments.phi is not None:
         phi_radians(arguments.phi, "--phi")
-    for option, value in (
-        ("--phi-r-se", arguments.phi_r_se),
-        ("--theta-max-se", arguments.theta_max_se),
-        ("--theta-sh-se", arguments.theta_sh_se),
-    ):
-        if value is not None and not require_finite(option, value) >= 0:
-            raise ValueError(f"{option} must be >= 0, got {value!r}")
+    for option, value, (low, high) in (
+        ("--phi-r-se", arguments.phi_r_se, (0.0, PHI_R_SE_MAX)),
+        ("--theta-max-se", arguments.theta_max_se, SE_RANGE_DEG),
+        ("--theta-sh-se", arguments.theta_sh_se, SE_RANGE_DEG),
+    ):  # ranges in which the arithmetic stays finite (1e300 overflowed, 1e-300 divided by 0)
+        if value is not None and not low <= require_finite(option, value) <= high:
+            raise ValueError(f"{option} must lie in [{low:g}, {high:g}] degrees, got {value!r}")
     if arguments.dilatancy is not None:
         require_finite("--dilatancy", arguments.dilatancy)
     if arguments.json is not None:

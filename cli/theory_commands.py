@@ -121,21 +121,56 @@ def run_angles(arguments: argparse.Namespace) -> int:
     return 0
 
 
+#: infer_friction's argument names, longest first, and this command's options for them.
+_INFER_OPTIONS = {
+    name: "--" + name.replace("_", "-")
+    for name in (
+        "theta_max_interval",
+        "theta_sh_interval",
+        "theta_max_se",
+        "theta_sh_se",
+        "theta_max",
+        "theta_sh",
+        "dilatancy",
+        "level",
+        "phi",
+    )
+}
+
+
+def _option_names(message: str) -> str:
+    """``message`` of :func:`~mcepm.theory.inverse.infer_friction` with its argument names
+    spelled as this command's options (``theta_max_se`` -> ``--theta-max-se``)."""
+    import re
+
+    pattern = "|".join(_INFER_OPTIONS)
+    return re.sub(rf"(?<![\w(-])({pattern})(?![\w])", lambda m: _INFER_OPTIONS[m[1]], message)
+
+
 def run_infer(arguments: argparse.Namespace) -> int:
     """Print what the measured angles say about the local friction (exit 0; bad input exits 2)."""
-    from mcepm.theory.inverse import infer_friction
+    from mcepm.theory.arguments import require_finite
+    from mcepm.theory.inverse import SE_RANGE_DEG, infer_friction
 
-    result = infer_friction(
-        arguments.theta_max,
-        arguments.theta_sh,
-        theta_max_se=arguments.theta_max_se,
-        theta_sh_se=arguments.theta_sh_se,
-        theta_max_interval=arguments.theta_max_interval,
-        theta_sh_interval=arguments.theta_sh_interval,
-        dilatancy=arguments.dilatancy,
-        phi=arguments.phi,
-        level=arguments.level,
-    )
+    low, high = SE_RANGE_DEG
+    for option in ("--theta-max-se", "--theta-sh-se"):  # named as given (1e300 overflowed)
+        value = getattr(arguments, option[2:].replace("-", "_"))
+        if value is not None and not low <= require_finite(option, value) <= high:
+            raise ValueError(f"{option} must lie in [{low:g}, {high:g}] degrees, got {value!r}")
+    try:
+        result = infer_friction(
+            arguments.theta_max,
+            arguments.theta_sh,
+            theta_max_se=arguments.theta_max_se,
+            theta_sh_se=arguments.theta_sh_se,
+            theta_max_interval=arguments.theta_max_interval,
+            theta_sh_interval=arguments.theta_sh_interval,
+            dilatancy=arguments.dilatancy,
+            phi=arguments.phi,
+            level=arguments.level,
+        )
+    except ValueError as error:  # name the options as they were given
+        raise ValueError(_option_names(str(error))) from None
     if arguments.json:
         print(json.dumps(result.as_dict()))
         return 0

@@ -27,6 +27,10 @@ GEOMETRIES = ("periodic", "biaxial")
 PLATENS = ("frictionless", "rough")
 #: H/W of the biaxial sample when ``mesh.aspect`` is not set (Desrues-type samples, design notes).
 DEFAULT_ASPECT = 2.0
+#: Largest ``loading.pressure`` (units of the mean cohesion): past ~1e16 the cohesion is below
+#: float64's resolution of the yield stress, and at 1e50 a run failed deep in the stress response
+#: with a message that named nothing the user gave; 1e12 keeps four digits of the cohesion.
+MAX_PRESSURE = 1e12
 
 
 def _real(owner: str, name: str, value, low=None, high=None, *, low_open=False, high_open=False):
@@ -192,7 +196,7 @@ class LoadingParameters:
     platens: str | None = None
 
     def __post_init__(self):
-        _set(self, "pressure", _real("loading", "pressure", self.pressure, 0.0))
+        _set(self, "pressure", _real("loading", "pressure", self.pressure, 0.0, MAX_PRESSURE))
         _set(self, "beta_deg", _real("loading", "beta_deg", self.beta_deg, -90.0, 90.0))
         _set(
             self, "strain_max", _real("loading", "strain_max", self.strain_max, 0.0, low_open=True)

@@ -103,7 +103,7 @@ def test_a_mesh_too_large_for_the_machine_is_refused_with_its_estimate(tmp_path,
 
 def test_a_negative_confinement_is_refused(tmp_path, capsys):
     assert main(["run", "--pressure", "-1", "--out", str(tmp_path / "r.h5"), "--quiet"]) == 2
-    assert "loading.pressure must lie in [0, inf]" in _one_line(capsys)
+    assert "loading.pressure must lie in [0, 1e+12]" in _one_line(capsys)
 
 
 def test_a_preset_follows_the_pressure_it_is_run_at(tmp_path):

@@ -110,7 +110,7 @@ def test_presets():
     )
     assert preset("quick", loading__strain_max=5.0).loading.strain_max == 5.0
     assert preset("quick", "biaxial").mesh.geometry == "biaxial"
-    with pytest.raises(ValueError, match=r"loading.pressure must lie in \[0, inf\]"):
+    with pytest.raises(ValueError, match=r"loading.pressure must lie in \[0, 1e\+12\]"):
         preset("quick", loading__pressure=-1.0)
 
 

@@ -110,13 +110,16 @@ def test_inconsistent_angles_are_said_to_be():
         ({"theta_max": 44.0, "theta_max_se": 1.0}, "theta_max must lie in [45, 60)"),
         ({"theta_sh": 90.0, "theta_sh_se": 1.0}, "theta_sh must lie in [45, 90)"),
         ({"theta_max": 50.0}, "exactly one of theta_max_se and theta_max_interval"),
-        ({"theta_max": 50.0, "theta_max_se": 0.0}, "theta_max_se must be a finite number > 0"),
+        ({"theta_max": 50.0, "theta_max_se": 0.0}, "theta_max_se must lie in [1e-09, 90] degrees"),
         ({"theta_max": 50.0, "theta_max_interval": (51.0, 50.0)}, "low < high"),
         ({}, "give theta_max and/or theta_sh"),
         ({"theta_sh_se": 1.0}, "given without theta_sh"),
         ({"theta_max": 50.0, "theta_max_se": 1.0, "phi": 30.0, "dilatancy": 0.1}, "not both"),
         ({"theta_max": 50.0, "theta_max_se": 1.0, "phi": 95.0}, "phi must lie in [0, 90)"),
-        ({"theta_max": 50.0, "theta_max_se": 1.0, "dilatancy": -0.1}, "dilatancy must be"),
+        (
+            {"theta_max": 50.0, "theta_max_se": 1.0, "dilatancy": -0.1},
+            "dilatancy must lie in [0, 2)",
+        ),
         ({"theta_max": 50.0, "theta_max_se": 1.0, "level": 1.0}, "level must lie in (0, 1)"),
     ],
 )
@@ -160,4 +163,4 @@ def test_cli_infer(capsys):
     assert record["consistent"] is True and 0.8 < record["s"]["value"] < 1.1
     assert record["phi_deg"]["value"] > 50
     assert main(["theory", "infer", "--theta-max", "70", "--theta-max-se", "1"]) == 2
-    assert "theta_max must lie in [45, 60)" in capsys.readouterr().err
+    assert "--theta-max must lie in [45, 60)" in capsys.readouterr().err  # the option's name

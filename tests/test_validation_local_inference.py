@@ -154,7 +154,7 @@ def test_mcepm_infer(tmp_path, capsys):
         (["--phi-r", "400", "--phi", "40"], "--phi-r must lie in [0, 90) degrees"),
         (["--phi-r", "35", "--phi", "95"], "--phi must lie in [0, 90) degrees"),
         (["--phi-r", "35", "--dilatancy", "nan"], "--dilatancy must be a finite real number"),
-        (["--phi-r", "35", "--phi-r-se", "-1", "--phi", "40"], "--phi-r-se must be >= 0"),
+        (["--phi-r", "35", "--phi-r-se", "-1", "--phi", "40"], "--phi-r-se must lie in [0, 90]"),
         (["--phi-r", "35", "--phi", "40", "--seed", "-1"], "--seed must be >= 0"),
     ):
         assert main(["infer", *arguments, "--table", str(table)]) == 2, arguments

@@ -25,8 +25,9 @@ has ``se_D = sqrt(se_max^2 + se_sh^2)/2``. Intervals are normal at ``level``; th
 samples the angles to check the analytic intervals.
 
 Domain: ``s`` in ``[0, 2)`` (``phi`` in ``[0, 90)``, ``d >= 0``, ``s < 2`` for a slip line):
-``theta_max`` in ``[45, 60)`` and ``theta_sh`` in ``[45, 90)`` degrees; other angles are refused
-with the allowed range in the error.
+``theta_max`` in ``[45, 60)`` and ``theta_sh`` in ``[45, 90)`` degrees, their standard errors in
+:data:`SE_RANGE_DEG`, ``d`` in :data:`DILATANCY_RANGE`; other inputs are refused with the allowed
+range in the error.
 """
 
 from __future__ import annotations
@@ -49,6 +50,13 @@ _theta = sp.Symbol("theta", real=True)
 THETA_MAX_RANGE = (45.0, 60.0)
 THETA_SH_RANGE = (45.0, 90.0)
 Z90 = 1.6448536269514722
+#: The standard errors of a measured angle that :func:`infer_friction` takes (degrees, closed):
+#: finer than 1e-9 deg is no measurement, and above 90 deg an error says nothing of an angle in
+#: [45, 90). Inside, the inverse-variance weights ``1 / se_s^2`` neither overflow nor underflow
+#: (outside they do: ``se = 1e300`` overflowed and ``1e-300`` divided by zero).
+SE_RANGE_DEG = (1e-9, 90.0)
+#: The dilatancy :func:`infer_friction` takes, ``[0, 2)``: ``s = sin(phi) + d < 2`` for a slip line.
+DILATANCY_RANGE = (0.0, 2.0)
 
 
 @lru_cache(maxsize=None)
@@ -173,6 +181,7 @@ def _measurement(name, value, se, interval, allowed):
         )
     if (se is None) == (interval is None):
         raise ValueError(f"give exactly one of {name}_se and {name}_interval")
+    se_low, se_high = SE_RANGE_DEG
     if interval is not None:
         lo, hi = (float(v) for v in interval)
         if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
@@ -180,9 +189,18 @@ def _measurement(name, value, se, interval, allowed):
                 f"{name}_interval must be (low, high) with low < high, got {interval!r}"
             )
         se = (hi - lo) / (2.0 * Z90)
+        if not se_low <= se <= se_high:  # hi - lo may even overflow to inf
+            raise ValueError(
+                f"{name}_interval must be {2 * Z90 * se_low:.3g} to {2 * Z90 * se_high:.3g} "
+                f"degrees wide (a standard error in [{se_low:g}, {se_high:g}] degrees), got "
+                f"{interval!r}"
+            )
     se = float(se)
-    if not (math.isfinite(se) and se > 0.0):
-        raise ValueError(f"{name}_se must be a finite number > 0 (degrees), got {se!r}")
+    if not (math.isfinite(se) and se_low <= se <= se_high):
+        raise ValueError(
+            f"{name}_se must lie in [{se_low:g}, {se_high:g}] degrees (finer is no measurement, "
+            f"coarser says nothing of the angle), got {se!r}"
+        )
     return math.radians(value), math.radians(se)
 
 
@@ -241,8 +259,12 @@ def infer_friction(
     phi_estimate = dilatancy_estimate = None
     if dilatancy is not None:
         d = float(dilatancy)
-        if not (math.isfinite(d) and d >= 0.0):
-            raise ValueError(f"dilatancy must be a finite number >= 0, got {dilatancy!r}")
+        low, high = DILATANCY_RANGE
+        if not (math.isfinite(d) and low <= d < high):
+            raise ValueError(
+                f"dilatancy must lie in [{low:g}, {high:g}) (s = sin(phi) + d < 2 for a slip "
+                f"line), got {dilatancy!r}"
+            )
         phi_estimate = _phi_from_s(combined, d, notes)
     if phi is not None:
         phi_value = float(phi)
@@ -314,8 +336,10 @@ def monte_carlo_inference(
 
 
 __all__ = [
+    "DILATANCY_RANGE",
     "Estimate",
     "FrictionInference",
+    "SE_RANGE_DEG",
     "THETA_MAX_RANGE",
     "THETA_SH_RANGE",
     "check_inverse",

@@ -27,6 +27,11 @@ from mcepm.validation.inverse.calibration import CalibrationTable
 
 _Z90 = 1.6448536269514722
 _SCAN = 601  # phi samples of the scan for sign changes along the curve
+#: Largest standard errors :func:`infer_local` takes: of ``phi_r`` (degrees; a friction angle lies
+#: in [0, 90)) and of ``s`` (in [0, 2); the theory's ``s`` from angles with standard errors up to
+#: 90 deg has one below 13). Beyond, the draws say nothing, and at ~1e154 their products overflow.
+PHI_R_SE_MAX = 90.0
+S_SE_MAX = 100.0
 
 
 def standard_error(ci) -> float | None:
@@ -187,9 +192,9 @@ def infer_local(
     """``(phi, d)`` from a measured ``phi_r_deg +- phi_r_se`` and one of: ``s +- s_se`` (from the
     angles), a known ``dilatancy``, or a known ``phi_deg`` (see the module docstring). ``rng``:
     the Monte Carlo's generator."""
-    for name, value in (("phi_r_se", phi_r_se), ("s_se", s_se)):
-        if not math.isfinite(value) or value < 0:
-            raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+    for name, value, high in (("phi_r_se", phi_r_se, PHI_R_SE_MAX), ("s_se", s_se, S_SE_MAX)):
+        if not (math.isfinite(value) and 0 <= value <= high):
+            raise ValueError(f"{name} must lie in [0, {high:g}], got {value!r}")
     phi_radians(phi_r_deg, "phi_r_deg")  # a friction angle: [0, 90) degrees
     if phi_deg is not None:
         phi_radians(phi_deg, "phi_deg")

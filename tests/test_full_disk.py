@@ -10,7 +10,7 @@ test of this only simulated the error (a monkeypatched ``h5py.File``), which nev
 Each test mounts its own small tmpfs (``mount -t tmpfs -o size=1m``, as root: CI runs as root),
 fills it but for a few kB and unmounts it afterwards; it is skipped, saying why, where that is not
 possible. The commands run in a child process, so that a crash is an exit status, not the end of
-the test session.
+pytest itself.
 """
 
 from __future__ import annotations

@@ -254,9 +254,12 @@ def load(path: str | Path) -> Run:
     ------
     TypeError
         If ``path`` is not a str or a path.
+    FileNotFoundError
+        Naming ``path``, when it does not exist (a
+        :class:`~mcepm.common.input_files.MissingFileError`, also a ValueError).
     ValueError
-        Naming ``path``, when it does not exist, is a folder, is not a readable HDF5 run file, or
-        is damaged or incomplete inside.
+        Naming ``path``, when it is a folder, is not a readable HDF5 run file, or is damaged or
+        incomplete inside.
     """
     from mcepm.sim.run_file import read_run
 

@@ -14,19 +14,23 @@ from mcepm.common.provenance import provenance  # eager: see above (a stdlib-onl
 
 if TYPE_CHECKING:  # the names as type checkers and IDEs see them
     from mcepm.common.atomic import (
+        atomic_hdf5,
         atomic_output_path,
         check_folder,
         check_writable,
         move_aside,
+        remove_stale_temporaries,
         write_json,
     )
     from mcepm.common.cache import run_cache_dir
 
 _EXPORTS = {
+    "atomic_hdf5": "atomic",
     "atomic_output_path": "atomic",
     "check_folder": "atomic",
     "check_writable": "atomic",
     "move_aside": "atomic",
+    "remove_stale_temporaries": "atomic",
     "write_json": "atomic",
     "run_cache_dir": "cache",
 }
@@ -35,11 +39,13 @@ _SUBMODULES = ("atomic", "cache", "input_files", "lazy")
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, _SUBMODULES)
 
 __all__ = [
+    "atomic_hdf5",
     "atomic_output_path",
     "check_folder",
     "check_writable",
     "move_aside",
     "provenance",
+    "remove_stale_temporaries",
     "run_cache_dir",
     "write_json",
 ]

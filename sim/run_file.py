@@ -16,7 +16,9 @@ Layout (``FORMAT_VERSION = 1``)::
                        event_count (n_el,); attr strain
     /state             every ModelState field; attr rng_state (JSON of the bit generator state)
 
-Files are written to a temporary file and renamed: a reader never sees a half-written file.
+Files are built in memory and written to a temporary file, then renamed
+(:func:`mcepm.common.atomic.atomic_hdf5`): a reader never sees a half-written file, and a write
+that fails (disk full) is an OSError naming the file, never a crash inside HDF5.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from mcepm.common import atomic_output_path, provenance
+from mcepm.common import atomic_hdf5, provenance
 from mcepm.sim.mesh_checks import mesh_quality
 from mcepm.sim.model import Model, ModelState
 from mcepm.sim.parameters import RunParameters
@@ -114,7 +116,7 @@ def mesh_arrays(model: Model) -> dict:
 
 
 def _write(path, model, state, rng, recorder, status) -> None:
-    with atomic_output_path(path) as temporary, h5py.File(temporary, "w") as handle:
+    with atomic_hdf5(path) as handle:  # built in memory: a full disk is an OSError, not a crash
         handle.attrs.update(run_attributes(model, status))
         mesh_group = handle.create_group("mesh")
         mesh = mesh_arrays(model)
@@ -161,7 +163,8 @@ class RunFile:
 
 
 def read_run(path: str | Path, *, with_records: bool = True) -> RunFile:
-    """Read a run file written by :func:`write_run`; ValueError if it is not one.
+    """Read a run file written by :func:`write_run`; ValueError if it is not one, FileNotFoundError
+    (:class:`~mcepm.common.input_files.MissingFileError`, also a ValueError) if it does not exist.
 
     ``with_records=False`` reads the parameters, attributes, mesh and final state only
     (``records`` is ``{}`` and ``snapshots`` ``[]``): what an analysis of the final fields needs,
@@ -171,7 +174,9 @@ def read_run(path: str | Path, *, with_records: bool = True) -> RunFile:
     if Path(path).is_dir():
         raise ValueError(f"{path} is a folder, not a run file")
     if not Path(path).exists():
-        raise ValueError(f"run file {path} does not exist")
+        from mcepm.common.input_files import MissingFileError
+
+        raise MissingFileError(f"run file {path} does not exist", path)
     try:
         handle = h5py.File(path, "r")
     except OSError as error:

@@ -146,7 +146,12 @@ def test_a_damaged_entry_in_a_suite_run_is_made_again(tmp_path):
     path.write_text("[]")
     with pytest.warns(UserWarning, match="moved to .*corrupt-.*analysed again"):
         again = run_suite(PRESET, runs, **quiet)
-    assert path.read_text() == good  # the same entry, made again from the cached run
+    # the same entry, made again from the cached run: equal but for when the analysis was made
+    # (its provenance's creation time, to the second)
+    made_again, before = json.loads(path.read_text()), json.loads(good)
+    for entry in (made_again, before):
+        entry["provenance"]["analysis"].pop("created_utc")
+    assert made_again == before
     assert [r.measured for r in again.rows] == [r.measured for r in first.rows]
 
 

@@ -5,7 +5,6 @@ installed distribution carries no study code."""
 from __future__ import annotations
 
 import ast
-from importlib.metadata import distribution
 from pathlib import Path
 
 import pytest
@@ -140,9 +139,14 @@ def test_the_studies_folder_itself_holds_no_code_but_its_package_marker():
 
 
 def test_the_installed_distribution_carries_no_study_code():
-    files = [str(f) for f in distribution("mcepm").files or []]
-    if not any("study_tables" in f for f in files):
-        pytest.skip("an editable install lists no package files (CI installs the wheel)")
-    code = [f for f in files if "study_tables" in f and f.endswith(".py")]
-    assert code == [next(f for f in code if f.endswith("study_tables/__init__.py"))]
-    assert any(f.endswith("finite_size_theta_sh/final_report.json") for f in files)
+    """Where ``mcepm`` is installed from a wheel (as CI does), its ``study_tables`` folder holds
+    data and its package marker, no study script."""
+    import mcepm
+
+    installed = Path(mcepm.__file__).resolve().parent / "study_tables"
+    if not installed.is_dir():
+        pytest.skip("an editable install maps mcepm.study_tables onto the checkout's studies/")
+    code = sorted(str(p.relative_to(installed)) for p in installed.rglob("*.py"))
+    assert code == ["__init__.py"]
+    assert (installed / "finite_size_theta_sh" / "final_report.json").is_file()
+    assert not list(installed.rglob("plan.md")) and not list(installed.rglob("ledger*"))

@@ -65,7 +65,7 @@ def _section_fields(section: str) -> list[str]:
     return [f.name for f in dataclasses.fields(kind)]
 
 
-def _check_name(where: str, name: str) -> str:
+def check_parameter_name(where: str, name: str) -> str:
     """``section.name`` of a run parameter, or SpecError listing the allowed names."""
     if name == "seed":
         raise SpecError(
@@ -98,9 +98,9 @@ def _flatten(where: str, table: Any) -> dict[str, Any]:
                         f"{where}: {key}.{inner} is nested too deeply; parameters are "
                         "'section.name'"
                     )
-                flat[_check_name(where, f"{key}.{inner}")] = inner_value
+                flat[check_parameter_name(where, f"{key}.{inner}")] = inner_value
         else:
-            flat[_check_name(where, key)] = value
+            flat[check_parameter_name(where, key)] = value
     return flat
 
 
@@ -151,7 +151,7 @@ class SweepSpec:
             raise SpecError(f"name must be a string, got {self.name!r}")
         grid = []
         for name, values in self.grid:
-            _check_name("grid", name)
+            check_parameter_name("grid", name)
             if not isinstance(values, (list, tuple)) or len(values) == 0:
                 raise SpecError(f"grid: {name} must be a non-empty list of values, got {values!r}")
             grid.append((name, tuple(_freeze(v) for v in values)))
@@ -163,7 +163,7 @@ class SweepSpec:
         for i, point in enumerate(self.points):
             pairs = tuple(point.items()) if isinstance(point, dict) else tuple(point)
             for name, _ in pairs:
-                _check_name(f"list[{i}]", name)
+                check_parameter_name(f"list[{i}]", name)
                 if name in names:
                     raise SpecError(
                         f"list[{i}]: {name} is also a grid parameter; give it in one "

@@ -2,36 +2,18 @@
 
 Every helper raises ``ValueError`` whose message starts with the parameter name and states the
 allowed range, so a caller can tell at once which argument was wrong. ``finite_float`` and
-``positive_float`` repeat :mod:`mcepm.theory.arguments` on purpose: importing that module runs
-``mcepm.theory``'s ``__init__``, which loads sympy (~0.4 s in every analysis worker), and nothing
-else in ``mcepm.validation`` needs it at import.
+``positive_float`` are :mod:`mcepm.theory.arguments`' checks (one definition; importing it loads
+neither sympy nor the rest of ``mcepm.theory``, whose package imports lazily).
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
 
-
-def finite_float(name: str, value: float) -> float:
-    """Return ``value`` as a Python float; raise if it is not a finite real number."""
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite real number, got {value!r}") from None
-    if not math.isfinite(out):
-        raise ValueError(f"{name} must be a finite real number, got {value!r}")
-    return out
-
-
-def positive_float(name: str, value: float) -> float:
-    """Return ``value`` as a float; raise unless it is finite and > 0."""
-    out = finite_float(name, value)
-    if out <= 0.0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-    return out
+from mcepm.theory.arguments import require_finite as finite_float
+from mcepm.theory.arguments import require_positive as positive_float
 
 
 def non_negative_float(name: str, value: float) -> float:

@@ -196,7 +196,7 @@ class RunSpec:
 def _checked_overrides(overrides) -> tuple[tuple[str, object], ...]:
     """``overrides`` as a tuple of ``(name, value)`` pairs, or ValueError naming the bad entry."""
     from mcepm.sim.parameters import RunParameters
-    from mcepm.sweep.spec import SpecError, _check_name
+    from mcepm.sweep.spec import SpecError, check_parameter_name
 
     try:  # lists (TOML arrays, Python callers) become tuples: the preset stays hashable
         pairs = tuple(
@@ -213,7 +213,7 @@ def _checked_overrides(overrides) -> tuple[tuple[str, object], ...]:
                 "--betas or --samples for the sizes"
             )
         try:
-            _check_name("overrides", name)
+            check_parameter_name("overrides", name)
         except SpecError as error:
             raise ValueError(str(error)) from None
     if len(set(names)) != len(names):

@@ -13,8 +13,17 @@ backend NAME (``near_field`` or ``continuum_far_field``,
 ``mcepm.sim.parameters.RESPONSE_BACKENDS``); the table names the backend of every row, and the
 fitted exponent is printed per backend.
 
+``--parts`` also counts, per size, the avalanches, the far-field flushes and the near fields built
+(the approximate backends), and times the parts of the run by wrapping, in the benchmark's process
+only, the response operator's methods: the solves of response columns (``compute_column(s)``,
+``compute_near_columns``, ``full``: back-substitutions), the column sums (``apply`` of the exact
+operator), the near-field scatter (``near_change`` less the solves it triggers) and the flushes
+(``flush`` less the solves and scatters inside it); the rest of the run is the sub-step loop
+itself (Python and the element kernels). The wrappers cost about a microsecond a call, so a
+``--parts`` run is not the timed run: time it without ``--parts``.
+
 Usage: python benchmarks/bench_scaling.py [--sizes 32 48 64] [--strain-max 4] [--with-320]
-       [--backend continuum_far_field --exact-max-n 80] [--json out.json]
+       [--backend continuum_far_field --exact-max-n 80] [--parts] [--json out.json]
 """
 
 from __future__ import annotations
@@ -32,7 +41,53 @@ import numpy as np
 DEFAULT_SIZES = (32, 48, 64, 80, 112, 160)
 
 
-def single(n: int, strain_max: float, backend: str = "exact") -> dict:
+#: ``part -> (class, methods)`` timed by ``--parts``: solves first, then the operations whose own
+#: time is what is left when the solves (and, for flushes, the scatters) inside them are taken out.
+PARTS = {
+    "solves": ("response", ("compute_column", "compute_columns", "compute_near_columns", "full")),
+    "column_sums": ("response", ("apply",)),
+    "near_scatter": ("near_field", ("near_change",)),
+    "flushes": ("near_field", ("flush",)),
+}
+
+
+class PartTimer:
+    """Wall time per part of :data:`PARTS`, each part's time its own: a call's time less the time
+    of the timed calls inside it (a flush that solves counts its solve as a solve)."""
+
+    def __init__(self):
+        self.seconds = dict.fromkeys(PARTS, 0.0)
+        self.calls = dict.fromkeys(PARTS, 0)
+        self._inner = [0.0]  # time of timed calls inside the current one, per nesting level
+
+    def wrap(self, owner, name: str, part: str) -> None:
+        method = getattr(owner, name)
+
+        def timed(*args, **kwargs):
+            self._inner.append(0.0)
+            start = time.perf_counter()
+            try:
+                return method(*args, **kwargs)
+            finally:
+                elapsed = time.perf_counter() - start
+                inner = self._inner.pop()
+                self.seconds[part] += elapsed - inner
+                self.calls[part] += 1
+                self._inner[-1] += elapsed
+
+        setattr(owner, name, timed)
+
+    def install(self, model) -> None:
+        """Wrap the methods of ``model.response`` and ``model.near_field`` (instances only)."""
+        owners = {"response": model.response, "near_field": model.near_field}
+        for part, (owner, names) in PARTS.items():
+            if owners[owner] is None:
+                continue
+            for name in names:
+                self.wrap(owners[owner], name, part)
+
+
+def single(n: int, strain_max: float, backend: str = "exact", parts: bool = False) -> dict:
     """One size in this process: the measurements of the module docstring."""
     from mcepm.sim.model import build_model
     from mcepm.sim.parameters import nominal_yield_strain, preset
@@ -49,12 +104,27 @@ def single(n: int, strain_max: float, backend: str = "exact") -> dict:
     model = build_model(parameters)
     rng = np.random.default_rng([parameters.seed, 1])
     state = prepare(model, rng)
+    timer = None
+    if parts:
+        timer = PartTimer()
+        timer.install(model)
     prepared = time.perf_counter()
     load = os.getloadavg()[0]
     state = advance(model, state, rng, RunRecorder())
     finished = time.perf_counter()
     response = model.response
     capacity = min(response.max_columns, model.n_el)
+    extra: dict = {}
+    if timer is not None:
+        near = model.near_field
+        run_s = finished - prepared
+        extra = {
+            "avalanches": int(state.avalanche),
+            "flushes": None if near is None else int(near.flushes),
+            "near_fields_built": None if near is None else int(near.computed.sum()),
+            "part_seconds": dict(timer.seconds, loop=run_s - sum(timer.seconds.values())),
+            "part_calls": timer.calls,
+        }
     return {
         "n": n,
         "backend": backend,
@@ -72,6 +142,7 @@ def single(n: int, strain_max: float, backend: str = "exact") -> dict:
         "peak_rss_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
         "load_before": load,
         "load_after": os.getloadavg()[0],
+        **extra,
     }
 
 
@@ -90,10 +161,16 @@ def main(argv=None) -> int:
         default=None,
         help="largest size run exact when --backend is given (default: none)",
     )
+    parser.add_argument(
+        "--parts",
+        action="store_true",
+        help="also count avalanches, flushes and near fields and time the run's parts",
+    )
     parser.add_argument("--single", type=int, default=None, help=argparse.SUPPRESS)
     arguments = parser.parse_args(argv)
     if arguments.single is not None:
-        print(json.dumps(single(arguments.single, arguments.strain_max, arguments.backend)))
+        row = single(arguments.single, arguments.strain_max, arguments.backend, arguments.parts)
+        print(json.dumps(row))
         return 0
     from mcepm.sim.parameters import RESPONSE_BACKENDS
 
@@ -118,6 +195,7 @@ def main(argv=None) -> int:
                 str(arguments.strain_max),
                 "--backend",
                 backend,
+                *(["--parts"] if arguments.parts else []),
             ],
             capture_output=True,
             text=True,
@@ -133,6 +211,17 @@ def main(argv=None) -> int:
             f"{row['load_before']:4.1f}/{row['load_after']:4.1f}",
             flush=True,
         )
+        if arguments.parts:
+            shares = ", ".join(
+                f"{part} {seconds / row['run_s']:.0%}"
+                for part, seconds in row["part_seconds"].items()
+            )
+            counts = ", ".join(
+                f"{key} {row[key]}"
+                for key in ("avalanches", "flushes", "near_fields_built")
+                if row[key] is not None
+            )
+            print(f"     {counts}; time: {shares}", flush=True)
     for backend in dict.fromkeys(r["backend"] for r in rows):
         same = [r for r in rows if r["backend"] == backend]
         if len(same) >= 2:

@@ -147,6 +147,7 @@ def check_model_fits(parameters, *, available: int | None = None) -> int:
             f"mesh.n = {parameters.mesh.n} gives about {elements:,} elements, "
             f"which need about {needed / 2**30:.1f} GiB (mesh, factorisation, state{near_text}) "
             f"of the {available / 2**30:.1f} GiB this machine has available; lower mesh.n"
+            + (" or mesh.aspect" if parameters.mesh.geometry == "biaxial" else "")
             + (" or dynamics.near_radius" if near else "")
         )
     return needed

@@ -29,6 +29,10 @@ GEOMETRIES = ("periodic", "biaxial")
 PLATENS = ("frictionless", "rough")
 #: H/W of the biaxial sample when ``mesh.aspect`` is not set (Desrues-type samples, design notes).
 DEFAULT_ASPECT = 2.0
+#: The largest H/W (and 1 / the smallest) of a biaxial sample: a sample 16 times taller than wide
+#: is a column whose platens no longer matter, 16 times wider a layer that is all platen; the bound
+#: also keeps the element count ``2 n^2 aspect`` a number the memory check can state.
+MAX_ASPECT = 16.0
 #: Largest ``loading.pressure`` (units of the mean cohesion): past ~1e16 the cohesion is below
 #: float64's resolution of the yield stress, and at 1e50 a run failed deep in the stress response
 #: with a message that named nothing the user gave; 1e12 keeps four digits of the cohesion.
@@ -101,7 +105,11 @@ class MeshParameters:
         if self.geometry not in GEOMETRIES:
             raise ValueError(f"mesh.geometry must be one of {GEOMETRIES}, got {self.geometry!r}")
         if self.aspect is not None:
-            _set(self, "aspect", _real("mesh", "aspect", self.aspect, 0.0, low_open=True))
+            _set(
+                self,
+                "aspect",
+                _real("mesh", "aspect", self.aspect, 1.0 / MAX_ASPECT, MAX_ASPECT),
+            )
         if self.geometry == "periodic" and self.aspect is not None:
             raise ValueError(
                 "mesh.aspect is the biaxial sample's H/W; it needs "

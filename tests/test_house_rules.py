@@ -22,6 +22,9 @@ ROOT = Path(__file__).resolve().parents[1]
 PATTERNS = (
     re.compile(r"\bsessions?\b", re.IGNORECASE),
     re.compile(r"\bissues? \d+", re.IGNORECASE),
+    # the same counters inside identifiers (a test named after a working period and its number);
+    # the brackets keep the pattern from matching its own line
+    re.compile(r"(?:se[s]sions?|is[s]ues?)_\d", re.IGNORECASE),
 )
 
 #: Suffixes of files that are not scanned: committed data, never edited by hand.

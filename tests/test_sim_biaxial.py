@@ -155,8 +155,18 @@ def test_single_element_field_in_a_large_sample_matches_the_exact_far_field():
     "changes, fragment",
     [
         ({"mesh__geometry": "box"}, "mesh.geometry must be one of"),
-        ({"mesh__geometry": "biaxial", "mesh__aspect": 0.0}, "mesh.aspect must lie in (0, inf]"),
-        ({"mesh__geometry": "biaxial", "mesh__aspect": -1.0}, "mesh.aspect must lie in (0, inf]"),
+        (
+            {"mesh__geometry": "biaxial", "mesh__aspect": 0.0},
+            "mesh.aspect must lie in [0.0625, 16]",
+        ),
+        (
+            {"mesh__geometry": "biaxial", "mesh__aspect": -1.0},
+            "mesh.aspect must lie in [0.0625, 16]",
+        ),
+        (
+            {"mesh__geometry": "biaxial", "mesh__aspect": 1e300},
+            "mesh.aspect must lie in [0.0625, 16]",
+        ),
         ({"mesh__aspect": 2.0}, "mesh.aspect is the biaxial sample's H/W"),
         ({"mesh__geometry": "biaxial", "mesh__ly": 2.0}, "mesh.ly is the periodic cell's height"),
         (

@@ -13,7 +13,7 @@ from studies.shared.backend_comparison import main as _main
 
 def main(argv=None) -> int:
     """The study's command line (module docstring)."""
-    return _main(argv, rows="biaxial")
+    return _main(argv, study="studies/biaxial_backend_n48/plan.md", rows="biaxial")
 
 
 if __name__ == "__main__":

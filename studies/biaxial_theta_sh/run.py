@@ -13,7 +13,7 @@ from studies.shared.size_readings import main as _main
 
 def main(argv=None) -> int:
     """The study's command line (module docstring)."""
-    return _main(argv, biaxial=True)
+    return _main(argv, study="studies/biaxial_theta_sh/plan.md", biaxial=True)
 
 
 if __name__ == "__main__":

@@ -13,7 +13,7 @@ from studies.shared.backend_comparison import main as _main
 
 def main(argv=None) -> int:
     """The study's command line (module docstring)."""
-    return _main(argv)
+    return _main(argv, study="studies/continuum_far_field_backend/plan.md")
 
 
 if __name__ == "__main__":

@@ -13,7 +13,7 @@ from studies.shared.size_readings import main as _main
 
 def main(argv=None) -> int:
     """The study's command line (module docstring)."""
-    return _main(argv)
+    return _main(argv, study="studies/finite_size_theta_sh/plan.md")
 
 
 if __name__ == "__main__":

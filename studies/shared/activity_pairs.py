@@ -25,7 +25,7 @@ from mcepm.validation.errors import FitFailedError
 from mcepm.validation.observables.extrapolation import Z90
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from mcepm.validation.suite.ledger import run_backend
-from studies.shared.runner import mean_interval
+from studies.shared.runner import mean_interval, study_prog
 
 #: Fewest kept runs for a reading (the plan's "not done" below it).
 MIN_RUNS = 6
@@ -107,7 +107,9 @@ def main(argv=None, *, require_early: bool = False) -> int:
     from mcepm.common import provenance, write_json
     from mcepm.validation.suite.ledger import RunLedger
 
-    parser = argparse.ArgumentParser(description="activity-correlation angle vs band, per run")
+    parser = argparse.ArgumentParser(
+        prog=study_prog(), description="activity-correlation angle vs band, per run"
+    )
     parser.add_argument("ledger", type=Path, help="a run ledger folder (mcepm validate --ledger)")
     parser.add_argument("--phi", type=float, default=65.0, help="friction angle of the runs (deg)")
     parser.add_argument("--pressures", default=None, help="comma-separated pressures (default all)")

@@ -126,45 +126,69 @@ def pooled_difference(comparisons: list[dict], *, z: float = Z90) -> dict:
     }
 
 
-def main(argv=None, *, rows: str = "periodic") -> int:
-    """``REFERENCE.json CANDIDATE.json [--rows periodic|biaxial]``: print the criterion's table
-    (markdown) and verdict; ``rows`` is the default of ``--rows`` (the study's own row set)."""
-    import argparse
+def main(argv=None, *, study: str, rows: str = "periodic") -> int:
+    """``REFERENCE.json CANDIDATE.json [--rows periodic|biaxial] [--json OUT]``: print the
+    criterion's table (markdown) and verdict (:func:`studies.shared.runner.study_command`);
+    ``study`` is the plan of the study that reads this way, ``rows`` the default of ``--rows``
+    (the study's own row set)."""
+    from studies.shared.runner import study_command
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("reference", help="mcepm validate --json table of the exact model")
-    parser.add_argument("candidate", help="the same command's table with the backend")
-    parser.add_argument(
-        "--rows",
-        choices=sorted(ROW_SETS),
-        default=rows,
-        help=f"which rows are compared (periodic: LIMITS; biaxial: BIAXIAL_LIMITS; default {rows})",
-    )
-    arguments = parser.parse_args(argv)
-    limits, criterion_rows = ROW_SETS[arguments.rows]
-    try:
+    def add_options(parser):
+        parser.add_argument("reference", help="mcepm validate --json table of the exact model")
+        parser.add_argument("candidate", help="the same command's table with the backend")
+        parser.add_argument(
+            "--rows",
+            choices=sorted(ROW_SETS),
+            default=rows,
+            help=f"which rows are compared (periodic: LIMITS; biaxial: BIAXIAL_LIMITS; "
+            f"default {rows})",
+        )
+
+    def run(arguments):
+        limits, criterion_rows = ROW_SETS[arguments.rows]
         comparison = compare_backends(arguments.reference, arguments.candidate, limits=limits)
-    except ValueError as error:
-        parser.exit(2, f"error: {error}\n")
+        return {
+            "study": study,
+            "reference": str(arguments.reference),
+            "candidate": str(arguments.candidate),
+            "rows": arguments.rows,
+            "comparison": comparison,
+            "criterion_rows": list(criterion_rows),
+            "accepted": accepted(comparison, criterion_rows),
+        }
+
+    return study_command(
+        argv,
+        description=__doc__.splitlines()[0],
+        run=run,
+        report=_report,
+        add_options=add_options,
+        provenance_parameters=lambda result, arguments: {
+            "study": study,
+            "rows": arguments.rows,
+        },
+    )
+
+
+def _report(result: dict, arguments) -> None:
     print(
         "| row | reference | candidate | D | 90 % interval of D | indistinguishable "
         "| within tolerance (limit) |"
     )
     print("|---|---|---|---|---|---|---|")
-    for row in comparison:
+    for row in result["comparison"]:
         print(
             f"| {row['row']} | {row['reference']:.3f} | {row['candidate']:.3f} | "
             f"{row['D']:+.3f} | [{row['low']:+.3f}, {row['high']:+.3f}] | "
             f"{'yes' if row['indistinguishable'] else 'no'} | "
             f"{'yes' if row['within_tolerance'] else 'no'} ({row['limit']:.3f}) |"
         )
-    print(f"criterion: {', '.join(criterion_rows)} indistinguishable")
+    print(f"criterion: {', '.join(result['criterion_rows'])} indistinguishable")
     print(
         "accepted for physics at this size"
-        if accepted(comparison, criterion_rows)
+        if result["accepted"]
         else "not accepted: the backend moves a row (reported as measured)"
     )
-    return 0
 
 
 __all__ = [

@@ -312,6 +312,18 @@ def print_sets(blocks: dict[str, Any], print_set: Callable[[str, dict[str, Any]]
         print_set("secondary (no criterion)", blocks["secondary"])
 
 
+def study_prog() -> str | None:
+    """The program name a study's parser shows: ``python -m studies.<name>.run`` when the running
+    script is a study's ``run.py`` (argparse would say ``run.py`` of every study), else None
+    (argparse's own, e.g. under pytest)."""
+    import sys
+
+    script = Path(sys.argv[0]) if sys.argv and sys.argv[0] else None
+    if script is None or script.name != "run.py" or script.parent.parent.name != "studies":
+        return None
+    return f"python -m studies.{script.parent.name}.run"
+
+
 def study_command(
     argv: Sequence[str] | None,
     *,
@@ -357,7 +369,7 @@ def study_command(
 
     from mcepm.common import provenance
 
-    parser = argparse.ArgumentParser(description=description)
+    parser = argparse.ArgumentParser(prog=study_prog(), description=description)
     if run_folders is not None:
         add_run_folder_arguments(parser, *run_folders)
     if add_options is not None:
@@ -410,5 +422,6 @@ __all__ = [
     "shown_path",
     "shown_value",
     "study_command",
+    "study_prog",
     "write_result",
 ]

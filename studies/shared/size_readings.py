@@ -159,52 +159,78 @@ def two_size_report(
     return _size_reading(sizes, theory, row, z)
 
 
-def main(argv=None, *, biaxial: bool = False) -> int:
+def main(argv=None, *, study: str, biaxial: bool = False) -> int:
     """``TABLE.json ... [--theory DEG] [--row NAME] [--biaxial] [--json OUT]``: print the
-    reading's table and verdict; ``biaxial`` makes the biaxial reading the default
+    reading's table and verdict (:func:`studies.shared.runner.study_command`); ``study`` is the
+    plan of the study that reads this way, ``biaxial`` makes the biaxial reading the default
     (``studies.biaxial_theta_sh.run``)."""
-    import argparse
-
     from mcepm.theory import theta_sh
+    from studies.shared.runner import study_command
 
-    parser = argparse.ArgumentParser(description="finite-size extrapolation of a suite row")
-    parser.add_argument("tables", nargs="+", help="mcepm validate --json outputs, one per size")
-    parser.add_argument("--row", default="theta_sh_phi65")
-    parser.add_argument(
-        "--theory",
-        type=float,
-        default=None,
-        help="value to compare with (default: eq:thetaSH at phi = 65)",
+    def add_options(parser):
+        parser.add_argument("tables", nargs="+", help="mcepm validate --json outputs, one per size")
+        parser.add_argument("--row", default="theta_sh_phi65")
+        parser.add_argument(
+            "--theory",
+            type=float,
+            default=None,
+            help="value to compare with (default: eq:thetaSH at phi = 65)",
+        )
+        parser.add_argument(
+            "--biaxial",
+            "--two-sizes",
+            dest="biaxial",
+            action="store_true",
+            help="the size reading of the biaxial study, two or more sizes (row "
+            "theta_sh_biaxial_phi65 and size biaxial_n unless --row is given)",
+        )
+
+    def is_biaxial(arguments) -> bool:
+        return bool(arguments.biaxial or biaxial)
+
+    def run(arguments):
+        theory = theta_sh(65.0) if arguments.theory is None else arguments.theory
+        if is_biaxial(arguments):
+            row = "theta_sh_biaxial_phi65" if arguments.row == "theta_sh_phi65" else arguments.row
+            report = biaxial_size_report(arguments.tables, theory, row)
+        else:
+            report = study_report(arguments.tables, theory, arguments.row)
+        return {"study": study, **report}
+
+    def report(result, arguments):
+        (_print_biaxial if is_biaxial(arguments) else _print_periodic)(result)
+
+    return study_command(
+        argv,
+        description="the size reading of a suite row, one mcepm validate --json table per size",
+        run=run,
+        report=report,
+        add_options=add_options,
+        provenance_parameters=lambda result, arguments: {
+            "study": study,
+            "row": result["row"],
+            "theory": result["theory"],
+            "tables": [str(t) for t in arguments.tables],
+        },
     )
-    parser.add_argument("--json", default=None, help="also write the report as JSON")
-    parser.add_argument(
-        "--biaxial",
-        "--two-sizes",
-        dest="biaxial",
-        action="store_true",
-        help="the size reading of the biaxial study, two or more sizes (row "
-        "theta_sh_biaxial_phi65 and size biaxial_n unless --row is given)",
-    )
-    arguments = parser.parse_args(argv)
-    theory = theta_sh(65.0) if arguments.theory is None else arguments.theory
-    if arguments.biaxial or biaxial:
-        row = "theta_sh_biaxial_phi65" if arguments.row == "theta_sh_phi65" else arguments.row
-        report = biaxial_size_report(arguments.tables, theory, row)
-        for size, reading in zip(report["sizes"], report["readings"], strict=True):
-            print(
-                f"{size['n']:4d}  {size['estimate']:8.3f}  [{size['ci'][0]:.3f}, "
-                f"{size['ci'][1]:.3f}]  {size['se']:.3f}  {reading}"
-            )
-        for other in report["differences_from_largest"]:
-            print(
-                f"theta({report['sizes'][-1]['n']}) - theta({other['n']}) = "
-                f"{other['difference']:.3f} +- {other['difference_se']:.3f} "
-                f"(resolved: {other['resolved']})"
-            )
-        print(f"verdict against {theory:.2f}: {report['verdict']} ({report['basis']})")
-        _write_report(report, arguments.json)
-        return 0
-    report = study_report(arguments.tables, theory, arguments.row)
+
+
+def _print_biaxial(report: dict) -> None:
+    for size, reading in zip(report["sizes"], report["readings"], strict=True):
+        print(
+            f"{size['n']:4d}  {size['estimate']:8.3f}  [{size['ci'][0]:.3f}, "
+            f"{size['ci'][1]:.3f}]  {size['se']:.3f}  {reading}"
+        )
+    for other in report["differences_from_largest"]:
+        print(
+            f"theta({report['sizes'][-1]['n']}) - theta({other['n']}) = "
+            f"{other['difference']:.3f} +- {other['difference_se']:.3f} "
+            f"(resolved: {other['resolved']})"
+        )
+    print(f"verdict against {report['theory']:.2f}: {report['verdict']} ({report['basis']})")
+
+
+def _print_periodic(report: dict) -> None:
     print("   n  estimate  90% CI            se")
     for size in report["sizes"]:
         print(
@@ -220,17 +246,7 @@ def main(argv=None, *, biaxial: bool = False) -> int:
             f"{fit['dof']} dof, p = {fit['p_value']:.3f}"
         )
     print(f"slope resolved: {report['slope_resolved']}; 1/n fit adequate: {report['adequate']}")
-    print(f"verdict against {theory:.2f}: {report['verdict']} ({report['basis']})")
-    _write_report(report, arguments.json)
-    return 0
-
-
-def _write_report(report: dict, path) -> None:
-    if not path:
-        return
-    from mcepm.common import write_json
-
-    write_json(path, report)
+    print(f"verdict against {report['theory']:.2f}: {report['verdict']} ({report['basis']})")
 
 
 __all__ = [

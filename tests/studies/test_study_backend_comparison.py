@@ -10,11 +10,11 @@ from pathlib import Path
 import pytest
 
 from mcepm.validation.observables.extrapolation import Z90
+from studies.near_field_backend.run import main
 from studies.shared.backend_comparison import (
     BIAXIAL_LIMITS,
     accepted,
     compare_backends,
-    main,
     pooled_difference,
 )
 
@@ -86,7 +86,18 @@ def test_a_missing_row_is_one_clear_error(tmp_path, capsys):
     assert main([_study("exact.json"), _study("near_field.json")]) == 0
 
 
-def test_the_biaxial_rows_reproduce_the_session_10_control():
+def test_the_comparison_is_written_with_its_provenance(tmp_path):
+    out = tmp_path / "comparison.json"
+    assert main([_study("exact.json"), _study("near_field.json"), "--json", str(out)]) == 0
+    written = json.loads(out.read_text())
+    assert (
+        written["study"] == "studies/near_field_backend/plan.md" and written["rows"] == "periodic"
+    )
+    assert written["accepted"] == accepted(written["comparison"])
+    assert {"git_revision", "mcepm_version", "parameters"} <= set(written["provenance"])
+
+
+def test_the_biaxial_rows_reproduce_the_n48_control():
     """biaxial_theta_sh/plan.md, control results: D_backend = +1.32 +- 1.09 at N = 48 (not
     resolved)."""
     rows = {

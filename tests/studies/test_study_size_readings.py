@@ -4,6 +4,8 @@ use."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -31,7 +33,8 @@ def _table(path, n, measured, low, high):
 
 
 def test_study_report_reads_the_suite_tables_and_applies_the_registered_rule(tmp_path):
-    from studies.shared.size_readings import main, study_report
+    from studies.finite_size_theta_sh.run import main
+    from studies.shared.size_readings import study_report
 
     truth, slope = 58.5, 100.0
     paths = [
@@ -62,7 +65,19 @@ def test_study_report_reads_the_suite_tables_and_applies_the_registered_rule(tmp
     assert not report["adequate"] and report["verdict"] == "above"
     assert report["basis"] == "largest size (n = 80), not extrapolated"
     assert main([str(p) for p in paths] + ["--json", str(tmp_path / "r.json")]) == 0
-    assert (tmp_path / "r.json").is_file()
+    written = json.loads((tmp_path / "r.json").read_text())
+    assert written["study"] == "studies/finite_size_theta_sh/plan.md"
+    assert written["verdict"] == study_report(paths, written["theory"])["verdict"]
+    assert {"git_revision", "mcepm_version", "parameters"} <= set(written["provenance"])
+
+
+def test_a_missing_table_is_one_line_of_error(tmp_path, capsys):
+    from studies.finite_size_theta_sh.run import main
+
+    with pytest.raises(SystemExit) as stop:
+        main([str(tmp_path / "missing.json"), str(tmp_path / "also_missing.json")])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and "missing.json" in err and "Traceback" not in err
 
 
 def test_a_table_without_the_row_is_named(tmp_path):
@@ -98,7 +113,8 @@ def _biaxial_table(path, n, measured, low, high):
 
 
 def test_two_size_report_reads_the_larger_size_and_the_difference(tmp_path):
-    from studies.shared.size_readings import main, two_size_report
+    from studies.finite_size_theta_sh.run import main
+    from studies.shared.size_readings import two_size_report
 
     small = _biaxial_table(tmp_path / "b24.json", 24, 59.8, 57.3, 62.5)
     large = _biaxial_table(tmp_path / "b48.json", 48, 61.0, 59.0, 63.0)
@@ -137,7 +153,8 @@ def test_the_biaxial_reading_takes_a_third_size_as_its_amendment_says(tmp_path):
     largest size, d against the next-largest size (resolved if |d| > 1.645 se_d), the largest
     size's difference from every smaller one reported alike; two sizes give what two_size_report
     gives."""
-    from studies.shared.size_readings import biaxial_size_report, main, two_size_report
+    from studies.finite_size_theta_sh.run import main
+    from studies.shared.size_readings import biaxial_size_report, two_size_report
 
     z = 1.6448536269514722
     small = _biaxial_table(tmp_path / "b24.json", 24, 59.5, 57.97, 61.60)

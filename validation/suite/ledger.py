@@ -500,8 +500,10 @@ class RunLedger:
         return self.folder / f"{run}-a{self.digest}.json"
 
     def get(self, parameters) -> LedgerEntry | None:
-        """The entry of the run of ``parameters`` (RunParameters) or None; ValueError naming the
-        file when one exists but is not a readable entry of this run."""
+        """The entry of the run of ``parameters`` (RunParameters), or None: when there is none, and
+        when the file there is not a readable entry of this run (it is then moved aside with a
+        warning naming it, and the run is analysed again: :meth:`_read`); ValueError naming the
+        file when it cannot be read at all."""
         from mcepm.sweep.runner import run_file_name
 
         return self.get_file(run_file_name(parameters))

@@ -234,6 +234,3 @@ __all__ = [
     "select_entries",
     "turning_pair",
 ]
-
-if __name__ == "__main__":
-    raise SystemExit(main())

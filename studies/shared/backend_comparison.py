@@ -200,7 +200,3 @@ __all__ = [
     "main",
     "pooled_difference",
 ]
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

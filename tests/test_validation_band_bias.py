@@ -12,7 +12,6 @@ tolerance of tests/test_validation_bands.py, for the same fit).
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -35,8 +34,6 @@ from synthetic_runs import biaxial_window_sample
 
 N = 32
 SETTINGS = AnalysisSettings()
-#: the committed ledgers of the checkout (not package data: an installed mcepm has none)
-STUDIES = Path(__file__).resolve().parents[1] / "studies"
 
 
 @pytest.fixture(scope="module")

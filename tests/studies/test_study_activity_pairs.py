@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -29,9 +28,9 @@ from studies.shared.activity_pairs import (
     select_entries,
     turning_pair,
 )
+from studies.shared.runner import STUDY as STUDIES  # the committed studies of the checkout
 
 SETTINGS = AnalysisSettings()
-STUDIES = Path(__file__).resolve().parents[2] / "studies"
 N48 = STUDIES / "biaxial_backend_n48" / "ledger"
 
 

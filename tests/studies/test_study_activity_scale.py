@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -40,13 +39,12 @@ from studies.shared.runner import (
     case_entries,
     check_reproduced,
 )
+from studies.shared.runner import STUDY as STUDIES  # the committed studies of the checkout
 
 from synthetic_runs import biaxial_window_sample
 
 SETTINGS = AnalysisSettings()
 QUARTER_BIN_DEG = 0.625
-#: the committed studies of the checkout (not package data: an installed mcepm has none)
-STUDIES = Path(__file__).resolve().parents[2] / "studies"
 TURNING = STUDIES / "activity_turning"
 
 

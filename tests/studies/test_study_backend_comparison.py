@@ -5,7 +5,6 @@ checked against the near_field study's published table (studies/near_field_backe
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 
@@ -17,9 +16,7 @@ from studies.shared.backend_comparison import (
     compare_backends,
     pooled_difference,
 )
-
-#: the committed studies of the checkout
-STUDIES = Path(__file__).resolve().parents[2] / "studies"
+from studies.shared.runner import STUDY as STUDIES  # the committed studies of the checkout
 
 
 def _study(name: str, folder: str = "near_field_backend") -> str:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -33,14 +32,13 @@ from studies.band_angle_estimator_bias.run import (
     reading,
     run_study,
 )
+from studies.shared.runner import STUDY as STUDIES  # the committed studies of the checkout
 from studies.shared.runner import real_run_files, row_entries
 
 from synthetic_runs import biaxial_window_sample
 
 N = 32
 SETTINGS = AnalysisSettings()
-#: the committed ledgers of the checkout (not package data: an installed mcepm has none)
-STUDIES = Path(__file__).resolve().parents[2] / "studies"
 
 
 @pytest.fixture(scope="module")

@@ -7,8 +7,6 @@ Estimator: a narrow straight band comes back within a quarter of the 2.5 deg bin
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
 from mcepm.validation.observables.band_bias import (
@@ -19,11 +17,11 @@ from mcepm.validation.observables.band_bias import (
 )
 from mcepm.validation.observables.run_analysis import AnalysisSettings
 from studies.band_field_estimators.run import field_fit, main, reading, summary
+from studies.shared.runner import STUDY as STUDIES  # the committed studies of the checkout
 
 from synthetic_runs import biaxial_window_sample
 
 SETTINGS = AnalysisSettings()
-STUDIES = Path(__file__).resolve().parents[2] / "studies"
 
 
 @pytest.fixture(scope="module")

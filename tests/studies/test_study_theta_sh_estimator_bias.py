@@ -3,16 +3,10 @@ runner's ledger helpers, on the committed ledgers and synthetic bands."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
-from mcepm.validation.observables.band_bias import (
-    band_activity,
-    band_points,
-    synthetic_run,
-)
 from mcepm.validation.observables.run_analysis import AnalysisSettings
+from studies.shared.runner import STUDY as STUDIES  # the committed studies of the checkout
 from studies.shared.runner import entry_backend, interpolate_match, row_entries
 from studies.theta_sh_estimator_bias.run import bias_grid, main, reading
 
@@ -20,30 +14,11 @@ from synthetic_runs import biaxial_window_sample
 
 N = 32
 SETTINGS = AnalysisSettings()
-#: the committed ledgers of the checkout (not package data: an installed mcepm has none)
-STUDIES = Path(__file__).resolve().parents[2] / "studies"
 
 
 @pytest.fixture(scope="module")
 def sample():
     return biaxial_window_sample(N, 3, SETTINGS)
-
-
-def _runs(sample, theta0, width_h, settings=SETTINGS, **draw):
-    window, centroids, areas = sample
-    fraction = draw.pop("fraction", 1.0)
-    return [
-        synthetic_run(
-            window,
-            areas,
-            band_activity(
-                centroids, areas, window.inside, theta0, width_h * window.h, p, fraction=fraction
-            ),
-            settings,
-            **draw,
-        )
-        for p in band_points(window, 8)
-    ]
 
 
 def test_match_interpolates_linearly_and_flags_the_ends():

@@ -5,8 +5,6 @@ the estimate lies in ``[theory + bias_low - tol, theory + bias_high + tol]``
 (:func:`mcepm.validation.suite.report.check_within`).
 """
 
-from mcepm.validation.observables.window import BIAXIAL_MARGIN_H  # re-exported: the window's margin
-
 #: Ring amplitude of the FEM single-inclusion field vs the exact far field (ratio, theory 1).
 #: The P1 solution's errors at r >= 8h are the source element's finite size and shape (higher
 #: multipoles, relative size ~(h/r)^2 <= 1.6% at 8h) and the piecewise-constant sampling of a field
@@ -112,7 +110,6 @@ PAPER = {
 __all__ = [
     "ANGLE_CONSISTENCY_THEORY",
     "ROUNDTRIP_LEVEL",
-    "BIAXIAL_MARGIN_H",
     "angle_consistency_tolerance",
     "FAR_FIELD_TOLERANCE",
     "PAPER",

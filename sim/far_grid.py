@@ -93,10 +93,11 @@ def interpolate(field, corners, weights):
 TAPER_START = 0.5
 
 
-def taper(r, radius: float) -> np.ndarray:
-    """Weight ``w(r)`` of the continuum far field (quintic step from 0 at ``TAPER_START radius``
-    to 1 at ``radius``; C2); ``1 - w`` is the finite-element near part's weight."""
-    inner = TAPER_START * radius
+def taper(r, radius: float, inner: float | None = None) -> np.ndarray:
+    """Weight ``w(r)`` of the continuum far field (quintic step from 0 at ``inner``, default
+    ``TAPER_START radius``, to 1 at ``radius``; C2); ``1 - w`` is the finite-element near part's
+    weight."""
+    inner = TAPER_START * radius if inner is None else inner
     t = np.clip((np.asarray(r, dtype=float) - inner) / (radius - inner), 0.0, 1.0)
     return t * t * t * (t * (6.0 * t - 15.0) + 10.0)
 
@@ -116,6 +117,10 @@ class GridFarField:
         ``R``: the far field has full weight beyond it (length units).
     spacing : float
         Target grid spacing (the grid gets the even point counts closest to it along each side).
+    inner : float or None
+        Where the hand-over starts (the kernel's weight is 0 below it); default
+        ``TAPER_START radius``. :mod:`mcepm.sim.probing` sets it to take only the field of sources
+        farther than a member's near field.
     compensate : bool
         Divide the kernel's spectrum by the transfer function of spreading and interpolation
         (``sinc^4`` along each axis), which removes their leading smoothing error: at ``g = h``,
@@ -131,25 +136,29 @@ class GridFarField:
         *,
         radius: float,
         spacing: float,
+        inner: float | None = None,
         compensate: bool = True,
     ):
         if not (math.isfinite(radius) and radius > 0.0):
             raise ValueError(f"radius must be a finite length > 0, got {radius!r}")
-        if not (math.isfinite(spacing) and 0.0 < spacing <= TAPER_START * radius / 2):
+        inner = TAPER_START * radius if inner is None else float(inner)
+        if not (math.isfinite(inner) and 0.0 <= inner < radius):
+            raise ValueError(f"inner must lie in [0, radius = {radius:g}), got {inner!r}")
+        if not (math.isfinite(spacing) and 0.0 < spacing <= (radius - inner) / 2):
             raise ValueError(
-                f"spacing must lie in (0, {TAPER_START * radius / 2:g}] (a quarter of "
-                f"the radius: the taper needs two grid points), got {spacing!r}"
+                f"spacing must lie in (0, {(radius - inner) / 2:g}] (half the hand-over "
+                f"width: the taper needs two grid points), got {spacing!r}"
             )
         lx, ly = kernel.lx, kernel.ly
         self.kernel = kernel
-        self.lx, self.ly, self.radius = lx, ly, float(radius)
+        self.lx, self.ly, self.radius, self.inner = lx, ly, float(radius), inner
         self.n_modes = kernel.n_modes
         self.shape = (max(2 * round(ly / spacing / 2), 4), max(2 * round(lx / spacing / 2), 4))
         g_y, g_x = self.shape
         x = nearest_image(np.arange(g_x) * (lx / g_x), lx)
         y = nearest_image(np.arange(g_y) * (ly / g_y), ly)
         grid_x, grid_y = np.meshgrid(x, y)  # (g_y, g_x)
-        weight = taper(np.hypot(grid_x, grid_y), self.radius)
+        weight = taper(np.hypot(grid_x, grid_y), self.radius, inner)
         tapered = np.zeros((self.n_modes, 3, g_y, g_x))
         outside = weight > 0.0
         tapered[..., outside] = weight[outside] * kernel.stress(grid_x[outside], grid_y[outside])
@@ -192,6 +201,26 @@ class GridFarField:
         field = scipy_fft.irfft2(field_spectrum, s=(g_y, g_x), axes=(-2, -1)).reshape(3, -1)
         return interpolate(np.ascontiguousarray(field), self.corners, self.weights)
 
+    def mode_fields(self, elements: np.ndarray, at: np.ndarray) -> np.ndarray:
+        """Far field ``(n_modes, 3, m)`` at the centroids ``at`` ``(m,)`` of a unit eigenstrain of
+        each mode on every one of ``elements`` ``(k,)`` together (one spreading, one forward FFT,
+        ``3 n_modes`` inverse FFTs): the field of the sum of the elements' sources, per mode."""
+        elements = np.asarray(elements, dtype=np.int64)
+        at = np.asarray(at, dtype=np.int64)
+        g_y, g_x = self.shape
+        strength = self.weights[:, elements] * self.areas[elements]  # (4, k)
+        sources = np.bincount(
+            self.corners[:, elements].ravel(), weights=strength.ravel(), minlength=g_y * g_x
+        )
+        source_spectrum = scipy_fft.rfft2(sources.reshape(g_y, g_x))
+        field = scipy_fft.irfft2(
+            self.spectrum * source_spectrum, s=(g_y, g_x), axes=(-2, -1)
+        ).reshape(self.n_modes, 3, -1)
+        corners, weights = self.corners[:, at], self.weights[:, at]
+        return np.stack(
+            [interpolate(np.ascontiguousarray(mode), corners, weights) for mode in field]
+        )
+
     def separation(self, source: int) -> np.ndarray:
         """Nearest-image separations ``(n_el, 2)`` of every centroid from ``source``'s."""
         separation = self.centroids - self.centroids[source]
@@ -204,7 +233,7 @@ class GridFarField:
         every centroid ``(3, n_el)`` (``coefficients`` ``(n_modes,)``; no grid, O(n_el) kernel
         evaluations; tests and ``benchmarks/bench_far_grid.py`` measure the grid against it)."""
         separation = self.separation(source)
-        weight = taper(np.hypot(*separation.T), self.radius)
+        weight = taper(np.hypot(*separation.T), self.radius, self.inner)
         field = np.zeros((self.n_modes, 3, self.n_el))
         outside = weight > 0
         field[..., outside] = (

@@ -202,8 +202,11 @@ def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
     )
     radius = dynamics.near_radius * mesh.h
     far_grid = None
-    if continuum:
+    probing = dynamics.near_field_construction == "probing"
+    kernel = None
+    if continuum or probing:
         kernel = periodic_eshelby_kernel(moduli, mesh.lx, mesh.ly, volumetric=volumetric_modes)
+    if continuum:
         far_grid = GridFarField(
             kernel, mesh.centroids(), mesh.areas(), radius=radius, spacing=mesh.h
         )
@@ -218,6 +221,10 @@ def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
         if near
         else None
     )
+    if probing:
+        from mcepm.sim.probing import probe_near_fields
+
+        probe_near_fields(near_field, kernel, separation=dynamics.probe_separation * mesh.h)
     volumetric = -parameters.loading.pressure / (2.0 * material.K)
     base = np.array([volumetric, volumetric, 0.0])
     stress_per_strain = (

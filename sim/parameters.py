@@ -25,6 +25,9 @@ PROTOCOLS = ("quasistatic", "overdamped")
 #: Stress-response backends (:class:`DynamicsParameters`): the exact model and the two named
 #: approximations.
 RESPONSE_BACKENDS = ("exact", "near_field", "continuum_far_field")
+#: How the near-field backends make their near fields (:class:`DynamicsParameters`): one solve per
+#: element when it first yields, or all of them before the run by probing (periodic cell only).
+NEAR_FIELD_CONSTRUCTIONS = ("on_demand", "probing")
 GEOMETRIES = ("periodic", "biaxial")
 PLATENS = ("frictionless", "rough")
 #: H/W of the biaxial sample when ``mesh.aspect`` is not set (Desrues-type samples, design notes).
@@ -258,6 +261,12 @@ class DynamicsParameters:
     exact re-solves every ``resolve_interval`` sub-steps still restore the finite-element field).
     Both change results (``near_field`` at interval 1 is the exact model to rounding) and are
     recorded in the run file.
+    ``near_field_construction`` (near-field backends): ``"on_demand"`` (default: an element's near
+    field is one solve the first time it yields) or ``"probing"`` (periodic cell only: every near
+    field before the run, from one solve per class of elements at least ``probe_separation`` mesh
+    spacings apart, :mod:`mcepm.sim.probing`; an approximation of its own, measured there). It
+    needs ``probe_separation >= 2 near_radius + 8`` (the correction's hand-over must fit between
+    a member's near field and the next member's).
     """
 
     protocol: str = "quasistatic"
@@ -272,6 +281,8 @@ class DynamicsParameters:
     response_backend: str = "exact"
     near_radius: float = 8.0
     far_field_interval: int = 16
+    near_field_construction: str = "on_demand"
+    probe_separation: float = 32.0
 
     def __post_init__(self):
         if self.response_backend not in RESPONSE_BACKENDS:
@@ -285,6 +296,29 @@ class DynamicsParameters:
             "far_field_interval",
             _integer("dynamics", "far_field_interval", self.far_field_interval, 1),
         )
+        if self.near_field_construction not in NEAR_FIELD_CONSTRUCTIONS:
+            raise ValueError(
+                f"dynamics.near_field_construction must be one of {NEAR_FIELD_CONSTRUCTIONS}, "
+                f"got {self.near_field_construction!r}"
+            )
+        _set(
+            self,
+            "probe_separation",
+            _real("dynamics", "probe_separation", self.probe_separation, 1.0),
+        )
+        if self.near_field_construction == "probing":
+            if self.response_backend == "exact":
+                raise ValueError(
+                    "dynamics.near_field_construction = 'probing' applies to the near-field "
+                    "backends; dynamics.response_backend is 'exact'"
+                )
+            low = 2.0 * self.near_radius + 8.0
+            if self.probe_separation < low:
+                raise ValueError(
+                    f"dynamics.probe_separation must be >= 2 near_radius + 8 = {low:g} mesh "
+                    f"spacings with near_radius = {self.near_radius:g}, got "
+                    f"{self.probe_separation!r}"
+                )
         if self.protocol not in PROTOCOLS:
             raise ValueError(f"dynamics.protocol must be one of {PROTOCOLS}, got {self.protocol!r}")
         _set(self, "dt", _real("dynamics", "dt", self.dt, 0.0, 1.0, low_open=True))
@@ -415,6 +449,11 @@ class RunParameters:
                     "periodic cell's continuum kernel; for mesh.geometry = 'biaxial' "
                     "use 'exact' or 'near_field'"
                 )
+            if self.dynamics.near_field_construction == "probing":
+                raise ValueError(
+                    "dynamics.near_field_construction = 'probing' subtracts the periodic "
+                    "cell's continuum kernel; for mesh.geometry = 'biaxial' use 'on_demand'"
+                )
             if loading.beta_deg != 0.0:
                 raise ValueError(
                     f"loading.beta_deg must be 0 for mesh.geometry = 'biaxial' (the "
@@ -464,6 +503,7 @@ class RunParameters:
         ``material__phi_deg=30``."""
         sections = {name: getattr(self, name) for name in _SECTIONS}
         seed = changes.pop("seed", self.seed)
+        per_section: dict[str, dict] = {}
         for key, value in changes.items():
             section, _, name = key.partition("__")
             if section not in sections or not name:
@@ -471,7 +511,9 @@ class RunParameters:
             allowed = [f.name for f in dataclasses.fields(sections[section])]
             if name not in allowed:
                 raise ValueError(f"unknown parameter {key!r}; {section} has: {', '.join(allowed)}")
-            sections[section] = dataclasses.replace(sections[section], **{name: value})
+            per_section.setdefault(section, {})[name] = value
+        for section, values in per_section.items():  # together: checks that join fields hold
+            sections[section] = dataclasses.replace(sections[section], **values)
         return RunParameters(**sections, seed=seed)
 
 

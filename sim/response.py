@@ -136,20 +136,30 @@ class StressResponse:
     def _block_displacements(self, elements, factor, caller: str) -> list[np.ndarray]:
         """Fluctuations ``(n_dofs, n_modes)`` of the unit eigenstrain modes of each of
         ``elements``, from one solve of :attr:`block_rhs` right-hand sides (unused ones zero)."""
+        return self.group_displacements(
+            [np.array([element]) for element in elements], factor, caller
+        )
+
+    def group_displacements(self, groups, factor=None, caller="group_displacements"):
+        """Fluctuations ``(n_dofs, n_modes)`` of a unit eigenstrain of each mode on *all* the
+        elements of each group together (``groups``: a list of int arrays ``(k_g,)``), from one
+        solve of :attr:`block_rhs` right-hand sides (unused ones zero). A group of one element
+        gives that element's column solve, with its bits (:mod:`mcepm.sim.probing` uses groups
+        of many)."""
         n_modes = self.modes.shape[0]
-        if not self.block_rhs or len(elements) * n_modes > self.block_rhs:
+        if not self.block_rhs or len(groups) * n_modes > self.block_rhs:
             raise ValueError(
-                f"{caller} needs block_rhs >= {len(elements) * n_modes}, got {self.block_rhs}"
+                f"{caller} needs block_rhs >= {len(groups) * n_modes}, got {self.block_rhs}"
             )
         loads = np.zeros((self.problem.n_dofs, self.block_rhs))
-        for index, element in enumerate(elements):
-            loads[:, index * n_modes : (index + 1) * n_modes] = self._element_loads(
-                np.array([element]), self._mode_stress[:, None, :]
-            )
+        for index, group in enumerate(groups):
+            group = np.asarray(group, dtype=np.int64)
+            stresses = np.broadcast_to(self._mode_stress[:, None, :], (3, group.size, n_modes))
+            loads[:, index * n_modes : (index + 1) * n_modes] = self._element_loads(group, stresses)
         displacements = self._solve(loads, factor)
         return [
             np.ascontiguousarray(displacements[:, index * n_modes : (index + 1) * n_modes])
-            for index in range(len(elements))
+            for index in range(len(groups))
         ]
 
     def compute_columns(self, elements, outs, *, factor=None) -> None:

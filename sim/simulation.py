@@ -171,9 +171,13 @@ def _result_defining(parameters: RunParameters) -> dict:
     for (section, name), default in _ADDED_WITH_DEFAULT:
         if data[section][name] == default:
             data[section].pop(name)
-    if data["dynamics"]["response_backend"] == "exact":  # added later; its options mean nothing
+    dynamics = data["dynamics"]
+    if dynamics["response_backend"] == "exact":  # added later; its options mean nothing
         for name in ("response_backend", "near_radius", "far_field_interval"):
-            data["dynamics"].pop(name)
+            dynamics.pop(name)
+    if dynamics["near_field_construction"] == "on_demand":  # added later; the earlier model
+        for name in ("near_field_construction", "probe_separation"):
+            dynamics.pop(name)
     if data["mesh"].get("geometry") == "biaxial":  # unset and explicit defaults: one key
         data["mesh"]["aspect"] = parameters.mesh.height / parameters.mesh.lx
         data["loading"]["platens"] = parameters.loading.platen_mode()

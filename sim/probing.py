@@ -1,0 +1,244 @@
+"""Every near field of a periodic cell before the run, by probing: one solve per class of elements
+that lie far apart, instead of one per element.
+
+The near-field backends (:mod:`mcepm.sim.near_field`) keep, for every element ``i``, its
+finite-element response column restricted to the elements within ``R`` of it (``values[p, mode,
+c]``: stress component ``c`` at near element ``j = indices[p]`` per unit eigenstrain of ``mode`` on
+``i``). Made on demand, that is one solve of ``n_modes`` right-hand sides per element that ever
+yields: ~376 000 right-hand sides at n = 320. Probing makes them all with a number of solves that
+does not grow with the cell:
+
+* **classes** (:func:`probe_classes`): the cell is cut into ``m_x x m_y`` equal tiles of side
+  ``T >= s`` (``s = probe_separation h``), each tile into cells of about one mesh spacing ``c``;
+  a class holds the ``k``-th element (in index order) of the same cell of every tile. Two members
+  of a class lie at least ``d = min(T - c)`` apart (nearest image; over the axes cut into more
+  than one tile); a cell smaller than ``2 s`` along both axes gives classes of one element;
+* **one solve per class**: the unit eigenstrain of each mode on all members together, whose field
+  is the sum of the members' columns (linearity);
+* **subtraction**: at member ``i``'s near elements the other members' fields are taken out with the
+  periodic continuum Eshelby kernel (:class:`~mcepm.sim.periodic_kernel.PeriodicEshelbyKernel`,
+  by FFT: :meth:`mcepm.sim.far_grid.GridFarField.mode_fields` with a hand-over from ``R + 2g`` to
+  ``d - R - 2g``, grid spacing ``g = h``, so that it holds the sources beyond ``d - R`` in full and
+  none of ``i``'s own near field).
+
+So a probed near field differs from the member's column by the other members' finite-element
+fields less their continuum fields at distances ``>= d - R``: the mesh-scale scatter of far
+fields, which is what :func:`probing_error` measures against the columns (the design notes
+measured 2.9-3.4e-5 of the self term at s = 32h on n = 64 and 96). A class of one element is that
+element's column solve, bit for bit (the same block of right-hand sides; tested), so on a cell
+smaller than ``2 s`` probing gives the on-demand near fields exactly.
+
+Conventions: Voigt stresses ``[s_xx, s_yy, s_xy]``, tension positive; modes and their order those
+of :class:`mcepm.sim.response.StressResponse`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from mcepm.sim import kernels
+from mcepm.sim.far_grid import GridFarField
+from mcepm.sim.periodic_kernel import PeriodicEshelbyKernel
+
+
+@dataclass(frozen=True)
+class ProbeClasses:
+    """Classes of elements that lie far apart (:func:`probe_classes`).
+
+    Attributes
+    ----------
+    offsets : ndarray, int64 ``(n_classes + 1,)``
+        Class ``q`` holds ``members[offsets[q]:offsets[q + 1]]``.
+    members : ndarray, int64 ``(n_el,)``
+        Every element once, members of a class in ascending order.
+    min_separation : float
+        The guaranteed smallest nearest-image centroid distance between two members of a class
+        (``inf`` when every class has one member).
+    tiles : tuple[int, int]
+        ``(m_x, m_y)``.
+    """
+
+    offsets: np.ndarray
+    members: np.ndarray
+    min_separation: float
+    tiles: tuple[int, int]
+
+    @property
+    def count(self) -> int:
+        return self.offsets.size - 1
+
+    def members_of(self, q: int) -> np.ndarray:
+        return self.members[self.offsets[q] : self.offsets[q + 1]]
+
+
+def probe_classes(
+    centroids: np.ndarray, lx: float, ly: float, *, separation: float, cell: float
+) -> ProbeClasses:
+    """Classes of the elements with centroids ``(n_el, 2)`` in ``[0, lx) x [0, ly)`` whose members
+    lie at least about ``separation`` apart (module docstring): tiles of side ``>= separation``,
+    cells of side about ``cell`` (both lengths, ``0 < cell <= separation``)."""
+    if not (math.isfinite(separation) and separation > 0.0):
+        raise ValueError(f"separation must be a finite length > 0, got {separation!r}")
+    if not (math.isfinite(cell) and 0.0 < cell <= separation):
+        raise ValueError(f"cell must lie in (0, separation = {separation:g}], got {cell!r}")
+    centroids = np.asarray(centroids, dtype=float)
+    position = np.mod(centroids, [lx, ly])
+    tiles, cells, local_cells, gaps = [], [], [], []
+    for axis, length in enumerate((lx, ly)):
+        count = max(int(length // separation), 1)
+        side = length / count
+        per_tile = max(int(round(side / cell)), 1)
+        width = side / per_tile
+        tile = np.minimum((position[:, axis] // side).astype(np.int64), count - 1)
+        local = np.minimum(
+            ((position[:, axis] - tile * side) // width).astype(np.int64), per_tile - 1
+        )
+        tiles.append(tile)
+        cells.append(per_tile)
+        local_cells.append(local)
+        if count > 1:
+            gaps.append(side - width)
+        if axis == 0:
+            m_x = count
+        else:
+            m_y = count
+    tile = tiles[1] * m_x + tiles[0]
+    local = local_cells[1] * cells[0] + local_cells[0]
+    # rank of each element among those of its tile and cell, in element order
+    bucket = tile * (cells[0] * cells[1]) + local
+    order = np.lexsort((np.arange(bucket.size), bucket))
+    sorted_bucket = bucket[order]
+    starts = np.flatnonzero(np.r_[True, sorted_bucket[1:] != sorted_bucket[:-1]])
+    rank = np.empty(bucket.size, dtype=np.int64)
+    rank[order] = np.arange(bucket.size) - np.repeat(starts, np.diff(np.r_[starts, bucket.size]))
+    key = rank * (cells[0] * cells[1]) + local  # the class: (rank, cell)
+    members = np.lexsort((np.arange(key.size), key))
+    keys = key[members]
+    boundaries = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1], True])
+    min_separation = min(gaps) if gaps else math.inf
+    return ProbeClasses(
+        boundaries.astype(np.int64), members.astype(np.int64), float(min_separation), (m_x, m_y)
+    )
+
+
+def correction_grid(
+    kernel: PeriodicEshelbyKernel,
+    centroids: np.ndarray,
+    areas: np.ndarray,
+    *,
+    near_radius: float,
+    min_separation: float,
+    spacing: float,
+) -> GridFarField:
+    """The FFT operator of the subtraction: the continuum field of sources farther than
+    ``min_separation - near_radius`` in full, of those nearer than ``near_radius`` not at all
+    (hand-over between ``near_radius + 2 spacing`` and ``min_separation - near_radius - 2
+    spacing``, which spreading and interpolation on the grid smear by up to two spacings).
+    ValueError when the classes are too close for that."""
+    inner = near_radius + 2.0 * spacing
+    outer = min_separation - near_radius - 2.0 * spacing
+    if outer - inner < 2.0 * spacing:
+        raise ValueError(
+            f"probe classes {min_separation:g} apart leave no room for the subtraction's "
+            f"hand-over around near fields of radius {near_radius:g}: raise "
+            "dynamics.probe_separation or lower dynamics.near_radius"
+        )
+    return GridFarField(kernel, centroids, areas, radius=outer, spacing=spacing, inner=inner)
+
+
+def probe_near_fields(
+    near_field, kernel: PeriodicEshelbyKernel, *, separation: float, subtract: bool = True
+) -> dict:
+    """Fill every element's near field of ``near_field`` (a
+    :class:`~mcepm.sim.near_field.NearFieldResponse` on a periodic cell) by probing with classes
+    ``separation`` (length) apart, marking them computed and saved (they are rebuilt, not stored
+    beside checkpoints). Returns counts: ``classes``, ``right_hand_sides``, ``solves`` (blocks),
+    ``tiles``, ``min_separation``. ``subtract=False`` leaves the other members' fields in (a
+    diagnostic: what the subtraction removes, tests/test_sim_probing.py)."""
+    exact = near_field.exact
+    mesh = exact.problem.mesh
+    centroids, areas = mesh.centroids(), mesh.areas()
+    classes = probe_classes(centroids, mesh.lx, mesh.ly, separation=separation, cell=mesh.h)
+    grid = None
+    if math.isfinite(classes.min_separation):
+        grid = correction_grid(
+            kernel,
+            centroids,
+            areas,
+            near_radius=near_field.radius,
+            min_separation=classes.min_separation,
+            spacing=mesh.h,
+        )
+    n_modes = exact.modes.shape[0]
+    per_block = max(exact.block_rhs // n_modes, 1)
+    offsets, indices = near_field.offsets, near_field.indices
+    solves = 0
+    for first in range(0, classes.count, per_block):
+        groups = [
+            classes.members_of(q) for q in range(first, min(first + per_block, classes.count))
+        ]
+        blocks = exact.group_displacements(groups, caller="probe_near_fields")
+        solves += 1
+        for group, block in zip(groups, blocks, strict=True):
+            correction = None
+            if group.size > 1 and subtract:
+                near_all = np.concatenate([indices[offsets[e] : offsets[e + 1]] for e in group])
+                correction = grid.mode_fields(group, near_all)  # (n_modes, 3, sum of pairs)
+            start = 0
+            for element in group.tolist():
+                near = indices[offsets[element] : offsets[element + 1]]
+                values = np.empty((near.size, n_modes, 3), dtype=np.float32)
+                kernels.near_column_values(
+                    exact._stress_matrix,
+                    exact._row_stride,
+                    block,
+                    element,
+                    exact._mode_stress,
+                    near,
+                    values,
+                )
+                if correction is not None:
+                    own = correction[:, :, start : start + near.size].transpose(2, 0, 1)
+                    values = (values.astype(np.float64) - own).astype(np.float32)
+                    start += near.size
+                near_field._keep(element, values)
+    exact.column_solves += classes.members.size  # what on-demand would have counted
+    near_field._saved[:] = True
+    return {
+        "classes": classes.count,
+        "right_hand_sides": classes.count * n_modes,
+        "solves": solves,
+        "tiles": classes.tiles,
+        "min_separation": classes.min_separation,
+    }
+
+
+def probing_error(near_field, elements: np.ndarray) -> np.ndarray:
+    """Largest deviation of the stored near fields of ``elements`` ``(k,)`` from their exact
+    finite-element columns (one column solve each, weighted like the stored values), relative to
+    each element's self term (its largest stress per unit mode on itself), ``(k,)``."""
+    exact = near_field.exact
+    n_modes = exact.modes.shape[0]
+    out = np.empty(len(elements))
+    for index, element in enumerate(np.asarray(elements, dtype=np.int64).tolist()):
+        near = near_field.indices[near_field.offsets[element] : near_field.offsets[element + 1]]
+        reference = np.empty((near.size, n_modes, 3), dtype=np.float32)
+        blocks = exact.group_displacements([np.array([element])], caller="probing_error")
+        kernels.near_column_values(
+            exact._stress_matrix,
+            exact._row_stride,
+            blocks[0],
+            element,
+            exact._mode_stress,
+            near,
+            reference,
+        )
+        pairs = slice(near_field.offsets[element], near_field.offsets[element + 1])
+        self_term = np.abs(reference[near == element]).max()
+        if near_field._near_weight is not None:
+            reference = reference * near_field._near_weight[pairs, None, None]
+        out[index] = np.abs(near_field.values[pairs].astype(float) - reference).max() / self_term
+    return out

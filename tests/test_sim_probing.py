@@ -1,0 +1,123 @@
+"""Near fields by probing (mcepm.sim.probing): the classes are a partition whose members lie far
+apart, a class of one element is that element's column bit for bit, the subtraction of the other
+members' continuum fields is what makes larger classes accurate, and the parameters that select it
+are checked (and leave earlier cache keys alone)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mcepm.sim.model import build_mesh, build_model
+from mcepm.sim.parameters import DynamicsParameters, MeshParameters, RunParameters, preset
+from mcepm.sim.periodic_kernel import _nearest_image
+from mcepm.sim.probing import probe_classes, probe_near_fields, probing_error
+from mcepm.sim.simulation import parameters_hash
+
+
+def _parameters(n, backend="near_field", **dynamics):
+    changes = {f"dynamics__{key}": value for key, value in dynamics.items()}
+    return RunParameters(mesh=MeshParameters(n=n), seed=3).replace(
+        dynamics__response_backend=backend, **changes
+    )
+
+
+def test_classes_partition_the_elements_and_their_members_lie_far_apart():
+    """Every element is in one class, and no two members of a class are nearer than the
+    guaranteed separation (nearest image), which is the tile side less one cell."""
+    mesh = build_mesh(_parameters(48))
+    centroids = mesh.centroids()
+    classes = probe_classes(centroids, mesh.lx, mesh.ly, separation=16 * mesh.h, cell=mesh.h)
+    assert classes.tiles == (3, 3)
+    assert np.array_equal(np.sort(classes.members), np.arange(mesh.n_el))
+    assert classes.min_separation == pytest.approx(15 * mesh.h)
+    sizes = np.diff(classes.offsets)
+    assert sizes.max() == 9 and sizes.min() >= 1
+    # at most 1.7 times as many classes as elements per tile (cells of one spacing hold ~2 each)
+    assert classes.count <= 1.7 * mesh.n_el / 9
+    closest = np.inf
+    for q in range(classes.count):
+        members = classes.members_of(q)
+        assert np.all(np.diff(members) > 0)
+        d = centroids[members][:, None, :] - centroids[members][None, :, :]
+        d[..., 0] = _nearest_image(d[..., 0], mesh.lx)
+        d[..., 1] = _nearest_image(d[..., 1], mesh.ly)
+        r = np.hypot(d[..., 0], d[..., 1])[~np.eye(members.size, dtype=bool)]
+        if r.size:
+            closest = min(closest, r.min())
+    assert closest >= classes.min_separation
+
+
+def test_a_cell_smaller_than_two_separations_gives_classes_of_one():
+    mesh = build_mesh(_parameters(24))
+    classes = probe_classes(mesh.centroids(), mesh.lx, mesh.ly, separation=13 * mesh.h, cell=mesh.h)
+    assert classes.tiles == (1, 1) and classes.min_separation == np.inf
+    assert classes.count == mesh.n_el and np.all(np.diff(classes.offsets) == 1)
+
+
+@pytest.mark.parametrize("backend", ["near_field", "continuum_far_field"])
+def test_classes_of_one_give_the_on_demand_near_fields_bit_for_bit(backend):
+    """On a cell smaller than two probe separations every class is one element: probing solves
+    the same blocks of right-hand sides as the on-demand construction, so every stored near field
+    has the same bits (weights of the continuum backend included)."""
+    probed = build_model(_parameters(24, backend, near_field_construction="probing")).near_field
+    on_demand = build_model(_parameters(24, backend)).near_field
+    assert probed.computed.all() and not on_demand.computed.any()
+    on_demand._ensure(np.arange(on_demand.computed.size))
+    assert np.array_equal(probed.values, on_demand.values)
+    assert probed._saved.all()  # rebuilt on resume, never stored beside a checkpoint
+
+
+def test_the_subtraction_makes_shared_solves_accurate():
+    """n = 48, R = 4h, classes 15h apart (3 x 3 tiles): with the other members' continuum fields
+    subtracted every probed near field is within 1e-3 of its element's self term of the exact
+    column (measured 2.0e-4 median, 3.4e-4 largest, 2026-12-24); without the subtraction the
+    other members' fields stay in, ten times more (3.3e-3 median, 4.0e-3 largest)."""
+    parameters = _parameters(
+        48, near_radius=4.0, near_field_construction="probing", probe_separation=16.0
+    )
+    model = build_model(parameters)
+    elements = np.random.default_rng(0).choice(model.n_el, 24, replace=False)
+    subtracted = probing_error(model.near_field, elements)
+    assert subtracted.max() < 1e-3
+    from mcepm.sim.periodic_kernel import periodic_eshelby_kernel
+
+    kernel = periodic_eshelby_kernel(
+        model.problem.moduli, model.mesh.lx, model.mesh.ly, volumetric=False
+    )
+    counts = probe_near_fields(
+        model.near_field, kernel, separation=16.0 * model.mesh.h, subtract=False
+    )
+    assert counts["tiles"] == (3, 3) and counts["right_hand_sides"] == 2 * counts["classes"]
+    raw = probing_error(model.near_field, elements)
+    assert np.median(raw) > 5 * np.median(subtracted)
+
+
+def test_probing_parameters_are_checked_and_earlier_keys_unchanged():
+    for kwargs, name in (
+        (dict(near_field_construction="fft"), "near_field_construction"),
+        (dict(near_field_construction="probing"), "near_field_construction"),  # exact backend
+        (
+            dict(
+                response_backend="near_field",
+                near_field_construction="probing",
+                probe_separation=20.0,
+            ),
+            "probe_separation",
+        ),
+        (dict(probe_separation=float("nan")), "probe_separation"),
+    ):
+        with pytest.raises(ValueError, match=name):
+            DynamicsParameters(**kwargs)
+    with pytest.raises(ValueError, match="biaxial"):
+        preset("quick", mesh__geometry="biaxial").replace(
+            dynamics__response_backend="near_field", dynamics__near_field_construction="probing"
+        )
+    near = preset("quick", dynamics__response_backend="near_field")
+    # the key of on-demand runs made before probing existed (tests/test_sim_near_field.py)
+    assert parameters_hash(near) == parameters_hash(near.replace(dynamics__probe_separation=40.0))
+    probing = near.replace(dynamics__near_field_construction="probing")
+    assert parameters_hash(probing) != parameters_hash(near)
+    assert parameters_hash(probing.replace(dynamics__probe_separation=40.0)) != parameters_hash(
+        probing
+    )

@@ -1,0 +1,1 @@
+"""The study ``studies/fast_backend_faithfulness/plan.md``."""

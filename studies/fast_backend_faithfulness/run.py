@@ -1,0 +1,270 @@
+"""The study ``studies/fast_backend_faithfulness/plan.md``: does the fast backend (probed near
+fields, continuum far field) move the periodic suite rows, paired run for run with the exact model.
+
+``python -m studies.fast_backend_faithfulness.run make --size n48 --arm exact --workdir DIR``
+makes the size's missing blocks of one arm (each block one ``mcepm validate`` table of four paired
+runs per row family, written atomically to ``studies/fast_backend_faithfulness/<size>/<arm>/``;
+a block whose table exists is not run again, so the study resumes where it stopped);
+``python -m studies.fast_backend_faithfulness.run read --size n48`` prints the plan's reading.
+
+Reading (fixed in the plan): per row and block ``b``, ``D_b = fast - exact`` of the two tables'
+estimates; ``D`` their mean, ``se`` their standard deviation / sqrt(B) over the ``B`` blocks with
+both estimates, and the row is **faithful** when ``|D| + t se <= limit`` with ``t`` the one-sided
+95 % Student quantile of ``B - 1`` degrees of freedom.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+from studies.shared.runner import STUDY as STUDIES
+
+PLAN = "studies/fast_backend_faithfulness/plan.md"
+FOLDER = STUDIES / "fast_backend_faithfulness"
+
+#: The fast backend under test: ``--set`` values of every run of the ``fast`` arm.
+FAST_SETTINGS = (
+    "dynamics.response_backend=continuum_far_field",
+    "dynamics.near_field_construction=probing",
+    "dynamics.near_radius=12",
+    "dynamics.probe_separation=32",
+)
+
+Limits = dict[str, tuple[str, float] | None]
+
+#: ``row -> (kind, limit)`` of the criterion: ``("absolute", deg)`` or ``("relative", fraction
+#: of the exact estimate)``; ``None``: reported, no criterion.
+RESOLUTION_LIMITS: Limits = {
+    "theta_max_phi65": ("absolute", 0.75),
+    "theta_sh_phi65": ("absolute", 0.75),
+    "sigma_y_p8": ("relative", 0.01),
+    "peak_strain_p8": ("relative", 0.01),
+}
+TREND_LIMITS: Limits = {
+    "theta_max_phi65": ("absolute", 1.5),
+    "theta_sh_phi65": ("absolute", 1.5),
+    "sigma_y_p8": None,
+    "peak_strain_p8": None,
+}
+
+#: ``size -> (mesh n, blocks, first seed, limits, smallest number of blocks read)``; block ``b``
+#: runs seeds ``first + 4 b ... first + 4 b + 3``, one at each loading angle of :data:`BETAS`.
+SIZES: dict[str, tuple[int, int, int, Limits, int]] = {
+    "n48": (48, 16, 20000, RESOLUTION_LIMITS, 14),
+    "n80": (80, 8, 21000, TREND_LIMITS, 7),
+}
+BETAS = "0,15,30,45"
+ROW_FAMILIES = "theta_max_phi65,theta_sh_phi65,stress_strain"
+ARMS = ("exact", "fast")
+
+
+def block_path(size: str, arm: str, block: int) -> Path:
+    """The table of ``block`` of ``arm`` at ``size``."""
+    return FOLDER / size / arm / f"block{block:02d}.json"
+
+
+def block_command(size: str, arm: str, block: int, workdir: Path, workers: int) -> list[str]:
+    """The ``mcepm validate`` command of one block (the plan quotes it)."""
+    n, _, first, _, _ = SIZES[size]
+    command = [
+        sys.executable,
+        "-m",
+        "mcepm.cli",
+        "validate",
+        "--preset",
+        "quick",
+        "--n",
+        str(n),
+        "--only",
+        ROW_FAMILIES,
+        "--samples",
+        "1",
+        "--betas",
+        BETAS,
+        "--seed",
+        str(first + 4 * block),
+        "--workers",
+        str(workers),
+        "--workdir",
+        str(workdir / size / arm),
+        "--json",
+        str(block_path(size, arm, block)),
+    ]
+    if arm == "fast":
+        for setting in FAST_SETTINGS:
+            command += ["--set", setting]
+    return command
+
+
+def make(size: str, arm: str, workdir: Path, workers: int) -> list[int]:
+    """Run the missing blocks of ``arm`` at ``size`` in order; returns the blocks run. A table is
+    written only when its command has made every run (``mcepm validate`` exits 0 or 1, 1 meaning
+    a row outside its tolerance, which is data here); any other exit stops with RuntimeError."""
+    _, blocks, _, _, _ = SIZES[size]
+    made = []
+    for block in range(blocks):
+        if block_path(size, arm, block).exists():
+            continue
+        block_path(size, arm, block).parent.mkdir(parents=True, exist_ok=True)
+        completed = subprocess.run(block_command(size, arm, block, workdir, workers))
+        if completed.returncode not in (0, 1) or not block_path(size, arm, block).exists():
+            raise RuntimeError(
+                f"block {block} of {arm} at {size} failed (exit {completed.returncode})"
+            )
+        made.append(block)
+    return made
+
+
+def _estimates(path: Path) -> dict[str, float | None]:
+    import json
+
+    rows = json.loads(path.read_text())["rows"]
+    return {row["name"]: row["measured"] for row in rows}
+
+
+def student_quantile_95(dof: int) -> float:
+    """One-sided 95 % quantile of Student's t with ``dof`` degrees of freedom."""
+    from scipy.stats import t
+
+    return float(t.ppf(0.95, dof))
+
+
+def paired_blocks(
+    exact: list[dict[str, float | None]],
+    fast: list[dict[str, float | None]],
+    limits: Limits,
+    least_blocks: int,
+) -> list[dict[str, Any]]:
+    """The plan's reading of paired block tables (``exact[b]``, ``fast[b]``: row -> estimate):
+    per row ``{"row", "blocks", "exact", "D", "se", "t", "low", "high", "limit",
+    "faithful", "indistinguishable"}``; ``faithful`` None when the row has no criterion or fewer
+    than ``least_blocks`` blocks with both estimates."""
+    if len(exact) != len(fast):
+        raise ValueError(f"{len(exact)} exact blocks against {len(fast)} fast blocks")
+    out = []
+    for name, criterion in limits.items():
+        pairs: list[tuple[float, float]] = []
+        for e, f in zip(exact, fast, strict=True):
+            reference_value, candidate_value = e.get(name), f.get(name)
+            if reference_value is not None and candidate_value is not None:
+                pairs.append((float(reference_value), float(candidate_value)))
+        count = len(pairs)
+        row: dict[str, Any] = {"row": name, "blocks": count}
+        if count < 2:
+            row.update(exact=None, D=None, se=None, t=None, low=None, high=None, limit=None)
+            row.update(faithful=None, indistinguishable=None)
+            out.append(row)
+            continue
+        differences = [f - e for e, f in pairs]
+        mean = sum(differences) / count
+        sd = math.sqrt(sum((d - mean) ** 2 for d in differences) / (count - 1))
+        se = sd / math.sqrt(count)
+        t = student_quantile_95(count - 1)
+        reference = sum(e for e, _ in pairs) / count
+        limit: float | None = None
+        if criterion is not None:
+            kind, value = criterion
+            limit = value if kind == "absolute" else value * abs(reference)
+        row.update(
+            exact=reference,
+            D=mean,
+            se=se,
+            t=t,
+            low=mean - t * se,
+            high=mean + t * se,
+            limit=limit,
+            indistinguishable=bool(mean - t * se <= 0.0 <= mean + t * se),
+            faithful=(
+                None if limit is None or count < least_blocks else bool(abs(mean) + t * se <= limit)
+            ),
+        )
+        out.append(row)
+    return out
+
+
+def read(size: str) -> dict[str, Any]:
+    """The reading of ``size`` from the committed block tables (all blocks of both arms must
+    exist: the plan reads no partial study)."""
+    _, blocks, _, limits, least = SIZES[size]
+    missing = [
+        str(block_path(size, arm, b))
+        for arm in ARMS
+        for b in range(blocks)
+        if not block_path(size, arm, b).exists()
+    ]
+    if missing:
+        raise ValueError(f"{len(missing)} block tables missing, e.g. {missing[0]}")
+    tables = {arm: [_estimates(block_path(size, arm, b)) for b in range(blocks)] for arm in ARMS}
+    rows = paired_blocks(tables["exact"], tables["fast"], limits, least)
+    verdicts = [row["faithful"] for row in rows if limits[row["row"]] is not None]
+    return {
+        "study": PLAN,
+        "size": size,
+        "fast_settings": list(FAST_SETTINGS),
+        "rows": rows,
+        "faithful": None if None in verdicts else all(verdicts),
+    }
+
+
+def _report(result: dict[str, Any], arguments) -> None:
+    if result.get("made") is not None:
+        print(f"{result['size']} {result['arm']}: made blocks {result['made'] or 'none'}")
+        return
+    print("| row | blocks | exact | D | t se | interval of D | limit | faithful |")
+    print("|---|---|---|---|---|---|---|---|")
+    for row in result["rows"]:
+        if row["D"] is None:
+            print(f"| {row['row']} | {row['blocks']} | - | - | - | - | - | not measured |")
+            continue
+        limit = "-" if row["limit"] is None else f"{row['limit']:.3f}"
+        verdict = {True: "yes", False: "no", None: "no criterion"}[row["faithful"]]
+        print(
+            f"| {row['row']} | {row['blocks']} | {row['exact']:.3f} | {row['D']:+.3f} | "
+            f"{row['t'] * row['se']:.3f} | [{row['low']:+.3f}, {row['high']:+.3f}] | {limit} "
+            f"| {verdict} |"
+        )
+    print(
+        f"{result['size']}: "
+        + {True: "faithful", False: "not faithful", None: "not read"}[result["faithful"]]
+    )
+
+
+def main(argv=None) -> int:
+    """The study's command line (module docstring)."""
+    from studies.shared.runner import study_command
+
+    def add_options(parser):
+        parser.add_argument("action", choices=("make", "read"))
+        parser.add_argument("--size", choices=sorted(SIZES), required=True)
+        parser.add_argument("--arm", choices=ARMS, help="make: which arm")
+        parser.add_argument("--workdir", type=Path, help="make: folder of the run files")
+        parser.add_argument("--workers", type=int, default=2, help="make: parallel runs")
+
+    def run(arguments):
+        if arguments.action == "read":
+            return read(arguments.size)
+        if arguments.arm is None or arguments.workdir is None:
+            raise ValueError("make needs --arm and --workdir")
+        made = make(arguments.size, arguments.arm, arguments.workdir, arguments.workers)
+        return {"study": PLAN, "size": arguments.size, "arm": arguments.arm, "made": made}
+
+    return study_command(
+        argv,
+        description=__doc__.splitlines()[0],
+        run=run,
+        report=_report,
+        add_options=add_options,
+        provenance_parameters=lambda result, arguments: {
+            "study": PLAN,
+            "size": arguments.size,
+            "action": arguments.action,
+        },
+    )
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

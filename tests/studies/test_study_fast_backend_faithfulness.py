@@ -1,0 +1,72 @@
+"""The fast-backend faithfulness study's pre-registered reading (studies/fast_backend_faithfulness):
+paired block differences, their Student interval and the criterion, on constructed tables whose
+answers are worked out by hand; its block commands name the plan's seeds and settings."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from studies.fast_backend_faithfulness import run as study
+
+
+def test_student_quantiles_are_the_plans():
+    assert study.student_quantile_95(15) == pytest.approx(1.753, abs=5e-4)
+    assert study.student_quantile_95(7) == pytest.approx(1.895, abs=5e-4)
+
+
+def test_paired_block_reading_by_hand():
+    """Four blocks: angle differences 0.1, 0.3, -0.1, 0.1 (mean 0.1, sd 0.1633, se 0.08165,
+    t(3) = 2.353): |D| + t se = 0.292 <= 0.75, faithful; a stress row whose exact mean is 6 and
+    whose differences are 0.05 each (se 0) is 0.83 % of it: faithful at 1 %, and 0.07 (1.17 %)
+    is not."""
+    exact = [{"a": 50.0, "s": 6.0} for _ in range(4)]
+    fast = [{"a": 50.0 + d, "s": 6.05} for d in (0.1, 0.3, -0.1, 0.1)]
+    limits = {"a": ("absolute", 0.75), "s": ("relative", 0.01)}
+    rows = {row["row"]: row for row in study.paired_blocks(exact, fast, limits, 4)}
+    angle = rows["a"]
+    assert angle["D"] == pytest.approx(0.1)
+    assert angle["se"] == pytest.approx(math.sqrt(0.08 / 3) / 2)
+    assert angle["t"] == pytest.approx(2.3534, abs=1e-4)
+    assert angle["faithful"] is True and angle["indistinguishable"] is True
+    assert rows["s"]["faithful"] is True and rows["s"]["limit"] == pytest.approx(0.06)
+    worse = [{"a": 50.1, "s": 6.07} for _ in range(4)]
+    assert study.paired_blocks(exact, worse, limits, 4)[1]["faithful"] is False
+
+
+def test_missing_estimates_drop_the_block_and_too_few_blocks_are_not_measured():
+    exact = [{"a": 1.0}, {"a": None}, {"a": 1.0}, {"a": 1.0}]
+    fast = [{"a": 1.2}, {"a": 1.0}, {"a": None}, {"a": 1.4}]
+    row = study.paired_blocks(exact, fast, {"a": ("absolute", 5.0)}, 3)[0]
+    assert row["blocks"] == 2 and row["D"] == pytest.approx(0.3)
+    assert row["faithful"] is None  # 2 blocks < the 3 the criterion needs
+    shifted = study.paired_blocks(exact, fast, {"a": ("absolute", 5.0)}, 2)[0]
+    assert shifted["faithful"] is True
+    assert study.paired_blocks(exact, fast, {"a": None}, 2)[0]["faithful"] is None
+
+
+def test_block_commands_carry_the_plans_seeds_and_settings():
+    command = study.block_command("n48", "fast", 3, Path("/runs"), 2)
+    text = " ".join(command)
+    assert "--n 48" in text and "--seed 20012" in text and "--betas 0,15,30,45" in text
+    for setting in study.FAST_SETTINGS:
+        assert f"--set {setting}" in text
+    exact = " ".join(study.block_command("n80", "exact", 7, Path("/runs"), 2))
+    assert "--n 80" in exact and "--seed 21028" in exact and "--set" not in exact
+    # the plan quotes the settings, seeds and limits it fixes
+    plan = (study.FOLDER / "plan.md").read_text()
+    for setting in study.FAST_SETTINGS:
+        assert setting in plan
+    assert "20000-20063" in plan and "21000-21031" in plan
+
+
+def test_read_refuses_a_partial_study(tmp_path, monkeypatch):
+    monkeypatch.setattr(study, "FOLDER", tmp_path)
+    path = study.block_path("n80", "exact", 0)
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps({"rows": []}))
+    with pytest.raises(ValueError, match="missing"):
+        study.read("n80")

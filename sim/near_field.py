@@ -22,6 +22,11 @@ stress change at the radius ``R = near_radius h`` around its element:
   elements), this backend solves once per flush. The periodic exact re-solves of the state (every
   ``resolve_interval`` sub-steps) clear what is pending.
 
+A sub-step adds the near change in place, visiting only the elements it reaches
+(:meth:`NearFieldResponse.apply_in_place`: about 400 per active element at R = 8h, whatever
+``n_el``), and yield-tests only those; the stress has the bits of adding the dense ``(3, n_el)``
+change of :meth:`NearFieldResponse.apply`, and the same elements start (tested).
+
 So the only approximation is time: an element at ``r > R`` feels an increment up to
 ``far_field_interval - 1`` sub-steps late (an elastic signal of finite speed ``R / interval`` per
 ``tau_pl``, where the exact model's is infinite). With ``far_field_interval = 1`` every sub-step's
@@ -119,6 +124,140 @@ def scatter_near(offsets, indices, values, sources, coefficients, out):
     return _scatter_near_numpy(offsets, indices, values, sources, coefficients, out)
 
 
+def _shift_near_numpy(
+    offsets,
+    indices,
+    values,
+    sources,
+    coefficients,
+    stress,
+    cohesion,
+    active,
+    sin_phi,
+    cos_phi,
+    scratch,
+    mark,
+    touched,
+):
+    """:func:`shift_near` with numpy: :func:`_scatter_near_numpy` into ``scratch``, then the
+    arithmetic of :func:`mcepm.sim.kernels.reference.shift_stress` at the touched elements, the
+    sorted union of the sources' near lists (``mark`` and ``touched`` are not used)."""
+    from mcepm.sim.kernels import reference
+
+    _scatter_near_numpy(offsets, indices, values, sources, coefficients, scratch)
+    near = [indices[offsets[source] : offsets[source + 1]] for source in sources.tolist()]
+    elements = np.unique(np.concatenate([np.empty(0, np.int64), *near])).astype(np.int64)
+    stress[:, elements] += scratch[:, elements]
+    scratch[:, elements] = 0.0
+    found = reference.yield_candidates(
+        stress[:, elements], cohesion[elements], active[elements], sin_phi, cos_phi
+    )
+    return elements[found]
+
+
+if numba is not None:
+
+    @numba.njit(cache=True, nogil=True)
+    def _shift_near_numba(
+        offsets,
+        indices,
+        values,
+        sources,
+        coefficients,
+        stress,
+        cohesion,
+        active,
+        sin_phi,
+        cos_phi,
+        scratch,
+        mark,
+        touched,
+    ):
+        n_modes = values.shape[1]
+        count = 0
+        for a in range(sources.size):  # _scatter_near_numba into scratch, noting each new element
+            source = sources[a]
+            for p in range(offsets[source], offsets[source + 1]):
+                j = indices[p]
+                if not mark[j]:
+                    mark[j] = True
+                    touched[count] = j
+                    count += 1
+                for component in range(3):
+                    acc = 0.0 + coefficients[0, a] * np.float64(values[p, 0, component])
+                    for mode in range(1, n_modes):
+                        acc = acc + coefficients[mode, a] * np.float64(values[p, mode, component])
+                    scratch[component, j] += acc
+        started = np.empty(count, np.int64)
+        found = 0
+        for t in range(count):  # the arithmetic of mcepm.sim.kernels.compiled.shift_stress
+            e = touched[t]
+            xx = stress[0, e] + scratch[0, e]
+            yy = stress[1, e] + scratch[1, e]
+            xy = stress[2, e] + scratch[2, e]
+            stress[0, e], stress[1, e], stress[2, e] = xx, yy, xy
+            scratch[0, e], scratch[1, e], scratch[2, e] = 0.0, 0.0, 0.0
+            mark[e] = False
+            if not active[e]:
+                sigma = 0.5 * (xx - yy)
+                tau_m = np.sqrt(sigma * sigma + xy * xy)
+                pressure = -0.5 * (xx + yy)
+                if tau_m - (sin_phi * max(pressure, 0.0) + cos_phi * cohesion[e]) >= 0.0:
+                    started[found] = e
+                    found += 1
+        return np.sort(started[:found])
+
+
+def shift_near(
+    offsets,
+    indices,
+    values,
+    sources,
+    coefficients,
+    stress,
+    cohesion,
+    active,
+    sin_phi,
+    cos_phi,
+    scratch,
+    mark,
+    touched,
+):
+    """Add the near fields of ``sources`` ``(k,)`` with mode ``coefficients`` ``(n_modes, k)`` to
+    ``stress`` float64 ``(3, n_el)`` in place, visiting only the elements they reach, and return
+    those of them not in ``active`` ``(n_el,)`` whose yield function
+    ``tau_m - (sin_phi max(p, 0) + cos_phi cohesion)`` is ``>= 0`` at the new stress (sorted,
+    int64).
+
+    The stress, and the yield test of the elements reached, have the bits of :func:`scatter_near`
+    into a zero ``(3, n_el)`` array followed by :func:`mcepm.sim.kernels.shift_stress` (the same
+    sums in the same order; an element reached by no source gets no ``+ 0.0``, which leaves its
+    stress as it was unless that is ``-0.0``). ``scratch`` float64 ``(3, n_el)`` and ``mark`` bool
+    ``(n_el,)`` must be all zero and are left so; ``touched`` int64 ``(n_el,)`` is workspace.
+    numba when the kernels use it, else the numpy twin (the same IEEE operations in the same
+    order)."""
+    from mcepm.sim import kernels
+
+    shift = _shift_near_numpy
+    if numba is not None and kernels.implementation == "numba":
+        shift = _shift_near_numba
+    return shift(
+        offsets,
+        indices,
+        values,
+        sources,
+        coefficients,
+        stress,
+        cohesion,
+        active,
+        sin_phi,
+        cos_phi,
+        scratch,
+        mark,
+        touched,
+    )
+
+
 def centroid_tree(mesh) -> tuple[cKDTree, np.ndarray]:
     """A k-d tree of the element centroids ``(n_el, 2)`` (periodic on a :class:`PeriodicMesh`, whose
     centroids lie in the box) and the centroids themselves."""
@@ -189,6 +328,12 @@ class NearFieldResponse:
         self._nearest = tree[0].query(tree[1], k=neighbours)[1].reshape(mesh.n_el, -1)
         self.sparse_flush = sparse_flush_fits(exact.column_bytes, mesh.n_el)
         self.flushes = 0
+        #: :meth:`apply_in_place`'s workspace (:func:`shift_near`): the near change being summed,
+        #: float64 ``(3, n_el)``, and the marks of the elements it reaches, ``(n_el,)``, both zero
+        #: between calls; the list of those elements, int64 ``(n_el,)``
+        self._change = np.zeros((3, mesh.n_el))
+        self._reached = np.zeros(mesh.n_el, dtype=bool)
+        self._reached_list = np.empty(mesh.n_el, dtype=np.int64)
         self._saved = np.zeros(mesh.n_el, dtype=bool)  # already in the file of save_computed
         self.far_grid = far_grid
         self._near_weight = None
@@ -367,6 +512,54 @@ class NearFieldResponse:
             return np.zeros((3, self.exact.problem.mesh.n_el))
         pending[:, elements] += increments
         return self.near_change(elements, increments)
+
+    def apply_in_place(
+        self,
+        elements,
+        increments,
+        *,
+        pending: np.ndarray,
+        stress: np.ndarray,
+        cohesion: np.ndarray,
+        active: np.ndarray,
+        sin_phi: float,
+        cos_phi: float,
+    ) -> np.ndarray:
+        """:meth:`apply` and :func:`mcepm.sim.kernels.shift_stress` of its change in one pass over
+        the elements within the near radius of ``elements`` only, O(touched elements), not
+        O(n_el).
+
+        Adds the Voigt ``increments`` ``(3, k)`` on ``elements`` ``(k,)`` to ``pending``
+        ``(3, n_el)`` for the next :meth:`flush` and their near change to ``stress`` float64
+        ``(3, n_el)`` (both in place; near fields computed on first use), and returns the sorted
+        elements (int64 ``(j,)``) among those whose stress it changed that are not in ``active``
+        ``(n_el,)`` and at or above yield (``tau_m - (sin_phi max(p, 0) + cos_phi cohesion) >= 0``,
+        cohesion ``(n_el,)``). The stress has the bits of ``stress += apply(...)`` (every element
+        it reaches gets the same sum; the others ``+ 0.0``, no change unless a stress component is
+        ``-0.0``); the elements returned are ``shift_stress``'s where every element it does not
+        reach was already below yield or active (:func:`mcepm.sim.dynamics.relax_in_place` tests
+        every element where that is not known)."""
+        elements = np.asarray(elements, dtype=np.int64)
+        if elements.size == 0:
+            return np.empty(0, dtype=np.int64)
+        pending[:, elements] += increments
+        coefficients = self.exact.mode_coefficients(np.asarray(increments, dtype=float))
+        self._ensure(elements)
+        return shift_near(
+            self.offsets,
+            self.indices,
+            self.values,
+            elements,
+            np.ascontiguousarray(coefficients),
+            stress,
+            cohesion,
+            active,
+            float(sin_phi),
+            float(cos_phi),
+            self._change,
+            self._reached,
+            self._reached_list,
+        )
 
     def flush(self, pending: np.ndarray) -> np.ndarray | None:
         """The far part ``(3, n_el)`` of the increments in ``pending`` (their exact change, from

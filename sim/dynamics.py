@@ -89,6 +89,7 @@ def load_in_place(model: Model, work: WorkingState, d_strain: float) -> None:
     between rough platens)."""
     work.stress += d_strain * model.loading_rate
     work.strain = work.strain + d_strain
+    work.below_yield = False  # the loading may have brought elastic elements to yield
 
 
 def activate_in_place(
@@ -120,13 +121,28 @@ def plastic_increment(model: Model, state: ModelState | WorkingState, elements: 
     )
 
 
+#: Sub-steps of the near-field backends take the former dense path: the near change as a
+#: ``(3, n_el)`` array (:meth:`~mcepm.sim.near_field.NearFieldResponse.apply`) added to every
+#: element's stress, every element yield-tested (:func:`mcepm.sim.kernels.shift_stress`). The same
+#: bits as the default in-place pass over the touched elements; kept, private, for the tests that
+#: compare the two.
+_DENSE_NEAR_FIELD = False
+
+
 def relax_in_place(model: Model, work: WorkingState, rng: np.random.Generator) -> SubstepRecord:
     """One synchronous sub-step at fixed macroscopic strain: plastic increments of every active
     element, equilibrium, end of finished events (new cohesion), start of new events.
 
     The yield function of every element is evaluated once, in the pass that adds the stress change
     (:func:`mcepm.sim.kernels.shift_stress`), with the cohesions before this sub-step; only the
-    elements whose events end here draw a new cohesion, so only they are evaluated again."""
+    elements whose events end here draw a new cohesion, so only they are evaluated again.
+
+    The near-field backends add the near change in place at the elements it reaches only
+    (:meth:`~mcepm.sim.near_field.NearFieldResponse.apply_in_place`, O(touched elements)) and
+    yield-test only those while ``work.below_yield`` holds (every other elastic element is then
+    below yield and its stress unchanged); otherwise (the first sub-step after loading, the
+    overdamped protocol, a new working state) every element, so the same elements start as with
+    a test of all."""
     parameters = model.parameters
     dynamics, material = parameters.dynamics, parameters.material
     sin_phi, cos_phi = _friction(model)
@@ -142,6 +158,21 @@ def relax_in_place(model: Model, work: WorkingState, rng: np.random.Generator) -
         started = kernels.yield_candidates(
             work.stress, work.cohesion, work.active, sin_phi, cos_phi
         )
+    elif near_field is not None and not _DENSE_NEAR_FIELD:
+        started = near_field.apply_in_place(
+            elements,
+            increment,
+            pending=work.far_pending,
+            stress=work.stress,
+            cohesion=work.cohesion,
+            active=work.active,
+            sin_phi=sin_phi,
+            cos_phi=cos_phi,
+        )
+        if not work.below_yield:  # an element it did not reach may be at yield: test them all
+            started = kernels.yield_candidates(
+                work.stress, work.cohesion, work.active, sin_phi, cos_phi
+            )
     else:
         if near_field is None:
             change = model.response.apply(
@@ -175,6 +206,7 @@ def relax_in_place(model: Model, work: WorkingState, rng: np.random.Generator) -
     record_tension = work.tension[elements]
     work.time = work.time + dynamics.dt
     activate_in_place(model, work, started, rng)
+    work.below_yield = True  # every element at or above yield has just started
     return SubstepRecord(elements, d_eps_p, record_tension, started, ended)
 
 

@@ -338,9 +338,17 @@ class ModelState:
 class WorkingState:
     """A mutable copy of a :class:`ModelState` (the same fields, arrays owned by it) that the run
     loop advances in place (:mod:`mcepm.sim.dynamics`' ``*_in_place`` functions), so a sub-step
-    copies no field; :meth:`freeze` gives an immutable :class:`ModelState` again."""
+    copies no field; :meth:`freeze` gives an immutable :class:`ModelState` again.
 
-    __slots__ = ModelState.SCALARS + ModelState.ARRAYS + ("far_pending",)
+    One more attribute, not part of the state: ``below_yield`` (bool), True when every element not
+    in ``active`` is known to be below yield at the current stress and cohesion. A relaxation
+    sub-step sets it (it starts every element at or above yield); a new working state and
+    :func:`mcepm.sim.dynamics.load_in_place` clear it. While it holds, a sub-step of the
+    near-field backends yield-tests only the elements whose stress it changes (the same elements
+    start as if it tested all); code that changes ``stress``, ``cohesion`` or ``active`` otherwise
+    must clear it."""
+
+    __slots__ = ModelState.SCALARS + ModelState.ARRAYS + ("far_pending", "below_yield")
 
     def __init__(self, state: ModelState):
         for name in ModelState.SCALARS:
@@ -348,6 +356,7 @@ class WorkingState:
         for name in ModelState.ARRAYS:
             setattr(self, name, getattr(state, name).copy())
         self.far_pending = None if state.far_pending is None else state.far_pending.copy()
+        self.below_yield = False  # not known for a state from outside
 
     def freeze(self, *, copy: bool = True) -> ModelState:
         """A :class:`ModelState` of the current values; ``copy=False`` hands over the arrays

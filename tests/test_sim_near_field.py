@@ -382,3 +382,157 @@ def test_a_resume_reloads_the_near_fields_kept_beside_the_checkpoint(tmp_path, m
         assert resumed.state.equal(reference.state)
         for name, values in reference.records.items():
             assert np.array_equal(resumed.records[name], values), name
+
+
+def _just_below_yield(model, rng, active_share=0.1):
+    """A prepared state's stress with cohesions that put every element just below yield (margins
+    ``-(0.1 .. 5) %`` of the mean ``tau_m``), a random ``active_share`` of the elements active,
+    and the model's ``(sin phi, cos phi)``."""
+    from mcepm.sim.dynamics import _friction
+
+    sin_phi, cos_phi = _friction(model)
+    stress = prepare(model, rng).stress.copy()
+    pressure = -0.5 * (stress[0] + stress[1])
+    tau_m = np.hypot(0.5 * (stress[0] - stress[1]), stress[2])
+    gap = rng.uniform(0.001, 0.05, model.n_el) * tau_m.mean()
+    cohesion = (tau_m - sin_phi * np.maximum(pressure, 0.0) + gap) / cos_phi
+    active = rng.random(model.n_el) < active_share
+    assert kernels.yield_candidates(stress, cohesion, active, sin_phi, cos_phi).size == 0
+    return stress, cohesion, active, sin_phi, cos_phi
+
+
+@pytest.mark.parametrize("implementation", ["numba", "numpy"])
+def test_the_in_place_sub_step_has_the_bits_of_apply_and_shift_stress(model_24, implementation):
+    """The sub-step's pass over the touched elements (``apply_in_place``: the near change added
+    where it reaches, only those elements yield-tested) against the dense pass it replaces
+    (``apply``'s ``(3, n_el)`` change, then ``shift_stress`` over every element), from a state
+    with every elastic element just below yield (the invariant of a sub-step's start): the same
+    stress bit for bit (compared as integers, so even the sign of a zero counts), pending
+    increments and started elements (int64, sorted; some reached elements active, so skipped),
+    in either kernel implementation, over three calls with overlapping sources; the workspace is
+    left zero after each call, so the next one starts from zero as the dense pass does."""
+    near_field = model_24.near_field
+    rng = np.random.default_rng(11)
+    stress, cohesion, active, sin_phi, cos_phi = _just_below_yield(model_24, rng)
+    dense_stress, dense_pending = stress.copy(), np.zeros((3, model_24.n_el))
+    sparse_stress, sparse_pending = stress.copy(), np.zeros((3, model_24.n_el))
+    previous = kernels.implementation
+    try:
+        kernels.select(implementation)
+        started_any = False
+        for k, scale in ((3, 0.03), (8, 0.02), (20, 0.01)):
+            sources = np.sort(rng.choice(np.flatnonzero(active), k, replace=False))
+            increments = rng.normal(0, scale, (3, k))
+            increments[1] = -increments[0]  # deviatoric (no dilatancy modes in this model)
+            change = near_field.apply(sources, increments, pending=dense_pending)
+            expected = kernels.shift_stress(
+                dense_stress, change, cohesion, active, sin_phi, cos_phi
+            )
+            started = near_field.apply_in_place(
+                sources,
+                increments,
+                pending=sparse_pending,
+                stress=sparse_stress,
+                cohesion=cohesion,
+                active=active,
+                sin_phi=sin_phi,
+                cos_phi=cos_phi,
+            )
+            assert np.array_equal(sparse_stress.view(np.uint64), dense_stress.view(np.uint64))
+            assert np.array_equal(sparse_pending, dense_pending)
+            assert started.dtype == np.int64 and np.array_equal(started, expected)
+            assert not near_field._change.any() and not near_field._reached.any()
+            started_any = started_any or started.size > 0
+            active[started] = True  # started, as relax_in_place does: the invariant again
+    finally:
+        kernels.select(previous)
+    assert started_any
+    assert not np.array_equal(sparse_stress, stress)
+
+
+def test_an_element_at_yield_that_no_near_field_reaches_starts_on_a_new_working_state(model_24):
+    """Why ``WorkingState.below_yield`` exists: an elastic element at yield far from every active
+    one (after loading, or in a state from outside) starts in the next sub-step as with the dense
+    pass, because a new working state does not claim that every elastic element is below yield;
+    claimed falsely, the in-place pass (which tests only the elements it reaches) would miss it."""
+    from mcepm.sim import dynamics
+    from mcepm.sim.dynamics import relax_in_place
+    from mcepm.sim.model import WorkingState
+
+    near_field = model_24.near_field
+    rng = np.random.default_rng(12)
+    stress, cohesion = _just_below_yield(model_24, rng, active_share=0.0)[:2]
+    source = 0
+    reached = near_field.indices[near_field.offsets[source] : near_field.offsets[source + 1]]
+    far = int(np.setdiff1d(np.arange(model_24.n_el), reached)[0])
+    cohesion[far] = 0.0  # at yield (tau_m > 0 = its strength, for p <= 0)
+    stress[:, far] = [1.0, -1.0, 0.0]  # p = 0, tau_m = 1
+    state = prepare(model_24, np.random.default_rng(13))
+    active = np.zeros(model_24.n_el, dtype=bool)
+    active[source] = True
+    tau_m = np.hypot(0.5 * (stress[0] - stress[1]), stress[2])
+    state = state.replace(
+        stress=stress,
+        cohesion=cohesion,
+        active=active,
+        tau_yield=tau_m,
+        tau_final=0.5 * tau_m,
+        far_pending=np.zeros((3, model_24.n_el)),
+    )
+    started = {}
+    for name, dense, claimed in (
+        ("dense", True, False),
+        ("new", False, False),
+        ("claimed", False, True),
+    ):
+        work = WorkingState(state)
+        work.below_yield = claimed
+        previous, dynamics._DENSE_NEAR_FIELD = dynamics._DENSE_NEAR_FIELD, dense
+        try:
+            started[name] = relax_in_place(model_24, work, np.random.default_rng(14)).started
+        finally:
+            dynamics._DENSE_NEAR_FIELD = previous
+        assert work.below_yield
+    assert far in started["dense"] and np.array_equal(started["new"], started["dense"])
+    assert far not in started["claimed"]
+
+
+@pytest.mark.parametrize(
+    ("backend", "protocol"),
+    [
+        ("near_field", "quasistatic"),
+        ("continuum_far_field", "quasistatic"),
+        ("near_field", "overdamped"),
+    ],
+)
+def test_a_run_with_the_in_place_sub_steps_is_the_dense_run_bit_for_bit(
+    monkeypatch, backend, protocol
+):
+    """A whole run (paper preset, n = 24, to 3 eps_y with two snapshots on the way: elastic jumps,
+    thousands of sub-steps, flushes and exact re-solves every ``resolve_interval``) with the
+    sub-steps' in-place pass over the touched elements gives the final state (stress compared as
+    integers) and every record of the former dense path, for both near-field backends; the
+    overdamped protocol loads every element between sub-steps, so there each sub-step yield-tests
+    every element (without that, this run parts from the dense one)."""
+    from mcepm.sim import dynamics
+
+    base = preset("paper", mesh__n=24, seed=6)
+    eps_y = nominal_yield_strain(base.material, base.loading)
+    parameters = base.replace(
+        loading__strain_max=3.0 * eps_y,
+        output__snapshot_strains=(eps_y, 2.0 * eps_y),
+        dynamics__response_backend=backend,
+        dynamics__protocol=protocol,
+    )
+    runs = {}
+    for dense in (False, True):
+        monkeypatch.setattr(dynamics, "_DENSE_NEAR_FIELD", dense)
+        model, state, recorder = _run(parameters)
+        runs[dense] = (state, recorder.to_arrays(), model.near_field.flushes)
+    (state, records, flushes), (dense_state, dense_records, dense_flushes) = runs[False], runs[True]
+    assert state.substep > 10 * parameters.dynamics.resolve_interval and flushes > 0
+    assert state.equal(dense_state) and flushes == dense_flushes
+    assert np.array_equal(state.stress.view(np.uint64), dense_state.stress.view(np.uint64))
+    assert records.keys() == dense_records.keys()
+    for name, values in dense_records.items():
+        assert np.array_equal(records[name], values), name

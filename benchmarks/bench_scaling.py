@@ -17,9 +17,11 @@ fitted exponent is printed per backend.
 (the approximate backends), and times the parts of the run by wrapping, in the benchmark's process
 only, the response operator's methods: the solves of response columns (``compute_column(s)``,
 ``compute_near_columns``, ``full``: back-substitutions), the column sums (``apply`` of the exact
-operator), the near-field scatter (``near_change`` less the solves it triggers) and the flushes
-(``flush`` less the solves and scatters inside it); the rest of the run is the sub-step loop
-itself (Python and the element kernels). The wrappers cost about a microsecond a call, so a
+operator), the near-field scatter (``apply_in_place``, the sub-steps' pass that also adds the
+near change to the stress of the elements it reaches and yield-tests them, and ``near_change``,
+the flushes' scatter, each less the solves it triggers) and the flushes (``flush`` less the solves
+and scatters inside it); the rest of the run is the sub-step loop itself (Python and the element
+kernels). The wrappers cost about a microsecond a call, so a
 ``--parts`` run is not the timed run: time it without ``--parts``.
 
 Usage: python benchmarks/bench_scaling.py [--sizes 32 48 64] [--strain-max 4] [--with-320]
@@ -46,7 +48,7 @@ DEFAULT_SIZES = (32, 48, 64, 80, 112, 160)
 PARTS = {
     "solves": ("response", ("compute_column", "compute_columns", "compute_near_columns", "full")),
     "column_sums": ("response", ("apply",)),
-    "near_scatter": ("near_field", ("near_change",)),
+    "near_scatter": ("near_field", ("apply_in_place", "near_change")),
     "flushes": ("near_field", ("flush",)),
 }
 

@@ -173,10 +173,13 @@ if numba is not None:
         mark,
         touched,
     ):
-        n_modes = values.shape[1]
+        three = values.shape[1] == 3  # 2 or 3 modes (the caller checks)
         count = 0
         for a in range(sources.size):  # _scatter_near_numba into scratch, noting each new element
             source = sources[a]
+            # the coefficients in registers (reloaded after every store otherwise: 1.7x slower)
+            c0, c1 = coefficients[0, a], coefficients[1, a]
+            c2 = coefficients[2, a] if three else 0.0
             for p in range(offsets[source], offsets[source + 1]):
                 j = indices[p]
                 if not mark[j]:
@@ -184,9 +187,10 @@ if numba is not None:
                     touched[count] = j
                     count += 1
                 for component in range(3):
-                    acc = 0.0 + coefficients[0, a] * np.float64(values[p, 0, component])
-                    for mode in range(1, n_modes):
-                        acc = acc + coefficients[mode, a] * np.float64(values[p, mode, component])
+                    acc = 0.0 + c0 * np.float64(values[p, 0, component])
+                    acc = acc + c1 * np.float64(values[p, 1, component])
+                    if three:
+                        acc = acc + c2 * np.float64(values[p, 2, component])
                     scratch[component, j] += acc
         started = np.empty(count, np.int64)
         found = 0
@@ -232,14 +236,15 @@ def shift_near(
     The stress, and the yield test of the elements reached, have the bits of :func:`scatter_near`
     into a zero ``(3, n_el)`` array followed by :func:`mcepm.sim.kernels.shift_stress` (the same
     sums in the same order; an element reached by no source gets no ``+ 0.0``, which leaves its
-    stress as it was unless that is ``-0.0``). ``scratch`` float64 ``(3, n_el)`` and ``mark`` bool
-    ``(n_el,)`` must be all zero and are left so; ``touched`` int64 ``(n_el,)`` is workspace.
-    numba when the kernels use it, else the numpy twin (the same IEEE operations in the same
+    stress as it was unless that is ``-0.0``). ``values`` float32 ``(pairs, n_modes, 3)`` as in
+    :func:`scatter_near`; ``scratch`` float64 ``(3, n_el)`` and ``mark`` bool ``(n_el,)`` must be
+    all zero and are left so; ``touched`` int64 ``(n_el,)`` is workspace. numba when the kernels
+    use it and ``n_modes`` is 2 or 3, else the numpy twin (the same IEEE operations in the same
     order)."""
     from mcepm.sim import kernels
 
     shift = _shift_near_numpy
-    if numba is not None and kernels.implementation == "numba":
+    if numba is not None and kernels.implementation == "numba" and values.shape[1] in (2, 3):
         shift = _shift_near_numba
     return shift(
         offsets,

@@ -401,21 +401,34 @@ def _just_below_yield(model, rng, active_share=0.1):
     return stress, cohesion, active, sin_phi, cos_phi
 
 
+@pytest.fixture(scope="module")
+def model_16_dilatant():
+    return build_model(
+        RunParameters(mesh=MeshParameters(n=16), seed=3).replace(material__dilatancy=0.2, **NEAR)
+    )
+
+
 @pytest.mark.parametrize("implementation", ["numba", "numpy"])
-def test_the_in_place_sub_step_has_the_bits_of_apply_and_shift_stress(model_24, implementation):
+@pytest.mark.parametrize("modes", [2, 3])
+def test_the_in_place_sub_step_has_the_bits_of_apply_and_shift_stress(
+    request, implementation, modes
+):
     """The sub-step's pass over the touched elements (``apply_in_place``: the near change added
     where it reaches, only those elements yield-tested) against the dense pass it replaces
     (``apply``'s ``(3, n_el)`` change, then ``shift_stress`` over every element), from a state
     with every elastic element just below yield (the invariant of a sub-step's start): the same
     stress bit for bit (compared as integers, so even the sign of a zero counts), pending
     increments and started elements (int64, sorted; some reached elements active, so skipped),
-    in either kernel implementation, over three calls with overlapping sources; the workspace is
-    left zero after each call, so the next one starts from zero as the dense pass does."""
-    near_field = model_24.near_field
+    in either kernel implementation, with two modes and with three (dilatancy), over three calls
+    with overlapping sources; the workspace is left zero after each call, so the next one starts
+    from zero as the dense pass does."""
+    model = request.getfixturevalue("model_24" if modes == 2 else "model_16_dilatant")
+    near_field = model.near_field
+    assert near_field.values.shape[1] == modes
     rng = np.random.default_rng(11)
-    stress, cohesion, active, sin_phi, cos_phi = _just_below_yield(model_24, rng)
-    dense_stress, dense_pending = stress.copy(), np.zeros((3, model_24.n_el))
-    sparse_stress, sparse_pending = stress.copy(), np.zeros((3, model_24.n_el))
+    stress, cohesion, active, sin_phi, cos_phi = _just_below_yield(model, rng)
+    dense_stress, dense_pending = stress.copy(), np.zeros((3, model.n_el))
+    sparse_stress, sparse_pending = stress.copy(), np.zeros((3, model.n_el))
     previous = kernels.implementation
     try:
         kernels.select(implementation)
@@ -423,7 +436,8 @@ def test_the_in_place_sub_step_has_the_bits_of_apply_and_shift_stress(model_24, 
         for k, scale in ((3, 0.03), (8, 0.02), (20, 0.01)):
             sources = np.sort(rng.choice(np.flatnonzero(active), k, replace=False))
             increments = rng.normal(0, scale, (3, k))
-            increments[1] = -increments[0]  # deviatoric (no dilatancy modes in this model)
+            if modes == 2:
+                increments[1] = -increments[0]  # deviatoric (no dilatancy mode)
             change = near_field.apply(sources, increments, pending=dense_pending)
             expected = kernels.shift_stress(
                 dense_stress, change, cohesion, active, sin_phi, cos_phi
@@ -498,25 +512,27 @@ def test_an_element_at_yield_that_no_near_field_reaches_starts_on_a_new_working_
 
 
 @pytest.mark.parametrize(
-    ("backend", "protocol"),
+    ("backend", "protocol", "dilatancy"),
     [
-        ("near_field", "quasistatic"),
-        ("continuum_far_field", "quasistatic"),
-        ("near_field", "overdamped"),
+        ("near_field", "quasistatic", 0.0),
+        ("continuum_far_field", "quasistatic", 0.0),
+        ("near_field", "overdamped", 0.0),
+        ("near_field", "quasistatic", 0.2),
     ],
 )
 def test_a_run_with_the_in_place_sub_steps_is_the_dense_run_bit_for_bit(
-    monkeypatch, backend, protocol
+    monkeypatch, backend, protocol, dilatancy
 ):
     """A whole run (paper preset, n = 24, to 3 eps_y with two snapshots on the way: elastic jumps,
     thousands of sub-steps, flushes and exact re-solves every ``resolve_interval``) with the
     sub-steps' in-place pass over the touched elements gives the final state (stress compared as
-    integers) and every record of the former dense path, for both near-field backends; the
-    overdamped protocol loads every element between sub-steps, so there each sub-step yield-tests
-    every element (without that, this run parts from the dense one)."""
+    integers) and every record of the former dense path, for both near-field backends and with
+    dilatancy (three modes); the overdamped protocol loads every element between sub-steps, so
+    there each sub-step yield-tests every element (without that, this run parts from the dense
+    one)."""
     from mcepm.sim import dynamics
 
-    base = preset("paper", mesh__n=24, seed=6)
+    base = preset("paper", mesh__n=24, seed=6, material__dilatancy=dilatancy)
     eps_y = nominal_yield_strain(base.material, base.loading)
     parameters = base.replace(
         loading__strain_max=3.0 * eps_y,

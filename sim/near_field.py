@@ -144,11 +144,13 @@ def _shift_near_numpy(
     sorted union of the sources' near lists (``mark`` and ``touched`` are not used)."""
     from mcepm.sim.kernels import reference
 
-    _scatter_near_numpy(offsets, indices, values, sources, coefficients, scratch)
     near = [indices[offsets[source] : offsets[source + 1]] for source in sources.tolist()]
     elements = np.unique(np.concatenate([np.empty(0, np.int64), *near])).astype(np.int64)
-    stress[:, elements] += scratch[:, elements]
-    scratch[:, elements] = 0.0
+    try:
+        _scatter_near_numpy(offsets, indices, values, sources, coefficients, scratch)
+        stress[:, elements] += scratch[:, elements]
+    finally:  # zero again even if interrupted (KeyboardInterrupt), for the next call
+        scratch[:, elements] = 0.0
     found = reference.yield_candidates(
         stress[:, elements], cohesion[elements], active[elements], sin_phi, cos_phi
     )

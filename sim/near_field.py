@@ -49,8 +49,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from mcepm.sim.far_grid import GridFarField, nearest_image, taper
+from mcepm.sim.far_grid import GridFarField, taper
 from mcepm.sim.mesh import PeriodicMesh
+from mcepm.sim.neighbour_lists import neighbour_lists, pair_distances
 from mcepm.sim.response import StressResponse
 
 #: Flushes sum cached full columns only where all of them fit in this many bytes (a function of the
@@ -127,19 +128,41 @@ def centroid_tree(mesh) -> tuple[cKDTree, np.ndarray]:
     return cKDTree(centroids, boxsize=box), centroids
 
 
+def _periodic_box(mesh) -> tuple[float, float] | None:
+    """``(lx, ly)`` of a :class:`PeriodicMesh`, None for a mesh that does not wrap."""
+    return (mesh.lx, mesh.ly) if isinstance(mesh, PeriodicMesh) else None
+
+
 def near_pairs(mesh, radius: float, tree=None) -> tuple[np.ndarray, np.ndarray]:
     """CSR lists of the elements within ``radius`` of each element (centroid distance, nearest
     periodic image on a :class:`PeriodicMesh`, the element itself included, sorted):
-    ``(offsets (n_el + 1,) int64, indices (pairs,) int32)``. ``tree``: :func:`centroid_tree`'s
-    result, if already built."""
-    tree, centroids = centroid_tree(mesh) if tree is None else tree
-    lists = tree.query_ball_point(centroids, r=radius, return_sorted=True)
-    counts = np.fromiter((len(items) for items in lists), dtype=np.int64, count=len(lists))
-    offsets = np.concatenate([[0], np.cumsum(counts)])
-    indices = np.fromiter(
-        (j for items in lists for j in items), dtype=np.int32, count=int(offsets[-1])
-    )
-    return offsets, indices
+    ``(offsets (n_el + 1,) int64, indices (pairs,) int32)``, from the compiled cell list of
+    :func:`mcepm.sim.neighbour_lists.neighbour_lists` (the same arrays as the k-d tree's query,
+    without its Python lists). ``tree``: :func:`centroid_tree`'s result, if already built (spares
+    the centroids; the tree itself serves the cKDTree twin only)."""
+    tree, centroids = (None, mesh.centroids()) if tree is None else tree
+    return neighbour_lists(centroids, radius, _periodic_box(mesh), tree=tree)
+
+
+#: Pairs per chunk of :func:`near_weights` (a few float64 arrays of this many, 8 MiB each, at a
+#: time).
+WEIGHT_CHUNK_PAIRS = 1 << 20
+
+
+def near_weights(mesh, offsets, indices, radius: float, centroids=None) -> np.ndarray:
+    """``1 - taper(r, radius)`` of every near pair ``(pairs,)`` float32 (the continuum backend's
+    near weight), ``r`` the nearest-image centroid distance
+    (:func:`mcepm.sim.neighbour_lists.pair_distances`), in chunks of
+    :data:`WEIGHT_CHUNK_PAIRS` pairs so that no float64 array of all pairs is made (the same bits
+    as the taper of all distances at once: every operation is elementwise)."""
+    centroids = mesh.centroids() if centroids is None else centroids
+    box = _periodic_box(mesh)
+    weights = np.empty(indices.size, dtype=np.float32)
+    for start in range(0, indices.size, WEIGHT_CHUNK_PAIRS):
+        stop = min(start + WEIGHT_CHUNK_PAIRS, indices.size)
+        distance = pair_distances(centroids, offsets, indices, box, start, stop)
+        weights[start:stop] = 1.0 - taper(distance, radius)
+    return weights
 
 
 class NearFieldResponse:
@@ -197,14 +220,9 @@ class NearFieldResponse:
                 raise ValueError(
                     f"far_grid.radius {far_grid.radius!r} differs from radius {self.radius!r}"
                 )
-            centroids = tree[1]
-            sources = np.repeat(np.arange(mesh.n_el), np.diff(self.offsets))
-            separation = centroids[self.indices] - centroids[sources]
-            separation[:, 0] = nearest_image(separation[:, 0], mesh.lx)
-            separation[:, 1] = nearest_image(separation[:, 1], mesh.ly)
             #: ``1 - w(r)`` of every near pair ``(pairs,)``, float32 like the stored values
-            self._near_weight = (1.0 - taper(np.hypot(*separation.T), self.radius)).astype(
-                np.float32
+            self._near_weight = near_weights(
+                mesh, self.offsets, self.indices, self.radius, centroids=tree[1]
             )
 
     @property

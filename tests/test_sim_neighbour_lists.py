@@ -19,10 +19,10 @@ from scipy.spatial import cKDTree
 
 from mcepm.sim import kernels
 from mcepm.sim import neighbour_lists as lists
-from mcepm.sim.far_grid import nearest_image
+from mcepm.sim.far_grid import nearest_image, taper
 from mcepm.sim.mesh import PeriodicMesh
 from mcepm.sim.model import build_mesh
-from mcepm.sim.near_field import centroid_tree
+from mcepm.sim.near_field import WEIGHT_CHUNK_PAIRS, centroid_tree, near_pairs, near_weights
 from mcepm.sim.parameters import MeshParameters, RunParameters
 
 needs_numba = pytest.mark.skipif(lists.numba is None, reason="numba not installed")
@@ -98,6 +98,19 @@ def test_compiled_lists_equal_the_kd_tree_on_the_biaxial_sample(radius_h):
     _assert_same_lists(
         _compiled(centroids, radius, None), lists._neighbour_lists_tree(centroids, radius)
     )
+
+
+def test_near_pairs_are_the_same_with_either_implementation(numpy_kernels):
+    """``near_pairs`` follows the kernels' selection (the cKDTree twin with the numpy kernels,
+    the cell list with numba) and gives the same arrays either way, with or without a tree."""
+    mesh = _mesh(24)
+    radius = 8.0 * mesh.h
+    twin = near_pairs(mesh, radius)
+    _assert_same_lists(near_pairs(mesh, radius, centroid_tree(mesh)), twin)
+    if lists.numba is not None:
+        kernels.select("numba")
+        _assert_same_lists(near_pairs(mesh, radius), twin)
+        _assert_same_lists(near_pairs(mesh, radius, centroid_tree(mesh)), twin)
 
 
 def _ring(rng, centre, radius, count):
@@ -196,9 +209,11 @@ def _separation_distances(mesh, offsets, indices):
 
 
 @pytest.mark.parametrize("implementation", ["numba", "numpy"])
-def test_pair_distances_are_bit_identical_to_the_separations(implementation):
+def test_pair_distances_and_near_weights_are_bit_identical_to_the_separations(implementation):
     """The pair distances (compiled, and the numpy twin), whole and in chunks that split lists,
-    equal the separations' ``hypot`` bit for bit: weights computed from them keep their bits."""
+    equal the separations' ``hypot`` bit for bit, and so the float32 near weights equal
+    ``(1 - taper(r)).astype(float32)`` of those: the continuum backend's stored values keep their
+    bits."""
     if implementation == "numba" and lists.numba is None:
         pytest.skip("numba not installed")
     before = kernels.implementation
@@ -206,10 +221,10 @@ def test_pair_distances_are_bit_identical_to_the_separations(implementation):
     try:
         mesh = _mesh(24)
         radius = 12.0 * mesh.h
+        offsets, indices = near_pairs(mesh, radius)
+        expected = _separation_distances(mesh, offsets, indices)
         box = (mesh.lx, mesh.ly)
         centroids = mesh.centroids()
-        offsets, indices = lists.neighbour_lists(centroids, radius, box)
-        expected = _separation_distances(mesh, offsets, indices)
         whole = lists.pair_distances(centroids, offsets, indices, box)
         assert whole.dtype == np.float64
         assert np.array_equal(whole.view(np.int64), expected.view(np.int64))
@@ -219,5 +234,21 @@ def test_pair_distances_are_bit_identical_to_the_separations(implementation):
             for a, b in zip(cuts[:-1], cuts[1:], strict=True)
         ]
         assert np.array_equal(np.concatenate(parts).view(np.int64), expected.view(np.int64))
+        weights = near_weights(mesh, offsets, indices, radius)
+        reference = (1.0 - taper(expected, radius)).astype(np.float32)
+        assert weights.dtype == np.float32
+        assert np.array_equal(weights.view(np.int32), reference.view(np.int32))
     finally:
         kernels.select(before)
+
+
+def test_near_weights_in_chunks_equal_the_weights_at_once(monkeypatch):
+    """Chunks of :data:`WEIGHT_CHUNK_PAIRS` pairs change no bit (a chunk a few pairs long here,
+    so that the test mesh spans many chunks)."""
+    mesh = _mesh(16)
+    radius = 8.0 * mesh.h
+    offsets, indices = near_pairs(mesh, radius)
+    at_once = near_weights(mesh, offsets, indices, radius)
+    assert indices.size <= WEIGHT_CHUNK_PAIRS
+    monkeypatch.setattr("mcepm.sim.near_field.WEIGHT_CHUNK_PAIRS", 1001)
+    assert np.array_equal(near_weights(mesh, offsets, indices, radius), at_once)

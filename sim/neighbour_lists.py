@@ -10,9 +10,10 @@ Two implementations give identical arrays (tested on the model's meshes):
   of about ``radius / 3``, and each point ``s`` scans the cells of its window whose bounding boxes
   come within ``radius`` and adds itself to the list of every point it is near; a first pass
   counts the lists, a second fills them, ``s`` in ascending order, so that every list is ascending
-  without a sort, and only the output is allocated at full size (12 bytes a pair: 0.23 GiB at
-  n = 160, R = 8 h, 20.6 M pairs; 0.9-2.1 GiB at n = 320, R = 8-12 h, where the k-d tree's query
-  peaked near 50 bytes a pair, in Python lists);
+  without a sort, and only the output is allocated at full size (4 bytes a pair: 79 MiB at
+  n = 160, R = 8 h, 20.6 M pairs; 0.31-0.69 GiB at n = 320, R = 8-12 h, 82-185 M pairs), where
+  the k-d tree's query peaked near 50 bytes a pair, in Python lists
+  (``benchmarks/bench_neighbour_lists.py``);
 * :func:`_neighbour_lists_tree`, :meth:`scipy.spatial.cKDTree.query_ball_point` (the twin, used when
   numba is missing or the numpy kernels are selected).
 

@@ -24,6 +24,12 @@ and scatters inside it); the rest of the run is the sub-step loop itself (Python
 kernels). The wrappers cost about a microsecond a call, so a
 ``--parts`` run is not the timed run: time it without ``--parts``.
 
+``--set SECTION.NAME=VALUE`` (repeatable) changes a parameter of the backend's sizes, e.g. the
+fast configuration ``--backend continuum_far_field --set dynamics.near_field_construction=probing
+--set dynamics.near_radius=12``; with probing the near fields are made while the model is built, so
+the table's ``build s`` column (mesh, factorisation, near fields, preparation) belongs to the run's
+cost.
+
 Usage: python benchmarks/bench_scaling.py [--sizes 32 48 64] [--strain-max 4] [--with-320]
        [--backend continuum_far_field --exact-max-n 80] [--parts] [--json out.json]
 """
@@ -89,8 +95,16 @@ class PartTimer:
                 self.wrap(owners[owner], name, part)
 
 
-def single(n: int, strain_max: float, backend: str = "exact", parts: bool = False) -> dict:
-    """One size in this process: the measurements of the module docstring."""
+def single(
+    n: int,
+    strain_max: float,
+    backend: str = "exact",
+    parts: bool = False,
+    settings: tuple[str, ...] = (),
+) -> dict:
+    """One size in this process: the measurements of the module docstring (``settings``:
+    ``SECTION.NAME=VALUE`` texts of ``--set``)."""
+    from mcepm.cli.analysis_commands import parse_assignment
     from mcepm.sim.model import build_model
     from mcepm.sim.parameters import nominal_yield_strain, preset
     from mcepm.sim.preparation import prepare
@@ -99,8 +113,12 @@ def single(n: int, strain_max: float, backend: str = "exact", parts: bool = Fals
 
     parameters = preset("paper")
     eps_y = nominal_yield_strain(parameters.material, parameters.loading)
+    changes = {name.replace(".", "__"): value for name, value in map(parse_assignment, settings)}
     parameters = parameters.replace(
-        mesh__n=n, loading__strain_max=strain_max * eps_y, dynamics__response_backend=backend
+        mesh__n=n,
+        loading__strain_max=strain_max * eps_y,
+        dynamics__response_backend=backend,
+        **changes,
     )
     start = time.perf_counter()
     model = build_model(parameters)
@@ -130,6 +148,7 @@ def single(n: int, strain_max: float, backend: str = "exact", parts: bool = Fals
     return {
         "n": n,
         "backend": backend,
+        "settings": list(settings),
         "elements": model.n_el,
         "build_and_prepare_s": prepared - start,
         "run_s": finished - prepared,
@@ -168,10 +187,23 @@ def main(argv=None) -> int:
         action="store_true",
         help="also count avalanches, flushes and near fields and time the run's parts",
     )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="SECTION.NAME=VALUE",
+        help="change a parameter of the --backend sizes (repeatable)",
+    )
     parser.add_argument("--single", type=int, default=None, help=argparse.SUPPRESS)
     arguments = parser.parse_args(argv)
     if arguments.single is not None:
-        row = single(arguments.single, arguments.strain_max, arguments.backend, arguments.parts)
+        row = single(
+            arguments.single,
+            arguments.strain_max,
+            arguments.backend,
+            arguments.parts,
+            tuple(arguments.set),
+        )
         print(json.dumps(row))
         return 0
     from mcepm.sim.parameters import RESPONSE_BACKENDS
@@ -182,7 +214,7 @@ def main(argv=None) -> int:
     sizes = list(arguments.sizes) + ([320] if arguments.with_320 else [])
     rows = []
     print(
-        f"{'n':>4} {'backend':>19} {'elements':>8} {'run s':>9} {'sub-steps':>10} "
+        f"{'n':>4} {'backend':>19} {'elements':>8} {'build s':>8} {'run s':>9} {'sub-steps':>10} "
         f"{'solves':>8} {'hit':>6} {'cache':>12} {'RSS GiB':>8} {'load':>9}"
     )
     for n in sizes:
@@ -198,6 +230,10 @@ def main(argv=None) -> int:
                 "--backend",
                 backend,
                 *(["--parts"] if arguments.parts else []),
+                *(
+                    f"--set={setting}"
+                    for setting in (arguments.set if backend == arguments.backend else [])
+                ),
             ],
             capture_output=True,
             text=True,
@@ -207,7 +243,8 @@ def main(argv=None) -> int:
         rows.append(row)
         hit = "-" if row["hit_rate"] is None else f"{row['hit_rate']:.3f}"
         print(
-            f"{n:4d} {backend:>19} {row['elements']:8d} {row['run_s']:9.1f} {row['substeps']:10d} "
+            f"{n:4d} {backend:>19} {row['elements']:8d} {row['build_and_prepare_s']:8.1f} "
+            f"{row['run_s']:9.1f} {row['substeps']:10d} "
             f"{row['column_solves']:8d} {hit:>6} "
             f"{row['cache_columns']:6d} ({row['cache_share']:.0%}) {row['peak_rss_gib']:8.2f} "
             f"{row['load_before']:4.1f}/{row['load_after']:4.1f}",

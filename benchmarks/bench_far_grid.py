@@ -1,15 +1,17 @@
 """The FFT far field of the ``continuum_far_field`` backend: accuracy and cost.
 
 For each ``--n``: a periodic mesh (seed 1), the cell's continuum kernel (mu = 1, K = 2, shear
-modes), R = 8 h, and the grid operator ``mcepm.sim.far_grid.GridFarField`` at grid spacing h with
-and without the ``sinc^4`` compensation (and at h/2 with it). Against the direct evaluation of the
+modes), R = ``--radius`` h (default 8), and the grid operator ``mcepm.sim.far_grid.GridFarField``
+at grid spacing h with and without the ``sinc^4`` compensation and, compensated, at each of
+``--spacings`` (default 0.5 h). Against the direct evaluation of the
 tapered kernel ``w G`` at the centroids, for ``--sources`` random sources one at a time: the RMS
 error on the ring [R, 1.25 R) relative to the field's RMS there (mean over sources), and the
 largest error anywhere relative to the field's largest value (max over sources). Cost: one flush
 of the ``--sources`` sources at once (mean of 20), against one back-substitution of the mesh's
 elasticity problem (the flush of the ``near_field`` backend at this size).
 
-Usage: python benchmarks/bench_far_grid.py [--n 64 160] [--sources 20]
+Usage: python benchmarks/bench_far_grid.py [--n 64 160] [--sources 20] [--radius 12]
+       [--spacings 0.5 2]
 """
 
 from __future__ import annotations
@@ -38,6 +40,10 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, nargs="+", default=[64, 160])
     parser.add_argument("--sources", type=int, default=20)
+    parser.add_argument("--radius", type=float, default=8.0, help="R in mesh spacings")
+    parser.add_argument(
+        "--spacings", type=float, nargs="+", default=[0.5], help="compensated grid spacings / h"
+    )
     arguments = parser.parse_args(argv)
     moduli = ElasticModuli(mu=1.0, K=2.0)
     kernel = periodic_eshelby_kernel(moduli, 1.0, 1.0, volumetric=False)
@@ -45,7 +51,7 @@ def main(argv=None) -> int:
     for n in arguments.n:
         mesh = build_periodic_mesh(n, rng=np.random.default_rng(1))
         centroids, areas, h = mesh.centroids(), mesh.areas(), mesh.h
-        radius = 8 * h
+        radius = arguments.radius * h
         rng = np.random.default_rng(0)
         sources = rng.choice(mesh.n_el, arguments.sources, replace=False)
         coefficients = rng.normal(size=(2, arguments.sources))
@@ -58,7 +64,8 @@ def main(argv=None) -> int:
         free = problem.free_dofs
         load = np.random.default_rng(2).normal(size=(problem.n_dofs, 1))[free]
         solve_s = seconds(lambda problem=problem, load=load: problem.factor.solve(load), 10)
-        for spacing, compensate in ((1.0, False), (1.0, True), (0.5, True)):
+        cases = [(1.0, False), (1.0, True)] + [(g, True) for g in arguments.spacings if g != 1.0]
+        for spacing, compensate in cases:
             grid = GridFarField(
                 kernel, centroids, areas, radius=radius, spacing=spacing * h, compensate=compensate
             )

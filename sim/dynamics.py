@@ -123,9 +123,9 @@ def plastic_increment(model: Model, state: ModelState | WorkingState, elements: 
 
 #: Sub-steps of the near-field backends take the former dense path: the near change as a
 #: ``(3, n_el)`` array (:meth:`~mcepm.sim.near_field.NearFieldResponse.apply`) added to every
-#: element's stress, every element yield-tested (:func:`mcepm.sim.kernels.shift_stress`). The same
-#: bits as the default in-place pass over the touched elements; kept, private, for the tests that
-#: compare the two.
+#: element's stress, every element yield-tested (:func:`mcepm.sim.kernels.shift_stress`), and the
+#: far part of a flush as an array shifted the same way. The same bits as the default in-place
+#: passes; kept, private, for the tests that compare the two.
 _DENSE_NEAR_FIELD = False
 
 
@@ -197,11 +197,25 @@ def relax_in_place(model: Model, work: WorkingState, rng: np.random.Generator) -
     if near_field is not None and (
         work.substep % near_field.interval == 0 or (started.size == 0 and not work.active.any())
     ):
-        far = near_field.flush(work.far_pending)  # due, or the avalanche would end without it
-        if far is not None:
-            more = kernels.shift_stress(
-                work.stress, far, work.cohesion, work.active, sin_phi, cos_phi
+        if _DENSE_NEAR_FIELD:  # the former path: the far part as an array, then a shift
+            far = near_field.flush(work.far_pending)
+            more = (
+                None
+                if far is None
+                else kernels.shift_stress(
+                    work.stress, far, work.cohesion, work.active, sin_phi, cos_phi
+                )
             )
+        else:  # due, or the avalanche would end without it
+            more = near_field.flush_in_place(
+                work.far_pending,
+                stress=work.stress,
+                cohesion=work.cohesion,
+                active=work.active,
+                sin_phi=sin_phi,
+                cos_phi=cos_phi,
+            )
+        if more is not None:
             started = np.union1d(started, more)
     record_tension = work.tension[elements]
     work.time = work.time + dynamics.dt

@@ -77,6 +77,68 @@ if numba is not None:
         return out
 
 
+def _interpolate_shift_numpy(field, corners, weights, stress, cohesion, active, sin_phi, cos_phi):
+    """:func:`interpolate`, then :func:`mcepm.sim.kernels.shift_stress` of the result."""
+    from mcepm.sim.kernels import reference
+
+    change = _interpolate_numpy(field, corners, weights)
+    return reference.shift_stress(stress, change, cohesion, active, sin_phi, cos_phi)
+
+
+if numba is not None:
+
+    @numba.njit(cache=True, nogil=True)
+    def _interpolate_shift_numba(
+        field, corners, weights, stress, cohesion, active, sin_phi, cos_phi
+    ):
+        n_el = corners.shape[1]
+        margin = np.empty(n_el)
+        for j in range(n_el):
+            acc_xx = weights[0, j] * field[0, corners[0, j]]
+            acc_yy = weights[0, j] * field[1, corners[0, j]]
+            acc_xy = weights[0, j] * field[2, corners[0, j]]
+            for corner in range(1, 4):
+                acc_xx = acc_xx + weights[corner, j] * field[0, corners[corner, j]]
+                acc_yy = acc_yy + weights[corner, j] * field[1, corners[corner, j]]
+                acc_xy = acc_xy + weights[corner, j] * field[2, corners[corner, j]]
+            xx = stress[0, j] + acc_xx
+            yy = stress[1, j] + acc_yy
+            xy = stress[2, j] + acc_xy
+            stress[0, j], stress[1, j], stress[2, j] = xx, yy, xy
+            sigma = 0.5 * (xx - yy)
+            tau_m = np.sqrt(sigma * sigma + xy * xy)
+            pressure = -0.5 * (xx + yy)
+            margin[j] = tau_m - (sin_phi * max(pressure, 0.0) + cos_phi * cohesion[j])
+        count = 0
+        for j in range(n_el):
+            if margin[j] >= 0.0 and not active[j]:
+                count += 1
+        found = np.empty(count, np.int64)
+        count = 0
+        for j in range(n_el):
+            if margin[j] >= 0.0 and not active[j]:
+                found[count] = j
+                count += 1
+        return found
+
+
+def interpolate_shift(field, corners, weights, stress, cohesion, active, sin_phi, cos_phi):
+    """Add the bilinear values of ``field`` ``(3, g_y g_x)`` at every element (``corners`` /
+    ``weights`` ``(4, n_el)``) to ``stress`` ``(3, n_el)`` in place and return the elements not in
+    ``active`` at or above yield (sorted, int64): :func:`interpolate` followed by
+    :func:`mcepm.sim.kernels.shift_stress`, with their bits, in one pass when the kernels use numba
+    (no ``(3, n_el)`` change array)."""
+    from mcepm.sim import kernels
+
+    if numba is not None and kernels.implementation == "numba":
+        return _interpolate_shift_numba(
+            field, corners, weights, stress, cohesion, active, sin_phi, cos_phi
+        )
+    return _interpolate_shift_numpy(
+        field, corners, weights, stress, cohesion, active, sin_phi, cos_phi
+    )
+
+
 def interpolate(field, corners, weights):
     """Bilinear values ``(3, n_el)`` of a grid ``field`` ``(3, g_y g_x)`` at the points of
     ``corners``/``weights`` ``(4, n_el)``; numba when the kernels use it (same operations in the
@@ -185,6 +247,21 @@ class GridFarField:
     def stress(self, elements: np.ndarray, coefficients: np.ndarray) -> np.ndarray:
         """Far-field stress ``(3, n_el)`` at every centroid of the mode ``coefficients``
         ``(n_modes, k)`` of eigenstrain increments on ``elements`` ``(k,)``."""
+        return interpolate(self.grid_field(elements, coefficients), self.corners, self.weights)
+
+    def shift(self, elements, coefficients, stress, cohesion, active, sin_phi, cos_phi):
+        """Add :meth:`stress` of the ``coefficients`` on ``elements`` to ``stress`` ``(3, n_el)``
+        in place and return the elements not in ``active`` now at or above yield (sorted): the bits
+        of :meth:`stress` then :func:`mcepm.sim.kernels.shift_stress`, in one pass
+        (:func:`interpolate_shift`)."""
+        field = self.grid_field(elements, coefficients)
+        return interpolate_shift(
+            field, self.corners, self.weights, stress, cohesion, active, sin_phi, cos_phi
+        )
+
+    def grid_field(self, elements: np.ndarray, coefficients: np.ndarray) -> np.ndarray:
+        """The far field on the grid ``(3, g_y g_x)`` (C-contiguous) of the mode
+        ``coefficients`` ``(n_modes, k)`` on ``elements`` ``(k,)``."""
         elements = np.asarray(elements, dtype=np.int64)
         g_y, g_x = self.shape
         corners = self.corners[:, elements].ravel()
@@ -199,7 +276,7 @@ class GridFarField:
         for mode in range(1, self.n_modes):
             field_spectrum += self.spectrum[mode] * source_spectrum[mode]
         field = scipy_fft.irfft2(field_spectrum, s=(g_y, g_x), axes=(-2, -1)).reshape(3, -1)
-        return interpolate(np.ascontiguousarray(field), self.corners, self.weights)
+        return np.ascontiguousarray(field)
 
     def mode_fields(self, elements: np.ndarray, at: np.ndarray) -> np.ndarray:
         """Far field ``(n_modes, 3, m)`` at the centroids ``at`` ``(m,)`` of a unit eigenstrain of

@@ -32,7 +32,9 @@ So the only approximation is time: an element at ``r > R`` feels an increment up
 ``tau_pl``, where the exact model's is infinite). With ``far_field_interval = 1`` every sub-step's
 change is the exact one up to rounding (tested; the exact model sums its columns in float32, this
 one in float64, so trajectories of the chaotic avalanche dynamics still part after a while).
-Nothing in the construction is periodic: it serves the biaxial sample too.
+Nothing in the construction is periodic: it serves the biaxial sample too. On the periodic cell
+the near fields can instead all be made before the run, by probing (one solve per class of
+far-apart elements, ``dynamics.near_field_construction = "probing"``, :mod:`mcepm.sim.probing`).
 How much the lag changes the stress-strain curve, theta_max and theta_sh is measured, not assumed
 (``benchmarks/bench_near_field.py``).
 
@@ -50,6 +52,8 @@ columns' mesh-scale scatter about it (16-32 % of the field at 4-8 h,
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -264,6 +268,50 @@ def shift_near(
         mark,
         touched,
     )
+
+
+def _take_pending_numpy(pending):
+    elements = np.flatnonzero(np.any(pending != 0.0, axis=0))
+    increments = pending[:, elements].copy()
+    pending[:] = 0.0
+    return elements, increments
+
+
+if numba is not None:
+
+    @numba.njit(cache=True, nogil=True)
+    def _take_pending_numba(pending):
+        n_el = pending.shape[1]
+        count = 0
+        for j in range(n_el):
+            if pending[0, j] != 0.0 or pending[1, j] != 0.0 or pending[2, j] != 0.0:
+                count += 1
+            else:  # all zero: leave +0.0 everywhere, as pending[:] = 0.0 does
+                for c in range(3):
+                    if math.copysign(1.0, pending[c, j]) < 0.0:
+                        pending[c, j] = 0.0
+        elements = np.empty(count, np.int64)
+        increments = np.empty((3, count))
+        count = 0
+        for j in range(n_el):
+            if pending[0, j] != 0.0 or pending[1, j] != 0.0 or pending[2, j] != 0.0:
+                elements[count] = j
+                for c in range(3):
+                    increments[c, count] = pending[c, j]
+                    pending[c, j] = 0.0
+                count += 1
+        return elements, increments
+
+
+def take_pending(pending: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The elements ``(k,)`` (sorted, int64) whose pending increments ``pending`` ``(3, n_el)``
+    are not all zero, and those increments ``(3, k)``; clears ``pending`` in place (every entry
+    ends ``+0.0``, as ``pending[:] = 0.0`` leaves it). numba when the kernels use it."""
+    from mcepm.sim import kernels
+
+    if numba is not None and kernels.implementation == "numba":
+        return _take_pending_numba(pending)
+    return _take_pending_numpy(pending)
 
 
 def centroid_tree(mesh) -> tuple[cKDTree, np.ndarray]:
@@ -586,15 +634,35 @@ class NearFieldResponse:
             self._reached_list,
         )
 
+    def flush_in_place(self, pending, *, stress, cohesion, active, sin_phi, cos_phi):
+        """:meth:`flush` and :func:`mcepm.sim.kernels.shift_stress` of its result, with their
+        bits: add the far part of ``pending`` to ``stress`` in place (clearing ``pending``) and
+        return the elements not in ``active`` now at or above yield (sorted), or None when nothing
+        is pending. The continuum backend interpolates and shifts in one pass
+        (:meth:`~mcepm.sim.far_grid.GridFarField.shift`); the exact flushes shift their change."""
+        from mcepm.sim import kernels
+
+        if self.far_grid is None:
+            far = self.flush(pending)
+            if far is None:
+                return None
+            return kernels.shift_stress(stress, far, cohesion, active, sin_phi, cos_phi)
+        elements, increments = take_pending(pending)
+        if elements.size == 0:
+            return None
+        self.flushes += 1
+        coefficients = self.exact.mode_coefficients(increments)
+        return self.far_grid.shift(
+            elements, coefficients, stress, cohesion, active, sin_phi, cos_phi
+        )
+
     def flush(self, pending: np.ndarray) -> np.ndarray | None:
         """The far part ``(3, n_el)`` of the increments in ``pending`` (their exact change, from
         the full columns for at most :attr:`max_sparse` elements or by one solve, less their near
         part), clearing ``pending`` in place; None when nothing is pending."""
-        elements = np.flatnonzero(np.any(pending != 0.0, axis=0))
+        elements, increments = take_pending(pending)
         if elements.size == 0:
             return None
-        increments = pending[:, elements].copy()
-        pending[:] = 0.0
         self.flushes += 1
         exact = self.exact
         if self.far_grid is not None:

@@ -552,3 +552,90 @@ def test_a_run_with_the_in_place_sub_steps_is_the_dense_run_bit_for_bit(
     assert records.keys() == dense_records.keys()
     for name, values in dense_records.items():
         assert np.array_equal(records[name], values), name
+
+
+@pytest.mark.parametrize("implementation", ["numba", "numpy"])
+def test_taking_the_pending_increments_is_the_scan_and_clear(implementation):
+    """take_pending gives the columns that are not all zero (sorted), their values, and leaves
+    every entry +0.0 (a -0.0 left alone by the scan too), in either implementation."""
+    from mcepm.sim.near_field import _take_pending_numpy, take_pending
+
+    if implementation == "numba" and kernels.compiled is None:
+        pytest.skip("numba not installed")
+    rng = np.random.default_rng(5)
+    pending = np.zeros((3, 500))
+    columns = np.sort(rng.choice(500, 37, replace=False))
+    pending[:, columns] = rng.normal(size=(3, 37))
+    pending[1, columns[:5]] = 0.0  # partly zero columns are taken
+    pending[:, 3] = -0.0 if 3 not in columns else pending[:, 3]
+    expected_elements, expected_increments = _take_pending_numpy(pending.copy())
+    previous = kernels.implementation
+    kernels.select(implementation)
+    try:
+        elements, increments = take_pending(pending)
+    finally:
+        kernels.select(previous)
+    assert elements.dtype == np.int64 and np.array_equal(elements, columns)
+    assert np.array_equal(elements, expected_elements)
+    assert np.array_equal(increments, expected_increments)
+    assert not pending.any() and not np.signbit(pending).any()
+
+
+@pytest.mark.parametrize("implementation", ["numba", "numpy"])
+def test_the_in_place_continuum_flush_has_the_bits_of_flush_and_shift_stress(implementation):
+    """The continuum backend's flush_in_place (grid field interpolated and added in one pass) gives
+    the stress bits and the started elements of flush() followed by shift_stress, and clears the
+    pending increments the same way."""
+    if implementation == "numba" and kernels.compiled is None:
+        pytest.skip("numba not installed")
+    model = build_model(
+        RunParameters(mesh=MeshParameters(n=24), seed=3).replace(
+            dynamics__response_backend="continuum_far_field"
+        )
+    )
+    near_field = model.near_field
+    rng = np.random.default_rng(8)
+    state = prepare(model, np.random.default_rng(9))
+    elements = np.sort(rng.choice(model.n_el, 12, replace=False))
+    pending = np.zeros((3, model.n_el))
+    pending[:, elements] = rng.normal(0, 5e-2, (3, 12))
+    pending[1, elements] = -pending[0, elements]
+    sin_phi, cos_phi = np.sin(0.7), np.cos(0.7)
+    s_xx, s_yy, s_xy = state.stress
+    tau_m = np.hypot(0.5 * (s_xx - s_yy), s_xy)
+    at_yield = (tau_m - sin_phi * np.maximum(-0.5 * (s_xx + s_yy), 0.0)) / cos_phi
+    cohesion = state.cohesion.copy()
+    cohesion[::5] = at_yield[::5] + 1e-9  # just below yield: the far field tips some over
+    active = np.zeros(model.n_el, dtype=bool)
+    active[elements[:3]] = True
+    previous = kernels.implementation
+    kernels.select(implementation)
+    try:
+        stress_old, pending_old = state.stress.copy(), pending.copy()
+        far = near_field.flush(pending_old)
+        started_old = kernels.shift_stress(stress_old, far, cohesion, active, sin_phi, cos_phi)
+        stress_new, pending_new = state.stress.copy(), pending.copy()
+        started_new = near_field.flush_in_place(
+            pending_new,
+            stress=stress_new,
+            cohesion=cohesion,
+            active=active,
+            sin_phi=sin_phi,
+            cos_phi=cos_phi,
+        )
+        assert (
+            near_field.flush_in_place(
+                pending_new,
+                stress=stress_new,
+                cohesion=cohesion,
+                active=active,
+                sin_phi=sin_phi,
+                cos_phi=cos_phi,
+            )
+            is None
+        )
+    finally:
+        kernels.select(previous)
+    assert started_old.size > 0 and np.array_equal(started_new, started_old)
+    assert np.array_equal(stress_new.view(np.uint64), stress_old.view(np.uint64))
+    assert not pending_new.any() and not pending_old.any()

@@ -101,6 +101,7 @@ def activate_in_place(
     pressure, _, _, tau_m = stress_invariants(work.stress[:, elements])
     delta = draw_stress_drop(rng, elements.size, model.parameters.material)
     work.active[elements] = True
+    work.active_elements = np.union1d(work.active_elements, elements)
     work.tau_yield[elements] = tau_m
     work.tau_final[elements] = (1.0 - delta) * tau_m
     work.tension[elements] = pressure < 0.0
@@ -146,7 +147,7 @@ def relax_in_place(model: Model, work: WorkingState, rng: np.random.Generator) -
     parameters = model.parameters
     dynamics, material = parameters.dynamics, parameters.material
     sin_phi, cos_phi = _friction(model)
-    elements = np.flatnonzero(work.active)
+    elements = work.active_elements  # np.flatnonzero(work.active), kept as it changes
     increment, d_eps_p = plastic_increment(model, work, elements)
     kernels.add_increments(work.eigenstrain, work.plastic_strain, elements, increment, d_eps_p)
     work.substep += 1
@@ -189,13 +190,15 @@ def relax_in_place(model: Model, work: WorkingState, rng: np.random.Generator) -
     if ended.size:
         work.cohesion[ended] = draw_cohesion(rng, ended.size, material)
         work.active[ended] = False
+        work.active_elements = np.setdiff1d(work.active_elements, ended, assume_unique=True)
         work.event_count[ended] += 1
         pressure, _, _, tau_ended = stress_invariants(work.stress[:, ended])
         again = ended[tau_ended - strength(pressure, work.cohesion[ended], material) >= 0.0]
         if again.size:
             started = np.sort(np.concatenate([started, again]))
     if near_field is not None and (
-        work.substep % near_field.interval == 0 or (started.size == 0 and not work.active.any())
+        work.substep % near_field.interval == 0
+        or (started.size == 0 and work.active_elements.size == 0)
     ):
         if _DENSE_NEAR_FIELD:  # the former path: the far part as an array, then a shift
             far = near_field.flush(work.far_pending)

@@ -353,9 +353,19 @@ class WorkingState:
     :func:`mcepm.sim.dynamics.load_in_place` clear it. While it holds, a sub-step of the
     near-field backends yield-tests only the elements whose stress it changes (the same elements
     start as if it tested all); code that changes ``stress``, ``cohesion`` or ``active`` otherwise
-    must clear it."""
+    must clear it. And ``active_elements``: ``np.flatnonzero(active)`` (sorted int64), kept by
+    :mod:`mcepm.sim.dynamics` wherever it changes ``active`` (a sub-step reads it instead of
+    scanning every element); code that changes ``active`` otherwise must set it again."""
 
-    __slots__ = ModelState.SCALARS + ModelState.ARRAYS + ("far_pending", "below_yield")
+    __slots__ = (
+        ModelState.SCALARS
+        + ModelState.ARRAYS
+        + (
+            "far_pending",
+            "below_yield",
+            "active_elements",
+        )
+    )
 
     def __init__(self, state: ModelState):
         for name in ModelState.SCALARS:
@@ -364,6 +374,7 @@ class WorkingState:
             setattr(self, name, getattr(state, name).copy())
         self.far_pending = None if state.far_pending is None else state.far_pending.copy()
         self.below_yield = False  # not known for a state from outside
+        self.active_elements = np.flatnonzero(self.active)
 
     def freeze(self, *, copy: bool = True) -> ModelState:
         """A :class:`ModelState` of the current values; ``copy=False`` hands over the arrays

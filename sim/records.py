@@ -40,6 +40,13 @@ BIAXIAL_COLUMNS = ("eps_v", "sigma_1", "sigma_3")
 SNAPSHOT_FIELDS = ("stress", "eigenstrain", "cohesion", "active", "plastic_strain", "event_count")
 
 
+def _active_count(state) -> int:
+    """The number of plastic elements: ``len(active_elements)`` of a working state (kept by the
+    dynamics), else a count of ``active``."""
+    listed = getattr(state, "active_elements", None)
+    return int(np.count_nonzero(state.active)) if listed is None else int(listed.size)
+
+
 class RunRecorder:
     """Accumulates the records of one run (see the module docstring for the fields)."""
 
@@ -64,7 +71,7 @@ class RunRecorder:
                 sigma,
                 pressure,
                 sigma_xy,
-                int(np.count_nonzero(state.active)),
+                _active_count(state),
             )
         )
         probes = model.parameters.output.probe_elements

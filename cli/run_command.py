@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mcepm.sim.parameters import PRESET_NAMES, RESPONSE_BACKENDS
+from mcepm.sim.parameters import NEAR_FIELD_CONSTRUCTIONS, PRESET_NAMES, RESPONSE_BACKENDS
 
 MAX_XYZ_FRAMES = 100_000
 """Most frames ``mcepm export --out X.xyz`` writes (a too-fine ``--strain-bin`` is refused)."""
@@ -56,6 +56,14 @@ def register(commands) -> None:
         "continuum kernel by FFT; mcepm.sim.far_grid)",
     )
     run.add_argument(
+        "--near-fields",
+        choices=NEAR_FIELD_CONSTRUCTIONS,
+        default=None,
+        help="near-field backends: make each near field when its element first yields "
+        "(on_demand, default) or all before the run by probing (periodic cell; "
+        "mcepm.sim.probing)",
+    )
+    run.add_argument(
         "--strain-max",
         type=float,
         help="final shear strain, or axial shortening of a biaxial sample (absolute)",
@@ -100,6 +108,7 @@ _OVERRIDES = {
     "aspect": "mesh__aspect",
     "platens": "loading__platens",
     "backend": "dynamics__response_backend",
+    "near_fields": "dynamics__near_field_construction",
 }
 
 

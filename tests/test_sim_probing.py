@@ -121,3 +121,20 @@ def test_probing_parameters_are_checked_and_earlier_keys_unchanged():
     assert parameters_hash(probing.replace(dynamics__probe_separation=40.0)) != parameters_hash(
         probing
     )
+
+
+def test_mcepm_run_makes_probed_near_fields_and_refuses_them_between_platens(tmp_path, capsys):
+    """``mcepm run --near-fields probing`` records the construction in the run file; in the
+    biaxial sample it is refused in one line naming the parameter (no traceback, no file)."""
+    from mcepm.cli import main
+    from mcepm.sim.run_file import read_run
+
+    out = tmp_path / "p.h5"
+    common = ["run", "--n", "16", "--backend", "near_field", "--near-fields", "probing"]
+    assert main([*common, "--strain-max", "0.02", "--out", str(out), "--quiet"]) == 0
+    assert read_run(out).parameters.dynamics.near_field_construction == "probing"
+    bad = tmp_path / "b.h5"
+    assert main([*common, "--geometry", "biaxial", "--out", str(bad), "--quiet"]) != 0
+    error = capsys.readouterr().err.strip().splitlines()
+    assert len(error) == 1 and "near_field_construction" in error[0]
+    assert not bad.exists()

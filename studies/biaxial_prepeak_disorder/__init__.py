@@ -1,0 +1,1 @@
+"""The study ``studies/biaxial_prepeak_disorder/plan.md``."""

@@ -88,7 +88,9 @@ def probe_classes(
     position = np.mod(centroids, [lx, ly])
     tiles, cells, local_cells, gaps = [], [], [], []
     for axis, length in enumerate((lx, ly)):
-        count = max(int(length // separation), 1)
+        # tiles of side >= separation; a cell that is a whole number of separations (up to
+        # rounding: 160 h / 32 h gives 4.99999...) is cut into that number
+        count = max(int(math.floor(length / separation * (1.0 + 1e-12))), 1)
         side = length / count
         per_tile = max(int(round(side / cell)), 1)
         width = side / per_tile

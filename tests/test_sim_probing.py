@@ -48,6 +48,18 @@ def test_classes_partition_the_elements_and_their_members_lie_far_apart():
     assert closest >= classes.min_separation
 
 
+def test_a_cell_of_a_whole_number_of_separations_is_cut_into_that_many_tiles():
+    """160 h / 32 h is 4.99999... in floating point: still five tiles of side 32 h (the tile
+    side may equal the separation)."""
+    mesh = build_mesh(_parameters(20))
+    scale = mesh.lx / 160.0
+    centroids = mesh.centroids()
+    classes = probe_classes(
+        centroids, mesh.lx, mesh.ly, separation=32.0 * scale, cell=mesh.lx / 40.0
+    )
+    assert classes.tiles == (5, 5)
+
+
 def test_a_cell_smaller_than_two_separations_gives_classes_of_one():
     mesh = build_mesh(_parameters(24))
     classes = probe_classes(mesh.centroids(), mesh.lx, mesh.ly, separation=13 * mesh.h, cell=mesh.h)

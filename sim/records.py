@@ -47,24 +47,79 @@ def _active_count(state) -> int:
     return int(np.count_nonzero(state.active)) if listed is None else int(listed.size)
 
 
+class GrowingTable:
+    """Columns of fixed dtypes that grow by appending, in numpy buffers of doubling capacity (no
+    Python object per entry: a record of millions of sub-steps costs its bytes only).
+
+    ``columns``: ``{name: (dtype, width)}``, ``width`` 0 for a column of scalars, else the length
+    of each entry's row. :meth:`append` adds ``k`` entries (scalars are repeated ``k`` times);
+    :meth:`column` gives a copy of the filled part, ``(size,)`` or ``(size, width)``."""
+
+    def __init__(self, columns: dict[str, tuple[type, int]], capacity: int = 1024):
+        self._columns = columns
+        self._data = {
+            name: np.empty((capacity, width) if width else capacity, dtype)
+            for name, (dtype, width) in columns.items()
+        }
+        self.size = 0
+
+    def _reserve(self, count: int) -> None:
+        needed = self.size + count
+        capacity = next(iter(self._data.values())).shape[0]
+        if needed <= capacity:
+            return
+        capacity = max(needed, 2 * capacity)
+        for name, data in self._data.items():
+            grown = np.empty((capacity, *data.shape[1:]), data.dtype)
+            grown[: self.size] = data[: self.size]
+            self._data[name] = grown
+
+    def append(self, count: int, **values) -> None:
+        """Append ``count`` entries: each column's value is an array of ``count`` entries or a
+        scalar (or, for a column of rows, one row) repeated."""
+        if count == 0:
+            return
+        self._reserve(count)
+        stop = self.size + count
+        for name, value in values.items():
+            self._data[name][self.size : stop] = value
+        self.size = stop
+
+    def column(self, name: str) -> np.ndarray:
+        return self._data[name][: self.size].copy()
+
+
+def _event_table(fields, dtypes) -> GrowingTable:
+    return GrowingTable({name: (dtype, 0) for name, dtype in zip(fields, dtypes, strict=True)})
+
+
 class RunRecorder:
-    """Accumulates the records of one run (see the module docstring for the fields)."""
+    """Accumulates the records of one run (see the module docstring for the fields) in
+    :class:`GrowingTable` buffers: the stress-strain rows ``(n, 7)`` float64 (then ``substep`` and
+    ``n_active`` as int64, as :meth:`to_arrays` always gave them), the event log and the starts
+    in their stored dtypes."""
 
     def __init__(self):
-        self.rows: list[tuple] = []
-        self.events: dict[str, list[np.ndarray]] = {name: [] for name in EVENT_FIELDS}
-        self.starts: dict[str, list[np.ndarray]] = {name: [] for name in START_FIELDS}
+        self._rows = GrowingTable({"row": (np.float64, len(STRESS_STRAIN_COLUMNS))})
+        self._events = _event_table(EVENT_FIELDS, EVENT_DTYPES)
+        self._starts = _event_table(START_FIELDS, START_DTYPES)
         self.avalanches: list[tuple[int, float, int]] = []
         self.snapshots: list[dict[str, np.ndarray]] = []
         self.probe_stress: list[np.ndarray] = []
-        self.biaxial_rows: list[tuple[float, float, float]] = []
+        self._biaxial = GrowingTable({"row": (np.float64, len(BIAXIAL_COLUMNS))})
+
+    @property
+    def row_count(self) -> int:
+        """Stress-strain rows recorded so far."""
+        return self._rows.size
 
     def record_stress(self, model: Model, state: ModelState) -> None:
         """Append the macroscopic stress of ``state``."""
         mean = model.mean_stress(state.stress)
         sigma, pressure, sigma_xy = model.macroscopic_stress(state.stress, mean=mean)
-        self.rows.append(
-            (
+        self._rows.append(
+            1,
+            row=(
                 state.substep,
                 state.strain,
                 state.time,
@@ -72,47 +127,37 @@ class RunRecorder:
                 pressure,
                 sigma_xy,
                 _active_count(state),
-            )
+            ),
         )
         probes = model.parameters.output.probe_elements
         if probes:
             self.probe_stress.append(state.stress[:, list(probes)])
         if model.biaxial:
-            self.biaxial_rows.append(
-                model.biaxial_record(state.stress, state.eigenstrain, mean=mean)
+            self._biaxial.append(
+                1, row=model.biaxial_record(state.stress, state.eigenstrain, mean=mean)
             )
 
     def record_substep(self, model: Model, state: ModelState, record: SubstepRecord) -> None:
         """Append one sub-step: its plastic increments and the stress after it."""
-        k = record.elements.size
-        for name, values in zip(
-            EVENT_FIELDS,
-            (
-                np.full(k, state.substep),
-                np.full(k, state.strain),
-                record.elements,
-                record.d_eps_p,
-                record.tension,
-            ),
-            strict=True,
-        ):
-            self.events[name].append(np.asarray(values))
+        self._events.append(
+            record.elements.size,
+            event_substep=state.substep,
+            event_strain=state.strain,
+            event_element=record.elements,
+            event_d_eps_p=record.d_eps_p,
+            event_tension=record.tension,
+        )
         self._record_starts(state, record.started)
         self.record_stress(model, state)
 
     def _record_starts(self, state: ModelState, elements: np.ndarray) -> None:
-        k = elements.size
-        for name, values in zip(
-            START_FIELDS,
-            (
-                np.full(k, state.substep),
-                np.full(k, state.strain),
-                elements,
-                state.tension[elements],
-            ),
-            strict=True,
-        ):
-            self.starts[name].append(np.asarray(values))
+        self._starts.append(
+            elements.size,
+            start_substep=state.substep,
+            start_strain=state.strain,
+            start_element=elements,
+            start_tension=state.tension[elements],
+        )
 
     def record_avalanche(self, state: ModelState, element: int) -> None:
         """Append the trigger of an avalanche (called after the triggering element is activated)."""
@@ -134,25 +179,21 @@ class RunRecorder:
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         """Flat dict of arrays: stress-strain columns, event fields and avalanche fields."""
-        table = np.array(self.rows, dtype=np.float64).reshape(-1, len(STRESS_STRAIN_COLUMNS))
+        table = self._rows.column("row")
         arrays = {name: table[:, i] for i, name in enumerate(STRESS_STRAIN_COLUMNS)}
         arrays["substep"] = arrays["substep"].astype(np.int64)
         arrays["n_active"] = arrays["n_active"].astype(np.int64)
-        for log, fields, dtypes in (
-            (self.events, EVENT_FIELDS, EVENT_DTYPES),
-            (self.starts, START_FIELDS, START_DTYPES),
-        ):
-            for name, dtype in zip(fields, dtypes, strict=True):
-                parts = log[name]
-                arrays[name] = np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype)
+        for log, fields in ((self._events, EVENT_FIELDS), (self._starts, START_FIELDS)):
+            for name in fields:
+                arrays[name] = log.column(name)
         avalanche = np.array(self.avalanches, dtype=np.float64).reshape(-1, 3)
         arrays["avalanche_substep"] = avalanche[:, 0].astype(np.int64)
         arrays["avalanche_strain"] = avalanche[:, 1]
         arrays["avalanche_element"] = avalanche[:, 2].astype(np.int64)
         if self.probe_stress:
             arrays["probe_stress"] = np.stack(self.probe_stress)
-        if self.biaxial_rows:
-            extra = np.array(self.biaxial_rows, dtype=np.float64).reshape(-1, len(BIAXIAL_COLUMNS))
+        if self._biaxial.size:
+            extra = self._biaxial.column("row")
             arrays.update({name: extra[:, i] for i, name in enumerate(BIAXIAL_COLUMNS)})
         return arrays
 
@@ -162,15 +203,13 @@ class RunRecorder:
     ) -> "RunRecorder":
         """Rebuild a recorder from :meth:`to_arrays` output and a snapshot list."""
         recorder = cls()
-        columns = [arrays[name] for name in STRESS_STRAIN_COLUMNS]
-        recorder.rows = [
-            (int(s), float(e), float(t), float(a), float(b), float(c), int(n))
-            for s, e, t, a, b, c, n in zip(*columns, strict=True)
-        ]
-        for name, dtype in zip(EVENT_FIELDS, EVENT_DTYPES, strict=True):
-            recorder.events[name] = [np.asarray(arrays[name], dtype=dtype)]
-        for name, dtype in zip(START_FIELDS, START_DTYPES, strict=True):
-            recorder.starts[name] = [np.asarray(arrays[name], dtype=dtype)]
+        table = np.stack(
+            [np.asarray(arrays[name], np.float64) for name in STRESS_STRAIN_COLUMNS], 1
+        )
+        recorder._rows.append(table.shape[0], row=table)
+        for log, fields in ((recorder._events, EVENT_FIELDS), (recorder._starts, START_FIELDS)):
+            count = int(np.asarray(arrays[fields[0]]).size)
+            log.append(count, **{name: np.asarray(arrays[name]) for name in fields})
         recorder.avalanches = [
             (int(s), float(e), int(el))
             for s, e, el in zip(
@@ -184,8 +223,6 @@ class RunRecorder:
         if "probe_stress" in arrays:
             recorder.probe_stress = list(arrays["probe_stress"])
         if BIAXIAL_COLUMNS[0] in arrays:
-            recorder.biaxial_rows = [
-                (float(a), float(b), float(c))
-                for a, b, c in zip(*(arrays[name] for name in BIAXIAL_COLUMNS), strict=True)
-            ]
+            extra = np.stack([np.asarray(arrays[name], np.float64) for name in BIAXIAL_COLUMNS], 1)
+            recorder._biaxial.append(extra.shape[0], row=extra)
         return recorder

@@ -65,7 +65,7 @@ def advance(
     """
     pending = _pending_snapshots(model, recorder)
     work = WorkingState(state)
-    if not recorder.rows:
+    if not recorder.row_count:
         recorder.record_stress(model, work)
     if prefetch_enabled(model.parameters.dynamics.prefetch_columns):
         model.response.start_prefetch()

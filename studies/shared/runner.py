@@ -28,9 +28,9 @@ STUDY = Path(__file__).resolve().parents[1]
 #: (phi = 30, the envelope's pressures) are not its runs.
 ROW = "theta_sh_biaxial_phi65"
 CASE = {"phi_deg": 65.0, "dilatancy": 0.0, "pressure": 8.0}
-#: The two sets of real biaxial runs at N = 80 (exact model) that the run-file studies read: the
-#: primary set (``activity_turning/ledger``, seeds 324-339) carries their criteria, the secondary
-#: one (``biaxial_theta_sh/ledger_n80_exact``, seeds 300-307) is reported without one.
+#: The two sets of real biaxial runs (exact model) that the run-file studies read: the primary
+#: set (``activity_turning/ledger``, N = 48, seeds 324-339) carries their criteria, the secondary
+#: one (``biaxial_theta_sh/ledger_n80_exact``, N = 80, seeds 300-307) is reported without one.
 PRIMARY_SEEDS = tuple(range(324, 340))
 SECONDARY_SEEDS = tuple(range(300, 308))
 PRIMARY_LEDGER = STUDY / "activity_turning" / "ledger"

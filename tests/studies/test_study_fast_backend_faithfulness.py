@@ -70,3 +70,16 @@ def test_read_refuses_a_partial_study(tmp_path, monkeypatch):
     path.write_text(json.dumps({"rows": []}))
     with pytest.raises(ValueError, match="missing"):
         study.read("n80")
+
+
+def test_the_committed_n48_reading_is_reproduced_from_its_block_tables():
+    """The plan's n48 result (read once, 2026-12-24) follows from the 32 committed block tables
+    by the committed reading: every row's D, se and verdict, and the size's verdict."""
+    committed = json.loads((study.FOLDER / "n48" / "reading.json").read_text())
+    again = study.read("n48")
+    assert again["faithful"] is committed["faithful"] is True
+    for row, expected in zip(again["rows"], committed["rows"], strict=True):
+        assert row["row"] == expected["row"] and row["blocks"] == expected["blocks"] == 16
+        for key in ("D", "se", "low", "high", "limit"):
+            assert row[key] == pytest.approx(expected[key], rel=1e-12, abs=1e-12), key
+        assert row["faithful"] is expected["faithful"] is True

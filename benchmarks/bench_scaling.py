@@ -19,10 +19,12 @@ only, the response operator's methods: the solves of response columns (``compute
 ``compute_near_columns``, ``full``: back-substitutions), the column sums (``apply`` of the exact
 operator), the near-field scatter (``apply_in_place``, the sub-steps' pass that also adds the
 near change to the stress of the elements it reaches and yield-tests them, and ``near_change``,
-the flushes' scatter, each less the solves it triggers) and the flushes (``flush`` less the solves
-and scatters inside it); the rest of the run is the sub-step loop itself (Python and the element
-kernels). The wrappers cost about a microsecond a call, so a
-``--parts`` run is not the timed run: time it without ``--parts``.
+the flushes' scatter, each less the solves it triggers) and the flushes (``flush`` and
+``flush_in_place``, which adds the far field and yield-tests every element, less the solves and
+scatters inside them; until the in-place flush was wrapped too, 2026-12-24, its time fell in
+"loop"); the rest of the run is the sub-step loop itself (Python and the element kernels). The
+wrappers cost about a microsecond a call, so a ``--parts`` run is not the timed run: time it
+without ``--parts``.
 
 ``--set SECTION.NAME=VALUE`` (repeatable) changes a parameter of the backend's sizes, e.g. the
 fast configuration ``--backend continuum_far_field --set dynamics.near_field_construction=probing
@@ -55,7 +57,7 @@ PARTS = {
     "solves": ("response", ("compute_column", "compute_columns", "compute_near_columns", "full")),
     "column_sums": ("response", ("apply",)),
     "near_scatter": ("near_field", ("apply_in_place", "near_change")),
-    "flushes": ("near_field", ("flush",)),
+    "flushes": ("near_field", ("flush", "flush_in_place")),
 }
 
 

@@ -144,6 +144,9 @@ def single(
             "avalanches": int(state.avalanche),
             "flushes": None if near is None else int(near.flushes),
             "near_fields_built": None if near is None else int(near.computed.sum()),
+            "probe_block_solves": (
+                None if near is None or near.probe_counts is None else near.probe_counts["solves"]
+            ),
             "part_seconds": dict(timer.seconds, loop=run_s - sum(timer.seconds.values())),
             "part_calls": timer.calls,
         }
@@ -259,7 +262,7 @@ def main(argv=None) -> int:
             )
             counts = ", ".join(
                 f"{key} {row[key]}"
-                for key in ("avalanches", "flushes", "near_fields_built")
+                for key in ("avalanches", "flushes", "near_fields_built", "probe_block_solves")
                 if row[key] is not None
             )
             print(f"     {counts}; time: {shares}", flush=True)

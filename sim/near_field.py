@@ -406,6 +406,8 @@ class NearFieldResponse:
         self._nearest = tree[0].query(tree[1], k=neighbours)[1].reshape(mesh.n_el, -1)
         self.sparse_flush = sparse_flush_fits(exact.column_bytes, mesh.n_el)
         self.flushes = 0
+        #: the counts of :func:`mcepm.sim.probing.probe_near_fields` when it made the near fields
+        self.probe_counts: dict | None = None
         #: :meth:`apply_in_place`'s workspace (:func:`shift_near`): the near change being summed,
         #: float64 ``(3, n_el)``, and the marks of the elements it reaches, ``(n_el,)``, both zero
         #: between calls; the list of those elements, int64 ``(n_el,)``

@@ -207,15 +207,17 @@ def probe_near_fields(
                     values = (values.astype(np.float64) - own).astype(np.float32)
                     start += near.size
                 near_field._keep(element, values)
-    exact.column_solves += classes.members.size  # what on-demand would have counted
+    exact.column_solves += classes.members.size  # near columns made, as on-demand counts them
     near_field._saved[:] = True
-    return {
+    counts = {
         "classes": classes.count,
         "right_hand_sides": classes.count * n_modes,
         "solves": solves,
         "tiles": classes.tiles,
         "min_separation": classes.min_separation,
     }
+    near_field.probe_counts = counts  # what the build did (benchmarks print it)
+    return counts
 
 
 def probing_error(near_field, elements: np.ndarray) -> np.ndarray:

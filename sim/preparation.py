@@ -15,6 +15,8 @@ Cohesions are drawn first, then the eigenstrains, from the run's generator.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from mcepm.sim.material import draw_cohesion, yield_function
@@ -24,8 +26,26 @@ LOCAL_HALVINGS = 20
 MAX_HALVINGS = 80
 
 
+@dataclass(frozen=True)
+class PreparationReport:
+    """What :func:`prepare_with_report` did: ``halvings`` ``(n_el,)`` the local halvings of each
+    element's eigenstrain, ``global_halvings`` those of the whole field, ``rounds`` the
+    equilibrations (the last one found no element at yield)."""
+
+    halvings: np.ndarray
+    global_halvings: int
+    rounds: int
+
+
 def prepare(model: Model, rng: np.random.Generator) -> ModelState:
     """Equilibrated, sub-yield initial :class:`ModelState` at zero shear strain."""
+    return prepare_with_report(model, rng)[0]
+
+
+def prepare_with_report(
+    model: Model, rng: np.random.Generator
+) -> tuple[ModelState, PreparationReport]:
+    """:func:`prepare` and its :class:`PreparationReport` (the same state, bit for bit)."""
     parameters = model.parameters
     material = parameters.material
     n_el = model.n_el
@@ -34,6 +54,8 @@ def prepare(model: Model, rng: np.random.Generator) -> ModelState:
         0.0, parameters.preparation.stress_spread / (2.0 * material.mu), size=(3, n_el)
     )
     eigenstrain[2] *= 2.0  # Voigt engineering shear 2 e_xy
+    halvings = np.zeros(n_el, dtype=np.int64)
+    global_halvings = 0
     for round_index in range(MAX_HALVINGS):
         eigenstrain -= (eigenstrain @ model.areas / model.total_area)[:, None]
         stress = model.exact_stress(0.0, eigenstrain)
@@ -42,15 +64,17 @@ def prepare(model: Model, rng: np.random.Generator) -> ModelState:
             break
         if round_index < LOCAL_HALVINGS:
             eigenstrain[:, at_yield] *= 0.5
+            halvings[at_yield] += 1
         else:
             eigenstrain *= 0.5
+            global_halvings += 1
     else:
         raise RuntimeError(
             f"preparation: {int(at_yield.sum())} elements still at yield after "
             f"{MAX_HALVINGS} halvings; reduce preparation.stress_spread"
         )
     zeros = np.zeros(n_el)
-    return ModelState(
+    state = ModelState(
         strain=0.0,
         time=0.0,
         substep=0,
@@ -66,3 +90,4 @@ def prepare(model: Model, rng: np.random.Generator) -> ModelState:
         event_count=np.zeros(n_el, dtype=np.int64),
         far_pending=None if model.near_field is None else np.zeros((3, n_el)),
     )
+    return state, PreparationReport(halvings, global_halvings, round_index + 1)

@@ -39,7 +39,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mcepm.sim import kernels
 from mcepm.sim.far_grid import GridFarField
 from mcepm.sim.periodic_kernel import PeriodicEshelbyKernel
 
@@ -192,15 +191,8 @@ def probe_near_fields(
             start = 0
             for element in group.tolist():
                 near = indices[offsets[element] : offsets[element + 1]]
-                values = np.empty((near.size, n_modes, 3), dtype=np.float32)
-                kernels.near_column_values(
-                    exact._stress_matrix,
-                    exact._row_stride,
-                    block,
-                    element,
-                    exact._mode_stress,
-                    near,
-                    values,
+                values = exact.near_values(
+                    block, element, near, np.empty((near.size, n_modes, 3), dtype=np.float32)
                 )
                 if correction is not None:
                     own = correction[:, :, start : start + near.size].transpose(2, 0, 1)
@@ -229,16 +221,9 @@ def probing_error(near_field, elements: np.ndarray) -> np.ndarray:
     out = np.empty(len(elements))
     for index, element in enumerate(np.asarray(elements, dtype=np.int64).tolist()):
         near = near_field.indices[near_field.offsets[element] : near_field.offsets[element + 1]]
-        reference = np.empty((near.size, n_modes, 3), dtype=np.float32)
         blocks = exact.group_displacements([np.array([element])], caller="probing_error")
-        kernels.near_column_values(
-            exact._stress_matrix,
-            exact._row_stride,
-            blocks[0],
-            element,
-            exact._mode_stress,
-            near,
-            reference,
+        reference = exact.near_values(
+            blocks[0], element, near, np.empty((near.size, n_modes, 3), dtype=np.float32)
         )
         pairs = slice(near_field.offsets[element], near_field.offsets[element + 1])
         self_term = np.abs(reference[near == element]).max()

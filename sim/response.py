@@ -182,16 +182,22 @@ class StressResponse:
         :attr:`block_rhs` right-hand sides; the stresses of the other elements are not formed)."""
         blocks = self._block_displacements(elements, None, "compute_near_columns")
         for element, block, near, out in zip(elements, blocks, near_lists, outs, strict=True):
-            kernels.near_column_values(
-                self._stress_matrix,
-                self._row_stride,
-                block,
-                int(element),
-                self._mode_stress,
-                near,
-                out,
-            )
+            self.near_values(block, int(element), near, out)
         self.column_solves += len(elements)
+
+    def near_values(self, displacements, element: int, near, out) -> np.ndarray:
+        """``out`` float32 ``(len(near), n_modes, 3)``: the stresses at the elements ``near`` of
+        the fluctuations ``displacements`` ``(n_dofs, n_modes)`` of unit eigenstrain modes, less the
+        eigenstress on ``element``'s own rows (:func:`mcepm.sim.kernels.near_column_values`)."""
+        return kernels.near_column_values(
+            self._stress_matrix,
+            self._row_stride,
+            displacements,
+            element,
+            self._mode_stress,
+            near,
+            out,
+        )
 
     # -- prefetching (mcepm.sim.prefetch) -------------------------------------------------------
 

@@ -615,25 +615,11 @@ def test_the_in_place_continuum_flush_has_the_bits_of_flush_and_shift_stress(imp
         far = near_field.flush(pending_old)
         started_old = kernels.shift_stress(stress_old, far, cohesion, active, sin_phi, cos_phi)
         stress_new, pending_new = state.stress.copy(), pending.copy()
-        started_new = near_field.flush_in_place(
-            pending_new,
-            stress=stress_new,
-            cohesion=cohesion,
-            active=active,
-            sin_phi=sin_phi,
-            cos_phi=cos_phi,
+        arguments = dict(
+            stress=stress_new, cohesion=cohesion, active=active, sin_phi=sin_phi, cos_phi=cos_phi
         )
-        assert (
-            near_field.flush_in_place(
-                pending_new,
-                stress=stress_new,
-                cohesion=cohesion,
-                active=active,
-                sin_phi=sin_phi,
-                cos_phi=cos_phi,
-            )
-            is None
-        )
+        started_new = near_field.flush_in_place(pending_new, **arguments)
+        assert near_field.flush_in_place(pending_new, **arguments) is None
     finally:
         kernels.select(previous)
     assert started_old.size > 0 and np.array_equal(started_new, started_old)

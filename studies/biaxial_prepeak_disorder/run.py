@@ -571,53 +571,21 @@ class PreparationFails(ValueError):
 
 def replay_preparation(model) -> tuple[Any, np.ndarray, int, int]:
     """``(state, halvings, global_halvings, rounds)``: :func:`mcepm.sim.preparation.prepare` of
-    ``model`` with its run's generator ``default_rng([seed, 1])``, replayed round by round to count
-    each element's local halvings (``halvings (n_el,)``), the global halvings and the rounds. The
-    replay is checked against ``prepare`` (to :data:`REPRODUCE_RTOL`; ValueError if they differ);
-    :class:`PreparationFails` where some element is still at yield after ``MAX_HALVINGS``
-    rounds."""
-    from mcepm.sim.material import draw_cohesion, yield_function
-    from mcepm.sim.preparation import LOCAL_HALVINGS, MAX_HALVINGS, prepare
+    ``model`` with its run's generator ``default_rng([seed, 1])``, with its report
+    (:func:`mcepm.sim.preparation.prepare_with_report`: each element's local halvings
+    ``halvings (n_el,)``, the global halvings and the rounds); :class:`PreparationFails` where some
+    element is still at yield after ``MAX_HALVINGS`` rounds."""
+    from mcepm.sim.preparation import prepare_with_report
 
     parameters = model.parameters
-    material = parameters.material
-    rng = np.random.default_rng([parameters.seed, 1])
-    cohesion = draw_cohesion(rng, model.n_el, material)
-    eigenstrain = rng.normal(
-        0.0, parameters.preparation.stress_spread / (2.0 * material.mu), size=(3, model.n_el)
-    )
-    eigenstrain[2] *= 2.0
-    halvings = np.zeros(model.n_el, dtype=np.int64)
-    global_halvings = 0
-    for round_index in range(MAX_HALVINGS):
-        eigenstrain -= (eigenstrain @ model.areas / model.total_area)[:, None]
-        stress = model.exact_stress(0.0, eigenstrain)
-        at_yield = yield_function(stress, cohesion, material) >= 0.0
-        if not at_yield.any():
-            break
-        if round_index < LOCAL_HALVINGS:
-            eigenstrain[:, at_yield] *= 0.5
-            halvings[at_yield] += 1
-        else:
-            eigenstrain *= 0.5
-            global_halvings += 1
-    else:
+    try:
+        state, report = prepare_with_report(model, np.random.default_rng([parameters.seed, 1]))
+    except RuntimeError as error:
         raise PreparationFails(
             f"stress_spread {parameters.preparation.stress_spread:g}, seed {parameters.seed}: "
-            f"{int(at_yield.sum())} elements still at yield after {MAX_HALVINGS} rounds "
-            "(the preparation fails)"
-        )
-    state = prepare(model, np.random.default_rng([parameters.seed, 1]))
-    if not (
-        _close(state.eigenstrain, eigenstrain)
-        and _close(state.stress, stress)
-        and np.array_equal(state.cohesion, cohesion)
-    ):
-        raise ValueError(
-            "the study's replay of the preparation is not sim.preparation.prepare: update "
-            "replay_preparation to the preparation's rule"
-        )
-    return state, halvings, global_halvings, round_index + 1
+            f"{error} (the preparation fails)"
+        ) from error
+    return state, report.halvings, report.global_halvings, report.rounds
 
 
 def prepared_record(parameters) -> tuple[dict[str, Any], Any, Any]:

@@ -24,13 +24,19 @@ the flushes' scatter, each less the solves it triggers) and the flushes (``flush
 scatters inside them; until the in-place flush was wrapped too, 2026-12-24, its time fell in
 "loop"); the rest of the run is the sub-step loop itself (Python and the element kernels). The
 wrappers cost about a microsecond a call, so a ``--parts`` run is not the timed run: time it
-without ``--parts``.
+without ``--parts``. Where the compiled sub-steps apply (``mcepm.sim.compiled_substeps``, since
+2026-12-24) the sub-steps' near scatter happens inside the compiled call and counts as "loop";
+only the flushes' scatter is "near_scatter".
 
 ``--set SECTION.NAME=VALUE`` (repeatable) changes a parameter of the backend's sizes, e.g. the
 fast configuration ``--backend continuum_far_field --set dynamics.near_field_construction=probing
 --set dynamics.near_radius=12``; with probing the near fields are made while the model is built, so
 the table's ``build s`` column (mesh, factorisation, near fields, preparation) belongs to the run's
 cost.
+
+``--compare-substeps`` runs every size of the near-field backends a second time with the
+compiled sub-steps off (``mcepm.sim.compiled_substeps``: the same sub-steps, bit for bit, made by
+the Python loop) and prints the ratio of the two run times, measured one after the other.
 
 Usage: python benchmarks/bench_scaling.py [--sizes 32 48 64] [--strain-max 4] [--with-320]
        [--backend continuum_far_field --exact-max-n 80] [--parts] [--json out.json]
@@ -103,9 +109,10 @@ def single(
     backend: str = "exact",
     parts: bool = False,
     settings: tuple[str, ...] = (),
+    python_substeps: bool = False,
 ) -> dict:
     """One size in this process: the measurements of the module docstring (``settings``:
-    ``SECTION.NAME=VALUE`` texts of ``--set``)."""
+    ``SECTION.NAME=VALUE`` texts of ``--set``; ``python_substeps``: the compiled sub-steps off)."""
     from mcepm.cli.analysis_commands import parse_assignment
     from mcepm.sim.model import build_model
     from mcepm.sim.parameters import nominal_yield_strain, preset
@@ -113,6 +120,10 @@ def single(
     from mcepm.sim.records import RunRecorder
     from mcepm.sim.run_loop import advance
 
+    if python_substeps:
+        from mcepm.sim import compiled_substeps
+
+        compiled_substeps.ENABLED = False
     parameters = preset("paper")
     eps_y = nominal_yield_strain(parameters.material, parameters.loading)
     changes = {name.replace(".", "__"): value for name, value in map(parse_assignment, settings)}
@@ -154,6 +165,7 @@ def single(
         "n": n,
         "backend": backend,
         "settings": list(settings),
+        "python_substeps": python_substeps,
         "elements": model.n_el,
         "build_and_prepare_s": prepared - start,
         "run_s": finished - prepared,
@@ -199,6 +211,12 @@ def main(argv=None) -> int:
         metavar="SECTION.NAME=VALUE",
         help="change a parameter of the --backend sizes (repeatable)",
     )
+    parser.add_argument(
+        "--compare-substeps",
+        action="store_true",
+        help="run the near-field sizes again with the compiled sub-steps off; print the ratio",
+    )
+    parser.add_argument("--python-substeps", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--single", type=int, default=None, help=argparse.SUPPRESS)
     arguments = parser.parse_args(argv)
     if arguments.single is not None:
@@ -208,6 +226,7 @@ def main(argv=None) -> int:
             arguments.backend,
             arguments.parts,
             tuple(arguments.set),
+            arguments.python_substeps,
         )
         print(json.dumps(row))
         return 0
@@ -222,8 +241,13 @@ def main(argv=None) -> int:
         f"{'n':>4} {'backend':>19} {'elements':>8} {'build s':>8} {'run s':>9} {'sub-steps':>10} "
         f"{'solves':>8} {'hit':>6} {'cache':>12} {'RSS GiB':>8} {'load':>9}"
     )
-    for n in sizes:
-        backend = "exact" if n <= exact_max else arguments.backend
+    runs = [
+        (n, "exact" if n <= exact_max else arguments.backend, python)
+        for n in sizes
+        for python in (False, True)
+        if not python or (arguments.compare_substeps and n > exact_max)
+    ]
+    for n, backend, python in runs:
         output = subprocess.run(
             [
                 sys.executable,
@@ -235,6 +259,7 @@ def main(argv=None) -> int:
                 "--backend",
                 backend,
                 *(["--parts"] if arguments.parts else []),
+                *(["--python-substeps"] if python else []),
                 *(
                     f"--set={setting}"
                     for setting in (arguments.set if backend == arguments.backend else [])
@@ -245,6 +270,16 @@ def main(argv=None) -> int:
             check=True,
         ).stdout
         row = json.loads(output.strip().splitlines()[-1])
+        if python:
+            compiled = rows[-1]
+            print(
+                f"     compiled sub-steps off: run {row['run_s']:.1f} s, compiled/off "
+                f"{compiled['run_s'] / row['run_s']:.2f}, same sub-steps: "
+                f"{'yes' if row['substeps'] == compiled['substeps'] else 'NO'}",
+                flush=True,
+            )
+            compiled["python_substeps_run_s"] = row["run_s"]
+            continue
         rows.append(row)
         hit = "-" if row["hit_rate"] is None else f"{row['hit_rate']:.3f}"
         print(

@@ -196,6 +196,27 @@ def relax_in_place(model: Model, work: WorkingState, rng: np.random.Generator) -
         again = ended[tau_ended - strength(pressure, work.cohesion[ended], material) >= 0.0]
         if again.size:
             started = np.sort(np.concatenate([started, again]))
+    return finish_substep(model, work, rng, elements, d_eps_p, started, ended)
+
+
+def finish_substep(
+    model: Model,
+    work: WorkingState,
+    rng: np.random.Generator,
+    elements: np.ndarray,
+    d_eps_p: np.ndarray,
+    started: np.ndarray,
+    ended: np.ndarray,
+) -> SubstepRecord:
+    """The end of :func:`relax_in_place`, after the stress change and the events' ends: the flush
+    of the near-field backends when it is due (every ``interval`` sub-steps, or when the avalanche
+    would end without it), then the start of the events in ``started`` (sorted ``(j,)``, with what
+    the flush brought to yield). ``elements`` ``(k,)`` were plastic in this sub-step with
+    increments ``d_eps_p`` ``(k,)``; ``ended`` ``(m,)`` ended in it. Also the tail of a sub-step
+    begun in compiled code (:mod:`mcepm.sim.compiled_substeps`)."""
+    dynamics = model.parameters.dynamics
+    sin_phi, cos_phi = _friction(model)
+    near_field = model.near_field
     if near_field is not None and (
         work.substep % near_field.interval == 0
         or (started.size == 0 and work.active_elements.size == 0)

@@ -150,6 +150,32 @@ class RunRecorder:
         self._record_starts(state, record.started)
         self.record_stress(model, state)
 
+    def extend_substeps(self, *, strain, events, starts, rows, probe_rows=None) -> None:
+        """Append the records of consecutive sub-steps at one ``strain`` made elsewhere
+        (:mod:`mcepm.sim.compiled_substeps`): ``events`` ``(substep, element, d_eps_p,
+        tension)`` and ``starts`` ``(substep, element, tension)`` as arrays in the stored dtypes,
+        ``rows`` ``(r, 7)`` stress-strain rows, ``probe_rows`` ``(r, 3, n_probes)`` or None."""
+        substep, element, d_eps_p, tension = events
+        self._events.append(
+            element.size,
+            event_substep=substep,
+            event_strain=strain,
+            event_element=element,
+            event_d_eps_p=d_eps_p,
+            event_tension=tension,
+        )
+        substep, element, tension = starts
+        self._starts.append(
+            element.size,
+            start_substep=substep,
+            start_strain=strain,
+            start_element=element,
+            start_tension=tension,
+        )
+        self._rows.append(rows.shape[0], row=rows)
+        if probe_rows is not None:
+            self.probe_stress.extend(probe_rows.copy())
+
     def _record_starts(self, state: ModelState, elements: np.ndarray) -> None:
         self._starts.append(
             elements.size,

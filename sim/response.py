@@ -228,6 +228,12 @@ class StressResponse:
         """Columns stored by the prefetch thread so far."""
         return 0 if self._prefetcher is None else self._prefetcher.computed
 
+    @property
+    def prefetching(self) -> bool:
+        """Whether column prefetching was started on this operator (:meth:`start_prefetch`):
+        its sub-steps then queue the neighbours of new events (:meth:`anticipate`)."""
+        return self._prefetcher is not None
+
     def anticipate(self, elements: np.ndarray) -> None:
         """Elements ``(k,)`` just started events: queue their neighbours' columns (if
         prefetching)."""

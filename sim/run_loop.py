@@ -16,6 +16,8 @@ from typing import Callable
 
 import numpy as np
 
+from mcepm.sim.compiled_substeps import CompiledSubsteps
+from mcepm.sim.compiled_substeps import applies as compiled_substeps_apply
 from mcepm.sim.dynamics import (
     activate_in_place,
     load_in_place,
@@ -86,8 +88,10 @@ def _loop(model, work, rng, recorder, pending, checkpoint, progress, progress_ev
     overdamped = dynamics.protocol == "overdamped"
     last_checkpoint = wallclock.monotonic()
     steps = 0
+    batch = CompiledSubsteps(model) if compiled_substeps_apply(model) else None
     while True:
         if not work.active.any():
+            made = 1
             if work.strain >= strain_max:
                 break
             increment, element = strain_to_next_yield(model, work)
@@ -104,15 +108,32 @@ def _loop(model, work, rng, recorder, pending, checkpoint, progress, progress_ev
             recorder.record_avalanche(work, element)
             recorder.record_stress(model, work)
         else:
-            if overdamped:
-                load_in_place(
-                    model, work, min(dynamics.strain_rate * dynamics.dt, strain_max - work.strain)
+            made, in_python = 0, True
+            if batch is not None:  # the same sub-steps, compiled, up to the next progress call
+                made, in_python = batch.run(
+                    work,
+                    rng,
+                    recorder,
+                    min(
+                        progress_every - steps % progress_every,
+                        dynamics.max_substeps_per_avalanche
+                        + 1
+                        - recorder.substeps_in_current_avalanche(work),
+                    ),
                 )
-            record = relax_in_place(model, work, rng)
-            recorder.record_substep(model, work, record)
-            if pending and work.strain >= pending[0]:
-                pending.pop(0)
-                recorder.record_snapshot(work.freeze())
+            if in_python:
+                if overdamped:
+                    load_in_place(
+                        model,
+                        work,
+                        min(dynamics.strain_rate * dynamics.dt, strain_max - work.strain),
+                    )
+                record = relax_in_place(model, work, rng)
+                recorder.record_substep(model, work, record)
+                made += 1
+                if pending and work.strain >= pending[0]:
+                    pending.pop(0)
+                    recorder.record_snapshot(work.freeze())
             if recorder.substeps_in_current_avalanche(work) > dynamics.max_substeps_per_avalanche:
                 raise RuntimeError(
                     f"avalanche started at strain {recorder.avalanches[-1][1]:.6g} did not end "
@@ -121,8 +142,8 @@ def _loop(model, work, rng, recorder, pending, checkpoint, progress, progress_ev
                 )
             if overdamped and work.strain >= strain_max:
                 break
-        steps += 1
-        if progress is not None and steps % progress_every == 0:
+        before, steps = steps, steps + made
+        if progress is not None and steps // progress_every > before // progress_every:
             progress(work.freeze(), recorder)
         if checkpoint is not None and (
             wallclock.monotonic() - last_checkpoint >= parameters.output.checkpoint_seconds

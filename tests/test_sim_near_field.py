@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mcepm.sim import kernels
+from mcepm.sim import compiled_substeps, kernels
 from mcepm.sim.model import build_model
 from mcepm.sim.near_field import _scatter_near_numpy, near_pairs, scatter_near
 from mcepm.sim.parameters import (
@@ -144,6 +144,8 @@ def test_resume_with_the_near_field_backend_is_bit_identical(tmp_path):
         output__checkpoint_seconds=0.01,
         **NEAR,
     )
+
+    assert compiled_substeps.applies(build_model(parameters))  # resumed between compiled calls
 
     def pending_exists(state):
         assert state.far_pending is not None

@@ -427,6 +427,25 @@ class NearFieldResponse:
                 mesh, self.offsets, self.indices, self.radius, centroids=tree[1]
             )
 
+    def near_weight(self) -> np.ndarray | None:
+        """``1 - taper(r)`` of every near pair ``(pairs,)`` float32 (the continuum backend), or
+        None (``near_field``): kept while near fields remain to be made, rebuilt (the same bits)
+        after :meth:`release_weights`."""
+        if self.far_grid is None:
+            return None
+        if self._near_weight is None:
+            mesh = self.exact.problem.mesh
+            return near_weights(mesh, self.offsets, self.indices, self.radius)
+        return self._near_weight
+
+    def release_weights(self) -> None:
+        """Free the near weights once every near field is made (probing makes them all before
+        the run; 4 bytes a pair, 0.74 GB at n = 320 and R = 12 h). ValueError while some are not
+        made."""
+        if not self.computed.all():
+            raise ValueError("release_weights: some near fields are not made yet")
+        self._near_weight = None
+
     @property
     def nbytes(self) -> int:
         """Memory of the stored near fields and their index lists."""
@@ -464,7 +483,7 @@ class NearFieldResponse:
         ``1 - taper`` for the continuum backend) and mark it computed."""
         pairs = slice(self.offsets[element], self.offsets[element + 1])
         self.values[pairs] = values
-        if self._near_weight is not None:
+        if self.far_grid is not None:
             self.values[pairs] *= self._near_weight[pairs, None, None]
         self.computed[element] = True
 

@@ -201,6 +201,7 @@ def probe_near_fields(
                 near_field._keep(element, values)
     exact.column_solves += classes.members.size  # near columns made, as on-demand counts them
     near_field._saved[:] = True
+    near_field.release_weights()  # every near field is made: the weights are not needed again
     counts = {
         "classes": classes.count,
         "right_hand_sides": classes.count * n_modes,
@@ -218,6 +219,7 @@ def probing_error(near_field, elements: np.ndarray) -> np.ndarray:
     each element's self term (its largest stress per unit mode on itself), ``(k,)``."""
     exact = near_field.exact
     n_modes = exact.modes.shape[0]
+    weight = near_field.near_weight()
     out = np.empty(len(elements))
     for index, element in enumerate(np.asarray(elements, dtype=np.int64).tolist()):
         near = near_field.indices[near_field.offsets[element] : near_field.offsets[element + 1]]
@@ -227,7 +229,7 @@ def probing_error(near_field, elements: np.ndarray) -> np.ndarray:
         )
         pairs = slice(near_field.offsets[element], near_field.offsets[element + 1])
         self_term = np.abs(reference[near == element]).max()
-        if near_field._near_weight is not None:
-            reference = reference * near_field._near_weight[pairs, None, None]
+        if weight is not None:
+            reference = reference * weight[pairs, None, None]
         out[index] = np.abs(near_field.values[pairs].astype(float) - reference).max() / self_term
     return out

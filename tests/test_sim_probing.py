@@ -78,6 +78,14 @@ def test_classes_of_one_give_the_on_demand_near_fields_bit_for_bit(backend):
     on_demand._ensure(np.arange(on_demand.computed.size))
     assert np.array_equal(probed.values, on_demand.values)
     assert probed._saved.all()  # rebuilt on resume, never stored beside a checkpoint
+    if backend == "continuum_far_field":  # the weights freed once all are made, rebuilt alike
+        assert probed._near_weight is None and on_demand._near_weight is not None
+        assert np.array_equal(probed.near_weight(), on_demand.near_weight())
+        fresh = build_model(_parameters(24, backend)).near_field
+        with pytest.raises(ValueError, match="not made yet"):
+            fresh.release_weights()
+    else:
+        assert probed.near_weight() is None
 
 
 def test_the_subtraction_makes_shared_solves_accurate():

@@ -163,60 +163,7 @@ def _shift_near_numpy(
 
 
 if numba is not None:
-
-    @numba.njit(cache=True, nogil=True)
-    def _shift_near_numba(
-        offsets,
-        indices,
-        values,
-        sources,
-        coefficients,
-        stress,
-        cohesion,
-        active,
-        sin_phi,
-        cos_phi,
-        scratch,
-        mark,
-        touched,
-    ):
-        three = values.shape[1] == 3  # 2 or 3 modes (the caller checks)
-        count = 0
-        for a in range(sources.size):  # _scatter_near_numba into scratch, noting each new element
-            source = sources[a]
-            # the coefficients in registers (reloaded after every store otherwise: 1.7x slower)
-            c0, c1 = coefficients[0, a], coefficients[1, a]
-            c2 = coefficients[2, a] if three else 0.0
-            for p in range(offsets[source], offsets[source + 1]):
-                j = indices[p]
-                if not mark[j]:
-                    mark[j] = True
-                    touched[count] = j
-                    count += 1
-                for component in range(3):
-                    acc = 0.0 + c0 * np.float64(values[p, 0, component])
-                    acc = acc + c1 * np.float64(values[p, 1, component])
-                    if three:
-                        acc = acc + c2 * np.float64(values[p, 2, component])
-                    scratch[component, j] += acc
-        started = np.empty(count, np.int64)
-        found = 0
-        for t in range(count):  # the arithmetic of mcepm.sim.kernels.compiled.shift_stress
-            e = touched[t]
-            xx = stress[0, e] + scratch[0, e]
-            yy = stress[1, e] + scratch[1, e]
-            xy = stress[2, e] + scratch[2, e]
-            stress[0, e], stress[1, e], stress[2, e] = xx, yy, xy
-            scratch[0, e], scratch[1, e], scratch[2, e] = 0.0, 0.0, 0.0
-            mark[e] = False
-            if not active[e]:
-                sigma = 0.5 * (xx - yy)
-                tau_m = np.sqrt(sigma * sigma + xy * xy)
-                pressure = -0.5 * (xx + yy)
-                if tau_m - (sin_phi * max(pressure, 0.0) + cos_phi * cohesion[e]) >= 0.0:
-                    started[found] = e
-                    found += 1
-        return np.sort(started[:found])
+    from mcepm.sim.kernels.compiled_substep import shift_near as _shift_near_numba
 
 
 def shift_near(

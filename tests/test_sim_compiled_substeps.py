@@ -17,7 +17,7 @@ from mcepm.sim.preparation import prepare
 from mcepm.sim.records import RunRecorder
 from mcepm.sim.run_loop import advance
 
-pytestmark = pytest.mark.skipif(kernels.compiled is None, reason="numba not installed")
+compiled_substep = pytest.importorskip("mcepm.sim.kernels.compiled_substep")  # needs numba
 
 
 def _parameters(strain_max: float = 2.0, **changes):
@@ -155,11 +155,11 @@ def test_the_sorted_list_updates_are_union_and_difference(first, second):
     """``_merge_sorted`` is ``np.union1d`` and ``_remove_sorted`` is ``np.setdiff1d`` of a sorted
     list and a sorted subset of it, written in place."""
     out = np.empty(first.size + second.size, np.int64)
-    size = compiled_substeps._merge_sorted(first, first.size, second, out)
+    size = compiled_substep._merge_sorted(first, first.size, second, out)
     assert np.array_equal(out[:size], np.union1d(first, second))
     subset = first[::2].copy()
     listed = first.copy()
-    size = compiled_substeps._remove_sorted(listed, listed.size, subset)
+    size = compiled_substep._remove_sorted(listed, listed.size, subset)
     assert np.array_equal(listed[:size], np.setdiff1d(first, subset))
 
 
@@ -174,7 +174,7 @@ def test_the_records_mean_is_the_bits_of_numpy_matmul(n_el):
     total = float(areas.sum())
     rows, probe_rows = np.empty((1, 7)), np.empty((1, 3, 1))
     cos_b, sin_b = float(np.cos(0.6)), float(np.sin(0.6))
-    compiled_substeps._record_row(
+    compiled_substep._record_row(
         rows, probe_rows, 0, stress, areas, total, cos_b, sin_b, np.array([2]), np.arange(4.0)
     )
     mean = stress @ areas / total

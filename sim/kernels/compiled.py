@@ -11,6 +11,14 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+# The sub-step kernels live with the compiled sub-step that calls them (numba renews a function's
+# disk cache when its own file changes, not when a file it calls into does); re-exported here.
+from mcepm.sim.kernels.compiled_substep import add_increments as add_increments
+from mcepm.sim.kernels.compiled_substep import ended_events as ended_events
+from mcepm.sim.kernels.compiled_substep import plastic_increment as plastic_increment
+from mcepm.sim.kernels.compiled_substep import shift_stress as shift_stress
+from mcepm.sim.kernels.compiled_substep import yield_candidates as yield_candidates
+
 #: Entries of the output summed together in :func:`sum_columns` (fits the L1 cache in float32).
 BLOCK = 2048
 
@@ -33,97 +41,6 @@ def sum_columns(slab, slots, coefficients, out):
                 for j in range(block.size):
                     block[j] += coefficient * column[j]
     return out
-
-
-@_jit
-def _margins(stress, cohesion, sin_phi, cos_phi, margin):
-    s_xx, s_yy, s_xy = stress[0], stress[1], stress[2]
-    for e in range(margin.size):
-        sigma = 0.5 * (s_xx[e] - s_yy[e])
-        tau_m = np.sqrt(sigma * sigma + s_xy[e] * s_xy[e])
-        pressure = -0.5 * (s_xx[e] + s_yy[e])
-        margin[e] = tau_m - (sin_phi * max(pressure, 0.0) + cos_phi * cohesion[e])
-    return margin
-
-
-@_jit
-def _candidates(margin, active):
-    count = 0
-    for e in range(margin.size):
-        if margin[e] >= 0.0 and not active[e]:
-            count += 1
-    found = np.empty(count, np.int64)
-    count = 0
-    for e in range(margin.size):
-        if margin[e] >= 0.0 and not active[e]:
-            found[count] = e
-            count += 1
-    return found
-
-
-@_jit
-def yield_candidates(stress, cohesion, active, sin_phi, cos_phi):
-    """See :func:`mcepm.sim.kernels.reference.yield_candidates`."""
-    margin = _margins(stress, cohesion, sin_phi, cos_phi, np.empty(cohesion.size))
-    return _candidates(margin, active)
-
-
-@_jit
-def shift_stress(stress, change, cohesion, active, sin_phi, cos_phi):
-    """See :func:`mcepm.sim.kernels.reference.shift_stress` (the shift and yield test in one
-    pass)."""
-    s_xx, s_yy, s_xy = stress[0], stress[1], stress[2]
-    c_xx, c_yy, c_xy = change[0], change[1], change[2]
-    margin = np.empty(cohesion.size)
-    for e in range(margin.size):
-        xx = s_xx[e] + np.float64(c_xx[e])
-        yy = s_yy[e] + np.float64(c_yy[e])
-        xy = s_xy[e] + np.float64(c_xy[e])
-        s_xx[e], s_yy[e], s_xy[e] = xx, yy, xy
-        sigma = 0.5 * (xx - yy)
-        tau_m = np.sqrt(sigma * sigma + xy * xy)
-        pressure = -0.5 * (xx + yy)
-        margin[e] = tau_m - (sin_phi * max(pressure, 0.0) + cos_phi * cohesion[e])
-    return _candidates(margin, active)
-
-
-@_jit
-def plastic_increment(stress, elements, tau_final, dt, two_mu, dilatancy):
-    """See :func:`mcepm.sim.kernels.reference.plastic_increment`."""
-    k = elements.size
-    increment = np.empty((3, k))
-    d_eps_p = np.empty(k)
-    for i in range(k):
-        e = elements[i]
-        s_xx, s_yy, s_xy = stress[0, e], stress[1, e], stress[2, e]
-        sigma = 0.5 * (s_xx - s_yy)
-        tau_m = np.sqrt(sigma * sigma + s_xy * s_xy)
-        gap = max(tau_m - tau_final[e], 0.0)
-        d = gap * dt / two_mu
-        safe_tau = tau_m if tau_m > 0.0 else 1.0
-        cos_2w, sin_2w = sigma / safe_tau, s_xy / safe_tau
-        half_volumetric = dilatancy * d
-        increment[0, i] = d * cos_2w + half_volumetric
-        increment[1, i] = -d * cos_2w + half_volumetric
-        increment[2, i] = 2.0 * d * sin_2w
-        d_eps_p[i] = d
-    return increment, d_eps_p
-
-
-@_jit
-def ended_events(stress, elements, tau_final, tau_yield, tolerance):
-    """See :func:`mcepm.sim.kernels.reference.ended_events`."""
-    ended = np.empty(elements.size, np.int64)
-    count = 0
-    for i in range(elements.size):
-        e = elements[i]
-        sigma = 0.5 * (stress[0, e] - stress[1, e])
-        tau_m = np.sqrt(sigma * sigma + stress[2, e] * stress[2, e])
-        final = tau_final[e]
-        if tau_m <= final + tolerance * (tau_yield[e] - final):
-            ended[count] = e
-            count += 1
-    return ended[:count].copy()
 
 
 @_jit
@@ -271,17 +188,6 @@ def near_column_values(indices, data, u, element, mode_stress, n_el, near, value
                     total = total - mode_stress[component, mode]
                 values[p, mode, component] = np.float32(total)
     return values
-
-
-@_jit
-def add_increments(eigenstrain, plastic_strain, elements, increment, d_eps_p):
-    """See :func:`mcepm.sim.kernels.reference.add_increments`."""
-    for i in range(elements.size):
-        e = elements[i]
-        eigenstrain[0, e] += increment[0, i]
-        eigenstrain[1, e] += increment[1, i]
-        eigenstrain[2, e] += increment[2, i]
-        plastic_strain[e] += d_eps_p[i]
 
 
 @_jit

@@ -48,45 +48,65 @@ def _active_count(state) -> int:
 
 
 class GrowingTable:
-    """Columns of fixed dtypes that grow by appending, in numpy buffers of doubling capacity (no
-    Python object per entry: a record of millions of sub-steps costs its bytes only).
+    """Columns of fixed dtypes that grow by appending, in chunks of numpy buffers (no Python object
+    per entry: a record of millions of sub-steps costs its bytes only).
 
     ``columns``: ``{name: (dtype, width)}``, ``width`` 0 for a column of scalars, else the length
     of each entry's row. :meth:`append` adds ``k`` entries (scalars are repeated ``k`` times);
-    :meth:`column` gives a copy of the filled part, ``(size,)`` or ``(size, width)``."""
+    :meth:`column` gives a copy of the filled part, ``(size,)`` or ``(size, width)``. A full chunk
+    is never copied: the next one is twice as large (from ``capacity`` up to
+    :attr:`MAX_CHUNK` entries), so growing costs no more than the new chunk, not three times the
+    data as a doubling buffer that copies itself does (the largest records, the event log of an
+    n = 320 run, are gigabytes)."""
+
+    #: entries of the largest chunk (a sub-step's entries may make a larger one)
+    MAX_CHUNK = 1 << 20
 
     def __init__(self, columns: dict[str, tuple[type, int]], capacity: int = 1024):
         self._columns = columns
-        self._data = {
-            name: np.empty((capacity, width) if width else capacity, dtype)
-            for name, (dtype, width) in columns.items()
-        }
+        self._chunks: list[dict[str, np.ndarray]] = []
+        self._filled: list[int] = []
+        self._next_capacity = max(int(capacity), 1)
         self.size = 0
 
-    def _reserve(self, count: int) -> None:
-        needed = self.size + count
-        capacity = next(iter(self._data.values())).shape[0]
-        if needed <= capacity:
-            return
-        capacity = max(needed, 2 * capacity)
-        for name, data in self._data.items():
-            grown = np.empty((capacity, *data.shape[1:]), data.dtype)
-            grown[: self.size] = data[: self.size]
-            self._data[name] = grown
+    def _new_chunk(self, count: int) -> None:
+        capacity = max(count, self._next_capacity)
+        self._next_capacity = min(2 * self._next_capacity, self.MAX_CHUNK)
+        self._chunks.append(
+            {
+                name: np.empty((capacity, width) if width else capacity, dtype)
+                for name, (dtype, width) in self._columns.items()
+            }
+        )
+        self._filled.append(0)
 
     def append(self, count: int, **values) -> None:
         """Append ``count`` entries: each column's value is an array of ``count`` entries or a
         scalar (or, for a column of rows, one row) repeated."""
         if count == 0:
             return
-        self._reserve(count)
-        stop = self.size + count
+        if self._chunks:
+            chunk, filled = self._chunks[-1], self._filled[-1]
+            room = next(iter(chunk.values())).shape[0] - filled
+        else:
+            room = 0
+        if room < count:  # the entries of one append stay together, in a fresh chunk
+            self._new_chunk(count)
+            chunk, filled = self._chunks[-1], 0
+        stop = filled + count
         for name, value in values.items():
-            self._data[name][self.size : stop] = value
-        self.size = stop
+            chunk[name][filled:stop] = value
+        self._filled[-1] = stop
+        self.size += count
 
     def column(self, name: str) -> np.ndarray:
-        return self._data[name][: self.size].copy()
+        dtype, width = self._columns[name]
+        parts = [
+            chunk[name][:filled] for chunk, filled in zip(self._chunks, self._filled, strict=True)
+        ]
+        if not parts:
+            return np.empty((0, width) if width else 0, dtype)
+        return np.concatenate(parts)
 
 
 def _event_table(fields, dtypes) -> GrowingTable:
@@ -205,23 +225,30 @@ class RunRecorder:
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         """Flat dict of arrays: stress-strain columns, event fields and avalanche fields."""
+        return dict(self.iter_arrays())
+
+    def iter_arrays(self):
+        """The ``(name, array)`` pairs of :meth:`to_arrays`, in its order, each made when it is
+        asked for (a writer that stores one before asking for the next holds one copy of one
+        record at a time, not of all)."""
         table = self._rows.column("row")
-        arrays = {name: table[:, i] for i, name in enumerate(STRESS_STRAIN_COLUMNS)}
-        arrays["substep"] = arrays["substep"].astype(np.int64)
-        arrays["n_active"] = arrays["n_active"].astype(np.int64)
+        for i, name in enumerate(STRESS_STRAIN_COLUMNS):
+            column = table[:, i]
+            yield name, column.astype(np.int64) if name in ("substep", "n_active") else column
+        del table
         for log, fields in ((self._events, EVENT_FIELDS), (self._starts, START_FIELDS)):
             for name in fields:
-                arrays[name] = log.column(name)
+                yield name, log.column(name)
         avalanche = np.array(self.avalanches, dtype=np.float64).reshape(-1, 3)
-        arrays["avalanche_substep"] = avalanche[:, 0].astype(np.int64)
-        arrays["avalanche_strain"] = avalanche[:, 1]
-        arrays["avalanche_element"] = avalanche[:, 2].astype(np.int64)
+        yield "avalanche_substep", avalanche[:, 0].astype(np.int64)
+        yield "avalanche_strain", avalanche[:, 1]
+        yield "avalanche_element", avalanche[:, 2].astype(np.int64)
         if self.probe_stress:
-            arrays["probe_stress"] = np.stack(self.probe_stress)
+            yield "probe_stress", np.stack(self.probe_stress)
         if self._biaxial.size:
             extra = self._biaxial.column("row")
-            arrays.update({name: extra[:, i] for i, name in enumerate(BIAXIAL_COLUMNS)})
-        return arrays
+            for i, name in enumerate(BIAXIAL_COLUMNS):
+                yield name, extra[:, i]
 
     @classmethod
     def from_arrays(

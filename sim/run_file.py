@@ -127,7 +127,7 @@ def _write(path, model, state, rng, recorder, status) -> None:
             if name.startswith("boundary_"):
                 _dataset(mesh_group, name, values)
         records = handle.create_group("records")
-        for name, values in recorder.to_arrays().items():
+        for name, values in recorder.iter_arrays():  # one record's copy at a time
             _dataset(records, name, values)
         snapshots = handle.create_group("snapshots")
         for index, snapshot in enumerate(recorder.snapshots):

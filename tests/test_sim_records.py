@@ -1,20 +1,26 @@
 """The run records' storage (mcepm.sim.records.GrowingTable): appends of arrays, repeated
-scalars and rows across many capacity doublings give exactly what a list of appends concatenated
+scalars and rows across many chunks give exactly what a list of appends concatenated
 would, in the column's dtype; a recorder's arrays survive from_arrays / to_arrays unchanged."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from mcepm.sim.records import GrowingTable, RunRecorder
 
 
-def test_a_growing_table_equals_the_concatenation_of_its_appends():
+@pytest.mark.parametrize("max_chunk", [GrowingTable.MAX_CHUNK, 16])
+def test_a_growing_table_equals_the_concatenation_of_its_appends(monkeypatch, max_chunk):
+    """Chunks from 4 entries doubling up to ``max_chunk`` (16: hundreds of chunks, and appends
+    larger than a chunk, which get one of their own)."""
+    monkeypatch.setattr(GrowingTable, "MAX_CHUNK", max_chunk)
     rng = np.random.default_rng(0)
     table = GrowingTable({"a": (np.int32, 0), "x": (np.float64, 0), "row": (np.float64, 3)}, 4)
+    assert table.column("row").shape == (0, 3) and table.column("a").dtype == np.int32
     parts_a, parts_x, rows = [], [], []
-    for step in range(3000):  # capacity 4 doubles ten times
-        k = int(rng.integers(0, 7))
+    for step in range(3000):  # chunks of 4, 8, 16, ... entries
+        k = int(rng.integers(0, 7)) if step % 500 else 40
         a = rng.integers(0, 2**31 - 1, k)
         table.append(k, a=a, x=float(step) / 3.0, row=(step, step / 7.0, -1.0))
         parts_a.append(a.astype(np.int32))

@@ -29,9 +29,9 @@ speed-only path. The records' area-mean stress is ``np.dot(stress, areas)``, whi
 to the same BLAS ``dgemv`` as NumPy's ``stress @ areas`` (tested bit for bit here; a BLAS that
 summed differently would move the records' last bits, never the dynamics, which do not read them).
 
-It applies (:func:`applies`) to the periodic cell's quasi-static protocol with the near-field
-backends' in-place sub-steps and the numba kernels, with no column prefetching; everything else
-takes the Python path.
+It applies (:func:`applies`) to the quasi-static protocol with the near-field backends' in-place
+sub-steps (periodic cell and biaxial sample) and the numba kernels, with no column prefetching;
+everything else takes the Python path.
 """
 
 from __future__ import annotations
@@ -66,7 +66,6 @@ def applies(model: Model) -> bool:
         and near is not None
         and not dynamics_module._DENSE_NEAR_FIELD
         and kernels.implementation == "numba"
-        and not model.biaxial
         and parameters.dynamics.protocol == "quasistatic"
         and not model.response.prefetching
         and near.values.shape[1] in (2, 3)
@@ -108,6 +107,9 @@ class CompiledSubsteps:
                 model.total_area,
                 float(np.cos(2 * beta)),
                 float(np.sin(2 * beta)),
+                1.0 if model.biaxial else 0.0,
+                2.0 * model.problem.moduli.K,  # boundary.macroscopic_volumetric_strain
+                parameters.loading.pressure / model.problem.moduli.K,
             ],
             dtype=np.float64,
         )
@@ -134,6 +136,7 @@ class CompiledSubsteps:
             np.empty((rows, 3, probes.size), np.float64),
             probes,
             np.ascontiguousarray(model.areas, dtype=np.float64),
+            np.empty((rows if model.biaxial else 0, 3), np.float64),
         )
         self._listed = np.empty(n_el, np.int64)
         self._last = (
@@ -187,6 +190,7 @@ class CompiledSubsteps:
             starts=tuple(column[:n_starts] for column in records[4:7]),
             rows=records[7][:n_rows],
             probe_rows=records[9][:n_rows] if records[10].size else None,
+            biaxial_rows=records[12][:n_rows] if self.model.biaxial else None,
         )
         if status == FLUSH:
             elements, d_eps_p, started, ended, sizes = self._last

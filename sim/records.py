@@ -170,11 +170,14 @@ class RunRecorder:
         self._record_starts(state, record.started)
         self.record_stress(model, state)
 
-    def extend_substeps(self, *, strain, events, starts, rows, probe_rows=None) -> None:
+    def extend_substeps(
+        self, *, strain, events, starts, rows, probe_rows=None, biaxial_rows=None
+    ) -> None:
         """Append the records of consecutive sub-steps at one ``strain`` made elsewhere
         (:mod:`mcepm.sim.compiled_substeps`): ``events`` ``(substep, element, d_eps_p,
         tension)`` and ``starts`` ``(substep, element, tension)`` as arrays in the stored dtypes,
-        ``rows`` ``(r, 7)`` stress-strain rows, ``probe_rows`` ``(r, 3, n_probes)`` or None."""
+        ``rows`` ``(r, 7)`` stress-strain rows, ``probe_rows`` ``(r, 3, n_probes)`` or None,
+        ``biaxial_rows`` ``(r, 3)`` (``eps_v, sigma_1, sigma_3``) or None."""
         substep, element, d_eps_p, tension = events
         self._events.append(
             element.size,
@@ -195,6 +198,8 @@ class RunRecorder:
         self._rows.append(rows.shape[0], row=rows)
         if probe_rows is not None:
             self.probe_stress.extend(probe_rows.copy())
+        if biaxial_rows is not None:
+            self._biaxial.append(biaxial_rows.shape[0], row=biaxial_rows)
 
     def _record_starts(self, state: ModelState, elements: np.ndarray) -> None:
         self._starts.append(

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from mcepm.sim import compiled_substeps, kernels
 from mcepm.sim.model import build_model
-from mcepm.sim.parameters import nominal_yield_strain, preset
+from mcepm.sim.parameters import RunParameters, nominal_yield_strain, preset
 from mcepm.sim.preparation import prepare
 from mcepm.sim.records import RunRecorder
 from mcepm.sim.run_loop import advance
@@ -97,20 +97,41 @@ def test_a_run_with_compiled_sub_steps_is_the_python_run_bit_for_bit(monkeypatch
         assert records["probe_stress"].shape == (records["strain"].size, 3, 2)
 
 
+def test_a_biaxial_run_with_compiled_sub_steps_is_the_python_run_bit_for_bit(monkeypatch):
+    """The biaxial sample with the ``near_field`` backend (exact flushes, in Python): the same
+    final state and records, the biaxial ones (eps_v, sigma_1, sigma_3 at every row) included."""
+    parameters = RunParameters().replace(
+        mesh__n=16,
+        mesh__geometry="biaxial",
+        mesh__smoothing_sweeps=5,
+        loading__strain_max=80.0,
+        dynamics__response_backend="near_field",
+        dynamics__resolve_interval=41,
+        seed=2,
+    )
+    model = build_model(parameters)
+    assert model.biaxial and compiled_substeps.applies(model)
+    state, records, draw, made = _run(model, monkeypatch, enabled=True)
+    reference, reference_records, reference_draw, _ = _run(model, monkeypatch, enabled=False)
+    assert made > 0.5 * state.substep and state.substep > 2 * 41
+    assert state.equal(reference) and draw == reference_draw
+    assert records.keys() == reference_records.keys() and "eps_v" in records
+    for name, values in reference_records.items():
+        assert np.array_equal(records[name], values), name
+
+
 @pytest.mark.parametrize(
     ("changes", "expected"),
     [
         ({"dynamics__response_backend": "near_field"}, True),
         ({}, False),  # the exact model
         ({"dynamics__response_backend": "near_field", "dynamics__protocol": "overdamped"}, False),
-        ({"dynamics__response_backend": "near_field", "mesh__geometry": "biaxial"}, False),
+        ({"dynamics__response_backend": "near_field", "mesh__geometry": "biaxial"}, True),
     ],
 )
-def test_the_compiled_sub_steps_apply_to_the_periodic_quasi_static_near_field_runs(
-    changes, expected
-):
-    """The exact model, the overdamped protocol (loading between sub-steps) and the biaxial
-    sample (its records and flushes) take the Python path."""
+def test_the_compiled_sub_steps_apply_to_the_quasi_static_near_field_runs(changes, expected):
+    """The exact model and the overdamped protocol (loading between sub-steps) take the Python
+    path."""
     parameters = preset("paper", mesh__n=16, **changes)
     assert compiled_substeps.applies(build_model(parameters)) is expected
 

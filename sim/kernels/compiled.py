@@ -14,6 +14,7 @@ import numpy as np
 # The sub-step kernels live with the compiled sub-step that calls them (numba renews a function's
 # disk cache when its own file changes, not when a file it calls into does); re-exported here.
 from mcepm.sim.kernels.compiled_substep import add_increments as add_increments
+from mcepm.sim.kernels.compiled_substep import area_weighted_trace as area_weighted_trace
 from mcepm.sim.kernels.compiled_substep import ended_events as ended_events
 from mcepm.sim.kernels.compiled_substep import plastic_increment as plastic_increment
 from mcepm.sim.kernels.compiled_substep import shift_stress as shift_stress
@@ -188,14 +189,3 @@ def near_column_values(indices, data, u, element, mode_stress, n_el, near, value
                     total = total - mode_stress[component, mode]
                 values[p, mode, component] = np.float32(total)
     return values
-
-
-@_jit
-def area_weighted_trace(stress, eigenstrain, areas, two_k):
-    """See :func:`mcepm.sim.kernels.reference.area_weighted_trace` (one pass where the former
-    arithmetic made five numpy passes and a BLAS ``ddot``)."""
-    total = 0.0
-    for i in range(stress.shape[1]):
-        trace = (stress[0, i] + stress[1, i]) / two_k + eigenstrain[0, i] + eigenstrain[1, i]
-        total += trace * areas[i]
-    return total

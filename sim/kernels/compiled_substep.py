@@ -130,6 +130,17 @@ def add_increments(eigenstrain, plastic_strain, elements, increment, d_eps_p):
 
 
 @_jit
+def area_weighted_trace(stress, eigenstrain, areas, two_k):
+    """See :func:`mcepm.sim.kernels.reference.area_weighted_trace` (one pass where the former
+    arithmetic made five numpy passes and a BLAS ``ddot``)."""
+    total = 0.0
+    for i in range(stress.shape[1]):
+        trace = (stress[0, i] + stress[1, i]) / two_k + eigenstrain[0, i] + eigenstrain[1, i]
+        total += trace * areas[i]
+    return total
+
+
+@_jit
 def shift_near(
     offsets,
     indices,
@@ -223,7 +234,7 @@ def _remove_sorted(listed, count, removed):
 @_jit
 def _record_row(rows, probe_rows, row, stress, areas, total_area, cos_b, sin_b, probes, fields):
     """The stress-strain row ``row`` of :meth:`RunRecorder.record_stress` (``fields``: substep,
-    strain, time, n_active) and its probes' stresses."""
+    strain, time, n_active) and its probes' stresses; returns the area mean ``(3,)``."""
     mean = np.dot(stress, areas) / total_area
     pressure = -0.5 * (mean[0] + mean[1])
     sigma, sigma_xy = 0.5 * (mean[0] - mean[1]), mean[2]
@@ -235,6 +246,7 @@ def _record_row(rows, probe_rows, row, stress, areas, total_area, cos_b, sin_b, 
     for q in range(probes.size):
         for component in range(3):
             probe_rows[row, component, q] = stress[component, probes[q]]
+    return mean
 
 
 @_jit
@@ -255,13 +267,14 @@ def relax_batch(
     ``near``: ``(offsets, indices, values, computed, scratch, mark, touched)`` of the near-field
     operator. ``constants``: ``(dt, two_mu, dilatancy, tolerance, sin_phi, cos_phi,
     cohesion_mean, drop_low, drop_high, drop_spread, interval, resolve_interval, strain,
-    total_area, cos_b, sin_b)`` as float64 ``(16,)``. ``counters`` int64: in ``[limit, substep,
+    total_area, cos_b, sin_b, biaxial, 2 K, p / K)`` as float64 ``(19,)`` (``biaxial`` 1.0 for
+    the biaxial sample's records, else 0.0). ``counters`` int64: in ``[limit, substep,
     n_active, below_yield, n_events, n_starts, n_rows, done]``, out the same updated; time is
     ``records[8][0]``. ``listed`` int64 ``(n_el,)``: the sorted plastic elements (first
     ``n_active``). ``records``: ``(event_substep, event_element, event_d_eps_p, event_tension,
     start_substep, start_element, start_tension, rows (R, 7), clock (1,), probe_rows (R, 3, P),
-    probes (P,), areas (n_el,))``. ``last``: ``(elements, d_eps_p, started, ended)`` int64/float64
-    ``(n_el,)`` and sizes ``(4,)`` int64, filled when stopping at a flush."""
+    probes (P,), areas (n_el,), biaxial_rows (R, 3))``. ``last``: ``(elements, d_eps_p, started,
+    ended)`` int64/float64 ``(n_el,)`` and sizes ``(4,)`` int64, filled when stopping at a flush."""
     stress, eigenstrain, plastic_strain, cohesion, active = state[:5]
     tau_yield, tau_final, tension, event_count, pending = state[5:]
     offsets, indices, values, computed, scratch, mark, touched = near
@@ -269,9 +282,10 @@ def relax_batch(
     cohesion_mean, drop_low, drop_high, drop_spread = constants[6:10]
     interval, resolve_interval = np.int64(constants[10]), np.int64(constants[11])
     strain, total_area, cos_b, sin_b = constants[12:16]
+    biaxial, two_k, pressure_over_k = constants[16] != 0.0, constants[17], constants[18]
     event_substep, event_element, event_d_eps_p, event_tension = records[:4]
     start_substep, start_element, start_tension = records[4:7]
-    rows, clock, probe_rows, probes, areas = records[7:]
+    rows, clock, probe_rows, probes, areas, biaxial_rows = records[7:]
     last_elements, last_d_eps_p, last_started, last_ended, last_sizes = last
     limit, substep, n_active = counters[0], counters[1], counters[2]
     below_yield = counters[3] != 0
@@ -388,9 +402,14 @@ def relax_batch(
             listed[:n_active] = merged[:n_active]
         below_yield = True
         fields[0], fields[1], fields[2], fields[3] = substep, strain, clock[0], n_active
-        _record_row(
+        mean = _record_row(
             rows, probe_rows, n_rows, stress, areas, total_area, cos_b, sin_b, probes, fields
         )
+        if biaxial:  # Model.biaxial_record: eps_v, sigma_1, sigma_3
+            weighted = area_weighted_trace(stress, eigenstrain, areas, two_k)
+            biaxial_rows[n_rows, 0] = weighted / total_area + pressure_over_k
+            biaxial_rows[n_rows, 1] = -mean[1]
+            biaxial_rows[n_rows, 2] = -mean[0]
         n_rows += 1
         done += 1
     counters[1], counters[2], counters[3] = substep, n_active, below_yield

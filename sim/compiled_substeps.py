@@ -98,7 +98,7 @@ class CompiledSubsteps:
                 dynamics.relaxation_tolerance,
                 *dynamics_module._friction(model),
                 material.cohesion_mean,
-                material.stress_drop - spread if spread else material.stress_drop,
+                material.stress_drop - spread,
                 material.stress_drop + spread,
                 spread,
                 near.interval,

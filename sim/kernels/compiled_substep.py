@@ -310,6 +310,7 @@ def relax_batch(
         for i in range(n_active):
             if not computed[listed[i]]:
                 missing = True
+                break
         if missing:
             status = BEFORE
             break

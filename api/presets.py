@@ -30,7 +30,7 @@ def _field_sections() -> dict[str, str]:
     return sections
 
 
-def preset(name: str = "quick", geometry: str = "periodic", **overrides) -> RunParameters:
+def preset(name: str = "quick", geometry: str | None = None, **overrides) -> RunParameters:
     """The parameters of a named run preset, with overrides by bare field name.
 
     Parameters
@@ -38,10 +38,13 @@ def preset(name: str = "quick", geometry: str = "periodic", **overrides) -> RunP
     name : str, default "quick"
         A run preset of the registry :mod:`mcepm.sim.presets`, one of :data:`PRESET_NAMES`:
         ``"quick"`` (n = 32, biaxial n = 24; minutes) or ``"paper"`` (the paper's n = 80,
-        biaxial n = 64; hours).
-    geometry : str, default "periodic"
+        biaxial n = 64; hours), or the experiment's geometry alone: ``"biaxial_quick"``,
+        ``"biaxial_paper"`` (the same biaxial runs).
+    geometry : str, optional
         ``"periodic"`` (the periodic cell under axial shear) or ``"biaxial"`` (the biaxial test's
-        sample between platens); each has its own size and run length.
+        sample between platens, prepared with the stress spread
+        :data:`mcepm.sim.presets.BIAXIAL_STRESS_SPREAD`); each has its own size and run length.
+        Default: the preset's own, ``"periodic"`` except for the ``biaxial_*`` presets.
     **overrides
         Parameter values by bare field name (``n=48``, ``pressure=4``, ``phi_deg=30``,
         ``seed=3``) or as ``section__name`` (``mesh__n=48``), applied before the run length is
@@ -60,9 +63,9 @@ def preset(name: str = "quick", geometry: str = "periodic", **overrides) -> RunP
     Raises
     ------
     ValueError
-        An unknown preset (``preset must be one of ('quick', 'paper'), got ...``), geometry or
-        parameter name, each naming the allowed values; or a value out of its parameter's range
-        (named with the range).
+        An unknown preset (``preset must be one of ('quick', 'paper', ...), got ...``), geometry
+        (also one the preset has no size for) or parameter name, each naming the allowed values;
+        or a value out of its parameter's range (named with the range).
     """
     sections = _field_sections()
     changes = {}

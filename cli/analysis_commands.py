@@ -42,10 +42,11 @@ def register(commands) -> None:
         "theta_max_phi30, theta_max_phi0, theta_max_phi65_dilatancy0.2, "
         "theta_sh_phi65, theta_sh_phi65_dilatancy0.2, theta_sh_phi30, "
         "stress_strain, envelope, angle_consistency_phi65, "
-        "angle_consistency_phi30, inverse_roundtrip; opt-in: "
-        "theta_sh_biaxial_phi65, "
-        "theta_sh_biaxial_phi30, theta_max_biaxial_phi65, phi_r_biaxial, "
-        "or 'biaxial' for all four)",
+        "angle_consistency_phi30, inverse_roundtrip; the biaxial sample: "
+        "theta_sh_biaxial_phi65, theta_sh_biaxial_phi30, theta_max_biaxial_phi65, "
+        "phi_r_biaxial, theta_max_biaxial_phi30, angle_consistency_biaxial_phi65, "
+        "angle_consistency_biaxial_phi30, or 'biaxial' for these seven); default: all of "
+        "them (--preset biaxial_quick / biaxial_paper: the biaxial ones)",
     )
     validate.add_argument(
         "--samples",

@@ -35,8 +35,9 @@ def register(commands) -> None:
         "--geometry",
         choices=("periodic", "biaxial"),
         default=None,
-        help="periodic cell (default) or the biaxial test's sample between platens "
-        "under a confining membrane",
+        help="periodic cell or the biaxial test's sample between platens under a "
+        "confining membrane (default: the preset's, periodic except biaxial_quick and "
+        "biaxial_paper)",
     )
     run.add_argument("--aspect", type=float, help="biaxial: sample height / width (default 2)")
     run.add_argument(
@@ -127,7 +128,7 @@ def parameters_from_arguments(arguments: argparse.Namespace):
     if arguments.seed is not None:
         changes["seed"] = arguments.seed
     if arguments.config is None:  # a preset: sizes per geometry, length in eps_y of the changes
-        return preset(arguments.preset or "quick", geometry or "periodic", **changes)
+        return preset(arguments.preset or "quick", geometry, **changes)
     base = load_toml(arguments.config)
     if geometry is not None and geometry != base.mesh.geometry:
         base = base.replace(mesh__geometry=geometry)

@@ -8,11 +8,18 @@ window dashed; lines through the window centre at eq:thetaSH (solid) and at the 
 axis. (e) The final band direction of every sample (the window estimator of
 :mod:`mcepm.validation.observables.biaxial_analysis`) with eq:thetaSH, the Coulomb angle and the
 Roscoe angle ``45 + psi/2`` (``psi = 0``: isochoric flow) marked. (f) ``q`` and ``eps_v`` against
-``eps_a / eps_y``.
+``eps_a / eps_y``. (g) Before the peak: the connected map ``C(r, d_eps < 0.0005 eps_y)`` of the
+event starts in the theta_max window ([0.25, 1.0] measured eps_y) pooled over the samples (the
+``theta_max_biaxial_phi65`` row's map, on the measurement window, lags out to half its shorter
+side), normalised by ``C(0)``, the colour scale clipped at the 99.5th percentile beyond ``3 h``;
+lines at eq:thetaMax (dash-dot) and at the row's far-field estimate (solid, where the fit
+succeeds), with the number of pre-peak event pairs.
 
 The runs are the suite's ``biaxial:phi65`` and ``biaxial_envelope`` groups
-(:mod:`mcepm.validation.suite.plan`), so they are shared with ``mcepm validate --only biaxial``.
-Not in the default set of ``mcepm figures`` (its runs take minutes more): ``--only fig9``.
+(:mod:`mcepm.validation.suite.plan`), so they are shared with the biaxial rows of
+``mcepm validate`` (the samples are prepared with the stress spread
+:data:`mcepm.sim.presets.BIAXIAL_STRESS_SPREAD`, which gives them pre-peak activity). In the
+default set of ``mcepm figures``.
 
 Run ``python -m mcepm.paper_figs.fig9_biaxial --out DIR [--preset quick|paper] [--cache DIR]``.
 """
@@ -27,6 +34,9 @@ from mcepm.paper_figs.style import COLUMN_WIDTH_IN, new_canvas, panel_label, sav
 NAME = "fig9_biaxial"
 MAP_STRAINS = (1.05, 1.5, 2.0, 2.8)  # eps_a / eps_y of panels (a-d)
 WINDOW_HALF_WIDTH = 0.05  # in units of eps_y
+PREPEAK_PIXELS = 81  # panel (g): the loading-frame grid of the pre-peak map
+COLOUR_R_MIN_H = 3.0  # panel (g): the colour scale is set by the lags beyond 3 h
+COLOUR_PERCENTILE = 99.5
 
 
 def _groups(preset: str):
@@ -44,10 +54,59 @@ def required_runs(preset: str) -> list:
     return main + envelope
 
 
+def prepeak_map(analyses, settings) -> dict:
+    """Panel (g): the pooled connected pre-peak C map of ``analyses`` (biaxial runs at one
+    friction) in the theta_max window of ``settings`` (window settings), on the square grid
+    ``|u|, |v| <= r_max`` (``r_max`` the estimator's outer radius), normalised by ``C(0)``, with the
+    far-field theta_max estimate of the same maps (None with the reason where it fails) and the
+    pre-peak counts."""
+    from mcepm.validation.errors import FitFailedError
+    from mcepm.validation.observables.correlation import average_maps
+    from mcepm.validation.observables.theta_max import far_field_theta_max
+
+    key = (tuple(settings.window_frac), 0)
+    usable = [a for a in analyses if key in a.c_maps]
+    if not usable:
+        raise ValueError(f"no analysis has the pre-peak C map {key}")
+    geometry = usable[0].geometry
+    half = settings.far_r_max_l * min(geometry.box)
+    pooled = average_maps([a.c_maps[key]["connected"] for a in usable])
+    u, image = reduce.loading_frame_map(
+        pooled.values, pooled.x, pooled.y, 0.0, half, PREPEAK_PIXELS
+    )
+    gu, gv = np.meshgrid(u, u)
+    image = np.where(np.hypot(gu, gv) <= half, image, np.nan)
+    zero = float(image[PREPEAK_PIXELS // 2, PREPEAK_PIXELS // 2])
+    image = image / zero if zero > 0 else image
+    # the colour scale from the lags beyond 3 h (beyond half the map on a window narrower than 6 h)
+    r_colour = min(COLOUR_R_MIN_H * geometry.h, 0.5 * half)
+    limit = reduce.symmetric_limit(image, u, u, r_colour, COLOUR_PERCENTILE)
+    counts = [a.c_counts.get(key[0], (0, 0, 0, 0)) for a in usable]
+    out = {
+        "u": u,
+        "image": image,
+        "limit": limit,
+        "r_range": (settings.far_r_min_h * geometry.h, half),
+        "n_runs": len(usable),
+        "n_events": int(sum(c[2] for c in counts)),
+        "n_pairs": int(sum(c[3] for c in counts)),
+        "theta_max_measured": None,
+        "theta_max_error": None,
+    }
+    if out["n_pairs"] < settings.min_pairs:
+        out["theta_max_error"] = f"{out['n_pairs']} pairs < min_pairs = {settings.min_pairs}"
+        return out
+    try:
+        out["theta_max_measured"] = far_field_theta_max(usable, settings)
+    except (FitFailedError, ValueError) as error:
+        out["theta_max_error"] = str(error)
+    return out
+
+
 def reduce_runs(preset: str, cache=None, *, workers: int = 2, memo=None) -> dict:
     """Maps, band angles, curves and the three predicted angles (analyses through ``memo``, a
     :class:`~mcepm.paper_figs.data.AnalysisMemo`, or a fresh one)."""
-    from mcepm.theory import theta_mc, theta_sh
+    from mcepm.theory import theta_max, theta_mc, theta_sh
     from mcepm.validation.observables.biaxial_analysis import measurement_window
     from mcepm.validation.suite.plan import family_rng
     from mcepm.validation.suite.rows_biaxial import envelope_biaxial_rows
@@ -74,6 +133,8 @@ def reduce_runs(preset: str, cache=None, *, workers: int = 2, memo=None) -> dict
         )
     window = measurement_window(first, data.ANALYSIS.for_window())
     phi = first.parameters.material.phi_deg
+    prepeak = prepeak_map(analyses[: len(main)], data.ANALYSIS.for_window())
+    prepeak["theta_max_theory"] = theta_max(phi)
     return {
         "runs": runs,
         "analyses": analyses[: len(main)],
@@ -87,6 +148,7 @@ def reduce_runs(preset: str, cache=None, *, workers: int = 2, memo=None) -> dict
         "phi_r": phi_r,
         "roscoe": 45.0,
         "band_angles": [a.band_angle_deg for a in analyses[: len(main)]],
+        "prepeak": prepeak,
     }
 
 
@@ -106,8 +168,8 @@ def draw(reduced: dict):
         figure = new_canvas(2 * COLUMN_WIDTH_IN, 1.15 * COLUMN_WIDTH_IN)
         grid = figure.add_gridspec(
             2,
-            6,
-            width_ratios=(1, 1, 1, 1, 0.15, 2.2),
+            8,
+            width_ratios=(1, 1, 1, 1, 0.15, 2.2, 0.45, 2.2),
             wspace=0.1,
             hspace=0.45,
             left=0.03,
@@ -165,7 +227,59 @@ def draw(reduced: dict):
         curves.set_ylabel("$q/\\bar c$", color="tab:blue")
         volume.set_ylabel("$\\epsilon_v$", color="tab:orange")
         panel_label(curves, "(f)")
+        _draw_prepeak(figure.add_subplot(grid[:, 7]), reduced["prepeak"])
     return figure
+
+
+def _draw_prepeak(axis, prepeak: dict) -> None:
+    """Panel (g): the pooled pre-peak C map with the eq:thetaMax and measured theta_max lines."""
+    from mcepm.paper_figs.style import angle_lines
+
+    u = prepeak["u"]
+    step = u[1] - u[0]
+    extent = [u[0] - step / 2, u[-1] + step / 2, u[0] - step / 2, u[-1] + step / 2]
+    axis.imshow(
+        prepeak["image"],
+        origin="lower",
+        extent=extent,
+        cmap="RdBu_r",
+        vmin=-prepeak["limit"],
+        vmax=prepeak["limit"],
+        interpolation="nearest",
+    )
+    theory = prepeak["theta_max_theory"]
+    angle_lines(axis, theory, u[-1], ls="-.", lw=0.8, color="black")
+    measured = prepeak["theta_max_measured"]
+    if measured is not None:
+        angle_lines(axis, measured, u[-1], ls="-", lw=0.8, color="tab:green")
+    circle = np.linspace(0.0, 2 * np.pi, 200)
+    r_min = prepeak["r_range"][0]
+    axis.plot(r_min * np.cos(circle), r_min * np.sin(circle), ":", color="0.3", lw=0.6)
+    axis.set_xlim(extent[:2])
+    axis.set_ylim(extent[2:])
+    axis.set_aspect("equal")
+    axis.set_xticks([])
+    axis.set_yticks([])
+    estimate = (
+        f"fit {measured:.1f}$^\\circ$ (solid)"
+        if measured is not None
+        else f"no fit: {prepeak['theta_max_error']}"
+    )
+    axis.set_title(
+        f"before the peak: {prepeak['n_pairs']} pairs, {prepeak['n_runs']} runs",
+        fontsize=6,
+    )
+    axis.text(
+        0.5,
+        -0.03,
+        f"eq:thetaMax {theory:.1f}$^\\circ$ (dash-dot); {estimate}\n"
+        f"colour $\\pm{prepeak['limit']:.2g}\\,C(0)$; circle $r = 4h$",
+        transform=axis.transAxes,
+        ha="center",
+        va="top",
+        fontsize=5,
+    )
+    panel_label(axis, "(g)")
 
 
 def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2, memo=None) -> dict:
@@ -180,6 +294,11 @@ def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2, mem
         "band_angles_deg": reduced["band_angles"],
         "eps_y": reduced["eps_y"],
         "window": list(reduced["window"]),
+        "prepeak_theta_max_theory_deg": reduced["prepeak"]["theta_max_theory"],
+        "prepeak_theta_max_measured_deg": reduced["prepeak"]["theta_max_measured"],
+        "prepeak_theta_max_error": reduced["prepeak"]["theta_max_error"],
+        "prepeak_event_pairs": reduced["prepeak"]["n_pairs"],
+        "prepeak_event_starts": reduced["prepeak"]["n_events"],
     }
     files = save_figure(
         figure,

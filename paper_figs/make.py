@@ -52,9 +52,9 @@ FIGURES = {
     "fig8": fig8_angles_vs_friction,
     "fig9": fig9_biaxial,
 }
-#: Made when no ``--only`` is given: the paper's figures and Fig. 8. Fig. 9 (the biaxial test,
-#: beyond the paper, minutes of extra runs) is made with ``--only fig9``.
-DEFAULT_FIGURES = ("fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig8")
+#: Made when no ``--only`` is given: the paper's figures, Fig. 8 and Fig. 9 (the biaxial test,
+#: beyond the paper; its runs are the biaxial runs of ``mcepm validate``).
+DEFAULT_FIGURES = ("fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig8", "fig9")
 SUMMARY = "summary.json"
 
 

@@ -572,30 +572,50 @@ def yield_strain_multiple(parameters: RunParameters, k: float = 1.0) -> float:
 PRESET_NAMES = preset_names("runs")
 
 
-def preset_size(name: str, geometry: str = "periodic") -> int:
+def preset_size(name: str, geometry: str | None = None) -> int:
     """``mesh.n`` of run preset ``name`` for ``geometry`` (its :class:`~mcepm.sim.presets.RunSizes`
-    in the registry :data:`mcepm.sim.presets.PRESETS`); ValueError naming the allowed names."""
-    return _run_size(name, geometry).n
+    in the registry :data:`mcepm.sim.presets.PRESETS`; None: the preset's default geometry);
+    ValueError naming the allowed names."""
+    return _run_size(name, geometry)[1].n
 
 
-def _run_size(name: str, geometry: str):
+def _run_size(name: str, geometry: str | None):
+    """``(geometry, RunSize)`` of run preset ``name``; ``geometry`` None is the preset's first
+    (``periodic`` where it has one)."""
     sizes = get_preset(name, "runs").runs  # checks the name
+    if geometry is None:
+        geometry = sizes.geometries[0]
     if geometry not in GEOMETRIES:
         raise ValueError(f"geometry must be one of {GEOMETRIES}, got {geometry!r}")
-    return getattr(sizes, geometry)
+    if getattr(sizes, geometry) is None:
+        raise ValueError(
+            f"geometry: run preset {name!r} has no {geometry} run; it has {sizes.geometries}"
+        )
+    return geometry, getattr(sizes, geometry)
 
 
-def preset(name: str, geometry: str = "periodic", **changes) -> RunParameters:
-    """Run preset ``name`` (:data:`PRESET_NAMES`: ``quick``, ``paper``; sizes in the registry
-    :mod:`mcepm.sim.presets`) of either geometry, with ``changes`` (``RunParameters.replace``
-    keywords, e.g. ``loading__pressure=4``) applied first.
+def preset(name: str, geometry: str | None = None, **changes) -> RunParameters:
+    """Run preset ``name`` (:data:`PRESET_NAMES`: ``quick``, ``paper``, ``biaxial_quick``,
+    ``biaxial_paper``; sizes in the registry :mod:`mcepm.sim.presets`) of ``geometry`` (None: the
+    preset's default, ``periodic`` where it has one, else ``biaxial``), with ``changes``
+    (``RunParameters.replace`` keywords, e.g. ``loading__pressure=4``) applied first.
 
     A preset's length is in units of :func:`nominal_yield_strain` of its geometry
     (:func:`yield_strain_multiple`), so it follows changes of the pressure, friction or moduli
     (``quick`` at p = 2 still runs to 3 eps_y of p = 2); an explicit ``loading__strain_max`` wins.
+    A size with a ``stress_spread`` (every biaxial sample:
+    :data:`mcepm.sim.presets.BIAXIAL_STRESS_SPREAD`) sets ``preparation.stress_spread`` unless
+    ``changes`` give it.
     """
-    size = _run_size(name, geometry)  # checks both names
-    base = RunParameters().replace(mesh__geometry=geometry, mesh__n=size.n).replace(**changes)
+    geometry, size = _run_size(name, geometry)  # checks both names
+    prepared = {}
+    if size.stress_spread is not None:
+        prepared = {"preparation__stress_spread": size.stress_spread}
+    base = (
+        RunParameters()
+        .replace(mesh__geometry=geometry, mesh__n=size.n, **prepared)
+        .replace(**changes)
+    )
     if "loading__strain_max" in changes:
         return base
     return base.replace(loading__strain_max=yield_strain_multiple(base, size.strain))

@@ -3,17 +3,25 @@
 A preset is a size of the toolkit's work. Each name is one :class:`Preset` in :data:`PRESETS`,
 which holds what the name means to each of its readers:
 
-=========  ==========================================================  ======================
-name       size                                                        readers
-=========  ==========================================================  ======================
-``quick``  minutes on two cores: n = 32 (biaxial sample n = 24)         runs, suite, figures
-``paper``  the paper's n = 80: hours                                    runs, suite, figures
-``tiny``   seconds, for the tests: n = 10 (biaxial sample n = 12)       suite, figures
-=========  ==========================================================  ======================
+=================  ==================================================  ======================
+name               size                                                readers
+=================  ==================================================  ======================
+``quick``          minutes on two cores: n = 32 (biaxial sample 24)    runs, suite, figures
+``paper``          the paper's n = 80: hours                           runs, suite, figures
+``tiny``           seconds, for the tests: n = 10 (biaxial sample 12)  suite, figures
+``biaxial_quick``  the biaxial sample of ``quick`` alone: minutes      runs, suite
+``biaxial_paper``  the biaxial sample of ``paper`` alone: hours        runs, suite
+=================  ==================================================  ======================
+
+The ``biaxial_*`` presets are the experiment's geometry (a plane-strain biaxial test) by itself:
+their runs are the biaxial sample of the preset of the same suffix, their suite plan is that
+preset's, with the biaxial row families as its default selection (the same runs as the biaxial
+rows of ``mcepm validate --preset quick``, hence shared through the run cache). Every biaxial
+sample is prepared with the stress spread :data:`BIAXIAL_STRESS_SPREAD`.
 
 * ``runs`` (:class:`RunSizes`) -- the run presets: ``mesh.n`` and the run length of each geometry,
   read by :func:`mcepm.sim.parameters.preset` (hence :func:`mcepm.preset`, ``mcepm run --preset``
-  and a sweep spec's ``preset``);
+  and a sweep spec's ``preset``); a geometry a preset has no size for is refused by name;
 * ``suite`` -- the acceptance suite's plan, the fields of
   :class:`mcepm.validation.suite.plan.SuitePreset` (less ``name``), read by
   :func:`mcepm.validation.suite.validate.suite_preset` (:func:`mcepm.validate`,
@@ -46,13 +54,22 @@ READERS = ("runs", "suite", "figures")
 
 @dataclass(frozen=True)
 class RunSize:
-    """A run preset in one geometry: ``mesh.n`` and ``loading.strain_max`` in nominal yield
-    strains of that geometry."""
+    """A run preset in one geometry: ``mesh.n``, ``loading.strain_max`` in nominal yield
+    strains of that geometry, and ``preparation.stress_spread`` (None: the parameter's default)."""
 
     n: int
     strain: float
+    stress_spread: float | None = None
 
     def __post_init__(self):
+        if self.stress_spread is not None and (
+            isinstance(self.stress_spread, bool)
+            or not isinstance(self.stress_spread, numbers.Real)
+            or not self.stress_spread >= 0
+        ):
+            raise ValueError(
+                f"stress_spread must be None or a real number >= 0, got {self.stress_spread!r}"
+            )
         if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n < 2:
             raise ValueError(f"n must be an integer >= 2, got {self.n!r}")
         if (
@@ -66,15 +83,24 @@ class RunSize:
 @dataclass(frozen=True)
 class RunSizes:
     """A run preset's size in each geometry (the names of
-    :data:`mcepm.sim.parameters.GEOMETRIES`)."""
+    :data:`mcepm.sim.parameters.GEOMETRIES`); None where the preset has no run of that geometry
+    (at least one has)."""
 
-    periodic: RunSize
-    biaxial: RunSize
+    periodic: RunSize | None
+    biaxial: RunSize | None
 
     def __post_init__(self):
         for geometry in ("periodic", "biaxial"):
-            if not isinstance(getattr(self, geometry), RunSize):
-                raise ValueError(f"{geometry} must be a RunSize, got {getattr(self, geometry)!r}")
+            value = getattr(self, geometry)
+            if value is not None and not isinstance(value, RunSize):
+                raise ValueError(f"{geometry} must be a RunSize or None, got {value!r}")
+        if self.periodic is None and self.biaxial is None:
+            raise ValueError("a RunSizes needs a size for at least one geometry")
+
+    @property
+    def geometries(self) -> tuple[str, ...]:
+        """The geometries with a size, the default (first) one first."""
+        return tuple(g for g in ("periodic", "biaxial") if getattr(self, g) is not None)
 
 
 def _frozen_part(owner: str, reader: str, value) -> Mapping[str, Any] | None:
@@ -116,10 +142,18 @@ class Preset:
 
 
 # ---- the presets --------------------------------------------------------------------------------
+#: ``preparation.stress_spread`` of every biaxial sample (units of the mean cohesion): the setting
+#: that the pre-registered scan ``studies/biaxial_prepeak_disorder/plan.md`` picked from the
+#: pre-peak activity alone (the smallest spread whose 4 runs at N = 48 hold >= 2 400 pre-peak event
+#: pairs; the default 1.0 gives 60: the sample fails brittly and no pre-peak map exists). The
+#: periodic cell keeps the default 1.0, the paper's runs.
+BIAXIAL_STRESS_SPREAD = 2.0
+
 # quick. Runs: n = 32, < 1 min on 2 cores, a peak and softening at p = 8, phi = 65, to 3 eps_y.
 # Biaxial (1 x 2 sample, n across the width): n = 24 (2 x 24 x 48 elements, about the periodic
 # quick's count) to 1.5 eps_y (the peak is near 0.6 eps_y, a band has formed by 1.2).
-_QUICK_N, _QUICK_BIAXIAL_N = 32, 24
+_QUICK_N = 32
+_QUICK_BIAXIAL = RunSize(24, 1.5, BIAXIAL_STRESS_SPREAD)
 # Suite: about 50 runs at n = 32, ~4 min of CPU (2-3 s per pre-peak run, ~7 s per post-peak run on
 # one core), i.e. 2-3 min on 2 cores. n = 32 is the smallest mesh whose far-field annulus
 # [4h, L/4] still spans a factor 2 in r; four beta values x 2 samples give 8 runs (~3000 events in
@@ -137,7 +171,11 @@ _QUICK_SUITE = {
     "postpeak_strain_frac": 3.0,
     "envelope_samples": 3,
     "n_boot": 400,
-    "biaxial_n": _QUICK_BIAXIAL_N,
+    # biaxial: 8 samples per case (N = 24, 8-9 s a phi = 65 run, 3 s a phi = 30 run on one core),
+    # so that theta_max's pre-peak window pools the events of 8 runs; the envelope's 2 per pressure
+    "biaxial_n": _QUICK_BIAXIAL.n,
+    "biaxial_samples": 8,
+    "biaxial_stress_spread": BIAXIAL_STRESS_SPREAD,
 }
 # Figures: 3 samples per pressure, to 4 nominal eps_y; Fig. 5 beta = 0, 15, 30 x 2.
 _QUICK_FIGURES = {
@@ -174,7 +212,9 @@ _PAPER_SUITE = {
     "biaxial_n": 80,
     "biaxial_samples": 8,
     "biaxial_envelope_samples": 4,
+    "biaxial_stress_spread": BIAXIAL_STRESS_SPREAD,
 }
+_PAPER_BIAXIAL = RunSize(64, 2.0, BIAXIAL_STRESS_SPREAD)
 # Figures: n = 80, the paper's 16 samples per pressure (Fig. 3: 3); Fig. 5 beta = 0, 10, 20, 30
 # x 4; the Fig. 2 run at the quick size (the paper's Fig. 2 is a sketch of one element's history).
 _PAPER_FIGURES = {
@@ -226,14 +266,14 @@ PRESETS: Mapping[str, Preset] = types.MappingProxyType(
             Preset(
                 "quick",
                 "minutes on two cores: n = 32 (biaxial sample n = 24)",
-                runs=RunSizes(RunSize(_QUICK_N, 3.0), RunSize(_QUICK_BIAXIAL_N, 1.5)),
+                runs=RunSizes(RunSize(_QUICK_N, 3.0), _QUICK_BIAXIAL),
                 suite=_QUICK_SUITE,
                 figures=_QUICK_FIGURES,
             ),
             Preset(
                 "paper",
                 "the paper's n = 80: hours",
-                runs=RunSizes(RunSize(_PAPER_N, 4.0), RunSize(64, 2.0)),
+                runs=RunSizes(RunSize(_PAPER_N, 4.0), _PAPER_BIAXIAL),
                 suite=_PAPER_SUITE,
                 figures=_PAPER_FIGURES,
             ),
@@ -242,6 +282,18 @@ PRESETS: Mapping[str, Preset] = types.MappingProxyType(
                 "seconds, for the tests: n = 10 (biaxial sample n = 12)",
                 suite=_TINY_SUITE,
                 figures=_TINY_FIGURES,
+            ),
+            Preset(
+                "biaxial_quick",
+                "the biaxial sample of quick alone: minutes (N = 24)",
+                runs=RunSizes(None, _QUICK_BIAXIAL),
+                suite={**_QUICK_SUITE, "families": ("biaxial",)},
+            ),
+            Preset(
+                "biaxial_paper",
+                "the biaxial sample of paper alone: hours (N = 80, run preset 64)",
+                runs=RunSizes(None, _PAPER_BIAXIAL),
+                suite={**_PAPER_SUITE, "families": ("biaxial",)},
             ),
         )
     }
@@ -268,4 +320,13 @@ def get_preset(name: str, reader: str) -> Preset:
     return PRESETS[name]
 
 
-__all__ = ["PRESETS", "READERS", "Preset", "RunSize", "RunSizes", "get_preset", "preset_names"]
+__all__ = [
+    "BIAXIAL_STRESS_SPREAD",
+    "PRESETS",
+    "READERS",
+    "Preset",
+    "RunSize",
+    "RunSizes",
+    "get_preset",
+    "preset_names",
+]

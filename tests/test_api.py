@@ -29,7 +29,10 @@ def test_bare_names_are_the_section_parameters():
     assert mcepm.preset(n=20, material__dilatancy=0.1).material.dilatancy == 0.1
     # every section's fields are bare names, the preparation's too
     assert mcepm.preset(stress_spread=0.2) == mcepm.preset(preparation__stress_spread=0.2)
-    assert mcepm.PRESET_NAMES == ("quick", "paper")
+    assert mcepm.PRESET_NAMES == ("quick", "paper", "biaxial_quick", "biaxial_paper")
+    assert mcepm.preset("biaxial_quick", aspect=3.0) == sim_preset(
+        "quick", "biaxial", mesh__aspect=3.0
+    )
 
 
 @pytest.mark.parametrize(

@@ -13,6 +13,12 @@ compared by the fields a preset sets (size, geometry, pressure, friction, dilata
 angle, length, seed), so a new parameter elsewhere does not move the pin; the lengths are compared
 exactly (JSON keeps a float's every bit).
 
+Two changes since the pin are intended and applied to it before the comparison
+(:func:`_intended_changes`): every suite plan has the fields ``biaxial_stress_spread`` (2.0 in every
+named plan, :data:`mcepm.sim.presets.BIAXIAL_STRESS_SPREAD`) and ``families`` (None), and the quick
+plan runs 8 biaxial samples per case instead of 4 (seeds 4-7 added to its biaxial groups and to
+Fig. 9's runs). The ``biaxial_*`` presets are new and not pinned (their own test is below).
+
 The other tests check the registry itself (:mod:`mcepm.sim.presets`): which names each reader
 offers, one definition and one lookup per name, the one error for an unknown name, and the one
 helper for ``k`` nominal yield strains in either geometry.
@@ -31,6 +37,7 @@ import pytest
 BASE_FILE = Path(__file__).parent / "data" / "presets_base.json"
 RUN_NAMES = ("quick", "paper")
 FIGURE_NAMES = ("quick", "paper", "tiny")
+BIAXIAL_NAMES = ("biaxial_quick", "biaxial_paper")
 GEOMETRIES = ("periodic", "biaxial")
 #: A length change applied to a run preset: its length follows the pressure and the friction.
 CHANGES = {"loading__pressure": 4.0, "material__phi_deg": 30.0}
@@ -104,16 +111,75 @@ def base() -> dict:
     return json.loads(BASE_FILE.read_text())
 
 
+def _added_biaxial_seed(run: list, offset: int) -> bool:
+    """Whether ``run`` (``_run_fields``, after ``offset`` leading entries) is one of the quick
+    plan's added biaxial samples (seed 4-7)."""
+    return run[offset + 1] == "biaxial" and run[offset + 7] >= 4
+
+
+def _intended_changes(base: dict, now: dict) -> tuple[dict, dict]:
+    """``(base, now)`` with the changes made on purpose since the pin taken out (see the module
+    docstring): the new plan fields added to the pin, the quick plan's added biaxial runs taken
+    out of ``now`` after checking they are exactly seeds 4-7 of its biaxial groups."""
+    base, now = json.loads(json.dumps(base)), json.loads(json.dumps(now))
+    for plan in base["suite"].values():
+        plan.update(biaxial_stress_spread=2.0, families=None)
+    for key in ("quick", "figures/quick"):
+        base["suite"][key]["biaxial_samples"] = 8
+    added = [run for run in now["suite_runs"]["quick"] if _added_biaxial_seed(run, 1)]
+    assert sorted((run[0], run[-1]) for run in added) == sorted(
+        (group, seed) for group in ("biaxial:phi65", "biaxial:phi30") for seed in range(4, 8)
+    )
+    now["suite_runs"]["quick"] = [r for r in now["suite_runs"]["quick"] if r not in added]
+    figure_added = [r for r in now["figure_runs"]["quick"] if _added_biaxial_seed(r, 0)]
+    assert sorted(r[-1] for r in figure_added) == [4, 5, 6, 7]  # Fig. 9: biaxial:phi65
+    now["figure_runs"]["quick"] = [r for r in now["figure_runs"]["quick"] if r not in figure_added]
+    return base, now
+
+
 @pytest.mark.parametrize("part", ["run", "suite", "suite_runs", "sample_sets", "figure_runs"])
 def test_each_named_preset_resolves_as_before(now, base, part):
+    base, now = _intended_changes(base, now)
     assert set(now[part]) == set(base[part])
     for key in base[part]:
         assert now[part][key] == base[part][key], f"{part}: {key}"
 
 
+def test_the_biaxial_presets_are_the_biaxial_sample_of_their_suffix():
+    """``biaxial_quick`` / ``biaxial_paper``: the run of ``quick`` / ``paper`` in the biaxial
+    geometry (prepared with the registry's stress spread), their suite plan that preset's with the
+    biaxial families by default, so the same runs; no periodic run."""
+    import mcepm
+    from mcepm.sim.parameters import preset
+    from mcepm.sim.presets import BIAXIAL_STRESS_SPREAD
+    from mcepm.validation.suite.plan import BIAXIAL_FAMILIES, plan_runs, selected_families
+    from mcepm.validation.suite.validate import suite_preset
+
+    for suffix in ("quick", "paper"):
+        name = f"biaxial_{suffix}"
+        parameters = preset(name)
+        assert parameters == preset(suffix, "biaxial") == mcepm.preset(name)
+        assert parameters.mesh.geometry == "biaxial"
+        assert parameters.preparation.stress_spread == BIAXIAL_STRESS_SPREAD == 2.0
+        assert preset(name, preparation__stress_spread=1.0).preparation.stress_spread == 1.0
+        assert preset(suffix).preparation.stress_spread == 1.0  # the periodic cell: the default
+        with pytest.raises(ValueError, match=rf"geometry: run preset '{name}' has no periodic"):
+            preset(name, "periodic")
+        plan, full = suite_preset(name), suite_preset(suffix)
+        assert selected_families(None, plan) == list(BIAXIAL_FAMILIES)
+        biaxial_runs = [s for s in plan_runs(full) if s.group.startswith("biaxial")]
+        assert plan_runs(plan) == biaxial_runs and biaxial_runs
+        assert all(
+            s.parameters.preparation.stress_spread == BIAXIAL_STRESS_SPREAD for s in biaxial_runs
+        )
+    changed = suite_preset("quick").replace(overrides=(("preparation.stress_spread", 1.5),))
+    assert {s.parameters.preparation.stress_spread for s in plan_runs(changed)} == {1.5}
+
+
 def test_each_reader_offers_the_names_it_offered_before():
-    """Run presets and sweep specs: quick, paper; the figures: quick, paper, tiny; the suite's
-    plans: those of the figures (tiny's plan was the figures' own before the registry)."""
+    """Run presets and sweep specs: quick, paper (and the biaxial ones); the figures: quick,
+    paper, tiny; the suite's plans: those of the figures (tiny's plan was the figures' own before
+    the registry) and the biaxial ones."""
     import mcepm
     from mcepm.paper_figs import data
     from mcepm.sim.parameters import PRESET_NAMES
@@ -122,9 +188,9 @@ def test_each_reader_offers_the_names_it_offered_before():
     from mcepm.validation.suite.plan import PRESETS as SUITE_PRESETS
 
     assert preset_names("runs") == PRESET_NAMES == mcepm.PRESET_NAMES == SWEEP_PRESETS
-    assert PRESET_NAMES == RUN_NAMES
+    assert PRESET_NAMES == RUN_NAMES + BIAXIAL_NAMES
     assert preset_names("figures") == data.PRESETS == tuple(data.SAMPLE_SETS) == FIGURE_NAMES
-    assert preset_names("suite") == tuple(SUITE_PRESETS) == FIGURE_NAMES
+    assert preset_names("suite") == tuple(SUITE_PRESETS) == FIGURE_NAMES + BIAXIAL_NAMES
 
 
 def test_one_definition_per_name_and_one_suite_preset():
@@ -156,7 +222,7 @@ def _unknown_name_calls():
     from mcepm.sweep.spec import spec_from_dict
     from mcepm.validation.suite.validate import suite_preset
 
-    runs, figures = str(RUN_NAMES), str(FIGURE_NAMES)
+    runs, figures = str(RUN_NAMES + BIAXIAL_NAMES), str(FIGURE_NAMES + BIAXIAL_NAMES)
     return [
         (lambda name: preset(name), runs),
         (lambda name: preset(name, "biaxial"), runs),
@@ -165,7 +231,7 @@ def _unknown_name_calls():
         (lambda name: spec_from_dict({"preset": name}), runs),
         (lambda name: suite_preset(name), figures),
         (lambda name: mcepm.validate(name), figures),
-        (lambda name: data.sample_set(name), figures),
+        (lambda name: data.sample_set(name), str(FIGURE_NAMES)),
         (lambda name: data.suite_preset(name), figures),
     ]
 
@@ -182,7 +248,8 @@ def test_an_unknown_name_is_one_error_naming_the_parameter_and_the_allowed_names
 def test_tiny_is_not_a_run_preset():
     from mcepm.sim.parameters import preset
 
-    with pytest.raises(ValueError, match=r"preset must be one of \('quick', 'paper'\), got 'tiny'"):
+    allowed = r"\('quick', 'paper', 'biaxial_quick', 'biaxial_paper'\)"
+    with pytest.raises(ValueError, match=rf"preset must be one of {allowed}, got 'tiny'"):
         preset("tiny")
 
 
@@ -199,6 +266,8 @@ def test_the_registry_is_read_only_and_checks_its_entries():
     for bad, words in [
         (lambda: RunSize(1, 1.0), "n must be an integer >= 2"),
         (lambda: RunSize(8, 0.0), "strain must be a real number > 0"),
+        (lambda: RunSize(8, 1.0, -1.0), "stress_spread must be None or a real number >= 0"),
+        (lambda: RunSizes(None, None), "at least one geometry"),
         (lambda: RunSizes(RunSize(8, 1.0), (8, 1.0)), "biaxial must be a RunSize"),
         (lambda: Preset("Big", "x", runs=sizes), "ASCII snake_case"),
         (lambda: Preset("big", "", runs=sizes), "summary"),

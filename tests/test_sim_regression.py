@@ -43,10 +43,19 @@ CASES = {
     "dilatant_n12": RunParameters(mesh=MeshParameters(n=12), seed=5).replace(
         loading__strain_max=6.0, material__dilatancy=0.2, material__phi_deg=30.0
     ),
-    # the biaxial sample (through its peak: the quick preset's strain), both platen modes
-    "biaxial_n8": preset("quick", geometry="biaxial", mesh__n=8, seed=2),
+    # the biaxial sample (through its peak: the quick preset's strain), both platen modes, with
+    # the preparation they were recorded with (the default stress spread 1.0; the presets' biaxial
+    # samples have BIAXIAL_STRESS_SPREAD since 2026-12-25)
+    "biaxial_n8": preset(
+        "quick", geometry="biaxial", mesh__n=8, seed=2, preparation__stress_spread=1.0
+    ),
     "biaxial_rough_n8": preset(
-        "quick", geometry="biaxial", mesh__n=8, seed=4, loading__platens="rough"
+        "quick",
+        geometry="biaxial",
+        mesh__n=8,
+        seed=4,
+        loading__platens="rough",
+        preparation__stress_spread=1.0,
     ),
 }
 

@@ -1,4 +1,4 @@
-"""The biaxial families of the acceptance suite: opt-in selection, planned runs, preset checks."""
+"""The biaxial families of the acceptance suite: selection, planned runs, preset checks."""
 
 from __future__ import annotations
 
@@ -32,19 +32,25 @@ PUBLISHED_ORDER = [
     "angle_consistency_phi65",
     "angle_consistency_phi30",
     "inverse_roundtrip",
+    "theta_max_biaxial_phi30",
+    "angle_consistency_biaxial_phi65",
+    "angle_consistency_biaxial_phi30",
 ]
 
 
-def test_biaxial_families_are_opt_in_and_named_by_one_word():
+def test_biaxial_families_run_by_default_and_are_named_by_one_word():
     assert set(BIAXIAL_FAMILIES) <= set(FAMILIES)
-    assert not set(BIAXIAL_FAMILIES) & set(selected_families(None))
+    assert selected_families(None) == list(FAMILIES) == list(DEFAULT_FAMILIES)
+    assert selected_families(None, PRESETS["quick"]) == list(FAMILIES)
+    assert selected_families(None, PRESETS["biaxial_quick"]) == list(BIAXIAL_FAMILIES)
+    assert selected_families(["theta_sh_phi65"], PRESETS["biaxial_quick"]) == ["theta_sh_phi65"]
     assert selected_families(["biaxial"]) == list(BIAXIAL_FAMILIES)
     assert selected_families(["theta_sh_biaxial_phi30", "biaxial"])[0] == "theta_sh_biaxial_phi30"
     # every family keeps its position, hence its bootstrap stream (family_rng): new families are
     # appended. The order as published (016a324: periodic, then biaxial; 3b47ca3: the consistency
-    # rows; 2e5c4c5: the inverse round trip):
+    # rows; 2e5c4c5: the inverse round trip; then the biaxial theta_max at phi = 30 and the
+    # biaxial consistency rows):
     assert list(FAMILIES) == PUBLISHED_ORDER
-    assert set(DEFAULT_FAMILIES) == set(FAMILIES) - set(BIAXIAL_FAMILIES)
     assert (
         family_rng(PRESETS["quick"], "envelope").random()
         == family_rng(PRESETS["quick"], "envelope").random()
@@ -67,6 +73,9 @@ def test_biaxial_runs_of_the_quick_plan():
         assert parameters.loading.beta_deg == 0.0
     phi30 = groups["biaxial:phi30"][0]
     assert phi30.material.phi_deg == 30.0
+    assert {p.preparation.stress_spread for runs in groups.values() for p in runs} == {
+        preset.biaxial_stress_spread
+    } == {2.0}
     # seeds differ within a group
     assert len({p.seed for p in groups["biaxial:phi65"]}) == preset.biaxial_samples
 
@@ -77,6 +86,9 @@ def test_biaxial_runs_of_the_quick_plan():
         ({"biaxial_n": 4}, "biaxial_n must be an integer >= 8"),
         ({"biaxial_samples": 0}, "biaxial_samples must be an integer >= 1"),
         ({"biaxial_strain_frac": 0.0}, "biaxial_strain_frac must be > 0"),
+        ({"biaxial_stress_spread": -1.0}, "biaxial_stress_spread must be a number >= 0"),
+        ({"families": "biaxial"}, "families must be a sequence of row families"),
+        ({"families": ("theta_sh_sideways",)}, "unknown row families"),
     ],
 )
 def test_bad_biaxial_sizes_are_refused(changes, fragment):

@@ -96,7 +96,8 @@ def brittle_biaxial_run(tmp_path_factory):
     from mcepm.sim.run_file import read_run
     from mcepm.sim.simulation import run_simulation
 
-    base = preset("quick", "biaxial")
+    # the default preparation (stress spread 1.0, not the presets' 2.0): a brittle sample
+    base = preset("quick", "biaxial", preparation__stress_spread=1.0)
     eps_y = nominal_yield_strain(base.material, base.loading, "biaxial")
     # through the peak (near 0.5 nominal eps_y) into the first strain windows after it
     parameters = base.replace(

@@ -178,9 +178,10 @@ def test_a_cells_runs_are_those_of_its_angle_command():
         )
         assert p.preparation.stress_spread == 2.6
         assert p.loading.strain_max == pytest.approx(yield_strain_multiple(p, 1.5))
-    # the default value is the default preparation: the same runs as without --set
+    # the pick is the presets' preparation (mcepm.sim.presets.BIAXIAL_STRESS_SPREAD) since it was
+    # made: the pick's cell has the same runs as the plan without --set
     default = suite_preset("quick", samples=8, biaxial_n=48, seed=22000)
-    assert [parameters_hash(p) for p in study.cell_parameters(1.0)] == [
+    assert [parameters_hash(p) for p in study.cell_parameters(2.0)] == [
         parameters_hash(s.parameters) for s in plan_runs(default, ["theta_max_biaxial_phi65"])
     ]
     assert len(plan_runs(study.suite_plan(2.6), ["biaxial"])) == 8 + 8 + 3 * 4

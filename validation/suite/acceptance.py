@@ -101,7 +101,7 @@ def run_suite(
     if isinstance(preset, str):
         get_preset(preset, "suite")  # one message for an unknown name (mcepm.sim.presets)
         preset = PRESETS[preset]
-    families = selected_families(only)
+    families = selected_families(only, preset)
     specs = plan_runs(preset, families)
     log = log or (lambda message: print(message, file=sys.stderr, flush=True))
     log(
@@ -202,8 +202,9 @@ def _ledgered(specs, families, workdir, folder, workers, settings, log):
 
 
 def _biaxial_rows(families, groups, preset, settings) -> list[Row]:
-    """The opt-in biaxial rows (:data:`mcepm.validation.suite.plan.BIAXIAL_FAMILIES`): the envelope
-    first, so that the phi = 65 theta_sh row shows its Coulomb angle."""
+    """The biaxial rows (:data:`mcepm.validation.suite.plan.BIAXIAL_FAMILIES`): the envelope first,
+    so that the phi = 65 theta_sh row shows its Coulomb angle; then theta_sh, theta_max and their
+    consistency ``cos 2theta_sh / cos 2theta_max`` of each case's runs (the window's maps)."""
     rows: list[Row] = []
     phi_r = None
     if "phi_r_biaxial" in families:
@@ -224,15 +225,27 @@ def _biaxial_rows(families, groups, preset, settings) -> list[Row]:
                 family_rng(preset, family),
                 phi_r_deg=phi_r if case.key == "phi65" else None,
             )
-    if "theta_max_biaxial_phi65" in families:
-        case = next(c for c in BIAXIAL_CASES if c.key == "phi65")
-        rows += theta_max_biaxial_rows(
-            case,
-            groups.get("biaxial:phi65", []),
-            preset,
-            settings,
-            family_rng(preset, "theta_max_biaxial_phi65"),
-        )
+    for case in BIAXIAL_CASES:
+        family = f"theta_max_biaxial_{case.key}"
+        if family in families:
+            rows += theta_max_biaxial_rows(
+                case,
+                groups.get(f"biaxial:{case.key}", []),
+                preset,
+                settings,
+                family_rng(preset, family),
+            )
+    for case in BIAXIAL_CASES:
+        family = f"angle_consistency_biaxial_{case.key}"
+        if family in families:
+            rows += angle_consistency_rows(
+                case,
+                groups.get(f"biaxial:{case.key}", []),
+                preset,
+                settings.for_window(),
+                family_rng(preset, family),
+                name=family,
+            )
     return rows
 
 

@@ -13,9 +13,10 @@ Run groups (all at ``p = 8`` unless stated, local friction ``phi``, dilatancy ``
   ``phi65_dilatancy0.2`` and ``phi30``.
 * ``envelope:p<P>`` -- ``phi = 65``, ``beta = 0``, pressures ``envelope_pressures``, runs as long as
   the post-peak ones; with the ``postpeak:phi65`` runs (``p = 8``) they give the failure envelope.
-* ``biaxial:<case>`` (opt-in families, :data:`BIAXIAL_FAMILIES`) -- the biaxial test's 1 x 2 sample
-  (frictionless platens, ``biaxial_n`` across), ``biaxial_samples`` runs to
-  ``biaxial_strain_frac`` nominal biaxial ``eps_y``; cases ``phi65``, ``phi30``; with
+* ``biaxial:<case>`` (families :data:`BIAXIAL_FAMILIES`) -- the biaxial test's 1 x 2 sample
+  (frictionless platens, ``biaxial_n`` across, prepared with ``biaxial_stress_spread``),
+  ``biaxial_samples`` runs to ``biaxial_strain_frac`` nominal biaxial ``eps_y``; cases ``phi65``,
+  ``phi30``; each run gives theta_max before the peak and theta_sh after it; with
   ``biaxial_envelope:p<P>`` (``phi = 65``) the biaxial envelope. No loading angle: the band
   direction is free.
 
@@ -119,13 +120,17 @@ class SuitePreset:
     n_boot: int = 400
     seed: int = 0
     overrides: tuple[tuple[str, object], ...] = ()
-    # the biaxial families (opt-in: ``only``): sample width resolution, samples per case, final
-    # axial strain in nominal biaxial eps_y (mcepm.sim.parameters.nominal_yield_strain), samples
-    # per extra envelope pressure
+    # the biaxial families: sample width resolution, samples per case, final axial strain in
+    # nominal biaxial eps_y (mcepm.sim.parameters.nominal_yield_strain), samples per extra
+    # envelope pressure, the samples' preparation.stress_spread (the registry's presets:
+    # mcepm.sim.presets.BIAXIAL_STRESS_SPREAD; an override of preparation.stress_spread wins)
     biaxial_n: int = 24
     biaxial_samples: int = 4
     biaxial_strain_frac: float = 1.5
     biaxial_envelope_samples: int = 2
+    biaxial_stress_spread: float = 1.0
+    # the families run when none are named (None: DEFAULT_FAMILIES); names as ``only`` takes them
+    families: tuple[str, ...] | None = None
 
     def __post_init__(self):
         if self.overrides:
@@ -140,17 +145,20 @@ class SuitePreset:
                 raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
         if not self.biaxial_strain_frac > 0:
             raise ValueError(f"biaxial_strain_frac must be > 0, got {self.biaxial_strain_frac!r}")
+        spread = self.biaxial_stress_spread
+        if isinstance(spread, bool) or not isinstance(spread, (int, float)) or not spread >= 0:
+            raise ValueError(f"biaxial_stress_spread must be a number >= 0, got {spread!r}")
+        if self.families is not None:
+            if isinstance(self.families, str):
+                raise ValueError(
+                    f"families must be a sequence of row families, got {self.families!r}"
+                )
+            object.__setattr__(self, "families", tuple(self.families))
+            selected_families(self.families)  # names the unknown ones
 
     def replace(self, **changes) -> "SuitePreset":
         return dataclasses.replace(self, **changes)
 
-
-#: The suite plan of each preset name that has one (quick, paper, tiny), built from the registry
-#: :data:`mcepm.sim.presets.PRESETS` (where each plan's sizes are given with their reasons).
-PRESETS = {
-    name: SuitePreset(name=name, **get_preset(name, "suite").suite)
-    for name in preset_names("suite")
-}
 
 #: Row families selectable with ``only`` and the run groups each needs.
 FAMILIES = {
@@ -173,16 +181,24 @@ FAMILIES = {
     "inverse_roundtrip": tuple(
         f"{stage}:{c.key}" for c in ROUNDTRIP_CASES for stage in ("roundtrip", "roundtrip_envelope")
     ),
+    # both angles of the biaxial runs (added 2026-12-25 with the prepared stress spread that gives
+    # the sample pre-peak activity; after the others, which keep their bootstrap streams)
+    "theta_max_biaxial_phi30": ("biaxial:phi30",),
+    **{f"angle_consistency_biaxial_{key}": (f"biaxial:{key}",) for key in ("phi65", "phi30")},
 }
-#: Families run when none are named: the periodic cell's suite. The biaxial ones are selected
-#: with ``only`` (``"biaxial"`` names all four).
+#: The biaxial test's families (``only`` names them all as ``"biaxial"``).
 BIAXIAL_FAMILIES = (
     "theta_sh_biaxial_phi65",
     "theta_sh_biaxial_phi30",
     "theta_max_biaxial_phi65",
     "phi_r_biaxial",
+    "theta_max_biaxial_phi30",
+    "angle_consistency_biaxial_phi65",
+    "angle_consistency_biaxial_phi30",
 )
-DEFAULT_FAMILIES = tuple(name for name in FAMILIES if name not in BIAXIAL_FAMILIES)
+#: Families run when none are named and the preset names none (``SuitePreset.families``): all of
+#: them, the periodic cell's and the biaxial sample's.
+DEFAULT_FAMILIES = tuple(FAMILIES)
 
 
 @dataclass(frozen=True)
@@ -241,7 +257,10 @@ def _base_biaxial(preset: SuitePreset):
         mesh__geometry="biaxial",
         mesh__n=preset.biaxial_n,
         loading__pressure=preset.pressure,
-        **_changes(preset.overrides),
+        **{
+            "preparation__stress_spread": preset.biaxial_stress_spread,
+            **_changes(preset.overrides),
+        },
     )
 
 
@@ -263,9 +282,11 @@ def family_rng(preset: SuitePreset, family: str):
     return np.random.default_rng([preset.seed, 11, list(FAMILIES).index(family)])
 
 
-def selected_families(only: Sequence[str] | None) -> list[str]:
-    """Validated family names (:data:`DEFAULT_FAMILIES` if ``only`` is None; ``"biaxial"`` stands
-    for :data:`BIAXIAL_FAMILIES`)."""
+def selected_families(only: Sequence[str] | None, preset: SuitePreset | None = None) -> list[str]:
+    """Validated family names (if ``only`` is None: ``preset.families``, else
+    :data:`DEFAULT_FAMILIES`; ``"biaxial"`` stands for :data:`BIAXIAL_FAMILIES`)."""
+    if only is None and preset is not None and preset.families is not None:
+        only = preset.families
     if only is None:
         return list(DEFAULT_FAMILIES)
     names = [name.strip() for name in only if name.strip()]
@@ -282,9 +303,18 @@ def selected_families(only: Sequence[str] | None) -> list[str]:
     return names
 
 
+#: The suite plan of each preset name that has one (quick, paper, tiny, biaxial_quick,
+#: biaxial_paper), built from the registry :data:`mcepm.sim.presets.PRESETS` (where each plan's
+#: sizes are given with their reasons).
+PRESETS = {
+    name: SuitePreset(name=name, **get_preset(name, "suite").suite)
+    for name in preset_names("suite")
+}
+
+
 def plan_runs(preset: SuitePreset, only: Sequence[str] | None = None) -> list[RunSpec]:
     """The runs the selected families need (each parameter set once)."""
-    groups = {g for fam in selected_families(only) for g in FAMILIES[fam]}
+    groups = {g for fam in selected_families(only, preset) for g in FAMILIES[fam]}
     base = _base_parameters(preset)
     specs: list[RunSpec] = []
     for stage, cases, strain_frac, betas, samples in (

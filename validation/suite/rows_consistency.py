@@ -50,11 +50,14 @@ def angle_consistency_rows(
     preset: SuitePreset,
     settings: AnalysisSettings,
     rng: np.random.Generator,
+    *,
+    name: str | None = None,
 ) -> list[Row]:
-    """``angle_consistency_<case>`` from the runs ``analyses`` (both angles from the same runs,
-    paired bootstrap); details: both angles, ``D = cos 2theta_sh - 2 cos 2theta_max`` and ``s``
-    from each angle alone."""
-    name = f"angle_consistency_{case.key}"
+    """``angle_consistency_<case>`` (or ``name``) from the runs ``analyses`` (both angles from the
+    same runs, paired bootstrap); details: both angles, ``D = cos 2theta_sh - 2 cos 2theta_max``
+    and ``s`` from each angle alone. A biaxial run's rows take ``settings.for_window()`` (its
+    window's maps and annulus)."""
+    name = name or f"angle_consistency_{case.key}"
     if not analyses:
         return [Row(name, ANGLE_CONSISTENCY_THEORY, None, note="no run available", check=True)]
     bias = _theta_max_bias(case, analyses, settings)

@@ -202,12 +202,14 @@ def validate(
     Parameters
     ----------
     preset : str or SuitePreset, optional
-        A suite plan name of the preset registry (``"quick"``, ``"paper"``, ``"tiny"``;
-        :mod:`mcepm.sim.presets`), changed by ``changes``, or a
+        A suite plan name of the preset registry (``"quick"``, ``"paper"``, ``"tiny"``, and the
+        biaxial sample's ``"biaxial_quick"``, ``"biaxial_paper"``; :mod:`mcepm.sim.presets`),
+        changed by ``changes``, or a
         :class:`~mcepm.validation.suite.plan.SuitePreset`. Default ``"quick"``.
     only : sequence of str, optional
-        Row families to run (``"biaxial"`` for the opt-in biaxial ones); default the default
-        families (:func:`mcepm.validation.suite.plan.selected_families`).
+        Row families to run (``"biaxial"`` for the biaxial ones); default the preset's families
+        (every family; the biaxial ones for the ``biaxial_*`` presets:
+        :func:`mcepm.validation.suite.plan.selected_families`).
     workdir : path, optional
         Folder of the cached run files; default the shared run cache
         (:func:`mcepm.common.cache.run_cache_dir`: ``$MCEPM_CACHE`` or ``~/.cache/mcepm/runs``).

@@ -73,9 +73,11 @@ def test_biaxial_runs_of_the_quick_plan():
         assert parameters.loading.beta_deg == 0.0
     phi30 = groups["biaxial:phi30"][0]
     assert phi30.material.phi_deg == 30.0
-    assert {p.preparation.stress_spread for runs in groups.values() for p in runs} == {
-        preset.biaxial_stress_spread
-    } == {2.0}
+    assert (
+        {p.preparation.stress_spread for runs in groups.values() for p in runs}
+        == {preset.biaxial_stress_spread}
+        == {2.0}
+    )
     # seeds differ within a group
     assert len({p.seed for p in groups["biaxial:phi65"]}) == preset.biaxial_samples
 

@@ -8,14 +8,14 @@ window dashed; lines through the window centre at eq:thetaSH (solid) and at the 
 axis. (e) The final band direction of every sample (the window estimator of
 :mod:`mcepm.validation.observables.biaxial_analysis`) with eq:thetaSH, the Coulomb angle and the
 Roscoe angle ``45 + psi/2`` (``psi = 0``: isochoric flow) marked. (f) ``q`` and ``eps_v`` against
-``eps_a / eps_y``. (g) Before the peak: the connected map ``C(r, d_eps < 0.0005 eps_y)`` of the
-event starts in the theta_max window ([0.25, 1.0] measured eps_y) pooled over the samples (the
-``theta_max_biaxial_phi65`` row's map, on the measurement window, lags out to half its shorter
-side), normalised by ``C(0)``, the colour scale clipped at the 99.5th percentile beyond ``3 h``;
-lines at eq:thetaMax (dash-dot) and at the row's far-field estimate (solid, where the fit
-succeeds), with the number of pre-peak event pairs.
+``eps_a / eps_y``. (g, h) Before the peak, at phi = 65 and phi = 30: the connected map
+``C(r, d_eps < 0.0005 eps_y)`` of the event starts in the theta_max window ([0.25, 1.0] measured
+eps_y) pooled over the samples (the ``theta_max_biaxial_<case>`` row's map, on the measurement
+window, lags out to half its shorter side), normalised by ``C(0)``, the colour scale clipped at
+the 99.5th percentile beyond ``3 h``; lines at eq:thetaMax (dash-dot) and at the row's far-field
+estimate (solid, where the fit succeeds), with the number of pre-peak event pairs.
 
-The runs are the suite's ``biaxial:phi65`` and ``biaxial_envelope`` groups
+The runs are the suite's ``biaxial:phi65``, ``biaxial_envelope`` and ``biaxial:phi30`` groups
 (:mod:`mcepm.validation.suite.plan`), so they are shared with the biaxial rows of
 ``mcepm validate`` (the samples are prepared with the stress spread
 :data:`mcepm.sim.presets.BIAXIAL_STRESS_SPREAD`, which gives them pre-peak activity). In the
@@ -42,16 +42,17 @@ COLOUR_PERCENTILE = 99.5
 def _groups(preset: str):
     from mcepm.validation.suite.plan import plan_runs
 
-    specs = plan_runs(data.suite_preset(preset), ["phi_r_biaxial"])
+    specs = plan_runs(data.suite_preset(preset), ["phi_r_biaxial", "theta_max_biaxial_phi30"])
     main = [s.parameters for s in specs if s.group == "biaxial:phi65"]
     envelope = [s.parameters for s in specs if s.group.split(":")[0] == "biaxial_envelope"]
-    return main, envelope
+    phi30 = [s.parameters for s in specs if s.group == "biaxial:phi30"]
+    return main, envelope, phi30
 
 
 def required_runs(preset: str) -> list:
     """The runs Fig. 9 needs."""
-    main, envelope = _groups(preset)
-    return main + envelope
+    main, envelope, phi30 = _groups(preset)
+    return main + envelope + phi30
 
 
 def prepeak_map(analyses, settings) -> dict:
@@ -111,10 +112,14 @@ def reduce_runs(preset: str, cache=None, *, workers: int = 2, memo=None) -> dict
     from mcepm.validation.suite.plan import family_rng
     from mcepm.validation.suite.rows_biaxial import envelope_biaxial_rows
 
-    main, envelope = _groups(preset)
+    main, envelope, phi30 = _groups(preset)
     runs = data.load_runs(main, cache, workers=workers)
-    analyses = data.analyse(
-        main + envelope, cache, settings=data.ANALYSIS, workers=workers, memo=memo
+    every = data.analyse(
+        main + envelope + phi30, cache, settings=data.ANALYSIS, workers=workers, memo=memo
+    )
+    analyses, phi30_analyses = (
+        every[: len(main) + len(envelope)],
+        every[len(main) + len(envelope) :],
     )
     suite = data.suite_preset(preset)
     env_rows = envelope_biaxial_rows(analyses, family_rng(suite, "phi_r_biaxial"), suite.n_boot)
@@ -133,8 +138,12 @@ def reduce_runs(preset: str, cache=None, *, workers: int = 2, memo=None) -> dict
         )
     window = measurement_window(first, data.ANALYSIS.for_window())
     phi = first.parameters.material.phi_deg
-    prepeak = prepeak_map(analyses[: len(main)], data.ANALYSIS.for_window())
-    prepeak["theta_max_theory"] = theta_max(phi)
+    prepeak = []
+    for group in (analyses[: len(main)], phi30_analyses):
+        entry = prepeak_map(group, data.ANALYSIS.for_window())
+        entry["phi_deg"] = group[0].parameters["material"]["phi_deg"]
+        entry["theta_max_theory"] = theta_max(entry["phi_deg"])
+        prepeak.append(entry)
     return {
         "runs": runs,
         "analyses": analyses[: len(main)],
@@ -213,7 +222,7 @@ def draw(reduced: dict):
         bands.set_xlim(40, 75)
         bands.set_xlabel("band angle (deg)")
         bands.set_yticks([])
-        bands.legend(fontsize=5, loc="upper left")
+        bands.legend(fontsize=5, loc="lower left")
         panel_label(bands, "(e)")
         curves = figure.add_subplot(grid[1, 5])
         volume = curves.twinx()
@@ -227,12 +236,14 @@ def draw(reduced: dict):
         curves.set_ylabel("$q/\\bar c$", color="tab:blue")
         volume.set_ylabel("$\\epsilon_v$", color="tab:orange")
         panel_label(curves, "(f)")
-        _draw_prepeak(figure.add_subplot(grid[:, 7]), reduced["prepeak"])
+        for row, (entry, label) in enumerate(zip(reduced["prepeak"], "gh", strict=True)):
+            _draw_prepeak(figure.add_subplot(grid[row, 7]), entry, f"({label})")
     return figure
 
 
-def _draw_prepeak(axis, prepeak: dict) -> None:
-    """Panel (g): the pooled pre-peak C map with the eq:thetaMax and measured theta_max lines."""
+def _draw_prepeak(axis, prepeak: dict, label: str) -> None:
+    """Panels (g, h): the pooled pre-peak C map with the eq:thetaMax and measured theta_max
+    lines."""
     from mcepm.paper_figs.style import angle_lines
 
     u = prepeak["u"]
@@ -260,14 +271,11 @@ def _draw_prepeak(axis, prepeak: dict) -> None:
     axis.set_aspect("equal")
     axis.set_xticks([])
     axis.set_yticks([])
-    estimate = (
-        f"fit {measured:.1f}$^\\circ$ (solid)"
-        if measured is not None
-        else f"no fit: {prepeak['theta_max_error']}"
-    )
+    estimate = f"fit {measured:.1f}$^\\circ$ (solid)" if measured is not None else "no fit"
     axis.set_title(
-        f"before the peak: {prepeak['n_pairs']} pairs, {prepeak['n_runs']} runs",
-        fontsize=6,
+        f"$\\phi = {prepeak['phi_deg']:g}^\\circ$ before the peak: "
+        f"{prepeak['n_pairs']} pairs, {prepeak['n_runs']} runs",
+        fontsize=5.5,
     )
     axis.text(
         0.5,
@@ -279,7 +287,7 @@ def _draw_prepeak(axis, prepeak: dict) -> None:
         va="top",
         fontsize=5,
     )
-    panel_label(axis, "(g)")
+    panel_label(axis, label)
 
 
 def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2, memo=None) -> dict:
@@ -294,11 +302,18 @@ def produce(out_dir, *, preset: str = "quick", cache=None, workers: int = 2, mem
         "band_angles_deg": reduced["band_angles"],
         "eps_y": reduced["eps_y"],
         "window": list(reduced["window"]),
-        "prepeak_theta_max_theory_deg": reduced["prepeak"]["theta_max_theory"],
-        "prepeak_theta_max_measured_deg": reduced["prepeak"]["theta_max_measured"],
-        "prepeak_theta_max_error": reduced["prepeak"]["theta_max_error"],
-        "prepeak_event_pairs": reduced["prepeak"]["n_pairs"],
-        "prepeak_event_starts": reduced["prepeak"]["n_events"],
+        "prepeak": [
+            {
+                "phi_deg": entry["phi_deg"],
+                "theta_max_theory_deg": entry["theta_max_theory"],
+                "theta_max_measured_deg": entry["theta_max_measured"],
+                "theta_max_error": entry["theta_max_error"],
+                "event_pairs": entry["n_pairs"],
+                "event_starts": entry["n_events"],
+                "runs": entry["n_runs"],
+            }
+            for entry in reduced["prepeak"]
+        ],
     }
     files = save_figure(
         figure,

@@ -24,8 +24,9 @@ FIGURE_NAMES = (
     "fig6_envelope",
     "fig7_two_time",
     "fig8_angles_vs_friction",
+    "fig9_biaxial",
 )
-FIGURE_KEYS = ["fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig8"]
+FIGURE_KEYS = ["fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig8", "fig9"]
 KEY_NUMBERS = (
     "sigma_y_over_c",
     "eps_y",
@@ -118,7 +119,10 @@ def test_summary_holds_the_key_numbers(pipeline):
 def test_replotting_reuses_the_cache_and_keeps_other_entries(pipeline):
     out, cache, _ = pipeline
     runs_before = sorted(p.name for p in cache.glob("run-*.h5"))
-    assert len(runs_before) == len(data.required_runs("tiny")) + 1  # + the Fig. 2 probe run
+    # + the Fig. 2 probe run
+    assert (
+        len(runs_before) == len(data.required_runs("tiny", data.SIMULATED_FIGURES + ("fig9",))) + 1
+    )
     before = (out / "fig3_stress_strain.png").stat().st_mtime_ns
     make.main(["--preset", "tiny", "--out", str(out), "--cache", str(cache), "--only", "fig3"])
     assert sorted(p.name for p in cache.glob("run-*.h5")) == runs_before
@@ -153,9 +157,10 @@ def test_a_script_runs_alone_from_the_cache(pipeline, tmp_path):
     assert sorted(p.name for p in cache.glob("run-*.h5")) == runs_before
 
 
-def test_fig9_is_opt_in_and_draws_the_biaxial_test(pipeline):
+def test_fig9_is_made_by_default_and_draws_the_biaxial_test(pipeline):
     out, cache, figures = pipeline
-    assert "fig9" not in figures and not (out / "fig9_biaxial.png").exists()
+    assert "fig9" in figures and (out / "fig9_biaxial.png").is_file()
+    runs_before = sorted(p.name for p in cache.glob("run-*.h5"))
     result = make.main(
         [
             "--preset",
@@ -170,11 +175,26 @@ def test_fig9_is_opt_in_and_draws_the_biaxial_test(pipeline):
             "fig9",
         ]
     )
+    assert sorted(p.name for p in cache.glob("run-*.h5")) == runs_before  # the default's runs
     numbers = result["fig9"]["numbers"]
+    assert numbers == figures["fig9"]["numbers"]
     assert (out / "fig9_biaxial.png").is_file() and (out / "fig9_biaxial.pdf").is_file()
     assert numbers["theta_sh_theory_deg"] == pytest.approx(58.47, abs=0.01)
     assert numbers["roscoe_deg"] == 45.0
-    assert len(numbers["band_angles_deg"]) == data.suite_preset("tiny").biaxial_samples
+    samples = data.suite_preset("tiny").biaxial_samples
+    assert len(numbers["band_angles_deg"]) == samples
+    # panels (g, h): the pre-peak maps at phi = 65 and 30 with eq:thetaMax; at tiny too few pairs
+    # for the estimator (the suite's min_pairs), which is then named
+    prepeak = numbers["prepeak"]
+    assert [entry["phi_deg"] for entry in prepeak] == [65.0, 30.0]
+    assert [entry["theta_max_theory_deg"] for entry in prepeak] == pytest.approx(
+        [51.548, 48.590], abs=1e-3
+    )
+    for entry in prepeak:
+        assert entry["runs"] == samples and entry["event_pairs"] >= 0
+        assert (entry["theta_max_measured_deg"] is None) == (entry["theta_max_error"] is not None)
+        if entry["event_pairs"] < 100:
+            assert entry["theta_max_error"] == f"{entry['event_pairs']} pairs < min_pairs = 100"
     summary = json.loads((out / "summary.json").read_text())
     assert "fig9" in summary["figures"] and "fig3" in summary["figures"]  # other entries kept
 

@@ -15,9 +15,10 @@ exactly (JSON keeps a float's every bit).
 
 Two changes since the pin are intended and applied to it before the comparison
 (:func:`_intended_changes`): every suite plan has the fields ``biaxial_stress_spread`` (2.0 in every
-named plan, :data:`mcepm.sim.presets.BIAXIAL_STRESS_SPREAD`) and ``families`` (None), and the quick
+named plan, :data:`mcepm.sim.presets.BIAXIAL_STRESS_SPREAD`) and ``families`` (None), the quick
 plan runs 8 biaxial samples per case instead of 4 (seeds 4-7 added to its biaxial groups and to
-Fig. 9's runs). The ``biaxial_*`` presets are new and not pinned (their own test is below).
+Fig. 9's runs), and Fig. 9 reads the plan's ``biaxial:phi30`` runs too (its pre-peak panel). The
+``biaxial_*`` presets are new and not pinned (their own test is below).
 
 The other tests check the registry itself (:mod:`mcepm.sim.presets`): which names each reader
 offers, one definition and one lookup per name, the one error for an unknown name, and the one
@@ -131,6 +132,11 @@ def _intended_changes(base: dict, now: dict) -> tuple[dict, dict]:
         (group, seed) for group in ("biaxial:phi65", "biaxial:phi30") for seed in range(4, 8)
     )
     now["suite_runs"]["quick"] = [r for r in now["suite_runs"]["quick"] if r not in added]
+    for name in FIGURE_NAMES:  # Fig. 9's phi = 30 panel: the plan's biaxial:phi30 runs, added
+        phi30 = [r for r in now["figure_runs"][name] if r[1] == "biaxial" and r[3] == 30.0]
+        samples = now["suite"][f"figures/{name}"]["biaxial_samples"]
+        assert sorted(r[-1] for r in phi30) == list(range(samples))
+        now["figure_runs"][name] = [r for r in now["figure_runs"][name] if r not in phi30]
     figure_added = [r for r in now["figure_runs"]["quick"] if _added_biaxial_seed(r, 0)]
     assert sorted(r[-1] for r in figure_added) == [4, 5, 6, 7]  # Fig. 9: biaxial:phi65
     now["figure_runs"]["quick"] = [r for r in now["figure_runs"]["quick"] if r not in figure_added]

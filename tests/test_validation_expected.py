@@ -45,8 +45,9 @@ def test_packaged_register_names_real_check_rows_presets_and_studies():
         {f"theta_max_{c.key}" for c in PREPEAK_CASES}
         | {f"theta_sh_{c.key}" for c in POSTPEAK_CASES}
         | {f"theta_sh_biaxial_{c.key}" for c in BIAXIAL_CASES}
-        | {"theta_max_biaxial_phi65"}
+        | {f"theta_max_biaxial_{c.key}" for c in BIAXIAL_CASES}
         | {f"angle_consistency_{key}" for key in CONSISTENCY_CASES}
+        | {f"angle_consistency_biaxial_{c.key}" for c in BIAXIAL_CASES}
         | {f"inverse_roundtrip_{c.key}" for c in ROUNDTRIP_CASES}
     )
     assert register.entries, "the register is expected to list the theta_sh_phi65 excess"

@@ -127,3 +127,44 @@ def test_a_biaxial_run_is_reduced_in_its_window(brittle_biaxial_run):
     assert np.all(records["start_strain"] >= peak)
     assert analysis.c_counts[tuple(settings.window_frac)][2] == 0
     assert analysis.band_angle_deg is None or 45.0 <= analysis.band_angle_deg <= 90.0
+
+
+@pytest.fixture(scope="module")
+def active_biaxial_run(tmp_path_factory):
+    """A biaxial sample with the presets' preparation (stress spread 2.0) at phi = 30, through
+    theta_max's pre-peak window (the peak near 0.75 nominal eps_y)."""
+    from mcepm.sim.parameters import nominal_yield_strain, preset
+    from mcepm.sim.run_file import read_run
+    from mcepm.sim.simulation import run_simulation
+
+    base = preset("quick", "biaxial", material__phi_deg=30.0, seed=1)  # N = 24
+    eps_y = nominal_yield_strain(base.material, base.loading, "biaxial")
+    parameters = base.replace(loading__strain_max=1.0 * eps_y, dynamics__cache_megabytes=64.0)
+    return read_run(run_simulation(parameters, tmp_path_factory.mktemp("bx") / "run.h5"))
+
+
+def test_analyse_runs_reads_a_biaxial_case_on_its_window_like_the_suite(active_biaxial_run):
+    """``mcepm analyze`` / :func:`mcepm.analyse` measure a biaxial case with the window's
+    annulus (``for_window``), as the suite's biaxial rows do, not the periodic cell's quarter."""
+    from mcepm.validation.observables.run_analysis import AnalysisSettings, analyse_run
+    from mcepm.validation.suite.analysis import analyse_runs
+    from mcepm.validation.suite.plan import PRESETS, Case
+    from mcepm.validation.suite.rows_biaxial import theta_max_biaxial_rows
+
+    assert active_biaxial_run.parameters.preparation.stress_spread == 2.0
+    analysis = analyse_runs([active_biaxial_run], n_boot=20)
+    (case,) = analysis.cases
+    row = case.theta_max
+    assert row.name == "theta_max_phi30_p8_n24"
+    suite_row = theta_max_biaxial_rows(
+        Case("phi30", 30.0),
+        [analyse_run(active_biaxial_run)],
+        PRESETS["tiny"],
+        AnalysisSettings(),
+        np.random.default_rng(0),
+    )[0]
+    assert row.details["r_range_h"] == suite_row.details["r_range_h"]
+    # the window (1 - 8h wide at N = 24) out to half its width, 8 h (a quarter: 4 h, no annulus)
+    assert row.details["r_range_h"] == pytest.approx([4.0, 8.0])
+    assert row.details["n_pairs"] == suite_row.details["n_pairs"] > 100
+    assert row.measured == suite_row.measured is not None

@@ -140,12 +140,15 @@ def analyse_runs(
     angle_pressures: Sequence[float] | None = None,
 ) -> Analysis:
     """Measure ``runs`` (paths of complete run files and/or :class:`mcepm.Run` objects, periodic
-    cell) by case; bootstrap intervals with ``n_boot`` resamples from ``default_rng([seed, 13])``.
+    cell or biaxial sample) by case; a biaxial case's angles on its measurement window's annuli
+    (``settings.for_window()``, as the suite's biaxial rows); bootstrap intervals with
+    ``n_boot`` resamples from ``default_rng([seed, 13])``.
     ``settings``: :class:`~mcepm.validation.observables.AnalysisSettings` (default: the suite's).
     ``angle_pressures``: measure theta_max and theta_sh only for the cases at these pressures
     (default: every case; the envelope always uses every run).
     ValueError for an empty list, a missing or incomplete run file; TypeError for other objects."""
     from mcepm.validation.observables.run_analysis import AnalysisSettings, analyse_run
+    from mcepm.validation.suite.ledger import profile_settings
     from mcepm.validation.suite.plan import Case, SuitePreset
     from mcepm.validation.suite.rows_angles import theta_max_rows, theta_sh_rows
     from mcepm.validation.suite.rows_material import envelope_rows, stress_strain_rows
@@ -189,13 +192,15 @@ def analyse_runs(
         case = Case(key, phi, dilatancy)
         theta_max, theta_sh = [], []
         angles = angle_pressures is None or pressure in angle_pressures
+        # a biaxial run's rows read its measurement window's annulus, as the suite's biaxial rows
+        row_settings = profile_settings(members[0].parameters, settings)
         if angles and any(k[0] == window for a in members for k in a.c_maps):
             theta_max = theta_max_rows(
-                case, members, preset, settings, rng, name=f"theta_max_{key}{suffix}"
+                case, members, preset, row_settings, rng, name=f"theta_max_{key}{suffix}"
             )
         if angles and any(c >= settings.late_min_frac for a in members for c in a.s_maps):
             theta_sh = theta_sh_rows(
-                case, members, preset, settings, rng, name=f"theta_sh_{key}{suffix}"
+                case, members, preset, row_settings, rng, name=f"theta_sh_{key}{suffix}"
             )
         curve = []
         for row in stress_strain_rows(members, rng, pressure):

@@ -4,7 +4,8 @@ A spec file (all keys optional)::
 
     name = "phi-pressure"        # a label, stored in the index
     out = "phi-pressure.sweep"   # output folder, relative to the spec file (CLI --out overrides)
-    preset = "quick"             # base parameters: a run preset, "quick" | "paper"
+    preset = "quick"             # base parameters: a run preset, "quick" | "paper" |
+                                 # "biaxial_quick" | "biaxial_paper"
                                  # (mcepm.sim.parameters.preset; the registry mcepm.sim.presets)
     # config = "base.toml"       # ... or a run TOML as for `mcepm run --config` (not both)
     strain_unit = "eps_y"        # "absolute" (default) | "eps_y": loading.strain_max and

@@ -5,7 +5,9 @@ fields, continuum far field) move the periodic suite rows, paired run for run wi
 makes the size's missing blocks of one arm (each block one ``mcepm validate`` table of four paired
 runs per row family, written atomically to ``studies/fast_backend_faithfulness/<size>/<arm>/``;
 a block whose table exists is not run again, so the study resumes where it stopped);
-``python -m studies.fast_backend_faithfulness.run read --size n48`` prints the plan's reading.
+``python -m studies.fast_backend_faithfulness.run read --size n48`` prints the plan's reading;
+``make --size n80 --arm fast_flush4`` (a knob arm, :data:`KNOB_ARMS`) and ``read-knobs --size n80``
+those of the amendment on the n80 shift.
 
 Reading (fixed in the plan): per row and block ``b``, ``D_b = fast - exact`` of the two tables'
 estimates; ``D`` their mean, ``se`` their standard deviation / sqrt(B) over the ``B`` blocks with
@@ -61,6 +63,34 @@ BETAS = "0,15,30,45"
 ROW_FAMILIES = "theta_max_phi65,theta_sh_phi65,stress_strain"
 ARMS = ("exact", "fast")
 
+#: The knob arms of the amendment on the n80 shift (plan, "Amendment"): the fast backend with one
+#: setting changed, each run on the n80 blocks' seeds and read against the same exact tables.
+#: ``fast_separation48``: classes of one element at n = 80 (no shared probing solve: the
+#: on-demand near fields); ``fast_radius16``: the hand-over from 8-16 h instead of 6-12 h (the
+#: smallest separation the probing allows there, 2 R + 8 = 40); ``fast_flush4``: the far field
+#: at most 3 sub-steps late instead of 15.
+KNOB_ARMS: dict[str, tuple[str, ...]] = {
+    "fast_separation48": ("dynamics.probe_separation=48",),
+    "fast_radius16": ("dynamics.near_radius=16", "dynamics.probe_separation=40"),
+    "fast_flush4": ("dynamics.far_field_interval=4",),
+}
+#: Sizes at which the knob arms run.
+KNOB_SIZES = ("n80",)
+
+
+def arm_settings(arm: str) -> tuple[str, ...]:
+    """The ``--set`` values of ``arm``: none for ``exact``, :data:`FAST_SETTINGS` for ``fast``,
+    and for a knob arm the fast settings with its own replacing those of the same name."""
+    if arm == "exact":
+        return ()
+    if arm == "fast":
+        return FAST_SETTINGS
+    if arm not in KNOB_ARMS:
+        raise ValueError(f"arm must be one of {ARMS + tuple(KNOB_ARMS)}, got {arm!r}")
+    changed = {setting.split("=")[0]: setting for setting in KNOB_ARMS[arm]}
+    kept = tuple(s for s in FAST_SETTINGS if s.split("=")[0] not in changed)
+    return kept + tuple(changed.values())
+
 
 def block_path(size: str, arm: str, block: int) -> Path:
     """The table of ``block`` of ``arm`` at ``size``."""
@@ -94,9 +124,10 @@ def block_command(size: str, arm: str, block: int, workdir: Path, workers: int) 
         "--json",
         str(block_path(size, arm, block)),
     ]
-    if arm == "fast":
-        for setting in FAST_SETTINGS:
-            command += ["--set", setting]
+    if arm in KNOB_ARMS and size not in KNOB_SIZES:
+        raise ValueError(f"the knob arm {arm} runs at {KNOB_SIZES} only, got size {size!r}")
+    for setting in arm_settings(arm):
+        command += ["--set", setting]
     return command
 
 
@@ -210,9 +241,51 @@ def read(size: str) -> dict[str, Any]:
     }
 
 
+def read_knobs(size: str = "n80") -> dict[str, Any]:
+    """The amendment's reading (plan, "Amendment"): for every knob arm, its rows against the exact
+    tables (``knob - exact``, the plan's paired statistic and the trend limit) and the change it
+    makes to the fast backend's shift (``knob - fast``, the same statistic, no limit). All blocks
+    of every arm must exist."""
+    _, blocks, _, limits, least = SIZES[size]
+    arms = ARMS + tuple(KNOB_ARMS)
+    missing = [
+        str(block_path(size, arm, b))
+        for arm in arms
+        for b in range(blocks)
+        if not block_path(size, arm, b).exists()
+    ]
+    if missing:
+        raise ValueError(f"{len(missing)} block tables missing, e.g. {missing[0]}")
+    tables = {arm: [_estimates(block_path(size, arm, b)) for b in range(blocks)] for arm in arms}
+    angles = {name: limits[name] for name in ("theta_max_phi65", "theta_sh_phi65")}
+    knobs = {}
+    for arm in KNOB_ARMS:
+        against_exact = paired_blocks(tables["exact"], tables[arm], angles, least)
+        against_fast = paired_blocks(tables["fast"], tables[arm], dict.fromkeys(angles), least)
+        knobs[arm] = {
+            "settings": list(arm_settings(arm)),
+            "vs_exact": against_exact,
+            "vs_fast": against_fast,
+        }
+    return {"study": PLAN, "size": size, "knobs": knobs}
+
+
 def _report(result: dict[str, Any], arguments) -> None:
     if result.get("made") is not None:
         print(f"{result['size']} {result['arm']}: made blocks {result['made'] or 'none'}")
+        return
+    if result.get("knobs") is not None:
+        print("| arm | row | knob - exact [interval] | knob - fast [interval] |")
+        print("|---|---|---|---|")
+        for arm, knob in result["knobs"].items():
+            for exact_row, fast_row in zip(knob["vs_exact"], knob["vs_fast"], strict=True):
+                cells = [
+                    "-"
+                    if row["D"] is None
+                    else f"{row['D']:+.3f} [{row['low']:+.3f}, {row['high']:+.3f}]"
+                    for row in (exact_row, fast_row)
+                ]
+                print(f"| {arm} | {exact_row['row']} | {cells[0]} | {cells[1]} |")
         return
     print("| row | blocks | exact | D | t se | interval of D | limit | faithful |")
     print("|---|---|---|---|---|---|---|---|")
@@ -238,15 +311,17 @@ def main(argv=None) -> int:
     from studies.shared.runner import study_command
 
     def add_options(parser):
-        parser.add_argument("action", choices=("make", "read"))
+        parser.add_argument("action", choices=("make", "read", "read-knobs"))
         parser.add_argument("--size", choices=sorted(SIZES), required=True)
-        parser.add_argument("--arm", choices=ARMS, help="make: which arm")
+        parser.add_argument("--arm", choices=ARMS + tuple(KNOB_ARMS), help="make: which arm")
         parser.add_argument("--workdir", type=Path, help="make: folder of the run files")
         parser.add_argument("--workers", type=int, default=2, help="make: parallel runs")
 
     def run(arguments):
         if arguments.action == "read":
             return read(arguments.size)
+        if arguments.action == "read-knobs":
+            return read_knobs(arguments.size)
         if arguments.arm is None or arguments.workdir is None:
             raise ValueError("make needs --arm and --workdir")
         made = make(arguments.size, arguments.arm, arguments.workdir, arguments.workers)

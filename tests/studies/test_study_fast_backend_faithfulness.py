@@ -83,3 +83,83 @@ def test_the_committed_n48_reading_is_reproduced_from_its_block_tables():
         for key in ("D", "se", "low", "high", "limit"):
             assert row[key] == pytest.approx(expected[key], rel=1e-12, abs=1e-12), key
         assert row["faithful"] is expected["faithful"] is True
+
+
+def test_a_knob_arm_is_the_fast_backend_with_one_setting_changed():
+    """The amendment's arms: the fast settings with the knob's own replacing those it names,
+    nothing else; each knob setting is valid for the model (the probing's separation bound) and
+    quoted by the plan; they run at n80 only."""
+    from mcepm.sim.parameters import RunParameters
+
+    assert study.arm_settings("exact") == () and study.arm_settings("fast") == study.FAST_SETTINGS
+    for arm, knob in study.KNOB_ARMS.items():
+        settings = study.arm_settings(arm)
+        names = [s.split("=")[0] for s in settings]
+        fast_names = {s.split("=")[0] for s in study.FAST_SETTINGS}
+        assert len(names) == len(set(names))
+        assert set(names) == fast_names | {s.split("=")[0] for s in knob}
+        assert set(knob) <= set(settings)
+        assert set(settings) - set(knob) == {
+            s
+            for s in study.FAST_SETTINGS
+            if s.split("=")[0] not in dict(k.split("=") for k in knob)
+        }
+        changes = {}
+        for setting in settings:
+            name, value = setting.split("=")
+            key = name.replace(".", "__")
+            changes[key] = (
+                int(value)
+                if key == "dynamics__far_field_interval"
+                else value
+                if not value.replace(".", "").isdigit()
+                else float(value)
+            )
+        RunParameters().replace(**changes)  # a valid configuration
+        command = " ".join(study.block_command("n80", arm, 2, Path("/runs"), 1))
+        assert "--seed 21008" in command and all(f"--set {s}" in command for s in settings)
+        with pytest.raises(ValueError, match="n80"):
+            study.block_command("n48", arm, 0, Path("/runs"), 1)
+    plan = (study.FOLDER / "plan.md").read_text()
+    for arm, knob in study.KNOB_ARMS.items():
+        assert arm in plan and all(setting in plan for setting in knob)
+    with pytest.raises(ValueError, match="arm must be one of"):
+        study.arm_settings("fast_everything")
+
+
+def test_the_knob_reading_pairs_each_arm_with_the_exact_and_the_fast_tables(tmp_path, monkeypatch):
+    """Constructed n80 tables: theta_sh exact 60, fast 61 in every block, a knob arm at 60 + the
+    block's small scatter: knob - exact is its scatter's mean, knob - fast that less 1; theta_max
+    equal in every arm."""
+    monkeypatch.setattr(study, "FOLDER", tmp_path)
+    blocks = study.SIZES["n80"][1]
+    scatter = [0.1, -0.1, 0.2, 0.0, -0.2, 0.1, 0.0, -0.1][:blocks]
+
+    def write(arm, block, theta_sh):
+        path = study.block_path("n80", arm, block)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        rows = [
+            {"name": "theta_max_phi65", "measured": 50.0},
+            {"name": "theta_sh_phi65", "measured": theta_sh},
+        ]
+        path.write_text(json.dumps({"rows": rows}))
+
+    for b in range(blocks):
+        write("exact", b, 60.0)
+        write("fast", b, 61.0)
+        for arm in study.KNOB_ARMS:
+            write(arm, b, 60.0 + scatter[b])
+    result = study.read_knobs("n80")
+    mean = sum(scatter) / blocks
+    for arm in study.KNOB_ARMS:
+        knob = result["knobs"][arm]
+        vs_exact = {row["row"]: row for row in knob["vs_exact"]}
+        vs_fast = {row["row"]: row for row in knob["vs_fast"]}
+        assert vs_exact["theta_sh_phi65"]["D"] == pytest.approx(mean)
+        assert vs_fast["theta_sh_phi65"]["D"] == pytest.approx(mean - 1.0)
+        assert vs_exact["theta_max_phi65"]["D"] == 0.0 and vs_exact["theta_max_phi65"]["se"] == 0.0
+        assert vs_fast["theta_sh_phi65"]["limit"] is None
+        assert vs_exact["theta_sh_phi65"]["limit"] == 1.5
+    study.block_path("n80", "fast_flush4", 0).unlink()
+    with pytest.raises(ValueError, match="missing"):
+        study.read_knobs("n80")

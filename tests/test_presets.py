@@ -17,8 +17,9 @@ Two changes since the pin are intended and applied to it before the comparison
 (:func:`_intended_changes`): every suite plan has the fields ``biaxial_stress_spread`` (2.0 in every
 named plan, :data:`mcepm.sim.presets.BIAXIAL_STRESS_SPREAD`) and ``families`` (None), the quick
 plan runs 8 biaxial samples per case instead of 4 (seeds 4-7 added to its biaxial groups and to
-Fig. 9's runs), and Fig. 9 reads the plan's ``biaxial:phi30`` runs too (its pre-peak panel). The
-``biaxial_*`` presets are new and not pinned (their own test is below).
+Fig. 9's runs), Fig. 9 reads the plan's ``biaxial:phi30`` runs too (its pre-peak panel), and the
+biaxial round trip's groups (``roundtrip_biaxial*``) are new. The ``biaxial_*`` presets are new and
+not pinned (their own test is below).
 
 The other tests check the registry itself (:mod:`mcepm.sim.presets`): which names each reader
 offers, one definition and one lookup per name, the one error for an unknown name, and the one
@@ -127,6 +128,10 @@ def _intended_changes(base: dict, now: dict) -> tuple[dict, dict]:
         plan.update(biaxial_stress_spread=2.0, families=None)
     for key in ("quick", "figures/quick"):
         base["suite"][key]["biaxial_samples"] = 8
+    for name in FIGURE_NAMES:  # the biaxial round trip's groups, added with their family
+        now["suite_runs"][name] = [
+            r for r in now["suite_runs"][name] if not r[0].startswith("roundtrip_biaxial")
+        ]
     added = [run for run in now["suite_runs"]["quick"] if _added_biaxial_seed(run, 1)]
     assert sorted((run[0], run[-1]) for run in added) == sorted(
         (group, seed) for group in ("biaxial:phi65", "biaxial:phi30") for seed in range(4, 8)
@@ -173,7 +178,7 @@ def test_the_biaxial_presets_are_the_biaxial_sample_of_their_suffix():
             preset(name, "periodic")
         plan, full = suite_preset(name), suite_preset(suffix)
         assert selected_families(None, plan) == list(BIAXIAL_FAMILIES)
-        biaxial_runs = [s for s in plan_runs(full) if s.group.startswith("biaxial")]
+        biaxial_runs = [s for s in plan_runs(full) if "biaxial" in s.group]
         assert plan_runs(plan) == biaxial_runs and biaxial_runs
         assert all(
             s.parameters.preparation.stress_spread == BIAXIAL_STRESS_SPREAD for s in biaxial_runs

@@ -35,21 +35,24 @@ PUBLISHED_ORDER = [
     "theta_max_biaxial_phi30",
     "angle_consistency_biaxial_phi65",
     "angle_consistency_biaxial_phi30",
+    "inverse_roundtrip_biaxial",
 ]
 
 
 def test_biaxial_families_run_by_default_and_are_named_by_one_word():
     assert set(BIAXIAL_FAMILIES) <= set(FAMILIES)
-    assert selected_families(None) == list(FAMILIES) == list(DEFAULT_FAMILIES)
-    assert selected_families(None, PRESETS["quick"]) == list(FAMILIES)
+    opt_in = ["inverse_roundtrip_biaxial"]  # until its calibration table is packaged
+    assert selected_families(None) == [f for f in FAMILIES if f not in opt_in]
+    assert selected_families(None) == list(DEFAULT_FAMILIES)
+    assert selected_families(None, PRESETS["quick"]) == list(DEFAULT_FAMILIES)
     assert selected_families(None, PRESETS["biaxial_quick"]) == list(BIAXIAL_FAMILIES)
     assert selected_families(["theta_sh_phi65"], PRESETS["biaxial_quick"]) == ["theta_sh_phi65"]
     assert selected_families(["biaxial"]) == list(BIAXIAL_FAMILIES)
     assert selected_families(["theta_sh_biaxial_phi30", "biaxial"])[0] == "theta_sh_biaxial_phi30"
     # every family keeps its position, hence its bootstrap stream (family_rng): new families are
     # appended. The order as published (016a324: periodic, then biaxial; 3b47ca3: the consistency
-    # rows; 2e5c4c5: the inverse round trip; then the biaxial theta_max at phi = 30 and the
-    # biaxial consistency rows):
+    # rows; 2e5c4c5: the inverse round trip; then the biaxial theta_max at phi = 30, the
+    # biaxial consistency rows and the biaxial round trip):
     assert list(FAMILIES) == PUBLISHED_ORDER
     assert (
         family_rng(PRESETS["quick"], "envelope").random()

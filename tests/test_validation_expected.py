@@ -49,6 +49,7 @@ def test_packaged_register_names_real_check_rows_presets_and_studies():
         | {f"angle_consistency_{key}" for key in CONSISTENCY_CASES}
         | {f"angle_consistency_biaxial_{c.key}" for c in BIAXIAL_CASES}
         | {f"inverse_roundtrip_{c.key}" for c in ROUNDTRIP_CASES}
+        | {f"inverse_roundtrip_biaxial_{c.key}" for c in ROUNDTRIP_CASES}
     )
     assert register.entries, "the register is expected to list the theta_sh_phi65 excess"
     for entry in register.entries:

@@ -24,12 +24,17 @@ from synthetic_runs import lattice_mesh, make_run
 
 def test_quick_plan_covers_every_group_once():
     quick = PRESETS["quick"]
-    specs = [s for s in plan_runs(quick) if not s.group.startswith("biaxial")]
+    every = plan_runs(quick, list(FAMILIES))
+    specs = [s for s in every if "biaxial" not in s.group]
     # pre-peak, post-peak, envelope, and the two round-trip cases (post-peak design + envelope);
     # the biaxial groups: tests/test_validation_biaxial_plan.py
     assert len(specs) == 4 * 4 * 2 + 3 * 3 * 2 + 3 * 3 + 2 * (3 * 2 + 3 * 3)
-    biaxial = [s for s in plan_runs(quick) if s.group.startswith("biaxial")]
-    assert len(biaxial) == 2 * quick.biaxial_samples + 3 * quick.biaxial_envelope_samples
+    biaxial = [s for s in every if "biaxial" in s.group]
+    # two cases and the envelope; the two round-trip cases (p = 8 design + envelope)
+    per_design = quick.biaxial_samples + 3 * quick.biaxial_envelope_samples
+    assert len(biaxial) == 2 * quick.biaxial_samples + 3 * quick.biaxial_envelope_samples + 2 * (
+        per_design
+    )
     keys = [(s.parameters.to_dict().__repr__()) for s in specs]
     assert len(set(keys)) == len(keys)  # no duplicate parameter set
     groups = {s.group for s in specs}
@@ -71,7 +76,7 @@ def test_only_selects_the_groups_a_family_needs():
     assert sorted({s.parameters.loading.beta_deg for s in specs}) == [0.0, 15.0, 30.0, 45.0]
     assert len({s.parameters.seed for s in specs}) == 8
     assert plan_runs(PRESETS["quick"], ["far_field"]) == []
-    assert selected_families(None) == list(FAMILIES)
+    assert selected_families(None) == [f for f in FAMILIES if f != "inverse_roundtrip_biaxial"]
     with pytest.raises(ValueError, match="^only"):
         selected_families(["nope"])
 

@@ -184,18 +184,29 @@ def write_table(table: CalibrationTable, path: str | Path) -> Path:
     return path
 
 
-def load_table(path: str | Path | None = None) -> CalibrationTable:
-    """A calibration table from ``path``, or the one shipped with the package (the quick-size
-    sweep of ``examples/calibration.toml``). ValueError if it cannot be read."""
+#: The calibration table shipped with the package for each geometry: the quick-size sweeps of
+#: ``examples/calibration.toml`` (periodic cell) and ``examples/calibration_biaxial.toml``
+#: (biaxial sample), in ``mcepm/validation/calibration/``.
+PACKAGED_TABLES = {
+    "periodic": "calibration_quick.json",
+    "biaxial": "calibration_biaxial_quick.json",
+}
+
+
+def load_table(path: str | Path | None = None, *, geometry: str = "periodic") -> CalibrationTable:
+    """A calibration table from ``path``, or the one shipped with the package for ``geometry``
+    (:data:`PACKAGED_TABLES`). ValueError if it cannot be read or the geometry has none."""
     from importlib import resources
 
     if path is None:
+        if geometry not in PACKAGED_TABLES:
+            raise ValueError(f"geometry must be one of {tuple(PACKAGED_TABLES)}, got {geometry!r}")
         text = (
             resources.files("mcepm.validation")
-            .joinpath("calibration", "calibration_quick.json")
+            .joinpath("calibration", PACKAGED_TABLES[geometry])
             .read_text()
         )
-        where = "the packaged calibration table"
+        where = f"the packaged calibration table of the {geometry} geometry"
     else:
         text, where = read_text(path, what="calibration table"), f"calibration table {path}"
     try:
@@ -208,6 +219,7 @@ __all__ = [
     "ANGLE_PRESSURE",
     "CalibrationPoint",
     "CalibrationTable",
+    "PACKAGED_TABLES",
     "calibration_from_analysis",
     "load_table",
     "sweep_run_files",

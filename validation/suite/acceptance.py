@@ -246,6 +246,17 @@ def _biaxial_rows(families, groups, preset, settings) -> list[Row]:
                 family_rng(preset, family),
                 name=family,
             )
+    if "inverse_roundtrip_biaxial" in families:
+        for case in ROUNDTRIP_CASES:
+            rows += inverse_roundtrip_rows(
+                case,
+                groups.get(f"roundtrip_biaxial:{case.key}", []),
+                groups.get(f"roundtrip_biaxial_envelope:{case.key}", []),
+                preset,
+                settings,
+                family_rng(preset, "inverse_roundtrip_biaxial"),
+                geometry="biaxial",
+            )
     return rows
 
 

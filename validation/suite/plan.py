@@ -82,6 +82,11 @@ BIAXIAL_CASES = (Case("phi65", 65.0), Case("phi30", 30.0))
 #: phi = 30 runs go 1.8 times further to reach the late S(r) windows (>= 2 measured eps_y) too:
 #: about 3.4 (phi = 65) and 3.6 (phi = 30) measured eps_y at the quick preset.
 BIAXIAL_STRAIN_SCALE = {"phi65": 1.0, "phi30": 1.8}
+#: Final strain of the biaxial round-trip runs, in units of ``SuitePreset.biaxial_strain_frac``
+#: nominal eps_y: the phi = 30 length at every friction, the protocol of the biaxial calibration
+#: (``examples/calibration_biaxial.toml``: 2.7 nominal eps_y at the quick preset), so that the
+#: held-out runs are measured as the table's points were.
+BIAXIAL_ROUNDTRIP_STRAIN_SCALE = BIAXIAL_STRAIN_SCALE["phi30"]
 
 #: Run parameters set by the plan (``section.name``); ``SuitePreset.overrides`` refuses them.
 PLAN_OWNED = (
@@ -185,6 +190,13 @@ FAMILIES = {
     # the sample pre-peak activity; after the others, which keep their bootstrap streams)
     "theta_max_biaxial_phi30": ("biaxial:phi30",),
     **{f"angle_consistency_biaxial_{key}": (f"biaxial:{key}",) for key in ("phi65", "phi30")},
+    # the inverse round trip in the experiment's geometry, by its calibration
+    # (examples/calibration_biaxial.toml; rows_inverse.py)
+    "inverse_roundtrip_biaxial": tuple(
+        f"{stage}:{c.key}"
+        for c in ROUNDTRIP_CASES
+        for stage in ("roundtrip_biaxial", "roundtrip_biaxial_envelope")
+    ),
 }
 #: The biaxial test's families (``only`` names them all as ``"biaxial"``).
 BIAXIAL_FAMILIES = (
@@ -197,8 +209,9 @@ BIAXIAL_FAMILIES = (
     "angle_consistency_biaxial_phi30",
 )
 #: Families run when none are named and the preset names none (``SuitePreset.families``): all of
-#: them, the periodic cell's and the biaxial sample's.
-DEFAULT_FAMILIES = tuple(FAMILIES)
+#: them, the periodic cell's and the biaxial sample's, but the biaxial round trip until its
+#: calibration table is packaged (``--only inverse_roundtrip_biaxial``).
+DEFAULT_FAMILIES = tuple(f for f in FAMILIES if f != "inverse_roundtrip_biaxial")
 
 
 @dataclass(frozen=True)
@@ -344,7 +357,7 @@ def plan_runs(preset: SuitePreset, only: Sequence[str] | None = None) -> list[Ru
                 for beta in betas
                 for _ in range(samples)
             )
-    biaxial = _base_biaxial(preset) if any(g.startswith("biaxial") for g in groups) else None
+    biaxial = _base_biaxial(preset) if any("biaxial" in g for g in groups) else None
     for case in BIAXIAL_CASES:
         if f"biaxial:{case.key}" in groups:
             params = _with_strain(
@@ -365,6 +378,26 @@ def plan_runs(preset: SuitePreset, only: Sequence[str] | None = None) -> list[Ru
                 RunSpec(f"biaxial_envelope:p{pressure:g}", params.replace(seed=preset.seed + k))
                 for k in range(preset.biaxial_envelope_samples)
             )
+    for case in ROUNDTRIP_CASES:  # the biaxial groups' design at p, and their envelope's
+        long = preset.biaxial_strain_frac * BIAXIAL_ROUNDTRIP_STRAIN_SCALE
+        if f"roundtrip_biaxial:{case.key}" in groups:
+            params = _with_strain(biaxial.replace(**case.changes()), long)
+            specs.extend(
+                RunSpec(f"roundtrip_biaxial:{case.key}", params.replace(seed=preset.seed + k))
+                for k in range(preset.biaxial_samples)
+            )
+        if f"roundtrip_biaxial_envelope:{case.key}" in groups:
+            for pressure in preset.envelope_pressures:
+                params = _with_strain(
+                    biaxial.replace(loading__pressure=pressure, **case.changes()), long
+                )
+                specs.extend(
+                    RunSpec(
+                        f"roundtrip_biaxial_envelope:{case.key}",
+                        params.replace(seed=preset.seed + k),
+                    )
+                    for k in range(preset.biaxial_envelope_samples)
+                )
     if "envelope" in groups:
         for pressure in preset.envelope_pressures:
             params = _with_strain(
@@ -407,6 +440,7 @@ def plan_runs(preset: SuitePreset, only: Sequence[str] | None = None) -> list[Ru
 __all__ = [
     "BIAXIAL_CASES",
     "BIAXIAL_FAMILIES",
+    "BIAXIAL_ROUNDTRIP_STRAIN_SCALE",
     "Case",
     "DEFAULT_FAMILIES",
     "FAMILIES",

@@ -1,8 +1,15 @@
-"""Rows ``inverse_roundtrip_<case>`` (docs/inverse.md): runs at a held-out local (phi, d)
-(:data:`mcepm.validation.suite.plan.ROUNDTRIP_CASES`) -> measured theta_max, theta_sh (p = 8 runs)
-and phi_r (envelope over the pressures) -> (phi, d) inferred as ``mcepm infer`` does (the theory's
-s from the angles, the packaged calibration's phi_r map) -> compared with the truth
-(criterion: :data:`mcepm.validation.suite.tolerances.ROUNDTRIP_LEVEL`)."""
+"""Rows ``inverse_roundtrip_<case>`` and ``inverse_roundtrip_biaxial_<case>`` (docs/inverse.md):
+runs at a held-out local (phi, d) (:data:`mcepm.validation.suite.plan.ROUNDTRIP_CASES`) ->
+measured theta_max, theta_sh (p = 8 runs) and phi_r (envelope over the pressures) -> (phi, d)
+inferred as ``mcepm infer`` does (the theory's s from the angles, the packaged calibration's phi_r
+map of the runs' geometry) -> compared with the truth (criterion:
+:data:`mcepm.validation.suite.tolerances.ROUNDTRIP_LEVEL`).
+
+The periodic rows need both angles. The biaxial rows (the experiment's geometry, its calibration
+``examples/calibration_biaxial.toml``; angles on the measurement window) take theta_sh alone where
+theta_max has no estimate, as ``mcepm infer`` does with one angle (fixed before their runs,
+``studies/biaxial_inverse_roundtrip/plan.md``): in that sample the far-field fit finds no mirror
+maximum at high friction (``theta_max_biaxial_phi65``)."""
 
 from __future__ import annotations
 
@@ -48,16 +55,22 @@ def inverse_roundtrip_rows(
     settings: AnalysisSettings,
     rng: np.random.Generator,
     table=None,
+    *,
+    geometry: str = "periodic",
 ) -> list[Row]:
     """``inverse_roundtrip_<case>`` (phi inferred vs the true phi; the check) and
     ``inverse_roundtrip_<case>_dilatancy`` (d inferred vs the true d; reported, the check's
-    criterion includes it). ``table``: a calibration table (default: the packaged one)."""
+    criterion includes it); ``geometry="biaxial"``: ``inverse_roundtrip_biaxial_<case>...`` of
+    biaxial runs (window settings, one angle allowed; see the module docstring). ``table``: a
+    calibration table (default: the packaged one of ``geometry``)."""
     from mcepm.theory import infer_friction
     from mcepm.validation.inverse.calibration import load_table
     from mcepm.validation.inverse.local_inference import infer_local
 
-    name = f"inverse_roundtrip_{case.key}"
-    details: dict = {"case": dataclasses.asdict(case)}
+    biaxial = geometry == "biaxial"
+    name = f"inverse_roundtrip_{'biaxial_' if biaxial else ''}{case.key}"
+    settings = settings.for_window() if biaxial else settings
+    details: dict = {"case": dataclasses.asdict(case), "geometry": geometry}
     if not angle_runs:
         return _inconclusive(name, case, "no run available", details)
     theta_max = theta_max_measurement(angle_runs, rng, settings=settings, n_boot=preset.n_boot)
@@ -76,18 +89,23 @@ def inverse_roundtrip_rows(
         phi_r_ci=[phi_r.ci_low, phi_r.ci_high],
     )
     angle_se = {"max": _se(theta_max.ci), "sh": _se(theta_sh.ci)}
-    if theta_max.estimate is None or theta_sh.estimate is None or None in angle_se.values():
+    measured = {
+        key: m.estimate is not None and angle_se[key] is not None
+        for key, m in (("max", theta_max), ("sh", theta_sh))
+    }
+    if not all(measured.values()) and not (biaxial and measured["sh"]):
         return _inconclusive(
             name, case, "an angle (or its interval) could not be measured", details
         )
+    details["angles_used"] = [f"theta_{key}" for key, ok in measured.items() if ok]
     if phi_r.measured is None or _se((phi_r.ci_low, phi_r.ci_high)) is None:
         return _inconclusive(name, case, "phi_r (or its interval) could not be measured", details)
     try:
-        table = load_table() if table is None else table
+        table = load_table(geometry=geometry) if table is None else table
         theory = infer_friction(
-            theta_max.estimate,
+            theta_max.estimate if measured["max"] else None,
             theta_sh.estimate,
-            theta_max_se=angle_se["max"],
+            theta_max_se=angle_se["max"] if measured["max"] else None,
             theta_sh_se=angle_se["sh"],
         )
         local = infer_local(
@@ -123,9 +141,12 @@ def inverse_roundtrip_rows(
         if None not in local.dilatancy_ci
         else f"d = {local.dilatancy:.3f}"
     )
+    theta_max_text = (
+        f"{theta_max.estimate:.2f}" if measured["max"] else "not measured (theta_sh alone)"
+    )
     note = (
         f"held-out local (phi, d) = ({truth_phi:g}, {truth_d:g}): theta_max "
-        f"{theta_max.estimate:.2f}, theta_sh {theta_sh.estimate:.2f} (p = 8 runs) -> s = "
+        f"{theta_max_text}, theta_sh {theta_sh.estimate:.2f} (p = 8 runs) -> s = "
         f"{theory.s.value:.3f} +- {theory.s.se:.3f}; phi_r {phi_r.measured:.2f} (envelope) -> "
         f"inferred {d_text}; pass iff both truths lie in the {ROUNDTRIP_LEVEL:.0%} intervals"
         + (f"; {'; '.join(local.notes)}" if local.notes else "")

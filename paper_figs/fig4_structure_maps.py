@@ -29,6 +29,7 @@ from mcepm.paper_figs import data, reduce
 from mcepm.paper_figs.style import (
     COLUMN_WIDTH_IN,
     angle_lines,
+    lag_map,
     new_canvas,
     panel_label,
     save_figure,
@@ -122,22 +123,7 @@ def draw(reduced: dict):
                 panel_label(axis, label)
                 continue
             m = panel["map"]
-            step_x, step_y = m.x[1] - m.x[0], m.y[1] - m.y[0]
-            extent = [
-                m.x[0] - 0.5 * step_x,
-                m.x[-1] + 0.5 * step_x,
-                m.y[0] - 0.5 * step_y,
-                m.y[-1] + 0.5 * step_y,
-            ]
-            axis.imshow(
-                panel["values"],
-                origin="lower",
-                extent=extent,
-                cmap="RdBu_r",
-                vmin=-panel["limit"],
-                vmax=panel["limit"],
-                interpolation="nearest",
-            )
+            lag_map(axis, panel["values"], m.x, m.y, panel["limit"])
             angle_lines(
                 axis,
                 reduced["theta_sh_theory"],

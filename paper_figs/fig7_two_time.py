@@ -37,6 +37,7 @@ from mcepm.paper_figs import data, reduce
 from mcepm.paper_figs.style import (
     COLUMN_WIDTH_IN,
     angle_lines,
+    lag_map,
     new_canvas,
     panel_label,
     save_figure,
@@ -191,17 +192,7 @@ def draw(reduced: dict):
         )
         axis = figure.add_subplot(grid[0])
         u = reduced["u"]
-        step = u[1] - u[0]
-        extent = [u[0] - step / 2, u[-1] + step / 2, u[0] - step / 2, u[-1] + step / 2]
-        axis.imshow(
-            reduced["image"],
-            origin="lower",
-            extent=extent,
-            cmap="RdBu_r",
-            vmin=-reduced["limit"],
-            vmax=reduced["limit"],
-            interpolation="nearest",
-        )
+        extent = lag_map(axis, reduced["image"], u, u, reduced["limit"])
         angle_lines(
             axis, mx, u[-1], ls="-.", lw=0.8, label=rf"theory $\theta_{{\rm max}} = {mx:.1f}^\circ$"
         )

@@ -244,20 +244,10 @@ def draw(reduced: dict):
 def _draw_prepeak(axis, prepeak: dict, label: str) -> None:
     """Panels (g, h): the pooled pre-peak C map with the eq:thetaMax and measured theta_max
     lines."""
-    from mcepm.paper_figs.style import angle_lines
+    from mcepm.paper_figs.style import angle_lines, lag_map
 
     u = prepeak["u"]
-    step = u[1] - u[0]
-    extent = [u[0] - step / 2, u[-1] + step / 2, u[0] - step / 2, u[-1] + step / 2]
-    axis.imshow(
-        prepeak["image"],
-        origin="lower",
-        extent=extent,
-        cmap="RdBu_r",
-        vmin=-prepeak["limit"],
-        vmax=prepeak["limit"],
-        interpolation="nearest",
-    )
+    extent = lag_map(axis, prepeak["image"], u, u, prepeak["limit"])
     theory = prepeak["theta_max_theory"]
     angle_lines(axis, theory, u[-1], ls="-.", lw=0.8, color="black")
     measured = prepeak["theta_max_measured"]

@@ -93,6 +93,25 @@ def save_figure(figure, out_dir: str | Path, name: str, parameters: dict) -> lis
     return written
 
 
+def lag_map(axis, values, x, y, limit: float) -> list[float]:
+    """Draw a centred lag map ``values[iy, ix]`` at lags ``(x[ix], y[iy])`` (evenly spaced) on a
+    diverging colour scale ``+-limit`` (red positive), each value on its own pixel; returns the
+    image's extent ``[x0, x1, y0, y1]`` (pixel edges)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    step_x, step_y = x[1] - x[0], y[1] - y[0]
+    extent = [x[0] - step_x / 2, x[-1] + step_x / 2, y[0] - step_y / 2, y[-1] + step_y / 2]
+    axis.imshow(
+        values,
+        origin="lower",
+        extent=extent,
+        cmap="RdBu_r",
+        vmin=-limit,
+        vmax=limit,
+        interpolation="nearest",
+    )
+    return extent
+
+
 def angle_lines(axis, angle_deg: float, reach: float, *, mirror: bool = True, **kwargs) -> None:
     """Lines through the origin of a loading-frame map at ``angle_deg`` from its x axis (the
     extension axis), and at ``180 - angle_deg`` with ``mirror``; ``reach`` is the half length."""

@@ -217,19 +217,26 @@ def paired_blocks(
     return out
 
 
-def read(size: str) -> dict[str, Any]:
-    """The reading of ``size`` from the committed block tables (all blocks of both arms must
-    exist: the plan reads no partial study)."""
-    _, blocks, _, limits, least = SIZES[size]
+def _block_tables(size: str, arms) -> dict[str, list[dict[str, float | None]]]:
+    """``arm -> [row -> estimate of block b]`` of every block of ``arms`` at ``size``;
+    ValueError if any table is missing (the plan reads no partial study)."""
+    blocks = SIZES[size][1]
     missing = [
         str(block_path(size, arm, b))
-        for arm in ARMS
+        for arm in arms
         for b in range(blocks)
         if not block_path(size, arm, b).exists()
     ]
     if missing:
         raise ValueError(f"{len(missing)} block tables missing, e.g. {missing[0]}")
-    tables = {arm: [_estimates(block_path(size, arm, b)) for b in range(blocks)] for arm in ARMS}
+    return {arm: [_estimates(block_path(size, arm, b)) for b in range(blocks)] for arm in arms}
+
+
+def read(size: str) -> dict[str, Any]:
+    """The reading of ``size`` from the committed block tables (all blocks of both arms must
+    exist: the plan reads no partial study)."""
+    _, _, _, limits, least = SIZES[size]
+    tables = _block_tables(size, ARMS)
     rows = paired_blocks(tables["exact"], tables["fast"], limits, least)
     verdicts = [row["faithful"] for row in rows if limits[row["row"]] is not None]
     return {
@@ -246,17 +253,8 @@ def read_knobs(size: str = "n80") -> dict[str, Any]:
     tables (``knob - exact``, the plan's paired statistic and the trend limit) and the change it
     makes to the fast backend's shift (``knob - fast``, the same statistic, no limit). All blocks
     of every arm must exist."""
-    _, blocks, _, limits, least = SIZES[size]
-    arms = ARMS + tuple(KNOB_ARMS)
-    missing = [
-        str(block_path(size, arm, b))
-        for arm in arms
-        for b in range(blocks)
-        if not block_path(size, arm, b).exists()
-    ]
-    if missing:
-        raise ValueError(f"{len(missing)} block tables missing, e.g. {missing[0]}")
-    tables = {arm: [_estimates(block_path(size, arm, b)) for b in range(blocks)] for arm in arms}
+    _, _, _, limits, least = SIZES[size]
+    tables = _block_tables(size, ARMS + tuple(KNOB_ARMS))
     angles = {name: limits[name] for name in ("theta_max_phi65", "theta_sh_phi65")}
     knobs = {}
     for arm in KNOB_ARMS:

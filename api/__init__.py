@@ -18,7 +18,9 @@ The notebook entry points (everything else is in the sub-packages ``mcepm.theory
 * :func:`analyse` -- typed measurements of runs
   (:class:`mcepm.validation.suite.analysis.Analysis`);
 * :func:`validate` -- the acceptance suite, a :class:`Report` (``.rows``, ``.table()``,
-  ``.to_frame()``, ``.exit_status``), as ``mcepm validate``.
+  ``.to_frame()``, ``.exit_status``), as ``mcepm validate``;
+* :func:`infer` -- local friction and dilatancy from a measured ``phi_r`` and the angles, by the
+  calibration of the measurement's geometry (biaxial by default), as ``mcepm infer``.
 
 Conventions at this edge: angles in degrees (``phi_deg``, ``beta_deg``, the measured theta_max
 and theta_sh); stress arrays Voigt ``[s_xx, s_yy, s_xy]`` tension positive, the pressure ``p``
@@ -37,6 +39,7 @@ from mcepm.common.lazy import lazy_exports
 
 if TYPE_CHECKING:  # the names as type checkers and IDEs see them; imported on first use below
     from mcepm.analyses import analyse
+    from mcepm.inference import infer
     from mcepm.presets import PRESET_NAMES, preset
     from mcepm.runs import Run, load, run
     from mcepm.validation.suite.validate import Report, validate
@@ -48,6 +51,7 @@ if TYPE_CHECKING:  # the names as type checkers and IDEs see them; imported on f
 # or ``import mcepm.common.atomic`` (which run this file first) stay cheap.
 _EXPORTS = {
     "analyse": "analyses",
+    "infer": "inference",
     "PRESET_NAMES": "presets",
     "preset": "presets",
     "Run": "runs",
@@ -62,6 +66,7 @@ _SUBMODULES = (
     "analyses",
     "cli",
     "common",
+    "inference",
     "paper_figs",
     "presets",
     "runs",
@@ -101,6 +106,7 @@ __all__ = [
     "Run",
     "__version__",
     "analyse",
+    "infer",
     "load",
     "preset",
     "run",

@@ -76,6 +76,7 @@ defined_in = {
     "analyse": "mcepm.analyses", "PRESET_NAMES": "mcepm.presets", "preset": "mcepm.presets",
     "Run": "mcepm.runs", "load": "mcepm.runs", "run": "mcepm.runs",
     "Report": "mcepm.validation.suite.validate", "validate": "mcepm.validation.suite.validate",
+    "infer": "mcepm.inference",
 }
 same = {name: getattr(mcepm, name) is getattr(importlib.import_module(module), name)
         for name, module in defined_in.items()}
@@ -98,7 +99,7 @@ print(json.dumps({
     result = json.loads(_fresh(code, tmp_path))
     assert result["all"] == sorted(
         ["PRESET_NAMES", "Report", "Run", "__version__", "analyse", "load", "preset", "run"]
-        + ["validate"]
+        + ["validate", "infer"]
     )
     assert all(result["same"].values()), result["same"]
     assert result["submodules"] == {name: f"mcepm.{name}" for name in result["submodules"]}

@@ -41,10 +41,8 @@ PUBLISHED_ORDER = [
 
 def test_biaxial_families_run_by_default_and_are_named_by_one_word():
     assert set(BIAXIAL_FAMILIES) <= set(FAMILIES)
-    opt_in = ["inverse_roundtrip_biaxial"]  # until its calibration table is packaged
-    assert selected_families(None) == [f for f in FAMILIES if f not in opt_in]
-    assert selected_families(None) == list(DEFAULT_FAMILIES)
-    assert selected_families(None, PRESETS["quick"]) == list(DEFAULT_FAMILIES)
+    assert selected_families(None) == list(FAMILIES) == list(DEFAULT_FAMILIES)
+    assert selected_families(None, PRESETS["quick"]) == list(FAMILIES)
     assert selected_families(None, PRESETS["biaxial_quick"]) == list(BIAXIAL_FAMILIES)
     assert selected_families(["theta_sh_phi65"], PRESETS["biaxial_quick"]) == ["theta_sh_phi65"]
     assert selected_families(["biaxial"]) == list(BIAXIAL_FAMILIES)

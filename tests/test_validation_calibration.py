@@ -137,14 +137,29 @@ def test_mcepm_calibrate_makes_missing_runs_first(tiny_sweep, tmp_path):
     assert len(list(partial.glob("run-*.h5"))) == 8 and len(load_table(out).points) == 2
 
 
-def test_the_packaged_table_is_the_complete_calibration_grid():
+@pytest.mark.parametrize(
+    "geometry, spec", [("periodic", "calibration.toml"), ("biaxial", "calibration_biaxial.toml")]
+)
+def test_the_packaged_table_is_the_complete_calibration_grid(geometry, spec):
+    """Each geometry's packaged table: the complete (phi, d) grid of its spec, which it names by
+    the SHA-256 of the committed file, from its 144 runs; phi_r grows with the local phi."""
+    import hashlib
+    from pathlib import Path
+
     from mcepm.validation.inverse.local_inference import PhiRMap
 
-    table = load_table()
+    table = load_table(geometry=geometry)
     phi_r_map = PhiRMap.from_table(table)  # a complete (phi, d) grid with phi_r everywhere
     assert list(phi_r_map.phis) == [15.0, 30.0, 45.0, 55.0, 65.0, 75.0]
     assert list(phi_r_map.dilatancies) == [0.0, 0.1, 0.2]
-    assert table.provenance["spec"] == "calibration.toml"
+    assert table.provenance["spec"] == spec
     assert len(table.provenance["run_hashes"]) == 144
+    examples = Path(__file__).resolve().parents[1] / "examples" / spec
+    if examples.is_file():  # a checkout (the installed package has no examples/)
+        digest = hashlib.sha256(examples.read_bytes()).hexdigest()
+        assert table.provenance["spec_sha256"] == digest
     # the macroscopic friction grows with the local one at every dilatancy
     assert (np.diff(phi_r_map.values, axis=1) > 0).all()
+    assert load_table() == load_table(geometry="periodic")
+    with pytest.raises(ValueError, match="geometry must be one of"):
+        load_table(geometry="sphere")

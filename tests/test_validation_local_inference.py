@@ -159,3 +159,63 @@ def test_mcepm_infer(tmp_path, capsys):
     ):
         assert main(["infer", *arguments, "--table", str(table)]) == 2, arguments
         assert fragment in capsys.readouterr().err, arguments
+
+
+def test_mcepm_infer_is_the_command_and_reads_the_geometrys_table(tmp_path):
+    """:func:`mcepm.infer` gives the numbers ``mcepm infer --json`` writes for the same inputs;
+    without a table it reads the packaged one of its geometry (biaxial by default)."""
+    import json
+
+    import mcepm
+    from mcepm.validation.inverse.calibration import PACKAGED_TABLES, load_table
+
+    table = write_table(synthetic_table(), tmp_path / "table.json")
+    phi, d = 50.0, 0.1
+    inputs = dict(
+        phi_r_se=0.5,
+        theta_max=theta_max(phi, d),
+        theta_max_se=0.5,
+        theta_sh=theta_sh(phi, d),
+        theta_sh_se=0.5,
+        draws=200,
+        seed=3,
+    )
+    result = mcepm.infer(synthetic_phi_r(phi, d), table=table, **inputs)
+    assert result.consistent and abs(result.local.phi_deg - phi) < 0.5
+    out = tmp_path / "out.json"
+    command = ["infer", "--phi-r", repr(synthetic_phi_r(phi, d)), "--table", str(table)]
+    for key, value in inputs.items():
+        command += [f"--{key.replace('_', '-')}", repr(value)]
+    assert main([*command, "--json", str(out)]) == 0
+    written = json.loads(out.read_text())
+    assert written["local"] == json.loads(json.dumps(result.local.as_dict()))
+    assert written["geometry"] == result.geometry == "biaxial"
+    for geometry, spec in (
+        ("biaxial", "calibration_biaxial.toml"),
+        ("periodic", "calibration.toml"),
+    ):
+        assert PACKAGED_TABLES[geometry].startswith("calibration_")
+        assert load_table(geometry=geometry).provenance["spec"] == spec
+        inferred = mcepm.infer(40.0, phi=40.0, geometry=geometry, draws=20)
+        assert inferred.calibration["spec"] == spec and inferred.geometry == geometry
+    assert mcepm.infer(40.0, phi=40.0, draws=20).calibration["spec"] == "calibration_biaxial.toml"
+
+
+@pytest.mark.parametrize(
+    "changes, fragment",
+    [
+        ({"geometry": "sphere"}, "geometry must be one of ('biaxial', 'periodic')"),
+        ({"theta_sh": 55.0}, "give the angles, or dilatancy, or phi"),
+        ({"phi": None}, "give theta_max/theta_sh, dilatancy or phi"),
+        ({"draws": 0}, "draws must be >= 1"),
+        ({"phi_r_se": -1.0}, "phi_r_se must lie in [0, 90] degrees"),
+        ({"phi": 95.0}, "phi must lie in [0, 90) degrees"),
+    ],
+)
+def test_mcepm_infer_refuses_bad_input_naming_the_parameter(changes, fragment):
+    import mcepm
+
+    arguments = {"phi": 40.0, **changes}
+    with pytest.raises(ValueError) as error:
+        mcepm.infer(40.0, table=synthetic_table(), **arguments)
+    assert fragment in str(error.value)

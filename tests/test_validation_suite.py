@@ -76,7 +76,7 @@ def test_only_selects_the_groups_a_family_needs():
     assert sorted({s.parameters.loading.beta_deg for s in specs}) == [0.0, 15.0, 30.0, 45.0]
     assert len({s.parameters.seed for s in specs}) == 8
     assert plan_runs(PRESETS["quick"], ["far_field"]) == []
-    assert selected_families(None) == [f for f in FAMILIES if f != "inverse_roundtrip_biaxial"]
+    assert selected_families(None) == list(FAMILIES)
     with pytest.raises(ValueError, match="^only"):
         selected_families(["nope"])
 

@@ -172,7 +172,7 @@ FAMILIES = {
     **{f"theta_sh_{c.key}": (f"postpeak:{c.key}",) for c in POSTPEAK_CASES},
     "stress_strain": ("postpeak:phi65",),
     "envelope": ("postpeak:phi65", "envelope"),
-    # the biaxial test (opt-in; names fixed when its rows were added, 016a324)
+    # the biaxial test (names fixed when its rows were added, 016a324)
     "theta_sh_biaxial_phi65": ("biaxial:phi65",),
     "theta_sh_biaxial_phi30": ("biaxial:phi30",),
     "theta_max_biaxial_phi65": ("biaxial:phi65",),
@@ -207,11 +207,11 @@ BIAXIAL_FAMILIES = (
     "theta_max_biaxial_phi30",
     "angle_consistency_biaxial_phi65",
     "angle_consistency_biaxial_phi30",
+    "inverse_roundtrip_biaxial",
 )
 #: Families run when none are named and the preset names none (``SuitePreset.families``): all of
-#: them, the periodic cell's and the biaxial sample's, but the biaxial round trip until its
-#: calibration table is packaged (``--only inverse_roundtrip_biaxial``).
-DEFAULT_FAMILIES = tuple(f for f in FAMILIES if f != "inverse_roundtrip_biaxial")
+#: them, the periodic cell's and the biaxial sample's.
+DEFAULT_FAMILIES = tuple(FAMILIES)
 
 
 @dataclass(frozen=True)

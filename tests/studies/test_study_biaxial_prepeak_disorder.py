@@ -141,7 +141,7 @@ def test_the_constants_are_the_plans():
 
 def test_a_cells_runs_are_those_of_its_angle_command():
     """make runs the 8 parameter sets that ``mcepm validate`` plans from the angle command (the
-    same run files); ``--only biaxial`` would plan 28."""
+    same run files); ``--only biaxial`` would plan 68."""
     from mcepm.cli.analysis_commands import parse_assignment
     from mcepm.sim.parameters import yield_strain_multiple
     from mcepm.sim.simulation import parameters_hash
@@ -184,7 +184,9 @@ def test_a_cells_runs_are_those_of_its_angle_command():
     assert [parameters_hash(p) for p in study.cell_parameters(2.0)] == [
         parameters_hash(s.parameters) for s in plan_runs(default, ["theta_max_biaxial_phi65"])
     ]
-    assert len(plan_runs(study.suite_plan(2.6), ["biaxial"])) == 8 + 8 + 3 * 4
+    # "biaxial" (every biaxial family) would plan the two cases, the envelope and the round trip
+    # (8 + 3 x 4 runs for each of its two held-out cases)
+    assert len(plan_runs(study.suite_plan(2.6), ["biaxial"])) == 8 + 8 + 3 * 4 + 2 * (8 + 3 * 4)
 
 
 # ---- the pick -----------------------------------------------------------------------------------

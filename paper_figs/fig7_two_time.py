@@ -37,6 +37,7 @@ from mcepm.paper_figs import data, reduce
 from mcepm.paper_figs.style import (
     COLUMN_WIDTH_IN,
     angle_lines,
+    frame_lag_map,
     lag_map,
     new_canvas,
     panel_label,
@@ -196,14 +197,9 @@ def draw(reduced: dict):
         angle_lines(
             axis, mx, u[-1], ls="-.", lw=0.8, label=rf"theory $\theta_{{\rm max}} = {mx:.1f}^\circ$"
         )
-        circle = np.linspace(0.0, 2 * np.pi, 200)
-        for radius in (*reduced["paper"]["r_range"][1:], reduced["far"]["r_range"][0]):
-            axis.plot(radius * np.cos(circle), radius * np.sin(circle), ":", color="0.3", lw=0.6)
-        axis.set_xlim(extent[:2])
-        axis.set_ylim(extent[2:])
-        axis.set_aspect("equal")
-        axis.set_xticks([])
-        axis.set_yticks([])
+        frame_lag_map(
+            axis, extent, (*reduced["paper"]["r_range"][1:], reduced["far"]["r_range"][0])
+        )
         for side in axis.spines.values():
             side.set_visible(False)
         panel_label(axis, r"(a) $C(\vec r, \Delta\epsilon < 5{\times}10^{-4}\epsilon_y)$")

@@ -244,7 +244,7 @@ def draw(reduced: dict):
 def _draw_prepeak(axis, prepeak: dict, label: str) -> None:
     """Panels (g, h): the pooled pre-peak C map with the eq:thetaMax and measured theta_max
     lines."""
-    from mcepm.paper_figs.style import angle_lines, lag_map
+    from mcepm.paper_figs.style import angle_lines, frame_lag_map, lag_map
 
     u = prepeak["u"]
     extent = lag_map(axis, prepeak["image"], u, u, prepeak["limit"])
@@ -253,14 +253,7 @@ def _draw_prepeak(axis, prepeak: dict, label: str) -> None:
     measured = prepeak["theta_max_measured"]
     if measured is not None:
         angle_lines(axis, measured, u[-1], ls="-", lw=0.8, color="tab:green")
-    circle = np.linspace(0.0, 2 * np.pi, 200)
-    r_min = prepeak["r_range"][0]
-    axis.plot(r_min * np.cos(circle), r_min * np.sin(circle), ":", color="0.3", lw=0.6)
-    axis.set_xlim(extent[:2])
-    axis.set_ylim(extent[2:])
-    axis.set_aspect("equal")
-    axis.set_xticks([])
-    axis.set_yticks([])
+    frame_lag_map(axis, extent, (prepeak["r_range"][0],))
     estimate = f"fit {measured:.1f}$^\\circ$ (solid)" if measured is not None else "no fit"
     axis.set_title(
         f"$\\phi = {prepeak['phi_deg']:g}^\\circ$ before the peak: "

@@ -112,6 +112,19 @@ def lag_map(axis, values, x, y, limit: float) -> list[float]:
     return extent
 
 
+def frame_lag_map(axis, extent, circles=()) -> None:
+    """Finish a :func:`lag_map` panel after its lines: dotted circles at the lags ``circles``
+    (radii), the view cut to ``extent``, equal aspect, no ticks."""
+    turn = np.linspace(0.0, 2 * np.pi, 200)
+    for radius in circles:
+        axis.plot(radius * np.cos(turn), radius * np.sin(turn), ":", color="0.3", lw=0.6)
+    axis.set_xlim(extent[:2])
+    axis.set_ylim(extent[2:])
+    axis.set_aspect("equal")
+    axis.set_xticks([])
+    axis.set_yticks([])
+
+
 def angle_lines(axis, angle_deg: float, reach: float, *, mirror: bool = True, **kwargs) -> None:
     """Lines through the origin of a loading-frame map at ``angle_deg`` from its x axis (the
     extension axis), and at ``180 - angle_deg`` with ``mirror``; ``reach`` is the half length."""

@@ -13,20 +13,20 @@ backend NAME (``near_field`` or ``continuum_far_field``,
 ``mcepm.sim.parameters.RESPONSE_BACKENDS``); the table names the backend of every row, and the
 fitted exponent is printed per backend.
 
-``--parts`` also counts, per size, the avalanches, the far-field flushes and the near fields built
-(the approximate backends), and times the parts of the run by wrapping, in the benchmark's process
-only, the response operator's methods: the solves of response columns (``compute_column(s)``,
-``compute_near_columns``, ``full``: back-substitutions), the column sums (``apply`` of the exact
-operator), the near-field scatter (``apply_in_place``, the sub-steps' pass that also adds the
-near change to the stress of the elements it reaches and yield-tests them, and ``near_change``,
-the flushes' scatter, each less the solves it triggers) and the flushes (``flush`` and
-``flush_in_place``, which adds the far field and yield-tests every element, less the solves and
-scatters inside them; until the in-place flush was wrapped too, 2026-12-24, its time fell in
-"loop"); the rest of the run is the sub-step loop itself (Python and the element kernels). The
-wrappers cost about a microsecond a call, so a ``--parts`` run is not the timed run: time it
-without ``--parts``. Where the compiled sub-steps apply (``mcepm.sim.compiled_substeps``, since
-2026-12-24) the sub-steps' near scatter happens inside the compiled call and counts as "loop";
-only the flushes' scatter is "near_scatter".
+``--parts`` also counts, per size, the avalanches, the far-field flushes (and how many elements
+with pending increments each one had) and the near fields built (the approximate backends), and
+times the parts of the run by wrapping, in the benchmark's process only, the response operator's
+methods: the solves of response columns (``compute_column(s)``, ``compute_near_columns``, ``full``:
+back-substitutions), the column sums (``apply`` of the exact operator), the near-field scatter
+(``apply_in_place``, the sub-steps' pass that also adds the near change to the stress of the
+elements it reaches and yield-tests them, and ``near_change``, the flushes' scatter, each less the
+solves it triggers) and the flushes (``flush`` and ``flush_in_place``, which adds the far field and
+yield-tests every element, less the solves and scatters inside them; until the in-place flush was
+wrapped too, 2026-12-24, its time fell in "loop"); the rest of the run is the sub-step loop itself
+(Python and the element kernels). The wrappers cost about a microsecond a call, so a ``--parts``
+run is not the timed run: time it without ``--parts``. Where the compiled sub-steps apply
+(``mcepm.sim.compiled_substeps``, since 2026-12-24) the sub-steps' near scatter happens inside the
+compiled call and counts as "loop"; only the flushes' scatter is "near_scatter".
 
 ``--set SECTION.NAME=VALUE`` (repeatable) changes a parameter of the backend's sizes, e.g. the
 fast configuration ``--backend continuum_far_field --set dynamics.near_field_construction=probing
@@ -103,6 +103,20 @@ class PartTimer:
                 self.wrap(owners[owner], name, part)
 
 
+def flush_size_text(bins: list[int]) -> str:
+    """The flushes by their count ``k`` of elements with pending increments, as cumulative
+    shares at k = 1, 3, 7, 15, ... (``bins[b]``: flushes with ``2^b <= k < 2^(b+1)``,
+    :attr:`mcepm.sim.near_field.NearFieldResponse.flush_sources`)."""
+    total = sum(bins)
+    if not total:
+        return "pending per flush: no flush"
+    last = max(b for b, count in enumerate(bins) if count)
+    shares = np.cumsum(bins[: last + 1]) / total
+    return "pending per flush: " + ", ".join(
+        f"k<={2 ** (b + 1) - 1} {share:.0%}" for b, share in enumerate(shares)
+    )
+
+
 def single(
     n: int,
     strain_max: float,
@@ -154,6 +168,7 @@ def single(
         extra = {
             "avalanches": int(state.avalanche),
             "flushes": None if near is None else int(near.flushes),
+            "flush_sources": None if near is None else near.flush_sources.tolist(),
             "near_fields_built": None if near is None else int(near.computed.sum()),
             "probe_block_solves": (
                 None if near is None or near.probe_counts is None else near.probe_counts["solves"]
@@ -301,6 +316,8 @@ def main(argv=None) -> int:
                 if row[key] is not None
             )
             print(f"     {counts}; time: {shares}", flush=True)
+            if row.get("flush_sources"):
+                print(f"     {flush_size_text(row['flush_sources'])}", flush=True)
     for backend in dict.fromkeys(r["backend"] for r in rows):
         same = [r for r in rows if r["backend"] == backend]
         if len(same) >= 2:

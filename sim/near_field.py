@@ -71,6 +71,10 @@ from mcepm.sim.response import StressResponse
 SPARSE_FLUSH_BYTES = 16 * 2**30
 
 
+#: Bins of :attr:`NearFieldResponse.flush_sources` (the last one holds every ``k >= 2^31``).
+FLUSH_SOURCE_BINS = 32
+
+
 def sparse_flush_fits(column_bytes: int, n_el: int) -> bool:
     """Whether flushes may sum cached full columns: all ``n_el`` columns of ``column_bytes``
     would fit in :data:`SPARSE_FLUSH_BYTES`."""
@@ -353,6 +357,10 @@ class NearFieldResponse:
         self._nearest = tree[0].query(tree[1], k=neighbours)[1].reshape(mesh.n_el, -1)
         self.sparse_flush = sparse_flush_fits(exact.column_bytes, mesh.n_el)
         self.flushes = 0
+        #: flushes by the number ``k`` of elements with pending increments, in powers of two:
+        #: entry ``b`` counts the flushes with ``2^b <= k < 2^(b+1)`` (a diagnostic: what a
+        #: flush's cost depends on; ``benchmarks/bench_scaling.py --parts`` prints it)
+        self.flush_sources = np.zeros(FLUSH_SOURCE_BINS, dtype=np.int64)
         #: the counts of :func:`mcepm.sim.probing.probe_near_fields` when it made the near fields
         self.probe_counts: dict | None = None
         #: :meth:`apply_in_place`'s workspace (:func:`shift_near`): the near change being summed,
@@ -602,6 +610,10 @@ class NearFieldResponse:
             self._reached_list,
         )
 
+    def _count_flush(self, sources: int) -> None:
+        self.flushes += 1
+        self.flush_sources[min(sources.bit_length() - 1, FLUSH_SOURCE_BINS - 1)] += 1
+
     def flush_in_place(self, pending, *, stress, cohesion, active, sin_phi, cos_phi):
         """:meth:`flush` and :func:`mcepm.sim.kernels.shift_stress` of its result, with their
         bits: add the far part of ``pending`` to ``stress`` in place (clearing ``pending``) and
@@ -618,7 +630,7 @@ class NearFieldResponse:
         elements, increments = take_pending(pending)
         if elements.size == 0:
             return None
-        self.flushes += 1
+        self._count_flush(elements.size)
         coefficients = self.exact.mode_coefficients(increments)
         return self.far_grid.shift(
             elements, coefficients, stress, cohesion, active, sin_phi, cos_phi
@@ -631,7 +643,7 @@ class NearFieldResponse:
         elements, increments = take_pending(pending)
         if elements.size == 0:
             return None
-        self.flushes += 1
+        self._count_flush(elements.size)
         exact = self.exact
         if self.far_grid is not None:
             return self.far_grid.stress(elements, exact.mode_coefficients(increments))

@@ -627,3 +627,32 @@ def test_the_in_place_continuum_flush_has_the_bits_of_flush_and_shift_stress(imp
     assert started_old.size > 0 and np.array_equal(started_new, started_old)
     assert np.array_equal(stress_new.view(np.uint64), stress_old.view(np.uint64))
     assert not pending_new.any() and not pending_old.any()
+
+
+@pytest.mark.parametrize("backend", ["near_field", "continuum_far_field"])
+def test_flush_sources_count_every_flush_by_its_pending_elements(backend, monkeypatch):
+    """``flush_sources`` bins every flush by ``k``, its number of elements with pending
+    increments (bin ``b``: ``2^b <= k < 2^(b+1)``), as counted independently from what
+    ``take_pending`` hands the flushes; empty takes (nothing pending) are not flushes."""
+    from mcepm.sim import near_field as near_field_module
+
+    taken = []
+    take = near_field_module.take_pending
+
+    def counting(pending):
+        elements, increments = take(pending)
+        taken.append(elements.size)
+        return elements, increments
+
+    monkeypatch.setattr(near_field_module, "take_pending", counting)
+    base = preset("quick", mesh__n=16, seed=4)
+    eps_y = nominal_yield_strain(base.material, base.loading)
+    model, _, _ = _run(
+        base.replace(loading__strain_max=2.0 * eps_y, dynamics__response_backend=backend)
+    )
+    sizes = np.array([k for k in taken if k > 0])
+    near = model.near_field
+    assert near.flushes == sizes.size > 0
+    expected = np.bincount(np.floor(np.log2(sizes)).astype(int), minlength=near.flush_sources.size)
+    np.testing.assert_array_equal(near.flush_sources, expected)
+    assert near.flush_sources[0] > 0  # single-element flushes occur (avalanche ends)

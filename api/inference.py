@@ -10,10 +10,13 @@ Angles in degrees at this edge; standard errors in degrees (``phi_r_se`` may be 
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
+
+from mcepm.validation.inverse.calibration import PACKAGED_TABLES  # a light module
 
 if TYPE_CHECKING:  # imported on use: ``import mcepm`` stays light
     from mcepm.theory.inverse import FrictionInference
@@ -23,7 +26,7 @@ if TYPE_CHECKING:  # imported on use: ``import mcepm`` stays light
 #: (:data:`mcepm.validation.inverse.calibration.PACKAGED_TABLES`): the biaxial sample (the
 #: experiment's plane-strain biaxial test; the default for experimental data) and the periodic
 #: cell (whose theta_sh carries the box's excess).
-GEOMETRIES = ("biaxial", "periodic")
+GEOMETRIES = tuple(sorted(PACKAGED_TABLES))
 DEFAULT_GEOMETRY = "biaxial"
 
 
@@ -66,6 +69,13 @@ class Inference:
         }
 
 
+def _integer(name: str, value, least: int) -> int:
+    """``value`` as an int ``>= least`` (numpy integers too), else ValueError naming it."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < least:
+        raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
+    return int(value)
+
+
 def check_inputs(
     *,
     phi_r: float,
@@ -80,11 +90,12 @@ def check_inputs(
     draws: int,
     seed: int,
     name: Callable[[str], str] = str,
-) -> None:
-    """ValueError naming the first bad input (by ``name(parameter)``: the CLI passes its option
-    names) and its allowed range; nothing is computed."""
+) -> dict:
+    """The inputs as :func:`infer` uses them (angles and errors as floats, ``draws``/``seed`` as
+    ints), or ValueError naming the first bad one (by ``name(parameter)``: the CLI passes its
+    option names) and its allowed range; nothing is computed."""
     from mcepm.theory.arguments import phi_radians, require_finite
-    from mcepm.theory.inverse import SE_RANGE_DEG
+    from mcepm.theory.inverse import DILATANCY_RANGE, SE_RANGE_DEG, THETA_MAX_RANGE, THETA_SH_RANGE
     from mcepm.validation.inverse.local_inference import PHI_R_SE_MAX
 
     angles = theta_max is not None or theta_sh is not None
@@ -93,6 +104,11 @@ def check_inputs(
             f"give the angles, or {name('dilatancy')}, or {name('phi')} (the angles already fix "
             "s = sin(phi) + d)"
         )
+    if dilatancy is not None and phi is not None:
+        raise ValueError(
+            f"give {name('dilatancy')} or {name('phi')}, not both (either one, with phi_r, "
+            "fixes the other)"
+        )
     if not angles and dilatancy is None and phi is None:
         raise ValueError(
             f"phi_r alone leaves a curve of (phi, d): give {name('theta_max')}/"
@@ -100,21 +116,61 @@ def check_inputs(
         )
     if geometry not in GEOMETRIES:
         raise ValueError(f"{name('geometry')} must be one of {GEOMETRIES}, got {geometry!r}")
-    for key, count, least in (("draws", draws, 1), ("seed", seed, 0)):
-        if isinstance(count, bool) or not isinstance(count, int) or count < least:
-            raise ValueError(f"{name(key)} must be >= {least}, got {count!r}")
+    checked: dict = {
+        "geometry": geometry,
+        "draws": _integer(name("draws"), draws, 1),
+        "seed": _integer(name("seed"), seed, 0),
+    }
     phi_radians(phi_r, name("phi_r"))
+    checked["phi_r"] = float(phi_r)
+    checked["phi"] = None
     if phi is not None:
         phi_radians(phi, name("phi"))
+        checked["phi"] = float(phi)
     for key, value, (low, high) in (
         ("phi_r_se", phi_r_se, (0.0, PHI_R_SE_MAX)),
         ("theta_max_se", theta_max_se, SE_RANGE_DEG),
         ("theta_sh_se", theta_sh_se, SE_RANGE_DEG),
     ):  # ranges in which the arithmetic stays finite (1e300 overflowed, 1e-300 divided by 0)
-        if value is not None and not low <= require_finite(name(key), value) <= high:
-            raise ValueError(f"{name(key)} must lie in [{low:g}, {high:g}] degrees, got {value!r}")
+        checked[key] = None
+        if value is None and key == "phi_r_se":
+            raise ValueError(f"{name(key)} must lie in [{low:g}, {high:g}] degrees, got None")
+        if value is not None:
+            number = require_finite(name(key), value)
+            if not low <= number <= high:
+                raise ValueError(
+                    f"{name(key)} must lie in [{low:g}, {high:g}] degrees, got {value!r}"
+                )
+            checked[key] = number
+    for key, value, (low, high) in (
+        ("theta_max", theta_max, THETA_MAX_RANGE),
+        ("theta_sh", theta_sh, THETA_SH_RANGE),
+    ):  # the angles that some s = sin(phi) + d in [0, 2) gives
+        checked[key] = None
+        if value is None:
+            if checked[f"{key}_se"] is not None:
+                raise ValueError(f"{name(key + '_se')} given without {name(key)}")
+            continue
+        number = require_finite(name(key), value)
+        if not low <= number < high:
+            raise ValueError(
+                f"{name(key)} must lie in [{low:g}, {high:g}) degrees (the angles that s = "
+                f"sin(phi) + d in [0, 2) gives), got {value!r}"
+            )
+        if checked[f"{key}_se"] is None:
+            raise ValueError(f"{name(key)} needs its standard error {name(key + '_se')}")
+        checked[key] = number
+    checked["dilatancy"] = None
     if dilatancy is not None:
-        require_finite(name("dilatancy"), dilatancy)
+        number = require_finite(name("dilatancy"), dilatancy)
+        low, high = DILATANCY_RANGE
+        if not low <= number < high:
+            raise ValueError(
+                f"{name('dilatancy')} must lie in [{low:g}, {high:g}) (s = sin(phi) + d < 2), "
+                f"got {dilatancy!r}"
+            )
+        checked["dilatancy"] = number
+    return checked
 
 
 def infer(
@@ -149,8 +205,9 @@ def infer(
         The geometry of the measurement, which picks the packaged calibration table: the biaxial
         sample (default: the experiment's plane-strain test) or the periodic cell.
     table : path or CalibrationTable, optional
-        Another calibration table (made by ``mcepm calibrate``); then ``geometry`` only labels
-        the result.
+        Another calibration table (made by ``mcepm calibrate``); a table that records the
+        geometry of its runs must be of ``geometry`` (ValueError otherwise), one that does not
+        (made before 2026-12-25) is taken as ``geometry``'s.
     draws, seed : int
         Monte Carlo draws over the inputs' and the table's errors, and its seed
         (``numpy.random.default_rng(seed)``).
@@ -170,10 +227,14 @@ def infer(
     import numpy as np
 
     from mcepm.theory import infer_friction
-    from mcepm.validation.inverse.calibration import CalibrationTable, load_table
+    from mcepm.validation.inverse.calibration import (
+        CalibrationTable,
+        check_table_geometry,
+        load_table,
+    )
     from mcepm.validation.inverse.local_inference import infer_local
 
-    check_inputs(
+    inputs = check_inputs(
         phi_r=phi_r,
         phi_r_se=phi_r_se,
         theta_max=theta_max,
@@ -186,26 +247,35 @@ def infer(
         draws=draws,
         seed=seed,
     )
+    if table is not None and not isinstance(table, (str, Path, CalibrationTable)):
+        raise ValueError(
+            f"table must be a path to a calibration table (JSON) or a CalibrationTable, got "
+            f"{type(table).__name__}"
+        )
     if not isinstance(table, CalibrationTable):
         table = load_table(None if table is None else Path(table), geometry=geometry)
+    check_table_geometry(table, geometry)
     notes: list[str] = []
     theory = s = s_se = None
-    if theta_max is not None or theta_sh is not None:
+    if inputs["theta_max"] is not None or inputs["theta_sh"] is not None:
         theory = infer_friction(
-            theta_max, theta_sh, theta_max_se=theta_max_se, theta_sh_se=theta_sh_se
+            inputs["theta_max"],
+            inputs["theta_sh"],
+            theta_max_se=inputs["theta_max_se"],
+            theta_sh_se=inputs["theta_sh_se"],
         )
         s, s_se = theory.s.value, theory.s.se
         notes += list(theory.notes)
     local = infer_local(
-        phi_r,
-        phi_r_se,
+        inputs["phi_r"],
+        inputs["phi_r_se"],
         table,
-        np.random.default_rng(seed),
+        np.random.default_rng(inputs["seed"]),
         s=s,
         s_se=s_se or 0.0,
-        dilatancy=dilatancy,
-        phi_deg=phi,
-        n_draws=draws,
+        dilatancy=inputs["dilatancy"],
+        phi_deg=inputs["phi"],
+        n_draws=inputs["draws"],
     )
     notes += list(local.notes)
     return Inference(geometry, s, s_se, theory, local, tuple(notes), dict(table.provenance))

@@ -607,6 +607,12 @@ def preset(name: str, geometry: str | None = None, **changes) -> RunParameters:
     :data:`mcepm.sim.presets.BIAXIAL_STRESS_SPREAD`) sets ``preparation.stress_spread`` unless
     ``changes`` give it.
     """
+    if "mesh__geometry" in changes:  # the preset's sizes and preparation are per geometry
+        raise ValueError(
+            f"preset {name!r}: give the geometry as preset(name, geometry="
+            f"{changes['mesh__geometry']!r}), not as mesh__geometry (the preset's size, length "
+            "and preparation depend on it)"
+        )
     geometry, size = _run_size(name, geometry)  # checks both names
     prepared = {}
     if size.stress_spread is not None:

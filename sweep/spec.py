@@ -6,7 +6,9 @@ A spec file (all keys optional)::
     out = "phi-pressure.sweep"   # output folder, relative to the spec file (CLI --out overrides)
     preset = "quick"             # base parameters: a run preset, "quick" | "paper" |
                                  # "biaxial_quick" | "biaxial_paper"
-                                 # (mcepm.sim.parameters.preset; the registry mcepm.sim.presets)
+                                 # (mcepm.sim.parameters.preset; the registry mcepm.sim.presets);
+                                 # mesh.geometry in [base], [grid] or [[list]] picks the
+                                 # preset's run of that geometry (size, length, preparation)
     # config = "base.toml"       # ... or a run TOML as for `mcepm run --config` (not both)
     strain_unit = "eps_y"        # "absolute" (default) | "eps_y": loading.strain_max and
                                  # output.snapshot_strains in units of each run's nominal eps_y
@@ -49,6 +51,7 @@ from mcepm.sim.parameters import (
     preset,
     yield_strain_multiple,
 )
+from mcepm.sim.presets import get_preset
 
 STRAIN_UNITS = ("absolute", "eps_y")
 #: The names ``preset`` takes: the run presets (:data:`mcepm.sim.parameters.PRESET_NAMES`).
@@ -133,9 +136,14 @@ class SweepSpec:
     ``strain_unit = "eps_y"`` multiplies ``loading.strain_max`` and ``output.snapshot_strains`` of
     every run by its nominal yield strain in its own geometry (the periodic cell's shear strain or
     the biaxial sample's axial shortening: :func:`mcepm.sim.parameters.yield_strain_multiple`).
+    ``geometry_bases``: ``(("biaxial", RunParameters), ...)``, the base of the runs whose grid or
+    list point sets ``mesh.geometry`` to that geometry (a preset's run of each of its geometries,
+    with ``[base]`` applied: its size, length and preparation are per geometry); other runs
+    start from ``base``.
     """
 
     base: RunParameters = field(default_factory=RunParameters)
+    geometry_bases: tuple = ()
     grid: tuple = ()
     points: tuple = ()
     seeds: tuple = ()
@@ -195,7 +203,8 @@ class SweepSpec:
     def _parameters(self, assignments: dict, seed: int, varied: dict) -> RunParameters:
         label = ", ".join(f"{k}={v!r}" for k, v in varied.items())
         try:
-            parameters = self.base.replace(**_changes(assignments), seed=seed)
+            base = dict(self.geometry_bases).get(assignments.get("mesh.geometry"), self.base)
+            parameters = base.replace(**_changes(assignments), seed=seed)
             if self.strain_unit == "eps_y":  # the unit of each run's own geometry
                 parameters = parameters.replace(
                     loading__strain_max=yield_strain_multiple(
@@ -259,9 +268,17 @@ def spec_from_dict(data: dict, folder: str | Path = ".") -> SweepSpec:
         raise SpecError(f"unknown top-level keys {unknown}; allowed: {list(_TOP_LEVEL)}")
     if "preset" in data and "config" in data:
         raise SpecError("give either preset or config, not both")
+    overrides = _flatten("[base]", data.get("base", {}))
+    presets: dict = {}  # a preset's run of each of its geometries
     if "preset" in data:
+        # a run preset of the registry (mcepm.sim.presets): its size, length and preparation are
+        # those of a geometry, so mesh.geometry ([base], [grid] or [[list]]) picks the preset's
+        # run of that geometry instead of being set on top of another geometry's
+        geometry = overrides.pop("mesh.geometry", None)
         try:
-            base = preset(data["preset"])  # a run preset of the registry (mcepm.sim.presets)
+            base = preset(data["preset"], geometry)
+            geometries = get_preset(data["preset"], "runs").runs.geometries
+            presets = {g: preset(data["preset"], g) for g in geometries}
         except ValueError as error:  # the registry's message: the allowed names
             raise SpecError(str(error)) from None
     elif "config" in data:
@@ -277,9 +294,10 @@ def spec_from_dict(data: dict, folder: str | Path = ".") -> SweepSpec:
             ) from None
     else:
         base = RunParameters()
-    overrides = _flatten("[base]", data.get("base", {}))
     try:
-        base = base.replace(**_changes({k: _freeze(v) for k, v in overrides.items()}))
+        changes = _changes({k: _freeze(v) for k, v in overrides.items()})
+        base = base.replace(**changes)
+        geometry_bases = tuple((g, run.replace(**changes)) for g, run in presets.items())
     except (ValueError, TypeError) as error:
         raise SpecError(f"[base]: {error}") from None
     grid = _flatten("[grid]", data.get("grid", {}))
@@ -305,6 +323,7 @@ def spec_from_dict(data: dict, folder: str | Path = ".") -> SweepSpec:
         raise SpecError(f"out must be a folder name (string), got {out!r}")
     return SweepSpec(
         base=base,
+        geometry_bases=geometry_bases,
         grid=tuple(grid.items()),
         points=tuple(points),
         seeds=_seeds(data["seeds"]) if "seeds" in data else (),

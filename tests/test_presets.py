@@ -320,3 +320,32 @@ def _json(value) -> str:
 if __name__ == "__main__":  # writes the pin (run at the commit whose meanings it records)
     BASE_FILE.write_text(_json(resolved_presets()))
     print(f"wrote {BASE_FILE}", file=sys.stderr)
+
+
+def test_a_preset_takes_its_geometry_by_argument_only():
+    """``preset(name, geometry)`` picks the preset's run of a geometry; ``mesh__geometry`` among
+    the changes would set a geometry on top of another geometry's size, length and preparation
+    (``biaxial_quick`` as a periodic cell), so it is refused, naming the argument to use."""
+    from mcepm.sim.parameters import preset
+    from mcepm.sim.presets import BIAXIAL_STRESS_SPREAD
+    from mcepm.validation.suite.plan import SuitePreset
+
+    for name, geometry in (("biaxial_quick", "periodic"), ("quick", "biaxial")):
+        with pytest.raises(ValueError, match=r"give the geometry as preset\(name, geometry="):
+            preset(name, mesh__geometry=geometry)
+    assert preset("quick", "biaxial").preparation.stress_spread == BIAXIAL_STRESS_SPREAD
+    # a suite plan built by hand prepares its biaxial samples as the registry's do
+    plan = SuitePreset(
+        name="by_hand",
+        n=8,
+        prepeak_betas=(),
+        prepeak_samples=0,
+        prepeak_strain_frac=0.0,
+        postpeak_betas=(),
+        postpeak_samples=0,
+        postpeak_strain_frac=0.0,
+    )
+    assert plan.biaxial_stress_spread == BIAXIAL_STRESS_SPREAD
+    for families, fragment in (((), "families: name at least"), ((1,), "families: row family")):
+        with pytest.raises(ValueError, match=fragment):
+            plan.replace(families=families)

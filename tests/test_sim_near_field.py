@@ -88,7 +88,7 @@ def test_near_pairs_are_the_elements_within_the_radius_by_nearest_image(model_24
 
 
 def test_near_pairs_of_the_biaxial_sample_do_not_wrap():
-    model = build_model(preset("quick", mesh__geometry="biaxial", mesh__n=8).replace(**NEAR))
+    model = build_model(preset("quick", "biaxial", mesh__n=8).replace(**NEAR))
     mesh = model.mesh
     offsets, indices = near_pairs(mesh, 3.0 * mesh.h)
     centroids = mesh.centroids()

@@ -130,7 +130,7 @@ def test_probing_parameters_are_checked_and_earlier_keys_unchanged():
         with pytest.raises(ValueError, match=name):
             DynamicsParameters(**kwargs)
     with pytest.raises(ValueError, match="biaxial"):
-        preset("quick", mesh__geometry="biaxial").replace(
+        preset("quick", "biaxial").replace(
             dynamics__response_backend="near_field", dynamics__near_field_construction="probing"
         )
     near = preset("quick", dynamics__response_backend="near_field")

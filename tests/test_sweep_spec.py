@@ -215,3 +215,31 @@ def test_spec_dataclass_validates_directly():
         SweepSpec(grid=(("mesh.size", (1, 2)),))
     spec = SweepSpec(grid=(("mesh.n", [8, 10]),), seeds=(0, 1))
     assert len(spec.runs()) == 4 and spec.grid == (("mesh.n", (8, 10)),)
+
+
+def test_a_preset_sweep_takes_its_geometry_from_the_preset():
+    """``mesh.geometry`` in ``[base]`` picks the preset's run of that geometry (its size, length
+    and preparation: ``quick``'s biaxial sample is N = 24, stress spread 2.0), instead of being
+    set on top of the periodic run, and so does each value of a ``[grid]`` or ``[[list]]``."""
+    (run,) = spec_from_dict({"preset": "quick", "base": {"mesh": {"geometry": "biaxial"}}}).runs()
+    assert run.parameters == preset("quick", "biaxial")
+    assert run.parameters.preparation.stress_spread == 2.0
+    (run,) = spec_from_dict(
+        {"preset": "quick", "base": {"mesh.geometry": "biaxial", "material.phi_deg": 30.0}}
+    ).runs()
+    # [base] applies after the preset (whose length stays absolute: phi = 65's eps_y)
+    assert run.parameters == preset("quick", "biaxial").replace(material__phi_deg=30.0)
+    for data in (
+        {"preset": "quick", "grid": {"mesh.geometry": ["periodic", "biaxial"]}},
+        {"preset": "quick", "list": [{"mesh.geometry": "periodic"}, {"mesh.geometry": "biaxial"}]},
+    ):
+        runs = spec_from_dict({**data, "base": {"material.phi_deg": 30.0}}).runs()
+        assert [run.parameters for run in runs] == [
+            preset("quick", geometry).replace(material__phi_deg=30.0)
+            for geometry in ("periodic", "biaxial")
+        ]
+    with pytest.raises(SpecError, match="has no periodic run"):
+        spec_from_dict({"preset": "biaxial_quick", "base": {"mesh.geometry": "periodic"}})
+    # without a preset the geometry is a parameter like any other
+    (run,) = spec_from_dict({"base": {"mesh.geometry": "biaxial", "mesh.n": 8}}).runs()
+    assert run.parameters.mesh.geometry == "biaxial"

@@ -155,7 +155,7 @@ def test_mcepm_infer(tmp_path, capsys):
         (["--phi-r", "35", "--phi", "95"], "--phi must lie in [0, 90) degrees"),
         (["--phi-r", "35", "--dilatancy", "nan"], "--dilatancy must be a finite real number"),
         (["--phi-r", "35", "--phi-r-se", "-1", "--phi", "40"], "--phi-r-se must lie in [0, 90]"),
-        (["--phi-r", "35", "--phi", "40", "--seed", "-1"], "--seed must be >= 0"),
+        (["--phi-r", "35", "--phi", "40", "--seed", "-1"], "--seed must be an integer >= 0"),
     ):
         assert main(["infer", *arguments, "--table", str(table)]) == 2, arguments
         assert fragment in capsys.readouterr().err, arguments
@@ -207,7 +207,21 @@ def test_mcepm_infer_is_the_command_and_reads_the_geometrys_table(tmp_path):
         ({"geometry": "sphere"}, "geometry must be one of ('biaxial', 'periodic')"),
         ({"theta_sh": 55.0}, "give the angles, or dilatancy, or phi"),
         ({"phi": None}, "give theta_max/theta_sh, dilatancy or phi"),
-        ({"draws": 0}, "draws must be >= 1"),
+        ({"draws": 0}, "draws must be an integer >= 1"),
+        ({"draws": 2.0}, "draws must be an integer >= 1"),
+        ({"seed": -1}, "seed must be an integer >= 0"),
+        ({"phi": None, "dilatancy": -5.0}, "dilatancy must lie in [0, 2)"),
+        ({"phi": None, "dilatancy": 1e300}, "dilatancy must lie in [0, 2)"),
+        ({"dilatancy": 0.1}, "give dilatancy or phi, not both"),
+        ({"phi": None, "theta_sh": 120.0, "theta_sh_se": 1.0}, "theta_sh must lie in [45, 90)"),
+        ({"phi": None, "theta_max": 44.0, "theta_max_se": 1.0}, "theta_max must lie in [45, 60)"),
+        ({"phi": None, "theta_sh": 55.0}, "theta_sh needs its standard error theta_sh_se"),
+        (
+            {"phi": None, "theta_sh": 55.0, "theta_sh_se": 1.0, "theta_max_se": 1.0},
+            "theta_max_se given without theta_max",
+        ),
+        ({"phi_r_se": None}, "phi_r_se must lie in [0, 90] degrees, got None"),
+        ({"table": 5}, "table must be a path to a calibration table (JSON) or a CalibrationTable"),
         ({"phi_r_se": -1.0}, "phi_r_se must lie in [0, 90] degrees"),
         ({"phi": 95.0}, "phi must lie in [0, 90) degrees"),
     ],
@@ -215,7 +229,52 @@ def test_mcepm_infer_is_the_command_and_reads_the_geometrys_table(tmp_path):
 def test_mcepm_infer_refuses_bad_input_naming_the_parameter(changes, fragment):
     import mcepm
 
-    arguments = {"phi": 40.0, **changes}
+    arguments = {"phi": 40.0, "table": synthetic_table(), **changes}
     with pytest.raises(ValueError) as error:
-        mcepm.infer(40.0, table=synthetic_table(), **arguments)
+        mcepm.infer(40.0, **arguments)
     assert fragment in str(error.value)
+
+
+def test_mcepm_infer_uses_the_checked_inputs():
+    """Numbers given as numpy scalars or numeric text are taken as the numbers they are (the
+    checks' coerced values are what the inference uses), with the same result."""
+    import numpy as np
+
+    import mcepm
+
+    table = synthetic_table()
+    reference = mcepm.infer(40.0, dilatancy=0.1, table=table, draws=50, seed=2)
+    for phi_r, dilatancy, draws, seed in (
+        ("40", "0.1", 50, 2),
+        (np.float32(40.0), np.float64(0.1), np.int64(50), np.int32(2)),
+    ):
+        result = mcepm.infer(phi_r, dilatancy=dilatancy, table=table, draws=draws, seed=seed)
+        assert result.local.as_dict() == reference.local.as_dict()
+
+
+def test_a_table_answers_for_the_geometry_of_its_runs(tmp_path):
+    """The packaged tables record their geometry; a table of one geometry is refused for the
+    other, by name, from a path or as a table; a table without the record is taken as the
+    requested geometry's."""
+    import dataclasses
+
+    import mcepm
+    from mcepm.validation.inverse.calibration import PACKAGED_TABLES, load_table
+
+    for geometry in PACKAGED_TABLES:
+        assert load_table(geometry=geometry).provenance["geometry"] == geometry
+    table = synthetic_table()
+    periodic = dataclasses.replace(table, provenance={**table.provenance, "geometry": "periodic"})
+    path = write_table(periodic, tmp_path / "periodic.json")
+    for source in (path, periodic):
+        with pytest.raises(ValueError, match="made in the periodic geometry, not the biaxial"):
+            mcepm.infer(40.0, phi=40.0, table=source, geometry="biaxial", draws=20)
+    assert mcepm.infer(40.0, phi=40.0, table=path, geometry="periodic", draws=20).geometry == (
+        "periodic"
+    )
+    assert "geometry" not in table.provenance
+    assert mcepm.infer(40.0, phi=40.0, table=table, geometry="biaxial", draws=20).geometry == (
+        "biaxial"
+    )
+    with pytest.raises(ValueError, match="geometry must be one of"):
+        load_table(path, geometry="sphere")

@@ -171,7 +171,11 @@ def sweep_run_files(spec_path: str | Path, sweep_folder: str | Path) -> tuple[li
             f"(mcepm sweep {spec_path} --out {sweep_folder})"
         )
     digest = hashlib.sha256(spec_path.read_bytes()).hexdigest()
-    return paths, {"spec": spec_path.name, "spec_sha256": digest, "run_hashes": hashes}
+    provenance = {"spec": spec_path.name, "spec_sha256": digest, "run_hashes": hashes}
+    geometries = sorted({run.parameters.mesh.geometry for run in runs})
+    if len(geometries) == 1:  # the table is of that geometry (mcepm infer checks it)
+        provenance["geometry"] = geometries[0]
+    return paths, provenance
 
 
 def write_table(table: CalibrationTable, path: str | Path) -> Path:
@@ -186,7 +190,9 @@ def write_table(table: CalibrationTable, path: str | Path) -> Path:
 
 #: The calibration table shipped with the package for each geometry: the quick-size sweeps of
 #: ``examples/calibration.toml`` (periodic cell) and ``examples/calibration_biaxial.toml``
-#: (biaxial sample), in ``mcepm/validation/calibration/``.
+#: (biaxial sample), in ``mcepm/validation/calibration/``. Each records its geometry in its
+#: provenance (added to both files on 2026-12-25, when tables began to record it; nothing else
+#: in them changed).
 PACKAGED_TABLES = {
     "periodic": "calibration_quick.json",
     "biaxial": "calibration_biaxial_quick.json",
@@ -195,12 +201,14 @@ PACKAGED_TABLES = {
 
 def load_table(path: str | Path | None = None, *, geometry: str = "periodic") -> CalibrationTable:
     """A calibration table from ``path``, or the one shipped with the package for ``geometry``
-    (:data:`PACKAGED_TABLES`). ValueError if it cannot be read or the geometry has none."""
+    (:data:`PACKAGED_TABLES`). ValueError if it cannot be read, if ``geometry`` is not one of
+    :data:`PACKAGED_TABLES`, or if the table records another geometry
+    (:func:`check_table_geometry`)."""
     from importlib import resources
 
+    if geometry not in PACKAGED_TABLES:
+        raise ValueError(f"geometry must be one of {tuple(PACKAGED_TABLES)}, got {geometry!r}")
     if path is None:
-        if geometry not in PACKAGED_TABLES:
-            raise ValueError(f"geometry must be one of {tuple(PACKAGED_TABLES)}, got {geometry!r}")
         text = (
             resources.files("mcepm.validation")
             .joinpath("calibration", PACKAGED_TABLES[geometry])
@@ -210,9 +218,26 @@ def load_table(path: str | Path | None = None, *, geometry: str = "periodic") ->
     else:
         text, where = read_text(path, what="calibration table"), f"calibration table {path}"
     try:
-        return CalibrationTable.from_dict(json.loads(text))
+        table = CalibrationTable.from_dict(json.loads(text))
     except json.JSONDecodeError as error:
         raise ValueError(f"{where}: not JSON ({error})") from None
+    check_table_geometry(table, geometry, where=where)
+    return table
+
+
+def check_table_geometry(
+    table: CalibrationTable, geometry: str, *, where: str = "the calibration table"
+) -> None:
+    """ValueError when ``table`` records the geometry of its runs (``provenance["geometry"]``,
+    written by :func:`sweep_run_files` since 2026-12-25) and it is not ``geometry``: the angles
+    and ``phi_r`` of the periodic cell and of the biaxial sample differ, so a table answers for
+    its own geometry only. A table without the record is taken as ``geometry``'s."""
+    recorded = table.provenance.get("geometry")
+    if recorded is not None and recorded != geometry:
+        raise ValueError(
+            f"{where} was made in the {recorded} geometry, not the {geometry} one: give "
+            f"geometry={recorded!r} (--geometry {recorded}), or a table of {geometry} runs"
+        )
 
 
 __all__ = [
@@ -221,6 +246,7 @@ __all__ = [
     "CalibrationTable",
     "PACKAGED_TABLES",
     "calibration_from_analysis",
+    "check_table_geometry",
     "load_table",
     "sweep_run_files",
     "write_table",

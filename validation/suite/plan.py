@@ -38,7 +38,7 @@ import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from mcepm.sim.presets import get_preset, preset_names
+from mcepm.sim.presets import BIAXIAL_STRESS_SPREAD, get_preset, preset_names
 
 
 @dataclass(frozen=True)
@@ -133,7 +133,7 @@ class SuitePreset:
     biaxial_samples: int = 4
     biaxial_strain_frac: float = 1.5
     biaxial_envelope_samples: int = 2
-    biaxial_stress_spread: float = 1.0
+    biaxial_stress_spread: float = BIAXIAL_STRESS_SPREAD
     # the families run when none are named (None: DEFAULT_FAMILIES); names as ``only`` takes them
     families: tuple[str, ...] | None = None
 
@@ -159,7 +159,7 @@ class SuitePreset:
                     f"families must be a sequence of row families, got {self.families!r}"
                 )
             object.__setattr__(self, "families", tuple(self.families))
-            selected_families(self.families)  # names the unknown ones
+            selected_families(None, self)  # names the unknown ones, as 'families'
 
     def replace(self, **changes) -> "SuitePreset":
         return dataclasses.replace(self, **changes)
@@ -302,9 +302,12 @@ def selected_families(only: Sequence[str] | None, preset: SuitePreset | None = N
         only = preset.families
     if only is None:
         return list(DEFAULT_FAMILIES)
+    where = "only" if preset is None or only is not preset.families else "families"
+    if isinstance(only, str) or not all(isinstance(name, str) for name in only):
+        raise ValueError(f"{where}: row family names (strings), got {only!r}")
     names = [name.strip() for name in only if name.strip()]
     if not names:
-        raise ValueError(f"only: name at least one row family; choose from {sorted(FAMILIES)}")
+        raise ValueError(f"{where}: name at least one row family; choose from {sorted(FAMILIES)}")
     names = list(
         dict.fromkeys(
             n for name in names for n in (BIAXIAL_FAMILIES if name == "biaxial" else (name,))
@@ -312,7 +315,7 @@ def selected_families(only: Sequence[str] | None, preset: SuitePreset | None = N
     )
     unknown = [name for name in names if name not in FAMILIES]
     if unknown:
-        raise ValueError(f"only: unknown row families {unknown}; choose from {sorted(FAMILIES)}")
+        raise ValueError(f"{where}: unknown row families {unknown}; choose from {sorted(FAMILIES)}")
     return names
 
 

@@ -132,7 +132,9 @@ def test_a_biaxial_run_with_compiled_sub_steps_is_the_python_run_bit_for_bit(mon
 def test_the_compiled_sub_steps_apply_to_the_quasi_static_near_field_runs(changes, expected):
     """The exact model and the overdamped protocol (loading between sub-steps) take the Python
     path."""
-    parameters = preset("paper", mesh__n=16, **changes)
+    changes = dict(changes)
+    geometry = changes.pop("mesh__geometry", None)
+    parameters = preset("paper", geometry, mesh__n=16, **changes)
     assert compiled_substeps.applies(build_model(parameters)) is expected
 
 

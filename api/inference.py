@@ -252,9 +252,10 @@ def infer(
             f"table must be a path to a calibration table (JSON) or a CalibrationTable, got "
             f"{type(table).__name__}"
         )
-    if not isinstance(table, CalibrationTable):
+    if isinstance(table, CalibrationTable):
+        check_table_geometry(table, geometry)  # load_table checks the tables it reads
+    else:
         table = load_table(None if table is None else Path(table), geometry=geometry)
-    check_table_geometry(table, geometry)
     notes: list[str] = []
     theory = s = s_se = None
     if inputs["theta_max"] is not None or inputs["theta_sh"] is not None:

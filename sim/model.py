@@ -222,9 +222,14 @@ def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
         else None
     )
     if probing:
-        from mcepm.sim.probing import probe_near_fields
+        from mcepm.sim.probing import available_workers, probe_near_fields
 
-        probe_near_fields(near_field, kernel, separation=dynamics.probe_separation * mesh.h)
+        probe_near_fields(
+            near_field,
+            kernel,
+            separation=dynamics.probe_separation * mesh.h,
+            workers=available_workers(dynamics.probe_workers),
+        )
     volumetric = -parameters.loading.pressure / (2.0 * material.K)
     base = np.array([volumetric, volumetric, 0.0])
     stress_per_strain = (

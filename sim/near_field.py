@@ -54,6 +54,7 @@ columns' mesh-scale scatter about it (16-32 % of the field at 4-8 h,
 from __future__ import annotations
 
 import math
+import mmap
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -400,6 +401,18 @@ class NearFieldResponse:
         if not self.computed.all():
             raise ValueError("release_weights: some near fields are not made yet")
         self._near_weight = None
+
+    def share_values(self) -> None:
+        """Move the stored near fields to anonymous shared memory (the same shape, dtype and
+        contents), so that processes forked from this one write into the parent's values
+        (:func:`mcepm.sim.probing.probe_near_fields` with several workers). The pages are
+        touched only where values exist, as with the zeros they replace."""
+        values = self.values
+        buffer = mmap.mmap(-1, max(values.nbytes, 1))
+        shared = np.frombuffer(buffer, dtype=values.dtype, count=values.size).reshape(values.shape)
+        if self.computed.any():
+            shared[...] = values
+        self.values = shared
 
     @property
     def nbytes(self) -> int:

@@ -266,7 +266,10 @@ class DynamicsParameters:
     field before the run, from one solve per class of elements at least ``probe_separation`` mesh
     spacings apart, :mod:`mcepm.sim.probing`; an approximation of its own, measured there). It
     needs ``probe_separation >= 2 near_radius + 8`` (the correction's hand-over must fit between
-    a member's near field and the next member's).
+    a member's near field and the next member's). ``probe_workers``: processes that share the
+    probing's block solves (unset = the CPUs this process may use; one where the platform cannot
+    fork). Like ``cache_megabytes`` it changes speed, never a result (the same solves, the same
+    bits; tested).
     """
 
     protocol: str = "quasistatic"
@@ -283,6 +286,7 @@ class DynamicsParameters:
     far_field_interval: int = 16
     near_field_construction: str = "on_demand"
     probe_separation: float = 32.0
+    probe_workers: int | None = None
 
     def __post_init__(self):
         if self.response_backend not in RESPONSE_BACKENDS:
@@ -360,6 +364,12 @@ class DynamicsParameters:
             "max_substeps_per_avalanche",
             _integer("dynamics", "max_substeps_per_avalanche", self.max_substeps_per_avalanche, 1),
         )
+        if self.probe_workers is not None:
+            _set(
+                self,
+                "probe_workers",
+                _integer("dynamics", "probe_workers", self.probe_workers, 1),
+            )
         if self.prefetch_columns not in (None, True, False):
             raise ValueError(
                 f"dynamics.prefetch_columns must be true, false or unset, got "

@@ -35,6 +35,8 @@ of :class:`mcepm.sim.response.StressResponse`.
 from __future__ import annotations
 
 import math
+import os
+import traceback
 from dataclasses import dataclass
 
 import numpy as np
@@ -151,14 +153,28 @@ def correction_grid(
 
 
 def probe_near_fields(
-    near_field, kernel: PeriodicEshelbyKernel, *, separation: float, subtract: bool = True
+    near_field,
+    kernel: PeriodicEshelbyKernel,
+    *,
+    separation: float,
+    subtract: bool = True,
+    workers: int = 1,
 ) -> dict:
     """Fill every element's near field of ``near_field`` (a
     :class:`~mcepm.sim.near_field.NearFieldResponse` on a periodic cell) by probing with classes
     ``separation`` (length) apart, marking them computed and saved (they are rebuilt, not stored
     beside checkpoints). Returns counts: ``classes``, ``right_hand_sides``, ``solves`` (blocks),
-    ``tiles``, ``min_separation``. ``subtract=False`` leaves the other members' fields in (a
-    diagnostic: what the subtraction removes, tests/test_sim_probing.py)."""
+    ``tiles``, ``min_separation``, ``workers``. ``subtract=False`` leaves the other members' fields
+    in (a diagnostic: what the subtraction removes, tests/test_sim_probing.py).
+
+    ``workers > 1`` shares the block solves between that many processes (forked where the
+    platform forks; one process elsewhere): the stored values move to shared memory and every
+    block is the same solve of the same right-hand sides, so the near fields have the same bits
+    whatever the count (tested). The solver holds the interpreter lock, so threads would not do.
+    """
+    workers = int(workers)
+    if workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     exact = near_field.exact
     mesh = exact.problem.mesh
     centroids, areas = mesh.centroids(), mesh.areas()
@@ -175,42 +191,106 @@ def probe_near_fields(
         )
     n_modes = exact.modes.shape[0]
     per_block = max(exact.block_rhs // n_modes, 1)
-    offsets, indices = near_field.offsets, near_field.indices
-    solves = 0
-    for first in range(0, classes.count, per_block):
-        groups = [
-            classes.members_of(q) for q in range(first, min(first + per_block, classes.count))
-        ]
-        blocks = exact.group_displacements(groups, caller="probe_near_fields")
-        solves += 1
-        for group, block in zip(groups, blocks, strict=True):
-            correction = None
-            if group.size > 1 and subtract:
-                near_all = np.concatenate([indices[offsets[e] : offsets[e + 1]] for e in group])
-                correction = grid.mode_fields(group, near_all)  # (n_modes, 3, sum of pairs)
-            start = 0
-            for element in group.tolist():
-                near = indices[offsets[element] : offsets[element + 1]]
-                values = exact.near_values(
-                    block, element, near, np.empty((near.size, n_modes, 3), dtype=np.float32)
-                )
-                if correction is not None:
-                    own = correction[:, :, start : start + near.size].transpose(2, 0, 1)
-                    values = (values.astype(np.float64) - own).astype(np.float32)
-                    start += near.size
-                near_field._keep(element, values)
+    blocks = [
+        (first, min(first + per_block, classes.count))
+        for first in range(0, classes.count, per_block)
+    ]
+    workers = min(workers, len(blocks)) if hasattr(os, "fork") else 1
+
+    def probe(part: list[tuple[int, int]]) -> None:
+        for first, stop in part:
+            _probe_block(near_field, classes, grid, range(first, stop), subtract)
+
+    if workers > 1:
+        near_field.share_values()
+        run_forked(probe, [blocks[w::workers] for w in range(workers)])
+    else:
+        probe(blocks)
+    near_field.computed[:] = True  # every element is a member of one class
     exact.column_solves += classes.members.size  # near columns made, as on-demand counts them
     near_field._saved[:] = True
     near_field.release_weights()  # every near field is made: the weights are not needed again
     counts = {
         "classes": classes.count,
         "right_hand_sides": classes.count * n_modes,
-        "solves": solves,
+        "solves": len(blocks),
         "tiles": classes.tiles,
         "min_separation": classes.min_separation,
+        "workers": workers,
     }
     near_field.probe_counts = counts  # what the build did (benchmarks print it)
     return counts
+
+
+def _probe_block(near_field, classes: ProbeClasses, grid, class_range, subtract: bool) -> None:
+    """One block solve of the classes ``class_range`` together and the near fields of their
+    members from it (module docstring: subtraction of the other members' continuum fields)."""
+    exact = near_field.exact
+    n_modes = exact.modes.shape[0]
+    offsets, indices = near_field.offsets, near_field.indices
+    groups = [classes.members_of(q) for q in class_range]
+    blocks = exact.group_displacements(groups, caller="probe_near_fields")
+    for group, block in zip(groups, blocks, strict=True):
+        correction = None
+        if group.size > 1 and subtract:
+            near_all = np.concatenate([indices[offsets[e] : offsets[e + 1]] for e in group])
+            correction = grid.mode_fields(group, near_all)  # (n_modes, 3, sum of pairs)
+        start = 0
+        for element in group.tolist():
+            near = indices[offsets[element] : offsets[element + 1]]
+            values = exact.near_values(
+                block, element, near, np.empty((near.size, n_modes, 3), dtype=np.float32)
+            )
+            if correction is not None:
+                own = correction[:, :, start : start + near.size].transpose(2, 0, 1)
+                values = (values.astype(np.float64) - own).astype(np.float32)
+                start += near.size
+            near_field._keep(element, values)
+
+
+def available_workers(requested: int | None) -> int:
+    """``requested`` processes, or when None the CPUs this process may use (at least 1)."""
+    if requested is not None:
+        return int(requested)
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:  # a platform without affinity masks
+        return max(os.cpu_count() or 1, 1)
+
+
+def run_forked(work, parts: list) -> None:
+    """``work(part)`` for every one of ``parts``: the first in this process, each other in a
+    forked child (so what ``work`` writes must go to shared memory). Waits for every child;
+    RuntimeError naming the first failure (its traceback's last lines) if any child failed, after
+    this process's own part (whose exception, if any, is raised as is)."""
+    children = []
+    for part in parts[1:]:
+        read, write = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # the child: its part, then out without Python's exit handlers
+            os.close(read)
+            code = 0
+            try:
+                work(part)
+            except BaseException:
+                os.write(write, traceback.format_exc()[-2000:].encode())
+                code = 1
+            finally:
+                os._exit(code)
+        os.close(write)
+        children.append((pid, read))
+    try:
+        work(parts[0])
+    finally:
+        failures = []
+        for pid, read in children:
+            with os.fdopen(read, "rb") as pipe:
+                message = pipe.read().decode(errors="replace")
+            _, status = os.waitpid(pid, 0)
+            if status != 0:
+                failures.append(message.strip() or f"wait status {status}")
+    if failures:
+        raise RuntimeError(f"a probing worker failed: {failures[0]}")
 
 
 def probing_error(near_field, elements: np.ndarray) -> np.ndarray:

@@ -151,6 +151,7 @@ MODEL_REVISION = 2  # 2: preparation falls back to global halving
 _SPEED_ONLY = (
     ("dynamics", "cache_megabytes"),
     ("dynamics", "prefetch_columns"),
+    ("dynamics", "probe_workers"),
     ("output", "checkpoint_seconds"),
 )
 

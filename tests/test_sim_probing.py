@@ -158,3 +158,43 @@ def test_mcepm_run_makes_probed_near_fields_and_refuses_them_between_platens(tmp
     error = capsys.readouterr().err.strip().splitlines()
     assert len(error) == 1 and "near_field_construction" in error[0]
     assert not bad.exists()
+
+
+def test_probing_shared_between_processes_gives_the_same_bits():
+    """n = 48, classes 15 h apart (shared solves): two forked workers write every near field
+    into shared memory with the bits of one process, and the build records how many it used;
+    the worker count is a speed setting (not in the run's key)."""
+    parameters = _parameters(
+        48,
+        "continuum_far_field",
+        near_radius=4.0,
+        near_field_construction="probing",
+        probe_separation=16.0,
+    )
+    one = build_model(parameters.replace(dynamics__probe_workers=1)).near_field
+    two = build_model(parameters.replace(dynamics__probe_workers=2)).near_field
+    assert one.probe_counts["workers"] == 1 and two.probe_counts["workers"] == 2
+    assert two.computed.all() and np.array_equal(one.values, two.values)
+    assert parameters_hash(parameters.replace(dynamics__probe_workers=2)) == parameters_hash(
+        parameters
+    )
+    with pytest.raises(ValueError, match="dynamics.probe_workers must be an integer >= 1"):
+        DynamicsParameters(probe_workers=0)
+
+
+def test_a_failing_probing_worker_is_reported_by_the_parent():
+    """run_forked: a child's exception reaches the parent as one RuntimeError with the child's
+    message, after the parent's own part ran and every child was waited for."""
+    from mcepm.sim.probing import run_forked
+
+    done = []
+
+    def work(part):
+        if part == "bad":
+            raise ValueError("block 7 could not be solved")
+        done.append(part)
+
+    with pytest.raises(RuntimeError, match="block 7 could not be solved"):
+        run_forked(work, ["good", "bad"])
+    assert done == ["good"]  # the parent's part; the child's list is its own
+    run_forked(work, ["first", "second"])  # no failure: nothing raised

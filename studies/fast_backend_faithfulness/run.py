@@ -7,7 +7,9 @@ runs per row family, written atomically to ``studies/fast_backend_faithfulness/<
 a block whose table exists is not run again, so the study resumes where it stopped);
 ``python -m studies.fast_backend_faithfulness.run read --size n48`` prints the plan's reading;
 ``make --size n80 --arm fast_flush4`` (a knob arm, :data:`KNOB_ARMS`) and ``read-knobs --size n80``
-those of the amendment on the n80 shift.
+those of the amendment on the n80 shift; ``make --size n80_fresh --arm <exact, fast or
+fast_fe_far_field>`` and ``read-fresh --size n80_fresh`` those of the second amendment (the
+replicate on fresh seeds and the finite-element far field).
 
 Reading (fixed in the plan): per row and block ``b``, ``D_b = fast - exact`` of the two tables'
 estimates; ``D`` their mean, ``se`` their standard deviation / sqrt(B) over the ``B`` blocks with
@@ -58,6 +60,8 @@ TREND_LIMITS: Limits = {
 SIZES: dict[str, tuple[int, int, int, Limits, int]] = {
     "n48": (48, 16, 20000, RESOLUTION_LIMITS, 14),
     "n80": (80, 8, 21000, TREND_LIMITS, 7),
+    # the second amendment: the n80 comparison replicated on fresh seeds, with the far-field arm
+    "n80_fresh": (80, 16, 31000, TREND_LIMITS, 14),
 }
 BETAS = "0,15,30,45"
 ROW_FAMILIES = "theta_max_phi65,theta_sh_phi65,stress_strain"
@@ -69,13 +73,24 @@ ARMS = ("exact", "fast")
 #: on-demand near fields); ``fast_radius16``: the hand-over from 8-16 h instead of 6-12 h (the
 #: smallest separation the probing allows there, 2 R + 8 = 40); ``fast_flush4``: the far field
 #: at most 3 sub-steps late instead of 15.
+#: ``fast_fe_far_field`` (the second amendment): the far field beyond R from the finite-element
+#: solves (the ``near_field`` backend: unweighted probed near fields, exact flushes) instead of
+#: the continuum kernel, everything else as ``fast``.
 KNOB_ARMS: dict[str, tuple[str, ...]] = {
     "fast_separation48": ("dynamics.probe_separation=48",),
     "fast_radius16": ("dynamics.near_radius=16", "dynamics.probe_separation=40"),
     "fast_flush4": ("dynamics.far_field_interval=4",),
+    "fast_fe_far_field": ("dynamics.response_backend=near_field",),
 }
-#: Sizes at which the knob arms run.
-KNOB_SIZES = ("n80",)
+#: ``knob arm -> sizes`` at which it runs.
+KNOB_SIZES: dict[str, tuple[str, ...]] = {
+    "fast_separation48": ("n80",),
+    "fast_radius16": ("n80",),
+    "fast_flush4": ("n80",),
+    "fast_fe_far_field": ("n80_fresh",),
+}
+#: The knob arms the first amendment reads (``read-knobs``).
+FIRST_KNOBS = ("fast_separation48", "fast_radius16", "fast_flush4")
 
 
 def arm_settings(arm: str) -> tuple[str, ...]:
@@ -124,8 +139,8 @@ def block_command(size: str, arm: str, block: int, workdir: Path, workers: int) 
         "--json",
         str(block_path(size, arm, block)),
     ]
-    if arm in KNOB_ARMS and size not in KNOB_SIZES:
-        raise ValueError(f"the knob arm {arm} runs at {KNOB_SIZES} only, got size {size!r}")
+    if arm in KNOB_ARMS and size not in KNOB_SIZES[arm]:
+        raise ValueError(f"the knob arm {arm} runs at {KNOB_SIZES[arm]} only, got size {size!r}")
     for setting in arm_settings(arm):
         command += ["--set", setting]
     return command
@@ -254,10 +269,10 @@ def read_knobs(size: str = "n80") -> dict[str, Any]:
     makes to the fast backend's shift (``knob - fast``, the same statistic, no limit). All blocks
     of every arm must exist."""
     _, _, _, limits, least = SIZES[size]
-    tables = _block_tables(size, ARMS + tuple(KNOB_ARMS))
-    angles = {name: limits[name] for name in ("theta_max_phi65", "theta_sh_phi65")}
+    tables = _block_tables(size, ARMS + FIRST_KNOBS)
+    angles = {name: limits[name] for name in ANGLE_ROWS}
     knobs = {}
-    for arm in KNOB_ARMS:
+    for arm in FIRST_KNOBS:
         against_exact = paired_blocks(tables["exact"], tables[arm], angles, least)
         against_fast = paired_blocks(tables["fast"], tables[arm], dict.fromkeys(angles), least)
         knobs[arm] = {
@@ -268,9 +283,93 @@ def read_knobs(size: str = "n80") -> dict[str, Any]:
     return {"study": PLAN, "size": size, "knobs": knobs}
 
 
+#: The angle rows the amendments read.
+ANGLE_ROWS = ("theta_max_phi65", "theta_sh_phi65")
+#: The far-field arm of the second amendment.
+FAR_FIELD_ARM = "fast_fe_far_field"
+
+
+def _interval_side(row: dict[str, Any]) -> str | None:
+    """``"above"`` / ``"below"`` when the row's interval ``D -+ t se`` excludes 0 on that side,
+    ``"contains 0"`` when it does not, None when the row has no estimate."""
+    if row["D"] is None:
+        return None
+    if row["low"] > 0.0:
+        return "above"
+    if row["high"] < 0.0:
+        return "below"
+    return "contains 0"
+
+
+def read_fresh(size: str = "n80_fresh") -> dict[str, Any]:
+    """The second amendment's reading (plan, "Second amendment"): on the fresh seeds, ``fast -
+    exact`` (the plan's rows and trend criterion: does the shift replicate?), ``far - exact`` and
+    ``fast - far`` for the angle rows (``far`` = :data:`FAR_FIELD_ARM`: does the continuum far field
+    carry the shift?), and ``fast - exact`` pooled over the n80 and the fresh blocks (no
+    criterion). The three verdicts by the amendment's rules: ``replicates``, ``far_field`` and
+    ``theta_sh_verdicts``. All blocks of the three arms must exist (and those of n80)."""
+    if size != "n80_fresh":
+        raise ValueError(f"read-fresh reads the size n80_fresh, got {size!r}")
+    _, _, _, limits, least = SIZES[size]
+    tables = _block_tables(size, ARMS + (FAR_FIELD_ARM,))
+    earlier = _block_tables("n80", ARMS)
+    angles = {name: limits[name] for name in ANGLE_ROWS}
+    replicate = paired_blocks(tables["exact"], tables["fast"], limits, least)
+    far_vs_exact = paired_blocks(tables["exact"], tables[FAR_FIELD_ARM], angles, least)
+    fast_vs_far = paired_blocks(tables[FAR_FIELD_ARM], tables["fast"], dict.fromkeys(angles), least)
+    pooled = paired_blocks(
+        earlier["exact"] + tables["exact"], earlier["fast"] + tables["fast"], limits, least
+    )
+
+    def theta_sh(rows):
+        return next(row for row in rows if row["row"] == "theta_sh_phi65")
+
+    replicates = _interval_side(theta_sh(replicate)) == "above"
+    far_side, between = (
+        _interval_side(theta_sh(far_vs_exact)),
+        _interval_side(theta_sh(fast_vs_far)),
+    )
+    if far_side == "contains 0" and between == "above":
+        far_field = "carries the shift"
+    elif far_side == "above":
+        far_field = "not the continuum far field's"
+    else:
+        far_field = "not resolved"
+    pooled_side = _interval_side(theta_sh(pooled))
+    return {
+        "study": PLAN,
+        "size": size,
+        "fast_vs_exact": replicate,
+        "far_vs_exact": far_vs_exact,
+        "fast_vs_far": fast_vs_far,
+        "pooled_fast_vs_exact": pooled,
+        "replicates": replicates,
+        "far_field": far_field,
+        "theta_sh_verdicts": (not replicates) and pooled_side == "contains 0",
+    }
+
+
 def _report(result: dict[str, Any], arguments) -> None:
     if result.get("made") is not None:
         print(f"{result['size']} {result['arm']}: made blocks {result['made'] or 'none'}")
+        return
+    if result.get("far_field") is not None:
+        print("| comparison | row | blocks | D [interval] | limit | faithful |")
+        print("|---|---|---|---|---|---|")
+        for key in ("fast_vs_exact", "far_vs_exact", "fast_vs_far", "pooled_fast_vs_exact"):
+            for row in result[key]:
+                cell = (
+                    "-"
+                    if row["D"] is None
+                    else f"{row['D']:+.3f} [{row['low']:+.3f}, {row['high']:+.3f}]"
+                )
+                limit = "-" if row["limit"] is None else f"{row['limit']:.3f}"
+                verdict = {True: "yes", False: "no", None: "-"}[row["faithful"]]
+                print(f"| {key} | {row['row']} | {row['blocks']} | {cell} | {limit} | {verdict} |")
+        print(
+            f"replicates: {result['replicates']}; far field: {result['far_field']}; "
+            f"theta_sh verdicts at n >= 160: {result['theta_sh_verdicts']}"
+        )
         return
     if result.get("knobs") is not None:
         print("| arm | row | knob - exact [interval] | knob - fast [interval] |")
@@ -309,7 +408,7 @@ def main(argv=None) -> int:
     from studies.shared.runner import study_command
 
     def add_options(parser):
-        parser.add_argument("action", choices=("make", "read", "read-knobs"))
+        parser.add_argument("action", choices=("make", "read", "read-knobs", "read-fresh"))
         parser.add_argument("--size", choices=sorted(SIZES), required=True)
         parser.add_argument("--arm", choices=ARMS + tuple(KNOB_ARMS), help="make: which arm")
         parser.add_argument("--workdir", type=Path, help="make: folder of the run files")
@@ -320,6 +419,8 @@ def main(argv=None) -> int:
             return read(arguments.size)
         if arguments.action == "read-knobs":
             return read_knobs(arguments.size)
+        if arguments.action == "read-fresh":
+            return read_fresh(arguments.size)
         if arguments.arm is None or arguments.workdir is None:
             raise ValueError("make needs --arm and --workdir")
         made = make(arguments.size, arguments.arm, arguments.workdir, arguments.workers)

@@ -88,7 +88,8 @@ def test_the_committed_n48_reading_is_reproduced_from_its_block_tables():
 def test_a_knob_arm_is_the_fast_backend_with_one_setting_changed():
     """The amendment's arms: the fast settings with the knob's own replacing those it names,
     nothing else; each knob setting is valid for the model (the probing's separation bound) and
-    quoted by the plan; they run at n80 only."""
+    quoted by the plan; each runs at its own sizes only (the first three at n80, the far-field
+    arm on the fresh seeds)."""
     from mcepm.sim.parameters import RunParameters
 
     assert study.arm_settings("exact") == () and study.arm_settings("fast") == study.FAST_SETTINGS
@@ -116,10 +117,14 @@ def test_a_knob_arm_is_the_fast_backend_with_one_setting_changed():
                 else float(value)
             )
         RunParameters().replace(**changes)  # a valid configuration
-        command = " ".join(study.block_command("n80", arm, 2, Path("/runs"), 1))
-        assert "--seed 21008" in command and all(f"--set {s}" in command for s in settings)
+        (size,) = study.KNOB_SIZES[arm]
+        first = study.SIZES[size][2]
+        command = " ".join(study.block_command(size, arm, 2, Path("/runs"), 1))
+        assert f"--seed {first + 8}" in command and all(f"--set {s}" in command for s in settings)
         with pytest.raises(ValueError, match="n80"):
             study.block_command("n48", arm, 0, Path("/runs"), 1)
+    assert set(study.KNOB_SIZES) == set(study.KNOB_ARMS)
+    assert study.SIZES["n80_fresh"][:3] == (80, 16, 31000)
     plan = (study.FOLDER / "plan.md").read_text()
     for arm, knob in study.KNOB_ARMS.items():
         assert arm in plan and all(setting in plan for setting in knob)
@@ -147,11 +152,12 @@ def test_the_knob_reading_pairs_each_arm_with_the_exact_and_the_fast_tables(tmp_
     for b in range(blocks):
         write("exact", b, 60.0)
         write("fast", b, 61.0)
-        for arm in study.KNOB_ARMS:
+        for arm in study.FIRST_KNOBS:
             write(arm, b, 60.0 + scatter[b])
     result = study.read_knobs("n80")
     mean = sum(scatter) / blocks
-    for arm in study.KNOB_ARMS:
+    assert set(result["knobs"]) == set(study.FIRST_KNOBS)
+    for arm in study.FIRST_KNOBS:
         knob = result["knobs"][arm]
         vs_exact = {row["row"]: row for row in knob["vs_exact"]}
         vs_fast = {row["row"]: row for row in knob["vs_fast"]}
@@ -163,3 +169,60 @@ def test_the_knob_reading_pairs_each_arm_with_the_exact_and_the_fast_tables(tmp_
     study.block_path("n80", "fast_flush4", 0).unlink()
     with pytest.raises(ValueError, match="missing"):
         study.read_knobs("n80")
+
+
+def _write_table(size, arm, block, theta_sh, theta_max=50.0):
+    path = study.block_path(size, arm, block)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rows = [
+        {"name": "theta_max_phi65", "measured": theta_max},
+        {"name": "theta_sh_phi65", "measured": theta_sh},
+        {"name": "sigma_y_p8", "measured": 6.4},
+        {"name": "peak_strain_p8", "measured": 1.2},
+    ]
+    path.write_text(json.dumps({"rows": rows}))
+
+
+SCATTER = [0.1, -0.1, 0.2, 0.0, -0.2, 0.1, 0.0, -0.1, 0.15, -0.15, 0.05, -0.05, 0.1, -0.1, 0.0, 0.0]
+
+
+@pytest.mark.parametrize(
+    "fast, far, earlier_fast, replicates, far_field, verdicts",
+    [
+        # the shift replicates and the finite-element far field removes it
+        (61.0, 60.0, 61.0, True, "carries the shift", False),
+        # the shift replicates with the finite-element far field too
+        (61.0, 61.0, 61.0, True, "not the continuum far field's", False),
+        # no shift on the fresh seeds nor before: theta_sh verdicts may be carried
+        (60.0, 60.0, 60.0, False, "not resolved", True),
+        # no shift on the fresh seeds but one before: the pooled interval excludes 0
+        (60.0, 60.0, 61.5, False, "not resolved", False),
+    ],
+)
+def test_the_second_amendments_reading_by_its_rules(
+    tmp_path, monkeypatch, fast, far, earlier_fast, replicates, far_field, verdicts
+):
+    """Constructed tables: exact theta_sh 60 in every block, the other arms at the value given
+    plus a block scatter (the far arm with the opposite scatter, so fast - far is resolved only
+    where the values differ); the rules of the plan's second amendment."""
+    monkeypatch.setattr(study, "FOLDER", tmp_path)
+    for b in range(study.SIZES["n80_fresh"][1]):
+        _write_table("n80_fresh", "exact", b, 60.0)
+        _write_table("n80_fresh", "fast", b, fast + SCATTER[b])
+        _write_table("n80_fresh", study.FAR_FIELD_ARM, b, far - SCATTER[b])
+    for b in range(study.SIZES["n80"][1]):
+        _write_table("n80", "exact", b, 60.0)
+        _write_table("n80", "fast", b, earlier_fast + SCATTER[b])
+    result = study.read_fresh("n80_fresh")
+    assert result["replicates"] is replicates
+    assert result["far_field"] == far_field
+    assert result["theta_sh_verdicts"] is verdicts
+    pooled = {row["row"]: row for row in result["pooled_fast_vs_exact"]}
+    assert pooled["theta_sh_phi65"]["blocks"] == 24
+    fresh = {row["row"]: row for row in result["fast_vs_exact"]}
+    assert fresh["theta_sh_phi65"]["limit"] == 1.5 and fresh["sigma_y_p8"]["limit"] is None
+    with pytest.raises(ValueError, match="n80_fresh"):
+        study.read_fresh("n80")
+    study.block_path("n80_fresh", study.FAR_FIELD_ARM, 3).unlink()
+    with pytest.raises(ValueError, match="missing"):
+        study.read_fresh("n80_fresh")

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 import traceback
 from dataclasses import dataclass
 
@@ -168,7 +169,8 @@ def probe_near_fields(
     in (a diagnostic: what the subtraction removes, tests/test_sim_probing.py).
 
     ``workers > 1`` shares the block solves between that many processes (forked where the
-    platform forks; one process elsewhere): the stored values move to shared memory and every
+    platform forks and no other thread computes, :func:`_may_fork`; one process otherwise, and
+    ``counts`` says which): the stored values move to shared memory and every
     block is the same solve of the same right-hand sides, so the near fields have the same bits
     whatever the count (tested). The solver holds the interpreter lock, so threads would not do.
     """
@@ -195,7 +197,7 @@ def probe_near_fields(
         (first, min(first + per_block, classes.count))
         for first in range(0, classes.count, per_block)
     ]
-    workers = min(workers, len(blocks)) if hasattr(os, "fork") else 1
+    workers = min(workers, len(blocks)) if _may_fork() else 1
 
     def probe(part: list[tuple[int, int]]) -> None:
         for first, stop in part:
@@ -246,6 +248,24 @@ def _probe_block(near_field, classes: ProbeClasses, grid, class_range, subtract:
                 values = (values.astype(np.float64) - own).astype(np.float32)
                 start += near.size
             near_field._keep(element, values)
+
+
+#: Threads that may run beside a fork: they touch nothing the children use (tqdm's monitor of
+#: the progress bars of earlier runs in the process).
+_BENIGN_THREADS = ("tqdm_monitor",)
+
+
+def _may_fork() -> bool:
+    """Whether this process may fork workers: the platform forks, this is the main thread and no
+    other thread runs but :data:`_BENIGN_THREADS` (a computing thread, a sweep's or a prefetch's,
+    could hold a lock at the fork, e.g. an FFT plan cache's, that the children would then wait
+    on for ever)."""
+    if not hasattr(os, "fork") or threading.current_thread() is not threading.main_thread():
+        return False
+    return all(
+        thread is threading.main_thread() or thread.name in _BENIGN_THREADS
+        for thread in threading.enumerate()
+    )
 
 
 def available_workers(requested: int | None) -> int:

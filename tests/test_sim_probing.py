@@ -180,6 +180,18 @@ def test_probing_shared_between_processes_gives_the_same_bits():
     )
     with pytest.raises(ValueError, match="dynamics.probe_workers must be an integer >= 1"):
         DynamicsParameters(probe_workers=0)
+    # a process running other threads does not fork: one worker, the same bits
+    import threading
+
+    release = threading.Event()
+    thread = threading.Thread(target=release.wait)
+    thread.start()
+    try:
+        threaded = build_model(parameters.replace(dynamics__probe_workers=2)).near_field
+    finally:
+        release.set()
+        thread.join()
+    assert threaded.probe_counts["workers"] == 1 and np.array_equal(one.values, threaded.values)
 
 
 def test_a_failing_probing_worker_is_reported_by_the_parent():

@@ -18,7 +18,15 @@ Printed per ``n`` and ``R`` (columns of both shear modes, all three Voigt compon
 * ``near share``: the fraction of elements within ``R`` (the part of a column that the backend
   would still store exactly).
 
+``--harmonics`` prints instead the systematic part by angle: the mean over the sources of the
+axial-shear mode's change of ``sigma = (s_xx - s_yy) / 2`` times ``r^2 / a`` (what loads an element
+aligned with the source), on the rings [6, 12), [12, 24) and [24, 40) h, binned in 24 angles of
+the separation and fitted with the harmonics 1, cos 2theta, sin 2theta, cos 4theta, sin 4theta; for
+the finite-element columns and the kernel, relative to the kernel's largest binned value. A
+difference in the cos 4theta term would tilt or sharpen the lobes that select band angles.
+
 Usage: python benchmarks/bench_far_field.py [--n 32 48 64 80] [--sources 16] [--seed 0]
+       [--harmonics]
 """
 
 from __future__ import annotations
@@ -85,13 +93,67 @@ def measure(n: int, sources: int, rng: np.random.Generator) -> list[dict]:
     ]
 
 
+#: Rings of ``--harmonics`` in mesh spacings, and its angle bins over [0, 180) deg.
+HARMONIC_RINGS_H = ((6.0, 12.0), (12.0, 24.0), (24.0, 40.0))
+HARMONIC_BINS = 24
+
+
+def harmonics(n: int, sources: int, rng: np.random.Generator) -> list[dict]:
+    """``--harmonics`` (module docstring): per ring ``{"ring", "fe", "kernel"}`` with the five
+    fitted coefficients of each, relative to the kernel's largest binned mean."""
+    model = build_model(preset("paper", mesh__n=n))
+    mesh, response = model.mesh, model.response
+    kernel = periodic_eshelby_kernel(model.problem.moduli, mesh.lx, mesh.ly, volumetric=False)
+    centroids = mesh.centroids()
+    sums = {ring: np.zeros((3, HARMONIC_BINS)) for ring in HARMONIC_RINGS_H}  # fe, kernel, count
+    for source in rng.choice(mesh.n_el, sources, replace=False).tolist():
+        column = response.column(source).astype(float)[0]  # axial-shear mode, (3, n_el)
+        offset = centroids - centroids[source]
+        offset -= np.round(offset / mesh.box) * mesh.box
+        radius_h = np.hypot(offset[:, 0], offset[:, 1]) / mesh.h
+        theta = np.mod(np.arctan2(offset[:, 1], offset[:, 0]), np.pi)
+        bins = np.minimum((theta / np.pi * HARMONIC_BINS).astype(int), HARMONIC_BINS - 1)
+        weight = (radius_h * mesh.h) ** 2 / model.areas[source]
+        for (low, high), total in sums.items():
+            ring = (radius_h >= low) & (radius_h < high)
+            ours = kernel.response(centroids[ring], centroids[source], model.areas[source])[0]
+            np.add.at(
+                total[0], bins[ring], 0.5 * (column[0, ring] - column[1, ring]) * weight[ring]
+            )
+            np.add.at(total[1], bins[ring], 0.5 * (ours[0] - ours[1]) * weight[ring])
+            np.add.at(total[2], bins[ring], 1.0)
+    angles = np.pi * (np.arange(HARMONIC_BINS) + 0.5) / HARMONIC_BINS
+    basis = np.stack(
+        [np.ones_like(angles), np.cos(2 * angles), np.sin(2 * angles)]
+        + [np.cos(4 * angles), np.sin(4 * angles)],
+        axis=1,
+    )
+    rows = []
+    for ring, total in sums.items():
+        fe, ours = total[0] / total[2], total[1] / total[2]
+        scale = float(np.abs(ours).max())
+        fit = [np.linalg.lstsq(basis, values, rcond=None)[0] / scale for values in (fe, ours)]
+        rows.append({"ring": ring, "fe": fit[0], "kernel": fit[1]})
+    return rows
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, nargs="+", default=[32, 48, 64, 80])
     parser.add_argument("--sources", type=int, default=16)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--harmonics", action="store_true", help="the systematic part by angle")
     arguments = parser.parse_args(argv)
     rng = np.random.default_rng(arguments.seed)
+    if arguments.harmonics:
+        print("   n  ring/h     field   1        cos2     sin2     cos4     sin4")
+        for n in arguments.n:
+            for row in harmonics(n, arguments.sources, rng):
+                low, high = row["ring"]
+                for name in ("fe", "kernel"):
+                    cells = " ".join(f"{value:+.4f}" for value in row[name])
+                    print(f"{n:4d}  [{low:2.0f}, {high:2.0f})  {name:>6}  {cells}")
+        return
     print("   n  R/h  max err/tau_y  rms err/tau_y  ring rms rel  ring bias rel  near share   s")
     for n in arguments.n:
         start = time.perf_counter()

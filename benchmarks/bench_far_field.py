@@ -25,8 +25,17 @@ the separation and fitted with the harmonics 1, cos 2theta, sin 2theta, cos 4the
 the finite-element columns and the kernel, relative to the kernel's largest binned value. A
 difference in the cos 4theta term would tilt or sharpen the lobes that select band angles.
 
+``--corrections`` asks whether that scatter is a property of the source or of the target that a
+kernel could carry per element: on the rings [12, 24) and [24, 40) h, the RMS error of the kernel
+relative to the field (both shear modes, the held-out half of the sources) as it is
+("nominal"), after a least-squares fit per
+source of its two modes' mixing and a shift of its position ("source fitted": six coefficients a
+mode, on the source's own column, so an upper bound of what they can do), and after a shift of
+each target's sampling point fitted on half the sources and tested on the others ("target
+offsets, held out").
+
 Usage: python benchmarks/bench_far_field.py [--n 32 48 64 80] [--sources 16] [--seed 0]
-       [--harmonics]
+       [--harmonics | --corrections]
 """
 
 from __future__ import annotations
@@ -137,14 +146,112 @@ def harmonics(n: int, sources: int, rng: np.random.Generator) -> list[dict]:
     return rows
 
 
+#: Rings of ``--corrections`` in mesh spacings.
+CORRECTION_RINGS_H = ((12.0, 24.0), (24.0, 40.0))
+
+
+def corrections(n: int, sources: int, rng: np.random.Generator) -> dict:
+    """``--corrections`` (module docstring): ``{ring: {"nominal", "source fitted", "target
+    offsets, held out"}}``, medians over the (held-out) sources and modes of the relative RMS
+    error, and ``"offset_h"``, the median fitted target offset in mesh spacings."""
+    model = build_model(preset("paper", mesh__n=n))
+    mesh, response = model.mesh, model.response
+    kernel = periodic_eshelby_kernel(model.problem.moduli, mesh.lx, mesh.ly, volumetric=False)
+    centroids, h = mesh.centroids(), mesh.h
+    step = 0.05 * h  # central differences of the kernel
+    samples = []
+    for source in rng.choice(mesh.n_el, sources, replace=False).tolist():
+        offset = centroids - centroids[source]
+        offset -= np.round(offset / mesh.box) * mesh.box
+        radius_h = np.hypot(offset[:, 0], offset[:, 1]) / h
+        targets = np.flatnonzero((radius_h >= 12.0) & (radius_h < 40.0))
+        area = model.areas[source]
+        dx, dy = offset[targets, 0], offset[targets, 1]
+
+        def field(x, y, area=area):
+            return area * kernel.stress(x, y)  # (2 modes, 3, m)
+
+        samples.append(
+            {
+                "targets": targets,
+                "radius_h": radius_h[targets],
+                "fe": response.column(source).astype(float)[:, :, targets],
+                "kernel": field(dx, dy),
+                "d_x": (field(dx + step, dy) - field(dx - step, dy)) / (2 * step),
+                "d_y": (field(dx, dy + step) - field(dx, dy - step)) / (2 * step),
+            }
+        )
+    train = samples[: sources // 2]  # the rest test the offsets
+    # the target offsets b_e minimising |fe - kernel - b . grad kernel|^2 over the training sources
+    normal = np.zeros((mesh.n_el, 2, 2))
+    right = np.zeros((mesh.n_el, 2))
+    for sample in train:
+        targets = sample["targets"]
+        residual = (sample["fe"] - sample["kernel"]).reshape(-1, targets.size)
+        g_x = sample["d_x"].reshape(-1, targets.size)
+        g_y = sample["d_y"].reshape(-1, targets.size)
+        for i, a in enumerate((g_x, g_y)):
+            right[targets, i] += (a * residual).sum(0)
+            for j, b in enumerate((g_x, g_y)):
+                normal[targets, i, j] += (a * b).sum(0)
+    fitted = np.linalg.det(normal) > 0
+    offsets = np.zeros((mesh.n_el, 2))
+    offsets[fitted] = np.linalg.solve(normal[fitted], right[fitted][..., None])[..., 0]
+    result: dict = {"offset_h": float(np.median(np.hypot(*offsets[fitted].T)) / h)}
+    for low, high in CORRECTION_RINGS_H:
+        errors: dict[str, list[float]] = {
+            "nominal": [],
+            "source fitted": [],
+            "target offsets, held out": [],
+        }
+        for index, sample in enumerate(samples):
+            ring = (sample["radius_h"] >= low) & (sample["radius_h"] < high)
+            fe, ours = sample["fe"], sample["kernel"]
+            basis = [ours[0], ours[1]] + [sample[d][m] for m in range(2) for d in ("d_x", "d_y")]
+            matrix = np.stack([b.ravel() for b in basis], axis=1)
+            for mode in range(2):
+                scale = float(np.mean(fe[mode][:, ring] ** 2))
+
+                def relative(model_field, fe=fe, mode=mode, ring=ring, scale=scale):
+                    return math.sqrt(float(np.mean((fe[mode] - model_field)[:, ring] ** 2)) / scale)
+
+                if index < len(train):
+                    continue  # every column on the held-out sources only
+                coefficients = np.linalg.lstsq(matrix, fe[mode].ravel(), rcond=None)[0]
+                errors["nominal"].append(relative(ours[mode]))
+                errors["source fitted"].append(relative((matrix @ coefficients).reshape(3, -1)))
+                shifted = ours[mode] + sum(
+                    offsets[sample["targets"], i] * sample[d][mode]
+                    for i, d in enumerate(("d_x", "d_y"))
+                )
+                errors["target offsets, held out"].append(relative(shifted))
+        result[(low, high)] = {key: float(np.median(value)) for key, value in errors.items()}
+    return result
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, nargs="+", default=[32, 48, 64, 80])
     parser.add_argument("--sources", type=int, default=16)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--harmonics", action="store_true", help="the systematic part by angle")
+    parser.add_argument(
+        "--corrections", action="store_true", help="per-element corrections of the scatter"
+    )
     arguments = parser.parse_args(argv)
     rng = np.random.default_rng(arguments.seed)
+    if arguments.corrections:
+        print("   n  ring/h     nominal  source fitted  target offsets, held out  offset/h")
+        for n in arguments.n:
+            result = corrections(n, arguments.sources, rng)
+            for low, high in CORRECTION_RINGS_H:
+                row = result[(low, high)]
+                print(
+                    f"{n:4d}  [{low:2.0f}, {high:2.0f})  {row['nominal']:8.4f}  "
+                    f"{row['source fitted']:13.4f}  {row['target offsets, held out']:24.4f}"
+                    f"  {result['offset_h']:8.3f}"
+                )
+        return
     if arguments.harmonics:
         print("   n  ring/h     field   1        cos2     sin2     cos4     sin4")
         for n in arguments.n:

@@ -371,6 +371,7 @@ class NearFieldResponse:
         self._reached = np.zeros(mesh.n_el, dtype=bool)
         self._reached_list = np.empty(mesh.n_el, dtype=np.int64)
         self._saved = np.zeros(mesh.n_el, dtype=bool)  # already in the file of save_computed
+        self._shared_buffer = None  # the mapping of share_values while the values are in it
         self.far_grid = far_grid
         self._near_weight = None
         if far_grid is not None:
@@ -404,15 +405,40 @@ class NearFieldResponse:
 
     def share_values(self) -> None:
         """Move the stored near fields to anonymous shared memory (the same shape, dtype and
-        contents), so that processes forked from this one write into the parent's values
-        (:func:`mcepm.sim.probing.probe_near_fields` with several workers). The pages are
-        touched only where values exist, as with the zeros they replace."""
+        contents), so that processes forked from this one write into this one's values
+        (:func:`mcepm.sim.probing.probe_near_fields` with several workers); :meth:`unshare_values`
+        moves them back. A values array with nothing computed is not copied (its pages stay
+        untouched, as the zeros it replaces); otherwise the copy touches every page."""
         values = self.values
         buffer = mmap.mmap(-1, max(values.nbytes, 1))
         shared = np.frombuffer(buffer, dtype=values.dtype, count=values.size).reshape(values.shape)
         if self.computed.any():
             shared[...] = values
         self.values = shared
+        self._shared_buffer = buffer
+
+    def unshare_values(self, chunk_bytes: int = 1 << 26) -> None:
+        """Move the values of :meth:`share_values` back into this process's own memory, the same
+        bits, ``chunk_bytes`` at a time, releasing each copied part of the shared mapping as it
+        goes (``MADV_REMOVE`` where the platform has it), so that the peak grows by one chunk, not
+        by the whole array; private memory gets the transparent huge pages that shared memory
+        here does not. Nothing to do when the values are not shared."""
+        buffer = getattr(self, "_shared_buffer", None)
+        if buffer is None:
+            return
+        shared = self.values
+        private = np.empty_like(shared)
+        flat_shared = shared.reshape(-1).view(np.uint8)
+        flat_private = private.reshape(-1).view(np.uint8)
+        step = max(chunk_bytes // mmap.PAGESIZE, 1) * mmap.PAGESIZE
+        release = getattr(mmap, "MADV_REMOVE", None)
+        for start in range(0, flat_shared.size, step):
+            stop = min(start + step, flat_shared.size)
+            flat_private[start:stop] = flat_shared[start:stop]
+            if release is not None:
+                buffer.madvise(release, start, stop - start)
+        self.values = private
+        self._shared_buffer = None  # the mapping goes with its last view
 
     @property
     def nbytes(self) -> int:

@@ -34,11 +34,17 @@ of :class:`mcepm.sim.response.StressResponse`.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import math
+import numbers
 import os
+import signal
+import sys
 import threading
 import traceback
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -169,13 +175,14 @@ def probe_near_fields(
     in (a diagnostic: what the subtraction removes, tests/test_sim_probing.py).
 
     ``workers > 1`` shares the block solves between that many processes (forked where the
-    platform forks and no other thread computes, :func:`_may_fork`; one process otherwise, and
-    ``counts`` says which): the stored values move to shared memory and every
-    block is the same solve of the same right-hand sides, so the near fields have the same bits
-    whatever the count (tested). The solver holds the interpreter lock, so threads would not do.
+    platform forks and no other thread runs, :func:`prepare_fork`; one process otherwise, and
+    ``counts`` says which): the stored values are in shared memory while the children write, and
+    back in this process's own memory after (its peak memory and page sizes as with one
+    process); every block is the same solve of the same right-hand sides, so the near fields have
+    the same bits whatever the count (tested). The solver holds the interpreter lock, so threads
+    would not do.
     """
-    workers = int(workers)
-    if workers < 1:
+    if isinstance(workers, bool) or not isinstance(workers, numbers.Integral) or workers < 1:
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     exact = near_field.exact
     mesh = exact.problem.mesh
@@ -197,7 +204,10 @@ def probe_near_fields(
         (first, min(first + per_block, classes.count))
         for first in range(0, classes.count, per_block)
     ]
-    workers = min(workers, len(blocks)) if _may_fork() else 1
+    rest = blocks[1:]
+    workers = (
+        min(int(workers), len(rest)) if workers > 1 and len(rest) > 1 and prepare_fork() else 1
+    )
 
     def probe(part: list[tuple[int, int]]) -> None:
         for first, stop in part:
@@ -205,9 +215,15 @@ def probe_near_fields(
 
     if workers > 1:
         near_field.share_values()
-        run_forked(probe, [blocks[w::workers] for w in range(workers)])
-    else:
-        probe(blocks)
+    try:
+        probe(blocks[:1])  # here first: the compiled kernels load once, before any fork
+        if workers > 1:
+            run_forked(probe, [rest[w::workers] for w in range(workers)])
+        else:
+            probe(rest)
+    finally:
+        if workers > 1:
+            near_field.unshare_values()
     near_field.computed[:] = True  # every element is a member of one class
     exact.column_solves += classes.members.size  # near columns made, as on-demand counts them
     near_field._saved[:] = True
@@ -250,57 +266,78 @@ def _probe_block(near_field, classes: ProbeClasses, grid, class_range, subtract:
             near_field._keep(element, values)
 
 
-#: Threads that may run beside a fork: they touch nothing the children use (tqdm's monitor of
-#: the progress bars of earlier runs in the process).
-_BENIGN_THREADS = ("tqdm_monitor",)
-
-
-def _may_fork() -> bool:
-    """Whether this process may fork workers: the platform forks, this is the main thread and no
-    other thread runs but :data:`_BENIGN_THREADS` (a computing thread, a sweep's or a prefetch's,
-    could hold a lock at the fork, e.g. an FFT plan cache's, that the children would then wait
-    on for ever)."""
+def prepare_fork() -> bool:
+    """Whether this process may fork workers, after stopping tqdm's monitor thread if it runs
+    (tqdm starts another with the next bar): the platform forks, this is the main thread and no
+    other thread is left. A thread that computes, a sweep's or a prefetch's, could hold a lock at
+    the fork (an FFT plan cache's, say) that a child would then wait on for ever."""
     if not hasattr(os, "fork") or threading.current_thread() is not threading.main_thread():
         return False
-    return all(
-        thread is threading.main_thread() or thread.name in _BENIGN_THREADS
-        for thread in threading.enumerate()
-    )
+    if "tqdm" in sys.modules:
+        from tqdm import tqdm
+
+        monitor = getattr(tqdm, "monitor", None)
+        if monitor is not None:
+            monitor.exit()  # sets its stop flag and joins it
+            tqdm.monitor = None
+    return threading.active_count() == 1
 
 
 def available_workers(requested: int | None) -> int:
-    """``requested`` processes, or when None the CPUs this process may use (at least 1)."""
+    """``requested`` processes, or when None the CPUs this process may use: its affinity mask,
+    capped by a cgroup CPU quota (``/sys/fs/cgroup/cpu.max``) where there is one; at least 1."""
     if requested is not None:
         return int(requested)
     try:
-        return max(len(os.sched_getaffinity(0)), 1)
+        count = len(os.sched_getaffinity(0))
     except AttributeError:  # a platform without affinity masks
-        return max(os.cpu_count() or 1, 1)
+        count = os.cpu_count() or 1
+    try:
+        quota, period = Path("/sys/fs/cgroup/cpu.max").read_text().split()[:2]
+        if quota != "max":
+            count = min(count, math.ceil(int(quota) / int(period)))
+    except (OSError, ValueError):  # no cgroup v2 quota to read
+        pass
+    return max(count, 1)
 
 
 def run_forked(work, parts: list) -> None:
     """``work(part)`` for every one of ``parts``: the first in this process, each other in a
-    forked child (so what ``work`` writes must go to shared memory). Waits for every child;
-    RuntimeError naming the first failure (its traceback's last lines) if any child failed, after
-    this process's own part (whose exception, if any, is raised as is)."""
-    children = []
-    for part in parts[1:]:
-        read, write = os.pipe()
-        pid = os.fork()
-        if pid == 0:  # the child: its part, then out without Python's exit handlers
-            os.close(read)
-            code = 0
-            try:
-                work(part)
-            except BaseException:
-                os.write(write, traceback.format_exc()[-2000:].encode())
-                code = 1
-            finally:
-                os._exit(code)
-        os.close(write)
-        children.append((pid, read))
+    forked child (so what ``work`` writes must go to shared memory; the caller checks with
+    :func:`prepare_fork` that forking is safe). Waits for every child. RuntimeError naming the
+    first failure (its traceback's last lines) if a child failed; if this process's own part
+    raises, or a fork fails, the children are stopped (SIGTERM) and reaped and that exception is
+    raised as is. A child also stops when this process dies (Linux: the parent-death signal)."""
+    parent = os.getpid()
+    children: list[tuple[int, int]] = []
     try:
+        for part in parts[1:]:
+            read, write = os.pipe()
+            try:
+                pid = os.fork()
+            except BaseException:
+                os.close(read)
+                os.close(write)
+                raise
+            if pid == 0:  # the child: its part, then out without Python's exit handlers
+                code = 0
+                try:
+                    os.close(read)
+                    _stop_with_parent(parent)
+                    work(part)
+                except BaseException:
+                    os.write(write, traceback.format_exc()[-2000:].encode())
+                    code = 1
+                finally:
+                    os._exit(code)
+            os.close(write)
+            children.append((pid, read))
         work(parts[0])
+    except BaseException:
+        for pid, _ in children:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGTERM)
+        raise
     finally:
         failures = []
         for pid, read in children:
@@ -308,9 +345,20 @@ def run_forked(work, parts: list) -> None:
                 message = pipe.read().decode(errors="replace")
             _, status = os.waitpid(pid, 0)
             if status != 0:
-                failures.append(message.strip() or f"wait status {status}")
+                code = os.waitstatus_to_exitcode(status)
+                failures.append(message.strip() or f"exit code {code}")
     if failures:
         raise RuntimeError(f"a probing worker failed: {failures[0]}")
+
+
+def _stop_with_parent(parent: int) -> None:
+    """In a child of :func:`run_forked`: ask the kernel for SIGTERM when the parent dies (Linux
+    ``prctl(PR_SET_PDEATHSIG)``; nothing elsewhere), and stop now if it already has."""
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    if os.getppid() != parent:
+        os._exit(1)
 
 
 def probing_error(near_field, elements: np.ndarray) -> np.ndarray:

@@ -171,10 +171,15 @@ def test_probing_shared_between_processes_gives_the_same_bits():
         near_field_construction="probing",
         probe_separation=16.0,
     )
+    from mcepm.sim.probing import prepare_fork
+
     one = build_model(parameters.replace(dynamics__probe_workers=1)).near_field
     two = build_model(parameters.replace(dynamics__probe_workers=2)).near_field
-    assert one.probe_counts["workers"] == 1 and two.probe_counts["workers"] == 2
+    assert one.probe_counts["workers"] == 1
+    assert two.probe_counts["workers"] == (2 if prepare_fork() else 1)
     assert two.computed.all() and np.array_equal(one.values, two.values)
+    # back in the process's own memory after the children wrote
+    assert two._shared_buffer is None and two.values.flags.owndata
     assert parameters_hash(parameters.replace(dynamics__probe_workers=2)) == parameters_hash(
         parameters
     )
@@ -192,6 +197,75 @@ def test_probing_shared_between_processes_gives_the_same_bits():
         release.set()
         thread.join()
     assert threaded.probe_counts["workers"] == 1 and np.array_equal(one.values, threaded.values)
+
+
+def _open_descriptors() -> int:
+    import os
+
+    return len(os.listdir("/proc/self/fd"))
+
+
+def _no_children_left() -> bool:
+    import os
+
+    try:
+        os.waitpid(-1, os.WNOHANG)
+    except ChildProcessError:
+        return True
+    return False
+
+
+@pytest.mark.skipif(not __import__("os").path.isdir("/proc/self/fd"), reason="needs /proc")
+def test_run_forked_cleans_up_when_the_parent_or_a_fork_fails(monkeypatch):
+    """The parent's own part raising stops the children at once (not after their whole part) and
+    reaps them; a fork failing midway closes its pipe and reaps the children already forked; no
+    descriptor or zombie is left either way."""
+    import os
+    import time
+
+    from mcepm.sim.probing import run_forked
+
+    def work(part):
+        if part == "parent fails":
+            raise KeyError("the parent's part")
+        time.sleep(30)  # a child's long part
+
+    before = _open_descriptors()
+    started = time.perf_counter()
+    with pytest.raises(KeyError, match="the parent's part"):
+        run_forked(work, ["parent fails", "slow", "slow"])
+    assert time.perf_counter() - started < 10
+    assert _open_descriptors() == before and _no_children_left()
+
+    real_fork, calls = os.fork, []
+
+    def fork_once_then_fail():
+        calls.append(1)
+        if len(calls) > 1:
+            raise OSError(11, "Resource temporarily unavailable")
+        return real_fork()
+
+    monkeypatch.setattr(os, "fork", fork_once_then_fail)
+    with pytest.raises(OSError, match="temporarily unavailable"):
+        run_forked(work, ["parent", "slow", "slow"])
+    monkeypatch.setattr(os, "fork", real_fork)
+    assert _open_descriptors() == before and _no_children_left()
+
+
+def test_share_and_unshare_keep_the_values():
+    """share_values / unshare_values: the same bits through shared memory and back, in chunks
+    smaller than the array (several releases of the mapping)."""
+    model = build_model(_parameters(24, "continuum_far_field"))
+    near_field = model.near_field
+    near_field._ensure(np.arange(40))
+    expected = near_field.values.copy()
+    near_field.share_values()
+    assert near_field._shared_buffer is not None and np.array_equal(near_field.values, expected)
+    near_field.values[0, 0, 0] += 1.0  # writable
+    near_field.values[0, 0, 0] -= 1.0
+    near_field.unshare_values(chunk_bytes=4096)
+    assert near_field._shared_buffer is None and np.array_equal(near_field.values, expected)
+    near_field.unshare_values()  # nothing shared: nothing to do
 
 
 def test_a_failing_probing_worker_is_reported_by_the_parent():

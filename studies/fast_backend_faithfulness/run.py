@@ -289,10 +289,11 @@ ANGLE_ROWS = ("theta_max_phi65", "theta_sh_phi65")
 FAR_FIELD_ARM = "fast_fe_far_field"
 
 
-def _interval_side(row: dict[str, Any]) -> str | None:
+def _interval_side(row: dict[str, Any], least_blocks: int) -> str | None:
     """``"above"`` / ``"below"`` when the row's interval ``D -+ t se`` excludes 0 on that side,
-    ``"contains 0"`` when it does not, None when the row has no estimate."""
-    if row["D"] is None:
+    ``"contains 0"`` when it does not, None when the row has no estimate or fewer than
+    ``least_blocks`` blocks with both estimates (not measured)."""
+    if row["D"] is None or row["blocks"] < least_blocks:
         return None
     if row["low"] > 0.0:
         return "above"
@@ -313,29 +314,34 @@ def read_fresh(size: str = "n80_fresh") -> dict[str, Any]:
     _, _, _, limits, least = SIZES[size]
     tables = _block_tables(size, ARMS + (FAR_FIELD_ARM,))
     earlier = _block_tables("n80", ARMS)
-    angles = {name: limits[name] for name in ANGLE_ROWS}
+    angles = dict.fromkeys(ANGLE_ROWS)  # reported and read by the rules, no limit
     replicate = paired_blocks(tables["exact"], tables["fast"], limits, least)
     far_vs_exact = paired_blocks(tables["exact"], tables[FAR_FIELD_ARM], angles, least)
-    fast_vs_far = paired_blocks(tables[FAR_FIELD_ARM], tables["fast"], dict.fromkeys(angles), least)
+    fast_vs_far = paired_blocks(tables[FAR_FIELD_ARM], tables["fast"], angles, least)
+    pooled_least = SIZES["n80"][4] + least  # the least counts of both parts (plan)
     pooled = paired_blocks(
-        earlier["exact"] + tables["exact"], earlier["fast"] + tables["fast"], limits, least
+        earlier["exact"] + tables["exact"],
+        earlier["fast"] + tables["fast"],
+        dict.fromkeys(limits),
+        pooled_least,
     )
 
     def theta_sh(rows):
         return next(row for row in rows if row["row"] == "theta_sh_phi65")
 
-    replicates = _interval_side(theta_sh(replicate)) == "above"
-    far_side, between = (
-        _interval_side(theta_sh(far_vs_exact)),
-        _interval_side(theta_sh(fast_vs_far)),
-    )
-    if far_side == "contains 0" and between == "above":
+    fresh_side = _interval_side(theta_sh(replicate), least)
+    replicates = None if fresh_side is None else fresh_side == "above"
+    far_side = _interval_side(theta_sh(far_vs_exact), least)
+    between = _interval_side(theta_sh(fast_vs_far), least)
+    if far_side is None or between is None:
+        far_field = "not measured"
+    elif far_side == "contains 0" and between == "above":
         far_field = "carries the shift"
     elif far_side == "above":
         far_field = "not the continuum far field's"
     else:
         far_field = "not resolved"
-    pooled_side = _interval_side(theta_sh(pooled))
+    pooled_side = _interval_side(theta_sh(pooled), pooled_least)
     return {
         "study": PLAN,
         "size": size,
@@ -345,7 +351,7 @@ def read_fresh(size: str = "n80_fresh") -> dict[str, Any]:
         "pooled_fast_vs_exact": pooled,
         "replicates": replicates,
         "far_field": far_field,
-        "theta_sh_verdicts": (not replicates) and pooled_side == "contains 0",
+        "theta_sh_verdicts": replicates is False and pooled_side == "contains 0",
     }
 
 

@@ -197,6 +197,8 @@ SCATTER = [0.1, -0.1, 0.2, 0.0, -0.2, 0.1, 0.0, -0.1, 0.15, -0.15, 0.05, -0.05, 
         (60.0, 60.0, 60.0, False, "not resolved", True),
         # no shift on the fresh seeds but one before: the pooled interval excludes 0
         (60.0, 60.0, 61.5, False, "not resolved", False),
+        # a shift below the exact model's is no replicate; a far arm below it resolves nothing
+        (59.0, 59.0, 60.0, False, "not resolved", False),
     ],
 )
 def test_the_second_amendments_reading_by_its_rules(
@@ -221,8 +223,39 @@ def test_the_second_amendments_reading_by_its_rules(
     assert pooled["theta_sh_phi65"]["blocks"] == 24
     fresh = {row["row"]: row for row in result["fast_vs_exact"]}
     assert fresh["theta_sh_phi65"]["limit"] == 1.5 and fresh["sigma_y_p8"]["limit"] is None
+    # criteria only where the plan has them: the pooled and the far-field rows are read by rules
+    assert (
+        pooled["theta_sh_phi65"]["limit"] is None and pooled["theta_sh_phi65"]["faithful"] is None
+    )
+    assert all(row["limit"] is None for row in result["far_vs_exact"] + result["fast_vs_far"])
     with pytest.raises(ValueError, match="n80_fresh"):
         study.read_fresh("n80")
     study.block_path("n80_fresh", study.FAR_FIELD_ARM, 3).unlink()
     with pytest.raises(ValueError, match="missing"):
         study.read_fresh("n80_fresh")
+
+
+def test_the_second_amendments_rules_give_no_verdict_below_the_least_block_count(
+    tmp_path, monkeypatch
+):
+    """Three fresh blocks without a far-arm estimate of theta_sh leave 13 of 16 (the least is
+    14): the far-field rule is not measured and no theta_sh verdict is allowed, whatever the
+    values; the replicate with all 16 blocks is still read."""
+    monkeypatch.setattr(study, "FOLDER", tmp_path)
+    for b in range(study.SIZES["n80_fresh"][1]):
+        _write_table("n80_fresh", "exact", b, 60.0)
+        _write_table("n80_fresh", "fast", b, 60.0 + SCATTER[b])
+        far = None if b < 3 else 60.0 - SCATTER[b]
+        _write_table("n80_fresh", study.FAR_FIELD_ARM, b, far)
+    for b in range(study.SIZES["n80"][1]):
+        _write_table("n80", "exact", b, 60.0)
+        _write_table("n80", "fast", b, 60.0 + SCATTER[b])
+    result = study.read_fresh("n80_fresh")
+    far = {row["row"]: row for row in result["far_vs_exact"]}
+    assert far["theta_sh_phi65"]["blocks"] == 13
+    assert result["far_field"] == "not measured"
+    assert result["replicates"] is False and result["theta_sh_verdicts"] is True
+    for b in range(3):  # the fresh fast arm short too: the replicate is not measured either
+        _write_table("n80_fresh", "fast", b, None)
+    result = study.read_fresh("n80_fresh")
+    assert result["replicates"] is None and result["theta_sh_verdicts"] is False

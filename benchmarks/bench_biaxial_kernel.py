@@ -59,19 +59,32 @@ def platen_images(kernel, source, targets, height: float, pairs: int) -> np.ndar
     """Plane field of the source and of its mirror images in ``y = 0`` and ``y = height``
     (period ``2 height``, ``pairs`` on each side), ``(n_modes, 3, m)``: the image of a source at
     ``y_s`` in ``y = 0`` sits at ``-y_s`` with the reflected eigenstrain, and its stress at ``t`` is
-    the reflected stress of the source's field at the reflected separation (``s_xy`` changes sign;
-    so does the engineering-shear mode, the second)."""
+    the reflected stress of the source's field at the reflected point (``s_xy`` changes sign; the
+    reflection of the field already carries that of the eigenstrain). :func:`check_images` checks
+    that the sum has no shear traction on either platen."""
     dx = targets[:, 0] - source[0]
     total = np.zeros((kernel.n_modes, 3, targets.shape[0]))
     sign = np.ones((kernel.n_modes, 3, 1))
-    sign[:, 2] = -1.0  # s_xy of the reflected field
-    if kernel.n_modes > 1:
-        sign[1] *= -1.0  # the reflected engineering shear eigenstrain
+    sign[:, 2] = -1.0  # s_xy of the reflected field (which is that of the reflected source)
     for k in range(-pairs, pairs + 1):
         shift = 2.0 * k * height
         total += kernel.plane_field(dx, targets[:, 1] - source[1] - shift)
         total += sign * kernel.plane_field(dx, -targets[:, 1] - source[1] - shift)
     return total
+
+
+def check_images(kernel, width: float, height: float, pairs: int) -> float:
+    """Largest ``|s_xy|`` of :func:`platen_images` on the platens ``y = 0`` and ``y = height``
+    relative to its largest stress there (both modes; a source at mid-width, a quarter height):
+    a frictionless platen carries no shear traction, so this must be small (the image series is
+    cut at ``pairs``)."""
+    source = np.array([0.5 * width, 0.25 * height])
+    x = np.linspace(0.05 * width, 0.95 * width, 37)
+    worst = 0.0
+    for y in (0.0, height):
+        field = platen_images(kernel, source, np.stack([x, np.full_like(x, y)], 1), height, pairs)
+        worst = max(worst, float(np.abs(field[:, 2]).max() / np.abs(field).max()))
+    return worst
 
 
 def ring_errors(reference: np.ndarray, model_field: np.ndarray, r: np.ndarray, h: float) -> list:
@@ -116,7 +129,12 @@ def main(argv=None) -> int:
     biaxial = build_model(preset("quick", "biaxial").replace(mesh__n=arguments.n, seed=1))
     mesh = biaxial.mesh
     centroids, h, width, height = biaxial.mesh.centroids(), mesh.h, mesh.lx, mesh.ly
+    kernel = periodic_eshelby_kernel(biaxial.problem.moduli, 1.0, 1.0, volumetric=False)
     print(f"biaxial n = {arguments.n} ({width / h:.0f} h x {height / h:.0f} h), frictionless:")
+    print(
+        "   platen images: largest |s_xy| on the platens / largest stress there "
+        f"{check_images(kernel, width, height, arguments.images):.1e}"
+    )
     print("   source                   d/h   kernel          [12h, 24h)  [24h, 48h)")
     for where in ("membrane", "platen"):
         for d in arguments.distances:

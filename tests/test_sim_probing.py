@@ -282,5 +282,15 @@ def test_a_failing_probing_worker_is_reported_by_the_parent():
 
     with pytest.raises(RuntimeError, match="block 7 could not be solved"):
         run_forked(work, ["good", "bad"])
+
+    def killed(part):
+        if part == "child":
+            import os
+            import signal
+
+            os.kill(os.getpid(), signal.SIGKILL)  # no traceback to send: the exit code says it
+
+    with pytest.raises(RuntimeError, match="exit code -9"):
+        run_forked(killed, ["parent", "child"])
     assert done == ["good"]  # the parent's part; the child's list is its own
     run_forked(work, ["first", "second"])  # no failure: nothing raised

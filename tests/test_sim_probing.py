@@ -205,14 +205,17 @@ def _open_descriptors() -> int:
     return len(os.listdir("/proc/self/fd"))
 
 
-def _no_children_left() -> bool:
+def _all_reaped(pids) -> bool:
+    """Whether every one of ``pids`` (children of this process) has been waited for."""
     import os
 
-    try:
-        os.waitpid(-1, os.WNOHANG)
-    except ChildProcessError:
-        return True
-    return False
+    for pid in pids:
+        try:
+            os.waitpid(pid, os.WNOHANG)
+        except ChildProcessError:
+            continue
+        return False
+    return True
 
 
 @pytest.mark.skipif(not __import__("os").path.isdir("/proc/self/fd"), reason="needs /proc")
@@ -230,26 +233,33 @@ def test_run_forked_cleans_up_when_the_parent_or_a_fork_fails(monkeypatch):
             raise KeyError("the parent's part")
         time.sleep(30)  # a child's long part
 
+    real_fork, forked = os.fork, []
+
+    def recorded_fork():
+        pid = real_fork()
+        if pid:
+            forked.append(pid)
+        return pid
+
+    monkeypatch.setattr(os, "fork", recorded_fork)
     before = _open_descriptors()
     started = time.perf_counter()
     with pytest.raises(KeyError, match="the parent's part"):
         run_forked(work, ["parent fails", "slow", "slow"])
     assert time.perf_counter() - started < 10
-    assert _open_descriptors() == before and _no_children_left()
+    assert len(forked) == 2 and _all_reaped(forked) and _open_descriptors() == before
 
-    real_fork, calls = os.fork, []
+    forked.clear()
 
     def fork_once_then_fail():
-        calls.append(1)
-        if len(calls) > 1:
+        if forked:
             raise OSError(11, "Resource temporarily unavailable")
-        return real_fork()
+        return recorded_fork()
 
     monkeypatch.setattr(os, "fork", fork_once_then_fail)
     with pytest.raises(OSError, match="temporarily unavailable"):
         run_forked(work, ["parent", "slow", "slow"])
-    monkeypatch.setattr(os, "fork", real_fork)
-    assert _open_descriptors() == before and _no_children_left()
+    assert len(forked) == 1 and _all_reaped(forked) and _open_descriptors() == before
 
 
 def test_share_and_unshare_keep_the_values():

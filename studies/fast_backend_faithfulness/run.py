@@ -75,12 +75,14 @@ ARMS = ("exact", "fast")
 #: at most 3 sub-steps late instead of 15.
 #: ``fast_fe_far_field`` (the second amendment): the far field beyond R from the finite-element
 #: solves (the ``near_field`` backend: unweighted probed near fields, exact flushes) instead of
-#: the continuum kernel, everything else as ``fast``.
+#: the continuum kernel, everything else as ``fast``. ``fast_resolve50`` (the third amendment):
+#: the exact re-solves, which restore the finite-element field, every 50 sub-steps instead of 500.
 KNOB_ARMS: dict[str, tuple[str, ...]] = {
     "fast_separation48": ("dynamics.probe_separation=48",),
     "fast_radius16": ("dynamics.near_radius=16", "dynamics.probe_separation=40"),
     "fast_flush4": ("dynamics.far_field_interval=4",),
     "fast_fe_far_field": ("dynamics.response_backend=near_field",),
+    "fast_resolve50": ("dynamics.resolve_interval=50",),
 }
 #: ``knob arm -> sizes`` at which it runs.
 KNOB_SIZES: dict[str, tuple[str, ...]] = {
@@ -88,6 +90,7 @@ KNOB_SIZES: dict[str, tuple[str, ...]] = {
     "fast_radius16": ("n80",),
     "fast_flush4": ("n80",),
     "fast_fe_far_field": ("n80_fresh",),
+    "fast_resolve50": ("n80_fresh", "n48"),
 }
 #: The knob arms the first amendment reads (``read-knobs``).
 FIRST_KNOBS = ("fast_separation48", "fast_radius16", "fast_flush4")
@@ -355,9 +358,70 @@ def read_fresh(size: str = "n80_fresh") -> dict[str, Any]:
     }
 
 
+#: The re-solve arm of the third amendment.
+RESOLVE_ARM = "fast_resolve50"
+
+
+def read_resolve(size: str) -> dict[str, Any]:
+    """The third amendment's reading (plan, "Third amendment") at ``n80_fresh`` or ``n48``: the
+    plan's rows of :data:`RESOLVE_ARM` against the exact tables with the size's limits, and
+    ``fast - resolve`` for the angle rows; at ``n80_fresh`` the rule ``late_scatter`` ("carries
+    the shift", "does not carry it", "not resolved" or "not measured") and whether the arm is
+    faithful there by the trend limit; at ``n48`` whether it is faithful by the resolution
+    limits. All blocks of the three arms must exist."""
+    if size not in ("n80_fresh", "n48"):
+        raise ValueError(f"read-resolve reads the sizes n80_fresh and n48, got {size!r}")
+    _, _, _, limits, least = SIZES[size]
+    tables = _block_tables(size, ARMS + (RESOLVE_ARM,))
+    against_exact = paired_blocks(tables["exact"], tables[RESOLVE_ARM], limits, least)
+    fast_vs_resolve = paired_blocks(
+        tables[RESOLVE_ARM], tables["fast"], dict.fromkeys(ANGLE_ROWS), least
+    )
+    verdicts = [row["faithful"] for row in against_exact if limits[row["row"]] is not None]
+    result: dict[str, Any] = {
+        "study": PLAN,
+        "size": size,
+        "resolve_vs_exact": against_exact,
+        "fast_vs_resolve": fast_vs_resolve,
+        "faithful": None if None in verdicts else all(verdicts),
+    }
+    if size == "n80_fresh":
+
+        def theta_sh(rows):
+            return next(row for row in rows if row["row"] == "theta_sh_phi65")
+
+        own = _interval_side(theta_sh(against_exact), least)
+        between = _interval_side(theta_sh(fast_vs_resolve), least)
+        if own is None or between is None:
+            late = "not measured"
+        elif own == "contains 0" and between == "above":
+            late = "carries the shift"
+        elif own == "above":
+            late = "does not carry it"
+        else:
+            late = "not resolved"
+        result["late_scatter"] = late
+    return result
+
+
 def _report(result: dict[str, Any], arguments) -> None:
     if result.get("made") is not None:
         print(f"{result['size']} {result['arm']}: made blocks {result['made'] or 'none'}")
+        return
+    if result.get("resolve_vs_exact") is not None:
+        print("| comparison | row | blocks | D [interval] | limit | faithful |")
+        print("|---|---|---|---|---|---|")
+        for key in ("resolve_vs_exact", "fast_vs_resolve"):
+            for row in result[key]:
+                cell = (
+                    "-"
+                    if row["D"] is None
+                    else f"{row['D']:+.3f} [{row['low']:+.3f}, {row['high']:+.3f}]"
+                )
+                limit = "-" if row["limit"] is None else f"{row['limit']:.3f}"
+                verdict = {True: "yes", False: "no", None: "-"}[row["faithful"]]
+                print(f"| {key} | {row['row']} | {row['blocks']} | {cell} | {limit} | {verdict} |")
+        print(f"faithful: {result['faithful']}; late scatter: {result.get('late_scatter', '-')}")
         return
     if result.get("far_field") is not None:
         print("| comparison | row | blocks | D [interval] | limit | faithful |")
@@ -414,7 +478,9 @@ def main(argv=None) -> int:
     from studies.shared.runner import study_command
 
     def add_options(parser):
-        parser.add_argument("action", choices=("make", "read", "read-knobs", "read-fresh"))
+        parser.add_argument(
+            "action", choices=("make", "read", "read-knobs", "read-fresh", "read-resolve")
+        )
         parser.add_argument("--size", choices=sorted(SIZES), required=True)
         parser.add_argument("--arm", choices=ARMS + tuple(KNOB_ARMS), help="make: which arm")
         parser.add_argument("--workdir", type=Path, help="make: folder of the run files")
@@ -427,6 +493,8 @@ def main(argv=None) -> int:
             return read_knobs(arguments.size)
         if arguments.action == "read-fresh":
             return read_fresh(arguments.size)
+        if arguments.action == "read-resolve":
+            return read_resolve(arguments.size)
         if arguments.arm is None or arguments.workdir is None:
             raise ValueError("make needs --arm and --workdir")
         made = make(arguments.size, arguments.arm, arguments.workdir, arguments.workers)

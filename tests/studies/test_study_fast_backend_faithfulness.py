@@ -89,7 +89,7 @@ def test_a_knob_arm_is_the_fast_backend_with_one_setting_changed():
     """The amendment's arms: the fast settings with the knob's own replacing those it names,
     nothing else; each knob setting is valid for the model (the probing's separation bound) and
     quoted by the plan; each runs at its own sizes only (the first three at n80, the far-field
-    arm on the fresh seeds)."""
+    arm on the fresh seeds, the re-solve arm on the fresh seeds and at n48)."""
     from mcepm.sim.parameters import RunParameters
 
     assert study.arm_settings("exact") == () and study.arm_settings("fast") == study.FAST_SETTINGS
@@ -111,18 +111,21 @@ def test_a_knob_arm_is_the_fast_backend_with_one_setting_changed():
             key = name.replace(".", "__")
             changes[key] = (
                 int(value)
-                if key == "dynamics__far_field_interval"
+                if key in ("dynamics__far_field_interval", "dynamics__resolve_interval")
                 else value
                 if not value.replace(".", "").isdigit()
                 else float(value)
             )
         RunParameters().replace(**changes)  # a valid configuration
-        (size,) = study.KNOB_SIZES[arm]
-        first = study.SIZES[size][2]
-        command = " ".join(study.block_command(size, arm, 2, Path("/runs"), 1))
-        assert f"--seed {first + 8}" in command and all(f"--set {s}" in command for s in settings)
-        with pytest.raises(ValueError, match="n80"):
-            study.block_command("n48", arm, 0, Path("/runs"), 1)
+        for size in study.KNOB_SIZES[arm]:
+            first = study.SIZES[size][2]
+            command = " ".join(study.block_command(size, arm, 2, Path("/runs"), 1))
+            assert f"--seed {first + 8}" in command
+            assert all(f"--set {s}" in command for s in settings)
+        elsewhere = [size for size in study.SIZES if size not in study.KNOB_SIZES[arm]]
+        assert elsewhere
+        with pytest.raises(ValueError, match="runs at"):
+            study.block_command(elsewhere[0], arm, 0, Path("/runs"), 1)
     assert set(study.KNOB_SIZES) == set(study.KNOB_ARMS)
     assert study.SIZES["n80_fresh"][:3] == (80, 16, 31000)
     plan = (study.FOLDER / "plan.md").read_text()
@@ -259,3 +262,40 @@ def test_the_second_amendments_rules_give_no_verdict_below_the_least_block_count
         _write_table("n80_fresh", "fast", b, None)
     result = study.read_fresh("n80_fresh")
     assert result["replicates"] is None and result["theta_sh_verdicts"] is False
+
+
+@pytest.mark.parametrize(
+    "resolve, fast, late, faithful",
+    [
+        # the re-solves every 50 sub-steps remove the fast backend's shift
+        (60.0, 61.0, "carries the shift", True),
+        # they do not: the arm keeps the shift (beyond the trend limit)
+        (61.6, 61.6, "does not carry it", False),
+        # neither the arm nor the fast backend differs from the exact model
+        (60.0, 60.0, "not resolved", True),
+    ],
+)
+def test_the_third_amendments_reading_by_its_rules(
+    tmp_path, monkeypatch, resolve, fast, late, faithful
+):
+    """Constructed tables at both sizes: exact theta_sh 60, the re-solve arm and the fast arm at
+    the values given plus a block scatter (opposite signs, so fast - resolve is resolved only
+    where the values differ); the late-scatter rule at n80_fresh, faithfulness at both sizes."""
+    monkeypatch.setattr(study, "FOLDER", tmp_path)
+    for size in ("n80_fresh", "n48"):
+        for b in range(study.SIZES[size][1]):
+            _write_table(size, "exact", b, 60.0)
+            _write_table(size, "fast", b, fast + SCATTER[b])
+            _write_table(size, study.RESOLVE_ARM, b, resolve - SCATTER[b])
+    result = study.read_resolve("n80_fresh")
+    assert result["late_scatter"] == late and result["faithful"] is faithful
+    rows = {row["row"]: row for row in result["resolve_vs_exact"]}
+    assert rows["theta_sh_phi65"]["limit"] == 1.5
+    assert all(row["limit"] is None for row in result["fast_vs_resolve"])
+    small = study.read_resolve("n48")
+    assert "late_scatter" not in small
+    rows = {row["row"]: row for row in small["resolve_vs_exact"]}
+    assert rows["theta_sh_phi65"]["limit"] == 0.75
+    assert small["faithful"] is (resolve == 60.0)
+    with pytest.raises(ValueError, match="n80_fresh and n48"):
+        study.read_resolve("n80")

@@ -305,6 +305,32 @@ def _interval_side(row: dict[str, Any], least_blocks: int) -> str | None:
     return "contains 0"
 
 
+def _theta_sh_row(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    return next(row for row in rows if row["row"] == "theta_sh_phi65")
+
+
+def _carries_shift(
+    arm_vs_exact: list[dict[str, Any]],
+    fast_vs_arm: list[dict[str, Any]],
+    least_blocks: int,
+    *,
+    not_carried: str,
+) -> str:
+    """The amendments' rule for an arm that changes what may carry the fast backend's theta_sh
+    shift: ``"carries the shift"`` when the arm's ``arm - exact`` interval contains 0 and ``fast -
+    arm`` lies above 0; ``not_carried`` when ``arm - exact`` lies above 0 (the arm keeps the
+    shift); ``"not resolved"`` otherwise; ``"not measured"`` below the least block count."""
+    own = _interval_side(_theta_sh_row(arm_vs_exact), least_blocks)
+    between = _interval_side(_theta_sh_row(fast_vs_arm), least_blocks)
+    if own is None or between is None:
+        return "not measured"
+    if own == "contains 0" and between == "above":
+        return "carries the shift"
+    if own == "above":
+        return not_carried
+    return "not resolved"
+
+
 def read_fresh(size: str = "n80_fresh") -> dict[str, Any]:
     """The second amendment's reading (plan, "Second amendment"): on the fresh seeds, ``fast -
     exact`` (the plan's rows and trend criterion: does the shift replicate?), ``far - exact`` and
@@ -329,22 +355,12 @@ def read_fresh(size: str = "n80_fresh") -> dict[str, Any]:
         pooled_least,
     )
 
-    def theta_sh(rows):
-        return next(row for row in rows if row["row"] == "theta_sh_phi65")
-
-    fresh_side = _interval_side(theta_sh(replicate), least)
+    fresh_side = _interval_side(_theta_sh_row(replicate), least)
     replicates = None if fresh_side is None else fresh_side == "above"
-    far_side = _interval_side(theta_sh(far_vs_exact), least)
-    between = _interval_side(theta_sh(fast_vs_far), least)
-    if far_side is None or between is None:
-        far_field = "not measured"
-    elif far_side == "contains 0" and between == "above":
-        far_field = "carries the shift"
-    elif far_side == "above":
-        far_field = "not the continuum far field's"
-    else:
-        far_field = "not resolved"
-    pooled_side = _interval_side(theta_sh(pooled), pooled_least)
+    far_field = _carries_shift(
+        far_vs_exact, fast_vs_far, least, not_carried="not the continuum far field's"
+    )
+    pooled_side = _interval_side(_theta_sh_row(pooled), pooled_least)
     return {
         "study": PLAN,
         "size": size,
@@ -386,21 +402,9 @@ def read_resolve(size: str) -> dict[str, Any]:
         "faithful": None if None in verdicts else all(verdicts),
     }
     if size == "n80_fresh":
-
-        def theta_sh(rows):
-            return next(row for row in rows if row["row"] == "theta_sh_phi65")
-
-        own = _interval_side(theta_sh(against_exact), least)
-        between = _interval_side(theta_sh(fast_vs_resolve), least)
-        if own is None or between is None:
-            late = "not measured"
-        elif own == "contains 0" and between == "above":
-            late = "carries the shift"
-        elif own == "above":
-            late = "does not carry it"
-        else:
-            late = "not resolved"
-        result["late_scatter"] = late
+        result["late_scatter"] = _carries_shift(
+            against_exact, fast_vs_resolve, least, not_carried="does not carry it"
+        )
     return result
 
 

@@ -408,38 +408,34 @@ def read_resolve(size: str) -> dict[str, Any]:
     return result
 
 
+def _print_comparisons(result: dict[str, Any], keys: tuple[str, ...]) -> None:
+    """A markdown table of the paired comparisons ``result[key]`` for each of ``keys``."""
+    print("| comparison | row | blocks | D [interval] | limit | faithful |")
+    print("|---|---|---|---|---|---|")
+    for key in keys:
+        for row in result[key]:
+            cell = (
+                "-"
+                if row["D"] is None
+                else f"{row['D']:+.3f} [{row['low']:+.3f}, {row['high']:+.3f}]"
+            )
+            limit = "-" if row["limit"] is None else f"{row['limit']:.3f}"
+            verdict = {True: "yes", False: "no", None: "-"}[row["faithful"]]
+            print(f"| {key} | {row['row']} | {row['blocks']} | {cell} | {limit} | {verdict} |")
+
+
 def _report(result: dict[str, Any], arguments) -> None:
     if result.get("made") is not None:
         print(f"{result['size']} {result['arm']}: made blocks {result['made'] or 'none'}")
         return
     if result.get("resolve_vs_exact") is not None:
-        print("| comparison | row | blocks | D [interval] | limit | faithful |")
-        print("|---|---|---|---|---|---|")
-        for key in ("resolve_vs_exact", "fast_vs_resolve"):
-            for row in result[key]:
-                cell = (
-                    "-"
-                    if row["D"] is None
-                    else f"{row['D']:+.3f} [{row['low']:+.3f}, {row['high']:+.3f}]"
-                )
-                limit = "-" if row["limit"] is None else f"{row['limit']:.3f}"
-                verdict = {True: "yes", False: "no", None: "-"}[row["faithful"]]
-                print(f"| {key} | {row['row']} | {row['blocks']} | {cell} | {limit} | {verdict} |")
+        _print_comparisons(result, ("resolve_vs_exact", "fast_vs_resolve"))
         print(f"faithful: {result['faithful']}; late scatter: {result.get('late_scatter', '-')}")
         return
     if result.get("far_field") is not None:
-        print("| comparison | row | blocks | D [interval] | limit | faithful |")
-        print("|---|---|---|---|---|---|")
-        for key in ("fast_vs_exact", "far_vs_exact", "fast_vs_far", "pooled_fast_vs_exact"):
-            for row in result[key]:
-                cell = (
-                    "-"
-                    if row["D"] is None
-                    else f"{row['D']:+.3f} [{row['low']:+.3f}, {row['high']:+.3f}]"
-                )
-                limit = "-" if row["limit"] is None else f"{row['limit']:.3f}"
-                verdict = {True: "yes", False: "no", None: "-"}[row["faithful"]]
-                print(f"| {key} | {row['row']} | {row['blocks']} | {cell} | {limit} | {verdict} |")
+        _print_comparisons(
+            result, ("fast_vs_exact", "far_vs_exact", "fast_vs_far", "pooled_fast_vs_exact")
+        )
         print(
             f"replicates: {result['replicates']}; far field: {result['far_field']}; "
             f"theta_sh verdicts at n >= 160: {result['theta_sh_verdicts']}"

@@ -51,10 +51,6 @@ def column(model, element: int) -> np.ndarray:
     return out.reshape(-1, 3, n_el).astype(float)
 
 
-def plane(kernel, dx, dy) -> np.ndarray:
-    return kernel.plane_field(dx, dy)
-
-
 def platen_images(kernel, source, targets, height: float, pairs: int) -> np.ndarray:
     """Plane field of the source and of its mirror images in ``y = 0`` and ``y = height``
     (period ``2 height``, ``pairs`` on each side), ``(n_modes, 3, m)``: the image of a source at
@@ -148,7 +144,7 @@ def main(argv=None) -> int:
             far = r > 0
             area = biaxial.areas[source]
             candidates = {
-                "plane": area * plane(kernel, dx[far], dy[far]),
+                "plane": area * kernel.plane_field(dx[far], dy[far]),
                 "platen images": area
                 * platen_images(
                     kernel, centroids[source], centroids[far], height, arguments.images

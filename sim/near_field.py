@@ -423,7 +423,7 @@ class NearFieldResponse:
         goes (``MADV_REMOVE`` where the platform has it), so that the peak grows by one chunk, not
         by the whole array; private memory gets the transparent huge pages that shared memory
         here does not. Nothing to do when the values are not shared."""
-        buffer = getattr(self, "_shared_buffer", None)
+        buffer = self._shared_buffer
         if buffer is None:
             return
         shared = self.values

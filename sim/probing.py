@@ -205,9 +205,7 @@ def probe_near_fields(
         for first in range(0, classes.count, per_block)
     ]
     rest = blocks[1:]
-    workers = (
-        min(int(workers), len(rest)) if workers > 1 and len(rest) > 1 and prepare_fork() else 1
-    )
+    workers = min(workers, len(rest)) if workers > 1 and len(rest) > 1 and prepare_fork() else 1
 
     def probe(part: list[tuple[int, int]]) -> None:
         for first, stop in part:

@@ -44,9 +44,12 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--spacings", type=float, nargs="+", default=[0.5], help="compensated grid spacings / h"
     )
+    parser.add_argument("--in-place", action="store_true", help="time the run's flush two ways")
     arguments = parser.parse_args(argv)
     moduli = ElasticModuli(mu=1.0, K=2.0)
     kernel = periodic_eshelby_kernel(moduli, 1.0, 1.0, volumetric=False)
+    if arguments.in_place:
+        return in_place(kernel, arguments)
     print("   n  spacing/h  compensated   grid      ring RMS err  max err   flush ms  solve ms")
     for n in arguments.n:
         mesh = build_periodic_mesh(n, rng=np.random.default_rng(1))
@@ -87,6 +90,63 @@ def main(argv=None) -> int:
                 flush=True,
             )
     return 0
+
+
+def in_place(kernel, arguments) -> int:
+    """``--in-place`` (module docstring)."""
+    print("   n  sources  taken-then-shift ms  shift_pending ms  ratio  same bits")
+    for n in arguments.n:
+        mesh = build_periodic_mesh(n, rng=np.random.default_rng(1))
+        grid = GridFarField(
+            kernel, mesh.centroids(), mesh.areas(), radius=arguments.radius * mesh.h, spacing=mesh.h
+        )
+        rng = np.random.default_rng(0)
+        pending = np.zeros((3, mesh.n_el))
+        sources = rng.choice(mesh.n_el, arguments.sources, replace=False)
+        pending[:, sources] = rng.normal(0.0, 1e-4, (3, sources.size))
+        pending[1, sources] = -pending[0, sources]  # deviatoric, as the shear-mode kernel
+        stress = rng.normal(0.0, 1e-2, (3, mesh.n_el)) - np.array([[8.0], [8.0], [0.0]])
+        yield_test = (rng.exponential(1.0, mesh.n_el), np.zeros(mesh.n_el, dtype=bool))
+        old, new, same = time_in_place(grid, pending, stress, yield_test)
+        print(
+            f"{n:4d}  {sources.size:7d}  {old * 1e3:19.3f}  {new * 1e3:16.3f}  {new / old:5.2f}"
+            f"  {same}",
+            flush=True,
+        )
+    return 0
+
+
+def time_in_place(grid, pending, stress, yield_test, rounds: int = 15, repeats: int = 40):
+    """Median seconds of the two in-place flushes of ``pending`` ``(3, n_el)`` into copies of
+    ``stress`` (``yield_test``: cohesion and active flags), and whether their stresses agree in
+    every bit."""
+    from mcepm.sim.near_field import take_pending
+    from mcepm.sim.response import mode_coefficients
+
+    cohesion, active = yield_test
+    sin_phi, cos_phi = np.sin(np.radians(65.0)), np.cos(np.radians(65.0))
+
+    def taken_then_shift(work, out):
+        elements, increments = take_pending(work)
+        coefficients = mode_coefficients(increments, grid.n_modes)
+        return grid.shift(elements, coefficients, out, cohesion, active, sin_phi, cos_phi)
+
+    def shift_pending(work, out):
+        return grid.shift_pending(work, out, cohesion, active, sin_phi, cos_phi)[1]
+
+    outs = {}
+    times: dict[str, list[float]] = {"old": [], "new": []}
+    for _ in range(rounds):
+        for name, flush in (("old", taken_then_shift), ("new", shift_pending)):
+            works = [pending.copy() for _ in range(repeats)]
+            out = stress.copy()
+            start = time.perf_counter()
+            for work in works:
+                flush(work, out)
+            times[name].append((time.perf_counter() - start) / repeats)
+            outs[name] = out
+    same = np.array_equal(outs["old"].view(np.uint64), outs["new"].view(np.uint64))
+    return float(np.median(times["old"])), float(np.median(times["new"])), same
 
 
 if __name__ == "__main__":

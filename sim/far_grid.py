@@ -139,6 +139,51 @@ def interpolate_shift(field, corners, weights, stress, cohesion, active, sin_phi
     )
 
 
+if numba is not None:
+
+    @numba.njit(cache=True, nogil=True)
+    def _spread_pending_numba(pending, corners, weights, areas, n_modes, sources):
+        """Take the pending increments and spread their mode sources (see
+        :meth:`GridFarField.spread_pending`); returns ``k``, or ``-1`` when a volumetric increment
+        meets a deviatoric-only grid (``sources`` then holds garbage)."""
+        n_el = pending.shape[1]
+        count = 0
+        for j in range(n_el):  # take_pending's scan: the count, and -0.0 cleared where all zero
+            if pending[0, j] != 0.0 or pending[1, j] != 0.0 or pending[2, j] != 0.0:
+                count += 1
+            else:
+                for c in range(3):
+                    if math.copysign(1.0, pending[c, j]) < 0.0:
+                        pending[c, j] = 0.0
+        elements = np.empty(count, np.int64)
+        coefficients = np.empty((n_modes, count))
+        volumetric = False
+        count = 0
+        for j in range(n_el):  # mcepm.sim.response.mode_coefficients of the taken increments
+            d_xx, d_yy, d_gamma = pending[0, j], pending[1, j], pending[2, j]
+            if d_xx != 0.0 or d_yy != 0.0 or d_gamma != 0.0:
+                elements[count] = j
+                coefficients[0, count] = 0.5 * (d_xx - d_yy)
+                coefficients[1, count] = d_gamma
+                if n_modes == 3:
+                    coefficients[2, count] = 0.5 * (d_xx + d_yy)
+                elif d_xx + d_yy != 0.0:
+                    volumetric = True
+                pending[0, j], pending[1, j], pending[2, j] = 0.0, 0.0, 0.0
+                count += 1
+        if volumetric:
+            return -1
+        sources[:] = 0.0
+        for corner in range(4):  # np.bincount's order: corner-major, then element order
+            for i in range(count):
+                e = elements[i]
+                strength = weights[corner, e] * areas[e]
+                at = corners[corner, e]
+                for mode in range(n_modes):
+                    sources[mode, at] += strength * coefficients[mode, i]
+        return count
+
+
 def interpolate(field, corners, weights):
     """Bilinear values ``(3, n_el)`` of a grid ``field`` ``(3, g_y g_x)`` at the points of
     ``corners``/``weights`` ``(4, n_el)``; numba when the kernels use it (same operations in the
@@ -243,6 +288,7 @@ class GridFarField:
         self.weights = np.stack([(1 - wx) * (1 - wy), wx * (1 - wy), (1 - wx) * wy, wx * wy])
         self.areas = np.asarray(areas, dtype=float)
         self.n_el = self.areas.size
+        self._sources = np.empty((self.n_modes, g_y * g_x))  # spread_pending's buffer
 
     def stress(self, elements: np.ndarray, coefficients: np.ndarray) -> np.ndarray:
         """Far-field stress ``(3, n_el)`` at every centroid of the mode ``coefficients``
@@ -259,10 +305,32 @@ class GridFarField:
             field, self.corners, self.weights, stress, cohesion, active, sin_phi, cos_phi
         )
 
+    def shift_pending(self, pending, stress, cohesion, active, sin_phi, cos_phi):
+        """:meth:`spread_pending` then :meth:`shift` of the taken increments, with their bits:
+        ``(k, started)`` (``k``: the elements taken, ``started``: the elements not in ``active``
+        now at or above yield, sorted), or ``(0, None)`` when nothing is pending."""
+        count, sources = self.spread_pending(pending)
+        if count == 0:
+            return 0, None
+        return count, interpolate_shift(
+            self.source_field(sources),
+            self.corners,
+            self.weights,
+            stress,
+            cohesion,
+            active,
+            sin_phi,
+            cos_phi,
+        )
+
     def grid_field(self, elements: np.ndarray, coefficients: np.ndarray) -> np.ndarray:
         """The far field on the grid ``(3, g_y g_x)`` (C-contiguous) of the mode
         ``coefficients`` ``(n_modes, k)`` on ``elements`` ``(k,)``."""
-        elements = np.asarray(elements, dtype=np.int64)
+        return self.source_field(self.spread(np.asarray(elements, dtype=np.int64), coefficients))
+
+    def spread(self, elements: np.ndarray, coefficients: np.ndarray) -> np.ndarray:
+        """The mode sources ``(n_modes, g_y g_x)`` of the ``coefficients`` ``(n_modes, k)`` on
+        ``elements`` ``(k,)``: area times coefficient, by cloud-in-cell weights (np.bincount)."""
         g_y, g_x = self.shape
         corners = self.corners[:, elements].ravel()
         sources = np.empty((self.n_modes, g_y * g_x))
@@ -271,6 +339,36 @@ class GridFarField:
             sources[mode] = np.bincount(
                 corners, weights=(strength * coefficients[mode]).ravel(), minlength=g_y * g_x
             )
+        return sources
+
+    def spread_pending(self, pending: np.ndarray) -> tuple[int, np.ndarray | None]:
+        """Take the elements' pending Voigt increments ``pending`` ``(3, n_el)`` (cleared in place
+        to ``+0.0``) and spread their mode sources on the grid: ``(k, sources)`` with ``k`` the
+        elements whose increments were not all zero and ``sources`` ``(n_modes, g_y g_x)`` (a
+        buffer that the next call overwrites), or ``(0, None)``. The bits of
+        :func:`mcepm.sim.near_field.take_pending`, :func:`mcepm.sim.response.mode_coefficients`
+        and :meth:`spread`; in one pass over the elements when the kernels use numba."""
+        from mcepm.sim import kernels
+        from mcepm.sim.near_field import take_pending
+        from mcepm.sim.response import mode_coefficients
+
+        if numba is None or kernels.implementation != "numba":
+            elements, increments = take_pending(pending)
+            if elements.size == 0:
+                return 0, None
+            return elements.size, self.spread(elements, mode_coefficients(increments, self.n_modes))
+        sources = self._sources
+        count = _spread_pending_numba(
+            pending, self.corners, self.weights, self.areas, self.n_modes, sources
+        )
+        if count < 0:
+            raise ValueError("volumetric eigenstrain increment on a deviatoric-only StressResponse")
+        return (count, sources) if count else (0, None)
+
+    def source_field(self, sources: np.ndarray) -> np.ndarray:
+        """The far field on the grid ``(3, g_y g_x)`` (C-contiguous) of spread mode sources
+        ``(n_modes, g_y g_x)``: forward FFTs, the product with :attr:`spectrum`, inverse FFTs."""
+        g_y, g_x = self.shape
         source_spectrum = scipy_fft.rfft2(sources.reshape(self.n_modes, g_y, g_x), axes=(-2, -1))
         field_spectrum = self.spectrum[0] * source_spectrum[0]
         for mode in range(1, self.n_modes):

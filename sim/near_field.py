@@ -657,8 +657,9 @@ class NearFieldResponse:
         """:meth:`flush` and :func:`mcepm.sim.kernels.shift_stress` of its result, with their
         bits: add the far part of ``pending`` to ``stress`` in place (clearing ``pending``) and
         return the elements not in ``active`` now at or above yield (sorted), or None when nothing
-        is pending. The continuum backend interpolates and shifts in one pass
-        (:meth:`~mcepm.sim.far_grid.GridFarField.shift`); the exact flushes shift their change."""
+        is pending. The continuum backend takes and spreads the increments in one pass and
+        interpolates and shifts in another (:meth:`~mcepm.sim.far_grid.GridFarField.shift_pending`);
+        the exact flushes shift their change."""
         from mcepm.sim import kernels
 
         if self.far_grid is None:
@@ -666,14 +667,13 @@ class NearFieldResponse:
             if far is None:
                 return None
             return kernels.shift_stress(stress, far, cohesion, active, sin_phi, cos_phi)
-        elements, increments = take_pending(pending)
-        if elements.size == 0:
-            return None
-        self._count_flush(elements.size)
-        coefficients = self.exact.mode_coefficients(increments)
-        return self.far_grid.shift(
-            elements, coefficients, stress, cohesion, active, sin_phi, cos_phi
+        count, started = self.far_grid.shift_pending(
+            pending, stress, cohesion, active, sin_phi, cos_phi
         )
+        if count == 0:
+            return None
+        self._count_flush(count)
+        return started
 
     def flush(self, pending: np.ndarray) -> np.ndarray | None:
         """The far part ``(3, n_el)`` of the increments in ``pending`` (their exact change, from

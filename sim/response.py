@@ -38,6 +38,22 @@ _DEVIATORIC_MODES = np.array([[1.0, -1.0, 0.0], [0.0, 0.0, 1.0]])
 _ALL_MODES = np.array([[1.0, -1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 1.0, 0.0]])
 
 
+def mode_coefficients(delta_eig_elements, n_modes: int) -> np.ndarray:
+    """Mode coefficients ``(n_modes, k)`` of Voigt eigenstrain increments ``(3, k)``
+    ``[d_xx, d_yy, d_gamma]`` of ``k`` elements in the basis of the modes (the rows of
+    ``_ALL_MODES``, the first two with ``n_modes = 2``): ``(d_xx - d_yy) / 2``, ``d_gamma`` and,
+    with ``n_modes = 3``, ``(d_xx + d_yy) / 2``. With ``n_modes = 2`` (deviatoric only) a
+    volumetric increment is a ValueError. The compiled sub-steps and
+    :meth:`mcepm.sim.far_grid.GridFarField.spread_pending` repeat this arithmetic inline."""
+    d_xx, d_yy, d_gamma = delta_eig_elements
+    coefficients = [0.5 * (d_xx - d_yy), d_gamma]
+    if n_modes == 3:
+        coefficients.append(0.5 * (d_xx + d_yy))
+    elif np.any(d_xx + d_yy):
+        raise ValueError("volumetric eigenstrain increment on a deviatoric-only StressResponse")
+    return np.array(coefficients)
+
+
 class StressResponse:
     """Stress response operator on one :class:`ElasticProblem`.
 
@@ -300,14 +316,9 @@ class StressResponse:
         return slab[slots[0]].reshape(self.modes.shape[0], 3, self.problem.mesh.n_el).copy()
 
     def mode_coefficients(self, delta_eig_elements):
-        """Mode coefficients ``(n_modes, k)`` of Voigt increments ``(3, k)`` of ``k`` elements."""
-        d_xx, d_yy, d_gamma = delta_eig_elements
-        coefficients = [0.5 * (d_xx - d_yy), d_gamma]
-        if self.modes.shape[0] == 3:
-            coefficients.append(0.5 * (d_xx + d_yy))
-        elif np.any(d_xx + d_yy):
-            raise ValueError("volumetric eigenstrain increment on a deviatoric-only StressResponse")
-        return np.array(coefficients)
+        """Mode coefficients ``(n_modes, k)`` of Voigt increments ``(3, k)`` of ``k`` elements
+        (:func:`mode_coefficients`)."""
+        return mode_coefficients(delta_eig_elements, self.modes.shape[0])
 
     def sparse(self, elements, delta_eig_elements):
         """Stress change float32 ``(3, n_el)`` of increments ``(3, k)`` on ``elements`` ``(k,)``,

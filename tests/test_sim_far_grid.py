@@ -95,6 +95,48 @@ def test_numba_interpolation_is_bit_identical_to_its_numpy_twin():
         kernels.select(previous)
 
 
+@pytest.mark.parametrize("n_modes", [2, 3])
+def test_spreading_the_pending_increments_has_the_bits_of_taking_then_spreading(mesh_64, n_modes):
+    """spread_pending (numba: one pass) gives the k and the source bits of take_pending, the mode
+    coefficients and spread(), in either implementation, and clears pending to +0.0; a
+    volumetric increment on a deviatoric-only grid is refused."""
+    from mcepm.sim.near_field import take_pending
+    from mcepm.sim.response import mode_coefficients
+
+    kernel = periodic_eshelby_kernel(
+        ElasticModuli(mu=1.0, K=2.0), 1.0, 1.0, volumetric=n_modes == 3
+    )
+    grid = GridFarField(
+        kernel, mesh_64.centroids(), mesh_64.areas(), radius=8 * mesh_64.h, spacing=mesh_64.h
+    )
+    rng = np.random.default_rng(6)
+    pending = np.zeros((3, mesh_64.n_el))
+    elements = np.sort(rng.choice(mesh_64.n_el, 40, replace=False))
+    pending[:, elements] = rng.normal(size=(3, 40))
+    pending[2, elements[:4]] = 0.0  # partly zero columns are taken
+    if n_modes == 2:
+        pending[1, elements] = -pending[0, elements]
+    pending[:, np.setdiff1d(np.arange(6), elements)] = -0.0
+    taken, increments = take_pending(pending.copy())
+    expected = grid.spread(taken, mode_coefficients(increments, n_modes))
+    previous = kernels.implementation
+    try:
+        for implementation in ("numpy", "numba") if kernels.compiled is not None else ("numpy",):
+            kernels.select(implementation)
+            work = pending.copy()
+            count, sources = grid.spread_pending(work)
+            assert count == taken.size == 40, implementation
+            assert np.array_equal(sources.view(np.uint64), expected.view(np.uint64))
+            assert not work.any() and not np.signbit(work).any()
+            assert grid.spread_pending(work) == (0, None)
+            if n_modes == 2:
+                work[:, elements[0]] = 1e-3
+                with pytest.raises(ValueError, match="volumetric"):
+                    grid.spread_pending(work)
+    finally:
+        kernels.select(previous)
+
+
 @pytest.fixture(scope="module")
 def model_24():
     return build_model(RunParameters(seed=3).replace(mesh__n=24, **CONTINUUM))

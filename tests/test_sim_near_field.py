@@ -585,9 +585,9 @@ def test_taking_the_pending_increments_is_the_scan_and_clear(implementation):
 
 @pytest.mark.parametrize("implementation", ["numba", "numpy"])
 def test_the_in_place_continuum_flush_has_the_bits_of_flush_and_shift_stress(implementation):
-    """The continuum backend's flush_in_place (grid field interpolated and added in one pass) gives
-    the stress bits and the started elements of flush() followed by shift_stress, and clears the
-    pending increments the same way."""
+    """The continuum backend's flush_in_place (the increments taken and spread in one pass, the grid
+    field interpolated and added in another) gives the stress bits and the started elements of
+    flush() followed by shift_stress, and clears the pending increments the same way."""
     if implementation == "numba" and kernels.compiled is None:
         pytest.skip("numba not installed")
     model = build_model(
@@ -602,6 +602,7 @@ def test_the_in_place_continuum_flush_has_the_bits_of_flush_and_shift_stress(imp
     pending = np.zeros((3, model.n_el))
     pending[:, elements] = rng.normal(0, 5e-2, (3, 12))
     pending[1, elements] = -pending[0, elements]
+    pending[:, np.setdiff1d(np.arange(4), elements)] = -0.0  # cleared to +0.0 as by the scan
     sin_phi, cos_phi = np.sin(0.7), np.cos(0.7)
     s_xx, s_yy, s_xy = state.stress
     tau_m = np.hypot(0.5 * (s_xx - s_yy), s_xy)
@@ -626,25 +627,26 @@ def test_the_in_place_continuum_flush_has_the_bits_of_flush_and_shift_stress(imp
         kernels.select(previous)
     assert started_old.size > 0 and np.array_equal(started_new, started_old)
     assert np.array_equal(stress_new.view(np.uint64), stress_old.view(np.uint64))
-    assert not pending_new.any() and not pending_old.any()
+    assert np.array_equal(pending_new.view(np.uint64), pending_old.view(np.uint64))
+    assert not pending_new.any() and not pending_old.any() and not np.signbit(pending_new).any()
 
 
 @pytest.mark.parametrize("backend", ["near_field", "continuum_far_field"])
 def test_flush_sources_count_every_flush_by_its_pending_elements(backend, monkeypatch):
     """``flush_sources`` bins every flush by ``k``, its number of elements with pending
-    increments (bin ``b``: ``2^b <= k < 2^(b+1)``), as counted independently from what
-    ``take_pending`` hands the flushes; empty takes (nothing pending) are not flushes."""
-    from mcepm.sim import near_field as near_field_module
+    increments (bin ``b``: ``2^b <= k < 2^(b+1)``), as counted independently: the
+    elements whose pending increments are not all zero when a flush is asked for; empty ones
+    (nothing pending) are not flushes."""
+    from mcepm.sim.near_field import NearFieldResponse
 
     taken = []
-    take = near_field_module.take_pending
+    flush_in_place = NearFieldResponse.flush_in_place
 
-    def counting(pending):
-        elements, increments = take(pending)
-        taken.append(elements.size)
-        return elements, increments
+    def counting(self, pending, **arguments):
+        taken.append(int(np.any(pending != 0.0, axis=0).sum()))
+        return flush_in_place(self, pending, **arguments)
 
-    monkeypatch.setattr(near_field_module, "take_pending", counting)
+    monkeypatch.setattr(NearFieldResponse, "flush_in_place", counting)
     base = preset("quick", mesh__n=16, seed=4)
     eps_y = nominal_yield_strain(base.material, base.loading)
     model, _, _ = _run(

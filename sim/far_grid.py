@@ -142,46 +142,18 @@ def interpolate_shift(field, corners, weights, stress, cohesion, active, sin_phi
 if numba is not None:
 
     @numba.njit(cache=True, nogil=True)
-    def _spread_pending_numba(pending, corners, weights, areas, n_modes, sources):
-        """Take the pending increments and spread their mode sources (see
-        :meth:`GridFarField.spread_pending`); returns ``k``, or ``-1`` when a volumetric increment
-        meets a deviatoric-only grid (``sources`` then holds garbage)."""
-        n_el = pending.shape[1]
-        count = 0
-        for j in range(n_el):  # take_pending's scan: the count, and -0.0 cleared where all zero
-            if pending[0, j] != 0.0 or pending[1, j] != 0.0 or pending[2, j] != 0.0:
-                count += 1
-            else:
-                for c in range(3):
-                    if math.copysign(1.0, pending[c, j]) < 0.0:
-                        pending[c, j] = 0.0
-        elements = np.empty(count, np.int64)
-        coefficients = np.empty((n_modes, count))
-        volumetric = False
-        count = 0
-        for j in range(n_el):  # mcepm.sim.response.mode_coefficients of the taken increments
-            d_xx, d_yy, d_gamma = pending[0, j], pending[1, j], pending[2, j]
-            if d_xx != 0.0 or d_yy != 0.0 or d_gamma != 0.0:
-                elements[count] = j
-                coefficients[0, count] = 0.5 * (d_xx - d_yy)
-                coefficients[1, count] = d_gamma
-                if n_modes == 3:
-                    coefficients[2, count] = 0.5 * (d_xx + d_yy)
-                elif d_xx + d_yy != 0.0:
-                    volumetric = True
-                pending[0, j], pending[1, j], pending[2, j] = 0.0, 0.0, 0.0
-                count += 1
-        if volumetric:
-            return -1
+    def _spread_numba(elements, coefficients, corners, weights, areas, sources):
+        """:meth:`GridFarField.spread` into ``sources`` ``(n_modes, g_y g_x)``, with the bits of its
+        np.bincount sums (corner-major, then element order)."""
         sources[:] = 0.0
-        for corner in range(4):  # np.bincount's order: corner-major, then element order
-            for i in range(count):
+        for corner in range(4):
+            for i in range(elements.size):
                 e = elements[i]
                 strength = weights[corner, e] * areas[e]
                 at = corners[corner, e]
-                for mode in range(n_modes):
+                for mode in range(coefficients.shape[0]):
                     sources[mode, at] += strength * coefficients[mode, i]
-        return count
+        return sources
 
 
 def interpolate(field, corners, weights):
@@ -343,27 +315,24 @@ class GridFarField:
 
     def spread_pending(self, pending: np.ndarray) -> tuple[int, np.ndarray | None]:
         """Take the elements' pending Voigt increments ``pending`` ``(3, n_el)`` (cleared in place
-        to ``+0.0``) and spread their mode sources on the grid: ``(k, sources)`` with ``k`` the
-        elements whose increments were not all zero and ``sources`` ``(n_modes, g_y g_x)`` (a
-        buffer that the next call overwrites), or ``(0, None)``. The bits of
-        :func:`mcepm.sim.near_field.take_pending`, :func:`mcepm.sim.response.mode_coefficients`
-        and :meth:`spread`; in one pass over the elements when the kernels use numba."""
+        to ``+0.0``, :func:`mcepm.sim.near_field.take_pending`) and spread their mode sources
+        (:func:`mcepm.sim.response.mode_coefficients`) on the grid: ``(k, sources)`` with ``k``
+        the elements whose increments were not all zero and ``sources`` ``(n_modes, g_y g_x)``,
+        or ``(0, None)``. With numba the spreading is compiled into a buffer that the next call
+        overwrites (no full-grid bincount per mode), with the bits of :meth:`spread`."""
         from mcepm.sim import kernels
         from mcepm.sim.near_field import take_pending
         from mcepm.sim.response import mode_coefficients
 
+        elements, increments = take_pending(pending)
+        if elements.size == 0:
+            return 0, None
+        coefficients = mode_coefficients(increments, self.n_modes)
         if numba is None or kernels.implementation != "numba":
-            elements, increments = take_pending(pending)
-            if elements.size == 0:
-                return 0, None
-            return elements.size, self.spread(elements, mode_coefficients(increments, self.n_modes))
-        sources = self._sources
-        count = _spread_pending_numba(
-            pending, self.corners, self.weights, self.areas, self.n_modes, sources
+            return elements.size, self.spread(elements, coefficients)
+        return elements.size, _spread_numba(
+            elements, coefficients, self.corners, self.weights, self.areas, self._sources
         )
-        if count < 0:
-            raise ValueError("volumetric eigenstrain increment on a deviatoric-only StressResponse")
-        return (count, sources) if count else (0, None)
 
     def source_field(self, sources: np.ndarray) -> np.ndarray:
         """The far field on the grid ``(3, g_y g_x)`` (C-contiguous) of spread mode sources

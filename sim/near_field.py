@@ -657,9 +657,10 @@ class NearFieldResponse:
         """:meth:`flush` and :func:`mcepm.sim.kernels.shift_stress` of its result, with their
         bits: add the far part of ``pending`` to ``stress`` in place (clearing ``pending``) and
         return the elements not in ``active`` now at or above yield (sorted), or None when nothing
-        is pending. The continuum backend takes and spreads the increments in one pass and
-        interpolates and shifts in another (:meth:`~mcepm.sim.far_grid.GridFarField.shift_pending`);
-        the exact flushes shift their change."""
+        is pending. The continuum backend spreads the increments in compiled code and
+        interpolates and shifts in one pass
+        (:meth:`~mcepm.sim.far_grid.GridFarField.shift_pending`); the exact flushes shift their
+        change."""
         from mcepm.sim import kernels
 
         if self.far_grid is None:

@@ -43,8 +43,7 @@ def mode_coefficients(delta_eig_elements, n_modes: int) -> np.ndarray:
     ``[d_xx, d_yy, d_gamma]`` of ``k`` elements in the basis of the modes (the rows of
     ``_ALL_MODES``, the first two with ``n_modes = 2``): ``(d_xx - d_yy) / 2``, ``d_gamma`` and,
     with ``n_modes = 3``, ``(d_xx + d_yy) / 2``. With ``n_modes = 2`` (deviatoric only) a
-    volumetric increment is a ValueError. The compiled sub-steps and
-    :meth:`mcepm.sim.far_grid.GridFarField.spread_pending` repeat this arithmetic inline."""
+    volumetric increment is a ValueError. The compiled sub-steps repeat this arithmetic inline."""
     d_xx, d_yy, d_gamma = delta_eig_elements
     coefficients = [0.5 * (d_xx - d_yy), d_gamma]
     if n_modes == 3:

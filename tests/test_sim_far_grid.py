@@ -97,8 +97,8 @@ def test_numba_interpolation_is_bit_identical_to_its_numpy_twin():
 
 @pytest.mark.parametrize("n_modes", [2, 3])
 def test_spreading_the_pending_increments_has_the_bits_of_taking_then_spreading(mesh_64, n_modes):
-    """spread_pending (numba: one pass) gives the k and the source bits of take_pending, the mode
-    coefficients and spread(), in either implementation, and clears pending to +0.0; a
+    """spread_pending (numba: compiled spreading) gives the k and the source bits of take_pending,
+    the mode coefficients and spread(), in either implementation, and clears pending to +0.0; a
     volumetric increment on a deviatoric-only grid is refused."""
     from mcepm.sim.near_field import take_pending
     from mcepm.sim.response import mode_coefficients

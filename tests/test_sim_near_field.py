@@ -585,8 +585,8 @@ def test_taking_the_pending_increments_is_the_scan_and_clear(implementation):
 
 @pytest.mark.parametrize("implementation", ["numba", "numpy"])
 def test_the_in_place_continuum_flush_has_the_bits_of_flush_and_shift_stress(implementation):
-    """The continuum backend's flush_in_place (the increments taken and spread in one pass, the grid
-    field interpolated and added in another) gives the stress bits and the started elements of
+    """The continuum backend's flush_in_place (the increments spread in compiled code, the grid
+    field interpolated and added in one pass) gives the stress bits and the started elements of
     flush() followed by shift_stress, and clears the pending increments the same way."""
     if implementation == "numba" and kernels.compiled is None:
         pytest.skip("numba not installed")

@@ -54,15 +54,17 @@ def register(commands) -> None:
         "(exact within dynamics.near_radius mesh spacings, the far field up to "
         "dynamics.far_field_interval - 1 sub-steps late; mcepm.sim.near_field) or "
         "continuum_far_field (periodic cell: the late far field from the "
-        "continuum kernel by FFT; mcepm.sim.far_grid)",
+        "continuum kernel by FFT; mcepm.sim.far_grid) or coarse_far_field (either "
+        "geometry: the late far field from one solve on a mesh dynamics.coarse_factor "
+        "times coarser; mcepm.sim.coarse_far_field)",
     )
     run.add_argument(
         "--near-fields",
         choices=NEAR_FIELD_CONSTRUCTIONS,
         default=None,
         help="near-field backends: make each near field when its element first yields "
-        "(on_demand, default) or all before the run by probing (periodic cell; "
-        "mcepm.sim.probing)",
+        "(on_demand, default) or all before the run by probing (periodic cell, or "
+        "either geometry with coarse_far_field; mcepm.sim.probing)",
     )
     run.add_argument(
         "--strain-max",

@@ -115,17 +115,19 @@ def element_count(parameters) -> int:
 
 
 def near_field_bytes(parameters) -> float:
-    """Estimated bytes of the ``near_field`` (and ``continuum_far_field``) backend's stored near
-    fields (:mod:`mcepm.sim.near_field`): per element the ``2 pi R^2`` elements within
+    """Estimated bytes of the near-field backends' stored near fields
+    (:mod:`mcepm.sim.near_field`): per element the ``2 pi R^2`` elements within
     ``R = near_radius h`` (two triangles per ``h^2``; 10 % margin; at most all of them), each
-    ``3 n_modes`` float32 values and one int32 index; 0 for the exact model."""
+    ``3 n_modes`` float32 values (twice that for ``coarse_far_field``, which also keeps each
+    element's own coarse field there) and one int32 index; 0 for the exact model."""
     dynamics = parameters.dynamics
-    if dynamics.response_backend not in ("near_field", "continuum_far_field"):
+    if dynamics.response_backend not in ("near_field", "continuum_far_field", "coarse_far_field"):
         return 0.0
     elements = element_count(parameters)
     n_modes = 3 if parameters.material.dilatancy > 0 else 2
     pairs = min(1.1 * 2 * 3.141592653589793 * dynamics.near_radius**2, elements)
-    return elements * pairs * (12 * n_modes + 4)
+    arrays = 2 if dynamics.response_backend == "coarse_far_field" else 1
+    return elements * pairs * (12 * n_modes * arrays + 4)
 
 
 def check_model_fits(parameters, *, available: int | None = None) -> int:

@@ -27,6 +27,7 @@ import numpy as np
 
 from mcepm.sim import boundary
 from mcepm.sim import near_field as near_field_module
+from mcepm.sim.coarse_far_field import CoarseFarField
 from mcepm.sim.elastic_moduli import ElasticModuli
 from mcepm.sim.elasticity import ElasticProblem
 from mcepm.sim.far_grid import GridFarField
@@ -144,19 +145,40 @@ class Model:
         )
 
 
-def build_mesh(parameters: RunParameters) -> PeriodicMesh | RectangleMesh:
+def build_mesh(
+    parameters: RunParameters, *, n: int | None = None, stream: int = 0
+) -> PeriodicMesh | RectangleMesh:
     """The run's mesh: the periodic cell or the biaxial rectangle of ``parameters.mesh``, from the
-    generator ``numpy.random.default_rng([parameters.seed, 0])`` (what :func:`build_model` meshes;
-    cheap next to the factorisation, so an analysis can rebuild a run's mesh from its
-    parameters)."""
+    generator ``numpy.random.default_rng([parameters.seed, stream])`` (what :func:`build_model`
+    meshes, ``stream = 0``; cheap next to the factorisation, so an analysis can rebuild a run's
+    mesh from its parameters). ``n``: cells across instead of ``mesh.n`` (the coarse far field's
+    mesh, ``stream = 1``)."""
     mesh_parameters = parameters.mesh
     builder = build_rectangle_mesh if mesh_parameters.geometry == "biaxial" else build_periodic_mesh
     return builder(
-        mesh_parameters.n,
+        mesh_parameters.n if n is None else n,
         lx=mesh_parameters.lx,
         ly=mesh_parameters.height,  # the periodic cell's ly, or the biaxial sample's aspect x lx
-        rng=np.random.default_rng([parameters.seed, 0]),
+        rng=np.random.default_rng([parameters.seed, stream]),
         smoothing_sweeps=mesh_parameters.smoothing_sweeps,
+    )
+
+
+def coarse_far_field(parameters: RunParameters, moduli, mesh, volumetric: bool, radius: float):
+    """The ``coarse_far_field`` backend's far operator: the sample's mesh recipe with
+    ``round(n / coarse_factor)`` cells across (a generator seeded by ``(seed, 1)``), the same
+    boundary conditions and moduli, its exact stress response (no column cache), and the fit's
+    spreading and reading onto ``mesh``'s centroids (:class:`CoarseFarField`)."""
+    dynamics = parameters.dynamics
+    coarse_n = round(parameters.mesh.n / dynamics.coarse_factor)
+    coarse_mesh = build_mesh(parameters, n=coarse_n, stream=1)
+    fixed = None
+    if parameters.mesh.geometry == "biaxial":
+        fixed = boundary.fixed_dofs(coarse_mesh, parameters.loading.platen_mode())
+    problem = ElasticProblem(coarse_mesh, moduli, fixed_dofs=fixed)
+    response = StressResponse(problem, volumetric=volumetric, cache_bytes=0.0)
+    return CoarseFarField(
+        response, mesh.centroids(), mesh.areas(), radius=radius, fit=dynamics.coarse_fit
     )
 
 
@@ -189,10 +211,15 @@ def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
     volumetric_modes = material.dilatancy > 0
     column_bytes = (3 if volumetric_modes else 2) * 3 * mesh.n_el * 4  # float32 columns
     dynamics = parameters.dynamics
-    near = dynamics.response_backend in ("near_field", "continuum_far_field")
+    near = dynamics.response_backend in ("near_field", "continuum_far_field", "coarse_far_field")
     continuum = dynamics.response_backend == "continuum_far_field"
+    coarse = dynamics.response_backend == "coarse_far_field"
     cache_bytes = column_cache_bytes(dynamics.cache_megabytes, column_bytes, mesh.n_el)
-    if continuum or (near and not near_field_module.sparse_flush_fits(column_bytes, mesh.n_el)):
+    if (
+        continuum
+        or coarse
+        or (near and not near_field_module.sparse_flush_fits(column_bytes, mesh.n_el))
+    ):
         cache_bytes = 0.0  # the backend's flushes solve or use the kernel: no full column is read
     response = StressResponse(
         problem,
@@ -204,12 +231,14 @@ def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
     far_grid = None
     probing = dynamics.near_field_construction == "probing"
     kernel = None
-    if continuum or probing:
+    if continuum or (probing and not coarse):
         kernel = periodic_eshelby_kernel(moduli, mesh.lx, mesh.ly, volumetric=volumetric_modes)
     if continuum:
         far_grid = GridFarField(
             kernel, mesh.centroids(), mesh.areas(), radius=radius, spacing=mesh.h
         )
+    if coarse:
+        far_grid = coarse_far_field(parameters, moduli, mesh, volumetric_modes, radius)
     near_field = (
         NearFieldResponse(
             response,

@@ -327,10 +327,17 @@ class NearFieldResponse:
         exact operator's cache (float32, as the exact model's sub-steps do; computed on a miss, the
         same way whatever the cache holds, so results never depend on it); more take one solve,
         and so does every flush of a mesh whose full columns exceed :data:`SPARSE_FLUSH_BYTES`.
-    far_grid : GridFarField or None
-        The ``continuum_far_field`` backend: flushes take the far part from this continuum
-        operator (built with the same ``radius``), and the stored near fields are weighted by
-        ``1 - taper(r)``; None (``near_field``): flushes are exact.
+    far_grid : GridFarField or CoarseFarField or None
+        The ``continuum_far_field`` backend (a :class:`~mcepm.sim.far_grid.GridFarField`) or the
+        ``coarse_far_field`` one (a :class:`~mcepm.sim.coarse_far_field.CoarseFarField`): flushes
+        take the far part from this operator (built with the same ``radius``), and the stored near
+        fields are weighted by ``1 - taper(r)``; None (``near_field``): flushes are exact. The
+        coarse operator's field is not tapered (:attr:`untapered_far`): for it every element also
+        keeps its own coarse field at its near elements times ``1 - taper(r)``
+        (:attr:`far_values`), which each flush takes off the coarse field of the pending
+        increments, so that the late part is ``w G_c`` and vanishes within ``R / 2`` of a source
+        as the continuum kernel's does (a late part at the source itself, which an untapered far
+        field would bring, made the sub-steps overshoot and runs diverge in the biaxial sample).
     """
 
     def __init__(
@@ -383,6 +390,9 @@ class NearFieldResponse:
             self._near_weight = near_weights(
                 mesh, self.offsets, self.indices, self.radius, centroids=tree[1]
             )
+        #: an untapered far operator's field of each element at its near elements times
+        #: ``1 - w(r)``, float32 ``(pairs, n_modes, 3)`` (:attr:`untapered_far`), else None
+        self.far_values = np.zeros_like(self.values) if self.untapered_far else None
 
     def near_weight(self) -> np.ndarray | None:
         """``1 - taper(r)`` of every near pair ``(pairs,)`` float32 (the continuum backend), or
@@ -403,47 +413,57 @@ class NearFieldResponse:
             raise ValueError("release_weights: some near fields are not made yet")
         self._near_weight = None
 
+    def _shared_names(self) -> tuple[str, ...]:
+        return ("values", "far_values") if self.far_values is not None else ("values",)
+
     def share_values(self) -> None:
-        """Move the stored near fields to anonymous shared memory (the same shape, dtype and
-        contents), so that processes forked from this one write into this one's values
-        (:func:`mcepm.sim.probing.probe_near_fields` with several workers); :meth:`unshare_values`
-        moves them back. A values array with nothing computed is not copied (its pages stay
-        untouched, as the zeros it replaces); otherwise the copy touches every page."""
-        values = self.values
-        buffer = mmap.mmap(-1, max(values.nbytes, 1))
-        shared = np.frombuffer(buffer, dtype=values.dtype, count=values.size).reshape(values.shape)
-        if self.computed.any():
-            shared[...] = values
-        self.values = shared
-        self._shared_buffer = buffer
+        """Move the stored near fields (and :attr:`far_values`, where kept) to anonymous shared
+        memory (the same shape, dtype and contents), so that processes forked from this one write
+        into this one's arrays (:func:`mcepm.sim.probing.probe_near_fields` with several
+        workers); :meth:`unshare_values` moves them back. An array with nothing computed is not
+        copied (its pages stay untouched, as the zeros it replaces); otherwise the copy touches
+        every page."""
+        buffers = {}
+        for name in self._shared_names():
+            values = getattr(self, name)
+            buffer = mmap.mmap(-1, max(values.nbytes, 1))
+            shared = np.frombuffer(buffer, dtype=values.dtype, count=values.size)
+            shared = shared.reshape(values.shape)
+            if self.computed.any():
+                shared[...] = values
+            setattr(self, name, shared)
+            buffers[name] = buffer
+        self._shared_buffer = buffers
 
     def unshare_values(self, chunk_bytes: int = 1 << 26) -> None:
-        """Move the values of :meth:`share_values` back into this process's own memory, the same
+        """Move the arrays of :meth:`share_values` back into this process's own memory, the same
         bits, ``chunk_bytes`` at a time, releasing each copied part of the shared mapping as it
         goes (``MADV_REMOVE`` where the platform has it), so that the peak grows by one chunk, not
         by the whole array; private memory gets the transparent huge pages that shared memory
         here does not. Nothing to do when the values are not shared."""
-        buffer = self._shared_buffer
-        if buffer is None:
+        buffers = self._shared_buffer
+        if buffers is None:
             return
-        shared = self.values
-        private = np.empty_like(shared)
-        flat_shared = shared.reshape(-1).view(np.uint8)
-        flat_private = private.reshape(-1).view(np.uint8)
         step = max(chunk_bytes // mmap.PAGESIZE, 1) * mmap.PAGESIZE
         release = getattr(mmap, "MADV_REMOVE", None)
-        for start in range(0, flat_shared.size, step):
-            stop = min(start + step, flat_shared.size)
-            flat_private[start:stop] = flat_shared[start:stop]
-            if release is not None:
-                buffer.madvise(release, start, stop - start)
-        self.values = private
-        self._shared_buffer = None  # the mapping goes with its last view
+        for name, buffer in buffers.items():
+            shared = getattr(self, name)
+            private = np.empty_like(shared)
+            flat_shared = shared.reshape(-1).view(np.uint8)
+            flat_private = private.reshape(-1).view(np.uint8)
+            for start in range(0, flat_shared.size, step):
+                stop = min(start + step, flat_shared.size)
+                flat_private[start:stop] = flat_shared[start:stop]
+                if release is not None:
+                    buffer.madvise(release, start, stop - start)
+            setattr(self, name, private)
+        self._shared_buffer = None  # the mappings go with their last views
 
     @property
     def nbytes(self) -> int:
-        """Memory of the stored near fields and their index lists."""
-        return int(self.values.nbytes + self.indices.nbytes + self.offsets.nbytes)
+        """Memory of the stored near fields (and :attr:`far_values`) and their index lists."""
+        far = 0 if self.far_values is None else self.far_values.nbytes
+        return int(self.values.nbytes + far + self.indices.nbytes + self.offsets.nbytes)
 
     def _ensure(self, sources: np.ndarray) -> None:
         """Compute the near fields of the ``sources`` that lack them, each in a block solve
@@ -472,10 +492,28 @@ class NearFieldResponse:
                             exact.store.slab.shape[1:]
                         )
 
-    def _keep(self, element: int, values: np.ndarray) -> None:
+    @property
+    def untapered_far(self) -> bool:
+        """Whether the far operator's field is untapered (the coarse backend's): then
+        :attr:`far_values` holds what each flush takes off it."""
+        return bool(getattr(self.far_grid, "untapered", False))
+
+    def _keep_far(self, element: int, pairs: slice, weights: np.ndarray, own) -> None:
+        """:attr:`far_values` of ``element`` (its near ``pairs``): its own far field ``own``
+        ``(n_modes, 3, p)`` (one far solve when None) times the pairs' ``weights``."""
+        if own is None:
+            own = self.far_grid.mode_fields([element], self.indices[pairs])
+        weight = weights[pairs, None, None].astype(np.float64)
+        self.far_values[pairs] = (own.transpose(2, 0, 1) * weight).astype(np.float32)
+
+    def _keep(self, element: int, values: np.ndarray, *, own: np.ndarray | None = None) -> None:
         """Store ``element``'s near field ``values`` float32 ``(pairs, n_modes, 3)`` (weighted by
-        ``1 - taper`` for the continuum backend) and mark it computed."""
+        ``1 - taper`` for the far-field backends) and mark it computed. With an untapered far
+        operator also its own far field ``own`` ``(n_modes, 3, pairs)`` at the near elements
+        (computed here when not given) times ``1 - taper`` into :attr:`far_values`."""
         pairs = slice(self.offsets[element], self.offsets[element + 1])
+        if self.untapered_far:
+            self._keep_far(element, pairs, self._near_weight, own)
         self.values[pairs] = values
         if self.far_grid is not None:
             self.values[pairs] *= self._near_weight[pairs, None, None]
@@ -545,6 +583,11 @@ class NearFieldResponse:
             self.values[self.offsets[element] : self.offsets[element + 1]] = values[start:end]
             start = int(end)
         self.computed[elements[:complete]] = True
+        if self.untapered_far:  # not stored: made again, the same solves and bits
+            weights = self.near_weight()
+            for element in elements[:complete].tolist():
+                pairs = slice(self.offsets[element], self.offsets[element + 1])
+                self._keep_far(element, pairs, weights, None)
         self._saved = self.computed.copy()
         return complete
 
@@ -659,11 +702,11 @@ class NearFieldResponse:
         return the elements not in ``active`` now at or above yield (sorted), or None when nothing
         is pending. The continuum backend spreads the increments in compiled code and
         interpolates and shifts in one pass
-        (:meth:`~mcepm.sim.far_grid.GridFarField.shift_pending`); the exact flushes shift their
-        change."""
+        (:meth:`~mcepm.sim.far_grid.GridFarField.shift_pending`); the exact and the coarse
+        flushes shift their change."""
         from mcepm.sim import kernels
 
-        if self.far_grid is None:
+        if self.far_grid is None or self.untapered_far:
             far = self.flush(pending)
             if far is None:
                 return None
@@ -685,6 +728,17 @@ class NearFieldResponse:
             return None
         self._count_flush(elements.size)
         exact = self.exact
+        if self.untapered_far:  # w G_c: the coarse field less each source's own near its source
+            coefficients = exact.mode_coefficients(increments)
+            own = scatter_near(
+                self.offsets,
+                self.indices,
+                self.far_values,
+                elements,
+                np.ascontiguousarray(coefficients),
+                np.zeros((3, exact.problem.mesh.n_el)),
+            )
+            return self.far_grid.stress(elements, coefficients) - own
         if self.far_grid is not None:
             return self.far_grid.stress(elements, exact.mode_coefficients(increments))
         if not self.sparse_flush:

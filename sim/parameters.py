@@ -22,11 +22,12 @@ from mcepm.sim.elastic_moduli import ElasticModuli
 from mcepm.sim.presets import get_preset, preset_names
 
 PROTOCOLS = ("quasistatic", "overdamped")
-#: Stress-response backends (:class:`DynamicsParameters`): the exact model and the two named
+#: Stress-response backends (:class:`DynamicsParameters`): the exact model and the three named
 #: approximations.
-RESPONSE_BACKENDS = ("exact", "near_field", "continuum_far_field")
+RESPONSE_BACKENDS = ("exact", "near_field", "continuum_far_field", "coarse_far_field")
 #: How the near-field backends make their near fields (:class:`DynamicsParameters`): one solve per
-#: element when it first yields, or all of them before the run by probing (periodic cell only).
+#: element when it first yields, or all of them before the run by probing (in the biaxial sample
+#: only with the ``coarse_far_field`` backend, whose coarse field is what probing subtracts there).
 NEAR_FIELD_CONSTRUCTIONS = ("on_demand", "probing")
 GEOMETRIES = ("periodic", "biaxial")
 PLATENS = ("frictionless", "rough")
@@ -259,12 +260,20 @@ class DynamicsParameters:
     ``"continuum_far_field"`` (periodic cell only): the same, with the late far part taken from the
     periodic continuum Eshelby kernel by FFT instead of a solve (:mod:`mcepm.sim.far_grid`; the
     exact re-solves every ``resolve_interval`` sub-steps still restore the finite-element field).
-    Both change results (``near_field`` at interval 1 is the exact model to rounding) and are
-    recorded in the run file.
+    ``"coarse_far_field"`` (both geometries) takes the late far part from one solve on a mesh of
+    the same sample ``coarse_factor`` times coarser (same boundary conditions, so the biaxial
+    sample's platens and membrane are carried), spread and read by a moving least-squares fit over
+    ``coarse_fit`` coarse spacings (:mod:`mcepm.sim.coarse_far_field`; the stored near fields are
+    the finite-element less the coarse field, tapered as the continuum backend's). The coarse mesh
+    is built by the sample's own recipe with ``round(n / coarse_factor)`` cells across, from a
+    generator seeded by ``(seed, 1)``. All three change results (``near_field`` at interval 1 is
+    the exact model to rounding) and are recorded in the run file.
     ``near_field_construction`` (near-field backends): ``"on_demand"`` (default: an element's near
-    field is one solve the first time it yields) or ``"probing"`` (periodic cell only: every near
-    field before the run, from one solve per class of elements at least ``probe_separation`` mesh
-    spacings apart, :mod:`mcepm.sim.probing`; an approximation of its own, measured there). It
+    field is one solve the first time it yields) or ``"probing"`` (every near field before the run,
+    from one solve per class of elements at least ``probe_separation`` mesh spacings apart,
+    :mod:`mcepm.sim.probing`, the other members' fields subtracted by the periodic continuum
+    kernel or by the coarse field; an approximation of its own, measured there; in the biaxial
+    sample only with ``coarse_far_field``). It
     needs ``probe_separation >= 2 near_radius + 8`` (the correction's hand-over must fit between
     a member's near field and the next member's). ``probe_workers``: processes that share the
     probing's block solves (unset = the CPUs this process may use; one where the platform cannot
@@ -287,6 +296,8 @@ class DynamicsParameters:
     near_field_construction: str = "on_demand"
     probe_separation: float = 32.0
     probe_workers: int | None = None
+    coarse_factor: float = 2.0
+    coarse_fit: float = 1.25
 
     def __post_init__(self):
         if self.response_backend not in RESPONSE_BACKENDS:
@@ -299,6 +310,16 @@ class DynamicsParameters:
             self,
             "far_field_interval",
             _integer("dynamics", "far_field_interval", self.far_field_interval, 1),
+        )
+        _set(
+            self,
+            "coarse_factor",
+            _real("dynamics", "coarse_factor", self.coarse_factor, 1.0, 8.0, low_open=True),
+        )
+        _set(
+            self,
+            "coarse_fit",
+            _real("dynamics", "coarse_fit", self.coarse_fit, 0.5, 4.0),
         )
         if self.near_field_construction not in NEAR_FIELD_CONSTRUCTIONS:
             raise ValueError(
@@ -452,6 +473,15 @@ class RunParameters:
                 "loading.platens applies to mesh.geometry = 'biaxial' only; the "
                 "periodic cell has no platens"
             )
+        dynamics = self.dynamics
+        if dynamics.response_backend == "coarse_far_field":
+            coarse_n = round(self.mesh.n / dynamics.coarse_factor)
+            if coarse_n < 8:
+                raise ValueError(
+                    f"dynamics.coarse_factor must be at most mesh.n / 7.5 = "
+                    f"{self.mesh.n / 7.5:g} with mesh.n = {self.mesh.n} (the coarse mesh needs "
+                    f"at least 8 cells across), got {dynamics.coarse_factor!r}"
+                )
         if self.mesh.geometry == "biaxial":
             if self.dynamics.response_backend == "continuum_far_field":
                 raise ValueError(
@@ -459,10 +489,14 @@ class RunParameters:
                     "periodic cell's continuum kernel; for mesh.geometry = 'biaxial' "
                     "use 'exact' or 'near_field'"
                 )
-            if self.dynamics.near_field_construction == "probing":
+            if (
+                self.dynamics.near_field_construction == "probing"
+                and self.dynamics.response_backend != "coarse_far_field"
+            ):
                 raise ValueError(
                     "dynamics.near_field_construction = 'probing' subtracts the periodic "
-                    "cell's continuum kernel; for mesh.geometry = 'biaxial' use 'on_demand'"
+                    "cell's continuum kernel; for mesh.geometry = 'biaxial' use 'on_demand' "
+                    "or dynamics.response_backend = 'coarse_far_field'"
                 )
             if loading.beta_deg != 0.0:
                 raise ValueError(

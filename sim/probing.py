@@ -19,7 +19,12 @@ does not grow with the cell:
   periodic continuum Eshelby kernel (:class:`~mcepm.sim.periodic_kernel.PeriodicEshelbyKernel`,
   by FFT: :meth:`mcepm.sim.far_grid.GridFarField.mode_fields` with a hand-over from ``R + 2g`` to
   ``d - R - 2g``, grid spacing ``g = h``, so that it holds the sources beyond ``d - R`` in full and
-  none of ``i``'s own near field).
+  none of ``i``'s own near field). With the ``coarse_far_field`` backend (either geometry; the
+  biaxial sample has no continuum kernel) the coarse field of the whole class
+  (:meth:`mcepm.sim.coarse_far_field.CoarseFarField.mode_fields`, one coarse solve) is taken off
+  instead, every member's own coarse field included, for that backend stores the
+  finite-element field less the coarse one: what stays of the other members is their
+  finite-element field less their coarse field at distances ``>= d - R``.
 
 So a probed near field differs from the member's column by the other members' finite-element
 fields less their continuum fields at distances ``>= d - R``: the mesh-scale scatter of far
@@ -161,14 +166,16 @@ def correction_grid(
 
 def probe_near_fields(
     near_field,
-    kernel: PeriodicEshelbyKernel,
+    kernel: PeriodicEshelbyKernel | None,
     *,
     separation: float,
     subtract: bool = True,
     workers: int = 1,
 ) -> dict:
     """Fill every element's near field of ``near_field`` (a
-    :class:`~mcepm.sim.near_field.NearFieldResponse` on a periodic cell) by probing with classes
+    :class:`~mcepm.sim.near_field.NearFieldResponse`: on a periodic cell, whose other members'
+    fields ``kernel`` subtracts; with a coarse far field on either geometry, whose class field is
+    subtracted and ``kernel`` is not used) by probing with classes
     ``separation`` (length) apart, marking them computed and saved (they are rebuilt, not stored
     beside checkpoints). Returns counts: ``classes``, ``right_hand_sides``, ``solves`` (blocks),
     ``tiles``, ``min_separation``, ``workers``. ``subtract=False`` leaves the other members' fields
@@ -189,7 +196,9 @@ def probe_near_fields(
     centroids, areas = mesh.centroids(), mesh.areas()
     classes = probe_classes(centroids, mesh.lx, mesh.ly, separation=separation, cell=mesh.h)
     grid = None
-    if math.isfinite(classes.min_separation):
+    if near_field.untapered_far:  # the coarse backend: its class field is taken off instead
+        grid = near_field.far_grid
+    elif math.isfinite(classes.min_separation):
         grid = correction_grid(
             kernel,
             centroids,
@@ -246,6 +255,7 @@ def _probe_block(near_field, classes: ProbeClasses, grid, class_range, subtract:
     offsets, indices = near_field.offsets, near_field.indices
     groups = [classes.members_of(q) for q in class_range]
     blocks = exact.group_displacements(groups, caller="probe_near_fields")
+    coarse = near_field.untapered_far  # every member's own coarse field is needed too
     for group, block in zip(groups, blocks, strict=True):
         correction = None
         if group.size > 1 and subtract:
@@ -257,11 +267,14 @@ def _probe_block(near_field, classes: ProbeClasses, grid, class_range, subtract:
             values = exact.near_values(
                 block, element, near, np.empty((near.size, n_modes, 3), dtype=np.float32)
             )
+            own = grid.mode_fields([element], near) if coarse else None  # (n_modes, 3, p)
             if correction is not None:
-                own = correction[:, :, start : start + near.size].transpose(2, 0, 1)
-                values = (values.astype(np.float64) - own).astype(np.float32)
+                others = correction[:, :, start : start + near.size]
+                if coarse:  # the class's coarse field less the member's own
+                    others = others - own
+                values = (values.astype(np.float64) - others.transpose(2, 0, 1)).astype(np.float32)
                 start += near.size
-            near_field._keep(element, values)
+            near_field._keep(element, values, own=own)
 
 
 def prepare_fork() -> bool:

@@ -176,6 +176,9 @@ def _result_defining(parameters: RunParameters) -> dict:
     if dynamics["response_backend"] == "exact":  # added later; its options mean nothing
         for name in ("response_backend", "near_radius", "far_field_interval"):
             dynamics.pop(name)
+    if dynamics.get("response_backend") != "coarse_far_field":  # added later; mean nothing there
+        for name in ("coarse_factor", "coarse_fit"):
+            dynamics.pop(name)
     if dynamics["near_field_construction"] == "on_demand":  # added later; the earlier model
         for name in ("near_field_construction", "probe_separation"):
             dynamics.pop(name)

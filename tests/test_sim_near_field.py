@@ -310,7 +310,7 @@ def test_a_backend_without_a_column_cache_stores_the_same_near_fields(model_24):
         assert np.array_equal(bare.values[pairs], near_field.values[pairs])
 
 
-@pytest.mark.parametrize("backend", ["near_field", "continuum_far_field"])
+@pytest.mark.parametrize("backend", ["near_field", "continuum_far_field", "coarse_far_field"])
 def test_saved_near_fields_reload_with_their_bits(tmp_path, backend):
     """``save_computed`` appends only what is new; ``load_computed`` restores values and marks
     exactly, and refuses the near fields of another run."""
@@ -518,6 +518,7 @@ def test_an_element_at_yield_that_no_near_field_reaches_starts_on_a_new_working_
     [
         ("near_field", "quasistatic", 0.0),
         ("continuum_far_field", "quasistatic", 0.0),
+        ("coarse_far_field", "quasistatic", 0.0),
         ("near_field", "overdamped", 0.0),
         ("near_field", "quasistatic", 0.2),
     ],
@@ -631,7 +632,7 @@ def test_the_in_place_continuum_flush_has_the_bits_of_flush_and_shift_stress(imp
     assert not pending_new.any() and not pending_old.any() and not np.signbit(pending_new).any()
 
 
-@pytest.mark.parametrize("backend", ["near_field", "continuum_far_field"])
+@pytest.mark.parametrize("backend", ["near_field", "continuum_far_field", "coarse_far_field"])
 def test_flush_sources_count_every_flush_by_its_pending_elements(backend, monkeypatch):
     """``flush_sources`` bins every flush by ``k``, its number of elements with pending
     increments (bin ``b``: ``2^b <= k < 2^(b+1)``), as counted independently: the

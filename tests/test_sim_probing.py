@@ -67,18 +67,19 @@ def test_a_cell_smaller_than_two_separations_gives_classes_of_one():
     assert classes.count == mesh.n_el and np.all(np.diff(classes.offsets) == 1)
 
 
-@pytest.mark.parametrize("backend", ["near_field", "continuum_far_field"])
+@pytest.mark.parametrize("backend", ["near_field", "continuum_far_field", "coarse_far_field"])
 def test_classes_of_one_give_the_on_demand_near_fields_bit_for_bit(backend):
     """On a cell smaller than two probe separations every class is one element: probing solves
     the same blocks of right-hand sides as the on-demand construction, so every stored near field
-    has the same bits (weights of the continuum backend included)."""
+    has the same bits (weights of the far-field backends included, and the coarse backend's own
+    coarse field taken off alike)."""
     probed = build_model(_parameters(24, backend, near_field_construction="probing")).near_field
     on_demand = build_model(_parameters(24, backend)).near_field
     assert probed.computed.all() and not on_demand.computed.any()
     on_demand._ensure(np.arange(on_demand.computed.size))
     assert np.array_equal(probed.values, on_demand.values)
     assert probed._saved.all()  # rebuilt on resume, never stored beside a checkpoint
-    if backend == "continuum_far_field":  # the weights freed once all are made, rebuilt alike
+    if backend != "near_field":  # the weights freed once all are made, rebuilt alike
         assert probed._near_weight is None and on_demand._near_weight is not None
         assert np.array_equal(probed.near_weight(), on_demand.near_weight())
         fresh = build_model(_parameters(24, backend)).near_field

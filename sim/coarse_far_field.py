@@ -1,0 +1,204 @@
+"""The far field of eigenstrain increments from one solve on a coarser mesh of the same sample.
+
+The ``coarse_far_field`` backend's far part (:mod:`mcepm.sim.near_field`). The biaxial sample has
+no continuum kernel (its membrane changes the far field by as much as the field,
+``benchmarks/bench_coarse_far_field.py`` and ``bench_biaxial_kernel.py``); a mesh of the same
+sample ``factor`` times coarser, with the same boundary conditions, carries the platens and the
+membrane by construction, and one solve on it costs a fraction of the sample's own (at N = 160,
+factor 3: 2.3 ms against 60 ms on the busy 2-core machine, 2026-12-25). The same construction
+applies to the periodic cell (a coarser periodic mesh), where it sits beside the continuum kernel.
+
+The operator, for Voigt increments ``d`` ``(3, k)`` on fine elements:
+
+1. **spread**: a fine element ``s`` (centroid ``x_s``, area ``A_s``) puts the eigenstrain
+   ``d_s A_s w_se / A_e`` on the coarse elements ``e`` near it, ``w_se`` the weights of a moving
+   least-squares linear fit at ``x_s`` over the coarse centroids within the fit radius (weight
+   ``A_e (1 - (r / rho)^2)^2``); they sum to one and reproduce ``x_s``, so the source's moment
+   ``A_s d_s`` and its first moment (its position) are kept exactly;
+2. **solve**: the coarse mesh's exact stress change (:meth:`StressResponse.full`), one
+   back-substitution;
+3. **read**: at every fine centroid the same fit of the coarse element stresses (its value at the
+   point): the coarse mesh's own element-to-element scatter is averaged, not interpolated.
+
+Both steps are sparse matrices built once, ``spread`` ``(n_coarse, n_el)`` and ``read``
+``(n_el, n_coarse)``. The fit radius is ``fit * h_c``, grown where a point has fewer than
+:data:`MIN_NEIGHBOURS` coarse centroids within it (corners of the sample). Measured at N = 80
+(``bench_coarse_far_field.py``, 2026-12-25): at factor 1.5-2 and ``fit = 1.25`` the coarse field
+is as close to the fine mesh's exact columns as the periodic continuum kernel is (relative RMS
+0.085-0.127 on ``[12, 24) h``, the kernel 0.089); at factor 3, 0.14-0.19.
+
+Unlike the continuum kernel, the coarse field is not tapered: it is the field of the increments at
+every element, wrong near its sources. The backend's late part must still be ``w G_c``
+(``w``: :func:`mcepm.sim.far_grid.taper` of a pair's distance, 0 within ``R / 2``): a late part at
+the source itself splits an element's own stress relief into a part now and a part up to
+``far_field_interval - 1`` sub-steps later, which made the sub-steps overshoot and biaxial runs
+diverge (measured 2026-12-25 with the untapered field). So every element also keeps its own
+coarse field at its near elements times ``1 - w`` (``NearFieldResponse.far_values``, from
+:meth:`CoarseFarField.mode_fields`), and a flush takes those of the pending sources off the
+coarse field of their sum: near part ``(1 - w) FE`` now, ``w G_c`` late, as the continuum
+backend hands over.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import sparse as sp_sparse
+from scipy.spatial import cKDTree
+
+from mcepm.sim.far_grid import TAPER_START
+from mcepm.sim.response import StressResponse
+
+#: A fit takes at least this many coarse centroids (its radius grows where fewer lie within it).
+MIN_NEIGHBOURS = 6
+
+
+def fit_weights(
+    points: np.ndarray,
+    centroids: np.ndarray,
+    areas: np.ndarray,
+    radius: float,
+    box: tuple[float, float] | None = None,
+) -> sp_sparse.csr_matrix:
+    """Weights ``(m, n_c)`` (CSR) of the value at each of ``points`` ``(m, 2)`` of a moving
+    least-squares linear fit over the ``centroids`` ``(n_c, 2)`` (weights ``areas * (1 -
+    (r / rho)^2)^2``, ``rho = radius``, grown to the :data:`MIN_NEIGHBOURS`-th nearest centroid's
+    distance times 1.01 where that is larger). Each row sums to one and reproduces the point:
+    ``W @ centroids == points`` (to rounding; nearest-image offsets in a periodic ``box``)."""
+    points = np.asarray(points, dtype=float)
+    centroids = np.asarray(centroids, dtype=float)
+    if not (math.isfinite(radius) and radius > 0.0):
+        raise ValueError(f"radius must be a finite length > 0, got {radius!r}")
+    box_array = None if box is None else np.asarray(box, dtype=float)
+    wrap = (lambda x: np.mod(x, box_array)) if box_array is not None else (lambda x: x)
+    tree = cKDTree(wrap(centroids), boxsize=box_array)
+    nearest, _ = tree.query(wrap(points), k=MIN_NEIGHBOURS)
+    rho = np.maximum(radius, 1.01 * nearest[:, -1])  # (m,)
+    lists = tree.query_ball_point(wrap(points), rho)
+    counts = np.fromiter((len(row) for row in lists), dtype=np.int64, count=len(lists))
+    columns = np.fromiter((j for row in lists for j in row), dtype=np.int64, count=counts.sum())
+    rows = np.repeat(np.arange(points.shape[0]), counts)
+    offset = centroids[columns] - points[rows]  # (nnz, 2)
+    if box_array is not None:
+        offset -= np.round(offset / box_array) * box_array
+    weight = (
+        np.asarray(areas, dtype=float)[columns]
+        * (1.0 - np.minimum((offset**2).sum(1) / rho[rows] ** 2, 1.0)) ** 2
+    )
+    basis = np.column_stack([np.ones(columns.size), offset])  # (nnz, 3)
+    moment = np.zeros((points.shape[0], 3, 3))
+    np.add.at(moment, rows, weight[:, None, None] * basis[:, :, None] * basis[:, None, :])
+    unit = np.broadcast_to(np.array([1.0, 0.0, 0.0])[:, None], (points.shape[0], 3, 1))
+    first = np.linalg.solve(moment, unit)[:, :, 0]  # (m, 3)
+    values = weight * np.einsum("ij,ij->i", basis, first[rows])
+    return sp_sparse.csr_matrix(
+        (values, (rows, columns)), shape=(points.shape[0], centroids.shape[0])
+    )
+
+
+class CoarseFarField:
+    """Far field ``G_c`` of eigenstrain increments on a fine mesh from one solve on a coarse mesh
+    of the same sample (module docstring).
+
+    Parameters
+    ----------
+    coarse : StressResponse
+        The coarse mesh's exact operator (its modes must be the fine model's).
+    centroids : ndarray, shape ``(n_el, 2)``
+        The fine elements' centroids.
+    areas : ndarray, shape ``(n_el,)``
+        The fine elements' areas.
+    radius : float
+        ``R`` of the near fields it completes (length; the taper ``w`` starts at
+        ``TAPER_START R``): recorded for the near weights, not used by the operator itself.
+    fit : float
+        Fit radius in coarse mesh spacings (> 0).
+    """
+
+    #: The field is that of the increments everywhere, not tapered: the backend takes each
+    #: source's own field near it off at a flush (``NearFieldResponse.far_values``).
+    untapered = True
+
+    def __init__(
+        self,
+        coarse: StressResponse,
+        centroids: np.ndarray,
+        areas: np.ndarray,
+        *,
+        radius: float,
+        fit: float,
+    ):
+        if not (math.isfinite(radius) and radius > 0.0):
+            raise ValueError(f"radius must be a finite length > 0, got {radius!r}")
+        if not (math.isfinite(fit) and fit > 0.0):
+            raise ValueError(f"fit must be a number of coarse spacings > 0, got {fit!r}")
+        mesh = coarse.problem.mesh
+        box = (mesh.lx, mesh.ly) if _is_periodic(mesh) else None
+        self.coarse = coarse
+        self.radius = float(radius)
+        self.inner = TAPER_START * self.radius
+        self.n_modes = coarse.modes.shape[0]
+        self.modes = coarse.modes
+        self.areas = np.asarray(areas, dtype=float)
+        self.n_el = self.areas.size
+        coarse_centroids = mesh.centroids()
+        coarse_areas = coarse.problem.areas
+        self.fit_radius = float(fit) * mesh.h
+        #: ``(n_el, n_coarse)``: the coarse stress read at every fine centroid
+        self.read = fit_weights(centroids, coarse_centroids, coarse_areas, self.fit_radius, box)
+        #: ``(n_coarse, n_el)``: the coarse eigenstrain per unit eigenstrain of a fine element
+        #: (the fit's weights at the fine centroid times ``A_s / A_e``)
+        self.spread = (
+            sp_sparse.diags(1.0 / coarse_areas) @ self.read.T @ sp_sparse.diags(self.areas)
+        ).tocsc()
+        self.solves = 0
+
+    def coarse_increments(self, elements: np.ndarray, increments: np.ndarray):
+        """The coarse elements ``(j,)`` and Voigt eigenstrain ``(3, j)`` of fine ``increments``
+        ``(3, k)`` on ``elements`` ``(k,)``."""
+        part = self.spread[:, np.asarray(elements, dtype=np.int64)]  # (n_coarse, k)
+        coarse = (part @ np.asarray(increments, dtype=float).T).T  # (3, n_coarse)
+        touched = np.flatnonzero(np.any(coarse != 0.0, axis=0))
+        return touched, coarse[:, touched]
+
+    def voigt_stress(self, elements: np.ndarray, increments: np.ndarray) -> np.ndarray:
+        """Coarse far field ``(3, n_el)`` at every fine centroid of Voigt ``increments``
+        ``(3, k)`` on ``elements`` ``(k,)`` (one coarse solve)."""
+        touched, coarse_increments = self.coarse_increments(elements, increments)
+        if touched.size == 0:
+            return np.zeros((3, self.n_el))
+        self.solves += 1
+        coarse_stress = self.coarse.full(touched, coarse_increments)  # (3, n_coarse)
+        return np.ascontiguousarray((self.read @ coarse_stress.T).T)
+
+    def stress(self, elements: np.ndarray, coefficients: np.ndarray) -> np.ndarray:
+        """Coarse far field ``(3, n_el)`` of the mode ``coefficients`` ``(n_modes, k)`` on
+        ``elements`` ``(k,)`` (:func:`mcepm.sim.response.mode_coefficients`' inverse: the Voigt
+        increments are ``modes.T @ coefficients``)."""
+        return self.voigt_stress(elements, self.modes.T @ np.asarray(coefficients, dtype=float))
+
+    def mode_fields(self, elements: np.ndarray, at: np.ndarray) -> np.ndarray:
+        """Coarse field ``(n_modes, 3, m)`` at the fine centroids ``at`` ``(m,)`` of a unit
+        eigenstrain of each mode on every one of ``elements`` ``(k,)`` together (``n_modes``
+        coarse solves): of one element, what a flush takes off near it; of a probing class, what
+        probing subtracts (module docstring)."""
+        elements = np.asarray(elements, dtype=np.int64)
+        at = np.asarray(at, dtype=np.int64)
+        part = np.asarray(self.spread[:, elements].sum(axis=1)).ravel()  # (n_coarse,)
+        touched = np.flatnonzero(part)
+        read = self.read[at]
+        out = np.empty((self.n_modes, 3, at.size))
+        for index, mode in enumerate(self.modes):
+            self.solves += 1
+            coarse_stress = self.coarse.full(touched, mode[:, None] * part[touched][None, :])
+            out[index] = (read @ coarse_stress.T).T
+        return out
+
+
+def _is_periodic(mesh) -> bool:
+    """Whether ``mesh`` is a periodic cell (a :class:`~mcepm.sim.mesh.PeriodicMesh`, whose
+    triangles may cross the cell's edges) rather than the biaxial rectangle."""
+    from mcepm.sim.mesh_rectangle import RectangleMesh
+
+    return not isinstance(mesh, RectangleMesh)

@@ -18,7 +18,13 @@ The operator, for Voigt increments ``d`` ``(3, k)`` on fine elements:
 2. **solve**: the coarse mesh's exact stress change (:meth:`StressResponse.full`), one
    back-substitution;
 3. **read**: at every fine centroid the same fit of the coarse element stresses (its value at the
-   point): the coarse mesh's own element-to-element scatter is averaged, not interpolated.
+   point): the coarse mesh's own element-to-element scatter is averaged, not interpolated; plus
+   a uniform stress that makes the fine sample's mean the coarse sample's. The fit reproduces
+   constant and linear fields but does not conserve the mean where its disk is cut by the
+   sample's sides (a coarse element's read weight, ``sum_t A_t W_tj / A_j``, is 0.38-1.74 within
+   a spacing of them at N = 48), while the coarse mesh's sample-mean stress of a spread source is
+   the fine mesh's exact one to rounding (same moment, same boundary conditions; tested): without
+   the uniform term the late part's mean from sources near a side was 7-55 % off.
 
 Both steps are sparse matrices built once, ``spread`` ``(n_coarse, n_el)`` and ``read``
 ``(n_el, n_coarse)``. The fit radius is ``fit * h_c``, grown where a point has fewer than
@@ -152,6 +158,8 @@ class CoarseFarField:
         self.spread = (
             sp_sparse.diags(1.0 / coarse_areas) @ self.read.T @ sp_sparse.diags(self.areas)
         ).tocsc()
+        #: ``(n_coarse,)``: the coarse sample mean less the read fine one, per unit coarse stress
+        self.mean_defect = (coarse_areas - self.read.T @ self.areas) / self.areas.sum()
         self.solves = 0
 
     def coarse_increments(self, elements: np.ndarray, increments: np.ndarray):
@@ -170,7 +178,7 @@ class CoarseFarField:
             return np.zeros((3, self.n_el))
         self.solves += 1
         coarse_stress = self.coarse.full(touched, coarse_increments)  # (3, n_coarse)
-        return np.ascontiguousarray((self.read @ coarse_stress.T).T)
+        return np.ascontiguousarray(self._read(self.read, coarse_stress))
 
     def stress(self, elements: np.ndarray, coefficients: np.ndarray) -> np.ndarray:
         """Coarse far field ``(3, n_el)`` of the mode ``coefficients`` ``(n_modes, k)`` on
@@ -178,22 +186,38 @@ class CoarseFarField:
         increments are ``modes.T @ coefficients``)."""
         return self.voigt_stress(elements, self.modes.T @ np.asarray(coefficients, dtype=float))
 
-    def mode_fields(self, elements: np.ndarray, at: np.ndarray) -> np.ndarray:
+    def mode_fields(self, elements: np.ndarray, at: np.ndarray, *, uniform: bool = True):
         """Coarse field ``(n_modes, 3, m)`` at the fine centroids ``at`` ``(m,)`` of a unit
         eigenstrain of each mode on every one of ``elements`` ``(k,)`` together (``n_modes``
         coarse solves): of one element, what a flush takes off near it; of a probing class, what
-        probing subtracts (module docstring)."""
+        probing subtracts (module docstring). ``uniform=False`` leaves out the uniform term of
+        the reading (the local field alone, which probing subtracts: the term corrects the
+        sample's mean, not the field at a member's near elements)."""
+        local, constant = self.mode_field_parts(elements, at)
+        return local + constant[:, :, None] if uniform else local
+
+    def mode_field_parts(self, elements: np.ndarray, at: np.ndarray):
+        """:meth:`mode_fields` as its two parts: the read local field ``(n_modes, 3, m)`` and the
+        uniform term ``(n_modes, 3)``."""
         elements = np.asarray(elements, dtype=np.int64)
         at = np.asarray(at, dtype=np.int64)
         part = np.asarray(self.spread[:, elements].sum(axis=1)).ravel()  # (n_coarse,)
         touched = np.flatnonzero(part)
         read = self.read[at]
-        out = np.empty((self.n_modes, 3, at.size))
+        local = np.empty((self.n_modes, 3, at.size))
+        constant = np.empty((self.n_modes, 3))
         for index, mode in enumerate(self.modes):
             self.solves += 1
             coarse_stress = self.coarse.full(touched, mode[:, None] * part[touched][None, :])
-            out[index] = (read @ coarse_stress.T).T
-        return out
+            local[index] = (read @ coarse_stress.T).T
+            constant[index] = coarse_stress @ self.mean_defect
+        return local, constant
+
+    def _read(self, read, coarse_stress: np.ndarray) -> np.ndarray:
+        """Coarse element stresses ``(3, n_coarse)`` read by the rows ``read`` of :attr:`read`,
+        ``(3, m)``, with the uniform term that makes the whole fine sample's mean the coarse one
+        (module docstring)."""
+        return (read @ coarse_stress.T).T + (coarse_stress @ self.mean_defect)[:, None]
 
 
 def _is_periodic(mesh) -> bool:

@@ -260,18 +260,24 @@ def _probe_block(near_field, classes: ProbeClasses, grid, class_range, subtract:
         correction = None
         if group.size > 1 and subtract:
             near_all = np.concatenate([indices[offsets[e] : offsets[e + 1]] for e in group])
-            correction = grid.mode_fields(group, near_all)  # (n_modes, 3, sum of pairs)
+            if coarse:  # the class's local coarse field (its reading's uniform term left out)
+                correction = grid.mode_fields(group, near_all, uniform=False)
+            else:
+                correction = grid.mode_fields(group, near_all)  # (n_modes, 3, sum of pairs)
         start = 0
         for element in group.tolist():
             near = indices[offsets[element] : offsets[element + 1]]
             values = exact.near_values(
                 block, element, near, np.empty((near.size, n_modes, 3), dtype=np.float32)
             )
-            own = grid.mode_fields([element], near) if coarse else None  # (n_modes, 3, p)
+            own = None
+            if coarse:  # the member's own coarse field: local part and uniform term
+                local, constant = grid.mode_field_parts([element], near)
+                own = local + constant[:, :, None]  # (n_modes, 3, p), for the flushes
             if correction is not None:
                 others = correction[:, :, start : start + near.size]
-                if coarse:  # the class's coarse field less the member's own
-                    others = others - own
+                if coarse:  # the class's local coarse field less the member's own
+                    others = others - local
                 values = (values.astype(np.float64) - others.transpose(2, 0, 1)).astype(np.float32)
                 start += near.size
             near_field._keep(element, values, own=own)

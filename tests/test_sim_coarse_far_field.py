@@ -71,6 +71,26 @@ def test_spreading_keeps_the_source_moment_and_its_position():
     )
 
 
+def test_the_coarse_field_has_the_exact_sample_mean():
+    """Biaxial N = 32: for sources in the middle, at a membrane, at a platen and in a corner, the
+    sample-mean stress of the coarse field (read, with its uniform term) is the exact model's to
+    rounding: the coarse mesh carries the spread source's moment under the same boundary
+    conditions, and the uniform term undoes the fit's cut disks along the sides (without it the
+    mean from a source at a side was 7-55 % off, N = 48, 2026-12-25)."""
+    model = _coarse_backend("biaxial", 32)
+    far = model.near_field.far_grid
+    mesh, areas = model.mesh, model.areas
+    centroids, h = mesh.centroids(), mesh.h
+    points = [(0.5 * mesh.lx, 0.5 * mesh.ly), (0.5 * h, 0.4 * mesh.ly), (0.6 * mesh.lx, 0.4 * h)]
+    points.append((0.5 * h, 0.5 * h))
+    increments = np.array([[1e-3], [-1e-3], [5e-4]])
+    for point in points:
+        source = np.array([int(np.argmin(np.hypot(*(centroids - point).T)))])
+        exact = model.response.full(source, increments) @ areas / areas.sum()
+        coarse = far.voigt_stress(source, increments) @ areas / areas.sum()
+        assert np.abs(coarse - exact).max() < 1e-9 * np.abs(exact).max()
+
+
 def _ring_error(reference, field, r, ring, h):
     inside = (r >= ring[0] * h) & (r < ring[1] * h)
     error = reference[..., inside] - field[..., inside]
@@ -224,7 +244,7 @@ def test_resume_with_the_coarse_backend_is_bit_identical(tmp_path):
         mesh__n=16,
         seed=5,
         loading__strain_max=0.25 * base.loading.strain_max,
-        output__checkpoint_seconds=0.05,
+        output__checkpoint_seconds=1e-6,  # at every pass of the run loop: many checkpoints
         dynamics__response_backend="coarse_far_field",
     )
     resumed, _ = assert_resume_is_bit_identical(parameters, tmp_path)

@@ -40,9 +40,10 @@ the source itself splits an element's own stress relief into a part now and a pa
 ``far_field_interval - 1`` sub-steps later, which made the sub-steps overshoot and biaxial runs
 diverge (measured 2026-12-25 with the untapered field). So every element also keeps its own
 coarse field at its near elements times ``1 - w`` (``NearFieldResponse.far_values``, from
-:meth:`CoarseFarField.mode_fields`), and a flush takes those of the pending sources off the
-coarse field of their sum: near part ``(1 - w) FE`` now, ``w G_c`` late, as the continuum
-backend hands over.
+:meth:`CoarseFarField.own_field`: the coarse mesh's own columns, one per coarse element, kept
+within reach and combined by the element's spreading weights, instead of a coarse solve per fine
+element), and a flush takes those of the pending sources off the coarse field of their sum:
+near part ``(1 - w) FE`` now, ``w G_c`` late, as the continuum backend hands over.
 """
 
 from __future__ import annotations
@@ -161,6 +162,23 @@ class CoarseFarField:
         #: ``(n_coarse,)``: the coarse sample mean less the read fine one, per unit coarse stress
         self.mean_defect = (coarse_areas - self.read.T @ self.areas) / self.areas.sum()
         self.solves = 0
+        self._box = None if box is None else np.asarray(box, dtype=float)
+        self._coarse_centroids = coarse_centroids
+        # the farthest coarse centroid any fit reaches (its radius, grown at corners)
+        rows = np.repeat(np.arange(self.n_el), np.diff(self.read.indptr))
+        offset = coarse_centroids[self.read.indices] - np.asarray(centroids, dtype=float)[rows]
+        if self._box is not None:
+            offset -= np.round(offset / self._box) * self._box
+        reach = float(np.hypot(*offset.T).max()) if offset.size else 0.0
+        #: coarse columns are kept within this distance of their element: enough for the field of
+        #: any fine element at its near elements (``R`` plus the fit's reach at both ends)
+        self.column_radius = self.radius + 2.0 * reach + 1e-9 * mesh.lx
+        self._tree = cKDTree(
+            coarse_centroids if self._box is None else np.mod(coarse_centroids, self._box),
+            boxsize=self._box,
+        )
+        self._columns: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._scratch = np.zeros((self.n_modes * 3, coarse_centroids.shape[0]))
 
     def coarse_increments(self, elements: np.ndarray, increments: np.ndarray):
         """The coarse elements ``(j,)`` and Voigt eigenstrain ``(3, j)`` of fine ``increments``
@@ -198,8 +216,64 @@ class CoarseFarField:
 
     def mode_field_parts(self, elements: np.ndarray, at: np.ndarray):
         """:meth:`mode_fields` as its two parts: the read local field ``(n_modes, 3, m)`` and the
-        uniform term ``(n_modes, 3)``."""
-        elements = np.asarray(elements, dtype=np.int64)
+        uniform term ``(n_modes, 3)`` (``n_modes`` coarse solves of the elements' spread sum)."""
+        return self._solved_field_parts(np.asarray(elements, dtype=np.int64).reshape(-1), at)
+
+    def own_field(self, element: int, at: np.ndarray) -> np.ndarray:
+        """:meth:`mode_fields` of the one fine ``element`` at fine centroids ``at`` ``(m,)``
+        **within** ``R`` **of it** (its near elements), from the coarse mesh's own columns
+        (:meth:`coarse_column`, each made once): the same field to rounding, without a solve per
+        fine element. What the backend keeps for every element (module docstring)."""
+        local, constant = self.own_field_parts(element, at)
+        return local + constant[:, :, None]
+
+    def own_field_parts(self, element: int, at: np.ndarray):
+        """:meth:`own_field` as its two parts, as :meth:`mode_field_parts`."""
+        return self._own_field_parts(int(element), np.asarray(at, dtype=np.int64))
+
+    def coarse_column(self, element: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The coarse stress of a unit eigenstrain of each mode on coarse ``element``: the coarse
+        elements within :attr:`column_radius` of it ``(j,)``, the stress there ``(n_modes, 3, j)``
+        and the uniform term of its reading ``(n_modes, 3)`` (``n_modes`` solves, once)."""
+        kept = self._columns.get(element)
+        if kept is not None:
+            return kept
+        centre = self._coarse_centroids[element]
+        if self._box is not None:
+            centre = np.mod(centre, self._box)
+        near = np.sort(np.asarray(self._tree.query_ball_point(centre, self.column_radius)))
+        values = np.empty((self.n_modes, 3, near.size))
+        constant = np.empty((self.n_modes, 3))
+        for index, mode in enumerate(self.modes):
+            self.solves += 1
+            stress = self.coarse.full(np.array([element]), mode[:, None])  # (3, n_coarse)
+            values[index] = stress[:, near]
+            constant[index] = stress @ self.mean_defect
+        kept = (near, values, constant)
+        self._columns[element] = kept
+        return kept
+
+    def _own_field_parts(self, element: int, at: np.ndarray):
+        """:meth:`mode_field_parts` of one fine ``element`` from the coarse columns of the coarse
+        elements its spreading touches (valid at fine centroids ``at`` within ``R`` of it)."""
+        start, stop = self.spread.indptr[element], self.spread.indptr[element + 1]
+        touched = self.spread.indices[start:stop]
+        weights = self.spread.data[start:stop]
+        scratch = self._scratch  # (n_modes 3, n_coarse), zero between calls
+        constant = np.zeros((self.n_modes, 3))
+        reached = []
+        for coarse_element, weight in zip(touched.tolist(), weights.tolist(), strict=True):
+            near, values, column_constant = self.coarse_column(coarse_element)
+            scratch[:, near] += weight * values.reshape(self.n_modes * 3, -1)
+            constant += weight * column_constant
+            reached.append(near)
+        local = (self.read[at] @ scratch.T).T.reshape(self.n_modes, 3, at.size)
+        for near in reached:
+            scratch[:, near] = 0.0
+        return local, constant
+
+    def _solved_field_parts(self, elements: np.ndarray, at) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`mode_field_parts` by ``n_modes`` solves of the elements' spread sum."""
         at = np.asarray(at, dtype=np.int64)
         part = np.asarray(self.spread[:, elements].sum(axis=1)).ravel()  # (n_coarse,)
         touched = np.flatnonzero(part)

@@ -502,7 +502,7 @@ class NearFieldResponse:
         """:attr:`far_values` of ``element`` (its near ``pairs``): its own far field ``own``
         ``(n_modes, 3, p)`` (one far solve when None) times the pairs' ``weights``."""
         if own is None:
-            own = self.far_grid.mode_fields([element], self.indices[pairs])
+            own = self.far_grid.own_field(element, self.indices[pairs])
         weight = weights[pairs, None, None].astype(np.float64)
         self.far_values[pairs] = (own.transpose(2, 0, 1) * weight).astype(np.float32)
 

@@ -20,10 +20,10 @@ does not grow with the cell:
   by FFT: :meth:`mcepm.sim.far_grid.GridFarField.mode_fields` with a hand-over from ``R + 2g`` to
   ``d - R - 2g``, grid spacing ``g = h``, so that it holds the sources beyond ``d - R`` in full and
   none of ``i``'s own near field). With the ``coarse_far_field`` backend (either geometry; the
-  biaxial sample has no continuum kernel) the coarse field of the whole class
-  (:meth:`mcepm.sim.coarse_far_field.CoarseFarField.mode_fields`, one coarse solve) is taken off
-  instead, every member's own coarse field included, for that backend stores the
-  finite-element field less the coarse one: what stays of the other members is their
+  biaxial sample has no continuum kernel) the local coarse field of the whole class
+  (:meth:`mcepm.sim.coarse_far_field.CoarseFarField.mode_fields`, one coarse solve per mode) less
+  the member's own (:meth:`~mcepm.sim.coarse_far_field.CoarseFarField.own_field_parts`, from the
+  coarse mesh's columns) is taken off instead: what stays of the other members is their
   finite-element field less their coarse field at distances ``>= d - R``.
 
 So a probed near field differs from the member's column by the other members' finite-element
@@ -272,7 +272,7 @@ def _probe_block(near_field, classes: ProbeClasses, grid, class_range, subtract:
             )
             own = None
             if coarse:  # the member's own coarse field: local part and uniform term
-                local, constant = grid.mode_field_parts([element], near)
+                local, constant = grid.own_field_parts(element, near)
                 own = local + constant[:, :, None]  # (n_modes, 3, p), for the flushes
             if correction is not None:
                 others = correction[:, :, start : start + near.size]

@@ -91,6 +91,20 @@ def test_the_coarse_field_has_the_exact_sample_mean():
         assert np.abs(coarse - exact).max() < 1e-9 * np.abs(exact).max()
 
 
+@pytest.mark.parametrize("geometry", ["periodic", "biaxial"])
+def test_an_elements_own_field_from_coarse_columns_is_its_solved_field(geometry):
+    """At an element's near elements, its own coarse field made from the coarse mesh's columns
+    (one per coarse element, kept) is the field of its own spread source solved directly, to
+    rounding; at the sample's corner and sides too."""
+    model = _coarse_backend(geometry, 24, near_radius=6.0)
+    near, far = model.near_field, model.near_field.far_grid
+    for element in (0, 5, model.n_el // 2, model.n_el - 1):
+        at = near.indices[near.offsets[element] : near.offsets[element + 1]]
+        solved = far.mode_fields([element], at)
+        assert np.abs(far.own_field(element, at) - solved).max() < 1e-12 * np.abs(solved).max()
+    assert 0 < len(far._columns) <= far.coarse.problem.mesh.n_el
+
+
 def _ring_error(reference, field, r, ring, h):
     inside = (r >= ring[0] * h) & (r < ring[1] * h)
     error = reference[..., inside] - field[..., inside]

@@ -32,23 +32,18 @@ import argparse
 import time
 
 import numpy as np
+from field_errors import response_column as column  # benchmarks/field_errors.py (run from here)
+from field_errors import ring_errors as _ring_errors
 
 from mcepm.sim.model import build_model
 from mcepm.sim.parameters import preset
 from mcepm.sim.periodic_kernel import periodic_eshelby_kernel
 
-#: Rings of target distances, in mesh spacings.
-RINGS = ((12.0, 24.0), (24.0, 48.0))
 
-
-def column(model, element: int) -> np.ndarray:
-    """The finite-element response ``(n_modes, 3, n_el)`` of a unit eigenstrain of each mode on
-    ``element`` (one exact solve)."""
-    response = model.response
-    n_el = model.mesh.n_el
-    out = np.empty((response.modes.shape[0], 3 * n_el), dtype=np.float32)
-    response.compute_column(element, out)
-    return out.reshape(-1, 3, n_el).astype(float)
+def ring_errors(reference, model_field, r, h: float) -> list[float]:
+    """Relative RMS error of ``model_field`` against ``reference`` on each ring, relative to the
+    model field (this benchmark's measure since it was added)."""
+    return _ring_errors(reference, model_field, r, h, relative_to="field")
 
 
 def platen_images(kernel, source, targets, height: float, pairs: int) -> np.ndarray:
@@ -81,20 +76,6 @@ def check_images(kernel, width: float, height: float, pairs: int) -> float:
         field = platen_images(kernel, source, np.stack([x, np.full_like(x, y)], 1), height, pairs)
         worst = max(worst, float(np.abs(field[:, 2]).max() / np.abs(field).max()))
     return worst
-
-
-def ring_errors(reference: np.ndarray, model_field: np.ndarray, r: np.ndarray, h: float) -> list:
-    """Relative RMS error of ``model_field`` against ``reference`` (both ``(n_modes, 3, m)``) on
-    each ring of :data:`RINGS` (NaN where a ring holds no target)."""
-    out = []
-    for low, high in RINGS:
-        ring = (r >= low * h) & (r < high * h)
-        if not ring.any():
-            out.append(float("nan"))
-            continue
-        error = reference[..., ring] - model_field[..., ring]
-        out.append(float(np.sqrt(np.mean(error**2) / np.mean(model_field[..., ring] ** 2))))
-    return out
 
 
 def nearest_element(centroids: np.ndarray, point) -> int:

@@ -39,14 +39,14 @@ import argparse
 import time
 
 import numpy as np
+from field_errors import response_column as fine_column  # benchmarks/field_errors.py
+from field_errors import ring_errors  # (the scripts run from this folder)
 from scipy.spatial import Delaunay, cKDTree
 
 from mcepm.sim.model import build_model
 from mcepm.sim.parameters import preset
 from mcepm.sim.periodic_kernel import periodic_eshelby_kernel
 
-#: Rings of target distances, in fine mesh spacings.
-RINGS = ((12.0, 24.0), (24.0, 48.0))
 #: Unit eigenstrain modes (Voigt, engineering shear): axial shear and simple shear.
 MODES = np.array([[1.0, -1.0, 0.0], [0.0, 0.0, 1.0]])
 
@@ -162,28 +162,6 @@ def coarse_field(coarse, reader: CoarseReader, source: np.ndarray, area: float, 
         increments = mode[:, None] * (area * weights / coarse_areas)[None, :]  # (3, k)
         out.append(reader.read(coarse.response.full(elements, increments), targets))
     return np.stack(out)
-
-
-def fine_column(model, element: int) -> np.ndarray:
-    """The fine mesh's response ``(n_modes, 3, n_el)`` of a unit eigenstrain of each mode on
-    ``element`` (one exact solve)."""
-    response = model.response
-    out = np.empty((response.modes.shape[0], 3 * model.mesh.n_el), dtype=np.float32)
-    response.compute_column(element, out)
-    return out.reshape(-1, 3, model.mesh.n_el).astype(float)
-
-
-def ring_errors(reference: np.ndarray, field: np.ndarray, r: np.ndarray, h: float) -> list[float]:
-    """Relative RMS error of ``field`` against ``reference`` (``(n_modes, 3, m)``) per ring."""
-    out = []
-    for low, high in RINGS:
-        ring = (r >= low * h) & (r < high * h)
-        if not ring.any():
-            out.append(float("nan"))
-            continue
-        error = reference[..., ring] - field[..., ring]
-        out.append(float(np.sqrt(np.mean(error**2) / np.mean(reference[..., ring] ** 2))))
-    return out
 
 
 def sources(model, geometry: str, distances) -> list[tuple[str, float, int]]:

@@ -500,7 +500,8 @@ class NearFieldResponse:
 
     def _keep_far(self, element: int, pairs: slice, weights: np.ndarray, own) -> None:
         """:attr:`far_values` of ``element`` (its near ``pairs``): its own far field ``own``
-        ``(n_modes, 3, p)`` (one far solve when None) times the pairs' ``weights``."""
+        ``(n_modes, 3, p)`` (the far operator's ``own_field`` when None) times the pairs'
+        ``weights``."""
         if own is None:
             own = self.far_grid.own_field(element, self.indices[pairs])
         weight = weights[pairs, None, None].astype(np.float64)

@@ -263,11 +263,13 @@ class DynamicsParameters:
     ``"coarse_far_field"`` (both geometries) takes the late far part from one solve on a mesh of
     the same sample ``coarse_factor`` times coarser (same boundary conditions, so the biaxial
     sample's platens and membrane are carried), spread and read by a moving least-squares fit over
-    ``coarse_fit`` coarse spacings (:mod:`mcepm.sim.coarse_far_field`; the stored near fields are
-    the finite-element less the coarse field, tapered as the continuum backend's). The coarse mesh
-    is built by the sample's own recipe with ``round(n / coarse_factor)`` cells across, from a
-    generator seeded by ``(seed, 1)``. All three change results (``near_field`` at interval 1 is
-    the exact model to rounding) and are recorded in the run file.
+    ``coarse_fit`` coarse spacings (:mod:`mcepm.sim.coarse_far_field`; tapered as the continuum
+    backend's late part: each element's own coarse field within ``near_radius`` is taken off at
+    the flush). ``coarse_factor`` in ``(1, 8]`` (the coarse mesh keeps at least 8 cells across),
+    ``coarse_fit`` in ``[0.5, 4]``. The coarse mesh is built by the sample's own recipe with
+    ``round(n / coarse_factor)`` cells across, from a generator seeded by ``(seed, 1)``. All
+    three change results (``near_field`` at interval 1 is the exact model to rounding) and are
+    recorded in the run file.
     ``near_field_construction`` (near-field backends): ``"on_demand"`` (default: an element's near
     field is one solve the first time it yields) or ``"probing"`` (every near field before the run,
     from one solve per class of elements at least ``probe_separation`` mesh spacings apart,

@@ -38,8 +38,13 @@ cost.
 compiled sub-steps off (``mcepm.sim.compiled_substeps``: the same sub-steps, bit for bit, made by
 the Python loop) and prints the ratio of the two run times, measured one after the other.
 
+``--geometry biaxial`` runs the paper preset's biaxial sample instead (``n`` cells across the
+width, H/W = 2, so ``4 n^2`` elements; ``--strain-max`` in units of its nominal eps_y), e.g. the
+target's N = 160 with ``--backend coarse_far_field``.
+
 Usage: python benchmarks/bench_scaling.py [--sizes 32 48 64] [--strain-max 4] [--with-320]
        [--backend continuum_far_field --exact-max-n 80] [--parts] [--json out.json]
+       [--geometry biaxial]
 """
 
 from __future__ import annotations
@@ -124,9 +129,11 @@ def single(
     parts: bool = False,
     settings: tuple[str, ...] = (),
     python_substeps: bool = False,
+    geometry: str = "periodic",
 ) -> dict:
     """One size in this process: the measurements of the module docstring (``settings``:
-    ``SECTION.NAME=VALUE`` texts of ``--set``; ``python_substeps``: the compiled sub-steps off)."""
+    ``SECTION.NAME=VALUE`` texts of ``--set``; ``python_substeps``: the compiled sub-steps off;
+    ``geometry``: the paper preset's periodic cell or its biaxial sample, ``n`` across ``W``)."""
     from mcepm.cli.analysis_commands import parse_assignment
     from mcepm.sim.model import build_model
     from mcepm.sim.parameters import nominal_yield_strain, preset
@@ -138,8 +145,8 @@ def single(
         from mcepm.sim import compiled_substeps
 
         compiled_substeps.ENABLED = False
-    parameters = preset("paper")
-    eps_y = nominal_yield_strain(parameters.material, parameters.loading)
+    parameters = preset("paper", geometry)
+    eps_y = nominal_yield_strain(parameters.material, parameters.loading, geometry)
     changes = {name.replace(".", "__"): value for name, value in map(parse_assignment, settings)}
     parameters = parameters.replace(
         mesh__n=n,
@@ -178,6 +185,7 @@ def single(
         }
     return {
         "n": n,
+        "geometry": geometry,
         "backend": backend,
         "settings": list(settings),
         "python_substeps": python_substeps,
@@ -231,6 +239,13 @@ def main(argv=None) -> int:
         action="store_true",
         help="run the near-field sizes again with the compiled sub-steps off; print the ratio",
     )
+    parser.add_argument(
+        "--geometry",
+        choices=("periodic", "biaxial"),
+        default="periodic",
+        help="the paper preset's periodic cell (default) or its biaxial sample (n across W, "
+        "H/W = 2; strains in units of the biaxial nominal eps_y)",
+    )
     parser.add_argument("--python-substeps", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--single", type=int, default=None, help=argparse.SUPPRESS)
     arguments = parser.parse_args(argv)
@@ -242,6 +257,7 @@ def main(argv=None) -> int:
             arguments.parts,
             tuple(arguments.set),
             arguments.python_substeps,
+            arguments.geometry,
         )
         print(json.dumps(row))
         return 0
@@ -252,6 +268,7 @@ def main(argv=None) -> int:
     exact_max = -1 if arguments.exact_max_n is None else arguments.exact_max_n
     sizes = list(arguments.sizes) + ([320] if arguments.with_320 else [])
     rows = []
+    print(f"geometry: {arguments.geometry}")
     print(
         f"{'n':>4} {'backend':>19} {'elements':>8} {'build s':>8} {'run s':>9} {'sub-steps':>10} "
         f"{'solves':>8} {'hit':>6} {'cache':>12} {'RSS GiB':>8} {'load':>9}"
@@ -273,6 +290,8 @@ def main(argv=None) -> int:
                 str(arguments.strain_max),
                 "--backend",
                 backend,
+                "--geometry",
+                arguments.geometry,
                 *(["--parts"] if arguments.parts else []),
                 *(["--python-substeps"] if python else []),
                 *(
@@ -329,7 +348,15 @@ def main(argv=None) -> int:
             )
     if arguments.json:
         with open(arguments.json, "w", encoding="utf-8") as handle:
-            json.dump({"rows": rows, "strain_max_eps_y": arguments.strain_max}, handle, indent=2)
+            json.dump(
+                {
+                    "rows": rows,
+                    "geometry": arguments.geometry,
+                    "strain_max_eps_y": arguments.strain_max,
+                },
+                handle,
+                indent=2,
+            )
     return 0
 
 

@@ -1,8 +1,9 @@
 """The coarse far field (mcepm.sim.coarse_far_field) and its backend: the fit's weights reproduce
 linear fields, spreading keeps a source's moment and position, the coarse field is as close to the
-fine mesh's exact columns as measured (in the biaxial sample, where no continuum kernel is), near
-plus coarse field is the finite-element field within R / 2, and the backend's parameters are
-checked without touching earlier cache keys."""
+fine mesh's exact columns as measured (in the biaxial sample, where no continuum kernel is) and
+keeps the sample's mean, the late part is the tapered coarse field (so near plus late part is the
+finite-element field within R / 2), runs stay near the exact model and resume bit for bit, and
+the backend's parameters are checked without touching earlier cache keys."""
 
 from __future__ import annotations
 

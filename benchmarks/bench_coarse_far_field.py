@@ -43,6 +43,7 @@ from field_errors import response_column as fine_column  # benchmarks/field_erro
 from field_errors import ring_errors  # (the scripts run from this folder)
 from scipy.spatial import Delaunay, cKDTree
 
+from mcepm.sim.coarse_far_field import fit_weights
 from mcepm.sim.model import build_model
 from mcepm.sim.parameters import preset
 from mcepm.sim.periodic_kernel import periodic_eshelby_kernel
@@ -105,45 +106,31 @@ class CoarseReader:
 
 
 class SmoothReader:
-    """Spreading and reading by a moving least-squares linear fit over the coarse centroids within
-    ``radius`` of a point (weights ``A_e (1 - (d / radius)^2)^2``): the functional that gives the
-    fit's value at the point. Its weights sum to one and reproduce the point's position, so as a
-    spreading it keeps the source's moment and first moment, like the barycentric one, but spreads
-    the source over more elements, and as a reading it averages the coarse mesh's own
-    element-to-element scatter instead of interpolating it."""
+    """Spreading and reading by the backend's moving least-squares linear fit
+    (:func:`mcepm.sim.coarse_far_field.fit_weights`: weights ``A_e (1 - (d / radius)^2)^2`` over
+    the coarse centroids within ``radius`` of a point, the radius grown where fewer than
+    ``MIN_NEIGHBOURS`` lie within it): the functional that gives the fit's value at the point.
+    Its weights sum to one and reproduce the point's position, so as a spreading it keeps the
+    source's moment and first moment, like the barycentric one, but spreads the source over more
+    elements, and as a reading it averages the coarse mesh's own element-to-element scatter
+    instead of interpolating it."""
 
     def __init__(self, coarse, periodic: bool, radius: float):
         mesh = coarse.mesh
         self.centroids = mesh.centroids()
         self.areas = coarse.areas
-        self.box = np.array([mesh.lx, mesh.ly]) if periodic else None
-        self.tree = cKDTree(
-            np.mod(self.centroids, self.box) if periodic else self.centroids,
-            boxsize=self.box,
-        )
+        self.box = (mesh.lx, mesh.ly) if periodic else None
         self.radius = radius
-
-    def weights_of(self, point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Coarse elements ``(k,)`` and weights ``(k,)`` of the fit's value at ``point (2,)``."""
-        query = np.mod(point, self.box) if self.box is not None else point
-        elements = np.asarray(self.tree.query_ball_point(query, self.radius), dtype=np.int64)
-        offset = self.centroids[elements] - point
-        if self.box is not None:
-            offset -= np.round(offset / self.box) * self.box
-        distance = np.hypot(*offset.T) / self.radius
-        weight = self.areas[elements] * (1.0 - distance**2) ** 2
-        basis = np.column_stack([np.ones(elements.size), offset])  # (k, 3)
-        moment = basis.T @ (weight[:, None] * basis)
-        return elements, weight * (basis @ np.linalg.solve(moment, [1.0, 0.0, 0.0]))
 
     def weights(self, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Padded ``(m, k_max)`` elements and weights of ``targets (m, 2)``."""
-        pairs = [self.weights_of(point) for point in targets]
-        width = max(elements.size for elements, _ in pairs)
-        elements = np.zeros((len(pairs), width), dtype=np.int64)
-        weights = np.zeros((len(pairs), width))
-        for row, (e, w) in enumerate(pairs):
-            elements[row, : e.size], weights[row, : e.size] = e, w
+        fit = fit_weights(targets, self.centroids, self.areas, self.radius, self.box)
+        counts = np.diff(fit.indptr)
+        elements = np.zeros((targets.shape[0], counts.max()), dtype=np.int64)
+        weights = np.zeros((targets.shape[0], counts.max()))
+        slot = np.arange(fit.nnz) - np.repeat(fit.indptr[:-1], counts)
+        rows = np.repeat(np.arange(targets.shape[0]), counts)
+        elements[rows, slot], weights[rows, slot] = fit.indices, fit.data
         return elements, weights
 
     read = CoarseReader.read

@@ -54,7 +54,7 @@ import numpy as np
 from scipy import sparse as sp_sparse
 from scipy.spatial import cKDTree
 
-from mcepm.sim.far_grid import TAPER_START
+from mcepm.sim.near_field import periodic_box
 from mcepm.sim.response import StressResponse
 
 #: A fit takes at least this many coarse centroids (its radius grows where fewer lie within it).
@@ -117,8 +117,8 @@ class CoarseFarField:
     areas : ndarray, shape ``(n_el,)``
         The fine elements' areas.
     radius : float
-        ``R`` of the near fields it completes (length; the taper ``w`` starts at
-        ``TAPER_START R``): recorded for the near weights, not used by the operator itself.
+        ``R`` of the near fields it completes (length): the coarse columns are kept far enough
+        for an element's own field at its near elements (:attr:`column_radius`).
     fit : float
         Fit radius in coarse mesh spacings (> 0).
     """
@@ -141,10 +141,9 @@ class CoarseFarField:
         if not (math.isfinite(fit) and fit > 0.0):
             raise ValueError(f"fit must be a number of coarse spacings > 0, got {fit!r}")
         mesh = coarse.problem.mesh
-        box = (mesh.lx, mesh.ly) if _is_periodic(mesh) else None
+        box = periodic_box(mesh)
         self.coarse = coarse
         self.radius = float(radius)
-        self.inner = TAPER_START * self.radius
         self.n_modes = coarse.modes.shape[0]
         self.modes = coarse.modes
         self.areas = np.asarray(areas, dtype=float)
@@ -214,11 +213,6 @@ class CoarseFarField:
         local, constant = self.mode_field_parts(elements, at)
         return local + constant[:, :, None] if uniform else local
 
-    def mode_field_parts(self, elements: np.ndarray, at: np.ndarray):
-        """:meth:`mode_fields` as its two parts: the read local field ``(n_modes, 3, m)`` and the
-        uniform term ``(n_modes, 3)`` (``n_modes`` coarse solves of the elements' spread sum)."""
-        return self._solved_field_parts(np.asarray(elements, dtype=np.int64).reshape(-1), at)
-
     def own_field(self, element: int, at: np.ndarray) -> np.ndarray:
         """:meth:`mode_fields` of the one fine ``element`` at fine centroids ``at`` ``(m,)``
         **within** ``R`` **of it** (its near elements), from the coarse mesh's own columns
@@ -226,10 +220,6 @@ class CoarseFarField:
         fine element. What the backend keeps for every element (module docstring)."""
         local, constant = self.own_field_parts(element, at)
         return local + constant[:, :, None]
-
-    def own_field_parts(self, element: int, at: np.ndarray):
-        """:meth:`own_field` as its two parts, as :meth:`mode_field_parts`."""
-        return self._own_field_parts(int(element), np.asarray(at, dtype=np.int64))
 
     def coarse_column(self, element: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The coarse stress of a unit eigenstrain of each mode on coarse ``element``: the coarse
@@ -253,9 +243,11 @@ class CoarseFarField:
         self._columns[element] = kept
         return kept
 
-    def _own_field_parts(self, element: int, at: np.ndarray):
-        """:meth:`mode_field_parts` of one fine ``element`` from the coarse columns of the coarse
-        elements its spreading touches (valid at fine centroids ``at`` within ``R`` of it)."""
+    def own_field_parts(self, element: int, at) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`own_field` as its two parts, as :meth:`mode_field_parts`: from the coarse
+        columns of the coarse elements the element's spreading touches."""
+        element = int(element)
+        at = np.asarray(at, dtype=np.int64)
         start, stop = self.spread.indptr[element], self.spread.indptr[element + 1]
         touched = self.spread.indices[start:stop]
         weights = self.spread.data[start:stop]
@@ -272,8 +264,10 @@ class CoarseFarField:
             scratch[:, near] = 0.0
         return local, constant
 
-    def _solved_field_parts(self, elements: np.ndarray, at) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`mode_field_parts` by ``n_modes`` solves of the elements' spread sum."""
+    def mode_field_parts(self, elements, at) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`mode_fields` as its two parts: the read local field ``(n_modes, 3, m)`` and the
+        uniform term ``(n_modes, 3)`` (``n_modes`` coarse solves of the elements' spread sum)."""
+        elements = np.asarray(elements, dtype=np.int64).reshape(-1)
         at = np.asarray(at, dtype=np.int64)
         part = np.asarray(self.spread[:, elements].sum(axis=1)).ravel()  # (n_coarse,)
         touched = np.flatnonzero(part)
@@ -292,11 +286,3 @@ class CoarseFarField:
         ``(3, m)``, with the uniform term that makes the whole fine sample's mean the coarse one
         (module docstring)."""
         return (read @ coarse_stress.T).T + (coarse_stress @ self.mean_defect)[:, None]
-
-
-def _is_periodic(mesh) -> bool:
-    """Whether ``mesh`` is a periodic cell (a :class:`~mcepm.sim.mesh.PeriodicMesh`, whose
-    triangles may cross the cell's edges) rather than the biaxial rectangle."""
-    from mcepm.sim.mesh_rectangle import RectangleMesh
-
-    return not isinstance(mesh, RectangleMesh)

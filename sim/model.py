@@ -164,18 +164,27 @@ def build_mesh(
     )
 
 
-def coarse_far_field(parameters: RunParameters, moduli, mesh, volumetric: bool, radius: float):
+def elastic_problem(parameters: RunParameters, mesh, moduli, backend: str = "auto"):
+    """The :class:`ElasticProblem` of ``mesh`` in the run's geometry: periodic, or the biaxial
+    sample's platens fixed as ``loading.platens`` says."""
+    if parameters.mesh.geometry != "biaxial":
+        return ElasticProblem(mesh, moduli, backend=backend)
+    fixed = boundary.fixed_dofs(mesh, parameters.loading.platen_mode())
+    return ElasticProblem(mesh, moduli, backend=backend, fixed_dofs=fixed)
+
+
+def coarse_far_field(
+    parameters: RunParameters, moduli, mesh, volumetric: bool, radius: float, backend="auto"
+):
     """The ``coarse_far_field`` backend's far operator: the sample's mesh recipe with
     ``round(n / coarse_factor)`` cells across (a generator seeded by ``(seed, 1)``), the same
-    boundary conditions and moduli, its exact stress response (no column cache), and the fit's
-    spreading and reading onto ``mesh``'s centroids (:class:`CoarseFarField`)."""
+    boundary conditions, moduli and solver ``backend``, its exact stress response (no column
+    cache), and the fit's spreading and reading onto ``mesh``'s centroids
+    (:class:`CoarseFarField`)."""
     dynamics = parameters.dynamics
     coarse_n = round(parameters.mesh.n / dynamics.coarse_factor)
     coarse_mesh = build_mesh(parameters, n=coarse_n, stream=1)
-    fixed = None
-    if parameters.mesh.geometry == "biaxial":
-        fixed = boundary.fixed_dofs(coarse_mesh, parameters.loading.platen_mode())
-    problem = ElasticProblem(coarse_mesh, moduli, fixed_dofs=fixed)
+    problem = elastic_problem(parameters, coarse_mesh, moduli, backend)
     response = StressResponse(problem, volumetric=volumetric, cache_bytes=0.0)
     return CoarseFarField(
         response, mesh.centroids(), mesh.areas(), radius=radius, fit=dynamics.coarse_fit
@@ -189,18 +198,15 @@ def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
     material = parameters.material
     moduli = ElasticModuli(mu=material.mu, K=material.K)
     mesh = build_mesh(parameters)
+    problem = elastic_problem(parameters, mesh, moduli, backend)
     if parameters.mesh.geometry == "biaxial":
         platens = parameters.loading.platen_mode()
-        problem = ElasticProblem(
-            mesh, moduli, backend=backend, fixed_dofs=boundary.fixed_dofs(mesh, platens)
-        )
         direction = (
             boundary.uniaxial_direction(moduli)
             if platens == "frictionless"
             else boundary.rough_loading_strain(problem)
         )
     else:
-        problem = ElasticProblem(mesh, moduli, backend=backend)
         beta = parameters.loading.beta
         direction = np.array([np.cos(2 * beta), -np.cos(2 * beta), 2.0 * np.sin(2 * beta)])
     probes = parameters.output.probe_elements
@@ -238,7 +244,7 @@ def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:
             kernel, mesh.centroids(), mesh.areas(), radius=radius, spacing=mesh.h
         )
     if coarse:
-        far_grid = coarse_far_field(parameters, moduli, mesh, volumetric_modes, radius)
+        far_grid = coarse_far_field(parameters, moduli, mesh, volumetric_modes, radius, backend)
     near_field = (
         NearFieldResponse(
             response,

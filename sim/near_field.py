@@ -274,7 +274,7 @@ def centroid_tree(mesh) -> tuple[cKDTree, np.ndarray]:
     return cKDTree(centroids, boxsize=box), centroids
 
 
-def _periodic_box(mesh) -> tuple[float, float] | None:
+def periodic_box(mesh) -> tuple[float, float] | None:
     """``(lx, ly)`` of a :class:`PeriodicMesh`, None for a mesh that does not wrap."""
     return (mesh.lx, mesh.ly) if isinstance(mesh, PeriodicMesh) else None
 
@@ -287,7 +287,7 @@ def near_pairs(mesh, radius: float, tree=None) -> tuple[np.ndarray, np.ndarray]:
     without its Python lists). ``tree``: :func:`centroid_tree`'s result, if already built (spares
     the centroids; the tree itself serves the cKDTree twin only)."""
     tree, centroids = (None, mesh.centroids()) if tree is None else tree
-    return neighbour_lists(centroids, radius, _periodic_box(mesh), tree=tree)
+    return neighbour_lists(centroids, radius, periodic_box(mesh), tree=tree)
 
 
 #: Pairs per chunk of :func:`near_weights` (a few float64 arrays of this many, 8 MiB each, at a
@@ -302,7 +302,7 @@ def near_weights(mesh, offsets, indices, radius: float, centroids=None) -> np.nd
     :data:`WEIGHT_CHUNK_PAIRS` pairs so that no float64 array of all pairs is made (the same bits
     as the taper of all distances at once: every operation is elementwise)."""
     centroids = mesh.centroids() if centroids is None else centroids
-    box = _periodic_box(mesh)
+    box = periodic_box(mesh)
     weights = np.empty(indices.size, dtype=np.float32)
     for start in range(0, indices.size, WEIGHT_CHUNK_PAIRS):
         stop = min(start + WEIGHT_CHUNK_PAIRS, indices.size)

@@ -54,6 +54,7 @@ import numpy as np
 from scipy import sparse as sp_sparse
 from scipy.spatial import cKDTree
 
+from mcepm.sim import kernels
 from mcepm.sim.near_field import periodic_box
 from mcepm.sim.response import StressResponse
 
@@ -181,11 +182,16 @@ class CoarseFarField:
 
     def coarse_increments(self, elements: np.ndarray, increments: np.ndarray):
         """The coarse elements ``(j,)`` and Voigt eigenstrain ``(3, j)`` of fine ``increments``
-        ``(3, k)`` on ``elements`` ``(k,)``."""
-        part = self.spread[:, np.asarray(elements, dtype=np.int64)]  # (n_coarse, k)
-        coarse = (part @ np.asarray(increments, dtype=float).T).T  # (3, n_coarse)
-        touched = np.flatnonzero(np.any(coarse != 0.0, axis=0))
-        return touched, coarse[:, touched]
+        ``(3, k)`` on ``elements`` ``(k,)`` (:func:`mcepm.sim.kernels.spread_increments`)."""
+        spread = self.spread
+        return kernels.spread_increments(
+            spread.indptr,
+            spread.indices,
+            spread.data,
+            np.asarray(elements, dtype=np.int64),
+            np.ascontiguousarray(increments, dtype=float),
+            spread.shape[0],
+        )
 
     def voigt_stress(self, elements: np.ndarray, increments: np.ndarray) -> np.ndarray:
         """Coarse far field ``(3, n_el)`` at every fine centroid of Voigt ``increments``
@@ -202,6 +208,34 @@ class CoarseFarField:
         ``elements`` ``(k,)`` (:func:`mcepm.sim.response.mode_coefficients`' inverse: the Voigt
         increments are ``modes.T @ coefficients``)."""
         return self.voigt_stress(elements, self.modes.T @ np.asarray(coefficients, dtype=float))
+
+    def shift(self, elements, coefficients, subtract, stress, cohesion, active, sin_phi, cos_phi):
+        """Add the coarse far field of the mode ``coefficients`` ``(n_modes, k)`` on ``elements``
+        ``(k,)``, less ``subtract`` float64 ``(3, n_el)``, to ``stress`` ``(3, n_el)`` in place and
+        return the elements not in ``active`` now at or above yield (sorted): :meth:`stress` less
+        ``subtract`` shifted by :func:`mcepm.sim.kernels.shift_stress`, with its bits, in one
+        pass (:func:`mcepm.sim.kernels.read_shift`)."""
+        voigt = self.modes.T @ np.asarray(coefficients, dtype=float)
+        touched, coarse_increments = self.coarse_increments(elements, voigt)
+        if touched.size == 0:
+            coarse_stress = np.zeros((3, self.read.shape[1]))
+        else:
+            self.solves += 1
+            coarse_stress = self.coarse.full(touched, coarse_increments)  # (3, n_coarse)
+        read = self.read
+        return kernels.read_shift(
+            read.indptr,
+            read.indices,
+            read.data,
+            coarse_stress,
+            coarse_stress @ self.mean_defect,
+            subtract,
+            stress,
+            cohesion,
+            active,
+            sin_phi,
+            cos_phi,
+        )
 
     def mode_fields(self, elements: np.ndarray, at: np.ndarray, *, uniform: bool = True):
         """Coarse field ``(n_modes, 3, m)`` at the fine centroids ``at`` ``(m,)`` of a unit

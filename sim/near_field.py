@@ -393,6 +393,8 @@ class NearFieldResponse:
         #: an untapered far operator's field of each element at its near elements times
         #: ``1 - w(r)``, float32 ``(pairs, n_modes, 3)`` (:attr:`untapered_far`), else None
         self.far_values = np.zeros_like(self.values) if self.untapered_far else None
+        #: float64 ``(3, n_el)``, zero between flushes: the pending sources' own far values
+        self._own = np.zeros((3, mesh.n_el)) if self.untapered_far else None
 
     def near_weight(self) -> np.ndarray | None:
         """``1 - taper(r)`` of every near pair ``(pairs,)`` float32 (the continuum backend), or
@@ -707,7 +709,23 @@ class NearFieldResponse:
         flushes shift their change."""
         from mcepm.sim import kernels
 
-        if self.far_grid is None or self.untapered_far:
+        if self.untapered_far:  # the coarse field less the sources' own near them, in one pass
+            elements, increments = take_pending(pending)
+            if elements.size == 0:
+                return None
+            self._count_flush(elements.size)
+            coefficients = np.ascontiguousarray(self.exact.mode_coefficients(increments))
+            own = self._own
+            try:
+                scatter_near(
+                    self.offsets, self.indices, self.far_values, elements, coefficients, own
+                )
+                return self.far_grid.shift(
+                    elements, coefficients, own, stress, cohesion, active, sin_phi, cos_phi
+                )
+            finally:  # zero again even if interrupted, for the next flush
+                kernels.clear_near(self.offsets, self.indices, elements, own)
+        if self.far_grid is None:
             far = self.flush(pending)
             if far is None:
                 return None

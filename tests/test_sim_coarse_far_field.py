@@ -171,6 +171,54 @@ def test_the_late_part_is_the_tapered_coarse_field(geometry):
     assert np.abs(coarse - exact)[:, inner].max() > 1e-3 * scale  # the coarse field alone is not
 
 
+@pytest.mark.parametrize("geometry", ["periodic", "biaxial"])
+def test_the_fused_flush_has_the_bits_of_the_late_part_shifted(geometry):
+    """``flush_in_place`` (spread, solve, read, own part taken off, shift and yield test in one
+    compiled pass) gives the stress and the yield candidates of :meth:`flush` shifted by
+    ``shift_stress``, bit for bit, with the numba kernels and with their numpy twins, for one
+    source and for many (their near lists overlapping), and leaves its scratch zero."""
+    from mcepm.sim import kernels
+
+    model = _coarse_backend(geometry, 24, near_radius=6.0)
+    near = model.near_field
+    n_el = model.mesh.n_el
+    previous = kernels.implementation
+    results = {}
+    try:
+        for implementation in ("numba", "numpy") if kernels.compiled else ("numpy",):
+            kernels.select(implementation)
+            draws = np.random.default_rng(5)
+            for trial, count in enumerate((1, 3, 12, 40)):
+                elements = np.sort(draws.choice(n_el, count, replace=False))
+                near._ensure(elements)  # their near fields and own far values
+                assert np.abs(near.far_values[near.offsets[elements[0]]]).max() > 0.0
+                shear = draws.normal(size=(2, count)) * 1e-3
+                pending = np.zeros((3, n_el))
+                pending[:, elements] = [shear[0], -shear[0], shear[1]]
+                stress = draws.normal(size=(3, n_el)) + [[-8.0], [-8.0], [0.0]]
+                cohesion = np.full(n_el, 2.0)
+                active = draws.random(n_el) < 0.1
+                reference = stress.copy()
+                late = near.flush(pending.copy())
+                expected = kernels.shift_stress(reference, late, cohesion, active, 0.9, 0.42)
+                started = near.flush_in_place(
+                    pending,
+                    stress=stress,
+                    cohesion=cohesion,
+                    active=active,
+                    sin_phi=0.9,
+                    cos_phi=0.42,
+                )
+                assert not pending.any() and not near._own.any()
+                assert np.array_equal(stress, reference) and np.array_equal(started, expected)
+                results[implementation, trial] = stress
+    finally:
+        kernels.select(previous)
+    if kernels.compiled:
+        for trial in range(4):
+            assert np.array_equal(results["numba", trial], results["numpy", trial])
+
+
 def test_a_biaxial_run_with_the_coarse_backend_stays_near_the_exact_one():
     """Biaxial N = 24 to the quick preset's end: the coarse backend's peak of sigma is within
     5 % of the exact model's (a run that diverges, as one with an untapered late part did, ends

@@ -20,7 +20,10 @@ Kernels (``n_el`` elements, ``m = 3 n_el`` component-major Voigt entries, ``k`` 
   :func:`strain_to_next_yield_general` -- the same along a path that also changes the pressure
   (the biaxial sample; twin: :func:`mcepm.sim.next_yield.strain_to_next_yield_general`);
 * :func:`area_weighted_trace` -- the area-weighted sum of the total strain's trace (the biaxial
-  record's eps_v), summed in element order.
+  record's eps_v), summed in element order;
+* :func:`spread_increments`, :func:`read_shift` and :func:`clear_near` -- the coarse far field's
+  flush (:mod:`mcepm.sim.coarse_far_field`): fine increments spread onto the coarse mesh, and the
+  coarse stress read back, its sources' own part taken off, shifted and yield-tested in one pass.
 
 ``select("numpy")`` switches to the twins (``MCEPM_KERNELS=numpy`` at import does the same); the
 default is ``"numba"`` when numba can be imported.
@@ -50,6 +53,9 @@ _NAMES = (
     "strain_to_next_yield",
     "strain_to_next_yield_general",
     "area_weighted_trace",
+    "spread_increments",
+    "read_shift",
+    "clear_near",
 )
 _active = {}
 implementation = "numpy"
@@ -178,3 +184,48 @@ def area_weighted_trace(stress, eigenstrain, areas, two_k):
     for Voigt ``stress`` and ``eigenstrain`` ``(3, n_el)`` float64, ``areas (n_el,)``, ``two_k = 2
     K``."""
     return float(_active["area_weighted_trace"](stress, eigenstrain, areas, two_k))
+
+
+def spread_increments(indptr, indices, data, elements, increments, n_coarse):
+    """``(touched, values)``: the coarse elements ``(j,)`` (sorted) with a nonzero spread of fine
+    Voigt ``increments`` ``(3, k)`` on ``elements`` ``(k,)``, and their eigenstrains ``(3, j)``;
+    ``indptr``, ``indices``, ``data``: the CSC spreading matrix ``(n_coarse, n_el)``."""
+    return _active["spread_increments"](indptr, indices, data, elements, increments, n_coarse)
+
+
+def read_shift(
+    indptr,
+    indices,
+    data,
+    coarse_stress,
+    constant,
+    subtract,
+    stress,
+    cohesion,
+    active,
+    sin_phi,
+    cos_phi,
+):
+    """Add ``(R coarse_stress + constant) - subtract`` to ``stress`` (float64 ``(3, n_el)``, in
+    place) and return the candidates of :func:`shift_stress`: ``R`` the CSR reading matrix
+    ``(n_el, n_coarse)`` (``indptr``, ``indices``, ``data``), ``coarse_stress`` ``(3,
+    n_coarse)``, ``constant`` ``(3,)``, ``subtract`` float64 ``(3, n_el)``."""
+    return _active["read_shift"](
+        indptr,
+        indices,
+        data,
+        coarse_stress,
+        constant,
+        subtract,
+        stress,
+        cohesion,
+        active,
+        sin_phi,
+        cos_phi,
+    )
+
+
+def clear_near(offsets, indices, sources, out):
+    """Zero ``out`` ``(3, n_el)`` at every element of the near lists (CSR ``offsets``,
+    ``indices``) of ``sources`` ``(k,)``, in place."""
+    _active["clear_near"](offsets, indices, sources, out)

@@ -13,6 +13,9 @@ import numpy as np
 
 # The sub-step kernels live with the compiled sub-step that calls them (numba renews a function's
 # disk cache when its own file changes, not when a file it calls into does); re-exported here.
+from mcepm.sim.kernels.compiled_flush import clear_near as clear_near
+from mcepm.sim.kernels.compiled_flush import read_shift as read_shift
+from mcepm.sim.kernels.compiled_flush import spread_increments as spread_increments
 from mcepm.sim.kernels.compiled_substep import add_increments as add_increments
 from mcepm.sim.kernels.compiled_substep import area_weighted_trace as area_weighted_trace
 from mcepm.sim.kernels.compiled_substep import ended_events as ended_events

@@ -133,3 +133,49 @@ def area_weighted_trace(stress, eigenstrain, areas, two_k):
     ``ddot`` rounds differently with its number of threads."""
     trace = (stress[0] + stress[1]) / two_k + eigenstrain[0] + eigenstrain[1]
     return float(np.cumsum(trace * areas)[-1]) if trace.size else 0.0
+
+
+def spread_increments(indptr, indices, data, elements, increments, n_coarse):
+    """The coarse elements ``(j,)`` (sorted) with a nonzero spread, and their Voigt eigenstrains
+    ``(3, j)``, of fine ``increments`` ``(3, k)`` on ``elements`` ``(k,)``: the columns
+    ``elements`` of the CSC spreading matrix ``(n_coarse, n_el)`` (``indptr``, ``indices``,
+    ``data``) times the increments (:mod:`mcepm.sim.coarse_far_field`)."""
+    from scipy import sparse
+
+    matrix = sparse.csc_matrix((data, indices, indptr), shape=(n_coarse, indptr.size - 1))
+    coarse = (matrix[:, elements] @ np.asarray(increments, dtype=float).T).T  # (3, n_coarse)
+    touched = np.flatnonzero(np.any(coarse != 0.0, axis=0))
+    return touched, coarse[:, touched]
+
+
+def read_shift(
+    indptr,
+    indices,
+    data,
+    coarse_stress,
+    constant,
+    subtract,
+    stress,
+    cohesion,
+    active,
+    sin_phi,
+    cos_phi,
+):
+    """``stress += (R coarse_stress + constant) - subtract`` in place, and the candidates of
+    :func:`shift_stress`: ``R`` the CSR reading matrix ``(n_el, n_coarse)`` (``indptr``,
+    ``indices``, ``data``), coarse element stresses ``(3, n_coarse)``, the uniform term
+    ``constant`` ``(3,)``, ``subtract`` ``(3, n_el)`` (:mod:`mcepm.sim.coarse_far_field`)."""
+    from scipy import sparse
+
+    matrix = sparse.csr_matrix(
+        (data, indices, indptr), shape=(cohesion.size, coarse_stress.shape[1])
+    )
+    far = ((matrix @ coarse_stress.T).T + constant[:, None]) - subtract
+    return shift_stress(stress, far, cohesion, active, sin_phi, cos_phi)
+
+
+def clear_near(offsets, indices, sources, out):
+    """``out[:, j] = 0.0`` ``(3, n_el)`` at every near element ``j`` of ``sources`` ``(k,)`` (CSR
+    near lists ``offsets``, ``indices``), in place."""
+    for source in sources.tolist():
+        out[:, indices[offsets[source] : offsets[source + 1]]] = 0.0

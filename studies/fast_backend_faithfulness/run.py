@@ -149,23 +149,33 @@ def block_command(size: str, arm: str, block: int, workdir: Path, workers: int) 
     return command
 
 
-def make(size: str, arm: str, workdir: Path, workers: int) -> list[int]:
-    """Run the missing blocks of ``arm`` at ``size`` in order; returns the blocks run. A table is
-    written only when its command has made every run (``mcepm validate`` exits 0 or 1, 1 meaning
-    a row outside its tolerance, which is data here); any other exit stops with RuntimeError."""
-    _, blocks, _, _, _ = SIZES[size]
+def make_blocks(blocks, what: str) -> list[int]:
+    """Run, in order, the ``(block, table path, command)`` of ``blocks`` whose table does not
+    exist yet; returns the blocks run. A table is written only when its command has made every
+    run (``mcepm validate`` exits 0 or 1, 1 meaning a row outside its tolerance, which is data
+    here); any other exit stops with RuntimeError naming the block and ``what``."""
     made = []
-    for block in range(blocks):
-        if block_path(size, arm, block).exists():
+    for block, path, command in blocks:
+        if path.exists():
             continue
-        block_path(size, arm, block).parent.mkdir(parents=True, exist_ok=True)
-        completed = subprocess.run(block_command(size, arm, block, workdir, workers))
-        if completed.returncode not in (0, 1) or not block_path(size, arm, block).exists():
-            raise RuntimeError(
-                f"block {block} of {arm} at {size} failed (exit {completed.returncode})"
-            )
+        path.parent.mkdir(parents=True, exist_ok=True)
+        completed = subprocess.run(command)
+        if completed.returncode not in (0, 1) or not path.exists():
+            raise RuntimeError(f"block {block} of {what} failed (exit {completed.returncode})")
         made.append(block)
     return made
+
+
+def make(size: str, arm: str, workdir: Path, workers: int) -> list[int]:
+    """Run the missing blocks of ``arm`` at ``size`` in order (:func:`make_blocks`)."""
+    _, blocks, _, _, _ = SIZES[size]
+    return make_blocks(
+        (
+            (block, block_path(size, arm, block), block_command(size, arm, block, workdir, workers))
+            for block in range(blocks)
+        ),
+        f"{arm} at {size}",
+    )
 
 
 def _estimates(path: Path) -> dict[str, float | None]:
@@ -424,7 +434,8 @@ def _print_comparisons(result: dict[str, Any], keys: tuple[str, ...]) -> None:
             print(f"| {key} | {row['row']} | {row['blocks']} | {cell} | {limit} | {verdict} |")
 
 
-def _report(result: dict[str, Any], arguments) -> None:
+def report(result: dict[str, Any], arguments) -> None:
+    """Print a result of :func:`main`: the blocks made, or a reading as markdown tables."""
     if result.get("made") is not None:
         print(f"{result['size']} {result['arm']}: made blocks {result['made'] or 'none'}")
         return
@@ -473,44 +484,56 @@ def _report(result: dict[str, Any], arguments) -> None:
     )
 
 
-def main(argv=None) -> int:
-    """The study's command line (module docstring)."""
+def block_study_main(argv, *, description: str, reads, sizes, arms, make_arm, report) -> int:
+    """The command line of a paired-block study: ``make --size S --arm A --workdir DIR
+    [--workers W]`` runs ``make_arm(S, A, DIR, W)``; an action of ``reads`` (``name ->
+    reading(size)``) prints that reading (``report``); shared by this study's parts."""
     from studies.shared.runner import study_command
 
     def add_options(parser):
-        parser.add_argument(
-            "action", choices=("make", "read", "read-knobs", "read-fresh", "read-resolve")
-        )
-        parser.add_argument("--size", choices=sorted(SIZES), required=True)
-        parser.add_argument("--arm", choices=ARMS + tuple(KNOB_ARMS), help="make: which arm")
+        parser.add_argument("action", choices=("make", *reads))
+        parser.add_argument("--size", choices=sorted(sizes), required=True)
+        parser.add_argument("--arm", choices=tuple(arms), help="make: which arm")
         parser.add_argument("--workdir", type=Path, help="make: folder of the run files")
         parser.add_argument("--workers", type=int, default=2, help="make: parallel runs")
 
     def run(arguments):
-        if arguments.action == "read":
-            return read(arguments.size)
-        if arguments.action == "read-knobs":
-            return read_knobs(arguments.size)
-        if arguments.action == "read-fresh":
-            return read_fresh(arguments.size)
-        if arguments.action == "read-resolve":
-            return read_resolve(arguments.size)
+        if arguments.action in reads:
+            return reads[arguments.action](arguments.size)
         if arguments.arm is None or arguments.workdir is None:
             raise ValueError("make needs --arm and --workdir")
-        made = make(arguments.size, arguments.arm, arguments.workdir, arguments.workers)
+        made = make_arm(arguments.size, arguments.arm, arguments.workdir, arguments.workers)
         return {"study": PLAN, "size": arguments.size, "arm": arguments.arm, "made": made}
 
     return study_command(
         argv,
-        description=__doc__.splitlines()[0],
+        description=description,
         run=run,
-        report=_report,
+        report=report,
         add_options=add_options,
         provenance_parameters=lambda result, arguments: {
             "study": PLAN,
             "size": arguments.size,
             "action": arguments.action,
         },
+    )
+
+
+def main(argv=None) -> int:
+    """The study's command line (module docstring)."""
+    return block_study_main(
+        argv,
+        description=__doc__.splitlines()[0],
+        reads={
+            "read": read,
+            "read-knobs": read_knobs,
+            "read-fresh": read_fresh,
+            "read-resolve": read_resolve,
+        },
+        sizes=SIZES,
+        arms=ARMS + tuple(KNOB_ARMS),
+        make_arm=make,
+        report=report,
     )
 
 

@@ -178,6 +178,7 @@ class CoarseFarField:
             boxsize=self._box,
         )
         self._columns: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._table: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._scratch = np.zeros((self.n_modes * 3, coarse_centroids.shape[0]))
 
     def coarse_increments(self, elements: np.ndarray, increments: np.ndarray):
@@ -277,26 +278,49 @@ class CoarseFarField:
         self._columns[element] = kept
         return kept
 
+    def column_table(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Every coarse element's :meth:`coarse_column` packed, made once (``n_modes`` solves per
+        coarse element; the model makes it before any fork, so forked builders share it): CSR
+        offsets ``(n_coarse + 1,)`` and coarse elements ``(total,)``, the stress there ``(n_modes
+        3, total)`` and the uniform terms ``(n_coarse, n_modes 3)``."""
+        if self._table is None:
+            n_coarse = self._coarse_centroids.shape[0]
+            columns = [self.coarse_column(element) for element in range(n_coarse)]
+            offsets = np.zeros(n_coarse + 1, dtype=np.int64)
+            offsets[1:] = np.cumsum([near.size for near, _, _ in columns])
+            self._table = (
+                offsets,
+                np.concatenate([near for near, _, _ in columns]).astype(np.int64),
+                np.concatenate(
+                    [values.reshape(self.n_modes * 3, -1) for _, values, _ in columns], axis=1
+                ),
+                np.stack([constant.reshape(-1) for _, _, constant in columns]),
+            )
+            self._columns.clear()  # packed: the table holds them
+        return self._table
+
     def own_field_parts(self, element: int, at) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`own_field` as its two parts, as :meth:`mode_field_parts`: from the coarse
-        columns of the coarse elements the element's spreading touches."""
-        element = int(element)
-        at = np.asarray(at, dtype=np.int64)
-        start, stop = self.spread.indptr[element], self.spread.indptr[element + 1]
-        touched = self.spread.indices[start:stop]
-        weights = self.spread.data[start:stop]
-        scratch = self._scratch  # (n_modes 3, n_coarse), zero between calls
-        constant = np.zeros((self.n_modes, 3))
-        reached = []
-        for coarse_element, weight in zip(touched.tolist(), weights.tolist(), strict=True):
-            near, values, column_constant = self.coarse_column(coarse_element)
-            scratch[:, near] += weight * values.reshape(self.n_modes * 3, -1)
-            constant += weight * column_constant
-            reached.append(near)
-        local = (self.read[at] @ scratch.T).T.reshape(self.n_modes, 3, at.size)
-        for near in reached:
-            scratch[:, near] = 0.0
-        return local, constant
+        """:meth:`own_field` as its two parts, as :meth:`mode_field_parts`: the coarse columns
+        (:meth:`column_table`) of the coarse elements the element's spreading touches, summed
+        with its spreading weights and read at ``at`` (:func:`mcepm.sim.kernels.own_field`)."""
+        offsets, indices, values, constants = self.column_table()
+        spread, read = self.spread, self.read
+        local, constant = kernels.own_field(
+            spread.indptr,
+            spread.indices,
+            spread.data,
+            int(element),
+            offsets,
+            indices,
+            values,
+            constants,
+            read.indptr,
+            read.indices,
+            read.data,
+            np.asarray(at, dtype=np.int64),
+            self._scratch,
+        )
+        return local.reshape(self.n_modes, 3, -1), constant.reshape(self.n_modes, 3)
 
     def mode_field_parts(self, elements, at) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`mode_fields` as its two parts: the read local field ``(n_modes, 3, m)`` and the
@@ -305,15 +329,20 @@ class CoarseFarField:
         at = np.asarray(at, dtype=np.int64)
         part = np.asarray(self.spread[:, elements].sum(axis=1)).ravel()  # (n_coarse,)
         touched = np.flatnonzero(part)
-        read = self.read[at]
         local = np.empty((self.n_modes, 3, at.size))
         constant = np.empty((self.n_modes, 3))
         for index, mode in enumerate(self.modes):
             self.solves += 1
             coarse_stress = self.coarse.full(touched, mode[:, None] * part[touched][None, :])
-            local[index] = (read @ coarse_stress.T).T
+            local[index] = self._read_at(at, coarse_stress)
             constant[index] = coarse_stress @ self.mean_defect
         return local, constant
+
+    def _read_at(self, at: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """Coarse element values ``(c, n_coarse)`` read at the fine elements ``at`` ``(m,)``,
+        ``(c, m)``, without the uniform term (:func:`mcepm.sim.kernels.read_rows`)."""
+        read = self.read
+        return kernels.read_rows(read.indptr, read.indices, read.data, at, values)
 
     def _read(self, read, coarse_stress: np.ndarray) -> np.ndarray:
         """Coarse element stresses ``(3, n_coarse)`` read by the rows ``read`` of :attr:`read`,

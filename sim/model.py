@@ -186,9 +186,11 @@ def coarse_far_field(
     coarse_mesh = build_mesh(parameters, n=coarse_n, stream=1)
     problem = elastic_problem(parameters, coarse_mesh, moduli, backend)
     response = StressResponse(problem, volumetric=volumetric, cache_bytes=0.0)
-    return CoarseFarField(
+    grid = CoarseFarField(
         response, mesh.centroids(), mesh.areas(), radius=radius, fit=dynamics.coarse_fit
     )
+    grid.column_table()  # before any fork: the near-field builders share its columns
+    return grid
 
 
 def build_model(parameters: RunParameters, *, backend: str = "auto") -> Model:

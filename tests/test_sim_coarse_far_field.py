@@ -95,15 +95,18 @@ def test_the_coarse_field_has_the_exact_sample_mean():
 @pytest.mark.parametrize("geometry", ["periodic", "biaxial"])
 def test_an_elements_own_field_from_coarse_columns_is_its_solved_field(geometry):
     """At an element's near elements, its own coarse field made from the coarse mesh's columns
-    (one per coarse element, kept) is the field of its own spread source solved directly, to
-    rounding; at the sample's corner and sides too."""
+    (one per coarse element, packed in one table when the model is built) is the field of its own
+    spread source solved directly, to rounding; at the sample's corner and sides too."""
     model = _coarse_backend(geometry, 24, near_radius=6.0)
     near, far = model.near_field, model.near_field.far_grid
     for element in (0, 5, model.n_el // 2, model.n_el - 1):
         at = near.indices[near.offsets[element] : near.offsets[element + 1]]
         solved = far.mode_fields([element], at)
         assert np.abs(far.own_field(element, at) - solved).max() < 1e-12 * np.abs(solved).max()
-    assert 0 < len(far._columns) <= far.coarse.problem.mesh.n_el
+    offsets, indices, values, constants = far.column_table()
+    n_coarse = far.coarse.problem.mesh.n_el
+    assert offsets.size == n_coarse + 1 and values.shape == (3 * far.n_modes, indices.size)
+    assert constants.shape == (n_coarse, 3 * far.n_modes) and not far._columns
 
 
 def _ring_error(reference, field, r, ring, h):
@@ -217,6 +220,32 @@ def test_the_fused_flush_has_the_bits_of_the_late_part_shifted(geometry):
     if kernels.compiled:
         for trial in range(4):
             assert np.array_equal(results["numba", trial], results["numpy", trial])
+
+
+def test_own_and_class_fields_have_the_same_bits_with_either_kernel_set():
+    """An element's own coarse field (from the coarse columns) and a class's field (probing's
+    subtraction) read at fine elements by the compiled ``read_rows`` give the numpy twin's bits
+    (scipy's row slice and product)."""
+    from mcepm.sim import kernels
+
+    if kernels.compiled is None:
+        pytest.skip("numba is not installed")
+    grid = _coarse_backend("biaxial", 24, near_radius=6.0).near_field.far_grid
+    at = np.arange(0, grid.n_el, 7)
+    previous = kernels.implementation
+    fields = {}
+    try:
+        for implementation in ("numba", "numpy"):
+            kernels.select(implementation)
+            fields[implementation] = (
+                *grid.own_field_parts(11, at),
+                *grid.mode_field_parts(np.array([3, 400, 900]), at),
+            )
+    finally:
+        kernels.select(previous)
+    for compiled, twin in zip(fields["numba"], fields["numpy"], strict=True):
+        assert np.array_equal(compiled, twin)
+    assert np.abs(fields["numba"][0]).max() > 0.0
 
 
 def test_a_biaxial_run_with_the_coarse_backend_stays_near_the_exact_one():

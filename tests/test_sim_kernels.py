@@ -194,6 +194,45 @@ def test_column_stress_is_bit_identical(volumetric):
         assert _bits_equal(got, expected)
 
 
+@needs_numba
+@pytest.mark.parametrize("geometry", ["periodic", "biaxial"])
+def test_near_column_values_are_bit_identical(geometry):
+    """The near entries of a response column, compiled, give the numpy twin's bits: for the
+    periodic cell's rows of one length and the biaxial sample's, whose boundary rows differ
+    (the general-row kernel), the element itself among its near elements or not."""
+    base = preset("quick") if geometry == "periodic" else preset("quick", "biaxial")
+    response = build_model(base.replace(mesh__n=12, seed=2)).response
+    matrix = response._stress_matrix
+    n_el = response.problem.mesh.n_el
+    rows = np.diff(matrix.indptr)
+    assert bool(rows.min() == rows.max()) == (geometry == "periodic")
+    n_modes = response.modes.shape[0]
+    rng = np.random.default_rng(1)
+    for element in (0, 17, n_el - 1):
+        loads = response._element_loads(np.array([element]), response._mode_stress[:, None, :])
+        u = response._solve(loads)
+        near = np.sort(rng.choice(n_el, 40, replace=False))
+        near = np.union1d(near, [element]) if element != 17 else near[near != 17]
+        expected = reference.near_column_values(
+            matrix,
+            u,
+            element,
+            response._mode_stress,
+            near,
+            np.empty((near.size, n_modes, 3), np.float32),
+        )
+        got = kernels.near_column_values(
+            matrix,
+            kernels.row_stride(matrix),
+            u,
+            element,
+            response._mode_stress,
+            near,
+            np.empty((near.size, n_modes, 3), np.float32),
+        )
+        assert _bits_equal(got, expected)
+
+
 def test_column_store_evicts_like_an_ordered_dictionary():
     rng = np.random.default_rng(5)
     store, reference = ColumnStore(7, 1, 4, 30), OrderedDict()

@@ -23,7 +23,9 @@ Kernels (``n_el`` elements, ``m = 3 n_el`` component-major Voigt entries, ``k`` 
   record's eps_v), summed in element order;
 * :func:`spread_increments`, :func:`read_shift` and :func:`clear_near` -- the coarse far field's
   flush (:mod:`mcepm.sim.coarse_far_field`): fine increments spread onto the coarse mesh, and the
-  coarse stress read back, its sources' own part taken off, shifted and yield-tested in one pass.
+  coarse stress read back, its sources' own part taken off, shifted and yield-tested in one pass;
+  :func:`read_rows` -- the coarse stress read at some fine elements only; :func:`own_field` -- a
+  fine element's own coarse field from the coarse mesh's columns.
 
 ``select("numpy")`` switches to the twins (``MCEPM_KERNELS=numpy`` at import does the same); the
 default is ``"numba"`` when numba can be imported.
@@ -56,6 +58,8 @@ _NAMES = (
     "spread_increments",
     "read_shift",
     "clear_near",
+    "read_rows",
+    "own_field",
 )
 _active = {}
 implementation = "numpy"
@@ -118,6 +122,18 @@ def near_column_values(stress_matrix, stride, u, element, mode_stress, near, val
     the same bits as those entries of the full column, in either implementation."""
     if implementation == "numba" and stride == compiled.ROW_STRIDE and u.shape[1] in (2, 3):
         return compiled.near_column_values(
+            stress_matrix.indices,
+            stress_matrix.data,
+            u,
+            element,
+            mode_stress,
+            stress_matrix.shape[0] // 3,
+            np.asarray(near, dtype=np.int64),
+            values,
+        )
+    if implementation == "numba" and u.shape[1] in (2, 3):
+        return compiled.near_column_values_rows(
+            stress_matrix.indptr,
             stress_matrix.indices,
             stress_matrix.data,
             u,
@@ -229,3 +245,47 @@ def clear_near(offsets, indices, sources, out):
     """Zero ``out`` ``(3, n_el)`` at every element of the near lists (CSR ``offsets``,
     ``indices``) of ``sources`` ``(k,)``, in place."""
     _active["clear_near"](offsets, indices, sources, out)
+
+
+def read_rows(indptr, indices, data, rows, values):
+    """``(R[rows] @ values.T).T`` float64 ``(c, m)``: the rows ``rows`` ``(m,)`` of the CSR matrix
+    ``R`` (``indptr``, ``indices``, ``data``) applied to each of ``values`` ``(c, n_columns)``,
+    each row's sum in its stored order from ``0.0``."""
+    return _active["read_rows"](
+        indptr, indices, data, np.asarray(rows, dtype=np.int64), np.ascontiguousarray(values)
+    )
+
+
+def own_field(
+    spread_indptr,
+    spread_indices,
+    spread_data,
+    element,
+    offsets,
+    indices,
+    values,
+    constants,
+    read_indptr,
+    read_indices,
+    read_data,
+    at,
+    scratch,
+):
+    """``(local (c, m), constant (c,))``: fine ``element``'s coarse field at the fine elements
+    ``at`` and its uniform term, ``c = 3 n_modes`` (:mod:`mcepm.sim.coarse_far_field`'s column
+    table; ``scratch`` ``(c, n_coarse)`` zero on entry and on return)."""
+    return _active["own_field"](
+        spread_indptr,
+        spread_indices,
+        spread_data,
+        element,
+        offsets,
+        indices,
+        values,
+        constants,
+        read_indptr,
+        read_indices,
+        read_data,
+        at,
+        scratch,
+    )

@@ -14,6 +14,8 @@ import numpy as np
 # The sub-step kernels live with the compiled sub-step that calls them (numba renews a function's
 # disk cache when its own file changes, not when a file it calls into does); re-exported here.
 from mcepm.sim.kernels.compiled_flush import clear_near as clear_near
+from mcepm.sim.kernels.compiled_flush import own_field as own_field
+from mcepm.sim.kernels.compiled_flush import read_rows as read_rows
 from mcepm.sim.kernels.compiled_flush import read_shift as read_shift
 from mcepm.sim.kernels.compiled_flush import spread_increments as spread_increments
 from mcepm.sim.kernels.compiled_substep import add_increments as add_increments
@@ -187,6 +189,25 @@ def near_column_values(indices, data, u, element, mode_stress, n_el, near, value
             for mode in range(u.shape[1]):
                 total = 0.0
                 for entry in range(ROW_STRIDE * row, ROW_STRIDE * row + ROW_STRIDE):
+                    total += data[entry] * u[indices[entry], mode]
+                if j == element:
+                    total = total - mode_stress[component, mode]
+                values[p, mode, component] = np.float32(total)
+    return values
+
+
+@_jit
+def near_column_values_rows(indptr, indices, data, u, element, mode_stress, n_el, near, values):
+    """:func:`near_column_values` for CSR rows of any length (``indptr``; the biaxial sample's
+    boundary rows differ): each row's sum in its stored order from ``0.0``, as scipy's
+    ``csr_matvec`` forms it."""
+    for p in range(near.size):
+        j = near[p]
+        for component in range(3):
+            row = component * n_el + j
+            for mode in range(u.shape[1]):
+                total = 0.0
+                for entry in range(indptr[row], indptr[row + 1]):
                     total += data[entry] * u[indices[entry], mode]
                 if j == element:
                     total = total - mode_stress[component, mode]

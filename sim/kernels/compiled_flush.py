@@ -111,3 +111,62 @@ def clear_near(offsets, indices, sources, out):
         for p in range(offsets[source], offsets[source + 1]):
             j = indices[p]
             out[0, j], out[1, j], out[2, j] = 0.0, 0.0, 0.0
+
+
+@_jit
+def read_rows(indptr, indices, data, rows, values):
+    """See :func:`mcepm.sim.kernels.reference.read_rows`."""
+    components = values.shape[0]
+    out = np.empty((components, rows.size))
+    for i in range(rows.size):
+        row = rows[i]
+        for component in range(components):
+            total = 0.0
+            for p in range(indptr[row], indptr[row + 1]):
+                total += data[p] * values[component, indices[p]]
+            out[component, i] = total
+    return out
+
+
+@_jit
+def own_field(
+    spread_indptr,
+    spread_indices,
+    spread_data,
+    element,
+    offsets,
+    indices,
+    values,
+    constants,
+    read_indptr,
+    read_indices,
+    read_data,
+    at,
+    scratch,
+):
+    """See :func:`mcepm.sim.kernels.reference.own_field` (the read as :func:`read_rows`)."""
+    components = values.shape[0]
+    constant = np.zeros(components)
+    for p in range(spread_indptr[element], spread_indptr[element + 1]):
+        coarse = spread_indices[p]
+        weight = spread_data[p]
+        for q in range(offsets[coarse], offsets[coarse + 1]):
+            j = indices[q]
+            for component in range(components):
+                scratch[component, j] += weight * values[component, q]
+        for component in range(components):
+            constant[component] += weight * constants[coarse, component]
+    local = np.empty((components, at.size))
+    for i in range(at.size):
+        row = at[i]
+        for component in range(components):
+            total = 0.0
+            for p in range(read_indptr[row], read_indptr[row + 1]):
+                total += read_data[p] * scratch[component, read_indices[p]]
+            local[component, i] = total
+    for p in range(spread_indptr[element], spread_indptr[element + 1]):
+        coarse = spread_indices[p]
+        for q in range(offsets[coarse], offsets[coarse + 1]):
+            for component in range(components):
+                scratch[component, indices[q]] = 0.0
+    return local, constant

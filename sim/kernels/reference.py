@@ -179,3 +179,51 @@ def clear_near(offsets, indices, sources, out):
     near lists ``offsets``, ``indices``), in place."""
     for source in sources.tolist():
         out[:, indices[offsets[source] : offsets[source + 1]]] = 0.0
+
+
+def read_rows(indptr, indices, data, rows, values):
+    """``(R[rows] @ values.T).T`` ``(c, m)``: the rows ``rows`` ``(m,)`` of the CSR matrix ``R``
+    (``indptr``, ``indices``, ``data``) applied to each of ``values`` ``(c, n_columns)``."""
+    from scipy import sparse
+
+    matrix = sparse.csr_matrix((data, indices, indptr), shape=(indptr.size - 1, values.shape[1]))
+    return (matrix[np.asarray(rows, dtype=np.int64)] @ values.T).T
+
+
+def own_field(
+    spread_indptr,
+    spread_indices,
+    spread_data,
+    element,
+    offsets,
+    indices,
+    values,
+    constants,
+    read_indptr,
+    read_indices,
+    read_data,
+    at,
+    scratch,
+):
+    """One fine ``element``'s coarse field read at the fine elements ``at`` ``(m,)``, ``(c, m)``,
+    and its uniform term ``(c,)`` (``c = 3 n_modes``): the coarse columns (CSR ``offsets``,
+    ``indices``, ``values`` ``(c, total)``, uniform terms ``constants`` ``(n_coarse, c)``) of the
+    coarse elements in the element's column of the CSC spreading matrix, each times its weight,
+    summed in order into ``scratch`` ``(c, n_coarse)`` (zero on entry and on return), then read
+    by the rows ``at`` of the CSR reading matrix (:func:`read_rows`)."""
+    start, stop = spread_indptr[element], spread_indptr[element + 1]
+    constant = np.zeros(values.shape[0])
+    reached = []
+    try:
+        for coarse, weight in zip(
+            spread_indices[start:stop].tolist(), spread_data[start:stop].tolist(), strict=True
+        ):
+            near = indices[offsets[coarse] : offsets[coarse + 1]]
+            scratch[:, near] += weight * values[:, offsets[coarse] : offsets[coarse + 1]]
+            constant += weight * constants[coarse]
+            reached.append(near)
+        local = read_rows(read_indptr, read_indices, read_data, at, scratch)
+    finally:
+        for near in reached:
+            scratch[:, near] = 0.0
+    return local, constant

@@ -705,8 +705,10 @@ class NearFieldResponse:
         return the elements not in ``active`` now at or above yield (sorted), or None when nothing
         is pending. The continuum backend spreads the increments in compiled code and
         interpolates and shifts in one pass
-        (:meth:`~mcepm.sim.far_grid.GridFarField.shift_pending`); the exact and the coarse
-        flushes shift their change."""
+        (:meth:`~mcepm.sim.far_grid.GridFarField.shift_pending`); the coarse one scatters the
+        sources' own far values into a scratch array and reads, subtracts and shifts in one pass
+        (:meth:`~mcepm.sim.coarse_far_field.CoarseFarField.shift`); the exact flush shifts its
+        change."""
         from mcepm.sim import kernels
 
         if self.untapered_far:  # the coarse field less the sources' own near them, in one pass

@@ -1,10 +1,11 @@
-"""numba kernels of the coarse far field's flush (:mod:`mcepm.sim.coarse_far_field`): the spread
-of fine increments onto the coarse mesh and the read of the coarse stress back, fused with the
-stress shift and yield test. Their numpy twins (:mod:`mcepm.sim.kernels.reference`) are the same
+"""numba kernels of the coarse far field (:mod:`mcepm.sim.coarse_far_field`): its flush's spread
+of fine increments onto the coarse mesh and read of the coarse stress back, fused with the stress
+shift and yield test; the read at some fine elements only and an element's own field from the
+packed coarse columns, which its build makes for every element. Their numpy twins (:mod:`mcepm.sim.kernels.reference`) are the same
 products through scipy's sparse matrices; each kernel here performs their IEEE-754 operations in
 the same order (scipy's ``csc_matvecs`` and ``csr_matvecs`` loops: ``y += a x`` per stored entry
 in storage order, from ``0.0``), so a flush gives the same bits either way (tested). Kept in their
-own file, calling nothing of another (numba renews a function's disk cache when its own file
+own file, calling nothing of another file (numba renews a function's disk cache when its own file
 changes, not when a file it calls into does).
 """
 
@@ -156,14 +157,7 @@ def own_field(
                 scratch[component, j] += weight * values[component, q]
         for component in range(components):
             constant[component] += weight * constants[coarse, component]
-    local = np.empty((components, at.size))
-    for i in range(at.size):
-        row = at[i]
-        for component in range(components):
-            total = 0.0
-            for p in range(read_indptr[row], read_indptr[row + 1]):
-                total += read_data[p] * scratch[component, read_indices[p]]
-            local[component, i] = total
+    local = read_rows(read_indptr, read_indices, read_data, at, scratch)
     for p in range(spread_indptr[element], spread_indptr[element + 1]):
         coarse = spread_indices[p]
         for q in range(offsets[coarse], offsets[coarse + 1]):

@@ -1,12 +1,13 @@
 """numba kernels of the coarse far field (:mod:`mcepm.sim.coarse_far_field`): its flush's spread
 of fine increments onto the coarse mesh and read of the coarse stress back, fused with the stress
 shift and yield test; the read at some fine elements only and an element's own field from the
-packed coarse columns, which its build makes for every element. Their numpy twins (:mod:`mcepm.sim.kernels.reference`) are the same
-products through scipy's sparse matrices; each kernel here performs their IEEE-754 operations in
-the same order (scipy's ``csc_matvecs`` and ``csr_matvecs`` loops: ``y += a x`` per stored entry
-in storage order, from ``0.0``), so a flush gives the same bits either way (tested). Kept in their
-own file, calling nothing of another file (numba renews a function's disk cache when its own file
-changes, not when a file it calls into does).
+packed coarse columns, which its build makes for every element. Their numpy twins
+(:mod:`mcepm.sim.kernels.reference`) are the same products through scipy's sparse matrices; each
+kernel here performs their IEEE-754 operations in the same order (scipy's ``csc_matvecs`` and
+``csr_matvecs`` loops: ``y += a x`` per stored entry in storage order, from ``0.0``), so a flush
+gives the same bits either way (tested). Kept in their own file, calling nothing of another file
+(numba renews a function's disk cache when its own file changes, not when a file it calls into
+does).
 """
 
 from __future__ import annotations
